@@ -1,0 +1,42 @@
+# lv_aeroelastic: everything a fresh machine needs, from the package registries.
+#   make demo   the main job: flight_replay -> aeroelastic_node over DDS, recorded, plotted
+#   make test   the whole test suite
+#   make bench  benchmarks (reported, not asserted)
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+
+# The venv is the ament prefix of ROS 2 Jazzy (PyPI ros-jazzy-* wheels).
+export AMENT_PREFIX_PATH := $(abspath $(VENV))
+export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: all venv demo test bench lint clean
+
+all: test
+
+$(STAMP): requirements.txt setup.py package.xml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements.txt
+	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	touch $(VENV)/COLCON_IGNORE $@
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) tools/demo.py --out out
+
+test: $(STAMP)
+	$(PY) -m pytest -q -p no:cacheprovider test
+
+bench: $(STAMP)
+	$(PY) tools/bench.py
+
+lint: $(STAMP)
+	$(PY) -m pytest -q -p no:cacheprovider test/test_flake8.py test/test_pep257.py test/test_copyright.py
+
+clean:
+	rm -rf $(VENV) out build install log *.egg-info

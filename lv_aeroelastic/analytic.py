@@ -1,0 +1,225 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The paper's multiple-scales results, one function per equation (MODEL.md section 5).
+
+Notation: ``f`` frequency in Hz, ``zeta`` damping ratio, ``dt`` flow lag in seconds, ``z_cr``
+critical deflection, ``r`` response amplitude. The salient ratio ``F = f dt / zeta`` appears
+everywhere; with ``s = sqrt(r^2 - z_cr^2)`` the limit cycles of Eqs. (30)-(31) are
+``s_lc = F (1 + u)`` and ``s_u = F (1 - u)``, u from Eq. (26).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import cumulative_simpson
+
+G0 = 9.80665
+FT = 0.3048
+
+
+def salient_ratio(f: float, zeta: float, dt: float) -> float:
+    """``f dt / zeta``: the largest z_cr with a limit cycle (Eq. 26, bound of Eqs. 30-31)."""
+    return f * dt / zeta
+
+
+critical_deflection_max = salient_ratio
+
+
+def u_parameter(f: float, zeta: float, dt: float, z_cr: float) -> float:
+    """Eq. (26): ``u = sqrt(1 - (z_cr / (f dt / zeta))^2)``; NaN beyond the existence bound."""
+    q = z_cr / salient_ratio(f, zeta, dt)
+    return math.sqrt(1.0 - q * q) if q <= 1.0 else math.nan
+
+
+def limit_cycle_amplitude(f: float, zeta: float, dt: float, z_cr: float) -> float:
+    """Eq. (30): stable limit cycle amplitude r_lc (NaN when z_cr > f dt / zeta)."""
+    big_f = salient_ratio(f, zeta, dt)
+    return big_f * math.sqrt(2.0 * (1.0 + u_parameter(f, zeta, dt, z_cr)))
+
+
+def unstable_limit_cycle_amplitude(f: float, zeta: float, dt: float, z_cr: float) -> float:
+    """Eq. (31): unstable limit cycle amplitude r_u (NaN when z_cr > f dt / zeta)."""
+    big_f = salient_ratio(f, zeta, dt)
+    return big_f * math.sqrt(2.0 * (1.0 - u_parameter(f, zeta, dt, z_cr)))
+
+
+def _pulse_ratio(r, z_cr):
+    """``sqrt(r^2 - z_cr^2) / r^2``, zero below z_cr where no flow change occurs."""
+    r = np.asarray(r, dtype=float)
+    s = np.sqrt(np.clip(r * r - z_cr * z_cr, 0.0, None))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(r > 0.0, s / (r * r), 0.0)
+
+
+def frequency_ratio_zero_order(r, z_cr: float):
+    """Eq. (27): ``w_e / w = 1 + (2/pi) sqrt(r^2 - z_cr^2) / r^2``."""
+    return 1.0 + (2.0 / math.pi) * _pulse_ratio(r, z_cr)
+
+
+def frequency_ratio(r, z_cr: float):
+    """Eq. (29), bracket as MODEL.md reads it: ``(1 + sqrt(1 + (8/pi) s / r^2)) / 2``."""
+    return 0.5 * (1.0 + np.sqrt(1.0 + (8.0 / math.pi) * _pulse_ratio(r, z_cr)))
+
+
+def aerodynamic_damping(r, f: float, dt: float, z_cr: float):
+    """Eq. (39): aerodynamic damping ``n_dot = -2 f dt sqrt(r^2 - z_cr^2) / r^2``."""
+    return -2.0 * f * dt * _pulse_ratio(r, z_cr)
+
+
+def aerodynamic_stiffness(r, z_cr: float):
+    """Eq. (40): aerodynamic stiffness ``n = (4/pi) sqrt(r^2 - z_cr^2) / r^2``."""
+    return (4.0 / math.pi) * _pulse_ratio(r, z_cr)
+
+
+def effective_damping(r, f: float, zeta: float, dt: float, z_cr: float):
+    """Eq. (42): net damping ratio ``zeta_e = zeta + n_dot`` at amplitude r (e.g. -0.025)."""
+    return zeta + aerodynamic_damping(r, f, dt, z_cr)
+
+
+def effective_damping_hopf(t, r_ic: float, f: float, zeta: float, dt: float):
+    """Eq. (43), z_cr = 0: ``zeta_e`` along the Eq. (32) envelope at time t."""
+    q = 1.0 - r_ic / (2.0 * f * dt / zeta)
+    return zeta * q / (q - np.exp(zeta * 2.0 * math.pi * f * np.asarray(t, dtype=float)))
+
+
+def eigenvalues_at_rest(f: float, zeta: float, dt: float, z_cr: float,
+                        r: float | None = None) -> tuple[complex, complex]:
+    """Jacobian eigenvalues at (z, z') = (0, 0).
+
+    Eq. (44) for z_cr != 0 (free vibration: the rest state is stable). For z_cr = 0, Eqs.
+    (45)-(46) at amplitude ``r`` (default: the dt-sized response from rest, r -> 0+ is
+    singular): ``zeta_e = zeta (1 - r_lc / r)``, ``w_e = w sqrt(1 + 4 / (pi r))``.
+    """
+    w = 2.0 * math.pi * f
+    if z_cr != 0.0:
+        root = complex(0.0, w * math.sqrt(1.0 - zeta * zeta))
+        return (complex(-zeta * w) + root, complex(-zeta * w) - root)
+    r = dt if r is None else r
+    zeta_e = zeta * (1.0 - (2.0 * f * dt / zeta) / r)
+    w_e = w * math.sqrt(1.0 + 4.0 / (math.pi * r))
+    root = complex(0.0, w) * complex((w_e / w) ** 2 - zeta_e ** 2) ** 0.5
+    return (complex(-zeta_e * w) + root, complex(-zeta_e * w) - root)
+
+
+def amplitude_rate(r, f: float, zeta: float, dt: float, z_cr: float):
+    """Eq. (23a) in time: ``dr/dt = zeta w [-r + 2 F sqrt(r^2 - z_cr^2) / r]``, free below z_cr."""
+    r = np.asarray(r, dtype=float)
+    w = 2.0 * math.pi * f
+    return zeta * w * (-r + 2.0 * salient_ratio(f, zeta, dt) * r * _pulse_ratio(r, z_cr))
+
+
+def envelope_hopf(t, r_ic: float, f: float, zeta: float, dt: float):
+    """Eq. (32) with Eq. (33), z_cr = 0: ``r = exp(-zeta w t)(r_ic - r_lc) + r_lc``."""
+    r_lc = 2.0 * f * dt / zeta
+    decay = np.exp(-zeta * 2.0 * math.pi * f * np.asarray(t, dtype=float))
+    return decay * (r_ic - r_lc) + r_lc
+
+
+def initial_growth(t, f: float, zeta: float, dt: float):
+    """Eq. (47): envelope from rest with z_cr = 0, ``r = (2 f dt / zeta)(1 - exp(-2 pi f zeta t))``."""
+    t = np.asarray(t, dtype=float)
+    return (2.0 * f * dt / zeta) * (1.0 - np.exp(-2.0 * math.pi * f * zeta * t))
+
+
+def growth_rate_bound(f: float, dt: float) -> float:
+    """Eq. (49): ``r < (4 pi f^2 dt) t``; returns the rate ``4 pi f^2 dt`` in 1/s."""
+    return 4.0 * math.pi * f * f * dt
+
+
+def time_in_regime(mach_interval: float, acceleration_mps2: float = G0,
+                   speed_of_sound_mps: float = 1000.0 * FT) -> float:
+    """Eq. (48): ``t_max = c dM / x_ddot`` (SI units; defaults 1 g and 1000 ft/s)."""
+    return speed_of_sound_mps * mach_interval / acceleration_mps2
+
+
+class Envelope:
+    """Multiple-scales envelope r(t) from r_ic: Eq. (25), inverted for r, for all cases.
+
+    Eq. (25) gives t as a closed function of ``s = sqrt(r^2 - z_cr^2)``; it is tabulated once
+    and inverted by interpolation plus Newton steps on Eq. (23a), so many times evaluate at
+    once. Below z_cr no flow change occurs and r decays freely, ``r' = -zeta w r``; a response
+    starting between z_cr and r_u reaches z_cr in finite time and then decays freely. Where
+    Eq. (25) has no real solution (z_cr > f dt / zeta: no limit cycle, u imaginary) t(s) is
+    the quadrature of Eq. (24) instead (Simpson's rule on the table). With z_cr = 0 this is exactly Eq. (32).
+    """
+
+    def __init__(self, r_ic: float, f: float, zeta: float, dt: float, z_cr: float):
+        self.r_ic, self.f, self.zeta, self.dt, self.z_cr = abs(r_ic), f, zeta, dt, z_cr
+        self.sigma = zeta * 2.0 * math.pi * f
+        self.big_f = salient_ratio(f, zeta, dt)
+        self.u = u_parameter(f, zeta, dt, z_cr)
+        self.r_lc = limit_cycle_amplitude(f, zeta, dt, z_cr)
+        self.r_u = unstable_limit_cycle_amplitude(f, zeta, dt, z_cr)
+        self._table = None
+        if self.r_ic > z_cr:
+            self._tabulate()
+
+    def _s_rate(self, s):
+        """ds/dt from Eq. (23a): ``sigma (2 F - (s^2 + z_cr^2) / s)``."""
+        return self.sigma * (2.0 * self.big_f - (s * s + self.z_cr ** 2) / s)
+
+    def _time_of(self, s):
+        """Time for s to go from s_ic to s by Eq. (25) (log form), or by quadrature."""
+        s_ic = math.sqrt(self.r_ic ** 2 - self.z_cr ** 2)
+        u, s_lc, s_u = self.u, self.big_f * (1.0 + self.u), self.big_f * (1.0 - self.u)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            first = (1.0 + u) / (2.0 * u) * np.log(np.abs((s_lc - s) / (s_lc - s_ic)))
+            second = np.where(u == 1.0, 0.0,
+                              (1.0 - u) / (2.0 * u) * np.log(np.abs((s_ic - s_u) / (s - s_u))))
+        return -(first + second) / self.sigma
+
+    def _tabulate(self):
+        s_ic = math.sqrt(self.r_ic ** 2 - self.z_cr ** 2)
+        u = self.u
+        if not math.isnan(u) and abs(s_ic - self.big_f * (1.0 + u)) < 1e-12 * (1 + s_ic):
+            self._fixed = self.r_ic  # starts on the stable limit cycle: constant
+            return
+        if not math.isnan(u) and abs(s_ic - self.big_f * (1.0 - u)) < 1e-12 * (1 + s_ic):
+            self._fixed = self.r_ic  # on the unstable one: constant (Eq. 25 equilibrium)
+            return
+        self._fixed = None
+        rate = float(self._s_rate(s_ic))
+        if rate > 0.0:
+            goal = self.big_f * (1.0 + u)  # grows toward the stable limit cycle
+        elif not math.isnan(u) and s_ic > self.big_f * (1.0 + u):
+            goal = self.big_f * (1.0 + u)  # decays toward it from above
+        else:
+            goal = 0.0  # decays to z_cr, then freely
+        # cluster the table near the goal, where t(s) grows logarithmically
+        s = goal + (s_ic - goal) * np.geomspace(1.0, 1e-13, 4000)
+        if math.isnan(u):
+            # s only falls here; integrate dt = d(-s) / (-ds/dt) over increasing -s
+            rate = self._s_rate(np.where(s > 0, s, 1e-300))
+            t = cumulative_simpson(-1.0 / rate, x=-s, initial=0.0)
+        else:
+            t = self._time_of(s)
+        ok = np.isfinite(t)
+        self._table = (t[ok], s[ok])
+        self._goal = goal
+        self._t_cr = float(t[-1]) if goal == 0.0 else math.inf
+
+    def __call__(self, t):
+        """Envelope r at time(s) t >= 0 since r_ic."""
+        t = np.asarray(t, dtype=float)
+        if self._table is None:
+            return self._free(t, 0.0, self.r_ic)
+        if self._fixed is not None:
+            return np.full_like(t, self._fixed)
+        t_tab, s_tab = self._table
+        s = np.interp(t, t_tab, s_tab)
+        inside = t < t_tab[-1]
+        for _ in range(0 if math.isnan(self.u) else 2):
+            rate = self._s_rate(np.where(s > 0, s, 1.0))
+            step = (self._time_of(s) - t) * rate
+            s = np.where(inside & np.isfinite(step) & (s > 0), s - step, s)
+        s = np.where(inside, s, self._goal)
+        r = np.sqrt(s * s + self.z_cr ** 2)
+        if self._goal == 0.0:
+            r = np.where(t < self._t_cr, r, self._free(t, self._t_cr, self.z_cr))
+        return r
+
+    def _free(self, t, t0, r0):
+        """Free decay below z_cr: ``r = r0 exp(-zeta w (t - t0))``."""
+        return r0 * np.exp(-self.sigma * (t - t0))

@@ -1,0 +1,269 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""``lv_aeroelastic``: the offline command line (simulate, analyze, plot, info, export, repair).
+
+It runs the same core as the node, faster than real time, and reads the same parameter files
+(ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import analytic
+from .flight import FlightError, read_flight
+from .flow_state import InputError
+from .params import ParameterError, load_params_file, make_parameters, parse_assignments
+from .recording import RecordingError, read_bag, read_metadata, repair, bag_files
+from .simulation import Simulation
+
+PROG = 'lv_aeroelastic'
+
+
+def parameters_from(args):
+    """Parameters from --params FILE then --set KEY=VALUE (later wins)."""
+    values = load_params_file(args.params) if args.params else {}
+    values.update(parse_assignments(args.set or []))
+    return make_parameters(values)
+
+
+def analysis(params, times=()) -> dict:
+    """The analytic answers for a vehicle (MODEL.md section 5) as a JSON-ready dict."""
+    f, zeta, dt = params.frequency_hz, params.damping_ratio, params.flow_lag_s
+    z_cr = params.critical_deflection
+    r_ic = math.hypot(params.initial_displacement,
+                      params.initial_velocity / (2 * math.pi * f))
+    r_lc = analytic.limit_cycle_amplitude(f, zeta, dt, z_cr)
+    envelope = analytic.Envelope(r_ic, f, zeta, dt, z_cr)
+    regime_time = analytic.time_in_regime(params.mach_max - params.mach_min)
+    lam = analytic.eigenvalues_at_rest(f, zeta, dt, z_cr, r=r_ic if z_cr == 0 else None)
+
+    def number(x):
+        x = float(x)
+        return None if math.isnan(x) else x
+
+    return {
+        'limit_cycle': number(r_lc),
+        'unstable_limit_cycle': number(analytic.unstable_limit_cycle_amplitude(
+            f, zeta, dt, z_cr)),
+        'limit_cycle_exists': not math.isnan(r_lc),
+        'frequency_ratio': number(analytic.frequency_ratio(r_lc, z_cr)) if not math.isnan(
+            r_lc) else None,
+        'frequency_ratio_zero_order': number(analytic.frequency_ratio_zero_order(
+            r_lc, z_cr)) if not math.isnan(r_lc) else None,
+        'effective_damping_initial': number(analytic.effective_damping(r_ic, f, zeta, dt,
+                                                                       z_cr)),
+        'aerodynamic_damping_initial': number(analytic.aerodynamic_damping(r_ic, f, dt, z_cr)),
+        'aerodynamic_stiffness_initial': number(analytic.aerodynamic_stiffness(r_ic, z_cr)),
+        'critical_deflection_max': analytic.critical_deflection_max(f, zeta, dt),
+        'growth_rate_bound': analytic.growth_rate_bound(f, dt),
+        'initial_amplitude': r_ic,
+        'time_in_regime_1g': regime_time,
+        'envelope_at_regime_exit_1g': number(envelope(regime_time)),
+        'eigenvalues_at_rest': [[v.real, v.imag] for v in lam],
+        'times': list(times),
+        'envelope': [number(x) for x in envelope(np.asarray(times, dtype=float))],
+    }
+
+
+def summarize(output, params) -> dict:
+    """The loads analyst's answer: peak response in the regime against the limit cycle."""
+    intervals = output.regime_intervals()
+    active = output.regime_active.astype(bool)
+    r_lc = analytic.limit_cycle_amplitude(params.frequency_hz, params.damping_ratio,
+                                          params.flow_lag_s, params.critical_deflection)
+    z = np.abs(output.displacement)
+    peak_in = float(z[active].max()) if active.any() else None
+    return {
+        'duration_s': float(output.time_s[-1] - output.time_s[0]) if output.time_s.size else 0,
+        'samples': int(output.time_s.size),
+        'regime_intervals_s': intervals,
+        'time_in_regime_s': float(sum(b - a for a, b in intervals)),
+        'peak_response_in_regime': peak_in,
+        'peak_response': float(z.max()) if z.size else None,
+        'final_amplitude': float(output.amplitude[-1]) if z.size else None,
+        'limit_cycle': None if math.isnan(r_lc) else r_lc,
+        'peak_over_limit_cycle': (peak_in / r_lc if peak_in is not None and
+                                  not math.isnan(r_lc) else None),
+    }
+
+
+def _progress(total: float):
+    if not sys.stderr.isatty() or total < 30.0:
+        return None, None
+    from tqdm import tqdm
+    bar = tqdm(total=round(total, 3), unit='sim s', file=sys.stderr)
+
+    def update(done):
+        bar.update(round(done, 3) - bar.n)
+    return update, bar
+
+
+def cmd_simulate(args) -> int:
+    params = parameters_from(args)
+    flight = None
+    if args.flight:
+        flight = read_flight(None if args.flight == 'default' else args.flight,
+                             args.mach_topic, args.aoa_topic)
+    duration = args.duration if args.duration is not None else (
+        flight.duration if flight is not None else 30.0)
+    if not (duration > 0 and math.isfinite(duration)):
+        raise ParameterError(f'--duration must be positive, got {duration}')
+    rate = args.rate if args.rate is not None else params.rate_hz
+    make_parameters({'rate_hz': rate}, base=params)
+    sim = Simulation(params, always_active=flight is None)
+    update, bar = _progress(duration)
+    output = sim.run(duration, rate, flight, progress=update)
+    if bar is not None:
+        bar.close()
+    from . import offline
+    if args.csv:
+        offline.write_csv(output, args.csv)
+    result = summarize(output, params)
+    if args.out:
+        origin = flight.origin_ns if flight is not None else 0
+        result['bag'] = str(offline.write_bag(args.out, output, params, flight, origin))
+    if args.csv:
+        result['csv'] = args.csv
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    params = parameters_from(args)
+    times = []
+    if args.times:
+        try:
+            times = [float(x) for x in args.times.split(',') if x.strip()]
+        except ValueError:
+            raise ParameterError(f'--times expects numbers separated by commas, '
+                                 f'got {args.times!r}') from None
+        if any(not math.isfinite(t) or t < 0 for t in times):
+            raise ParameterError(f'--times must be finite and >= 0, got {args.times!r}')
+    print(json.dumps(analysis(params, times), indent=2))
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .offline import read_run
+    from .plotting import plot_run
+    output = read_run(args.run)
+    target = args.out or str(Path(args.run).with_suffix('.png'))
+    plot_run(output, target, title=Path(args.run).name)
+    print(target)
+    return 0
+
+
+def cmd_info(args) -> int:
+    from .offline import read_run
+    contents = read_bag(args.bag)
+    counts = {}
+    for topic, *_ in contents.messages:
+        counts[topic] = counts.get(topic, 0) + 1
+    times = [m[1] for m in contents.messages]
+    info = {
+        'file': str(contents.file),
+        'complete': contents.complete,
+        'topics': {t: {'type': contents.types.get(t, ''), 'count': counts.get(t, 0)}
+                   for t in sorted(contents.types)},
+        'messages': len(times),
+        'start_ns': min(times) if times else None,
+        'duration_s': (max(times) - min(times)) * 1e-9 if times else 0.0,
+        'metadata_yaml': read_metadata(bag_files(args.bag)[0]) is not None,
+    }
+    if any(t.rsplit('/', 1)[-1] == 'displacement' for t in contents.types):
+        run = read_run(args.bag)
+        active = run.regime_active.astype(bool)
+        info['time_in_regime_s'] = float(sum(b - a for a, b in run.regime_intervals()))
+        info['peak_response'] = float(np.abs(run.displacement).max())
+        info['peak_response_in_regime'] = (float(np.abs(run.displacement[active]).max())
+                                           if active.any() else None)
+    print(json.dumps(info, indent=2))
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .offline import read_run, write_csv
+    write_csv(read_run(args.bag), args.csv)
+    print(args.csv)
+    return 0
+
+
+def cmd_repair(args) -> int:
+    folder = repair(args.bag)
+    contents = read_bag(folder)
+    print(json.dumps({'bag': str(folder), 'messages': len(contents.messages),
+                      'complete': contents.complete}))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of all subcommands."""
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    def with_params(p):
+        p.add_argument('--params', help='ROS 2 params file (YAML)')
+        p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                       help='override one parameter (repeatable)')
+        return p
+
+    p = with_params(sub.add_parser('simulate', help='run the coupled response offline'))
+    p.add_argument('--flight', help="CSV, MCAP or bag flight; 'default' for the embedded pass"
+                                    ' (without: coupling active throughout)')
+    p.add_argument('--duration', type=float, help='seconds (default: the flight, or 30)')
+    p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')
+    p.add_argument('--csv', help='write the run as CSV')
+    p.add_argument('--out', help='write the run as a bag folder')
+    p.add_argument('--mach-topic', default='mach')
+    p.add_argument('--aoa-topic', default='angle_of_attack')
+    p.set_defaults(func=cmd_simulate)
+
+    p = with_params(sub.add_parser('analyze', help='multiple-scales results (JSON)'))
+    p.add_argument('--times', help='times for the envelope, e.g. 0,1,2.5')
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser('plot', help='plot a run (bag, .mcap or CSV)')
+    p.add_argument('run')
+    p.add_argument('--out', help='PNG to write (default: beside the run)')
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser('info', help='what a bag holds')
+    p.add_argument('bag')
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser('export', help='a bag as a run CSV')
+    p.add_argument('bag')
+    p.add_argument('--csv', required=True)
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser('repair', help='finish a bag that was never closed (crash, SIGKILL)')
+    p.add_argument('bag')
+    p.set_defaults(func=cmd_repair)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``lv_aeroelastic`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ParameterError, FlightError, InputError, RecordingError, ValueError,
+            OSError) as err:
+        message = str(err) if not isinstance(err, OSError) or not err.strerror else \
+            f'{err.filename}: {err.strerror}'
+        print(f'{PROG}: error: {message}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

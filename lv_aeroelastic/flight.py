@@ -1,0 +1,144 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Flight profiles: Mach and angle of attack against time.
+
+A flight is a CSV with header ``time_s,mach,aoa_deg`` or an MCAP file (or rosbag2 folder)
+with ``mach`` and ``angle_of_attack`` topics of std_msgs/Float64 (radians, REP 103), read at
+their log times. Samples hold until the next one (zero-order hold), as a receiving node
+would see them. The embedded default is a constant 1 g transonic pass: with c = 1000 ft/s the
+0.1 Mach regime lasts about 3 s (Eq. 48).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .flow_state import InputError, check_inputs
+from .resources import config_dir
+
+CSV_HEADER = ('time_s', 'mach', 'aoa_deg')
+DEFAULT_FLIGHT = 'transonic_1g.csv'
+
+
+class FlightError(ValueError):
+    """A flight file that cannot be read, with the reason."""
+
+
+@dataclasses.dataclass
+class Flight:
+    """Input samples: times in seconds from the flight origin, Mach, angle of attack (rad)."""
+
+    time_s: np.ndarray
+    mach: np.ndarray
+    aoa_rad: np.ndarray
+    origin_ns: int = 0
+    source: str = ''
+
+    def __post_init__(self):
+        self.time_s = np.asarray(self.time_s, dtype=float)
+        self.mach = np.asarray(self.mach, dtype=float)
+        self.aoa_rad = np.asarray(self.aoa_rad, dtype=float)
+        if not (self.time_s.shape == self.mach.shape == self.aoa_rad.shape):
+            raise FlightError(f'{self.source}: columns of different lengths')
+        if self.time_s.size == 0:
+            raise FlightError(f'{self.source}: no samples')
+        if np.any(np.diff(self.time_s) < 0.0):
+            raise FlightError(f'{self.source}: time goes backwards')
+        for i in range(self.time_s.size):
+            if not math.isfinite(self.time_s[i]):
+                raise FlightError(f'{self.source}: sample {i + 1}: time is not finite')
+            try:
+                check_inputs(float(self.mach[i]), float(self.aoa_rad[i]))
+            except InputError as err:
+                raise FlightError(f'{self.source}: sample {i + 1} (t={self.time_s[i]:g} s): '
+                                  f'{err}') from None
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample."""
+        return float(self.time_s[-1])
+
+
+def constant_acceleration_pass(mach_start: float = 0.78, mach_end: float = 1.04,
+                               acceleration_mps2: float = 9.80665,
+                               speed_of_sound_mps: float = 304.8, aoa_deg: float = 0.5,
+                               rate_hz: float = 50.0) -> Flight:
+    """Mach rising at ``a / c`` per second (Eq. 48) at a constant small angle of attack."""
+    mach_rate = acceleration_mps2 / speed_of_sound_mps
+    duration = (mach_end - mach_start) / mach_rate
+    t = np.arange(0.0, duration + 0.5 / rate_hz, 1.0 / rate_hz)
+    return Flight(t, mach_start + mach_rate * t, np.full(t.size, math.radians(aoa_deg)),
+                  source='constant acceleration pass')
+
+
+def read_csv(path: Path) -> Flight:
+    """Read a ``time_s,mach,aoa_deg`` CSV."""
+    try:
+        with open(path, newline='') as stream:
+            rows = list(csv.reader(stream))
+    except OSError as err:
+        raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
+    except (UnicodeDecodeError, csv.Error) as err:
+        raise FlightError(f'flight {path} is not a CSV file: {err}') from None
+    if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
+        raise FlightError(f'flight {path}: expected the header {",".join(CSV_HEADER)}')
+    values = []
+    for number, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        if len(row) != 3:
+            raise FlightError(f'flight {path}, line {number}: expected 3 values, got {len(row)}')
+        try:
+            values.append([float(x) for x in row])
+        except ValueError:
+            raise FlightError(f'flight {path}, line {number}: not a number in {row}') from None
+    data = np.array(values, dtype=float).reshape(-1, 3)
+    return Flight(data[:, 0], data[:, 1], np.radians(data[:, 2]), source=str(path))
+
+
+def read_flight(path: str | Path | None = None, mach_topic: str = 'mach',
+                aoa_topic: str = 'angle_of_attack') -> Flight:
+    """Read a flight from a CSV, an MCAP file or a bag folder; None gives the default."""
+    if path is None:
+        return read_csv(config_dir() / 'flights' / DEFAULT_FLIGHT)
+    path = Path(path)
+    if path.is_dir() or path.suffix.lower() == '.mcap':
+        from .recording import read_flight_from_bag
+        return read_flight_from_bag(path, mach_topic, aoa_topic)
+    if path.suffix.lower() == '.csv':
+        return read_csv(path)
+    if not path.exists():
+        raise FlightError(f'flight {path} does not exist')
+    raise FlightError(f'flight {path}: unknown format (expected .csv, .mcap or a bag folder)')
+
+
+def merge_topics(mach: list[tuple[int, float]], aoa: list[tuple[int, float]],
+                 source: str, origin_ns: int | None = None) -> Flight:
+    """Zero-order-hold merge of (log time ns, value) streams into one flight.
+
+    The flight starts at the first Mach sample; angle of attack is 0 until its first sample.
+    """
+    if not mach:
+        raise FlightError(f'{source}: no Mach samples')
+    events = sorted([(t, 0, v) for t, v in mach] + [(t, 1, v) for t, v in aoa])
+    first = mach[0][0] if origin_ns is None else origin_ns
+    current = [math.nan, 0.0]
+    times, machs, aoas = [], [], []
+    for t, kind, value in events:
+        current[kind] = value
+        if math.isnan(current[0]):
+            continue
+        if times and times[-1] == t:
+            machs[-1], aoas[-1] = current
+        else:
+            times.append(t)
+            machs.append(current[0])
+            aoas.append(current[1])
+    origin = min(first, times[0])
+    return Flight((np.array(times, dtype=np.int64) - origin) * 1e-9, machs, aoas,
+                  origin_ns=origin, source=source)

@@ -1,0 +1,46 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The topics lv_aeroelastic reads and writes: names, message types and QoS.
+
+Names are relative (the node resolves them in its namespace, remappable with
+``--ros-args -r``); units follow REP 103 (radians, SI, normalized z). The node, the offline
+``simulate --out`` and the recorder use this one table, so live and offline bags match.
+"""
+
+from __future__ import annotations
+
+FLOAT64 = 'std_msgs/msg/Float64'
+STRING = 'std_msgs/msg/String'
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
+CLOCK = 'rosgraph_msgs/msg/Clock'
+
+INPUTS = {'mach': FLOAT64, 'angle_of_attack': FLOAT64}
+OUTPUTS = {
+    'displacement': FLOAT64,   # z, normalized by its static value
+    'force': FLOAT64,          # xi, normalized force variation (Eq. 1)
+    'envelope': FLOAT64,       # multiple-scales r(t), Eq. (25), restarted at regime entry
+    'amplitude': FLOAT64,      # simulated peak envelope |z| at the latest peak
+    'bending_mode': JOINT_STATE,  # position z, velocity dz/dt (1/s), effort xi
+    'flow_state': STRING,      # on change: regime and side states
+}
+DIAGNOSTICS = '/diagnostics'
+JOINT_NAME = 'bending_mode'
+
+_INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+
+
+def qos_profile(reliable: bool, depth: int, transient_local: bool = False) -> dict:
+    """A QoS profile in the shape rosbag2 Jazzy writes to ``offered_qos_profiles``."""
+    return {
+        'history': 'keep_last', 'depth': depth,
+        'reliability': 'reliable' if reliable else 'best_effort',
+        'durability': 'transient_local' if transient_local else 'volatile',
+        'deadline': dict(_INFINITE), 'lifespan': dict(_INFINITE),
+        'liveliness': 'automatic', 'liveliness_lease_duration': dict(_INFINITE),
+        'avoid_ros_namespace_conventions': False,
+    }
+
+
+OUTPUT_QOS = qos_profile(True, 10)
+SENSOR_QOS = qos_profile(False, 5)

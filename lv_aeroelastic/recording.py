@@ -1,0 +1,441 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Bags: MCAP files in the ROS 2 profile inside a rosbag2-style folder, and reading them back.
+
+A bag is a folder ``NAME/`` holding ``NAME_0.mcap`` and a ``metadata.yaml`` in the shape
+rosbag2 Jazzy writes (version 9, storage ``mcap``, per-topic type, ``cdr`` serialization,
+offered QoS and type hash, counts, start time, duration), so ``ros2 bag info|play`` and
+Foxglove open it. The MCAP file uses profile ``ros2``, ``ros2msg`` schemas holding the full
+message definitions, ``cdr`` channels, zstd-compressed chunks with message indexes and a
+summary. :class:`Recorder` moves the disk work onto a thread that flushes a chunk at least
+once a second, so a crash loses at most the last second; :func:`repair` rewrites a file that
+was never finished.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import os
+import queue
+import threading
+import time
+from pathlib import Path
+from typing import Iterator
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from . import msgdefs
+from .flight import Flight, FlightError, merge_topics
+
+CHUNK_SIZE = 256 * 1024
+ORIGIN_KEY = 'lv_aeroelastic'
+FLUSH_INTERVAL_S = 1.0
+LIBRARY = 'lv_aeroelastic'
+
+
+class RecordingError(RuntimeError):
+    """A bag that cannot be written or read, with the reason."""
+
+
+@dataclasses.dataclass
+class TopicInfo:
+    """What metadata.yaml says of one topic."""
+
+    name: str
+    type: str
+    qos: list
+    count: int = 0
+
+
+def unique_bag_path(path: str | Path) -> Path:
+    """``path`` if free, else ``path`` with a timestamp suffix: a bag is never overwritten."""
+    path = Path(path)
+    if not path.exists() or (path.is_dir() and not any(path.iterdir())):
+        return path
+    stamp = time.strftime('%Y_%m_%d-%H_%M_%S')
+    candidate = path.with_name(f'{path.name}_{stamp}')
+    n = 1
+    while candidate.exists():
+        candidate = path.with_name(f'{path.name}_{stamp}_{n}')
+        n += 1
+    return candidate
+
+
+def bag_files(path: str | Path) -> tuple[Path, Path]:
+    """(bag folder, MCAP file) of a bag folder or of an MCAP file."""
+    path = Path(path)
+    if path.is_dir():
+        files = sorted(path.glob('*.mcap'))
+        if not files:
+            raise RecordingError(f'{path}: no .mcap file in the bag folder')
+        return path, files[0]
+    if not path.exists():
+        raise RecordingError(f'{path} does not exist')
+    return path.parent, path
+
+
+def write_metadata(folder: Path, mcap_file: Path, topics: list[TopicInfo], start_ns: int,
+                   end_ns: int) -> Path:
+    """Write ``metadata.yaml`` as rosbag2 Jazzy does (bagfile information version 9)."""
+    count = sum(t.count for t in topics)
+    duration = max(0, end_ns - start_ns) if count else 0
+    start = start_ns if count else 0
+    info = {
+        'version': 9,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': t.name, 'type': t.type,
+                                'serialization_format': 'cdr', 'offered_qos_profiles': t.qos,
+                                'type_description_hash': msgdefs.type_hash(t.type)},
+             'message_count': t.count} for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [mcap_file.name],
+        'files': [{'path': mcap_file.name,
+                   'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': duration}, 'message_count': count}],
+        'custom_data': None,
+        'ros_distro': 'jazzy',
+    }
+    target = folder / 'metadata.yaml'
+    tmp = target.with_suffix('.yaml.tmp')
+    tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
+    os.replace(tmp, target)
+    return target
+
+
+class BagWriter:
+    """Write one bag folder; not thread-safe (see :class:`Recorder`)."""
+
+    def __init__(self, folder: str | Path, chunk_size: int = CHUNK_SIZE):
+        folder = Path(folder)
+        if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+            raise RecordingError(f'{folder} exists; refusing to overwrite a bag')
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            self.file = folder / f'{folder.name}_0.mcap'
+            self._stream = open(self.file, 'xb')
+        except OSError as err:
+            raise RecordingError(f'cannot create bag {folder}: {err.strerror}') from None
+        self.folder = folder
+        self._writer = Writer(self._stream, chunk_size=chunk_size,
+                              compression=CompressionType.ZSTD)
+        self._writer.start(profile='ros2', library=LIBRARY)
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self.topics: dict[str, TopicInfo] = {}
+        self.start_ns: int | None = None
+        self.end_ns = 0
+        self.closed = False
+
+    def set_origin(self, start_ns: int) -> None:
+        """Store the simulation start time, so a replay of this bag lines up with it."""
+        self._writer.add_metadata(ORIGIN_KEY, {'start_ns': str(int(start_ns))})
+
+    def add_topic(self, name: str, type_name: str, qos: dict) -> None:
+        """Declare a topic (absolute name, ``pkg/msg/Type``, offered QoS profile)."""
+        if name in self._channels:
+            return
+        type_name = msgdefs.normalize(type_name)
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(
+                type_name, 'ros2msg', msgdefs.definition(type_name).encode())
+        qos_list = [copy.deepcopy(qos)]
+        self._channels[name] = self._writer.register_channel(
+            name, 'cdr', self._schemas[type_name],
+            {'offered_qos_profiles': yaml.safe_dump(qos_list, sort_keys=False),
+             'topic_type_hash': msgdefs.type_hash(type_name)})
+        self.topics[name] = TopicInfo(name, type_name, qos_list)
+
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Write one CDR-serialized message."""
+        info = self.topics[topic]
+        self._writer.add_message(self._channels[topic], log_time_ns, data,
+                                 log_time_ns if publish_time_ns is None else publish_time_ns,
+                                 sequence=info.count)
+        info.count += 1
+        if self.start_ns is None or log_time_ns < self.start_ns:
+            self.start_ns = log_time_ns
+        self.end_ns = max(self.end_ns, log_time_ns)
+
+    def flush(self) -> None:
+        """Finish the chunk in progress and push it to the file."""
+        self._writer.flush()
+
+    def close(self) -> Path:
+        """Write the summary and metadata.yaml; return the bag folder."""
+        if not self.closed:
+            self.closed = True
+            self._writer.finish()
+            self._stream.close()
+            write_metadata(self.folder, self.file, list(self.topics.values()),
+                           self.start_ns or 0, self.end_ns)
+        return self.folder
+
+
+class Recorder:
+    """Record from a real-time loop: a queue and a writer thread that flushes every second.
+
+    :meth:`write` never touches the disk. A write error (full disk, unwritable path) stops
+    the recording, is kept in :attr:`error`, and later messages are counted in
+    :attr:`dropped`; the caller keeps running.
+    """
+
+    def __init__(self, writer: BagWriter, flush_interval_s: float = FLUSH_INTERVAL_S):
+        self.writer = writer
+        self.flush_interval_s = flush_interval_s
+        self.error: str | None = None
+        self.dropped = 0
+        self.written = 0
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name='bag-writer', daemon=True)
+        self._thread.start()
+
+    def add_topic(self, name: str, type_name: str, qos: dict) -> None:
+        """Declare a topic (from any thread, before its first message)."""
+        self._queue.put(('topic', name, type_name, qos))
+
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Queue one serialized message."""
+        if self.error is not None:
+            self.dropped += 1
+            return
+        self._queue.put(('msg', topic, data, log_time_ns, publish_time_ns))
+
+    def backlog(self) -> int:
+        """Messages queued but not yet written."""
+        return self._queue.qsize()
+
+    def _run(self) -> None:
+        last_flush = time.monotonic()
+        while True:
+            try:
+                item = self._queue.get(timeout=0.1)
+            except queue.Empty:
+                item = None
+            if item is not None and item[0] == 'stop':
+                break
+            try:
+                if item is not None and self.error is None:
+                    if item[0] == 'topic':
+                        self.writer.add_topic(*item[1:])
+                    else:
+                        self.writer.write(*item[1:])
+                        self.written += 1
+                elif item is not None:
+                    self.dropped += 1
+                if self.error is None and time.monotonic() - last_flush >= self.flush_interval_s:
+                    self.writer.flush()
+                    last_flush = time.monotonic()
+            except OSError as err:
+                self.error = f'recording to {self.writer.folder} failed: {err.strerror or err}'
+
+    def close(self) -> Path | None:
+        """Write what is queued, finish the file and metadata.yaml; idempotent."""
+        if self._thread.is_alive():
+            self._queue.put(('stop',))
+            self._thread.join()
+        if self.error is None:
+            try:
+                return self.writer.close()
+            except OSError as err:
+                self.error = f'closing {self.writer.folder} failed: {err.strerror or err}'
+        return None
+
+
+# reading --------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class BagContents:
+    """Messages of a bag as (topic, log time ns, publish time ns, raw CDR) plus their types."""
+
+    types: dict[str, str]
+    schemas: dict[str, Schema]
+    channels: dict[str, Channel]
+    messages: list[tuple[str, int, int, bytes]]
+    complete: bool
+    file: Path
+
+
+def _records(mcap_file: Path) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Every message up to the last complete record; stops quietly at a truncated tail."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(mcap_file, 'rb') as stream:
+        reader = StreamReader(stream, record_size_limit=1 << 30)
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    channel = channels[record.channel_id]
+                    yield schemas.get(channel.schema_id), channel, record
+        except (McapError, EOFError, ValueError, OSError, IndexError, KeyError) as err:
+            raise _Truncated(str(err)) from None
+        except Exception as err:  # noqa: B902 - decompression errors of a cut chunk
+            raise _Truncated(str(err)) from None
+
+
+class _Truncated(Exception):
+    pass
+
+
+def read_bag(path: str | Path, topics: set[str] | None = None) -> BagContents:
+    """Read a bag folder or MCAP file; a file cut short is read to its last complete chunk."""
+    _, mcap_file = bag_files(path)
+    types, schemas, channels, messages = {}, {}, {}, []
+    complete = True
+    try:
+        with open(mcap_file, 'rb') as stream:
+            if stream.read(8) != b'\x89MCAP0\r\n':
+                raise RecordingError(f'{mcap_file} is not an MCAP file')
+        for schema, channel, message in _records(mcap_file):
+            if topics is not None and channel.topic not in topics:
+                continue
+            channels[channel.topic] = channel
+            if schema is not None:
+                schemas[channel.topic] = schema
+                types[channel.topic] = schema.name
+            messages.append((channel.topic, message.log_time, message.publish_time,
+                             message.data))
+    except _Truncated:
+        complete = False
+    except OSError as err:
+        raise RecordingError(f'cannot read {mcap_file}: {err.strerror}') from None
+    messages.sort(key=lambda m: m[1])
+    return BagContents(types, schemas, channels, messages, complete, mcap_file)
+
+
+class Decoder:
+    """Decode CDR payloads of a bag with the ``mcap_ros2`` dynamic decoders of its schemas."""
+
+    def __init__(self, contents: BagContents):
+        from mcap_ros2.decoder import DecoderFactory
+        factory = DecoderFactory()
+        self._decoders = {}
+        for topic, schema in contents.schemas.items():
+            decoder = factory.decoder_for('cdr', schema)
+            if decoder is None:
+                raise RecordingError(f'no decoder for {topic} ({schema.name})')
+            self._decoders[topic] = decoder
+
+    def __call__(self, topic: str, data: bytes):
+        """The decoded message (attribute access like a ROS message)."""
+        return self._decoders[topic](data)
+
+
+def _match(topics: set[str], wanted: str) -> str | None:
+    wanted = wanted.lstrip('/')
+    for topic in sorted(topics, key=len):
+        if topic.lstrip('/') == wanted or topic.endswith('/' + wanted):
+            return topic
+    return None
+
+
+def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
+                         aoa_topic: str = 'angle_of_attack') -> Flight:
+    """A flight from the Mach and angle-of-attack (rad) Float64 topics of a bag, at log times.
+
+    Topic names match with or without a namespace (``/ns/mach`` matches ``mach``). A bag that
+    lv_aeroelastic recorded keeps its time origin (the node's start), so a replay through
+    ``simulate --flight`` lines up with the recorded outputs.
+    """
+    try:
+        contents = read_bag(path)
+    except RecordingError as err:
+        raise FlightError(str(err)) from None
+    mach_name = _match(set(contents.types), mach_topic)
+    if mach_name is None:
+        raise FlightError(f'{path}: no {mach_topic!r} topic (topics: '
+                          f'{", ".join(sorted(contents.types)) or "none"})')
+    aoa_name = _match(set(contents.types), aoa_topic)
+    for name in (mach_name, aoa_name):
+        if name is not None and msgdefs.normalize(contents.types[name]) != 'std_msgs/msg/Float64':
+            raise FlightError(f'{path}: {name} is {contents.types[name]}, '
+                              'expected std_msgs/msg/Float64')
+    decode = Decoder(contents)
+    streams = {mach_name: [], aoa_name: []}
+    for topic, log_ns, _, data in contents.messages:
+        if topic in streams:
+            streams[topic].append((log_ns, float(decode(topic, data).data)))
+    origin = read_origin(contents.file)
+    return merge_topics(streams[mach_name], streams.get(aoa_name) or [], str(path), origin)
+
+
+def read_origin(mcap_file: Path) -> int | None:
+    """The simulation start time (ns) that lv_aeroelastic stores in its bags, if any."""
+    from mcap.records import Metadata
+    try:
+        with open(mcap_file, 'rb') as stream:
+            for record in StreamReader(stream).records:
+                if isinstance(record, Metadata) and record.name == ORIGIN_KEY:
+                    return int(record.metadata['start_ns'])
+                if isinstance(record, Message):
+                    break
+    except Exception:  # noqa: B902 - a damaged head has no origin
+        return None
+    return None
+
+
+def repair(path: str | Path) -> Path:
+    """Rewrite an unfinished bag with a summary and regenerate metadata.yaml.
+
+    Everything up to the last complete chunk is kept; the original file is replaced only
+    after the rewritten one is complete.
+    """
+    folder, mcap_file = bag_files(path)
+    tmp = mcap_file.with_suffix('.mcap.repair')
+    topics: dict[str, TopicInfo] = {}
+    start, end = None, 0
+    origin = read_origin(mcap_file)
+    with open(tmp, 'wb') as stream:
+        writer = Writer(stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library=LIBRARY)
+        if origin is not None:
+            writer.add_metadata(ORIGIN_KEY, {'start_ns': str(origin)})
+        schema_ids, channel_ids = {}, {}
+        try:
+            for schema, channel, message in _records(mcap_file):
+                if channel.topic not in channel_ids:
+                    if schema.name not in schema_ids:
+                        schema_ids[schema.name] = writer.register_schema(
+                            schema.name, schema.encoding, schema.data)
+                    channel_ids[channel.topic] = writer.register_channel(
+                        channel.topic, channel.message_encoding, schema_ids[schema.name],
+                        dict(channel.metadata))
+                    qos = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '[]'))
+                    topics[channel.topic] = TopicInfo(channel.topic, schema.name, qos or [])
+                writer.add_message(channel_ids[channel.topic], message.log_time, message.data,
+                                   message.publish_time, message.sequence)
+                topics[channel.topic].count += 1
+                start = message.log_time if start is None else min(start, message.log_time)
+                end = max(end, message.log_time)
+        except _Truncated:
+            pass
+        writer.finish()
+    os.replace(tmp, mcap_file)
+    write_metadata(folder, mcap_file, list(topics.values()), start or 0, end)
+    return folder
+
+
+def read_metadata(folder: Path) -> dict | None:
+    """The rosbag2_bagfile_information of a bag folder, or None."""
+    target = Path(folder) / 'metadata.yaml'
+    if not target.is_file():
+        return None
+    return yaml.safe_load(target.read_text()).get('rosbag2_bagfile_information')
+
+
+__all__ = ['BagWriter', 'Recorder', 'RecordingError', 'read_bag', 'read_flight_from_bag',
+           'repair', 'unique_bag_path', 'write_metadata', 'Decoder']
