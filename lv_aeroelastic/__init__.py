@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Launch vehicle bending response coupled with transonic flow-state alternations.
+"""
+Launch vehicle bending response coupled with transonic flow-state alternations.
 
 The core (parameters, flow state, exact solver, analytic formulas, flights, recording)
 knows nothing of ROS; :mod:`lv_aeroelastic.node` and :mod:`lv_aeroelastic.replay` are the

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""The paper's multiple-scales results, one function per equation (MODEL.md section 5).
+"""
+The paper's multiple-scales results, one function per equation (MODEL.md section 5).
 
 Notation: ``f`` frequency in Hz, ``zeta`` damping ratio, ``dt`` flow lag in seconds, ``z_cr``
 critical deflection, ``r`` response amplitude. The salient ratio ``F = f dt / zeta`` appears
@@ -86,7 +87,8 @@ def effective_damping_hopf(t, r_ic: float, f: float, zeta: float, dt: float):
 
 def eigenvalues_at_rest(f: float, zeta: float, dt: float, z_cr: float,
                         r: float | None = None) -> tuple[complex, complex]:
-    """Jacobian eigenvalues at (z, z') = (0, 0).
+    """
+    Jacobian eigenvalues at (z, z') = (0, 0).
 
     Eq. (44) for z_cr != 0 (free vibration: the rest state is stable). For z_cr = 0, Eqs.
     (45)-(46) at amplitude ``r`` (default: the dt-sized response from rest, r -> 0+ is
@@ -118,7 +120,7 @@ def envelope_hopf(t, r_ic: float, f: float, zeta: float, dt: float):
 
 
 def initial_growth(t, f: float, zeta: float, dt: float):
-    """Eq. (47): envelope from rest with z_cr = 0, ``r = (2 f dt / zeta)(1 - exp(-2 pi f zeta t))``."""
+    """Eq. (47): envelope from rest, z_cr = 0: ``r = (2 f dt/zeta)(1 - exp(-2 pi f zeta t))``."""
     t = np.asarray(t, dtype=float)
     return (2.0 * f * dt / zeta) * (1.0 - np.exp(-2.0 * math.pi * f * zeta * t))
 
@@ -135,14 +137,16 @@ def time_in_regime(mach_interval: float, acceleration_mps2: float = G0,
 
 
 class Envelope:
-    """Multiple-scales envelope r(t) from r_ic: Eq. (25), inverted for r, for all cases.
+    """
+    Multiple-scales envelope r(t) from r_ic: Eq. (25), inverted for r, for all cases.
 
     Eq. (25) gives t as a closed function of ``s = sqrt(r^2 - z_cr^2)``; it is tabulated once
     and inverted by interpolation plus Newton steps on Eq. (23a), so many times evaluate at
     once. Below z_cr no flow change occurs and r decays freely, ``r' = -zeta w r``; a response
     starting between z_cr and r_u reaches z_cr in finite time and then decays freely. Where
     Eq. (25) has no real solution (z_cr > f dt / zeta: no limit cycle, u imaginary) t(s) is
-    the quadrature of Eq. (24) instead (Simpson's rule on the table). With z_cr = 0 this is exactly Eq. (32).
+    the quadrature of Eq. (24) instead (Simpson's rule on the table). With z_cr = 0 this is
+    exactly Eq. (32).
     """
 
     def __init__(self, r_ic: float, f: float, zeta: float, dt: float, z_cr: float):
@@ -188,7 +192,9 @@ class Envelope:
         else:
             goal = 0.0  # decays to z_cr, then freely
         # cluster the table near the goal, where t(s) grows logarithmically
-        s = goal + (s_ic - goal) * np.geomspace(1.0, 1e-13, 4000)
+        frac = np.unique(np.concatenate((np.linspace(0.0, 1.0, 4001)[1:],
+                                         np.geomspace(1e-13, 1.0, 4000))))[::-1]
+        s = goal + (s_ic - goal) * frac
         if math.isnan(u):
             # s only falls here; integrate dt = d(-s) / (-ds/dt) over increasing -s
             rate = self._s_rate(np.where(s > 0, s, 1e-300))

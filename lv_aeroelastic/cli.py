@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""``lv_aeroelastic``: the offline command line (simulate, analyze, plot, info, export, repair).
+"""
+``lv_aeroelastic``: the offline command line (simulate, analyze, plot, info, export, repair).
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -12,16 +13,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 from . import analytic
 from .flight import FlightError, read_flight
 from .flow_state import InputError
-from .params import ParameterError, load_params_file, make_parameters, parse_assignments
-from .recording import RecordingError, read_bag, read_metadata, repair, bag_files
+from .params import load_params_file, make_parameters, ParameterError, parse_assignments
+from .recording import bag_files, read_bag, read_metadata, RecordingError, repair
 from .simulation import Simulation
 
 PROG = 'lv_aeroelastic'
@@ -35,7 +36,7 @@ def parameters_from(args):
 
 
 def analysis(params, times=()) -> dict:
-    """The analytic answers for a vehicle (MODEL.md section 5) as a JSON-ready dict."""
+    """Return the analytic answers for a vehicle (MODEL.md section 5) as a JSON-ready dict."""
     f, zeta, dt = params.frequency_hz, params.damping_ratio, params.flow_lag_s
     z_cr = params.critical_deflection
     r_ic = math.hypot(params.initial_displacement,
@@ -74,7 +75,7 @@ def analysis(params, times=()) -> dict:
 
 
 def summarize(output, params) -> dict:
-    """The loads analyst's answer: peak response in the regime against the limit cycle."""
+    """Return the loads analyst's answer: peak response in the regime against the limit cycle."""
     intervals = output.regime_intervals()
     active = output.regime_active.astype(bool)
     r_lc = analytic.limit_cycle_amplitude(params.frequency_hz, params.damping_ratio,
@@ -205,7 +206,7 @@ def cmd_repair(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of all subcommands."""
+    """Return the argument parser of all subcommands."""
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
 

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""What the aeroelastic state means right now, as diagnostic key/values (pure, no ROS).
+"""
+What the aeroelastic state means right now, as diagnostic key/values (pure, no ROS).
 
 The node publishes these on ``/diagnostics`` and ``simulate --out`` records the same, so a
 bag of either shows regime, side states, effective damping (Eq. 42) and frequency ratio
@@ -19,7 +20,8 @@ NAME = 'lv_aeroelastic: bending mode'
 
 def status(params, active: bool, amplitude: float, state: dict,
            extra: dict | None = None) -> tuple[int, str, dict[str, str]]:
-    """(level, message, key/values) at one instant.
+    """
+    (level, message, key/values) at one instant.
 
     ``state`` holds what the caller knows of the instant (mach, flow state, displacement,
     ...); ``extra`` adds transport counters. The analytic values come from the amplitude.

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Flight profiles: Mach and angle of attack against time.
+"""
+Flight profiles: Mach and angle of attack against time.
 
 A flight is a CSV with header ``time_s,mach,aoa_deg`` or an MCAP file (or rosbag2 folder)
 with ``mach`` and ``angle_of_attack`` topics of std_msgs/Float64 (radians, REP 103), read at
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .flow_state import InputError, check_inputs
+from .flow_state import check_inputs, InputError
 from .resources import config_dir
 
 CSV_HEADER = ('time_s', 'mach', 'aoa_deg')
@@ -119,7 +120,8 @@ def read_flight(path: str | Path | None = None, mach_topic: str = 'mach',
 
 def merge_topics(mach: list[tuple[int, float]], aoa: list[tuple[int, float]],
                  source: str, origin_ns: int | None = None) -> Flight:
-    """Zero-order-hold merge of (log time ns, value) streams into one flight.
+    """
+    Zero-order-hold merge of (log time ns, value) streams into one flight.
 
     The flight starts at the first Mach sample; angle of attack is 0 until its first sample.
     """

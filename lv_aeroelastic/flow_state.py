@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Flow state at the payload-fairing cone/cylinder junction (the paper's Fig. 2 and Fig. 3).
+"""
+Flow state at the payload-fairing cone/cylinder junction (the paper's Fig. 2 and Fig. 3).
 
 Pure logic, no integration: which side of the fairing has changed flow, what force each side
 is ramping toward, and whether the vehicle is in the Mach / angle-of-attack regime where flow
@@ -36,7 +37,8 @@ def check_inputs(mach: float, aoa_rad: float) -> None:
 
 @dataclasses.dataclass
 class Regime:
-    """Mach / angle-of-attack gate of the coupling, with hysteresis on every edge.
+    """
+    Mach / angle-of-attack gate of the coupling, with hysteresis on every edge.
 
     The regime is entered only with ``mach_min <= M <= mach_max`` and ``|alpha| <= aoa_max``,
     and left only once an input is past an edge by more than its hysteresis band, so a noisy
@@ -70,7 +72,8 @@ class Regime:
 
 @dataclasses.dataclass
 class Side:
-    """One side of the fairing.
+    """
+    One side of the fairing.
 
     ``sign`` is +1 for side A (changes when z rises through its threshold, force -1) and -1
     for side B (changes when z falls through its threshold, force +1).
@@ -83,11 +86,12 @@ class Side:
 
     @property
     def name(self) -> str:
-        """``A`` or ``B``."""
+        """Side name: ``A`` or ``B``."""
         return 'A' if self.sign > 0 else 'B'
 
     def beyond(self, z: float, level: float) -> bool:
-        """Whether z is on the changed side of ``level`` (z >= level for A, z < level for B).
+        """
+        Whether z is on the changed side of ``level`` (z >= level for A, z < level for B).
 
         The asymmetric equality is the z_cr = 0 tie-break of MODEL.md: z = 0 counts as
         side A changed, so exactly one side is changed at any z.
@@ -105,7 +109,8 @@ class Crossing:
 
 
 class FairingFlow:
-    """Both sides of the fairing: thresholds with hysteresis, linear force ramps, gating.
+    """
+    Both sides of the fairing: thresholds with hysteresis, linear force ramps, gating.
 
     The force on each side moves linearly toward its target at rate ``1/dt`` (MODEL.md
     section 2); the total ``xi = xi_A + xi_B`` (Eq. 1) is therefore continuous and piecewise
@@ -130,7 +135,7 @@ class FairingFlow:
     # thresholds ---------------------------------------------------------------------------
     @property
     def bias(self) -> float:
-        """Threshold shift -alpha/k from the angle-of-attack bias (MODEL.md section 3)."""
+        """Shift of both thresholds by the angle-of-attack bias, -alpha/k (MODEL.md sec. 3)."""
         return -self.aoa_deg / self.aoa_per_z if self.aoa_per_z > 0.0 else 0.0
 
     def change_level(self, side: Side) -> float:
@@ -142,7 +147,7 @@ class FairingFlow:
         return self.change_level(side) - side.sign * self.hysteresis
 
     def crossings(self) -> Iterator[Crossing]:
-        """The threshold events that would toggle a side next (none outside the regime)."""
+        """Return the threshold events that would toggle a side next (none outside the regime)."""
         if not self.active:
             return
         for index, side in enumerate(self.sides):
@@ -179,7 +184,8 @@ class FairingFlow:
         return changed or before != [s.target for s in self.sides]
 
     def start(self, z: float) -> None:
-        """Initial condition inside the regime (MODEL.md section 2).
+        """
+        Set the initial condition inside the regime (MODEL.md section 2).
 
         Sides whose threshold z already exceeds start changed with the force fully developed;
         a side changed only by the tie-break (z exactly at the level) ramps from zero.
@@ -193,7 +199,8 @@ class FairingFlow:
                 side.force = side.target
 
     def set_inputs(self, active: bool, aoa_deg: float, z: float) -> bool:
-        """Apply the regime flag and angle of attack at displacement z; report a change.
+        """
+        Apply the regime flag and angle of attack at displacement z; report a change.
 
         On entry the sides are set from z and their forces ramp in from where they are; on
         exit every target becomes 0, so the force ramps out over dt and the mode rings down.
@@ -214,8 +221,8 @@ class FairingFlow:
 
     def slopes(self) -> tuple[float, float]:
         """d(xi_side)/dt of each side now: +-1/dt while ramping, else 0."""
-        return tuple(0.0 if s.force == s.target else math.copysign(1.0 / self.lag,
-                                                                    s.target - s.force)
+        return tuple(0.0 if s.force == s.target
+                     else math.copysign(1.0 / self.lag, s.target - s.force)
                      for s in self.sides)
 
     def time_to_ramp_end(self) -> float:

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""The topics lv_aeroelastic reads and writes: names, message types and QoS.
+"""
+The topics lv_aeroelastic reads and writes: names, message types and QoS.
 
 Names are relative (the node resolves them in its namespace, remappable with
 ``--ros-args -r``); units follow REP 103 (radians, SI, normalized z). The node, the offline
@@ -31,7 +32,7 @@ _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 
 
 def qos_profile(reliable: bool, depth: int, transient_local: bool = False) -> dict:
-    """A QoS profile in the shape rosbag2 Jazzy writes to ``offered_qos_profiles``."""
+    """Return a QoS profile in the shape rosbag2 Jazzy writes to ``offered_qos_profiles``."""
     return {
         'history': 'keep_last', 'depth': depth,
         'reliability': 'reliable' if reliable else 'best_effort',

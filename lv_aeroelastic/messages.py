@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""CDR payloads of the lv_aeroelastic topics without rclpy (offline bags).
+"""
+CDR payloads of the lv_aeroelastic topics without rclpy (offline bags).
 
 Messages are plain dicts encoded by the ``mcap_ros2`` dynamic encoders generated from the
 same ``ros2msg`` definitions that go into the bag's schemas, so offline and live bags hold the
@@ -56,5 +57,5 @@ def diagnostic_array(t_ns: int, level: int, name: str, message: str, values: dic
 
 
 def flow_state_text(active: bool, sides: str) -> str:
-    """The ``flow_state`` topic's text, e.g. ``regime:active A:changed B:nominal``."""
+    """Return the ``flow_state`` topic's text, e.g. ``regime:active A:changed B:nominal``."""
     return f'regime:{"active" if active else "inactive"} {sides}'

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""ROS 2 message definitions as rosbag2 stores them in MCAP schemas (``ros2msg``).
+"""
+ROS 2 message definitions as rosbag2 stores them in MCAP schemas (``ros2msg``).
 
 The text comes from the installed interface packages (``share/<pkg>/msg/<Type>.msg`` in any
 ament prefix), with every dependent type appended after a line of 80 ``=`` and
@@ -13,9 +14,9 @@ from __future__ import annotations
 import functools
 import json
 import os
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
               'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
@@ -67,7 +68,7 @@ def _dependencies(package: str, text: str) -> list[str]:
 
 @functools.lru_cache(maxsize=None)
 def definition(type_name: str) -> str:
-    """The complete ``ros2msg`` definition of ``type_name`` with its dependent types."""
+    """Return the complete ``ros2msg`` definition of ``type_name`` with its dependent types."""
     main = normalize(type_name)
     order, texts = [], {}
 
@@ -88,7 +89,7 @@ def definition(type_name: str) -> str:
 
 @functools.lru_cache(maxsize=None)
 def type_hash(type_name: str) -> str:
-    """The RIHS01 type hash of ``type_name`` (empty if the type description is missing)."""
+    """Return the RIHS01 type hash of ``type_name`` (empty if the type description is missing)."""
     name = normalize(type_name)
     try:
         described = json.loads(_interface_file(name, '.json').read_text())

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Products of a run, offline: CSV, bag, and reading either back as a run.
+"""
+Products of a run, offline: CSV, bag, and reading either back as a run.
 
 A *run* is the sampled output of :class:`~lv_aeroelastic.simulation.Simulation` (the CSV
 columns) plus the regime intervals; it can come from an offline simulation, from its CSV or
@@ -16,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from . import diagnostics, interface, messages
-from .recording import BagWriter, Decoder, RecordingError, read_bag, unique_bag_path
-from .simulation import OUTPUT_COLUMNS, Output
+from .recording import BagWriter, Decoder, read_bag, RecordingError, unique_bag_path
+from .simulation import Output, OUTPUT_COLUMNS
 
 
 def write_csv(output: Output, path: str | Path) -> Path:
@@ -43,7 +44,8 @@ def read_csv(path: str | Path) -> Output:
 
 def write_bag(folder: str | Path, output: Output, params, flight=None,
               origin_ns: int = 0, frame_id: str = 'bending_mode') -> Path:
-    """Record an offline run as the node would: same topics, types and QoS.
+    """
+    Record an offline run as the node would: same topics, types and QoS.
 
     Inputs are written at their flight times, outputs at every sample, ``flow_state`` on
     each change and ``/diagnostics`` once a second.
@@ -104,7 +106,7 @@ def _write_rows(writer, output, params, flight, origin_ns, frame_id):
 
 
 def read_run(path: str | Path) -> Output:
-    """A run from a run CSV or a bag (folder or .mcap) of the node or ``simulate --out``."""
+    """Return a run from a run CSV or a bag (folder or .mcap) of the node or ``simulate --out``."""
     path = Path(path)
     if path.suffix.lower() == '.csv':
         return read_csv(path)

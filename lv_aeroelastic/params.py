@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Every parameter of lv_aeroelastic, described once.
+"""
+Every parameter of lv_aeroelastic, described once.
 
 The ROS node declares its parameters from :data:`SPECS`, the offline command line parses
 ``--set KEY=VALUE`` with it and YAML files are validated against it, so a parameter's name,
@@ -26,7 +27,8 @@ class ParameterError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class ParamSpec:
-    """Description of one parameter.
+    """
+    Description of one parameter.
 
     ``group`` is ``model`` for what the physics core reads, ``node`` for what only the
     ROS adapter reads (transport, recording). ``live`` tells whether a running node accepts
@@ -34,7 +36,7 @@ class ParamSpec:
     """
 
     name: str
-    type: type
+    value_type: type
     default: Any
     unit: str
     doc: str
@@ -45,11 +47,11 @@ class ParamSpec:
 
     def check(self, value: Any) -> Any:
         """Return ``value`` converted to this parameter's type, or raise ParameterError."""
-        if self.type is str:
+        if self.value_type is str:
             if not isinstance(value, str):
                 raise ParameterError(f'{self.name}: expected a string, got {value!r}')
             return value
-        if self.type is bool:
+        if self.value_type is bool:
             if isinstance(value, bool):
                 return value
             if isinstance(value, str) and value.lower() in ('true', 'false'):
@@ -63,7 +65,7 @@ class ParamSpec:
             raise ParameterError(f'{self.name}: expected a number, got {value!r}') from None
         if not math.isfinite(number):
             raise ParameterError(f'{self.name}: must be finite, got {value!r}')
-        if self.type is int:
+        if self.value_type is int:
             if number != int(number):
                 raise ParameterError(f'{self.name}: expected an integer, got {value!r}')
             number = int(number)
@@ -92,7 +94,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('critical_deflection', float, 0.5, '',
               'normalized deflection z_cr at which the flow state changes (Fig. 2)', 0.0, 100.0),
     ParamSpec('hysteresis', float, 0.0, '',
-              'extra return travel h before a changed side reverts (0 = the paper\'s model)',
+              "extra return travel h before a changed side reverts (0 = the paper's model)",
               0.0, 100.0),
     ParamSpec('initial_displacement', float, 1.0, '', 'initial normalized displacement z_ic',
               -1000.0, 1000.0, live=False),
@@ -126,7 +128,7 @@ SPECS: tuple[ParamSpec, ...] = (
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}
 
 Parameters = dataclasses.make_dataclass(
-    'Parameters', [(s.name, s.type, dataclasses.field(default=s.default)) for s in SPECS],
+    'Parameters', [(s.name, s.value_type, dataclasses.field(default=s.default)) for s in SPECS],
     frozen=True, namespace={'__doc__': 'One validated set of every parameter (see SPECS).'})
 
 
@@ -166,7 +168,8 @@ def parse_assignments(items: list[str]) -> dict[str, Any]:
 
 
 def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> dict[str, Any]:
-    """Read the ``ros__parameters`` of a ROS 2 params file for ``node_name`` (or ``/**``).
+    """
+    Read the ``ros__parameters`` of a ROS 2 params file for ``node_name`` (or ``/**``).
 
     The same file serves ``--ros-args --params-file`` and the offline tool. Node-name keys may
     carry a namespace (``/ns/aeroelastic_node``); wildcard entries are applied first.

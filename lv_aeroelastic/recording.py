@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Bags: MCAP files in the ROS 2 profile inside a rosbag2-style folder, and reading them back.
+"""
+Bags: MCAP files in the ROS 2 profile inside a rosbag2-style folder, and reading them back.
 
 A bag is a folder ``NAME/`` holding ``NAME_0.mcap`` and a ``metadata.yaml`` in the shape
 rosbag2 Jazzy writes (version 9, storage ``mcap``, per-topic type, ``cdr`` serialization,
@@ -17,17 +18,17 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
+from pathlib import Path
 import queue
 import threading
 import time
-from pathlib import Path
 from typing import Iterator
 
-import yaml
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
+import yaml
 
 from . import msgdefs
 from .flight import Flight, FlightError, merge_topics
@@ -47,7 +48,7 @@ class TopicInfo:
     """What metadata.yaml says of one topic."""
 
     name: str
-    type: str
+    type_name: str
     qos: list
     count: int = 0
 
@@ -92,9 +93,9 @@ def write_metadata(folder: Path, mcap_file: Path, topics: list[TopicInfo], start
         'starting_time': {'nanoseconds_since_epoch': start},
         'message_count': count,
         'topics_with_message_count': [
-            {'topic_metadata': {'name': t.name, 'type': t.type,
+            {'topic_metadata': {'name': t.name, 'type': t.type_name,
                                 'serialization_format': 'cdr', 'offered_qos_profiles': t.qos,
-                                'type_description_hash': msgdefs.type_hash(t.type)},
+                                'type_description_hash': msgdefs.type_hash(t.type_name)},
              'message_count': t.count} for t in topics],
         'compression_format': '',
         'compression_mode': '',
@@ -183,7 +184,8 @@ class BagWriter:
 
 
 class Recorder:
-    """Record from a real-time loop: a queue and a writer thread that flushes every second.
+    """
+    Record from a real-time loop: a queue and a writer thread that flushes every second.
 
     :meth:`write` never touches the disk. A write error (full disk, unwritable path) stops
     the recording, is kept in :attr:`error`, and later messages are counted in
@@ -331,7 +333,7 @@ class Decoder:
             self._decoders[topic] = decoder
 
     def __call__(self, topic: str, data: bytes):
-        """The decoded message (attribute access like a ROS message)."""
+        """Return the decoded message (attribute access like a ROS message)."""
         return self._decoders[topic](data)
 
 
@@ -345,7 +347,8 @@ def _match(topics: set[str], wanted: str) -> str | None:
 
 def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
                          aoa_topic: str = 'angle_of_attack') -> Flight:
-    """A flight from the Mach and angle-of-attack (rad) Float64 topics of a bag, at log times.
+    """
+    Return a flight from the Mach and angle-of-attack (rad) Float64 topics of a bag, at log times.
 
     Topic names match with or without a namespace (``/ns/mach`` matches ``mach``). A bag that
     lv_aeroelastic recorded keeps its time origin (the node's start), so a replay through
@@ -374,7 +377,7 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
 
 
 def read_origin(mcap_file: Path) -> int | None:
-    """The simulation start time (ns) that lv_aeroelastic stores in its bags, if any."""
+    """Return the simulation start time (ns) that lv_aeroelastic stores in its bags, if any."""
     from mcap.records import Metadata
     try:
         with open(mcap_file, 'rb') as stream:
@@ -389,7 +392,8 @@ def read_origin(mcap_file: Path) -> int | None:
 
 
 def repair(path: str | Path) -> Path:
-    """Rewrite an unfinished bag with a summary and regenerate metadata.yaml.
+    """
+    Rewrite an unfinished bag with a summary and regenerate metadata.yaml.
 
     Everything up to the last complete chunk is kept; the original file is replaced only
     after the rewritten one is complete.
@@ -430,7 +434,7 @@ def repair(path: str | Path) -> Path:
 
 
 def read_metadata(folder: Path) -> dict | None:
-    """The rosbag2_bagfile_information of a bag folder, or None."""
+    """Return the rosbag2_bagfile_information of a bag folder, or None."""
     target = Path(folder) / 'metadata.yaml'
     if not target.is_file():
         return None

@@ -10,7 +10,7 @@ PACKAGE = 'lv_aeroelastic'
 
 
 def config_dir() -> Path:
-    """The ``config`` folder: beside the package in a checkout, else ``share/<pkg>/config``."""
+    """Return the ``config`` folder: in a checkout beside the package, else the share folder."""
     local = Path(__file__).resolve().parent.parent / 'config'
     if local.is_dir():
         return local

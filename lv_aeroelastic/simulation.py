@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Drive the exact solver and the flow state from inputs and produce the output stream.
+"""
+Drive the exact solver and the flow state from inputs and produce the output stream.
 
 Inputs (Mach, angle of attack) -> :class:`~lv_aeroelastic.flow_state.Regime` -> flow state
 -> :class:`~lv_aeroelastic.solver.ExactSolver` -> outputs (displacement, velocity, force, the
@@ -18,7 +19,7 @@ import numpy as np
 
 from . import analytic
 from .flight import Flight
-from .flow_state import Regime, check_inputs
+from .flow_state import check_inputs, Regime
 from .solver import ExactSolver
 
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
@@ -39,7 +40,7 @@ class Output:
     flow_changes: list = dataclasses.field(default_factory=list)
 
     def columns(self):
-        """The arrays in CSV column order."""
+        """Return the arrays in CSV column order."""
         return [getattr(self, name) for name in OUTPUT_COLUMNS]
 
     def regime_intervals(self) -> list[tuple[float, float]]:
@@ -47,12 +48,13 @@ class Output:
         active = self.regime_active.astype(bool)
         edges = np.flatnonzero(np.diff(np.concatenate(([0], active.astype(int), [0]))))
         t = self.time_s
-        return [(float(t[a]), float(t[min(b, t.size - 1)])) for a, b in zip(edges[::2],
-                                                                          edges[1::2])]
+        pairs = zip(edges[::2], edges[1::2])
+        return [(float(t[a]), float(t[min(b, t.size - 1)])) for a, b in pairs]
 
 
 class Simulation:
-    """One vehicle's bending mode coupled with the fairing flow, from a start time.
+    """
+    One vehicle's bending mode coupled with the fairing flow, from a start time.
 
     Without inputs the coupling is active throughout (the paper's setting); once
     :meth:`apply_inputs` has been called the Mach / angle-of-attack regime decides.
@@ -97,7 +99,8 @@ class Simulation:
         self.solver.advance(t)
 
     def apply_inputs(self, t: float, mach: float, aoa_rad: float) -> bool:
-        """Advance to t and apply one validated input sample; report a regime change.
+        """
+        Advance to t and apply one validated input sample; report a regime change.
 
         Raises :class:`~lv_aeroelastic.flow_state.InputError` (and changes nothing) for
         non-finite or unphysical inputs.
@@ -142,7 +145,7 @@ class Simulation:
         self._restart_envelope()
 
     def state(self) -> dict:
-        """Current outputs as scalars."""
+        """Return current outputs as scalars."""
         s = self.solver
         return {'time_s': s.t, 'displacement': s.z, 'velocity': s.v, 'force': s.force,
                 'envelope': float(self.envelope(s.t)), 'amplitude': s.amplitude,
@@ -151,7 +154,8 @@ class Simulation:
     # offline ------------------------------------------------------------------------------
     def run(self, duration: float, rate_hz: float, flight: Flight | None = None,
             progress=None) -> Output:
-        """Sample the response at ``rate_hz`` for ``duration`` seconds from t0.
+        """
+        Sample the response at ``rate_hz`` for ``duration`` seconds from t0.
 
         Flight samples are applied at their times; the trajectory does not depend on the
         sampling rate, only on the inputs.

@@ -1,6 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Exact event-to-event solution of the bending-mode equation, Eq. (1).
+"""
+Exact event-to-event solution of the bending-mode equation, Eq. (1).
 
     z'' + 2 zeta w z' + w^2 z = w^2 xi(t)
 
@@ -78,7 +79,8 @@ class Segment:
 
 
 class ExactSolver:
-    """March Eq. (1) with the two-sided flow-state force of Fig. 2 from event to event.
+    """
+    March Eq. (1) with the two-sided flow-state force of Fig. 2 from event to event.
 
     :meth:`advance` moves to any later time exactly; :meth:`sample` evaluates many times at
     once. The flow state (sides, ramps, regime flag, angle-of-attack bias) is a
@@ -217,7 +219,8 @@ class ExactSolver:
         return seg
 
     def _first_event(self, seg: Segment, horizon: float):
-        """Earliest peak or threshold crossing in (0, horizon], found on sub-steps.
+        """
+        Earliest peak or threshold crossing in (0, horizon], found on sub-steps.
 
         Within one sub-step (<= 1/32 of a period) z' changes sign at most once, so a grazing
         double crossing near a peak shows up as a peak first; between peaks z is monotone and
@@ -235,6 +238,8 @@ class ExactSolver:
             for k in np.flatnonzero(sv == 0.0):
                 sv[k] = sv[k - 1]  # a peak on a grid point counts in the step after it
         peak_steps = np.flatnonzero(sv[1:] * sv[:-1] < 0.0)
+        # which way z leaves its start: by z', else z'' (xi - z), else the third derivative (xi')
+        motion = float(np.sign(seg.v0) or np.sign(seg.a - seg.z0) or np.sign(seg.b))
         last = len(tau) - 1
         first = int(peak_steps[0]) if peak_steps.size else last
         hits = []
@@ -242,6 +247,8 @@ class ExactSolver:
             # a transition into the changed side between sub-step ends; a state that starts
             # on its level (a tie) and moves on is consistent, not a new crossing
             hit = _triggered(z, c)
+            if z[0] == c.level:
+                hit[0] = _triggered(np.array([c.level + motion]), c)[0]  # the state at 0+
             k = np.flatnonzero(hit[1:] & ~hit[:-1])
             if k.size and k[0] < first:
                 hits.append((int(k[0]), c))

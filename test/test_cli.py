@@ -1,0 +1,96 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The offline command line, run as a user runs it (a subprocess)."""
+
+import csv
+import json
+import subprocess
+import sys
+
+from lv_aeroelastic.resources import config_dir
+import pytest
+
+CONFIG = config_dir()
+
+
+def run(*args, check=True):
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', *args],
+                          capture_output=True, text=True, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_simulate_csv_and_summary(tmp_path):
+    out = tmp_path / 'run.csv'
+    proc = run('simulate', '--params', str(CONFIG / 'paper_example.yaml'), '--duration', '10',
+               '--rate', '200', '--csv', str(out))
+    summary = json.loads(proc.stdout)
+    assert summary['samples'] == 2001
+    with open(out) as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0] == ['time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
+                       'regime_active']
+    assert float(rows[1][1]) == 1.0 and rows[1][6] == '1'
+    assert summary['peak_response_in_regime'] > 1.5  # grows toward the limit cycle
+
+
+def test_simulate_default_flight_stays_below_the_limit_cycle():
+    """The paper's point: a ~3 s transonic pass keeps the response well below r_lc."""
+    summary = json.loads(run('simulate', '--params', str(CONFIG / 'default_vehicle.yaml'),
+                             '--flight', 'default').stdout)
+    assert summary['time_in_regime_s'] == pytest.approx(3.26, abs=0.05)
+    assert summary['peak_over_limit_cycle'] < 0.5
+
+
+def test_analyze_json():
+    data = json.loads(run('analyze', '--params', str(CONFIG / 'paper_example.yaml'),
+                          '--times', '0,1,5').stdout)
+    assert round(data['limit_cycle'], 2) == 3.97
+    assert round(data['unstable_limit_cycle'], 2) == 0.50
+    assert round(data['frequency_ratio'], 2) == 1.14
+    assert round(data['effective_damping_initial'], 3) == -0.025
+    assert data['critical_deflection_max'] == pytest.approx(2.0)
+    assert data['growth_rate_bound'] == pytest.approx(0.5027, abs=1e-4)
+    assert data['frequency_ratio_zero_order'] > data['frequency_ratio']
+    assert data['envelope'][0] == pytest.approx(1.0) and len(data['envelope']) == 3
+
+
+def test_plot_png(tmp_path):
+    csv_path = tmp_path / 'r.csv'
+    run('simulate', '--duration', '3', '--rate', '500', '--csv', str(csv_path))
+    png = tmp_path / 'r.png'
+    run('plot', str(csv_path), '--out', str(png))
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.parametrize('args,needle', [
+    (['simulate', '--set', 'damping_ratio=2'], 'damping_ratio'),
+    (['simulate', '--set', 'no_such=1'], 'unknown parameter'),
+    (['simulate', '--set', 'frequency_hz=abc'], 'frequency_hz'),
+    (['simulate', '--params', '/no/such.yaml'], 'cannot read'),
+    (['simulate', '--flight', '/no/such.csv'], 'cannot read flight'),
+    (['simulate', '--duration', '-1'], 'duration'),
+    (['analyze', '--times', '1,x'], '--times'),
+    (['plot', '/no/such.csv'], 'such.csv'),
+    (['info', '/no/such_bag'], 'does not exist'),
+])
+def test_bad_input_one_line_no_traceback(args, needle):
+    proc = run(*args, check=False)
+    assert proc.returncode == 2
+    assert 'Traceback' not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
+
+
+@pytest.mark.parametrize('content,needle', [
+    ('time_s,mach,aoa_deg\n0,0.9,0\n1,nan,0\n', 'sample 2'),
+    ('time_s,mach,aoa_deg\n0,0.9,0\n1,0.9,abc\n', 'line 3'),
+    ('t,m,a\n0,0.9,0\n', 'header'),
+    ('time_s,mach,aoa_deg\n1,0.9,0\n0,0.9,0\n', 'backwards'),
+    ('time_s,mach,aoa_deg\n0,-3,0\n', 'mach'),
+])
+def test_malformed_flights(tmp_path, content, needle):
+    flight = tmp_path / 'f.csv'
+    flight.write_text(content)
+    proc = run('simulate', '--flight', str(flight), check=False)
+    assert proc.returncode == 2 and needle in proc.stderr and 'Traceback' not in proc.stderr

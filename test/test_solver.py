@@ -1,0 +1,167 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The exact solver: paper reproduction, an independent integration, rate independence."""
+
+import math
+
+from lv_aeroelastic import analytic
+from lv_aeroelastic.params import make_parameters
+from lv_aeroelastic.solver import ExactSolver
+import numpy as np
+import pytest
+from reference_solution import reference_trajectory
+
+
+def params(f=2.0, zeta=0.01, dt=0.01, z_cr=0.5, z0=1.0, v0=0.0, h=0.0):
+    return make_parameters({'frequency_hz': f, 'damping_ratio': zeta, 'flow_lag_s': dt,
+                            'critical_deflection': z_cr, 'initial_displacement': z0,
+                            'initial_velocity': v0, 'hysteresis': h})
+
+
+def run_peaks(p, duration):
+    solver = ExactSolver(p, record=True)
+    solver.advance(duration)
+    peaks = np.array(solver.peaks)
+    return peaks[:, 0], np.abs(peaks[:, 1])
+
+
+@pytest.fixture(scope='module')
+def paper_run():
+    return run_peaks(params(), 120.0)
+
+
+def test_paper_envelope_against_eq32_and_eq25(paper_run):
+    """
+    Fig. 8: within 5 % of Eq. 32 for all t; above Eq. 25 by at most 6 %.
+
+    Differences are taken relative to the simulated peak, (peak - analytic) / peak, the
+    reading under which MODEL.md's independent figures (2.8 %, 5.7 % near t = 5 s, settling
+    at 2.5 %) come out; the exact solution reproduces them to 0.1 %.
+    """
+    t, peaks = paper_run
+    eq32 = analytic.envelope_hopf(t, 1.0, 2.0, 0.01, 0.01)
+    eq25 = analytic.Envelope(1.0, 2.0, 0.01, 0.01, 0.5)(t)
+    off32 = (peaks - eq32) / peaks
+    assert np.max(np.abs(off32)) < 0.05
+    assert np.max(np.abs(off32)) == pytest.approx(0.028, abs=0.001)
+    excess = (peaks - eq25) / peaks
+    assert excess.max() < 0.06
+    assert excess.max() == pytest.approx(0.057, abs=0.001)
+    assert 4.0 < t[excess.argmax()] < 7.0
+    assert excess[t > 60].min() > 0.0  # Eq. 25 underestimates: harmonic approximation
+    assert excess[-1] == pytest.approx(0.025, abs=0.001)
+
+
+def test_paper_converged_amplitude_and_frequency(paper_run):
+    t, peaks = paper_run
+    assert np.mean(peaks[t > 100]) == pytest.approx(4.07, rel=0.005)
+    assert np.ptp(peaks[t > 100]) < 1e-3  # converged: a limit cycle
+    solver = ExactSolver(params())
+    times = np.arange(100.0, 120.0, 1e-4)
+    z = solver.sample(times)['displacement']
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    crossings = times[up] - z[up] * 1e-4 / (z[up + 1] - z[up])
+    ratio = 1.0 / np.mean(np.diff(crossings)) / 2.0
+    assert ratio == pytest.approx(1.14, abs=0.005)                  # Eq. 29 and Ref. 3
+
+
+def test_decays_to_rest_below_the_unstable_limit_cycle():
+    t, peaks = run_peaks(params(z0=0.49), 60.0)  # z_ic < r_u = 0.504
+    assert peaks[-1] < 0.49 * math.exp(-0.01 * 2 * math.pi * 2.0 * 55.0)
+    t, peaks = run_peaks(params(z0=0.52), 60.0)  # just above r_u: grows
+    assert peaks[-1] > 3.0
+
+
+def test_hopf_case_z_cr_zero():
+    """
+    z_cr = 0 has no unstable limit cycle (Eq. 31 gives 0): a vanishing perturbation grows.
+
+    From *exactly* rest the idealized force never changes sign again: the first ramp pushes the
+    mode to the static deflection and it never re-crosses zero (the independent reference
+    agrees, see test_matches_independent_integration). Any perturbation, here 1e-4 1/s, grows
+    to the limit cycle, which the fine-step simulation of MODEL.md puts at 4.15.
+    """
+    t, peaks = run_peaks(params(z_cr=0.0, z0=0.0, v0=1e-4), 120.0)
+    assert peaks[t < 1].max() < 2.2
+    assert np.mean(peaks[t > 100]) == pytest.approx(4.15, rel=0.005)
+
+
+CASES = [
+    {},                                        # the paper's example
+    {'z_cr': 0.0, 'z0': 0.0, 'v0': 1e-4},               # Hopf case from (almost) rest
+    {'z_cr': 0.0, 'z0': 0.0},                        # exactly at rest: tie-break, then locks
+    {'f': 3.0, 'zeta': 0.03, 'z_cr': 0.3, 'z0': 0.8, 'h': 0.1},   # hysteresis
+    {'f': 1.0, 'zeta': 0.02, 'dt': 0.02, 'z_cr': 0.2, 'z0': -0.7, 'v0': 2.0},
+    {'z0': 0.45},                                 # below z_cr: free decay
+]
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_matches_independent_integration(case):
+    """
+    Match scipy DOP853 (rtol 1e-11) with located events.
+
+    The closed form is exact, so the difference is the reference's own error; 1e-6 is 50x
+    what it shows here (~2e-8).
+    """
+    p = params(**case)
+    t, z_ref = reference_trajectory(p.frequency_hz, p.damping_ratio, p.flow_lag_s,
+                                    p.critical_deflection, p.initial_displacement,
+                                    p.initial_velocity, p.hysteresis, t_end=20.0)
+    z = ExactSolver(p).sample(t)['displacement']
+    assert np.max(np.abs(z - z_ref)) < 1e-6
+
+
+def test_rate_independence():
+    p = params()
+    slow = np.arange(3000) / 100
+    fast = np.arange(150000) / 5000
+    a = ExactSolver(p).sample(slow)
+    b = ExactSolver(p).sample(fast)
+    common = np.arange(0, 150000, 50)
+    assert np.array_equal(slow, fast[common])
+    for key in ('displacement', 'velocity', 'force', 'amplitude'):
+        scale = max(1.0, np.abs(a[key]).max())
+        assert np.max(np.abs(a[key] - b[key][common])) <= 1e-13 * scale
+
+
+def test_advance_in_irregular_steps_matches_sampling():
+    """The node advances by whatever wall-clock interval passed: same trajectory."""
+    p = params(z_cr=0.2, h=0.05)
+    rng = np.random.default_rng(1)
+    times = np.cumsum(rng.uniform(0.0001, 0.004, 5000))
+    solver = ExactSolver(p)
+    z = []
+    for t in times:
+        solver.advance(t)
+        z.append(solver.z)
+    ref = ExactSolver(p).sample(times)['displacement']
+    assert np.max(np.abs(np.array(z) - ref)) < 1e-12
+
+
+def test_regime_exit_ramps_force_out_and_rings_down():
+    p = params()
+    solver = ExactSolver(p)
+    solver.advance(10.0)
+    solver.set_inputs(False, 0.0)
+    out = solver.sample(np.arange(10.0, 30.0, 1e-3))
+    assert np.all(np.abs(out['force'][20:]) == 0.0)  # gone within dt = 10 ms
+    z = out['displacement']
+    assert np.abs(z[-1000:]).max() < np.abs(z[:1000]).max()
+
+
+def test_force_is_continuous_and_bounded():
+    out = ExactSolver(params(z_cr=0.1)).sample(np.arange(0, 20, 1e-4))
+    xi = out['force']
+    assert np.all(np.abs(xi) <= 1.0 + 1e-12)
+    assert np.max(np.abs(np.diff(xi))) <= 2 * 1e-4 / 0.01 + 1e-9  # slope <= 2/dt
+
+
+def test_reconfigure_keeps_the_state():
+    solver = ExactSolver(params())
+    solver.advance(5.0)
+    z, v, xi = solver.z, solver.v, solver.force
+    solver.reconfigure(params(f=2.5, z_cr=0.3))
+    assert (solver.z, solver.v, solver.force) == (z, v, xi)
+    solver.advance(6.0)
+    assert math.isfinite(solver.z)
