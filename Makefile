@@ -13,6 +13,8 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
+# the source tree is importable as is; `colcon build` installs it the ROS way
+export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
 .PHONY: all venv demo test bench lint clean
 
@@ -21,7 +23,6 @@ all: test
 $(STAMP): requirements.txt setup.py package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements.txt
-	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
 	touch $(VENV)/COLCON_IGNORE $@
 
 venv: $(STAMP)

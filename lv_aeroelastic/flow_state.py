@@ -25,14 +25,22 @@ class InputError(ValueError):
     """A Mach or angle-of-attack sample that must not reach the integrator."""
 
 
+def check_mach(mach: float) -> None:
+    """Raise InputError unless Mach is finite and physical."""
+    if not math.isfinite(mach) or not MACH_LIMITS[0] <= mach <= MACH_LIMITS[1]:
+        raise InputError(f'mach={mach!r} is not a Mach number in {list(MACH_LIMITS)}')
+
+
+def check_aoa(aoa_rad: float) -> None:
+    """Raise InputError unless the angle of attack is finite and within [-pi, pi] rad."""
+    if not math.isfinite(aoa_rad) or abs(aoa_rad) > AOA_LIMIT_RAD:
+        raise InputError(f'angle_of_attack={aoa_rad!r} rad is not within [-pi, pi]')
+
+
 def check_inputs(mach: float, aoa_rad: float) -> None:
     """Raise InputError unless Mach and angle of attack are finite and physical."""
-    if not (math.isfinite(mach) and math.isfinite(aoa_rad)):
-        raise InputError(f'non-finite input: mach={mach!r}, angle_of_attack={aoa_rad!r}')
-    if not MACH_LIMITS[0] <= mach <= MACH_LIMITS[1]:
-        raise InputError(f'mach={mach!r} outside {MACH_LIMITS}')
-    if abs(aoa_rad) > AOA_LIMIT_RAD:
-        raise InputError(f'angle_of_attack={aoa_rad!r} rad outside [-pi, pi]')
+    check_mach(mach)
+    check_aoa(aoa_rad)
 
 
 @dataclasses.dataclass

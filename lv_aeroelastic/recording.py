@@ -206,6 +206,10 @@ class Recorder:
         """Declare a topic (from any thread, before its first message)."""
         self._queue.put(('topic', name, type_name, qos))
 
+    def set_origin(self, start_ns: int) -> None:
+        """Store the simulation start time in the bag (see :meth:`BagWriter.set_origin`)."""
+        self._queue.put(('origin', start_ns))
+
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """Queue one serialized message."""
@@ -231,6 +235,8 @@ class Recorder:
                 if item is not None and self.error is None:
                     if item[0] == 'topic':
                         self.writer.add_topic(*item[1:])
+                    elif item[0] == 'origin':
+                        self.writer.set_origin(item[1])
                     else:
                         self.writer.write(*item[1:])
                         self.written += 1

@@ -153,15 +153,16 @@ class Simulation:
 
     # offline ------------------------------------------------------------------------------
     def run(self, duration: float, rate_hz: float, flight: Flight | None = None,
-            progress=None) -> Output:
+            progress=None, times: np.ndarray | None = None) -> Output:
         """
-        Sample the response at ``rate_hz`` for ``duration`` seconds from t0.
+        Sample the response at ``rate_hz`` for ``duration`` seconds from t0 (or at ``times``).
 
         Flight samples are applied at their times; the trajectory does not depend on the
         sampling rate, only on the inputs.
         """
-        n = int(math.floor(duration * rate_hz + 1e-9)) + 1
-        times = self.t0 + np.arange(n) / rate_hz
+        if times is None:
+            n = int(math.floor(duration * rate_hz + 1e-9)) + 1
+            times = self.t0 + np.arange(n) / rate_hz
         if flight is not None:
             keep = flight.time_s + self.t0 <= times[-1]
             changes = list(zip(flight.time_s[keep] + self.t0, flight.mach[keep],

@@ -148,8 +148,11 @@ class ExactSolver:
     # state --------------------------------------------------------------------------------
     @property
     def force(self) -> float:
-        """Total force xi now."""
-        return self.flow.force
+        """Total force xi now (the flow's side forces are only brought up to date at events)."""
+        seg = self._segment
+        if seg is None:
+            return self.flow.force
+        return seg.a + seg.b * (self.t - seg.t0)
 
     def advance(self, t: float) -> None:
         """Move the state to time ``t`` (>= the current time) exactly."""

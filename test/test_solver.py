@@ -165,3 +165,14 @@ def test_reconfigure_keeps_the_state():
     assert (solver.z, solver.v, solver.force) == (z, v, xi)
     solver.advance(6.0)
     assert math.isfinite(solver.z)
+
+
+def test_force_between_events_matches_sampling():
+    solver = ExactSolver(params())
+    times = np.arange(0.0, 3.0, 0.0007)
+    ref = ExactSolver(params()).sample(times)['force']
+    forces = []
+    for t in times:
+        solver.advance(t)
+        forces.append(solver.force)
+    assert np.max(np.abs(np.array(forces) - ref)) < 1e-12

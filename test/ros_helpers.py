@@ -1,0 +1,87 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Real processes and a real listener node for the tests that claim the node works."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / 'config'
+
+
+def start(module: str, *ros_args: str, env=None, executable=None) -> subprocess.Popen:
+    """Start ``python -m module --ros-args ...`` (or ``executable``) in its own process group."""
+    cmd = [executable] if executable else [sys.executable, '-m', module]
+    cmd += ['--ros-args', *ros_args] if ros_args else []
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env or os.environ.copy(), start_new_session=True)
+
+
+def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=20.0) -> str:
+    """Signal a process, wait for it, return its output."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, sig)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+    return out or ''
+
+
+class Listener:
+    """An rclpy node in the test process that records what it hears, spun in a thread."""
+
+    def __init__(self, name='test_listener'):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.rclpy = rclpy
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.messages: dict[str, list] = {}
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: B902 - shutdown races
+                return
+
+    def listen(self, msg_type, topic, qos=10):
+        self.messages[topic] = []
+
+        def callback(msg, topic=topic):
+            with self._lock:
+                self.messages[topic].append((time.monotonic(), msg))
+        return self.node.create_subscription(msg_type, topic, callback, qos)
+
+    def got(self, topic):
+        with self._lock:
+            return list(self.messages.get(topic, []))
+
+    def wait_for(self, topic, count=1, timeout=20.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if len(self.got(topic)) >= count:
+                return True
+            time.sleep(0.02)
+        return False
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2)

@@ -1,0 +1,260 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""aeroelastic_node and flight_replay as real processes over real DDS (isolated domain)."""
+
+import math
+import os
+import subprocess
+import sys
+import time
+
+from lv_aeroelastic.flight import read_flight
+from lv_aeroelastic.offline import read_run
+from lv_aeroelastic.params import load_params_file, make_parameters
+from lv_aeroelastic.simulation import Simulation
+import numpy as np
+import pytest
+from ros_helpers import CONFIG, Listener, ROOT, start, stop
+
+pytestmark = pytest.mark.ros
+VEHICLE = str(CONFIG / 'default_vehicle.yaml')
+
+
+@pytest.fixture
+def listener():
+    node = Listener()
+    yield node
+    node.close()
+
+
+def wait_subscribed(publisher, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() == 0:
+        assert time.monotonic() < deadline, 'the node never subscribed'
+        time.sleep(0.05)
+
+
+def publish_ramp(listener, m0, m1, duration, aoa=0.01, rate=100.0):
+    from std_msgs.msg import Float64
+    mach = listener.node.create_publisher(Float64, 'mach', 10)
+    alpha = listener.node.create_publisher(Float64, 'angle_of_attack', 10)
+    wait_subscribed(mach)
+    wait_subscribed(alpha)
+    time.sleep(0.3)
+    start_t = time.monotonic()
+    while True:
+        t = time.monotonic() - start_t
+        if t > duration:
+            break
+        alpha.publish(Float64(data=aoa))
+        mach.publish(Float64(data=m0 + (m1 - m0) * t / duration))
+        time.sleep(1.0 / rate)
+    return mach, alpha
+
+
+def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
+    """No force outside the regime, growth inside, ring-down after; equal to the offline run."""
+    bag = tmp_path / 'ramp'
+    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p',
+                 f'record_path:={bag}')
+    try:
+        publish_ramp(listener, 0.80, 1.00, 4.0)  # 0.05 Mach/s: about 2 s in the regime
+        time.sleep(1.0)
+    finally:
+        out = stop(node)
+    assert 'recording closed' in out and 'Traceback' not in out, out
+    run = read_run(bag)
+    active = run.regime_active.astype(bool)
+    assert 1.5 < sum(b - a for a, b in run.regime_intervals()) < 2.6
+    entry = np.flatnonzero(active)[0]
+    exit_ = np.flatnonzero(active)[-1]
+    assert np.all(run.force[:entry] == 0.0)
+    after = run.time_s > run.time_s[exit_] + 0.011
+    assert np.all(run.force[after] == 0.0)          # ramped out within dt = 10 ms
+    assert run.amplitude[exit_] > 1.2 * run.amplitude[entry]   # grows in the regime
+    tail = run.time_s > run.time_s[exit_] + 0.3
+    assert np.abs(run.displacement[tail]).max() < 3.0 and np.all(np.isfinite(run.displacement))
+
+    # the same inputs, at their recorded arrival times, through the offline core
+    params = make_parameters(load_params_file(VEHICLE))
+    flight = read_flight(bag)
+    sim = Simulation(params, always_active=False)
+    offline = sim.run(0, 0, flight, times=run.time_s)
+    # identical arithmetic but for the float time base: 1e-6 is far above round-off
+    assert np.max(np.abs(offline.displacement - run.displacement)) < 1e-6
+    assert np.max(np.abs(offline.force - run.force)) < 1e-6
+
+
+def test_bad_inputs_are_dropped_and_counted(listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64
+    listener.listen(Float64, 'displacement')
+    listener.listen(DiagnosticArray, '/diagnostics')
+    node = start('lv_aeroelastic.node', '--params-file', VEHICLE)
+    try:
+        mach = listener.node.create_publisher(Float64, 'mach', 10)
+        alpha = listener.node.create_publisher(Float64, 'angle_of_attack', 10)
+        wait_subscribed(mach)
+        time.sleep(0.5)
+        bad = [(mach, math.nan), (mach, math.inf), (mach, -0.5), (mach, 1e9),
+               (alpha, 10.0), (alpha, -math.inf), (alpha, math.nan)]
+        for _ in range(12):
+            for pub, value in bad:
+                pub.publish(Float64(data=value))
+            mach.publish(Float64(data=0.9))
+            time.sleep(0.2)
+        assert node.poll() is None, 'the node died'
+        values = [m.data for _, m in listener.got('displacement')]
+        assert len(values) > 1000 and all(math.isfinite(v) for v in values)
+        status = listener.got('/diagnostics')[-1][1].status[0]
+        kv = {v.key: v.value for v in status.values}
+        assert int(kv['dropped_inputs']) >= 7 * 8
+        assert kv['regime'] == 'active'             # the valid Mach 0.9 got through
+        assert all(math.isfinite(float(kv[k])) for k in ('displacement', 'amplitude'))
+        # then Mach stops: after input_timeout_s the node leaves the regime and says why
+        time.sleep(2.2)
+        status = listener.got('/diagnostics')[-1][1].status[0]
+        kv = {v.key: v.value for v in status.values}
+        assert kv['regime'] == 'inactive' and 'stale input' in status.message
+        assert status.level == bytes([1])
+    finally:
+        stop(node)
+
+
+def test_live_parameter_changes_through_the_parameter_service(listener):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    node = start('lv_aeroelastic.node', '--params-file', VEHICLE)
+    try:
+        client = listener.node.create_client(SetParameters, '/aeroelastic_node/set_parameters')
+        assert client.wait_for_service(timeout_sec=20.0)
+
+        def set_double(name, value):
+            request = SetParameters.Request(parameters=[Parameter(
+                name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                double_value=value))])
+            future = client.call_async(request)
+            deadline = time.monotonic() + 10
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.02)
+            return future.result().results[0]
+
+        refused = set_double('damping_ratio', 1.5)
+        assert not refused.successful and 'damping_ratio' in refused.reason
+        refused = set_double('mach_min', 0.99)
+        assert not refused.successful and 'mach_max' in refused.reason
+        refused = set_double('initial_displacement', 2.0)
+        assert not refused.successful                 # read-only while running
+        accepted = set_double('frequency_hz', 2.5)
+        assert accepted.successful, accepted.reason
+        time.sleep(0.3)
+        assert node.poll() is None
+    finally:
+        out = stop(node)
+    assert 'frequency_hz=2.5' in out
+
+
+def _peak_in_regime(bag):
+    run = read_run(bag)
+    return run.amplitude[run.regime_active.astype(bool)].max()
+
+
+def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
+    """
+    Run flight_replay at 1x on wall time, then at 5x driving /clock (use_sim_time).
+
+    The response at regime entry depends on how long the mode rang down before the flight
+    began, so the 5x run is given the same lead (lead_s) that the real-time run had; what is
+    left is the publish quantum of the replay (1 ms wall, 5 ms of sim time at 5x), a phase
+    shift worth well under 1 % of the peak.
+    """
+    peaks, lead = {}, 0.0
+    for rate, sim_time in ((1.0, False), (5.0, True)):
+        bag = tmp_path / f'run_{rate:g}'
+        flag = str(sim_time).lower()
+        node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p',
+                     f'record_path:={bag}', '-p', f'use_sim_time:={flag}')
+        time.sleep(1.5)
+        replay = start('lv_aeroelastic.replay', '-p', f'rate:={rate}', '-p',
+                       f'publish_clock:={flag}', '-p', f'lead_s:={lead}')
+        try:
+            replay.wait(timeout=60)
+        finally:
+            stop(replay)
+            time.sleep(0.5)
+            out = stop(node)
+        assert 'recording closed' in out, out
+        peaks[rate] = _peak_in_regime(bag)
+        lead = float(read_flight(bag).time_s[0])  # node start to first Mach, flight seconds
+    assert peaks[5.0] == pytest.approx(peaks[1.0], rel=0.01)
+
+
+def test_reset_service(listener):
+    from std_msgs.msg import Float64
+    from std_srvs.srv import Trigger
+    listener.listen(Float64, 'displacement')
+    # heavy damping: after 1.5 s the free response from z_ic = 1 is below 0.02
+    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p', 'damping_ratio:=0.2')
+    try:
+        client = listener.node.create_client(Trigger, 'reset')
+        assert client.wait_for_service(timeout_sec=20.0)
+        assert listener.wait_for('displacement', 10)
+        time.sleep(1.5)
+        before = [abs(m.data) for _, m in listener.got('displacement')[-200:]]
+        future = client.call_async(Trigger.Request())
+        deadline = time.monotonic() + 10
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert future.result().success
+        called = time.monotonic()
+        time.sleep(0.6)
+        after = [abs(m.data) for t, m in listener.got('displacement') if t > called]
+        assert max(before) < 0.05
+        assert 0.5 < max(after) <= 1.0 + 1e-9       # rang again from z_ic = 1
+    finally:
+        stop(node)
+
+
+def test_ros2_run_through_the_ament_index(tmp_path):
+    """Build with colcon, find the executable as ``ros2 run`` does, run it remapped."""
+    ws = tmp_path / 'ws'
+    src = ws / 'src' / 'lv_aeroelastic'
+    files = subprocess.run(['git', 'ls-files', '-co', '--exclude-standard'], cwd=ROOT,
+                           capture_output=True, text=True, check=True).stdout.split()
+    for name in files:
+        if (ROOT / name).is_file():
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
+            (src / name).write_bytes((ROOT / name).read_bytes())
+    colcon = os.path.join(os.path.dirname(sys.executable), 'colcon')
+    subprocess.run([colcon, 'build', '--event-handlers', 'console_direct-'], cwd=ws,
+                   check=True, capture_output=True, timeout=300)
+    # what `source install/setup.bash` does to the environment
+    env_text = subprocess.run(['bash', '-c', 'source install/setup.bash && env -0'], cwd=ws,
+                              capture_output=True, check=True).stdout.decode()
+    env = dict(line.split('=', 1) for line in env_text.split('\0') if '=' in line)
+    assert str(ws / 'install' / 'lv_aeroelastic') in env['AMENT_PREFIX_PATH']
+    # ros2 run: package prefix from the ament index, then lib/<package>/<executable>
+    code = ('import sys; from ament_index_python.packages import get_package_prefix;'
+            'print(get_package_prefix("lv_aeroelastic"))')
+    prefix = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                            text=True, check=True).stdout.strip()
+    assert prefix == str(ws / 'install' / 'lv_aeroelastic')
+    exe = os.path.join(prefix, 'lib', 'lv_aeroelastic', 'aeroelastic_node')
+    assert os.access(exe, os.X_OK) and os.access(
+        os.path.join(prefix, 'lib', 'lv_aeroelastic', 'flight_replay'), os.X_OK)
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
+        env[key] = os.environ[key]
+    node = start(None, '-r', '__ns:=/vehicle', env=env, executable=exe)
+    listener = Listener('ros2_run_listener')
+    try:
+        from std_msgs.msg import Float64
+        listener.listen(Float64, '/vehicle/displacement')
+        assert listener.wait_for('/vehicle/displacement', 50, timeout=30), stop(node)
+    finally:
+        listener.close()
+        out = stop(node)
+    assert 'Traceback' not in out
+    code = ('import lv_aeroelastic, sys; print(lv_aeroelastic.__file__)')
+    where = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                           text=True, check=True, cwd=tmp_path).stdout
+    assert str(ws / 'install') in where               # the colcon-installed copy ran
