@@ -6,8 +6,8 @@
 A thin adapter over :class:`~lv_aeroelastic.simulation.Simulation`: it declares the
 parameters of :mod:`lv_aeroelastic.params`, applies each valid Mach and angle-of-attack sample
 at its arrival time, and on a timer at ``rate_hz`` advances the exact solver to the node
-clock's time, whatever interval has really passed (late ticks cost no accuracy; the simulation never drifts from the clock; with
-``use_sim_time`` it follows ``/clock``). Everything it receives and publishes can be recorded
+clock's time, whatever interval has really passed (late ticks cost no accuracy; the
+simulation never drifts from the clock; with ``use_sim_time`` it follows ``/clock``). Everything it receives and publishes can be recorded
 to a bag (:mod:`lv_aeroelastic.recording`), off the tick path.
 """
 
@@ -30,8 +30,8 @@ from std_srvs.srv import Trigger
 
 from . import diagnostics, interface
 from .flow_state import check_aoa, check_mach, InputError
-from .params import make_parameters, ParameterError, SPECS
 from .messages import flow_state_text
+from .params import make_parameters, ParameterError, SPECS
 from .recording import BagWriter, Recorder, RecordingError, unique_bag_path
 from .ros_main import run
 from .simulation import Simulation
@@ -99,8 +99,8 @@ class AeroelasticNode(Node):
         self.get_logger().info(
             f'{NODE_NAME}: f={self.params.frequency_hz:g} Hz, zeta={self.params.damping_ratio:g},'
             f' dt={self.params.flow_lag_s:g} s, z_cr={self.params.critical_deflection:g}, '
-            f'{self.params.rate_hz:g} Hz' + (f', recording to {self.recorder.writer.folder}'
-                                              if self.recorder else ''))
+            f'{self.params.rate_hz:g} Hz'
+            + (f', recording to {self.recorder.writer.folder}' if self.recorder else ''))
 
     # parameters ---------------------------------------------------------------------------
     def _changes(self, parameters: list[Parameter]) -> dict:
