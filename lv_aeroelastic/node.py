@@ -7,8 +7,9 @@ A thin adapter over :class:`~lv_aeroelastic.simulation.Simulation`: it declares 
 parameters of :mod:`lv_aeroelastic.params`, applies each valid Mach and angle-of-attack sample
 at its arrival time, and on a timer at ``rate_hz`` advances the exact solver to the node
 clock's time, whatever interval has really passed (late ticks cost no accuracy; the
-simulation never drifts from the clock; with ``use_sim_time`` it follows ``/clock``). Everything it receives and publishes can be recorded
-to a bag (:mod:`lv_aeroelastic.recording`), off the tick path.
+simulation never drifts from the clock; with ``use_sim_time`` it follows ``/clock``).
+Everything it receives and publishes can be recorded to a bag
+(:mod:`lv_aeroelastic.recording`), off the tick path.
 """
 
 from __future__ import annotations
