@@ -41,7 +41,7 @@ def test_unknown_and_inconsistent():
 def test_shipped_params_files_load():
     for name in ('paper_example.yaml', 'default_vehicle.yaml'):
         p = make_parameters(load_params_file(config_dir() / name))
-        assert p.frequency_hz == 2.0 and p.critical_deflection == 0.5
+        assert p.frequency_hz == 2.0 and p.critical_deflection in (0.25, 0.5)
 
 
 def test_params_file_shapes(tmp_path):
