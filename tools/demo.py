@@ -104,7 +104,7 @@ def main() -> int:
     print(f"\n[demo] peak response in the regime {summary['peak_response_in_regime']:.3f} = "
           f"{100 * ratio:.0f} % of the limit cycle {summary['limit_cycle']:.2f} (Eq. 30): "
           f"{summary['time_in_regime_s']:.2f} s in the transonic regime is too short to "
-          'converge to it (the paper\'s point).' if ratio is not None else '')
+          "converge to it (the paper's point)." if ratio is not None else '')
     return 0
 
 
