@@ -226,6 +226,34 @@ class Envelope:
             r = np.where(t < self._t_cr, r, self._free(t, self._t_cr, self.z_cr))
         return r
 
+    def at(self, t: float) -> float:
+        """Envelope at one time: the scalar path of :meth:`__call__` (no numpy overhead)."""
+        if self._table is None:
+            return self.r_ic * math.exp(-self.sigma * t)
+        if self._fixed is not None:
+            return self._fixed
+        t_tab, s_tab = self._table
+        if t >= t_tab[-1]:
+            if self._goal == 0.0:
+                return self.z_cr * math.exp(-self.sigma * (t - self._t_cr))
+            return math.sqrt(self._goal ** 2 + self.z_cr ** 2)
+        s = float(np.interp(t, t_tab, s_tab))
+        if not math.isnan(self.u):
+            u, big_f = self.u, self.big_f
+            s_lc, s_u = big_f * (1.0 + u), big_f * (1.0 - u)
+            s_ic = math.sqrt(self.r_ic ** 2 - self.z_cr ** 2)
+            for _ in range(2):
+                if s <= 0.0:
+                    break
+                first = (1.0 + u) / (2.0 * u) * math.log(abs((s_lc - s) / (s_lc - s_ic)))
+                second = 0.0 if u == 1.0 else (1.0 - u) / (2.0 * u) * math.log(
+                    abs((s_ic - s_u) / (s - s_u)))
+                rate = self.sigma * (2.0 * big_f - (s * s + self.z_cr ** 2) / s)
+                step = (-(first + second) / self.sigma - t) * rate
+                if math.isfinite(step):
+                    s -= step
+        return math.sqrt(s * s + self.z_cr ** 2)
+
     def _free(self, t, t0, r0):
         """Free decay below z_cr: ``r = r0 exp(-zeta w (t - t0))``."""
         return r0 * np.exp(-self.sigma * (t - t0))

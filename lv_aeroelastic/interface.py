@@ -44,4 +44,5 @@ def qos_profile(reliable: bool, depth: int, transient_local: bool = False) -> di
 
 
 OUTPUT_QOS = qos_profile(True, 10)
+STATE_QOS = qos_profile(True, 1, transient_local=True)  # flow_state: late joiners get it
 SENSOR_QOS = qos_profile(False, 5)

@@ -23,7 +23,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data, QoSProfile
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
@@ -85,9 +85,11 @@ class AeroelasticNode(Node):
                      else QoSProfile(depth=OUTPUT_DEPTH))
         self.create_subscription(Float64, 'mach', self._on_mach, input_qos)
         self.create_subscription(Float64, 'angle_of_attack', self._on_aoa, input_qos)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pubs = {name: self.create_publisher(
             JointState if t == interface.JOINT_STATE else String if t == interface.STRING
-            else Float64, name, OUTPUT_DEPTH) for name, t in interface.OUTPUTS.items()}
+            else Float64, name, latched if name == 'flow_state' else OUTPUT_DEPTH)
+            for name, t in interface.OUTPUTS.items()}
         self.diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                               OUTPUT_DEPTH)
         self.create_service(Trigger, 'reset', self._on_reset)
@@ -139,7 +141,8 @@ class AeroelasticNode(Node):
             self.recorder.add_topic(self.names[name], type_name,
                                     interface.qos_profile(reliable, input_qos.depth))
         for name, type_name in interface.OUTPUTS.items():
-            self.recorder.add_topic(self.names[name], type_name, interface.OUTPUT_QOS)
+            self.recorder.add_topic(self.names[name], type_name, interface.STATE_QOS
+                                    if name == 'flow_state' else interface.OUTPUT_QOS)
         self.recorder.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
                                 interface.OUTPUT_QOS)
 
@@ -179,7 +182,8 @@ class AeroelasticNode(Node):
         if self.sim is not None and not math.isnan(self._latest[0]):
             # applied at its arrival time, as a replay of the recording applies it
             t = max((now_ns - self.t0_ns) * 1e-9, self.sim.solver.t)
-            self.sim.apply_inputs(t, self._latest[0], self._latest[1])
+            if self.sim.apply_inputs(t, self._latest[0], self._latest[1]):
+                self._publish_flow(now_ns)  # a regime change goes out now, not next tick
             self._stale = False
         else:
             self._fresh = True
@@ -242,15 +246,19 @@ class AeroelasticNode(Node):
         joint.position, joint.velocity, joint.effort = [s.z], [s.v], [s.force]
         self.pubs['bending_mode'].publish(joint)
         self._record(self.names['bending_mode'], joint, now_ns)
-        flow = (self.sim.active, s.flow.describe())
+        self._publish_flow(now_ns)
+        if now_ns - self._last_diag_ns >= 1_000_000_000:
+            self._last_diag_ns = now_ns
+            self._publish_diagnostics(stamp, now_ns, age)
+
+    def _publish_flow(self, now_ns: int) -> None:
+        """Publish ``flow_state`` if the regime or a side changed since the last one."""
+        flow = (self.sim.active, self.sim.solver.flow.describe())
         if flow != self._last_flow:
             self._last_flow = flow
             msg = String(data=flow_state_text(*flow))
             self.pubs['flow_state'].publish(msg)
             self._record(self.names['flow_state'], msg, now_ns)
-        if now_ns - self._last_diag_ns >= 1_000_000_000:
-            self._last_diag_ns = now_ns
-            self._publish_diagnostics(stamp, now_ns, age)
 
     def _publish_diagnostics(self, stamp, now_ns: int, age: float) -> None:
         extra = dict(self.counters, input_age_s=f'{age:.3f}')

@@ -63,7 +63,8 @@ def _write_rows(writer, output, params, flight, origin_ns, frame_id):
     for name, type_name in interface.INPUTS.items():
         writer.add_topic('/' + name, type_name, interface.SENSOR_QOS)
     for name, type_name in interface.OUTPUTS.items():
-        writer.add_topic('/' + name, type_name, interface.OUTPUT_QOS)
+        writer.add_topic('/' + name, type_name, interface.STATE_QOS
+                         if name == 'flow_state' else interface.OUTPUT_QOS)
     writer.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
     rows = []
     if flight is not None:

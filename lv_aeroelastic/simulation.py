@@ -83,6 +83,11 @@ class Simulation:
 
     def envelope(self, t):
         """Multiple-scales r(t): Eq. (25) in the regime, free decay outside it."""
+        if isinstance(t, float):
+            if self._envelope is not None:
+                return self._envelope.at(t - self._env_t0)
+            return self._env_r0 * math.exp(-self.solver.zeta * self.solver.omega
+                                           * (t - self._env_t0))
         dt = np.asarray(t, dtype=float) - self._env_t0
         if self._envelope is not None:
             return self._envelope(dt)

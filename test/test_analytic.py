@@ -98,3 +98,11 @@ def test_eigenvalues_at_rest():
     assert lam[0].imag == pytest.approx(w * math.sqrt(1 - ZETA ** 2))
     hopf = a.eigenvalues_at_rest(F, ZETA, DT, 0.0, r=1.0)            # Eqs. 45-46
     assert hopf[0].real > 0.0                                        # unstable rest state
+
+
+@pytest.mark.parametrize('r_ic,z_cr,dt', [(1.0, 0.5, 0.01), (6.0, 0.5, 0.01), (0.503, 0.5, 0.01),
+                                          (3.0, 0.5, 0.001), (1.0, 0.0, 0.01), (0.3, 0.5, 0.01)])
+def test_scalar_envelope_equals_the_vector_one(r_ic, z_cr, dt):
+    env = a.Envelope(r_ic, F, ZETA, dt, z_cr)
+    t = np.concatenate((np.linspace(0, 5, 301), np.linspace(5, 400, 100)))
+    assert np.allclose([env.at(float(x)) for x in t], env(t), rtol=1e-10, atol=1e-12)

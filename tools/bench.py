@@ -1,0 +1,197 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``make bench``: speed and timing, reported as ratios to baselines measured in the same run.
+
+1. Solver: the 120 s paper example at 1 kHz output through the exact solver, against real
+   time and against scipy ``solve_ivp`` (DOP853, event-located, rtol 1e-11) producing the same
+   samples; the two agree to ~1e-8, which the report shows.
+2. Node: CPU share of one core, tick intervals (p50/p99) and the share of ticks one listener
+   receives, for aeroelastic_node at 1 kHz and for a bare rclpy node publishing the same five
+   messages on a 1 kHz timer, with the default and the events executor, and with recording.
+3. Latency: a Mach step published to the first output that reflects it (``flow_state``),
+   against the one-way DDS latency between two bare processes.
+"""
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(102, 200)))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
+    p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
+VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
+TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+
+
+def percentiles(values, qs=(50, 99)):
+    """Return the percentiles of values in milliseconds."""
+    if len(values) == 0:
+        return {f'p{q}_ms': None for q in qs}
+    return {f'p{q}_ms': round(float(np.percentile(values, q)) * 1e3, 3) for q in qs}
+
+
+def bench_solver(repeats: int) -> dict:
+    """Exact solver vs real time vs scipy solve_ivp on the 120 s paper example at 1 kHz."""
+    from lv_aeroelastic.params import make_parameters
+    from lv_aeroelastic.simulation import Simulation
+    from reference_solution import reference_trajectory
+    params = make_parameters({})
+    times = np.arange(120000) / 1000.0
+    exact = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        out = Simulation(params).run(0, 0, times=times)
+        exact.append(time.perf_counter() - start)
+    start = time.perf_counter()
+    _, z_ref = reference_trajectory(2.0, 0.01, 0.01, 0.5, 1.0, t_end=119.999, times=times)
+    scipy_s = time.perf_counter() - start
+    best = min(exact)
+    return {
+        'exact_s': round(best, 4), 'scipy_solve_ivp_s': round(scipy_s, 3),
+        'real_time_ratio': round(120.0 / best, 1),
+        'speedup_vs_scipy': round(scipy_s / best, 1),
+        'max_abs_difference': float(np.max(np.abs(out.displacement - z_ref))),
+        'samples': int(times.size),
+    }
+
+
+def cpu_seconds(pid: int) -> float:
+    """Return user + system CPU seconds of a process."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
+
+
+def measure(cmd, listener, seconds, env=None, topic='displacement') -> dict:
+    """Start cmd, let it settle, then measure CPU and what the listener receives."""
+    from ros_helpers import stop
+    from std_msgs.msg import Float64
+    listener.messages.pop(topic, None)
+    sub = listener.listen(Float64, topic)
+    proc = subprocess.Popen(cmd, env=env or os.environ.copy(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        assert listener.wait_for(topic, 100, timeout=30), 'no output'
+        time.sleep(1.0)
+        t0, c0, n0 = time.monotonic(), cpu_seconds(proc.pid), len(listener.got(topic))
+        time.sleep(seconds)
+        t1, c1 = time.monotonic(), cpu_seconds(proc.pid)
+        got = [t for t, _ in listener.got(topic)[n0:] if t <= t1]
+    finally:
+        stop(proc)
+        listener.node.destroy_subscription(sub)
+    intervals = np.diff(got)
+    return {'cpu_share_of_one_core': round((c1 - c0) / (t1 - t0), 3),
+            'received_share': round(len(got) / ((t1 - t0) * 1000.0), 3),
+            **{f'interval_{k}': v for k, v in percentiles(intervals).items()}}
+
+
+def latency(listener, steps: int) -> dict:
+    """Mach step -> first flow_state; and bare one-way DDS latency from a stamper process."""
+    from ros_helpers import start, stop
+    from std_msgs.msg import Float64, String
+
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    listener.listen(String, 'flow_state',
+                    QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    node = start('lv_aeroelastic.node', '--params-file', VEHICLE)
+    mach = listener.node.create_publisher(Float64, 'mach', 10)
+    step = []
+    try:
+        while mach.get_subscription_count() == 0:
+            time.sleep(0.05)
+        assert listener.wait_for('flow_state', 1, timeout=30)
+        time.sleep(0.5)
+        for i in range(steps):
+            before = len(listener.got('flow_state'))
+            value = 0.90 if i % 2 == 0 else 0.80
+            t_pub = time.monotonic()
+            mach.publish(Float64(data=value))
+            deadline = t_pub + 2.0
+            while len(listener.got('flow_state')) == before and time.monotonic() < deadline:
+                time.sleep(0.0001)
+            if len(listener.got('flow_state')) > before:
+                step.append(listener.got('flow_state')[before][0] - t_pub)
+            time.sleep(0.05)
+    finally:
+        stop(node)
+    listener.listen(Float64, 'stamp')
+    stamper = subprocess.Popen(
+        [sys.executable, str(ROOT / 'tools' / 'bare_node.py'), 'stamper'],
+        start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        assert listener.wait_for('stamp', 50, timeout=30)
+        time.sleep(3.0)
+    finally:
+        stop(stamper)
+    one_way = [t - m.data for t, m in listener.got('stamp')[50:]]
+    result = {'mach_step_to_output': {'n': len(step), **percentiles(step)},
+              'bare_one_way_dds': {'n': len(one_way), **percentiles(one_way)}}
+    bare_p99 = result['bare_one_way_dds']['p99_ms']
+    result['target_p99_ms'] = round(1.0 + 2 * bare_p99, 3) if bare_p99 else None
+    return result
+
+
+def main() -> int:
+    """Run the benchmarks and print one JSON report (also written to out/bench.json)."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=10.0, help='per node measurement')
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--steps', type=int, default=60)
+    args = parser.parse_args()
+    report = {'machine': {'cores': os.cpu_count()}}
+    print('[bench] solver ...', flush=True)
+    report['solver_120s_paper_example_1kHz'] = bench_solver(args.repeats)
+    print(json.dumps(report['solver_120s_paper_example_1kHz']), flush=True)
+
+    from ros_helpers import Listener
+    listener = Listener('bench_listener')
+    node_cmd = [sys.executable, '-m', 'lv_aeroelastic.node', '--ros-args', '--params-file',
+                VEHICLE]
+    bare_cmd = [sys.executable, str(ROOT / 'tools' / 'bare_node.py'), 'publisher']
+    runs = {}
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, cmd, executor in (
+                    ('bare_single', bare_cmd + ['single'], 'single'),
+                    ('node_single', node_cmd, 'single'),
+                    ('bare_events', bare_cmd + ['events'], 'events'),
+                    ('node_events', node_cmd, 'events'),
+                    ('node_events_recording', node_cmd + ['-p', f'record_path:={tmp}/rec'],
+                     'events')):
+                env = dict(os.environ, LV_AEROELASTIC_EXECUTOR=executor)
+                print(f'[bench] {name} ...', flush=True)
+                runs[name] = measure(cmd, listener, args.seconds, env)
+                print(json.dumps(runs[name]), flush=True)
+        for executor in ('single', 'events'):
+            bare = runs[f'bare_{executor}']['cpu_share_of_one_core']
+            node = runs[f'node_{executor}']['cpu_share_of_one_core']
+            runs[f'physics_cpu_overhead_{executor}'] = round(node / bare - 1.0, 3)
+        report['node_1kHz'] = runs
+        print('[bench] latency ...', flush=True)
+        report['latency'] = latency(listener, args.steps)
+    finally:
+        listener.close()
+    text = json.dumps(report, indent=2)
+    print(text)
+    out = ROOT / 'out'
+    out.mkdir(exist_ok=True)
+    (out / 'bench.json').write_text(text + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
