@@ -69,8 +69,10 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     entry = np.flatnonzero(active)[0]
     exit_ = np.flatnonzero(active)[-1]
     assert np.all(run.force[:entry] == 0.0)
-    after = run.time_s > run.time_s[exit_] + 0.011
-    assert np.all(run.force[after] == 0.0)          # ramped out within dt = 10 ms
+    # the exit falls between the last active sample and the next tick; the force then ramps
+    # out in dt = 10 ms: allow dt plus a few tick periods
+    after = run.time_s > run.time_s[exit_] + 0.015
+    assert np.all(run.force[after] == 0.0)
     assert run.amplitude[exit_] > 1.2 * run.amplitude[entry]   # grows in the regime
     tail = run.time_s > run.time_s[exit_] + 0.3
     assert np.abs(run.displacement[tail]).max() < 3.0 and np.all(np.isfinite(run.displacement))

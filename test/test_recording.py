@@ -15,7 +15,7 @@ from lv_aeroelastic.flight import FlightError, read_flight
 from lv_aeroelastic.offline import read_run
 from lv_aeroelastic.params import load_params_file, make_parameters
 from lv_aeroelastic.recording import (BagWriter, read_bag, read_metadata, Recorder,
-                                      RecordingError, repair, unique_bag_path)
+                                      RecordingError, unique_bag_path)
 from lv_aeroelastic.simulation import Simulation
 from mcap.reader import make_reader
 import numpy as np
@@ -254,7 +254,8 @@ def test_sigkill_loses_at_most_the_last_second_and_repairs(tmp_path):
 
 
 def test_live_recording_at_1khz_keeps_every_tick(tmp_path):
-    """Twenty seconds at 1 kHz with recording on: every published tick is in the bag.
+    """
+    Record twenty seconds at 1 kHz: every published tick is in the bag.
 
     Timing itself (tick intervals, overruns with and without recording) is measured by
     ``make bench`` as ratios, not asserted here.

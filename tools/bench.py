@@ -15,7 +15,6 @@
 
 import argparse
 import json
-import math
 import os
 from pathlib import Path
 import random
