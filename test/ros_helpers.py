@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Real processes and a real listener node for the tests that claim the node works."""
+"""Real processes (the CLI, nodes) and a real listener node for the tests."""
 
 from __future__ import annotations
 
@@ -14,6 +14,15 @@ import time
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'config'
+
+
+def run_cli(*args, check=True) -> subprocess.CompletedProcess:
+    """Run ``python -m lv_aeroelastic ARGS`` as a user does; assert success unless told."""
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', *args],
+                          capture_output=True, text=True, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
 
 
 def start(module: str, *ros_args: str, env=None, executable=None) -> subprocess.Popen:

@@ -4,27 +4,18 @@
 
 import csv
 import json
-import subprocess
-import sys
 
 from lv_aeroelastic.resources import config_dir
 import pytest
+from ros_helpers import run_cli
 
 CONFIG = config_dir()
 
 
-def run(*args, check=True):
-    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', *args],
-                          capture_output=True, text=True, timeout=300)
-    if check:
-        assert proc.returncode == 0, proc.stderr
-    return proc
-
-
 def test_simulate_csv_and_summary(tmp_path):
     out = tmp_path / 'run.csv'
-    proc = run('simulate', '--params', str(CONFIG / 'paper_example.yaml'), '--duration', '10',
-               '--rate', '200', '--csv', str(out))
+    proc = run_cli('simulate', '--params', str(CONFIG / 'paper_example.yaml'), '--duration', '10',
+                   '--rate', '200', '--csv', str(out))
     summary = json.loads(proc.stdout)
     assert summary['samples'] == 2001
     with open(out) as stream:
@@ -37,15 +28,15 @@ def test_simulate_csv_and_summary(tmp_path):
 
 def test_simulate_default_flight_stays_below_the_limit_cycle():
     """The paper's point: a ~3 s transonic pass keeps the response well below r_lc."""
-    summary = json.loads(run('simulate', '--params', str(CONFIG / 'default_vehicle.yaml'),
-                             '--flight', 'default').stdout)
+    summary = json.loads(run_cli('simulate', '--params', str(CONFIG / 'default_vehicle.yaml'),
+                                 '--flight', 'default').stdout)
     assert summary['time_in_regime_s'] == pytest.approx(3.26, abs=0.05)
     assert summary['peak_over_limit_cycle'] < 0.5
 
 
 def test_analyze_json():
-    data = json.loads(run('analyze', '--params', str(CONFIG / 'paper_example.yaml'),
-                          '--times', '0,1,5').stdout)
+    data = json.loads(run_cli('analyze', '--params', str(CONFIG / 'paper_example.yaml'),
+                              '--times', '0,1,5').stdout)
     assert round(data['limit_cycle'], 2) == 3.97
     assert round(data['unstable_limit_cycle'], 2) == 0.50
     assert round(data['frequency_ratio'], 2) == 1.14
@@ -58,9 +49,9 @@ def test_analyze_json():
 
 def test_plot_png(tmp_path):
     csv_path = tmp_path / 'r.csv'
-    run('simulate', '--duration', '3', '--rate', '500', '--csv', str(csv_path))
+    run_cli('simulate', '--duration', '3', '--rate', '500', '--csv', str(csv_path))
     png = tmp_path / 'r.png'
-    run('plot', str(csv_path), '--out', str(png))
+    run_cli('plot', str(csv_path), '--out', str(png))
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
@@ -76,7 +67,7 @@ def test_plot_png(tmp_path):
     (['info', '/no/such_bag'], 'does not exist'),
 ])
 def test_bad_input_one_line_no_traceback(args, needle):
-    proc = run(*args, check=False)
+    proc = run_cli(*args, check=False)
     assert proc.returncode == 2
     assert 'Traceback' not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
@@ -92,5 +83,5 @@ def test_bad_input_one_line_no_traceback(args, needle):
 def test_malformed_flights(tmp_path, content, needle):
     flight = tmp_path / 'f.csv'
     flight.write_text(content)
-    proc = run('simulate', '--flight', str(flight), check=False)
+    proc = run_cli('simulate', '--flight', str(flight), check=False)
     assert proc.returncode == 2 and needle in proc.stderr and 'Traceback' not in proc.stderr

@@ -6,8 +6,6 @@ import json
 import math
 import os
 import signal
-import subprocess
-import sys
 import time
 
 from lv_aeroelastic import msgdefs
@@ -20,19 +18,11 @@ from lv_aeroelastic.simulation import Simulation
 from mcap.reader import make_reader
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, Listener, start, stop
+from ros_helpers import CONFIG, Listener, run_cli, start, stop
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 
 VEHICLE = str(CONFIG / 'default_vehicle.yaml')
-
-
-def cli(*args, check=True):
-    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', *args],
-                          capture_output=True, text=True, timeout=300)
-    if check:
-        assert proc.returncode == 0, proc.stderr
-    return proc
 
 
 def rosbags_read(folder):
@@ -50,8 +40,8 @@ def rosbags_read(folder):
 @pytest.fixture(scope='module')
 def offline_bag(tmp_path_factory):
     folder = tmp_path_factory.mktemp('bags') / 'offline'
-    summary = json.loads(cli('simulate', '--params', VEHICLE, '--flight', 'default',
-                             '--rate', '500', '--out', str(folder)).stdout)
+    summary = json.loads(run_cli('simulate', '--params', VEHICLE, '--flight', 'default',
+                                 '--rate', '500', '--out', str(folder)).stdout)
     return folder, summary
 
 
@@ -107,15 +97,15 @@ def test_mcap_profile_schemas_and_summary(offline_bag):
 
 def test_info_export_plot_on_a_bag(offline_bag, tmp_path):
     folder, summary = offline_bag
-    info = json.loads(cli('info', str(folder)).stdout)
+    info = json.loads(run_cli('info', str(folder)).stdout)
     assert info['complete'] and info['topics']['/displacement']['count'] == summary['samples']
     assert info['time_in_regime_s'] == pytest.approx(summary['time_in_regime_s'], abs=0.01)
     csv_path = tmp_path / 'x.csv'
-    cli('export', str(folder), '--csv', str(csv_path))
+    run_cli('export', str(folder), '--csv', str(csv_path))
     data = np.loadtxt(csv_path, delimiter=',', skiprows=1)
     assert data.shape == (summary['samples'], 7)
     png = tmp_path / 'x.png'
-    cli('plot', str(next(folder.glob('*.mcap'))), '--out', str(png))
+    run_cli('plot', str(next(folder.glob('*.mcap'))), '--out', str(png))
     assert png.stat().st_size > 10_000
 
 
@@ -151,8 +141,8 @@ def test_flight_from_a_foreign_bag_with_other_topic_names(tmp_path):
     assert flight.mach[-1] == pytest.approx(0.998) and flight.aoa_rad[-1] == 0.01
     with pytest.raises(FlightError, match='no .mach. topic'):
         read_flight(folder)
-    proc = cli('simulate', '--flight', str(folder), '--mach-topic', 'air_data/mach_number',
-               '--aoa-topic', 'air_data/alpha', '--rate', '100')
+    proc = run_cli('simulate', '--flight', str(folder), '--mach-topic', 'air_data/mach_number',
+                   '--aoa-topic', 'air_data/alpha', '--rate', '100')
     assert json.loads(proc.stdout)['time_in_regime_s'] > 0.5
 
 
@@ -246,7 +236,7 @@ def test_sigkill_loses_at_most_the_last_second_and_repairs(tmp_path):
     span = (z[-1][1] - z[0][1]) * 1e-9
     # chunks are flushed at least once a second; allow one more for start-up skew
     assert span > elapsed - 2.0 and len(z) > 900 * (elapsed - 2.0)
-    report = json.loads(cli('repair', str(bag)).stdout)
+    report = json.loads(run_cli('repair', str(bag)).stdout)
     assert report['complete'] and report['messages'] == len(contents.messages)
     messages, counts = rosbags_read(bag)             # an independent reader accepts it
     assert counts['/displacement'] == len(z)
