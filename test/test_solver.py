@@ -176,3 +176,24 @@ def test_force_between_events_matches_sampling():
         solver.advance(t)
         forces.append(solver.force)
     assert np.max(np.abs(np.array(forces) - ref)) < 1e-12
+
+
+def test_angle_of_attack_bias_gives_smaller_one_sided_response():
+    """
+    MODEL.md section 3: a bias far beyond z_cr leaves one-sided alternations, smaller ones.
+
+    With k = 1 deg per unit z, 3 deg of angle of attack moves both thresholds by -3: side A
+    stays changed near the static deflection and only it alternates. A bias smaller than the
+    response amplitude only offsets the two-sided limit cycle.
+    """
+    from lv_aeroelastic.flight import Flight
+    from lv_aeroelastic.simulation import Simulation
+    p = make_parameters({'aoa_per_unit_z_deg': 1.0, 'initial_displacement': 1.5})
+    swing = {}
+    for aoa_deg in (0.0, 1.0, 3.0):
+        flight = Flight([0.0], [0.9], [math.radians(aoa_deg)])
+        z = Simulation(p, always_active=False).run(60.0, 200.0, flight).displacement[-4000:]
+        swing[aoa_deg] = (z.max() - z.min()) / 2.0
+    assert swing[0.0] == pytest.approx(4.07, rel=0.01)
+    assert swing[1.0] > 3.0                      # still two-sided, offset
+    assert swing[3.0] < 0.1 * swing[0.0]         # one-sided: far smaller
