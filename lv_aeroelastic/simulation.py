@@ -157,7 +157,7 @@ class Simulation:
                 'regime_active': self.regime.active}
 
     # offline ------------------------------------------------------------------------------
-    def run(self, duration: float, rate_hz: float, flight: Flight | None = None,
+    def run(self, duration: float = 0.0, rate_hz: float = 1000.0, flight: Flight | None = None,
             progress=None, times: np.ndarray | None = None) -> Output:
         """
         Sample the response at ``rate_hz`` for ``duration`` seconds from t0 (or at ``times``).

@@ -81,7 +81,7 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     params = make_parameters(load_params_file(VEHICLE))
     flight = read_flight(bag)
     sim = Simulation(params, always_active=False)
-    offline = sim.run(0, 0, flight, times=run.time_s)
+    offline = sim.run(flight=flight, times=run.time_s)
     # identical arithmetic but for the float time base: 1e-6 is far above round-off
     assert np.max(np.abs(offline.displacement - run.displacement)) < 1e-6
     assert np.max(np.abs(offline.force - run.force)) < 1e-6

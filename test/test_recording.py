@@ -114,7 +114,7 @@ def test_replay_of_a_recorded_bag_reproduces_it(offline_bag):
     flight = read_flight(folder)
     recorded = read_run(folder)
     params = make_parameters(load_params_file(VEHICLE))
-    again = Simulation(params, always_active=False).run(0, 0, flight, times=recorded.time_s)
+    again = Simulation(params, always_active=False).run(flight=flight, times=recorded.time_s)
     # the bag holds float64 values and ns times: the replay is exact but for round-off
     assert np.max(np.abs(again.displacement - recorded.displacement)) < 1e-9
 

@@ -53,7 +53,7 @@ def bench_solver(repeats: int) -> dict:
     exact = []
     for _ in range(repeats):
         start = time.perf_counter()
-        out = Simulation(params).run(0, 0, times=times)
+        out = Simulation(params).run(times=times)
         exact.append(time.perf_counter() - start)
     start = time.perf_counter()
     _, z_ref = reference_trajectory(2.0, 0.01, 0.01, 0.5, 1.0, t_end=119.999, times=times)

@@ -83,7 +83,7 @@ def main() -> int:
         return 1
 
     from lv_aeroelastic import analytic
-    from lv_aeroelastic.cli import analysis, summarize
+    from lv_aeroelastic.report import analysis, summarize
     from lv_aeroelastic.offline import read_run
     from lv_aeroelastic.params import load_params_file, make_parameters
     from lv_aeroelastic.plotting import plot_run
