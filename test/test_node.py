@@ -166,9 +166,11 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
     Run flight_replay at 1x on wall time, then at 5x driving /clock (use_sim_time).
 
     The response at regime entry depends on how long the mode rang down before the flight
-    began, so the 5x run is given the same lead (lead_s) that the real-time run had; what is
-    left is the publish quantum of the replay (1 ms wall, 5 ms of sim time at 5x), a phase
-    shift worth well under 1 % of the peak.
+    began, so the 5x run is given the same lead (lead_s) that the real-time run had. Inputs
+    are quantized to the replay's loop period; a regime entry while |z| > z_cr starts the
+    first force ramp then, and a shift of half the lag (5 ms) moves the peak by about 2 %. So
+    the 5x replay runs its loop at 5 kHz: 1 ms of flight time per step in both runs, which
+    leaves well under 1 %.
     """
     peaks, lead = {}, 0.0
     for rate, sim_time in ((1.0, False), (5.0, True)):
@@ -178,7 +180,8 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
                      f'record_path:={bag}', '-p', f'use_sim_time:={flag}')
         time.sleep(1.5)
         replay = start('lv_aeroelastic.replay', '-p', f'rate:={rate}', '-p',
-                       f'publish_clock:={flag}', '-p', f'lead_s:={lead}')
+                       f'publish_clock:={flag}', '-p', f'lead_s:={lead}', '-p',
+                       f'clock_rate_hz:={1000.0 * rate}')
         try:
             replay.wait(timeout=60)
         finally:
