@@ -86,10 +86,11 @@ class AeroelasticNode(Node):
         self.create_subscription(Float64, 'mach', self._on_mach, input_qos)
         self.create_subscription(Float64, 'angle_of_attack', self._on_aoa, input_qos)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        classes = {interface.FLOAT64: Float64, interface.STRING: String,
+                   interface.JOINT_STATE: JointState}
         self.pubs = {name: self.create_publisher(
-            JointState if t == interface.JOINT_STATE else String if t == interface.STRING
-            else Float64, name, latched if name == 'flow_state' else OUTPUT_DEPTH)
-            for name, t in interface.OUTPUTS.items()}
+            classes[type_name], name, latched if name == 'flow_state' else OUTPUT_DEPTH)
+            for name, type_name in interface.OUTPUTS.items()}
         self.diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                               OUTPUT_DEPTH)
         self.create_service(Trigger, 'reset', self._on_reset)

@@ -150,6 +150,8 @@ def main() -> int:
     parser.add_argument('--seconds', type=float, default=10.0, help='per node measurement')
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--steps', type=int, default=60)
+    parser.add_argument('--recording-seconds', type=float, default=60.0,
+                        help='the recording run: a minute at 1 kHz by default')
     args = parser.parse_args()
     report = {'machine': {'cores': os.cpu_count()}}
     print('[bench] solver ...', flush=True)
@@ -172,8 +174,9 @@ def main() -> int:
                     ('node_events_recording', node_cmd + ['-p', f'record_path:={tmp}/rec'],
                      'events')):
                 env = dict(os.environ, LV_AEROELASTIC_EXECUTOR=executor)
-                print(f'[bench] {name} ...', flush=True)
-                runs[name] = measure(cmd, listener, args.seconds, env)
+                seconds = args.recording_seconds if 'recording' in name else args.seconds
+                print(f'[bench] {name} ({seconds:g} s) ...', flush=True)
+                runs[name] = measure(cmd, listener, seconds, env)
                 print(json.dumps(runs[name]), flush=True)
         for executor in ('single', 'events'):
             bare = runs[f'bare_{executor}']['cpu_share_of_one_core']
