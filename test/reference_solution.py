@@ -17,6 +17,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 
+def _event(index, level, direction):
+    """Return a terminal solve_ivp event: state[index] crossing level in direction."""
+    def event(_, s):
+        return s[index] - level
+    event.terminal, event.direction = True, direction
+    return event
+
+
 def reference_trajectory(f, zeta, dt, z_cr, z0, v0=0.0, h=0.0, t_end=10.0, times=None,
                          rtol=1e-11, atol=1e-12, method='DOP853'):
     """z(t) at ``times`` (default: 1 kHz) with the coupling active throughout."""
@@ -39,34 +47,19 @@ def reference_trajectory(f, zeta, dt, z_cr, z0, v0=0.0, h=0.0, t_end=10.0, times
         def rhs(_, s, ra=ra, rb=rb):
             return [s[1], w * w * (s[2] + s[3] - s[0]) - 2 * zeta * w * s[1], ra, rb]
 
-        events = []
         level_a = z_cr - h if a_changed else z_cr
         level_b = -z_cr + h if b_changed else -z_cr
-
-        def ev_a(_, s, level=level_a):
-            return s[0] - level
-        ev_a.terminal, ev_a.direction = True, (-1 if a_changed else 1)
-
-        def ev_b(_, s, level=level_b):
-            return s[0] - level
-        ev_b.terminal, ev_b.direction = True, (1 if b_changed else -1)
-        kinds = []
+        ev_a = _event(0, level_a, -1 if a_changed else 1)
+        ev_b = _event(0, level_b, 1 if b_changed else -1)
+        events, kinds = [], []
         for name, ev in (('a', ev_a), ('b', ev_b)):
             if name not in ignore:
                 events.append(ev)
                 kinds.append(name)
-        if ra:
-            def end_a(_, s, target=ta):
-                return s[2] - target
-            end_a.terminal = True
-            events.append(end_a)
-            kinds.append('ra')
-        if rb:
-            def end_b(_, s, target=tb):
-                return s[3] - target
-            end_b.terminal = True
-            events.append(end_b)
-            kinds.append('rb')
+        for name, rate, index, target in (('ra', ra, 2, ta), ('rb', rb, 3, tb)):
+            if rate:
+                events.append(_event(index, target, 0))
+                kinds.append(name)
         sol = solve_ivp(rhs, (t, t_end), y, method=method, rtol=rtol, atol=atol,
                         events=events, dense_output=True)
         t_stop = sol.t[-1]
