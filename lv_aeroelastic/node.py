@@ -71,7 +71,8 @@ class AeroelasticNode(Node):
         self.sim: Simulation | None = None
         self.t0_ns: int | None = None
         self._latest = [math.nan, 0.0]
-        self._fresh = False
+        self._pending: dict[int, Float64] = {}
+        self._last_ns = 0
         self._mach_stamp_ns: int | None = None
         self.counters = {'ticks': 0, 'tick_overruns': 0, 'dropped_inputs': 0,
                          'stale_input_exits': 0}
@@ -176,18 +177,20 @@ class AeroelasticNode(Node):
             self.counters['dropped_inputs'] += 1
             self.get_logger().warn(f'dropped input: {err}', throttle_duration_sec=1.0)
             return
-        now_ns = self.get_clock().now().nanoseconds
         self._latest[index] = value
+        if self.sim is None:
+            self._pending[index] = msg  # before the first tick (or /clock): applied at t0
+            return
+        # arrival time, never behind the state (a tick may have read the clock later)
+        now_ns = max(self.get_clock().now().nanoseconds, self._last_ns)
+        self._last_ns = now_ns
         if index == 0:
             self._mach_stamp_ns = now_ns
-        if self.sim is not None and not math.isnan(self._latest[0]):
+        if not math.isnan(self._latest[0]):
             # applied at its arrival time, as a replay of the recording applies it
-            t = max((now_ns - self.t0_ns) * 1e-9, self.sim.solver.t)
-            if self.sim.apply_inputs(t, self._latest[0], self._latest[1]):
+            if self.sim.apply_inputs((now_ns - self.t0_ns) * 1e-9, *self._latest):
                 self._publish_flow(now_ns)  # a regime change goes out now, not next tick
             self._stale = False
-        else:
-            self._fresh = True
         self._record(self.names['mach' if index == 0 else 'angle_of_attack'], msg, now_ns)
 
     def _on_reset(self, request, response):
@@ -212,14 +215,19 @@ class AeroelasticNode(Node):
             self.sim = Simulation(self.params, always_active=False, t0=0.0, record=False)
             if self.recorder is not None:
                 self.recorder.set_origin(now_ns)
-        t = (now_ns - self.t0_ns) * 1e-9
-        if t < self.sim.solver.t:
+            for index, msg in sorted(self._pending.items()):
+                self._record(self.names[('mach', 'angle_of_attack')[index]], msg, now_ns)
+                if index == 0:
+                    self._mach_stamp_ns = now_ns
+        if now_ns < self._last_ns:
             return  # the clock went back (sim time restarted); hold until it catches up
+        self._last_ns = now_ns
+        t = (now_ns - self.t0_ns) * 1e-9
         sim = self.sim
-        if self._fresh and not math.isnan(self._latest[0]):
-            sim.apply_inputs(t, self._latest[0], self._latest[1])  # arrived before start
-            self._fresh = False
+        if self._pending and not math.isnan(self._latest[0]):
+            sim.apply_inputs(t, *self._latest)  # what arrived before the first tick
             self._stale = False
+        self._pending.clear()
         age = (now_ns - self._mach_stamp_ns) * 1e-9 if self._mach_stamp_ns else math.inf
         if sim.active and age > self.params.input_timeout_s:
             sim.leave_regime(t)

@@ -156,32 +156,35 @@ def test_live_parameter_changes_through_the_parameter_service(listener):
     assert 'frequency_hz=2.5' in out
 
 
-def _peak_in_regime(bag):
-    run = read_run(bag)
-    return run.amplitude[run.regime_active.astype(bool)].max()
-
-
 def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
     """
     Run flight_replay at 1x on wall time, then at 5x driving /clock (use_sim_time).
 
-    The response at regime entry depends on how long the mode rang down before the flight
-    began, so the 5x run is given the same lead (lead_s) that the real-time run had. Inputs
-    are quantized to the replay's loop period; a regime entry while |z| > z_cr starts the
-    first force ramp then, and a shift of half the lag (5 ms) moves the peak by about 2 %. So
-    the 5x replay runs its loop at 5 kHz: 1 ms of flight time per step in both runs, which
-    leaves well under 1 %.
+    Each run equals the offline simulation of the inputs it recorded, at their arrival times,
+    so the node follows /clock exactly. Between the runs the arrival times differ (jitter is
+    scaled by 5 on sim time), and the early response is sensitive to the phase of the regime
+    entry (a few ms move a 3 s pass's peak by several %) and to how far the mode rang down
+    before it. So the flight holds the regime for 12 s on a 3 Hz, 3 % mode (time constant
+    1/(zeta w) = 1.8 s) started at z_ic = 5, far above the unstable limit cycle: both runs
+    reach the same stable limit cycle, and the amplitude at the regime exit agrees to 1 %.
     """
-    peaks, lead = {}, 0.0
+    flight_csv = tmp_path / 'hold.csv'
+    # 12 s in the regime, then out of it before the flight ends (no stale-input exit)
+    rows = [f'{t / 50:.2f},{0.9 if t <= 600 else 1.0},0.5' for t in range(611)]
+    flight_csv.write_text('time_s,mach,aoa_deg\n' + '\n'.join(rows) + '\n')
+    mode = ['-p', 'frequency_hz:=3.0', '-p', 'damping_ratio:=0.03', '-p',
+            'initial_displacement:=5.0']
+    params = make_parameters(dict(load_params_file(VEHICLE), frequency_hz=3.0,
+                                  damping_ratio=0.03, initial_displacement=5.0))
+    peaks = {}
     for rate, sim_time in ((1.0, False), (5.0, True)):
         bag = tmp_path / f'run_{rate:g}'
         flag = str(sim_time).lower()
-        node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p',
+        node = start('lv_aeroelastic.node', '--params-file', VEHICLE, *mode, '-p',
                      f'record_path:={bag}', '-p', f'use_sim_time:={flag}')
         time.sleep(1.5)
-        replay = start('lv_aeroelastic.replay', '-p', f'rate:={rate}', '-p',
-                       f'publish_clock:={flag}', '-p', f'lead_s:={lead}', '-p',
-                       f'clock_rate_hz:={1000.0 * rate}')
+        replay = start('lv_aeroelastic.replay', '-p', f'flight:={flight_csv}', '-p',
+                       f'rate:={rate}', '-p', f'publish_clock:={flag}')
         try:
             replay.wait(timeout=60)
         finally:
@@ -189,9 +192,15 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
             time.sleep(0.5)
             out = stop(node)
         assert 'recording closed' in out, out
-        peaks[rate] = _peak_in_regime(bag)
-        lead = float(read_flight(bag).time_s[0])  # node start to first Mach, flight seconds
+        run = read_run(bag)
+        offline = Simulation(params, always_active=False).run(flight=read_flight(bag),
+                                                              times=run.time_s)
+        assert np.max(np.abs(offline.displacement - run.displacement)) < 1e-6
+        active = run.regime_active.astype(bool)
+        assert sum(b - a for a, b in run.regime_intervals()) > 11.0
+        peaks[rate] = run.amplitude[np.flatnonzero(active)[-1]]  # converged, at the exit
     assert peaks[5.0] == pytest.approx(peaks[1.0], rel=0.01)
+    assert peaks[1.0] > 1.9                      # on the limit cycle (Eq. 30: 1.98)
 
 
 def test_reset_service(listener):
