@@ -81,6 +81,14 @@ class Simulation:
                                             p.flow_lag_s, p.critical_deflection)
                           if self.regime.active else None)
 
+    def _switch_envelope(self, t: float) -> None:
+        """Restart Eq. (25) at a regime entry at t; at an exit, decay freely from r(t)."""
+        if self.regime.active:
+            self._restart_envelope()
+        else:
+            self._env_r0, self._env_t0 = float(self.envelope(t)), t
+            self._envelope = None
+
     def envelope(self, t):
         """Multiple-scales r(t): Eq. (25) in the regime, free decay outside it."""
         if isinstance(t, float):
@@ -117,12 +125,7 @@ class Simulation:
         self.mach, self.aoa_rad = mach, aoa_rad
         self.solver.set_inputs(active, math.degrees(aoa_rad))
         if active != was:
-            self._env_r0 = float(self.envelope(t))
-            self._env_t0 = t
-            if active:
-                self._restart_envelope()
-            else:
-                self._envelope = None
+            self._switch_envelope(t)
         return active != was
 
     def leave_regime(self, t: float) -> None:
@@ -130,17 +133,13 @@ class Simulation:
         self.solver.advance(t)
         if self.regime.active:
             self.regime.active = False
-            self._env_r0, self._env_t0 = float(self.envelope(t)), t
-            self._envelope = None
+            self._switch_envelope(t)
             self.solver.set_inputs(False, math.degrees(self.aoa_rad))
 
     def reconfigure(self, params) -> None:
         """Apply new parameters now without a jump in the state."""
         self.params = params
-        self.regime.mach_min, self.regime.mach_max = params.mach_min, params.mach_max
-        self.regime.mach_hysteresis = params.mach_hysteresis
-        self.regime.aoa_max_deg = params.aoa_max_deg
-        self.regime.aoa_hysteresis_deg = params.aoa_hysteresis_deg
+        self.regime = Regime.from_parameters(params, active=self.regime.active)
         self.solver.reconfigure(params)
         self._restart_envelope()
 
