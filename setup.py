@@ -28,8 +28,8 @@ setup(
     entry_points={
         'console_scripts': [
             'lv_aeroelastic = lv_aeroelastic.cli:main',
-            'aeroelastic_node = lv_aeroelastic.node:main',
-            'flight_replay = lv_aeroelastic.replay:main',
+            'aeroelastic_node = lv_aeroelastic.ros.node:main',
+            'flight_replay = lv_aeroelastic.ros.replay:main',
         ],
     },
 )

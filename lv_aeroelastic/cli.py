@@ -18,12 +18,12 @@ import sys
 
 import numpy as np
 
-from .flight import FlightError, read_flight
-from .flow_state import InputError
-from .params import load_params_file, make_parameters, ParameterError, parse_assignments
-from .recording import bag_files, read_bag, read_metadata, RecordingError, repair
+from .core.params import make_parameters, parse_assignments
+from .core.simulation import Simulation
+from .errors import LvAeroelasticError, ParameterError
 from .report import analysis, summarize
-from .simulation import Simulation
+from .storage.config import load_params_file
+from .storage.flights import read_flight
 
 PROG = 'lv_aeroelastic'
 
@@ -63,7 +63,7 @@ def cmd_simulate(args) -> int:
     output = sim.run(duration, rate, flight, progress=update)
     if bar is not None:
         bar.close()
-    from . import offline
+    from .storage import runfiles as offline
     if args.csv:
         offline.write_csv(output, args.csv)
     result = summarize(output, params)
@@ -92,8 +92,8 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .offline import read_run
     from .plotting import plot_run
+    from .storage.runfiles import read_run
     output = read_run(args.run)
     target = args.out or str(Path(args.run).with_suffix('.png'))
     plot_run(output, target, title=Path(args.run).name)
@@ -102,7 +102,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .offline import read_run
+    from .storage.bags import bag_files, read_bag, read_metadata
+    from .storage.runfiles import read_run
     contents = read_bag(args.bag)
     counts = {}
     for topic, *_ in contents.messages:
@@ -130,13 +131,14 @@ def cmd_info(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .offline import read_run, write_csv
+    from .storage.runfiles import read_run, write_csv
     write_csv(read_run(args.bag), args.csv)
     print(args.csv)
     return 0
 
 
 def cmd_repair(args) -> int:
+    from .storage.bags import read_bag, repair
     folder = repair(args.bag)
     contents = read_bag(folder)
     print(json.dumps({'bag': str(folder), 'messages': len(contents.messages),
@@ -195,8 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ParameterError, FlightError, InputError, RecordingError, ValueError,
-            OSError) as err:
+    except (LvAeroelasticError, OSError) as err:
         message = str(err) if not isinstance(err, OSError) or not err.strerror else \
             f'{err.filename}: {err.strerror}'
         print(f'{PROG}: error: {message}', file=sys.stderr)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from . import analytic
+from .core import analytic
 
 
 def analysis(params, times=()) -> dict:

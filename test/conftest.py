@@ -25,6 +25,6 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 @pytest.fixture
 def paper():
     """Return the paper's example of Figs. 7-9 (2 Hz, 1 %, 10 ms, z_cr = 0.5, z_ic = 1)."""
-    from lv_aeroelastic.params import make_parameters
+    from lv_aeroelastic.core.params import make_parameters
     return make_parameters({'frequency_hz': 2.0, 'damping_ratio': 0.01, 'flow_lag_s': 0.01,
                             'critical_deflection': 0.5, 'initial_displacement': 1.0})

@@ -4,7 +4,7 @@
 
 import math
 
-from lv_aeroelastic import analytic as a
+from lv_aeroelastic.core import analytic as a
 import numpy as np
 import pytest
 

@@ -4,7 +4,8 @@
 
 import math
 
-from lv_aeroelastic.flow_state import check_inputs, FairingFlow, InputError, Regime
+from lv_aeroelastic.core.flow_state import check_inputs, FairingFlow, Regime
+from lv_aeroelastic.errors import InputError
 import pytest
 
 

@@ -8,10 +8,11 @@ import subprocess
 import sys
 import time
 
-from lv_aeroelastic.flight import read_flight
-from lv_aeroelastic.offline import read_run
-from lv_aeroelastic.params import load_params_file, make_parameters
-from lv_aeroelastic.simulation import Simulation
+from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.simulation import Simulation
+from lv_aeroelastic.storage.config import load_params_file
+from lv_aeroelastic.storage.flights import read_flight
+from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
 from ros_helpers import CONFIG, Listener, ROOT, start, stop
@@ -55,7 +56,7 @@ def publish_ramp(listener, m0, m1, duration, aoa=0.01, rate=100.0):
 def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     """No force outside the regime, growth inside, ring-down after; equal to the offline run."""
     bag = tmp_path / 'ramp'
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p',
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p',
                  f'record_path:={bag}')
     try:
         publish_ramp(listener, 0.80, 1.00, 4.0)  # 0.05 Mach/s: about 2 s in the regime
@@ -92,7 +93,7 @@ def test_bad_inputs_are_dropped_and_counted(listener):
     from std_msgs.msg import Float64
     listener.listen(Float64, 'displacement')
     listener.listen(DiagnosticArray, '/diagnostics')
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE)
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE)
     try:
         mach = listener.node.create_publisher(Float64, 'mach', 10)
         alpha = listener.node.create_publisher(Float64, 'angle_of_attack', 10)
@@ -126,7 +127,7 @@ def test_bad_inputs_are_dropped_and_counted(listener):
 def test_live_parameter_changes_through_the_parameter_service(listener):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE)
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE)
     try:
         client = listener.node.create_client(SetParameters, '/aeroelastic_node/set_parameters')
         assert client.wait_for_service(timeout_sec=20.0)
@@ -180,10 +181,10 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
     for rate, sim_time in ((1.0, False), (5.0, True)):
         bag = tmp_path / f'run_{rate:g}'
         flag = str(sim_time).lower()
-        node = start('lv_aeroelastic.node', '--params-file', VEHICLE, *mode, '-p',
+        node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, *mode, '-p',
                      f'record_path:={bag}', '-p', f'use_sim_time:={flag}')
         time.sleep(1.5)
-        replay = start('lv_aeroelastic.replay', '-p', f'flight:={flight_csv}', '-p',
+        replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight_csv}', '-p',
                        f'rate:={rate}', '-p', f'publish_clock:={flag}')
         try:
             replay.wait(timeout=60)
@@ -208,7 +209,7 @@ def test_reset_service(listener):
     from std_srvs.srv import Trigger
     listener.listen(Float64, 'displacement')
     # heavy damping: after 1.5 s the free response from z_ic = 1 is below 0.02
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p', 'damping_ratio:=0.2')
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', 'damping_ratio:=0.2')
     try:
         client = listener.node.create_client(Trigger, 'reset')
         assert client.wait_for_service(timeout_sec=20.0)

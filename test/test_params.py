@@ -2,9 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Parameters: one description, validated everywhere, ROS params-file YAML."""
 
-from lv_aeroelastic.params import (load_params_file, make_parameters, ParameterError,
-                                   Parameters, parse_assignments, SPECS)
+from lv_aeroelastic.core.params import make_parameters, Parameters, parse_assignments, SPECS
+from lv_aeroelastic.errors import ParameterError
 from lv_aeroelastic.resources import config_dir
+from lv_aeroelastic.storage.config import load_params_file
 import pytest
 
 

@@ -8,13 +8,15 @@ import os
 import signal
 import time
 
-from lv_aeroelastic import msgdefs
-from lv_aeroelastic.flight import FlightError, read_flight
-from lv_aeroelastic.offline import read_run
-from lv_aeroelastic.params import load_params_file, make_parameters
-from lv_aeroelastic.recording import (BagWriter, read_bag, read_metadata, Recorder,
-                                      RecordingError, unique_bag_path)
-from lv_aeroelastic.simulation import Simulation
+from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.simulation import Simulation
+from lv_aeroelastic.errors import FlightError, RecordingError
+from lv_aeroelastic.storage import msgdefs
+from lv_aeroelastic.storage.bags import (BagWriter, read_bag, read_metadata, Recorder,
+                                         unique_bag_path)
+from lv_aeroelastic.storage.config import load_params_file
+from lv_aeroelastic.storage.flights import read_flight
+from lv_aeroelastic.storage.runfiles import read_run
 from mcap.reader import make_reader
 import numpy as np
 import pytest
@@ -187,7 +189,7 @@ def test_node_unwritable_record_path_keeps_simulating():
     from std_msgs.msg import Float64
     listener = Listener()
     listener.listen(Float64, 'displacement')
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p',
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p',
                  'record_path:=/proc/lv_aeroelastic_cannot_write_here')
     try:
         assert listener.wait_for('displacement', 200, timeout=30)
@@ -200,7 +202,7 @@ def test_node_unwritable_record_path_keeps_simulating():
 
 def _record_then(sig, tmp_path, seconds):
     bag = tmp_path / f'sig{int(sig)}'
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
     mcap_file = bag / f'{bag.name}_0.mcap'
     deadline = time.monotonic() + 30
     while not (mcap_file.exists() and mcap_file.stat().st_size > 0):
@@ -254,7 +256,7 @@ def test_live_recording_at_1khz_keeps_every_tick(tmp_path):
     listener = Listener()
     listener.listen(DiagnosticArray, '/diagnostics')
     bag = tmp_path / 'long'
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
     try:
         assert listener.wait_for('/diagnostics', 1, timeout=30)
         time.sleep(20.0)

@@ -4,9 +4,9 @@
 
 import math
 
-from lv_aeroelastic import analytic
-from lv_aeroelastic.params import make_parameters
-from lv_aeroelastic.solver import ExactSolver
+from lv_aeroelastic.core import analytic
+from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.solver import ExactSolver
 import numpy as np
 import pytest
 from reference_solution import reference_trajectory
@@ -186,8 +186,8 @@ def test_angle_of_attack_bias_gives_smaller_one_sided_response():
     stays changed near the static deflection and only it alternates. A bias smaller than the
     response amplitude only offsets the two-sided limit cycle.
     """
-    from lv_aeroelastic.flight import Flight
-    from lv_aeroelastic.simulation import Simulation
+    from lv_aeroelastic.core.flight import Flight
+    from lv_aeroelastic.core.simulation import Simulation
     p = make_parameters({'aoa_per_unit_z_deg': 1.0, 'initial_displacement': 1.5})
     swing = {}
     for aoa_deg in (0.0, 1.0, 3.0):

@@ -45,8 +45,8 @@ def percentiles(values, qs=(50, 99)):
 
 def bench_solver(repeats: int) -> dict:
     """Exact solver vs real time vs scipy solve_ivp on the 120 s paper example at 1 kHz."""
-    from lv_aeroelastic.params import make_parameters
-    from lv_aeroelastic.simulation import Simulation
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.simulation import Simulation
     from reference_solution import reference_trajectory
     params = make_parameters({})
     times = np.arange(120000) / 1000.0
@@ -106,7 +106,7 @@ def latency(listener, steps: int) -> dict:
     from rclpy.qos import DurabilityPolicy, QoSProfile
     listener.listen(String, 'flow_state',
                     QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    node = start('lv_aeroelastic.node', '--params-file', VEHICLE)
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE)
     mach = listener.node.create_publisher(Float64, 'mach', 10)
     step = []
     try:
@@ -160,7 +160,7 @@ def main() -> int:
 
     from ros_helpers import Listener
     listener = Listener('bench_listener')
-    node_cmd = [sys.executable, '-m', 'lv_aeroelastic.node', '--ros-args', '--params-file',
+    node_cmd = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
                 VEHICLE]
     bare_cmd = [sys.executable, str(ROOT / 'tools' / 'bare_node.py'), 'publisher']
     runs = {}

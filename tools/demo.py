@@ -63,7 +63,7 @@ def main() -> int:
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     node_exe, replay_exe = executable(env, 'aeroelastic_node'), executable(env, 'flight_replay')
 
-    from lv_aeroelastic.recording import unique_bag_path
+    from lv_aeroelastic.storage.bags import unique_bag_path
     bag = unique_bag_path(out / 'demo_bag')
     print(f'[demo] {node_exe} (recording to {bag})', flush=True)
     node = subprocess.Popen([node_exe, '--ros-args', '--params-file', args.params, '-p',
@@ -82,10 +82,11 @@ def main() -> int:
         print(f'[demo] aeroelastic_node exited with {node.returncode}', file=sys.stderr)
         return 1
 
-    from lv_aeroelastic import analytic
+    from lv_aeroelastic.core import analytic
     from lv_aeroelastic.report import analysis, summarize
-    from lv_aeroelastic.offline import read_run
-    from lv_aeroelastic.params import load_params_file, make_parameters
+    from lv_aeroelastic.storage.runfiles import read_run
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.storage.config import load_params_file
     from lv_aeroelastic.plotting import plot_run
     params = make_parameters(load_params_file(args.params))
     run = read_run(bag)

@@ -3,31 +3,21 @@
 """
 Flight profiles: Mach and angle of attack against time.
 
-A flight is a CSV with header ``time_s,mach,aoa_deg`` or an MCAP file (or rosbag2 folder)
-with ``mach`` and ``angle_of_attack`` topics of std_msgs/Float64 (radians, REP 103), read at
-their log times. Samples hold until the next one (zero-order hold), as a receiving node
-would see them. The embedded default is a constant 1 g transonic pass: with c = 1000 ft/s the
-0.1 Mach regime lasts about 3 s (Eq. 48).
+A flight is arrays of time, Mach and angle of attack (radians, REP 103); reading one from a
+CSV or a bag is :mod:`lv_aeroelastic.storage.flights`. Samples hold until the next one
+(zero-order hold), as a receiving node would see them. A constant-acceleration pass: with
+c = 1000 ft/s at 1 g the 0.1 Mach regime lasts about 3 s (Eq. 48).
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 
-from .flow_state import check_inputs, InputError
-from .resources import config_dir
-
-CSV_HEADER = ('time_s', 'mach', 'aoa_deg')
-DEFAULT_FLIGHT = 'transonic_1g.csv'
-
-
-class FlightError(ValueError):
-    """A flight file that cannot be read, with the reason."""
+from .flow_state import check_inputs
+from ..errors import FlightError, InputError
 
 
 @dataclasses.dataclass
@@ -75,47 +65,6 @@ def constant_acceleration_pass(mach_start: float = 0.78, mach_end: float = 1.04,
     t = np.arange(0.0, duration + 0.5 / rate_hz, 1.0 / rate_hz)
     return Flight(t, mach_start + mach_rate * t, np.full(t.size, math.radians(aoa_deg)),
                   source='constant acceleration pass')
-
-
-def read_csv(path: Path) -> Flight:
-    """Read a ``time_s,mach,aoa_deg`` CSV."""
-    try:
-        with open(path, newline='') as stream:
-            rows = list(csv.reader(stream))
-    except OSError as err:
-        raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
-    except (UnicodeDecodeError, csv.Error) as err:
-        raise FlightError(f'flight {path} is not a CSV file: {err}') from None
-    if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
-        raise FlightError(f'flight {path}: expected the header {",".join(CSV_HEADER)}')
-    values = []
-    for number, row in enumerate(rows[1:], start=2):
-        if not row:
-            continue
-        if len(row) != 3:
-            raise FlightError(f'flight {path}, line {number}: expected 3 values, got {len(row)}')
-        try:
-            values.append([float(x) for x in row])
-        except ValueError:
-            raise FlightError(f'flight {path}, line {number}: not a number in {row}') from None
-    data = np.array(values, dtype=float).reshape(-1, 3)
-    return Flight(data[:, 0], data[:, 1], np.radians(data[:, 2]), source=str(path))
-
-
-def read_flight(path: str | Path | None = None, mach_topic: str = 'mach',
-                aoa_topic: str = 'angle_of_attack') -> Flight:
-    """Read a flight from a CSV, an MCAP file or a bag folder; None gives the default."""
-    if path is None:
-        return read_csv(config_dir() / 'flights' / DEFAULT_FLIGHT)
-    path = Path(path)
-    if path.is_dir() or path.suffix.lower() == '.mcap':
-        from .recording import read_flight_from_bag
-        return read_flight_from_bag(path, mach_topic, aoa_topic)
-    if path.suffix.lower() == '.csv':
-        return read_csv(path)
-    if not path.exists():
-        raise FlightError(f'flight {path} does not exist')
-    raise FlightError(f'flight {path}: unknown format (expected .csv, .mcap or a bag folder)')
 
 
 def merge_topics(mach: list[tuple[int, float]], aoa: list[tuple[int, float]],

@@ -17,12 +17,10 @@ import dataclasses
 import math
 from typing import Iterator
 
+from ..errors import InputError
+
 MACH_LIMITS = (0.0, 50.0)
 AOA_LIMIT_RAD = math.pi
-
-
-class InputError(ValueError):
-    """A Mach or angle-of-attack sample that must not reach the integrator."""
 
 
 def check_mach(mach: float) -> None:

@@ -16,9 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import diagnostics, interface, messages
-from .recording import BagWriter, Decoder, read_bag, RecordingError, unique_bag_path
-from .simulation import Output, OUTPUT_COLUMNS
+from . import messages, topics as interface
+from .bags import BagWriter, Decoder, read_bag, unique_bag_path
+from ..core import diagnostics
+from ..core.simulation import Output, OUTPUT_COLUMNS
+from ..errors import RecordingError
 
 
 def write_csv(output: Output, path: str | Path) -> Path:
@@ -37,7 +39,7 @@ def read_csv(path: str | Path) -> Output:
     with open(path, newline='') as stream:
         header = next(csv.reader(stream), None)
     if header is None or tuple(header) != OUTPUT_COLUMNS:
-        raise ValueError(f'{path}: expected the header {",".join(OUTPUT_COLUMNS)}')
+        raise RecordingError(f'{path}: expected the header {",".join(OUTPUT_COLUMNS)}')
     data = np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2)
     return Output(*[data[:, i] for i in range(len(OUTPUT_COLUMNS))])
 

@@ -14,7 +14,7 @@ import functools
 
 from mcap_ros2._dynamic import serialize_dynamic
 
-from . import interface, msgdefs
+from . import msgdefs, topics as interface
 
 
 @functools.lru_cache(maxsize=None)

@@ -24,8 +24,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 
-from .flight import FlightError, read_flight
-from .ros_main import run
+from .main import run
+from ..errors import FlightError
+from ..storage.flights import read_flight
 
 NODE_NAME = 'flight_replay'
 

@@ -29,13 +29,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from . import diagnostics, interface
-from .flow_state import check_aoa, check_mach, InputError
-from .messages import flow_state_text
-from .params import make_parameters, ParameterError, SPECS
-from .recording import BagWriter, Recorder, RecordingError, unique_bag_path
-from .ros_main import run
-from .simulation import Simulation
+from .main import run
+from ..core import diagnostics
+from ..core.flow_state import check_aoa, check_mach
+from ..core.params import make_parameters, SPECS
+from ..core.simulation import Simulation
+from ..errors import InputError, ParameterError, RecordingError
+from ..storage import topics as interface
+from ..storage.bags import BagWriter, Recorder, unique_bag_path
+from ..storage.messages import flow_state_text
 
 NODE_NAME = 'aeroelastic_node'
 OUTPUT_DEPTH = 10

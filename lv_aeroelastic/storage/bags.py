@@ -31,16 +31,13 @@ from mcap.writer import CompressionType, Writer
 import yaml
 
 from . import msgdefs
-from .flight import Flight, FlightError, merge_topics
+from ..core.flight import Flight, merge_topics
+from ..errors import FlightError, RecordingError
 
 CHUNK_SIZE = 256 * 1024
 ORIGIN_KEY = 'lv_aeroelastic'
 FLUSH_INTERVAL_S = 1.0
 LIBRARY = 'lv_aeroelastic'
-
-
-class RecordingError(RuntimeError):
-    """A bag that cannot be written or read, with the reason."""
 
 
 @dataclasses.dataclass

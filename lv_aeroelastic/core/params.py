@@ -15,14 +15,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
 
-
-class ParameterError(ValueError):
-    """A parameter value, file or combination that is refused, with the reason."""
+from ..errors import ParameterError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,33 +162,3 @@ def parse_assignments(items: list[str]) -> dict[str, Any]:
         except yaml.YAMLError:
             result[key.strip()] = text
     return result
-
-
-def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> dict[str, Any]:
-    """
-    Read the ``ros__parameters`` of a ROS 2 params file for ``node_name`` (or ``/**``).
-
-    The same file serves ``--ros-args --params-file`` and the offline tool. Node-name keys may
-    carry a namespace (``/ns/aeroelastic_node``); wildcard entries are applied first.
-    """
-    try:
-        document = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ParameterError(f'cannot read parameters file {path}: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        raise ParameterError(f'parameters file {path} is not valid YAML: {err}') from None
-    if not isinstance(document, dict):
-        raise ParameterError(f'parameters file {path}: expected "<node>: ros__parameters: ..."')
-    merged: dict[str, Any] = {}
-    wildcard = [k for k in document if k in ('/**', '**')]
-    named = [k for k in document if str(k).rstrip('/').split('/')[-1] == node_name]
-    for key in wildcard + named:
-        section = document[key]
-        if not isinstance(section, dict) or not isinstance(section.get('ros__parameters'), dict):
-            raise ParameterError(f'parameters file {path}: {key!r} has no ros__parameters map')
-        merged.update(section['ros__parameters'])
-    if not wildcard and not named:
-        raise ParameterError(
-            f'parameters file {path} has no section for /** or {node_name}')
-    merged.pop('use_sim_time', None)
-    return merged

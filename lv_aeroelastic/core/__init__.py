@@ -1,0 +1,9 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The physics core: parameters, flow state, exact solver, analytic formulas, simulation.
+
+numpy only (scipy where a formula needs it, imported where it is used): a sweep worker or a
+plain script imports it without rclpy, mcap or matplotlib. Files and ROS live in
+:mod:`lv_aeroelastic.storage` and :mod:`lv_aeroelastic.ros`.
+"""
