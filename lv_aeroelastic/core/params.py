@@ -41,12 +41,18 @@ class ParamSpec:
     maximum: float | None = None
     group: str = 'model'
     live: bool = True
+    choices: tuple[str, ...] = ()
 
     def check(self, value: Any) -> Any:
         """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        if self.value_type is tuple:
+            return self._check_array(value)
         if self.value_type is str:
             if not isinstance(value, str):
                 raise ParameterError(f'{self.name}: expected a string, got {value!r}')
+            if self.choices and value not in self.choices:
+                raise ParameterError(f'{self.name} = {value!r} is not one of '
+                                     f'{", ".join(self.choices)}')
             return value
         if self.value_type is bool:
             if isinstance(value, bool):
@@ -72,6 +78,19 @@ class ParamSpec:
                 f'{self.name} = {value!r} is outside the allowed range '
                 f'[{self.minimum:g}, {self.maximum:g}] {self.unit}'.rstrip())
         return number
+
+    def _check_array(self, value: Any) -> tuple[float, ...]:
+        """A double array: every element a finite number within the range."""
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
+            raise ParameterError(f'{self.name}: expected a list of numbers, got {value!r}')
+        element = dataclasses.replace(self, value_type=float)
+        out = []
+        for i, item in enumerate(value):
+            try:
+                out.append(element.check(item))
+            except ParameterError as err:
+                raise ParameterError(f'{self.name}[{i}]: {err}') from None
+        return tuple(out)
 
     @property
     def range_text(self) -> str:
@@ -120,6 +139,43 @@ SPECS: tuple[ParamSpec, ...] = (
               live=False),
     ParamSpec('frame_id', str, 'bending_mode', '', 'frame_id of the stamped outputs',
               group='node'),
+    # a vehicle file: modes in physical units, sensor stations (MODEL.md section 7)
+    ParamSpec('vehicle', str, '', '',
+              'vehicle YAML file (empty: the normalized single mode of the parameters above)',
+              live=False),
+    # buffet (MODEL.md section 8); normalized runs: force in units of F0, PSD in 1/Hz
+    ParamSpec('buffet_seed', int, 0, '', 'seed of the buffet force', 0, 2.0 ** 63 - 1,
+              live=False),
+    ParamSpec('buffet_rate_hz', float, 200.0, 'Hz',
+              'samples per second of the buffet force (linear between them)', 1.0, 10000.0,
+              live=False),
+    ParamSpec('buffet_psd_frequency_hz', tuple, (), 'Hz',
+              'frequencies of the one-sided buffet PSD table (increasing)', 1e-6, 1e5,
+              live=False),
+    ParamSpec('buffet_psd', tuple, (), '1/Hz',
+              'one-sided buffet force PSD at those frequencies (empty: no buffet)', 0.0, 1e12,
+              live=False),
+    ParamSpec('buffet_mach', tuple, (), '', 'Mach numbers of the buffet RMS scale table',
+              0.0, 50.0, live=False),
+    ParamSpec('buffet_rms_scale', tuple, (), '',
+              'buffet RMS scale at those Mach numbers (linear, held at the ends)', 0.0, 1e6,
+              live=False),
+    # the paper's alternate approach: constant aerodynamic damping and stiffness (Eqs. 39-40)
+    ParamSpec('model', str, 'nonlinear', '',
+              'nonlinear: flow-state force (Fig. 2); linearized: Eqs. 39-40 in the regime',
+              choices=('nonlinear', 'linearized')),
+    ParamSpec('linearized_amplitude', float, 0.0, '',
+              'amplitude r of Eqs. 39-40 for the linearized model (0: the limit cycle, Eq. 30)',
+              0.0, 1000.0),
+    # faults, for testing flight software (live)
+    ParamSpec('fault_flow_state', str, 'none', '',
+              'none; frozen: the sides keep their state; off: no flow-state force',
+              choices=('none', 'frozen', 'off')),
+    ParamSpec('fault_frequency_scale', float, 1.0, '',
+              'every mode frequency times this factor (a model error)', 0.25, 4.0),
+    ParamSpec('managed', bool, False, '',
+              'run as a lifecycle node (configure, activate, deactivate, cleanup)',
+              group='node', live=False),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}
@@ -129,11 +185,23 @@ Parameters = dataclasses.make_dataclass(
     frozen=True, namespace={'__doc__': 'One validated set of every parameter (see SPECS).'})
 
 
+def check_table(x_name: str, x: tuple, y_name: str, y: tuple) -> None:
+    """Refuse a table whose columns differ in length or whose abscissae do not increase."""
+    if len(x) != len(y):
+        raise ParameterError(f'{x_name} has {len(x)} values but {y_name} has {len(y)}')
+    if any(b <= a for a, b in zip(x, x[1:])):
+        raise ParameterError(f'{x_name} must increase strictly, got {list(x)}')
+
+
 def check_combination(values: Mapping[str, Any]) -> None:
-    """Refuse combinations that each value alone cannot: the Mach band must be a band."""
+    """Refuse combinations that each value alone cannot: bands must be bands, tables tables."""
     if values['mach_min'] >= values['mach_max']:
         raise ParameterError(
             f"mach_min = {values['mach_min']:g} must be below mach_max = {values['mach_max']:g}")
+    check_table('buffet_psd_frequency_hz', values['buffet_psd_frequency_hz'],
+                'buffet_psd', values['buffet_psd'])
+    check_table('buffet_mach', values['buffet_mach'], 'buffet_rms_scale',
+                values['buffet_rms_scale'])
 
 
 def make_parameters(overrides: Mapping[str, Any] | None = None,

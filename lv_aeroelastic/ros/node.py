@@ -19,7 +19,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -30,6 +30,7 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from .main import run
+from .parameters import declare, ros_value
 from ..core import diagnostics
 from ..core.flow_state import check_aoa, check_mach
 from ..core.params import make_parameters, SPECS
@@ -43,29 +44,13 @@ NODE_NAME = 'aeroelastic_node'
 OUTPUT_DEPTH = 10
 
 
-def declare_parameters(node: Node) -> dict:
-    """Declare every parameter of :data:`SPECS` with its descriptor and range; return values."""
-    values = {}
-    for spec in SPECS:
-        descriptor = ParameterDescriptor(
-            name=spec.name, description=f'{spec.doc} [{spec.unit}]' if spec.unit else spec.doc,
-            read_only=not spec.live)
-        if spec.value_type is float and spec.minimum is not None:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=float(spec.minimum), to_value=float(spec.maximum), step=0.0)]
-            descriptor.additional_constraints = f'range {spec.range_text}'
-        values[spec.name] = node.declare_parameter(spec.name, spec.default,
-                                                   descriptor).value
-    return values
-
-
 class AeroelasticNode(Node):
     """Subscribes mach and angle_of_attack; publishes displacement, force, envelope, ..."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         try:
-            self.params = make_parameters(declare_parameters(self))
+            self.params = make_parameters(declare(self, SPECS))
         except rclpy.exceptions.ParameterException as err:
             raise ParameterError(str(err)) from None
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -111,7 +96,8 @@ class AeroelasticNode(Node):
 
     # parameters ---------------------------------------------------------------------------
     def _changes(self, parameters: list[Parameter]) -> dict:
-        return {p.name: p.value for p in parameters if p.name in {s.name for s in SPECS}}
+        return {p.name: ros_value(p.value) for p in parameters
+                if p.name in {s.name for s in SPECS}}
 
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         try:
