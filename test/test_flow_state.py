@@ -29,8 +29,10 @@ def test_thresholds_and_hysteresis():
 def test_tie_break_at_zero_and_initial_forces():
     flow = FairingFlow(0.0, 0.0, 0.01)
     flow.active = True
-    flow.start(0.0)                     # exactly at rest: A changed, ramping from 0
+    flow.start(0.0)                     # exactly at rest: A changed, fully developed
     assert flow.sides[0].changed and not flow.sides[1].changed
+    assert flow.sides[0].force == -1.0
+    flow.start(0.0, 0.5)                # on the level but moving: A ramps from 0
     assert flow.sides[0].force == 0.0 and flow.slopes()[0] == pytest.approx(-100.0)
     flow = FairingFlow(0.5, 0.0, 0.01)
     flow.active = True

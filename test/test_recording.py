@@ -83,7 +83,8 @@ def test_mcap_profile_schemas_and_summary(offline_bag):
     assert joint.encoding == 'ros2msg'
     text = joint.data.decode()
     assert text == msgdefs.definition('sensor_msgs/msg/JointState')
-    assert 'MSG: std_msgs/msg/Header' in text and 'MSG: builtin_interfaces/msg/Time' in text
+    # dependency names exactly as the fields write them, as rosbag2 does (Foxglove needs it)
+    assert 'MSG: std_msgs/Header' in text and 'MSG: builtin_interfaces/Time' in text
     assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
     assert summary.statistics.message_count == sum(summary.statistics.channel_message_counts
                                                    .values())

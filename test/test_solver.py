@@ -76,20 +76,39 @@ def test_hopf_case_z_cr_zero():
     """
     z_cr = 0 has no unstable limit cycle (Eq. 31 gives 0): a vanishing perturbation grows.
 
-    From *exactly* rest the idealized force never changes sign again: the first ramp pushes the
-    mode to the static deflection and it never re-crosses zero (the independent reference
-    agrees, see test_matches_independent_integration). Any perturbation, here 1e-4 1/s, grows
-    to the limit cycle, which the fine-step simulation of MODEL.md puts at 4.15.
+    Any perturbation, here 1e-4 1/s, grows to the limit cycle, which the fine-step simulation
+    of MODEL.md puts at 4.15.
     """
     t, peaks = run_peaks(params(z_cr=0.0, z0=0.0, v0=1e-4), 120.0)
     assert peaks[t < 1].max() < 2.2
     assert np.mean(peaks[t > 100]) == pytest.approx(4.15, rel=0.005)
 
 
+def test_hopf_case_from_exact_rest_grows_to_the_same_limit_cycle():
+    """
+    Exact rest at z_cr = 0 (Fig. 10's start) leaves rest and reaches the same limit cycle.
+
+    MODEL.md section 2: rest is unstable (Eq. 46a) and "the response tends to 2 f dt/zeta even
+    for initial response values equal to zero"; z < 0 with side A changed is never allowed.
+    The degenerate start is resolved by the tie-break side starting fully developed (README).
+    The converged amplitude must not depend on that choice: it equals the perturbed start's
+    to 0.1 % (both are the same attractor; the limit cycle repeats to 1e-3 over 20 s).
+    """
+    solver = ExactSolver(params(z_cr=0.0, z0=0.0), record=True)
+    out = solver.sample(np.arange(0.0, 2.0, 1e-4))
+    z, xi = out['displacement'], out['force']
+    assert np.all(~((z < 0.0) & (xi < -1.0 + 1e-9)))   # never A fully changed below zero
+    assert np.abs(z[-5000:]).max() > 1.0                 # left rest in the first 2 s
+    t, peaks = run_peaks(params(z_cr=0.0, z0=0.0), 120.0)
+    t2, peaks2 = run_peaks(params(z_cr=0.0, z0=0.0, v0=1e-4), 120.0)
+    assert np.mean(peaks[t > 100]) == pytest.approx(np.mean(peaks2[t2 > 100]), rel=1e-3)
+    assert np.mean(peaks[t > 100]) == pytest.approx(4.15, rel=0.005)
+
+
 CASES = [
     {},                                        # the paper's example
     {'z_cr': 0.0, 'z0': 0.0, 'v0': 1e-4},               # Hopf case from (almost) rest
-    {'z_cr': 0.0, 'z0': 0.0},                        # exactly at rest: tie-break, then locks
+    {'z_cr': 0.0, 'z0': 0.0},                        # exact rest: the degenerate start
     {'f': 3.0, 'zeta': 0.03, 'z_cr': 0.3, 'z0': 0.8, 'h': 0.1},   # hysteresis
     {'f': 1.0, 'zeta': 0.02, 'dt': 0.02, 'z_cr': 0.2, 'z0': -0.7, 'v0': 2.0},
     {'z0': 0.45},                                 # below z_cr: free decay

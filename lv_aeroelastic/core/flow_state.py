@@ -128,6 +128,7 @@ class FairingFlow:
         self.sides = (Side(+1), Side(-1))
         self.active = False
         self.aoa_deg = 0.0
+        self.fault = 'none'
         self.configure(critical_deflection, hysteresis, flow_lag_s, aoa_per_unit_z_deg)
 
     def configure(self, critical_deflection: float, hysteresis: float, flow_lag_s: float,
@@ -153,8 +154,13 @@ class FairingFlow:
         return self.change_level(side) - side.sign * self.hysteresis
 
     def crossings(self) -> Iterator[Crossing]:
-        """Return the threshold events that would toggle a side next (none outside the regime)."""
-        if not self.active:
+        """
+        Return the threshold events that would toggle a side next.
+
+        None outside the regime, and none while a fault freezes the sides or turns the
+        flow-state force off.
+        """
+        if not self.active or self.fault != 'none':
             return
         for index, side in enumerate(self.sides):
             if side.changed:
@@ -164,8 +170,26 @@ class FairingFlow:
 
     # state changes ------------------------------------------------------------------------
     def _retarget(self) -> None:
+        on = self.active and self.fault != 'off'
         for side in self.sides:
-            side.target = -float(side.sign) if (self.active and side.changed) else 0.0
+            side.target = -float(side.sign) if (on and side.changed) else 0.0
+
+    def set_fault(self, fault: str, z: float) -> bool:
+        """
+        Inject a flow-state fault: ``none``, ``frozen`` (the sides keep their state whatever
+        z does) or ``off`` (no flow-state force: every target 0, the force ramps out over dt).
+
+        Back to ``none`` the sides are set from the current z again. Returns whether the
+        trajectory's inputs changed.
+        """
+        if fault == self.fault:
+            return False
+        self.fault = fault
+        if fault == 'none':
+            self.reconcile(z)
+        else:
+            self._retarget()
+        return True
 
     def toggle(self, index: int) -> None:
         """Flip a side's flow state (its crossing was found); the ramp turns around."""
@@ -177,7 +201,7 @@ class FairingFlow:
         """Set each side's state from the current z, honouring hysteresis; report a change."""
         changed = False
         for side in self.sides:
-            if not self.active:
+            if not self.active or self.fault == 'frozen':
                 state = side.changed
             elif side.changed:
                 state = side.beyond(z, self.revert_level(side))
@@ -189,12 +213,39 @@ class FairingFlow:
         self._retarget()
         return changed or before != [s.target for s in self.sides]
 
-    def start(self, z: float) -> None:
+    def degenerate_rest(self, z: float, v: float) -> bool:
+        """
+        Whether (z, z') is the degenerate point of MODEL.md section 2: z_cr = 0 and exact rest.
+
+        Both change levels coincide with z (z_cr = 0, biased alike), z' = 0 and no force acts:
+        the tie-break changes side A, whose force ramping from zero would make z leave rest
+        downwards and toggle A back at once, without end.
+        """
+        a, b = self.sides
+        return (self.z_cr == 0.0 and v == 0.0 and self.force == 0.0
+                and z == self.change_level(a) == self.change_level(b))
+
+    def _develop_tie_break(self, z: float, v: float) -> None:
+        """
+        The project's resolution of the degenerate rest state (README, "Hopf case").
+
+        The tie-break side starts with its force fully developed, as a side beyond its
+        threshold does; the mode then leaves rest downwards, so at that same instant side A
+        reverts and side B changes, and the response grows to the limit cycle (Eq. 46a: rest
+        is unstable; the paper's Fig. 10 starts from z_ic = 0).
+        """
+        if self.active and self.fault == 'none' and self.degenerate_rest(z, v):
+            for side in self.sides:
+                if side.changed:
+                    side.force = side.target
+
+    def start(self, z: float, v: float = 0.0) -> None:
         """
         Set the initial condition inside the regime (MODEL.md section 2).
 
         Sides whose threshold z already exceeds start changed with the force fully developed;
-        a side changed only by the tie-break (z exactly at the level) ramps from zero.
+        a side changed only by the tie-break (z exactly at the level) ramps from zero, except
+        at the degenerate rest state (:meth:`_develop_tie_break`).
         """
         for side in self.sides:
             side.changed = False
@@ -203,21 +254,27 @@ class FairingFlow:
         for side in self.sides:
             if side.changed and z != self.change_level(side):
                 side.force = side.target
+        self._develop_tie_break(z, v)
 
-    def set_inputs(self, active: bool, aoa_deg: float, z: float) -> bool:
+    def set_inputs(self, active: bool, aoa_deg: float, z: float, v: float = 1.0) -> bool:
         """
         Apply the regime flag and angle of attack at displacement z; report a change.
 
-        On entry the sides are set from z and their forces ramp in from where they are; on
-        exit every target becomes 0, so the force ramps out over dt and the mode rings down.
+        On entry the sides are set from z and their forces ramp in from where they are
+        (degenerate rest excepted, :meth:`_develop_tie_break`); on exit every target
+        becomes 0, so the force ramps out over dt and the mode rings down.
         """
+        entering = active and not self.active
         moved = active != self.active or (self.aoa_per_z > 0.0 and aoa_deg != self.aoa_deg)
         self.active = active
         self.aoa_deg = aoa_deg
         if not active:
             for side in self.sides:
                 side.changed = False
-        return self.reconcile(z) or moved
+        changed = self.reconcile(z) or moved
+        if entering:
+            self._develop_tie_break(z, v)
+        return changed
 
     # forces -------------------------------------------------------------------------------
     @property

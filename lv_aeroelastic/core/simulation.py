@@ -3,32 +3,56 @@
 """
 Drive the exact solver and the flow state from inputs and produce the output stream.
 
-Inputs (Mach, angle of attack) -> :class:`~lv_aeroelastic.flow_state.Regime` -> flow state
--> :class:`~lv_aeroelastic.solver.ExactSolver` -> outputs (displacement, velocity, force, the
-multiple-scales envelope and the simulated amplitude). The offline command line runs it over
-a whole flight at once (:meth:`Simulation.run`); the ROS node steps it in real time
-(:meth:`Simulation.apply_inputs` and :meth:`Simulation.advance`).
+Inputs (Mach, angle of attack, parameter changes and faults) ->
+:class:`~lv_aeroelastic.core.flow_state.Regime` -> flow state -> buffet ->
+:class:`~lv_aeroelastic.core.solver.ExactSolver` (one or several modes) -> outputs
+(normalized displacement, velocity, force, the multiple-scales envelope, the simulated
+amplitude, fairing deflection, modal coordinates, IMU signals). The offline command line runs
+it over a whole flight in blocks of bounded size (:meth:`Simulation.blocks`), so memory does
+not grow with the duration; the ROS node steps it in real time (:meth:`Simulation.apply_inputs`
+and :meth:`Simulation.advance`, :meth:`Simulation.sample`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Iterator
 
 import numpy as np
 
 from . import analytic
 from .flight import Flight
 from .flow_state import check_inputs, Regime
+from .params import make_parameters
+from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
+from .vehicle import Vehicle, vehicle_from_parameters
 
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
                   'regime_active')
+BLOCK_SAMPLES = 65536
+
+
+@dataclasses.dataclass
+class ImuSamples:
+    """One IMU's readings at its own rate: times, (n, 3) angular velocity and acceleration."""
+
+    time_s: np.ndarray
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
 
 
 @dataclasses.dataclass
 class Output:
-    """Sampled outputs, one array per column of :data:`OUTPUT_COLUMNS`."""
+    """
+    Sampled outputs: one array per column of :data:`OUTPUT_COLUMNS`, then ``extra`` columns.
+
+    ``extra`` holds, in CSV order, the vehicle columns (``fairing_deflection_m``, ``q_<mode>``,
+    ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``) and ``buffet_force``;
+    ``effort`` the modal forces (n, N) of the ``bending_mode`` joints; ``imu`` each sensor's
+    readings with noise at the sensor's rate.
+    """
 
     time_s: np.ndarray
     displacement: np.ndarray
@@ -38,10 +62,19 @@ class Output:
     amplitude: np.ndarray
     regime_active: np.ndarray
     flow_changes: list = dataclasses.field(default_factory=list)
+    extra: dict = dataclasses.field(default_factory=dict)
+    effort: np.ndarray | None = None
+    imu: dict = dataclasses.field(default_factory=dict)
+    joint_names: tuple = ()
 
     def columns(self):
         """Return the arrays in CSV column order."""
-        return [getattr(self, name) for name in OUTPUT_COLUMNS]
+        return [getattr(self, name) for name in OUTPUT_COLUMNS] + list(self.extra.values())
+
+    @property
+    def column_names(self) -> tuple[str, ...]:
+        """CSV header: the seven columns, then the extra ones."""
+        return OUTPUT_COLUMNS + tuple(self.extra)
 
     def regime_intervals(self) -> list[tuple[float, float]]:
         """(start, end) times of the sampled regime-active stretches."""
@@ -51,34 +84,74 @@ class Output:
         pairs = zip(edges[::2], edges[1::2])
         return [(float(t[a]), float(t[min(b, t.size - 1)])) for a, b in pairs]
 
+    @classmethod
+    def concatenate(cls, blocks: list['Output']) -> 'Output':
+        """Join consecutive blocks of one run."""
+        if not blocks:
+            return cls(*[np.empty(0) for _ in OUTPUT_COLUMNS])
+        first = blocks[0]
+        cat = np.concatenate
+        imu = {name: ImuSamples(cat([b.imu[name].time_s for b in blocks]),
+                                cat([b.imu[name].angular_velocity for b in blocks]),
+                                cat([b.imu[name].linear_acceleration for b in blocks]))
+               for name in first.imu}
+        return cls(*[cat([getattr(b, k) for b in blocks]) for k in OUTPUT_COLUMNS],
+                   flow_changes=[c for b in blocks for c in b.flow_changes],
+                   extra={k: cat([b.extra[k] for b in blocks]) for k in first.extra},
+                   effort=cat([b.effort for b in blocks]) if first.effort is not None else None,
+                   imu=imu, joint_names=first.joint_names)
+
+
+def buffet_source(params, vehicle: Vehicle):
+    """(generator, spec, gain) of the run's buffet, or None: the vehicle's, else the params'."""
+    if vehicle.normalized and not params.buffet_psd:
+        return None
+    from .buffet import BuffetGenerator, BuffetSpec
+    if vehicle.normalized:
+        spec = BuffetSpec.from_parameters(params)
+        gain = vehicle.force_unit_n  # normalized PSD is in units of F0
+    else:
+        spec, gain = vehicle.buffet, 1.0
+    if spec is None or not spec.enabled:
+        return None
+    return BuffetGenerator(spec), spec, gain
+
 
 class Simulation:
     """
-    One vehicle's bending mode coupled with the fairing flow, from a start time.
+    One vehicle's bending modes coupled with the fairing flow, from a start time.
 
     Without inputs the coupling is active throughout (the paper's setting); once
-    :meth:`apply_inputs` has been called the Mach / angle-of-attack regime decides.
+    :meth:`apply_inputs` has been called the Mach / angle-of-attack regime decides. Without a
+    ``vehicle`` the parameters' normalized single mode is simulated (MODEL.md section 1).
     """
 
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
-                 record: bool = True):
+                 record: bool = True, vehicle: Vehicle | None = None):
         self.params = params
+        self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
         self.regime = Regime.from_parameters(params, active=always_active)
-        self.solver = ExactSolver(params, active=always_active, t0=t0,
-                                  record=record)
+        self.solver = ExactSolver(params, active=always_active, t0=t0, record=record,
+                                  vehicle=self.vehicle,
+                                  buffet=buffet_source(params, self.vehicle))
         self.t0 = t0
         self.mach = math.nan
         self.aoa_rad = 0.0
+        self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
+        self.sensor_faults = {name: SensorFault() for name in self.imus}
+        self._imu_next = {name: 0 for name in self.imus}
+        self._imu_last: dict[str, tuple] = {}
         self._restart_envelope()
 
     # envelope -----------------------------------------------------------------------------
     def _restart_envelope(self) -> None:
-        """Restart the analytic envelope from the simulated amplitude now."""
-        p, s = self.params, self.solver
+        """Restart the analytic envelope (dominant mode) from the simulated amplitude now."""
+        v, s = self.vehicle, self.solver
+        dom = v.modes[v.dominant_mode]
         self._env_t0 = s.t
         self._env_r0 = s.amplitude if s.amplitude > 0 else math.hypot(s.z, s.v / s.omega)
-        self._envelope = (analytic.Envelope(self._env_r0, p.frequency_hz, p.damping_ratio,
-                                            p.flow_lag_s, p.critical_deflection)
+        self._envelope = (analytic.Envelope(self._env_r0, dom.frequency_hz, dom.damping_ratio,
+                                            v.flow_lag_s, v.critical_deflection)
                           if self.regime.active else None)
 
     def _switch_envelope(self, t: float) -> None:
@@ -115,7 +188,7 @@ class Simulation:
         """
         Advance to t and apply one validated input sample; report a regime change.
 
-        Raises :class:`~lv_aeroelastic.flow_state.InputError` (and changes nothing) for
+        Raises :class:`~lv_aeroelastic.errors.InputError` (and changes nothing) for
         non-finite or unphysical inputs.
         """
         check_inputs(mach, aoa_rad)
@@ -123,7 +196,7 @@ class Simulation:
         was = self.regime.active
         active = self.regime.update(mach, aoa_rad)
         self.mach, self.aoa_rad = mach, aoa_rad
-        self.solver.set_inputs(active, math.degrees(aoa_rad))
+        self.solver.set_inputs(active, math.degrees(aoa_rad), mach)
         if active != was:
             self._switch_envelope(t)
         return active != was
@@ -134,7 +207,7 @@ class Simulation:
         if self.regime.active:
             self.regime.active = False
             self._switch_envelope(t)
-            self.solver.set_inputs(False, math.degrees(self.aoa_rad))
+            self.solver.set_inputs(False, math.degrees(self.aoa_rad), self.mach)
 
     def reconfigure(self, params) -> None:
         """Apply new parameters now without a jump in the state."""
@@ -143,8 +216,32 @@ class Simulation:
         self.solver.reconfigure(params)
         self._restart_envelope()
 
+    def change(self, t: float, overrides: dict) -> None:
+        """
+        Advance to t and apply parameter changes and sensor faults (``fault_<sensor>``).
+
+        The node applies a live parameter change at its time; an offline replay of a bag
+        applies the recorded changes the same way, so it reproduces the run.
+        """
+        self.solver.advance(t)
+        model = {k: v for k, v in overrides.items() if not k.startswith('fault_')
+                 or k in ('fault_flow_state', 'fault_frequency_scale')}
+        for key, value in overrides.items():
+            if key not in model:
+                self.set_sensor_fault(key[len('fault_'):], value)
+        if model:
+            self.reconfigure(make_parameters(model, base=self.params))
+
+    def set_sensor_fault(self, name: str, text: str) -> None:
+        """Inject an IMU fault (issue 9): none, off, stuck, bias:<value>, noise:<factor>."""
+        if name not in self.sensor_faults:
+            from ..errors import ParameterError
+            raise ParameterError(f'fault_{name}: no sensor {name!r}; sensors: '
+                                 f'{", ".join(self.sensor_faults) or "none"}')
+        self.sensor_faults[name] = SensorFault.parse(text, f'fault_{name}')
+
     def reset(self, t: float) -> None:
-        """Return the mode to its initial condition at time t."""
+        """Return the modes to their initial condition at time t."""
         self.solver.reset(t, active=self.regime.active)
         self._restart_envelope()
 
@@ -155,41 +252,142 @@ class Simulation:
                 'envelope': float(self.envelope(s.t)), 'amplitude': s.amplitude,
                 'regime_active': self.regime.active}
 
-    # offline ------------------------------------------------------------------------------
-    def run(self, duration: float = 0.0, rate_hz: float = 1000.0, flight: Flight | None = None,
-            progress=None, times: np.ndarray | None = None) -> Output:
-        """
-        Sample the response at ``rate_hz`` for ``duration`` seconds from t0 (or at ``times``).
+    # sensors ------------------------------------------------------------------------------
+    def imu_times(self, name: str, t_end: float) -> np.ndarray:
+        """The next sample times of IMU ``name`` up to t_end (its grid t0 + k / rate)."""
+        rate = self.imus[name].rate
+        k0 = self._imu_next[name]
+        k1 = int(math.floor((t_end - self.t0) * rate + 1e-9)) + 1
+        return self.t0 + np.arange(k0, max(k0, k1)) / rate
 
-        Flight samples are applied at their times; the trajectory does not depend on the
-        sampling rate, only on the inputs.
+    def _imu_readings(self, name: str, qdot: np.ndarray, qddot: np.ndarray):
+        """Readings of consecutive samples after faults: (w, a) or None when off."""
+        model = self.imus[name]
+        w, a = model.measure(qdot, qddot)
+        self._imu_next[name] += len(w)
+        fault = self.sensor_faults[name]
+        if fault.kind == 'none':
+            if len(w):
+                self._imu_last[name] = (w[-1].copy(), a[-1].copy())
+            return w, a
+        clean_w = np.zeros_like(w)
+        clean_a = np.zeros_like(a)
+        rate, accel = model.bending(qdot, qddot)
+        clean_w[:, model.gyro_axis] = rate
+        clean_a[:, model.accel_axis] = accel
+        return apply_fault(fault, w, a, clean_w, clean_a, self._imu_last.get(name))
+
+    # offline ------------------------------------------------------------------------------
+    def blocks(self, duration: float = 0.0, rate_hz: float = 1000.0,
+               flight: Flight | None = None, progress=None, times: np.ndarray | None = None,
+               changes: list | None = None, block_samples: int = BLOCK_SAMPLES
+               ) -> Iterator[Output]:
+        """
+        Sample the response at ``rate_hz`` for ``duration`` s from t0 (or at ``times``), in blocks.
+
+        Flight samples and parameter ``changes`` ((t, overrides) pairs) are applied at their
+        times; the trajectory depends on the inputs only, never on the sampling rate or the
+        block size. Memory is bounded by ``block_samples`` whatever the duration.
         """
         if times is None:
             n = int(math.floor(duration * rate_hz + 1e-9)) + 1
-            times = self.t0 + np.arange(n) / rate_hz
-        if flight is not None:
-            keep = flight.time_s + self.t0 <= times[-1]
-            changes = list(zip(flight.time_s[keep] + self.t0, flight.mach[keep],
-                               flight.aoa_rad[keep]))
+            index = range(0, n, block_samples)
+            chunks = (self.t0 + np.arange(k, min(n, k + block_samples)) / rate_hz
+                      for k in index)
+            t_last = self.t0 + (n - 1) / rate_hz
         else:
-            changes = []
-        parts = {k: [] for k in OUTPUT_COLUMNS}
+            times = np.asarray(times, dtype=float)
+            chunks = (times[k:k + block_samples] for k in range(0, times.size, block_samples))
+            t_last = float(times[-1]) if times.size else self.t0
+        events = []
+        if flight is not None:
+            keep = flight.time_s + self.t0 <= t_last
+            events += [(t, 0, (m, a)) for t, m, a in zip(flight.time_s[keep] + self.t0,
+                                                         flight.mach[keep], flight.aoa_rad[keep])]
+        events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
+        events.sort(key=lambda e: (e[0], e[1]))
+        cursor = [0]
+        for chunk in chunks:
+            yield self._block(chunk, events, cursor)
+            if progress is not None and chunk.size:
+                progress(float(chunk[-1] - self.t0))
+
+    def run(self, duration: float = 0.0, rate_hz: float = 1000.0, flight: Flight | None = None,
+            progress=None, times: np.ndarray | None = None, changes: list | None = None
+            ) -> Output:
+        """All of :meth:`blocks` at once (tests, plots, short runs)."""
+        return Output.concatenate(list(self.blocks(duration, rate_hz, flight, progress, times,
+                                                   changes)))
+
+    def _block(self, out_times: np.ndarray, events: list, cursor: list) -> Output:
+        """One block: the output times, the IMU times up to its end, the inputs between."""
+        t_end = float(out_times[-1]) if out_times.size else self.solver.t
+        parts = [out_times] + [self.imu_times(name, t_end) for name in self.imus]
+        tags = np.concatenate([np.full(p.size, k) for k, p in enumerate(parts)])
+        merged = np.concatenate(parts)
+        order = np.argsort(merged, kind='stable')
+        merged, tags = merged[order], tags[order]
+        pieces = []
         i = 0
-        for k in range(len(changes) + 1):
-            t_next = changes[k][0] if k < len(changes) else math.inf
-            j = int(np.searchsorted(times, t_next, side='left'))
+        n_changes = len(self.solver.toggles)
+        while True:
+            k = cursor[0]
+            t_next = events[k][0] if k < len(events) else math.inf
+            j = int(np.searchsorted(merged, t_next, side='left'))
             if j > i:
-                chunk = times[i:j]
-                out = self.solver.sample(chunk)
-                parts['time_s'].append(chunk)
-                for name in ('displacement', 'velocity', 'force', 'amplitude'):
-                    parts[name].append(out[name])
-                parts['envelope'].append(self.envelope(chunk))
-                parts['regime_active'].append(np.full(chunk.size, self.regime.active))
+                chunk = merged[i:j]
+                sampled = self.solver.sample(chunk, modal=True)
+                sampled['_t'] = chunk
+                sampled['envelope'] = self.envelope(chunk)
+                sampled['regime_active'] = np.full(chunk.size, self.regime.active)
+                pieces.append(sampled)
                 i = j
-                if progress is not None:
-                    progress(float(chunk[-1] - self.t0))
-            if k < len(changes):
-                self.apply_inputs(*changes[k])
-        arrays = {k: np.concatenate(v) if v else np.empty(0) for k, v in parts.items()}
-        return Output(flow_changes=list(self.solver.toggles), **arrays)
+            if i >= merged.size or k >= len(events):
+                if i >= merged.size:
+                    break
+                continue
+            _, kind, payload = events[k]
+            cursor[0] += 1
+            if kind == 0:
+                self.apply_inputs(events[k][0], *payload)
+            else:
+                self.change(events[k][0], payload)
+        data = {key: np.concatenate([p[key] for p in pieces]) for key in pieces[0]} \
+            if pieces else None
+        return self._assemble(out_times, data, tags, list(self.solver.toggles[n_changes:]))
+
+    def _assemble(self, out_times, data, tags, flow_changes) -> Output:
+        v = self.vehicle
+        if data is None:
+            empty = np.empty(0)
+            return Output(*[empty] * len(OUTPUT_COLUMNS))
+        rows = tags == 0
+        pick = {key: value[rows] for key, value in data.items()}
+        extra = {}
+        if not v.normalized:
+            extra['fairing_deflection_m'] = pick['fairing_deflection']
+            for i, mode in enumerate(v.modes):
+                extra[f'q_{mode.name}'] = pick['q'][:, i]
+                extra[f'qdot_{mode.name}'] = pick['qdot'][:, i]
+            for name, model in self.imus.items():
+                rate, accel = model.bending(pick['qdot'], pick['qddot'])
+                extra[f'{name}_rate_rad_s'] = rate
+                extra[f'{name}_accel_m_s2'] = accel
+        if self.solver.buffet is not None:
+            extra['buffet_force'] = pick['buffet'] / v.force_unit_n
+        total = pick['total_force']
+        effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
+        imu = {}
+        for k, name in enumerate(self.imus, start=1):
+            rows_k = tags == k
+            readings = self._imu_readings(name, data['qdot'][rows_k], data['qddot'][rows_k])
+            t_k = data['_t'][rows_k]
+            if readings is None:
+                imu[name] = ImuSamples(t_k[:0], np.empty((0, 3)), np.empty((0, 3)))
+            else:
+                imu[name] = ImuSamples(t_k, *readings)
+        return Output(out_times, pick['displacement'], pick['velocity'], pick['force'],
+                      pick['envelope'], pick['amplitude'], pick['regime_active'].astype(float),
+                      flow_changes=flow_changes, extra=extra, effort=effort, imu=imu,
+                      joint_names=v.joint_names)
+

@@ -1,158 +1,429 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Exact event-to-event solution of the bending-mode equation, Eq. (1).
+Exact event-to-event solution of the bending equations: Eq. (1) and its several-mode form.
 
-    z'' + 2 zeta w z' + w^2 z = w^2 xi(t)
+    q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = g_i F(t),   g_i = phi_i(x_f) / M_i,
+    F(t) = F0 xi(t) + b(t)                               (MODEL.md sections 1, 7, 8)
 
-Between events the force xi is linear in time, so Eq. (1) has a closed-form solution: the
-damped homogeneous oscillation plus the particular solution ``a + b tau - 2 zeta b / w`` for
-forcing ``w^2 (a + b tau)``. This is the paper's "rigorous numerical solution" (section
-"Comparisons with Numerical Results"): the response is computed over each piecewise linear
-force segment and the time at which z reaches a threshold is located, here by bracketed root
-finding on the closed form. Events are threshold crossings, ramp ends, peaks of z (for the
-simulated envelope) and input changes. There is no time step: the trajectory depends on the
-events alone, never on the rate at which it is sampled (MODEL.md section 4).
+The paper's normalized mode is the one-mode case phi = M = 1, F0 = w^2 (so q = z and this is
+Eq. 1). Between events the total force F is linear in time (the flow force ramps linearly,
+the buffet force is linear between its samples), so each mode has a closed-form solution: the
+damped homogeneous oscillation plus the particular solution
+``g (a + b tau) / w^2 - 2 zeta g b / w^3`` for forcing ``g (a + b tau)``. This is the
+paper's "rigorous numerical solution" (section "Comparisons with Numerical Results"): the
+response is computed over each piecewise linear force segment and the time at which the
+fairing deflection y_f = sum phi_i q_i reaches a threshold is located, here by safeguarded
+Newton iteration on the closed form. Events are threshold crossings, ramp ends, peaks of y_f
+(for the simulated envelope), buffet samples and input changes. There is no time step: the
+trajectory depends on the events alone, never on the rate at which it is sampled (MODEL.md
+section 4).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
+from . import analytic
 from .flow_state import FairingFlow
+from .vehicle import Vehicle, vehicle_from_parameters
+from ..errors import ParameterError
 
 SUBSTEPS_PER_PERIOD = 32
 ROOT_XTOL = 1e-13
 SIMULTANEOUS = 1e-12
+BUFFET_PAGE = 4096
+MAX_INSTANT_TOGGLES = 4
 
 
 def _triggered(z: np.ndarray, c) -> np.ndarray:
-    """Whether each z is on the changed side of a crossing's level (A-type >=, B-type <)."""
+    """Whether each y is on the changed side of a crossing's level (A-type >=, B-type <)."""
     g = (z - c.level) * c.direction
     return g >= 0.0 if c.direction > 0 else g > 0.0
 
 
+def _root(f, df, lo: float, hi: float, f_lo: float) -> float:
+    """
+    The root of f in [lo, hi] (f(lo) and f(hi) of opposite signs) to ROOT_XTOL.
+
+    Newton steps on the closed form converge quadratically; a step that leaves the bracket is
+    replaced by bisection, so the iteration cannot fail.
+    """
+    neg = f_lo < 0.0
+    x = 0.5 * (lo + hi)
+    for _ in range(200):
+        fx = f(x)
+        if fx == 0.0:
+            return x
+        if (fx < 0.0) == neg:
+            lo = x
+        else:
+            hi = x
+        d = df(x)
+        step = fx / d if d != 0.0 else math.inf
+        xn = x - step
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= ROOT_XTOL or hi - lo <= ROOT_XTOL:
+            return xn
+        x = xn
+    return x
+
+
+@dataclasses.dataclass(frozen=True)
+class ModalSystem:
+    """
+    The constants of the modal equations the solver integrates (MODEL.md section 7).
+
+    ``frequency_scale`` multiplies every mode frequency (a fault: the model error flight
+    software must tolerate); the thresholds and the normalization y_s stay the nominal ones.
+    ``linearized`` replaces, in the regime, the flow-state force by the constant aerodynamic
+    damping and stiffness of Eqs. (39)-(40) at that amplitude, acting on the dominant mode
+    (the single-mode approximation of MODEL.md section 7; exact for one mode).
+    """
+
+    vehicle: Vehicle
+    frequency_scale: float = 1.0
+    linearized: float | None = None
+
+    def __post_init__(self):
+        v = self.vehicle
+        modes = v.modes
+        omega = np.array([m.omega for m in modes]) * self.frequency_scale
+        zeta = np.array([m.damping_ratio for m in modes])
+        object.__setattr__(self, 'phi', np.array(v.fairing_shape))
+        object.__setattr__(self, 'gain', self.phi / np.array([m.generalized_mass_kg
+                                                              for m in modes]))
+        object.__setattr__(self, 'omega', omega)
+        object.__setattr__(self, 'zeta', zeta)
+        object.__setattr__(self, 'y_s', v.static_deflection_m)
+        object.__setattr__(self, 'n', len(modes))
+        lin_w, lin_z = omega.copy(), zeta.copy()
+        if self.linearized is not None:
+            d = v.dominant_mode
+            z_cr = v.critical_deflection
+            r = self.linearized
+            n_stiff = float(analytic.aerodynamic_stiffness(r, z_cr))
+            n_damp = float(analytic.aerodynamic_damping(r, modes[d].frequency_hz,
+                                                        v.flow_lag_s, z_cr))
+            # the share of the fairing force's feedback on the dominant mode's own deflection
+            kappa = self.gain[d] * v.force_n * self.phi[d] / self.y_s
+            w2 = omega[d] ** 2 + kappa * n_stiff
+            c = 2.0 * zeta[d] * omega[d] + 2.0 * kappa * n_damp / omega[d]
+            if w2 <= 0.0:
+                raise ParameterError(f'linearized model: negative stiffness at r = {r:g}')
+            lin_w[d] = math.sqrt(w2)
+            lin_z[d] = c / (2.0 * lin_w[d])
+            if not abs(lin_z[d]) < 1.0:
+                raise ParameterError(f'linearized model: damping ratio {lin_z[d]:g} at r = '
+                                     f'{r:g} is not within (-1, 1)')
+        object.__setattr__(self, 'lin_omega', lin_w)
+        object.__setattr__(self, 'lin_zeta', lin_z)
+        wd = omega * np.sqrt(1.0 - zeta ** 2)
+        object.__setattr__(self, 'window', float(2.0 * math.pi / max(wd.max(), (
+            lin_w * np.sqrt(1.0 - lin_z ** 2)).max())))
+
+    def constants(self, linear: bool):
+        """(omega, zeta) in force: the linearized ones inside the regime when linear."""
+        return (self.lin_omega, self.lin_zeta) if linear else (self.omega, self.zeta)
+
+
 class Segment:
-    """Closed-form solution of Eq. (1) from ``t0`` with force ``xi = a + b (t - t0)``."""
+    """Closed-form solution of every mode from ``t0`` with total force ``a + b (t - t0)``."""
 
-    __slots__ = ('t0', 'z0', 'v0', 'a', 'b', 'sigma', 'wd', 'w2', 'p0', 'y0', 'c2', 'yv0', 'd2',
-                 't_end', 'kind', 'toggles', 'amplitude')
+    __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
+                 'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
+                 'terms', 't_end', 'kind', 'toggles', 'amplitude')
 
-    def __init__(self, t0, z0, v0, a, b, omega, zeta):
-        self.t0, self.z0, self.v0, self.a, self.b = t0, z0, v0, a, b
+    def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False):
+        omega, zeta = system.constants(linear)
+        self.t0, self.q0, self.v0 = t0, q0, v0
+        self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
+        fn = 0.0 if linear else system.vehicle.force_n
+        a = fn * xi0 + bu0
+        b = fn * xi1 + bu1
+        self.a, self.b = a, b
+        g = system.gain
+        w2 = omega * omega
         self.sigma = zeta * omega
-        self.wd = omega * math.sqrt(1.0 - zeta * zeta)
-        self.w2 = omega * omega
-        self.p0 = a - 2.0 * zeta * b / omega
-        self.y0 = z0 - self.p0
-        self.yv0 = v0 - b
+        self.wd = omega * np.sqrt(1.0 - zeta * zeta)
+        self.w2, self.two_zw, self.gain = w2, 2.0 * zeta * omega, g
+        self.p1 = g * b / w2
+        self.p0 = g * a / w2 - self.two_zw * self.p1 / w2
+        self.y0 = q0 - self.p0
+        self.yv0 = v0 - self.p1
         self.c2 = (self.yv0 + self.sigma * self.y0) / self.wd
-        self.d2 = -(self.sigma * self.yv0 + self.w2 * self.y0) / self.wd
+        self.d2 = -(self.sigma * self.yv0 + w2 * self.y0) / self.wd
+        phi = system.phi
+        self.phi = phi
+        self.Y0 = float(phi @ self.p0)
+        self.Y1 = float(phi @ self.p1)
+        # per mode, for scalar evaluation of y_f and its derivatives without numpy overhead
+        self.terms = [(float(s), float(w), float(ph * y), float(ph * c), float(ph * yv),
+                       float(ph * d)) for s, w, ph, y, c, yv, d in zip(
+                           self.sigma, self.wd, phi, self.y0, self.c2, self.yv0, self.d2)]
         self.t_end = math.inf
         self.kind = 'open'
         self.toggles: tuple[int, ...] = ()
         self.amplitude = 0.0
 
-    def z(self, tau: float) -> float:
-        """Displacement at ``t0 + tau``."""
-        e = math.exp(-self.sigma * tau)
-        wt = self.wd * tau
-        return self.p0 + self.b * tau + e * (self.y0 * math.cos(wt) + self.c2 * math.sin(wt))
+    # y_f and its derivatives at one offset (root finding) ---------------------------------
+    def y(self, tau: float) -> float:
+        """Fairing deflection y_f at ``t0 + tau``."""
+        out = self.Y0 + self.Y1 * tau
+        for s, w, a, c, _, _ in self.terms:
+            wt = w * tau
+            out += math.exp(-s * tau) * (a * math.cos(wt) + c * math.sin(wt))
+        return out
 
-    def v(self, tau: float) -> float:
-        """Velocity at ``t0 + tau``."""
-        e = math.exp(-self.sigma * tau)
-        wt = self.wd * tau
-        return self.b + e * (self.yv0 * math.cos(wt) + self.d2 * math.sin(wt))
+    def yd(self, tau: float) -> float:
+        """dy_f/dt at ``t0 + tau``."""
+        out = self.Y1
+        for s, w, _, _, c, d in self.terms:
+            wt = w * tau
+            out += math.exp(-s * tau) * (c * math.cos(wt) + d * math.sin(wt))
+        return out
 
-    def arrays(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Displacement and velocity at many offsets at once."""
-        e = np.exp(-self.sigma * tau)
-        c = np.cos(self.wd * tau)
-        s = np.sin(self.wd * tau)
-        z = self.p0 + self.b * tau + e * (self.y0 * c + self.c2 * s)
-        v = self.b + e * (self.yv0 * c + self.d2 * s)
-        return z, v
+    def ydd(self, tau: float) -> float:
+        """d2y_f/dt2 at ``t0 + tau``."""
+        out = 0.0
+        for s, w, _, _, c, d in self.terms:
+            wt = w * tau
+            out += math.exp(-s * tau) * ((w * d - s * c) * math.cos(wt)
+                                         - (s * d + w * c) * math.sin(wt))
+        return out
+
+    # every mode at many offsets ------------------------------------------------------------
+    def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
+        t = tau[:, None]
+        e = np.exp(-self.sigma * t)
+        c = np.cos(self.wd * t)
+        s = np.sin(self.wd * t)
+        q = self.p0 + self.p1 * t + e * (self.y0 * c + self.c2 * s)
+        v = self.p1 + e * (self.yv0 * c + self.d2 * s)
+        return q, v
+
+    def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """q and q' of every mode at one offset."""
+        q, v = self.modal(np.array([tau]))
+        return q[0], v[0]
+
+    def force_at(self, tau):
+        """Total force F (N) at the offsets ``tau``."""
+        return self.a + self.b * tau
+
+    def acceleration(self, tau, q, v):
+        """q'' of every mode from the modal equation (exact, no differencing)."""
+        f = np.asarray(self.force_at(tau))[..., None] if np.ndim(tau) else self.force_at(tau)
+        return self.gain * f - self.two_zw * v - self.w2 * q
+
+
+class BuffetForce:
+    """
+    The buffet force b(t) as the solver consumes it (MODEL.md section 8).
+
+    Sample k is at ``t0 + k / rate``; on [t_k, t_k+1] the force is
+    ``s_k (u_k + (u_k+1 - u_k)(t - t_k) rate)``: the generator's unit samples u linear between
+    them, times the RMS scale s_k at the Mach received before t_k. It therefore depends on
+    the seed and the inputs only, never on how the run is cut into blocks or sampled.
+    """
+
+    def __init__(self, generator, spec, t0: float, gain: float = 1.0):
+        self.generator, self.spec, self.t0 = generator, spec, t0
+        self.rate = spec.rate_hz
+        self.gain = gain
+        self.mach = math.nan
+        self._page_k = -1
+        self._page = np.empty(0)
+        self.k = 0
+        self.scale_k = spec.scale(math.nan)
+
+    def _u(self, k: int) -> float:
+        page = k // BUFFET_PAGE
+        if page != self._page_k:
+            self._page = self.generator.unit_samples(page * BUFFET_PAGE,
+                                                     (page + 1) * BUFFET_PAGE + 1)
+            self._page_k = page
+        return float(self._page[k - page * BUFFET_PAGE])
+
+    def time(self, k: int) -> float:
+        """Time of sample k."""
+        return self.t0 + k / self.rate
+
+    def locate(self, t: float) -> None:
+        """Put the current interval at the one that holds t (start, reset)."""
+        self.k = max(0, int(math.floor((t - self.t0) * self.rate + 1e-9)))
+        self.scale_k = self.spec.scale(self.mach)
+
+    def step(self) -> None:
+        """Move to the next interval; its scale is the one at the latest Mach."""
+        self.k += 1
+        self.scale_k = self.spec.scale(self.mach)
+
+    def value_and_slope(self, t: float) -> tuple[float, float]:
+        """b(t) and db/dt on the current interval (N, N/s)."""
+        u0, u1 = self._u(self.k), self._u(self.k + 1)
+        slope = (u1 - u0) * self.rate
+        s = self.scale_k * self.gain
+        return s * (u0 + slope * (t - self.time(self.k))), s * slope
+
+    def next_time(self) -> float:
+        """End of the current interval."""
+        return self.time(self.k + 1)
 
 
 class ExactSolver:
     """
-    March Eq. (1) with the two-sided flow-state force of Fig. 2 from event to event.
+    March the modal equations with the two-sided flow-state force of Fig. 2 event to event.
 
     :meth:`advance` moves to any later time exactly; :meth:`sample` evaluates many times at
-    once. The flow state (sides, ramps, regime flag, angle-of-attack bias) is a
-    :class:`~lv_aeroelastic.flow_state.FairingFlow`; inputs change it through
-    :meth:`set_inputs`. The simulated response amplitude (peak envelope) is ``|z|`` at the
-    latest peak of z. With ``record`` the peaks and every flow-state change are kept in
-    :attr:`peaks` and :attr:`toggles` (offline runs and tests; the node does not record).
+    once. The flow state (sides, ramps, regime flag, angle-of-attack bias, faults) is a
+    :class:`~lv_aeroelastic.flow_state.FairingFlow` that senses y_f; inputs change it through
+    :meth:`set_inputs`. ``z = y_f / y_s`` is the paper's normalized displacement, and the
+    simulated response amplitude (peak envelope) is ``|z|`` at the latest peak of y_f. With
+    ``record`` the peaks and every flow-state change are kept in :attr:`peaks` and
+    :attr:`toggles` (offline runs, cases and tests; the node does not record).
     """
 
     def __init__(self, params, active: bool = True, aoa_deg: float = 0.0, t0: float = 0.0,
-                 record: bool = False):
+                 record: bool = False, vehicle: Vehicle | None = None, buffet=None):
         self.params = params
-        self.flow = FairingFlow(params.critical_deflection, params.hysteresis,
-                                params.flow_lag_s, params.aoa_per_unit_z_deg)
+        self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
+        self.flow = FairingFlow(0.0, 0.0, 1.0)
         self.record = record
+        self._buffet_source = buffet
+        self._configure(params)
         self.reset(t0, active, aoa_deg)
 
     # set-up -------------------------------------------------------------------------------
-    def _set_mode(self, params) -> None:
-        self.omega = 2.0 * math.pi * params.frequency_hz
-        self.zeta = params.damping_ratio
-        period = 2.0 * math.pi / (self.omega * math.sqrt(1.0 - self.zeta ** 2))
-        self.window = period
+    def _configure(self, params) -> None:
+        v = self.vehicle
+        linear = None
+        if params.model == 'linearized':
+            z_cr = v.critical_deflection
+            dom = v.modes[v.dominant_mode]
+            r = params.linearized_amplitude or analytic.limit_cycle_amplitude(
+                dom.frequency_hz, dom.damping_ratio, v.flow_lag_s, z_cr)
+            if not r > 0.0 or math.isnan(r):
+                raise ParameterError('linearized model: no limit cycle (z_cr > f dt / zeta); '
+                                     'set linearized_amplitude')
+            linear = float(r)
+        self.system = ModalSystem(v, params.fault_frequency_scale, linear)
+        self.linear = linear is not None
+        y_s = self.system.y_s
+        self.flow.configure(v.critical_deflection_m, v.hysteresis_m, v.flow_lag_s,
+                            params.aoa_per_unit_z_deg / y_s)
+        self.flow.fault = 'off' if self.linear else params.fault_flow_state
+        dom = v.dominant_mode
+        self.omega = float(self.system.omega[dom])
+        self.zeta = float(self.system.zeta[dom])
+        self.window = self.system.window
         self.grid = np.linspace(0.0, 1.0, SUBSTEPS_PER_PERIOD + 1)
 
     def reset(self, t0: float = 0.0, active: bool | None = None,
               aoa_deg: float | None = None) -> None:
-        """Return to the initial condition (z_ic, v_ic) at time ``t0``."""
-        params = self.params
-        self._set_mode(params)
+        """Return to the initial condition at time ``t0``."""
         self.t = t0
-        self.z = params.initial_displacement
-        self.v = params.initial_velocity
-        self.amplitude = math.hypot(self.z, self.v / self.omega)
+        self.q = np.array([m.initial_displacement for m in self.vehicle.modes], dtype=float)
+        self.qd = np.array([m.initial_velocity for m in self.vehicle.modes], dtype=float)
+        y, yd = self._fairing(self.q, self.qd)
+        self.amplitude = math.hypot(y, yd / self.omega) / self.system.y_s
         self.peaks: list[tuple[float, float]] = []
         self.toggles: list[tuple[float, bool, str]] = []
         self.events = 0
         flow = self.flow
         flow.active = flow.active if active is None else active
         flow.aoa_deg = flow.aoa_deg if aoa_deg is None else aoa_deg
-        flow.start(self.z)
+        flow.start(y, yd)
+        self.buffet = None
+        if self._buffet_source is not None:
+            generator, spec, gain = self._buffet_source
+            self.buffet = BuffetForce(generator, spec, t0, gain)
+            self.buffet.locate(t0)
         self._segment: Segment | None = None
-        self._at_peak = self.v == 0.0
+        self._at_peak = yd == 0.0
+        self._instant = 0
+
+    def _fairing(self, q, qd) -> tuple[float, float]:
+        phi = self.system.phi
+        return float(phi @ q), float(phi @ qd)
 
     def reconfigure(self, params) -> None:
-        """Apply new parameters at the current time without a jump in z, z' or xi."""
+        """Apply new parameters at the current time without a jump in q, q' or xi."""
         self._cut()
         self.params = params
-        self._set_mode(params)
-        self.flow.configure(params.critical_deflection, params.hysteresis, params.flow_lag_s,
-                            params.aoa_per_unit_z_deg)
-        self.flow.reconcile(self.z)
+        self._configure(params)
+        self.flow.reconcile(self.y)
 
-    def set_inputs(self, active: bool, aoa_deg: float) -> None:
-        """Apply the regime flag and angle of attack at the current time."""
+    def set_inputs(self, active: bool, aoa_deg: float, mach: float = math.nan) -> None:
+        """Apply the regime flag, angle of attack (and Mach, for buffet) at the current time."""
         flow = self.flow
+        if self.buffet is not None:
+            self.buffet.mach = mach
         if active == flow.active and (flow.aoa_per_z == 0.0 or aoa_deg == flow.aoa_deg):
             flow.aoa_deg = aoa_deg
             return  # nothing that shapes the trajectory changes
         self._cut()
-        flow.set_inputs(active, aoa_deg, self.z)
+        was = self.linear_active
+        flow.set_inputs(active, aoa_deg, self.y, self.yd)
         if self.record:
             self.toggles.append((self.t, flow.active, flow.describe()))
+        if was != self.linear_active:
+            self._at_peak = False
+
+    def set_fault(self, fault: str) -> None:
+        """Inject a flow-state fault (see :meth:`FairingFlow.set_fault`) now."""
+        if self.linear:
+            return
+        self._cut()
+        if self.flow.set_fault(fault, self.y) and self.record:
+            self.toggles.append((self.t, self.flow.active, self.flow.describe()))
 
     # state --------------------------------------------------------------------------------
     @property
+    def linear_active(self) -> bool:
+        """Whether the linearized constants are in force (linearized model, in the regime)."""
+        return self.linear and self.flow.active
+
+    @property
+    def y(self) -> float:
+        """Fairing deflection y_f (m; normalized runs: z)."""
+        return float(self.system.phi @ self.q)
+
+    @property
+    def yd(self) -> float:
+        """dy_f/dt."""
+        return float(self.system.phi @ self.qd)
+
+    @property
+    def z(self) -> float:
+        """Normalized displacement z = y_f / y_s (Eq. 1)."""
+        return self.y / self.system.y_s
+
+    @property
+    def v(self) -> float:
+        """dz/dt (1/s)."""
+        return self.yd / self.system.y_s
+
+    @property
     def force(self) -> float:
-        """Total force xi now (the flow's side forces are only brought up to date at events)."""
+        """Normalized flow-state force xi now (the side forces are updated at events only)."""
         seg = self._segment
         if seg is None:
             return self.flow.force
-        return seg.a + seg.b * (self.t - seg.t0)
+        return seg.xi0 + seg.xi1 * (self.t - seg.t0)
+
+    @property
+    def buffet_force(self) -> float:
+        """Buffet force b now (N)."""
+        seg = self._segment
+        if seg is None:
+            return self.buffet.value_and_slope(self.t)[0] if self.buffet else 0.0
+        return seg.bu0 + seg.bu1 * (self.t - seg.t0)
 
     def advance(self, t: float) -> None:
         """Move the state to time ``t`` (>= the current time) exactly."""
@@ -165,22 +436,45 @@ class ExactSolver:
             self._close(seg)
         self._move_within(seg, t)
 
-    def sample(self, times: np.ndarray) -> dict[str, np.ndarray]:
-        """Advance through increasing ``times``, returning z, z', xi and amplitude at each."""
+    def sample(self, times: np.ndarray, modal: bool = False) -> dict[str, np.ndarray]:
+        """
+        Advance through increasing ``times``, returning the outputs at each.
+
+        Always: ``displacement`` z, ``velocity`` z', ``force`` xi, ``amplitude``,
+        ``fairing_deflection`` y_f, ``buffet`` b (N). With ``modal``: ``q``, ``qdot``,
+        ``qddot`` and ``total_force`` F (N) as (n, N) and (n,) arrays.
+        """
         times = np.asarray(times, dtype=float)
         n = times.size
         if n and times[0] < self.t:
             raise ValueError(f'cannot sample at {times[0]} before the current time {self.t}')
-        out = {k: np.empty(n) for k in ('displacement', 'velocity', 'force', 'amplitude')}
+        keys = ['displacement', 'velocity', 'force', 'amplitude', 'fairing_deflection',
+                'buffet']
+        out = {k: np.empty(n) for k in keys}
+        if modal:
+            big = self.system.n
+            out.update(q=np.empty((n, big)), qdot=np.empty((n, big)),
+                       qddot=np.empty((n, big)), total_force=np.empty(n))
+        y_s = self.system.y_s
+        phi = self.system.phi
         i = 0
         while i < n:
             seg = self._current()
             j = int(np.searchsorted(times, seg.t_end, side='left'))
             if j > i:
                 tau = times[i:j] - seg.t0
-                out['displacement'][i:j], out['velocity'][i:j] = seg.arrays(tau)
-                out['force'][i:j] = seg.a + seg.b * tau
+                q, v = seg.modal(tau)
+                y = q @ phi
+                out['fairing_deflection'][i:j] = y
+                out['displacement'][i:j] = y / y_s
+                out['velocity'][i:j] = (v @ phi) / y_s
+                out['force'][i:j] = seg.xi0 + seg.xi1 * tau
+                out['buffet'][i:j] = seg.bu0 + seg.bu1 * tau
                 out['amplitude'][i:j] = seg.amplitude
+                if modal:
+                    out['q'][i:j], out['qdot'][i:j] = q, v
+                    out['qddot'][i:j] = seg.acceleration(tau, q, v)
+                    out['total_force'][i:j] = seg.force_at(tau)
                 i = j
             if i < n:
                 self._close(seg)
@@ -190,8 +484,7 @@ class ExactSolver:
 
     # segments -----------------------------------------------------------------------------
     def _move_within(self, seg: Segment, t: float) -> None:
-        tau = t - seg.t0
-        self.z, self.v = seg.z(tau), seg.v(tau)
+        self.q, self.qd = seg.state(t - seg.t0)
         self.t = t
 
     def _cut(self) -> None:
@@ -210,62 +503,89 @@ class ExactSolver:
     def _build(self) -> Segment:
         flow = self.flow
         slope_a, slope_b = flow.slopes()
-        seg = Segment(self.t, self.z, self.v, flow.force, slope_a + slope_b, self.omega,
-                      self.zeta)
+        horizon = self.window
+        bu0 = bu1 = 0.0
+        if self.buffet is not None:
+            bu0, bu1 = self.buffet.value_and_slope(self.t)
+            horizon = min(horizon, self.buffet.next_time() - self.t)
+        seg = Segment(self.system, self.t, self.q, self.qd, flow.force, slope_a + slope_b,
+                      bu0, bu1, self.linear_active)
         seg.amplitude = self.amplitude
         ramp = flow.time_to_ramp_end()
-        horizon = min(self.window, ramp)
-        kind, tau_end, toggles = self._first_event(seg, horizon)
+        limit = min(horizon, ramp)
+        kind, tau_end, toggles = self._first_event(seg, limit)
         if kind is None:
-            kind, tau_end = ('ramp' if ramp <= self.window else 'window'), horizon
-        seg.kind, seg.t_end, seg.toggles = kind, self.t + tau_end, toggles
+            if ramp <= horizon:
+                kind = 'ramp'
+            elif self.buffet is not None and limit == self.buffet.next_time() - self.t:
+                kind = 'buffet'
+            else:
+                kind = 'window'
+            tau_end = limit
+        if kind == 'buffet':
+            seg.t_end = self.buffet.next_time()  # exactly the sample time, no round-off
+        else:
+            seg.t_end = self.t + tau_end
+        seg.kind, seg.toggles = kind, toggles
         return seg
 
     def _first_event(self, seg: Segment, horizon: float):
         """
-        Earliest peak or threshold crossing in (0, horizon], found on sub-steps.
+        Earliest peak or threshold crossing in [0, horizon], found on sub-steps.
 
-        Within one sub-step (<= 1/32 of a period) z' changes sign at most once, so a grazing
-        double crossing near a peak shows up as a peak first; between peaks z is monotone and
-        a sign change of ``z - level`` at the sub-step ends brackets the single crossing.
+        Within one sub-step (<= 1/32 of the shortest period) y_f' changes sign at most once,
+        so a grazing double crossing near a peak shows up as a peak first; between peaks y_f
+        is monotone and a sign change of ``y_f - level`` at the sub-step ends brackets the
+        single crossing. A state that starts exactly on a level is resolved by the motion at
+        0+: moving into the changed side of a crossing toggles the side at once.
         """
         tau = self.grid * horizon
-        z, v = seg.arrays(tau)
+        q, v = seg.modal(tau)
+        phi = seg.phi
+        z = q @ phi
+        sv = np.sign(v @ phi)
         crossings = list(self.flow.crossings())
-        sv = np.sign(v)
+        ydd0 = seg.ydd(0.0)
         if self._at_peak or sv[0] == 0.0:
-            # starting at a peak, where z' is zero but for round-off: the motion goes the
-            # way z'' points
-            sv[0] = np.sign(self.omega * (seg.a - seg.z0) - 2.0 * self.zeta * seg.v0) or sv[1]
+            # starting at a peak, where y' is zero but for round-off: the motion goes the
+            # way y'' points
+            sv[0] = np.sign(ydd0) or sv[1]
         if not sv.all():
             for k in np.flatnonzero(sv == 0.0):
                 sv[k] = sv[k - 1]  # a peak on a grid point counts in the step after it
         peak_steps = np.flatnonzero(sv[1:] * sv[:-1] < 0.0)
-        # which way z leaves its start: by z', else z'' (xi - z), else the third derivative (xi')
-        motion = float(np.sign(seg.v0) or np.sign(seg.a - seg.z0) or np.sign(seg.b))
+        # which way y leaves its start: by y', else y'', else the third derivative
+        motion = float(np.sign(seg.yd(0.0)) or np.sign(ydd0) or np.sign(
+            float(phi @ (seg.gain * seg.b - seg.two_zw * (
+                seg.gain * seg.a - seg.two_zw * seg.v0 - seg.w2 * seg.q0)
+                - seg.w2 * seg.v0))))
         last = len(tau) - 1
         first = int(peak_steps[0]) if peak_steps.size else last
-        hits = []
+        hits, instant = [], []
         for c in crossings:
-            # a transition into the changed side between sub-step ends; a state that starts
-            # on its level (a tie) and moves on is consistent, not a new crossing
+            # a transition into the changed side between sub-step ends
             hit = _triggered(z, c)
             if z[0] == c.level:
-                hit[0] = _triggered(np.array([c.level + motion]), c)[0]  # the state at 0+
+                now = bool(_triggered(np.array([c.level + motion]), c)[0])  # the state at 0+
+                if now and self._instant < MAX_INSTANT_TOGGLES:
+                    instant.append(c.side)  # it moves into the changed side at once
+                hit[0] = now
             k = np.flatnonzero(hit[1:] & ~hit[:-1])
             if k.size and k[0] < first:
                 hits.append((int(k[0]), c))
+        if instant:
+            return 'crossing', 0.0, tuple(instant)
         if hits:
             k0 = min(k for k, _ in hits)
             return self._earliest(seg, [(c, tau[k], tau[k + 1]) for k, c in hits if k == k0])
         if first == last:
             return None, horizon, ()
         lo, hi = tau[first], tau[first + 1]
-        v_lo = seg.v(lo)
-        t_peak = lo if v_lo == 0.0 else brentq(seg.v, lo, hi, xtol=ROOT_XTOL)
-        z_peak = seg.z(t_peak)
+        v_lo = seg.yd(lo)
+        t_peak = lo if v_lo == 0.0 else _root(seg.yd, seg.ydd, lo, hi, v_lo)
+        z_peak = seg.y(t_peak)
         before_peak = [(c, lo, t_peak) for c in crossings
-                       if _triggered(np.array([seg.z(lo), z_peak]), c).tolist() == [False, True]]
+                       if _triggered(np.array([seg.y(lo), z_peak]), c).tolist() == [False, True]]
         if before_peak:
             return self._earliest(seg, before_peak)
         return 'peak', t_peak, ()
@@ -275,8 +595,9 @@ class ExactSolver:
         roots = []
         for c, lo, hi in brackets:
             def g(x, level=c.level):
-                return seg.z(x) - level
-            root = lo if g(lo) == 0.0 else brentq(g, lo, hi, xtol=ROOT_XTOL)
+                return seg.y(x) - level
+            g_lo = g(lo)
+            root = lo if g_lo == 0.0 else _root(g, seg.yd, lo, hi, g_lo)
             roots.append((root, c.side))
         first = min(r for r, _ in roots)
         return 'crossing', first, tuple(s for r, s in roots if r - first <= SIMULTANEOUS)
@@ -284,18 +605,21 @@ class ExactSolver:
     def _close(self, seg: Segment) -> None:
         """Move to the end of ``seg`` and apply its event."""
         tau = seg.t_end - seg.t0
-        self.z, self.v = seg.z(tau), seg.v(tau)
+        self.q, self.qd = seg.state(tau)
         self.t = seg.t_end
         self.flow.advance(tau, ramp_end=seg.kind == 'ramp')
         self._segment = None
         self.events += 1
         self._at_peak = seg.kind == 'peak'
+        self._instant = self._instant + 1 if tau == 0.0 else 0
         if seg.kind == 'crossing':
             for index in seg.toggles:
                 self.flow.toggle(index)
             if self.record:
                 self.toggles.append((self.t, self.flow.active, self.flow.describe()))
         elif seg.kind == 'peak':
-            self.amplitude = abs(self.z)
+            self.amplitude = abs(seg.y(tau)) / self.system.y_s
             if self.record:
-                self.peaks.append((self.t, self.z))
+                self.peaks.append((self.t, seg.y(tau) / self.system.y_s))
+        elif seg.kind == 'buffet':
+            self.buffet.step()

@@ -1,0 +1,148 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+What a rate gyro and an accelerometer at a sensor station read (MODEL.md section 7).
+
+The bending contribution at station s is exact: ``omega_s = sum phi_i'(x_s) q_i'`` (rad/s)
+and ``a_s = sum phi_i(x_s) q_i''`` (m/s^2), q'' from the modal equation. On top, each
+instrument has the usual three error terms, from the sensor's own seed: white noise of
+density N (discrete standard deviation ``N sqrt(rate)``), a bias random walk of density K
+(increments of standard deviation ``K / sqrt(rate)``) and a turn-on bias drawn once. The
+samples are drawn in order, so the same seed gives the same noise offline and live.
+:func:`apply_fault` adds the injected sensor faults of issue 9.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .vehicle import Sensor, Vehicle
+from ..errors import ParameterError
+
+FAULT_KINDS = ('none', 'off', 'stuck', 'bias', 'noise')
+
+
+def station_matrices(vehicle: Vehicle, sensor: Sensor) -> tuple[np.ndarray, np.ndarray]:
+    """(phi'(x_s), phi(x_s)) of every mode: rows of the rate and acceleration maps."""
+    return (np.array([m.slope[sensor.name] for m in vehicle.modes]),
+            np.array([m.shape[sensor.name] for m in vehicle.modes]))
+
+
+def axes(sensor: Sensor) -> tuple[int, int]:
+    """
+    Body axes (REP 103: x forward, y left, z up) of the gyro and accelerometer signals.
+
+    Pitch plane: angular_velocity.y and linear_acceleration.z; yaw plane: z and y.
+    """
+    return (1, 2) if sensor.plane == 'pitch' else (2, 1)
+
+
+class ImuModel:
+    """
+    One IMU's samples: bending signals into angular velocity and acceleration vectors.
+
+    :meth:`measure` takes consecutive samples (the sensor's own rate) and returns (n, 3)
+    arrays including noise and biases.
+    """
+
+    def __init__(self, vehicle: Vehicle, sensor: Sensor):
+        self.sensor = sensor
+        self.slope, self.shape = station_matrices(vehicle, sensor)
+        self.gyro_axis, self.accel_axis = axes(sensor)
+        self.rng = np.random.default_rng(np.random.SeedSequence(sensor.seed))
+        self.gyro_bias = self.rng.normal(0.0, 1.0) * sensor.gyro_turn_on_bias_sigma
+        self.accel_bias = self.rng.normal(0.0, 1.0) * sensor.accel_turn_on_bias_sigma
+        self.rate = sensor.rate_hz
+
+    @property
+    def gyro_variance(self) -> float:
+        """Variance of one gyro sample's white noise, (N sqrt(rate))^2."""
+        return self.sensor.gyro_noise_density ** 2 * self.rate
+
+    @property
+    def accel_variance(self) -> float:
+        """Variance of one accelerometer sample's white noise."""
+        return self.sensor.accel_noise_density ** 2 * self.rate
+
+    def bending(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bending rate (rad/s) and acceleration (m/s^2) at the station, before errors."""
+        return qdot @ self.slope, qddot @ self.shape
+
+    def _errors(self, n: int, density: float, walk: float, bias: float):
+        s = self.sensor
+        white = self.rng.normal(0.0, 1.0, n) * (density * math.sqrt(self.rate)) \
+            if density > 0.0 else np.zeros(n)
+        if walk > 0.0:
+            path = bias + np.cumsum(self.rng.normal(0.0, 1.0, n)) * (walk / math.sqrt(self.rate))
+            del s
+            return white + path, float(path[-1]) if n else bias
+        return white + bias, bias
+
+    def measure(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 3) angular velocity and linear acceleration of consecutive samples."""
+        rate, accel = self.bending(qdot, qddot)
+        n = rate.size
+        s = self.sensor
+        gyro_err, self.gyro_bias = self._errors(n, s.gyro_noise_density,
+                                                s.gyro_bias_random_walk, self.gyro_bias)
+        accel_err, self.accel_bias = self._errors(n, s.accel_noise_density,
+                                                  s.accel_bias_random_walk, self.accel_bias)
+        w = np.zeros((n, 3))
+        a = np.zeros((n, 3))
+        w[:, self.gyro_axis] = rate + gyro_err
+        a[:, self.accel_axis] = accel + accel_err
+        return w, a
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorFault:
+    """An injected IMU fault: ``none``, ``off``, ``stuck``, ``bias:<value>``, ``noise:<factor>``."""
+
+    kind: str = 'none'
+    value: float = 0.0
+
+    @classmethod
+    def parse(cls, text: str, name: str = 'fault') -> 'SensorFault':
+        """Parse the parameter text; refuse anything else with the reason."""
+        kind, _, arg = str(text).strip().partition(':')
+        if kind not in FAULT_KINDS:
+            raise ParameterError(f'{name} = {text!r}: expected none, off, stuck, '
+                                 'bias:<value> or noise:<factor>')
+        if kind in ('bias', 'noise'):
+            try:
+                value = float(arg)
+            except ValueError:
+                raise ParameterError(f'{name} = {text!r}: {kind} needs a number, e.g. '
+                                     f'{kind}:0.01') from None
+            if not math.isfinite(value) or (kind == 'noise' and value < 0.0):
+                raise ParameterError(f'{name} = {text!r}: {kind} must be finite'
+                                     + (' and >= 0' if kind == 'noise' else ''))
+            return cls(kind, value)
+        if arg:
+            raise ParameterError(f'{name} = {text!r}: {kind} takes no value')
+        return cls(kind)
+
+
+def apply_fault(fault: SensorFault, w: np.ndarray, a: np.ndarray, clean_w: np.ndarray,
+                clean_a: np.ndarray, last: tuple | None):
+    """
+    The readings under a fault, or None for ``off`` (no message).
+
+    ``bias`` adds the value to every axis of both instruments' signal axes; ``noise``
+    scales the error (reading minus clean signal) by the factor; ``stuck`` repeats
+    ``last`` (the last reading before the fault).
+    """
+    if fault.kind == 'off':
+        return None
+    if fault.kind == 'stuck' and last is not None:
+        return (np.broadcast_to(last[0], w.shape).copy(),
+                np.broadcast_to(last[1], a.shape).copy())
+    if fault.kind == 'bias':
+        mask_w, mask_a = clean_w != 0.0, clean_a != 0.0
+        return w + fault.value * mask_w, a + fault.value * mask_a
+    if fault.kind == 'noise':
+        return clean_w + (w - clean_w) * fault.value, clean_a + (a - clean_a) * fault.value
+    return w, a

@@ -1,0 +1,311 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A vehicle: lateral bending modes in physical units, the fairing flow, sensor stations.
+
+MODEL.md section 7 extends the paper's single normalized mode (Eq. 1) to modes i = 1..N,
+
+    q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = phi_i(x_f) (F0 xi(t) + b(t)) / M_i,
+
+sharing one fairing flow state (Fig. 2) that senses the fairing deflection
+``y_f = sum_i phi_i(x_f) q_i``. With ``y_s = sum_i phi_i(x_f)^2 F0 / (M_i w_i^2)`` the
+normalized ``z = y_f / y_s`` of one mode obeys Eq. (1) exactly, which is how the paper's
+parameters become a one-mode vehicle (:func:`vehicle_from_parameters`).
+
+:func:`vehicle_from_mapping` validates the vehicle file's mapping (key names of issue 8):
+every value is checked with its name, value and allowed range, unknown keys and stations
+missing from a mode are refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Mapping
+
+from .params import ParamSpec
+from ..errors import ParameterError
+
+PLANES = ('pitch', 'yaw')
+NORMALIZED_JOINT = 'bending_mode'
+
+
+@dataclasses.dataclass(frozen=True)
+class Mode:
+    """One bending mode: frequency, damping, generalized mass, shape and slope at stations."""
+
+    name: str
+    frequency_hz: float
+    damping_ratio: float
+    generalized_mass_kg: float = 1.0
+    shape: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    slope: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    initial_displacement: float = 0.0
+    initial_velocity: float = 0.0
+
+    @property
+    def omega(self) -> float:
+        """Circular frequency w = 2 pi f (rad/s)."""
+        return 2.0 * math.pi * self.frequency_hz
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensor:
+    """An IMU at a station: rate gyro and accelerometer in the bending plane, noise model."""
+
+    name: str
+    frame_id: str = ''
+    plane: str = 'pitch'
+    rate_hz: float = 400.0
+    gyro_noise_density: float = 0.0
+    gyro_bias_random_walk: float = 0.0
+    gyro_turn_on_bias_sigma: float = 0.0
+    accel_noise_density: float = 0.0
+    accel_bias_random_walk: float = 0.0
+    accel_turn_on_bias_sigma: float = 0.0
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Vehicle:
+    """
+    Modes, flow and sensors of one vehicle (MODEL.md section 7).
+
+    ``force_unit_n`` is the force that published forces are divided by: 1 N for a vehicle
+    file, F0 for the normalized mode of the paper (its buffet is in units of F0).
+    """
+
+    fairing_station: str
+    force_n: float
+    critical_deflection_m: float
+    flow_lag_s: float
+    hysteresis_m: float
+    modes: tuple[Mode, ...]
+    sensors: tuple[Sensor, ...] = ()
+    buffet: Any = None
+    force_unit_n: float = 1.0
+    normalized: bool = False
+    source: str = ''
+
+    @property
+    def fairing_shape(self) -> tuple[float, ...]:
+        """phi_i(x_f) of every mode."""
+        return tuple(m.shape[self.fairing_station] for m in self.modes)
+
+    def participation(self) -> tuple[float, ...]:
+        """Static participation of each mode at the fairing, phi_i(x_f)^2 / (M_i w_i^2)."""
+        return tuple(m.shape[self.fairing_station] ** 2 / (m.generalized_mass_kg * m.omega ** 2)
+                     for m in self.modes)
+
+    @property
+    def static_deflection_m(self) -> float:
+        """y_s: the static fairing deflection under F0 (MODEL.md section 7)."""
+        return self.force_n * sum(self.participation())
+
+    @property
+    def dominant_mode(self) -> int:
+        """Index of the mode with the largest static participation at the fairing."""
+        share = self.participation()
+        return max(range(len(share)), key=share.__getitem__)
+
+    @property
+    def critical_deflection(self) -> float:
+        """Normalized z_cr = y_cr / y_s."""
+        return self.critical_deflection_m / self.static_deflection_m
+
+    @property
+    def hysteresis(self) -> float:
+        """Normalized hysteresis h / y_s."""
+        return self.hysteresis_m / self.static_deflection_m
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names of the ``bending_mode`` JointState: one per mode."""
+        return tuple(m.name for m in self.modes)
+
+
+def vehicle_from_parameters(params, buffet=None) -> Vehicle:
+    """
+    The paper's normalized mode as a one-mode vehicle: phi = 1, M = 1, F0 = w^2, so y_s = 1.
+
+    Then q = z and the modal equation is Eq. (1) itself; thresholds and hysteresis keep their
+    normalized values, and the buffet force is in units of F0.
+    """
+    w = 2.0 * math.pi * params.frequency_hz
+    mode = Mode(NORMALIZED_JOINT, params.frequency_hz, params.damping_ratio, 1.0,
+                {'fairing': 1.0}, {'fairing': 0.0}, params.initial_displacement,
+                params.initial_velocity)
+    return Vehicle('fairing', w * w, params.critical_deflection, params.flow_lag_s,
+                   params.hysteresis, (mode,), (), buffet, force_unit_n=w * w, normalized=True,
+                   source='parameters')
+
+
+# --- the vehicle file --------------------------------------------------------------------
+
+def _spec(name, value_type, default, unit, low=None, high=None):
+    return ParamSpec(name, value_type, default, unit, '', low, high)
+
+
+FLOW_KEYS = {
+    'force_n': _spec('force_n', float, None, 'N', 1e-9, 1e12),
+    'critical_deflection_m': _spec('critical_deflection_m', float, None, 'm', 0.0, 1e3),
+    'flow_lag_s': _spec('flow_lag_s', float, None, 's', 1e-5, 1.0),
+    'hysteresis_m': _spec('hysteresis_m', float, 0.0, 'm', 0.0, 1e3),
+}
+MODE_KEYS = {
+    'name': _spec('name', str, None, ''),
+    'frequency_hz': _spec('frequency_hz', float, None, 'Hz', 0.01, 500.0),
+    'damping_ratio': _spec('damping_ratio', float, None, '', 1e-4, 0.99),
+    'generalized_mass_kg': _spec('generalized_mass_kg', float, 1.0, 'kg', 1e-9, 1e12),
+    'shape': None,
+    'slope': None,
+    'initial_displacement': _spec('initial_displacement', float, 0.0, 'm', -1e6, 1e6),
+    'initial_velocity': _spec('initial_velocity', float, 0.0, 'm/s', -1e6, 1e6),
+}
+SENSOR_KEYS = {
+    'name': _spec('name', str, None, ''),
+    'frame_id': _spec('frame_id', str, '', ''),
+    'plane': _spec('plane', str, 'pitch', ''),
+    'rate_hz': _spec('rate_hz', float, 400.0, 'Hz', 1.0, 10000.0),
+    'gyro_noise_density': _spec('gyro_noise_density', float, 0.0, 'rad/s/sqrt(Hz)', 0.0, 10.0),
+    'gyro_bias_random_walk': _spec('gyro_bias_random_walk', float, 0.0, 'rad/s^2/sqrt(Hz)',
+                                   0.0, 10.0),
+    'gyro_turn_on_bias_sigma': _spec('gyro_turn_on_bias_sigma', float, 0.0, 'rad/s', 0.0, 10.0),
+    'accel_noise_density': _spec('accel_noise_density', float, 0.0, 'm/s^2/sqrt(Hz)',
+                                 0.0, 1000.0),
+    'accel_bias_random_walk': _spec('accel_bias_random_walk', float, 0.0, 'm/s^3/sqrt(Hz)',
+                                    0.0, 1000.0),
+    'accel_turn_on_bias_sigma': _spec('accel_turn_on_bias_sigma', float, 0.0, 'm/s^2',
+                                      0.0, 1000.0),
+    'seed': _spec('seed', int, 0, '', 0, 2.0 ** 63 - 1),
+}
+TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet')
+
+
+def _section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
+    """Check one mapping's keys and values against ``keys``; return the values, defaults in."""
+    if not isinstance(data, Mapping):
+        raise ParameterError(f'{where}: expected a mapping, got {data!r}')
+    unknown = [k for k in data if k not in keys]
+    if unknown:
+        raise ParameterError(f'{where}: unknown key {unknown[0]!r}; known: {", ".join(keys)}')
+    out = {}
+    for key, spec in keys.items():
+        if spec is None:
+            continue
+        if key not in data:
+            if spec.default is None:
+                raise ParameterError(f'{where}: {key} is required')
+            out[key] = spec.default
+            continue
+        try:
+            out[key] = spec.check(data[key])
+        except ParameterError as err:
+            raise ParameterError(f'{where}.{err}') from None
+    return out
+
+
+def _stations(data: Any, where: str) -> dict[str, float]:
+    if not isinstance(data, Mapping) or not data:
+        raise ParameterError(f'{where}: expected a mapping of station: value, got {data!r}')
+    spec = _spec('value', float, None, '', -1e6, 1e6)
+    out = {}
+    for station, value in data.items():
+        try:
+            out[str(station)] = spec.check(value)
+        except ParameterError as err:
+            raise ParameterError(f'{where}.{station}: {str(err).partition(": ")[2] or err}'
+                                 ) from None
+    return out
+
+
+def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
+    """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
+    from .buffet import BuffetSpec
+    if not isinstance(data, Mapping):
+        raise ParameterError(f'{source}: expected a mapping with {", ".join(TOP_KEYS[:3])}')
+    unknown = [k for k in data if k not in TOP_KEYS]
+    if unknown:
+        raise ParameterError(f'{source}: unknown key {unknown[0]!r}; known: '
+                             f'{", ".join(TOP_KEYS)}')
+    for key in ('fairing_station', 'flow', 'modes'):
+        if key not in data:
+            raise ParameterError(f'{source}: {key} is required')
+    fairing = data['fairing_station']
+    if not isinstance(fairing, str) or not fairing:
+        raise ParameterError(f'{source}: fairing_station must be a station name, got {fairing!r}')
+    flow = _section(data['flow'], f'{source}: flow', FLOW_KEYS)
+    modes_data = data['modes']
+    if not isinstance(modes_data, list) or not modes_data:
+        raise ParameterError(f'{source}: modes must be a non-empty list')
+    sensors_data = data.get('sensors') or []
+    if not isinstance(sensors_data, list):
+        raise ParameterError(f'{source}: sensors must be a list')
+    sensors = []
+    for k, item in enumerate(sensors_data):
+        values = _section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
+        if values['plane'] not in PLANES:
+            raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
+                                 f'of {", ".join(PLANES)}')
+        values['frame_id'] = values['frame_id'] or values['name']
+        sensors.append(Sensor(**values))
+    names = [s.name for s in sensors]
+    if len(set(names)) != len(names):
+        raise ParameterError(f'{source}: sensor names must be unique, got {names}')
+    modes = []
+    needed = {fairing, *names}
+    for k, item in enumerate(modes_data):
+        where = f'{source}: modes[{k}]'
+        values = _section(item, where, MODE_KEYS)
+        for key in ('shape', 'slope'):
+            if key not in item:
+                raise ParameterError(f'{where}: {key} is required')
+            values[key] = _stations(item[key], f'{where}.{key}')
+        for station in sorted(needed):
+            if station not in values['shape']:
+                raise ParameterError(f'{where}.shape has no value at station {station!r}')
+            if station in names and station not in values['slope']:
+                raise ParameterError(f'{where}.slope has no value at sensor station {station!r}')
+        modes.append(Mode(**values))
+    mode_names = [m.name for m in modes]
+    if len(set(mode_names)) != len(mode_names):
+        raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
+    vehicle = Vehicle(fairing, flow['force_n'], flow['critical_deflection_m'],
+                      flow['flow_lag_s'], flow['hysteresis_m'], tuple(modes), tuple(sensors),
+                      source=source)
+    if vehicle.static_deflection_m <= 0.0:
+        raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
+                             '(all shape values there are 0)')
+    buffet = data.get('buffet')
+    if buffet:
+        spec = BuffetSpec.from_mapping(buffet, f'{source}: buffet')
+        vehicle = dataclasses.replace(vehicle, buffet=spec if spec.enabled else None)
+    return vehicle
+
+
+def set_dotted(data: Mapping, path: str, value: Any) -> dict:
+    """
+    Return a copy of a vehicle mapping with ``path`` (``modes.0.frequency_hz``,
+    ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``) set to ``value``.
+    """
+    import copy
+    out = copy.deepcopy(dict(data))
+    node: Any = out
+    parts = path.split('.')
+    for k, part in enumerate(parts[:-1]):
+        if isinstance(node, list):
+            match = [m for m in node if isinstance(m, Mapping) and m.get('name') == part]
+            if part.isdigit() and int(part) < len(node):
+                node = node[int(part)]
+            elif match:
+                node = match[0]
+            else:
+                raise ParameterError(f'vehicle path {path!r}: no item {part!r}')
+        elif isinstance(node, Mapping) and part in node:
+            node = node[part]
+        else:
+            raise ParameterError(f'vehicle path {path!r}: no key {".".join(parts[:k + 1])!r}')
+    if not isinstance(node, dict):
+        raise ParameterError(f'vehicle path {path!r} does not name a value')
+    node[parts[-1]] = value
+    return out
