@@ -71,14 +71,14 @@ class ImuModel:
         """Bending rate (rad/s) and acceleration (m/s^2) at the station, before errors."""
         return qdot @ self.slope, qddot @ self.shape
 
-    def _errors(self, n: int, density: float, walk: float, bias: float):
-        s = self.sensor
-        white = self.rng.normal(0.0, 1.0, n) * (density * math.sqrt(self.rate)) \
-            if density > 0.0 else np.zeros(n)
-        if walk > 0.0:
-            path = bias + np.cumsum(self.rng.normal(0.0, 1.0, n)) * (walk / math.sqrt(self.rate))
-            del s
-            return white + path, float(path[-1]) if n else bias
+    def _errors(self, normal: np.ndarray, density: float, walk: float, bias: float):
+        """White noise plus bias (turn-on and random walk) from two columns of N(0, 1) draws."""
+        white = normal[:, 0] * (density * math.sqrt(self.rate))
+        if walk > 0.0 and normal.shape[0]:
+            # summed from the carried bias, in order: the same bits however the run is cut
+            steps = normal[:, 1] * (walk / math.sqrt(self.rate))
+            path = np.cumsum(np.concatenate(([bias], steps)))[1:]
+            return white + path, float(path[-1])
         return white + bias, bias
 
     def measure(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,9 +86,11 @@ class ImuModel:
         rate, accel = self.bending(qdot, qddot)
         n = rate.size
         s = self.sensor
-        gyro_err, self.gyro_bias = self._errors(n, s.gyro_noise_density,
+        # four draws a sample, in sample order: the noise is the same however the run is cut
+        normal = self.rng.standard_normal((n, 4))
+        gyro_err, self.gyro_bias = self._errors(normal[:, :2], s.gyro_noise_density,
                                                 s.gyro_bias_random_walk, self.gyro_bias)
-        accel_err, self.accel_bias = self._errors(n, s.accel_noise_density,
+        accel_err, self.accel_bias = self._errors(normal[:, 2:], s.accel_noise_density,
                                                   s.accel_bias_random_walk, self.accel_bias)
         w = np.zeros((n, 3))
         a = np.zeros((n, 3))

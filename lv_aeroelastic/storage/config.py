@@ -44,3 +44,23 @@ def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> d
             f'parameters file {path} has no section for /** or {node_name}')
     merged.pop('use_sim_time', None)
     return merged
+
+
+def load_vehicle_mapping(path: str | Path) -> dict:
+    """Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`)."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        raise ParameterError(f'cannot read vehicle file {path}: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        raise ParameterError(f'vehicle file {path} is not valid YAML: {err}') from None
+    if not isinstance(document, dict):
+        raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
+                             'flow and modes')
+    return document
+
+
+def load_vehicle(path: str | Path):
+    """Read and validate a vehicle file (MODEL.md section 7, issue 8's key names)."""
+    from ..core.vehicle import vehicle_from_mapping
+    return vehicle_from_mapping(load_vehicle_mapping(path), source=str(path))

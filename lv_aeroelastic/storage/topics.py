@@ -25,8 +25,40 @@ OUTPUTS = {
     'bending_mode': JOINT_STATE,  # position z, velocity dz/dt (1/s), effort xi
     'flow_state': STRING,      # on change: regime and side states
 }
+# what a vehicle run (vehicle file) or a buffet run adds
+FAIRING_DEFLECTION = 'fairing_deflection'   # y_f (m)
+BUFFET_FORCE = 'buffet_force'               # b: N for a vehicle file, units of F0 otherwise
+FAULTS = 'faults'                           # latched text of the injected faults, on change
+IMU = 'sensor_msgs/msg/Imu'
 DIAGNOSTICS = '/diagnostics'
 JOINT_NAME = 'bending_mode'
+
+
+def imu_topic(sensor: str) -> str:
+    """Relative topic of a sensor station's IMU: ``imu/<sensor>``."""
+    return f'imu/{sensor}'
+
+
+def rigid_topic(sensor: str) -> str:
+    """Rigid-body IMU input the node adds the bending contribution to."""
+    return f'imu/{sensor}/rigid'
+
+
+def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False) -> dict:
+    """
+    Every output topic of a run and its type: the node publishes, bags record these.
+
+    A vehicle file adds ``fairing_deflection`` and an ``imu/<sensor>`` per sensor; buffet
+    adds ``buffet_force``.
+    """
+    out = dict(OUTPUTS)
+    if vehicle_file:
+        out[FAIRING_DEFLECTION] = FLOAT64
+    if buffet:
+        out[BUFFET_FORCE] = FLOAT64
+    for name in sensors:
+        out[imu_topic(name)] = IMU
+    return out
 
 _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 
