@@ -141,6 +141,9 @@ class Simulation:
         self.sensor_faults = {name: SensorFault() for name in self.imus}
         self._imu_next = {name: 0 for name in self.imus}
         self._imu_last: dict[str, tuple] = {}
+        # the live path (node) samples the IMUs on their grid before every input it applies
+        self.collect_imu = False
+        self._pending_imu: dict[str, list] = {name: [] for name in self.imus}
         self._restart_envelope()
 
     # envelope -----------------------------------------------------------------------------
@@ -192,7 +195,7 @@ class Simulation:
         non-finite or unphysical inputs.
         """
         check_inputs(mach, aoa_rad)
-        self.solver.advance(t)
+        self._to(t)
         was = self.regime.active
         active = self.regime.update(mach, aoa_rad)
         self.mach, self.aoa_rad = mach, aoa_rad
@@ -203,7 +206,7 @@ class Simulation:
 
     def leave_regime(self, t: float) -> None:
         """Leave the regime at t (stale input): the force ramps out, the mode rings down."""
-        self.solver.advance(t)
+        self._to(t)
         if self.regime.active:
             self.regime.active = False
             self._switch_envelope(t)
@@ -223,7 +226,7 @@ class Simulation:
         The node applies a live parameter change at its time; an offline replay of a bag
         applies the recorded changes the same way, so it reproduces the run.
         """
-        self.solver.advance(t)
+        self._to(t)
         model = {k: v for k, v in overrides.items() if not k.startswith('fault_')
                  or k in ('fault_flow_state', 'fault_frequency_scale')}
         for key, value in overrides.items():
@@ -253,6 +256,45 @@ class Simulation:
                 'regime_active': self.regime.active}
 
     # sensors ------------------------------------------------------------------------------
+    def _to(self, t: float) -> None:
+        """Advance to t; on the live path, sample the IMUs on their grid on the way."""
+        if self.collect_imu and self.imus:
+            self._collect_imu(t)
+        self.solver.advance(t)
+
+    def _collect_imu(self, t: float) -> None:
+        parts = [self.imu_times(name, t) for name in self.imus]
+        if not any(p.size for p in parts):
+            return
+        tags = np.concatenate([np.full(p.size, k) for k, p in enumerate(parts)])
+        merged = np.concatenate(parts)
+        order = np.argsort(merged, kind='stable')
+        merged, tags = merged[order], tags[order]
+        data = self.solver.sample(merged, modal=True)
+        for k, name in enumerate(self.imus):
+            rows = tags == k
+            readings = self._imu_readings(name, data['qdot'][rows], data['qddot'][rows])
+            if readings is not None:
+                self._pending_imu[name].append(ImuSamples(merged[rows], *readings))
+
+    def take_imu(self, t: float) -> dict[str, ImuSamples]:
+        """
+        Advance to t (the node's tick) and return every IMU reading due since the last call.
+
+        Readings are at the sensors' own grid times ``t0 + k / rate``, exactly those of an
+        offline run of the same inputs, with the same noise.
+        """
+        self._collect_imu(t)
+        self.solver.advance(t)
+        out = {}
+        for name, parts in self._pending_imu.items():
+            if parts:
+                out[name] = ImuSamples(*(np.concatenate([getattr(p, f) for p in parts])
+                                         for f in ('time_s', 'angular_velocity',
+                                                   'linear_acceleration')))
+                parts.clear()
+        return out
+
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
         """The next sample times of IMU ``name`` up to t_end (its grid t0 + k / rate)."""
         rate = self.imus[name].rate
