@@ -369,6 +369,7 @@ class Simulation:
         merged = np.concatenate(parts)
         order = np.argsort(merged, kind='stable')
         merged, tags = merged[order], tags[order]
+        modal = not self.vehicle.normalized or bool(self.imus)
         pieces = []
         i = 0
         n_changes = len(self.solver.toggles)
@@ -378,7 +379,7 @@ class Simulation:
             j = int(np.searchsorted(merged, t_next, side='left'))
             if j > i:
                 chunk = merged[i:j]
-                sampled = self.solver.sample(chunk, modal=True)
+                sampled = self.solver.sample(chunk, modal=modal)
                 sampled['_t'] = chunk
                 sampled['envelope'] = self.envelope(chunk)
                 sampled['regime_active'] = np.full(chunk.size, self.regime.active)
@@ -417,7 +418,8 @@ class Simulation:
                 extra[f'{name}_accel_m_s2'] = accel
         if self.solver.buffet is not None:
             extra['buffet_force'] = pick['buffet'] / v.force_unit_n
-        total = pick['total_force']
+        total = pick['total_force'] if 'total_force' in pick else (
+            v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
         imu = {}
         for k, name in enumerate(self.imus, start=1):

@@ -136,7 +136,7 @@ class Segment:
 
     __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
                  'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
-                 'terms', 't_end', 'kind', 'toggles', 'amplitude')
+                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n')
 
     def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False):
         omega, zeta = system.constants(linear)
@@ -146,25 +146,32 @@ class Segment:
         a = fn * xi0 + bu0
         b = fn * xi1 + bu1
         self.a, self.b = a, b
-        g = system.gain
-        w2 = omega * omega
-        self.sigma = zeta * omega
-        self.wd = omega * np.sqrt(1.0 - zeta * zeta)
-        self.w2, self.two_zw, self.gain = w2, 2.0 * zeta * omega, g
-        self.p1 = g * b / w2
-        self.p0 = g * a / w2 - self.two_zw * self.p1 / w2
-        self.y0 = q0 - self.p0
-        self.yv0 = v0 - self.p1
-        self.c2 = (self.yv0 + self.sigma * self.y0) / self.wd
-        self.d2 = -(self.sigma * self.yv0 + w2 * self.y0) / self.wd
-        phi = system.phi
-        self.phi = phi
-        self.Y0 = float(phi @ self.p0)
-        self.Y1 = float(phi @ self.p1)
-        # per mode, for scalar evaluation of y_f and its derivatives without numpy overhead
-        self.terms = [(float(s), float(w), float(ph * y), float(ph * c), float(ph * yv),
-                       float(ph * d)) for s, w, ph, y, c, yv, d in zip(
-                           self.sigma, self.wd, phi, self.y0, self.c2, self.yv0, self.d2)]
+        self.n = system.n
+        # per mode in plain floats: a handful of modes costs less than numpy's call overhead
+        cols = [[] for _ in range(11)]
+        terms = []
+        Y0 = Y1 = 0.0
+        for w, z, g, ph, qi, vi in zip(omega.tolist(), zeta.tolist(), system.gain.tolist(),
+                                        system.phi.tolist(), q0.tolist(), v0.tolist()):
+            w2 = w * w
+            sigma = z * w
+            wd = w * math.sqrt(1.0 - z * z)
+            two_zw = 2.0 * sigma
+            p1 = g * b / w2
+            p0 = g * a / w2 - two_zw * p1 / w2
+            y0 = qi - p0
+            yv0 = vi - p1
+            c2 = (yv0 + sigma * y0) / wd
+            d2 = -(sigma * yv0 + w2 * y0) / wd
+            for col, value in zip(cols, (sigma, wd, w2, two_zw, g, p0, p1, y0, c2, yv0, d2)):
+                col.append(value)
+            Y0 += ph * p0
+            Y1 += ph * p1
+            terms.append((sigma, wd, ph * y0, ph * c2, ph * yv0, ph * d2))
+        (self.sigma, self.wd, self.w2, self.two_zw, self.gain, self.p0, self.p1, self.y0,
+         self.c2, self.yv0, self.d2) = (np.array(c) for c in cols)
+        self.phi = system.phi
+        self.Y0, self.Y1, self.terms = Y0, Y1, terms
         self.t_end = math.inf
         self.kind = 'open'
         self.toggles: tuple[int, ...] = ()
@@ -196,7 +203,19 @@ class Segment:
                                          - (s * d + w * c) * math.sin(wt))
         return out
 
-    # every mode at many offsets ------------------------------------------------------------
+    # many offsets at once ------------------------------------------------------------------
+    def fairing(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """y_f and y_f' at the offsets ``tau`` (one mode: without the (n, N) detour)."""
+        if self.n == 1:
+            s, w, a, c, cv, dv = self.terms[0]
+            e = np.exp(-s * tau)
+            cos = np.cos(w * tau)
+            sin = np.sin(w * tau)
+            return (self.Y0 + self.Y1 * tau + e * (a * cos + c * sin),
+                    self.Y1 + e * (cv * cos + dv * sin))
+        q, v = self.modal(tau)
+        return q @ self.phi, v @ self.phi
+
     def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
         t = tau[:, None]
@@ -209,8 +228,15 @@ class Segment:
 
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """q and q' of every mode at one offset."""
-        q, v = self.modal(np.array([tau]))
-        return q[0], v[0]
+        q, v = [], []
+        for s, w, p0, p1, y0, c2, yv0, d2 in zip(
+                self.sigma.tolist(), self.wd.tolist(), self.p0.tolist(), self.p1.tolist(),
+                self.y0.tolist(), self.c2.tolist(), self.yv0.tolist(), self.d2.tolist()):
+            e = math.exp(-s * tau)
+            cos, sin = math.cos(w * tau), math.sin(w * tau)
+            q.append(p0 + p1 * tau + e * (y0 * cos + c2 * sin))
+            v.append(p1 + e * (yv0 * cos + d2 * sin))
+        return np.array(q), np.array(v)
 
     def force_at(self, tau):
         """Total force F (N) at the offsets ``tau``."""
@@ -463,11 +489,14 @@ class ExactSolver:
             j = int(np.searchsorted(times, seg.t_end, side='left'))
             if j > i:
                 tau = times[i:j] - seg.t0
-                q, v = seg.modal(tau)
-                y = q @ phi
+                if modal:
+                    q, v = seg.modal(tau)
+                    y, yd = q @ phi, v @ phi
+                else:
+                    y, yd = seg.fairing(tau)
                 out['fairing_deflection'][i:j] = y
                 out['displacement'][i:j] = y / y_s
-                out['velocity'][i:j] = (v @ phi) / y_s
+                out['velocity'][i:j] = yd / y_s
                 out['force'][i:j] = seg.xi0 + seg.xi1 * tau
                 out['buffet'][i:j] = seg.bu0 + seg.bu1 * tau
                 out['amplitude'][i:j] = seg.amplitude
@@ -540,10 +569,9 @@ class ExactSolver:
         0+: moving into the changed side of a crossing toggles the side at once.
         """
         tau = self.grid * horizon
-        q, v = seg.modal(tau)
+        z, yd = seg.fairing(tau)
         phi = seg.phi
-        z = q @ phi
-        sv = np.sign(v @ phi)
+        sv = np.sign(yd)
         crossings = list(self.flow.crossings())
         ydd0 = seg.ydd(0.0)
         if self._at_peak or sv[0] == 0.0:
