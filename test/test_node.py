@@ -173,10 +173,13 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
     # 12 s in the regime, then out of it before the flight ends (no stale-input exit)
     rows = [f'{t / 50:.2f},{0.9 if t <= 600 else 1.0},0.5' for t in range(611)]
     flight_csv.write_text('time_s,mach,aoa_deg\n' + '\n'.join(rows) + '\n')
+    # no buffet here: the converged limit cycles are compared, and buffet's random force
+    # would move them by more than the 1 % this test resolves
     mode = ['-p', 'frequency_hz:=3.0', '-p', 'damping_ratio:=0.03', '-p',
-            'initial_displacement:=5.0']
+            'initial_displacement:=5.0', '-p', 'buffet_psd:=[0.0, 0.0, 0.0, 0.0]']
     params = make_parameters(dict(load_params_file(VEHICLE), frequency_hz=3.0,
-                                  damping_ratio=0.03, initial_displacement=5.0))
+                                  damping_ratio=0.03, initial_displacement=5.0,
+                                  buffet_psd=[0.0, 0.0, 0.0, 0.0]))
     peaks = {}
     for rate, sim_time in ((1.0, False), (5.0, True)):
         bag = tmp_path / f'run_{rate:g}'
@@ -209,7 +212,8 @@ def test_reset_service(listener):
     from std_srvs.srv import Trigger
     listener.listen(Float64, 'displacement')
     # heavy damping: after 1.5 s the free response from z_ic = 1 is below 0.02
-    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', 'damping_ratio:=0.2')
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', 'damping_ratio:=0.2',
+                 '-p', 'initial_displacement:=1.0', '-p', 'buffet_psd:=[0.0, 0.0, 0.0, 0.0]')
     try:
         client = listener.node.create_client(Trigger, 'reset')
         assert client.wait_for_service(timeout_sec=20.0)
