@@ -62,6 +62,21 @@ class ParamSpec:
             raise ParameterError(f'{self.name}: expected true or false, got {value!r}')
         if isinstance(value, bool):
             raise ParameterError(f'{self.name}: expected a number, got {value!r}')
+        if self.value_type is int and isinstance(value, int):
+            number = value  # exact: a 64-bit seed does not survive a trip through float
+        elif self.value_type is int and isinstance(value, str) and value.strip().isdigit():
+            number = int(value)
+        else:
+            number = self._number(value)
+        if (self.minimum is not None and number < self.minimum) or (
+                self.maximum is not None and number > self.maximum):
+            raise ParameterError(
+                f'{self.name} = {value!r} is outside the allowed range '
+                f'[{self.minimum:g}, {self.maximum:g}] {self.unit}'.rstrip())
+        return number
+
+    def _number(self, value: Any):
+        """A finite float (or a whole float for an integer parameter), or ParameterError."""
         try:
             number = float(value)
         except (TypeError, ValueError):
@@ -72,11 +87,6 @@ class ParamSpec:
             if number != int(number):
                 raise ParameterError(f'{self.name}: expected an integer, got {value!r}')
             number = int(number)
-        if (self.minimum is not None and number < self.minimum) or (
-                self.maximum is not None and number > self.maximum):
-            raise ParameterError(
-                f'{self.name} = {value!r} is outside the allowed range '
-                f'[{self.minimum:g}, {self.maximum:g}] {self.unit}'.rstrip())
         return number
 
     def _check_array(self, value: Any) -> tuple[float, ...]:
@@ -144,7 +154,7 @@ SPECS: tuple[ParamSpec, ...] = (
               'vehicle YAML file (empty: the normalized single mode of the parameters above)',
               live=False),
     # buffet (MODEL.md section 8); normalized runs: force in units of F0, PSD in 1/Hz
-    ParamSpec('buffet_seed', int, 0, '', 'seed of the buffet force', 0, 2.0 ** 63 - 1,
+    ParamSpec('buffet_seed', int, 0, '', 'seed of the buffet force', 0, 2 ** 63 - 1,
               live=False),
     ParamSpec('buffet_rate_hz', float, 200.0, 'Hz',
               'samples per second of the buffet force (linear between them)', 1.0, 10000.0,

@@ -177,7 +177,7 @@ SENSOR_KEYS = {
                                     0.0, 1000.0),
     'accel_turn_on_bias_sigma': _spec('accel_turn_on_bias_sigma', float, 0.0, 'm/s^2',
                                       0.0, 1000.0),
-    'seed': _spec('seed', int, 0, '', 0, 2.0 ** 63 - 1),
+    'seed': _spec('seed', int, 0, '', 0, 2 ** 63 - 1),
 }
 TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet')
 
