@@ -1,0 +1,186 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+What a sweep writes: ``cases.parquet``, ``spec.yaml`` and ``summary.json`` in its folder.
+
+``cases.parquet`` has one row per case, sorted by case: ``case``, ``seed``, ``buffet_seed``,
+each dispersed value under its spec name, the answers of MODEL.md section 9
+(:data:`~lv_aeroelastic.core.case.ANSWERS`; null where undefined), ``status`` (``ok`` or the
+error of that case) and ``solver`` (``scalar``, ``batch``, or empty for a refused case). It is
+written incrementally, one row group per finished batch of cases, so an interrupted sweep still
+leaves a readable file (pandas, polars and pyarrow read it).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.case import ANSWERS
+
+CASES_FILE = 'cases.parquet'
+SPEC_FILE = 'spec.yaml'
+SUMMARY_FILE = 'summary.json'
+# p99.87: the one-sided 3-sigma-equivalent level (Phi(3) = 0.99865, quoted as 99.87 %)
+PERCENTILES = {'p50': 50.0, 'p90': 90.0, 'p99': 99.0, 'p99.87': 99.87}
+MAX_LISTED_FAILURES = 1000
+
+
+def schema(spec):
+    """Return the Parquet schema of a sweep's rows."""
+    import pyarrow as pa
+    kinds = {'float': pa.float64(), 'int': pa.int64(), 'bool': pa.bool_(), 'str': pa.string()}
+    fields = [pa.field('case', pa.int64(), nullable=False), pa.field('seed', pa.int64())]
+    names = {d.name for d in spec.dispersions}
+    if 'buffet_seed' not in names:
+        fields.append(pa.field('buffet_seed', pa.int64()))
+    fields += [pa.field(d.name, kinds[d.column_kind]) for d in spec.dispersions]
+    fields += [pa.field(name, pa.float64()) for name in ANSWERS]
+    fields += [pa.field('status', pa.string()), pa.field('solver', pa.string())]
+    return pa.schema(fields)
+
+
+def rows_table(rows: list[dict], schema):
+    """Return a pyarrow Table of row dicts in the schema's column order."""
+    import pyarrow as pa
+    columns = {}
+    for field in schema:
+        values = [row.get(field.name) for row in rows]
+        if pa.types.is_string(field.type):
+            values = [None if v is None else str(v) for v in values]
+        columns[field.name] = pa.array(values, type=field.type)
+    return pa.table(columns, schema=schema)
+
+
+class ResultsWriter:
+    """
+    Write batches of rows to ``cases.parquet`` in case order, one row group per batch.
+
+    Batches may finish in any order (several workers); each is written as soon as every batch
+    before it is, so the file stays sorted by case. On :meth:`close` (also after an
+    interruption) the batches still waiting are written in order, so the rows stay sorted,
+    with gaps where batches never finished.
+    """
+
+    def __init__(self, path: str | Path, spec, first: int = 0):
+        import pyarrow.parquet as pq
+        self.path = Path(path)
+        self.schema = schema(spec)
+        self._writer = pq.ParquetWriter(str(self.path), self.schema, compression='zstd')
+        self._next = first
+        self._waiting: dict[int, tuple[int, list[dict]]] = {}
+        self.rows = 0
+
+    def add(self, start: int, stop: int, rows: list[dict]) -> None:
+        """Take the rows of cases start .. stop - 1."""
+        self._waiting[start] = (stop, rows)
+        while self._next in self._waiting:
+            stop, batch = self._waiting.pop(self._next)
+            self._write(batch)
+            self._next = stop
+
+    def _write(self, rows: list[dict]) -> None:
+        if rows:
+            self._writer.write_table(rows_table(rows, self.schema))
+            self.rows += len(rows)
+
+    def close(self) -> int:
+        """Write what is waiting, finish the file and return the number of rows."""
+        if self._writer is not None:
+            try:
+                for start in sorted(self._waiting):
+                    self._write(self._waiting[start][1])
+                self._waiting.clear()
+            finally:
+                self._writer.close()
+                self._writer = None
+        return self.rows
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def write_spec(folder: str | Path, spec) -> Path:
+    """``spec.yaml``: the resolved spec, enough to rebuild any case (``sweep rerun``)."""
+    import yaml
+    path = Path(folder) / SPEC_FILE
+    text = yaml.safe_dump(spec.resolved(), sort_keys=False, default_flow_style=None)
+    path.write_text('# resolved sweep spec (lv_aeroelastic sweep); rebuilds every case\n' + text)
+    return path
+
+
+def read_table(folder: str | Path):
+    """Read the rows of ``cases.parquet`` as a pyarrow Table."""
+    import pyarrow.parquet as pq
+    return pq.read_table(str(Path(folder) / CASES_FILE))
+
+
+def numbers(table, name: str) -> np.ndarray:
+    """Return a numeric column as floats, null as NaN."""
+    return np.asarray(table.column(name).to_numpy(), dtype=float)
+
+
+def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
+    """
+    Return counts, each answer's percentiles over the ok cases, exceedance of the levels.
+
+    Percentiles (numpy's linear interpolation) and exceedances are over the ok cases where the
+    answer is defined (``count``); the exceedance of level L is the fraction of those above L.
+    """
+    status = table.column('status').to_pylist()
+    cases = table.column('case').to_pylist()
+    ok = np.array([s == 'ok' for s in status], dtype=bool)
+    solvers = table.column('solver').to_pylist()
+    failed = [{'case': c, 'status': s} for c, s in zip(cases, status) if s != 'ok']
+    out: dict[str, Any] = {
+        'cases': spec.cases, 'done': len(cases), 'ok': int(ok.sum()), 'failed': len(failed),
+        'seed': spec.seed,
+        'solver': {name: solvers.count(name) for name in ('scalar', 'batch')},
+    }
+    out.update(info or {})
+    answers = {}
+    for name in ANSWERS:
+        values = numbers(table, name)[ok]
+        values = values[np.isfinite(values)]
+        entry: dict[str, Any] = {'count': int(values.size)}
+        if values.size:
+            entry['mean'] = float(values.mean())
+            for key, q in PERCENTILES.items():
+                entry[key] = float(np.percentile(values, q))
+            entry['max'] = float(values.max())
+        answers[name] = entry
+    out['answers'] = answers
+    exceed = {}
+    for name, levels in spec.levels.items():
+        values = numbers(table, name)[ok]
+        values = values[np.isfinite(values)]
+        exceed[name] = {f'{level:g}': (float((values > level).mean()) if values.size else None)
+                        for level in levels}
+    out['exceedance'] = exceed
+    out['failed_cases'] = failed[:MAX_LISTED_FAILURES]
+    if len(failed) > MAX_LISTED_FAILURES:
+        out['failed_cases_truncated'] = len(failed) - MAX_LISTED_FAILURES
+    return out
+
+
+def write_summary(folder: str | Path, summary: dict) -> Path:
+    """``summary.json`` (NaN never appears: undefined values are null)."""
+    path = Path(folder) / SUMMARY_FILE
+
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [clean(v) for v in x]
+        return x
+    path.write_text(json.dumps(clean(summary), indent=2) + '\n')
+    return path

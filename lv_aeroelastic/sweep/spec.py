@@ -1,0 +1,459 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A sweep specification (YAML) and the cases it defines (MODEL.md section 9, issue 10).
+
+Keys::
+
+    cases: 20000                 # total number of cases
+    seed: 1                      # non-negative integer
+    base: {params: FILE}         # or {vehicle: FILE}; `set: {KEY: VALUE}` (or ["KEY=VALUE"])
+    flight: {mach_start: 0.78, mach_end: 1.04, acceleration_g: 1.0,
+             speed_of_sound_mps: 304.8, aoa_deg: 0.5}   # optional duration_s (core/case.py)
+    after_exit_s: 1.0            # simulated time after the regime exit
+    dispersions:                 # a parameter, flight.<key>, modes.<i|name>.<key>, flow.<key>
+      frequency_hz: {uniform: [1.0, 3.0]}
+      damping_ratio: {loguniform: [0.005, 0.03]}
+      initial_displacement: {normal: [1.0, 0.2]}              # mean, sd
+      flight.acceleration_g: {truncnormal: [1.0, 0.2, 0.6, 1.6]}   # mean, sd, low, high
+      flow_lag_s: {grid: [0.005, 0.01, 0.02]}
+    levels: {peak_over_limit_cycle: [0.5, 0.9, 1.0]}   # exceedance levels (summary.json)
+    plot: fig10                  # optional: the Fig. 10 figure in sweep.png
+    chunk_size: 1000             # optional: cases per task
+
+Cases and seeds: case k draws its random values from ``SeedSequence(seed).spawn(n)[k]``'s first
+child and its ``buffet_seed`` from the second, i.e. ``SeedSequence(seed, spawn_key=(k, 0))``
+and ``(k, 1)``, so a case is the same whatever the number of cases, the workers, the engine or
+the order of execution. The random dispersions are drawn in the order they are listed, one
+variate each (adding or reordering dispersions changes the draws; grids draw nothing). Grid
+values cycle: with grids of n_1, n_2, ... values listed in that order, case k takes value
+``k mod n_1`` of the first, ``(k // n_1) mod n_2`` of the second and so on (the first varies
+fastest), so the cases cycle through the grids' product. ``buffet_seed`` comes from the case's
+seed sequence unless the spec pins it (``base.set``) or disperses it.
+
+A drawn value is validated as a parameter (:func:`~lv_aeroelastic.core.params.make_parameters`)
+or a flight value; a refused value makes that case's status the error, it never stops the
+sweep. A bad spec (unknown key, bad distribution) raises :class:`ParameterError` naming it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..core.case import check_after_exit, FLIGHT_KEYS, flight_spec
+from ..core.params import make_parameters, parse_assignments, SPEC_BY_NAME
+from ..errors import LvAeroelasticError, ParameterError
+
+DISTRIBUTIONS = {'uniform': 2, 'loguniform': 2, 'normal': 2, 'truncnormal': 4, 'grid': None}
+TOP_KEYS = ('cases', 'seed', 'base', 'flight', 'after_exit_s', 'dispersions', 'levels', 'plot',
+            'chunk_size')
+BASE_KEYS = ('params', 'vehicle', 'set', 'parameters', 'vehicle_data', 'from')
+PLOTS = ('histograms', 'fig10')
+DEFAULT_LEVELS = {'peak_over_limit_cycle': [0.5, 0.9, 1.0]}
+MAX_CASES = 10 ** 9
+
+
+def _int(name: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise ParameterError(f'{name}: expected an integer, got {value!r}')
+    if not low <= int(value) <= high:
+        raise ParameterError(f'{name} = {value!r} is outside the allowed range [{low}, {high}]')
+    return int(value)
+
+
+def _numbers(where: str, args: Any, count: int) -> list[float]:
+    if not isinstance(args, (list, tuple)) or len(args) != count:
+        raise ParameterError(f'{where}: expected a list of {count} numbers, got {args!r}')
+    out = []
+    for item in args:
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(
+                item):
+            raise ParameterError(f'{where}: expected finite numbers, got {args!r}')
+        out.append(float(item))
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Dispersion:
+    """
+    One dispersed value: its spec name, distribution and arguments, and what it sets.
+
+    ``target`` is ``param`` (a parameter of core/params SPECS), ``flight`` (a flight key) or
+    ``vehicle`` (a dotted path of the vehicle mapping); ``key`` the name within the target.
+    """
+
+    name: str
+    kind: str
+    args: tuple
+    target: str
+    key: str
+
+    @property
+    def random(self) -> bool:
+        """Whether the value is drawn (not a grid)."""
+        return self.kind != 'grid'
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """One variate from ``rng`` (exactly one draw, so later dispersions stay aligned)."""
+        a = self.args
+        if self.kind == 'uniform':
+            return float(rng.uniform(a[0], a[1]))
+        if self.kind == 'loguniform':
+            return float(math.exp(rng.uniform(math.log(a[0]), math.log(a[1]))))
+        if self.kind == 'normal':
+            return float(rng.normal(a[0], a[1]))
+        return truncnormal_ppf(float(rng.uniform()), *a)
+
+    @property
+    def column_kind(self) -> str:
+        """Column type of its values: float, int, bool or str."""
+        if self.random:
+            return 'float'
+        values = self.args
+        if all(isinstance(v, bool) for v in values):
+            return 'bool'
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            spec = SPEC_BY_NAME.get(self.key) if self.target == 'param' else None
+            if spec is not None and spec.value_type is int:
+                return 'int'
+            return 'float'
+        return 'str'
+
+
+def truncnormal_ppf(u: float, mean: float, sd: float, low: float, high: float) -> float:
+    """
+    Normal(mean, sd) restricted to [low, high], by the inverse CDF at u in [0, 1).
+
+    Evaluated on the tail nearer the mean's far side (the bounds are reflected when both lie
+    above the mean) so that a window far in a tail keeps its precision.
+    """
+    from scipy.special import ndtr, ndtri
+    a, b = (low - mean) / sd, (high - mean) / sd
+    if a > 0.0:
+        # both bounds above the mean: work with the reflected variable, whose bounds are < 0
+        pa, pb = ndtr(-b), ndtr(-a)
+        x = mean - sd * float(ndtri(pb - u * (pb - pa)))
+    else:
+        pa, pb = ndtr(a), ndtr(b)
+        x = mean + sd * float(ndtri(pa + u * (pb - pa)))
+    return min(max(x, low), high)
+
+
+def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersion:
+    if not isinstance(name, str):
+        raise ParameterError(f'dispersions: key {name!r} must be a name')
+    if not isinstance(body, Mapping) or len(body) != 1:
+        raise ParameterError(f'dispersions.{name}: expected one of {{{", ".join(DISTRIBUTIONS)}: '
+                             f'[...]}}, got {body!r}')
+    (kind, args), = body.items()
+    where = f'dispersions.{name}.{kind}'
+    if kind not in DISTRIBUTIONS:
+        raise ParameterError(f'dispersions.{name}: unknown distribution {kind!r}; known: '
+                             f'{", ".join(DISTRIBUTIONS)}')
+    if kind == 'grid':
+        if not isinstance(args, (list, tuple)) or not args:
+            raise ParameterError(f'{where}: expected a non-empty list of values, got {args!r}')
+        values = tuple(args)
+    else:
+        values = tuple(_numbers(where, args, DISTRIBUTIONS[kind]))
+        if kind in ('uniform', 'loguniform') and not values[0] <= values[1]:
+            raise ParameterError(f'{where}: low {values[0]:g} must not exceed high {values[1]:g}')
+        if kind == 'loguniform' and values[0] <= 0.0:
+            raise ParameterError(f'{where}: low must be positive, got {values[0]:g}')
+        if kind in ('normal', 'truncnormal') and values[1] < 0.0:
+            raise ParameterError(f'{where}: sd must not be negative, got {values[1]:g}')
+        if kind == 'truncnormal' and not (values[1] > 0.0 and values[2] < values[3]):
+            raise ParameterError(f'{where}: needs sd > 0 and low < high, got {list(values)}')
+    target, key = _target(name, vehicle_data)
+    if kind != 'grid' and target == 'param' and SPEC_BY_NAME[key].value_type not in (float, int):
+        raise ParameterError(f'dispersions.{name}: {kind} draws numbers; {key} takes '
+                             f'{SPEC_BY_NAME[key].value_type.__name__} values (use a grid)')
+    return Dispersion(name, kind, values, target, key)
+
+
+def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
+    """Return what a dispersion or ``set`` key names: (param|flight|vehicle, key)."""
+    if name in SPEC_BY_NAME:
+        return 'param', name
+    if name.startswith('flight.'):
+        key = name[len('flight.'):]
+        if key not in FLIGHT_KEYS:
+            raise ParameterError(f'{name!r}: unknown flight key {key!r}; known: '
+                                 f'{", ".join(FLIGHT_KEYS)}')
+        return 'flight', key
+    if name.split('.', 1)[0] in ('modes', 'flow'):
+        if vehicle_data is None:
+            raise ParameterError(f'{name!r} is a vehicle path; it needs base: {{vehicle: FILE}}')
+        _check_vehicle_path(vehicle_data, name)
+        return 'vehicle', name
+    raise ParameterError(f'{name!r} is not a parameter (known: {", ".join(SPEC_BY_NAME)}), '
+                         'a flight.<key> or a vehicle path (modes.<i|name>.<key>, flow.<key>)')
+
+
+def _vehicle_api():
+    try:
+        from ..core.vehicle import set_dotted, vehicle_from_mapping
+    except ImportError as err:
+        raise ParameterError(f'vehicle sweeps need lv_aeroelastic.core.vehicle: {err}') from None
+    return set_dotted, vehicle_from_mapping
+
+
+def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
+    """Refuse a dotted path that does not name a value the vehicle file accepts."""
+    set_dotted, vehicle_from_mapping = _vehicle_api()
+    node: Any = vehicle_data
+    for part in path.split('.'):
+        if isinstance(node, list):
+            named = [m for m in node if isinstance(m, Mapping) and m.get('name') == part]
+            node = node[int(part)] if part.isdigit() and int(part) < len(node) else (
+                named[0] if named else None)
+        else:
+            node = node.get(part) if isinstance(node, Mapping) else None
+        if node is None:
+            break
+    # a key absent from the file but valid (a default) is probed with a value of its range
+    probe = node if node is not None and not isinstance(node, (Mapping, list)) else 1.0
+    try:
+        vehicle_from_mapping(set_dotted(vehicle_data, path, probe), 'vehicle')
+    except ParameterError as err:
+        raise ParameterError(f'dispersion {path!r}: {err}') from None
+
+
+@dataclasses.dataclass
+class Case:
+    """
+    One case: its number, drawn values, and (unless refused) what the solver needs.
+
+    ``error`` is the refusal text of a drawn value (the case then is not run).
+    """
+
+    case: int
+    seed: int
+    buffet_seed: int
+    values: dict
+    params: Any = None
+    flight: dict | None = None
+    after_exit_s: float = 0.0
+    vehicle: Any = None
+    error: str | None = None
+
+    def solver_input(self) -> dict:
+        """Return the case as the batch kernel takes it (``solve_batch(cases)``)."""
+        return {'case': self.case, 'params': self.params, 'flight': self.flight,
+                'after_exit_s': self.after_exit_s, 'vehicle': self.vehicle}
+
+
+class SweepSpec:
+    """A validated sweep specification; :meth:`case` builds case k."""
+
+    def __init__(self, data: Mapping[str, Any], base_dir: str | Path = '.', source: str = ''):
+        if not isinstance(data, Mapping):
+            raise ParameterError(f'{source or "sweep spec"}: expected a mapping of '
+                                 f'{", ".join(TOP_KEYS)}')
+        unknown = [k for k in data if k not in TOP_KEYS]
+        if unknown:
+            raise ParameterError(f'sweep spec: unknown key {unknown[0]!r}; known: '
+                                 f'{", ".join(TOP_KEYS)}')
+        self.source = source
+        self.cases = _int('cases', data.get('cases', 1), 1, MAX_CASES)
+        self.seed = _int('seed', data.get('seed', 0), 0, 2 ** 63 - 1)
+        self._load_base(data.get('base') or {}, Path(base_dir))
+        flight = data.get('flight') or {}
+        if not isinstance(flight, Mapping):
+            raise ParameterError(f'flight: expected a mapping, got {flight!r}')
+        self.flight = flight_spec(flight)
+        self.after_exit_s = check_after_exit(data.get('after_exit_s', 1.0))
+        dispersions = data.get('dispersions') or {}
+        if not isinstance(dispersions, Mapping):
+            raise ParameterError(f'dispersions: expected a mapping, got {dispersions!r}')
+        self.dispersions = [_dispersion(k, v, self.vehicle_data) for k, v in dispersions.items()]
+        self.grids = [d for d in self.dispersions if not d.random]
+        self.levels = self._levels(data.get('levels'))
+        self.plot = data.get('plot', 'histograms')
+        if self.plot not in PLOTS:
+            raise ParameterError(f'plot = {self.plot!r} is not one of {", ".join(PLOTS)}')
+        self.chunk_size = None if data.get('chunk_size') is None else _int(
+            'chunk_size', data['chunk_size'], 1, 10 ** 6)
+        pinned = 'buffet_seed' in self.set_values or any(
+            d.key == 'buffet_seed' for d in self.dispersions)
+        self.derive_buffet_seed = not pinned
+
+    # loading ------------------------------------------------------------------------------
+    @classmethod
+    def from_file(cls, path: str | Path, cases: int | None = None,
+                  seed: int | None = None) -> 'SweepSpec':
+        """Read a YAML spec; ``cases``, ``seed`` override the file's (``--cases``, ``--seed``)."""
+        import yaml
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text())
+        except OSError as err:
+            raise ParameterError(f'cannot read sweep spec {path}: {err.strerror}') from None
+        except yaml.YAMLError as err:
+            raise ParameterError(f'sweep spec {path} is not valid YAML: {err}') from None
+        if isinstance(data, Mapping):
+            data = dict(data)
+            if cases is not None:
+                data['cases'] = cases
+            if seed is not None:
+                data['seed'] = seed
+        return cls(data, path.parent, str(path))
+
+    def _find(self, name: str, base_dir: Path) -> Path:
+        """Find a file the spec names: as given (cwd), beside the spec, or in the package tree."""
+        from ..resources import config_dir
+        given = Path(name)
+        for candidate in (given, base_dir / given, config_dir().parent / given):
+            if candidate.is_file():
+                return candidate.resolve()
+        raise ParameterError(f'base: cannot find {name!r} (looked in the working directory, '
+                             f'{base_dir} and {config_dir().parent})')
+
+    def _load_base(self, base: Any, base_dir: Path) -> None:
+        from ..storage.config import load_params_file
+        if not isinstance(base, Mapping):
+            raise ParameterError(f'base: expected {{params: FILE}} or {{vehicle: FILE}}, '
+                                 f'got {base!r}')
+        unknown = [k for k in base if k not in BASE_KEYS]
+        if unknown:
+            raise ParameterError(f'base: unknown key {unknown[0]!r}; known: '
+                                 f'{", ".join(BASE_KEYS)}')
+        self.origin = dict(base.get('from') or {})
+        values: dict[str, Any] = {}
+        if base.get('params'):
+            path = self._find(str(base['params']), base_dir)
+            self.origin['params'] = str(path)
+            values.update(load_params_file(path))
+        values.update(base.get('parameters') or {})
+        self.vehicle_data = base.get('vehicle_data')
+        if base.get('vehicle'):
+            from ..storage.config import load_vehicle_mapping
+            path = self._find(str(base['vehicle']), base_dir)
+            self.origin['vehicle'] = str(path)
+            self.vehicle_data = load_vehicle_mapping(path)
+        if self.vehicle_data is not None:
+            _, vehicle_from_mapping = _vehicle_api()
+            vehicle_from_mapping(self.vehicle_data, self.origin.get('vehicle', 'vehicle'))
+        overrides = base.get('set') or {}
+        if isinstance(overrides, list):
+            overrides = parse_assignments([str(x) for x in overrides])
+        if not isinstance(overrides, Mapping):
+            raise ParameterError(f'base.set: expected a mapping or KEY=VALUE list, '
+                                 f'got {overrides!r}')
+        self.set_values = dict(overrides)
+        for key, value in overrides.items():
+            target, name = _target(str(key), self.vehicle_data)
+            if target == 'flight':
+                raise ParameterError(f'base.set: {key!r}: put flight values under flight:')
+            if target == 'vehicle':
+                set_dotted, _ = _vehicle_api()
+                self.vehicle_data = set_dotted(self.vehicle_data, name, value)
+            else:
+                values[name] = value
+        self.params = make_parameters(values)
+
+    def _levels(self, levels: Any) -> dict[str, list[float]]:
+        from ..core.case import ANSWERS
+        out = {k: list(v) for k, v in DEFAULT_LEVELS.items()}
+        if levels is None:
+            return out
+        if not isinstance(levels, Mapping):
+            raise ParameterError(f'levels: expected {{answer: [levels]}}, got {levels!r}')
+        for name, values in levels.items():
+            if name not in ANSWERS:
+                raise ParameterError(f'levels: {name!r} is not an answer; answers: '
+                                     f'{", ".join(ANSWERS)}')
+            if not isinstance(values, (list, tuple)) or not values:
+                raise ParameterError(f'levels.{name}: expected a list of numbers, got {values!r}')
+            out[name] = _numbers(f'levels.{name}', list(values), len(values))
+        return out
+
+    # the resolved spec ------------------------------------------------------------------
+    def resolved(self) -> dict[str, Any]:
+        """
+        Return the spec as run, self-contained: base parameters (and vehicle) inline.
+
+        ``SweepSpec(spec.resolved())`` defines the same cases without the files it came from.
+        """
+        base: dict[str, Any] = {'parameters': {
+            k: list(v) if isinstance(v, tuple) else v
+            for k, v in dataclasses.asdict(self.params).items()}}
+        if self.vehicle_data is not None:
+            base['vehicle_data'] = self.vehicle_data
+        origin = dict(self.origin)
+        if self.set_values:
+            origin.setdefault('set', self.set_values)
+        if origin:
+            base['from'] = origin
+        data = {'cases': self.cases, 'seed': self.seed, 'base': base, 'flight': self.flight,
+                'after_exit_s': self.after_exit_s,
+                'dispersions': {d.name: {d.kind: list(d.args)} for d in self.dispersions},
+                'levels': self.levels, 'plot': self.plot}
+        if self.chunk_size is not None:
+            data['chunk_size'] = self.chunk_size
+        if not self.derive_buffet_seed and 'buffet_seed' in self.set_values:
+            # keep the pin visible: the inline parameters alone would not say it was pinned
+            base['set'] = {'buffet_seed': self.set_values['buffet_seed']}
+        return data
+
+    # cases --------------------------------------------------------------------------------
+    def grid_values(self, k: int) -> dict[str, Any]:
+        """Grid values of case k: mixed radix, the first grid varying fastest."""
+        out = {}
+        rest = k
+        for d in self.grids:
+            n = len(d.args)
+            out[d.name] = d.args[rest % n]
+            rest //= n
+        return out
+
+    def case(self, k: int) -> Case:
+        """Build case k (0 <= k); refused values give a Case with ``error`` set."""
+        ss_draws = np.random.SeedSequence(self.seed, spawn_key=(k, 0))
+        # 53 bits: the parameter passes through a float (make_parameters), exact up to 2^53
+        buffet_seed = int(np.random.SeedSequence(self.seed, spawn_key=(k, 1)).generate_state(
+            1, np.uint64)[0] >> np.uint64(11))
+        rng = np.random.Generator(np.random.PCG64(ss_draws))
+        grid = self.grid_values(k)
+        values = {}
+        for d in self.dispersions:
+            values[d.name] = d.draw(rng) if d.random else grid[d.name]
+        case = Case(k, self.seed, buffet_seed, values, after_exit_s=self.after_exit_s)
+        try:
+            self._apply(case)
+        except LvAeroelasticError as err:
+            case.params = case.flight = case.vehicle = None
+            case.error = str(err)
+        return case
+
+    def _apply(self, case: Case) -> None:
+        overrides: dict[str, Any] = {}
+        flight = dict(self.flight)
+        vehicle_data = self.vehicle_data
+        if self.derive_buffet_seed:
+            overrides['buffet_seed'] = case.buffet_seed
+        for d in self.dispersions:
+            value = case.values[d.name]
+            if d.target == 'param':
+                overrides[d.key] = value
+            elif d.target == 'flight':
+                flight[d.key] = value
+            else:
+                set_dotted, _ = _vehicle_api()
+                vehicle_data = set_dotted(vehicle_data, d.key, value)
+        case.params = make_parameters(overrides, base=self.params)
+        if not self.derive_buffet_seed:
+            case.buffet_seed = case.params.buffet_seed
+        case.flight = flight_spec(flight)
+        if vehicle_data is not None:
+            _, vehicle_from_mapping = _vehicle_api()
+            case.vehicle = vehicle_from_mapping(vehicle_data, f'case {case.case} vehicle')
+
+    def cases_between(self, start: int, stop: int) -> list[Case]:
+        """Cases start .. stop - 1."""
+        return [self.case(k) for k in range(start, stop)]
