@@ -7,6 +7,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
+COMMAND := $(VENV)/bin/lv_aeroelastic
 
 # The venv is the ament prefix of ROS 2 Jazzy (PyPI ros-jazzy-* wheels).
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
@@ -20,23 +21,31 @@ export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
 all: test
 
-$(STAMP): requirements.txt setup.py package.xml
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements.txt
 	touch $(VENV)/COLCON_IGNORE $@
 
-venv: $(STAMP)
+# The offline tool as a command: an editable install of this checkout (PEP 660), whose console
+# scripts pip writes to $(VENV)/bin. --use-pep517 because pip's legacy path (`setup.py develop`,
+# taken when the `wheel` package is present) would follow setup.cfg's [develop] script_dir,
+# which is colcon's layout (lib/lv_aeroelastic, for `ros2 run`) and must stay as it is.
+$(COMMAND): $(STAMP)
+	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --use-pep517 -e .
+	touch $@
 
-demo: $(STAMP)
+venv: $(COMMAND)
+
+demo: $(COMMAND)
 	$(PY) tools/demo.py --out out
 
-test: $(STAMP)
+test: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test
 
-bench: $(STAMP)
+bench: $(COMMAND)
 	$(PY) tools/bench.py
 
-lint: $(STAMP)
+lint: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test/test_flake8.py test/test_pep257.py test/test_copyright.py
 
 clean:

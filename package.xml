@@ -27,12 +27,19 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-pyarrow-pip</exec_depend>
+  <!-- python3-numba has no rosdep rule for Ubuntu noble (Jazzy): the pip key -->
+  <exec_depend>python3-numba-pip</exec_depend>
+  <exec_depend>python3-dask-pip</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-psutil</test_depend>
+  <test_depend>python3-pandas</test_depend>
+  <test_depend>python3-polars-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -6,6 +6,10 @@
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
 status 2, never a traceback.
+
+Each command imports what it uses when it runs (numpy, the solver, mcap, matplotlib), not
+at start-up: a short ``analyze`` or ``simulate --csv`` is a whole process whose time is
+mostly imports (issue 7 item 4), and ``--help`` needs none of them.
 """
 
 from __future__ import annotations
@@ -16,20 +20,15 @@ import math
 from pathlib import Path
 import sys
 
-import numpy as np
-
-from .core.params import make_parameters, parse_assignments
-from .core.simulation import Simulation
 from .errors import LvAeroelasticError, ParameterError
-from .report import analysis, summarize
-from .storage.config import load_params_file
-from .storage.flights import read_flight
 
 PROG = 'lv_aeroelastic'
 
 
 def parameters_from(args):
     """Parameters from --params FILE then --set KEY=VALUE (later wins)."""
+    from .core.params import make_parameters, parse_assignments
+    from .storage.config import load_params_file
     values = load_params_file(args.params) if args.params else {}
     values.update(parse_assignments(args.set or []))
     return make_parameters(values)
@@ -47,9 +46,13 @@ def _progress(total: float):
 
 
 def cmd_simulate(args) -> int:
+    from .core.params import make_parameters
+    from .core.simulation import Simulation
+    from .report import summarize
     params = parameters_from(args)
     flight = None
     if args.flight:
+        from .storage.flights import read_flight
         flight = read_flight(None if args.flight == 'default' else args.flight,
                              args.mach_topic, args.aoa_topic)
     duration = args.duration if args.duration is not None else (
@@ -87,6 +90,7 @@ def cmd_analyze(args) -> int:
                                  f'got {args.times!r}') from None
         if any(not math.isfinite(t) or t < 0 for t in times):
             raise ParameterError(f'--times must be finite and >= 0, got {args.times!r}')
+    from .report import analysis
     print(json.dumps(analysis(params, times), indent=2))
     return 0
 
@@ -102,6 +106,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_info(args) -> int:
+    import numpy as np
+
     from .storage.bags import bag_files, read_bag, read_metadata
     from .storage.runfiles import read_run
     contents = read_bag(args.bag)

@@ -17,8 +17,22 @@ import numpy as np
 from .core import analytic
 
 
+def _number(x):
+    """Return x as a JSON number, or None for NaN and infinities (JSON has neither)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
 def analysis(params, times=()) -> dict:
-    """Return the analytic answers for a vehicle (MODEL.md section 5) as a JSON-ready dict."""
+    """
+    Return the analytic answers for a vehicle (MODEL.md section 5) as a JSON-ready dict.
+
+    The ``*_initial`` damping and stiffness are Eqs. (39), (40), (42) at the initial amplitude
+    ``initial_damping_amplitude``. At exact rest with z_cr = 0 (the Hopf case, Fig. 10) they
+    are singular at r = 0+; they are then the Eq. (46a) values at the amplitude the
+    eigenvalues of Eq. (45) are quoted at (``dt``, see :func:`analytic.hopf_rest_amplitude`).
+    ``fraction_of_limit_cycle`` is the envelope over the Eq. (30) limit cycle at ``times``.
+    """
     f, zeta, dt = params.frequency_hz, params.damping_ratio, params.flow_lag_s
     z_cr = params.critical_deflection
     r_ic = math.hypot(params.initial_displacement,
@@ -26,33 +40,36 @@ def analysis(params, times=()) -> dict:
     r_lc = analytic.limit_cycle_amplitude(f, zeta, dt, z_cr)
     envelope = analytic.Envelope(r_ic, f, zeta, dt, z_cr)
     regime_time = analytic.time_in_regime(params.mach_max - params.mach_min)
-    lam = analytic.eigenvalues_at_rest(f, zeta, dt, z_cr, r=r_ic if z_cr == 0 else None)
-
-    def number(x):
-        x = float(x)
-        return None if math.isnan(x) else x
-
+    hopf = z_cr == 0.0
+    r_damp = analytic.hopf_rest_amplitude(r_ic, dt) if hopf else r_ic
+    zeta_e = (analytic.effective_damping_at_rest(f, zeta, dt, z_cr, r_damp) if hopf
+              else analytic.effective_damping(r_ic, f, zeta, dt, z_cr))
+    lam = analytic.eigenvalues_at_rest(f, zeta, dt, z_cr, r=r_damp if hopf else None)
+    times = [float(t) for t in times]
+    r_t = envelope(np.asarray(times, dtype=float))
+    exists = not math.isnan(r_lc)
     return {
-        'limit_cycle': number(r_lc),
-        'unstable_limit_cycle': number(analytic.unstable_limit_cycle_amplitude(
+        'limit_cycle': _number(r_lc),
+        'unstable_limit_cycle': _number(analytic.unstable_limit_cycle_amplitude(
             f, zeta, dt, z_cr)),
-        'limit_cycle_exists': not math.isnan(r_lc),
-        'frequency_ratio': number(analytic.frequency_ratio(r_lc, z_cr)) if not math.isnan(
-            r_lc) else None,
-        'frequency_ratio_zero_order': number(analytic.frequency_ratio_zero_order(
-            r_lc, z_cr)) if not math.isnan(r_lc) else None,
-        'effective_damping_initial': number(analytic.effective_damping(r_ic, f, zeta, dt,
-                                                                       z_cr)),
-        'aerodynamic_damping_initial': number(analytic.aerodynamic_damping(r_ic, f, dt, z_cr)),
-        'aerodynamic_stiffness_initial': number(analytic.aerodynamic_stiffness(r_ic, z_cr)),
+        'limit_cycle_exists': exists,
+        'frequency_ratio': _number(analytic.frequency_ratio(r_lc, z_cr)) if exists else None,
+        'frequency_ratio_zero_order': _number(analytic.frequency_ratio_zero_order(
+            r_lc, z_cr)) if exists else None,
+        'effective_damping_initial': _number(zeta_e),
+        'aerodynamic_damping_initial': _number(analytic.aerodynamic_damping(
+            r_damp, f, dt, z_cr)),
+        'aerodynamic_stiffness_initial': _number(analytic.aerodynamic_stiffness(r_damp, z_cr)),
+        'initial_damping_amplitude': r_damp,
         'critical_deflection_max': analytic.critical_deflection_max(f, zeta, dt),
         'growth_rate_bound': analytic.growth_rate_bound(f, dt),
         'initial_amplitude': r_ic,
         'time_in_regime_1g': regime_time,
-        'envelope_at_regime_exit_1g': number(envelope(regime_time)),
+        'envelope_at_regime_exit_1g': _number(envelope(regime_time)),
         'eigenvalues_at_rest': [[v.real, v.imag] for v in lam],
-        'times': list(times),
-        'envelope': [number(x) for x in envelope(np.asarray(times, dtype=float))],
+        'times': times,
+        'envelope': [_number(x) for x in r_t],
+        'fraction_of_limit_cycle': [_number(x / r_lc) if exists else None for x in r_t],
     }
 
 

@@ -106,3 +106,61 @@ def test_scalar_envelope_equals_the_vector_one(r_ic, z_cr, dt):
     env = a.Envelope(r_ic, F, ZETA, dt, z_cr)
     t = np.concatenate((np.linspace(0, 5, 301), np.linspace(5, 400, 100)))
     assert np.allclose([env.at(float(x)) for x in t], env(t), rtol=1e-10, atol=1e-12)
+
+
+def test_hopf_envelope_grows_from_rest_as_eq47():
+    """z_cr = 0, r_ic = 0: Eq. 32 from rest is Eq. 47 (not 0: the flow changes at any z)."""
+    t = np.linspace(0.0, 10.0, 101)
+    env = a.Envelope(0.0, 3.0, 0.03, DT, 0.0)
+    assert np.allclose(env(t), a.initial_growth(t, 3.0, 0.03, DT), rtol=1e-12, atol=1e-15)
+    assert [env.at(float(x)) for x in t] == pytest.approx(env(t), rel=1e-12, abs=1e-15)
+    assert round(env.at(4.0) / env.r_lc, 2) == 0.90                 # Fig. 10
+    assert float(a.amplitude_rate(0.0, 3.0, 0.03, DT, 0.0)) == pytest.approx(
+        0.03 * 2 * math.pi * 3.0 * env.r_lc)                         # rest is no equilibrium
+    assert float(a.amplitude_rate(0.0, F, ZETA, DT, ZCR)) == 0.0     # but it is for z_cr > 0
+
+
+def test_rest_damping_is_eq46a_at_the_quoted_amplitude():
+    """At exact rest with z_cr = 0 the damping is Eq. 46a at r = dt (r -> 0+ is singular)."""
+    r_lc = 2 * F * DT / ZETA
+    assert a.hopf_rest_amplitude(0.0, DT) == DT and a.hopf_rest_amplitude(None, DT) == DT
+    assert a.hopf_rest_amplitude(0.3, DT) == 0.3
+    zeta_e = a.effective_damping_at_rest(F, ZETA, DT, 0.0)
+    assert zeta_e == pytest.approx(ZETA * (1 - r_lc / DT))           # Eq. 46a
+    assert zeta_e == pytest.approx(float(a.effective_damping(DT, F, ZETA, DT, 0.0)))  # = Eq. 42
+    assert a.effective_damping_at_rest(F, ZETA, DT, ZCR) == ZETA     # Eq. 44: free vibration
+    at_zero = a.eigenvalues_at_rest(F, ZETA, DT, 0.0, r=0.0)
+    assert at_zero == a.eigenvalues_at_rest(F, ZETA, DT, 0.0) == a.eigenvalues_at_rest(
+        F, ZETA, DT, 0.0, r=DT)
+    assert at_zero[0].real == pytest.approx(-zeta_e * 2 * math.pi * F) and at_zero[0].real > 0
+
+
+@pytest.mark.parametrize('r_ic,z_cr,dt', [
+    (3.0, 0.5, 0.001),   # z_cr > f dt / zeta = 0.2: no limit cycle (u imaginary)
+    (0.8, 0.5, 0.001),
+    (3.0, 2.0, 0.01),    # z_cr = f dt / zeta: the two limit cycles merge (u = 0), from above
+    (1.5, 2.0, 0.01),    # ... and from below: to z_cr, then free decay
+    (6.0, 0.5, 0.01), (0.51, 0.5, 0.01), (0.6, 0.5, 0.01)])
+def test_envelope_closed_forms_against_an_integration_of_eq23a(r_ic, z_cr, dt):
+    """
+    Eq. 25 and its u = 0 and imaginary-u forms against solve_ivp on Eq. 23a itself.
+
+    The ODE is integrated to rtol 1e-11 on r, so 1e-8 absolute is far above its error and far
+    below any mistake in a closed form (a wrong sign or coefficient is percent-sized).
+    """
+    from scipy.integrate import solve_ivp
+    t = np.linspace(0.0, 60.0, 241)
+    sol = solve_ivp(lambda _, r: a.amplitude_rate(r, F, ZETA, dt, z_cr), (0.0, 60.0), [r_ic],
+                    t_eval=t, rtol=1e-11, atol=1e-13, method='DOP853')
+    env = a.Envelope(r_ic, F, ZETA, dt, z_cr)
+    assert np.max(np.abs(env(t) - sol.y[0])) < 1e-8
+    assert np.max(np.abs(np.array([env.at(float(x)) for x in t]) - env(t))) < 1e-12
+
+
+def test_envelope_on_a_limit_cycle_stays_there():
+    """r_ic on Eq. 30 or Eq. 31 is an equilibrium of Eq. 25: the envelope is constant."""
+    t = np.linspace(0.0, 100.0, 11)
+    for r in (a.limit_cycle_amplitude(F, ZETA, DT, ZCR),
+              a.unstable_limit_cycle_amplitude(F, ZETA, DT, ZCR)):
+        env = a.Envelope(r, F, ZETA, DT, ZCR)
+        assert np.allclose(env(t), r, rtol=1e-12) and env.at(50.0) == pytest.approx(r)

@@ -4,12 +4,18 @@
 
 import csv
 import json
+import os
+from pathlib import Path
+import subprocess
+import sys
 
 from lv_aeroelastic.resources import config_dir
 import pytest
-from ros_helpers import run_cli
+from ros_helpers import ROOT, run_cli
 
 CONFIG = config_dir()
+REST = ['--set', 'critical_deflection=0', '--set', 'initial_displacement=0',
+        '--set', 'initial_velocity=0']
 
 
 def test_simulate_csv_and_summary(tmp_path):
@@ -85,3 +91,78 @@ def test_malformed_flights(tmp_path, content, needle):
     flight.write_text(content)
     proc = run_cli('simulate', '--flight', str(flight), check=False)
     assert proc.returncode == 2 and needle in proc.stderr and 'Traceback' not in proc.stderr
+
+
+def test_fig10_from_rest_through_the_command():
+    """
+    Fig. 10's own case, z_cr = 0 from exact rest: 90 % of the limit cycle at 4 s (f 3 Hz, 3 %).
+
+    The paper quotes two digits (90 %); Eq. 47 gives 0.8959, so the check is to those digits.
+    At rest the damping is Eq. 46a at r = dt (documented in analytic.hopf_rest_amplitude).
+    """
+    proc = run_cli('analyze', *REST, '--set', 'frequency_hz=3', '--set', 'damping_ratio=0.03',
+                   '--times', '4')
+    assert 'Traceback' not in proc.stderr
+    data = json.loads(proc.stdout)
+    assert data['limit_cycle'] == pytest.approx(2.0)                   # 2 f dt / zeta
+    assert data['times'] == [4.0] and round(data['fraction_of_limit_cycle'][0], 2) == 0.90
+    assert data['envelope'][0] == pytest.approx(0.8959 * 2.0, abs=1e-4)
+    assert data['initial_damping_amplitude'] == 0.01
+    assert data['effective_damping_initial'] == pytest.approx(0.03 * (1 - 2.0 / 0.01))
+    assert all(re > 0 for re, _ in data['eigenvalues_at_rest'])       # rest is unstable
+
+
+def test_analyze_paper_rest_case_and_fraction_list():
+    """The issue's command (paper mode, z_cr = 0, at rest) and one fraction per time."""
+    data = json.loads(run_cli('analyze', *REST, '--times', '0,1,200').stdout)
+    assert data['fraction_of_limit_cycle'][0] == 0.0
+    assert 0 < data['fraction_of_limit_cycle'][1] < data['fraction_of_limit_cycle'][2]
+    assert data['fraction_of_limit_cycle'][2] == pytest.approx(1.0, abs=1e-6)
+    assert data['effective_damping_initial'] < 0
+
+
+def test_the_command_installed_by_make_venv(tmp_path):
+    """``make venv`` installs the checkout as ``.venv/bin/lv_aeroelastic`` (no PYTHONPATH)."""
+    command = Path(sys.prefix) / 'bin' / 'lv_aeroelastic'
+    if Path(sys.prefix).resolve() != (ROOT / '.venv').resolve():
+        pytest.skip("not running in the checkout's .venv (make venv)")
+    assert os.access(command, os.X_OK), f'{command} missing: run make venv'
+    env = {k: v for k, v in os.environ.items() if k != 'PYTHONPATH'}
+    proc = subprocess.run([str(command), 'analyze'], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert round(json.loads(proc.stdout)['limit_cycle'], 2) == 3.97
+
+
+HEAVY = ('scipy', 'matplotlib', 'mcap', 'rclpy', 'pandas', 'polars', 'dask', 'numba')
+PROBE = """
+import contextlib, io, json, sys
+from lv_aeroelastic.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        status = main(sys.argv[1:])
+    except SystemExit as end:
+        status = end.code
+top = sorted({m.split('.')[0] for m in sys.modules})
+print(json.dumps({'status': status, 'modules': top,
+                  'integrate': 'scipy.integrate' in sys.modules}))
+"""
+
+
+def _loaded(*args):
+    proc = subprocess.run([sys.executable, '-c', PROBE, *args], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result['status'] == 0
+    return result
+
+
+def test_commands_import_only_what_they_use(tmp_path):
+    """Issue 7 item 4: imports are whole-process time; each command loads only its own."""
+    assert 'numpy' not in _loaded('--help')['modules']
+    analyze = _loaded('analyze', '--times', '1')
+    assert not set(HEAVY) & set(analyze['modules']), analyze['modules']
+    simulate = _loaded('simulate', '--duration', '1', '--csv', str(tmp_path / 'r.csv'))
+    assert not {'matplotlib', 'rclpy'} & set(simulate['modules'])
+    assert not simulate['integrate']  # scipy.integrate was 0.3 s of a 1.1 s run

@@ -11,6 +11,12 @@
    messages on a 1 kHz timer, with the default and the events executor, and with recording.
 3. Latency: a Mach step published to the first output that reflects it (``flow_state``),
    against the one-way DDS latency between two bare processes.
+4. Whole process (issue 7 item 4): ``simulate`` of the 120 s paper example at 1 kHz to CSV
+   (and to Parquet, where the option exists), wall time of the whole process, best of 3,
+   against ``tools/marcher.py`` (a plain-Python exact marcher that writes nothing) run the
+   same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
+5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
+   to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 """
 
 import argparse
@@ -34,6 +40,7 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+SECTIONS = ('solver', 'process', 'memory', 'node', 'latency')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -66,6 +73,80 @@ def bench_solver(repeats: int) -> dict:
         'max_abs_difference': float(np.max(np.abs(out.displacement - z_ref))),
         'samples': int(times.size),
     }
+
+
+def cli(*args) -> list:
+    """Return the command line of ``python -m lv_aeroelastic ARGS``."""
+    return [sys.executable, '-m', 'lv_aeroelastic', *args]
+
+
+def run_child(cmd) -> dict:
+    """Run cmd to its end; return wall seconds, the child's peak RSS (MB) and its status."""
+    with tempfile.TemporaryFile() as errors:  # a file, not a pipe: wait4 cannot deadlock
+        start = time.perf_counter()
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
+        # wait4 gives this child's own rusage (RUSAGE_CHILDREN: the max over all children)
+        _, status, usage = os.wait4(proc.pid, 0)
+        seconds = time.perf_counter() - start
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        errors.seek(0)
+        stderr = errors.read().decode(errors='replace').strip()
+    return {'seconds': seconds, 'peak_rss_mb': round(usage.ru_maxrss / 1024.0, 1),
+            'returncode': proc.returncode, 'stderr': stderr.splitlines()[-1:] or ['']}
+
+
+def best_of(cmd, repeats: int) -> dict:
+    """Best wall time of ``repeats`` whole-process runs of cmd (all must succeed)."""
+    runs = [run_child(cmd) for _ in range(repeats)]
+    failed = [r for r in runs if r['returncode'] != 0]
+    if failed:
+        return {'error': f"exit {failed[0]['returncode']}: {failed[0]['stderr'][0]}"}
+    return {'best_s': round(min(r['seconds'] for r in runs), 3),
+            'runs_s': [round(r['seconds'], 3) for r in runs],
+            'peak_rss_mb': max(r['peak_rss_mb'] for r in runs)}
+
+
+def has_option(command: str, option: str) -> bool:
+    """Whether ``lv_aeroelastic COMMAND --help`` lists ``option``."""
+    text = subprocess.run(cli(command, '--help'), cwd=ROOT, capture_output=True,
+                          text=True).stdout
+    return option in text.split()
+
+
+def bench_whole_process(repeats: int) -> dict:
+    """Time the 120 s paper example at 1 kHz as whole processes, and the plain-Python marcher."""
+    paper = str(ROOT / 'config' / 'paper_example.yaml')
+    run = ['simulate', '--params', paper, '--duration', '120', '--rate', '1000']
+    result = {'marcher': best_of([sys.executable, str(ROOT / 'tools' / 'marcher.py')],
+                                 repeats)}
+    with tempfile.TemporaryDirectory() as tmp:
+        result['simulate_csv'] = best_of(cli(*run, '--csv', f'{tmp}/x.csv'), repeats)
+        if has_option('simulate', '--parquet'):
+            result['simulate_parquet'] = best_of(cli(*run, '--parquet', f'{tmp}/x.parquet'),
+                                                 repeats)
+        else:
+            result['simulate_parquet'] = {'skipped': 'simulate has no --parquet option'}
+    base = result['marcher'].get('best_s')
+    for name, key in (('simulate_csv', 'csv_over_marcher'),
+                      ('simulate_parquet', 'parquet_over_marcher')):
+        best = result[name].get('best_s')
+        result[key] = round(best / base, 2) if best and base else None
+    return result
+
+
+def bench_memory(duration: float) -> dict:
+    """Peak RSS and seconds of a long ``simulate`` at 1 kHz, to CSV and to a bag."""
+    run = ['simulate', '--params', str(ROOT / 'config' / 'paper_example.yaml'),
+           '--duration', f'{duration:g}', '--rate', '1000']
+    result = {'duration_s': duration, 'rate_hz': 1000.0, 'target_peak_rss_mb': 200}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, extra in (('csv', ['--csv', f'{tmp}/x.csv']), ('bag', ['--out', f'{tmp}/bag'])):
+            child = run_child(cli(*run, *extra))
+            entry = {'seconds': round(child['seconds'], 2), 'peak_rss_mb': child['peak_rss_mb']}
+            if child['returncode'] != 0:
+                entry['error'] = f"exit {child['returncode']}: {child['stderr'][0]}"
+            result[name] = entry
+    return result
 
 
 def cpu_seconds(pid: int) -> float:
@@ -152,47 +233,90 @@ def main() -> int:
     parser.add_argument('--steps', type=int, default=60)
     parser.add_argument('--recording-seconds', type=float, default=60.0,
                         help='the recording run: a minute at 1 kHz by default')
+    parser.add_argument('--memory-duration', type=float, default=3600.0,
+                        help='simulated seconds of the peak-RSS runs (an hour by default)')
+    parser.add_argument('--sections', default=','.join(SECTIONS),
+                        help=f'comma-separated subset of {",".join(SECTIONS)}')
     args = parser.parse_args()
+    sections = [x.strip() for x in args.sections.split(',') if x.strip()]
+    unknown = sorted(set(sections) - set(SECTIONS))
+    if unknown:
+        parser.error(f'unknown sections {", ".join(unknown)}; known: {", ".join(SECTIONS)}')
     report = {'machine': {'cores': os.cpu_count()}}
-    print('[bench] solver ...', flush=True)
-    report['solver_120s_paper_example_1kHz'] = bench_solver(args.repeats)
-    print(json.dumps(report['solver_120s_paper_example_1kHz']), flush=True)
+    if 'solver' in sections:
+        print('[bench] solver ...', flush=True)
+        report['solver_120s_paper_example_1kHz'] = bench_solver(args.repeats)
+        print(json.dumps(report['solver_120s_paper_example_1kHz']), flush=True)
+    if 'process' in sections:
+        print('[bench] whole process: marcher, simulate --csv, --parquet ...', flush=True)
+        report['whole_process_120s_paper_example_1kHz'] = bench_whole_process(args.repeats)
+        print(json.dumps(report['whole_process_120s_paper_example_1kHz']), flush=True)
+    if 'memory' in sections:
+        print(f'[bench] peak RSS, {args.memory_duration:g} s at 1 kHz ...', flush=True)
+        report['memory_simulate_1kHz'] = bench_memory(args.memory_duration)
+        print(json.dumps(report['memory_simulate_1kHz']), flush=True)
+    if 'node' in sections or 'latency' in sections:
+        report.update(bench_ros(args, sections))
+    write_report(report, merge=set(sections) != set(SECTIONS))
+    return 0
 
-    from ros_helpers import Listener
-    listener = Listener('bench_listener')
-    node_cmd = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
-                VEHICLE]
-    bare_cmd = [sys.executable, str(ROOT / 'tools' / 'bare_node.py'), 'publisher']
-    runs = {}
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            for name, cmd, executor in (
-                    ('bare_single', bare_cmd + ['single'], 'single'),
-                    ('node_single', node_cmd, 'single'),
-                    ('bare_events', bare_cmd + ['events'], 'events'),
-                    ('node_events', node_cmd, 'events'),
-                    ('node_events_recording', node_cmd + ['-p', f'record_path:={tmp}/rec'],
-                     'events')):
-                env = dict(os.environ, LV_AEROELASTIC_EXECUTOR=executor)
-                seconds = args.recording_seconds if 'recording' in name else args.seconds
-                print(f'[bench] {name} ({seconds:g} s) ...', flush=True)
-                runs[name] = measure(cmd, listener, seconds, env)
-                print(json.dumps(runs[name]), flush=True)
-        for executor in ('single', 'events'):
-            bare = runs[f'bare_{executor}']['cpu_share_of_one_core']
-            node = runs[f'node_{executor}']['cpu_share_of_one_core']
-            runs[f'physics_cpu_overhead_{executor}'] = round(node / bare - 1.0, 3)
-        report['node_1kHz'] = runs
-        print('[bench] latency ...', flush=True)
-        report['latency'] = latency(listener, args.steps)
-    finally:
-        listener.close()
+
+def write_report(report: dict, merge: bool = False) -> None:
+    """Print the report and write it to out/bench.json (a partial run updates its sections)."""
     text = json.dumps(report, indent=2)
     print(text)
     out = ROOT / 'out'
     out.mkdir(exist_ok=True)
-    (out / 'bench.json').write_text(text + '\n')
-    return 0
+    target = out / 'bench.json'
+    if merge and target.exists():
+        try:
+            report = {**json.loads(target.read_text()), **report}
+        except ValueError:
+            pass  # an unreadable old report is replaced
+        text = json.dumps(report, indent=2)
+    target.write_text(text + '\n')
+
+
+def bench_ros(args, sections) -> dict:
+    """Run the node and latency sections (DDS between real processes)."""
+    from ros_helpers import Listener
+    report = {}
+    listener = Listener('bench_listener')
+    try:
+        if 'node' in sections:
+            report['node_1kHz'] = bench_node(args, listener)
+        if 'latency' in sections:
+            print('[bench] latency ...', flush=True)
+            report['latency'] = latency(listener, args.steps)
+    finally:
+        listener.close()
+    return report
+
+
+def bench_node(args, listener) -> dict:
+    """CPU share and tick intervals of the node and of a bare rclpy node, both executors."""
+    node_cmd = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
+                VEHICLE]
+    bare_cmd = [sys.executable, str(ROOT / 'tools' / 'bare_node.py'), 'publisher']
+    runs = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, cmd, executor in (
+                ('bare_single', bare_cmd + ['single'], 'single'),
+                ('node_single', node_cmd, 'single'),
+                ('bare_events', bare_cmd + ['events'], 'events'),
+                ('node_events', node_cmd, 'events'),
+                ('node_events_recording', node_cmd + ['-p', f'record_path:={tmp}/rec'],
+                 'events')):
+            env = dict(os.environ, LV_AEROELASTIC_EXECUTOR=executor)
+            seconds = args.recording_seconds if 'recording' in name else args.seconds
+            print(f'[bench] {name} ({seconds:g} s) ...', flush=True)
+            runs[name] = measure(cmd, listener, seconds, env)
+            print(json.dumps(runs[name]), flush=True)
+    for executor in ('single', 'events'):
+        bare = runs[f'bare_{executor}']['cpu_share_of_one_core']
+        node = runs[f'node_{executor}']['cpu_share_of_one_core']
+        runs[f'physics_cpu_overhead_{executor}'] = round(node / bare - 1.0, 3)
+    return runs
 
 
 if __name__ == '__main__':

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import cumulative_simpson
 
 G0 = 9.80665
 FT = 0.3048
@@ -85,31 +84,65 @@ def effective_damping_hopf(t, r_ic: float, f: float, zeta: float, dt: float):
     return zeta * q / (q - np.exp(zeta * 2.0 * math.pi * f * np.asarray(t, dtype=float)))
 
 
+def hopf_rest_amplitude(r: float | None, dt: float) -> float:
+    """
+    Amplitude at which Eqs. (45)-(46) are quoted: ``r``, or ``dt`` at exact rest.
+
+    With z_cr = 0 the flow-state force is a relay: its describing function ``4 / (pi r)``
+    (Eq. 46b) and the damping ``-r_lc / r`` (Eq. 46a) are unbounded as r -> 0+, so the
+    eigenvalues at exact rest are singular. The project quotes them at ``r = dt`` (the
+    normalized response is of order the lag after the first cycles, Eq. 49:
+    ``r < 4 pi f^2 dt t``). Only the conclusion is amplitude-free: ``zeta_e < 0`` for every
+    ``r < r_lc``, so rest is unstable (subcritical Hopf bifurcation).
+    """
+    return dt if r is None or r <= 0.0 else r
+
+
+def effective_damping_at_rest(f: float, zeta: float, dt: float, z_cr: float,
+                              r: float | None = None) -> float:
+    """
+    Damping ratio of the rest state's eigenvalues: zeta (Eq. 44) or Eq. (46a) for z_cr = 0.
+
+    Eq. (46a): ``zeta_e = zeta (1 - r_lc / r)``, ``r_lc = 2 f dt / zeta``, at the amplitude of
+    :func:`hopf_rest_amplitude` (equal to Eq. 42 at that r).
+    """
+    if z_cr != 0.0:
+        return zeta
+    return zeta * (1.0 - (2.0 * f * dt / zeta) / hopf_rest_amplitude(r, dt))
+
+
 def eigenvalues_at_rest(f: float, zeta: float, dt: float, z_cr: float,
                         r: float | None = None) -> tuple[complex, complex]:
     """
     Jacobian eigenvalues at (z, z') = (0, 0).
 
     Eq. (44) for z_cr != 0 (free vibration: the rest state is stable). For z_cr = 0, Eqs.
-    (45)-(46) at amplitude ``r`` (default: the dt-sized response from rest, r -> 0+ is
-    singular): ``zeta_e = zeta (1 - r_lc / r)``, ``w_e = w sqrt(1 + 4 / (pi r))``.
+    (45)-(46) at amplitude ``r`` (default, and for r = 0: ``dt``, see
+    :func:`hopf_rest_amplitude`; r -> 0+ is singular): ``zeta_e = zeta (1 - r_lc / r)``,
+    ``w_e = w sqrt(1 + 4 / (pi r))``.
     """
     w = 2.0 * math.pi * f
     if z_cr != 0.0:
         root = complex(0.0, w * math.sqrt(1.0 - zeta * zeta))
         return (complex(-zeta * w) + root, complex(-zeta * w) - root)
-    r = dt if r is None else r
-    zeta_e = zeta * (1.0 - (2.0 * f * dt / zeta) / r)
+    r = hopf_rest_amplitude(r, dt)
+    zeta_e = effective_damping_at_rest(f, zeta, dt, z_cr, r)
     w_e = w * math.sqrt(1.0 + 4.0 / (math.pi * r))
     root = complex(0.0, w) * complex((w_e / w) ** 2 - zeta_e ** 2) ** 0.5
     return (complex(-zeta_e * w) + root, complex(-zeta_e * w) - root)
 
 
 def amplitude_rate(r, f: float, zeta: float, dt: float, z_cr: float):
-    """Eq. (23a) in time: ``dr/dt = zeta w [-r + 2 F sqrt(r^2 - z_cr^2) / r]``, free below z_cr."""
+    """
+    Eq. (23a) in time: ``dr/dt = zeta w [-r + 2 F sqrt(r^2 - z_cr^2) / r]``, free below z_cr.
+
+    With z_cr = 0 the bracket's ``s / r`` is 1 for every r > 0 and is taken as its limit 1 at
+    r = 0: the flow changes from rest (Eq. 47), so rest is no equilibrium of Eq. (23a).
+    """
     r = np.asarray(r, dtype=float)
     w = 2.0 * math.pi * f
-    return zeta * w * (-r + 2.0 * salient_ratio(f, zeta, dt) * r * _pulse_ratio(r, z_cr))
+    s_over_r = np.where(r > 0.0, r * _pulse_ratio(r, z_cr), 1.0 if z_cr == 0.0 else 0.0)
+    return zeta * w * (-r + 2.0 * salient_ratio(f, zeta, dt) * s_over_r)
 
 
 def envelope_hopf(t, r_ic: float, f: float, zeta: float, dt: float):
@@ -136,6 +169,14 @@ def time_in_regime(mach_interval: float, acceleration_mps2: float = G0,
     return speed_of_sound_mps * mach_interval / acceleration_mps2
 
 
+class _ScalarMath:
+    """The three functions :meth:`Envelope._time_of` needs, for Python floats (no numpy)."""
+
+    log = staticmethod(math.log)
+    absolute = staticmethod(abs)
+    arctan = staticmethod(math.atan)
+
+
 class Envelope:
     """
     Multiple-scales envelope r(t) from r_ic: Eq. (25), inverted for r, for all cases.
@@ -145,8 +186,10 @@ class Envelope:
     once. Below z_cr no flow change occurs and r decays freely, ``r' = -zeta w r``; a response
     starting between z_cr and r_u reaches z_cr in finite time and then decays freely. Where
     Eq. (25) has no real solution (z_cr > f dt / zeta: no limit cycle, u imaginary) t(s) is
-    the quadrature of Eq. (24) instead (Simpson's rule on the table). With z_cr = 0 this is
-    exactly Eq. (32).
+    the same integral of Eq. (24) in its arctangent form, and at z_cr = f dt / zeta (u = 0,
+    the two limit cycles merge) in its double-root form: closed forms throughout, no
+    quadrature. With z_cr = 0 the envelope is exactly Eq. (32), for every r_ic >= 0: from
+    rest it grows as Eq. (47), since the flow changes at any z (the Hopf case).
     """
 
     def __init__(self, r_ic: float, f: float, zeta: float, dt: float, z_cr: float):
@@ -157,69 +200,80 @@ class Envelope:
         self.r_lc = limit_cycle_amplitude(f, zeta, dt, z_cr)
         self.r_u = unstable_limit_cycle_amplitude(f, zeta, dt, z_cr)
         self._table = None
-        if self.r_ic > z_cr:
+        self._fixed = None
+        self._hopf = z_cr == 0.0
+        if not self._hopf and self.r_ic > z_cr:
+            self._s_ic = math.sqrt(self.r_ic ** 2 - z_cr ** 2)
             self._tabulate()
 
     def _s_rate(self, s):
         """ds/dt from Eq. (23a): ``sigma (2 F - (s^2 + z_cr^2) / s)``."""
         return self.sigma * (2.0 * self.big_f - (s * s + self.z_cr ** 2) / s)
 
-    def _time_of(self, s):
-        """Time for s to go from s_ic to s by Eq. (25) (log form), or by quadrature."""
-        s_ic = math.sqrt(self.r_ic ** 2 - self.z_cr ** 2)
-        u, s_lc, s_u = self.u, self.big_f * (1.0 + self.u), self.big_f * (1.0 - self.u)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            first = (1.0 + u) / (2.0 * u) * np.log(np.abs((s_lc - s) / (s_lc - s_ic)))
-            second = np.where(u == 1.0, 0.0,
-                              (1.0 - u) / (2.0 * u) * np.log(np.abs((s_ic - s_u) / (s - s_u))))
-        return -(first + second) / self.sigma
+    def _time_of(self, s, xp=np):
+        """
+        Time for s to go from s_ic to s: ``-(1/sigma) int s ds / (s^2 - 2 F s + z_cr^2)``.
+
+        That is Eq. (24) with ds/dt from Eq. (23a); its closed form is Eq. (25) (log form)
+        when the roots ``F (1 +- u)`` are real, ``log + F / (F - s)`` when they coincide
+        (u = 0) and ``log + arctan`` when they are complex (no limit cycle).
+        ``xp`` is numpy for arrays, :class:`_ScalarMath` for one float.
+        """
+        big_f, u, s_ic = self.big_f, self.u, self._s_ic
+        if u > 0.0:
+            s_lc, s_u = big_f * (1.0 + u), big_f * (1.0 - u)
+            first = (1.0 + u) / (2.0 * u) * xp.log(xp.absolute((s_lc - s) / (s_lc - s_ic)))
+            second = 0.0 if u == 1.0 else (1.0 - u) / (2.0 * u) * xp.log(
+                xp.absolute((s_ic - s_u) / (s - s_u)))
+            return -(first + second) / self.sigma
+        if u == 0.0:
+            integral = (xp.log(xp.absolute((s - big_f) / (s_ic - big_f)))
+                        - big_f / (s - big_f) + big_f / (s_ic - big_f))
+            return -integral / self.sigma
+        k = math.sqrt(self.z_cr ** 2 - big_f ** 2)
+        integral = (0.5 * xp.log(((s - big_f) ** 2 + k * k) / ((s_ic - big_f) ** 2 + k * k))
+                    + big_f / k * (xp.arctan((s - big_f) / k) - xp.arctan((s_ic - big_f) / k)))
+        return -integral / self.sigma
 
     def _tabulate(self):
-        s_ic = math.sqrt(self.r_ic ** 2 - self.z_cr ** 2)
-        u = self.u
-        if not math.isnan(u) and abs(s_ic - self.big_f * (1.0 + u)) < 1e-12 * (1 + s_ic):
-            self._fixed = self.r_ic  # starts on the stable limit cycle: constant
-            return
-        if not math.isnan(u) and abs(s_ic - self.big_f * (1.0 - u)) < 1e-12 * (1 + s_ic):
-            self._fixed = self.r_ic  # on the unstable one: constant (Eq. 25 equilibrium)
-            return
-        self._fixed = None
+        s_ic, u, big_f = self._s_ic, self.u, self.big_f
+        for s_eq in (big_f * (1.0 + u), big_f * (1.0 - u)):  # NaN (no limit cycle) never equal
+            if abs(s_ic - s_eq) < 1e-12 * (1 + s_ic):
+                self._fixed = self.r_ic  # starts on a limit cycle (Eq. 25 equilibrium)
+                return
         rate = float(self._s_rate(s_ic))
-        if rate > 0.0:
-            goal = self.big_f * (1.0 + u)  # grows toward the stable limit cycle
-        elif not math.isnan(u) and s_ic > self.big_f * (1.0 + u):
-            goal = self.big_f * (1.0 + u)  # decays toward it from above
+        if rate > 0.0 or (not math.isnan(u) and s_ic > big_f * (1.0 + u)):
+            goal = big_f * (1.0 + u)  # grows toward the stable limit cycle, or decays to it
         else:
             goal = 0.0  # decays to z_cr, then freely
         # cluster the table near the goal, where t(s) grows logarithmically
         frac = np.unique(np.concatenate((np.linspace(0.0, 1.0, 4001)[1:],
                                          np.geomspace(1e-13, 1.0, 4000))))[::-1]
         s = goal + (s_ic - goal) * frac
-        if math.isnan(u):
-            # s only falls here; integrate dt = d(-s) / (-ds/dt) over increasing -s
-            rate = self._s_rate(np.where(s > 0, s, 1e-300))
-            t = cumulative_simpson(-1.0 / rate, x=-s, initial=0.0)
-        else:
+        with np.errstate(divide='ignore', invalid='ignore'):
             t = self._time_of(s)
         ok = np.isfinite(t)
         self._table = (t[ok], s[ok])
         self._goal = goal
-        self._t_cr = float(t[-1]) if goal == 0.0 else math.inf
+        self._t_cr = float(t[ok][-1]) if goal == 0.0 else math.inf
 
     def __call__(self, t):
         """Envelope r at time(s) t >= 0 since r_ic."""
         t = np.asarray(t, dtype=float)
-        if self._table is None:
-            return self._free(t, 0.0, self.r_ic)
+        if self._hopf:
+            return envelope_hopf(t, self.r_ic, self.f, self.zeta, self.dt)
         if self._fixed is not None:
             return np.full_like(t, self._fixed)
+        if self._table is None:
+            return self._free(t, 0.0, self.r_ic)
         t_tab, s_tab = self._table
         s = np.interp(t, t_tab, s_tab)
         inside = t < t_tab[-1]
-        for _ in range(0 if math.isnan(self.u) else 2):
-            rate = self._s_rate(np.where(s > 0, s, 1.0))
-            step = (self._time_of(s) - t) * rate
-            s = np.where(inside & np.isfinite(step) & (s > 0), s - step, s)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            for _ in range(2):
+                rate = self._s_rate(np.where(s > 0, s, 1.0))
+                step = (self._time_of(s) - t) * rate
+                s = np.where(inside & np.isfinite(step) & (s > 0), s - step, s)
         s = np.where(inside, s, self._goal)
         r = np.sqrt(s * s + self.z_cr ** 2)
         if self._goal == 0.0:
@@ -228,30 +282,27 @@ class Envelope:
 
     def at(self, t: float) -> float:
         """Envelope at one time: the scalar path of :meth:`__call__` (no numpy overhead)."""
-        if self._table is None:
-            return self.r_ic * math.exp(-self.sigma * t)
+        if self._hopf:
+            return self.r_lc + (self.r_ic - self.r_lc) * math.exp(-self.sigma * t)
         if self._fixed is not None:
             return self._fixed
+        if self._table is None:
+            return self.r_ic * math.exp(-self.sigma * t)
         t_tab, s_tab = self._table
         if t >= t_tab[-1]:
             if self._goal == 0.0:
                 return self.z_cr * math.exp(-self.sigma * (t - self._t_cr))
             return math.sqrt(self._goal ** 2 + self.z_cr ** 2)
         s = float(np.interp(t, t_tab, s_tab))
-        if not math.isnan(self.u):
-            u, big_f = self.u, self.big_f
-            s_lc, s_u = big_f * (1.0 + u), big_f * (1.0 - u)
-            s_ic = math.sqrt(self.r_ic ** 2 - self.z_cr ** 2)
-            for _ in range(2):
-                if s <= 0.0:
-                    break
-                first = (1.0 + u) / (2.0 * u) * math.log(abs((s_lc - s) / (s_lc - s_ic)))
-                second = 0.0 if u == 1.0 else (1.0 - u) / (2.0 * u) * math.log(
-                    abs((s_ic - s_u) / (s - s_u)))
-                rate = self.sigma * (2.0 * big_f - (s * s + self.z_cr ** 2) / s)
-                step = (-(first + second) / self.sigma - t) * rate
-                if math.isfinite(step):
-                    s -= step
+        for _ in range(2):
+            if s <= 0.0:
+                break
+            try:
+                step = (self._time_of(s, _ScalarMath) - t) * self._s_rate(s)
+            except (ValueError, ZeroDivisionError):
+                break  # s is on a root of Eq. (23a) to round-off: nothing to refine
+            if math.isfinite(step):
+                s -= step
         return math.sqrt(s * s + self.z_cr ** 2)
 
     def _free(self, t, t0, r0):
