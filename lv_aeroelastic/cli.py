@@ -1,7 +1,8 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``lv_aeroelastic``: the offline command line (simulate, analyze, plot, info, export, repair).
+``lv_aeroelastic``: the offline command line (simulate, analyze, plot, info, export, repair,
+sweep).
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -195,6 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('repair', help='finish a bag that was never closed (crash, SIGKILL)')
     p.add_argument('bag')
     p.set_defaults(func=cmd_repair)
+
+    from .sweep.cli import add_parser as add_sweep_parser  # argparse only: no heavy import
+    add_sweep_parser(sub)
     return parser
 
 
