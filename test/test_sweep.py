@@ -425,3 +425,31 @@ def test_fig10(tmp_path):
     _, z_ref = reference_trajectory(3.0, 0.03, 0.01, 0.0, 0.0, t_end=4.0, times=times)
     assert np.abs(z_ref).max() == pytest.approx(row['peak_in_regime'], rel=1e-5)
     assert (tmp_path / 'sweep.png').stat().st_size > 10000
+
+
+def test_vehicle_sweep_reports_sensor_peaks_and_reruns(tmp_path):
+    """A vehicle spec: dotted dispersions, a peak bending rate per sensor, rerun equal to the row."""
+    import pandas as pd
+    spec = tmp_path / 'vehicle.yaml'
+    spec.write_text(
+        'cases: 6\nseed: 5\n'
+        f"base: {{vehicle: {config_dir() / 'vehicles' / 'two_mode_example.yaml'}}}\n"
+        'flight: {mach_start: 0.8, mach_end: 1.0, acceleration_g: 1.5}\n'
+        'after_exit_s: 0.5\n'
+        'dispersions:\n'
+        '  modes.bending_1.frequency_hz: {uniform: [1.6, 2.0]}\n'
+        '  flow.flow_lag_s: {grid: [0.008, 0.012]}\n')
+    out = tmp_path / 'out'
+    subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', str(spec), '--out',
+                    str(out), '--workers', '1', '--no-progress'], check=True,
+                   capture_output=True, timeout=300)
+    table = pd.read_parquet(out / 'cases.parquet')
+    assert (table['status'] == 'ok').all()
+    for name in ('imu_fwd', 'imu_aft'):
+        assert (table[f'peak_{name}_rate_rad_s'] > 0.0).all()
+    assert table['modes.bending_1.frequency_hz'].between(1.6, 2.0).all()
+    rerun = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', 'rerun', str(out),
+                            '2', '--out', str(tmp_path / 'bag')], capture_output=True,
+                           text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert json.loads(rerun.stdout)['matches_row'] is True

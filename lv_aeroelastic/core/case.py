@@ -149,12 +149,25 @@ def regime_times(params, flight: Flight) -> tuple[float | None, float | None]:
 
 
 class _CaseSimulation(Simulation):
-    """A Simulation that notes the solver state at each regime change and the last input."""
+    """
+    A Simulation that notes the solver state at each regime change and the last input.
 
-    def __init__(self, params):
-        super().__init__(params, always_active=False, record=True)
+    With a vehicle's sensors it also samples them on their own grid (as the node does) and
+    keeps each station's largest bending rate, the gyro signal before its errors.
+    """
+
+    def __init__(self, params, vehicle=None):
+        super().__init__(params, always_active=False, record=True, vehicle=vehicle)
         self.changes: list[tuple[float, bool, float]] = []
         self.last_input: tuple[float, float] | None = None
+        self.peak_rate = dict.fromkeys(self.imus, 0.0)
+        self.collect_imu = bool(self.imus)
+
+    def _imu_readings(self, name, qdot, qddot):
+        rate, _ = self.imus[name].bending(qdot, qddot)
+        if rate.size:
+            self.peak_rate[name] = max(self.peak_rate[name], float(np.abs(rate).max()))
+        return super()._imu_readings(name, qdot, qddot)
 
     def apply_inputs(self, t: float, mach: float, aoa_rad: float) -> bool:
         changed = super().apply_inputs(t, mach, aoa_rad)
@@ -186,16 +199,17 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
     The answers do not depend on ``rate_hz``: both ways the same inputs are applied at the same
     times, so the solver meets the same events (MODEL.md section 4).
     """
-    if vehicle is not None:
-        raise LvAeroelasticError('vehicle cases need the vehicle solver (issue 8), which this '
-                                 'version does not have')
     spec = flight_spec(flight)
     after = check_after_exit(after_exit_s)
     fl = make_flight(spec)
     t_in, t_out = regime_times(params, fl)
     flight_end = fl.duration
     t_end = (t_out if t_out is not None else flight_end) + after
-    sim = _CaseSimulation(params)
+    if vehicle is not None and vehicle.buffet is not None:
+        # the case's own buffet seed (the sweep derives one per case), as for the parameters'
+        vehicle = dataclasses.replace(vehicle, buffet=dataclasses.replace(
+            vehicle.buffet, seed=params.buffet_seed))
+    sim = _CaseSimulation(params, vehicle)
     output = None
     if rate_hz is None:
         times = fl.time_s.tolist()
@@ -204,6 +218,8 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
             if t > t_end:
                 break
             sim.apply_inputs(t, machs[i], aoas[i])
+        if sim.imus:
+            sim.take_imu(t_end)
         sim.advance(t_end)
     else:
         # output samples on the rate grid, and exactly at t_end so the run ends where the
@@ -238,14 +254,19 @@ def run_case(params, flight: Mapping[str, Any] | None = None, after_exit_s: floa
 
 
 def _answers(params, sim: _CaseSimulation, t_in, t_out, flight_end, t_end) -> dict:
-    f, zeta = params.frequency_hz, params.damping_ratio
-    dt, z_cr = params.flow_lag_s, params.critical_deflection
+    # the multiple-scales values are the dominant mode's (MODEL.md section 7; for the
+    # parameters' own mode, exactly the paper's)
+    vehicle = sim.vehicle
+    mode = vehicle.modes[vehicle.dominant_mode]
+    f, zeta = mode.frequency_hz, mode.damping_ratio
+    dt, z_cr = vehicle.flow_lag_s, vehicle.critical_deflection
     r_lc = analytic.limit_cycle_amplitude(f, zeta, dt, z_cr)
     limit_cycle = None if math.isnan(r_lc) else r_lc
     answers = dict.fromkeys(ANSWERS)
     answers['time_in_regime_s'] = 0.0
     answers['limit_cycle'] = limit_cycle
     answers['status'] = 'ok'
+    answers.update({f'peak_{name}_rate_rad_s': value for name, value in sim.peak_rate.items()})
     if t_in is None:
         return answers
     solver = sim.solver
@@ -259,8 +280,10 @@ def _answers(params, sim: _CaseSimulation, t_in, t_out, flight_end, t_end) -> di
         raise LvAeroelasticError('internal: no state at the flight end')
     peaks = np.array(solver.peaks, dtype=float).reshape(-1, 2)
     tp, zp = peaks[:, 0], np.abs(peaks[:, 1])
-    r_start = math.hypot(params.initial_displacement,
-                         params.initial_velocity / (2.0 * math.pi * f))
+    phi = np.array(vehicle.fairing_shape)
+    y0 = float(phi @ [m.initial_displacement for m in vehicle.modes])
+    v0 = float(phi @ [m.initial_velocity for m in vehicle.modes])
+    r_start = math.hypot(y0, v0 / sim.solver.omega) / vehicle.static_deflection_m
 
     def latest_at_or_before(t):
         k = int(np.searchsorted(tp, t, side='right'))

@@ -349,10 +349,14 @@ class Simulation:
         events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
         events.sort(key=lambda e: (e[0], e[1]))
         cursor = [0]
-        for chunk in chunks:
-            yield self._block(chunk, events, cursor)
-            if progress is not None and chunk.size:
-                progress(float(chunk[-1] - self.t0))
+        live, self.collect_imu = self.collect_imu, False  # blocks sample the IMUs themselves
+        try:
+            for chunk in chunks:
+                yield self._block(chunk, events, cursor)
+                if progress is not None and chunk.size:
+                    progress(float(chunk[-1] - self.t0))
+        finally:
+            self.collect_imu = live
 
     def run(self, duration: float = 0.0, rate_hz: float = 1000.0, flight: Flight | None = None,
             progress=None, times: np.ndarray | None = None, changes: list | None = None

@@ -91,7 +91,7 @@ def _matches(answers: dict, row: dict) -> bool:
     """Answers equal to the row: exactly for a scalar row, to 1e-9 for a batch row."""
     from ..core.case import ANSWERS
     tolerance = 1e-9 if row.get('solver') == 'batch' else 0.0
-    for name in ANSWERS:
+    for name in ANSWERS + tuple(k for k in row if k.endswith('_rate_rad_s')):
         a, b = answers.get(name), row.get(name)
         if (a is None) != (b is None):
             return False

@@ -62,7 +62,7 @@ def _error_text(err: BaseException) -> str:
 def _clean(answers: dict) -> dict:
     """Answers as column values: floats, with NaN as null."""
     out = {}
-    for name in ANSWERS:
+    for name in ANSWERS + tuple(k for k in answers if k.endswith('_rate_rad_s')):
         value = answers.get(name)
         out[name] = None if value is None or (isinstance(value, float) and math.isnan(value)) \
             else float(value)

@@ -30,6 +30,12 @@ PERCENTILES = {'p50': 50.0, 'p90': 90.0, 'p99': 99.0, 'p99.87': 99.87}
 MAX_LISTED_FAILURES = 1000
 
 
+def answer_names(spec) -> tuple[str, ...]:
+    """The answers of a sweep's cases: MODEL.md section 9's, and a peak rate per sensor."""
+    sensors = ((spec.vehicle_data or {}).get('sensors') or []) if spec.vehicle_data else []
+    return ANSWERS + tuple(f'peak_{s["name"]}_rate_rad_s' for s in sensors)
+
+
 def schema(spec):
     """Return the Parquet schema of a sweep's rows."""
     import pyarrow as pa
@@ -39,7 +45,7 @@ def schema(spec):
     if 'buffet_seed' not in names:
         fields.append(pa.field('buffet_seed', pa.int64()))
     fields += [pa.field(d.name, kinds[d.column_kind]) for d in spec.dispersions]
-    fields += [pa.field(name, pa.float64()) for name in ANSWERS]
+    fields += [pa.field(name, pa.float64()) for name in answer_names(spec)]
     fields += [pa.field('status', pa.string()), pa.field('solver', pa.string())]
     return pa.schema(fields)
 
@@ -146,7 +152,7 @@ def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
     }
     out.update(info or {})
     answers = {}
-    for name in ANSWERS:
+    for name in answer_names(spec):
         values = numbers(table, name)[ok]
         values = values[np.isfinite(values)]
         entry: dict[str, Any] = {'count': int(values.size)}
