@@ -570,37 +570,43 @@ class ExactSolver:
         """
         tau = self.grid * horizon
         z, yd = seg.fairing(tau)
-        phi = seg.phi
         sv = np.sign(yd)
         crossings = list(self.flow.crossings())
-        ydd0 = seg.ydd(0.0)
         if self._at_peak or sv[0] == 0.0:
             # starting at a peak, where y' is zero but for round-off: the motion goes the
             # way y'' points
-            sv[0] = np.sign(ydd0) or sv[1]
+            sv[0] = np.sign(seg.ydd(0.0)) or sv[1]
         if not sv.all():
             for k in np.flatnonzero(sv == 0.0):
                 sv[k] = sv[k - 1]  # a peak on a grid point counts in the step after it
         peak_steps = np.flatnonzero(sv[1:] * sv[:-1] < 0.0)
-        # which way y leaves its start: by y', else y'', else the third derivative
-        motion = float(np.sign(seg.yd(0.0)) or np.sign(ydd0) or np.sign(
-            float(phi @ (seg.gain * seg.b - seg.two_zw * (
-                seg.gain * seg.a - seg.two_zw * seg.v0 - seg.w2 * seg.q0)
-                - seg.w2 * seg.v0))))
         last = len(tau) - 1
         first = int(peak_steps[0]) if peak_steps.size else last
         hits, instant = [], []
-        for c in crossings:
-            # a transition into the changed side between sub-step ends
-            hit = _triggered(z, c)
-            if z[0] == c.level:
-                now = bool(_triggered(np.array([c.level + motion]), c)[0])  # the state at 0+
-                if now and self._instant < MAX_INSTANT_TOGGLES:
-                    instant.append(c.side)  # it moves into the changed side at once
-                hit[0] = now
-            k = np.flatnonzero(hit[1:] & ~hit[:-1])
-            if k.size and k[0] < first:
-                hits.append((int(k[0]), c))
+        if crossings:
+            # grid points 0..first lie before the first peak: y is monotone there, so each
+            # side's state along them changes at most once, and a bisection finds where
+            zl = z[:first + 1].tolist()
+            for c in crossings:
+                level, up = c.level, c.direction > 0
+
+                def on(y, level=level, up=up):
+                    return y >= level if up else y < level  # the changed side (tie-break)
+                start = on(zl[0])
+                if zl[0] == level:
+                    start = on(level + self._motion(seg))  # the state at 0+
+                    if start and self._instant < MAX_INSTANT_TOGGLES:
+                        instant.append(c.side)  # it moves into the changed side at once
+                if start or not on(zl[-1]):
+                    continue
+                lo, hi = 0, len(zl) - 1  # on(zl[lo]) false, on(zl[hi]) true
+                while hi - lo > 1:
+                    mid = (lo + hi) // 2
+                    if on(zl[mid]):
+                        hi = mid
+                    else:
+                        lo = mid
+                hits.append((lo, c))
         if instant:
             return 'crossing', 0.0, tuple(instant)
         if hits:
@@ -617,6 +623,19 @@ class ExactSolver:
         if before_peak:
             return self._earliest(seg, before_peak)
         return 'peak', t_peak, ()
+
+    @staticmethod
+    def _motion(seg: Segment) -> float:
+        """Which way y leaves its start: by y', else y'', else the third derivative."""
+        sign = math.copysign
+        yd0, ydd0 = seg.yd(0.0), seg.ydd(0.0)
+        if yd0:
+            return sign(1.0, yd0)
+        if ydd0:
+            return sign(1.0, ydd0)
+        third = float(seg.phi @ (seg.gain * seg.b - seg.two_zw * (
+            seg.gain * seg.a - seg.two_zw * seg.v0 - seg.w2 * seg.q0) - seg.w2 * seg.v0))
+        return sign(1.0, third) if third else 0.0
 
     @staticmethod
     def _earliest(seg: Segment, brackets):
