@@ -193,6 +193,7 @@ SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}
 Parameters = dataclasses.make_dataclass(
     'Parameters', [(s.name, s.value_type, dataclasses.field(default=s.default)) for s in SPECS],
     frozen=True, namespace={'__doc__': 'One validated set of every parameter (see SPECS).'})
+Parameters.__module__ = __name__  # picklable: sweep workers and Dask receive parameter sets
 
 
 def check_table(x_name: str, x: tuple, y_name: str, y: tuple) -> None:

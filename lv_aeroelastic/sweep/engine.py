@@ -130,9 +130,17 @@ def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
 
 
 def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (it stops the pool)."""
+    """
+    Worker initializer: Ctrl-C is the parent's to handle (it stops the pool).
+
+    Each worker runs the batch kernel on one thread: the workers already share the cores,
+    and a kernel spreading over every core in every worker would oversubscribe them.
+    """
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if batch_module() is not None:
+        import numba
+        numba.set_num_threads(1)
 
 
 def _run_chunk_args(args):
