@@ -19,29 +19,45 @@ NAME = 'lv_aeroelastic: bending mode'
 
 
 def status(params, active: bool, amplitude: float, state: dict,
-           extra: dict | None = None) -> tuple[int, str, dict[str, str]]:
+           extra: dict | None = None, vehicle=None) -> tuple[int, str, dict[str, str]]:
     """
     (level, message, key/values) at one instant.
 
     ``state`` holds what the caller knows of the instant (mach, flow state, displacement,
-    ...); ``extra`` adds transport counters. The analytic values come from the amplitude.
-    The level is WARN while the response is above the stable limit cycle; the caller raises
-    it for its own faults (stale input, recording errors).
+    ...); ``extra`` adds transport counters. The analytic values come from the amplitude:
+    Eq. (42) damping, Eq. (29) frequency ratio, Eqs. (30)-(31) limit cycles, for the
+    parameters' mode or, with a ``vehicle`` of several modes, for its dominant mode (MODEL.md
+    section 7: a single-mode approximation, said in ``analytic_note``). At zero amplitude with
+    z_cr = 0 the damping is the rest state's eigenvalue's (Eq. 46a). The level is WARN while
+    the response is above the stable limit cycle; the caller raises it for its own faults
+    (stale input, recording errors).
     """
-    f, zeta, dt = params.frequency_hz, params.damping_ratio, params.flow_lag_s
-    z_cr = params.critical_deflection
+    if vehicle is not None:
+        mode = vehicle.modes[vehicle.dominant_mode]
+        f, zeta = mode.frequency_hz, mode.damping_ratio
+        dt, z_cr = vehicle.flow_lag_s, vehicle.critical_deflection
+    else:
+        f, zeta, dt = params.frequency_hz, params.damping_ratio, params.flow_lag_s
+        z_cr = params.critical_deflection
     r_lc = analytic.limit_cycle_amplitude(f, zeta, dt, z_cr)
+    damping = (analytic.effective_damping_at_rest(f, zeta, dt, z_cr) if amplitude == 0.0
+               else float(analytic.effective_damping(amplitude, f, zeta, dt, z_cr)))
     values = {'regime': 'active' if active else 'inactive'}
     values.update({k: v if isinstance(v, str) else f'{v:.6g}' for k, v in state.items()})
     values.update({
         'amplitude': f'{amplitude:.6g}',
-        'effective_damping':
-            f'{float(analytic.effective_damping(amplitude, f, zeta, dt, z_cr)):.6g}',
+        'effective_damping': f'{damping:.6g}',
         'frequency_ratio': f'{float(analytic.frequency_ratio(amplitude, z_cr)):.6g}',
         'limit_cycle': f'{r_lc:.6g}',
         'unstable_limit_cycle':
             f'{analytic.unstable_limit_cycle_amplitude(f, zeta, dt, z_cr):.6g}',
+        'model': params.model,
+        'fault_flow_state': params.fault_flow_state,
+        'fault_frequency_scale': f'{params.fault_frequency_scale:g}',
     })
+    if vehicle is not None and len(vehicle.modes) > 1:
+        values.update(analytic_mode=vehicle.modes[vehicle.dominant_mode].name,
+                      analytic_note='single-mode approximation (dominant mode)')
     values.update({k: str(v) for k, v in (extra or {}).items()})
     if active and not math.isnan(r_lc) and amplitude > r_lc:
         return WARN, 'response above the stable limit cycle', values
@@ -49,9 +65,19 @@ def status(params, active: bool, amplitude: float, state: dict,
 
 
 def simulation_status(simulation, extra: dict | None = None):
-    """:func:`status` of a running :class:`~lv_aeroelastic.simulation.Simulation`."""
+    """:func:`status` of a running :class:`~lv_aeroelastic.core.simulation.Simulation`."""
     s = simulation.solver
+    vehicle = simulation.vehicle
     state = {'mach': simulation.mach, 'angle_of_attack_rad': simulation.aoa_rad,
              'flow_state': s.flow.describe(), 'displacement': s.z, 'force': s.force,
              'events': str(s.events)}
-    return status(simulation.params, simulation.active, s.amplitude, state, extra)
+    if not vehicle.normalized:
+        state['fairing_deflection_m'] = s.y
+        # each mode's amplitude sqrt(q^2 + (q'/w)^2), the solver tracks only the fairing's
+        for mode, q, qd, w in zip(vehicle.modes, s.q, s.qd, s.system.omega):
+            state[f'amplitude_{mode.name}'] = math.hypot(q, qd / w)
+    for name, fault in simulation.sensor_faults.items():
+        state[f'fault_{name}'] = fault.kind + (f':{fault.value:g}' if fault.kind in (
+            'bias', 'noise') else '')
+    return status(simulation.params, simulation.active, s.amplitude, state, extra,
+                  None if vehicle.normalized else vehicle)
