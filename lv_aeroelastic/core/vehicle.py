@@ -309,3 +309,29 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
         raise ParameterError(f'vehicle path {path!r} does not name a value')
     node[parts[-1]] = value
     return out
+
+
+def dominant_parameters(params, vehicle: Vehicle | None):
+    """
+    The parameters of the normalized single mode that stands for ``vehicle`` in Eqs. 23-49.
+
+    The multiple-scales results are single-mode (MODEL.md section 7): a vehicle of several
+    modes is reported through its dominant mode (largest static participation at the
+    fairing) with the flow's normalized z_cr = y_cr / y_s and the initial fairing deflection
+    over y_s. Without a vehicle (or for the normalized mode) the parameters themselves.
+    """
+    if vehicle is None or vehicle.normalized:
+        return params
+    from .params import make_parameters
+    mode = vehicle.modes[vehicle.dominant_mode]
+    phi = vehicle.fairing_shape
+    y_s = vehicle.static_deflection_m
+    return make_parameters({
+        'frequency_hz': mode.frequency_hz, 'damping_ratio': mode.damping_ratio,
+        'flow_lag_s': vehicle.flow_lag_s,
+        'critical_deflection': min(vehicle.critical_deflection, 100.0),
+        'hysteresis': min(vehicle.hysteresis, 100.0),
+        'initial_displacement': sum(p * m.initial_displacement
+                                    for p, m in zip(phi, vehicle.modes)) / y_s,
+        'initial_velocity': sum(p * m.initial_velocity for p, m in zip(phi, vehicle.modes)) / y_s,
+    }, base=params)
