@@ -46,11 +46,23 @@ def _progress(total: float):
     return update, bar
 
 
+def vehicle_from(args):
+    """The vehicle of --vehicle FILE, else of the ``vehicle`` parameter, else None."""
+    path = getattr(args, 'vehicle', None)
+    if not path:
+        return None
+    from .storage.config import load_vehicle
+    return load_vehicle(path)
+
+
 def cmd_simulate(args) -> int:
     from .core.params import make_parameters
     from .core.simulation import Simulation
-    from .report import summarize
+    from .core.vehicle import dominant_parameters
+    from .storage.runfiles import simulate_to_files
     params = parameters_from(args)
+    if args.model:
+        params = make_parameters({'model': args.model}, base=params)
     flight = None
     if args.flight:
         from .storage.flights import read_flight
@@ -62,20 +74,21 @@ def cmd_simulate(args) -> int:
         raise ParameterError(f'--duration must be positive, got {duration}')
     rate = args.rate if args.rate is not None else params.rate_hz
     make_parameters({'rate_hz': rate}, base=params)
-    sim = Simulation(params, always_active=flight is None)
+    vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
+                                     if params.vehicle else None)
+    sim = Simulation(params, always_active=flight is None, vehicle=vehicle)
     update, bar = _progress(duration)
-    output = sim.run(duration, rate, flight, progress=update)
-    if bar is not None:
-        bar.close()
-    from .storage import runfiles as offline
-    if args.csv:
-        offline.write_csv(output, args.csv)
-    result = summarize(output, params)
-    if args.out:
-        origin = flight.origin_ns if flight is not None else 0
-        result['bag'] = str(offline.write_bag(args.out, output, params, flight, origin))
-    if args.csv:
-        result['csv'] = args.csv
+    try:
+        result = simulate_to_files(sim, duration, rate, flight, csv=args.csv,
+                                   parquet=args.parquet, bag=args.out,
+                                   params=dominant_parameters(params, sim.vehicle),
+                                   progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    if params.model == 'linearized' and sim.solver.buffet is not None:
+        from .report import compare_models
+        result['comparison'] = compare_models(params, vehicle, flight, duration, rate)
     print(json.dumps(result, indent=2))
     return 0
 
@@ -91,8 +104,15 @@ def cmd_analyze(args) -> int:
                                  f'got {args.times!r}') from None
         if any(not math.isfinite(t) or t < 0 for t in times):
             raise ParameterError(f'--times must be finite and >= 0, got {args.times!r}')
+    from .core.vehicle import dominant_parameters
     from .report import analysis
-    print(json.dumps(analysis(params, times), indent=2))
+    vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
+                                     if params.vehicle else None)
+    result = analysis(dominant_parameters(params, vehicle), times)
+    if vehicle is not None and len(vehicle.modes) > 1:
+        result['analytic_mode'] = vehicle.modes[vehicle.dominant_mode].name
+        result['analytic_note'] = 'single-mode approximation (dominant mode, MODEL.md sec. 7)'
+    print(json.dumps(result, indent=2))
     return 0
 
 
@@ -171,11 +191,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')
     p.add_argument('--csv', help='write the run as CSV')
     p.add_argument('--out', help='write the run as a bag folder')
+    p.add_argument('--parquet', help='write the run as Parquet (pandas, polars)')
+    p.add_argument('--vehicle', help='vehicle file: several modes, sensors (MODEL.md section 7)')
+    p.add_argument('--model', choices=('nonlinear', 'linearized'),
+                   help='linearized: Eqs. 39-40 in the regime (with buffet: compared with '
+                        'the nonlinear run of the same seed)')
     p.add_argument('--mach-topic', default='mach')
     p.add_argument('--aoa-topic', default='angle_of_attack')
     p.set_defaults(func=cmd_simulate)
 
     p = with_params(sub.add_parser('analyze', help='multiple-scales results (JSON)'))
+    p.add_argument('--vehicle', help='vehicle file: the dominant mode is analysed')
     p.add_argument('--times', help='times for the envelope, e.g. 0,1,2.5')
     p.set_defaults(func=cmd_analyze)
 

@@ -93,3 +93,41 @@ def summarize(output, params) -> dict:
         'peak_over_limit_cycle': (peak_in / r_lc if peak_in is not None and
                                   not math.isnan(r_lc) else None),
     }
+
+
+def compare_models(params, vehicle, flight, duration: float, rate_hz: float) -> dict:
+    """
+    The nonlinear and the linearized model (Eqs. 39-40) on the same inputs and buffet seed.
+
+    The paper (Introduction): the linearization "is acceptable provided the aeroelastic
+    coupling contribution to the total system response overwhelms that due to buffeting".
+    Both runs see the same buffet force, so the difference of their peak and RMS response
+    (whole run, and in the regime) is the linearization's error for this vehicle.
+    """
+    from .core.params import make_parameters
+    from .core.simulation import Simulation
+    out = {}
+    for model in ('nonlinear', 'linearized'):
+        sim = Simulation(make_parameters({'model': model}, base=params),
+                         always_active=flight is None, vehicle=vehicle, record=False)
+        n = n_in = 0
+        sq = sq_in = peak = peak_in = 0.0
+        for block in sim.blocks(duration, rate_hz, flight):
+            z = block.displacement
+            active = block.regime_active.astype(bool)
+            n += z.size
+            sq += float(z @ z)
+            peak = max(peak, float(np.abs(z).max()) if z.size else 0.0)
+            if active.any():
+                zi = z[active]
+                n_in += zi.size
+                sq_in += float(zi @ zi)
+                peak_in = max(peak_in, float(np.abs(zi).max()))
+        out[model] = {'peak': peak, 'rms': math.sqrt(sq / n) if n else None,
+                      'peak_in_regime': peak_in if n_in else None,
+                      'rms_in_regime': math.sqrt(sq_in / n_in) if n_in else None}
+    nl, lin = out['nonlinear'], out['linearized']
+    out['linearized_over_nonlinear'] = {
+        k: (lin[k] / nl[k] if nl[k] and lin[k] is not None else None)
+        for k in ('peak', 'rms', 'peak_in_regime', 'rms_in_regime')}
+    return out

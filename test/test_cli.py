@@ -166,3 +166,37 @@ def test_commands_import_only_what_they_use(tmp_path):
     simulate = _loaded('simulate', '--duration', '1', '--csv', str(tmp_path / 'r.csv'))
     assert not {'matplotlib', 'rclpy'} & set(simulate['modules'])
     assert not simulate['integrate']  # scipy.integrate was 0.3 s of a 1.1 s run
+
+
+def test_simulate_a_vehicle_to_parquet_read_by_pandas_and_polars(tmp_path):
+    import pandas as pd
+    import polars as pl
+    target = tmp_path / 'v.parquet'
+    summary = json.loads(run_cli('simulate', '--vehicle',
+                                 str(CONFIG / 'vehicles' / 'two_mode_example.yaml'),
+                                 '--duration', '4', '--parquet', str(target)).stdout)
+    columns = ['time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
+               'regime_active', 'fairing_deflection_m', 'q_bending_1', 'qdot_bending_1',
+               'q_bending_2', 'qdot_bending_2', 'imu_fwd_rate_rad_s', 'imu_fwd_accel_m_s2',
+               'imu_aft_rate_rad_s', 'imu_aft_accel_m_s2']
+    assert pl.read_parquet(target).columns == columns
+    frame = pd.read_parquet(target)
+    assert len(frame) == summary['samples'] == 4001
+    # the limit cycle is the dominant mode's (Eq. 30 at z_cr = y_cr / y_s)
+    assert summary['limit_cycle'] == pytest.approx(3.567, abs=1e-3)
+    # displacement is the fairing deflection over its static value
+    v = json.loads(run_cli('analyze', '--vehicle',
+                           str(CONFIG / 'vehicles' / 'two_mode_example.yaml')).stdout)
+    assert v['analytic_mode'] == 'bending_1' and v['limit_cycle'] == summary['limit_cycle']
+
+
+def test_linearized_model_with_buffet_is_compared_with_the_nonlinear_run():
+    """Eqs. 39-40 at the limit cycle have zero net damping: no growth, unlike the real thing."""
+    out = json.loads(run_cli('simulate', '--params', str(CONFIG / 'default_vehicle.yaml'),
+                             '--flight', 'default', '--rate', '200', '--model',
+                             'linearized').stdout)
+    comparison = out['comparison']
+    assert set(comparison) == {'nonlinear', 'linearized', 'linearized_over_nonlinear'}
+    assert out['peak_response'] == pytest.approx(comparison['linearized']['peak'])
+    assert comparison['linearized']['rms'] > 0.0
+    assert comparison['nonlinear']['peak'] > comparison['linearized']['peak']

@@ -106,7 +106,9 @@ def test_info_export_plot_on_a_bag(offline_bag, tmp_path):
     csv_path = tmp_path / 'x.csv'
     run_cli('export', str(folder), '--csv', str(csv_path))
     data = np.loadtxt(csv_path, delimiter=',', skiprows=1)
-    assert data.shape == (summary['samples'], 7)
+    # the seven columns, then buffet_force: the default vehicle flies with buffet
+    assert data.shape == (summary['samples'], 8)
+    assert open(csv_path).readline().strip().endswith(',regime_active,buffet_force')
     png = tmp_path / 'x.png'
     run_cli('plot', str(next(folder.glob('*.mcap'))), '--out', str(png))
     assert png.stat().st_size > 10_000
