@@ -36,8 +36,9 @@ $(COMMAND): $(STAMP)
 
 venv: $(COMMAND)
 
+# make demo VEHICLE=config/vehicles/two_mode_example.yaml flies a vehicle file instead
 demo: $(COMMAND)
-	$(PY) tools/demo.py --out out
+	$(PY) tools/demo.py --out out $(if $(VEHICLE),--vehicle $(VEHICLE))
 
 test: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test

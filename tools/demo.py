@@ -46,6 +46,7 @@ def main() -> int:
     parser.add_argument('--out', default='out')
     parser.add_argument('--params', default=str(ROOT / 'config' / 'default_vehicle.yaml'))
     parser.add_argument('--flight', default='', help='flight file (default: embedded pass)')
+    parser.add_argument('--vehicle', default='', help='vehicle file (default: the params mode)')
     args = parser.parse_args()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -66,8 +67,10 @@ def main() -> int:
     from lv_aeroelastic.storage.bags import unique_bag_path
     bag = unique_bag_path(out / 'demo_bag')
     print(f'[demo] {node_exe} (recording to {bag})', flush=True)
+    vehicle_args = ['-p', f'vehicle:={Path(args.vehicle).resolve()}'] if args.vehicle else []
     node = subprocess.Popen([node_exe, '--ros-args', '--params-file', args.params, '-p',
-                             f'record_path:={bag}'], env=env, start_new_session=True)
+                             f'record_path:={bag}', *vehicle_args], env=env,
+                            start_new_session=True)
     try:
         time.sleep(1.0)
         print(f'[demo] {replay_exe}: the embedded 1 g transonic pass, real time', flush=True)
@@ -83,19 +86,33 @@ def main() -> int:
         return 1
 
     from lv_aeroelastic.core import analytic
-    from lv_aeroelastic.report import analysis, summarize
-    from lv_aeroelastic.storage.runfiles import read_run
     from lv_aeroelastic.core.params import make_parameters
-    from lv_aeroelastic.storage.config import load_params_file
+    from lv_aeroelastic.core.vehicle import dominant_parameters
     from lv_aeroelastic.plotting import plot_run
+    from lv_aeroelastic.report import analysis, summarize
+    from lv_aeroelastic.storage.config import load_params_file, load_vehicle
+    from lv_aeroelastic.storage.runfiles import read_run
     params = make_parameters(load_params_file(args.params))
+    vehicle = load_vehicle(args.vehicle) if args.vehicle else None
+    mode = dominant_parameters(params, vehicle)
     run = read_run(bag)
-    png = plot_run(run, str(out / 'demo.png'), title=f'{bag.name}: default vehicle, 1 g pass')
-    summary = summarize(run, params)
-    theory = analysis(params, [summary['time_in_regime_s']])
+    name = Path(args.vehicle).stem if args.vehicle else 'default vehicle'
+    png = plot_run(run, str(out / 'demo.png'), title=f'{bag.name}: {name}, 1 g pass')
+    summary = summarize(run, mode)
+    theory = analysis(mode, [summary['time_in_regime_s']])
+    buffet = (vehicle.buffet if vehicle is not None else None)
+    if vehicle is None and params.buffet_psd:
+        from lv_aeroelastic.core.buffet import BuffetSpec
+        buffet = BuffetSpec.from_parameters(params)
     summary.update(
+        vehicle=args.vehicle or None,
+        buffet=None if buffet is None else {
+            'seed': buffet.seed, 'rate_hz': buffet.rate_hz, 'rms': buffet.rms,
+            'unit': 'N' if vehicle is not None else 'F0',
+            'psd_frequency_hz': list(buffet.psd_frequency_hz), 'psd': list(buffet.psd),
+            'mach': list(buffet.mach), 'rms_scale': list(buffet.rms_scale)},
         bag=str(bag), plot=png,
-        eq48_time_in_regime_s=analytic.time_in_regime(params.mach_max - params.mach_min),
+        eq48_time_in_regime_s=analytic.time_in_regime(mode.mach_max - mode.mach_min),
         eq25_envelope_at_exit_from_z_ic=theory['envelope'][0],
         effective_damping_at_entry=theory['effective_damping_initial'],
         unstable_limit_cycle=theory['unstable_limit_cycle'])
@@ -106,6 +123,10 @@ def main() -> int:
           f"{100 * ratio:.0f} % of the limit cycle {summary['limit_cycle']:.2f} (Eq. 30): "
           f"{summary['time_in_regime_s']:.2f} s in the transonic regime is too short to "
           "converge to it (the paper's point)." if ratio is not None else '')
+    if buffet is not None:
+        print(f"[demo] buffet: seed {buffet.seed}, {buffet.rate_hz:g} samples/s, RMS "
+              f"{buffet.rms:.3g} {'N' if vehicle is not None else 'F0'} at scale 1, scaled "
+              f'by {list(buffet.rms_scale)} at Mach {list(buffet.mach)}')
     return 0
 
 
