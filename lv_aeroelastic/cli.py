@@ -1,8 +1,9 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``lv_aeroelastic``: the offline command line (simulate, analyze, plot, info, export, repair,
-sweep).
+``lv_aeroelastic``: the offline command line.
+
+Commands: simulate, analyze, plot, info, export, repair, sweep.
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -47,7 +48,7 @@ def _progress(total: float):
 
 
 def vehicle_from(args):
-    """The vehicle of --vehicle FILE, else of the ``vehicle`` parameter, else None."""
+    """Return the vehicle of --vehicle FILE, or None."""
     path = getattr(args, 'vehicle', None)
     if not path:
         return None
@@ -77,12 +78,16 @@ def cmd_simulate(args) -> int:
     vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
                                      if params.vehicle else None)
     sim = Simulation(params, always_active=flight is None, vehicle=vehicle)
+    changes = None
+    if args.flight and args.flight != 'default' and not args.flight.endswith('.csv'):
+        from .storage.runfiles import read_changes
+        changes = read_changes(args.flight)  # a node's recorded faults: replayed at their times
     update, bar = _progress(duration)
     try:
         result = simulate_to_files(sim, duration, rate, flight, csv=args.csv,
                                    parquet=args.parquet, bag=args.out,
                                    params=dominant_parameters(params, sim.vehicle),
-                                   progress=update)
+                                   progress=update, changes=changes)
     finally:
         if bar is not None:
             bar.close()

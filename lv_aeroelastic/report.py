@@ -97,7 +97,7 @@ def summarize(output, params) -> dict:
 
 def compare_models(params, vehicle, flight, duration: float, rate_hz: float) -> dict:
     """
-    The nonlinear and the linearized model (Eqs. 39-40) on the same inputs and buffet seed.
+    Compare the nonlinear and the linearized model (Eqs. 39-40) on the same inputs and seed.
 
     The paper (Introduction): the linearization "is acceptable provided the aeroelastic
     coupling contribution to the total system response overwhelms that due to buffeting".

@@ -255,6 +255,11 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
     b_changed = y0 < -v.y_cr
     xa = -1.0 if a_changed and y0 != v.y_cr else 0.0
     xb = 1.0 if b_changed else 0.0
+    if y0 == 0.0 and v.y_cr == 0.0 and not np.any(v.v0):
+        # exact rest at y_cr = 0, the project's documented resolution (README, Hopf case):
+        # side A's force starts fully developed, y_f leaves rest downwards, so at 0+ side A
+        # has reverted and side B changed; the forces ramp from (-1, 0) toward (0, +1)
+        a_changed, b_changed, xa, xb = False, True, -1.0, 0.0
     t = 0.0
     state = np.concatenate([v.q0, v.v0, [xa, xb]])
     out = np.empty((times.size, state.size))

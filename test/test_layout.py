@@ -30,7 +30,7 @@ def definitions(schema_text: str, top: str) -> dict[str, dict[str, str]]:
 
 
 def resolve(types: dict, type_name: str, path: list[str]) -> str:
-    """The type reached by a message path, or raise KeyError."""
+    """Return the type reached by a message path, or raise KeyError."""
     for part in path:
         match = re.fullmatch(r'(\w+)(\[\d+\])?', part)
         field, index = match.group(1), match.group(2)

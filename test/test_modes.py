@@ -141,5 +141,6 @@ def test_vehicle_values_are_validated(path, value, words):
 def test_sensor_station_missing_from_a_mode_is_refused():
     data = copy.deepcopy(TWO_MODE)
     del data['modes'][1]['shape']['imu_aft']
-    with pytest.raises(ParameterError, match="modes\\[1\\].shape has no value at station 'imu_aft'"):
+    message = "modes\\[1\\].shape has no value at station 'imu_aft'"
+    with pytest.raises(ParameterError, match=message):
         vehicle_from_mapping(data)

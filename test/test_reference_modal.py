@@ -65,7 +65,7 @@ def test_one_mode_normalized_equals_the_one_mode_reference():
 
 @pytest.mark.parametrize('z_cr, z0, v0, h, toggles', [
     (0.0, 0.0, 1e-4, 0.0, 40),   # Hopf case from almost rest: both sides wait on one level
-    (0.0, 0.0, 0.0, 0.0, 0),     # exact rest: the tie-break side ramps in, then the state locks
+    (0.0, 0.0, 0.0, 0.0, 40),    # exact rest: the degenerate start, then growth
     (0.5, 1.0, 0.0, 0.2, 20),    # hysteresis band
     (0.3, -0.6, 0.5, 0.1, 20),   # starts with side B changed
 ])
@@ -73,9 +73,9 @@ def test_one_mode_tie_break_and_hysteresis_equal_the_one_mode_reference(z_cr, z0
     """
     z_cr = 0 (MODEL.md section 2's tie-break and degenerate rest), hysteresis, a side-B start.
 
-    Same tolerance argument as the paper case, over 8 s. Exact rest is resolved as
-    test/reference_solution.py (and test_solver.py) resolve it: side A counts as changed, its
-    force ramps in from 0, and the crossing of the start itself is no toggle.
+    Same tolerance argument as the paper case, over 8 s. Exact rest is resolved as the README
+    documents (and test/reference_solution.py encodes it): side A's force starts fully
+    developed, A reverts and B changes at 0+, and the response grows.
     """
     times = np.arange(8001) / 1000.0
     ours = reference_modal(paper_vehicle(z_cr, z0, v0, h), 8.0, times)

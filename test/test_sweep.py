@@ -428,7 +428,7 @@ def test_fig10(tmp_path):
 
 
 def test_vehicle_sweep_reports_sensor_peaks_and_reruns(tmp_path):
-    """A vehicle spec: dotted dispersions, a peak bending rate per sensor, rerun equal to the row."""
+    """A vehicle spec: dotted dispersions, a peak rate per sensor, rerun equal to its row."""
     import pandas as pd
     spec = tmp_path / 'vehicle.yaml'
     spec.write_text(

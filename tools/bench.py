@@ -319,5 +319,157 @@ def bench_node(args, listener) -> dict:
     return runs
 
 
+# --- issue 8 / 9: the vehicle node and buffet (a section of its own) -------------------------
+VEHICLE_FILE = ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml'
+BUFFET_FILE = ROOT / 'config' / 'buffet_example.yaml'
+BUFFET_KEYS = ('buffet_seed', 'buffet_rate_hz', 'buffet_psd_frequency_hz', 'buffet_psd',
+               'buffet_mach', 'buffet_rms_scale')
+# the buffet of config/buffet_example.yaml, for when that file is missing
+BUFFET_ARGS = ('-p', 'buffet_seed:=2026', '-p', 'buffet_rate_hz:=200.0',
+               '-p', 'buffet_psd_frequency_hz:=[1.0, 4.0, 10.0, 50.0]',
+               '-p', 'buffet_psd:=[8.0e-4, 1.6e-3, 1.6e-3, 6.4e-5]')
+
+
+def bare_vehicle_node(vehicle_file: str) -> int:
+    """
+    Run the baseline of :func:`bench_vehicle_node` until SIGINT: transport, no physics.
+
+    The messages of aeroelastic_node with ``vehicle_file``, built as the node builds them:
+    every 1 ms displacement, force, envelope, amplitude, fairing_deflection (Float64) and
+    bending_mode (JointState, one joint per mode); per sensor the Imu readings due on its
+    grid (400 Hz: every 2 or 3 ticks), frame and covariances set; /diagnostics once a second.
+    Same executor and spin loop as ``ros/main.py``.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from lv_aeroelastic.storage.config import load_vehicle
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64
+    vehicle = load_vehicle(vehicle_file)
+    rclpy.init()
+    node = rclpy.create_node('bare_vehicle')
+    floats = [node.create_publisher(Float64, name, 10) for name in (
+        'displacement', 'force', 'envelope', 'amplitude', 'fairing_deflection')]
+    joint_pub = node.create_publisher(JointState, 'bending_mode', 10)
+    diag_pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+    imus = []
+    for sensor in vehicle.sensors:
+        msg = Imu()
+        msg.header.frame_id = sensor.frame_id
+        msg.orientation_covariance[0] = -1.0
+        for k in (0, 4, 8):
+            msg.angular_velocity_covariance[k] = 1e-6
+            msg.linear_acceleration_covariance[k] = 1e-3
+        imus.append((node.create_publisher(Imu, f'imu/{sensor.name}', 10), msg,
+                     sensor.rate_hz, [0]))
+    names = list(vehicle.joint_names)
+    state = {'t0': None, 'diag': 0}
+
+    def tick():
+        now = node.get_clock().now().nanoseconds
+        if state['t0'] is None:
+            state['t0'] = now
+        t0 = state['t0']
+        for pub in floats:
+            pub.publish(Float64(data=1.0))
+        joint = JointState()
+        joint.header.stamp.sec, joint.header.stamp.nanosec = divmod(now, 1_000_000_000)
+        joint.header.frame_id = 'bending_mode'
+        joint.name = names
+        joint.position = [1e-3] * len(names)
+        joint.velocity = [0.0] * len(names)
+        joint.effort = [0.0] * len(names)
+        joint_pub.publish(joint)
+        for pub, msg, rate, k in imus:
+            while t0 + k[0] / rate * 1e9 <= now:
+                t_ns = t0 + int(round(k[0] / rate * 1e9))
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+                msg.angular_velocity.x, msg.angular_velocity.y = 0.0, 1e-3
+                msg.linear_acceleration.z = 0.1
+                pub.publish(msg)
+                k[0] += 1
+        if now - state['diag'] >= 1_000_000_000:
+            state['diag'] = now
+            status = DiagnosticStatus(level=bytes([0]), name='bare', message='ok', values=[
+                KeyValue(key=f'key_{i}', value='1.0') for i in range(30)])
+            diag_pub.publish(DiagnosticArray(status=[status]))
+
+    node.create_timer(0.001, tick)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+def without_buffet(params_file: Path, target: Path) -> Path:
+    """Write ``params_file`` without its buffet_* keys (the same run, buffet off)."""
+    import yaml
+    document = yaml.safe_load(params_file.read_text())
+    for section in document.values():
+        for key in BUFFET_KEYS:
+            section['ros__parameters'].pop(key, None)
+    target.write_text(yaml.safe_dump(document))
+    return target
+
+
+def bench_vehicle_node(args, listener) -> dict:
+    """
+    Issues 8 and 9: CPU of the 1 kHz node with a vehicle, and what buffet costs it.
+
+    ``two_mode_example.yaml`` (two modes, two IMUs at 400 Hz) against
+    :func:`bare_vehicle_node` publishing the same messages at the same rates (target: at
+    most 1.3 times); the normalized node with ``buffet_example.yaml`` against the same file
+    without its buffet keys (target: at most 1.10 times). Runs alternate, ``args.repeats``
+    of each, ``args.seconds`` each; the ratios are of the medians (the machine is shared).
+    """
+    node = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args']
+    tools = str(ROOT / 'tools')
+    bare = [sys.executable, '-c', f'import sys; sys.path.insert(0, {tools!r}); import bench; '
+            'sys.exit(bench.bare_vehicle_node(sys.argv[1]))', str(VEHICLE_FILE)]
+    env = dict(os.environ, LV_AEROELASTIC_EXECUTOR='events')
+    with tempfile.TemporaryDirectory() as tmp:
+        if BUFFET_FILE.exists():
+            buffet_on = node + ['--params-file', str(BUFFET_FILE)]
+            buffet_off = node + ['--params-file', str(without_buffet(
+                BUFFET_FILE, Path(tmp) / 'no_buffet.yaml'))]
+        else:
+            buffet_off = node + ['--params-file', VEHICLE]
+            buffet_on = buffet_off + list(BUFFET_ARGS)
+        cases = {'bare_vehicle': bare,
+                 'node_vehicle': node + ['-p', f'vehicle:={VEHICLE_FILE}'],
+                 'node_buffet_off': buffet_off, 'node_buffet_on': buffet_on}
+        runs = {name: [] for name in cases}
+        for repeat in range(args.repeats):
+            for name, cmd in cases.items():
+                print(f'[bench] vehicle {name} ({args.seconds:g} s, {repeat + 1}/'
+                      f'{args.repeats}) ...', flush=True)
+                runs[name].append(measure(cmd, listener, args.seconds, env))
+                print(json.dumps(runs[name][-1]), flush=True)
+    result = {}
+    for name, samples in runs.items():
+        cpu = [s['cpu_share_of_one_core'] for s in samples]
+        result[name] = {'cpu_share_of_one_core': round(float(np.median(cpu)), 3),
+                        'cpu_runs': cpu,
+                        'received_share': round(float(np.median(
+                            [s['received_share'] for s in samples])), 3)}
+
+    def ratio(a, b):
+        return round(result[a]['cpu_share_of_one_core'] / result[b]['cpu_share_of_one_core'],
+                     3)
+    result['vehicle_over_bare'] = ratio('node_vehicle', 'bare_vehicle')
+    result['vehicle_target'] = 1.3
+    result['buffet_on_over_off'] = ratio('node_buffet_on', 'node_buffet_off')
+    result['buffet_target'] = 1.10
+    return result
+
+
 if __name__ == '__main__':
     sys.exit(main())

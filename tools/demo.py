@@ -124,8 +124,9 @@ def main() -> int:
           f"{summary['time_in_regime_s']:.2f} s in the transonic regime is too short to "
           "converge to it (the paper's point)." if ratio is not None else '')
     if buffet is not None:
-        print(f"[demo] buffet: seed {buffet.seed}, {buffet.rate_hz:g} samples/s, RMS "
-              f"{buffet.rms:.3g} {'N' if vehicle is not None else 'F0'} at scale 1, scaled "
+        unit = 'N' if vehicle is not None else 'F0'
+        print(f'[demo] buffet: seed {buffet.seed}, {buffet.rate_hz:g} samples/s, RMS '
+              f'{buffet.rms:.3g} {unit} at scale 1, scaled '
               f'by {list(buffet.rms_scale)} at Mach {list(buffet.mach)}')
     return 0
 

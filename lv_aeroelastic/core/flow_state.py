@@ -176,8 +176,10 @@ class FairingFlow:
 
     def set_fault(self, fault: str, z: float) -> bool:
         """
-        Inject a flow-state fault: ``none``, ``frozen`` (the sides keep their state whatever
-        z does) or ``off`` (no flow-state force: every target 0, the force ramps out over dt).
+        Inject a flow-state fault: ``none``, ``frozen`` or ``off``.
+
+        ``frozen``: the sides keep their state whatever z does; ``off``: no flow-state force
+        (every target 0, the force ramps out over dt).
 
         Back to ``none`` the sides are set from the current z again. Returns whether the
         trajectory's inputs changed.
@@ -227,7 +229,7 @@ class FairingFlow:
 
     def _develop_tie_break(self, z: float, v: float) -> None:
         """
-        The project's resolution of the degenerate rest state (README, "Hopf case").
+        Resolve the degenerate rest state as the project does (README, "Hopf case").
 
         The tie-break side starts with its force fully developed, as a side beyond its
         threshold does; the mode then leaves rest downwards, so at that same instant side A

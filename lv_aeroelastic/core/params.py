@@ -76,7 +76,7 @@ class ParamSpec:
         return number
 
     def _number(self, value: Any):
-        """A finite float (or a whole float for an integer parameter), or ParameterError."""
+        """Return a finite float (a whole one for an integer parameter), or raise."""
         try:
             number = float(value)
         except (TypeError, ValueError):
@@ -90,7 +90,7 @@ class ParamSpec:
         return number
 
     def _check_array(self, value: Any) -> tuple[float, ...]:
-        """A double array: every element a finite number within the range."""
+        """Check a double array: every element a finite number within the range."""
         if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
             raise ParameterError(f'{self.name}: expected a list of numbers, got {value!r}')
         element = dataclasses.replace(self, value_type=float)

@@ -33,7 +33,7 @@ def station_matrices(vehicle: Vehicle, sensor: Sensor) -> tuple[np.ndarray, np.n
 
 def axes(sensor: Sensor) -> tuple[int, int]:
     """
-    Body axes (REP 103: x forward, y left, z up) of the gyro and accelerometer signals.
+    Return the body axes of the gyro and accelerometer signals (REP 103: x fwd, z up).
 
     Pitch plane: angular_velocity.y and linear_acceleration.z; yaw plane: z and y.
     """
@@ -101,7 +101,7 @@ class ImuModel:
 
 @dataclasses.dataclass(frozen=True)
 class SensorFault:
-    """An injected IMU fault: ``none``, ``off``, ``stuck``, ``bias:<value>``, ``noise:<factor>``."""
+    """An injected IMU fault: none, off, stuck, bias:<value> or noise:<factor>."""
 
     kind: str = 'none'
     value: float = 0.0
@@ -131,7 +131,7 @@ class SensorFault:
 def apply_fault(fault: SensorFault, w: np.ndarray, a: np.ndarray, clean_w: np.ndarray,
                 clean_a: np.ndarray, last: tuple | None):
     """
-    The readings under a fault, or None for ``off`` (no message).
+    Return the readings under a fault, or None for ``off`` (no message).
 
     ``bias`` adds the value to every axis of both instruments' signal axes; ``noise``
     scales the error (reading minus clean signal) by the factor; ``stuck`` repeats

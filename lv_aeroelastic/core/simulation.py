@@ -103,7 +103,7 @@ class Output:
 
 
 def buffet_source(params, vehicle: Vehicle):
-    """(generator, spec, gain) of the run's buffet, or None: the vehicle's, else the params'."""
+    """Return (generator, spec, gain) of the run's buffet (vehicle's, else params'), or None."""
     if vehicle.normalized and not params.buffet_psd:
         return None
     from .buffet import BuffetGenerator, BuffetSpec
@@ -139,7 +139,7 @@ class Simulation:
         self.aoa_rad = 0.0
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
-        self._imu_next = {name: 0 for name in self.imus}
+        self._imu_next = dict.fromkeys(self.imus, 0)
         self._imu_last: dict[str, tuple] = {}
         # the live path (node) samples the IMUs on their grid before every input it applies
         self.collect_imu = False
@@ -296,14 +296,14 @@ class Simulation:
         return out
 
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
-        """The next sample times of IMU ``name`` up to t_end (its grid t0 + k / rate)."""
+        """Return the next sample times of IMU ``name`` up to t_end (grid t0 + k / rate)."""
         rate = self.imus[name].rate
         k0 = self._imu_next[name]
         k1 = int(math.floor((t_end - self.t0) * rate + 1e-9)) + 1
         return self.t0 + np.arange(k0, max(k0, k1)) / rate
 
     def _imu_readings(self, name: str, qdot: np.ndarray, qddot: np.ndarray):
-        """Readings of consecutive samples after faults: (w, a) or None when off."""
+        """Return readings of consecutive samples after faults: (w, a), None when off."""
         model = self.imus[name]
         w, a = model.measure(qdot, qddot)
         self._imu_next[name] += len(w)
@@ -375,6 +375,7 @@ class Simulation:
         merged, tags = merged[order], tags[order]
         modal = not self.vehicle.normalized or bool(self.imus)
         pieces = []
+        imu_parts: dict[str, list] = {name: [] for name in self.imus}
         i = 0
         n_changes = len(self.solver.toggles)
         while True:
@@ -388,6 +389,13 @@ class Simulation:
                 sampled['envelope'] = self.envelope(chunk)
                 sampled['regime_active'] = np.full(chunk.size, self.regime.active)
                 pieces.append(sampled)
+                # readings under the sensor faults in force now, before the next change
+                for m, name in enumerate(self.imus, start=1):
+                    rows = tags[i:j] == m
+                    readings = self._imu_readings(name, sampled['qdot'][rows],
+                                                  sampled['qddot'][rows])
+                    if readings is not None:
+                        imu_parts[name].append(ImuSamples(chunk[rows], *readings))
                 i = j
             if i >= merged.size or k >= len(events):
                 if i >= merged.size:
@@ -401,9 +409,10 @@ class Simulation:
                 self.change(events[k][0], payload)
         data = {key: np.concatenate([p[key] for p in pieces]) for key in pieces[0]} \
             if pieces else None
-        return self._assemble(out_times, data, tags, list(self.solver.toggles[n_changes:]))
+        return self._assemble(out_times, data, tags, list(self.solver.toggles[n_changes:]),
+                              imu_parts)
 
-    def _assemble(self, out_times, data, tags, flow_changes) -> Output:
+    def _assemble(self, out_times, data, tags, flow_changes, imu_parts) -> Output:
         v = self.vehicle
         if data is None:
             empty = np.empty(0)
@@ -425,17 +434,11 @@ class Simulation:
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
-        imu = {}
-        for k, name in enumerate(self.imus, start=1):
-            rows_k = tags == k
-            readings = self._imu_readings(name, data['qdot'][rows_k], data['qddot'][rows_k])
-            t_k = data['_t'][rows_k]
-            if readings is None:
-                imu[name] = ImuSamples(t_k[:0], np.empty((0, 3)), np.empty((0, 3)))
-            else:
-                imu[name] = ImuSamples(t_k, *readings)
+        imu = {name: ImuSamples(*(np.concatenate([getattr(p, f) for p in parts])
+                                  for f in ('time_s', 'angular_velocity', 'linear_acceleration')))
+               if parts else ImuSamples(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))
+               for name, parts in imu_parts.items()}
         return Output(out_times, pick['displacement'], pick['velocity'], pick['force'],
                       pick['envelope'], pick['amplitude'], pick['regime_active'].astype(float),
                       flow_changes=flow_changes, extra=extra, effort=effort, imu=imu,
                       joint_names=v.joint_names)
-

@@ -47,7 +47,7 @@ def _triggered(z: np.ndarray, c) -> np.ndarray:
 
 def _root(f, df, lo: float, hi: float, f_lo: float) -> float:
     """
-    The root of f in [lo, hi] (f(lo) and f(hi) of opposite signs) to ROOT_XTOL.
+    Return the root of f in [lo, hi] (f(lo) and f(hi) of opposite signs) to ROOT_XTOL.
 
     Newton steps on the closed form converge quadratically; a step that leaves the bracket is
     replaced by bisection, so the iteration cannot fail.
@@ -152,7 +152,7 @@ class Segment:
         terms = []
         Y0 = Y1 = 0.0
         for w, z, g, ph, qi, vi in zip(omega.tolist(), zeta.tolist(), system.gain.tolist(),
-                                        system.phi.tolist(), q0.tolist(), v0.tolist()):
+                                       system.phi.tolist(), q0.tolist(), v0.tolist()):
             w2 = w * w
             sigma = z * w
             wd = w * math.sqrt(1.0 - z * z)
@@ -217,7 +217,7 @@ class Segment:
         return q @ self.phi, v @ self.phi
 
     def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
+        """Return q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
         t = tau[:, None]
         e = np.exp(-self.sigma * t)
         c = np.cos(self.wd * t)
@@ -227,7 +227,7 @@ class Segment:
         return q, v
 
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """q and q' of every mode at one offset."""
+        """Return q and q' of every mode at one offset."""
         q, v = [], []
         for s, w, p0, p1, y0, c2, yv0, d2 in zip(
                 self.sigma.tolist(), self.wd.tolist(), self.p0.tolist(), self.p1.tolist(),
@@ -243,7 +243,7 @@ class Segment:
         return self.a + self.b * tau
 
     def acceleration(self, tau, q, v):
-        """q'' of every mode from the modal equation (exact, no differencing)."""
+        """Return q'' of every mode from the modal equation (exact, no differencing)."""
         f = np.asarray(self.force_at(tau))[..., None] if np.ndim(tau) else self.force_at(tau)
         return self.gain * f - self.two_zw * v - self.w2 * q
 
@@ -427,7 +427,7 @@ class ExactSolver:
 
     @property
     def z(self) -> float:
-        """Normalized displacement z = y_f / y_s (Eq. 1)."""
+        """Displacement z = y_f / y_s, normalized by the static deflection (Eq. 1)."""
         return self.y / self.system.y_s
 
     @property
@@ -437,7 +437,7 @@ class ExactSolver:
 
     @property
     def force(self) -> float:
-        """Normalized flow-state force xi now (the side forces are updated at events only)."""
+        """Flow-state force xi now, normalized (side forces are updated at events only)."""
         seg = self._segment
         if seg is None:
             return self.flow.force

@@ -93,7 +93,7 @@ class Vehicle:
         return tuple(m.shape[self.fairing_station] for m in self.modes)
 
     def participation(self) -> tuple[float, ...]:
-        """Static participation of each mode at the fairing, phi_i(x_f)^2 / (M_i w_i^2)."""
+        """Return each mode's static participation at the fairing, phi^2 / (M w^2)."""
         return tuple(m.shape[self.fairing_station] ** 2 / (m.generalized_mass_kg * m.omega ** 2)
                      for m in self.modes)
 
@@ -110,12 +110,12 @@ class Vehicle:
 
     @property
     def critical_deflection(self) -> float:
-        """Normalized z_cr = y_cr / y_s."""
+        """Critical deflection z_cr = y_cr / y_s, normalized."""
         return self.critical_deflection_m / self.static_deflection_m
 
     @property
     def hysteresis(self) -> float:
-        """Normalized hysteresis h / y_s."""
+        """Hysteresis h / y_s, normalized."""
         return self.hysteresis_m / self.static_deflection_m
 
     @property
@@ -126,7 +126,7 @@ class Vehicle:
 
 def vehicle_from_parameters(params, buffet=None) -> Vehicle:
     """
-    The paper's normalized mode as a one-mode vehicle: phi = 1, M = 1, F0 = w^2, so y_s = 1.
+    Return the paper's normalized mode as a one-mode vehicle: phi = 1, M = 1, F0 = w^2.
 
     Then q = z and the modal equation is Eq. (1) itself; thresholds and hysteresis keep their
     normalized values, and the buffet force is in units of F0.
@@ -285,8 +285,9 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
 
 def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     """
-    Return a copy of a vehicle mapping with ``path`` (``modes.0.frequency_hz``,
-    ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``) set to ``value``.
+    Return a copy of a vehicle mapping with the dotted ``path`` set to ``value``.
+
+    Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``.
     """
     import copy
     out = copy.deepcopy(dict(data))
@@ -313,7 +314,9 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
 
 def dominant_parameters(params, vehicle: Vehicle | None):
     """
-    The parameters of the normalized single mode that stands for ``vehicle`` in Eqs. 23-49.
+    Return the parameters of the normalized single mode that stands for ``vehicle``.
+
+    Eqs. 23-49 are for one mode.
 
     The multiple-scales results are single-mode (MODEL.md section 7): a vehicle of several
     modes is reported through its dominant mode (largest static participation at the

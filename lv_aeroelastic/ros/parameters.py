@@ -51,7 +51,7 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict:
 
 
 def ros_value(value):
-    """A parameter's value as the core takes it (ROS arrays are lists or array objects)."""
+    """Return a parameter's value as the core takes it (ROS arrays: lists or arrays)."""
     if value is None:
         return ()
     if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):

@@ -179,6 +179,20 @@ class BagWriter:
                            self.start_ns or 0, self.end_ns)
         return self.folder
 
+    def abort(self) -> None:
+        """
+        Stop after a write error without finishing: no summary, no second error.
+
+        What was flushed stays a readable MCAP file (chunks with their indexes), and
+        :func:`repair` finishes it.
+        """
+        if not self.closed:
+            self.closed = True
+            try:
+                self._stream.close()
+            except OSError:
+                pass  # the disk is full: the chunks already written are what remains
+
 
 class Recorder:
     """

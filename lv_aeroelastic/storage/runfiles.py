@@ -750,13 +750,7 @@ class BagRunWriter:
         if self.closed:
             return
         self.closed = True
-        self.writer.closed = True
-        stream = getattr(self.writer, '_stream', None)   # BagWriter has no abort() yet
-        try:
-            if stream is not None:
-                stream.close()
-        except OSError:
-            pass   # the buffered tail cannot be written either; the file is cut there
+        self.writer.abort()   # the buffered tail cannot be written either; the file ends there
 
     def close(self) -> Path:
         """Write the summary and metadata.yaml."""
@@ -897,7 +891,7 @@ def check_space(estimates: dict, samples: int, rate_hz: float) -> None:
 
 def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, parquet=None,
                       bag=None, params=None, progress=None, origin_ns: int | None = None,
-                      block_samples: int = BLOCK_SAMPLES) -> dict:
+                      block_samples: int = BLOCK_SAMPLES, changes=None) -> dict:
     """
     Run ``sim`` once over ``duration`` s at ``rate`` Hz, streaming to the outputs given.
 
@@ -933,7 +927,7 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
         raise
     summary = RunSummary()
     try:
-        for block in sim.blocks(duration, rate, flight, progress,
+        for block in sim.blocks(duration, rate, flight, progress, changes=changes,
                                 block_samples=block_samples):
             summary.add(block)
             for w in writers:
@@ -1071,6 +1065,29 @@ def _decode_imu(decode, topic, payloads):
     else:
         values = parsed[1]
     return values[:, :3], values[:, 3:]
+
+
+def read_changes(path: str | Path) -> list[tuple[float, dict]]:
+    """
+    Return the parameter changes and faults a node recorded on ``faults``.
+
+    Each message is JSON ``{"t": seconds since the run start, "changed": {name: value}, ...}``
+    (the node's start-up faults come first, at t = 0); ``Simulation.run(..., changes=...)``
+    applies them at their times, so the replay reproduces the run.
+    """
+    import json
+    from .bags import Decoder, read_bag
+    contents = read_bag(path)
+    names = [t for t in contents.types if t.rsplit('/', 1)[-1] == interface.FAULTS]
+    if not names:
+        return []
+    decode = Decoder(contents)
+    out = []
+    for topic, _, _, data in contents.messages:
+        if topic == names[0]:
+            record = json.loads(decode(topic, data).data)
+            out.append((float(record['t']), dict(record['changed'])))
+    return out
 
 
 def read_bag_run(path: str | Path) -> Output:

@@ -60,6 +60,7 @@ def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False) -> dict:
         out[imu_topic(name)] = IMU
     return out
 
+
 _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 
 

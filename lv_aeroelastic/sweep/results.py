@@ -31,7 +31,7 @@ MAX_LISTED_FAILURES = 1000
 
 
 def answer_names(spec) -> tuple[str, ...]:
-    """The answers of a sweep's cases: MODEL.md section 9's, and a peak rate per sensor."""
+    """Return the answers of a sweep's cases: MODEL.md section 9's, a peak rate per sensor."""
     sensors = ((spec.vehicle_data or {}).get('sensors') or []) if spec.vehicle_data else []
     return ANSWERS + tuple(f'peak_{s["name"]}_rate_rad_s' for s in sensors)
 

@@ -1,0 +1,75 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``aeroelastic_node`` with ``managed:=true``: a lifecycle node (REP 2002, lifecycle_msgs).
+
+A HIL system manager drives it through ``<node>/change_state`` and reads ``get_state``:
+
+* configure: the parameters are declared and validated and the vehicle file is read; an
+  invalid value fails the transition (the node stays unconfigured) and the reason is logged.
+* activate: the recording opens (first activation after configure), the timer starts and
+  inputs are taken; the simulation clock starts at the first tick.
+* deactivate: the timer, inputs and recording stop; the simulation state is kept, its time
+  still being the node clock's (the modes are where physics puts them on reactivation).
+* cleanup, shutdown: the bag is closed and the topics removed.
+
+The simulation and its topics are :class:`~lv_aeroelastic.ros.node.Runtime`, the code of the
+plain node.
+"""
+
+from __future__ import annotations
+
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+
+from .node import NODE_NAME, Runtime
+from ..errors import ParameterError
+
+
+class ManagedAeroelasticNode(LifecycleNode):
+    """The lifecycle shell around :class:`~lv_aeroelastic.ros.node.Runtime`."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self.runtime = Runtime(self)
+        self.get_logger().info(f'{NODE_NAME}: managed, waiting for configure')
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Declare and validate the parameters, read the vehicle, create the topics."""
+        try:
+            self.runtime.configure()
+        except ParameterError as err:
+            self.get_logger().error(f'configure failed: {err}')
+            self.runtime.cleanup()
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the recording, start the timer and take inputs."""
+        self.runtime.activate()
+        self.get_logger().info('active')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop the timer, the inputs and the recording."""
+        self.runtime.deactivate()
+        self.get_logger().info('inactive')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the bag and remove the topics."""
+        self.runtime.cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the bag (from any state)."""
+        self.runtime.cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop and close everything after a transition raised (back to unconfigured)."""
+        self.runtime.cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def close(self) -> None:
+        """Finish the recording (process exit in any state); safe to call twice."""
+        self.runtime.close()
