@@ -40,7 +40,7 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'process', 'memory', 'node', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -73,6 +73,62 @@ def bench_solver(repeats: int) -> dict:
         'max_abs_difference': float(np.max(np.abs(out.displacement - z_ref))),
         'samples': int(times.size),
     }
+
+
+def bench_modes(repeats: int) -> dict:
+    """
+    Issue 8: offline speed with two modes against one (target: at most 1.5 times).
+
+    Both fly 120 s at 1 kHz with the coupling active: config/vehicles/paper_mode.yaml (one
+    mode) and config/vehicles/two_mode_example.yaml (two modes, two IMUs at 400 Hz), best of
+    ``repeats`` each, alternating.
+    """
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.simulation import Simulation
+    from lv_aeroelastic.storage.config import load_vehicle
+    vehicles = {name: load_vehicle(ROOT / 'config' / 'vehicles' / f'{name}.yaml')
+                for name in ('paper_mode', 'two_mode_example')}
+    params = make_parameters()
+    best = dict.fromkeys(vehicles, float('inf'))
+    for _ in range(repeats):
+        for name, vehicle in vehicles.items():
+            start = time.perf_counter()
+            for _block in Simulation(params, vehicle=vehicle).blocks(120.0, 1000.0):
+                pass
+            best[name] = min(best[name], time.perf_counter() - start)
+    return {'one_mode_s': round(best['paper_mode'], 4),
+            'two_modes_two_imus_s': round(best['two_mode_example'], 4),
+            'two_over_one': round(best['two_mode_example'] / best['paper_mode'], 2)}
+
+
+def bench_sweep() -> dict:
+    """
+    Issue 10: the 20000-case spec (paper mode, no buffet) as a whole process, and the scalar path.
+
+    Wall time of ``lv_aeroelastic sweep config/sweeps/paper_20000.yaml`` (all cores, the batch
+    kernel, its numba cache warm from a first run), the projection of a million cases from its
+    measured rate, and the scalar event solver's rate on 400 of the same cases in the same run
+    (the baseline the batch path replaces).
+    """
+    spec = str(ROOT / 'config' / 'sweeps' / 'paper_20000.yaml')
+    with tempfile.TemporaryDirectory() as tmp:
+        warm = cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '200', '--no-progress')
+        subprocess.run(warm, check=True, capture_output=True)
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--no-progress'),
+                       check=True, capture_output=True)
+        batch_s = time.perf_counter() - start
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', '400',
+                           '--solver', 'scalar', '--no-progress'), check=True,
+                       capture_output=True)
+        scalar_s = time.perf_counter() - start
+    rate = 20000 / batch_s
+    return {'cases': 20000, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+            'projected_1e6_min': round(1e6 / rate / 60.0, 1),
+            'scalar_cases_per_s': round(400 / scalar_s, 1),
+            'scalar_projected_20000_s': round(20000 * scalar_s / 400, 1),
+            'speedup_vs_scalar': round(rate / (400 / scalar_s), 1)}
 
 
 def cli(*args) -> list:
@@ -247,6 +303,14 @@ def main() -> int:
         print('[bench] solver ...', flush=True)
         report['solver_120s_paper_example_1kHz'] = bench_solver(args.repeats)
         print(json.dumps(report['solver_120s_paper_example_1kHz']), flush=True)
+    if 'modes' in sections:
+        print('[bench] offline: two modes against one ...', flush=True)
+        report['modes_120s_1kHz'] = bench_modes(args.repeats)
+        print(json.dumps(report['modes_120s_1kHz']), flush=True)
+    if 'sweep' in sections:
+        print('[bench] sweep: 20000 cases ...', flush=True)
+        report['sweep_paper_20000'] = bench_sweep()
+        print(json.dumps(report['sweep_paper_20000']), flush=True)
     if 'process' in sections:
         print('[bench] whole process: marcher, simulate --csv, --parquet ...', flush=True)
         report['whole_process_120s_paper_example_1kHz'] = bench_whole_process(args.repeats)
@@ -255,7 +319,7 @@ def main() -> int:
         print(f'[bench] peak RSS, {args.memory_duration:g} s at 1 kHz ...', flush=True)
         report['memory_simulate_1kHz'] = bench_memory(args.memory_duration)
         print(json.dumps(report['memory_simulate_1kHz']), flush=True)
-    if 'node' in sections or 'latency' in sections:
+    if {'node', 'vehicle', 'latency'} & set(sections):
         report.update(bench_ros(args, sections))
     write_report(report, merge=set(sections) != set(SECTIONS))
     return 0
@@ -285,6 +349,8 @@ def bench_ros(args, sections) -> dict:
     try:
         if 'node' in sections:
             report['node_1kHz'] = bench_node(args, listener)
+        if 'vehicle' in sections:
+            report['vehicle_node_1kHz'] = bench_vehicle_node(args, listener)
         if 'latency' in sections:
             print('[bench] latency ...', flush=True)
             report['latency'] = latency(listener, args.steps)
