@@ -263,19 +263,28 @@ class Simulation:
         self.solver.advance(t)
 
     def _collect_imu(self, t: float) -> None:
-        parts = [self.imu_times(name, t) for name in self.imus]
-        if not any(p.size for p in parts):
+        """
+        Sample every IMU reading due up to t, one at a time (the live path: a tick has few).
+
+        The solver advances to each grid time in order (sensors in file order at equal
+        times, as the offline merge orders them), so the readings and their noise draws are
+        the offline run's.
+        """
+        due = []
+        for name, model in self.imus.items():
+            rate = model.rate
+            k1 = int(math.floor((t - self.t0) * rate + 1e-9)) + 1
+            due += [(self.t0 + k / rate, name) for k in range(self._imu_next[name], k1)]
+        if not due:
             return
-        tags = np.concatenate([np.full(p.size, k) for k, p in enumerate(parts)])
-        merged = np.concatenate(parts)
-        order = np.argsort(merged, kind='stable')
-        merged, tags = merged[order], tags[order]
-        data = self.solver.sample(merged, modal=True)
-        for k, name in enumerate(self.imus):
-            rows = tags == k
-            readings = self._imu_readings(name, data['qdot'][rows], data['qddot'][rows])
+        due.sort(key=lambda item: item[0])  # stable
+        solver = self.solver
+        for time_k, name in due:
+            solver.advance(time_k)
+            readings = self._imu_readings(name, solver.qd[None, :],
+                                          solver.acceleration()[None, :])
             if readings is not None:
-                self._pending_imu[name].append(ImuSamples(merged[rows], *readings))
+                self._pending_imu[name].append(ImuSamples(np.array([time_k]), *readings))
 
     def take_imu(self, t: float) -> dict[str, ImuSamples]:
         """

@@ -136,7 +136,7 @@ class Segment:
 
     __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
                  'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
-                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n')
+                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows')
 
     def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False):
         omega, zeta = system.constants(linear)
@@ -170,6 +170,8 @@ class Segment:
             terms.append((sigma, wd, ph * y0, ph * c2, ph * yv0, ph * d2))
         (self.sigma, self.wd, self.w2, self.two_zw, self.gain, self.p0, self.p1, self.y0,
          self.c2, self.yv0, self.d2) = (np.array(c) for c in cols)
+        # (sigma, wd, p0, p1, y0, c2, yv0, d2) of each mode, for state() at one offset
+        self.rows = list(zip(cols[0], cols[1], *cols[5:]))
         self.phi = system.phi
         self.Y0, self.Y1, self.terms = Y0, Y1, terms
         self.t_end = math.inf
@@ -229,9 +231,7 @@ class Segment:
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at one offset."""
         q, v = [], []
-        for s, w, p0, p1, y0, c2, yv0, d2 in zip(
-                self.sigma.tolist(), self.wd.tolist(), self.p0.tolist(), self.p1.tolist(),
-                self.y0.tolist(), self.c2.tolist(), self.yv0.tolist(), self.d2.tolist()):
+        for s, w, p0, p1, y0, c2, yv0, d2 in self.rows:
             e = math.exp(-s * tau)
             cos, sin = math.cos(w * tau), math.sin(w * tau)
             q.append(p0 + p1 * tau + e * (y0 * cos + c2 * sin))
@@ -450,6 +450,11 @@ class ExactSolver:
         if seg is None:
             return self.buffet.value_and_slope(self.t)[0] if self.buffet else 0.0
         return seg.bu0 + seg.bu1 * (self.t - seg.t0)
+
+    def acceleration(self) -> np.ndarray:
+        """q'' of every mode now, from the modal equation."""
+        seg = self._current()
+        return seg.acceleration(self.t - seg.t0, self.q, self.qd)
 
     def advance(self, t: float) -> None:
         """Move the state to time ``t`` (>= the current time) exactly."""
