@@ -68,16 +68,20 @@ def main() -> int:
     bag = unique_bag_path(out / 'demo_bag')
     print(f'[demo] {node_exe} (recording to {bag})', flush=True)
     vehicle_args = ['-p', f'vehicle:={Path(args.vehicle).resolve()}'] if args.vehicle else []
+    # the node follows the replay's /clock: the flight, the buffet samples and the node's
+    # start share one time base, so a run is the offline run of the same seed, whatever
+    # the discovery took
     node = subprocess.Popen([node_exe, '--ros-args', '--params-file', args.params, '-p',
-                             f'record_path:={bag}', *vehicle_args], env=env,
-                            start_new_session=True)
+                             f'record_path:={bag}', '-p', 'use_sim_time:=true',
+                             *vehicle_args], env=env, start_new_session=True)
     try:
         time.sleep(1.0)
         print(f'[demo] {replay_exe}: the embedded 1 g transonic pass, real time', flush=True)
-        replay_args = ['-p', f'flight:={args.flight}'] if args.flight else []
+        replay_args = ['-p', 'publish_clock:=true', '-p', 'tail_s:=1.0']
+        replay_args += ['-p', f'flight:={args.flight}'] if args.flight else []
         subprocess.run([replay_exe, '--ros-args', *replay_args], env=env, check=True,
                        timeout=600)
-        time.sleep(1.0)  # a second of ring-down after the flight
+        time.sleep(0.5)  # the flight's last second of ring-down is the replay's tail_s
     finally:
         os.killpg(node.pid, signal.SIGINT)
         node.wait(timeout=30)
