@@ -9,5 +9,7 @@ import pytest
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=[])
+    # build products (make demo's out/, colcon's build/ and install/) are copies, not source
+    rc, errors = main_with_errors(argv=['--exclude', 'out', 'build', 'install', 'log',
+                                        '.venv'])
     assert rc == 0, 'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)

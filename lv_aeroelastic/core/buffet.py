@@ -31,7 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .params import check_table, SPEC_BY_NAME
+from .params import check_keys, check_table, SPEC_BY_NAME
 from ..errors import ParameterError
 
 KEYS = ('seed', 'rate_hz', 'psd_frequency_hz', 'psd', 'mach', 'rms_scale')
@@ -133,13 +133,7 @@ class BuffetSpec:
         where = f'{source}: ' if source else ''
         if data is None:
             data = {}
-        if not isinstance(data, Mapping):
-            raise ParameterError(f'{where}buffet: expected a mapping of {", ".join(KEYS)}, '
-                                 f'got {data!r}')
-        unknown = [key for key in data if key not in KEYS]
-        if unknown:
-            raise ParameterError(f'{where}buffet: unknown key {unknown[0]!r}; '
-                                 f'known: {", ".join(KEYS)}')
+        check_keys(data, f'{where}buffet', KEYS)
         values = _validated(dict(data), lambda key: f'{where}buffet.{key}')
         return cls(**values)
 

@@ -196,6 +196,20 @@ Parameters = dataclasses.make_dataclass(
 Parameters.__module__ = __name__  # picklable: sweep workers and Dask receive parameter sets
 
 
+def check_keys(data: Any, where: str, known) -> Mapping:
+    """
+    Refuse a section that is not a mapping or has unknown keys, naming them.
+
+    The one check of every mapping a user writes: vehicle files, buffet sections, sweep specs.
+    """
+    if not isinstance(data, Mapping):
+        raise ParameterError(f'{where}: expected a mapping of {", ".join(known)}, got {data!r}')
+    unknown = [k for k in data if k not in known]
+    if unknown:
+        raise ParameterError(f'{where}: unknown key {unknown[0]!r}; known: {", ".join(known)}')
+    return data
+
+
 def check_table(x_name: str, x: tuple, y_name: str, y: tuple) -> None:
     """Refuse a table whose columns differ in length or whose abscissae do not increase."""
     if len(x) != len(y):

@@ -452,7 +452,7 @@ class ExactSolver:
         return seg.bu0 + seg.bu1 * (self.t - seg.t0)
 
     def acceleration(self) -> np.ndarray:
-        """q'' of every mode now, from the modal equation."""
+        """Return q'' of every mode now, from the modal equation."""
         seg = self._current()
         return seg.acceleration(self.t - seg.t0, self.q, self.qd)
 

@@ -23,7 +23,7 @@ import dataclasses
 import math
 from typing import Any, Mapping
 
-from .params import ParamSpec
+from .params import check_keys, ParamSpec
 from ..errors import ParameterError
 
 PLANES = ('pitch', 'yaw')
@@ -184,11 +184,7 @@ TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet')
 
 def _section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
     """Check one mapping's keys and values against ``keys``; return the values, defaults in."""
-    if not isinstance(data, Mapping):
-        raise ParameterError(f'{where}: expected a mapping, got {data!r}')
-    unknown = [k for k in data if k not in keys]
-    if unknown:
-        raise ParameterError(f'{where}: unknown key {unknown[0]!r}; known: {", ".join(keys)}')
+    check_keys(data, where, keys)
     out = {}
     for key, spec in keys.items():
         if spec is None:
@@ -222,12 +218,7 @@ def _stations(data: Any, where: str) -> dict[str, float]:
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
     from .buffet import BuffetSpec
-    if not isinstance(data, Mapping):
-        raise ParameterError(f'{source}: expected a mapping with {", ".join(TOP_KEYS[:3])}')
-    unknown = [k for k in data if k not in TOP_KEYS]
-    if unknown:
-        raise ParameterError(f'{source}: unknown key {unknown[0]!r}; known: '
-                             f'{", ".join(TOP_KEYS)}')
+    check_keys(data, source, TOP_KEYS)
     for key in ('fairing_station', 'flow', 'modes'):
         if key not in data:
             raise ParameterError(f'{source}: {key} is required')

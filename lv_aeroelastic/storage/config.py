@@ -16,6 +16,16 @@ import yaml
 from ..errors import ParameterError
 
 
+def _read_yaml(path: str | Path, what: str) -> Any:
+    """Parse a YAML file; a missing file or bad YAML is a ParameterError naming it."""
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        raise ParameterError(f'cannot read {what} {path}: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        raise ParameterError(f'{what} {path} is not valid YAML: {err}') from None
+
+
 def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> dict[str, Any]:
     """
     Read the ``ros__parameters`` of a ROS 2 params file for ``node_name`` (or ``/**``).
@@ -23,12 +33,7 @@ def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> d
     The same file serves ``--ros-args --params-file`` and the offline tool. Node-name keys may
     carry a namespace (``/ns/aeroelastic_node``); wildcard entries are applied first.
     """
-    try:
-        document = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ParameterError(f'cannot read parameters file {path}: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        raise ParameterError(f'parameters file {path} is not valid YAML: {err}') from None
+    document = _read_yaml(path, 'parameters file')
     if not isinstance(document, dict):
         raise ParameterError(f'parameters file {path}: expected "<node>: ros__parameters: ..."')
     merged: dict[str, Any] = {}
@@ -48,12 +53,7 @@ def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> d
 
 def load_vehicle_mapping(path: str | Path) -> dict:
     """Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`)."""
-    try:
-        document = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ParameterError(f'cannot read vehicle file {path}: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        raise ParameterError(f'vehicle file {path} is not valid YAML: {err}') from None
+    document = _read_yaml(path, 'vehicle file')
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')

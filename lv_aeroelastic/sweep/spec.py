@@ -46,7 +46,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..core.case import check_after_exit, FLIGHT_KEYS, flight_spec
-from ..core.params import make_parameters, parse_assignments, SPEC_BY_NAME
+from ..core.params import check_keys, make_parameters, parse_assignments, SPEC_BY_NAME
 from ..errors import LvAeroelasticError, ParameterError
 
 DISTRIBUTIONS = {'uniform': 2, 'loguniform': 2, 'normal': 2, 'truncnormal': 4, 'grid': None}
@@ -252,13 +252,7 @@ class SweepSpec:
     """A validated sweep specification; :meth:`case` builds case k."""
 
     def __init__(self, data: Mapping[str, Any], base_dir: str | Path = '.', source: str = ''):
-        if not isinstance(data, Mapping):
-            raise ParameterError(f'{source or "sweep spec"}: expected a mapping of '
-                                 f'{", ".join(TOP_KEYS)}')
-        unknown = [k for k in data if k not in TOP_KEYS]
-        if unknown:
-            raise ParameterError(f'sweep spec: unknown key {unknown[0]!r}; known: '
-                                 f'{", ".join(TOP_KEYS)}')
+        check_keys(data, source or 'sweep spec', TOP_KEYS)
         self.source = source
         self.cases = _int('cases', data.get('cases', 1), 1, MAX_CASES)
         self.seed = _int('seed', data.get('seed', 0), 0, 2 ** 63 - 1)
@@ -316,13 +310,7 @@ class SweepSpec:
 
     def _load_base(self, base: Any, base_dir: Path) -> None:
         from ..storage.config import load_params_file
-        if not isinstance(base, Mapping):
-            raise ParameterError(f'base: expected {{params: FILE}} or {{vehicle: FILE}}, '
-                                 f'got {base!r}')
-        unknown = [k for k in base if k not in BASE_KEYS]
-        if unknown:
-            raise ParameterError(f'base: unknown key {unknown[0]!r}; known: '
-                                 f'{", ".join(BASE_KEYS)}')
+        check_keys(base, 'base', BASE_KEYS)
         self.origin = dict(base.get('from') or {})
         values: dict[str, Any] = {}
         if base.get('params'):
