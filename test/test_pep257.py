@@ -9,5 +9,6 @@ import pytest
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257():
-    rc = main(argv=['.', 'test'])
+    # build products (make demo's out/, colcon's build/ and install/) are copies, not source
+    rc = main(argv=['.', 'test', '--exclude', 'out', 'build', 'install', 'log', '.venv'])
     assert rc == 0, 'Found code style errors / warnings'
