@@ -379,7 +379,7 @@ def test_absurd_size_refused_before_writing(tmp_path, monkeypatch):
 
 # --- subprocesses: memory, full disk ---------------------------------------------------------
 SCRIPT = textwrap.dedent("""
-    import json, math, resource, sys
+    import json, math, sys
     from lv_aeroelastic.core.params import make_parameters
     from lv_aeroelastic.core.simulation import Simulation
     from lv_aeroelastic.errors import LvAeroelasticError
@@ -393,7 +393,10 @@ SCRIPT = textwrap.dedent("""
     except LvAeroelasticError as err:
         print(f'lv_aeroelastic: error: {err}', file=sys.stderr)
         sys.exit(2)
-    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    # VmHWM: this process's own peak (ru_maxrss would include the pytest parent's RSS,
+    # which Linux carries over a fork and exec)
+    print(next(line.split()[1] for line in open('/proc/self/status')
+               if line.startswith('VmHWM:')))
 """)
 
 

@@ -136,19 +136,38 @@ def cli(*args) -> list:
     return [sys.executable, '-m', 'lv_aeroelastic', *args]
 
 
+# The child reports its own peak RSS (VmHWM) at exit: ru_maxrss from wait4 or RUSAGE_CHILDREN
+# would include this process's RSS, which Linux carries over a fork and exec.
+PEAK_RSS = """
+import atexit, runpy, sys
+def report():
+    for line in open('/proc/self/status'):
+        if line.startswith('VmHWM:'):
+            sys.stderr.write('\\nvmhwm_kb=' + line.split()[1] + '\\n')
+atexit.register(report)
+kind, target = sys.argv[1], sys.argv[2]
+sys.argv = [target] + sys.argv[3:]
+if kind == 'm':
+    runpy.run_module(target, run_name='__main__', alter_sys=True)
+else:
+    runpy.run_path(target, run_name='__main__')
+"""
+
+
 def run_child(cmd) -> dict:
-    """Run cmd to its end; return wall seconds, the child's peak RSS (MB) and its status."""
-    with tempfile.TemporaryFile() as errors:  # a file, not a pipe: wait4 cannot deadlock
+    """Run cmd (python -m MODULE ... or python FILE ...) to its end: seconds, peak RSS (MB)."""
+    python, rest = cmd[0], cmd[1:]
+    wrapped = [python, '-c', PEAK_RSS] + (['m', *rest[1:]] if rest[0] == '-m' else ['p', *rest])
+    with tempfile.TemporaryFile() as errors:  # a file, not a pipe: no deadlock on a full pipe
         start = time.perf_counter()
-        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
-        # wait4 gives this child's own rusage (RUSAGE_CHILDREN: the max over all children)
-        _, status, usage = os.wait4(proc.pid, 0)
+        proc = subprocess.run(wrapped, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
         seconds = time.perf_counter() - start
-        proc.returncode = os.waitstatus_to_exitcode(status)
         errors.seek(0)
-        stderr = errors.read().decode(errors='replace').strip()
-    return {'seconds': seconds, 'peak_rss_mb': round(usage.ru_maxrss / 1024.0, 1),
-            'returncode': proc.returncode, 'stderr': stderr.splitlines()[-1:] or ['']}
+        stderr = errors.read().decode(errors='replace').strip().splitlines()
+    hwm = [float(line.split('=')[1]) for line in stderr if line.startswith('vmhwm_kb=')]
+    text = [line for line in stderr if line and not line.startswith('vmhwm_kb=')]
+    return {'seconds': seconds, 'peak_rss_mb': round(hwm[-1] / 1024.0, 1) if hwm else None,
+            'returncode': proc.returncode, 'stderr': text[-1:] or ['']}
 
 
 def best_of(cmd, repeats: int) -> dict:
