@@ -11,6 +11,7 @@ everywhere; with ``s = sqrt(r^2 - z_cr^2)`` the limit cycles of Eqs. (30)-(31) a
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -177,6 +178,22 @@ class _ScalarMath:
     arctan = staticmethod(math.atan)
 
 
+@functools.lru_cache(maxsize=1)
+def _table_fractions() -> np.ndarray:
+    """
+    Fractions of the way from the goal of :class:`Envelope`'s table, from 1 down to 1e-13.
+
+    Linear steps and, near the goal where t(s) grows logarithmically, geometric ones; built
+    once (sorted and de-duplicated without numpy.unique, whose first call costs milliseconds
+    that a regime entry in the real-time node must not pay).
+    """
+    frac = np.sort(np.concatenate((np.linspace(0.0, 1.0, 4001)[1:],
+                                   np.geomspace(1e-13, 1.0, 4000))))
+    frac = frac[np.concatenate(([True], np.diff(frac) > 0.0))][::-1]
+    frac.setflags(write=False)
+    return frac
+
+
 class Envelope:
     """
     Multiple-scales envelope r(t) from r_ic: Eq. (25), inverted for r, for all cases.
@@ -246,10 +263,7 @@ class Envelope:
             goal = big_f * (1.0 + u)  # grows toward the stable limit cycle, or decays to it
         else:
             goal = 0.0  # decays to z_cr, then freely
-        # cluster the table near the goal, where t(s) grows logarithmically
-        frac = np.unique(np.concatenate((np.linspace(0.0, 1.0, 4001)[1:],
-                                         np.geomspace(1e-13, 1.0, 4000))))[::-1]
-        s = goal + (s_ic - goal) * frac
+        s = goal + (s_ic - goal) * _table_fractions()
         with np.errstate(divide='ignore', invalid='ignore'):
             t = self._time_of(s)
         ok = np.isfinite(t)

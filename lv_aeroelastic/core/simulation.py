@@ -255,6 +255,18 @@ class Simulation:
                 'envelope': float(self.envelope(s.t)), 'amplitude': s.amplitude,
                 'regime_active': self.regime.active}
 
+    def go_live(self) -> None:
+        """
+        Prepare for stepping in real time (the node): IMU readings on their grid at every
+        input and tick, the next buffet page computed ahead on a thread.
+        """
+        self.collect_imu = True
+        self.solver.live = True
+        buffet = self.solver.buffet
+        if buffet is not None:
+            buffet.prefetch = True
+            buffet.warm()  # the first pages now, not at the first tick
+
     # sensors ------------------------------------------------------------------------------
     def _to(self, t: float) -> None:
         """Advance to t; on the live path, sample the IMUs on their grid on the way."""

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 
 import numpy as np
 
@@ -267,6 +268,9 @@ class BuffetForce:
         self._page = np.empty(0)
         self.k = 0
         self.scale_k = spec.scale(math.nan)
+        # live runs compute the next page on a thread while this one is in use, so a tick
+        # never waits for a page's FFT (the generator is thread-safe; the values are the same)
+        self.prefetch = False
 
     def _u(self, k: int) -> float:
         page = k // BUFFET_PAGE
@@ -274,7 +278,17 @@ class BuffetForce:
             self._page = self.generator.unit_samples(page * BUFFET_PAGE,
                                                      (page + 1) * BUFFET_PAGE + 1)
             self._page_k = page
+            if self.prefetch:
+                nxt = (page + 1) * BUFFET_PAGE
+                threading.Thread(target=self.generator.unit_samples,
+                                 args=(nxt, nxt + BUFFET_PAGE + 1), daemon=True).start()
         return float(self._page[k - page * BUFFET_PAGE])
+
+    def warm(self) -> None:
+        """Compute the current page and the next one now (before a real-time run)."""
+        self._u(self.k)
+        nxt = (self.k // BUFFET_PAGE + 1) * BUFFET_PAGE
+        self.generator.unit_samples(nxt, nxt + BUFFET_PAGE + 1)
 
     def time(self, k: int) -> float:
         """Time of sample k."""
@@ -321,6 +335,7 @@ class ExactSolver:
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
         self.flow = FairingFlow(0.0, 0.0, 1.0)
         self.record = record
+        self.live = False  # set by Simulation.go_live: buffet pages computed ahead
         self._buffet_source = buffet
         self._configure(params)
         self.reset(t0, active, aoa_deg)
@@ -369,6 +384,7 @@ class ExactSolver:
         if self._buffet_source is not None:
             generator, spec, gain = self._buffet_source
             self.buffet = BuffetForce(generator, spec, t0, gain)
+            self.buffet.prefetch = self.live
             self.buffet.locate(t0)
         self._segment: Segment | None = None
         self._at_peak = yd == 0.0

@@ -165,7 +165,7 @@ class Runtime:
         self.sensor_faults = texts
         self.sim = Simulation(self.params, vehicle=self.vehicle, always_active=False, t0=0.0,
                               record=False)
-        self.sim.collect_imu = True  # readings on the sensors' grid, as offline
+        self.sim.go_live()  # IMU readings on the sensors' grid, as offline; buffet ahead
         for name, text in texts.items():
             self.sim.set_sensor_fault(name[len('fault_'):], text)
         # what a replay must apply at t = 0 to start as this run did
