@@ -199,8 +199,13 @@ def test_vehicle_ramp_imus_at_their_rate_and_equal_to_the_offline_replay(tmp_pat
     finally:
         out = stop(node)
     assert 'recording closed' in out and 'Traceback' not in out, out
-    rate = (n1 - n0) / (t1 - t0)
-    assert 360.0 < rate < 440.0, rate
+    # the rate by the readings' own stamps (a wall-clock count over 2 s measures the load of
+    # the machine, not the node): on the 400 Hz grid, and almost all of them delivered
+    stamps = np.array(sorted(stamp_ns(m.header) for _, m in listener.got('imu/imu_fwd')))
+    assert np.median(np.diff(stamps)) == GRID_NS
+    on_grid = (stamps[-1] - stamps[0]) // GRID_NS + 1
+    assert stamps.size >= 0.95 * on_grid, (stamps.size, on_grid)
+    assert n1 - n0 > 0.5 * 400 * (t1 - t0)   # and they flowed while the test listened
     for sensor in ('imu_fwd', 'imu_aft'):
         msgs = [m for _, m in listener.got(f'imu/{sensor}')]
         model = VEHICLE.sensors[[s.name for s in VEHICLE.sensors].index(sensor)]

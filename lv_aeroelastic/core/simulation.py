@@ -257,8 +257,10 @@ class Simulation:
 
     def go_live(self) -> None:
         """
-        Prepare for stepping in real time (the node): IMU readings on their grid at every
-        input and tick, the next buffet page computed ahead on a thread.
+        Prepare for stepping in real time (the node).
+
+        IMU readings are taken on their grid at every input and tick, and the next buffet
+        page is computed ahead on a thread.
         """
         self.collect_imu = True
         self.solver.live = True
