@@ -74,6 +74,15 @@ def _reason(err: BaseException) -> str:
     return str(err).splitlines()[0] if str(err) else type(err).__name__
 
 
+def _close_quietly(*objects) -> None:
+    """Close a writer and its sink after a failed write: closing fails again, and is moot."""
+    for obj in objects:
+        try:
+            getattr(obj, 'close', lambda: None)()
+        except (OSError, ValueError):
+            pass  # the flush of the failed write fails again; the caller repairs the file
+
+
 def _existing_dir(path: Path) -> Path:
     """Return the nearest existing folder at or above ``path`` (the one to ask for space)."""
     path = path.absolute()
@@ -251,12 +260,7 @@ class CsvRunWriter:
         if self.closed:
             return
         self.closed = True
-        for close in (getattr(self._writer, 'close', None), self._sink.close):
-            try:
-                if close is not None:
-                    close()
-            except OSError:
-                pass  # the flush of a failed write fails again; the cut below repairs it
+        _close_quietly(self._writer, self._sink)  # the cut below repairs a failed flush
         try:
             if self.good_bytes:
                 os.truncate(self.path, self.good_bytes)
@@ -366,12 +370,7 @@ class ParquetRunWriter:
         if self.closed:
             return
         self.closed = True
-        for close in (getattr(self._writer, 'close', None), self._sink.close):
-            try:
-                if close is not None:
-                    close()
-            except (OSError, ValueError):
-                pass
+        _close_quietly(self._writer, self._sink)
         self.path.unlink(missing_ok=True)
 
     def close(self) -> Path:
