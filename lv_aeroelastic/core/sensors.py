@@ -81,10 +81,29 @@ class ImuModel:
             return white + path, float(path[-1])
         return white + bias, bias
 
+    def _one_error(self, draws, density: float, walk: float, bias: float):
+        """One sample of :meth:`_errors` in floats (the live node's case), same arithmetic."""
+        white = draws[0] * (density * math.sqrt(self.rate))
+        if walk > 0.0:
+            bias = bias + draws[1] * (walk / math.sqrt(self.rate))
+        return white + bias, bias
+
     def measure(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(n, 3) angular velocity and linear acceleration of consecutive samples."""
         rate, accel = self.bending(qdot, qddot)
         n = rate.size
+        if n == 1:
+            s = self.sensor
+            draws = self.rng.standard_normal(4).tolist()  # the same draws as a (1, 4) block
+            gyro_err, self.gyro_bias = self._one_error(
+                draws[:2], s.gyro_noise_density, s.gyro_bias_random_walk, self.gyro_bias)
+            accel_err, self.accel_bias = self._one_error(
+                draws[2:], s.accel_noise_density, s.accel_bias_random_walk, self.accel_bias)
+            w = np.zeros((1, 3))
+            a = np.zeros((1, 3))
+            w[0, self.gyro_axis] = float(rate[0]) + gyro_err
+            a[0, self.accel_axis] = float(accel[0]) + accel_err
+            return w, a
         s = self.sensor
         # four draws a sample, in sample order: the noise is the same however the run is cut
         normal = self.rng.standard_normal((n, 4))
