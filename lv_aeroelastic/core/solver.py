@@ -594,9 +594,11 @@ class ExactSolver:
         sv = np.sign(yd)
         crossings = list(self.flow.crossings())
         if self._at_peak or sv[0] == 0.0:
-            # starting at a peak, where y' is zero but for round-off: the motion goes the
-            # way y'' points
-            sv[0] = np.sign(seg.ydd(0.0)) or sv[1]
+            # starting at a peak, where y' is zero but for round-off: the motion goes the way
+            # the first sub-step shows (y' may only graze zero again: no peak is ever found in
+            # the very step a peak was left, which could repeat it with zero length), else
+            # the way y'' points
+            sv[0] = sv[1] or np.sign(seg.ydd(0.0))
         if not sv.all():
             for k in np.flatnonzero(sv == 0.0):
                 sv[k] = sv[k - 1]  # a peak on a grid point counts in the step after it

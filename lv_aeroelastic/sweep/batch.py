@@ -221,10 +221,11 @@ def _first_event(horizon, nsub, z0, v0, a, b, w2, two_zw, at_peak, instant, max_
     sv_lo = _sign(v_lo)
     ydd0 = _zdd(0.0, q1, q2, sigma, wd)
     if at_peak or sv_lo == 0.0:
-        # at a peak z' is zero but for round-off: the motion goes the way z'' points
-        sv_lo = _sign(ydd0)
+        # at a peak z' is zero but for round-off: the motion goes the way the first
+        # sub-step shows (z' may only graze zero), else the way z'' points (the scalar rule)
+        sv_lo = _sign(v_hi)
         if sv_lo == 0.0:
-            sv_lo = _sign(v_hi)
+            sv_lo = _sign(ydd0)
     if sv_lo == 0.0:
         # np.sign's zero at index 0 takes the value at index -1 (the grid's end)
         _, v_end = _zv(horizon, p0, p1, y0, c2, yv0, d2, sigma, wd)
