@@ -496,3 +496,21 @@ def test_full_disk_parquet_closes_valid_or_is_removed(tmp_path):
     assert 'File too large' in line and 'removed' in line
     assert not target.exists()
     assert os.listdir(tmp_path) == []
+
+
+def test_writers_are_context_managers(tmp_path):
+    """A writer closes at the end of a with block, and aborts (readable file) on an error."""
+    out = Simulation(make_parameters({})).run(2.0, 100.0)
+    with runfiles.CsvRunWriter(tmp_path / 'a.csv') as writer:
+        writer.write(out)
+    assert writer.closed
+    assert np.array_equal(runfiles.read_run(tmp_path / 'a.csv').displacement, out.displacement)
+    with runfiles.ParquetRunWriter(tmp_path / 'a.parquet') as writer:
+        writer.write(out)
+    assert np.array_equal(runfiles.read_run(tmp_path / 'a.parquet').force, out.force)
+    with pytest.raises(KeyboardInterrupt):
+        with runfiles.CsvRunWriter(tmp_path / 'b.csv') as writer:
+            writer.write(out)
+            raise KeyboardInterrupt
+    assert writer.closed   # aborted: the whole block written so far stays
+    assert runfiles.read_run(tmp_path / 'b.csv').time_s.size == out.time_s.size

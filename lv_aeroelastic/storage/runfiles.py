@@ -196,7 +196,52 @@ def _csv_table(cols: dict):
 
 
 # --- CSV ---------------------------------------------------------------------------------------
-class CsvRunWriter:
+class RunWriter:
+    """
+    Base of the run writers: a context manager, and one close for all of them.
+
+    A failed close becomes one :class:`RecordingError` after the file is left readable (each
+    writer's ``_fail``).
+
+    Subclasses write blocks with ``write(block)`` and finish the file in ``_finish()``.
+    """
+
+    kind = ''
+    closed = False
+    path: Path
+
+    def __enter__(self) -> 'RunWriter':
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+        return False
+
+    def close(self) -> Path:
+        """Finish the file; return its path."""
+        if not self.closed:
+            try:
+                self._finish()
+                self.closed = True
+            except OSError as err:
+                raise self._fail(err) from None
+        return self.path
+
+    def _finish(self) -> None:
+        raise NotImplementedError
+
+    def _fail(self, err: OSError) -> RecordingError:
+        raise NotImplementedError
+
+    def abort(self) -> None:
+        """Give up after a failure, leaving what was written readable."""
+        raise NotImplementedError
+
+
+class CsvRunWriter(RunWriter):
     """
     A run CSV, one pyarrow ``CSVWriter`` batch per block.
 
@@ -269,21 +314,15 @@ class CsvRunWriter:
         except OSError:
             pass
 
-    def close(self) -> Path:
+    def _finish(self) -> None:
         """Finish the file (the header alone if no sample was written)."""
-        if not self.closed:
-            try:
-                if self._writer is not None:
-                    self._writer.close()
-                self._sink.close()
-                self.closed = True
-            except OSError as err:
-                raise self._fail(err) from None
-        return self.path
+        if self._writer is not None:
+            self._writer.close()
+        self._sink.close()
 
 
 # --- Parquet -----------------------------------------------------------------------------------
-class ParquetRunWriter:
+class ParquetRunWriter(RunWriter):
     """
     A run as Parquet: one row group per block, zstd, the CSV's columns (float64, int8 regime).
 
@@ -373,22 +412,19 @@ class ParquetRunWriter:
         _close_quietly(self._writer, self._sink)
         self.path.unlink(missing_ok=True)
 
-    def close(self) -> Path:
+    def _finish(self) -> None:
         """Write the footer."""
-        if not self.closed:
-            try:
-                if self._writer is None:  # no block: an empty file with the schema
-                    import pyarrow.parquet as pq
-                    self._writer = pq.ParquetWriter(self._sink, _schema(OUTPUT_COLUMNS),
-                                                    compression=PARQUET_COMPRESSION)
-                self._writer.close()
-                self._sink.close()
-                self.closed = True
-            except OSError as err:
-                self.abort()
-                raise RecordingError(f'closing {self.path} failed: {_reason(err)}; the '
-                                     'Parquet file had no footer and was removed') from None
-        return self.path
+        if self._writer is None:  # no block: an empty file with the schema
+            import pyarrow.parquet as pq
+            self._writer = pq.ParquetWriter(self._sink, _schema(OUTPUT_COLUMNS),
+                                            compression=PARQUET_COMPRESSION)
+        self._writer.close()
+        self._sink.close()
+
+    def _fail(self, err: OSError) -> RecordingError:
+        self.abort()
+        return RecordingError(f'closing {self.path} failed: {_reason(err)}; the Parquet '
+                              'file had no footer and was removed')
 
 
 # --- fixed-layout CDR payloads -----------------------------------------------------------------
@@ -530,7 +566,7 @@ def _ns(origin_ns: int, t_s) -> np.ndarray:
     return origin_ns + np.round(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)
 
 
-class BagRunWriter:
+class BagRunWriter(RunWriter):
     """
     Record a run as the node records itself: the same topics, types and QoS, per block.
 
@@ -751,15 +787,9 @@ class BagRunWriter:
         self.closed = True
         self.writer.abort()   # the buffered tail cannot be written either; the file ends there
 
-    def close(self) -> Path:
+    def _finish(self) -> None:
         """Write the summary and metadata.yaml."""
-        if not self.closed:
-            try:
-                self.writer.close()
-                self.closed = True
-            except OSError as err:
-                raise self._fail(err) from None
-        return self.folder
+        self.writer.close()
 
 
 # --- summary -----------------------------------------------------------------------------------
