@@ -318,26 +318,22 @@ def main() -> int:
     if unknown:
         parser.error(f'unknown sections {", ".join(unknown)}; known: {", ".join(SECTIONS)}')
     report = {'machine': {'cores': os.cpu_count()}}
-    if 'solver' in sections:
-        print('[bench] solver ...', flush=True)
-        report['solver_120s_paper_example_1kHz'] = bench_solver(args.repeats)
-        print(json.dumps(report['solver_120s_paper_example_1kHz']), flush=True)
-    if 'modes' in sections:
-        print('[bench] offline: two modes against one ...', flush=True)
-        report['modes_120s_1kHz'] = bench_modes(args.repeats)
-        print(json.dumps(report['modes_120s_1kHz']), flush=True)
-    if 'sweep' in sections:
-        print('[bench] sweep: 20000 cases ...', flush=True)
-        report['sweep_paper_20000'] = bench_sweep()
-        print(json.dumps(report['sweep_paper_20000']), flush=True)
-    if 'process' in sections:
-        print('[bench] whole process: marcher, simulate --csv, --parquet ...', flush=True)
-        report['whole_process_120s_paper_example_1kHz'] = bench_whole_process(args.repeats)
-        print(json.dumps(report['whole_process_120s_paper_example_1kHz']), flush=True)
-    if 'memory' in sections:
-        print(f'[bench] peak RSS, {args.memory_duration:g} s at 1 kHz ...', flush=True)
-        report['memory_simulate_1kHz'] = bench_memory(args.memory_duration)
-        print(json.dumps(report['memory_simulate_1kHz']), flush=True)
+    offline = (  # section, what it prints, its key in the report, how it is measured
+        ('solver', 'solver', 'solver_120s_paper_example_1kHz',
+         lambda: bench_solver(args.repeats)),
+        ('modes', 'offline: two modes against one', 'modes_120s_1kHz',
+         lambda: bench_modes(args.repeats)),
+        ('sweep', 'sweep: 20000 cases', 'sweep_paper_20000', bench_sweep),
+        ('process', 'whole process: marcher, simulate --csv, --parquet',
+         'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
+        ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',
+         lambda: bench_memory(args.memory_duration)),
+    )
+    for section, label, key, measure in offline:
+        if section in sections:
+            print(f'[bench] {label} ...', flush=True)
+            report[key] = measure()
+            print(json.dumps(report[key]), flush=True)
     if {'node', 'vehicle', 'latency'} & set(sections):
         report.update(bench_ros(args, sections))
     write_report(report, merge=set(sections) != set(SECTIONS))

@@ -230,6 +230,15 @@ class RunWriter:
                 raise self._fail(err) from None
         return self.path
 
+    def _open(self, path: str | Path) -> None:
+        """Create the file as a pyarrow sink (CSV, Parquet); refuse with the reason."""
+        import pyarrow as pa
+        self.path = Path(path)
+        try:
+            self._sink = pa.OSFile(str(self.path), 'wb')
+        except OSError as err:
+            raise RecordingError(f'cannot create {self.path}: {_reason(err)}') from None
+
     def _finish(self) -> None:
         raise NotImplementedError
 
@@ -254,12 +263,7 @@ class CsvRunWriter(RunWriter):
     kind = 'CSV'
 
     def __init__(self, path: str | Path):
-        import pyarrow as pa
-        self.path = Path(path)
-        try:
-            self._sink = pa.OSFile(str(self.path), 'wb')
-        except OSError as err:
-            raise RecordingError(f'cannot create {self.path}: {_reason(err)}') from None
+        self._open(path)
         self._writer = None
         self._names = None
         self.good_bytes = 0
@@ -343,12 +347,7 @@ class ParquetRunWriter(RunWriter):
     MARGIN = 1 << 20
 
     def __init__(self, path: str | Path):
-        import pyarrow as pa
-        self.path = Path(path)
-        try:
-            self._sink = pa.OSFile(str(self.path), 'wb')
-        except OSError as err:
-            raise RecordingError(f'cannot create {self.path}: {_reason(err)}') from None
+        self._open(path)
         self._folder = _existing_dir(self.path.parent)
         self._limit = _file_size_limit(self._folder)
         self._writer = None
