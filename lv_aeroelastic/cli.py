@@ -71,6 +71,10 @@ def cmd_simulate(args) -> int:
                              args.mach_topic, args.aoa_topic)
     duration = args.duration if args.duration is not None else (
         flight.duration if flight is not None else 30.0)
+    if args.duration is None and flight is not None and not flight.duration > 0:
+        raise ParameterError(f'flight {flight.source} holds {flight.time_s.size} sample(s), all '
+                             f'at t = {flight.duration:g} s: give --duration to hold them, or '
+                             'a flight with later samples')
     if not (duration > 0 and math.isfinite(duration)):
         raise ParameterError(f'--duration must be positive, got {duration}')
     rate = args.rate if args.rate is not None else params.rate_hz
@@ -237,14 +241,53 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lv_aeroelastic`` console script."""
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()   # a closed pipe shows here, not at interpreter exit
+        return status
+    except BrokenPipeError as err:
+        if _stdout_gone():
+            return _quiet_broken_pipe()
+        print(f'{PROG}: error: {error_line(err)}', file=sys.stderr)
+        return 2
     except (LvAeroelasticError, OSError) as err:
-        message = str(err) if not isinstance(err, OSError) or not err.strerror else \
-            f'{err.filename}: {err.strerror}'
-        print(f'{PROG}: error: {message}', file=sys.stderr)
+        print(f'{PROG}: error: {error_line(err)}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def error_line(err: BaseException) -> str:
+    """The one line of a refusal: the message, or for an OS error the file and the reason."""
+    if isinstance(err, OSError) and err.strerror:
+        return f'{err.filename}: {err.strerror}' if err.filename else err.strerror
+    return ' '.join(str(err).split()) or type(err).__name__
+
+
+def _stdout_gone() -> bool:
+    """Whether stdout is a pipe whose reader has closed it (not some other broken pipe)."""
+    import select
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return True   # no descriptor to ask: the broken pipe was stdout's
+
+
+def _quiet_broken_pipe() -> int:
+    """
+    End quietly when the reader of stdout has gone (``analyze ... | head``), as Unix tools do.
+
+    Later writes (the interpreter's own flush at exit) go to /dev/null; the status is the
+    shell's for a process ended by SIGPIPE (128 + 13).
+    """
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass   # no file descriptor behind stdout (tests): nothing will flush to the pipe
+    return 141
 
 
 if __name__ == '__main__':

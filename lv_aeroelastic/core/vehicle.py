@@ -21,13 +21,42 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any, Mapping
 
-from .params import check_keys, ParamSpec
+from .params import check_keys, ParamSpec, SPEC_BY_NAME
 from ..errors import ParameterError
 
 PLANES = ('pitch', 'yaw')
 NORMALIZED_JOINT = 'bending_mode'
+# One ROS name token (topic ``imu/<sensor>``, joint, column ``q_<mode>``, parameter
+# ``fault_<sensor>``): no leading digit, no leading/trailing/doubled underscore (hidden or
+# reserved in ROS 2 names).
+NAME = re.compile(r'[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*')
+
+
+def check_name(name: Any, what: str) -> str:
+    """
+    Return ``name`` if it can name a sensor, mode or engine; else a ParameterError.
+
+    The one rule for every path (vehicle files, sweep vehicle data, the node, bags, the
+    Python API): ASCII letters and digits in words joined by single underscores, starting
+    with a letter. A sensor also names the parameter ``fault_<sensor>``, which must not be
+    one of the table's own.
+    """
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise ParameterError(f'{what} {name!r} is not a valid name (ASCII letters and digits, '
+                             'single underscores between them, starting with a letter)')
+    return name
+
+
+def check_sensor_name(name: Any, what: str = 'sensor name') -> str:
+    """Return a valid sensor name (:func:`check_name`, and ``fault_<name>`` is free)."""
+    check_name(name, what)
+    if f'fault_{name}' in SPEC_BY_NAME:
+        raise ParameterError(f'{what} {name!r} would make the parameter fault_{name}, which '
+                             'the parameter table already has')
+    return name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +71,9 @@ class Mode:
     slope: Mapping[str, float] = dataclasses.field(default_factory=dict)
     initial_displacement: float = 0.0
     initial_velocity: float = 0.0
+
+    def __post_init__(self):
+        check_name(self.name, 'mode name')
 
     @property
     def omega(self) -> float:
@@ -64,6 +96,9 @@ class Sensor:
     accel_bias_random_walk: float = 0.0
     accel_turn_on_bias_sigma: float = 0.0
     seed: int = 0
+
+    def __post_init__(self):
+        check_sensor_name(self.name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -235,6 +270,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     sensors = []
     for k, item in enumerate(sensors_data):
         values = _section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
+        check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
             raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
                                  f'of {", ".join(PLANES)}')
@@ -248,6 +284,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     for k, item in enumerate(modes_data):
         where = f'{source}: modes[{k}]'
         values = _section(item, where, MODE_KEYS)
+        check_name(values['name'], f'{where}.name')
         for key in ('shape', 'slope'):
             if key not in item:
                 raise ParameterError(f'{where}: {key} is required')

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import sys
 import time
 
@@ -70,6 +69,7 @@ from ..core.flow_state import check_aoa, check_mach
 from ..core.params import make_parameters, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
+from ..core.vehicle import check_sensor_name
 from ..errors import InputError, ParameterError, RecordingError
 from ..storage import topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
@@ -82,7 +82,6 @@ OUTPUT_DEPTH = 10
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
 # parameters the simulation does not read: a live change of one is not a simulation change
 NOT_SIMULATED = frozenset({'rate_hz'} | {s.name for s in SPECS if s.group == 'node'})
-SENSOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*')
 AXES = ('x', 'y', 'z')
 
 
@@ -148,11 +147,7 @@ class Runtime:
         self.vehicle = load_vehicle(self.params.vehicle) if self.params.vehicle else None
         sensors = [s.name for s in self.vehicle.sensors] if self.vehicle else []
         for name in sensors:
-            if not SENSOR_NAME.fullmatch(name) or fault_name(name) in SPEC_BY_NAME:
-                raise ParameterError(
-                    f'{self.params.vehicle}: sensor name {name!r} cannot name a topic and a '
-                    'parameter (letters, digits, single underscores; not flow_state or '
-                    'frequency_scale)')
+            check_sensor_name(name, f'{self.params.vehicle}: sensor name')  # the one rule
         fault_specs = [fault_name(name) for name in sensors]
         try:
             texts = declare_strings(node, fault_specs, 'none', 'IMU fault: none, off, stuck, '

@@ -4,6 +4,8 @@
 Configuration files: ROS 2 params files (the same file for ``--params-file`` and the CLI).
 
 The values are validated by :mod:`lv_aeroelastic.core.params`; this module only reads.
+:func:`read_yaml` is the one YAML reader of params files, vehicle files and sweep specs: UTF-8
+(a byte-order mark is accepted), and a key given twice in one mapping is refused with its line.
 """
 
 from __future__ import annotations
@@ -16,14 +18,75 @@ import yaml
 from ..errors import ParameterError
 
 
-def _read_yaml(path: str | Path, what: str) -> Any:
-    """Parse a YAML file; a missing file or bad YAML is a ParameterError naming it."""
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """The safe loader, refusing a key that appears twice in one mapping (issue 13)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == 'tag:yaml.org,2002:merge':
+                    continue   # ``<<: *base`` merges; its keys may be overridden on purpose
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:
+                    continue   # an unhashable key: the base constructor says so
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f'duplicate key {key!r} (first at line {first})',
+                        key_node.start_mark)
+                seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+
+def decode_text(data: bytes, path: str | Path, what: str) -> str:
+    """
+    Return the text of a file read as bytes: UTF-8, with or without a byte-order mark.
+
+    Binary files, UTF-16/32 and other encodings are refused with one line naming the file:
+    every configuration file and flight CSV is UTF-8 text.
+    """
+    if data.startswith((b'\xff\xfe', b'\xfe\xff')) or b'\x00' in data[:4096]:
+        kind = 'UTF-16/32 text' if data.startswith((b'\xff\xfe', b'\xfe\xff')) else \
+            'binary or UTF-16/32 text (it holds NUL bytes)'
+        raise ParameterError(f'{what} {path} is {kind}; expected UTF-8 text')
     try:
-        return yaml.safe_load(Path(path).read_text())
+        return data.decode('utf-8-sig')
+    except UnicodeDecodeError as err:
+        raise ParameterError(f'{what} {path} is not UTF-8 text (byte 0x{data[err.start]:02x} '
+                             f'at offset {err.start}); save it as UTF-8') from None
+
+
+def read_yaml(path: str | Path, what: str) -> Any:
+    """
+    Parse a YAML file: the one reader of params files, vehicle files and sweep specs.
+
+    A missing or unreadable file, a file that is not UTF-8 text, bad YAML and a key given twice
+    in one mapping (the last would silently win) are each a ParameterError naming the file and,
+    for YAML errors, the line.
+    """
+    try:
+        data = Path(path).read_bytes()
     except OSError as err:
         raise ParameterError(f'cannot read {what} {path}: {err.strerror}') from None
+    text = decode_text(data, path, what)
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
+        raise ParameterError(f'{what} {path} is not valid YAML: {_yaml_reason(err)}') from None
+    except (ValueError, TypeError) as err:   # a tagged scalar that does not convert
         raise ParameterError(f'{what} {path} is not valid YAML: {err}') from None
+    except RecursionError:
+        raise ParameterError(f'{what} {path} is nested too deeply') from None
+
+
+def _yaml_reason(err: yaml.YAMLError) -> str:
+    """One line: the problem and its line, without PyYAML's multi-line context."""
+    mark = getattr(err, 'problem_mark', None)
+    problem = getattr(err, 'problem', None) or str(err)
+    where = f'line {mark.line + 1}, column {mark.column + 1}: ' if mark is not None else ''
+    return ' '.join(f'{where}{problem}'.split())
 
 
 def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> dict[str, Any]:
@@ -33,7 +96,7 @@ def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> d
     The same file serves ``--ros-args --params-file`` and the offline tool. Node-name keys may
     carry a namespace (``/ns/aeroelastic_node``); wildcard entries are applied first.
     """
-    document = _read_yaml(path, 'parameters file')
+    document = read_yaml(path, 'parameters file')
     if not isinstance(document, dict):
         raise ParameterError(f'parameters file {path}: expected "<node>: ros__parameters: ..."')
     merged: dict[str, Any] = {}
@@ -53,7 +116,7 @@ def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> d
 
 def load_vehicle_mapping(path: str | Path) -> dict:
     """Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`)."""
-    document = _read_yaml(path, 'vehicle file')
+    document = read_yaml(path, 'vehicle file')
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')

@@ -282,14 +282,9 @@ class SweepSpec:
     def from_file(cls, path: str | Path, cases: int | None = None,
                   seed: int | None = None) -> 'SweepSpec':
         """Read a YAML spec; ``cases``, ``seed`` override the file's (``--cases``, ``--seed``)."""
-        import yaml
+        from ..storage.config import read_yaml
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except OSError as err:
-            raise ParameterError(f'cannot read sweep spec {path}: {err.strerror}') from None
-        except yaml.YAMLError as err:
-            raise ParameterError(f'sweep spec {path} is not valid YAML: {err}') from None
+        data = read_yaml(path, 'sweep spec')
         if isinstance(data, Mapping):
             data = dict(data)
             if cases is not None:
