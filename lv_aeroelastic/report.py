@@ -5,7 +5,8 @@ The loads analyst's answers, as JSON-ready dicts (used by the CLI and ``make dem
 
 :func:`analysis` gathers the multiple-scales results for a vehicle (MODEL.md section 5);
 :func:`summarize` says how big the simulated response got in the regime against the limit
-cycle it would reach given unlimited time, the paper's question.
+cycle it would reach given unlimited time, the paper's question; :class:`RunSummary` gives the
+same answer block by block (the offline writers' streamed runs).
 """
 
 from __future__ import annotations
@@ -73,26 +74,95 @@ def analysis(params, times=()) -> dict:
     }
 
 
-def summarize(output, params) -> dict:
-    """Return the loads analyst's answer: peak response in the regime against the limit cycle."""
-    intervals = output.regime_intervals()
-    active = output.regime_active.astype(bool)
+def _answer(params, samples: int, duration: float, intervals: list, peak, peak_in,
+            final_amplitude) -> dict:
+    """Build :func:`summarize`'s dict; the limit cycle is Eq. (30)'s."""
     r_lc = analytic.limit_cycle_amplitude(params.frequency_hz, params.damping_ratio,
                                           params.flow_lag_s, params.critical_deflection)
-    z = np.abs(output.displacement)
-    peak_in = float(z[active].max()) if active.any() else None
     return {
-        'duration_s': float(output.time_s[-1] - output.time_s[0]) if output.time_s.size else 0,
-        'samples': int(output.time_s.size),
+        'duration_s': duration,
+        'samples': int(samples),
         'regime_intervals_s': intervals,
         'time_in_regime_s': float(sum(b - a for a, b in intervals)),
         'peak_response_in_regime': peak_in,
-        'peak_response': float(z.max()) if z.size else None,
-        'final_amplitude': float(output.amplitude[-1]) if z.size else None,
+        'peak_response': peak,
+        'final_amplitude': final_amplitude,
         'limit_cycle': None if math.isnan(r_lc) else r_lc,
         'peak_over_limit_cycle': (peak_in / r_lc if peak_in is not None and
                                   not math.isnan(r_lc) else None),
     }
+
+
+def summarize(output, params) -> dict:
+    """Return the loads analyst's answer: peak response in the regime against the limit cycle."""
+    active = output.regime_active.astype(bool)
+    z = np.abs(output.displacement)
+    return _answer(
+        params, output.time_s.size,
+        float(output.time_s[-1] - output.time_s[0]) if output.time_s.size else 0,
+        output.regime_intervals(), float(z.max()) if z.size else None,
+        float(z[active].max()) if active.any() else None,
+        float(output.amplitude[-1]) if z.size else None)
+
+
+class RunSummary:
+    """
+    :func:`summarize` computed block by block: the same keys and numbers, in bounded memory.
+
+    Regime intervals run from the first active sample to the first inactive one after it
+    (or the last sample); the peak response in the regime is set against the stable limit
+    cycle of Eq. (30). ``simulate_to_files`` feeds it every block it writes.
+    """
+
+    def __init__(self):
+        self.samples = 0
+        self.first_time = None
+        self.last_time = None
+        self.final_amplitude = None
+        self.peak = None
+        self.peak_in = None
+        self.intervals: list[tuple[float, float]] = []
+        self._open: float | None = None
+        self._active = False
+
+    def add(self, block) -> None:
+        """Take one block of the run (a :class:`~.core.simulation.Output`)."""
+        t = block.time_s
+        n = t.size
+        if n == 0:
+            return
+        if self.first_time is None:
+            self.first_time = float(t[0])
+        self.last_time = float(t[-1])
+        self.samples += n
+        self.final_amplitude = float(block.amplitude[-1])
+        z = np.abs(block.displacement)
+        top = z.max()
+        self.peak = top if self.peak is None else np.maximum(self.peak, top)
+        active = block.regime_active.astype(bool)
+        if active.any():
+            top_in = z[active].max()
+            self.peak_in = (top_in if self.peak_in is None
+                            else np.maximum(self.peak_in, top_in))
+        edges = np.flatnonzero(np.diff(np.concatenate(([self._active], active)).astype(int)))
+        for k in edges.tolist():
+            if active[k]:
+                self._open = float(t[k])
+            else:
+                self.intervals.append((self._open, float(t[k])))
+                self._open = None
+        self._active = bool(active[-1])
+
+    def result(self, params) -> dict:
+        """Return the summary dict (:func:`summarize`'s keys)."""
+        intervals = list(self.intervals)
+        if self._open is not None:
+            intervals.append((self._open, self.last_time))
+        return _answer(
+            params, self.samples,
+            float(self.last_time - self.first_time) if self.samples else 0, intervals,
+            float(self.peak) if self.samples else None,
+            float(self.peak_in) if self.peak_in is not None else None, self.final_amplitude)
 
 
 def compare_models(params, vehicle, flight, duration: float, rate_hz: float) -> dict:

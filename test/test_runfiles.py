@@ -22,7 +22,7 @@ from lv_aeroelastic.core.simulation import Output, OUTPUT_COLUMNS, Simulation
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import RecordingError
 from lv_aeroelastic.report import summarize
-from lv_aeroelastic.storage import messages, runfiles, topics
+from lv_aeroelastic.storage import messages, run_sizes, runfiles, topics
 from lv_aeroelastic.storage.bags import Decoder, read_bag, repair
 from lv_aeroelastic.storage.flights import read_flight
 import numpy as np
@@ -371,7 +371,7 @@ def test_absurd_size_refused_before_writing(tmp_path, monkeypatch):
     assert '\n' not in text and 'need about' in text and 'free' in text  # two files
     assert ' TB' in text and 'nothing written' in text
     assert not target.exists() and not (tmp_path / 'b').exists()
-    monkeypatch.setattr(runfiles, 'MAX_RUN_BYTES', 10 ** 6)
+    monkeypatch.setattr(run_sizes, 'MAX_RUN_BYTES', 10 ** 6)
     with pytest.raises(RecordingError, match='more than the 1 MB one run may write'):
         runfiles.simulate_to_files(paper_sim(), 60.0, 1000.0, parquet=tmp_path / 'r.parquet')
     assert not (tmp_path / 'r.parquet').exists()
@@ -383,10 +383,10 @@ SCRIPT = textwrap.dedent("""
     from lv_aeroelastic.core.params import make_parameters
     from lv_aeroelastic.core.simulation import Simulation
     from lv_aeroelastic.errors import LvAeroelasticError
-    from lv_aeroelastic.storage import runfiles
+    from lv_aeroelastic.storage import run_common, runfiles
     duration, outputs, blocks, patch = json.loads(sys.argv[1])
     if patch:   # the file size limit unknown to the writer: the kernel's EFBIG mid-write
-        runfiles._file_size_limit = lambda folder: math.inf
+        run_common._file_size_limit = lambda folder: math.inf
     try:
         runfiles.simulate_to_files(Simulation(make_parameters({})), duration, 1000.0,
                                    block_samples=blocks, **outputs)

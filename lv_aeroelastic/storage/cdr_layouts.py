@@ -1,0 +1,150 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fixed-layout CDR payloads: Float64, JointState and Imu messages built and parsed by numpy.
+
+A message whose strings are fixed has a fixed size: a template from :mod:`.messages` with the
+stamp and the float64 fields patched in, for whole arrays at once (the bag writer's payloads,
+the bag reader's fast path).
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+from . import topics as interface
+
+
+class FixedLayout:
+    """
+    CDR payloads of a fixed-size message, built for whole arrays at once by numpy.
+
+    A message's size is fixed once its strings are: a template, with the header stamp and
+    ``count`` float64 fields patched in.
+
+    The template and the field offsets come from :mod:`messages` itself (a message encoded
+    with sentinel values; each sentinel must occur exactly once), and the construction checks
+    that a patched payload equals the encoder's bytes, so the two cannot drift apart.
+    """
+
+    SEC, NSEC = 0x5EC0A5B1, 0x0A5B5EC1   # sentinel stamp: int32 seconds, nanoseconds < 1e9
+
+    def __init__(self, encode, count: int):
+        self.encode, self.count = encode, count
+        sentinels = [1e-300 * (1.0 + 0.1234567891 * (k + 1)) for k in range(count)]
+        template = encode(self.SEC * 10 ** 9 + self.NSEC, sentinels)
+        names, formats, offsets = ['sec', 'nsec'], ['<i4', '<u4'], []
+        patterns = [struct.pack('<i', self.SEC), struct.pack('<I', self.NSEC)] + \
+            [struct.pack('<d', s) for s in sentinels]
+        for pattern in patterns:
+            if template.count(pattern) != 1:
+                raise RuntimeError('FixedLayout: a sentinel is not unique in the template')
+            offsets.append(template.index(pattern))
+        names += [f'v{k}' for k in range(count)]
+        formats += ['<f8'] * count
+        self.size = len(template)
+        self.dtype = np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
+                               'itemsize': self.size})
+        self.template = np.frombuffer(template, dtype=np.uint8)
+        varying = np.zeros(self.size, dtype=bool)
+        for offset, pattern in zip(offsets, patterns):
+            varying[offset:offset + len(pattern)] = True
+        self.constant = ~varying
+        check_t, check_v = 1_234_567_890_123, [0.5 + k for k in range(count)]
+        if self.payloads(np.array([check_t]), np.array([check_v]))[0] != \
+                encode(check_t, check_v):
+            raise RuntimeError('FixedLayout: patched payload differs from the encoder')
+
+    def payloads(self, t_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
+        """One payload per row: stamps ``t_ns`` (int64), ``values`` (n, count)."""
+        n = len(t_ns)
+        raw = np.tile(self.template, n)
+        rec = raw.view(self.dtype)
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        rec['sec'] = t_ns // 1_000_000_000
+        rec['nsec'] = t_ns % 1_000_000_000
+        values = np.asarray(values, dtype=np.float64).reshape(n, self.count)
+        for k in range(self.count):
+            rec[f'v{k}'] = values[:, k]
+        return raw.view(f'V{self.size}').tolist()
+
+    def parse(self, payloads: list[bytes]):
+        """(t_ns, values (n, count)) of payloads of this exact layout, else None."""
+        n = len(payloads)
+        raw = np.frombuffer(b''.join(payloads), dtype=np.uint8)
+        if raw.size != n * self.size:
+            return None
+        table = raw.reshape(n, self.size)
+        if n and not np.array_equal(table[:, self.constant],
+                                    np.broadcast_to(self.template[self.constant],
+                                                    (n, int(self.constant.sum())))):
+            return None
+        rec = raw.view(self.dtype)
+        t_ns = rec['sec'].astype(np.int64) * 1_000_000_000 + rec['nsec'].astype(np.int64)
+        values = np.column_stack([rec[f'v{k}'] for k in range(self.count)]) if n else \
+            np.empty((0, self.count))
+        return t_ns, values
+
+
+_FLOAT64 = np.dtype([('h', 'V4'), ('v', '<f8')])
+
+
+def float64_payloads(values: np.ndarray) -> list[bytes]:
+    """std_msgs/Float64 payloads: the CDR header ``00 01 00 00`` then the 8-byte double."""
+    from . import messages
+    rec = np.empty(len(values), dtype=_FLOAT64)
+    rec['h'] = np.void(messages.HEADER)
+    rec['v'] = values
+    return rec.view('V12').tolist()
+
+
+def parse_float64(payloads: list[bytes]) -> np.ndarray | None:
+    """Values of std_msgs/Float64 payloads, or None if any is not the 12-byte CDR_LE form."""
+    from . import messages
+    raw = b''.join(payloads)
+    if len(raw) != 12 * len(payloads):
+        return None
+    rec = np.frombuffer(raw, dtype=_FLOAT64)
+    if rec.size and not (rec['h'] == np.void(messages.HEADER)).all():
+        return None
+    return rec['v'].copy()
+
+
+def joint_layout(frame_id: str, names) -> FixedLayout:
+    """``bending_mode`` JointState: position, velocity, effort of each joint (in that order)."""
+    from . import messages
+    names = tuple(names)
+    n = len(names)
+
+    def encode(t_ns, v):
+        return messages.encode(interface.JOINT_STATE, {
+            'header': {'stamp': messages.stamp(t_ns), 'frame_id': frame_id}, 'name': names,
+            'position': list(v[:n]), 'velocity': list(v[n:2 * n]),
+            'effort': list(v[2 * n:3 * n])})
+    return FixedLayout(encode, 3 * n)
+
+
+def imu_covariances(gyro_variance: float, accel_variance: float) -> tuple[list, list, list]:
+    """
+    (angular velocity, linear acceleration, orientation) covariances of sensor_msgs/Imu.
+
+    The per-sample white-noise variances on the diagonals, as the message's comment asks
+    ("if all you know is the variance of each measurement ... along the diagonal"), and
+    ``orientation_covariance[0] = -1``: no orientation estimate.
+    """
+    gyro = [0.0] * 9
+    accel = [0.0] * 9
+    for k in (0, 4, 8):
+        gyro[k], accel[k] = float(gyro_variance), float(accel_variance)
+    return gyro, accel, [-1.0] + [0.0] * 8
+
+
+def imu_layout(frame_id: str, covariances) -> FixedLayout:
+    """sensor_msgs/Imu of one sensor: angular velocity x, y, z then linear acceleration."""
+    from . import messages
+
+    def encode(t_ns, v):
+        return messages.imu(t_ns, frame_id, v[0:3], v[3:6], *covariances)
+    return FixedLayout(encode, 6)

@@ -1,0 +1,260 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""A run as a bag: the node's topics, types and QoS, each block's messages merged in time order."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import topics as interface
+from .cdr_layouts import float64_payloads, imu_covariances, imu_layout, joint_layout
+from .run_common import _reason, RunWriter
+from ..core import diagnostics
+from ..core.simulation import Output
+from ..errors import RecordingError
+
+#: Bag messages are merged in time order and written in pieces of this many (bounded memory).
+BAG_PIECE = 32768
+
+
+def _ns(origin_ns: int, t_s) -> np.ndarray:
+    return origin_ns + np.round(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)
+
+
+class BagRunWriter(RunWriter):
+    """
+    Record a run as the node records itself: the same topics, types and QoS, per block.
+
+    Outputs (``displacement``, ``force``, ``envelope``, ``amplitude``, ``bending_mode`` with
+    one joint per mode, ``fairing_deflection`` for a vehicle file, ``buffet_force`` with
+    buffet) at every sample; ``imu/<sensor>`` at the sensor's own sample times; the inputs
+    at their flight times; ``flow_state`` at the start and at each change; ``/diagnostics``
+    once a second. Payloads are built with numpy (:class:`FixedLayout`,
+    :func:`float64_payloads`) and merged in time order; the one per-message Python step left
+    is :meth:`BagWriter.write`. Every chunk the MCAP writer flushes is readable at once.
+    """
+
+    kind = 'bag'
+
+    def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
+                 sensors: dict | None = None, buffet: bool = False, flight=None,
+                 origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None):
+        self.params = params
+        self.frame_id = params.frame_id
+        self.flight = flight
+        self.origin_ns = int(origin_ns)
+        self.t0 = t0
+        self.sensors = dict(sensors or {})   # name: (frame_id, covariances)
+        self.vehicle_file = vehicle_file
+        from .bags import BagWriter, unique_bag_path
+        self.writer = BagWriter(unique_bag_path(folder))
+        self.folder = self.writer.folder
+        self.path = self.folder
+        self._flow = initial_flow            # (active, sides) of the latest flow_state
+        self._pending_initial = initial_flow is not None
+        self._next_diag_ns = None
+        self._input_done = -1                # index of the last flight sample written
+        self._joint_layout = None
+        self._imu_layouts = {name: imu_layout(frame, cov)
+                             for name, (frame, cov) in self.sensors.items()}
+        self.messages = 0
+        self.last_time = None
+        self.closed = False
+        outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet)
+        try:
+            self.writer.set_origin(self.origin_ns)
+            for name, type_name in interface.INPUTS.items():
+                self.writer.add_topic('/' + name, type_name, interface.SENSOR_QOS)
+            for name, type_name in outputs.items():
+                self.writer.add_topic('/' + name, type_name, self._qos(name))
+            self.writer.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
+                                  interface.OUTPUT_QOS)
+        except OSError as err:
+            raise self._fail(err) from None
+
+    @staticmethod
+    def _qos(name: str) -> dict:
+        if name == 'flow_state':
+            return interface.STATE_QOS      # latched: a late joiner gets the state
+        if name.startswith('imu/'):
+            return interface.SENSOR_QOS     # sensor data, as IMU drivers offer it
+        return interface.OUTPUT_QOS
+
+    @classmethod
+    def for_simulation(cls, folder, sim, params=None, flight=None,
+                       origin_ns: int = 0) -> 'BagRunWriter':
+        """Return a writer for ``sim``'s run: its topics, sensors, covariances, start state."""
+        sensors = {name: (model.sensor.frame_id or name,
+                          imu_covariances(model.gyro_variance, model.accel_variance))
+                   for name, model in sim.imus.items()}
+        return cls(folder, params if params is not None else sim.params,
+                   vehicle_file=not sim.vehicle.normalized, sensors=sensors,
+                   buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
+                   t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()))
+
+    # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
+    def _streams(self, block: Output) -> list:
+        from . import messages
+        t_ns = _ns(self.origin_ns, block.time_s)
+        streams = []
+        first = int(t_ns[0])
+        if self.flight is not None:
+            f_ns = _ns(self.origin_ns, self.flight.time_s + self.t0)
+            upto = int(np.searchsorted(f_ns, int(t_ns[-1]), side='right'))
+            lo = self._input_done + 1
+            if upto > lo:
+                sl = slice(lo, upto)
+                for topic, values in (('/mach', self.flight.mach[sl]),
+                                      ('/angle_of_attack', self.flight.aoa_rad[sl])):
+                    streams.append((topic, f_ns[sl], lambda a, b, v=values:
+                                    float64_payloads(v[a:b])))
+                self._input_done = upto - 1
+        values = {'displacement': block.displacement, 'force': block.force,
+                  'envelope': block.envelope, 'amplitude': block.amplitude}
+        for name, array in values.items():
+            streams.append(('/' + name, t_ns, lambda a, b, v=array: float64_payloads(v[a:b])))
+        names = tuple(block.joint_names) or (interface.JOINT_NAME,)
+        if self._joint_layout is None:
+            self._joint_layout = joint_layout(self.frame_id, names)
+        if self.vehicle_file:
+            q = np.column_stack([block.extra[f'q_{m}'] for m in names])
+            qd = np.column_stack([block.extra[f'qdot_{m}'] for m in names])
+        else:
+            q, qd = block.displacement[:, None], block.velocity[:, None]
+        effort = block.effort if block.effort is not None else block.force[:, None]
+        joints = np.hstack([q, qd, effort])
+        streams.append(('/bending_mode', t_ns,
+                        lambda a, b: self._joint_layout.payloads(t_ns[a:b], joints[a:b])))
+        if self.vehicle_file:
+            y = block.extra['fairing_deflection_m']
+            streams.append(('/' + interface.FAIRING_DEFLECTION, t_ns,
+                            lambda a, b: float64_payloads(y[a:b])))
+        if 'buffet_force' in block.extra:
+            buffet = block.extra['buffet_force']
+            streams.append(('/' + interface.BUFFET_FORCE, t_ns,
+                            lambda a, b: float64_payloads(buffet[a:b])))
+        for name, samples in block.imu.items():
+            if name not in self._imu_layouts or samples.time_s.size == 0:
+                continue
+            i_ns = _ns(self.origin_ns, samples.time_s)
+            wa = np.hstack([samples.angular_velocity, samples.linear_acceleration])
+            layout = self._imu_layouts[name]
+            streams.append(('/' + interface.imu_topic(name), i_ns,
+                            lambda a, b, t=i_ns, v=wa, lay=layout: lay.payloads(t[a:b], v[a:b])))
+        # flow_state: the start state once, then each change at its own time
+        flows = [(first, self._flow)] if self._pending_initial else []
+        self._pending_initial = False
+        flows += [(int(_ns(self.origin_ns, t)), (bool(active), sides))
+                  for t, active, sides in block.flow_changes]
+        if flows:
+            f_times = np.array([t for t, _ in flows], dtype=np.int64)
+            texts = [messages.string(messages.flow_state_text(*state)) for _, state in flows]
+            streams.append(('/flow_state', f_times, lambda a, b, x=texts: x[a:b]))
+        streams.append(self._diagnostics(block, t_ns, flows))
+        return streams
+
+    def _diagnostics(self, block: Output, t_ns: np.ndarray, flows: list) -> tuple:
+        """``/diagnostics`` at the first sample at least 1 s after the previous one."""
+        from . import messages
+        picks = []
+        nxt = self._next_diag_ns if self._next_diag_ns is not None else int(t_ns[0])
+        while True:
+            k = int(np.searchsorted(t_ns, nxt, side='left'))
+            if k >= t_ns.size:
+                break
+            picks.append(k)
+            nxt = int(t_ns[k]) + 1_000_000_000
+        self._next_diag_ns = nxt
+        flow_ns = [t for t, _ in flows]
+        states = [s for _, s in flows]
+        payloads = []
+        before = self._flow
+        for k in picks:
+            j = int(np.searchsorted(flow_ns, int(t_ns[k]), side='right')) - 1
+            flow = states[j] if j >= 0 else before
+            state = {'flow_state': flow[1] if flow else '',
+                     'displacement': float(block.displacement[k]),
+                     'force': float(block.force[k])}
+            if self.vehicle_file:
+                state['fairing_deflection_m'] = float(block.extra['fairing_deflection_m'][k])
+            if self.flight is not None:
+                i = max(0, int(np.searchsorted(self.flight.time_s + self.t0,
+                                               float(block.time_s[k]), side='right')) - 1)
+                state.update(mach=float(self.flight.mach[i]),
+                             angle_of_attack_rad=float(self.flight.aoa_rad[i]))
+            level, text, values = diagnostics.status(
+                self.params, bool(block.regime_active[k]), float(block.amplitude[k]), state)
+            payloads.append(messages.diagnostic_array(int(t_ns[k]), level, diagnostics.NAME,
+                                                      text, values))
+        if states:
+            self._flow = states[-1]
+        return (interface.DIAGNOSTICS, t_ns[np.array(picks, dtype=np.intp)],
+                lambda a, b, x=payloads: x[a:b])
+
+    def write(self, block: Output) -> None:
+        """Write the block's messages in time order (inputs, outputs, flow, diagnostics)."""
+        if block.time_s.size == 0:
+            return
+        streams = self._streams(block)
+        topics = np.array([s[0] for s in streams], dtype=object)
+        sizes = np.array([len(s[1]) for s in streams], dtype=np.intp)
+        starts = np.concatenate(([0], np.cumsum(sizes)))
+        t_all = np.concatenate([np.asarray(s[1], dtype=np.int64) for s in streams])
+        tag = np.repeat(np.arange(len(streams)), sizes)
+        order = np.lexsort((tag, t_all))   # by time, then by stream (inputs first, ...)
+        done = np.zeros(len(streams), dtype=np.intp)
+        write = self.writer.write
+        try:
+            for p in range(0, order.size, BAG_PIECE):
+                piece = order[p:p + BAG_PIECE]
+                tags = tag[piece]
+                counts = np.bincount(tags, minlength=len(streams))
+                payloads = []
+                base = np.zeros(len(streams), dtype=np.intp)
+                for s, count in enumerate(counts.tolist()):
+                    base[s] = len(payloads)
+                    if count:
+                        payloads += streams[s][2](int(done[s]), int(done[s]) + count)
+                pool = np.empty(len(payloads), dtype=object)
+                pool[:] = payloads
+                index = base[tags] + (piece - starts[tags] - done[tags])
+                for topic, data, t in zip(topics[tags].tolist(), pool[index].tolist(),
+                                          t_all[piece].tolist()):
+                    write(topic, data, t)
+                done += counts
+                self.messages += piece.size
+            self.writer.flush()
+        except OSError as err:
+            raise self._fail(err) from None
+        self.last_time = float(block.time_s[-1])
+
+    def _fail(self, err: OSError) -> RecordingError:
+        self.abort()
+        kept = (f'the chunks flushed before (to about t = {self.last_time:.6g} s) stay '
+                f'readable' if self.last_time is not None else 'it holds no complete block')
+        return RecordingError(f'recording to {self.folder} failed: {_reason(err)}; {kept}; '
+                              f'finish it with: lv_aeroelastic repair {self.folder}')
+
+    def abort(self) -> None:
+        """Stop after a failure: release the file as it is (read_bag reads it, repair ends it)."""
+        if self.closed:
+            return
+        self.closed = True
+        self.writer.abort()   # the buffered tail cannot be written either; the file ends there
+
+    def _finish(self) -> None:
+        """Write the summary and metadata.yaml."""
+        self.writer.close()
+
+
+def write_bag(folder: str | Path, output: Output, params, flight=None,
+              origin_ns: int = 0) -> Path:
+    """Record a whole run as a bag (see :class:`BagRunWriter`), IMU covariances unknown (0)."""
+    sensors = {name: (name, imu_covariances(0.0, 0.0)) for name in output.imu}
+    writer = BagRunWriter(folder, params, vehicle_file='fairing_deflection_m' in output.extra,
+                          sensors=sensors, buffet='buffet_force' in output.extra,
+                          flight=flight, origin_ns=origin_ns)
+    writer.write(output)
+    return writer.close()

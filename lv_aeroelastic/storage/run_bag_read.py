@@ -1,0 +1,176 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""A run read back from a bag (folder or .mcap) of the node or ``simulate --out``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import topics as interface
+from .cdr_layouts import imu_layout, joint_layout, parse_float64
+from ..core.simulation import ImuSamples, Output
+from ..errors import RecordingError
+
+
+def _decode_joints(decode, topic, payloads):
+    """(names, t_ns, position, velocity, effort (n, N)) of JointState payloads."""
+    first = decode(topic, payloads[0])
+    names = tuple(first.name)
+    n = len(names)
+    parsed = joint_layout(first.header.frame_id, names).parse(payloads)
+    if parsed is None:   # another layout (e.g. Fast-CDR's padding bytes): decode each
+        rows = [decode(topic, p) for p in payloads]
+        values = np.array([list(m.position) + list(m.velocity) + list(m.effort)
+                           for m in rows], dtype=float).reshape(len(rows), 3 * n)
+    else:
+        values = parsed[1]
+    return names, values[:, :n], values[:, n:2 * n], values[:, 2 * n:]
+
+
+def _decode_imu(decode, topic, payloads):
+    """(stamps ns, angular velocity (n, 3), linear acceleration (n, 3)) of Imu payloads."""
+    first = decode(topic, payloads[0])
+    covariances = (list(first.angular_velocity_covariance),
+                   list(first.linear_acceleration_covariance),
+                   list(first.orientation_covariance))
+    parsed = imu_layout(first.header.frame_id, covariances).parse(payloads)
+    if parsed is None:
+        rows = [decode(topic, p) for p in payloads]
+        values = np.array([[m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z,
+                            m.linear_acceleration.x, m.linear_acceleration.y,
+                            m.linear_acceleration.z] for m in rows], dtype=float)
+        values = values.reshape(len(rows), 6)
+    else:
+        values = parsed[1]
+    return values[:, :3], values[:, 3:]
+
+
+def read_changes(path: str | Path) -> list[tuple[float, dict]]:
+    """
+    Return the parameter changes and faults a node recorded on ``faults``.
+
+    Each message is JSON ``{"t": seconds since the run start, "changed": {name: value}, ...}``
+    (the node's start-up faults come first, at t = 0); ``Simulation.run(..., changes=...)``
+    applies them at their times, so the replay reproduces the run.
+    """
+    import json
+    from .bags import Decoder, read_bag
+    contents = read_bag(path)
+    names = [t for t in contents.types if t.rsplit('/', 1)[-1] == interface.FAULTS]
+    if not names:
+        return []
+    decode = Decoder(contents)
+    out = []
+    for topic, _, _, data in contents.messages:
+        if topic == names[0]:
+            record = json.loads(decode(topic, data).data)
+            out.append((float(record['t']), dict(record['changed'])))
+    return out
+
+
+def read_bag_run(path: str | Path) -> Output:
+    """
+    Return a run from a bag (folder or .mcap) of the node or ``simulate --out``.
+
+    Times are the log times from the first displacement message. ``regime_active`` follows
+    the ``flow_state`` messages in file order. A vehicle bag's extra columns are
+    ``fairing_deflection_m``, ``q_<mode>``, ``qdot_<mode>`` (the joints) and ``buffet_force``;
+    its normalized velocity, which the bag does not carry, is ``dz/dt = sum c_i q_i'`` with
+    the c_i fitted by least squares to ``z = sum c_i q_i`` (exact: z is that linear
+    combination, c_i = phi_i(x_f) / y_s), NaN if the fit is not exact. IMU topics fill
+    ``Output.imu`` (log times).
+    """
+    from .bags import Decoder, read_bag
+    path = Path(path)
+    contents = read_bag(path)
+    decode = Decoder(contents)
+    by_suffix = {}
+    for topic in sorted(contents.types, key=len, reverse=True):
+        by_suffix[topic.rsplit('/', 1)[-1]] = topic
+    imu_topics = {t.rsplit('/', 1)[-1]: t for t in contents.types
+                  if t.rsplit('/', 2)[-2:-1] == ['imu']}
+    wanted = {'displacement', 'force', 'envelope', 'amplitude', 'bending_mode', 'flow_state',
+              interface.FAIRING_DEFLECTION, interface.BUFFET_FORCE}
+    keep = {by_suffix[s] for s in wanted if s in by_suffix} | set(imu_topics.values())
+    grouped: dict[str, tuple[list, list]] = {t: ([], []) for t in keep}
+    for topic, log_ns, _, data in contents.messages:
+        if topic in grouped:
+            grouped[topic][0].append(log_ns)
+            grouped[topic][1].append(data)
+
+    def series(short):
+        topic = by_suffix.get(short)
+        if topic is None or not grouped[topic][0]:
+            return None, None
+        times, payloads = grouped[topic]
+        values = parse_float64(payloads)
+        if values is None:
+            values = np.array([decode(topic, p).data for p in payloads], dtype=float)
+        return np.array(times, dtype=np.int64), values
+
+    times, z = series('displacement')
+    if times is None:
+        raise RecordingError(f'{path}: no displacement messages')
+    origin = int(times[0])
+
+    def aligned(short):
+        t, v = series(short)
+        if t is None:
+            return None
+        if t.size == times.size and np.array_equal(t, times):
+            return v
+        return np.interp(times, t, v)
+
+    nan = np.full(times.size, math.nan)
+    regime = np.zeros(times.size, dtype=bool)
+    flow_topic = by_suffix.get('flow_state')
+    if flow_topic is not None and grouped[flow_topic][0]:
+        # each sample takes the latest flow_state at or before it (the last one in file
+        # order when several share a time)
+        f_times = np.array(grouped[flow_topic][0], dtype=np.int64)
+        active = np.array([decode(flow_topic, d).data.startswith('regime:active')
+                           for d in grouped[flow_topic][1]])
+        latest = np.searchsorted(f_times, times, side='right') - 1
+        regime = np.where(latest >= 0, active[np.maximum(latest, 0)], False)
+    extra, effort, names = {}, None, ()
+    velocity = nan
+    joint_topic = by_suffix.get('bending_mode')
+    if joint_topic is not None and grouped[joint_topic][0]:
+        j_times = np.array(grouped[joint_topic][0], dtype=np.int64)
+        names, q, qd, effort = _decode_joints(decode, joint_topic, grouped[joint_topic][1])
+        if not (j_times.size == times.size and np.array_equal(j_times, times)):
+            q, qd, effort = (np.column_stack([np.interp(times, j_times, a[:, i])
+                                              for i in range(a.shape[1])])
+                             for a in (q, qd, effort))
+    deflection = aligned(interface.FAIRING_DEFLECTION)
+    if deflection is not None:
+        extra['fairing_deflection_m'] = deflection
+        if names:
+            for i, name in enumerate(names):
+                extra[f'q_{name}'] = q[:, i]
+                extra[f'qdot_{name}'] = qd[:, i]
+            coef, *_ = np.linalg.lstsq(q, z, rcond=None)
+            scale = max(float(np.abs(z).max()), 1e-300)
+            if np.abs(q @ coef - z).max() <= 1e-9 * scale:
+                velocity = qd @ coef
+    elif names:
+        velocity = qd[:, 0]
+    buffet = aligned(interface.BUFFET_FORCE)
+    if buffet is not None:
+        extra['buffet_force'] = buffet
+    imu = {}
+    for sensor, topic in sorted(imu_topics.items()):
+        t_i, payloads = grouped[topic]
+        if payloads:
+            w, a = _decode_imu(decode, topic, payloads)
+        else:
+            w = a = np.empty((0, 3))
+        imu[sensor] = ImuSamples((np.array(t_i, dtype=np.int64) - origin) * 1e-9, w, a)
+    columns = [aligned(n) for n in ('force', 'envelope', 'amplitude')]
+    return Output((times - origin) * 1e-9, z, velocity,
+                  *[c if c is not None else nan for c in columns],
+                  regime.astype(float), extra=extra, effort=effort, imu=imu,
+                  joint_names=names)

@@ -1,0 +1,106 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A run streamed to its outputs: :func:`simulate_to_files`, and :func:`read_run` of any format.
+
+:func:`simulate_to_files` runs :meth:`Simulation.blocks` once and streams every block to the
+writers (:class:`~.run_csv.CsvRunWriter`, :class:`~.run_parquet.ParquetRunWriter`,
+:class:`~.run_bag.BagRunWriter`) and to the incremental
+:class:`~lv_aeroelastic.report.RunSummary`, so memory is bounded by one block whatever the
+duration (issue 7 item 3).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from . import run_sizes
+from .run_bag import BagRunWriter
+from .run_bag_read import read_bag_run
+from .run_csv import CsvRunWriter, read_csv
+from .run_parquet import ParquetRunWriter, read_parquet
+from ..core.simulation import BLOCK_SAMPLES, Output
+from ..errors import ParameterError, RecordingError
+from ..report import RunSummary
+
+
+def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, parquet=None,
+                      bag=None, params=None, progress=None, origin_ns: int | None = None,
+                      block_samples: int = BLOCK_SAMPLES, changes=None) -> dict:
+    """
+    Run ``sim`` once over ``duration`` s at ``rate`` Hz, streaming to the outputs given.
+
+    Returns the summary (report.summarize's keys) plus the path of each output written
+    (``csv``, ``parquet``, ``bag``). Refuses up front (:func:`~.run_sizes.check_space`) an
+    output that cannot fit; a write error later raises :class:`RecordingError` after every
+    output has been left readable (see :mod:`.runfiles`).
+    """
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ParameterError(f'duration must be finite and >= 0 s, got {duration}')
+    if not (math.isfinite(rate) and rate > 0):
+        raise ParameterError(f'rate must be finite and > 0 Hz, got {rate}')
+    params = params if params is not None else sim.params
+    samples = run_sizes.sample_count(duration, rate)
+    if bag:
+        from .bags import unique_bag_path
+        bag = unique_bag_path(bag)   # the folder the writer will create
+    if csv or parquet or bag:
+        run_sizes.check_space(run_sizes.estimate_bytes(sim, samples, duration, csv, parquet,
+                                                       bag), samples, rate)
+    if origin_ns is None:
+        origin_ns = flight.origin_ns if flight is not None else 0
+    writers = []
+    try:
+        if csv:
+            writers.append(CsvRunWriter(csv))
+        if parquet:
+            writers.append(ParquetRunWriter(parquet))
+        if bag:
+            writers.append(BagRunWriter.for_simulation(bag, sim, params, flight, origin_ns))
+    except BaseException:
+        for w in writers:
+            w.abort()
+        raise
+    summary = RunSummary()
+    try:
+        for block in sim.blocks(duration, rate, flight, progress, changes=changes,
+                                block_samples=block_samples):
+            summary.add(block)
+            for w in writers:
+                w.write(block)
+    except RecordingError as err:
+        problems = [str(err)] + _close_all(writers)
+        raise RecordingError(problems[0] + ''.join(f' (also: {p})' for p in problems[1:])
+                             ) from None
+    except BaseException:
+        _close_all(writers)   # Ctrl-C and the like: the files keep the whole blocks so far
+        raise
+    problems = _close_all(writers)
+    if problems:
+        raise RecordingError('; '.join(problems))
+    result = summary.result(params)
+    for w in writers:
+        result[{'CSV': 'csv', 'Parquet': 'parquet', 'bag': 'bag'}[w.kind]] = str(w.path)
+    return result
+
+
+def _close_all(writers) -> list[str]:
+    problems = []
+    for w in writers:
+        try:
+            w.close()
+        except RecordingError as err:
+            problems.append(str(err))
+    return problems
+
+
+def read_run(path: str | Path) -> Output:
+    """Return a run from a run CSV, a Parquet file or a bag (folder or .mcap)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == '.csv':
+        return read_csv(path)
+    if suffix in ('.parquet', '.pq'):
+        return read_parquet(path)
+    return read_bag_run(path)
