@@ -174,11 +174,12 @@ def cmd_export(args) -> int:
 
 
 def cmd_repair(args) -> int:
-    from .storage.bags import read_bag, repair
-    folder = repair(args.bag)
-    contents = read_bag(folder)
-    print(json.dumps({'bag': str(folder), 'messages': len(contents.messages),
-                      'complete': contents.complete}))
+    from .storage.bags import repair
+    done = repair(args.bag)
+    print(json.dumps({'bag': str(done.folder), 'file': str(done.file),
+                      'messages': done.extent.messages, 'complete': done.extent.complete,
+                      'kept': done.extent.describe(), 'rewritten': done.rewritten,
+                      'metadata_yaml_written': done.metadata}))
     return 0
 
 
@@ -257,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def error_line(err: BaseException) -> str:
-    """The one line of a refusal: the message, or for an OS error the file and the reason."""
+    """Return the one line of a refusal: the message, or for an OS error file and reason."""
     if isinstance(err, OSError) and err.strerror:
         return f'{err.filename}: {err.strerror}' if err.filename else err.strerror
     return ' '.join(str(err).split()) or type(err).__name__

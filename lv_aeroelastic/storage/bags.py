@@ -20,12 +20,14 @@ import dataclasses
 import os
 from pathlib import Path
 import queue
+import stat
+import tempfile
 import threading
 import time
 from typing import Iterator
 
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Footer, Header, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
@@ -38,6 +40,8 @@ CHUNK_SIZE = 256 * 1024
 ORIGIN_KEY = 'lv_aeroelastic'
 FLUSH_INTERVAL_S = 1.0
 LIBRARY = 'lv_aeroelastic'
+DEFAULT_AOA_TOPIC = 'angle_of_attack'
+MAGIC = b'\x89MCAP0\r\n'
 
 
 @dataclasses.dataclass
@@ -285,8 +289,14 @@ class BagContents:
     file: Path
 
 
-def _records(mcap_file: Path) -> Iterator[tuple[Schema | None, Channel, Message]]:
-    """Every message up to the last complete record; stops quietly at a truncated tail."""
+def _records(mcap_file: Path, state: dict | None = None
+             ) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """
+    Every message up to the last complete record; stops quietly at a truncated tail.
+
+    ``state['complete']`` becomes True once the footer and the closing magic are read: only
+    then is the file whole (a file cut at a record boundary ends without an error too).
+    """
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     with open(mcap_file, 'rb') as stream:
@@ -304,6 +314,8 @@ def _records(mcap_file: Path) -> Iterator[tuple[Schema | None, Channel, Message]
             raise _Truncated(str(err)) from None
         except Exception as err:  # noqa: B902 - decompression errors of a cut chunk
             raise _Truncated(str(err)) from None
+        if state is not None:
+            state['complete'] = isinstance(reader._footer, Footer)
 
 
 class _Truncated(Exception):
@@ -314,12 +326,10 @@ def read_bag(path: str | Path, topics: set[str] | None = None) -> BagContents:
     """Read a bag folder or MCAP file; a file cut short is read to its last complete chunk."""
     _, mcap_file = bag_files(path)
     types, schemas, channels, messages = {}, {}, {}, []
-    complete = True
+    state = {'complete': False}
     try:
-        with open(mcap_file, 'rb') as stream:
-            if stream.read(8) != b'\x89MCAP0\r\n':
-                raise RecordingError(f'{mcap_file} is not an MCAP file')
-        for schema, channel, message in _records(mcap_file):
+        check_magic(mcap_file)
+        for schema, channel, message in _records(mcap_file, state):
             if topics is not None and channel.topic not in topics:
                 continue
             channels[channel.topic] = channel
@@ -329,11 +339,51 @@ def read_bag(path: str | Path, topics: set[str] | None = None) -> BagContents:
             messages.append((channel.topic, message.log_time, message.publish_time,
                              message.data))
     except _Truncated:
-        complete = False
+        pass
     except OSError as err:
         raise RecordingError(f'cannot read {mcap_file}: {err.strerror}') from None
     messages.sort(key=lambda m: m[1])
-    return BagContents(types, schemas, channels, messages, complete, mcap_file)
+    return BagContents(types, schemas, channels, messages, state['complete'], mcap_file)
+
+
+def check_magic(mcap_file: Path) -> None:
+    """Refuse a file that does not start with the MCAP magic bytes (OSError if unreadable)."""
+    with open(mcap_file, 'rb') as stream:
+        if stream.read(len(MAGIC)) != MAGIC:
+            raise RecordingError(f'{mcap_file} is not an MCAP file')
+
+
+@dataclasses.dataclass
+class Extent:
+    """What a possibly unfinished MCAP file holds: messages, first and last log time."""
+
+    messages: int = 0
+    first_ns: int | None = None
+    last_ns: int = 0
+    complete: bool = False
+
+    def describe(self, origin_ns: int | None = None) -> str:
+        """``39.6 s (81234 messages)``: the time span kept, from ``origin_ns`` or the first."""
+        if not self.messages:
+            return 'no message'
+        start = self.first_ns if origin_ns is None else min(origin_ns, self.first_ns)
+        return f'{(self.last_ns - start) * 1e-9:.3g} s ({self.messages} messages)'
+
+
+def extent(mcap_file: Path) -> Extent:
+    """Scan an MCAP file to its last readable record (:func:`_records`); never raises."""
+    out = Extent()
+    state = {'complete': False}
+    try:
+        for _, _, message in _records(mcap_file, state):
+            out.messages += 1
+            t = message.log_time
+            out.first_ns = t if out.first_ns is None else min(out.first_ns, t)
+            out.last_ns = max(out.last_ns, t)
+    except (_Truncated, OSError):
+        pass
+    out.complete = state['complete']
+    return out
 
 
 class Decoder:
@@ -343,15 +393,25 @@ class Decoder:
         from mcap_ros2.decoder import DecoderFactory
         factory = DecoderFactory()
         self._decoders = {}
+        self._types = {topic: schema.name for topic, schema in contents.schemas.items()}
         for topic, schema in contents.schemas.items():
-            decoder = factory.decoder_for('cdr', schema)
+            try:
+                decoder = factory.decoder_for('cdr', schema)
+            except Exception as err:  # noqa: B902 - a damaged schema fails in its parser
+                raise RecordingError(f'the schema of {topic} ({schema.name}) does not parse '
+                                     f'(damaged bag?): {type(err).__name__}') from None
             if decoder is None:
                 raise RecordingError(f'no decoder for {topic} ({schema.name})')
             self._decoders[topic] = decoder
 
     def __call__(self, topic: str, data: bytes):
         """Return the decoded message (attribute access like a ROS message)."""
-        return self._decoders[topic](data)
+        try:
+            return self._decoders[topic](data)
+        except Exception as err:  # noqa: B902 - any damage to the bytes shows as some error
+            raise RecordingError(f'a {topic} message does not decode as '
+                                 f'{self._types.get(topic, "its type")} (damaged bag?): '
+                                 f'{type(err).__name__}') from None
 
 
 def _match(topics: set[str], wanted: str) -> str | None:
@@ -367,7 +427,9 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
     """
     Return a flight from the Mach and angle-of-attack (rad) Float64 topics of a bag, at log times.
 
-    Topic names match with or without a namespace (``/ns/mach`` matches ``mach``). A bag that
+    Topic names match with or without a namespace (``/ns/mach`` matches ``mach``); a topic
+    that is not in the bag is an error listing the bag's topics, except the default
+    ``angle_of_attack``, which may be absent (the angle of attack is then 0). A bag that
     lv_aeroelastic recorded keeps its time origin (the node's start), so a replay through
     ``simulate --flight`` lines up with the recorded outputs.
     """
@@ -380,6 +442,9 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
         raise FlightError(f'{path}: no {mach_topic!r} topic (topics: '
                           f'{", ".join(sorted(contents.types)) or "none"})')
     aoa_name = _match(set(contents.types), aoa_topic)
+    if aoa_name is None and aoa_topic.lstrip('/') != DEFAULT_AOA_TOPIC:   # named: required
+        raise FlightError(f'{path}: no {aoa_topic!r} topic (topics: '
+                          f'{", ".join(sorted(contents.types)) or "none"})')
     for name in (mach_name, aoa_name):
         if name is not None and msgdefs.normalize(contents.types[name]) != 'std_msgs/msg/Float64':
             raise FlightError(f'{path}: {name} is {contents.types[name]}, '
@@ -408,55 +473,190 @@ def read_origin(mcap_file: Path) -> int | None:
     return None
 
 
-def repair(path: str | Path) -> Path:
+def _header_library(mcap_file: Path) -> str | None:
+    """Return the ``library`` of the MCAP header record (the writer's name), or None."""
+    try:
+        with open(mcap_file, 'rb') as stream:
+            for record in StreamReader(stream).records:
+                return record.library if isinstance(record, Header) else None
+    except Exception:  # noqa: B902 - a file cut inside its header has no header
+        return None
+    return None
+
+
+def _is_our_metadata(target: Path, mcap_file: Path) -> bool:
+    """Whether ``target`` is a rosbag2 metadata.yaml that lists ``mcap_file``."""
+    info = read_metadata(target.parent)
+    if not isinstance(info, dict):
+        return False
+    names = info.get('relative_file_paths') or []
+    return isinstance(names, list) and mcap_file.name in names
+
+
+def repair_target(path: str | Path) -> tuple[Path, Path, bool]:
+    """
+    Return (folder, MCAP file, whether to write metadata.yaml) of a bag ``repair`` may touch.
+
+    Recognised before anything is written: an MCAP file (magic bytes) that lv_aeroelastic
+    wrote (its header's library), alone or in a bag folder. metadata.yaml is rewritten only
+    when it is a rosbag2 one that lists the file, or absent from a folder laid out as
+    :class:`BagWriter` lays it out (``NAME/NAME_0.mcap``). Anything else is refused with one
+    line: repair never rewrites a file it did not write.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise RecordingError(f'{path} does not exist')
+    if path.is_dir():
+        files = sorted(p for p in path.glob('*.mcap') if p.is_file())
+        if not files:
+            raise RecordingError(f'{path} is not a bag folder (no .mcap file in it); '
+                                 'nothing was changed')
+        folder, mcap_file = path, files[0]
+    elif path.is_file():
+        folder, mcap_file = path.parent, path
+    else:
+        raise RecordingError(f'{path} is neither a bag folder nor an MCAP file')
+    try:
+        check_magic(mcap_file)
+    except OSError as err:
+        raise RecordingError(f'cannot read {mcap_file}: {err.strerror}') from None
+    except RecordingError:
+        raise RecordingError(f'{mcap_file} is not an MCAP file (no MCAP magic bytes); '
+                             'repair left it unchanged') from None
+    library = _header_library(mcap_file)
+    if library is None:
+        raise RecordingError(f'{mcap_file} ends inside its MCAP header: nothing to repair '
+                             '(left unchanged)')
+    if library != LIBRARY:
+        raise RecordingError(f'{mcap_file} was written by {library!r}, not {LIBRARY}: repair '
+                             'rewrites only its own bags (left unchanged)')
+    target = folder / 'metadata.yaml'
+    if target.exists():
+        if not _is_our_metadata(target, mcap_file):
+            if path.is_dir():
+                raise RecordingError(f'{target} is not a rosbag2 metadata.yaml of '
+                                     f'{mcap_file.name}; repair left the bag unchanged')
+            return folder, mcap_file, False
+        return folder, mcap_file, True
+    # absent: a bag folder named as such gets one; a lone file only in its BagWriter layout
+    return folder, mcap_file, path.is_dir() or mcap_file.name == f'{folder.name}_0.mcap'
+
+
+@dataclasses.dataclass
+class Repaired:
+    """What :func:`repair` did: the bag, what it holds, and whether a file was rewritten."""
+
+    folder: Path
+    file: Path
+    extent: Extent
+    rewritten: bool
+    metadata: bool
+
+
+def repair(path: str | Path) -> Repaired:
     """
     Rewrite an unfinished bag with a summary and regenerate metadata.yaml.
 
-    Everything up to the last complete chunk is kept; the original file is replaced only
-    after the rewritten one is complete.
+    Only a bag :func:`repair_target` recognises is touched. Everything up to the last
+    complete chunk is kept; the rewritten file goes to a temporary file beside the original,
+    which replaces it only once complete. A write that fails (full disk, a file size limit)
+    removes the temporary file, leaves the original as it was and says what it holds. A file
+    already complete is not rewritten.
     """
-    folder, mcap_file = bag_files(path)
-    tmp = mcap_file.with_suffix('.mcap.repair')
+    folder, mcap_file, with_metadata = repair_target(path)
+    before = extent(mcap_file)
+    if before.complete:
+        if with_metadata and not (folder / 'metadata.yaml').exists():
+            _write_metadata_of(folder, mcap_file)
+            return Repaired(folder, mcap_file, before, False, True)
+        return Repaired(folder, mcap_file, before, False, False)
+    fd, tmp_name = tempfile.mkstemp(prefix=f'.{mcap_file.name}.', suffix='.repair',
+                                    dir=mcap_file.parent)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, 'wb') as stream:
+            os.fchmod(stream.fileno(), stat.S_IMODE(os.stat(mcap_file).st_mode))
+            topics, start, end = _rewrite(mcap_file, stream)
+        os.replace(tmp, mcap_file)
+    except BaseException as err:
+        tmp.unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise RecordingError(
+                f'repairing {mcap_file} failed: {err.strerror or err}; the file is unchanged '
+                f'and readable as it is: {before.describe(read_origin(mcap_file))} kept'
+            ) from None
+        raise
+    if with_metadata:
+        write_metadata(folder, mcap_file, list(topics.values()), start or 0, end)
+    return Repaired(folder, mcap_file, extent(mcap_file), True, with_metadata)
+
+
+def _write_metadata_of(folder: Path, mcap_file: Path) -> None:
+    """Write metadata.yaml of a complete MCAP file from its messages."""
+    topics: dict[str, TopicInfo] = {}
+    start, end = None, 0
+    for schema, channel, message in _records(mcap_file):
+        info = topics.get(channel.topic)
+        if info is None:
+            info = topics[channel.topic] = TopicInfo(channel.topic, schema.name,
+                                                     _qos(channel))
+        info.count += 1
+        start = message.log_time if start is None else min(start, message.log_time)
+        end = max(end, message.log_time)
+    write_metadata(folder, mcap_file, list(topics.values()), start or 0, end)
+
+
+def _qos(channel: Channel) -> list:
+    try:
+        qos = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '[]'))
+    except yaml.YAMLError:
+        return []
+    return qos if isinstance(qos, list) else []
+
+
+def _rewrite(mcap_file: Path, stream) -> tuple[dict, int | None, int]:
+    """Copy the readable messages of ``mcap_file`` into a new, finished MCAP ``stream``."""
     topics: dict[str, TopicInfo] = {}
     start, end = None, 0
     origin = read_origin(mcap_file)
-    with open(tmp, 'wb') as stream:
-        writer = Writer(stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-        writer.start(profile='ros2', library=LIBRARY)
-        if origin is not None:
-            writer.add_metadata(ORIGIN_KEY, {'start_ns': str(origin)})
-        schema_ids, channel_ids = {}, {}
-        try:
-            for schema, channel, message in _records(mcap_file):
-                if channel.topic not in channel_ids:
-                    if schema.name not in schema_ids:
-                        schema_ids[schema.name] = writer.register_schema(
-                            schema.name, schema.encoding, schema.data)
-                    channel_ids[channel.topic] = writer.register_channel(
-                        channel.topic, channel.message_encoding, schema_ids[schema.name],
-                        dict(channel.metadata))
-                    qos = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '[]'))
-                    topics[channel.topic] = TopicInfo(channel.topic, schema.name, qos or [])
-                writer.add_message(channel_ids[channel.topic], message.log_time, message.data,
-                                   message.publish_time, message.sequence)
-                topics[channel.topic].count += 1
-                start = message.log_time if start is None else min(start, message.log_time)
-                end = max(end, message.log_time)
-        except _Truncated:
-            pass
-        writer.finish()
-    os.replace(tmp, mcap_file)
-    write_metadata(folder, mcap_file, list(topics.values()), start or 0, end)
-    return folder
+    writer = Writer(stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+    writer.start(profile='ros2', library=LIBRARY)
+    if origin is not None:
+        writer.add_metadata(ORIGIN_KEY, {'start_ns': str(origin)})
+    schema_ids, channel_ids = {}, {}
+    try:
+        for schema, channel, message in _records(mcap_file):
+            if channel.topic not in channel_ids:
+                if schema.name not in schema_ids:
+                    schema_ids[schema.name] = writer.register_schema(
+                        schema.name, schema.encoding, schema.data)
+                channel_ids[channel.topic] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schema_ids[schema.name],
+                    dict(channel.metadata))
+                topics[channel.topic] = TopicInfo(channel.topic, schema.name, _qos(channel))
+            writer.add_message(channel_ids[channel.topic], message.log_time, message.data,
+                               message.publish_time, message.sequence)
+            topics[channel.topic].count += 1
+            start = message.log_time if start is None else min(start, message.log_time)
+            end = max(end, message.log_time)
+    except _Truncated:
+        pass
+    writer.finish()
+    return topics, start, end
 
 
 def read_metadata(folder: Path) -> dict | None:
-    """Return the rosbag2_bagfile_information of a bag folder, or None."""
+    """Return the rosbag2_bagfile_information of a bag folder, or None (absent or not one)."""
     target = Path(folder) / 'metadata.yaml'
     if not target.is_file():
         return None
-    return yaml.safe_load(target.read_text()).get('rosbag2_bagfile_information')
+    try:
+        document = yaml.safe_load(target.read_text(encoding='utf-8'))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError):
+        return None
+    info = document.get('rosbag2_bagfile_information') if isinstance(document, dict) else None
+    return info if isinstance(info, dict) else None
 
 
 __all__ = ['BagWriter', 'Recorder', 'RecordingError', 'read_bag', 'read_flight_from_bag',
-           'repair', 'unique_bag_path', 'write_metadata', 'Decoder']
+           'repair', 'repair_target', 'extent', 'unique_bag_path', 'write_metadata', 'Decoder']

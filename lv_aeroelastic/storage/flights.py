@@ -11,41 +11,128 @@ embedded default is ``config/flights/transonic_1g.csv``.
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
 
+from .config import decode_text
 from ..core.flight import Flight
-from ..errors import FlightError
+from ..errors import FlightError, LvAeroelasticError
 from ..resources import config_dir
 
 CSV_HEADER = ('time_s', 'mach', 'aoa_deg')
 DEFAULT_FLIGHT = 'transonic_1g.csv'
+HEAD_BYTES = 64 * 1024
+
+
+def _header(path: Path) -> list[str]:
+    """Return the column names of a flight CSV, after checking that its head is UTF-8."""
+    try:
+        with open(path, 'rb') as stream:
+            head = stream.read(HEAD_BYTES)
+    except OSError as err:
+        raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
+    cut = head.rfind(b'\n') + 1 if len(head) == HEAD_BYTES else len(head)
+    try:
+        text = decode_text(head[:cut or len(head)], path, 'flight')
+    except LvAeroelasticError as err:
+        raise FlightError(str(err)) from None
+    try:
+        first = next(csv.reader(io.StringIO(text)), [])
+    except csv.Error as err:
+        raise FlightError(f'flight {path} is not a CSV file: {err}') from None
+    names = [c.strip() for c in first]
+    missing = [c for c in CSV_HEADER if c not in names]
+    if missing or len(set(names)) != len(names) or not all(names):
+        raise FlightError(f'flight {path}: expected a header with {",".join(CSV_HEADER)} '
+                          f'(and other columns, each named once), got {",".join(names)!r}'[:300])
+    return names
+
+
+def _bad_line(path: Path, width: int) -> str | None:
+    """
+    Say which line of a CSV pyarrow refused, and why: found again by a streaming re-read.
+
+    Only on the error path; memory stays one line (pyarrow's own message names no line).
+    """
+    try:
+        with open(path, newline='', encoding='utf-8-sig', errors='replace') as stream:
+            for number, row in enumerate(csv.reader(stream), start=1):
+                if number == 1 or not row:
+                    continue
+                if len(row) != width:
+                    return f'line {number}: expected {width} values, got {len(row)}'
+                for cell in row:
+                    try:
+                        float(cell)
+                    except ValueError:
+                        return f'line {number}: not a number: {cell[:40]!r}'
+    except (OSError, csv.Error):
+        return None
+    return None
+
+
+def _one_line(err: BaseException) -> str:
+    return ' '.join(str(err).split())[:200]
+
+
+def _first_bad(mask: np.ndarray) -> int | None:
+    bad = np.flatnonzero(mask)
+    return int(bad[0]) if bad.size else None
+
+
+def read_csv_table(path: str | Path) -> tuple[Flight, dict[str, np.ndarray]]:
+    """
+    Read a flight CSV: ``time_s,mach,aoa_deg`` and any other numeric columns, in any order.
+
+    Returns the Flight and the other columns by name (float64 arrays, one value per sample;
+    e.g. gimbal commands). pyarrow's CSV reader parses straight into float64 arrays, so
+    memory is a few times the numbers, not the text (issue 13: a 57 MB flight took 1 GB).
+    Times must be finite, >= 0 (seconds from the start of the run) and increasing.
+    """
+    import pyarrow as pa
+    from pyarrow import csv as pacsv
+    path = Path(path)
+    names = _header(path)
+    try:
+        table = pacsv.read_csv(
+            path,
+            read_options=pacsv.ReadOptions(column_names=names, skip_rows=1, use_threads=False),
+            convert_options=pacsv.ConvertOptions(
+                column_types={n: pa.float64() for n in names}, null_values=[],
+                strings_can_be_null=False, quoted_strings_can_be_null=False))
+    except OSError as err:
+        raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
+    except (pa.ArrowInvalid, pa.ArrowException) as err:
+        raise FlightError(f'flight {path}: {_bad_line(path, len(names)) or _one_line(err)}'
+                          ) from None
+    columns = {n: table.column(n).to_numpy() for n in names}
+    del table
+    t = columns['time_s']
+    if t.size == 0:
+        raise FlightError(f'flight {path} has a header but no samples')
+    k = _first_bad(~np.isfinite(t) | (t < 0.0))
+    if k is not None:
+        raise FlightError(f'flight {path}, sample {k + 1}: time_s = {t[k]:g} (times are '
+                          'seconds from the start of the run: finite and >= 0)')
+    k = _first_bad(np.diff(t) <= 0.0)
+    if k is not None:
+        how = 'repeats' if t[k + 1] == t[k] else 'goes backwards from'
+        raise FlightError(f'flight {path}, sample {k + 2}: time {how} {t[k]:g} s (to '
+                          f'{t[k + 1]:g} s; times must increase)')
+    for name, values in columns.items():
+        k = _first_bad(~np.isfinite(values))
+        if k is not None:
+            raise FlightError(f'flight {path}, sample {k + 1}: {name} = {values[k]} is not '
+                              'finite')
+    flight = Flight(t, columns['mach'], np.radians(columns['aoa_deg']), source=str(path))
+    return flight, {n: v for n, v in columns.items() if n not in CSV_HEADER}
 
 
 def read_csv(path: Path) -> Flight:
-    """Read a ``time_s,mach,aoa_deg`` CSV."""
-    try:
-        with open(path, newline='') as stream:
-            rows = list(csv.reader(stream))
-    except OSError as err:
-        raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
-    except (UnicodeDecodeError, csv.Error) as err:
-        raise FlightError(f'flight {path} is not a CSV file: {err}') from None
-    if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
-        raise FlightError(f'flight {path}: expected the header {",".join(CSV_HEADER)}')
-    values = []
-    for number, row in enumerate(rows[1:], start=2):
-        if not row:
-            continue
-        if len(row) != 3:
-            raise FlightError(f'flight {path}, line {number}: expected 3 values, got {len(row)}')
-        try:
-            values.append([float(x) for x in row])
-        except ValueError:
-            raise FlightError(f'flight {path}, line {number}: not a number in {row}') from None
-    data = np.array(values, dtype=float).reshape(-1, 3)
-    return Flight(data[:, 0], data[:, 1], np.radians(data[:, 2]), source=str(path))
+    """Read a ``time_s,mach,aoa_deg`` CSV (:func:`read_csv_table` without the extra columns)."""
+    return read_csv_table(path)[0]
 
 
 def read_flight(path: str | Path | None = None, mach_topic: str = 'mach',

@@ -231,11 +231,27 @@ class BagRunWriter(RunWriter):
         self.last_time = float(block.time_s[-1])
 
     def _fail(self, err: OSError) -> RecordingError:
+        from .bags import extent
         self.abort()
-        kept = (f'the chunks flushed before (to about t = {self.last_time:.6g} s) stay '
-                f'readable' if self.last_time is not None else 'it holds no complete block')
-        return RecordingError(f'recording to {self.folder} failed: {_reason(err)}; {kept}; '
-                              f'finish it with: lv_aeroelastic repair {self.folder}')
+        held = extent(self.writer.file)   # what the flushed chunks hold, not the whole blocks
+        if not held.messages:
+            self.discard()
+            return RecordingError(f'recording to {self.folder} failed: {_reason(err)}; no '
+                                  'message was kept, and the bag was removed')
+        return RecordingError(f'recording to {self.folder} failed: {_reason(err)}; '
+                              f'{held.describe(self.origin_ns)} kept in {self.writer.file}, '
+                              f'readable as it is; finish it with: lv_aeroelastic repair '
+                              f'{self.folder}')
+
+    def discard(self) -> None:
+        """Remove the bag this writer created (after a failure that left nothing in it)."""
+        self.abort()
+        for name in (self.writer.file, self.folder / 'metadata.yaml'):
+            name.unlink(missing_ok=True)
+        try:
+            self.folder.rmdir()
+        except OSError:
+            pass   # not empty: something else is in it, so it stays
 
     def abort(self) -> None:
         """Stop after a failure: release the file as it is (read_bag reads it, repair ends it)."""

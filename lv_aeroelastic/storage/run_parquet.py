@@ -90,9 +90,12 @@ class ParquetRunWriter(RunWriter):
         if need > room:
             why = ('the file size limit' if self._limit - self._sink.tell() < need
                    else 'the free space')
-            self.close()
+            if self.rows:
+                self.close()
+            else:
+                self.abort()   # a file of no rows keeps nothing: removed
             kept = (f'kept {self.rows} rows (to t = {self.last_time:.6g} s) in a valid file'
-                    if self.rows else 'the file holds no rows')
+                    if self.rows else 'no row fitted, and the file was removed')
             raise RecordingError(f'writing {self.path} stopped: the next block would exceed '
                                  f'{why} ({human_bytes(max(room, 0))} left); {kept}')
         try:

@@ -63,16 +63,24 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
             w.abort()
         raise
     summary = RunSummary()
+    written = 0   # blocks every writer has written
     try:
         for block in sim.blocks(duration, rate, flight, progress, changes=changes,
                                 block_samples=block_samples):
             summary.add(block)
             for w in writers:
                 w.write(block)
+            written += 1
     except RecordingError as err:
         problems = [str(err)] + _close_all(writers)
         raise RecordingError(problems[0] + ''.join(f' (also: {p})' for p in problems[1:])
                              ) from None
+    except Exception:
+        if not written:
+            _discard_all(writers)   # failed before any block: no empty file stays behind
+        else:
+            _close_all(writers)
+        raise
     except BaseException:
         _close_all(writers)   # Ctrl-C and the like: the files keep the whole blocks so far
         raise
@@ -83,6 +91,16 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     for w in writers:
         result[{'CSV': 'csv', 'Parquet': 'parquet', 'bag': 'bag'}[w.kind]] = str(w.path)
     return result
+
+
+def _discard_all(writers) -> None:
+    """Remove the outputs of a run that failed before its first block was written."""
+    for w in writers:
+        w.abort()
+        if hasattr(w, 'discard'):
+            w.discard()
+        else:
+            Path(w.path).unlink(missing_ok=True)
 
 
 def _close_all(writers) -> list[str]:

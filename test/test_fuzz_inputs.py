@@ -1,0 +1,209 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Malformed and random files thrown at every command (issue 13).
+
+Vehicle files, params files, sweep specs, flight CSVs and bags, each binary, UTF-16, cut
+short, with a key twice, replaced by random YAML, or with one value swapped for a random
+one, go to simulate, analyze, sweep, plot, info, export and repair (in-process, through
+``cli.main``, so a traceback fails the test where it happens). The only outcomes allowed:
+exit 0, or exit 2 with exactly one line on stderr; and a refused command changes no file that
+existed before it (the inputs' folder is hashed before and after). Seeded: the same files
+every run.
+"""
+
+import copy
+import hashlib
+import math
+import os
+from pathlib import Path
+import random
+import shutil
+
+from lv_aeroelastic import cli
+import pytest
+from ros_helpers import CONFIG
+import yaml
+
+SEED = int(os.environ.get('LV_FUZZ_SEED', '13'))   # another seed explores further
+VEHICLE = CONFIG / 'vehicles' / 'two_mode_example.yaml'
+PARAMS = CONFIG / 'paper_example.yaml'
+SPEC = CONFIG / 'sweeps' / 'fig10.yaml'
+FLIGHT = CONFIG / 'flights' / 'transonic_1g.csv'
+VARIANTS_PER_KIND = 14
+
+RANDOM_VALUES = [None, '', 'x', 'nan', '-inf', -1, 0, 1e308, -1e-320, 2 ** 70, True, [],
+                 [1, 'a'], {}, {'a': 1}, math.nan, math.inf, -5.5, '1e999', 'bending_1',
+                 '\u00fc\u00f1\u00ef', 'a b/c']
+KEYS = ['fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'name', 'shape', 'slope',
+        'frequency_hz', 'damping_ratio', 'cases', 'seed', 'base', 'dispersions', 'grid',
+        'uniform', 'flight', 'ros__parameters', '/**', 'aeroelastic_node', 'levels']
+
+
+def random_tree(rng: random.Random, depth: int = 0):
+    roll = rng.random()
+    if depth > 3 or roll < 0.4:
+        return rng.choice(RANDOM_VALUES)
+    if roll < 0.7:
+        return {rng.choice(KEYS): random_tree(rng, depth + 1) for _ in range(rng.randint(0, 4))}
+    return [random_tree(rng, depth + 1) for _ in range(rng.randint(0, 3))]
+
+
+def mutate(rng: random.Random, data):
+    """Replace one value somewhere in a parsed document by a random one."""
+    data = copy.deepcopy(data)
+    node, path = data, []
+    while isinstance(node, (dict, list)) and node:
+        keys = list(node) if isinstance(node, dict) else list(range(len(node)))
+        key = rng.choice(keys)
+        path.append((node, key))
+        if rng.random() < 0.35:
+            break
+        node = node[key]
+    if path:
+        parent, key = path[-1]
+        parent[key] = rng.choice(RANDOM_VALUES) if rng.random() < 0.8 else random_tree(rng)
+    return data
+
+
+def dump(data) -> bytes:
+    return yaml.safe_dump(data, allow_unicode=True, sort_keys=False).encode()
+
+
+def yaml_variants(rng: random.Random, source: Path) -> list[bytes]:
+    text = source.read_bytes()
+    data = yaml.safe_load(text)
+    lines = text.decode().splitlines(keepends=True)
+    first = next(i for i, line in enumerate(lines) if line.strip() and line[0] not in '#')
+    out = [
+        b'',
+        bytes(rng.randrange(256) for _ in range(600)),
+        text.decode().encode('utf-16'),
+        text[:rng.randrange(1, len(text))],
+        ''.join(lines[:first + 1] + lines[first:]).encode(),   # the first key twice
+        dump(random_tree(rng)),
+        b'[[[[[[[[[[' * 200,
+        b'\xef\xbb\xbf' + text,
+    ]
+    while len(out) < VARIANTS_PER_KIND:
+        out.append(dump(mutate(rng, data)))
+    return out
+
+
+def flight_variants(rng: random.Random) -> list[bytes]:
+    text = FLIGHT.read_bytes()
+    rows = text.decode().splitlines()
+    out = [b'', bytes(rng.randrange(256) for _ in range(600)), text.decode().encode('utf-16'),
+           text[:rng.randrange(1, len(text))], b'\xef\xbb\xbf' + text,
+           ('\n'.join(rows[:1] + rows[5:] + rows[1:5]) + '\n').encode()]
+    while len(out) < VARIANTS_PER_KIND:
+        cells = [r.split(',') for r in rows]
+        i, j = rng.randrange(1, len(cells)), rng.randrange(3)
+        cells[i][j] = str(rng.choice(RANDOM_VALUES))
+        if rng.random() < 0.3:
+            cells[i].append('1')
+        out.append(('\n'.join(','.join(c) for c in cells) + '\n').encode())
+    return out
+
+
+def bag_variants(rng: random.Random, bag: Path) -> list[tuple[str, bytes]]:
+    data = next(bag.glob('*.mcap')).read_bytes()
+    out = [('empty', b''), ('noise', bytes(rng.randrange(256) for _ in range(4000))),
+           ('magic', data[:8]), ('header', data[:40])]
+    for _ in range(6):
+        out.append(('cut', data[:rng.randrange(8, len(data))]))
+    for _ in range(4):
+        flipped = bytearray(data)
+        for _ in range(8):
+            flipped[rng.randrange(8, len(flipped))] = rng.randrange(256)
+        out.append(('flipped', bytes(flipped)))
+    return out
+
+
+@pytest.fixture(scope='module')
+def source_bag(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('fuzz_source') / 'run'
+    assert cli.main(['simulate', '--duration', '1', '--rate', '100', '--flight', 'default',
+                     '--out', str(folder)]) == 0
+    return folder
+
+
+def tree_hash(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob('*')) if p.is_file()}
+
+
+def check(capsys, inputs: Path, out: Path, args: list) -> int:
+    """Run one command; assert exit 0, or exit 2 with one line and the inputs unchanged."""
+    before = tree_hash(inputs)
+    status = cli.main([str(a) for a in args])
+    _, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert status in (0, 2), (args, status, err)
+    if status == 2:
+        assert len(lines) == 1, (args, err)
+        assert tree_hash(inputs) == before, args
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir()
+    return status
+
+
+SHORT = ['--duration', '0.2', '--rate', '100']
+
+
+def test_random_yaml_files_at_every_command(tmp_path, capsys):
+    rng = random.Random(SEED)
+    inputs, out = tmp_path / 'in', tmp_path / 'out'
+    inputs.mkdir()
+    out.mkdir()
+    outcomes = {0: 0, 2: 0}
+    for kind, source in (('vehicle', VEHICLE), ('params', PARAMS), ('spec', SPEC)):
+        for k, content in enumerate(yaml_variants(rng, source)):
+            target = inputs / f'{kind}_{k}.yaml'
+            target.write_bytes(content)
+            if kind == 'vehicle':
+                runs = [['simulate', '--vehicle', target, *SHORT, '--csv', out / 'r.csv'],
+                        ['analyze', '--vehicle', target]]
+            elif kind == 'params':
+                runs = [['simulate', '--params', target, *SHORT, '--out', out / 'bag'],
+                        ['analyze', '--params', target]]
+            else:
+                runs = [['sweep', target, '--out', out / 'sweep', '--cases', '2',
+                         '--workers', '1', '--no-progress']]
+            for args in runs:
+                outcomes[check(capsys, inputs, out, args)] += 1
+    assert outcomes[2] > outcomes[0] > 0   # most are refused; the BOM files and some mutants run
+
+
+def test_random_flights_at_simulate(tmp_path, capsys):
+    rng = random.Random(SEED + 1)
+    inputs, out = tmp_path / 'in', tmp_path / 'out'
+    inputs.mkdir()
+    out.mkdir()
+    refusals = 0
+    for k, content in enumerate(flight_variants(rng)):
+        target = inputs / f'flight_{k}.csv'
+        target.write_bytes(content)
+        refusals += check(capsys, inputs, out, ['simulate', '--flight', target, '--rate', '50',
+                                                '--csv', out / 'r.csv', '--out', out / 'bag']
+                          ) == 2
+        refusals += check(capsys, inputs, out, ['plot', target, '--out', out / 'p.png']) == 2
+    assert refusals > VARIANTS_PER_KIND
+
+
+def test_damaged_bags_at_every_bag_command(tmp_path, capsys, source_bag):
+    rng = random.Random(SEED + 2)
+    out = tmp_path / 'out'
+    out.mkdir()
+    for k, (what, content) in enumerate(bag_variants(rng, source_bag)):
+        inputs = tmp_path / f'in_{k}'
+        bag = inputs / 'bag'
+        shutil.copytree(source_bag, bag)
+        next(bag.glob('*.mcap')).write_bytes(content)
+        mcap = next(bag.glob('*.mcap'))
+        for args in (['info', bag], ['info', mcap], ['export', bag, '--csv', out / 'r.csv'],
+                     ['plot', bag, '--out', out / 'p.png'],
+                     ['simulate', '--flight', bag, '--rate', '50', '--csv', out / 'r.csv'],
+                     ['repair', mcap], ['info', bag]):
+            check(capsys, inputs, out, args)
+        shutil.rmtree(inputs)
