@@ -107,6 +107,7 @@ def flight_variants(rng: random.Random) -> list[bytes]:
 
 
 def bag_variants(rng: random.Random, bag: Path) -> list[tuple[str, bytes]]:
+    """(what, bytes): the MCAP file cut, flipped or replaced, or metadata.yaml damaged."""
     data = next(bag.glob('*.mcap')).read_bytes()
     out = [('empty', b''), ('noise', bytes(rng.randrange(256) for _ in range(4000))),
            ('magic', data[:8]), ('header', data[:40])]
@@ -117,6 +118,10 @@ def bag_variants(rng: random.Random, bag: Path) -> list[tuple[str, bytes]]:
         for _ in range(8):
             flipped[rng.randrange(8, len(flipped))] = rng.randrange(256)
         out.append(('flipped', bytes(flipped)))
+    meta = (bag / 'metadata.yaml').read_bytes()
+    out += [('metadata.yaml', meta[:rng.randrange(len(meta))]),
+            ('metadata.yaml', dump(random_tree(rng))), ('metadata.yaml', meta.decode().encode(
+                'utf-16')), ('metadata.yaml', dump(mutate(rng, yaml.safe_load(meta))))]
     return out
 
 
@@ -199,8 +204,8 @@ def test_damaged_bags_at_every_bag_command(tmp_path, capsys, source_bag):
         inputs = tmp_path / f'in_{k}'
         bag = inputs / 'bag'
         shutil.copytree(source_bag, bag)
-        next(bag.glob('*.mcap')).write_bytes(content)
         mcap = next(bag.glob('*.mcap'))
+        (bag / what if what == 'metadata.yaml' else mcap).write_bytes(content)
         for args in (['info', bag], ['info', mcap], ['export', bag, '--csv', out / 'r.csv'],
                      ['plot', bag, '--out', out / 'p.png'],
                      ['simulate', '--flight', bag, '--rate', '50', '--csv', out / 'r.csv'],

@@ -535,7 +535,8 @@ def repair_target(path: str | Path) -> tuple[Path, Path, bool]:
         if not _is_our_metadata(target, mcap_file):
             if path.is_dir():
                 raise RecordingError(f'{target} is not a rosbag2 metadata.yaml of '
-                                     f'{mcap_file.name}; repair left the bag unchanged')
+                                     f'{mcap_file.name}; repair left the bag unchanged '
+                                     '(move that file away to have repair write one)')
             return folder, mcap_file, False
         return folder, mcap_file, True
     # absent: a bag folder named as such gets one; a lone file only in its BagWriter layout

@@ -63,23 +63,18 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
             w.abort()
         raise
     summary = RunSummary()
-    written = 0   # blocks every writer has written
     try:
         for block in sim.blocks(duration, rate, flight, progress, changes=changes,
                                 block_samples=block_samples):
             summary.add(block)
             for w in writers:
                 w.write(block)
-            written += 1
     except RecordingError as err:
-        problems = [str(err)] + _close_all(writers)
+        problems = [str(err)] + _close_all(writers, failed=True)
         raise RecordingError(problems[0] + ''.join(f' (also: {p})' for p in problems[1:])
                              ) from None
     except Exception:
-        if not written:
-            _discard_all(writers)   # failed before any block: no empty file stays behind
-        else:
-            _close_all(writers)
+        _close_all(writers, failed=True)
         raise
     except BaseException:
         _close_all(writers)   # Ctrl-C and the like: the files keep the whole blocks so far
@@ -93,19 +88,22 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     return result
 
 
-def _discard_all(writers) -> None:
-    """Remove the outputs of a run that failed before its first block was written."""
-    for w in writers:
-        w.abort()
-        if hasattr(w, 'discard'):
-            w.discard()
-        else:
-            Path(w.path).unlink(missing_ok=True)
+def _close_all(writers, failed: bool = False) -> list[str]:
+    """
+    Close every writer; after a failure (``failed``), remove instead each one that holds nothing.
 
-
-def _close_all(writers) -> list[str]:
+    So a run that fails leaves no 0-byte CSV, Parquet file of no rows or bag of no message
+    behind (issue 13); what holds data is closed readable.
+    """
     problems = []
     for w in writers:
+        if failed and not w.closed and getattr(w, 'rows', getattr(w, 'messages', 1)) == 0:
+            w.abort()
+            if hasattr(w, 'discard'):
+                w.discard()
+            else:
+                Path(w.path).unlink(missing_ok=True)
+            continue
         try:
             w.close()
         except RecordingError as err:
