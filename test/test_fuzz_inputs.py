@@ -107,7 +107,7 @@ def flight_variants(rng: random.Random) -> list[bytes]:
 
 
 def bag_variants(rng: random.Random, bag: Path) -> list[tuple[str, bytes]]:
-    """(what, bytes): the MCAP file cut, flipped or replaced, or metadata.yaml damaged."""
+    """Return (what, bytes): the MCAP file cut, flipped or replaced; metadata.yaml damaged."""
     data = next(bag.glob('*.mcap')).read_bytes()
     out = [('empty', b''), ('noise', bytes(rng.randrange(256) for _ in range(4000))),
            ('magic', data[:8]), ('header', data[:40])]
