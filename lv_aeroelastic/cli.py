@@ -126,7 +126,7 @@ def cmd_plot(args) -> int:
     from .storage.runfiles import read_run
     output = read_run(args.run)
     target = args.out or str(Path(args.run).with_suffix('.png'))
-    plot_run(output, target, title=Path(args.run).name)
+    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle_from(args))
     print(target)
     return 0
 
@@ -210,8 +210,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--times', help='times for the envelope, e.g. 0,1,2.5')
     p.set_defaults(func=cmd_analyze)
 
-    p = sub.add_parser('plot', help='plot a run (bag, .mcap or CSV)')
+    p = sub.add_parser('plot', help='plot a run (bag, .mcap, CSV or Parquet)')
     p.add_argument('run')
+    p.add_argument('--vehicle', help='the vehicle file of the run: thresholds, forces in N, '
+                   "a bag's IMU bending contributions")
     p.add_argument('--out', help='PNG to write (default: beside the run)')
     p.set_defaults(func=cmd_plot)
 

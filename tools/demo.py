@@ -101,7 +101,8 @@ def main() -> int:
     mode = dominant_parameters(params, vehicle)
     run = read_run(bag)
     name = Path(args.vehicle).stem if args.vehicle else 'default vehicle'
-    png = plot_run(run, str(out / 'demo.png'), title=f'{bag.name}: {name}, 1 g pass')
+    png = plot_run(run, str(out / 'demo.png'), title=f'{bag.name}: {name}, 1 g pass',
+                   vehicle=vehicle)
     summary = summarize(run, mode)
     theory = analysis(mode, [summary['time_in_regime_s']])
     buffet = (vehicle.buffet if vehicle is not None else None)

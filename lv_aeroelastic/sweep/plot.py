@@ -3,6 +3,11 @@
 """
 ``sweep.png``: histograms of a sweep's answers and the peak against the paper's f zeta t.
 
+A vehicle sweep adds the histograms of each sensor's peak bending rate with its p99.87, and for
+every sweep each dispersed value is drawn against the peak (the first sensor's peak rate for a
+vehicle, ``peak_in_regime`` otherwise) with the tail cases marked and the rank correlation, so
+the analyst sees which dispersion drives the tail.
+
 Eq. (47) (z_cr = 0, from rest) gives ``r / r_lc = 1 - exp(-2 pi f zeta t)``: the fraction of the
 limit cycle reached after t in the regime depends on the product ``f zeta t`` alone, so the
 peak over the limit cycle is plotted against ``f zeta t_regime`` with that curve for reference.
@@ -33,10 +38,26 @@ def _column(table, name: str, ok: np.ndarray) -> np.ndarray:
 
 
 def _per_case(table, spec, name: str, ok: np.ndarray) -> np.ndarray:
-    """Return a parameter of every ok case: its dispersed column, else the base value."""
-    if name in table.column_names:
-        return _column(table, name, ok)
+    """
+    Return a parameter of every ok case: its dispersed column, else the base value.
+
+    For a vehicle the analytic answers are the dominant mode's (MODEL.md section 7), so its
+    ``frequency_hz`` and ``damping_ratio`` are that mode's dispersed values where dispersed.
+    """
+    for column in (name, *_dominant_paths(spec, name)):
+        if column in table.column_names:
+            return _column(table, column, ok)
     return np.full(int(ok.sum()), float(getattr(spec.params, name)))
+
+
+def _dominant_paths(spec, name: str) -> tuple[str, ...]:
+    """Dispersion names of the base vehicle's dominant mode's ``name``, by name and index."""
+    if spec.vehicle_data is None or name not in ('frequency_hz', 'damping_ratio'):
+        return ()
+    from ..core.vehicle import vehicle_from_mapping
+    vehicle = vehicle_from_mapping(spec.vehicle_data, 'vehicle')
+    i = vehicle.dominant_mode
+    return (f'modes.{vehicle.modes[i].name}.{name}', f'modes.{i}.{name}')
 
 
 def plot_sweep(folder: str | Path, spec, table) -> Path:
@@ -55,18 +76,65 @@ def plot_sweep(folder: str | Path, spec, table) -> Path:
     return path
 
 
+def _sensor_peaks(table) -> list[str]:
+    return [n for n in table.column_names if n.startswith('peak_') and n.endswith('_rate_rad_s')]
+
+
+def _numeric_dispersions(table, spec) -> list[str]:
+    return [d.name for d in spec.dispersions
+            if d.name in table.column_names and d.column_kind in ('float', 'int')]
+
+
+def _hist(ax, values, name: str, unit: str = '') -> None:
+    values = values[np.isfinite(values)]
+    if values.size:
+        ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0')
+        p = np.percentile(values, 99.87)
+        ax.axvline(p, color='C3', lw=1, label=f'p99.87 = {p:.4g}{unit}')
+        ax.legend(fontsize=8)
+    ax.set_title(name, fontsize=10)
+    ax.set_ylabel('cases')
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    order = np.argsort(x, kind='stable')
+    ranks = np.empty(x.size)
+    ranks[order] = np.arange(x.size)
+    return ranks
+
+
+def spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Rank correlation of x and y (ties broken by order): which dispersion drives the peak."""
+    good = np.isfinite(x) & np.isfinite(y)
+    if good.sum() < 3 or np.ptp(x[good]) == 0 or np.ptp(y[good]) == 0:
+        return math.nan
+    return float(np.corrcoef(_ranks(x[good]), _ranks(y[good]))[0, 1])
+
+
+def _drivers(axes, table, spec, ok, peak_name: str) -> None:
+    """Each dispersed value against the peak; the cases at or above its p99.87 in red."""
+    peak = _column(table, peak_name, ok)
+    finite = peak[np.isfinite(peak)]
+    tail = peak >= np.percentile(finite, 99.87) if finite.size else np.zeros(peak.size, bool)
+    for ax, name in zip(axes, _numeric_dispersions(table, spec)):
+        x = _column(table, name, ok)
+        ax.scatter(x[~tail], peak[~tail], s=4, alpha=0.4, color='C0')
+        ax.scatter(x[tail], peak[tail], s=10, color='C3', label='p99.87 tail')
+        ax.set_xlabel(name, fontsize=9)
+        ax.set_ylabel(peak_name, fontsize=9)
+        ax.set_title(f'rank correlation {spearman(x, peak):+.2f}', fontsize=9)
+        ax.legend(fontsize=7)
+
+
 def _histograms(plt, table, spec, ok):
-    fig, axes = plt.subplots(2, 4, figsize=(16, 7.5))
+    sensors = _sensor_peaks(table)
+    drivers = _numeric_dispersions(table, spec)
+    extra_rows = -(-(len(sensors) + len(drivers)) // 4)
+    fig, axes = plt.subplots(2 + extra_rows, 4, figsize=(16, 3.75 * (2 + extra_rows)),
+                             squeeze=False)
     flat = axes.ravel()
     for ax, name in zip(flat, HISTOGRAMS):
-        values = _column(table, name, ok)
-        values = values[np.isfinite(values)]
-        if values.size:
-            ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0')
-            ax.axvline(np.percentile(values, 99.87), color='C3', lw=1, label='p99.87')
-            ax.legend(fontsize=8)
-        ax.set_title(name, fontsize=10)
-        ax.set_ylabel('cases')
+        _hist(ax, _column(table, name, ok), name)
     ax = flat[len(HISTOGRAMS)]
     f = _per_case(table, spec, 'frequency_hz', ok)
     zeta = _per_case(table, spec, 'damping_ratio', ok)
@@ -79,15 +147,22 @@ def _histograms(plt, table, spec, ok):
         grid = np.linspace(0.0, max(float(x[good].max()), 1e-3), 200)
         ax.plot(grid, 1.0 - np.exp(-2.0 * math.pi * grid), 'k-', lw=1.2,
                 label='Eq. 47 (z_cr = 0, from rest): 1 - exp(-2 pi f zeta t)')
-    ax.set_xlabel('f zeta t_regime')
+    ax.set_xlabel('f zeta t_regime' + (' (dominant mode)' if sensors else ''))
     ax.set_ylabel('peak_over_limit_cycle')
     ax.legend(fontsize=8)
-    ax = flat[-1]
+    ax = flat[7]
     ax.axis('off')
     done, good_cases = table.num_rows, int(ok.sum())
     ax.text(0.0, 0.9, f'{spec.source or "sweep"}\ncases {done} of {spec.cases}\n'
             f'ok {good_cases}, failed {done - good_cases}\nseed {spec.seed}',
             va='top', fontsize=10, family='monospace')
+    rest = list(flat[8:])
+    for ax, name in zip(rest, sensors):
+        _hist(ax, _column(table, name, ok), name, ' rad/s')
+    peak_name = sensors[0] if sensors else 'peak_in_regime'
+    _drivers(rest[len(sensors):], table, spec, ok, peak_name)
+    for ax in rest[len(sensors) + len(drivers):]:
+        ax.axis('off')
     fig.tight_layout()
     return fig
 
