@@ -34,7 +34,7 @@ import yaml
 
 from . import msgdefs
 from ..core.flight import Flight, merge_topics
-from ..errors import FlightError, RecordingError
+from ..errors import FlightError, LvAeroelasticError, RecordingError
 
 CHUNK_SIZE = 256 * 1024
 ORIGIN_KEY = 'lv_aeroelastic'
@@ -651,9 +651,10 @@ def read_metadata(folder: Path) -> dict | None:
     target = Path(folder) / 'metadata.yaml'
     if not target.is_file():
         return None
+    from .config import read_yaml   # the one YAML reader (duplicate keys refused)
     try:
-        document = yaml.safe_load(target.read_text(encoding='utf-8'))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError):
+        document = read_yaml(target, 'bag metadata')
+    except LvAeroelasticError:
         return None
     info = document.get('rosbag2_bagfile_information') if isinstance(document, dict) else None
     return info if isinstance(info, dict) else None
