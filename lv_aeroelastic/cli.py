@@ -25,6 +25,9 @@ import sys
 from .errors import LvAeroelasticError, ParameterError
 
 PROG = 'lv_aeroelastic'
+# a run beyond these is a typo, not a plan (1e12 samples is 8 TB of one column)
+MAX_SAMPLES = 1e12
+MAX_DURATION_S = 1e9
 
 
 def parameters_from(args):
@@ -79,6 +82,10 @@ def cmd_simulate(args) -> int:
         raise ParameterError(f'--duration must be positive, got {duration}')
     rate = args.rate if args.rate is not None else params.rate_hz
     make_parameters({'rate_hz': rate}, base=params)
+    if duration * rate > MAX_SAMPLES or duration > MAX_DURATION_S:
+        raise ParameterError(f'a run of {duration:g} s at {rate:g} Hz is {duration * rate:.3g} '
+                             f'samples; at most {MAX_SAMPLES:.0e} samples and '
+                             f'{MAX_DURATION_S:.0e} s (bag time stamps are int64 ns)')
     vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
                                      if params.vehicle else None)
     sim = Simulation(params, always_active=flight is None, vehicle=vehicle)

@@ -168,6 +168,15 @@ def test_one_sample_flight_says_so(tmp_path, capsys):
     assert status == 0 and json.loads(out)['samples'] == 101
 
 
+def test_absurd_durations_are_refused_not_overflowed(tmp_path, capsys):
+    refused(capsys, 'simulate', '--duration', '1e308', '--rate', '10', needle='inf samples')
+    flight = tmp_path / 'long.csv'
+    flight.write_text('time_s,mach,aoa_deg\n0,0.8,0.5\n1e300,0.9,0.5\n')
+    refused(capsys, 'simulate', '--flight', flight, '--csv', tmp_path / 'r.csv',
+            needle='samples')
+    assert [p.name for p in tmp_path.iterdir()] == ['long.csv']
+
+
 def test_extra_numeric_columns_are_kept_in_any_order(tmp_path):
     flight = tmp_path / 'g.csv'
     flight.write_text('gimbal_pitch_rad,time_s,aoa_deg,mach\n0.01,0,0.5,0.8\n-0.02,0.5,1.0,0.9\n')
