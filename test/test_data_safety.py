@@ -115,6 +115,11 @@ def test_utf8_bom_is_accepted(tmp_path):
     assert list(read_flight(tmp_path / 'f.csv').mach) == [0.8, 0.9]
 
 
+def test_an_endless_file_is_not_read_to_the_end(capsys):
+    for option in ('--params', '--vehicle'):
+        refused(capsys, 'analyze', option, '/dev/zero', needle='larger than 16 MB')
+
+
 ENCODINGS = {
     'utf16': lambda text: text.encode('utf-16'),
     'utf16_no_bom': lambda text: text.encode('utf-16-le'),
@@ -334,7 +339,8 @@ def test_repair_finishes_a_cut_bag_and_leaves_a_finished_one_alone(small_bag, tm
     assert [p.name for p in bag.iterdir() if p.suffix == '.repair'] == []
 
 
-def test_repair_of_a_lone_mcap_does_not_write_a_stranger_metadata_yaml(small_bag, tmp_path):
+def test_repair_of_a_lone_mcap_does_not_write_a_stranger_metadata_yaml(small_bag, tmp_path,
+                                                                        capsys):
     data = next(small_bag.glob('*.mcap')).read_bytes()
     (tmp_path / 'metadata.yaml').write_text('mine: true\n')
     (tmp_path / 'run.mcap').write_bytes(data[:len(data) // 2])
@@ -342,6 +348,17 @@ def test_repair_of_a_lone_mcap_does_not_write_a_stranger_metadata_yaml(small_bag
     assert done.rewritten and not done.metadata
     assert (tmp_path / 'metadata.yaml').read_text() == 'mine: true\n'
     assert read_bag(tmp_path / 'run.mcap').complete
+    refused(capsys, 'repair', tmp_path, needle='not a rosbag2 metadata.yaml')
+    # a folder of other files: the MCAP file in it is repaired, no metadata.yaml appears
+    (tmp_path / 'metadata.yaml').unlink()
+    (tmp_path / 'notes.csv').write_text('a,b\n')
+    (tmp_path / 'run.mcap').write_bytes(data[:len(data) // 2])
+    done = repair(tmp_path)
+    assert done.rewritten and not done.metadata and not (tmp_path / 'metadata.yaml').exists()
+    (tmp_path / 'second.mcap').write_bytes(data)
+    before = tree_hash(tmp_path)
+    refused(capsys, 'repair', tmp_path, needle='2 .mcap files')
+    assert tree_hash(tmp_path) == before
 
 
 # --- file size limit ---

@@ -499,9 +499,10 @@ def repair_target(path: str | Path) -> tuple[Path, Path, bool]:
 
     Recognised before anything is written: an MCAP file (magic bytes) that lv_aeroelastic
     wrote (its header's library), alone or in a bag folder. metadata.yaml is rewritten only
-    when it is a rosbag2 one that lists the file, or absent from a folder laid out as
-    :class:`BagWriter` lays it out (``NAME/NAME_0.mcap``). Anything else is refused with one
-    line: repair never rewrites a file it did not write.
+    when it is a rosbag2 one that lists the file, and written when absent only into a folder
+    that holds nothing but the MCAP file or is laid out as :class:`BagWriter` lays it out
+    (``NAME/NAME_0.mcap``). Anything else is refused with one line: repair never rewrites a
+    file it did not write.
     """
     path = Path(path)
     if not path.exists():
@@ -511,6 +512,9 @@ def repair_target(path: str | Path) -> tuple[Path, Path, bool]:
         if not files:
             raise RecordingError(f'{path} is not a bag folder (no .mcap file in it); '
                                  'nothing was changed')
+        if len(files) > 1:
+            raise RecordingError(f'{path} holds {len(files)} .mcap files; name the one to '
+                                 'repair (nothing was changed)')
         folder, mcap_file = path, files[0]
     elif path.is_file():
         folder, mcap_file = path.parent, path
@@ -539,8 +543,10 @@ def repair_target(path: str | Path) -> tuple[Path, Path, bool]:
                                      '(move that file away to have repair write one)')
             return folder, mcap_file, False
         return folder, mcap_file, True
-    # absent: a bag folder named as such gets one; a lone file only in its BagWriter layout
-    return folder, mcap_file, path.is_dir() or mcap_file.name == f'{folder.name}_0.mcap'
+    # absent: written into a folder that holds only the bag (or laid out as BagWriter does),
+    # never beside files of other kinds
+    alone = all(p == mcap_file or p.name.startswith('.') for p in folder.iterdir())
+    return folder, mcap_file, alone or mcap_file.name == f'{folder.name}_0.mcap'
 
 
 @dataclasses.dataclass

@@ -17,6 +17,8 @@ import yaml
 
 from ..errors import ParameterError
 
+MAX_BYTES = 16 << 20   # far above any params file, vehicle file or sweep spec
+
 
 class _UniqueKeyLoader(yaml.SafeLoader):
     """The safe loader, refusing a key that appears twice in one mapping (issue 13)."""
@@ -67,9 +69,13 @@ def read_yaml(path: str | Path, what: str) -> Any:
     for YAML errors, the line.
     """
     try:
-        data = Path(path).read_bytes()
+        with open(path, 'rb') as stream:
+            data = stream.read(MAX_BYTES + 1)   # /dev/zero or a 2 GB log is not a config
     except OSError as err:
         raise ParameterError(f'cannot read {what} {path}: {err.strerror}') from None
+    if len(data) > MAX_BYTES:
+        raise ParameterError(f'{what} {path} is larger than {MAX_BYTES >> 20} MB: not a '
+                             'configuration file')
     text = decode_text(data, path, what)
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
