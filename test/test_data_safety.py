@@ -339,8 +339,7 @@ def test_repair_finishes_a_cut_bag_and_leaves_a_finished_one_alone(small_bag, tm
     assert [p.name for p in bag.iterdir() if p.suffix == '.repair'] == []
 
 
-def test_repair_of_a_lone_mcap_does_not_write_a_stranger_metadata_yaml(small_bag, tmp_path,
-                                                                        capsys):
+def test_repair_never_writes_metadata_beside_strangers(small_bag, tmp_path, capsys):
     data = next(small_bag.glob('*.mcap')).read_bytes()
     (tmp_path / 'metadata.yaml').write_text('mine: true\n')
     (tmp_path / 'run.mcap').write_bytes(data[:len(data) // 2])
