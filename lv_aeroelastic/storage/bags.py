@@ -301,6 +301,7 @@ def _records(mcap_file: Path, state: dict | None = None
     channels: dict[int, Channel] = {}
     with open(mcap_file, 'rb') as stream:
         reader = StreamReader(stream, record_size_limit=1 << 30)
+        footer = False
         try:
             for record in reader.records:
                 if isinstance(record, Schema):
@@ -310,12 +311,14 @@ def _records(mcap_file: Path, state: dict | None = None
                 elif isinstance(record, Message) and record.channel_id in channels:
                     channel = channels[record.channel_id]
                     yield schemas.get(channel.schema_id), channel, record
+                elif isinstance(record, Footer):
+                    footer = True   # the closing magic is read after it, in the loop
         except (McapError, EOFError, ValueError, OSError, IndexError, KeyError) as err:
             raise _Truncated(str(err)) from None
         except Exception as err:  # noqa: B902 - decompression errors of a cut chunk
             raise _Truncated(str(err)) from None
         if state is not None:
-            state['complete'] = isinstance(reader._footer, Footer)
+            state['complete'] = footer
 
 
 class _Truncated(Exception):
