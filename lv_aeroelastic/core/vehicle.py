@@ -40,9 +40,8 @@ def check_name(name: Any, what: str) -> str:
     Return ``name`` if it can name a sensor, mode or engine; else a ParameterError.
 
     The one rule for every path (vehicle files, sweep vehicle data, the node, bags, the
-    Python API): ASCII letters and digits in words joined by single underscores, starting
-    with a letter. A sensor also names the parameter ``fault_<sensor>``, which must not be
-    one of the table's own.
+    Python API; :class:`Mode` and :class:`Sensor` check it on construction): ASCII letters
+    and digits in words joined by single underscores, starting with a letter.
     """
     if not isinstance(name, str) or not NAME.fullmatch(name):
         raise ParameterError(f'{what} {name!r} is not a valid name (ASCII letters and digits, '
@@ -51,7 +50,7 @@ def check_name(name: Any, what: str) -> str:
 
 
 def check_sensor_name(name: Any, what: str = 'sensor name') -> str:
-    """Return a valid sensor name (:func:`check_name`, and ``fault_<name>`` is free)."""
+    """Return a valid sensor name: :func:`check_name`, and ``fault_<name>`` is not taken."""
     check_name(name, what)
     if f'fault_{name}' in SPEC_BY_NAME:
         raise ParameterError(f'{what} {name!r} would make the parameter fault_{name}, which '
