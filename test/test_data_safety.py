@@ -23,7 +23,7 @@ from lv_aeroelastic.core.vehicle import check_name, check_sensor_name
 from lv_aeroelastic.errors import LvAeroelasticError, ParameterError
 from lv_aeroelastic.storage.bags import extent, read_bag, repair
 from lv_aeroelastic.storage.config import load_params_file, load_vehicle, read_yaml
-from lv_aeroelastic.storage.flights import read_csv_table, read_flight
+from lv_aeroelastic.storage.flights import read_csv_table, read_flight, read_flight_table
 import pytest
 from ros_helpers import CONFIG, ROOT
 
@@ -189,6 +189,8 @@ def test_extra_numeric_columns_are_kept_in_any_order(tmp_path):
     assert list(parsed.time_s) == [0.0, 0.5] and list(parsed.mach) == [0.8, 0.9]
     assert parsed.aoa_rad[1] == pytest.approx(0.017453292519943295)
     assert list(extra) == ['gimbal_pitch_rad'] and list(extra['gimbal_pitch_rad']) == [0.01, -0.02]
+    assert list(read_flight_table(flight)[1]) == ['gimbal_pitch_rad']
+    assert read_flight_table(None)[1] == {}
     flight.write_text('time_s,mach,aoa_deg,note\n0,0.8,0.5,hello\n')
     with pytest.raises(LvAeroelasticError, match='note|not a number'):
         read_csv_table(flight)

@@ -138,14 +138,26 @@ def read_csv(path: Path) -> Flight:
 def read_flight(path: str | Path | None = None, mach_topic: str = 'mach',
                 aoa_topic: str = 'angle_of_attack') -> Flight:
     """Read a flight from a CSV, an MCAP file or a bag folder; None gives the default."""
+    return read_flight_table(path, mach_topic, aoa_topic)[0]
+
+
+def read_flight_table(path: str | Path | None = None, mach_topic: str = 'mach',
+                      aoa_topic: str = 'angle_of_attack'
+                      ) -> tuple[Flight, dict[str, np.ndarray]]:
+    """
+    Return a flight and its other columns by name (:func:`read_csv_table`).
+
+    A CSV's extra numeric columns (gimbal commands, say) come back one value per sample; a
+    bag or the default flight has none (an empty dict).
+    """
     if path is None:
-        return read_csv(config_dir() / 'flights' / DEFAULT_FLIGHT)
+        return read_csv_table(config_dir() / 'flights' / DEFAULT_FLIGHT)
     path = Path(path)
     if path.is_dir() or path.suffix.lower() == '.mcap':
         from .bags import read_flight_from_bag  # mcap is imported only for bag flights
-        return read_flight_from_bag(path, mach_topic, aoa_topic)
+        return read_flight_from_bag(path, mach_topic, aoa_topic), {}
     if path.suffix.lower() == '.csv':
-        return read_csv(path)
+        return read_csv_table(path)
     if not path.exists():
         raise FlightError(f'flight {path} does not exist')
     raise FlightError(f'flight {path}: unknown format (expected .csv, .mcap or a bag folder)')
