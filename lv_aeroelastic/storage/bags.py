@@ -325,20 +325,27 @@ class _Truncated(Exception):
     pass
 
 
-def read_bag(path: str | Path, topics: set[str] | None = None) -> BagContents:
-    """Read a bag folder or MCAP file; a file cut short is read to its last complete chunk."""
+def read_bag(path: str | Path, topics=None) -> BagContents:
+    """
+    Read a bag folder or MCAP file; a file cut short is read to its last complete chunk.
+
+    ``topics`` (a set of names, or a predicate on a name) keeps only those topics' messages,
+    so memory holds what is used; the types of every topic are returned all the same.
+    """
     _, mcap_file = bag_files(path)
     types, schemas, channels, messages = {}, {}, {}, []
     state = {'complete': False}
+    keep = topics if topics is None or callable(topics) else topics.__contains__
     try:
         check_magic(mcap_file)
         for schema, channel, message in _records(mcap_file, state):
-            if topics is not None and channel.topic not in topics:
+            if channel.topic not in channels:
+                channels[channel.topic] = channel
+                if schema is not None:
+                    schemas[channel.topic] = schema
+                    types[channel.topic] = schema.name
+            if keep is not None and not keep(channel.topic):
                 continue
-            channels[channel.topic] = channel
-            if schema is not None:
-                schemas[channel.topic] = schema
-                types[channel.topic] = schema.name
             messages.append((channel.topic, message.log_time, message.publish_time,
                              message.data))
     except _Truncated:
@@ -436,8 +443,10 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
     lv_aeroelastic recorded keeps its time origin (the node's start), so a replay through
     ``simulate --flight`` lines up with the recorded outputs.
     """
-    try:
-        contents = read_bag(path)
+    wanted = {mach_topic.lstrip('/'), aoa_topic.lstrip('/')}
+    try:   # only the candidates' messages are kept: a long recording is mostly outputs
+        contents = read_bag(path, lambda t: any(t.lstrip('/') == w or t.endswith('/' + w)
+                                                for w in wanted))
     except RecordingError as err:
         raise FlightError(str(err)) from None
     mach_name = _match(set(contents.types), mach_topic)
