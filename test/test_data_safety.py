@@ -198,33 +198,33 @@ def test_extra_numeric_columns_are_kept_in_any_order(tmp_path):
 
 def test_large_flight_csv_memory_is_a_few_times_its_numbers(tmp_path):
     """
-    A 1.2 M-sample flight (38 MB of text): the read costs a few times its 29 MB of numbers.
+    A 1.2 M-sample flight (33 MB of text): the read costs a few times its 29 MB of numbers.
 
     The reader it replaced held every row as Python lists: 17 times the file (1.24 GB for
-    73 MB, measured). Bound: 4 x (file size), against the peak RSS before the read in the
-    same process.
+    73 MB, measured); this one measured 3.5 times (Arrow's table and buffers, the numpy
+    copy, the radians). Bound: 5 x (file size) of peak RSS growth over the peak after the
+    imports (the file is written by the test, so nothing else raised that peak).
     """
+    path = tmp_path / 'big.csv'
+    with open(path, 'w') as stream:
+        stream.write('time_s,mach,aoa_deg\n')
+        for lo in range(0, 1_200_000, 100_000):
+            stream.write(''.join(f'{k * 1e-3:.3f},{0.78 + k * 1e-7:.9f},0.5\n'
+                                 for k in range(lo, lo + 100_000)))
     script = (
         'import resource, sys\n'
-        'import numpy as np\n'
+        'import numpy, pyarrow, pyarrow.csv\n'
         'from lv_aeroelastic.storage.flights import read_flight\n'
-        'n = 1_200_000\n'
-        't = np.arange(n) * 1e-3\n'
-        'text = "time_s,mach,aoa_deg\\n" + "\\n".join(\n'
-        '    f"{a:.3f},{0.78 + a * 1e-4:.9f},0.5" for a in t) + "\\n"\n'
-        'open(sys.argv[1], "w").write(text)\n'
-        'del text, t\n'
         'before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
         'flight = read_flight(sys.argv[1])\n'
         'after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
         'print(flight.time_s.size, (after - before) * 1024)\n')
-    path = tmp_path / 'big.csv'
     proc = subprocess.run([sys.executable, '-c', script, str(path)], capture_output=True,
                           text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     samples, grown = (int(x) for x in proc.stdout.split())
     assert samples == 1_200_000
-    assert grown < 4 * path.stat().st_size, (grown, path.stat().st_size)
+    assert 0 < grown < 5 * path.stat().st_size, (grown, path.stat().st_size)
 
 
 def test_a_named_topic_missing_from_the_bag_lists_its_topics(small_bag, capsys, tmp_path):

@@ -77,6 +77,22 @@ def _one_line(err: BaseException) -> str:
     return ' '.join(str(err).split())[:200]
 
 
+def _numpy(column) -> np.ndarray:
+    """
+    Copy a float64 Arrow column (no nulls) into one numpy array, chunk by chunk.
+
+    ``ChunkedArray.to_numpy`` would import pandas (45 MB and 0.4 s) for the same copy.
+    """
+    out = np.empty(len(column), dtype=np.float64)
+    pos = 0
+    for chunk in column.chunks:
+        n = len(chunk)
+        out[pos:pos + n] = np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=n,
+                                         offset=chunk.offset * 8)
+        pos += n
+    return out
+
+
 def _first_bad(mask: np.ndarray) -> int | None:
     bad = np.flatnonzero(mask)
     return int(bad[0]) if bad.size else None
@@ -107,7 +123,7 @@ def read_csv_table(path: str | Path) -> tuple[Flight, dict[str, np.ndarray]]:
     except (pa.ArrowInvalid, pa.ArrowException) as err:
         raise FlightError(f'flight {path}: {_bad_line(path, len(names)) or _one_line(err)}'
                           ) from None
-    columns = {n: table.column(n).to_numpy() for n in names}
+    columns = {n: _numpy(table.column(n)) for n in names}
     del table
     t = columns['time_s']
     if t.size == 0:
