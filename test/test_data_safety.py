@@ -385,7 +385,8 @@ def test_file_size_limit_run_and_repair_say_what_was_kept(tmp_path):
     assert held.messages > 1000 and not held.complete
     assert f'{held.describe(0)} kept in {mcap}' in lines[0]
     before = tree_hash(tmp_path)
-    proc = limited('repair', bag, limit=1_000_000)
+    # far below what the kept messages take, whichever writer compresses better
+    proc = limited('repair', bag, limit=50_000)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
     assert 'None' not in lines[0] and 'File too large' in lines[0]
