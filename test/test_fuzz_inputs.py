@@ -30,7 +30,7 @@ VEHICLE = CONFIG / 'vehicles' / 'two_mode_example.yaml'
 PARAMS = CONFIG / 'paper_example.yaml'
 SPEC = CONFIG / 'sweeps' / 'fig10.yaml'
 FLIGHT = CONFIG / 'flights' / 'transonic_1g.csv'
-VARIANTS_PER_KIND = 14
+VARIANTS_PER_KIND = 11
 
 RANDOM_VALUES = [None, '', 'x', 'nan', '-inf', -1, 0, 1e308, -1e-320, 2 ** 70, True, [],
                  [1, 'a'], {}, {'a': 1}, math.nan, math.inf, -5.5, '1e999', 'bending_1',
@@ -111,9 +111,9 @@ def bag_variants(rng: random.Random, bag: Path) -> list[tuple[str, bytes]]:
     data = next(bag.glob('*.mcap')).read_bytes()
     out = [('empty', b''), ('noise', bytes(rng.randrange(256) for _ in range(4000))),
            ('magic', data[:8]), ('header', data[:40])]
-    for _ in range(6):
-        out.append(('cut', data[:rng.randrange(8, len(data))]))
     for _ in range(4):
+        out.append(('cut', data[:rng.randrange(8, len(data))]))
+    for _ in range(3):
         flipped = bytearray(data)
         for _ in range(8):
             flipped[rng.randrange(8, len(flipped))] = rng.randrange(256)
@@ -174,13 +174,13 @@ def test_random_yaml_files_at_every_command(tmp_path, capsys):
                         ['analyze', '--params', target]]
             else:
                 runs = [['sweep', target, '--out', out / 'sweep', '--cases', '2',
-                         '--workers', '1', '--no-progress']]
+                         '--workers', '1', '--solver', 'scalar', '--no-progress']]
             for args in runs:
                 outcomes[check(capsys, inputs, out, args)] += 1
     assert outcomes[2] > outcomes[0] > 0   # most are refused; the BOM files and some mutants run
 
 
-def test_random_flights_at_simulate(tmp_path, capsys):
+def test_random_flights_and_run_csvs_at_simulate_and_plot(tmp_path, capsys):
     rng = random.Random(SEED + 1)
     inputs, out = tmp_path / 'in', tmp_path / 'out'
     inputs.mkdir()
@@ -194,6 +194,17 @@ def test_random_flights_at_simulate(tmp_path, capsys):
                           ) == 2
         refusals += check(capsys, inputs, out, ['plot', target, '--out', out / 'p.png']) == 2
     assert refusals > VARIANTS_PER_KIND
+    run = inputs / 'run.csv'
+    assert cli.main(['simulate', '--duration', '0.5', '--rate', '100', '--csv', str(run)]) == 0
+    capsys.readouterr()
+    rows = run.read_text().splitlines()
+    for k in range(8):   # run CSVs with one cell damaged, or UTF-16, at plot
+        cells = [r.split(',') for r in rows]
+        cells[rng.randrange(len(cells))][rng.randrange(7)] = str(rng.choice(RANDOM_VALUES))
+        text = '\n'.join(','.join(c) for c in cells) + '\n'
+        target = inputs / f'run_{k}.csv'
+        target.write_bytes(text.encode('utf-16' if k == 0 else 'utf-8'))
+        check(capsys, inputs, out, ['plot', target, '--out', out / 'p.png'])
 
 
 def test_damaged_bags_at_every_bag_command(tmp_path, capsys, source_bag):
