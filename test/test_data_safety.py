@@ -298,6 +298,20 @@ def test_truncated_bags_never_report_complete(small_bag, tmp_path, capsys):
     assert status == 0 and json.loads(out)['complete'] is True and json.loads(out)['messages']
 
 
+def test_a_damaged_schema_is_one_line(tmp_path, capsys):
+    """A schema whose text does not parse (fuzz seed 8): one line, not the parser's two."""
+    from mcap.writer import Writer
+    with open(tmp_path / 'bad.mcap', 'wb') as stream:
+        writer = Writer(stream)
+        writer.start(profile='ros2', library='lv_aeroelastic')
+        schema = writer.register_schema('std_msgs/msg/Float64', 'ros2msg',
+                                        b'float64 data\nbyte levelde A description\n')
+        channel = writer.register_channel('/displacement', 'cdr', schema)
+        writer.add_message(channel, 1, b'\x00\x01\x00\x00' + bytes(8), 1)
+        writer.finish()
+    refused(capsys, 'info', tmp_path / 'bad.mcap', needle='does not parse')
+
+
 def test_repair_refuses_what_is_not_its_bag_and_changes_nothing(small_bag, tmp_path, capsys):
     bag = tmp_path / 'bag'
     shutil.copytree(small_bag, bag)

@@ -15,8 +15,10 @@ was never finished.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
+import io
 import os
 from pathlib import Path
 import queue
@@ -406,7 +408,9 @@ class Decoder:
         self._types = {topic: schema.name for topic, schema in contents.schemas.items()}
         for topic, schema in contents.schemas.items():
             try:
-                decoder = factory.decoder_for('cdr', schema)
+                # the vendored rosidl parser prints its own line to stderr before raising
+                with contextlib.redirect_stderr(io.StringIO()):
+                    decoder = factory.decoder_for('cdr', schema)
             except Exception as err:  # noqa: B902 - a damaged schema fails in its parser
                 raise RecordingError(f'the schema of {topic} ({schema.name}) does not parse '
                                      f'(damaged bag?): {type(err).__name__}') from None
