@@ -211,14 +211,18 @@ def test_large_flight_csv_memory_is_a_few_times_its_numbers(tmp_path):
         for lo in range(0, 1_200_000, 100_000):
             stream.write(''.join(f'{k * 1e-3:.3f},{0.78 + k * 1e-7:.9f},0.5\n'
                                  for k in range(lo, lo + 100_000)))
+    # VmHWM, the peak of this process image: ru_maxrss would carry the parent's over exec
     script = (
-        'import resource, sys\n'
+        'import sys\n'
         'import numpy, pyarrow, pyarrow.csv\n'
         'from lv_aeroelastic.storage.flights import read_flight\n'
-        'before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
+        'def peak():\n'
+        '    for line in open("/proc/self/status"):\n'
+        '        if line.startswith("VmHWM:"):\n'
+        '            return int(line.split()[1]) * 1024\n'
+        'before = peak()\n'
         'flight = read_flight(sys.argv[1])\n'
-        'after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
-        'print(flight.time_s.size, (after - before) * 1024)\n')
+        'print(flight.time_s.size, peak() - before)\n')
     proc = subprocess.run([sys.executable, '-c', script, str(path)], capture_output=True,
                           text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
