@@ -186,6 +186,12 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('managed', bool, False, '',
               'run as a lifecycle node (configure, activate, deactivate, cleanup)',
               group='node', live=False),
+    # live view (issue 16): a Foxglove WebSocket server in the node
+    ParamSpec('foxglove_port', int, 0, '',
+              'Foxglove WebSocket live view port (0: off)', 0, 65535, group='node',
+              live=False),
+    ParamSpec('foxglove_host', str, '127.0.0.1', '',
+              'address the Foxglove live view listens on', group='node', live=False),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}

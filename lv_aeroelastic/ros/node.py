@@ -127,6 +127,7 @@ class Runtime:
         self.vehicle = None
         self.sim: Simulation | None = None
         self.recorder: Recorder | None = None
+        self.live = None  # the Foxglove live view (foxglove_port), a second sink
         self._recording_closed = False
         self.timer = None
         self.active = False
@@ -259,6 +260,8 @@ class Runtime:
         """Open the recording (first activation), start the timer and take inputs."""
         if self.params.record_path and self.recorder is None:
             self._start_recording(self.params.record_path)
+        if self.params.foxglove_port and self.live is None:
+            self._start_live_view()
         self._last_tick_wall = None
         self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
         self.active = True
@@ -289,6 +292,9 @@ class Runtime:
 
     def close(self) -> None:
         """Finish the recording (summary, metadata.yaml); safe to call twice."""
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         if self.recorder is not None and not self._recording_closed:
             self._recording_closed = True
             self.recorder.close()
@@ -385,25 +391,41 @@ class Runtime:
             return
         self.recorder = Recorder(writer)
         self._recording_closed = False
+        self._add_topics(self.recorder)
+        self.node.get_logger().info(f'recording to {writer.folder}')
+
+    def _start_live_view(self) -> None:
+        from .live_view import LiveView  # imports foxglove-sdk only when asked for
+        try:
+            self.live = LiveView(self.node, self.params.foxglove_host, self.params.foxglove_port,
+                                 services={'reset': (Trigger, self._on_reset)})
+        except RecordingError as err:
+            self.node.get_logger().error(f'{err}; simulating without it')
+            return
+        self._add_topics(self.live)
+
+    def _add_topics(self, sink) -> None:
+        """Declare every topic recorded or served on ``sink`` (Recorder, LiveView)."""
         reliable = self.input_qos is not qos_profile_sensor_data
         input_qos = interface.qos_profile(reliable, self.input_qos.depth)
         for name, type_name in interface.INPUTS.items():
-            self.recorder.add_topic(self.names[name], type_name, input_qos)
+            sink.add_topic(self.names[name], type_name, input_qos)
         for name in self.sim.imus:
-            self.recorder.add_topic(self.names[interface.rigid_topic(name)], interface.IMU,
-                                    input_qos)
+            sink.add_topic(self.names[interface.rigid_topic(name)], interface.IMU, input_qos)
         for name, type_name in self.outputs.items():
-            self.recorder.add_topic(self.names[name], type_name, interface.STATE_QOS
-                                    if name == 'flow_state' else interface.OUTPUT_QOS)
-        self.recorder.add_topic(self.names[interface.FAULTS], interface.STRING,
-                                interface.STATE_QOS)
-        self.recorder.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
-                                interface.OUTPUT_QOS)
-        self.node.get_logger().info(f'recording to {writer.folder}')
+            sink.add_topic(self.names[name], type_name, interface.STATE_QOS
+                           if name == 'flow_state' else interface.OUTPUT_QOS)
+        sink.add_topic(self.names[interface.FAULTS], interface.STRING, interface.STATE_QOS)
+        sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
-        if self.recorder is not None and self.active:
-            self.recorder.write(topic, serialize_message(msg), t_ns)
+        # one serialization feeds both sinks: the bag and the live view
+        if self.active and (self.recorder is not None or self.live is not None):
+            data = serialize_message(msg)
+            if self.recorder is not None:
+                self.recorder.write(topic, data, t_ns)
+            if self.live is not None:
+                self.live.write(topic, data, t_ns)
 
     # inputs -------------------------------------------------------------------------------
     def _on_mach(self, msg: Float64) -> None:

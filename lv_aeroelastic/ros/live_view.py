@@ -1,0 +1,332 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A Foxglove WebSocket live view of a node (``foxglove_port``), on the foxglove-sdk server.
+
+A second sink beside the bag :class:`~lv_aeroelastic.storage.bags.Recorder`, with its
+interface: :meth:`LiveView.add_topic` declares a topic under its resolved ROS name with the
+same ``ros2msg`` schema a bag carries (:mod:`lv_aeroelastic.storage.msgdefs`), and
+:meth:`LiveView.write` serves the CDR bytes the node has already serialized for the bag, so
+``config/foxglove_layout.json`` works on a live connection as on a bag.
+
+The SDK's server runs in its own (Rust) threads: :meth:`write` only queues a message for each
+subscribed client (a slow client loses its oldest data messages, a vanished one is dropped),
+so serving never blocks a tick. What a client asks of the node (parameters, services) is
+handed to the node's executor thread through a queue drained by a steady-clock timer, and
+done there as any ROS request is: parameters are set through ``node.set_parameters``, so the
+node's own on-set-parameters callback accepts or refuses them (a refused value stays, and its
+reason goes to the client as an error status); the services run the node's own handlers.
+With ``use_sim_time`` the node's clock is broadcast (time capability).
+
+Topics the node publishes latched (transient local: ``flow_state``, ``faults``) are latched
+here too: a client that subscribes receives the last message again (so does any other client
+subscribed to that topic; the repeat keeps its original log time).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Future, TimeoutError as FutureTimeout
+from pathlib import Path
+import queue
+import threading
+from typing import Callable
+
+from ament_index_python.packages import get_package_share_directory
+import foxglove
+from foxglove import Channel, Schema
+from foxglove.websocket import (Capability, MessageSchema, Parameter as FoxParameter,
+                                ParameterType, Service, ServiceSchema, StatusLevel)
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+
+from ..errors import RecordingError
+from ..storage import msgdefs
+
+POLL_S = 0.02            # the executor picks up client requests within this (steady clock)
+REQUEST_TIMEOUT_S = 5.0  # a client request the executor has not served by then fails
+MESSAGE_BACKLOG = 1024   # data messages queued per client before the oldest are dropped
+
+
+class LiveView:
+    """
+    The foxglove-sdk WebSocket server of one node, its channels, parameters and services.
+
+    ``services`` maps a relative service name to ``(srv_type, handler)``, the handler a ROS
+    service callback ``handler(request, response) -> response`` run on the executor thread.
+    Raises RecordingError when the server cannot start (the port taken).
+    """
+
+    def __init__(self, node: Node, host: str, port: int,
+                 services: dict[str, tuple[type, Callable]] | None = None):
+        self.node = node
+        self._context = foxglove.Context()  # this node's channels only, not the global ones
+        self._channels: dict[str, Channel] = {}
+        self._latched: dict[str, tuple[bytes, int] | None] = {}
+        self._replay: set[str] = set()
+        self._requests: queue.SimpleQueue = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._closed = False
+        self._own_set = False
+        self._sim_time = bool(node.get_parameter('use_sim_time').value)
+        self._last_time_ns = 0
+        self._status_ids: set[str] = set()
+        capabilities = [Capability.Parameters, Capability.Services]
+        if self._sim_time:
+            capabilities.append(Capability.Time)
+        fox_services = [self._service(name, srv_type, handler)
+                        for name, (srv_type, handler) in (services or {}).items()]
+        try:
+            self.server = foxglove.start_server(
+                name=node.get_fully_qualified_name(), host=host, port=port,
+                capabilities=capabilities, server_listener=_Listener(self),
+                supported_encodings=['cdr'], services=fox_services, context=self._context,
+                message_backlog_size=MESSAGE_BACKLOG)
+        except Exception as err:  # noqa: B902 - the SDK raises a bare RuntimeError
+            raise RecordingError(f'foxglove live view on {host}:{port}: {err}') from None
+        self.port = self.server.port
+        self.url = f'ws://{host}:{self.port}'
+        # a steady-clock timer: it serves requests while a sim clock stands still
+        self._timer = node.create_timer(POLL_S, self._poll,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        node.add_post_set_parameters_callback(self._parameters_changed)
+        node.get_logger().info(f'foxglove live view: {self.url}')
+
+    # the sink interface (the Recorder's) --------------------------------------------------
+    def add_topic(self, name: str, type_name: str, qos: dict) -> None:
+        """Serve a topic under its resolved name with the ros2msg schema a bag gives it."""
+        if name in self._channels:
+            return
+        schema = Schema(name=msgdefs.normalize(type_name), encoding='ros2msg',
+                        data=msgdefs.definition(type_name).encode())
+        self._channels[name] = Channel(name, schema=schema, message_encoding='cdr',
+                                       context=self._context)
+        if qos.get('durability') == 'transient_local':
+            self._latched[name] = None
+
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """Serve one CDR message to the clients subscribed to ``topic`` (never blocks)."""
+        if self._replay:
+            self._replay_latched()
+        channel = self._channels.get(topic)
+        if channel is None:
+            return
+        if topic in self._latched:
+            self._latched[topic] = (data, log_time_ns)
+        channel.log(data, log_time=log_time_ns)
+
+    def close(self) -> None:
+        """Stop the server; pending client requests fail. Safe to call twice."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+        self._fail_pending()
+        self.node.destroy_timer(self._timer)
+        self.node.remove_post_set_parameters_callback(self._parameters_changed)
+        self.server.stop()
+        for channel in self._channels.values():
+            channel.close()
+
+    # requests from the SDK's threads, served on the executor thread --------------------------
+    def call(self, function: Callable, *args):
+        """Run ``function(*args)`` on the node's executor thread; return its result."""
+        future: Future = Future()
+        with self._lock:
+            if self._closed:
+                raise RuntimeError('the live view is closed')
+            self._requests.put((future, function, args))
+        return future.result(timeout=REQUEST_TIMEOUT_S)
+
+    def _poll(self) -> None:
+        while True:
+            try:
+                future, function, args = self._requests.get_nowait()
+            except queue.Empty:
+                break
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(function(*args))
+            except Exception as err:  # noqa: B902 - handed to the waiting client thread
+                future.set_exception(err)
+        if self._sim_time:
+            now_ns = self.node.get_clock().now().nanoseconds
+            if now_ns != self._last_time_ns:
+                self._last_time_ns = now_ns
+                self.server.broadcast_time(now_ns)
+
+    def _fail_pending(self) -> None:
+        while True:
+            try:
+                future, _, _ = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            future.set_exception(RuntimeError('the live view is closed'))
+
+    def _replay_latched(self) -> None:
+        topics, self._replay = self._replay, set()
+        for topic in topics:
+            last = self._latched.get(topic)
+            if last is not None:
+                self._channels[topic].log(last[0], log_time=last[1])
+
+    def subscribed(self, topic: str) -> None:
+        """Note a client subscribed ``topic``: a latched one is sent its last message again."""
+        if topic in self._latched:
+            self._replay = self._replay | {topic}
+
+    # parameters ---------------------------------------------------------------------------
+    def get_parameters(self, names: list[str]) -> list[FoxParameter]:
+        """Return the node's parameters named (all of them for none) as protocol parameters."""
+        params = self.node.get_parameters_by_prefix('')
+        if names:
+            params = {name: params[name] for name in names if name in params}
+        return [to_foxglove(p) for _, p in sorted(params.items())]
+
+    def set_parameters(self, changes: list[FoxParameter]) -> list[FoxParameter]:
+        """Set each through the node (its callbacks decide); return the values now."""
+        for change in changes:
+            ok, reason = self._set_one(change)
+            status_id = f'parameter:{change.name}'
+            if ok:
+                if status_id in self._status_ids:
+                    self._status_ids.discard(status_id)
+                    self.server.remove_status([status_id])
+            else:
+                self._status_ids.add(status_id)
+                self.server.publish_status(f'{change.name} refused: {reason}',
+                                           StatusLevel.Error, status_id)
+                self.node.get_logger().warn(f'foxglove client: {change.name} refused: {reason}')
+        return self.get_parameters([change.name for change in changes])
+
+    def _set_one(self, change: FoxParameter) -> tuple[bool, str]:
+        node = self.node
+        if not node.has_parameter(change.name):
+            return False, 'no such parameter'
+        current = node.get_parameter(change.name)
+        try:
+            value = from_foxglove(change.get_value(), current.type_)
+            self._own_set = True
+            try:
+                result: SetParametersResult = node.set_parameters(
+                    [Parameter(change.name, value=value)])[0]
+            finally:
+                self._own_set = False
+        except (rclpy.exceptions.ParameterException, TypeError, ValueError) as err:
+            return False, str(err)
+        return result.successful, result.reason
+
+    def _parameters_changed(self, parameters: list[Parameter]) -> None:
+        # a change from ROS (not from a client here: the SDK sends those back itself)
+        if not self._own_set and not self._closed:
+            self.server.publish_parameter_values([to_foxglove(p) for p in parameters])
+
+    # services -----------------------------------------------------------------------------
+    def _service(self, name: str, srv_type: type, handler: Callable) -> Service:
+        request_text, response_text = service_definitions(srv_type)
+        type_name = srv_type.__module__.split('.')[0] + '/srv/' + srv_type.__name__
+
+        def schema(part: str, text: str) -> MessageSchema:
+            return MessageSchema(encoding='cdr', schema=Schema(
+                name=f'{type_name}_{part}', encoding='ros2msg', data=text.encode()))
+
+        def serve(request) -> bytes:
+            return self.call(self._serve, srv_type, handler, request.payload)
+
+        return Service(self.node.resolve_service_name(name),
+                       schema=ServiceSchema(name=type_name,
+                                            request=schema('Request', request_text),
+                                            response=schema('Response', response_text)),
+                       handler=serve)
+
+    @staticmethod
+    def _serve(srv_type: type, handler: Callable, payload: bytes) -> bytes:
+        try:
+            request = deserialize_message(payload, srv_type.Request)
+        except Exception:  # noqa: B902 - an empty request may come without its dummy byte
+            request = srv_type.Request()
+        return serialize_message(handler(request, srv_type.Response()))
+
+
+class _Listener(foxglove.ServerListener):
+    """The SDK's callbacks (its threads): requests go to the executor thread."""
+
+    def __init__(self, view: LiveView):
+        self.view = view
+
+    def on_subscribe(self, client, channel) -> None:
+        self.view.subscribed(channel.topic)
+
+    def on_get_parameters(self, client, param_names, request_id=None):
+        try:
+            return self.view.call(self.view.get_parameters, list(param_names))
+        except (RuntimeError, FutureTimeout):
+            return []
+
+    def on_set_parameters(self, client, parameters, request_id=None):
+        try:
+            return self.view.call(self.view.set_parameters, list(parameters))
+        except (RuntimeError, FutureTimeout):
+            return []
+
+
+def to_foxglove(p: Parameter) -> FoxParameter:
+    """Return a ROS parameter as a protocol parameter (a whole double stays a double)."""
+    t, value = p.type_, p.value
+    if t == Parameter.Type.NOT_SET:
+        return FoxParameter(p.name)
+    if t == Parameter.Type.DOUBLE:
+        return FoxParameter(p.name, value=float(value), type=ParameterType.Float64)
+    if t == Parameter.Type.DOUBLE_ARRAY:
+        return FoxParameter(p.name, value=[float(v) for v in value],
+                            type=ParameterType.Float64Array)
+    if t == Parameter.Type.BYTE_ARRAY:
+        return FoxParameter(p.name, value=bytes(b[0] if isinstance(b, bytes) else b
+                                                for b in value))
+    if t in (Parameter.Type.BOOL_ARRAY, Parameter.Type.INTEGER_ARRAY,
+             Parameter.Type.STRING_ARRAY):
+        return FoxParameter(p.name, value=list(value))
+    return FoxParameter(p.name, value=value)
+
+
+def from_foxglove(value, declared: Parameter.Type):
+    """
+    Return a protocol value as the declared ROS type takes it.
+
+    JSON does not tell 2 from 2.0: a whole number for a double (or double array) parameter is
+    widened to float; anything else goes as it came and the node's validation decides.
+    """
+    if value is None:
+        raise ValueError('a parameter cannot be unset')
+    number = (int, float)
+    if declared == Parameter.Type.DOUBLE and isinstance(value, number) \
+            and not isinstance(value, bool):
+        return float(value)
+    if declared == Parameter.Type.DOUBLE_ARRAY and isinstance(value, list) and all(
+            isinstance(v, number) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
+
+
+def service_definitions(srv_type: type) -> tuple[str, str]:
+    """Return the ``ros2msg`` texts of a service's request and response, with dependencies."""
+    package = srv_type.__module__.split('.')[0]
+    path = Path(get_package_share_directory(package)) / 'srv' / f'{srv_type.__name__}.srv'
+    request, _, response = ('\n' + path.read_text()).partition('\n---\n')
+    return tuple(_with_dependencies(package, part.lstrip('\n')) for part in (request, response))
+
+
+def _with_dependencies(package: str, own: str) -> str:
+    """``own`` then each message type it uses, as a rosbag2 definition appends them."""
+    parts, seen = [own], set()
+    for dep in msgdefs.dependencies(package, own):
+        for name, text in msgdefs.sections(f'\n{msgdefs.SEPARATOR}\nMSG: {dep}\n'
+                                           + msgdefs.definition(dep)).items():
+            if name and name not in seen:
+                seen.add(name)
+                parts.append(f'\n{msgdefs.SEPARATOR}\nMSG: {name}\n{text}')
+    return ''.join(parts)
