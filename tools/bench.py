@@ -17,6 +17,9 @@
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
 5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
+6. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
+   on with no client, and on with one client subscribed to every channel
+   (test/foxglove_client); target: one client <= 1.3x no client.
 """
 
 import argparse
@@ -40,7 +43,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency',
+            'foxglove')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -334,7 +338,7 @@ def main() -> int:
             print(f'[bench] {label} ...', flush=True)
             report[key] = measure()
             print(json.dumps(report[key]), flush=True)
-    if {'node', 'vehicle', 'latency'} & set(sections):
+    if {'node', 'vehicle', 'latency', 'foxglove'} & set(sections):
         report.update(bench_ros(args, sections))
     write_report(report, merge=set(sections) != set(SECTIONS))
     return 0
@@ -369,6 +373,8 @@ def bench_ros(args, sections) -> dict:
         if 'latency' in sections:
             print('[bench] latency ...', flush=True)
             report['latency'] = latency(listener, args.steps)
+        if 'foxglove' in sections:
+            report['foxglove_live_view_1kHz'] = bench_foxglove(args, listener)
     finally:
         listener.close()
     return report
@@ -554,3 +560,79 @@ def bench_vehicle_node(args, listener) -> dict:
 
 if __name__ == '__main__':
     sys.exit(main())
+
+
+# --- issue 16: the Foxglove live view (a section of its own) ---------------------------------
+FOXGLOVE_CLIENT = ROOT / 'test' / 'foxglove_client'
+
+
+def bench_foxglove(args, listener) -> dict:
+    """
+    CPU of the default-vehicle node at 1 kHz: live view off, on with no client, on with one.
+
+    The client is test/foxglove_client/client.mjs (Node.js; ``npm ci`` there first), which
+    subscribes to every channel and decodes every message. Target: with the client <= 1.3x
+    the CPU without it, measured in the same run.
+    """
+    import shutil
+    import socket
+    if shutil.which('node') is None or not (FOXGLOVE_CLIENT / 'node_modules').is_dir():
+        return {'skipped': 'needs node and `npm ci` in test/foxglove_client'}
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        port = s.getsockname()[1]
+    base = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
+            VEHICLE]
+    served = base + ['-p', f'foxglove_port:={port}']
+    runs = {}
+    for name, cmd, client in (('off', base, False), ('served_no_client', served, False),
+                              ('served_one_client', served, True)):
+        print(f'[bench] foxglove {name} ({args.seconds:g} s) ...', flush=True)
+        runs[name] = measure_served(cmd, listener, args.seconds, port if client else None)
+        print(json.dumps(runs[name]), flush=True)
+    cpu = {k: v['cpu_share_of_one_core'] for k, v in runs.items()}
+    runs['client_over_no_client'] = round(cpu['served_one_client'] / cpu['served_no_client'], 3)
+    runs['client_over_off'] = round(cpu['served_one_client'] / cpu['off'], 3)
+    runs['target_client_over_no_client'] = 1.3
+    return runs
+
+
+def measure_served(cmd, listener, seconds, port) -> dict:
+    """:func:`measure`, with a Foxglove client subscribed to everything when ``port``."""
+    from ros_helpers import stop
+    from std_msgs.msg import Float64
+    topic = 'displacement'
+    listener.messages.pop(topic, None)
+    sub = listener.listen(Float64, topic)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    client = None
+    try:
+        assert listener.wait_for(topic, 100, timeout=30), 'no output'
+        if port is not None:
+            plan = {'url': f'ws://127.0.0.1:{port}', 'waitTopics': ['/displacement'],
+                    'timeoutMs': int((seconds + 30) * 1000),
+                    'steps': [{'op': 'sleep', 'ms': int((seconds + 10) * 1000)}]}
+            client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
+                                       json.dumps(plan)], stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(2.0)
+        t0, c0, n0 = time.monotonic(), cpu_seconds(proc.pid), len(listener.got(topic))
+        c0_client = cpu_seconds(client.pid) if client else 0.0
+        time.sleep(seconds)
+        t1, c1 = time.monotonic(), cpu_seconds(proc.pid)
+        c1_client = cpu_seconds(client.pid) if client else 0.0
+        assert client is None or client.poll() is None, 'the client left early'
+        got = [t for t, _ in listener.got(topic)[n0:] if t <= t1]
+    finally:
+        if client is not None:
+            stop(client)
+        stop(proc)
+        listener.node.destroy_subscription(sub)
+    intervals = np.diff(got)
+    out = {'cpu_share_of_one_core': round((c1 - c0) / (t1 - t0), 3),
+           'received_share': round(len(got) / ((t1 - t0) * 1000.0), 3),
+           **{f'interval_{k}': v for k, v in percentiles(intervals).items()}}
+    if client is not None:
+        out['client_cpu_share'] = round((c1_client - c0_client) / (t1 - t0), 3)
+    return out

@@ -57,11 +57,14 @@ class LiveView:
 
     ``services`` maps a relative service name to ``(srv_type, handler)``, the handler a ROS
     service callback ``handler(request, response) -> response`` run on the executor thread.
+    ``time_ns`` returns the time to broadcast (or None while there is none); by default the
+    node's clock when it runs on ``use_sim_time``, else no time is broadcast.
     Raises RecordingError when the server cannot start (the port taken).
     """
 
     def __init__(self, node: Node, host: str, port: int,
-                 services: dict[str, tuple[type, Callable]] | None = None):
+                 services: dict[str, tuple[type, Callable]] | None = None,
+                 time_ns: Callable[[], int | None] | None | str = 'sim'):
         self.node = node
         self._context = foxglove.Context()  # this node's channels only, not the global ones
         self._channels: dict[str, Channel] = {}
@@ -71,11 +74,14 @@ class LiveView:
         self._lock = threading.Lock()
         self._closed = False
         self._own_set = False
-        self._sim_time = bool(node.get_parameter('use_sim_time').value)
+        if time_ns == 'sim':
+            time_ns = (lambda: node.get_clock().now().nanoseconds) \
+                if node.get_parameter('use_sim_time').value else None
+        self._time_ns = time_ns
         self._last_time_ns = 0
         self._status_ids: set[str] = set()
         capabilities = [Capability.Parameters, Capability.Services]
-        if self._sim_time:
+        if self._time_ns is not None:
             capabilities.append(Capability.Time)
         fox_services = [self._service(name, srv_type, handler)
                         for name, (srv_type, handler) in (services or {}).items()]
@@ -153,9 +159,9 @@ class LiveView:
                 future.set_result(function(*args))
             except Exception as err:  # noqa: B902 - handed to the waiting client thread
                 future.set_exception(err)
-        if self._sim_time:
-            now_ns = self.node.get_clock().now().nanoseconds
-            if now_ns != self._last_time_ns:
+        if self._time_ns is not None:
+            now_ns = self._time_ns()
+            if now_ns and now_ns != self._last_time_ns:
                 self._last_time_ns = now_ns
                 self.server.broadcast_time(now_ns)
 

@@ -38,15 +38,17 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from .main import run
 from .parameters import declare, ros_value
-from ..core.params import ParamSpec
-from ..errors import FlightError, ParameterError
+from ..core.params import ParamSpec, SPEC_BY_NAME as NODE_SPECS
+from ..errors import FlightError, ParameterError, RecordingError
 from ..storage.flights import read_flight
+from ..storage.topics import FLOAT64, qos_profile
 
 NODE_NAME = 'flight_replay'
 # A publisher sees a subscription matched when it has discovered the subscriber; the subscriber
@@ -82,6 +84,7 @@ REPLAY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('start_offset_s', float, 0.0, 's',
               'flight time to start at (the last sample at or before it goes out first)',
               0.0, 1e6, group='node', live=False),
+    NODE_SPECS['foxglove_port'], NODE_SPECS['foxglove_host'],  # the live view, as the node's
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in REPLAY_SPECS}
@@ -130,6 +133,7 @@ class FlightReplay(Node):
             if self.publish_clock else None
         self.create_service(Trigger, 'pause', self._on_pause)
         self.create_service(Trigger, 'resume', self._on_resume)
+        self.live = self._live_view(values) if values['foxglove_port'] else None
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.done = False
         self.published = 0
@@ -202,8 +206,12 @@ class FlightReplay(Node):
         while self._next < times.size and \
                 max(times[self._next], self.offset_s) <= flight_t:
             i = self._next
-            self.mach_pub.publish(Float64(data=float(self.flight.mach[i])))
-            self.aoa_pub.publish(Float64(data=float(self.flight.aoa_rad[i])))
+            mach, aoa = Float64(data=float(self.flight.mach[i])), \
+                Float64(data=float(self.flight.aoa_rad[i]))
+            self.mach_pub.publish(mach)
+            self.aoa_pub.publish(aoa)
+            if self.live is not None:
+                self._serve(((self.mach_pub, mach), (self.aoa_pub, aoa)), elapsed)
             self.published += 1
             self._next += 1
         if self.clock_pub is not None:
@@ -233,8 +241,37 @@ class FlightReplay(Node):
         return all(pub.get_subscription_count() >= self.count_subscribers(pub.topic_name)
                    for pub in pubs)
 
+    # the Foxglove live view --------------------------------------------------------------
+    def _live_view(self, values: dict):
+        """Serve mach and angle_of_attack, pause and resume; broadcast /clock's time."""
+        from .live_view import LiveView  # imports foxglove-sdk only when asked for
+        try:
+            live = LiveView(self, values['foxglove_host'], values['foxglove_port'],
+                            services={'pause': (Trigger, self._on_pause),
+                                      'resume': (Trigger, self._on_resume)},
+                            time_ns=self._live_time if self.publish_clock else None)
+        except RecordingError as err:
+            self.get_logger().error(f'{err}; replaying without it')
+            return None
+        qos = qos_profile(True, SAMPLE_DEPTH)
+        for pub in (self.mach_pub, self.aoa_pub):
+            live.add_topic(pub.topic_name, FLOAT64, qos)
+        return live
+
+    def _live_time(self) -> int | None:
+        return self._clock_ns(self._elapsed) if self._clock_base_ns is not None else None
+
+    def _serve(self, messages, elapsed: float) -> None:
+        # log time: /clock's when the replay drives it, else the wall clock
+        t_ns = self._clock_ns(elapsed) if self.publish_clock else time.time_ns()
+        for pub, msg in messages:
+            self.live.write(pub.topic_name, serialize_message(msg), t_ns)
+
     def close(self) -> None:
         """Give the receivers up to LINGER_S to acknowledge the last samples."""
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         # run() destroys the node right after the last step: without this a subscriber
         # sometimes missed the flight's last sample. Acknowledgements wait for the
         # reader's next ACKNACK (measured 0.3 to over 1 s), so the wait is bounded.

@@ -9,7 +9,8 @@
 // plan: {url, waitTopics: [topic, ...], timeoutMs,
 //        steps: [{op: "get"} | {op: "set", name, value} |
 //                {op: "call", service, request} | {op: "wait", topics: [...]} |
-//                {op: "sleep", ms}]}
+//                {op: "waitTime", count} | {op: "mark"} | {op: "sleep", ms} |
+//                {op: "stall", ms}]}
 
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
@@ -169,6 +170,14 @@ async function run() {
       await until(() => report.times >= (step.count ?? 1));
     } else if (step.op === "sleep") {
       await new Promise((r) => setTimeout(r, step.ms));
+    } else if (step.op === "mark") {
+      report.answers.push({ op: "mark", times: report.times, lastTime: report.lastTime });
+    } else if (step.op === "stall") {
+      // stop reading the socket, as a client that hangs: the server must not wait for it
+      ws._socket.pause();
+      await new Promise((r) => setTimeout(r, step.ms));
+      ws._socket.resume();
+      report.answers.push({ op: "stall", ms: step.ms });
     }
   }
   clearTimeout(deadline);

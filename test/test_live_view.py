@@ -1,0 +1,272 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The Foxglove live view (``foxglove_port``, issue 16) seen by a real Foxglove client.
+
+The client is test/foxglove_client/client.mjs: @foxglove/ws-protocol's FoxgloveClient over
+``ws`` (subprotocol ``foxglove.sdk.v1``), decoding with @foxglove/rosmsg and
+@foxglove/rosmsg2-serialization, the libraries the Foxglove app decodes ROS 2 data with;
+nothing of the server's. The nodes run as real processes over DDS. Skipped where Node.js or
+npm is missing; ``npm ci`` installs the pinned client into test/foxglove_client/node_modules.
+"""
+
+import json
+import math
+from pathlib import Path
+import shutil
+import socket
+import subprocess
+import threading
+import time
+
+from lv_aeroelastic.core import diagnostics
+from lv_aeroelastic.storage import msgdefs
+from lv_aeroelastic.storage import topics as interface
+from lv_aeroelastic.storage.config import load_vehicle
+import pytest
+from ros_helpers import CONFIG, Listener, start, stop
+
+pytestmark = pytest.mark.ros
+CLIENT = Path(__file__).resolve().parent / 'foxglove_client'
+VEHICLE_FILE = str(CONFIG / 'vehicles' / 'two_mode_example.yaml')
+VEHICLE = load_vehicle(VEHICLE_FILE)
+SENSORS = [s.name for s in VEHICLE.sensors]
+MACH, AOA = 0.9, 0.01   # in the regime of the default parameters (0.85-0.95, 4 deg)
+
+
+@pytest.fixture(scope='module')
+def client_ready():
+    """Install the pinned client (npm ci) once; skip where Node.js or npm is missing."""
+    missing = [tool for tool in ('node', 'npm') if shutil.which(tool) is None]
+    if missing:
+        pytest.skip(f'{" and ".join(missing)} not found: the Foxglove client is a Node.js '
+                    'program (test/foxglove_client)')
+    lock = CLIENT / 'package-lock.json'
+    installed = CLIENT / 'node_modules' / '.package-lock.json'
+    if not installed.exists() or installed.stat().st_mtime < lock.stat().st_mtime:
+        proc = subprocess.run(['npm', 'ci', '--no-audit', '--no-fund'], cwd=CLIENT,
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, f'npm ci failed: {proc.stderr[-2000:]}'
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def wait_listening(port: int, proc, timeout=30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, stop(proc)
+        try:
+            socket.create_connection(('127.0.0.1', port), timeout=0.5).close()
+            return
+        except OSError:
+            time.sleep(0.1)
+    raise AssertionError(f'nothing listens on port {port}: {stop(proc)}')
+
+
+def run_client(port: int, steps: list, wait_topics=(), timeout_s=40.0) -> dict:
+    plan = {'url': f'ws://127.0.0.1:{port}', 'waitTopics': list(wait_topics),
+            'steps': steps, 'timeoutMs': int(timeout_s * 1000)}
+    proc = subprocess.run(['node', str(CLIENT / 'client.mjs'), json.dumps(plan)],
+                          capture_output=True, text=True, timeout=timeout_s + 20)
+    assert proc.stdout.strip(), proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert proc.returncode == 0 and not report['errors'], (report['errors'], proc.stderr)
+    return report
+
+
+class Inputs:
+    """Mach and angle of attack at 100 Hz from a real publisher, in a thread."""
+
+    def __init__(self, listener: Listener):
+        from std_msgs.msg import Float64
+        self.msg = Float64
+        node = listener.node
+        self.pubs = [node.create_publisher(Float64, 'mach', 10),
+                     node.create_publisher(Float64, 'angle_of_attack', 10)]
+        self.running = True
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        while self.running:
+            for pub, value in zip(self.pubs, (MACH, AOA)):
+                pub.publish(self.msg(data=value))
+            time.sleep(0.01)
+
+    def close(self):
+        self.running = False
+        self.thread.join(timeout=2)
+
+
+@pytest.fixture
+def listener():
+    node = Listener('live_view_listener')
+    yield node
+    node.close()
+
+
+def expected_channels() -> dict:
+    """Every topic the vehicle node records, resolved as it names them: its bag's channels."""
+    names = dict(interface.INPUTS)
+    names.update({interface.rigid_topic(s): interface.IMU for s in SENSORS})
+    names.update(interface.run_outputs(True, SENSORS, False))
+    names[interface.FAULTS] = interface.STRING
+    out = {'/' + name: type_name for name, type_name in names.items()}
+    out[interface.DIAGNOSTICS] = interface.DIAGNOSTIC_ARRAY
+    return out
+
+
+def test_client_decodes_every_channel_sets_parameters_and_resets(client_ready, listener):
+    port = free_port()
+    node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={VEHICLE_FILE}',
+                 '-p', f'foxglove_port:={port}', '-p', 'sensor_qos:=false')
+    inputs = Inputs(listener)
+    try:
+        wait_listening(port, node)
+        outputs = [t for t in expected_channels() if '/rigid' not in t]
+        report = run_client(port, wait_topics=outputs, steps=[
+            {'op': 'get'},
+            {'op': 'set', 'name': 'fault_flow_state', 'value': 'off'},
+            # refused by the node's own validation (its on-set-parameters callback) ...
+            {'op': 'set', 'name': 'model', 'value': 'bogus'},
+            {'op': 'set', 'name': 'fault_imu_fwd', 'value': 'bias:x'},
+            # ... and by rclpy's descriptor checks, as over ROS
+            {'op': 'set', 'name': 'fault_frequency_scale', 'value': 10},
+            {'op': 'set', 'name': 'record_path', 'value': '/tmp/elsewhere'},
+            {'op': 'call', 'service': '/reset', 'request': {}},
+            {'op': 'sleep', 'ms': 500},
+        ])
+    finally:
+        inputs.close()
+        out = stop(node)
+    assert report['subprotocol'] == 'foxglove.sdk.v1'
+    info = report['serverInfo']
+    assert info['name'] == '/aeroelastic_node'
+    assert {'parameters', 'services'} <= set(info['capabilities'])
+    assert 'time' not in info['capabilities']  # wall time: the client's clock is right
+    # the channels are the bag's: resolved names, cdr, the ros2msg schema names a bag has
+    expected = expected_channels()
+    assert set(report['channels']) == set(expected)
+    for topic, channel in report['channels'].items():
+        assert channel == {'encoding': 'cdr', 'schemaEncoding': 'ros2msg',
+                           'schemaName': msgdefs.normalize(expected[topic])}, topic
+    messages = report['messages']
+    for topic in outputs:
+        assert messages[topic]['count'] > 0, topic
+    # decoded values are what went in (the inputs) and what the node means (the outputs)
+    assert messages['/mach']['last'] == {'data': MACH}
+    assert messages['/angle_of_attack']['last'] == {'data': AOA}
+    joint = messages['/bending_mode']['last']
+    assert joint['name'] == list(VEHICLE.joint_names)
+    assert len(joint['position']) == len(VEHICLE.modes)
+    assert all(math.isfinite(v) for v in joint['position'] + joint['velocity'])
+    assert joint['header']['frame_id'] == 'bending_mode'
+    for sensor in VEHICLE.sensors:
+        imu = messages[f'/imu/{sensor.name}']['last']
+        assert imu['header']['frame_id'] == sensor.frame_id
+        assert imu['orientation_covariance'][0] == -1.0
+    status = messages['/diagnostics']['last']['status'][0]
+    assert status['name'] == diagnostics.NAME
+    assert messages['/flow_state']['last']['data'].startswith('regime:')
+    # parameters: every one read; a valid fault set applied by the node, as its faults say
+    values = report['parameters']
+    assert values['vehicle'] == VEHICLE_FILE
+    assert values['foxglove_port'] == port
+    assert {'fault_imu_fwd', 'fault_imu_aft', 'use_sim_time'} <= set(values)
+    answers = {a.get('name', a.get('service')): a for a in report['answers']}
+    assert answers['fault_flow_state']['value'] == 'off'
+    faults = json.loads(messages['/faults']['last']['data'])
+    assert faults['faults']['fault_flow_state'] == 'off'
+    assert faults['changed'] == {'fault_flow_state': 'off'}
+    # refused values stay, and the client is told why
+    assert answers['model']['value'] == 'nonlinear'
+    assert answers['fault_imu_fwd']['value'] == 'none'
+    assert answers['fault_frequency_scale']['value'] == 1.0
+    assert answers['record_path']['value'] == ''
+    reasons = {s['id']: s['message'] for s in report['statuses'] if s['level'] == 2}
+    assert "model = 'bogus' is not one of nonlinear, linearized" in reasons['parameter:model']
+    assert 'fault_imu_fwd' in reasons['parameter:fault_imu_fwd']
+    assert 'out of range' in reasons['parameter:fault_frequency_scale']
+    assert 'read-only' in reasons['parameter:record_path']
+    assert answers['/reset']['response'] == {
+        'success': True, 'message': 'bending mode reset to its initial condition'}
+    assert 'parameters changed: fault_flow_state=off' in out
+
+
+def test_replay_pause_resume_and_sim_time(client_ready):
+    node_port, replay_port = free_port(), free_port()
+    node = start('lv_aeroelastic.ros.node', '-p', f'foxglove_port:={node_port}',
+                 '-p', 'use_sim_time:=true')
+    replay = start('lv_aeroelastic.ros.replay', '-p', f'foxglove_port:={replay_port}',
+                   '-p', 'publish_clock:=true', '-p', 'loop:=true')
+    try:
+        wait_listening(replay_port, replay)
+        wait_listening(node_port, node)
+        control = run_client(replay_port, wait_topics=['/mach', '/angle_of_attack'], steps=[
+            {'op': 'waitTime', 'count': 3},
+            {'op': 'call', 'service': '/pause'},
+            {'op': 'sleep', 'ms': 200},
+            {'op': 'mark'},
+            {'op': 'sleep', 'ms': 500},
+            {'op': 'mark'},
+            {'op': 'call', 'service': '/pause'},
+            {'op': 'call', 'service': '/resume'},
+            {'op': 'set', 'name': 'rate', 'value': 2},
+            {'op': 'set', 'name': 'flight', 'value': 'other.csv'},
+        ])
+        view = run_client(node_port, wait_topics=['/displacement', '/mach'],
+                          steps=[{'op': 'waitTime', 'count': 3}, {'op': 'mark'}])
+    finally:
+        out = stop(replay) + stop(node)
+    assert 'time' in control['serverInfo']['capabilities']
+    assert set(control['services']) == {'/pause', '/resume'}
+    calls = [a for a in control['answers'] if a['op'] == 'call']
+    assert calls[0]['response']['success'] is True
+    assert calls[0]['response']['message'].startswith('paused at flight time')
+    assert calls[1]['response']['success'] is False  # already paused
+    assert calls[2]['response']['success'] is True
+    # while paused /clock holds, so does the broadcast time
+    marks = [a for a in control['answers'] if a['op'] == 'mark']
+    assert marks[0]['lastTime'] == marks[1]['lastTime']
+    sets = {a['name']: a['value'] for a in control['answers'] if a['op'] == 'set'}
+    assert sets == {'rate': 2.0, 'flight': ''}
+    assert any(s['id'] == 'parameter:flight' and 'read-only' in s['message']
+               for s in control['statuses'])
+    assert 0.0 < control['messages']['/mach']['last']['data'] < 2.0
+    # the node on sim time broadcasts its clock: the replay's /clock
+    assert 'time' in view['serverInfo']['capabilities']
+    assert view['times'] >= 3 and view['lastTime'] > 0
+    assert 'rate = 2.0' in out
+
+
+def test_a_client_that_stops_reading_never_stops_the_node(client_ready, listener):
+    from std_msgs.msg import Float64
+    port = free_port()
+    node = start('lv_aeroelastic.ros.node', '-p', f'foxglove_port:={port}')
+    listener.listen(Float64, 'displacement', 10)
+    stall_s = 3.0
+    try:
+        wait_listening(port, node)
+        assert listener.wait_for('displacement')
+        result = {}
+
+        def client():
+            result['report'] = run_client(port, wait_topics=['/displacement'], steps=[
+                {'op': 'stall', 'ms': int(stall_s * 1000)}, {'op': 'sleep', 'ms': 200}])
+        thread = threading.Thread(target=client)
+        begin = time.monotonic()
+        thread.start()
+        thread.join(timeout=60)
+        end = time.monotonic()
+    finally:
+        out = stop(node)
+    assert 'report' in result, out
+    assert result['report']['messages']['/displacement']['count'] > 0
+    # while the client was connected, hung included, the node went on publishing over DDS:
+    # no gap near a second (the stall lasts 3 s; the outputs come at 1 kHz)
+    stamps = [begin] + [t for t, _ in listener.got('displacement') if begin < t < end] + [end]
+    assert max(b - a for a, b in zip(stamps, stamps[1:])) < 1.0
