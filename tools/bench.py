@@ -558,9 +558,6 @@ def bench_vehicle_node(args, listener) -> dict:
     return result
 
 
-if __name__ == '__main__':
-    sys.exit(main())
-
 
 # --- issue 16: the Foxglove live view (a section of its own) ---------------------------------
 FOXGLOVE_CLIENT = ROOT / 'test' / 'foxglove_client'
@@ -570,69 +567,98 @@ def bench_foxglove(args, listener) -> dict:
     """
     CPU of the default-vehicle node at 1 kHz: live view off, on with no client, on with one.
 
-    The client is test/foxglove_client/client.mjs (Node.js; ``npm ci`` there first), which
-    subscribes to every channel and decodes every message. Target: with the client <= 1.3x
-    the CPU without it, measured in the same run.
+    With one client twice: at the default ``foxglove_rate_hz`` (100 per topic) and with every
+    message served (0). The client is test/foxglove_client/client.mjs (Node.js; ``npm ci``
+    there first), which subscribes to every channel and decodes every message. On a loaded
+    machine late ticks coalesce (fewer ticks, less CPU), so the figure compared is CPU per
+    tick (the node's ``ticks`` counter in /diagnostics), the configurations interleaved
+    ``--repeats`` times, medians. Target: one client <= 1.3x no client.
     """
     import shutil
     import socket
     if shutil.which('node') is None or not (FOXGLOVE_CLIENT / 'node_modules').is_dir():
         return {'skipped': 'needs node and `npm ci` in test/foxglove_client'}
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        port = s.getsockname()[1]
+
+    def free_port() -> int:
+        with socket.socket() as s:
+            s.bind(('127.0.0.1', 0))
+            return s.getsockname()[1]
     base = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
             VEHICLE]
-    served = base + ['-p', f'foxglove_port:={port}']
-    runs = {}
-    for name, cmd, client in (('off', base, False), ('served_no_client', served, False),
-                              ('served_one_client', served, True)):
-        print(f'[bench] foxglove {name} ({args.seconds:g} s) ...', flush=True)
-        runs[name] = measure_served(cmd, listener, args.seconds, port if client else None)
-        print(json.dumps(runs[name]), flush=True)
-    cpu = {k: v['cpu_share_of_one_core'] for k, v in runs.items()}
-    runs['client_over_no_client'] = round(cpu['served_one_client'] / cpu['served_no_client'], 3)
-    runs['client_over_off'] = round(cpu['served_one_client'] / cpu['off'], 3)
+    configs = (('off', (), False), ('served_no_client', (), False),
+               ('served_one_client', (), True),
+               ('served_one_client_every_message', ('-p', 'foxglove_rate_hz:=0.0'), True))
+    samples = {name: [] for name, _, _ in configs}
+    for repeat in range(args.repeats):
+        for name, extra, client in configs:
+            port = free_port()
+            cmd = base + (['-p', f'foxglove_port:={port}', *extra] if name != 'off' else [])
+            print(f'[bench] foxglove {name} ({args.seconds:g} s, {repeat + 1}/{args.repeats})'
+                  ' ...', flush=True)
+            samples[name].append(measure_served(cmd, listener, args.seconds,
+                                                port if client else None))
+            print(json.dumps(samples[name][-1]), flush=True)
+    runs = {name: {key: float(np.median([run[key] for run in runs]))
+                   for key in runs[0]} for name, runs in samples.items()}
+    per_tick = {name: run['cpu_us_per_tick'] for name, run in runs.items()}
+    runs['client_over_no_client'] = round(
+        per_tick['served_one_client'] / per_tick['served_no_client'], 3)
+    runs['client_over_off'] = round(per_tick['served_one_client'] / per_tick['off'], 3)
+    runs['every_message_over_no_client'] = round(
+        per_tick['served_one_client_every_message'] / per_tick['served_no_client'], 3)
     runs['target_client_over_no_client'] = 1.3
     return runs
 
 
 def measure_served(cmd, listener, seconds, port) -> dict:
-    """:func:`measure`, with a Foxglove client subscribed to everything when ``port``."""
+    """
+    CPU share and CPU per tick of ``cmd``, with a Foxglove client subscribed when ``port``.
+
+    The window runs from one /diagnostics message to another (1 Hz), the CPU read as each
+    arrives, so the node's own tick counter covers the same interval.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
     from ros_helpers import stop
-    from std_msgs.msg import Float64
-    topic = 'displacement'
-    listener.messages.pop(topic, None)
-    sub = listener.listen(Float64, topic)
+    listener.messages.pop('/diagnostics', None)
+    sub = listener.listen(DiagnosticArray, '/diagnostics')
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
                             start_new_session=True)
     client = None
+
+    def next_diagnostics(timeout=30.0):
+        count = len(listener.got('/diagnostics'))
+        deadline = time.monotonic() + timeout
+        while len(listener.got('/diagnostics')) == count:
+            assert time.monotonic() < deadline, 'no /diagnostics'
+            time.sleep(0.002)
+        t, msg = listener.got('/diagnostics')[-1]
+        ticks = int({kv.key: kv.value for kv in msg.status[0].values}['ticks'])
+        return t, cpu_seconds(proc.pid), ticks, cpu_seconds(client.pid) if client else 0.0
     try:
-        assert listener.wait_for(topic, 100, timeout=30), 'no output'
+        next_diagnostics()
         if port is not None:
             plan = {'url': f'ws://127.0.0.1:{port}', 'waitTopics': ['/displacement'],
-                    'timeoutMs': int((seconds + 30) * 1000),
-                    'steps': [{'op': 'sleep', 'ms': int((seconds + 10) * 1000)}]}
+                    'timeoutMs': int((seconds + 40) * 1000),
+                    'steps': [{'op': 'sleep', 'ms': int((seconds + 20) * 1000)}]}
             client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
                                        json.dumps(plan)], stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(2.0)
-        t0, c0, n0 = time.monotonic(), cpu_seconds(proc.pid), len(listener.got(topic))
-        c0_client = cpu_seconds(client.pid) if client else 0.0
-        time.sleep(seconds)
-        t1, c1 = time.monotonic(), cpu_seconds(proc.pid)
-        c1_client = cpu_seconds(client.pid) if client else 0.0
+        t0, c0, k0, d0 = next_diagnostics()
+        time.sleep(seconds - 0.5)
+        t1, c1, k1, d1 = next_diagnostics()
         assert client is None or client.poll() is None, 'the client left early'
-        got = [t for t, _ in listener.got(topic)[n0:] if t <= t1]
     finally:
         if client is not None:
             stop(client)
         stop(proc)
         listener.node.destroy_subscription(sub)
-    intervals = np.diff(got)
     out = {'cpu_share_of_one_core': round((c1 - c0) / (t1 - t0), 3),
-           'received_share': round(len(got) / ((t1 - t0) * 1000.0), 3),
-           **{f'interval_{k}': v for k, v in percentiles(intervals).items()}}
+           'ticks_per_s': round((k1 - k0) / (t1 - t0), 1),
+           'cpu_us_per_tick': round((c1 - c0) / max(k1 - k0, 1) * 1e6, 2)}
     if client is not None:
-        out['client_cpu_share'] = round((c1_client - c0_client) / (t1 - t0), 3)
+        out['client_cpu_share'] = round((d1 - d0) / (t1 - t0), 3)
     return out
+
+if __name__ == '__main__':
+    sys.exit(main())

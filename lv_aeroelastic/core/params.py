@@ -192,6 +192,9 @@ SPECS: tuple[ParamSpec, ...] = (
               live=False),
     ParamSpec('foxglove_host', str, '127.0.0.1', '',
               'address the Foxglove live view listens on', group='node', live=False),
+    ParamSpec('foxglove_rate_hz', float, 100.0, 'Hz',
+              'most messages per second the live view serves per topic (0: every one; '
+              'the bag keeps them all)', 0.0, 10000.0, group='node', live=False),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}

@@ -7,7 +7,11 @@ A second sink beside the bag :class:`~lv_aeroelastic.storage.bags.Recorder`, wit
 interface: :meth:`LiveView.add_topic` declares a topic under its resolved ROS name with the
 same ``ros2msg`` schema a bag carries (:mod:`lv_aeroelastic.storage.msgdefs`), and
 :meth:`LiveView.write` serves the CDR bytes the node has already serialized for the bag, so
-``config/foxglove_layout.json`` works on a live connection as on a bag.
+``config/foxglove_layout.json`` works on a live connection as on a bag. :meth:`LiveView.wants`
+tells the node whether to serialize a message for it at all: only for a topic some client
+subscribes, at most ``max_rate_hz`` messages per second per topic (wall clock), since each
+message served costs some 15-30 us of CPU (the SDK writes one WebSocket frame per message)
+and a 1 kHz node publishes thousands a second that no screen shows.
 
 The SDK's server runs in its own (Rust) threads: :meth:`write` only queues a message for each
 subscribed client (a slow client loses its oldest data messages, a vanished one is dropped),
@@ -29,6 +33,7 @@ from concurrent.futures import Future, TimeoutError as FutureTimeout
 from pathlib import Path
 import queue
 import threading
+import time
 from typing import Callable
 
 from ament_index_python.packages import get_package_share_directory
@@ -64,12 +69,16 @@ class LiveView:
 
     def __init__(self, node: Node, host: str, port: int,
                  services: dict[str, tuple[type, Callable]] | None = None,
-                 time_ns: Callable[[], int | None] | None | str = 'sim'):
+                 time_ns: Callable[[], int | None] | None | str = 'sim',
+                 max_rate_hz: float = 0.0):
         self.node = node
         self._context = foxglove.Context()  # this node's channels only, not the global ones
-        self._channels: dict[str, Channel] = {}
+        self._channels: dict = {}   # topic: its foxglove BaseChannel
         self._latched: dict[str, tuple[bytes, int] | None] = {}
         self._replay: set[str] = set()
+        self._subscribers: dict[str, int] = {}   # topic: clients subscribed
+        self._due_ns: dict[str, int] = {}        # topic: monotonic time its next one is due
+        self._period_ns = int(1e9 / max_rate_hz) if max_rate_hz > 0 else 0
         self._requests: queue.SimpleQueue = queue.SimpleQueue()
         self._lock = threading.Lock()
         self._closed = False
@@ -108,10 +117,29 @@ class LiveView:
             return
         schema = Schema(name=msgdefs.normalize(type_name), encoding='ros2msg',
                         data=msgdefs.definition(type_name).encode())
+        # the SDK's own channel under the Python wrapper: log() without per-call checks
         self._channels[name] = Channel(name, schema=schema, message_encoding='cdr',
-                                       context=self._context)
+                                       context=self._context).base
         if qos.get('durability') == 'transient_local':
             self._latched[name] = None
+
+    def wants(self, topic: str) -> bool:
+        """
+        Return whether to serve the next message of ``topic`` (then :meth:`write` it).
+
+        A latched topic always (its last message is kept for later subscribers); another
+        one while a client subscribes it, at most ``max_rate_hz`` a second.
+        """
+        if topic in self._latched:
+            return True
+        if not self._subscribers.get(topic):
+            return False
+        if self._period_ns:
+            now = time.monotonic_ns()
+            if now < self._due_ns.get(topic, 0):
+                return False
+            self._due_ns[topic] = now + self._period_ns
+        return True
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Serve one CDR message to the clients subscribed to ``topic`` (never blocks)."""
@@ -122,7 +150,7 @@ class LiveView:
             return
         if topic in self._latched:
             self._latched[topic] = (data, log_time_ns)
-        channel.log(data, log_time=log_time_ns)
+        channel.log(data, log_time_ns)
 
     def close(self) -> None:
         """Stop the server; pending client requests fail. Safe to call twice."""
@@ -178,11 +206,13 @@ class LiveView:
         for topic in topics:
             last = self._latched.get(topic)
             if last is not None:
-                self._channels[topic].log(last[0], log_time=last[1])
+                self._channels[topic].log(last[0], last[1])
 
-    def subscribed(self, topic: str) -> None:
-        """Note a client subscribed ``topic``: a latched one is sent its last message again."""
-        if topic in self._latched:
+    def subscribed(self, topic: str, change: int) -> None:
+        """Count a client (un)subscribing ``topic``; a latched one sends its last again."""
+        with self._lock:
+            self._subscribers[topic] = max(0, self._subscribers.get(topic, 0) + change)
+        if change > 0 and topic in self._latched:
             self._replay = self._replay | {topic}
 
     # parameters ---------------------------------------------------------------------------
@@ -265,7 +295,10 @@ class _Listener(foxglove.ServerListener):
         self.view = view
 
     def on_subscribe(self, client, channel) -> None:
-        self.view.subscribed(channel.topic)
+        self.view.subscribed(channel.topic, 1)
+
+    def on_unsubscribe(self, client, channel) -> None:
+        self.view.subscribed(channel.topic, -1)
 
     def on_get_parameters(self, client, param_names, request_id=None):
         try:

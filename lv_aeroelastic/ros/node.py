@@ -398,7 +398,8 @@ class Runtime:
         from .live_view import LiveView  # imports foxglove-sdk only when asked for
         try:
             self.live = LiveView(self.node, self.params.foxglove_host, self.params.foxglove_port,
-                                 services={'reset': (Trigger, self._on_reset)})
+                                 services={'reset': (Trigger, self._on_reset)},
+                                 max_rate_hz=self.params.foxglove_rate_hz)
         except RecordingError as err:
             self.node.get_logger().error(f'{err}; simulating without it')
             return
@@ -419,12 +420,13 @@ class Runtime:
         sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
-        # one serialization feeds both sinks: the bag and the live view
-        if self.active and (self.recorder is not None or self.live is not None):
+        # one serialization feeds both sinks: the bag, and the live view when a client wants it
+        live = self.live is not None and self.live.wants(topic)
+        if self.active and (self.recorder is not None or live):
             data = serialize_message(msg)
             if self.recorder is not None:
                 self.recorder.write(topic, data, t_ns)
-            if self.live is not None:
+            if live:
                 self.live.write(topic, data, t_ns)
 
     # inputs -------------------------------------------------------------------------------

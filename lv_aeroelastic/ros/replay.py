@@ -84,7 +84,8 @@ REPLAY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('start_offset_s', float, 0.0, 's',
               'flight time to start at (the last sample at or before it goes out first)',
               0.0, 1e6, group='node', live=False),
-    NODE_SPECS['foxglove_port'], NODE_SPECS['foxglove_host'],  # the live view, as the node's
+    # the live view, as the node's
+    NODE_SPECS['foxglove_port'], NODE_SPECS['foxglove_host'], NODE_SPECS['foxglove_rate_hz'],
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in REPLAY_SPECS}
@@ -249,7 +250,8 @@ class FlightReplay(Node):
             live = LiveView(self, values['foxglove_host'], values['foxglove_port'],
                             services={'pause': (Trigger, self._on_pause),
                                       'resume': (Trigger, self._on_resume)},
-                            time_ns=self._live_time if self.publish_clock else None)
+                            time_ns=self._live_time if self.publish_clock else None,
+                            max_rate_hz=values['foxglove_rate_hz'])
         except RecordingError as err:
             self.get_logger().error(f'{err}; replaying without it')
             return None
@@ -265,7 +267,8 @@ class FlightReplay(Node):
         # log time: /clock's when the replay drives it, else the wall clock
         t_ns = self._clock_ns(elapsed) if self.publish_clock else time.time_ns()
         for pub, msg in messages:
-            self.live.write(pub.topic_name, serialize_message(msg), t_ns)
+            if self.live.wants(pub.topic_name):
+                self.live.write(pub.topic_name, serialize_message(msg), t_ns)
 
     def close(self) -> None:
         """Give the receivers up to LINGER_S to acknowledge the last samples."""
