@@ -558,7 +558,6 @@ def bench_vehicle_node(args, listener) -> dict:
     return result
 
 
-
 # --- issue 16: the Foxglove live view (a section of its own) ---------------------------------
 FOXGLOVE_CLIENT = ROOT / 'test' / 'foxglove_client'
 
@@ -659,6 +658,7 @@ def measure_served(cmd, listener, seconds, port) -> dict:
     if client is not None:
         out['client_cpu_share'] = round((d1 - d0) / (t1 - t0), 3)
     return out
+
 
 if __name__ == '__main__':
     sys.exit(main())
