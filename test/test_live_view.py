@@ -270,3 +270,19 @@ def test_a_client_that_stops_reading_never_stops_the_node(client_ready, listener
     # no gap near a second (the stall lasts 3 s; the outputs come at 1 kHz)
     stamps = [begin] + [t for t, _ in listener.got('displacement') if begin < t < end] + [end]
     assert max(b - a for a, b in zip(stamps, stamps[1:])) < 1.0
+
+
+def test_a_taken_port_is_reported_and_the_node_simulates_on(listener):
+    from std_msgs.msg import Float64
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        listener.listen(Float64, 'displacement', 10)
+        node = start('lv_aeroelastic.ros.node', '-p', f'foxglove_port:={port}')
+        try:
+            assert listener.wait_for('displacement', 10)
+        finally:
+            out = stop(node)
+    assert f'foxglove live view on 127.0.0.1:{port}' in out
+    assert 'simulating without it' in out
