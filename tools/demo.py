@@ -47,6 +47,8 @@ def main() -> int:
     parser.add_argument('--params', default=str(ROOT / 'config' / 'default_vehicle.yaml'))
     parser.add_argument('--flight', default='', help='flight file (default: embedded pass)')
     parser.add_argument('--vehicle', default='', help='vehicle file (default: the params mode)')
+    parser.add_argument('--foxglove-port', type=int, default=8765,
+                        help='the node\'s Foxglove live view port (0: off)')
     args = parser.parse_args()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -73,9 +75,14 @@ def main() -> int:
     # the discovery took
     node = subprocess.Popen([node_exe, '--ros-args', '--params-file', args.params, '-p',
                              f'record_path:={bag}', '-p', 'use_sim_time:=true',
+                             '-p', f'foxglove_port:={args.foxglove_port}',
                              *vehicle_args], env=env, start_new_session=True)
     try:
         time.sleep(1.0)
+        if args.foxglove_port:
+            print(f'[demo] live view: ws://127.0.0.1:{args.foxglove_port} (Foxglove: Open '
+                  'connection > Foxglove WebSocket; layout config/foxglove_layout.json)',
+                  flush=True)
         print(f'[demo] {replay_exe}: the embedded 1 g transonic pass, real time', flush=True)
         replay_args = ['-p', 'publish_clock:=true', '-p', 'tail_s:=1.0']
         replay_args += ['-p', f'flight:={args.flight}'] if args.flight else []
