@@ -48,7 +48,7 @@ def main() -> int:
     parser.add_argument('--flight', default='', help='flight file (default: embedded pass)')
     parser.add_argument('--vehicle', default='', help='vehicle file (default: the params mode)')
     parser.add_argument('--foxglove-port', type=int, default=8765,
-                        help='the node\'s Foxglove live view port (0: off)')
+                        help='Foxglove live view port of the node (0: off)')
     args = parser.parse_args()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
