@@ -286,3 +286,31 @@ def test_a_taken_port_is_reported_and_the_node_simulates_on(listener):
             out = stop(node)
     assert f'foxglove live view on 127.0.0.1:{port}' in out
     assert 'simulating without it' in out
+
+
+def test_a_change_over_ros_reaches_a_subscribed_client(client_ready, listener):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    port = free_port()
+    node = start('lv_aeroelastic.ros.node', '-p', f'foxglove_port:={port}')
+    params = AsyncParameterClient(listener.node, 'aeroelastic_node')
+    result = {}
+
+    def client():
+        result['report'] = run_client(port, wait_topics=['/displacement'], steps=[
+            {'op': 'subscribeParams', 'names': ['fault_frequency_scale']},
+            {'op': 'waitParam', 'name': 'fault_frequency_scale', 'value': 1.5}])
+    try:
+        wait_listening(port, node)
+        assert params.wait_for_services(timeout_sec=20.0)
+        thread = threading.Thread(target=client)
+        thread.start()
+        # set over ROS (again and again: the client subscribes at some point meanwhile)
+        while thread.is_alive():
+            params.set_parameters([Parameter('fault_frequency_scale', value=1.5)])
+            thread.join(timeout=0.5)
+    finally:
+        out = stop(node)
+    assert 'report' in result, out
+    assert result['report']['answers'] == [
+        {'op': 'waitParam', 'name': 'fault_frequency_scale', 'value': 1.5}]

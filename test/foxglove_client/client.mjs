@@ -10,6 +10,7 @@
 //        steps: [{op: "get"} | {op: "set", name, value} |
 //                {op: "call", service, request} | {op: "wait", topics: [...]} |
 //                {op: "waitTime", count} | {op: "mark"} | {op: "sleep", ms} |
+//                {op: "subscribeParams", names} | {op: "waitParam", name, value} |
 //                {op: "stall", ms}]}
 
 import wsProtocol from "@foxglove/ws-protocol";
@@ -170,6 +171,11 @@ async function run() {
       await until(() => report.times >= (step.count ?? 1));
     } else if (step.op === "sleep") {
       await new Promise((r) => setTimeout(r, step.ms));
+    } else if (step.op === "subscribeParams") {
+      client.subscribeParameterUpdates(step.names);
+    } else if (step.op === "waitParam") {
+      await until(() => report.parameters[step.name] === step.value);
+      report.answers.push({ op: "waitParam", name: step.name, value: step.value });
     } else if (step.op === "mark") {
       report.answers.push({ op: "mark", times: report.times, lastTime: report.lastTime });
     } else if (step.op === "stall") {
