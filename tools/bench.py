@@ -19,7 +19,8 @@
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 6. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
    on with no client, and on with one client subscribed to every channel
-   (test/foxglove_client); target: one client <= 1.3x no client.
+   (test/foxglove_client), CPU per tick; target: one client <= 1.3x no client. And the CPU
+   one served message costs in one process (serialize + the SDK's log and frame writing).
 """
 
 import argparse
@@ -606,7 +607,58 @@ def bench_foxglove(args, listener) -> dict:
     runs['every_message_over_no_client'] = round(
         per_tick['served_one_client_every_message'] / per_tick['served_no_client'], 3)
     runs['target_client_over_no_client'] = 1.3
+    runs['per_message_served'] = cost_per_message_served()
     return runs
+
+
+def cost_per_message_served(messages: int = 30000) -> dict:
+    """
+    CPU per message of the live view in one process (serialize + log, the SDK's threads too).
+
+    A JointState serialized and logged on a channel one client subscribes, against the same
+    loop with nothing subscribed; the process's CPU (all threads), so the figure holds what
+    the SDK's own threads spend writing the frames. Independent of the machine's load, where
+    the node's CPU ratios above are not quite.
+    """
+    import foxglove
+    from foxglove import Channel, Schema
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from lv_aeroelastic.storage import msgdefs
+    context = foxglove.Context()
+    server = foxglove.start_server(port=0, context=context)
+    schema = Schema(name='sensor_msgs/msg/JointState', encoding='ros2msg',
+                    data=msgdefs.definition('sensor_msgs/msg/JointState').encode())
+    channel = Channel('/bending_mode', schema=schema, message_encoding='cdr',
+                      context=context).base
+    msg = JointState(name=['bending_mode'], position=[1.0], velocity=[0.0], effort=[0.0])
+
+    def loop() -> float:
+        c0 = time.process_time()
+        for i in range(messages):
+            channel.log(serialize_message(msg), i)
+            if i % 20 == 0:
+                time.sleep(0.001)  # paced, as a node's ticks are
+        return (time.process_time() - c0) / messages * 1e6
+    try:
+        idle = loop()
+        plan = {'url': f'ws://127.0.0.1:{server.port}', 'waitTopics': [],
+                'timeoutMs': 120000, 'steps': [{'op': 'sleep', 'ms': 100000}]}
+        client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
+                                   json.dumps(plan)], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 30
+            while not channel.has_sinks() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            served = loop()
+        finally:
+            client.kill()
+            client.wait()
+    finally:
+        server.stop()
+    return {'cpu_us_no_client': round(idle, 2), 'cpu_us_one_client': round(served, 2),
+            'cpu_us_per_message_served': round(served - idle, 2)}
 
 
 def measure_served(cmd, listener, seconds, port) -> dict:
