@@ -314,3 +314,22 @@ def test_a_change_over_ros_reaches_a_subscribed_client(client_ready, listener):
     assert 'report' in result, out
     assert result['report']['answers'] == [
         {'op': 'waitParam', 'name': 'fault_frequency_scale', 'value': 1.5}]
+
+
+def test_parameter_values_keep_their_ros_types():
+    from foxglove.websocket import ParameterType
+    from lv_aeroelastic.ros.live_view import from_foxglove, to_foxglove
+    from rclpy.parameter import Parameter
+    whole = to_foxglove(Parameter('frequency_hz', value=2.0))
+    assert whole.type == ParameterType.Float64 and whole.get_value() == 2.0  # not 2
+    empty = to_foxglove(Parameter('buffet_psd', Parameter.Type.DOUBLE_ARRAY, []))
+    assert empty.type == ParameterType.Float64Array and empty.get_value() == []
+    assert to_foxglove(Parameter('buffet_seed', value=7)).get_value() == 7
+    # JSON has no 2.0: a whole number for a double is widened, nothing else is changed
+    assert from_foxglove(2, Parameter.Type.DOUBLE) == 2.0
+    assert isinstance(from_foxglove(2, Parameter.Type.DOUBLE), float)
+    assert from_foxglove([1, 2.5], Parameter.Type.DOUBLE_ARRAY) == [1.0, 2.5]
+    assert from_foxglove(True, Parameter.Type.DOUBLE) is True   # rclpy refuses it
+    assert from_foxglove(2, Parameter.Type.INTEGER) == 2
+    with pytest.raises(ValueError):
+        from_foxglove(None, Parameter.Type.STRING)

@@ -173,7 +173,11 @@ class LiveView:
             if self._closed:
                 raise RuntimeError('the live view is closed')
             self._requests.put((future, function, args))
-        return future.result(timeout=REQUEST_TIMEOUT_S)
+        try:
+            return future.result(timeout=REQUEST_TIMEOUT_S)
+        except FutureTimeout:
+            future.cancel()  # not done later either: the client has had its answer
+            raise
 
     def _poll(self) -> None:
         while True:
