@@ -11,7 +11,9 @@ same ``ros2msg`` schema a bag carries (:mod:`lv_aeroelastic.storage.msgdefs`), a
 tells the node whether to serialize a message for it at all: only for a topic some client
 subscribes, at most ``max_rate_hz`` messages per second per topic (wall clock), since each
 message served costs some 15-30 us of CPU (the SDK writes one WebSocket frame per message)
-and a 1 kHz node publishes thousands a second that no screen shows.
+and a 1 kHz node publishes thousands a second that no screen shows. What is written goes to
+the SDK every POLL_S (20 ms) in one go, so its threads wake 50 times a second, not once a
+message.
 
 The SDK's server runs in its own (Rust) threads: :meth:`write` only queues a message for each
 subscribed client (a slow client loses its oldest data messages, a vanished one is dropped),
@@ -76,6 +78,7 @@ class LiveView:
         self._channels: dict = {}   # topic: its foxglove BaseChannel
         self._latched: dict[str, tuple[bytes, int] | None] = {}
         self._replay: set[str] = set()
+        self._outbox: list = []   # (channel, data, log time) written since the last flush
         self._subscribers: dict[str, int] = {}   # topic: clients subscribed
         self._due_ns: dict[str, int] = {}        # topic: monotonic time its next one is due
         self._period_ns = int(1e9 / max_rate_hz) if max_rate_hz > 0 else 0
@@ -142,15 +145,21 @@ class LiveView:
         return True
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        """Serve one CDR message to the clients subscribed to ``topic`` (never blocks)."""
-        if self._replay:
-            self._replay_latched()
+        """Queue one CDR message for the clients subscribed to ``topic`` (never blocks)."""
         channel = self._channels.get(topic)
         if channel is None:
             return
         if topic in self._latched:
             self._latched[topic] = (data, log_time_ns)
-        channel.log(data, log_time_ns)
+        self._outbox.append((channel, data, log_time_ns))
+
+    def _flush(self) -> None:
+        """Hand the queued messages to the SDK at once: its threads wake once for them all."""
+        if self._replay:
+            self._replay_latched()
+        outbox, self._outbox = self._outbox, []
+        for channel, data, log_time_ns in outbox:
+            channel.log(data, log_time_ns)
 
     def close(self) -> None:
         """Stop the server; pending client requests fail. Safe to call twice."""
@@ -180,6 +189,7 @@ class LiveView:
             raise
 
     def _poll(self) -> None:
+        self._flush()
         while True:
             try:
                 future, function, args = self._requests.get_nowait()
@@ -210,7 +220,7 @@ class LiveView:
         for topic in topics:
             last = self._latched.get(topic)
             if last is not None:
-                self._channels[topic].log(last[0], last[1])
+                self._channels[topic].log(*last)
 
     def subscribed(self, topic: str, change: int) -> None:
         """Count a client (un)subscribing ``topic``; a latched one sends its last again."""
