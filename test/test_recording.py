@@ -174,7 +174,7 @@ def test_disk_full_keeps_the_caller_running(tmp_path):
     """A write error (ENOSPC from /dev/full) stops the recording with a reason, nothing else."""
     writer = BagWriter(tmp_path / 'full')
     writer.add_topic('/displacement', 'std_msgs/msg/Float64', {'history': 'keep_last'})
-    writer._writer._Writer__stream = open('/dev/full', 'wb')  # the kernel's full disk
+    writer._writer._stream = open('/dev/full', 'wb')  # the kernel's full disk
     recorder = Recorder(writer, flush_interval_s=0.05)
     for i in range(2000):
         recorder.write('/displacement', b'\x00\x01\x00\x00' + bytes(8), i)

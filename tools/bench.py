@@ -15,7 +15,10 @@
    (and to Parquet, where the option exists), wall time of the whole process, best of 3,
    against ``tools/marcher.py`` (a plain-Python exact marcher that writes nothing) run the
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
-5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
+5. Bag against Parquet (issue 15 item 4): ``simulate`` of ten minutes of the two-mode
+   vehicle at 1 kHz to a bag and to Parquet, whole processes, best of 3 each, in the same
+   run: ``bag_over_parquet`` (target <= 2) and the bag's messages per second.
+6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 """
 
@@ -40,7 +43,7 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'bag', 'memory', 'node', 'vehicle', 'latency')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -209,6 +212,34 @@ def bench_whole_process(repeats: int) -> dict:
     return result
 
 
+def bench_bag(repeats: int, duration: float = 600.0) -> dict:
+    """Time ``simulate`` of the two-mode vehicle at 1 kHz to a bag and to Parquet."""
+    import yaml
+    run = ['simulate', '--vehicle', str(ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml'),
+           '--duration', f'{duration:g}', '--rate', '1000']
+    result = {'duration_s': duration, 'rate_hz': 1000.0, 'target_bag_over_parquet': 2.0}
+    with tempfile.TemporaryDirectory() as tmp:
+        result['parquet'] = best_of(cli(*run, '--parquet', f'{tmp}/x.parquet'), repeats)
+        runs = [run_child(cli(*run, '--out', f'{tmp}/bag{k}')) for k in range(repeats)]
+        failed = [r for r in runs if r['returncode'] != 0]
+        if failed:
+            first = failed[0]
+            result['bag'] = {'error': f"exit {first['returncode']}: {first['stderr'][0]}"}
+            return result
+        best = min(r['seconds'] for r in runs)
+        info = yaml.safe_load((Path(tmp) / 'bag0' / 'metadata.yaml').read_text())
+        count = info['rosbag2_bagfile_information']['message_count']
+        size = sum(f.stat().st_size for f in (Path(tmp) / 'bag0').iterdir())
+        result['bag'] = {'best_s': round(best, 3),
+                         'runs_s': [round(r['seconds'], 3) for r in runs],
+                         'peak_rss_mb': max(r['peak_rss_mb'] for r in runs),
+                         'messages': count, 'messages_per_s': round(count / best),
+                         'mb': round(size / 1e6, 1)}
+    parquet = result['parquet'].get('best_s')
+    result['bag_over_parquet'] = round(best / parquet, 2) if parquet else None
+    return result
+
+
 def bench_memory(duration: float) -> dict:
     """Peak RSS and seconds of a long ``simulate`` at 1 kHz, to CSV and to a bag."""
     run = ['simulate', '--params', str(ROOT / 'config' / 'paper_example.yaml'),
@@ -326,6 +357,8 @@ def main() -> int:
         ('sweep', 'sweep: 20000 cases', 'sweep_paper_20000', bench_sweep),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
+        ('bag', 'bag against Parquet: two-mode vehicle, 600 s at 1 kHz',
+         'bag_vs_parquet_600s_two_mode_1kHz', lambda: bench_bag(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',
          lambda: bench_memory(args.memory_duration)),
     )

@@ -8,9 +8,9 @@ rosbag2 Jazzy writes (version 9, storage ``mcap``, per-topic type, ``cdr`` seria
 offered QoS and type hash, counts, start time, duration), so ``ros2 bag info|play`` and
 Foxglove open it. The MCAP file uses profile ``ros2``, ``ros2msg`` schemas holding the full
 message definitions, ``cdr`` channels, zstd-compressed chunks with message indexes and a
-summary. :class:`Recorder` moves the disk work onto a thread that flushes a chunk at least
-once a second, so a crash loses at most the last second; :func:`repair` rewrites a file that
-was never finished.
+summary (written by :mod:`.mcap_writer`). :class:`Recorder` moves the disk work onto a thread
+that flushes a chunk at least once a second, so a crash loses at most the last second;
+:func:`repair` rewrites a file that was never finished.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from mcap.writer import CompressionType, Writer
 import yaml
 
 from . import msgdefs
+from .mcap_writer import McapWriter
 from ..core.flight import Flight, merge_topics
 from ..errors import FlightError, RecordingError
 
@@ -124,9 +125,8 @@ class BagWriter:
         except OSError as err:
             raise RecordingError(f'cannot create bag {folder}: {err.strerror}') from None
         self.folder = folder
-        self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=CompressionType.ZSTD)
-        self._writer.start(profile='ros2', library=LIBRARY)
+        self._writer = McapWriter(self._stream, profile='ros2', library=LIBRARY,
+                                  chunk_size=chunk_size, compression='zstd')
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
@@ -159,11 +159,30 @@ class BagWriter:
         info = self.topics[topic]
         self._writer.add_message(self._channels[topic], log_time_ns, data,
                                  log_time_ns if publish_time_ns is None else publish_time_ns,
-                                 sequence=info.count)
+                                 info.count)
         info.count += 1
         if self.start_ns is None or log_time_ns < self.start_ns:
             self.start_ns = log_time_ns
         self.end_ns = max(self.end_ns, log_time_ns)
+
+    def write_streams(self, streams) -> None:
+        """
+        Write whole streams of one time range in log-time order (``simulate --out``).
+
+        ``streams``: ``(topic, sorted log times ns, payloads)`` in tie order, payloads an
+        (n, size) uint8 array of fixed-size CDR messages or a list of bytes; see
+        :meth:`McapWriter.write_streams`. Written in full chunks, the last one short.
+        """
+        batch = []
+        for topic, times, payloads in streams:
+            info = self.topics[topic]
+            batch.append((self._channels[topic], times, info.count, payloads))
+            if len(times):
+                info.count += len(times)
+                first, last = int(times[0]), int(times[-1])
+                self.start_ns = first if self.start_ns is None else min(self.start_ns, first)
+                self.end_ns = max(self.end_ns, last)
+        self._writer.write_streams(batch)
 
     def flush(self) -> None:
         """Finish the chunk in progress and push it to the file."""

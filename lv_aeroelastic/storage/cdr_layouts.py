@@ -57,8 +57,8 @@ class FixedLayout:
                 encode(check_t, check_v):
             raise RuntimeError('FixedLayout: patched payload differs from the encoder')
 
-    def payloads(self, t_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
-        """One payload per row: stamps ``t_ns`` (int64), ``values`` (n, count)."""
+    def payload_array(self, t_ns: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """One payload per row as an (n, size) uint8 array: stamps ``t_ns``, ``values``."""
         n = len(t_ns)
         raw = np.tile(self.template, n)
         rec = raw.view(self.dtype)
@@ -68,7 +68,11 @@ class FixedLayout:
         values = np.asarray(values, dtype=np.float64).reshape(n, self.count)
         for k in range(self.count):
             rec[f'v{k}'] = values[:, k]
-        return raw.view(f'V{self.size}').tolist()
+        return raw.reshape(n, self.size)
+
+    def payloads(self, t_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
+        """One payload per row: stamps ``t_ns`` (int64), ``values`` (n, count)."""
+        return self.payload_array(t_ns, values).view(f'V{self.size}').ravel().tolist()
 
     def parse(self, payloads: list[bytes]):
         """(t_ns, values (n, count)) of payloads of this exact layout, else None."""
@@ -91,13 +95,18 @@ class FixedLayout:
 _FLOAT64 = np.dtype([('h', 'V4'), ('v', '<f8')])
 
 
-def float64_payloads(values: np.ndarray) -> list[bytes]:
-    """std_msgs/Float64 payloads: the CDR header ``00 01 00 00`` then the 8-byte double."""
+def float64_array(values: np.ndarray) -> np.ndarray:
+    """std_msgs/Float64 payloads as an (n, 12) uint8 array: ``00 01 00 00``, the double."""
     from . import messages
     rec = np.empty(len(values), dtype=_FLOAT64)
     rec['h'] = np.void(messages.HEADER)
     rec['v'] = values
-    return rec.view('V12').tolist()
+    return rec.view(np.uint8).reshape(len(values), 12)
+
+
+def float64_payloads(values: np.ndarray) -> list[bytes]:
+    """std_msgs/Float64 payloads: the CDR header ``00 01 00 00`` then the 8-byte double."""
+    return float64_array(values).view('V12').ravel().tolist()
 
 
 def parse_float64(payloads: list[bytes]) -> np.ndarray | None:

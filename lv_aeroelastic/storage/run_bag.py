@@ -9,14 +9,17 @@ from pathlib import Path
 import numpy as np
 
 from . import topics as interface
-from .cdr_layouts import float64_payloads, imu_covariances, imu_layout, joint_layout
+from .cdr_layouts import float64_array, imu_covariances, imu_layout, joint_layout
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import Output
 from ..errors import RecordingError
 
-#: Bag messages are merged in time order and written in pieces of this many (bounded memory).
-BAG_PIECE = 32768
+#: A block's messages are merged and written in pieces of this many output samples (bounded
+#: memory: about 15 MB of records for a vehicle with two IMUs).
+BAG_PIECE = 16384
+#: Chunk size of the offline bags (uncompressed): the live recorder's is CHUNK_SIZE (bags.py)
+RUN_CHUNK_SIZE = 1 << 20
 
 
 def _ns(origin_ns: int, t_s) -> np.ndarray:
@@ -33,7 +36,7 @@ class BagRunWriter(RunWriter):
     at their flight times; ``flow_state`` at the start and at each change; ``/diagnostics``
     once a second. Payloads are built with numpy (:class:`FixedLayout`,
     :func:`float64_payloads`) and merged in time order; the one per-message Python step left
-    is :meth:`BagWriter.write`. Every chunk the MCAP writer flushes is readable at once.
+    XX
     """
 
     kind = 'bag'
@@ -49,7 +52,7 @@ class BagRunWriter(RunWriter):
         self.sensors = dict(sensors or {})   # name: (frame_id, covariances)
         self.vehicle_file = vehicle_file
         from .bags import BagWriter, unique_bag_path
-        self.writer = BagWriter(unique_bag_path(folder))
+        self.writer = BagWriter(unique_bag_path(folder), chunk_size=RUN_CHUNK_SIZE)
         self.folder = self.writer.folder
         self.path = self.folder
         self._flow = initial_flow            # (active, sides) of the latest flow_state
@@ -109,12 +112,12 @@ class BagRunWriter(RunWriter):
                 for topic, values in (('/mach', self.flight.mach[sl]),
                                       ('/angle_of_attack', self.flight.aoa_rad[sl])):
                     streams.append((topic, f_ns[sl], lambda a, b, v=values:
-                                    float64_payloads(v[a:b])))
+                                    float64_array(v[a:b])))
                 self._input_done = upto - 1
         values = {'displacement': block.displacement, 'force': block.force,
                   'envelope': block.envelope, 'amplitude': block.amplitude}
         for name, array in values.items():
-            streams.append(('/' + name, t_ns, lambda a, b, v=array: float64_payloads(v[a:b])))
+            streams.append(('/' + name, t_ns, lambda a, b, v=array: float64_array(v[a:b])))
         names = tuple(block.joint_names) or (interface.JOINT_NAME,)
         if self._joint_layout is None:
             self._joint_layout = joint_layout(self.frame_id, names)
@@ -126,15 +129,15 @@ class BagRunWriter(RunWriter):
         effort = block.effort if block.effort is not None else block.force[:, None]
         joints = np.hstack([q, qd, effort])
         streams.append(('/bending_mode', t_ns,
-                        lambda a, b: self._joint_layout.payloads(t_ns[a:b], joints[a:b])))
+                        lambda a, b: self._joint_layout.payload_array(t_ns[a:b], joints[a:b])))
         if self.vehicle_file:
             y = block.extra['fairing_deflection_m']
             streams.append(('/' + interface.FAIRING_DEFLECTION, t_ns,
-                            lambda a, b: float64_payloads(y[a:b])))
+                            lambda a, b: float64_array(y[a:b])))
         if 'buffet_force' in block.extra:
             buffet = block.extra['buffet_force']
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,
-                            lambda a, b: float64_payloads(buffet[a:b])))
+                            lambda a, b: float64_array(buffet[a:b])))
         for name, samples in block.imu.items():
             if name not in self._imu_layouts or samples.time_s.size == 0:
                 continue
@@ -142,7 +145,8 @@ class BagRunWriter(RunWriter):
             wa = np.hstack([samples.angular_velocity, samples.linear_acceleration])
             layout = self._imu_layouts[name]
             streams.append(('/' + interface.imu_topic(name), i_ns,
-                            lambda a, b, t=i_ns, v=wa, lay=layout: lay.payloads(t[a:b], v[a:b])))
+                            lambda a, b, t=i_ns, v=wa, lay=layout:
+                            lay.payload_array(t[a:b], v[a:b])))
         # flow_state: the start state once, then each change at its own time
         flows = [(first, self._flow)] if self._pending_initial else []
         self._pending_initial = False
@@ -198,33 +202,21 @@ class BagRunWriter(RunWriter):
         if block.time_s.size == 0:
             return
         streams = self._streams(block)
-        topics = np.array([s[0] for s in streams], dtype=object)
-        sizes = np.array([len(s[1]) for s in streams], dtype=np.intp)
-        starts = np.concatenate(([0], np.cumsum(sizes)))
-        t_all = np.concatenate([np.asarray(s[1], dtype=np.int64) for s in streams])
-        tag = np.repeat(np.arange(len(streams)), sizes)
-        order = np.lexsort((tag, t_all))   # by time, then by stream (inputs first, ...)
-        done = np.zeros(len(streams), dtype=np.intp)
-        write = self.writer.write
+        t_out = _ns(self.origin_ns, block.time_s)
+        # pieces cut at output sample times; every stream's messages before a cut go first
+        cuts = t_out[BAG_PIECE::BAG_PIECE]
+        bounds = [np.concatenate(([0], np.searchsorted(times, cuts, side='left'),
+                                  [len(times)])) for _, times, _ in streams]
         try:
-            for p in range(0, order.size, BAG_PIECE):
-                piece = order[p:p + BAG_PIECE]
-                tags = tag[piece]
-                counts = np.bincount(tags, minlength=len(streams))
-                payloads = []
-                base = np.zeros(len(streams), dtype=np.intp)
-                for s, count in enumerate(counts.tolist()):
-                    base[s] = len(payloads)
-                    if count:
-                        payloads += streams[s][2](int(done[s]), int(done[s]) + count)
-                pool = np.empty(len(payloads), dtype=object)
-                pool[:] = payloads
-                index = base[tags] + (piece - starts[tags] - done[tags])
-                for topic, data, t in zip(topics[tags].tolist(), pool[index].tolist(),
-                                          t_all[piece].tolist()):
-                    write(topic, data, t)
-                done += counts
-                self.messages += piece.size
+            for p in range(cuts.size + 1):
+                piece = []
+                for (topic, times, make), edge in zip(streams, bounds):
+                    a, b = int(edge[p]), int(edge[p + 1])
+                    if b > a:
+                        piece.append((topic, np.asarray(times[a:b], dtype=np.int64),
+                                      make(a, b)))
+                self.writer.write_streams(piece)
+                self.messages += sum(len(x[1]) for x in piece)
             self.writer.flush()
         except OSError as err:
             raise self._fail(err) from None

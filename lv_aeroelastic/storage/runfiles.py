@@ -27,7 +27,7 @@ finishes it), the Parquet file closed with a valid footer before it would not fi
 
 from .cdr_layouts import FixedLayout, float64_payloads, imu_covariances, imu_layout, \
     joint_layout, parse_float64
-from .run_bag import BAG_PIECE, BagRunWriter, write_bag
+from .run_bag import BAG_PIECE, BagRunWriter, RUN_CHUNK_SIZE, write_bag
 from .run_bag_read import read_bag_run, read_changes
 from .run_common import human_bytes, RunWriter
 from .run_csv import CSV_BATCH, CsvRunWriter, float_text, read_csv, write_csv
@@ -41,7 +41,7 @@ from ..report import RunSummary
 
 __all__ = [
     'BAG_BYTES_FLOAT64', 'BAG_BYTES_IMU', 'BAG_BYTES_JOINT_STATE', 'BAG_BYTES_PER_JOINT',
-    'BAG_PIECE', 'BagRunWriter', 'BLOCK_SAMPLES', 'check_space', 'CSV_BATCH',
+    'BAG_PIECE', 'BagRunWriter', 'BLOCK_SAMPLES', 'check_space', 'CSV_BATCH', 'RUN_CHUNK_SIZE',
     'CSV_BYTES_PER_FLOAT', 'CsvRunWriter', 'estimate_bytes', 'FixedLayout',
     'float64_payloads', 'float_text', 'human_bytes', 'imu_covariances', 'imu_layout',
     'joint_layout', 'MAX_RUN_BYTES', 'OUTPUT_COLUMNS', 'PARQUET_BYTES_PER_FLOAT',
