@@ -16,10 +16,6 @@ import math
 from pathlib import Path
 
 from . import run_sizes
-from .run_bag import BagRunWriter
-from .run_bag_read import read_bag_run
-from .run_csv import CsvRunWriter, read_csv
-from .run_parquet import ParquetRunWriter, read_parquet
 from ..core.simulation import BLOCK_SAMPLES, Output
 from ..errors import ParameterError, RecordingError
 from ..report import RunSummary
@@ -52,11 +48,16 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
         origin_ns = flight.origin_ns if flight is not None else 0
     writers = []
     try:
+        # each format's module only where it is used (a whole short run costs less than
+        # the imports and compilation of the other formats)
         if csv:
+            from .run_csv import CsvRunWriter
             writers.append(CsvRunWriter(csv))
         if parquet:
+            from .run_parquet import ParquetRunWriter
             writers.append(ParquetRunWriter(parquet))
         if bag:
+            from .run_bag import BagRunWriter
             writers.append(BagRunWriter.for_simulation(bag, sim, params, flight, origin_ns))
     except BaseException:
         for w in writers:
@@ -100,7 +101,10 @@ def read_run(path: str | Path) -> Output:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == '.csv':
+        from .run_csv import read_csv
         return read_csv(path)
     if suffix in ('.parquet', '.pq'):
+        from .run_parquet import read_parquet
         return read_parquet(path)
+    from .run_bag_read import read_bag_run
     return read_bag_run(path)

@@ -25,27 +25,42 @@ back to its last whole block, the bag readable to its last flushed chunk (``repa
 finishes it), the Parquet file closed with a valid footer before it would not fit.
 """
 
-from .cdr_layouts import FixedLayout, float64_payloads, imu_covariances, imu_layout, \
-    joint_layout, parse_float64
-from .run_bag import BAG_PIECE, BagRunWriter, RUN_CHUNK_SIZE, write_bag
-from .run_bag_read import read_bag_run, read_changes
-from .run_common import human_bytes, RunWriter
-from .run_csv import CSV_BATCH, CsvRunWriter, float_text, read_csv, write_csv
-from .run_parquet import PARQUET_COMPRESSION, ParquetRunWriter, read_parquet, write_parquet
-from .run_sizes import BAG_BYTES_FLOAT64, BAG_BYTES_IMU, BAG_BYTES_JOINT_STATE, \
-    BAG_BYTES_PER_JOINT, check_space, CSV_BYTES_PER_FLOAT, estimate_bytes, MAX_RUN_BYTES, \
-    PARQUET_BYTES_PER_FLOAT, sample_count
-from .run_stream import read_run, simulate_to_files
-from ..core.simulation import BLOCK_SAMPLES, OUTPUT_COLUMNS
-from ..report import RunSummary
+import importlib
 
-__all__ = [
-    'BAG_BYTES_FLOAT64', 'BAG_BYTES_IMU', 'BAG_BYTES_JOINT_STATE', 'BAG_BYTES_PER_JOINT',
-    'BAG_PIECE', 'BagRunWriter', 'BLOCK_SAMPLES', 'check_space', 'CSV_BATCH', 'RUN_CHUNK_SIZE',
-    'CSV_BYTES_PER_FLOAT', 'CsvRunWriter', 'estimate_bytes', 'FixedLayout',
-    'float64_payloads', 'float_text', 'human_bytes', 'imu_covariances', 'imu_layout',
-    'joint_layout', 'MAX_RUN_BYTES', 'OUTPUT_COLUMNS', 'PARQUET_BYTES_PER_FLOAT',
-    'PARQUET_COMPRESSION', 'ParquetRunWriter', 'parse_float64', 'read_bag_run',
-    'read_changes', 'read_csv', 'read_parquet', 'read_run', 'RunSummary', 'RunWriter',
-    'sample_count', 'simulate_to_files', 'write_bag', 'write_csv', 'write_parquet',
-]
+#: where each public name lives; imported on first use (PEP 562), so that ``simulate --csv``
+#: does not import (and compile) the bag and Parquet modules
+_HOME = {
+    'cdr_layouts': ('FixedLayout', 'float64_array', 'float64_payloads', 'imu_covariances',
+                    'imu_layout', 'joint_layout', 'parse_float64'),
+    'run_bag': ('BAG_PIECE', 'BagRunWriter', 'RUN_CHUNK_SIZE', 'write_bag'),
+    'run_bag_read': ('read_bag_run', 'read_changes'),
+    'run_common': ('human_bytes', 'RunWriter'),
+    'run_csv': ('CSV_BATCH', 'CsvRunWriter', 'float_text', 'read_csv', 'write_csv'),
+    'run_parquet': ('PARQUET_COMPRESSION', 'ParquetRunWriter', 'read_parquet',
+                    'write_parquet'),
+    'run_sizes': ('BAG_BYTES_FLOAT64', 'BAG_BYTES_IMU', 'BAG_BYTES_JOINT_STATE',
+                  'BAG_BYTES_PER_JOINT', 'check_space', 'CSV_BYTES_PER_FLOAT',
+                  'estimate_bytes', 'MAX_RUN_BYTES', 'PARQUET_BYTES_PER_FLOAT',
+                  'sample_count'),
+    'run_stream': ('read_run', 'simulate_to_files'),
+}
+_WHERE = {name: module for module, names in _HOME.items() for name in names}
+_WHERE.update(BLOCK_SAMPLES='..core.simulation', OUTPUT_COLUMNS='..core.simulation',
+              RunSummary='..report')
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    """Import a public name from its module on first use."""
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    relative = module if module.startswith('..') else '.' + module
+    value = getattr(importlib.import_module(relative, __package__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
