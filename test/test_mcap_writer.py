@@ -40,6 +40,8 @@ def random_streams(rng, channels):
             times = np.sort(rng.integers(0, int(grid[-1]), int(rng.integers(1, 700))))
         else:
             times = grid[::250]
+        if k == 3:              # one stream out of time order, with equal times in it
+            times = rng.permutation(np.repeat(times[:len(times) // 2], 2))
         if k % 7 == 6 or kind == 4:
             payloads = [bytes(rng.integers(0, 256, int(rng.integers(0, 90)), dtype=np.uint8))
                         for _ in times]
@@ -53,9 +55,10 @@ def random_streams(rng, channels):
 def reference(streams):
     rows = []
     for rank, (channel, times, seq0, payloads) in enumerate(streams):
-        for k, t in enumerate(times.tolist()):
-            data = payloads[k] if isinstance(payloads, list) else payloads[k].tobytes()
-            rows.append((t, rank, channel, seq0 + k, data))
+        order = sorted(range(len(times)), key=lambda i: times[i])     # stable
+        for k, i in enumerate(order):
+            data = payloads[i] if isinstance(payloads, list) else payloads[i].tobytes()
+            rows.append((int(times[i]), rank, channel, seq0 + k, data))
     rows.sort(key=lambda r: (r[0], r[1]))
     return [(channel, seq, t, t, data) for t, _, channel, seq, data in rows]
 

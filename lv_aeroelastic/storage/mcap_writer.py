@@ -76,7 +76,7 @@ class _Unit:
             head['op'] = MESSAGE
             head['length'] = 22 + size
             head['channel'] = channel
-            head['sequence'] = sequence0 + np.arange(n, dtype=np.uint32)
+            head['sequence'] = (sequence0 + np.arange(n, dtype=np.int64)) & 0xFFFFFFFF
             head['log_time'] = self.times
             head['publish_time'] = self.times
             rows[:, at:at + HEAD_SIZE] = head.view(np.uint8).reshape(n, HEAD_SIZE)
@@ -93,9 +93,15 @@ def _units(streams) -> list:
         times = np.asarray(times, dtype=np.int64)
         if times.size == 0:
             continue
+        if times.size > 1 and (np.diff(times) < 0).any():   # each stream in its time order
+            order = np.argsort(times, kind='stable')
+            times = times[order]
+            payloads = (payloads[order] if isinstance(payloads, np.ndarray)
+                        else [payloads[k] for k in order.tolist()])
         if not isinstance(payloads, np.ndarray):
             # variable size (strings): the same row form, one message per row, its own width
-            records = [_HEAD.pack(MESSAGE, 22 + len(p), channel, sequence0 + k, t, t) + p
+            records = [_HEAD.pack(MESSAGE, 22 + len(p), channel, (sequence0 + k) & 0xFFFFFFFF,
+                                  t, t) + p
                        for k, (t, p) in enumerate(zip(times.tolist(), payloads))]
             units.append(('var', times, channel, records))
             continue
@@ -186,8 +192,8 @@ class McapWriter:
                     sequence: int = 0) -> None:
         """Append one message to the open chunk; write the chunk once it is full."""
         self._open_index.append((channel_id, log_time, len(self._open)))
-        self._open += _HEAD.pack(MESSAGE, 22 + len(data), channel_id, sequence, log_time,
-                                 publish_time)
+        self._open += _HEAD.pack(MESSAGE, 22 + len(data), channel_id, sequence & 0xFFFFFFFF,
+                                 log_time, publish_time)
         self._open += data
         self.channel_counts[channel_id] += 1
         self.message_count += 1
@@ -217,7 +223,8 @@ class McapWriter:
         Write whole streams of one time range, merged in log-time order, in full chunks.
 
         ``streams``: ``(channel, times, sequence0, payloads)`` in tie order (at equal log
-        times, earlier streams first); ``times`` sorted int64 ns (log = publish time),
+        times, earlier streams first); ``times`` int64 ns (log = publish time; a stream out
+        of time order is sorted, its sequence numbers counting in time order),
         ``payloads`` an (n, size) uint8 array or a list of bytes. The last chunk may be
         short: nothing stays buffered here afterwards.
         """
