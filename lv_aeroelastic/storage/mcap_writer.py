@@ -31,9 +31,8 @@ STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = 0x0B, 0x0C, 0x0
 #: zstd level of the chunks: 1 compresses the bags' records about twice as fast as the mcap
 #: library's 3, and as small (12.3 MB against 12.5 MB for two minutes of the two-mode vehicle)
 ZSTD_LEVEL = 1
-#: a message record's fixed part: opcode, record length, then the Message fields
-MESSAGE_HEAD = np.dtype([('op', 'u1'), ('length', '<u8'), ('channel', '<u2'),
-                         ('sequence', '<u4'), ('log_time', '<u8'), ('publish_time', '<u8')])
+#: a message record's fixed part: opcode, record length, channel, sequence, log and publish
+#: times (then the data)
 _HEAD = struct.Struct('<BQHIQQ')
 HEAD_SIZE = _HEAD.size   # 31
 
@@ -68,21 +67,28 @@ class _Unit:
     def rows(self) -> tuple[np.ndarray, list]:
         """Return the rows as an (n, size) uint8 array and (channel, column offset) per member."""
         n = self.times.size
-        rows = np.empty((n, self.size), dtype=np.uint8)
-        columns, at = [], 0
-        for channel, sequence0, payloads in self.members:
+        fields, template, columns, at = {}, bytearray(), [], 0
+        for k, (channel, _, payloads) in enumerate(self.members):
             size = payloads.shape[1]
-            head = np.empty(n, dtype=MESSAGE_HEAD)
-            head['op'] = MESSAGE
-            head['length'] = 22 + size
-            head['channel'] = channel
-            head['sequence'] = (sequence0 + np.arange(n, dtype=np.int64)) & 0xFFFFFFFF
-            head['log_time'] = self.times
-            head['publish_time'] = self.times
-            rows[:, at:at + HEAD_SIZE] = head.view(np.uint8).reshape(n, HEAD_SIZE)
-            rows[:, at + HEAD_SIZE:at + HEAD_SIZE + size] = payloads
+            for name, fmt, offset in (('seq', '<u4', 11), ('log', '<u8', 15),
+                                      ('pub', '<u8', 23)):
+                fields[f'{name}{k}'] = (fmt, at + offset)
+            fields[f'data{k}'] = (f'V{size}', at + HEAD_SIZE)
+            template += _HEAD.pack(MESSAGE, 22 + size, channel, 0, 0, 0) + bytes(size)
             columns.append((channel, at))
             at += HEAD_SIZE + size
+        rows = np.empty((n, self.size), dtype=np.uint8)
+        rows[:] = np.frombuffer(bytes(template), dtype=np.uint8)   # opcodes, lengths, channels
+        view = rows.view(np.dtype({'names': list(fields), 'formats': [f for f, _ in
+                                                                      fields.values()],
+                                   'offsets': [o for _, o in fields.values()],
+                                   'itemsize': self.size}))[:, 0]
+        for k, (_, sequence0, payloads) in enumerate(self.members):
+            view[f'seq{k}'] = (sequence0 + np.arange(n, dtype=np.int64)) & 0xFFFFFFFF
+            view[f'log{k}'] = self.times
+            view[f'pub{k}'] = self.times
+            view[f'data{k}'] = np.ascontiguousarray(payloads).view(
+                f'V{payloads.shape[1]}')[:, 0]
         return rows, columns
 
 
