@@ -30,17 +30,33 @@ def float_text(values: np.ndarray):
     shortest round-trip) and put in place.
     """
     import pyarrow as pa
-    import pyarrow.compute as pc
+    call, cast_options = _compute()
     values = np.ascontiguousarray(values, dtype=np.float64)
-    text = pc.cast(_arrow(values, 'float64'), pa.string())
+    text = call('cast', [_arrow(values, 'float64')], cast_options(pa.string()))
     mask = np.isfinite(values) & (values == np.trunc(values))
     if mask.any():
         # by bit pattern, so that -0.0 keeps its sign
         bits, inverse = np.unique(values[mask].view(np.int64), return_inverse=True)
         distinct = _strings([repr(float(x)) for x in bits.view(np.float64)])
-        text = pc.replace_with_mask(text, _arrow(mask, 'bool'),
-                                    pc.take(distinct, _arrow(inverse.ravel(), 'int64')))
+        text = call('replace_with_mask', [text, _arrow(mask, 'bool'),
+                                          call('take', [distinct,
+                                                        _arrow(inverse.ravel(), 'int64')])])
     return text
+
+
+def _compute():
+    """
+    Return pyarrow's ``call_function`` and ``CastOptions`` (public in ``pyarrow.compute``).
+
+    Taken from the extension module they live in: importing ``pyarrow.compute`` itself builds
+    a Python wrapper with a docstring for every compute function, 0.1-0.2 s, a good part of a
+    whole short ``simulate --csv``.
+    """
+    try:
+        from pyarrow._compute import call_function, CastOptions
+    except ImportError:   # another layout of pyarrow: the public module
+        from pyarrow.compute import call_function, CastOptions
+    return call_function, CastOptions
 
 
 def _csv_table(cols: dict):
