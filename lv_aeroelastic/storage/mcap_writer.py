@@ -13,9 +13,13 @@ Two ways in. :meth:`McapWriter.add_message` takes one message (the live node's r
 few thousand a second). :meth:`McapWriter.write_streams` takes whole streams of one time
 range as arrays (``simulate --out``, millions of messages): fixed-size payloads as
 ``(n, size)`` uint8 arrays, message record headers written by numpy, the streams merged in
-log-time order (ties in the order the streams are given) by joining runs of records in
-one copy, message indexes as arrays, one compression call per chunk. Every chunk is written as soon
-as it is built, so a process killed while writing loses at most the chunk in progress.
+log-time order (ties in the order the streams are given) by joining runs of records in one
+copy, message indexes as arrays, one compression call per chunk. Every chunk is written as
+soon as it is built, so a process killed while writing loses at most the chunk in progress.
+
+The file is what the ``mcap`` library's writer makes of the same messages in the same order
+(the tests read it with that library, rosbags and Foxglove's rules), but for where the
+schema and channel records sit (before the chunks, not inside the first) and zstd level 1.
 """
 
 from __future__ import annotations
@@ -343,7 +347,8 @@ class McapWriter:
         self._write(_record(DATA_END, struct.pack('<I', 0)))
         summary_start = self.position
         groups = []
-        counts = b''.join(struct.pack('<HQ', c, n) for c, n in self.channel_counts.items())
+        counts = b''.join(struct.pack('<HQ', c, n) for c, n in self.channel_counts.items()
+                          if n)   # as the mcap library: channels with messages
         statistics = [_record(STATISTICS, struct.pack(
             '<QHIIIIQQ', self.message_count, len(self._schemas), len(self._channels), 0,
             len(self._metadata_indexes), len(self._chunk_indexes), self.start_ns or 0,
