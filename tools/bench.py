@@ -14,10 +14,12 @@
 4. Whole process (issue 7 item 4): ``simulate`` of the 120 s paper example at 1 kHz to CSV
    (and to Parquet, where the option exists), wall time of the whole process, best of 3,
    against ``tools/marcher.py`` (a plain-Python exact marcher that writes nothing) run the
-   same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
+   same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``
+   (``_cpu``: the same in the processes' own CPU seconds).
 5. Bag against Parquet (issue 15 item 4): ``simulate`` of ten minutes of the two-mode
    vehicle at 1 kHz to a bag and to Parquet, whole processes, best of 3 each, in the same
-   run: ``bag_over_parquet`` (target <= 2) and the bag's messages per second.
+   run: ``bag_over_parquet`` (target <= 2; ``_cpu``: the same in CPU seconds, steadier on
+   shared cores) and the bag's messages per second.
 6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 """
@@ -158,18 +160,26 @@ else:
 
 
 def run_child(cmd) -> dict:
-    """Run cmd (python -m MODULE ... or python FILE ...) to its end: seconds, peak RSS (MB)."""
+    """
+    Run cmd (python -m MODULE ... or python FILE ...) to its end: seconds, CPU seconds, RSS.
+
+    The CPU seconds (user + system, the child's own from ``wait4``) move less than the wall
+    time when other processes share the cores.
+    """
     python, rest = cmd[0], cmd[1:]
     wrapped = [python, '-c', PEAK_RSS] + (['m', *rest[1:]] if rest[0] == '-m' else ['p', *rest])
     with tempfile.TemporaryFile() as errors:  # a file, not a pipe: no deadlock on a full pipe
         start = time.perf_counter()
-        proc = subprocess.run(wrapped, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
+        proc = subprocess.Popen(wrapped, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
+        _, status, usage = os.wait4(proc.pid, 0)
         seconds = time.perf_counter() - start
+        proc.returncode = os.waitstatus_to_exitcode(status)
         errors.seek(0)
         stderr = errors.read().decode(errors='replace').strip().splitlines()
     hwm = [float(line.split('=')[1]) for line in stderr if line.startswith('vmhwm_kb=')]
     text = [line for line in stderr if line and not line.startswith('vmhwm_kb=')]
-    return {'seconds': seconds, 'peak_rss_mb': round(hwm[-1] / 1024.0, 1) if hwm else None,
+    return {'seconds': seconds, 'cpu_s': usage.ru_utime + usage.ru_stime,
+            'peak_rss_mb': round(hwm[-1] / 1024.0, 1) if hwm else None,
             'returncode': proc.returncode, 'stderr': text[-1:] or ['']}
 
 
@@ -181,6 +191,7 @@ def best_of(cmd, repeats: int) -> dict:
         return {'error': f"exit {failed[0]['returncode']}: {failed[0]['stderr'][0]}"}
     return {'best_s': round(min(r['seconds'] for r in runs), 3),
             'runs_s': [round(r['seconds'], 3) for r in runs],
+            'best_cpu_s': round(min(r['cpu_s'] for r in runs), 3),
             'peak_rss_mb': max(r['peak_rss_mb'] for r in runs)}
 
 
@@ -205,10 +216,13 @@ def bench_whole_process(repeats: int) -> dict:
         else:
             result['simulate_parquet'] = {'skipped': 'simulate has no --parquet option'}
     base = result['marcher'].get('best_s')
+    base_cpu = result['marcher'].get('best_cpu_s')
     for name, key in (('simulate_csv', 'csv_over_marcher'),
                       ('simulate_parquet', 'parquet_over_marcher')):
         best = result[name].get('best_s')
         result[key] = round(best / base, 2) if best and base else None
+        cpu = result[name].get('best_cpu_s')
+        result[key + '_cpu'] = round(cpu / base_cpu, 2) if cpu and base_cpu else None
     return result
 
 
@@ -227,16 +241,20 @@ def bench_bag(repeats: int, duration: float = 600.0) -> dict:
             result['bag'] = {'error': f"exit {first['returncode']}: {first['stderr'][0]}"}
             return result
         best = min(r['seconds'] for r in runs)
+        best_cpu = min(r['cpu_s'] for r in runs)
         info = yaml.safe_load((Path(tmp) / 'bag0' / 'metadata.yaml').read_text())
         count = info['rosbag2_bagfile_information']['message_count']
         size = sum(f.stat().st_size for f in (Path(tmp) / 'bag0').iterdir())
         result['bag'] = {'best_s': round(best, 3),
                          'runs_s': [round(r['seconds'], 3) for r in runs],
+                         'best_cpu_s': round(best_cpu, 3),
                          'peak_rss_mb': max(r['peak_rss_mb'] for r in runs),
                          'messages': count, 'messages_per_s': round(count / best),
                          'mb': round(size / 1e6, 1)}
     parquet = result['parquet'].get('best_s')
     result['bag_over_parquet'] = round(best / parquet, 2) if parquet else None
+    parquet_cpu = result['parquet'].get('best_cpu_s')
+    result['bag_over_parquet_cpu'] = round(best_cpu / parquet_cpu, 2) if parquet_cpu else None
     return result
 
 
