@@ -125,6 +125,32 @@ def _units(streams) -> list:
     return units
 
 
+def _join_runs(tags: np.ndarray, flats: list, bounds: list) -> bytes:
+    """
+    Join the merged records: runs of one unit's consecutive records, in one copy.
+
+    ``tags``: the unit of each record in merged order; ``flats``: each unit's records as one
+    buffer; ``bounds``: where each of its records starts in it (and the end).
+    """
+    n = tags.size
+    first_of_run = np.flatnonzero(np.concatenate(([True], tags[1:] != tags[:-1])))
+    run_end = np.append(first_of_run[1:], n)
+    local = np.empty(n, dtype=np.int64)   # a record's rank in its unit
+    for k in range(len(flats)):
+        mine = tags == k
+        local[mine] = np.arange(int(mine.sum()))
+    run_unit = tags[first_of_run]
+    lo = local[first_of_run]
+    hi = lo + (run_end - first_of_run)
+    byte_lo, byte_hi = np.empty_like(lo), np.empty_like(hi)
+    for k in range(len(flats)):
+        mine = run_unit == k
+        byte_lo[mine] = bounds[k][lo[mine]]
+        byte_hi[mine] = bounds[k][hi[mine]]
+    return b''.join([flats[g][a:b] for g, a, b in zip(run_unit.tolist(), byte_lo.tolist(),
+                                                      byte_hi.tolist())])
+
+
 class McapWriter:
     """
     Write one MCAP file to a binary stream (see the module docstring).
@@ -269,35 +295,20 @@ class McapWriter:
             record_size[mine] = np.diff(bounds[-1])
         ends = np.cumsum(record_size)
         starts = ends - record_size
-        # the merged records: runs of one unit's consecutive records, joined (one copy)
-        first_of_run = np.flatnonzero(np.concatenate(([True], tags[1:] != tags[:-1])))
-        run_end = np.append(first_of_run[1:], order.size)
-        local = np.empty(order.size, dtype=np.int64)   # a record's rank in its unit
-        for k in range(len(units)):
-            mine = tags == k
-            local[mine] = np.arange(int(mine.sum()))
-        run_unit = tags[first_of_run]
-        lo = local[first_of_run]
-        hi = lo + (run_end - first_of_run)
-        byte_lo, byte_hi = np.empty_like(lo), np.empty_like(hi)
-        for k in range(len(units)):
-            mine = run_unit == k
-            byte_lo[mine] = bounds[k][lo[mine]]
-            byte_hi[mine] = bounds[k][hi[mine]]
-        pieces = [flats[g][a:b] for g, a, b in zip(run_unit.tolist(), byte_lo.tolist(),
-                                                   byte_hi.tolist())]
-        out = b''.join(pieces)
+        out = _join_runs(tags, flats, bounds)
         self.message_count += sum(len(s[1]) for s in streams)
         first, last = int(times[0]), int(times[-1])
         self.start_ns = first if self.start_ns is None else min(self.start_ns, first)
         self.end_ns = max(self.end_ns, last)
-        # chunks: whole records, each chunk the first to reach chunk_size (the last shorter)
+        self._write_chunks(memoryview(out), times, starts, ends, index_parts)
+
+    def _write_chunks(self, view, times, starts, ends, index_parts) -> None:
+        """Cut merged records into chunks of whole records, each the first to reach chunk_size."""
         cut, lo = [0], 0
-        while lo < order.size:
+        while lo < times.size:
             hi = int(np.searchsorted(ends, starts[lo] + self.chunk_size, side='left')) + 1
-            lo = min(hi, order.size)
+            lo = min(hi, times.size)
             cut.append(lo)
-        view = memoryview(out)
         for a, b in zip(cut[:-1], cut[1:]):
             base = int(starts[a])
             indexes = {}
