@@ -278,7 +278,11 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     """
     Return a copy of a vehicle mapping with the dotted ``path`` set to ``value``.
 
-    Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``.
+    Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``,
+    ``modes.0.shape.fairing``. Every path must name a value that exists: a key of the mapping,
+    or a key the file may leave at its default (a mode's ``initial_velocity``); a station a
+    mode does not have (``modes.0.shape.new_station``), an unknown key or a section is refused,
+    so that a dispersion never disperses nothing.
     """
     import copy
     out = copy.deepcopy(dict(data))
@@ -299,8 +303,22 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
             raise ParameterError(f'vehicle path {path!r}: no key {".".join(parts[:k + 1])!r}')
     if not isinstance(node, dict):
         raise ParameterError(f'vehicle path {path!r} does not name a value')
-    node[parts[-1]] = value
+    key = parts[-1]
+    if key not in node and key not in _defaulted_keys(parts):
+        known = sorted(set(node) | _defaulted_keys(parts))
+        raise ParameterError(f'vehicle path {path!r}: no {key!r} there (known: '
+                             f'{", ".join(map(str, known))})')
+    if isinstance(node.get(key), (Mapping, list)):
+        raise ParameterError(f'vehicle path {path!r} names a section, not a value')
+    node[key] = value
     return out
+
+
+def _defaulted_keys(parts: list[str]) -> set[str]:
+    """Keys a vehicle file may leave out at the section a path ends in (they have defaults)."""
+    table = {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS,
+             ('sensors', 3): SENSOR_KEYS}.get((parts[0], len(parts)), {})
+    return {k for k, spec in table.items() if spec is not None and spec.default is not None}
 
 
 def dominant_parameters(params, vehicle: Vehicle | None):

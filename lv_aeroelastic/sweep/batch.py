@@ -691,6 +691,50 @@ def _kernel_answers(cases: list[dict], specs: list[dict]) -> list[dict]:
                       spec['mach_start'], rate, count, float(case['after_exit_s']),
                       p.mach_min, p.mach_max, p.mach_hysteresis, aoa_flags, y_s,
                       math.hypot(p.initial_displacement, p.initial_velocity / w), w)
+    a = solve_columns(cols)
+    regime, out, entered, limit = a['regime'], a['out'], a['entered'], a['limit_cycle']
+    time_in, peak_in, amp_exit = a['time_in_regime_s'], a['peak_in_regime'], a[
+        'amplitude_at_exit']
+    peak_after, ratio, envelope = a['peak_after_exit'], a['peak_over_limit_cycle'], a[
+        'envelope_at_exit']
+    answers = []
+    for j in range(n):
+        if regime[j, 2] > 2:
+            # entered twice: impossible for a monotone Mach ramp; the scalar path says so
+            answers.append(_scalar_answers(cases[j]))
+            continue
+        answer = dict.fromkeys(ANSWERS)
+        answer['time_in_regime_s'] = 0.0
+        answer['limit_cycle'] = _optional(limit[j])
+        answer['status'] = 'ok'
+        if out[j, 8] != 0.0:
+            answer['status'] = f'batch kernel: more than {MAX_EVENTS} events'
+        elif entered[j]:
+            answer.update(
+                time_in_regime_s=float(time_in[j]),
+                peak_in_regime=float(peak_in[j]),
+                amplitude_at_exit=float(amp_exit[j]),
+                peak_after_exit=float(peak_after[j]),
+                peak_over_limit_cycle=_optional(ratio[j]),
+                envelope_at_exit=float(envelope[j]))
+        answers.append(answer)
+    return answers
+
+
+COLUMNS = ('frequency_hz', 'damping_ratio', 'flow_lag_s', 'critical_deflection', 'hysteresis',
+           'initial_displacement', 'initial_velocity', 'bias', 'mach_start', 'mach_rate',
+           'count', 'after_exit_s', 'mach_min', 'mach_max', 'mach_hysteresis', 'aoa_flags',
+           'y_s', 'r_start', 'omega')
+
+
+def solve_columns(cols: np.ndarray) -> dict[str, np.ndarray]:
+    """
+    The kernel on cases given as the rows of ``cols`` (:data:`COLUMNS`, shape (19, n)).
+
+    Returns the answer arrays (NaN where undefined), ``entered``, the raw kernel output
+    ``out`` and ``regime`` (entry, exit sample, entries: a case entered twice goes the scalar
+    way). Shared by :func:`solve_batch` and the vectorized sweep path (sweep/bulk.py).
+    """
     (f, zeta, lag, zcr, hyst, z0, v0, bias, mach_start, mach_rate, count, after, mach_min,
      mach_max, band, aoa_flags, y_s, r_start, omega) = cols
     count = count.astype(np.int64)
@@ -722,25 +766,7 @@ def _kernel_answers(cases: list[dict], specs: list[dict]) -> list[dict]:
         envelope = envelope_many(np.where(entered, r_in, 0.0), f, zeta, lag, zcr, time_in)
     with np.errstate(invalid='ignore', divide='ignore'):
         ratio = peak_in / limit
-    answers = []
-    for j in range(n):
-        if regime[j, 2] > 2:
-            # entered twice: impossible for a monotone Mach ramp; the scalar path says so
-            answers.append(_scalar_answers(cases[j]))
-            continue
-        answer = dict.fromkeys(ANSWERS)
-        answer['time_in_regime_s'] = 0.0
-        answer['limit_cycle'] = _optional(limit[j])
-        answer['status'] = 'ok'
-        if out[j, 8] != 0.0:
-            answer['status'] = f'batch kernel: more than {MAX_EVENTS} events'
-        elif entered[j]:
-            answer.update(
-                time_in_regime_s=float(time_in[j]),
-                peak_in_regime=float(peak_in[j]),
-                amplitude_at_exit=float(amp_exit[j]),
-                peak_after_exit=float(peak_after[j]),
-                peak_over_limit_cycle=_optional(ratio[j]),
-                envelope_at_exit=float(envelope[j]))
-        answers.append(answer)
-    return answers
+    return {'regime': regime, 'out': out, 'entered': entered, 'limit_cycle': limit,
+            'time_in_regime_s': time_in, 'peak_in_regime': peak_in,
+            'amplitude_at_exit': amp_exit, 'peak_after_exit': peak_after,
+            'peak_over_limit_cycle': ratio, 'envelope_at_exit': envelope}

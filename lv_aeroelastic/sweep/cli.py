@@ -4,7 +4,7 @@
 ``lv_aeroelastic sweep``: run a dispersion sweep, or rerun one of its cases as a bag.
 
     lv_aeroelastic sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS] [--cases N]
-                         [--seed S] [--solver auto|scalar|batch]
+                         [--seed S] [--solver auto|scalar|batch] [--resume | --overwrite]
     lv_aeroelastic sweep rerun DIR CASE --out BAG_DIR [--csv OUT.csv]
 
 The main command line adds the subcommand with :func:`add_parser`; heavy libraries (pyarrow,
@@ -40,6 +40,12 @@ def add_parser(subparsers):
     p.add_argument('--seed', type=int, help="sweep seed (overrides the spec's)")
     p.add_argument('--solver', choices=('auto', 'scalar', 'batch'), default='auto',
                    help='auto: the batch kernel where it applies (default)')
+    p.add_argument('--resume', action='store_true',
+                   help='finish the sweep in --out (same spec): run only its missing cases')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace the sweep in --out (removes only the files a sweep writes)')
+    p.add_argument('--stall-timeout', type=float, metavar='S',
+                   help='Dask: stop when no chunk finished for S seconds (default 600)')
     p.add_argument('--csv', help='rerun: also write the case as a run CSV')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     p.set_defaults(func=cmd_sweep)
@@ -52,9 +58,12 @@ def cmd_sweep(args) -> int:
         if len(args.target) != 3:
             raise ParameterError(f'usage: sweep rerun DIR CASE --out BAG_DIR, got '
                                  f'{" ".join(args.target)}')
-        for option in ('workers', 'scheduler', 'cases', 'seed'):
+        for option in ('workers', 'scheduler', 'cases', 'seed', 'stall_timeout'):
             if getattr(args, option) is not None:
-                raise ParameterError(f'--{option} does not apply to sweep rerun')
+                raise ParameterError(f'--{option.replace("_", "-")} does not apply to sweep '
+                                     'rerun')
+        if args.resume or args.overwrite:
+            raise ParameterError('--resume and --overwrite do not apply to sweep rerun')
         return cmd_rerun(args.target[1], args.target[2], args.out, args.csv)
     if len(args.target) != 1:
         raise ParameterError(f'usage: sweep {USAGE}, got {" ".join(args.target)}')
@@ -65,24 +74,34 @@ def cmd_sweep(args) -> int:
 
 def cmd_run(args) -> int:
     """Run the sweep of a spec file into ``--out``; print the summary's counts as JSON."""
-    from .engine import run_sweep
+    import signal
+    from .engine import run_sweep, STALL_TIMEOUT_S
     from .spec import SweepSpec
+    stall = STALL_TIMEOUT_S if args.stall_timeout is None else args.stall_timeout
+    if not (math.isfinite(stall) and stall > 0.0):
+        raise ParameterError(f'--stall-timeout must be a positive number of seconds, got {stall}')
+    if args.stall_timeout is not None and not args.scheduler:
+        raise ParameterError('--stall-timeout applies to a Dask sweep (--scheduler) only')
     spec = SweepSpec.from_file(args.target[0], cases=args.cases, seed=args.seed)
     summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                        solver=args.solver, progress=not args.no_progress)
-    keys = ('cases', 'done', 'ok', 'failed', 'interrupted', 'engine', 'workers', 'solver',
-            'elapsed_s', 'cases_per_s')
+                        solver=args.solver, progress=not args.no_progress,
+                        resume=args.resume, overwrite=args.overwrite, stall_timeout_s=stall)
+    keys = ('cases', 'done', 'ok', 'failed', 'interrupted', 'stopped_by', 'complete', 'resumed',
+            'engine', 'workers', 'solver', 'elapsed_s', 'cases_per_s')
     print(json.dumps({'out': str(args.out), **{k: summary.get(k) for k in keys}}, indent=2))
+    if summary.get('stopped_by') == 'SIGTERM':
+        return 128 + signal.SIGTERM
     return 130 if summary.get('interrupted') else 0
 
 
 def _row(folder: Path, case: int) -> dict | None:
-    """Return the Parquet row of ``case``, or None when the file has none."""
-    if not (folder / 'cases.parquet').is_file():
-        return None
+    """Return the row of ``case`` (finished or interrupted folder), or None when it has none."""
     import pyarrow.compute as pc
-    import pyarrow.parquet as pq
-    table = pq.read_table(str(folder / 'cases.parquet'), filters=[('case', '=', case)])
+    from .store import read_table
+    try:
+        table = read_table(folder)
+    except (OSError, ValueError):
+        return None  # no cases.parquet and no parts: nothing ran yet
     rows = table.filter(pc.equal(table.column('case'), case)).to_pylist()
     return rows[0] if rows else None
 

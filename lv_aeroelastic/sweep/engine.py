@@ -9,8 +9,12 @@ of cases, never on the workers or the engine, and every chunk is computed by the
 Dask run give the same rows. A chunk goes to the batch kernel (``sweep/batch.py``, many cases at
 once) for the cases it supports and to the scalar reference path (core/case.py) for the others.
 
-Ctrl-C (SIGINT) stops the run: nothing more is started, the finished chunks are kept and
-``cases.parquet`` is still finished as a valid file.
+Each finished chunk is written at once as its own Parquet part (sweep/store.py), so SIGKILL
+loses only the chunks being computed. SIGINT (Ctrl-C) and SIGTERM (``timeout``, systemd, batch
+schedulers) stop the run alike: nothing more is started and the finished chunks are merged into
+``cases.parquet``; ``resume=True`` later runs only the chunks without a part. A Dask run in
+which no chunk finishes for ``stall_timeout_s`` (every worker gone, say) stops the same way
+with one line.
 """
 
 from __future__ import annotations
@@ -18,14 +22,16 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+import signal
 import sys
 import time
 from typing import Any
 import warnings
 
-from .results import CASES_FILE, read_table, ResultsWriter, summarize, write_spec, \
-    write_summary
+from .cluster import check_address, run_on_cluster, STALL_TIMEOUT_S, SweepStopped
+from .results import read_table, rows_table, schema, summarize, write_spec, write_summary
 from .spec import SweepSpec
+from .store import spec_hash, SweepFolder
 from ..core.case import ANSWERS, run_case
 from ..errors import LvAeroelasticError, ParameterError
 
@@ -111,11 +117,23 @@ def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
     """
     Rows of cases start .. stop - 1 of the resolved spec (the task every engine runs).
 
-    Returns ``(start, stop, rows)``; a row is ``case``, ``seed``, ``buffet_seed``, the drawn
-    values, the answers, ``status`` and ``solver``.
+    Returns ``(start, stop, table)``: a pyarrow Table (results.schema) whose rows are
+    ``case``, ``seed``, ``buffet_seed``, the drawn values, the answers, ``status`` and
+    ``solver``.
     """
     spec = SweepSpec(spec_data)
-    cases = spec.cases_between(start, stop)
+    table = None
+    if solver != 'scalar' and batch_module() is not None:
+        from .bulk import bulk_table   # paper-mode specs: the chunk built as arrays (15.3)
+        table = bulk_table(spec, start, stop, lambda numbers: case_rows(spec, numbers, solver))
+    if table is None:
+        table = rows_table(case_rows(spec, range(start, stop), solver), schema(spec))
+    return start, stop, table
+
+
+def case_rows(spec: SweepSpec, numbers, solver: str = 'auto') -> list[dict]:
+    """Rows (dicts) of the cases ``numbers``, built and solved one by one (the reference)."""
+    cases = [spec.case(k) for k in numbers]
     valid = [c for c in cases if c.error is None]
     solved = iter(solve_cases(valid, solver))
     rows = []
@@ -126,18 +144,22 @@ def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
         else:
             row.update(dict.fromkeys(ANSWERS), status=c.error, solver=None)
         rows.append(row)
-    return start, stop, rows
+    return rows
 
 
-def _ignore_sigint() -> None:
+
+
+def _init_worker() -> None:
     """
-    Worker initializer: Ctrl-C is the parent's to handle (it stops the pool).
+    Worker initializer: Ctrl-C and SIGTERM are the parent's to handle (it stops the pool).
 
-    Each worker runs the batch kernel on one thread: the workers already share the cores,
-    and a kernel spreading over every core in every worker would oversubscribe them.
+    SIGTERM gets its default action back (the parent's handler came with fork), so the
+    pool's terminate() still ends a worker at once. Each worker runs the batch kernel on one
+    thread: the workers already share the cores, and a kernel spreading over every core in
+    every worker would oversubscribe them.
     """
-    import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if batch_module() is not None:
         import numba
         numba.set_num_threads(1)
@@ -155,49 +177,50 @@ def _local(tasks, workers: int, take) -> None:
     import multiprocessing
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
-                                                    initializer=_ignore_sigint)
+                                                    initializer=_init_worker)
     try:
         for result in pool.imap_unordered(_run_chunk_args, tasks):
             take(result)
         pool.close()
     except BaseException:
-        pool.terminate()  # stop the running chunks now (Ctrl-C, or a chunk's exception)
+        pool.terminate()  # stop the running chunks now (a signal, or a chunk's exception)
         raise
     finally:
         pool.join()
 
 
-def _dask(tasks, address: str, take) -> None:
-    try:
-        from dask.distributed import as_completed, Client
-    except ImportError as err:
-        raise ParameterError(f'--scheduler needs dask.distributed: {err}') from None
-    try:
-        client = Client(address, timeout='20s', set_as_default=False)
-    except (OSError, TimeoutError) as err:
-        raise ParameterError(f'--scheduler {address}: cannot connect: {err}') from None
-    futures = []
-    try:
-        futures = [client.submit(run_chunk, *task, pure=False) for task in tasks]
-        for future in as_completed(futures, loop=client.loop):
-            take(future.result())
-            future.release()
-    finally:
-        pending = [f for f in futures if not f.done()]
-        if pending:
-            client.cancel(pending)
-        client.close()
-
-
-def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
-              scheduler: str | None = None, solver: str = 'auto', progress: bool = True,
-              plot: bool = True) -> dict[str, Any]:
+class _StopSignals:
     """
-    Run every case of ``spec`` into the folder ``out``; return the summary (summary.json).
+    SIGTERM handled as SIGINT while armed (KeyboardInterrupt in the main thread).
 
-    ``workers`` local processes (default: all cores), or the Dask scheduler at ``scheduler``.
-    The summary's ``interrupted`` tells whether Ctrl-C stopped the run early.
+    Disarmed (while the parts are merged) a signal is only recorded, so the merge finishes.
+    ``signum`` is the first signal received.
     """
+
+    def __init__(self):
+        self.signum = None
+        self.armed = True
+        self._old = {}
+
+    def _handle(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+        if self.armed:
+            raise KeyboardInterrupt
+
+    def __enter__(self):
+        import threading
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+
+
+def _check_options(solver: str, workers: int | None, scheduler: str | None) -> None:
     if solver not in SOLVERS:
         raise ParameterError(f'--solver {solver!r} is not one of {", ".join(SOLVERS)}')
     if solver == 'batch' and batch_module() is None:
@@ -205,44 +228,89 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
                              'is not available')
     if workers is not None and workers < 1:
         raise ParameterError(f'--workers must be at least 1, got {workers}')
-    workers = workers or os.cpu_count() or 1
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_spec(out, spec)
-    data = spec.resolved()
-    tasks = [(data, a, b, solver) for a, b in chunk_bounds(spec.cases, spec.chunk_size)]
-    from tqdm import tqdm
-    bar = tqdm(total=spec.cases, unit='case', file=sys.stderr, disable=not progress,
-               mininterval=0.5, smoothing=0.05, desc='sweep')
-    interrupted = False
-    start = time.perf_counter()
-    with ResultsWriter(out / CASES_FILE, spec) as writer:
+    if scheduler is not None:
+        check_address(scheduler)
 
-        def take(result):
-            a, b, rows = result
-            writer.add(a, b, rows)
-            bar.update(b - a)
+
+def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
+              scheduler: str | None = None, solver: str = 'auto', progress: bool = True,
+              plot: bool = True, resume: bool = False, overwrite: bool = False,
+              stall_timeout_s: float = STALL_TIMEOUT_S) -> dict[str, Any]:
+    """
+    Run every case of ``spec`` into the folder ``out``; return the summary (summary.json).
+
+    ``workers`` local processes (default: all cores), or the Dask scheduler at ``scheduler``.
+    ``out`` must be new, empty, or a sweep folder with ``resume`` (the same spec: only the
+    chunks without a part run) or ``overwrite``. The summary's ``interrupted`` tells whether
+    a signal stopped the run early (``stopped_by``: SIGINT or SIGTERM). A stalled Dask
+    cluster raises :class:`SweepStopped` after the finished chunks are merged.
+    """
+    _check_options(solver, workers, scheduler)
+    workers = workers or os.cpu_count() or 1
+    store = SweepFolder(out)
+    data = spec.resolved()
+    store.prepare(spec_hash(data), resume=resume, overwrite=overwrite)
+    write_spec(store.path, spec)
+    bounds = chunk_bounds(spec.cases, spec.chunk_size)
+    done = dict(bounds) if store.complete else store.done()
+    tasks = [(data, a, b, solver) for a, b in bounds if done.get(a) != b]
+    from tqdm import tqdm
+    bar = tqdm(total=spec.cases, initial=spec.cases - sum(b - a for _, a, b, _ in tasks),
+               unit='case', file=sys.stderr, disable=not progress, mininterval=0.5,
+               smoothing=0.05, desc='sweep')
+    stopped = None
+    ran = 0
+    start = time.perf_counter()
+
+    def take(result):
+        nonlocal ran
+        a, b, table = result
+        store.write_part(a, b, table)
+        ran += b - a
+        bar.update(b - a)
+    with _StopSignals() as signals:
         try:
             if scheduler:
-                _dask(tasks, scheduler, take)
+                run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
             else:
                 _local(tasks, workers, take)
         except KeyboardInterrupt:
-            interrupted = True
+            pass
+        except SweepStopped as err:
+            stopped = err
         finally:
+            signals.armed = False
             bar.close()
-    elapsed = time.perf_counter() - start
-    table = read_table(out)
-    info = {'interrupted': interrupted, 'engine': 'dask' if scheduler else 'local',
+        elapsed = time.perf_counter() - start
+        summary = _finish(store, spec, bounds, {
+            'interrupted': signals.signum is not None or stopped is not None,
+            'stopped_by': None if signals.signum is None else signal.Signals(
+                signals.signum).name,
+            'engine': 'dask' if scheduler else 'local',
             'workers': None if scheduler else workers, 'scheduler': scheduler,
-            'solver_requested': solver, 'elapsed_s': elapsed,
-            'cases_per_s': table.num_rows / elapsed if elapsed > 0 else None}
-    summary = summarize(table, spec, info)
-    write_summary(out, summary)
-    if plot:
+            'solver_requested': solver, 'resumed': bool(done), 'elapsed_s': elapsed,
+            'cases_run': ran, 'cases_per_s': ran / elapsed if elapsed > 0 else None})
+    if stopped is not None:
+        raise SweepStopped(f'{stopped}; the {summary["done"]} finished cases are kept in '
+                           f'{store.path} (--resume runs the rest)')
+    if plot and summary['done']:
         from .plot import plot_sweep
         try:
-            plot_sweep(out, spec, table)
+            plot_sweep(store.path, spec, read_table(store.path))
         except KeyboardInterrupt:
             summary['interrupted'] = True
+    return summary
+
+
+def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict) -> dict:
+    """Merge the parts into cases.parquet, write summary.json; drop the parts if complete."""
+    if not store.complete:
+        complete = all(store.done().get(a) == b for a, b in bounds)
+        store.merge(schema(spec))
+        if complete:
+            store.mark_complete()
+    table = read_table(store.path)
+    info['complete'] = store.complete
+    summary = summarize(table, spec, info)
+    write_summary(store.path, summary)
     return summary

@@ -7,8 +7,8 @@ What a sweep writes: ``cases.parquet``, ``spec.yaml`` and ``summary.json`` in it
 each dispersed value under its spec name, the answers of MODEL.md section 9
 (:data:`~lv_aeroelastic.core.case.ANSWERS`; null where undefined), ``status`` (``ok`` or the
 error of that case) and ``solver`` (``scalar``, ``batch``, or empty for a refused case). It is
-written incrementally, one row group per finished batch of cases, so an interrupted sweep still
-leaves a readable file (pandas, polars and pyarrow read it).
+merged from one complete part file per finished chunk (sweep/store.py), so an interrupted or
+killed sweep keeps its finished cases (pandas, polars and pyarrow read both).
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from .store import CASES_FILE, read_table  # noqa: F401 (the folder's reader, re-exported)
 from ..core.case import ANSWERS
 
-CASES_FILE = 'cases.parquet'
 SPEC_FILE = 'spec.yaml'
 SUMMARY_FILE = 'summary.json'
 # p99.87: the one-sided 3-sigma-equivalent level (Phi(3) = 0.99865, quoted as 99.87 %)
@@ -62,70 +62,13 @@ def rows_table(rows: list[dict], schema):
     return pa.table(columns, schema=schema)
 
 
-class ResultsWriter:
-    """
-    Write batches of rows to ``cases.parquet`` in case order, one row group per batch.
-
-    Batches may finish in any order (several workers); each is written as soon as every batch
-    before it is, so the file stays sorted by case. On :meth:`close` (also after an
-    interruption) the batches still waiting are written in order, so the rows stay sorted,
-    with gaps where batches never finished.
-    """
-
-    def __init__(self, path: str | Path, spec, first: int = 0):
-        import pyarrow.parquet as pq
-        self.path = Path(path)
-        self.schema = schema(spec)
-        self._writer = pq.ParquetWriter(str(self.path), self.schema, compression='zstd')
-        self._next = first
-        self._waiting: dict[int, tuple[int, list[dict]]] = {}
-        self.rows = 0
-
-    def add(self, start: int, stop: int, rows: list[dict]) -> None:
-        """Take the rows of cases start .. stop - 1."""
-        self._waiting[start] = (stop, rows)
-        while self._next in self._waiting:
-            stop, batch = self._waiting.pop(self._next)
-            self._write(batch)
-            self._next = stop
-
-    def _write(self, rows: list[dict]) -> None:
-        if rows:
-            self._writer.write_table(rows_table(rows, self.schema))
-            self.rows += len(rows)
-
-    def close(self) -> int:
-        """Write what is waiting, finish the file and return the number of rows."""
-        if self._writer is not None:
-            try:
-                for start in sorted(self._waiting):
-                    self._write(self._waiting[start][1])
-                self._waiting.clear()
-            finally:
-                self._writer.close()
-                self._writer = None
-        return self.rows
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
 def write_spec(folder: str | Path, spec) -> Path:
     """``spec.yaml``: the resolved spec, enough to rebuild any case (``sweep rerun``)."""
     import yaml
-    path = Path(folder) / SPEC_FILE
+    from .store import write_atomic
     text = yaml.safe_dump(spec.resolved(), sort_keys=False, default_flow_style=None)
-    path.write_text('# resolved sweep spec (lv_aeroelastic sweep); rebuilds every case\n' + text)
-    return path
-
-
-def read_table(folder: str | Path):
-    """Read the rows of ``cases.parquet`` as a pyarrow Table."""
-    import pyarrow.parquet as pq
-    return pq.read_table(str(Path(folder) / CASES_FILE))
+    return write_atomic(Path(folder) / SPEC_FILE, lambda p: Path(p).write_text(
+        '# resolved sweep spec (lv_aeroelastic sweep); rebuilds every case\n' + text))
 
 
 def numbers(table, name: str) -> np.ndarray:
@@ -188,5 +131,6 @@ def write_summary(folder: str | Path, summary: dict) -> Path:
         if isinstance(x, list):
             return [clean(v) for v in x]
         return x
-    path.write_text(json.dumps(clean(summary), indent=2) + '\n')
-    return path
+    from .store import write_atomic
+    text = json.dumps(clean(summary), indent=2) + '\n'
+    return write_atomic(path, lambda p: Path(p).write_text(text))

@@ -98,8 +98,11 @@ class Dispersion:
         """Whether the value is drawn (not a grid)."""
         return self.kind != 'grid'
 
-    def draw(self, rng: np.random.Generator) -> float:
-        """One variate from ``rng`` (exactly one draw, so later dispersions stay aligned)."""
+    def raw(self, rng: np.random.Generator) -> float:
+        """
+        Exactly one variate from ``rng`` (so later dispersions stay aligned), before
+        :meth:`finish`: the value itself, or for ``truncnormal`` the uniform u in [0, 1).
+        """
         a = self.args
         if self.kind == 'uniform':
             return float(rng.uniform(a[0], a[1]))
@@ -107,7 +110,17 @@ class Dispersion:
             return float(math.exp(rng.uniform(math.log(a[0]), math.log(a[1]))))
         if self.kind == 'normal':
             return float(rng.normal(a[0], a[1]))
-        return truncnormal_ppf(float(rng.uniform()), *a)
+        return float(rng.uniform())
+
+    def finish(self, raw: np.ndarray) -> np.ndarray:
+        """Values from the :meth:`raw` variates of many cases (elementwise: the same per case)."""
+        if self.kind == 'truncnormal':
+            return truncnormal_ppf(raw, *self.args)
+        return raw
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """One value from ``rng``."""
+        return float(self.finish(np.array([self.raw(rng)]))[0])
 
     @property
     def column_kind(self) -> str:
@@ -125,23 +138,36 @@ class Dispersion:
         return 'str'
 
 
-def truncnormal_ppf(u: float, mean: float, sd: float, low: float, high: float) -> float:
+def truncnormal_ppf(u, mean: float, sd: float, low: float, high: float) -> np.ndarray:
     """
-    Normal(mean, sd) restricted to [low, high], by the inverse CDF at u in [0, 1).
+    Normal(mean, sd) restricted to [low, high] at u in [0, 1): the inverse CDF, in log space.
 
-    Evaluated on the tail nearer the mean's far side (the bounds are reflected when both lie
-    above the mean) so that a window far in a tail keeps its precision.
+    A window far in a tail (its bounds many sd from the mean, where Phi underflows or rounds
+    to 1) is inverted through ``log Phi``: with the bounds reflected into the lower tail
+    (a < b <= 0; the variable's sign flips back after), ``log P = logaddexp(log(1 - u) +
+    log Phi(a), log u + log Phi(b))`` and ``x = ndtri_exp(log P)``, accurate for any a, b
+    (scipy.special's log_ndtr and ndtri_exp; tested from 0 to 400 sd). A window around the
+    mean is the ordinary ``ndtri(Phi(a) + u (Phi(b) - Phi(a)))``. The result is clipped to
+    the window against the last rounding.
     """
-    from scipy.special import ndtr, ndtri
+    from scipy.special import log_ndtr, ndtr, ndtri, ndtri_exp
+    u = np.asarray(u, dtype=float)
     a, b = (low - mean) / sd, (high - mean) / sd
-    if a > 0.0:
-        # both bounds above the mean: work with the reflected variable, whose bounds are < 0
-        pa, pb = ndtr(-b), ndtr(-a)
-        x = mean - sd * float(ndtri(pb - u * (pb - pa)))
-    else:
+    if a < 0.0 < b:
         pa, pb = ndtr(a), ndtr(b)
-        x = mean + sd * float(ndtri(pa + u * (pb - pa)))
-    return min(max(x, low), high)
+        z = ndtri(pa + u * (pb - pa))
+    else:
+        # both bounds at or above the mean: the lower tail of -x, u running the other way
+        # (P = Phi(hi) - u (Phi(hi) - Phi(lo))) so that x still rises with u
+        flip = a >= 0.0
+        lo, hi = (-b, -a) if flip else (a, b)
+        with np.errstate(divide='ignore'):
+            log_u, log_v = np.log(u), np.log1p(-u)   # log u, log (1 - u)
+        if flip:
+            log_u, log_v = log_v, log_u
+        log_p = np.logaddexp(log_v + log_ndtr(lo), log_u + log_ndtr(hi))
+        z = -ndtri_exp(log_p) if flip else ndtri_exp(log_p)
+    return np.clip(mean + sd * z, low, high)
 
 
 def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersion:
@@ -159,6 +185,7 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
         if not isinstance(args, (list, tuple)) or not args:
             raise ParameterError(f'{where}: expected a non-empty list of values, got {args!r}')
         values = tuple(args)
+        _check_grid(where, name, values, vehicle_data)
     else:
         values = tuple(_numbers(where, args, DISTRIBUTIONS[kind]))
         if kind in ('uniform', 'loguniform') and not values[0] <= values[1]:
@@ -174,6 +201,36 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
         raise ParameterError(f'dispersions.{name}: {kind} draws numbers; {key} takes '
                              f'{SPEC_BY_NAME[key].value_type.__name__} values (use a grid)')
     return Dispersion(name, kind, values, target, key)
+
+
+def _value_kind(name: str, vehicle_data: Mapping | None) -> type | None:
+    """The type of value a name takes: float (any number), bool, str, tuple; None: unknown."""
+    if name in SPEC_BY_NAME:
+        kind = SPEC_BY_NAME[name].value_type
+        return float if kind in (float, int) else kind
+    if name.startswith('flight.'):
+        return float
+    node = _vehicle_node(vehicle_data, name) if vehicle_data is not None else None
+    if isinstance(node, bool):
+        return bool
+    if isinstance(node, (int, float)):
+        return float
+    return str if isinstance(node, str) else None
+
+
+def _check_grid(where: str, name: str, values: tuple, vehicle_data: Mapping | None) -> None:
+    """Refuse a grid whose values are not of the kind the name takes (strings for a number)."""
+    kind = _value_kind(name, vehicle_data)
+    checks = {float: lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+              bool: lambda v: isinstance(v, bool), str: lambda v: isinstance(v, str),
+              tuple: lambda v: isinstance(v, (list, tuple))}
+    if kind is None:
+        return
+    words = {float: 'numbers', bool: 'true or false', str: 'strings', tuple: 'lists of numbers'}
+    for value in values:
+        if not checks[kind](value):
+            raise ParameterError(f'{where}: {name} takes {words[kind]}, got {value!r} in '
+                                 f'{list(values)}')
 
 
 def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
@@ -203,9 +260,8 @@ def _vehicle_api():
     return set_dotted, vehicle_from_mapping
 
 
-def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
-    """Refuse a dotted path that does not name a value the vehicle file accepts."""
-    set_dotted, vehicle_from_mapping = _vehicle_api()
+def _vehicle_node(vehicle_data: Mapping, path: str) -> Any:
+    """The value a dotted path names in the vehicle mapping, None where it names none."""
     node: Any = vehicle_data
     for part in path.split('.'):
         if isinstance(node, list):
@@ -216,12 +272,36 @@ def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
             node = node.get(part) if isinstance(node, Mapping) else None
         if node is None:
             break
-    # a key absent from the file but valid (a default) is probed with a value of its range
-    probe = node if node is not None and not isinstance(node, (Mapping, list)) else 1.0
+    return node
+
+
+def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
+    """
+    Refuse a dotted path that does not name a value the vehicle file has or accepts.
+
+    ``set_dotted`` refuses a path into nothing (a station the mode does not have, a key no
+    section knows); a key the file leaves at its default (``modes.0.initial_velocity``) is
+    probed with its own value, the rest with the file's.
+    """
+    set_dotted, vehicle_from_mapping = _vehicle_api()
+    node = _vehicle_node(vehicle_data, path)
+    if isinstance(node, (Mapping, list)):
+        raise ParameterError(f'dispersion {path!r}: names a section, not a value')
+    probe = node if node is not None else _vehicle_default(path)
     try:
         vehicle_from_mapping(set_dotted(vehicle_data, path, probe), 'vehicle')
     except ParameterError as err:
         raise ParameterError(f'dispersion {path!r}: {err}') from None
+
+
+def _vehicle_default(path: str) -> Any:
+    """The default of a vehicle key a file may leave out (core.vehicle's tables), else 1.0."""
+    from ..core import vehicle
+    parts = path.split('.')
+    table = {('flow', 2): vehicle.FLOW_KEYS, ('modes', 3): vehicle.MODE_KEYS,
+             ('sensors', 3): vehicle.SENSOR_KEYS}.get((parts[0], len(parts))) or {}
+    spec = table.get(parts[-1])
+    return spec.default if spec is not None and spec.default is not None else 1.0
 
 
 @dataclasses.dataclass

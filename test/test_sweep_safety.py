@@ -1,0 +1,277 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Sweeps that survive SIGTERM and SIGKILL, resume, and never write where they must not (issue 13).
+
+Real sweep processes are stopped by real signals; the resumed table is compared with an
+uninterrupted run's (pyarrow ``Table.equals``: same columns, types and values, bit for bit).
+A real ``dask scheduler`` / ``dask worker`` pair is started and its workers killed.
+"""
+
+import json
+import os
+from pathlib import Path
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+from lv_aeroelastic.resources import config_dir
+from lv_aeroelastic.sweep.results import read_table
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+import pytest
+
+CONFIG = config_dir()
+CLI = [sys.executable, '-m', 'lv_aeroelastic', 'sweep']
+
+# a short 3 g pass with random dispersions; 480 cases in chunks of 24 (20 parts), the scalar
+# path so that a run lasts long enough (several seconds) to be stopped in the middle
+SPEC = f"""
+cases: 480
+seed: 11
+chunk_size: 24
+base: {{params: {CONFIG / 'paper_example.yaml'}}}
+flight: {{mach_start: 0.84, mach_end: 0.97, acceleration_g: 3.0, aoa_deg: 0.5}}
+after_exit_s: 0.3
+dispersions:
+  frequency_hz: {{uniform: [1.0, 2.0]}}
+  damping_ratio: {{loguniform: [0.005, 0.03]}}
+  critical_deflection: {{normal: [0.25, 0.2]}}
+  flight.acceleration_g: {{truncnormal: [3.0, 0.5, 2.0, 4.0]}}
+  flow_lag_s: {{grid: [0.005, 0.01, 0.02]}}
+"""
+
+
+def sweep(*args, check=True, timeout=180):
+    proc = subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+@pytest.fixture(scope='module')
+def uninterrupted(tmp_path_factory):
+    root = tmp_path_factory.mktemp('safety')
+    spec = root / 'spec.yaml'
+    spec.write_text(SPEC)
+    sweep(spec, '--out', root / 'whole', '--workers', '2', '--solver', 'scalar',
+          '--no-progress')
+    return {'spec': spec, 'table': read_table(root / 'whole'), 'folder': root / 'whole'}
+
+
+def _start(spec, out, *extra):
+    return subprocess.Popen([*CLI, str(spec), '--out', str(out), '--workers', '2',
+                             '--solver', 'scalar', '--no-progress', *map(str, extra)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def _wait_for_parts(proc, out: Path, count: int, timeout: float = 120.0) -> int:
+    """Wait until ``count`` parts are written; return how many there are."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        parts = list((out / 'parts').glob('part-*.parquet')) if (out / 'parts').is_dir() else []
+        if len(parts) >= count:
+            return len(parts)
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        time.sleep(0.02)
+    raise AssertionError(f'no {count} parts in {timeout} s')
+
+
+def test_sigkill_keeps_the_parts_and_resume_gives_the_uninterrupted_table(uninterrupted,
+                                                                          tmp_path):
+    out = tmp_path / 'out'
+    proc = _start(uninterrupted['spec'], out)
+    _wait_for_parts(proc, out, 3)
+    os.killpg(proc.pid, signal.SIGKILL)   # the parent and its workers, no chance to clean up
+    proc.communicate(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    kept = read_table(out)                # the parts of the killed run
+    cases = kept.column('case').to_pylist()
+    assert 72 <= len(cases) < 480 and len(cases) % 24 == 0 and cases == sorted(cases)
+    assert not (out / 'cases.parquet').exists()
+    whole = uninterrupted['table']
+    assert kept.equals(whole.filter(pc.is_in(whole['case'], kept['case'])))
+    refused = sweep(uninterrupted['spec'], '--out', out, check=False)
+    assert refused.returncode == 2 and '--resume' in refused.stderr
+    resumed = sweep(uninterrupted['spec'], '--out', out, '--resume', '--workers', '2',
+                    '--solver', 'scalar', '--no-progress')
+    report = json.loads(resumed.stdout)
+    assert report['resumed'] is True and report['complete'] is True and report['done'] == 480
+    assert read_table(out).equals(whole)
+    assert pq.read_table(out / 'cases.parquet').equals(whole)
+    assert not (out / 'parts').exists()   # merged: the parts are gone
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['done'] == 480 and summary['interrupted'] is False
+
+
+def test_sigterm_stops_cleanly_like_sigint(uninterrupted, tmp_path):
+    """SIGTERM to the sweep process alone (as ``timeout`` sends it): a valid file, exit 143."""
+    out = tmp_path / 'out'
+    proc = _start(uninterrupted['spec'], out)
+    _wait_for_parts(proc, out, 2)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr[-2000:]
+    report = json.loads(stdout)
+    assert report['interrupted'] is True and report['stopped_by'] == 'SIGTERM'
+    assert report['complete'] is False and 'Traceback' not in stderr
+    table = pq.read_table(out / 'cases.parquet')      # the finished chunks, a complete file
+    assert 48 <= table.num_rows < 480 and table.num_rows == report['done']
+    assert table.equals(read_table(out))
+    rerun = subprocess.run([*CLI, 'rerun', str(out), str(table.column('case')[5].as_py()),
+                            '--out', str(tmp_path / 'bag')], capture_output=True, text=True,
+                           timeout=120)
+    assert rerun.returncode == 0, rerun.stderr
+    assert json.loads(rerun.stdout)['matches_row'] is True
+    sweep(uninterrupted['spec'], '--out', out, '--resume', '--workers', '1', '--solver',
+          'scalar', '--no-progress')
+    assert read_table(out).equals(uninterrupted['table'])
+
+
+def test_rerun_reads_a_killed_folder(uninterrupted, tmp_path):
+    out = tmp_path / 'out'
+    proc = _start(uninterrupted['spec'], out)
+    _wait_for_parts(proc, out, 1)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    case = read_table(out).column('case')[3].as_py()
+    rerun = sweep('rerun', out, case, '--out', tmp_path / 'bag')
+    assert json.loads(rerun.stdout)['matches_row'] is True
+
+
+def test_out_is_guarded(uninterrupted, tmp_path):
+    """An existing sweep, a foreign folder, '' and a file are refused; nothing is changed."""
+    spec = uninterrupted['spec']
+    done = tmp_path / 'done'
+    sweep(spec, '--out', done, '--cases', '48', '--no-progress', '--workers', '1')
+    before = {p.name: p.read_bytes() for p in done.iterdir()}
+    for args, needle in (([], 'already holds a sweep'),
+                         (['--resume', '--cases', '24'], 'differs from the one'),
+                         (['--resume', '--seed', '3', '--cases', '48'], 'differs from the one'),
+                         (['--resume', '--overwrite'], 'exclude each other')):
+        proc = sweep(spec, '--out', done, '--no-progress', *args, check=False)
+        assert proc.returncode == 2, proc.stderr
+        assert needle in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert {p.name: p.read_bytes() for p in done.iterdir()} == before
+    foreign = tmp_path / 'foreign'
+    foreign.mkdir()
+    (foreign / 'notes.txt').write_text('mine')
+    (foreign / 'cases.parquet').write_text('not a sweep of ours')
+    for extra in ([], ['--overwrite'], ['--resume']):
+        proc = sweep(spec, '--out', foreign, *extra, check=False)
+        assert proc.returncode == 2 and 'holds other files' in proc.stderr
+    assert sorted(p.name for p in foreign.iterdir()) == ['cases.parquet', 'notes.txt']
+    proc = sweep(spec, '--out', '', check=False)
+    assert proc.returncode == 2 and "--out ''" in proc.stderr
+    (tmp_path / 'file').write_text('x')
+    proc = sweep(spec, '--out', tmp_path / 'file', check=False)
+    assert proc.returncode == 2 and 'not a folder' in proc.stderr
+    # resuming a finished sweep runs nothing and keeps its table
+    again = json.loads(sweep(spec, '--out', done, '--resume', '--cases', '48',
+                             '--no-progress').stdout)
+    assert again['done'] == 48 and again['complete'] is True
+    assert (done / 'cases.parquet').read_bytes() == before['cases.parquet']
+
+
+def test_overwrite_removes_only_sweep_files(uninterrupted, tmp_path):
+    spec = uninterrupted['spec']
+    out = tmp_path / 'out'
+    sweep(spec, '--out', out, '--cases', '48', '--no-progress', '--workers', '1')
+    (out / 'notes.txt').write_text('keep me')
+    (out / 'parts').mkdir()
+    (out / 'parts' / 'mine.txt').write_text('keep me too')
+    report = json.loads(sweep(spec, '--out', out, '--cases', '24', '--overwrite',
+                              '--no-progress').stdout)
+    assert report['done'] == 24 and pq.read_table(out / 'cases.parquet').num_rows == 24
+    assert (out / 'notes.txt').read_text() == 'keep me'
+    assert (out / 'parts' / 'mine.txt').read_text() == 'keep me too'
+
+
+def test_scheduler_address_refused_at_once(uninterrupted, tmp_path):
+    for address in ('nonsense::::', 'http://127.0.0.1:8786', 'tcp://host', 'tcp://h:0'):
+        start = time.monotonic()
+        proc = sweep(uninterrupted['spec'], '--out', tmp_path / 'out', '--scheduler', address,
+                     check=False, timeout=60)
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert '--scheduler' in proc.stderr and 'Traceback' not in proc.stderr
+        assert time.monotonic() - start < 15.0   # no connection attempt (Dask's is 20 s)
+        assert not (tmp_path / 'out').exists()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_scheduler_says_connecting_then_one_line(uninterrupted, tmp_path):
+    address = f'tcp://127.0.0.1:{_free_port()}'   # nobody listens there
+    proc = subprocess.Popen([*CLI, str(uninterrupted['spec']), '--out', str(tmp_path / 'out'),
+                             '--scheduler', address, '--no-progress'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stderr.readline()
+    assert f'connecting to the Dask scheduler at {address}' in first
+    _, rest = proc.communicate(timeout=90)
+    assert proc.returncode == 2
+    lines = rest.strip().splitlines()
+    assert len(lines) == 1 and 'cannot connect' in lines[0], rest
+
+
+def _dask(*args) -> subprocess.Popen:
+    return subprocess.Popen([str(Path(sys.executable).parent / 'dask'), *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+
+
+def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, tmp_path):
+    """Every worker killed mid-sweep: one line after the stall timeout, the parts kept."""
+    from dask.distributed import Client
+    port = _free_port()
+    address = f'tcp://127.0.0.1:{port}'
+    scheduler = _dask('scheduler', '--host', '127.0.0.1', '--port', str(port),
+                      '--no-dashboard')
+    workers = None
+    try:
+        workers = _dask('worker', address, '--nworkers', '2', '--nthreads', '1',
+                        '--no-dashboard', '--host', '127.0.0.1',
+                        '--local-directory', str(tmp_path / 'dask'))
+        with Client(address, timeout='30s') as client:
+            client.wait_for_workers(2, timeout=60)
+        out = tmp_path / 'out'
+        proc = subprocess.Popen([*CLI, str(uninterrupted['spec']), '--out', str(out),
+                                 '--scheduler', address, '--solver', 'scalar', '--no-progress',
+                                 '--stall-timeout', '8'],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+        _wait_for_parts(proc, out, 2)
+        _stop(workers)                     # every worker dies at once (SIGKILL)
+        stdout, stderr = proc.communicate(timeout=120)
+        assert proc.returncode == 2, stderr
+        last = stderr.strip().splitlines()[-1]
+        assert 'finished no chunk in 8 s' in last and 'finished cases are kept' in last, stderr
+        assert 'Traceback' not in stderr
+        kept = pq.read_table(out / 'cases.parquet')
+        assert kept.num_rows >= 48 and kept.equals(read_table(out))
+        whole = uninterrupted['table']
+        assert kept.equals(whole.filter(pc.is_in(whole['case'], kept['case'])))
+        # the cluster is back: --resume finishes the sweep, equal to the local run
+        workers = _dask('worker', address, '--nworkers', '2', '--nthreads', '1',
+                        '--no-dashboard', '--host', '127.0.0.1',
+                        '--local-directory', str(tmp_path / 'dask2'))
+        sweep(uninterrupted['spec'], '--out', out, '--resume', '--scheduler', address,
+              '--solver', 'scalar', '--no-progress')
+        assert read_table(out).equals(whole)
+    finally:
+        if workers is not None:
+            _stop(workers)
+        _stop(scheduler)
