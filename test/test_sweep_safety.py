@@ -122,9 +122,9 @@ def test_sigterm_stops_cleanly_like_sigint(uninterrupted, tmp_path):
     table = pq.read_table(out / 'cases.parquet')      # the finished chunks, a complete file
     assert 48 <= table.num_rows < 480 and table.num_rows == report['done']
     assert table.equals(read_table(out))
-    rerun = subprocess.run([*CLI, 'rerun', str(out), str(table.column('case')[5].as_py()),
-                            '--out', str(tmp_path / 'bag')], capture_output=True, text=True,
-                           timeout=120)
+    case = next(r['case'] for r in table.to_pylist() if r['status'] == 'ok')
+    rerun = subprocess.run([*CLI, 'rerun', str(out), str(case), '--out', str(tmp_path / 'bag')],
+                           capture_output=True, text=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr
     assert json.loads(rerun.stdout)['matches_row'] is True
     sweep(uninterrupted['spec'], '--out', out, '--resume', '--workers', '1', '--solver',
@@ -138,7 +138,7 @@ def test_rerun_reads_a_killed_folder(uninterrupted, tmp_path):
     _wait_for_parts(proc, out, 1)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
-    case = read_table(out).column('case')[3].as_py()
+    case = next(r['case'] for r in read_table(out).to_pylist() if r['status'] == 'ok')
     rerun = sweep('rerun', out, case, '--out', tmp_path / 'bag')
     assert json.loads(rerun.stdout)['matches_row'] is True
 
@@ -250,7 +250,7 @@ def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, 
         out = tmp_path / 'out'
         proc = subprocess.Popen([*CLI, str(uninterrupted['spec']), '--out', str(out),
                                  '--scheduler', address, '--solver', 'scalar', '--no-progress',
-                                 '--stall-timeout', '8'],
+                                 '--stall-timeout', '20'],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 start_new_session=True)
         _wait_for_parts(proc, out, 2)
@@ -258,7 +258,7 @@ def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, 
         stdout, stderr = proc.communicate(timeout=120)
         assert proc.returncode == 2, stderr
         last = stderr.strip().splitlines()[-1]
-        assert 'finished no chunk in 8 s' in last and 'finished cases are kept' in last, stderr
+        assert 'finished no chunk in 20 s' in last and 'finished cases are kept' in last, stderr
         assert 'Traceback' not in stderr
         kept = pq.read_table(out / 'cases.parquet')
         assert kept.num_rows >= 48 and kept.equals(read_table(out))

@@ -103,32 +103,57 @@ def bench_modes(repeats: int) -> dict:
 
 def bench_sweep() -> dict:
     """
-    Issue 10: the 20000-case spec (paper mode, no buffet) as a whole process, and the scalar path.
+    Issues 10 and 15.3: the paper-mode spec as a whole process, the bulk path, the scalar path.
 
-    Wall time of ``lv_aeroelastic sweep config/sweeps/paper_20000.yaml`` (all cores, the batch
-    kernel, its numba cache warm from a first run), the projection of a million cases from its
-    measured rate, and the scalar event solver's rate on 400 of the same cases in the same run
-    (the baseline the batch path replaces).
+    Wall time of ``lv_aeroelastic sweep config/sweeps/paper_20000.yaml`` (all cores, its numba
+    cache warm from a first run) at 20000 and at 200000 cases (issue 15.3's target: 12 s on
+    2 cores), the projection of a million cases from the 200000-case rate; in this process,
+    on one core, the same 20000 cases' chunks built as arrays (sweep/bulk.py) against the
+    per-case build (``SweepSpec.case``, ``make_parameters``, row dicts) with the same kernel:
+    ``bulk_over_per_case``; and the scalar event solver's rate on 400 of the cases (the
+    baseline the batch path replaces).
     """
+    from lv_aeroelastic.sweep.engine import case_rows, chunk_bounds, run_chunk
+    from lv_aeroelastic.sweep.results import rows_table, schema
+    from lv_aeroelastic.sweep.spec import SweepSpec
     spec = str(ROOT / 'config' / 'sweeps' / 'paper_20000.yaml')
+    walls = {}
     with tempfile.TemporaryDirectory() as tmp:
         warm = cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '200', '--no-progress')
         subprocess.run(warm, check=True, capture_output=True)
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--no-progress'),
-                       check=True, capture_output=True)
-        batch_s = time.perf_counter() - start
+        for cases in (20000, 200000):
+            start = time.perf_counter()
+            subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch{cases}', '--cases',
+                               str(cases), '--no-progress'), check=True, capture_output=True)
+            walls[cases] = time.perf_counter() - start
         start = time.perf_counter()
         subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', '400',
                            '--solver', 'scalar', '--no-progress'), check=True,
                        capture_output=True)
         scalar_s = time.perf_counter() - start
-    rate = 20000 / batch_s
-    return {'cases': 20000, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
-            'projected_1e6_min': round(1e6 / rate / 60.0, 1),
+    sweep = SweepSpec.from_file(spec)
+    data, bounds = sweep.resolved(), chunk_bounds(sweep.cases)
+    import numba
+    numba.set_num_threads(1)  # one core, as each sweep worker runs the kernel
+    run_chunk(data, 0, 50)    # the kernel compiled (cached) in this process
+    start = time.perf_counter()
+    for a, b in bounds:
+        run_chunk(data, a, b)
+    bulk_s = time.perf_counter() - start
+    start = time.perf_counter()
+    for a, b in bounds:
+        rows_table(case_rows(SweepSpec(data), range(a, b)), schema(sweep))
+    per_case_s = time.perf_counter() - start
+    rate = 200000 / walls[200000]
+    return {'cases': 20000, 'wall_s': round(walls[20000], 2),
+            'cases_per_s': round(20000 / walls[20000]),
+            'wall_200000_s': round(walls[200000], 2), 'cases_per_s_200000': round(rate),
+            'projected_1e6_s': round(1e6 / rate, 1),
+            'one_core_bulk_s': round(bulk_s, 2), 'one_core_per_case_s': round(per_case_s, 2),
+            'bulk_over_per_case': round(bulk_s / per_case_s, 3),
             'scalar_cases_per_s': round(400 / scalar_s, 1),
             'scalar_projected_20000_s': round(20000 * scalar_s / 400, 1),
-            'speedup_vs_scalar': round(rate / (400 / scalar_s), 1)}
+            'speedup_vs_scalar': round((20000 / walls[20000]) / (400 / scalar_s), 1)}
 
 
 def cli(*args) -> list:
@@ -323,7 +348,7 @@ def main() -> int:
          lambda: bench_solver(args.repeats)),
         ('modes', 'offline: two modes against one', 'modes_120s_1kHz',
          lambda: bench_modes(args.repeats)),
-        ('sweep', 'sweep: 20000 cases', 'sweep_paper_20000', bench_sweep),
+        ('sweep', 'sweep: 20000 and 200000 cases', 'sweep_paper_20000', bench_sweep),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',

@@ -80,7 +80,11 @@ def _collect(client, futures, wait, take, stall_timeout_s: float, say) -> None:
     last = time.monotonic()
     warned = False
     while pending:
-        done, _ = wait(list(pending), timeout=POLL_S, return_when='FIRST_COMPLETED')
+        try:
+            with client.as_current():   # wait() takes the current client, not a default one
+                done, _ = wait(list(pending), timeout=POLL_S, return_when='FIRST_COMPLETED')
+        except TimeoutError:
+            done = []                   # nothing finished in POLL_S
         done = [f for f in done if f in pending]
         for future in done:
             pending.discard(future)
