@@ -4,9 +4,8 @@
 Sweep specs that used to give silently wrong results (issue 13): tail draws, dotted paths.
 
 The truncated normal is checked against its exact moments computed here independently: the
-mean ``mu + sd (phi(a) - phi(b)) / Z`` and variance with ``Z = Phi(b) - Phi(a)``, evaluated
-with mpmath at 50 digits (no underflow however far the window lies), not with the code's
-log-space inversion.
+mean and variance by quadrature of the density written from the window's own bound (no
+underflow however far out it lies), sharing nothing with the code's log-space inversion.
 """
 
 import math
@@ -17,30 +16,38 @@ from lv_aeroelastic.errors import ParameterError
 from lv_aeroelastic.resources import config_dir
 from lv_aeroelastic.storage.config import load_vehicle_mapping
 from lv_aeroelastic.sweep.spec import SweepSpec, truncnormal_ppf
-import mpmath
 import numpy as np
 import pytest
+from scipy.integrate import quad
 
 CONFIG = config_dir()
 VEHICLE = CONFIG / 'vehicles' / 'two_mode_example.yaml'
 
 
 def exact_moments(a: float, b: float) -> tuple[float, float]:
-    """Mean and sd of the standard normal restricted to [a, b] (mpmath, 50 digits)."""
-    mpmath.mp.dps = 50
-    a, b = mpmath.mpf(a), mpmath.mpf(b)
-    phi = lambda x: mpmath.exp(-x * x / 2) / mpmath.sqrt(2 * mpmath.pi)  # noqa: E731
-    r2 = mpmath.sqrt(2)
-    # Z from the tail the window lies in (erfc of mpmath has no underflow): no cancellation
-    if a >= 0:
-        z = (mpmath.erfc(a / r2) - mpmath.erfc(b / r2)) / 2
-    elif b <= 0:
-        z = (mpmath.erfc(-b / r2) - mpmath.erfc(-a / r2)) / 2
+    """
+    Mean and sd of the standard normal restricted to [a, b], by quadrature.
+
+    For a window at or above the mean the density is written from its lower bound,
+    ``exp(-(a + t)^2 / 2) = exp(-a^2 / 2) exp(-a t - t^2 / 2)``, and the constant cancels, so
+    nothing underflows however far out the window is; t is integrated up to where the weight
+    has fallen below exp(-50). A window below the mean is the mirror image.
+    """
+    if b <= 0.0:
+        mean, sd = exact_moments(-b, -a)
+        return -mean, sd
+    if a < 0.0:
+        def weight(x):
+            return math.exp(-x * x / 2.0)
+        lo, hi, shift = a, b, 0.0
     else:
-        z = mpmath.ncdf(b) - mpmath.ncdf(a)
-    mean = (phi(a) - phi(b)) / z
-    var = 1 + (a * phi(a) - b * phi(b)) / z - mean ** 2
-    return float(mean), float(mpmath.sqrt(var))
+        def weight(x):
+            return math.exp(-a * x - x * x / 2.0)
+        lo, hi, shift = 0.0, min(b - a, 50.0 / (a + 1.0)), a
+    m0, m1, m2 = (quad(lambda x, k=k: x ** k * weight(x), lo, hi, epsabs=0.0, epsrel=1e-12,
+                       limit=200)[0] for k in (0, 1, 2))
+    mean = m1 / m0
+    return shift + mean, math.sqrt(m2 / m0 - mean * mean)
 
 
 @pytest.mark.parametrize('a', [0.0, 0.5, 3.0, 8.0, 20.0, 37.5, 60.0])

@@ -255,7 +255,11 @@ def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, 
                                 start_new_session=True)
         _wait_for_parts(proc, out, 2)
         _stop(workers)                     # every worker dies at once (SIGKILL)
-        stdout, stderr = proc.communicate(timeout=120)
+        try:
+            stdout, stderr = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            raise AssertionError(f'no stall timeout: {proc.communicate()[1][-3000:]}') from None
         assert proc.returncode == 2, stderr
         last = stderr.strip().splitlines()[-1]
         assert 'finished no chunk in 20 s' in last and 'finished cases are kept' in last, stderr
