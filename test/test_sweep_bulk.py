@@ -39,8 +39,10 @@ def test_paper_20000_spec_equals_the_per_case_path():
 
 def test_refused_and_out_of_range_cases_keep_their_rows():
     """
+    Refused draws and edge cases give the per-case path's rows too.
+
     Draws that make_parameters or flight_spec refuse, a flight leaving the Mach range, a
-    regime never entered, a tail window, a bias, hysteresis, flight grids: all as per case.
+    regime never entered, a tail window, a bias, hysteresis, flight grids.
     """
     spec = SweepSpec({
         'cases': 300, 'seed': 21,

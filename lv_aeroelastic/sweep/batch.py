@@ -729,7 +729,7 @@ COLUMNS = ('frequency_hz', 'damping_ratio', 'flow_lag_s', 'critical_deflection',
 
 def solve_columns(cols: np.ndarray) -> dict[str, np.ndarray]:
     """
-    The kernel on cases given as the rows of ``cols`` (:data:`COLUMNS`, shape (19, n)).
+    Run the kernel on cases given as the rows of ``cols`` (:data:`COLUMNS`, shape (19, n)).
 
     Returns the answer arrays (NaN where undefined), ``entered``, the raw kernel output
     ``out`` and ``regime`` (entry, exit sample, entries: a case entered twice goes the scalar

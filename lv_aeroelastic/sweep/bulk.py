@@ -198,7 +198,7 @@ def _flight_samples(flight) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
 def bulk_table(spec, start: int, stop: int, reference: Callable[[list[int]], list[dict]]):
     """
-    The chunk's table (results.schema) built in bulk, or None when ``spec`` is not eligible.
+    Return the chunk's table (results.schema) built in bulk; None if ``spec`` is not eligible.
 
     ``reference(numbers)`` gives the per-case path's rows of the cases the bulk path leaves
     to it (refused values, flights leaving the Mach range, a regime entered twice).

@@ -19,6 +19,7 @@ SCHEMES = ('tcp', 'tls', 'ws', 'wss', 'ucx')
 CONNECT_TIMEOUT_S = 20.0
 STALL_TIMEOUT_S = 600.0
 POLL_S = 1.0
+RESULT_TIMEOUT_S = 10.0
 
 
 class SweepStopped(LvAeroelasticError):
@@ -76,6 +77,7 @@ def run_on_cluster(tasks, address: str, task, take,
 def _collect(client, futures, wait, take, stall_timeout_s: float, say) -> None:
     """Take results as they finish; stop when none has finished for ``stall_timeout_s``."""
     import time
+    from distributed import KilledWorker
     pending = set(futures)
     last = time.monotonic()
     warned = False
@@ -85,13 +87,23 @@ def _collect(client, futures, wait, take, stall_timeout_s: float, say) -> None:
                 done, _ = wait(list(pending), timeout=POLL_S, return_when='FIRST_COMPLETED')
         except TimeoutError:
             done = []                   # nothing finished in POLL_S
-        done = [f for f in done if f in pending]
-        for future in done:
+        taken = 0
+        for future in (f for f in done if f in pending):
+            try:
+                result = future.result(timeout=RESULT_TIMEOUT_S)
+            except TimeoutError:
+                # its result went with a worker that died: Dask computes it again, so it
+                # stays pending (result() would otherwise wait for a worker forever)
+                continue
+            except KilledWorker as err:
+                raise SweepStopped(f'the Dask cluster lost the workers of a chunk again and '
+                                   f'again ({err})') from None
             pending.discard(future)
-            take(future.result())
+            take(result)
             future.release()
+            taken += 1
         now = time.monotonic()
-        if done:
+        if taken:
             last, warned = now, False
             continue
         workers = len(client.scheduler_info(n_workers=-1).get('workers', {})) \

@@ -147,8 +147,6 @@ def case_rows(spec: SweepSpec, numbers, solver: str = 'auto') -> list[dict]:
     return rows
 
 
-
-
 def _init_worker() -> None:
     """
     Worker initializer: Ctrl-C and SIGTERM are the parent's to handle (it stops the pool).
@@ -282,7 +280,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
             signals.armed = False
             bar.close()
         elapsed = time.perf_counter() - start
-        summary = _finish(store, spec, bounds, {
+        summary, table = _finish(store, spec, bounds, {
             'interrupted': signals.signum is not None or stopped is not None,
             'stopped_by': None if signals.signum is None else signal.Signals(
                 signals.signum).name,
@@ -296,14 +294,18 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     if plot and summary['done']:
         from .plot import plot_sweep
         try:
-            plot_sweep(store.path, spec, read_table(store.path))
+            plot_sweep(store.path, spec, table)
         except KeyboardInterrupt:
             summary['interrupted'] = True
     return summary
 
 
-def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict) -> dict:
-    """Merge the parts into cases.parquet, write summary.json; drop the parts if complete."""
+def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict):
+    """
+    Merge the parts into cases.parquet, write summary.json, drop the parts if complete.
+
+    Returns the summary and the table of the rows.
+    """
     if not store.complete:
         complete = all(store.done().get(a) == b for a, b in bounds)
         store.merge(schema(spec))
@@ -313,4 +315,4 @@ def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict) -> dict:
     info['complete'] = store.complete
     summary = summarize(table, spec, info)
     write_summary(store.path, summary)
-    return summary
+    return summary, table

@@ -100,8 +100,10 @@ class Dispersion:
 
     def raw(self, rng: np.random.Generator) -> float:
         """
-        Exactly one variate from ``rng`` (so later dispersions stay aligned), before
-        :meth:`finish`: the value itself, or for ``truncnormal`` the uniform u in [0, 1).
+        Return exactly one variate from ``rng`` (later dispersions stay aligned).
+
+        The value itself, or for ``truncnormal`` the uniform u in [0, 1) that :meth:`finish`
+        turns into the value.
         """
         a = self.args
         if self.kind == 'uniform':
@@ -113,7 +115,7 @@ class Dispersion:
         return float(rng.uniform())
 
     def finish(self, raw: np.ndarray) -> np.ndarray:
-        """Values from the :meth:`raw` variates of many cases (elementwise: the same per case)."""
+        """Return the values of the :meth:`raw` variates of many cases (elementwise)."""
         if self.kind == 'truncnormal':
             return truncnormal_ppf(raw, *self.args)
         return raw
@@ -204,7 +206,7 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
 
 
 def _value_kind(name: str, vehicle_data: Mapping | None) -> type | None:
-    """The type of value a name takes: float (any number), bool, str, tuple; None: unknown."""
+    """Return the type of value a name takes: float (any number), bool, str, tuple, or None."""
     if name in SPEC_BY_NAME:
         kind = SPEC_BY_NAME[name].value_type
         return float if kind in (float, int) else kind
@@ -261,7 +263,7 @@ def _vehicle_api():
 
 
 def _vehicle_node(vehicle_data: Mapping, path: str) -> Any:
-    """The value a dotted path names in the vehicle mapping, None where it names none."""
+    """Return the value a dotted path names in the vehicle mapping (None: it names none)."""
     node: Any = vehicle_data
     for part in path.split('.'):
         if isinstance(node, list):
@@ -295,7 +297,7 @@ def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
 
 
 def _vehicle_default(path: str) -> Any:
-    """The default of a vehicle key a file may leave out (core.vehicle's tables), else 1.0."""
+    """Return the default of a vehicle key a file may leave out (core.vehicle), else 1.0."""
     from ..core import vehicle
     parts = path.split('.')
     table = {('flow', 2): vehicle.FLOW_KEYS, ('modes', 3): vehicle.MODE_KEYS,

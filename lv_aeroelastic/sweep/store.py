@@ -231,7 +231,7 @@ class SweepFolder:
 
 def read_table(folder: str | Path):
     """
-    The rows of a sweep folder as a pyarrow Table, sorted by case.
+    Read the rows of a sweep folder as a pyarrow Table, sorted by case.
 
     An unfinished folder (parts left: interrupted, killed, or being run) is read from its
     parts, a finished one from ``cases.parquet``.
