@@ -80,9 +80,9 @@ def test_the_issue_example_is_not_a_constant():
 
 def test_vehicle_path_must_name_an_existing_value():
     spec = {'cases': 2, 'base': {'vehicle': str(VEHICLE)}}
-    for path, needle in (('modes.bending_1.shape.new_station', "no 'new_station' there"),
-                         ('modes.0.slope.nowhere', "no 'nowhere' there"),
-                         ('flow.no_such', "no 'no_such' there"),
+    for path, needle in (('modes.bending_1.shape.new_station', "unknown key 'new_station'"),
+                         ('modes.0.slope.nowhere', "unknown key 'nowhere'"),
+                         ('flow.no_such', "unknown key 'no_such'"),
                          ('modes.bending_1.shape', 'names a section'),
                          ('modes.bending_9.frequency_hz', "no item 'bending_9'")):
         with pytest.raises(ParameterError, match=re.escape(needle)):
@@ -97,9 +97,9 @@ def test_vehicle_path_must_name_an_existing_value():
     assert 0.8 <= case.vehicle.modes[0].shape['imu_fwd'] <= 0.9
     assert 0.0 <= case.vehicle.modes[1].initial_velocity <= 0.001
     assert case.vehicle.hysteresis_m == 0.0001
-    with pytest.raises(ParameterError, match="no 'new_station' there"):
+    with pytest.raises(ParameterError, match="unknown key 'new_station'"):
         set_dotted(load_vehicle_mapping(VEHICLE), 'modes.0.shape.new_station', 1.0)
-    with pytest.raises(ParameterError, match="no 'nope' there"):
+    with pytest.raises(ParameterError, match="unknown key 'nope'"):
         SweepSpec({'cases': 1, 'base': {'vehicle': str(VEHICLE), 'set': {'flow.nope': 1.0}}})
 
 

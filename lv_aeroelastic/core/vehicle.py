@@ -306,7 +306,7 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     key = parts[-1]
     if key not in node and key not in _defaulted_keys(parts):
         known = sorted(set(node) | _defaulted_keys(parts))
-        raise ParameterError(f'vehicle path {path!r}: no {key!r} there (known: '
+        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there (known: '
                              f'{", ".join(map(str, known))})')
     if isinstance(node.get(key), (Mapping, list)):
         raise ParameterError(f'vehicle path {path!r} names a section, not a value')
