@@ -279,3 +279,16 @@ def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, 
         if workers is not None:
             _stop(workers)
         _stop(scheduler)
+
+
+def test_spec_hash_covers_what_defines_the_cases(uninterrupted):
+    from lv_aeroelastic.sweep.spec import SweepSpec
+    from lv_aeroelastic.sweep.store import spec_hash
+    spec = SweepSpec.from_file(uninterrupted['spec'])
+    data = spec.resolved()
+    same = {**data, 'levels': {'peak_in_regime': [2.0]}, 'plot': 'fig10'}
+    assert spec_hash(same) == spec_hash(data)
+    assert spec_hash(SweepSpec.from_file(uninterrupted['spec'], seed=12).resolved()) != \
+        spec_hash(data)
+    changed = SweepSpec({**data, 'after_exit_s': 0.5}).resolved()
+    assert spec_hash(changed) != spec_hash(data)

@@ -44,12 +44,14 @@ _TEMP = re.compile(r'^\..+\.tmp$')
 
 def spec_hash(resolved: dict) -> str:
     """
-    SHA-256 of the resolved spec without ``base.from`` (where its files came from).
+    SHA-256 of what defines the cases in a resolved spec.
 
     Two specs with the same hash define the same cases: the inline parameters, vehicle,
-    flight, dispersions, seed and number of cases are all in it.
+    flight, dispersions, seed, number of cases and chunk size are all in it; where the files
+    came from (``base.from``) and what only the summary uses (``levels``, ``plot``) are not,
+    so a resumed sweep may change its levels.
     """
-    data = dict(resolved)
+    data = {k: v for k, v in resolved.items() if k not in ('levels', 'plot')}
     base = dict(data.get('base') or {})
     base.pop('from', None)
     data['base'] = base
