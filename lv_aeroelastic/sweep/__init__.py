@@ -4,8 +4,11 @@
 Dispersion sweeps: thousands to millions of transonic passes (MODEL.md section 9, issue 10).
 
 * :mod:`.spec`: the YAML spec, its distributions and per-case seeds (:class:`.spec.SweepSpec`).
-* :mod:`.engine`: the local (processes) and Dask engines, the scalar / batch solver switch.
-* :mod:`.results`: ``cases.parquet``, ``spec.yaml``, ``summary.json``.
+* :mod:`.engine`: chunks, the local engine (processes), signals, the scalar / batch switch.
+* :mod:`.cluster`: the Dask engine (address check, bounded connection, stall timeout).
+* :mod:`.bulk`: paper-mode chunks built as arrays for the batch kernel (issue 15.3).
+* :mod:`.store`: the folder: a Parquet part per finished chunk, merge, resume, overwrite.
+* :mod:`.results`: the rows' schema, ``spec.yaml``, ``summary.json``.
 * :mod:`.plot`: ``sweep.png``.
 * :mod:`.cli`: ``lv_aeroelastic sweep`` and ``lv_aeroelastic sweep rerun``.
 * ``batch`` (optional): the compiled batch kernel, used when it is importable.
@@ -14,4 +17,4 @@ The package imports nothing heavy on import; each module loads pyarrow, dask or 
 only when used.
 """
 
-__all__ = ['cli', 'engine', 'plot', 'results', 'spec']
+__all__ = ['bulk', 'cli', 'cluster', 'engine', 'plot', 'results', 'spec', 'store']
