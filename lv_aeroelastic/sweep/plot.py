@@ -91,7 +91,7 @@ def _hist(ax, values, name: str, unit: str = '') -> None:
         ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0')
         p = np.percentile(values, 99.87)
         ax.axvline(p, color='C3', lw=1, label=f'p99.87 = {p:.4g}{unit}')
-        ax.legend(fontsize=8)
+        ax.legend(loc='upper right', fontsize=8)
     ax.set_title(name, fontsize=10)
     ax.set_ylabel('cases')
 
@@ -123,7 +123,7 @@ def _drivers(axes, table, spec, ok, peak_name: str) -> None:
         ax.set_xlabel(name, fontsize=9)
         ax.set_ylabel(peak_name, fontsize=9)
         ax.set_title(f'rank correlation {spearman(x, peak):+.2f}', fontsize=9)
-        ax.legend(fontsize=7)
+        ax.legend(loc='upper right', fontsize=7)
 
 
 def _histograms(plt, table, spec, ok):
@@ -149,7 +149,7 @@ def _histograms(plt, table, spec, ok):
                 label='Eq. 47 (z_cr = 0, from rest): 1 - exp(-2 pi f zeta t)')
     ax.set_xlabel('f zeta t_regime' + (' (dominant mode)' if sensors else ''))
     ax.set_ylabel('peak_over_limit_cycle')
-    ax.legend(fontsize=8)
+    ax.legend(loc='upper left', fontsize=8)
     ax = flat[7]
     ax.axis('off')
     done, good_cases = table.num_rows, int(ok.sum())
@@ -195,7 +195,7 @@ def _fig10(plt, table, spec, ok):
         ax.set_xlim(0.0, 4.0)
         ax.grid(alpha=0.3)
     left.set_ylabel('r / dt')
-    left.legend(fontsize=7)
+    left.legend(loc='upper left', fontsize=7)
     fig.suptitle('Fig. 10 (z_cr = 0, z_ic = 0): peak over the limit cycle at 4 s\n'
                  + '; '.join(ratios[-3:]), fontsize=9)
     fig.tight_layout()
