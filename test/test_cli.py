@@ -178,7 +178,8 @@ def test_simulate_a_vehicle_to_parquet_read_by_pandas_and_polars(tmp_path):
     columns = ['time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
                'regime_active', 'fairing_deflection_m', 'q_bending_1', 'qdot_bending_1',
                'q_bending_2', 'qdot_bending_2', 'imu_fwd_rate_rad_s', 'imu_fwd_accel_m_s2',
-               'imu_aft_rate_rad_s', 'imu_aft_accel_m_s2']
+               'imu_aft_rate_rad_s', 'imu_aft_accel_m_s2', 'gimbal_main_rad',
+               'gimbal_main_rate_rad_s']
     assert pl.read_parquet(target).columns == columns
     frame = pd.read_parquet(target)
     assert len(frame) == summary['samples'] == 4001

@@ -3,8 +3,9 @@
 """
 Flight profiles: Mach and angle of attack against time.
 
-A flight is arrays of time, Mach and angle of attack (radians, REP 103); reading one from a
-CSV or a bag is :mod:`lv_aeroelastic.storage.flights`. Samples hold until the next one
+A flight is arrays of time, Mach and angle of attack (radians, REP 103), and optionally gimbal
+commands (rad) per engine at their own times (MODEL.md section 10); reading one from a CSV or a
+bag is :mod:`lv_aeroelastic.storage.flights`. Samples and commands hold until the next one
 (zero-order hold), as a receiving node would see them. A constant-acceleration pass: with
 c = 1000 ft/s at 1 g the 0.1 Mach regime lasts about 3 s (Eq. 48).
 """
@@ -22,13 +23,21 @@ from ..errors import FlightError, InputError
 
 @dataclasses.dataclass
 class Flight:
-    """Input samples: times in seconds from the flight origin, Mach, angle of attack (rad)."""
+    """
+    Input samples: times in seconds from the flight origin, Mach, angle of attack (rad).
+
+    ``commands`` maps an engine name to its gimbal commands (rad), held from the matching
+    ``command_time_s`` (default: the rows' ``time_s``, as a CSV's ``gimbal_<engine>_rad``
+    columns are).
+    """
 
     time_s: np.ndarray
     mach: np.ndarray
     aoa_rad: np.ndarray
     origin_ns: int = 0
     source: str = ''
+    commands: dict = dataclasses.field(default_factory=dict)
+    command_time_s: np.ndarray | None = None
 
     def __post_init__(self):
         self.time_s = np.asarray(self.time_s, dtype=float)
@@ -48,6 +57,33 @@ class Flight:
             except InputError as err:
                 raise FlightError(f'{self.source}: sample {i + 1} (t={self.time_s[i]:g} s): '
                                   f'{err}') from None
+        self._check_commands()
+
+    def _check_commands(self) -> None:
+        """Refuse command columns of the wrong length, out of order or not finite."""
+        self.commands = {str(k): np.asarray(v, dtype=float) for k, v in self.commands.items()}
+        if self.command_time_s is not None:
+            self.command_time_s = np.asarray(self.command_time_s, dtype=float)
+            times = self.command_time_s
+            if not np.isfinite(times).all():
+                raise FlightError(f'{self.source}: a gimbal command time is not finite')
+            if np.any(np.diff(times) < 0.0):
+                raise FlightError(f'{self.source}: gimbal command time goes backwards')
+        size = self.command_times.size
+        for name, values in self.commands.items():
+            if values.shape != (size,):
+                raise FlightError(f'{self.source}: gimbal_{name}_rad has {values.size} values '
+                                  f'for {size} command times')
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                k = int(bad[0])
+                raise FlightError(f'{self.source}: gimbal_{name}_rad at t='
+                                  f'{self.command_times[k]:g} s is not finite')
+
+    @property
+    def command_times(self) -> np.ndarray:
+        """Return the times of the gimbal commands (s from the flight origin)."""
+        return self.time_s if self.command_time_s is None else self.command_time_s
 
     @property
     def duration(self) -> float:

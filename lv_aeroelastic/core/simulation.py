@@ -17,17 +17,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Iterator
+from typing import Iterator, Mapping
 
 import numpy as np
 
 from . import analytic
+from .actuator import GimbalState
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .vehicle import Vehicle, vehicle_from_parameters
+from ..errors import InputError
 
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
                   'regime_active')
@@ -49,9 +51,11 @@ class Output:
     Sampled outputs: one array per column of :data:`OUTPUT_COLUMNS`, then ``extra`` columns.
 
     ``extra`` holds, in CSV order, the vehicle columns (``fairing_deflection_m``, ``q_<mode>``,
-    ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``) and ``buffet_force``;
-    ``effort`` the modal forces (n, N) of the ``bending_mode`` joints; ``imu`` each sensor's
-    readings with noise at the sensor's rate.
+    ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``), then per engine in file
+    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (MODEL.md section 10), then
+    ``buffet_force``; ``effort`` the modal forces (n, N) of the ``bending_mode`` joints (fairing
+    force and engines' generalized forces); ``imu`` each sensor's readings with noise at the
+    sensor's rate.
     """
 
     time_s: np.ndarray
@@ -204,6 +208,58 @@ class Simulation:
             self._switch_envelope(t)
         return active != was
 
+    @property
+    def engine_names(self) -> tuple[str, ...]:
+        """Engine names, in file order (the gimbal columns' order)."""
+        return tuple(e.name for e in self.vehicle.engines)
+
+    def check_command(self, t: float, angles: Mapping[str, float]) -> dict[int, float]:
+        """
+        Validate a gimbal command without applying it: engine index -> angle (rad).
+
+        Raises :class:`~lv_aeroelastic.errors.InputError` for a time before now, an unknown
+        engine or an angle that is not a finite number.
+        """
+        if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
+            raise InputError(f'gimbal command: time {t!r} is not a finite number')
+        if t < self.solver.t:
+            raise InputError(f'gimbal command at t = {t:g} s is before the current time '
+                             f'{self.solver.t:g} s')
+        if not isinstance(angles, Mapping):
+            raise InputError(f'gimbal command: expected engine: angle pairs, got {angles!r}')
+        names = self.engine_names
+        out = {}
+        for name, value in angles.items():
+            if name not in names:
+                raise InputError(f'gimbal command: unknown engine {name!r}; engines: '
+                                 f'{", ".join(names) or "none"}')
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating,
+                                                                 np.integer)):
+                raise InputError(f'gimbal command {name} = {value!r} is not a number')
+            if not math.isfinite(value):
+                raise InputError(f'gimbal command {name} = {value!r} rad is not finite')
+            out[names.index(name)] = float(value)
+        return out
+
+    def command(self, t: float, angles: Mapping[str, float]) -> None:
+        """
+        Hold gimbal commands (rad, by engine name) from time t (zero-order hold, MODEL.md 10).
+
+        Each angle is clamped to its actuator's position limit; engines not named keep their
+        command. A refused command (:meth:`check_command`) changes nothing.
+        """
+        index = self.check_command(t, angles)
+        self._to(t)
+        self.solver.set_commands(index)
+
+    def gimbal_state(self) -> dict[str, GimbalState]:
+        """
+        Each engine's actuator now: angle delta, rate delta', lateral thrust T delta (N).
+
+        With the held and requested commands and the rate- and position-limit flags.
+        """
+        return {g.name: g for g in self.solver.gimbal_states()}
+
     def leave_regime(self, t: float) -> None:
         """Leave the regime at t (stale input): the force ramps out, the mode rings down."""
         self._to(t)
@@ -350,9 +406,11 @@ class Simulation:
         """
         Sample the response at ``rate_hz`` for ``duration`` s from t0 (or at ``times``), in blocks.
 
-        Flight samples and parameter ``changes`` ((t, overrides) pairs) are applied at their
-        times; the trajectory depends on the inputs only, never on the sampling rate or the
-        block size. Memory is bounded by ``block_samples`` whatever the duration.
+        Flight samples, the flight's gimbal commands and parameter ``changes`` ((t, overrides)
+        pairs) are applied at their times (at equal times: inputs, changes, then commands, as
+        a live run applies them in arrival order); the trajectory depends on the inputs only,
+        never on the sampling rate or the block size. Memory is bounded by ``block_samples``
+        whatever the duration.
         """
         if times is None:
             n = int(math.floor(duration * rate_hz + 1e-9)) + 1
@@ -370,6 +428,8 @@ class Simulation:
             events += [(t, 0, (m, a)) for t, m, a in zip(flight.time_s[keep] + self.t0,
                                                          flight.mach[keep], flight.aoa_rad[keep])]
         events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
+        if flight is not None and flight.commands:
+            events += self._command_events(flight, t_last)
         events.sort(key=lambda e: (e[0], e[1]))
         cursor = [0]
         live, self.collect_imu = self.collect_imu, False  # blocks sample the IMUs themselves
@@ -380,6 +440,19 @@ class Simulation:
                     progress(float(chunk[-1] - self.t0))
         finally:
             self.collect_imu = live
+
+    def _command_events(self, flight: Flight, t_last: float) -> list:
+        """Return the flight's gimbal commands as block events, checked against the engines."""
+        from ..errors import FlightError
+        unknown = [name for name in flight.commands if name not in self.engine_names]
+        if unknown:
+            raise FlightError(f'{flight.source}: gimbal command for unknown engine '
+                              f'{unknown[0]!r}; engines: {", ".join(self.engine_names) or "none"}')
+        times = flight.command_times + self.t0
+        keep = np.flatnonzero(times <= t_last)
+        columns = {name: values.tolist() for name, values in flight.commands.items()}
+        return [(float(times[k]), 2, {name: col[k] for name, col in columns.items()})
+                for k in keep.tolist()]
 
     def run(self, duration: float = 0.0, rate_hz: float = 1000.0, flight: Flight | None = None,
             progress=None, times: np.ndarray | None = None, changes: list | None = None
@@ -428,8 +501,10 @@ class Simulation:
             cursor[0] += 1
             if kind == 0:
                 self.apply_inputs(events[k][0], *payload)
-            else:
+            elif kind == 1:
                 self.change(events[k][0], payload)
+            else:
+                self.command(events[k][0], payload)
         data = {key: np.concatenate([p[key] for p in pieces]) for key in pieces[0]} \
             if pieces else None
         return self._assemble(out_times, data, tags, list(self.solver.toggles[n_changes:]),
@@ -452,11 +527,16 @@ class Simulation:
                 rate, accel = model.bending(pick['qdot'], pick['qddot'])
                 extra[f'{name}_rate_rad_s'] = rate
                 extra[f'{name}_accel_m_s2'] = accel
+            for k, engine in enumerate(v.engines):
+                extra[f'gimbal_{engine.name}_rad'] = pick['gimbal'][:, k]
+                extra[f'gimbal_{engine.name}_rate_rad_s'] = pick['gimbal_rate'][:, k]
         if self.solver.buffet is not None:
             extra['buffet_force'] = pick['buffet'] / v.force_unit_n
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
+        if 'engine_force' in pick:
+            effort = effort + pick['engine_force'] / v.force_unit_n
         imu = {name: ImuSamples(*(np.concatenate([getattr(p, f) for p in parts])
                                   for f in ('time_s', 'angular_velocity', 'linear_acceleration')))
                if parts else ImuSamples(np.empty(0), np.empty((0, 3)), np.empty((0, 3)))

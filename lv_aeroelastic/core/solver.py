@@ -29,6 +29,7 @@ import threading
 import numpy as np
 
 from . import analytic
+from .actuator import GimbalActuator, GimbalState
 from .flow_state import FairingFlow
 from .vehicle import Vehicle, vehicle_from_parameters
 from ..errors import ParameterError
@@ -139,7 +140,10 @@ class Segment:
                  'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
                  'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows')
 
-    def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False):
+    def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False,
+                 extra=None):
+        # extra: per mode (a_i, b_i) of a modal acceleration a_i + b_i tau added to g_i F
+        # (the engines' polynomial part, core.engine_forcing)
         omega, zeta = system.constants(linear)
         self.t0, self.q0, self.v0 = t0, q0, v0
         self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
@@ -152,14 +156,19 @@ class Segment:
         cols = [[] for _ in range(11)]
         terms = []
         Y0 = Y1 = 0.0
-        for w, z, g, ph, qi, vi in zip(omega.tolist(), zeta.tolist(), system.gain.tolist(),
-                                       system.phi.tolist(), q0.tolist(), v0.tolist()):
+        for k, (w, z, g, ph, qi, vi) in enumerate(zip(
+                omega.tolist(), zeta.tolist(), system.gain.tolist(), system.phi.tolist(),
+                q0.tolist(), v0.tolist())):
             w2 = w * w
             sigma = z * w
             wd = w * math.sqrt(1.0 - z * z)
             two_zw = 2.0 * sigma
-            p1 = g * b / w2
-            p0 = g * a / w2 - two_zw * p1 / w2
+            if extra is None:
+                p1 = g * b / w2
+                p0 = g * a / w2 - two_zw * p1 / w2
+            else:
+                p1 = (g * b + extra[k][1]) / w2
+                p0 = (g * a + extra[k][0]) / w2 - two_zw * p1 / w2
             y0 = qi - p0
             yv0 = vi - p1
             c2 = (yv0 + sigma * y0) / wd
@@ -247,6 +256,11 @@ class Segment:
         """Return q'' of every mode from the modal equation (exact, no differencing)."""
         f = np.asarray(self.force_at(tau))[..., None] if np.ndim(tau) else self.force_at(tau)
         return self.gain * f - self.two_zw * v - self.w2 * q
+
+    def third(self) -> float:
+        """d3y_f/dt3 at the start (which way y leaves a state where y' = y'' = 0)."""
+        return float(self.phi @ (self.gain * self.b - self.two_zw * (
+            self.gain * self.a - self.two_zw * self.v0 - self.w2 * self.q0) - self.w2 * self.v0))
 
 
 class BuffetForce:
@@ -337,6 +351,15 @@ class ExactSolver:
         self.record = record
         self.live = False  # set by Simulation.go_live: buffet pages computed ahead
         self._buffet_source = buffet
+        # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
+        self.actuators = [GimbalActuator(e) for e in self.vehicle.engines]
+        self._engine_coeffs = [e.modal_coefficients(self.vehicle.modes)
+                               for e in self.vehicle.engines]
+        self._engine_segment = None
+        if self.actuators:
+            from .engine_forcing import EngineSegment
+            self._engine_segment = EngineSegment
+            self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
         self._configure(params)
         self.reset(t0, active, aoa_deg)
 
@@ -388,6 +411,8 @@ class ExactSolver:
             self.buffet.locate(t0)
         self._segment: Segment | None = None
         self._at_peak = yd == 0.0
+        for actuator in self.actuators:
+            actuator.reset()
         self._instant = 0
 
     def _fairing(self, q, qd) -> tuple[float, float]:
@@ -424,6 +449,21 @@ class ExactSolver:
         self._cut()
         if self.flow.set_fault(fault, self.y) and self.record:
             self.toggles.append((self.t, self.flow.active, self.flow.describe()))
+
+    def set_commands(self, angles: dict[int, float]) -> None:
+        """Hold gimbal commands (engine index: rad, finite; clamped) from the current time."""
+        if any(min(max(v, -self.actuators[k].position_limit), self.actuators[k].position_limit)
+               != self.actuators[k].command for k, v in angles.items()):
+            self._cut()  # the actuators' state now, under the old commands
+        for k, value in angles.items():
+            self.actuators[k].set_command(value)
+
+    def gimbal_states(self) -> list[GimbalState]:
+        """Each engine's actuator now (angle, rate, lateral thrust, saturation)."""
+        seg = self._segment
+        pieces = getattr(seg, 'pieces', None) or [None] * len(self.actuators)
+        tau = self.t - seg.t0 if seg is not None else 0.0
+        return [a.state(a.name, p, tau) for a, p in zip(self.actuators, pieces)]
 
     # state --------------------------------------------------------------------------------
     @property
@@ -502,6 +542,11 @@ class ExactSolver:
             big = self.system.n
             out.update(q=np.empty((n, big)), qdot=np.empty((n, big)),
                        qddot=np.empty((n, big)), total_force=np.empty(n))
+        engines = len(self.actuators)
+        if engines:
+            out.update(gimbal=np.empty((n, engines)), gimbal_rate=np.empty((n, engines)))
+            if modal:
+                out['engine_force'] = np.empty((n, self.system.n))
         y_s = self.system.y_s
         phi = self.system.phi
         i = 0
@@ -525,6 +570,10 @@ class ExactSolver:
                     out['q'][i:j], out['qdot'][i:j] = q, v
                     out['qddot'][i:j] = seg.acceleration(tau, q, v)
                     out['total_force'][i:j] = seg.force_at(tau)
+                if engines:
+                    out['gimbal'][i:j], out['gimbal_rate'][i:j] = seg.gimbal(tau)
+                    if modal:
+                        out['engine_force'][i:j] = seg.engine_force(tau)
                 i = j
             if i < n:
                 self._close(seg)
@@ -542,6 +591,8 @@ class ExactSolver:
         seg = self._segment
         if seg is not None:
             self.flow.advance(self.t - seg.t0)
+            for actuator, piece in zip(self.actuators, getattr(seg, 'pieces', ())):
+                actuator.finish(piece, self.t - seg.t0, False)
             self._segment = None
             self._at_peak = False
 
@@ -558,14 +609,21 @@ class ExactSolver:
         if self.buffet is not None:
             bu0, bu1 = self.buffet.value_and_slope(self.t)
             horizon = min(horizon, self.buffet.next_time() - self.t)
-        seg = Segment(self.system, self.t, self.q, self.qd, flow.force, slope_a + slope_b,
-                      bu0, bu1, self.linear_active)
-        seg.amplitude = self.amplitude
         ramp = flow.time_to_ramp_end()
-        limit = min(horizon, ramp)
+        engine_events = ()
+        if self.actuators:
+            seg, horizon, limit, engine_events = self._build_engines(
+                horizon, ramp, flow.force, slope_a + slope_b, bu0, bu1)
+        else:
+            seg = Segment(self.system, self.t, self.q, self.qd, flow.force,
+                          slope_a + slope_b, bu0, bu1, self.linear_active)
+            limit = min(horizon, ramp)
+        seg.amplitude = self.amplitude
         kind, tau_end, toggles = self._first_event(seg, limit)
         if kind is None:
-            if ramp <= horizon:
+            if engine_events:
+                kind, toggles = 'actuator', engine_events
+            elif ramp <= horizon:
                 kind = 'ramp'
             elif self.buffet is not None and limit == self.buffet.next_time() - self.t:
                 kind = 'buffet'
@@ -578,6 +636,30 @@ class ExactSolver:
             seg.t_end = self.t + tau_end
         seg.kind, seg.toggles = kind, toggles
         return seg
+
+    def _build_engines(self, horizon, ramp, xi0, xi1, bu0, bu1):
+        """
+        Return the segment with the engines' forcing, its horizon and limit, the engines' events.
+
+        A free actuator adds its damped oscillation to the modes, so the sub-steps must
+        resolve its period too; an actuator's next event (entering or leaving the rate
+        limit) ends the segment like a ramp end.
+        """
+        pieces = [a.start() for a in self.actuators]
+        for actuator, piece in zip(self.actuators, pieces):
+            if piece.active:
+                horizon = min(horizon, actuator.window)
+        seg = self._engine_segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
+                                   self.linear_active, pieces, self._engine_coeffs,
+                                   self._mass)
+        limit = min(horizon, ramp)
+        times = [a.event_time(p, limit, _root) for a, p in zip(self.actuators, pieces)]
+        first = min(times)
+        events = ()
+        if first < limit:
+            limit = max(first, 0.0)
+            events = tuple(k for k, t in enumerate(times) if t - first <= SIMULTANEOUS)
+        return seg, horizon, limit, events
 
     def _first_event(self, seg: Segment, horizon: float):
         """
@@ -656,8 +738,7 @@ class ExactSolver:
             return sign(1.0, yd0)
         if ydd0:
             return sign(1.0, ydd0)
-        third = float(seg.phi @ (seg.gain * seg.b - seg.two_zw * (
-            seg.gain * seg.a - seg.two_zw * seg.v0 - seg.w2 * seg.q0) - seg.w2 * seg.v0))
+        third = seg.third()
         return sign(1.0, third) if third else 0.0
 
     @staticmethod
@@ -682,6 +763,10 @@ class ExactSolver:
         self.events += 1
         self._at_peak = seg.kind == 'peak'
         self._instant = self._instant + 1 if tau == 0.0 else 0
+        if self.actuators:
+            events = seg.toggles if seg.kind == 'actuator' else ()
+            for k, (actuator, piece) in enumerate(zip(self.actuators, seg.pieces)):
+                actuator.finish(piece, tau, k in events)
         if seg.kind == 'crossing':
             for index in seg.toggles:
                 self.flow.toggle(index)

@@ -86,6 +86,7 @@ class Vehicle:
     force_unit_n: float = 1.0
     normalized: bool = False
     source: str = ''
+    engines: tuple = ()  # core.engines.Engine, MODEL.md section 10
 
     @property
     def fairing_shape(self) -> tuple[float, ...]:
@@ -179,7 +180,7 @@ SENSOR_KEYS = {
                                       0.0, 1000.0),
     'seed': _spec('seed', int, 0, '', 0, 2 ** 63 - 1),
 }
-TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet')
+TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines')
 
 
 def _section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
@@ -218,6 +219,7 @@ def _stations(data: Any, where: str) -> dict[str, float]:
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
     from .buffet import BuffetSpec
+    from .engines import engines_from_data
     check_keys(data, source, TOP_KEYS)
     for key in ('fairing_station', 'flow', 'modes'):
         if key not in data:
@@ -263,7 +265,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
     vehicle = Vehicle(fairing, flow['force_n'], flow['critical_deflection_m'],
                       flow['flow_lag_s'], flow['hysteresis_m'], tuple(modes), tuple(sensors),
-                      source=source)
+                      source=source, engines=engines_from_data(data.get('engines'), source,
+                                                               modes))
     if vehicle.static_deflection_m <= 0.0:
         raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
                              '(all shape values there are 0)')

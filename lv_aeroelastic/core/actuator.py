@@ -1,0 +1,252 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The gimbal actuator of one engine, in closed form between events (MODEL.md section 10).
+
+    delta'' = w_a^2 (delta_c - delta) - 2 zeta_a w_a delta'
+
+with the command delta_c clamped to +-position_limit and the rate held at +-rate_limit: while
+|delta'| = rate_limit and the law would increase |delta'|, delta'' = 0. Between events the
+angle is therefore one of three closed forms (a :class:`Piece`):
+
+* ``free``: ``delta = delta_c + Re[C exp(lambda tau)]``, lambda the actuator's upper pole;
+* ``limited``: ``delta = delta_0 + s R tau`` (s = +-1, R the rate limit), until the law's
+  delta'' reverses sign, at the known time ``tau_x = (delta_c - delta_0) / (s R) - 2 zeta / w``;
+* ``rest``: ``delta = delta_c`` (a free piece whose C is zero to round-off).
+
+Entering the rate limit is an event found like a threshold crossing: the first root of
+``|delta'| = R`` on sub-steps of at most 1/32 of the actuator's damped period, a grazing
+maximum of |delta'| inside a sub-step included. The solver asks :meth:`GimbalActuator.start`
+for the piece at a segment's start, :meth:`GimbalActuator.event_time` for its next event, and
+:meth:`GimbalActuator.finish` at the segment's end (an event or a cut).
+"""
+
+from __future__ import annotations
+
+import cmath
+import dataclasses
+import math
+
+import numpy as np
+
+SUBSTEPS = 32
+REST = 1e-13  # a free piece within this fraction of the position limit is at rest
+
+
+@dataclasses.dataclass
+class Piece:
+    """delta(tau) of one engine from a segment's start: ``free``, ``limited`` or ``rest``."""
+
+    kind: str
+    command: float
+    delta0: float
+    rate0: float
+    lam: complex = 0j
+    amp: complex = 0j
+    slope: float = 0.0
+
+    @property
+    def active(self) -> bool:
+        """Whether delta carries the exponential term (a free piece not at rest)."""
+        return self.kind == 'free'
+
+    def angle(self, tau):
+        """Gimbal angle delta (rad) at the offsets ``tau`` (a float or an array)."""
+        if self.kind == 'limited':
+            return self.delta0 + self.slope * tau
+        if self.kind == 'rest':
+            return self.command + 0.0 * tau
+        if isinstance(tau, float):
+            return self.command + (self.amp * cmath.exp(self.lam * tau)).real
+        return self.command + (self.amp * np.exp(self.lam * tau)).real
+
+    def derivative(self, tau, order: int):
+        """d^order delta / dt^order (order >= 1) at the offsets ``tau``."""
+        if self.kind != 'free':
+            value = self.slope if (order == 1 and self.kind == 'limited') else 0.0
+            return value + 0.0 * tau
+        c = self.amp * self.lam ** order
+        if isinstance(tau, float):
+            return (c * cmath.exp(self.lam * tau)).real
+        return (c * np.exp(self.lam * tau)).real
+
+    def rate(self, tau):
+        """Gimbal rate delta' (rad/s)."""
+        return self.derivative(tau, 1)
+
+    def acceleration(self, tau):
+        """Gimbal acceleration delta'' (rad/s^2)."""
+        return self.derivative(tau, 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class GimbalState:
+    """One engine's actuator now: angle, rate, lateral thrust T delta, saturation flags."""
+
+    name: str
+    angle_rad: float
+    rate_rad_s: float
+    lateral_force_n: float
+    command_rad: float
+    requested_rad: float
+    rate_limited: bool
+    position_limited: bool
+
+
+class GimbalActuator:
+    """
+    One engine's actuator state, its command (zero-order hold) and its closed-form pieces.
+
+    ``delta = delta' = 0`` at the start (MODEL.md section 10); a command is clamped to the
+    position limit, the request kept for the saturation flag.
+    """
+
+    def __init__(self, engine):
+        spec = engine.actuator
+        self.engine = engine
+        self.name = engine.name
+        self.w = spec.omega
+        self.zeta = spec.damping_ratio
+        self.lam = spec.pole
+        self.rate_limit = spec.rate_limit
+        self.position_limit = spec.position_limit
+        self.window = 2.0 * math.pi / self.lam.imag
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest at zero with a zero command."""
+        self.delta = 0.0
+        self.rate = 0.0
+        self.command = 0.0
+        self.requested = 0.0
+        self.limited = 0
+        self._left = False
+
+    def set_command(self, angle: float) -> bool:
+        """Hold ``angle`` (rad, clamped) from now; return whether the held command changed."""
+        self.requested = float(angle)
+        limit = self.position_limit
+        clamped = min(max(self.requested, -limit), limit)
+        changed = clamped != self.command
+        self.command = clamped
+        return changed
+
+    @property
+    def position_limited(self) -> bool:
+        """Whether the request exceeds the position limit (the command is clamped)."""
+        return abs(self.requested) > self.position_limit
+
+    def law(self, delta: float, rate: float) -> float:
+        """Return the second-order law's delta'' at (delta, delta')."""
+        return self.w * self.w * (self.command - delta) - 2.0 * self.zeta * self.w * rate
+
+    # pieces -------------------------------------------------------------------------------
+    def start(self) -> Piece:
+        """Return the closed form from the current state (deciding rate-limited or free)."""
+        d, r, big_r = self.delta, self.rate, self.rate_limit
+        if not self.limited and not self._left and abs(r) >= big_r * (1.0 - 1e-12):
+            s = 1 if r > 0.0 else -1
+            if s * self.law(d, s * big_r) > 0.0:
+                self.limited = s  # at the limit (a command change) and pushed outward
+        self._left = False
+        if self.limited:
+            s = self.limited
+            if s * self.law(d, s * big_r) > 0.0:
+                self.rate = s * big_r
+                return Piece('limited', self.command, d, s * big_r, slope=s * big_r)
+            self.limited = 0
+        err = d - self.command
+        limit = self.position_limit
+        if abs(err) <= REST * limit and abs(r) <= REST * limit * self.w:
+            self.delta, self.rate = self.command, 0.0
+            return Piece('rest', self.command, self.command, 0.0)
+        lam = self.lam
+        return Piece('free', self.command, d, r, lam,
+                     complex(err, (err * lam.real - r) / lam.imag))
+
+    def event_time(self, piece: Piece, horizon: float, root) -> float:
+        """
+        Offset of the piece's next event within ``horizon`` (inf when none).
+
+        Limited: where the law's delta'' reverses sign (closed form). Free: the first entry
+        into ``|delta'| = R`` (``root`` is the solver's bracketed root finder).
+        """
+        if piece.kind == 'limited':
+            return (piece.command - piece.delta0) / piece.slope - 2.0 * self.zeta / self.w
+        if piece.kind != 'free':
+            return math.inf
+        return self._entry(piece, min(horizon, self.window), root)
+
+    def _entry(self, piece: Piece, horizon: float, root) -> float:
+        """
+        First offset in [0, horizon] where |delta'| reaches R from inside, or inf.
+
+        On sub-steps of 1/32 of the damped period delta' has at most one extremum each: an
+        end beyond R brackets the one crossing, and an extremum inside a sub-step whose
+        ends are inside is checked too (a grazing entry). A piece that starts at the limit
+        is leaving it (:meth:`start` decided so): only a return after the first turn counts.
+        """
+        big_r = self.rate_limit
+        tau = np.linspace(0.0, horizon, SUBSTEPS + 1)
+        r = np.abs(piece.rate(tau))
+        acc = piece.acceleration(tau)
+        over = np.flatnonzero(r[1:] >= big_r)
+        last = int(over[0]) if over.size else SUBSTEPS
+        turns = np.flatnonzero(acc[1:last + 1] * acc[:last] < 0.0).tolist()
+
+        def turn(lo, hi):
+            a_lo = piece.acceleration(lo)
+            if a_lo == 0.0:
+                return lo
+            return root(piece.acceleration, lambda x: piece.derivative(x, 3), lo, hi, a_lo)
+
+        for k in sorted(set(turns) | {last}):
+            if k == SUBSTEPS:
+                return math.inf
+            lo, hi = float(tau[k]), float(tau[k + 1])
+            if k != last:
+                t_turn = turn(lo, hi)
+                if abs(piece.rate(t_turn)) < big_r:
+                    continue
+                hi = t_turn
+            s = 1.0 if piece.rate(hi) > 0.0 else -1.0
+
+            def g(x, s=s):
+                return s * piece.rate(x) - big_r
+
+            g_lo = g(lo)
+            if g_lo >= 0.0:
+                if k != 0:
+                    return lo
+                if k not in turns:
+                    continue
+                lo = turn(lo, hi)  # starting at the limit: the return after the turn
+                g_lo = g(lo)
+                if g_lo >= 0.0:
+                    continue
+            return root(g, lambda x, s=s: s * piece.acceleration(x), lo, hi, g_lo)
+        return math.inf
+
+    def finish(self, piece: Piece, tau: float, event: bool) -> None:
+        """Move the state to the piece's offset ``tau``; ``event``: enter or leave the limit."""
+        self.delta = float(piece.angle(tau))
+        self.rate = float(piece.rate(tau))
+        if not event:
+            return
+        if piece.kind == 'limited':
+            self.limited = 0
+            self._left = True  # the law's delta'' is zero here and turns inward
+        else:
+            s = 1 if self.rate > 0.0 else -1
+            self.limited = s
+            self.rate = s * self.rate_limit
+
+    def state(self, name: str, piece: Piece | None, tau: float) -> GimbalState:
+        """Return the :class:`GimbalState` at offset ``tau`` of ``piece`` (None: as stored)."""
+        if piece is None:
+            delta, rate, limited = self.delta, self.rate, bool(self.limited)
+        else:
+            delta, rate = float(piece.angle(tau)), float(piece.rate(tau))
+            limited = piece.kind == 'limited'
+        return GimbalState(name, delta, rate, self.engine.thrust_n * delta, self.command,
+                           self.requested, limited, self.position_limited)

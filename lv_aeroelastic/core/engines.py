@@ -1,0 +1,166 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Gimballed engines of a vehicle file (MODEL.md section 10): the ``engines:`` block.
+
+Engine e sits at a gimbal station x_e (a station of every mode's shape and slope) with thrust
+T_e, a gimballed part of mass m_e whose mass centre lies l_e aft of the pivot, and moment of
+inertia I_e of that part about the pivot. Its generalized force on mode i is
+
+    Q_ie = phi_i(x_e) (T_e delta_e + m_e l_e delta_e'') - phi_i'(x_e) I_e delta_e''
+
+and its gimbal angle delta_e follows a second-order actuator with rate and position limits
+(:mod:`lv_aeroelastic.core.actuator`). Every value is checked with its name, value and range
+in one line, as the rest of the vehicle file is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from typing import Any, Mapping, Sequence
+
+from .params import check_keys, ParamSpec
+from ..errors import ParameterError
+
+NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
+
+
+def _spec(name, value_type, default, unit, low=None, high=None):
+    return ParamSpec(name, value_type, default, unit, '', low, high)
+
+
+ACTUATOR_KEYS = {
+    'frequency_hz': _spec('frequency_hz', float, None, 'Hz', 0.1, 1000.0),
+    'damping_ratio': _spec('damping_ratio', float, None, '', 0.01, 0.99),
+    'rate_limit_deg_s': _spec('rate_limit_deg_s', float, None, 'deg/s', 1e-3, 1e4),
+    'position_limit_deg': _spec('position_limit_deg', float, None, 'deg', 1e-3, 45.0),
+}
+ENGINE_KEYS = {
+    'name': _spec('name', str, None, ''),
+    'station': _spec('station', str, None, ''),
+    'thrust_n': _spec('thrust_n', float, None, 'N', 0.0, 1e9),
+    'mass_kg': _spec('mass_kg', float, 0.0, 'kg', 0.0, 1e6),
+    'cg_offset_m': _spec('cg_offset_m', float, 0.0, 'm', 0.0, 100.0),
+    'inertia_kg_m2': _spec('inertia_kg_m2', float, 0.0, 'kg m^2', 0.0, 1e8),
+    'actuator': None,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class ActuatorSpec:
+    """
+    A gimbal actuator: delta'' = w_a^2 (delta_c - delta) - 2 zeta_a w_a delta'.
+
+    The command is clamped to +-position_limit, the rate held at +-rate_limit (MODEL.md 10).
+    """
+
+    frequency_hz: float
+    damping_ratio: float
+    rate_limit_deg_s: float
+    position_limit_deg: float
+
+    @property
+    def omega(self) -> float:
+        """w_a = 2 pi f_a (rad/s)."""
+        return 2.0 * math.pi * self.frequency_hz
+
+    @property
+    def rate_limit(self) -> float:
+        """Rate limit (rad/s)."""
+        return math.radians(self.rate_limit_deg_s)
+
+    @property
+    def position_limit(self) -> float:
+        """Command limit (rad)."""
+        return math.radians(self.position_limit_deg)
+
+    @property
+    def pole(self) -> complex:
+        """Upper pole -zeta w + i w sqrt(1 - zeta^2) of the unlimited actuator (1/s)."""
+        z, w = self.damping_ratio, self.omega
+        return complex(-z * w, w * math.sqrt(1.0 - z * z))
+
+
+@dataclasses.dataclass(frozen=True)
+class Engine:
+    """One gimballed engine: station, thrust, the gimballed part, its actuator."""
+
+    name: str
+    station: str
+    thrust_n: float
+    mass_kg: float
+    cg_offset_m: float
+    inertia_kg_m2: float
+    actuator: ActuatorSpec
+
+    @property
+    def mass_moment(self) -> float:
+        """m_e l_e (kg m): the tail-wags-dog coefficient."""
+        return self.mass_kg * self.cg_offset_m
+
+    @property
+    def zero_frequency_hz(self) -> float:
+        """Tail-wags-dog zero sqrt(T / (m l)) / (2 pi), inf without a swinging mass."""
+        ml = self.mass_moment
+        return math.sqrt(self.thrust_n / ml) / (2.0 * math.pi) if ml > 0.0 else math.inf
+
+    def modal_coefficients(self, modes: Sequence) -> tuple[list[float], list[float]]:
+        """
+        Per mode: (phi_i(x_e) T_e / M_i, (phi_i(x_e) m_e l_e - phi_i'(x_e) I_e) / M_i).
+
+        The modal acceleration of mode i is then ``c_i delta + k_i delta''`` (MODEL.md 10).
+        """
+        c = [m.shape[self.station] * self.thrust_n / m.generalized_mass_kg for m in modes]
+        k = [(m.shape[self.station] * self.mass_moment - m.slope[self.station]
+              * self.inertia_kg_m2) / m.generalized_mass_kg for m in modes]
+        return c, k
+
+
+def _values(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
+    check_keys(data, where, keys)
+    out = {}
+    for key, spec in keys.items():
+        if spec is None:
+            continue
+        if key not in data:
+            if spec.default is None:
+                raise ParameterError(f'{where}: {key} is required')
+            out[key] = spec.default
+            continue
+        try:
+            out[key] = spec.check(data[key])
+        except ParameterError as err:
+            raise ParameterError(f'{where}.{err}') from None
+    return out
+
+
+def engines_from_data(data: Any, source: str, modes: Sequence) -> tuple[Engine, ...]:
+    """Validate a vehicle file's ``engines:`` list against its modes; return the engines."""
+    if data is None:
+        return ()
+    if not isinstance(data, list):
+        raise ParameterError(f'{source}: engines must be a list')
+    engines = []
+    for k, item in enumerate(data):
+        where = f'{source}: engines[{k}]'
+        values = _values(item, where, ENGINE_KEYS)
+        if not NAME.match(values['name']):
+            raise ParameterError(f'{where}.name = {values["name"]!r}: letters, digits and _ '
+                                 'only, not starting with a digit')
+        if 'actuator' not in item:
+            raise ParameterError(f'{where}: actuator is required')
+        actuator = ActuatorSpec(**_values(item['actuator'], f'{where}.actuator',
+                                          ACTUATOR_KEYS))
+        station = values['station']
+        for i, mode in enumerate(modes):
+            for table in ('shape', 'slope'):
+                if station not in getattr(mode, table):
+                    raise ParameterError(f'{where}.station = {station!r} is not a station of '
+                                         f'modes[{i}].{table}')
+        engines.append(Engine(actuator=actuator, **values))
+    names = [e.name for e in engines]
+    if len(set(names)) != len(names):
+        raise ParameterError(f'{source}: engine names must be unique, got {names}')
+    return tuple(engines)
