@@ -54,7 +54,7 @@ sensors:
 engines:
   - name: main
     station: gimbal
-    thrust_n: 6.0e5
+    thrust_n: 600000.0
     mass_kg: 1200.0
     cg_offset_m: 0.8
     inertia_kg_m2: 900.0

@@ -31,6 +31,7 @@ import numpy as np
 
 SUBSTEPS = 32
 REST = 1e-13  # a free piece within this fraction of the position limit is at rest
+GRID = np.linspace(0.0, 1.0, SUBSTEPS + 1)
 
 
 @dataclasses.dataclass
@@ -173,8 +174,8 @@ class GimbalActuator:
         """
         if piece.kind == 'limited':
             return (piece.command - piece.delta0) / piece.slope - 2.0 * self.zeta / self.w
-        if piece.kind != 'free':
-            return math.inf
+        if piece.kind != 'free' or abs(piece.amp * piece.lam) < self.rate_limit:
+            return math.inf  # |delta'| <= |C lambda| exp(-zeta w tau) stays inside
         return self._entry(piece, min(horizon, self.window), root)
 
     def _entry(self, piece: Piece, horizon: float, root) -> float:
@@ -187,7 +188,7 @@ class GimbalActuator:
         is leaving it (:meth:`start` decided so): only a return after the first turn counts.
         """
         big_r = self.rate_limit
-        tau = np.linspace(0.0, horizon, SUBSTEPS + 1)
+        tau = GRID * horizon
         r = np.abs(piece.rate(tau))
         acc = piece.acceleration(tau)
         over = np.flatnonzero(r[1:] >= big_r)
@@ -246,7 +247,8 @@ class GimbalActuator:
         if piece is None:
             delta, rate, limited = self.delta, self.rate, bool(self.limited)
         else:
-            delta, rate = float(piece.angle(tau)), float(piece.rate(tau))
+            at = np.array([tau])  # the array path of the offline columns: the same bits
+            delta, rate = float(piece.angle(at)[0]), float(piece.rate(at)[0])
             limited = piece.kind == 'limited'
         return GimbalState(name, delta, rate, self.engine.thrust_n * delta, self.command,
                            self.requested, limited, self.position_limited)

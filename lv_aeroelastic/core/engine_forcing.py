@@ -17,14 +17,14 @@ The response of mode i (poles mu, conj(mu)) to ``exp(lambda tau)`` from zero ini
 conditions is the second divided difference of ``exp(z tau)`` over (lambda, mu, conj(mu)):
 
     X(tau) = (D1 - D2) / (lambda - conj(mu)),
-    D1 = (exp(lambda tau) - exp(mu tau)) / (lambda - mu) = tau exp(mu tau) phi1((lambda - mu) tau),
-    D2 = exp(-sigma tau) sin(w_d tau) / w_d,
+    D1 = (exp(lambda tau) - exp(mu tau)) / (lambda - mu) = exp(mu tau) expm1(h tau) / h,
+    D2 = exp(-sigma tau) sin(w_d tau) / w_d,                 h = lambda - mu,
 
-with ``phi1(z) = (exp(z) - 1) / z`` summed as a series for |z| < 1/2. It is exact and stays
-finite when the actuator pole meets a mode pole (lambda = mu: D1 = tau exp(mu tau), the
-resonant solution), where the textbook particular solution ``exp(lambda tau) / D(lambda)``
-divides by zero. ``lambda - conj(mu)`` never vanishes (both poles lie in the upper half
-plane). The homogeneous part is the base segment's, since X(0) = X'(0) = 0.
+with the complex expm1 accurate near 0, so D1 keeps its digits as h goes to 0 and is
+``tau exp(mu tau)`` at h = 0 (the resonant solution, when the actuator pole meets a mode pole),
+where the textbook particular solution ``exp(lambda tau) / D(lambda)`` divides by zero.
+``lambda - conj(mu)`` never vanishes (both poles lie in the upper half plane). The
+homogeneous part is the base segment's, since X(0) = X'(0) = 0.
 """
 
 from __future__ import annotations
@@ -36,27 +36,14 @@ import numpy as np
 
 from .solver import Segment
 
-SERIES = 0.5
-_INV_FACT = [1.0 / math.factorial(k + 1) for k in range(18)]
 
-
-def phi1(z):
-    """(exp(z) - 1) / z, exact near 0 (series for |z| < 1/2), z complex (scalar or array)."""
+def expm1(z):
+    """Return exp(z) - 1 for complex z, accurate near 0 (a scalar: from the real expm1)."""
     if isinstance(z, complex):
-        if abs(z) >= SERIES:
-            return (cmath.exp(z) - 1.0) / z
-        out = 0j
-        for c in reversed(_INV_FACT):
-            out = out * z + c
-        return out
-    series = np.zeros_like(z)
-    for c in reversed(_INV_FACT):
-        series = series * z + c
-    small = np.abs(z) < SERIES
-    if small.all():
-        return series
-    safe = np.where(small, 1.0, z)
-    return np.where(small, series, np.expm1(safe) / safe)
+        x, y = z.real, z.imag
+        s = math.sin(0.5 * y)
+        return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
+    return np.expm1(z)
 
 
 class _Pair:
@@ -66,16 +53,21 @@ class _Pair:
 
     def __init__(self, i, lam, mu, sigma, wd, k, phi, two_zw, w2):
         self.i, self.lam, self.mu, self.sigma, self.wd = i, lam, mu, sigma, wd
-        self.h = lam - mu
+        self.h = lam - mu                           # 0 at resonance: D1 = tau exp(mu tau)
         self.k = k                                  # K: the forcing's complex amplitude
         self.kx = k / (lam - mu.conjugate())        # K / (lambda - conj(mu))
         self.phi, self.two_zw, self.w2 = phi, two_zw, w2
+
+    def _d1(self, tau, e_mu):
+        if self.h == 0.0:
+            return tau * e_mu
+        return e_mu * expm1(self.h * tau) / self.h
 
     def values(self, tau: float) -> tuple[float, float, float]:
         """Return this term's q, q', q'' at one offset."""
         e_mu = cmath.exp(self.mu * tau)
         e_lam = cmath.exp(self.lam * tau)
-        d1 = tau * e_mu * phi1(self.h * tau)
+        d1 = self._d1(complex(tau), e_mu)
         d2 = e_mu.imag / self.wd
         d2v = (self.mu * e_mu).imag / self.wd
         x = (self.kx * (d1 - d2)).real
@@ -87,7 +79,7 @@ class _Pair:
         """Return this term's q and q' at the offsets ``tau``."""
         e_mu = np.exp(self.mu * tau)
         e_lam = np.exp(self.lam * tau)
-        d1 = tau * e_mu * phi1(self.h * tau.astype(complex))
+        d1 = self._d1(tau.astype(complex), e_mu)
         d2 = e_mu.imag / self.wd
         d2v = (self.mu * e_mu).imag / self.wd
         return (self.kx * (d1 - d2)).real, (self.kx * (e_lam + self.mu * d1 - d2v)).real
