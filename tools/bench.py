@@ -17,6 +17,9 @@
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
 5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
+6. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
+   commands at 200 Hz, against the same vehicle without the engine and against that vehicle
+   fed Mach samples at 200 Hz (the same number of input events, none of which cuts a segment).
 """
 
 import argparse
@@ -40,7 +43,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'engines', 'node', 'vehicle',
+            'latency')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -99,6 +103,56 @@ def bench_modes(repeats: int) -> dict:
     return {'one_mode_s': round(best['paper_mode'], 4),
             'two_modes_two_imus_s': round(best['two_mode_example'], 4),
             'two_over_one': round(best['two_mode_example'] / best['paper_mode'], 2)}
+
+
+def bench_engines(repeats: int, duration: float = 30.0) -> dict:
+    """
+    Issue 14: offline cost of an engine (MODEL.md section 10), best of ``repeats`` each.
+
+    ``duration`` s at 1 kHz of config/vehicles/two_mode_example.yaml in the regime (Mach 0.9):
+    without its engine; with the engine at rest (no command: the same bits as without); with
+    a command every 5 ms (a 0.5 deg sinusoid at the first mode's frequency, a closed loop's
+    kind of signal); and, as the baseline of the per-event cost, without the engine but with
+    a Mach sample every 5 ms (inside the regime: no segment is cut).
+    """
+    import copy
+    import math
+    from lv_aeroelastic.core.flight import Flight
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.simulation import Simulation
+    from lv_aeroelastic.core.vehicle import vehicle_from_mapping
+    from lv_aeroelastic.storage.config import load_vehicle_mapping
+    data = load_vehicle_mapping(ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml')
+    bare = copy.deepcopy(data)
+    del bare['engines']
+    t = np.arange(0.0, duration, 0.005)
+    one = np.array([0.0])
+    angle = math.radians(0.5) * np.sin(2 * math.pi * 1.8 * t)
+    runs = {
+        'without_engine': (bare, Flight(one, [0.9], [0.0])),
+        'engine_at_rest': (data, Flight(one, [0.9], [0.0])),
+        'commands_200hz': (data, Flight(one, [0.9], [0.0], commands={'main': angle},
+                                        command_time_s=t)),
+        'mach_200hz_without_engine': (bare, Flight(t, 0.9 + 0.01 * np.sin(t), np.zeros(t.size))),
+    }
+    vehicles = {name: vehicle_from_mapping(mapping) for name, (mapping, _) in runs.items()}
+    params = make_parameters()
+    best = dict.fromkeys(runs, float('inf'))
+    for _ in range(repeats):
+        for name, (_, flight) in runs.items():
+            start = time.process_time()
+            for _block in Simulation(params, vehicle=vehicles[name]).blocks(
+                    duration, 1000.0, flight=flight):
+                pass
+            best[name] = min(best[name], time.process_time() - start)
+    out = {f'{name}_s': round(value, 4) for name, value in best.items()}
+    base = best['without_engine']
+    out.update(at_rest_over_without=round(best['engine_at_rest'] / base, 3),
+               commands_over_without=round(best['commands_200hz'] / base, 2),
+               commands_over_mach_samples=round(
+                   best['commands_200hz'] / best['mach_200hz_without_engine'], 2),
+               simulated_s=duration)
+    return out
 
 
 def bench_sweep() -> dict:
@@ -328,6 +382,8 @@ def main() -> int:
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',
          lambda: bench_memory(args.memory_duration)),
+        ('engines', 'offline: an engine, at rest and commanded at 200 Hz', 'engines_1kHz',
+         lambda: bench_engines(args.repeats)),
     )
     for section, label, key, measure in offline:
         if section in sections:

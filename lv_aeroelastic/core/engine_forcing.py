@@ -67,7 +67,8 @@ class _Pair:
         """Return this term's q, q', q'' at one offset."""
         e_mu = cmath.exp(self.mu * tau)
         e_lam = cmath.exp(self.lam * tau)
-        d1 = self._d1(complex(tau), e_mu)
+        h = self.h
+        d1 = e_mu * expm1(h * tau) / h if h else tau * e_mu
         d2 = e_mu.imag / self.wd
         d2v = (self.mu * e_mu).imag / self.wd
         x = (self.kx * (d1 - d2)).real
@@ -93,7 +94,7 @@ class EngineSegment(Segment):
     engine's (c_i, k_i) per mode, ``mass`` the generalized masses (for the modal forces).
     """
 
-    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'mass', 'coeffs')
+    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'mass', 'coeffs', '_last')
 
     def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, coeffs, mass):
         n = system.n
@@ -120,28 +121,36 @@ class EngineSegment(Segment):
                                    float(self.phi[i]), float(self.two_zw[i]),
                                    float(self.w2[i])))
         self.pairs = pairs
+        self._last = (math.nan, (0.0, 0.0, 0.0))
+
+    def _fairing_terms(self, tau: float) -> tuple[float, float, float]:
+        """Return the pairs' share of y_f, y_f', y_f'' at one offset (cached: asked twice)."""
+        if self._last[0] == tau:
+            return self._last[1]
+        y = yd = ydd = 0.0
+        for p in self.pairs:
+            x, xv, xa = p.values(tau)
+            y += p.phi * x
+            yd += p.phi * xv
+            ydd += p.phi * xa
+        self._last = (tau, (y, yd, ydd))
+        return y, yd, ydd
 
     # one offset -------------------------------------------------------------------------------
     def y(self, tau: float) -> float:
         """Fairing deflection y_f at ``t0 + tau``."""
         out = super().y(tau)
-        for p in self.pairs:
-            out += p.phi * p.values(tau)[0]
-        return out
+        return out + self._fairing_terms(tau)[0] if self.pairs else out
 
     def yd(self, tau: float) -> float:
         """dy_f/dt at ``t0 + tau``."""
         out = super().yd(tau)
-        for p in self.pairs:
-            out += p.phi * p.values(tau)[1]
-        return out
+        return out + self._fairing_terms(tau)[1] if self.pairs else out
 
     def ydd(self, tau: float) -> float:
         """d2y_f/dt2 at ``t0 + tau``."""
         out = super().ydd(tau)
-        for p in self.pairs:
-            out += p.phi * p.values(tau)[2]
-        return out
+        return out + self._fairing_terms(tau)[2] if self.pairs else out
 
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at one offset."""

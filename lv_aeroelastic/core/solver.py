@@ -570,10 +570,14 @@ class ExactSolver:
                     out['q'][i:j], out['qdot'][i:j] = q, v
                     out['qddot'][i:j] = seg.acceleration(tau, q, v)
                     out['total_force'][i:j] = seg.force_at(tau)
-                if engines:
+                if engines and hasattr(seg, 'pieces'):
                     out['gimbal'][i:j], out['gimbal_rate'][i:j] = seg.gimbal(tau)
                     if modal:
                         out['engine_force'][i:j] = seg.engine_force(tau)
+                elif engines:  # all at rest at zero
+                    out['gimbal'][i:j] = out['gimbal_rate'][i:j] = 0.0
+                    if modal:
+                        out['engine_force'][i:j] = 0.0
                 i = j
             if i < n:
                 self._close(seg)
@@ -646,6 +650,11 @@ class ExactSolver:
         limit) ends the segment like a ramp end.
         """
         pieces = [a.start() for a in self.actuators]
+        if all(p.kind == 'rest' and p.command == 0.0 for p in pieces):
+            # every engine at rest at zero: no forcing, the plain segment (and its cost)
+            seg = Segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
+                          self.linear_active)
+            return seg, horizon, min(horizon, ramp), ()
         for actuator, piece in zip(self.actuators, pieces):
             if piece.active:
                 horizon = min(horizon, actuator.window)
@@ -765,7 +774,8 @@ class ExactSolver:
         self._instant = self._instant + 1 if tau == 0.0 else 0
         if self.actuators:
             events = seg.toggles if seg.kind == 'actuator' else ()
-            for k, (actuator, piece) in enumerate(zip(self.actuators, seg.pieces)):
+            for k, (actuator, piece) in enumerate(zip(self.actuators,
+                                                      getattr(seg, 'pieces', ()))):
                 actuator.finish(piece, tau, k in events)
         if seg.kind == 'crossing':
             for index in seg.toggles:
