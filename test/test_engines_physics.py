@@ -259,3 +259,71 @@ def test_thrust_and_reaction_terms():
     sim.advance(20.0)
     w = 2 * math.pi * 2.0
     assert sim.solver.q[0] == pytest.approx(0.8 * 1e5 * 0.01 / (500.0 * w * w), rel=1e-9)
+
+
+def test_two_engines_with_their_own_actuators_agree_with_the_reference():
+    """Two engines (different stations, actuators and limits), one of them rate-limited."""
+    data = example()
+    for mode, (shape, slope) in zip(data['modes'], [(0.7, -0.05), (-0.4, 0.2)]):
+        mode['shape']['vernier'] = shape
+        mode['slope']['vernier'] = slope
+    data['engines'].append({
+        'name': 'vernier', 'station': 'vernier', 'thrust_n': 5e4, 'mass_kg': 80.0,
+        'cg_offset_m': 0.3, 'inertia_kg_m2': 10.0,
+        'actuator': {'frequency_hz': 25.0, 'damping_ratio': 0.5, 'rate_limit_deg_s': 60.0,
+                     'position_limit_deg': 8.0}})
+    commands = [(0.05, {'main': math.radians(3.0), 'vernier': math.radians(-2.0)}),
+                (0.6, {'vernier': math.radians(6.0)}), (0.61, {'main': math.radians(-1.0)}),
+                (1.2, {'main': 0.0, 'vernier': 0.0})]
+    times = np.arange(0.0, 2.0, 0.001)
+    flight = Flight(np.array([0.0]), np.array([0.5]), np.array([0.0]), source='test',
+                    commands={'main': np.radians([3.0, 3.0, -1.0, 0.0]),
+                              'vernier': np.radians([-2.0, 6.0, 6.0, 0.0])},
+                    command_time_s=np.array([t for t, _ in commands]))
+    out = sim_of(data).run(times=times, flight=flight)
+    ref = reference_engines(data, commands, times)
+    assert min(ref['limited_fraction']) > 0.02
+    q = np.column_stack([out.extra['q_bending_1'], out.extra['q_bending_2']])
+    assert np.abs(q - ref['q']).max() <= TOL * np.abs(ref['q']).max()
+    for k, name in enumerate(('main', 'vernier')):
+        got = out.extra[f'gimbal_{name}_rad']
+        assert np.abs(got - ref['delta'][:, k]).max() <= TOL * np.abs(ref['delta']).max()
+    assert out.column_names[-4:] == ('gimbal_main_rad', 'gimbal_main_rate_rad_s',
+                                     'gimbal_vernier_rad', 'gimbal_vernier_rate_rad_s')
+
+
+@pytest.mark.parametrize('seed', [0, 2, 9])
+def test_random_actuators_and_steps_agree_with_the_reference(seed):
+    """
+    Random actuators and steps beyond both limits (seeds that once found bugs).
+
+    Seed 0: a command held at the limit exactly where the law's delta'' vanishes (a limited
+    piece of zero length: it must not chatter); seed 2: a command reversing the law while
+    rate-limited (the opposite limit is reached before s delta' turns).
+    """
+    rng = np.random.default_rng(seed)
+    data = example()
+    act = data['engines'][0]['actuator']
+    act.update(frequency_hz=float(rng.uniform(3, 40)),
+               damping_ratio=float(rng.uniform(0.05, 0.95)),
+               rate_limit_deg_s=float(rng.uniform(2, 60)),
+               position_limit_deg=float(rng.uniform(1, 8)))
+    n = int(rng.integers(3, 40))
+    t_cmd = np.sort(rng.uniform(0, 3.0, n))
+    angles = np.radians(rng.uniform(-10, 10, n))
+    if seed % 3 == 0:
+        t_cmd = np.unique(np.round(t_cmd, 2))   # on the output grid
+        angles = angles[:t_cmd.size]
+    commands = [(float(t), {'main': float(a)}) for t, a in zip(t_cmd, angles)]
+    times = np.arange(0.0, 3.5, 0.001)
+    out = sim_of(data).run(times=times, flight=flight_of(commands))
+    ref = reference_engines(data, commands, times)
+    q = np.column_stack([out.extra['q_bending_1'], out.extra['q_bending_2']])
+    limit = math.radians(act['rate_limit_deg_s'])
+    rate = out.extra['gimbal_main_rate_rad_s']
+    assert np.abs(q - ref['q']).max() <= TOL * np.abs(ref['q']).max()
+    assert (np.abs(out.extra['gimbal_main_rad'] - ref['delta'][:, 0]).max()
+            <= TOL * np.abs(ref['delta']).max())
+    assert np.abs(rate - ref['delta_dot'][:, 0]).max() <= 1e-8 * limit
+    assert np.abs(rate).max() <= limit * (1 + 1e-12)
+    assert ref['limited_fraction'][0] > 0.05

@@ -152,7 +152,8 @@ class GimbalActuator:
         self._left = False
         if self.limited:
             s = self.limited
-            if s * self.law(d, s * big_r) > 0.0:
+            # held while the law pushes outward, until tau_x (> 0: not a round-off sliver)
+            if (self.command - d) / (s * big_r) - 2.0 * self.zeta / self.w > 0.0:
                 self.rate = s * big_r
                 return Piece('limited', self.command, d, s * big_r, slope=s * big_r)
             self.limited = 0
@@ -182,50 +183,73 @@ class GimbalActuator:
         """
         First offset in [0, horizon] where |delta'| reaches R from inside, or inf.
 
-        On sub-steps of 1/32 of the damped period delta' has at most one extremum each: an
-        end beyond R brackets the one crossing, and an extremum inside a sub-step whose
-        ends are inside is checked too (a grazing entry). A piece that starts at the limit
-        is leaving it (:meth:`start` decided so): only a return after the first turn counts.
+        Each limit, +R and -R, is searched on its own. A piece that starts at the limit s R
+        is leaving it (:meth:`start` decided so): s delta' falls away from R first (its
+        delta'' is the law's, zero or inward but for round-off), so a return to s R counts
+        only after the first minimum of s delta'; the opposite limit counts from the start.
         """
         big_r = self.rate_limit
+        r0 = piece.rate0
+        if abs(r0) < big_r * (1.0 - 1e-9):
+            return min(self._search(piece, 0.0, horizon, root, 1.0),
+                       self._search(piece, 0.0, horizon, root, -1.0))
+        s = 1.0 if r0 > 0.0 else -1.0
+        first = self._search(piece, 0.0, horizon, root, -s)
         tau = GRID * horizon
-        r = np.abs(piece.rate(tau))
-        acc = piece.acceleration(tau)
+        acc = s * piece.acceleration(tau)
+        inward = np.flatnonzero(acc < 0.0)
+        if not inward.size:
+            return first
+        back = np.flatnonzero(acc[inward[0]:] >= 0.0)
+        if not back.size:
+            return first  # s delta' falls through the whole horizon: no return to s R
+        m = int(inward[0] + back[0])
+        lo, hi = float(tau[m - 1]), float(tau[m])
+        a_lo = piece.acceleration(lo)
+        t_min = lo if a_lo == 0.0 else root(piece.acceleration,
+                                            lambda x: piece.derivative(x, 3), lo, hi, a_lo)
+        if s * piece.rate(t_min) >= big_r:
+            return first  # a round-off graze of the limit, not a return
+        return min(first, self._search(piece, t_min, horizon, root, s))
+
+    def _search(self, piece: Piece, start: float, horizon: float, root, sign: float) -> float:
+        """
+        First offset in [start, horizon] where sign delta' reaches R from below, or inf.
+
+        On sub-steps of 1/32 of the damped period delta' has at most one extremum each: an
+        end beyond R brackets the one crossing, and a maximum of sign delta' inside a
+        sub-step whose ends are below R is checked too (a grazing entry).
+        """
+        big_r = self.rate_limit
+        tau = start + GRID * (horizon - start)
+        r = sign * piece.rate(tau)
+        acc = sign * piece.acceleration(tau)
+        r[0] = min(r[0], big_r * (1.0 - 1e-12))
         over = np.flatnonzero(r[1:] >= big_r)
         last = int(over[0]) if over.size else SUBSTEPS
-        turns = np.flatnonzero(acc[1:last + 1] * acc[:last] < 0.0).tolist()
+        peaks = np.flatnonzero((acc[:last] > 0.0) & (acc[1:last + 1] < 0.0)).tolist()
 
-        def turn(lo, hi):
-            a_lo = piece.acceleration(lo)
-            if a_lo == 0.0:
-                return lo
-            return root(piece.acceleration, lambda x: piece.derivative(x, 3), lo, hi, a_lo)
+        def g(x):
+            return sign * piece.rate(x) - big_r
 
-        for k in sorted(set(turns) | {last}):
+        def dg(x):
+            return sign * piece.acceleration(x)
+
+        for k in peaks + [last]:
             if k == SUBSTEPS:
                 return math.inf
             lo, hi = float(tau[k]), float(tau[k + 1])
             if k != last:
-                t_turn = turn(lo, hi)
-                if abs(piece.rate(t_turn)) < big_r:
+                a_lo = piece.acceleration(lo)
+                t_peak = lo if a_lo == 0.0 else root(
+                    piece.acceleration, lambda x: piece.derivative(x, 3), lo, hi, a_lo)
+                if g(t_peak) < 0.0:
                     continue
-                hi = t_turn
-            s = 1.0 if piece.rate(hi) > 0.0 else -1.0
-
-            def g(x, s=s):
-                return s * piece.rate(x) - big_r
-
+                hi = t_peak
             g_lo = g(lo)
             if g_lo >= 0.0:
-                if k != 0:
-                    return lo
-                if k not in turns:
-                    continue
-                lo = turn(lo, hi)  # starting at the limit: the return after the turn
-                g_lo = g(lo)
-                if g_lo >= 0.0:
-                    continue
-            return root(g, lambda x, s=s: s * piece.acceleration(x), lo, hi, g_lo)
+                return lo
+            return root(g, dg, lo, hi, g_lo)
         return math.inf
 
     def finish(self, piece: Piece, tau: float, event: bool) -> None:
