@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from typing import Iterator, Mapping
 
 import numpy as np
@@ -220,7 +221,7 @@ class Simulation:
         Raises :class:`~lv_aeroelastic.errors.InputError` for a time before now, an unknown
         engine or an angle that is not a finite number.
         """
-        if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
+        if not isinstance(t, numbers.Real) or isinstance(t, bool) or not math.isfinite(t):
             raise InputError(f'gimbal command: time {t!r} is not a finite number')
         if t < self.solver.t:
             raise InputError(f'gimbal command at t = {t:g} s is before the current time '
@@ -233,8 +234,7 @@ class Simulation:
             if name not in names:
                 raise InputError(f'gimbal command: unknown engine {name!r}; engines: '
                                  f'{", ".join(names) or "none"}')
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating,
-                                                                 np.integer)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise InputError(f'gimbal command {name} = {value!r} is not a number')
             if not math.isfinite(value):
                 raise InputError(f'gimbal command {name} = {value!r} rad is not finite')
