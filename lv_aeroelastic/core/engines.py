@@ -18,13 +18,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from typing import Any, Mapping, Sequence
 
 from .params import check_keys, ParamSpec
+from .vehicle import check_name
 from ..errors import ParameterError
-
-NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
 
 
 def _spec(name, value_type, default, unit, low=None, high=None):
@@ -146,9 +144,7 @@ def engines_from_data(data: Any, source: str, modes: Sequence) -> tuple[Engine, 
     for k, item in enumerate(data):
         where = f'{source}: engines[{k}]'
         values = _values(item, where, ENGINE_KEYS)
-        if not NAME.match(values['name']):
-            raise ParameterError(f'{where}.name = {values["name"]!r}: letters, digits and _ '
-                                 'only, not starting with a digit')
+        check_name(values['name'], f'{where}.name')  # the one rule of vehicle names
         if 'actuator' not in item:
             raise ParameterError(f'{where}: actuator is required')
         actuator = ActuatorSpec(**_values(item['actuator'], f'{where}.actuator',
