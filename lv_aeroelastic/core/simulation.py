@@ -27,6 +27,7 @@ from .flow_state import check_inputs, Regime
 from .params import make_parameters
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
+from .timegrid import grid_count, grid_time, grid_times, samples_in
 from .vehicle import Vehicle, vehicle_from_parameters
 
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
@@ -287,8 +288,8 @@ class Simulation:
         due = []
         for name, model in self.imus.items():
             rate = model.rate
-            k1 = int(math.floor((t - self.t0) * rate + 1e-9)) + 1
-            due += [(self.t0 + k / rate, name) for k in range(self._imu_next[name], k1)]
+            k1 = grid_count(self.t0, rate, t)  # exactly the readings at or before t
+            due += [(grid_time(self.t0, k, rate), name) for k in range(self._imu_next[name], k1)]
         if not due:
             return
         due.sort(key=lambda item: item[0])  # stable
@@ -321,9 +322,7 @@ class Simulation:
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
         """Return the next sample times of IMU ``name`` up to t_end (grid t0 + k / rate)."""
         rate = self.imus[name].rate
-        k0 = self._imu_next[name]
-        k1 = int(math.floor((t_end - self.t0) * rate + 1e-9)) + 1
-        return self.t0 + np.arange(k0, max(k0, k1)) / rate
+        return grid_times(self.t0, self._imu_next[name], grid_count(self.t0, rate, t_end), rate)
 
     def _imu_readings(self, name: str, qdot: np.ndarray, qddot: np.ndarray):
         """Return readings of consecutive samples after faults: (w, a), None when off."""
@@ -355,11 +354,10 @@ class Simulation:
         block size. Memory is bounded by ``block_samples`` whatever the duration.
         """
         if times is None:
-            n = int(math.floor(duration * rate_hz + 1e-9)) + 1
+            n = samples_in(duration, rate_hz)
             index = range(0, n, block_samples)
-            chunks = (self.t0 + np.arange(k, min(n, k + block_samples)) / rate_hz
-                      for k in index)
-            t_last = self.t0 + (n - 1) / rate_hz
+            chunks = (grid_times(self.t0, k, min(n, k + block_samples), rate_hz) for k in index)
+            t_last = grid_time(self.t0, n - 1, rate_hz)
         else:
             times = np.asarray(times, dtype=float)
             chunks = (times[k:k + block_samples] for k in range(0, times.size, block_samples))

@@ -30,6 +30,7 @@ import numpy as np
 
 from . import analytic
 from .flow_state import FairingFlow
+from .timegrid import grid_index, grid_time
 from .vehicle import Vehicle, vehicle_from_parameters
 from ..errors import ParameterError
 
@@ -292,11 +293,11 @@ class BuffetForce:
 
     def time(self, k: int) -> float:
         """Time of sample k."""
-        return self.t0 + k / self.rate
+        return grid_time(self.t0, k, self.rate)
 
     def locate(self, t: float) -> None:
         """Put the current interval at the one that holds t (start, reset)."""
-        self.k = max(0, int(math.floor((t - self.t0) * self.rate + 1e-9)))
+        self.k = grid_index(self.t0, self.rate, t)
         self.scale_k = self.spec.scale(self.mach)
 
     def step(self) -> None:
@@ -576,6 +577,9 @@ class ExactSolver:
             seg.t_end = self.buffet.next_time()  # exactly the sample time, no round-off
         else:
             seg.t_end = self.t + tau_end
+            if self.buffet is not None:
+                # t + tau may round past the sample that bounds the segment (core.timegrid)
+                seg.t_end = min(seg.t_end, self.buffet.next_time())
         seg.kind, seg.toggles = kind, toggles
         return seg
 
