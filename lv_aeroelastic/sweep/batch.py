@@ -28,8 +28,9 @@ The regime entry and exit are sample times of the 50 Hz flight of core.case.make
 vectorized too: one :class:`~lv_aeroelastic.core.analytic.Envelope` costs about 0.25 ms,
 more than a whole case in the kernel (about 0.1 ms of one core).
 
-:func:`supports` tells which cases the kernel runs; :func:`solve_batch` gives the others
-(buffet, the linearized model, a vehicle, faults) to the scalar path.
+:func:`supports` tells which cases a kernel runs; :func:`solve_batch` gives vehicles and buffet
+to the vehicle kernel (:mod:`.batch_vehicle`) and the others (the linearized model, faults) to
+the scalar path.
 """
 
 from __future__ import annotations
@@ -67,28 +68,45 @@ _NONE, _CROSSING, _PEAK, _RAMP, _WINDOW = 0, 1, 2, 3, 4
 # which cases
 # --------------------------------------------------------------------------------------------
 def _check(case: dict) -> tuple[str | None, dict | None]:
-    """(why the kernel does not run ``case`` or None, its validated flight spec)."""
+    """(why no kernel runs ``case`` or None, its validated flight spec)."""
+    reason, spec, _ = _route(case)
+    return reason, spec
+
+
+def _route(case: dict) -> tuple[str | None, dict | None, str]:
+    """
+    (why no kernel runs ``case`` or None, its flight spec, ``paper`` or ``vehicle``).
+
+    A vehicle or buffet goes to the vehicle kernel (:mod:`.batch_vehicle`), the paper's own
+    mode without buffet to this module's.
+    """
     p = case.get('params')
     if p is None:
-        return 'no params', None
-    if case.get('vehicle') is not None or p.vehicle != '':
-        return 'a vehicle file (several modes, sensors)', None
-    if len(p.buffet_psd) > 0:
-        return 'buffet', None
-    if p.model != 'nonlinear':
-        return f'the {p.model} model', None
-    if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
-        return 'a fault', None
+        return 'no params', None, 'paper'
+    kind = 'vehicle' if case.get('vehicle') is not None or len(p.buffet_psd) > 0 else 'paper'
+    if kind == 'vehicle':
+        from . import batch_vehicle
+        reason = batch_vehicle.reason(case)
+    elif p.vehicle != '':
+        reason = 'a vehicle file (several modes, sensors)'
+    elif p.model != 'nonlinear':
+        reason = f'the {p.model} model'
+    elif p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
+        reason = 'a fault'
+    else:
+        reason = None
+    if reason is not None:
+        return reason, None, kind
     try:
         spec = flight_spec(case.get('flight'))
         check_after_exit(case.get('after_exit_s'))
     except LvAeroelasticError as err:
-        return f'refused: {err}', None
+        return f'refused: {err}', None, kind
     count, rate, _ = _flight_samples(spec)
     last_mach = spec['mach_start'] + rate * ((count - 1) * (1.0 / FLIGHT_RATE_HZ))
     if count < 1 or not MACH_LIMITS[0] <= last_mach <= MACH_LIMITS[1]:
-        return 'refused: Mach leaves its range during the flight', None
-    return None, spec
+        return 'refused: Mach leaves its range during the flight', None, kind
+    return None, spec, kind
 
 
 def unsupported_reason(case: dict) -> str | None:
@@ -114,7 +132,7 @@ def _flight_samples(spec: dict) -> tuple[int, float, float]:
 
 
 def supports(case: dict) -> bool:
-    """Whether :func:`solve_batch` runs ``case`` in the kernel (one normalized mode, no buffet)."""
+    """Whether :func:`solve_batch` runs ``case`` in a kernel (this one or the vehicle kernel)."""
     return unsupported_reason(case) is None
 
 
@@ -655,17 +673,23 @@ def solve_batch(cases: list[dict]) -> list[dict]:
     that never enters the regime. They equal core.case.run_case's (to ~1e-12).
     """
     results: list[dict | None] = [None] * len(cases)
-    chosen, specs = [], []
+    chosen: dict[str, tuple[list, list]] = {'paper': ([], []), 'vehicle': ([], [])}
     for i, case in enumerate(cases):
-        reason, spec = _check(case)
+        reason, spec, kind = _route(case)
         if reason is None:
-            chosen.append(i)
-            specs.append(spec)
+            chosen[kind][0].append(i)
+            chosen[kind][1].append(spec)
         else:
             results[i] = _scalar_answers(case)
-    if chosen:
-        answers = _kernel_answers([cases[i] for i in chosen], specs)
-        for i, answer in zip(chosen, answers):
+    for kind, (index, specs) in chosen.items():
+        if not index:
+            continue
+        if kind == 'paper':
+            answers = _kernel_answers([cases[i] for i in index], specs)
+        else:
+            from . import batch_vehicle
+            answers = batch_vehicle.solve([cases[i] for i in index], specs)
+        for i, answer in zip(index, answers):
             results[i] = answer
     return results
 

@@ -1,0 +1,225 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Vehicle cases at batch speed (issue 15.2): several modes, sensors and buffet in one kernel.
+
+The cases the paper kernel (:mod:`.batch`) does not run because they have a vehicle (modes in
+physical units sharing the fairing flow state, IMUs) or buffet go here: their constants are
+laid out as padded arrays, each case's buffet samples are generated at once by the scalar
+path's own :class:`~lv_aeroelastic.core.buffet.BuffetGenerator` (the same u_k, bit for bit;
+its shaping filter is designed once per spectrum), each interval's Mach scale is taken from
+the flight as :class:`~lv_aeroelastic.core.solver.BuffetForce` takes it (the Mach received
+before the interval starts), and :mod:`.batch_vehicle_kernel` runs them all. The answers
+are core/case.py's (``_answers``), from the kernel's values at the regime changes and its
+peaks: equal to the scalar path's to about 1e-12 (the sub-step values come from a
+recurrence; a compiled exp/cos may differ in the last bit).
+
+:func:`reason` says why a case cannot go this way (then it goes the scalar way).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from . import batch
+from .batch_vehicle_kernel import OUT_FIXED, solve_all
+from ..core.buffet import BuffetGenerator, BuffetSpec
+from ..core.case import ANSWERS, FLIGHT_RATE_HZ
+from ..core.sensors import station_matrices
+from ..core.solver import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
+from ..core.timegrid import grid_index
+from ..core.vehicle import vehicle_from_parameters
+
+
+def reason(case: dict) -> str | None:
+    """Why the vehicle kernel does not run ``case`` (None: it does): what only scalar models."""
+    p = case.get('params')
+    if p is None:
+        return 'no params'
+    if case.get('vehicle') is None and p.vehicle != '':
+        return 'the vehicle parameter (a file the case does not carry)'
+    if p.model != 'nonlinear':
+        return f'the {p.model} model'
+    if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
+        return 'a fault'
+    return None
+
+
+@dataclasses.dataclass
+class _Prepared:
+    """One case as the kernel takes it, and what its answers need."""
+
+    vehicle: Any
+    spec: dict
+    buffet: tuple | None      # (generator, rate, gain, mach table, scale table)
+    sensors: list
+
+
+def _prepare(case: dict, spec: dict) -> _Prepared:
+    p = case['params']
+    vehicle = case.get('vehicle')
+    buffet = None
+    if vehicle is None:
+        vehicle = vehicle_from_parameters(p)
+        bspec = BuffetSpec.from_parameters(p) if p.buffet_psd else None
+        gain = vehicle.force_unit_n            # normalized buffet is in units of F0
+    else:
+        bspec = vehicle.buffet
+        if bspec is not None:                  # the case's own seed (core.case.simulate_case)
+            bspec = dataclasses.replace(bspec, seed=p.buffet_seed)
+        gain = 1.0
+    if bspec is not None and bspec.enabled:
+        buffet = (BuffetGenerator(bspec), bspec, gain)
+    sensors = [(s.name, s.rate_hz, station_matrices(vehicle, s)[0]) for s in vehicle.sensors]
+    return _Prepared(vehicle, spec, buffet, sensors)
+
+
+def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
+    """Answers of vehicle or buffet cases (validated flights ``specs``), by the kernel."""
+    prepared = [_prepare(c, s) for c, s in zip(cases, specs)]
+    n = len(cases)
+    width = max(len(x.vehicle.modes) for x in prepared)
+    n_sens = max([len(x.sensors) for x in prepared] + [1])
+    omega, zeta, gain, phi, q0, v0 = (np.zeros((n, width)) for _ in range(6))
+    n_modes = np.empty(n, dtype=np.int64)
+    s_rate = np.ones((n, n_sens))
+    s_slope = np.zeros((n, n_sens, width))
+    n_s = np.zeros(n, dtype=np.int64)
+    flow = np.empty((n, 5))
+    regime_cols = np.empty((8, n))
+    for c, (case, x) in enumerate(zip(cases, prepared)):
+        v, p = x.vehicle, case['params']
+        m = len(v.modes)
+        n_modes[c] = m
+        omega[c, :m] = [mode.omega for mode in v.modes]
+        zeta[c, :m] = [mode.damping_ratio for mode in v.modes]
+        phi[c, :m] = v.fairing_shape
+        gain[c, :m] = np.array(v.fairing_shape) / np.array(
+            [mode.generalized_mass_kg for mode in v.modes])
+        q0[c, :m] = [mode.initial_displacement for mode in v.modes]
+        v0[c, :m] = [mode.initial_velocity for mode in v.modes]
+        for k, (_, rate, slope) in enumerate(x.sensors):
+            s_rate[c, k] = rate
+            s_slope[c, k, :m] = slope
+        n_s[c] = len(x.sensors)
+        count, mach_rate, aoa_deg = batch._flight_samples(x.spec)
+        per_z = p.aoa_per_unit_z_deg / v.static_deflection_m
+        flow[c] = (v.force_n, v.flow_lag_s, v.critical_deflection_m, v.hysteresis_m,
+                   -aoa_deg / per_z if per_z > 0.0 else 0.0)        # FairingFlow.bias
+        regime_cols[:, c] = (count, x.spec['mach_start'], mach_rate, p.mach_min, p.mach_max,
+                             p.mach_hysteresis, abs(aoa_deg) <= p.aoa_max_deg,
+                             abs(aoa_deg) <= p.aoa_max_deg + p.aoa_hysteresis_deg)
+    count = regime_cols[0].astype(np.int64)
+    step = 1.0 / FLIGHT_RATE_HZ
+    regime = batch._regime_samples(count, regime_cols[1], regime_cols[2], regime_cols[3],
+                                   regime_cols[4], regime_cols[5], regime_cols[6] > 0,
+                                   regime_cols[7] > 0, step)
+    entered, left = regime[:, 0] >= 0, regime[:, 1] >= 0
+    t_in = np.where(entered, regime[:, 0] * step, np.nan)
+    t_split = np.where(left, regime[:, 1] * step, (count - 1) * step)
+    after = np.array([float(c['after_exit_s']) for c in cases])
+    times = np.column_stack((t_in, t_split, t_split + after))
+    cut0 = (flow[:, 4] != 0.0) & (t_in != 0.0)
+    b_rate, b_gain, u, u_off, scale = _buffet_samples(prepared, times[:, 2], regime_cols)
+    with batch._KERNEL_LOCK:
+        out = solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
+                        b_rate, b_gain, u, u_off, scale, n_s, s_rate, s_slope,
+                        SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS, MAX_INSTANT_TOGGLES,
+                        batch.MAX_EVENTS)
+    return _answers(cases, prepared, out, times, entered, left, regime[:, 2])
+
+
+def _buffet_samples(prepared, t_end, regime_cols):
+    """
+    Each case's unit samples u_0 .. u_K+2 (K: the interval that holds t_end) and scales.
+
+    Interval k's scale is the spec's at the Mach of the last flight sample received before
+    t_k = k / rate (BuffetForce.step at the sample, before that time's input); interval 0
+    has the scale of no Mach yet (1), as the solver locates it at the start.
+    """
+    n = len(prepared)
+    b_rate, b_gain = np.zeros(n), np.ones(n)
+    parts_u, parts_s, offsets = [], [], [0]
+    for c, x in enumerate(prepared):
+        if x.buffet is None:
+            offsets.append(offsets[-1])
+            continue
+        generator, spec, gain = x.buffet
+        rate = spec.rate_hz
+        k_end = grid_index(0.0, rate, float(t_end[c])) + 3
+        samples = generator.unit_samples(0, k_end)
+        mach_start, mach_rate = regime_cols[1, c], regime_cols[2, c]
+        duration = (x.spec['mach_end'] - mach_start) / mach_rate
+        t_flight = np.arange(0.0, duration + 0.5 / FLIGHT_RATE_HZ, 1.0 / FLIGHT_RATE_HZ)
+        t_flight = t_flight[t_flight <= t_end[c]]
+        mach = mach_start + mach_rate * t_flight
+        t_k = np.arange(k_end) / rate
+        last = np.clip(np.searchsorted(t_flight, t_k, side='left') - 1, 0, None)
+        scales = spec.scale(np.where(np.arange(k_end) == 0, np.nan, mach[last]))
+        b_rate[c], b_gain[c] = rate, gain
+        parts_u.append(samples)
+        parts_s.append(np.asarray(scales, dtype=float))
+        offsets.append(offsets[-1] + k_end)
+    cat = np.concatenate
+    u = cat(parts_u) if parts_u else np.zeros(0)
+    scale = cat(parts_s) if parts_s else np.zeros(0)
+    return b_rate, b_gain, u, np.array(offsets, dtype=np.int64), scale
+
+
+def _answers(cases, prepared, out, times, entered, left, changes) -> list[dict]:
+    """core.case._answers from the kernel's row of each case."""
+    n = len(cases)
+    dom = [x.vehicle.modes[x.vehicle.dominant_mode] for x in prepared]
+    f = np.array([m.frequency_hz for m in dom])
+    zeta = np.array([m.damping_ratio for m in dom])
+    lag = np.array([x.vehicle.flow_lag_s for x in prepared])
+    zcr = np.array([x.vehicle.critical_deflection for x in prepared])
+    y_s = np.array([x.vehicle.static_deflection_m for x in prepared])
+    r_start = np.empty(n)
+    for c, x in enumerate(prepared):
+        v = x.vehicle
+        shape = np.array(v.fairing_shape)
+        y0 = float(shape @ [m.initial_displacement for m in v.modes])
+        v0 = float(shape @ [m.initial_velocity for m in v.modes])
+        r_start[c] = math.hypot(y0, v0 / dom[c].omega) / y_s[c]
+    z_in, z_split, z_end = (np.abs(out[:, i] / y_s) for i in (0, 3, 6))
+    r_in = np.where(np.isnan(out[:, 1]), r_start, out[:, 1] / y_s)
+    amp_exit = np.where(np.isnan(out[:, 4]), r_start, out[:, 4] / y_s)
+    peak_in = np.maximum(np.maximum(z_in, z_split), out[:, 2] / y_s)
+    peak_after = np.maximum(z_end, out[:, 5] / y_s)
+    t_in, t_split = times[:, 0], times[:, 1]
+    time_in = np.where(entered, t_split - t_in, 0.0)
+    limit = batch.limit_cycle_many(f, zeta, lag, zcr)
+    with batch._KERNEL_LOCK:
+        envelope = batch.envelope_many(np.where(entered, r_in, 0.0), f, zeta, lag, zcr,
+                                       time_in)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        ratio = peak_in / limit
+    answers = []
+    for c in range(n):
+        if changes[c] > 2:
+            answers.append(batch._scalar_answers(cases[c]))   # entered twice: scalar says so
+            continue
+        answer = dict.fromkeys(ANSWERS)
+        answer.update(time_in_regime_s=0.0, limit_cycle=batch._optional(limit[c]),
+                      status='ok')
+        for k, (name, _, _) in enumerate(prepared[c].sensors):
+            answer[f'peak_{name}_rate_rad_s'] = float(out[c, OUT_FIXED + k])
+        if out[c, 8] != 0.0:
+            answer['status'] = (f'batch kernel: more than {batch.MAX_EVENTS} events'
+                                if out[c, 8] == 1.0 else 'batch kernel: buffet samples short')
+        elif entered[c]:
+            answer.update(
+                time_in_regime_s=float(time_in[c]), peak_in_regime=float(peak_in[c]),
+                amplitude_at_exit=float(amp_exit[c]), peak_after_exit=float(peak_after[c]),
+                peak_over_limit_cycle=batch._optional(ratio[c]),
+                envelope_at_exit=float(envelope[c]))
+        answers.append(answer)
+    return answers
+
+
+__all__ = ['reason', 'solve']

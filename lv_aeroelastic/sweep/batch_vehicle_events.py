@@ -1,0 +1,222 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Events of one segment of several modes, compiled: ExactSolver._first_event for the batch.
+
+The segment is the closed form of core.solver.Segment: ``y_f(tau) = Y0 + Y1 tau + sum_i
+exp(-sigma_i tau) (ta_i cos(wd_i tau) + tc_i sin(wd_i tau))`` and its derivatives, with the
+per-mode terms already multiplied by phi_i(x_f) as the Segment keeps them. The sub-step values
+that bracket events come from a rotation recurrence (one exp, cos and sin per mode and
+segment instead of 33); every event is then located on the exact closed form by the solver's
+safeguarded Newton/bisection, so a sub-step value that differs from the scalar path's in the
+last bits can move a bracket by one sub-step, not the event.
+"""
+
+import math
+
+from numba import njit
+
+from .batch import _sign
+
+NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET = 0, 1, 2, 3, 4, 5
+
+
+@njit(cache=True)
+def _on(y, level, up):
+    """Whether y is on the changed side of a crossing (rising >=, falling <)."""
+    return y >= level if up else y < level
+
+
+@njit(cache=True)
+def _y(tau, n, Y0, Y1, sg, wd, ta, tc):
+    """Segment.y: y_f at offset tau."""
+    out = Y0 + Y1 * tau
+    for i in range(n):
+        wt = wd[i] * tau
+        out += math.exp(-sg[i] * tau) * (ta[i] * math.cos(wt) + tc[i] * math.sin(wt))
+    return out
+
+
+@njit(cache=True)
+def _yd(tau, n, Y1, sg, wd, tcv, tdv):
+    """Segment.yd: dy_f/dt at offset tau."""
+    out = Y1
+    for i in range(n):
+        wt = wd[i] * tau
+        out += math.exp(-sg[i] * tau) * (tcv[i] * math.cos(wt) + tdv[i] * math.sin(wt))
+    return out
+
+
+@njit(cache=True)
+def _ydd(tau, n, sg, wd, r1, r2):
+    """Segment.ydd: d2y_f/dt2 at offset tau (r1 = w d - s c, r2 = s d + w c)."""
+    out = 0.0
+    for i in range(n):
+        wt = wd[i] * tau
+        out += math.exp(-sg[i] * tau) * (r1[i] * math.cos(wt) - r2[i] * math.sin(wt))
+    return out
+
+
+@njit(cache=True)
+def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
+    """solver._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
+    neg = f_lo < 0.0
+    x = 0.5 * (lo + hi)
+    for _ in range(200):
+        v = _yd(x, n, Y1, sg, wd, tcv, tdv)
+        if peak:
+            fx = v
+        else:
+            fx = _y(x, n, Y0, Y1, sg, wd, ta, tc) - level
+        if fx == 0.0:
+            return x
+        if (fx < 0.0) == neg:
+            lo = x
+        else:
+            hi = x
+        d = _ydd(x, n, sg, wd, r1, r2) if peak else v
+        step = fx / d if d != 0.0 else math.inf
+        xn = x - step
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= xtol or hi - lo <= xtol:
+            return xn
+        x = xn
+    return x
+
+
+@njit(cache=True)
+def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
+    """ExactSolver._earliest for one bracket: lo itself when y_f(lo) is on the level."""
+    g_lo = _y(lo, n, Y0, Y1, sg, wd, ta, tc) - level
+    if g_lo == 0.0:
+        return lo
+    return _root(False, lo, hi, g_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2,
+                 xtol)
+
+
+@njit(cache=True)
+def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
+    """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
+    tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
+    y = Y0 + Y1 * tau
+    v = Y1
+    for i in range(n):
+        y += ta[i] * ec[i] + tc[i] * es[i]
+        v += tcv[i] * ec[i] + tdv[i] * es[i]
+    return tau, y, v
+
+
+@njit(cache=True)
+def _rotate(n, ec, es, E, C, S):
+    """Advance every mode's (e cos, e sin) by one sub-step."""
+    for i in range(n):
+        c, s = ec[i], es[i]
+        ec[i] = E[i] * (c * C[i] - s * S[i])
+        es[i] = E[i] * (s * C[i] + c * S[i])
+
+
+@njit(cache=True)
+def _first_event(horizon, nsub, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
+                 instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol, simultaneous,
+                 ec, es, E, C, S):
+    """
+    Earliest peak or threshold crossing in [0, horizon]: ExactSolver._first_event.
+
+    The sub-step grid is walked from the start and the walk stops at the first sub-step that
+    holds an event: a crossing before the first peak step, or, within the peak step, a
+    crossing between its start and the peak (else the peak). A state exactly on a level that
+    moves into the changed side toggles at once (at most ``max_instant`` times in a row).
+    Returns (kind, tau, toggle A, toggle B).
+    """
+    h = horizon / nsub
+    for i in range(n):
+        ec[i] = 1.0
+        es[i] = 0.0
+        E[i] = math.exp(-sg[i] * h)
+        C[i] = math.cos(wd[i] * h)
+        S[i] = math.sin(wd[i] * h)
+    tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
+    _rotate(n, ec, es, E, C, S)
+    tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
+    sv_lo = _sign(v_lo)
+    if at_peak or sv_lo == 0.0:
+        # at a peak y' is zero but for round-off: the way the first sub-step shows, else y''
+        sv_lo = _sign(v_hi)
+        if sv_lo == 0.0:
+            sv_lo = _sign(_ydd(0.0, n, sg, wd, r1, r2))
+    if sv_lo == 0.0:
+        sv_lo = _sign(_yd(horizon, n, Y1, sg, wd, tcv, tdv))  # np.sign's zero takes sv[-1]
+    hit_a = hit_b = False
+    if active:
+        now_a = now_b = False
+        hit_a = _on(y_lo, lev_a, up_a)
+        hit_b = _on(y_lo, lev_b, up_b)
+        if y_lo == lev_a or y_lo == lev_b:
+            # which way y leaves its start: by y', else y'', else the third derivative
+            motion = _sign(v_lo)
+            if motion == 0.0:
+                motion = _sign(_ydd(0.0, n, sg, wd, r1, r2))
+                if motion == 0.0:
+                    motion = _sign(motion3)
+            if y_lo == lev_a:
+                hit_a = _on(lev_a + motion, lev_a, up_a)  # the state at 0+
+                now_a = hit_a and instant < max_instant
+            if y_lo == lev_b:
+                hit_b = _on(lev_b + motion, lev_b, up_b)
+                now_b = hit_b and instant < max_instant
+        if now_a or now_b:
+            return CROSSING, 0.0, now_a, now_b
+    for k in range(nsub):
+        if k > 0:
+            _rotate(n, ec, es, E, C, S)
+            tau_hi, y_hi, v_hi = _grid(k + 1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv,
+                                       tdv)
+        sv_hi = _sign(v_hi)
+        if sv_hi == 0.0:
+            sv_hi = sv_lo  # a peak on a grid point counts in the step after it
+        cross_a = cross_b = False
+        next_a = next_b = False
+        if active:
+            next_a = _on(y_hi, lev_a, up_a)
+            next_b = _on(y_hi, lev_b, up_b)
+            cross_a = next_a and not hit_a
+            cross_b = next_b and not hit_b
+        if sv_hi * sv_lo < 0.0:
+            # a peak in this sub-step; a crossing before it comes first
+            v_lo = _yd(tau_lo, n, Y1, sg, wd, tcv, tdv)
+            t_peak = tau_lo
+            if v_lo != 0.0:
+                t_peak = _root(True, tau_lo, tau_hi, v_lo, 0.0, n, Y0, Y1, sg, wd, ta, tc, tcv,
+                               tdv, r1, r2, xtol)
+            cross_a = cross_b = False
+            if active:
+                y_start = _y(tau_lo, n, Y0, Y1, sg, wd, ta, tc)
+                y_peak = _y(t_peak, n, Y0, Y1, sg, wd, ta, tc)
+                cross_a = (not _on(y_start, lev_a, up_a)) and _on(y_peak, lev_a, up_a)
+                cross_b = (not _on(y_start, lev_b, up_b)) and _on(y_peak, lev_b, up_b)
+            if not (cross_a or cross_b):
+                return PEAK, t_peak, False, False
+            tau_hi = t_peak
+        if cross_a or cross_b:
+            root_a = root_b = math.inf
+            if cross_a:
+                root_a = _crossing_root(tau_lo, tau_hi, lev_a, n, Y0, Y1, sg, wd, ta, tc, tcv,
+                                        tdv, r1, r2, xtol)
+            if cross_b:
+                root_b = _crossing_root(tau_lo, tau_hi, lev_b, n, Y0, Y1, sg, wd, ta, tc, tcv,
+                                        tdv, r1, r2, xtol)
+            first = min(root_a, root_b)
+            return (CROSSING, first, root_a - first <= simultaneous,
+                    root_b - first <= simultaneous)
+        tau_lo, y_lo, v_lo, sv_lo = tau_hi, y_hi, v_hi, sv_hi
+        hit_a, hit_b = next_a, next_b
+    return NONE, horizon, False, False
+
+
+@njit(cache=True)
+def _dot(n, a, b):
+    out = 0.0
+    for i in range(n):
+        out += a[i] * b[i]
+    return out

@@ -1,0 +1,320 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The compiled vehicle kernel: N modes sharing the fairing flow state, IMU peaks, buffet.
+
+One case per ``prange`` iteration, the algorithm of
+:class:`~lv_aeroelastic.core.solver.ExactSolver` for a vehicle (MODEL.md sections 7-8):
+
+* every mode in the closed form of the solver's Segment over each stretch where the total
+  force ``F0 xi + b`` is linear (flow-state ramps, buffet samples held linear), with the
+  Segment's coefficients in the same order;
+* the events as the solver finds them on sub-steps of 1/32 of the horizon (the window of
+  the highest mode, the next buffet sample, a ramp end): the sign of y_f' and the side of
+  each threshold at the sub-step ends, then the solver's safeguarded Newton/bisection on
+  the closed form (1e-13 s) for a peak or a crossing; the same tie rules at a segment start;
+* the events of each segment as :mod:`.batch_vehicle_events` finds them;
+* the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
+  index and its Mach scale as :class:`~lv_aeroelastic.core.solver.BuffetForce` steps it, and
+  each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
+  (core.timegrid), evaluated on the segment that holds the time, before any cut at it.
+
+Output row per case: y_f at entry, |y_f| of the latest peak at entry (NaN: none), the largest
+peak |y_f| in the regime, y_f at the split (exit or flight end), the amplitude there, the
+largest peak after it, y_f at the end, events, status, then each sensor's peak rate.
+"""
+
+import math
+
+from numba import njit, prange
+import numpy as np
+
+from .batch import _ramp_move, _ramp_slope
+from .batch_vehicle_events import _dot, _first_event, _y, BUFFET, CROSSING, NONE, PEAK, RAMP, \
+    WINDOW
+OUT_FIXED = 9
+
+
+@njit(cache=True)
+def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
+                   s_k, s_next, peaks, vel):
+    """
+    Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
+
+    Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
+    """
+    while True:
+        t = math.inf
+        for s in range(n_s):
+            t = min(t, s_next[s])
+        if not (t < limit or (inclusive and t == limit)):
+            return
+        tau = t - seg_t0
+        for i in range(n):
+            e = math.exp(-sg[i] * tau)
+            wt = wd[i] * tau
+            vel[i] = p1[i] + e * (yv0[i] * math.cos(wt) + d2[i] * math.sin(wt))
+        for s in range(n_s):
+            if s_next[s] == t:
+                rate = 0.0
+                for i in range(n):
+                    rate += vel[i] * s_slope[s, i]
+                peaks[s] = max(peaks[s], abs(rate))
+                s_k[s] += 1
+                s_next[s] = s_k[s] / s_rate[s]
+
+
+@njit(cache=True)
+def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v):
+    """Segment.state: q and q' of every mode at offset tau, into q and v."""
+    for i in range(n):
+        e = math.exp(-sg[i] * tau)
+        wt = wd[i] * tau
+        cos, sin = math.cos(wt), math.sin(wt)
+        q[i] = p0[i] + p1[i] * tau + e * (y0[i] * cos + c2[i] * sin)
+        v[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
+
+
+@njit(cache=True)
+def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
+                t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
+                xtol, simultaneous, max_instant, max_events, out):
+    """
+    Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
+
+    ``q``, ``v``: the initial modal state (overwritten). ``b_rate`` 0: no buffet; else ``u``
+    holds the unit samples u_0.. and ``scale`` each interval's Mach scale. ``cut0``: the
+    first input cuts at t = 0 (an angle of attack that moves the biased thresholds).
+    """
+    sg = np.empty(n)
+    wd = np.empty(n)
+    w2 = np.empty(n)
+    tz = np.empty(n)
+    arrays = np.empty((16, n))
+    p0, p1, y0, c2, yv0, d2 = arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5]
+    ta, tc, tcv, tdv, r1, r2 = arrays[6], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11]
+    ec, es, E, C = arrays[12], arrays[13], arrays[14], arrays[15]
+    S = np.empty(n)
+    vel = np.empty(n)
+    window_w = 0.0
+    for i in range(n):
+        w2[i] = omega[i] * omega[i]
+        sg[i] = zeta[i] * omega[i]
+        wd[i] = omega[i] * math.sqrt(1.0 - zeta[i] * zeta[i])
+        tz[i] = 2.0 * sg[i]
+        window_w = max(window_w, wd[i])
+    window = 2.0 * math.pi / window_w
+    inv_lag = 1.0 / lag
+    s_k = np.zeros(n_s, dtype=np.int64)
+    s_next = np.zeros(n_s)
+    peaks = np.zeros(n_s)
+    t = 0.0
+    amp = math.nan              # |y| at the latest peak (NaN before the first)
+    fa = fb = ta_ = tb_ = 0.0
+    cha = chb = active = False
+    at_peak = _dot(n, phi, v) == 0.0
+    instant = 0
+    entered = t_in == t_in
+    bk = 0                      # buffet interval
+    if cut0:
+        phase, mark = -1, 0.0   # -1 the cut at 0, 0 before the regime, 1 in it, 2 after
+    elif entered:
+        phase, mark = 0, t_in
+    else:
+        phase, mark = 2, t_end
+    y_in = r_in = y_split = amp_split = y_end = math.nan
+    peak_in = peak_after = 0.0
+    events = 0
+    status = 0
+    while True:
+        # -- a new segment from (t, q, v): ExactSolver._build, Segment.__init__
+        sa = _ramp_slope(fa, ta_, inv_lag)
+        sb = _ramp_slope(fb, tb_, inv_lag)
+        bu0 = bu1 = 0.0
+        horizon = window
+        b_next = math.inf
+        if b_rate > 0.0:
+            if bk + 1 >= u.size:
+                status = 2
+                break
+            u0, u1 = u[bk], u[bk + 1]
+            slope = (u1 - u0) * b_rate
+            s = scale[bk] * b_gain
+            bu0, bu1 = s * (u0 + slope * (t - bk / b_rate)), s * slope
+            b_next = (bk + 1) / b_rate
+            horizon = min(horizon, b_next - t)
+        a = force_n * (fa + fb) + bu0
+        b = force_n * (sa + sb) + bu1
+        Y0 = Y1 = motion3 = 0.0
+        for i in range(n):
+            p1[i] = gain[i] * b / w2[i]
+            p0[i] = gain[i] * a / w2[i] - tz[i] * p1[i] / w2[i]
+            y0[i] = q[i] - p0[i]
+            yv0[i] = v[i] - p1[i]
+            c2[i] = (yv0[i] + sg[i] * y0[i]) / wd[i]
+            d2[i] = -(sg[i] * yv0[i] + w2[i] * y0[i]) / wd[i]
+            Y0 += phi[i] * p0[i]
+            Y1 += phi[i] * p1[i]
+            ta[i], tc[i] = phi[i] * y0[i], phi[i] * c2[i]
+            tcv[i], tdv[i] = phi[i] * yv0[i], phi[i] * d2[i]
+            r1[i] = wd[i] * tdv[i] - sg[i] * tcv[i]
+            r2[i] = sg[i] * tdv[i] + wd[i] * tcv[i]
+            motion3 += phi[i] * (gain[i] * b - tz[i] * (gain[i] * a - tz[i] * v[i]
+                                                        - w2[i] * q[i]) - w2[i] * v[i])
+        ramp = math.inf
+        if fa != ta_:
+            ramp = abs(ta_ - fa) * lag
+        if fb != tb_:
+            ramp = min(ramp, abs(tb_ - fb) * lag)
+        limit = min(horizon, ramp)
+        if active:
+            # FairingFlow.crossings: a changed side reverts, a nominal one changes
+            lev_a = (ycr + bias) - hyst if cha else ycr + bias
+            lev_b = (-ycr + bias) + hyst if chb else -ycr + bias
+        else:
+            lev_a = lev_b = 0.0
+        kind, tau_end, tog_a, tog_b = _first_event(
+            limit, nsub, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
+            instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
+            ec, es, E, C, S)
+        if kind == NONE:
+            if ramp <= horizon:
+                kind = RAMP
+            elif b_rate > 0.0 and limit == b_next - t:
+                kind = BUFFET
+            else:
+                kind = WINDOW
+            tau_end = limit
+        seg_t0 = t
+        if kind == BUFFET:
+            seg_end = b_next
+        else:
+            seg_end = min(t + tau_end, b_next)
+        # -- the regime entry, exit and the end inside this segment: Simulation.apply_inputs
+        # at the sample, after the events and readings up to it
+        cut = False
+        done = False
+        while mark < seg_end:
+            _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
+                           s_k, s_next, peaks, vel)
+            tau_m = mark - seg_t0
+            _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
+            ym, vm = _dot(n, phi, q), _dot(n, phi, v)
+            t_mark = mark
+            if phase == -1:
+                phase = 0 if entered else 2
+                mark = t_in if entered else t_end
+                t = t_mark
+                cut = True
+                break
+            if phase == 0:
+                # entry: sides set from y, forces ramp in from 0 (FairingFlow.set_inputs)
+                phase = 1
+                y_in = ym
+                r_in = amp
+                active = True
+                cha = ym >= ycr + bias
+                chb = ym < -ycr + bias
+                ta_ = -1.0 if cha else 0.0
+                tb_ = 1.0 if chb else 0.0
+                if ycr == 0.0 and vm == 0.0 and fa + fb == 0.0 and ym == ycr + bias and \
+                        ycr + bias == -ycr + bias:
+                    # MODEL.md's degenerate exact rest (FairingFlow._develop_tie_break)
+                    if cha:
+                        fa = ta_
+                    if chb:
+                        fb = tb_
+                t = t_mark
+                mark = t_split
+                cut = True
+                break
+            if phase == 1:
+                phase = 2
+                y_split = ym
+                amp_split = amp
+                if left:
+                    # exit: every target 0, forces ramp out from where they are
+                    fa = _ramp_move(fa, ta_, sa, tau_m, False)
+                    fb = _ramp_move(fb, tb_, sb, tau_m, False)
+                    active = cha = chb = False
+                    ta_ = tb_ = 0.0
+                    t = t_mark
+                    mark = t_end
+                    cut = True
+                    break
+                mark = t_end  # never left: nothing changes here
+                continue
+            y_end = ym
+            done = True
+            break
+        if done:
+            break
+        if cut:
+            at_peak = False
+            continue
+        # -- close the segment at its event: ExactSolver._close
+        _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
+                       s_k, s_next, peaks, vel)
+        tau = seg_end - seg_t0
+        _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
+        t = seg_end
+        fa = _ramp_move(fa, ta_, sa, tau, kind == RAMP)
+        fb = _ramp_move(fb, tb_, sb, tau, kind == RAMP)
+        at_peak = kind == PEAK
+        instant = instant + 1 if tau == 0.0 else 0
+        events += 1
+        if events > max_events:
+            status = 1
+            break
+        if kind == CROSSING:
+            if tog_a:
+                cha = not cha
+            if tog_b:
+                chb = not chb
+            ta_ = -1.0 if (active and cha) else 0.0
+            tb_ = 1.0 if (active and chb) else 0.0
+        elif kind == PEAK:
+            amp = abs(_y(tau, n, Y0, Y1, sg, wd, ta, tc))
+            if phase == 1:
+                peak_in = max(peak_in, amp)
+            elif phase == 2:
+                peak_after = max(peak_after, amp)
+        elif kind == BUFFET:
+            bk += 1
+    out[0] = y_in
+    out[1] = r_in
+    out[2] = peak_in
+    out[3] = y_split
+    out[4] = amp_split
+    out[5] = peak_after
+    out[6] = y_end
+    out[7] = events
+    out[8] = status
+    for s in range(n_s):
+        out[OUT_FIXED + s] = peaks[s]
+
+
+@njit(cache=True, parallel=True)
+def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, b_rate, b_gain,
+              u, u_off, scale, n_s, s_rate, s_slope, nsub, xtol, simultaneous, max_instant,
+              max_events):
+    """
+    Every case, in parallel across cases; one row of results per case.
+
+    Per case c: ``n_modes[c]`` modes in the rows of omega .. v0 (padded), ``flow[c]`` =
+    (F0, lag, y_cr, h, bias), ``times[c]`` = (t_in, t_split, t_end), buffet samples
+    ``u[u_off[c]:u_off[c + 1]]`` and their scales at the same offsets (``b_rate[c]`` 0: none),
+    ``n_s[c]`` sensors with rates ``s_rate[c]`` and slopes ``s_slope[c]`` (sensor, mode).
+    """
+    cases = n_modes.size
+    out = np.full((cases, OUT_FIXED + s_rate.shape[1]), np.nan)
+    for c in prange(cases):
+        n = n_modes[c]
+        a, b = u_off[c], u_off[c + 1]
+        _solve_case(n, omega[c, :n], zeta[c, :n], gain[c, :n], phi[c, :n], q0[c, :n].copy(),
+                    v0[c, :n].copy(), flow[c, 0], flow[c, 1], flow[c, 2], flow[c, 3],
+                    flow[c, 4], cut0[c], times[c, 0], times[c, 1], left[c], times[c, 2],
+                    b_rate[c], b_gain[c], u[a:b], scale[a:b], n_s[c], s_rate[c],
+                    s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
+                    out[c])
+    return out
