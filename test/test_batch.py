@@ -182,8 +182,15 @@ def test_exact_rest_with_z_cr_zero_leaves_rest_and_grows():
     assert got['amplitude_at_exit'] > 2.5
 
 
+def test_buffet_cases_go_to_the_vehicle_kernel():
+    """The paper's mode with buffet (units of F0) runs in the vehicle kernel, as scalar."""
+    c = case({'buffet_psd_frequency_hz': [1.0, 10.0], 'buffet_psd': [1e-3, 1e-3]},
+             {'mach_start': 0.9, 'acceleration_g': 0.0, 'duration_s': 2.0}, 0.5)
+    assert batch.supports(c)
+    assert difference(batch.solve_batch([c])[0], scalar(c)) <= TOL
+
+
 @pytest.mark.parametrize('overrides', [
-    {'buffet_psd_frequency_hz': [1.0, 10.0], 'buffet_psd': [1e-3, 1e-3]},
     {'model': 'linearized'}, {'fault_flow_state': 'frozen'}, {'fault_frequency_scale': 1.1}])
 def test_unsupported_cases_go_to_the_scalar_path(overrides):
     c = case(overrides, {'mach_start': 0.9, 'acceleration_g': 0.0, 'duration_s': 2.0}, 0.5)
@@ -191,8 +198,7 @@ def test_unsupported_cases_go_to_the_scalar_path(overrides):
     assert batch.solve_batch([c]) == [{**dict.fromkeys(batch.ANSWER_KEYS), **scalar(c)}]
 
 
-def test_vehicle_cases_and_refused_flights_are_not_the_kernels():
-    assert not batch.supports({**case(), 'vehicle': object()})
+def test_vehicle_files_not_carried_and_refused_flights_are_not_the_kernels():
     assert not batch.supports(case({'vehicle': 'config/vehicles/paper_mode.yaml'}))
     bad = case(flight={'mach_end': 0.7})
     assert not batch.supports(bad)

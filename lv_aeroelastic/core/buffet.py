@@ -300,6 +300,40 @@ class _Lru:
             self.items.popitem(last=False)
 
 
+_SHAPING: collections.OrderedDict = collections.OrderedDict()
+_SHAPING_LOCK = threading.Lock()
+SHAPING_CACHE = 32
+"""Shaping filters kept: a sweep's cases share one spectrum and differ only in the seed."""
+
+
+def _shaping(spec: 'BuffetSpec'):
+    """
+    (taps, page size, FFT size, FFT of the taps) of a spectrum, designed once per spectrum.
+
+    The filter depends on the rate and the PSD table only, never on the seed or the Mach scale,
+    so every case of a sweep (each with its own seed) reuses one design: the same arrays, hence
+    bitwise the samples a fresh design gives. The arrays are shared read-only.
+    """
+    key = (spec.rate_hz, spec.psd_frequency_hz, spec.psd)
+    with _SHAPING_LOCK:
+        found = _SHAPING.get(key)
+        if found is not None:
+            _SHAPING.move_to_end(key)
+            return found
+    taps = BuffetGenerator._design(spec)
+    n_taps = taps.size
+    page_size = WHITE_PAGE * max(1, -(-(n_taps - 1) // WHITE_PAGE))
+    fft_size = 1 << math.ceil(math.log2(page_size + n_taps - 1))
+    found = (taps, page_size, fft_size, np.fft.rfft(taps, fft_size))
+    for array in (found[0], found[3]):
+        array.setflags(write=False)
+    with _SHAPING_LOCK:
+        _SHAPING[key] = found
+        if len(_SHAPING) > SHAPING_CACHE:
+            _SHAPING.popitem(last=False)
+    return found
+
+
 class BuffetGenerator:
     """
     Samples u_k of the buffet force of a :class:`BuffetSpec`, deterministic in (seed, k).
@@ -328,11 +362,8 @@ class BuffetGenerator:
             self._taps = np.zeros(1)
             self.page_size = WHITE_PAGE
             return
-        self._taps = self._design(spec)
+        self._taps, self.page_size, self._fft_size, self._taps_fft = _shaping(spec)
         n_taps = self._taps.size
-        self.page_size = WHITE_PAGE * max(1, -(-(n_taps - 1) // WHITE_PAGE))
-        self._fft_size = 1 << math.ceil(math.log2(self.page_size + n_taps - 1))
-        self._taps_fft = np.fft.rfft(self._taps, self._fft_size)
         pages = max(2, min(8, 2 ** 21 // self.page_size))
         self._out = _Lru(pages)
         self._white = _Lru(2 * (self.page_size + n_taps) // WHITE_PAGE + 2)
@@ -391,16 +422,24 @@ class BuffetGenerator:
         """Output page p: u_k for p P <= k < (p + 1) P, one overlap-save FFT convolution."""
         page = self._out.get(p)
         if page is None:
-            size, history = self.page_size, self._taps.size - 1
-            first = p * size - history                       # first white sample needed
-            q0, q1 = first // WHITE_PAGE, ((p + 1) * size - 1) // WHITE_PAGE
-            white = np.concatenate([self._white_page(q) for q in range(q0, q1 + 1)])
-            segment = white[first - q0 * WHITE_PAGE:(p + 1) * size - q0 * WHITE_PAGE]
-            full = np.fft.irfft(np.fft.rfft(segment, self._fft_size) * self._taps_fft,
-                                self._fft_size)
-            page = full[history:history + size].copy()
+            page = self._convolve(self._segment(p)[None, :])[0]
             self._out.put(p, page)
         return page
+
+    def _segment(self, p: int) -> np.ndarray:
+        """The white samples page p is filtered from: its own and the taps - 1 before it."""
+        size, history = self.page_size, self._taps.size - 1
+        first = p * size - history                       # first white sample needed
+        q0, q1 = first // WHITE_PAGE, ((p + 1) * size - 1) // WHITE_PAGE
+        white = np.concatenate([self._white_page(q) for q in range(q0, q1 + 1)])
+        return white[first - q0 * WHITE_PAGE:(p + 1) * size - q0 * WHITE_PAGE]
+
+    def _convolve(self, segments: np.ndarray) -> np.ndarray:
+        """Overlap-save: each row of white samples filtered, the page's samples kept."""
+        size, history = self.page_size, self._taps.size - 1
+        full = np.fft.irfft(np.fft.rfft(segments, self._fft_size, axis=1) * self._taps_fft,
+                            self._fft_size, axis=1)
+        return full[:, history:history + size].copy()
 
     def _white_page(self, q: int) -> np.ndarray:
         """White page q: ``SeedSequence(seed).spawn`` child number zigzag(q), standard normal."""
@@ -410,6 +449,40 @@ class BuffetGenerator:
             page = np.random.default_rng(sequence).standard_normal(WHITE_PAGE)
             self._white.put(q, page)
         return page
+
+
+FIRST_PAGES_ROWS = 8
+"""Pages convolved per two-dimensional FFT call by :func:`first_pages` (bounds its memory)."""
+
+
+def first_pages(generators: list) -> list[np.ndarray]:
+    """
+    Return page 0 (u_0 .. u_P-1) of many generators at once: a sweep's cases, a seed each.
+
+    Generators that share a shaping filter (:func:`_shaping`: one spectrum) are convolved
+    together, :data:`FIRST_PAGES_ROWS` per FFT call; numpy's FFT transforms each row of a
+    two-dimensional array as it transforms that row alone, so every page is bitwise the one
+    :meth:`BuffetGenerator.unit_samples` gives (test_buffet_batch.py checks it). Each page
+    also goes into its generator's cache. Generators that are off give zeros.
+    """
+    out: list = [None] * len(generators)
+    groups: dict[int, list[int]] = {}
+    for i, g in enumerate(generators):
+        if not g._enabled:
+            out[i] = np.zeros(g.page_size)
+        else:
+            groups.setdefault(id(g._taps_fft), []).append(i)
+    for index in groups.values():
+        for a in range(0, len(index), FIRST_PAGES_ROWS):
+            rows = index[a:a + FIRST_PAGES_ROWS]
+            lead = generators[rows[0]]
+            with lead._lock:
+                segments = np.stack([generators[i]._segment(0) for i in rows])
+                pages = lead._convolve(segments)
+            for i, page in zip(rows, pages):
+                generators[i]._out.put(0, page)
+                out[i] = page
+    return out
 
 
 def oscillator_rms(spec: BuffetSpec, f_hz: float, zeta: float, gain: float = 1.0,
@@ -477,4 +550,5 @@ def oscillator_rms(spec: BuffetSpec, f_hz: float, zeta: float, gain: float = 1.0
     return math.sqrt(total)
 
 
-__all__ = ['BuffetGenerator', 'BuffetSpec', 'filter_length', 'KEYS', 'oscillator_rms']
+__all__ = ['BuffetGenerator', 'BuffetSpec', 'filter_length', 'first_pages', 'KEYS',
+           'oscillator_rms']

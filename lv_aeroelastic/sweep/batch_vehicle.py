@@ -27,7 +27,7 @@ import numpy as np
 
 from . import batch
 from .batch_vehicle_kernel import OUT_FIXED, solve_all
-from ..core.buffet import BuffetGenerator, BuffetSpec
+from ..core.buffet import BuffetGenerator, BuffetSpec, first_pages
 from ..core.case import ANSWERS, FLIGHT_RATE_HZ
 from ..core.sensors import station_matrices
 from ..core.solver import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
@@ -144,16 +144,23 @@ def _buffet_samples(prepared, t_end, regime_cols):
     n = len(prepared)
     b_rate, b_gain = np.zeros(n), np.ones(n)
     parts_u, parts_s, offsets = [], [], [0]
+    ends = [grid_index(0.0, x.buffet[1].rate_hz, float(t_end[c])) + 3 if x.buffet else 0
+            for c, x in enumerate(prepared)]
+    # the first page of every case's generator in a few FFT calls (most cases need no more)
+    short = [c for c, x in enumerate(prepared) if x.buffet and ends[c] <= x.buffet[0].page_size]
+    first = dict(zip(short, first_pages([prepared[c].buffet[0] for c in short])))
     for c, x in enumerate(prepared):
         if x.buffet is None:
             offsets.append(offsets[-1])
             continue
         generator, spec, gain = x.buffet
         rate = spec.rate_hz
-        k_end = grid_index(0.0, rate, float(t_end[c])) + 3
-        samples = generator.unit_samples(0, k_end)
+        k_end = ends[c]
+        samples = first[c][:k_end] if c in first else generator.unit_samples(0, k_end)
         mach_start, mach_rate = regime_cols[1, c], regime_cols[2, c]
-        duration = (x.spec['mach_end'] - mach_start) / mach_rate
+        duration = x.spec['duration_s']          # the samples of core.case.make_flight
+        if duration is None:
+            duration = (x.spec['mach_end'] - mach_start) / mach_rate
         t_flight = np.arange(0.0, duration + 0.5 / FLIGHT_RATE_HZ, 1.0 / FLIGHT_RATE_HZ)
         t_flight = t_flight[t_flight <= t_end[c]]
         mach = mach_start + mach_rate * t_flight

@@ -58,23 +58,43 @@ def _ydd(tau, n, sg, wd, r1, r2):
 
 
 @njit(cache=True)
+def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
+    """
+    (y_f', y_f'') for a peak, else (y_f, y_f') at offset tau: Segment.yd and .ydd, resp. .y
+    and .yd, term for term, sharing one exp, cos and sin per mode.
+    """
+    if peak:
+        f, d = Y1, 0.0
+    else:
+        f, d = Y0 + Y1 * tau, Y1
+    for i in range(n):
+        wt = wd[i] * tau
+        e = math.exp(-sg[i] * tau)
+        cos, sin = math.cos(wt), math.sin(wt)
+        if peak:
+            f += e * (tcv[i] * cos + tdv[i] * sin)
+            d += e * (r1[i] * cos - r2[i] * sin)
+        else:
+            f += e * (ta[i] * cos + tc[i] * sin)
+            d += e * (tcv[i] * cos + tdv[i] * sin)
+    return f, d
+
+
+@njit(cache=True)
 def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
     """solver._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
     neg = f_lo < 0.0
     x = 0.5 * (lo + hi)
     for _ in range(200):
-        v = _yd(x, n, Y1, sg, wd, tcv, tdv)
-        if peak:
-            fx = v
-        else:
-            fx = _y(x, n, Y0, Y1, sg, wd, ta, tc) - level
+        fx, d = _pair(x, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2)
+        if not peak:
+            fx -= level
         if fx == 0.0:
             return x
         if (fx < 0.0) == neg:
             lo = x
         else:
             hi = x
-        d = _ydd(x, n, sg, wd, r1, r2) if peak else v
         step = fx / d if d != 0.0 else math.inf
         xn = x - step
         if not lo < xn < hi:
@@ -117,9 +137,52 @@ def _rotate(n, ec, es, E, C, S):
 
 
 @njit(cache=True)
-def _first_event(horizon, nsub, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
+def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, up_a, lev_b,
+           up_b, eh, ch, sh):
+    """
+    Whether the segment provably has no event in [0, horizon], so the sub-step walk is moot.
+
+    The third derivative of y_f is bounded by ``B3 = sum w_i hypot(r1_i, r2_i)`` (the decay
+    factors are <= 1), so y_f' stays within ``B3 tau^2 / 2`` of its tangent
+    ``y_f'(0) + y_f''(0) tau``: while the tangent keeps its sign over [0, horizon] with at
+    least ``B3 horizon^2 / 2`` to spare (and a margin far above the round-off of the sub-step
+    values), y_f' has no zero, so no peak, and y_f is monotone: then no threshold is crossed
+    if y_f(horizon) is on the same side of each level as y_f(0) (a start exactly on a level
+    takes the walk's tie rules). The walk would find no event either: the result is the
+    same, without 33 evaluations. ``eh``, ``ch``, ``sh``: exp(-sigma_i horizon), cos and
+    sin(wd_i horizon), as Segment.y uses them.
+    """
+    v0 = Y1
+    a0 = 0.0
+    big_b = 0.0
+    scale = abs(Y1)
+    for i in range(n):
+        v0 += tcv[i]
+        a0 += r1[i]
+        big_b += omega[i] * math.sqrt(r1[i] * r1[i] + r2[i] * r2[i])
+        scale += abs(tcv[i]) + abs(tdv[i])
+    v1 = v0 + a0 * horizon
+    spare = 0.5 * big_b * horizon * horizon * (1.0 + 1e-6) + 1e-9 * scale
+    if not (v0 * v1 > 0.0 and min(abs(v0), abs(v1)) > spare):
+        return False
+    if not active:
+        return True
+    y0 = Y0
+    for i in range(n):
+        y0 += ta[i]
+    if y0 == lev_a or y0 == lev_b:
+        return False
+    y1 = Y0 + Y1 * horizon
+    for i in range(n):
+        y1 += eh[i] * (ta[i] * ch[i] + tc[i] * sh[i])
+    return _on(y0, lev_a, up_a) == _on(y1, lev_a, up_a) and \
+        _on(y0, lev_b, up_b) == _on(y1, lev_b, up_b)
+
+
+@njit(cache=True)
+def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
                  instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol, simultaneous,
-                 ec, es, E, C, S):
+                 ec, es, E, C, S, eh, ch, sh):
     """
     Earliest peak or threshold crossing in [0, horizon]: ExactSolver._first_event.
 
@@ -129,6 +192,9 @@ def _first_event(horizon, nsub, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, mot
     moves into the changed side toggles at once (at most ``max_instant`` times in a row).
     Returns (kind, tau, toggle A, toggle B).
     """
+    if not at_peak and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a,
+                              up_a, lev_b, up_b, eh, ch, sh):
+        return NONE, horizon, False, False
     h = horizon / nsub
     for i in range(n):
         ec[i] = 1.0

@@ -37,29 +37,47 @@ OUT_FIXED = 9
 
 @njit(cache=True)
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel):
+                   s_k, s_next, peaks, vel, skip, amp_v):
     """
     Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
 
     Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
+    A sensor whose rate cannot reach its peak so far on this segment (``|sum s_i p1_i| +
+    sum |s_i| hypot(yv0_i, d2_i)`` bounds it, the decay factors being <= 1) skips the
+    evaluation: the maximum is the same.
     """
+    for i in range(n):
+        amp_v[i] = math.sqrt(yv0[i] * yv0[i] + d2[i] * d2[i])
+    for s in range(n_s):
+        bound = 0.0
+        drift = 0.0
+        for i in range(n):
+            drift += s_slope[s, i] * p1[i]
+            bound += abs(s_slope[s, i]) * amp_v[i]
+        skip[s] = (abs(drift) + bound) * (1.0 + 1e-9) < peaks[s]
     while True:
         t = math.inf
         for s in range(n_s):
             t = min(t, s_next[s])
         if not (t < limit or (inclusive and t == limit)):
             return
-        tau = t - seg_t0
-        for i in range(n):
-            e = math.exp(-sg[i] * tau)
-            wt = wd[i] * tau
-            vel[i] = p1[i] + e * (yv0[i] * math.cos(wt) + d2[i] * math.sin(wt))
+        need = False
+        for s in range(n_s):
+            if s_next[s] == t and not skip[s]:
+                need = True
+        if need:
+            tau = t - seg_t0
+            for i in range(n):
+                e = math.exp(-sg[i] * tau)
+                wt = wd[i] * tau
+                vel[i] = p1[i] + e * (yv0[i] * math.cos(wt) + d2[i] * math.sin(wt))
         for s in range(n_s):
             if s_next[s] == t:
-                rate = 0.0
-                for i in range(n):
-                    rate += vel[i] * s_slope[s, i]
-                peaks[s] = max(peaks[s], abs(rate))
+                if not skip[s]:
+                    rate = 0.0
+                    for i in range(n):
+                        rate += vel[i] * s_slope[s, i]
+                    peaks[s] = max(peaks[s], abs(rate))
                 s_k[s] += 1
                 s_next[s] = s_k[s] / s_rate[s]
 
@@ -96,6 +114,8 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     ec, es, E, C = arrays[12], arrays[13], arrays[14], arrays[15]
     S = np.empty(n)
     vel = np.empty(n)
+    eh, ch, sh = np.empty(n), np.empty(n), np.empty(n)
+    amp_v = np.empty(n)
     window_w = 0.0
     for i in range(n):
         w2[i] = omega[i] * omega[i]
@@ -108,6 +128,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     s_k = np.zeros(n_s, dtype=np.int64)
     s_next = np.zeros(n_s)
     peaks = np.zeros(n_s)
+    skip = np.zeros(n_s, dtype=np.bool_)
     t = 0.0
     amp = math.nan              # |y| at the latest peak (NaN before the first)
     fa = fb = ta_ = tb_ = 0.0
@@ -173,10 +194,14 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             lev_b = (-ycr + bias) + hyst if chb else -ycr + bias
         else:
             lev_a = lev_b = 0.0
+        for i in range(n):      # the closed form's factors at the segment's end, if no event
+            eh[i] = math.exp(-sg[i] * limit)
+            wt = wd[i] * limit
+            ch[i], sh[i] = math.cos(wt), math.sin(wt)
         kind, tau_end, tog_a, tog_b = _first_event(
-            limit, nsub, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
+            limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
-            ec, es, E, C, S)
+            ec, es, E, C, S, eh, ch, sh)
         if kind == NONE:
             if ramp <= horizon:
                 kind = RAMP
@@ -196,7 +221,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         done = False
         while mark < seg_end:
             _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel)
+                           s_k, s_next, peaks, vel, skip, amp_v)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -254,9 +279,14 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             continue
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel)
+                       s_k, s_next, peaks, vel, skip, amp_v)
         tau = seg_end - seg_t0
-        _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
+        if tau == limit:
+            for i in range(n):
+                q[i] = p0[i] + p1[i] * tau + eh[i] * (y0[i] * ch[i] + c2[i] * sh[i])
+                v[i] = p1[i] + eh[i] * (yv0[i] * ch[i] + d2[i] * sh[i])
+        else:
+            _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
         t = seg_end
         fa = _ramp_move(fa, ta_, sa, tau, kind == RAMP)
         fb = _ramp_move(fb, tb_, sb, tau, kind == RAMP)

@@ -85,6 +85,7 @@ def solve_cases(cases: list, solver: str = 'auto') -> list[dict]:
     kernel every case it supports (``batch.supports``) and the scalar path the rest.
     """
     results: list[dict | None] = [None] * len(cases)
+    why: dict[int, str] = {}    # why a case goes the scalar way (summary.json)
     batch = batch_module() if solver != 'scalar' else None
     if batch is None and solver == 'batch':
         raise ParameterError('--solver batch: the batch kernel (lv_aeroelastic.sweep.batch) '
@@ -93,18 +94,24 @@ def solve_cases(cases: list, solver: str = 'auto') -> list[dict]:
         inputs = [c.solver_input() for c in cases]
         # flight.duration_s (a held regime, Fig. 10) is this module's extension of CASE.md's
         # flight; the kernel is given only the flights CASE.md defines
-        chosen = [i for i, x in enumerate(inputs)
-                  if x['flight'].get('duration_s') is None and batch.supports(x)]
+        for i, x in enumerate(inputs):
+            why[i] = ('flight.duration_s (a held regime)' if x['flight'].get('duration_s')
+                      is not None else batch.unsupported_reason(x))
+        chosen = [i for i in why if why[i] is None]
         if chosen:
             try:
                 answers = batch.solve_batch([inputs[i] for i in chosen])
             except Exception as err:  # the kernel's failure is no case's: use the scalar path
                 warnings.warn(f'batch kernel failed ({_error_text(err)}); using the scalar path')
+                why.update(dict.fromkeys(chosen, f'the batch kernel failed: {_error_text(err)}'))
             else:
                 for i, a in zip(chosen, answers):
                     results[i] = {**_clean(a), 'status': a.get('status', 'ok'),
                                   'solver': 'batch'}
-    return [r if r is not None else _scalar(c) for r, c in zip(results, cases)]
+    default = ('requested (--solver scalar)' if solver == 'scalar'
+               else 'the batch kernel is not available')
+    return [r if r is not None else {**_scalar(c), 'scalar_reason': why.get(i) or default}
+            for i, (r, c) in enumerate(zip(results, cases))]
 
 
 def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
@@ -216,12 +223,18 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
                mininterval=0.5, smoothing=0.05, desc='sweep')
     interrupted = False
     start = time.perf_counter()
+    scalar: dict[str, dict] = {}
     with ResultsWriter(out / CASES_FILE, spec) as writer:
 
         def take(result):
             a, b, rows = result
             writer.add(a, b, rows)
             bar.update(b - a)
+            for row in rows:        # which cases went the scalar way, and why
+                if row.get('scalar_reason'):
+                    entry = scalar.setdefault(row['scalar_reason'], {'cases': 0, 'first': []})
+                    entry['cases'] += 1
+                    entry['first'] = sorted(entry['first'] + [row['case']])[:5]
         try:
             if scheduler:
                 _dask(tasks, scheduler, take)
@@ -236,7 +249,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     info = {'interrupted': interrupted, 'engine': 'dask' if scheduler else 'local',
             'workers': None if scheduler else workers, 'scheduler': scheduler,
             'solver_requested': solver, 'elapsed_s': elapsed,
-            'cases_per_s': table.num_rows / elapsed if elapsed > 0 else None}
+            'cases_per_s': table.num_rows / elapsed if elapsed > 0 else None,
+            'scalar_cases': scalar}
     summary = summarize(table, spec, info)
     write_summary(out, summary)
     if plot:
