@@ -15,7 +15,9 @@
    (and to Parquet, where the option exists), wall time of the whole process, best of 3,
    against ``tools/marcher.py`` (a plain-Python exact marcher that writes nothing) run the
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
-5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
+5. Vehicle sweep (issue 15.2): 1000 cases of a three-mode, two-IMU vehicle with buffet as a
+   whole process through the vehicle batch kernel, against the scalar path in the same run.
+6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 """
 
@@ -40,7 +42,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'process', 'memory', 'node', 'vehicle',
+            'latency')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -129,6 +132,37 @@ def bench_sweep() -> dict:
             'scalar_cases_per_s': round(400 / scalar_s, 1),
             'scalar_projected_20000_s': round(20000 * scalar_s / 400, 1),
             'speedup_vs_scalar': round(rate / (400 / scalar_s), 1)}
+
+
+def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40) -> dict:
+    """
+    Issue 15.2: the three-mode, two-IMU buffet vehicle sweep as a whole process, and scalar.
+
+    Wall time of ``lv_aeroelastic sweep config/sweeps/vehicle_buffet_1000.yaml`` (all cores,
+    the vehicle batch kernel, its numba cache warm from a first run; the whole process:
+    imports, cases, kernel, Parquet, summary and sweep.png), and of the scalar event solver
+    (``--solver scalar``) on the first cases of the same spec in the same run.
+    """
+    spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_buffet_1000.yaml')
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
+                           '--no-progress'), check=True, capture_output=True)
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--cases', str(cases),
+                           '--no-progress'), check=True, capture_output=True)
+        batch_s = time.perf_counter() - start
+        summary = json.loads(Path(f'{tmp}/batch/summary.json').read_text())
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
+                           '--solver', 'scalar', '--no-progress'), check=True,
+                       capture_output=True)
+        scalar_s = time.perf_counter() - start
+    rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
+    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+            'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
+            'scalar_cases_per_s': round(scalar_rate, 1),
+            'speedup_vs_scalar': round(rate / scalar_rate, 1),
+            'projected_20000_s': round(20000 / rate, 1)}
 
 
 def cli(*args) -> list:
@@ -324,6 +358,8 @@ def main() -> int:
         ('modes', 'offline: two modes against one', 'modes_120s_1kHz',
          lambda: bench_modes(args.repeats)),
         ('sweep', 'sweep: 20000 cases', 'sweep_paper_20000', bench_sweep),
+        ('sweep_vehicle', 'sweep: 1000 vehicle cases (3 modes, 2 IMUs, buffet)',
+         'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',

@@ -427,7 +427,7 @@ class BuffetGenerator:
         return page
 
     def _segment(self, p: int) -> np.ndarray:
-        """The white samples page p is filtered from: its own and the taps - 1 before it."""
+        """Return the white samples page p is filtered from: its own and the taps - 1 before."""
         size, history = self.page_size, self._taps.size - 1
         first = p * size - history                       # first white sample needed
         q0, q1 = first // WHITE_PAGE, ((p + 1) * size - 1) // WHITE_PAGE
@@ -475,12 +475,14 @@ def first_pages(generators: list) -> list[np.ndarray]:
     for index in groups.values():
         for a in range(0, len(index), FIRST_PAGES_ROWS):
             rows = index[a:a + FIRST_PAGES_ROWS]
-            lead = generators[rows[0]]
-            with lead._lock:
-                segments = np.stack([generators[i]._segment(0) for i in rows])
-                pages = lead._convolve(segments)
+            segments = []
+            for i in rows:
+                with generators[i]._lock:
+                    segments.append(generators[i]._segment(0))
+            pages = generators[rows[0]]._convolve(np.stack(segments))  # shared, read-only taps
             for i, page in zip(rows, pages):
-                generators[i]._out.put(0, page)
+                with generators[i]._lock:
+                    generators[i]._out.put(0, page)
                 out[i] = page
     return out
 

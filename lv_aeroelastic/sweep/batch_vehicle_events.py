@@ -60,8 +60,10 @@ def _ydd(tau, n, sg, wd, r1, r2):
 @njit(cache=True)
 def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
     """
-    (y_f', y_f'') for a peak, else (y_f, y_f') at offset tau: Segment.yd and .ydd, resp. .y
-    and .yd, term for term, sharing one exp, cos and sin per mode.
+    Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
+
+    Segment.yd and .ydd (resp. .y and .yd) term for term, sharing one exp, cos and sin per
+    mode.
     """
     if peak:
         f, d = Y1, 0.0
@@ -180,9 +182,9 @@ def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, u
 
 
 @njit(cache=True)
-def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
-                 instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol, simultaneous,
-                 ec, es, E, C, S, eh, ch, sh):
+def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3,
+                 at_peak, instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol,
+                 simultaneous, ec, es, E, C, S, eh, ch, sh):
     """
     Earliest peak or threshold crossing in [0, horizon]: ExactSolver._first_event.
 
