@@ -138,3 +138,18 @@ def test_a_case_that_only_the_scalar_path_runs_keeps_its_reason():
     ref = run_case(c)
     assert all(answer[k] == ref[k] or (isinstance(ref[k], float) and math.isnan(ref[k]))
                for k in ref)
+
+
+def test_remembered_buffet_validation_still_refuses_and_names():
+    """Accepted buffet sections are remembered; refused ones are refused each time, by name."""
+    from lv_aeroelastic.core.buffet import BuffetSpec
+    from lv_aeroelastic.errors import ParameterError
+    good = {'seed': 1, 'rate_hz': 200.0, 'psd_frequency_hz': [1.0, 10.0], 'psd': [1.0, 1.0]}
+    assert BuffetSpec.from_mapping(good) == BuffetSpec.from_mapping(dict(good))
+    for bad, words in (({**good, 'seed': True}, 'buffet.seed'),
+                       ({**good, 'rate_hz': 10.0}, 'Nyquist'), ({**good, 'seed': -1}, '-1')):
+        for _ in range(2):
+            with pytest.raises(ParameterError, match=words):
+                BuffetSpec.from_mapping(bad, 'v.yaml')
+    with pytest.raises(ParameterError, match='w.yaml: buffet.seed'):
+        BuffetSpec.from_mapping({**good, 'seed': True}, 'w.yaml')

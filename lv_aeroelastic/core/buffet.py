@@ -244,12 +244,48 @@ def _power_band(freq: tuple[float, ...], psd: tuple[float, ...]) -> tuple[float,
     return freq[live[0]], freq[live[-1] + 1]
 
 
+_ACCEPTED: collections.OrderedDict = collections.OrderedDict()
+_ACCEPTED_SIZE = 256
+
+
+def _frozen(values: Mapping[str, Any]):
+    """Return a hashable key of the values with their types (True is not 1), or None."""
+    def one(v):
+        if isinstance(v, (list, tuple)):
+            return tuple(one(x) for x in v)
+        if isinstance(v, (bool, int, float, str)) or v is None:
+            return (type(v).__name__, v)
+        raise TypeError
+    try:
+        return tuple((key, one(values[key])) for key in KEYS if key in values) + (
+            tuple(sorted(str(k) for k in values)),)
+    except TypeError:
+        return None
+
+
 def _validated(values: Mapping[str, Any], label) -> dict[str, Any]:
     """
     Every value checked against its ``buffet_*`` ParamSpec, then the tables as a whole.
 
     ``label(key)`` is the name the messages use, so an error names what the user wrote.
+    Accepted values are remembered (the result does not depend on the label): a sweep
+    validates one buffet section per case, the same one with another seed.
     """
+    rest = {k: v for k, v in values.items() if k != 'seed'}
+    key = _frozen(rest)   # the seed alone is checked each time: a sweep's cases differ in it
+    found = _ACCEPTED.get(key) if key is not None else None
+    if found is None:
+        found = _checked(values, label)
+        if key is not None:
+            _ACCEPTED[key] = dict(found)
+            if len(_ACCEPTED) > _ACCEPTED_SIZE:
+                _ACCEPTED.popitem(last=False)
+    spec = dataclasses.replace(SPEC_BY_NAME['buffet_seed'], name=label('seed'))
+    return {**found, 'seed': spec.check(values.get('seed', spec.default))}
+
+
+def _checked(values: Mapping[str, Any], label) -> dict[str, Any]:
+    """Run the checks of :func:`_validated`, raising ParameterError naming the value."""
     out: dict[str, Any] = {}
     for key in KEYS:
         spec = dataclasses.replace(SPEC_BY_NAME['buffet_' + key], name=label(key))
