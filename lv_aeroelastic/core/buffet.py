@@ -31,6 +31,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .buffet_pages import first_pages
+from .buffet_rms import oscillator_rms
 from .params import check_keys, check_table, SPEC_BY_NAME
 from ..errors import ParameterError
 
@@ -45,9 +47,6 @@ TAPS_PER_LOWEST_PERIOD = 32
 
 MAX_TAPS = 2 ** 21 + 1
 """Longest shaping filter accepted (a table reaching far below the sample rate is refused)."""
-
-_ALIASES = 16
-"""Alias bands kept on each side by :func:`oscillator_rms` (their weight falls like m^-8)."""
 
 
 def filter_length(rate_hz: float, lowest_hz: float) -> int:
@@ -485,107 +484,6 @@ class BuffetGenerator:
             page = np.random.default_rng(sequence).standard_normal(WHITE_PAGE)
             self._white.put(q, page)
         return page
-
-
-FIRST_PAGES_ROWS = 8
-"""Pages convolved per two-dimensional FFT call by :func:`first_pages` (bounds its memory)."""
-
-
-def first_pages(generators: list) -> list[np.ndarray]:
-    """
-    Return page 0 (u_0 .. u_P-1) of many generators at once: a sweep's cases, a seed each.
-
-    Generators that share a shaping filter (:func:`_shaping`: one spectrum) are convolved
-    together, :data:`FIRST_PAGES_ROWS` per FFT call; numpy's FFT transforms each row of a
-    two-dimensional array as it transforms that row alone, so every page is bitwise the one
-    :meth:`BuffetGenerator.unit_samples` gives (test_buffet_batch.py checks it). Each page
-    also goes into its generator's cache. Generators that are off give zeros.
-    """
-    out: list = [None] * len(generators)
-    groups: dict[int, list[int]] = {}
-    for i, g in enumerate(generators):
-        if not g._enabled:
-            out[i] = np.zeros(g.page_size)
-        else:
-            groups.setdefault(id(g._taps_fft), []).append(i)
-    for index in groups.values():
-        for a in range(0, len(index), FIRST_PAGES_ROWS):
-            rows = index[a:a + FIRST_PAGES_ROWS]
-            segments = []
-            for i in rows:
-                with generators[i]._lock:
-                    segments.append(generators[i]._segment(0))
-            pages = generators[rows[0]]._convolve(np.stack(segments))  # shared, read-only taps
-            for i, page in zip(rows, pages):
-                with generators[i]._lock:
-                    generators[i]._out.put(0, page)
-                out[i] = page
-    return out
-
-
-def oscillator_rms(spec: BuffetSpec, f_hz: float, zeta: float, gain: float = 1.0,
-                   interpolated: bool = False) -> float:
-    """
-    RMS of q for ``q'' + 2 zeta w q' + w^2 q = gain b(t)``, w = 2 pi f_hz, under the buffet PSD.
-
-    ``sqrt( integral |H(f)|^2 S(f) df )``, ``|H|^2 = gain^2 / ((w^2 - W^2)^2 + (2 zeta w W)^2)``,
-    W = 2 pi f: the linear random response, the regime-off check of the Eq. (1) solver with
-    buffet (for the normalized mode, gain = w^2: Eq. (1) with xi replaced by b). The Mach scale
-    is not applied (put it in ``gain``).
-
-    ``interpolated=False`` integrates the table S (what an analyst computes by hand);
-    ``interpolated=True`` the spectrum of the linearly interpolated samples that the solver
-    integrates (:meth:`BuffetSpec.interpolated_psd_at`), written as
-    ``integral over [0, rate/2] of S(g) sum_m K(g + m rate)``, K = |H|^2 sinc^4, m = -16..16.
-    Quadrature: ``scipy.integrate.quad`` on each table interval, split further at the
-    resonance and at +-zeta f_hz times powers of 2 around it, so the narrow peak (half-power
-    width zeta f_hz) is resolved whatever zeta; relative accuracy about 1e-9.
-    """
-    from scipy.integrate import quad
-
-    f_hz, zeta, gain = float(f_hz), float(zeta), float(gain)
-    if not (math.isfinite(f_hz) and f_hz > 0.0):
-        raise ParameterError(f'oscillator_rms: f_hz = {f_hz!r} must be finite and > 0')
-    if not (math.isfinite(zeta) and zeta > 0.0):
-        raise ParameterError(f'oscillator_rms: zeta = {zeta!r} must be finite and > 0')
-    if not math.isfinite(gain):
-        raise ParameterError(f'oscillator_rms: gain = {gain!r} must be finite')
-    if not spec.enabled or gain == 0.0:
-        return 0.0
-    w = 2.0 * math.pi * f_hz
-    rate = spec.rate_hz
-    m = np.arange(-_ALIASES, _ALIASES + 1) * rate
-
-    def response(f):
-        big_w = 2.0 * math.pi * f
-        return gain * gain / ((w * w - big_w * big_w) ** 2 + (2.0 * zeta * w * big_w) ** 2)
-
-    if interpolated:
-        def kernel(g):
-            f = g + m
-            return float(np.sum(response(f) * np.sinc(f / rate) ** 4))
-        peak = abs(f_hz - rate * round(f_hz / rate))     # the resonance folded into [0, rate/2]
-    else:
-        kernel = response
-        peak = f_hz
-    width = zeta * f_hz
-    cuts = {peak} | {peak + s * width * 2.0 ** e for s in (-1.0, 1.0) for e in range(-3, 40)}
-    freq, s = spec.psd_frequency_hz, spec.psd
-    total = 0.0
-    for i in range(len(freq) - 1):
-        f0, f1 = freq[i], freq[i + 1]
-        if s[i] <= 0.0 or s[i + 1] <= 0.0:
-            continue
-        slope = math.log(s[i + 1] / s[i]) / math.log(f1 / f0)
-        s0 = s[i]
-
-        def integrand(g, f0=f0, s0=s0, slope=slope):
-            return s0 * (g / f0) ** slope * kernel(g)
-
-        edges = sorted({f0, f1} | {c for c in cuts if f0 < c < f1})
-        for a, b in zip(edges, edges[1:]):
-            total += quad(integrand, a, b, epsabs=0.0, epsrel=1e-10, limit=200)[0]
-    return math.sqrt(total)
 
 
 __all__ = ['BuffetGenerator', 'BuffetSpec', 'filter_length', 'first_pages', 'KEYS',
