@@ -109,7 +109,7 @@ def test_one_and_two_workers_give_the_same_table(small):
     assert one.column('case').to_pylist() == list(range(60))
     expected = ['case', 'seed', 'buffet_seed', 'frequency_hz', 'damping_ratio',
                 'critical_deflection', 'initial_displacement', 'flight.acceleration_g',
-                'flight.aoa_deg', 'flow_lag_s', *ANSWERS, 'status', 'solver']
+                'flight.aoa_deg', 'flow_lag_s', *ANSWERS, 'status', 'solver', 'scalar_reason']
     assert one.column_names == expected
     frame = pandas.read_parquet(small['one'] / 'cases.parquet')
     assert list(frame.columns) == expected and frame['case'].tolist() == list(range(60))

@@ -20,6 +20,8 @@
    vehicle at 1 kHz to a bag and to Parquet, whole processes, best of 3 each, in the same
    run: ``bag_over_parquet`` (target <= 2; ``_cpu``: the same in CPU seconds, steadier on
    shared cores) and the bag's messages per second.
+5b. Vehicle sweep (issue 15.2): 1000 cases of a three-mode, two-IMU vehicle with buffet as a
+   whole process through the vehicle batch kernel, against the scalar path in the same run.
 6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 7. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
@@ -52,8 +54,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'bag', 'memory', 'engines', 'node', 'vehicle',
-            'latency', 'foxglove')
+SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'process', 'bag', 'memory', 'engines',
+            'node', 'vehicle', 'latency', 'foxglove')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -217,6 +219,37 @@ def bench_sweep() -> dict:
             'scalar_cases_per_s': round(400 / scalar_s, 1),
             'scalar_projected_20000_s': round(20000 * scalar_s / 400, 1),
             'speedup_vs_scalar': round((20000 / walls[20000]) / (400 / scalar_s), 1)}
+
+
+def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40) -> dict:
+    """
+    Issue 15.2: the three-mode, two-IMU buffet vehicle sweep as a whole process, and scalar.
+
+    Wall time of ``lv_aeroelastic sweep config/sweeps/vehicle_buffet_1000.yaml`` (all cores,
+    the vehicle batch kernel, its numba cache warm from a first run; the whole process:
+    imports, cases, kernel, Parquet, summary and sweep.png), and of the scalar event solver
+    (``--solver scalar``) on the first cases of the same spec in the same run.
+    """
+    spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_buffet_1000.yaml')
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
+                           '--no-progress'), check=True, capture_output=True)
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--cases', str(cases),
+                           '--no-progress'), check=True, capture_output=True)
+        batch_s = time.perf_counter() - start
+        summary = json.loads(Path(f'{tmp}/batch/summary.json').read_text())
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
+                           '--solver', 'scalar', '--no-progress'), check=True,
+                       capture_output=True)
+        scalar_s = time.perf_counter() - start
+    rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
+    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+            'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
+            'scalar_cases_per_s': round(scalar_rate, 1),
+            'speedup_vs_scalar': round(rate / scalar_rate, 1),
+            'projected_20000_s': round(20000 / rate, 1)}
 
 
 def cli(*args) -> list:
@@ -456,6 +489,8 @@ def main() -> int:
         ('modes', 'offline: two modes against one', 'modes_120s_1kHz',
          lambda: bench_modes(args.repeats)),
         ('sweep', 'sweep: 20000 and 200000 cases', 'sweep_paper_20000', bench_sweep),
+        ('sweep_vehicle', 'sweep: 1000 vehicle cases (3 modes, 2 IMUs, buffet)',
+         'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('bag', 'bag against Parquet: two-mode vehicle, 600 s at 1 kHz',

@@ -31,6 +31,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .buffet_pages import first_pages
+from .buffet_rms import oscillator_rms
 from .params import check_keys, check_table, SPEC_BY_NAME
 from ..errors import ParameterError
 
@@ -45,9 +47,6 @@ TAPS_PER_LOWEST_PERIOD = 32
 
 MAX_TAPS = 2 ** 21 + 1
 """Longest shaping filter accepted (a table reaching far below the sample rate is refused)."""
-
-_ALIASES = 16
-"""Alias bands kept on each side by :func:`oscillator_rms` (their weight falls like m^-8)."""
 
 
 def filter_length(rate_hz: float, lowest_hz: float) -> int:
@@ -244,12 +243,48 @@ def _power_band(freq: tuple[float, ...], psd: tuple[float, ...]) -> tuple[float,
     return freq[live[0]], freq[live[-1] + 1]
 
 
+_ACCEPTED: collections.OrderedDict = collections.OrderedDict()
+_ACCEPTED_SIZE = 256
+
+
+def _frozen(values: Mapping[str, Any]):
+    """Return a hashable key of the values with their types (True is not 1), or None."""
+    def one(v):
+        if isinstance(v, (list, tuple)):
+            return tuple(one(x) for x in v)
+        if isinstance(v, (bool, int, float, str)) or v is None:
+            return (type(v).__name__, v)
+        raise TypeError
+    try:
+        return tuple((key, one(values[key])) for key in KEYS if key in values) + (
+            tuple(sorted(str(k) for k in values)),)
+    except TypeError:
+        return None
+
+
 def _validated(values: Mapping[str, Any], label) -> dict[str, Any]:
     """
     Every value checked against its ``buffet_*`` ParamSpec, then the tables as a whole.
 
     ``label(key)`` is the name the messages use, so an error names what the user wrote.
+    Accepted values are remembered (the result does not depend on the label): a sweep
+    validates one buffet section per case, the same one with another seed.
     """
+    rest = {k: v for k, v in values.items() if k != 'seed'}
+    key = _frozen(rest)   # the seed alone is checked each time: a sweep's cases differ in it
+    found = _ACCEPTED.get(key) if key is not None else None
+    if found is None:
+        found = _checked(values, label)
+        if key is not None:
+            _ACCEPTED[key] = dict(found)
+            if len(_ACCEPTED) > _ACCEPTED_SIZE:
+                _ACCEPTED.popitem(last=False)
+    spec = dataclasses.replace(SPEC_BY_NAME['buffet_seed'], name=label('seed'))
+    return {**found, 'seed': spec.check(values.get('seed', spec.default))}
+
+
+def _checked(values: Mapping[str, Any], label) -> dict[str, Any]:
+    """Run the checks of :func:`_validated`, raising ParameterError naming the value."""
     out: dict[str, Any] = {}
     for key in KEYS:
         spec = dataclasses.replace(SPEC_BY_NAME['buffet_' + key], name=label(key))
@@ -300,6 +335,40 @@ class _Lru:
             self.items.popitem(last=False)
 
 
+_SHAPING: collections.OrderedDict = collections.OrderedDict()
+_SHAPING_LOCK = threading.Lock()
+SHAPING_CACHE = 32
+"""Shaping filters kept: a sweep's cases share one spectrum and differ only in the seed."""
+
+
+def _shaping(spec: 'BuffetSpec'):
+    """
+    (taps, page size, FFT size, FFT of the taps) of a spectrum, designed once per spectrum.
+
+    The filter depends on the rate and the PSD table only, never on the seed or the Mach scale,
+    so every case of a sweep (each with its own seed) reuses one design: the same arrays, hence
+    bitwise the samples a fresh design gives. The arrays are shared read-only.
+    """
+    key = (spec.rate_hz, spec.psd_frequency_hz, spec.psd)
+    with _SHAPING_LOCK:
+        found = _SHAPING.get(key)
+        if found is not None:
+            _SHAPING.move_to_end(key)
+            return found
+    taps = BuffetGenerator._design(spec)
+    n_taps = taps.size
+    page_size = WHITE_PAGE * max(1, -(-(n_taps - 1) // WHITE_PAGE))
+    fft_size = 1 << math.ceil(math.log2(page_size + n_taps - 1))
+    found = (taps, page_size, fft_size, np.fft.rfft(taps, fft_size))
+    for array in (found[0], found[3]):
+        array.setflags(write=False)
+    with _SHAPING_LOCK:
+        _SHAPING[key] = found
+        if len(_SHAPING) > SHAPING_CACHE:
+            _SHAPING.popitem(last=False)
+    return found
+
+
 class BuffetGenerator:
     """
     Samples u_k of the buffet force of a :class:`BuffetSpec`, deterministic in (seed, k).
@@ -328,11 +397,8 @@ class BuffetGenerator:
             self._taps = np.zeros(1)
             self.page_size = WHITE_PAGE
             return
-        self._taps = self._design(spec)
+        self._taps, self.page_size, self._fft_size, self._taps_fft = _shaping(spec)
         n_taps = self._taps.size
-        self.page_size = WHITE_PAGE * max(1, -(-(n_taps - 1) // WHITE_PAGE))
-        self._fft_size = 1 << math.ceil(math.log2(self.page_size + n_taps - 1))
-        self._taps_fft = np.fft.rfft(self._taps, self._fft_size)
         pages = max(2, min(8, 2 ** 21 // self.page_size))
         self._out = _Lru(pages)
         self._white = _Lru(2 * (self.page_size + n_taps) // WHITE_PAGE + 2)
@@ -391,16 +457,24 @@ class BuffetGenerator:
         """Output page p: u_k for p P <= k < (p + 1) P, one overlap-save FFT convolution."""
         page = self._out.get(p)
         if page is None:
-            size, history = self.page_size, self._taps.size - 1
-            first = p * size - history                       # first white sample needed
-            q0, q1 = first // WHITE_PAGE, ((p + 1) * size - 1) // WHITE_PAGE
-            white = np.concatenate([self._white_page(q) for q in range(q0, q1 + 1)])
-            segment = white[first - q0 * WHITE_PAGE:(p + 1) * size - q0 * WHITE_PAGE]
-            full = np.fft.irfft(np.fft.rfft(segment, self._fft_size) * self._taps_fft,
-                                self._fft_size)
-            page = full[history:history + size].copy()
+            page = self._convolve(self._segment(p)[None, :])[0]
             self._out.put(p, page)
         return page
+
+    def _segment(self, p: int) -> np.ndarray:
+        """Return the white samples page p is filtered from: its own and the taps - 1 before."""
+        size, history = self.page_size, self._taps.size - 1
+        first = p * size - history                       # first white sample needed
+        q0, q1 = first // WHITE_PAGE, ((p + 1) * size - 1) // WHITE_PAGE
+        white = np.concatenate([self._white_page(q) for q in range(q0, q1 + 1)])
+        return white[first - q0 * WHITE_PAGE:(p + 1) * size - q0 * WHITE_PAGE]
+
+    def _convolve(self, segments: np.ndarray) -> np.ndarray:
+        """Overlap-save: each row of white samples filtered, the page's samples kept."""
+        size, history = self.page_size, self._taps.size - 1
+        full = np.fft.irfft(np.fft.rfft(segments, self._fft_size, axis=1) * self._taps_fft,
+                            self._fft_size, axis=1)
+        return full[:, history:history + size].copy()
 
     def _white_page(self, q: int) -> np.ndarray:
         """White page q: ``SeedSequence(seed).spawn`` child number zigzag(q), standard normal."""
@@ -412,69 +486,5 @@ class BuffetGenerator:
         return page
 
 
-def oscillator_rms(spec: BuffetSpec, f_hz: float, zeta: float, gain: float = 1.0,
-                   interpolated: bool = False) -> float:
-    """
-    RMS of q for ``q'' + 2 zeta w q' + w^2 q = gain b(t)``, w = 2 pi f_hz, under the buffet PSD.
-
-    ``sqrt( integral |H(f)|^2 S(f) df )``, ``|H|^2 = gain^2 / ((w^2 - W^2)^2 + (2 zeta w W)^2)``,
-    W = 2 pi f: the linear random response, the regime-off check of the Eq. (1) solver with
-    buffet (for the normalized mode, gain = w^2: Eq. (1) with xi replaced by b). The Mach scale
-    is not applied (put it in ``gain``).
-
-    ``interpolated=False`` integrates the table S (what an analyst computes by hand);
-    ``interpolated=True`` the spectrum of the linearly interpolated samples that the solver
-    integrates (:meth:`BuffetSpec.interpolated_psd_at`), written as
-    ``integral over [0, rate/2] of S(g) sum_m K(g + m rate)``, K = |H|^2 sinc^4, m = -16..16.
-    Quadrature: ``scipy.integrate.quad`` on each table interval, split further at the
-    resonance and at +-zeta f_hz times powers of 2 around it, so the narrow peak (half-power
-    width zeta f_hz) is resolved whatever zeta; relative accuracy about 1e-9.
-    """
-    from scipy.integrate import quad
-
-    f_hz, zeta, gain = float(f_hz), float(zeta), float(gain)
-    if not (math.isfinite(f_hz) and f_hz > 0.0):
-        raise ParameterError(f'oscillator_rms: f_hz = {f_hz!r} must be finite and > 0')
-    if not (math.isfinite(zeta) and zeta > 0.0):
-        raise ParameterError(f'oscillator_rms: zeta = {zeta!r} must be finite and > 0')
-    if not math.isfinite(gain):
-        raise ParameterError(f'oscillator_rms: gain = {gain!r} must be finite')
-    if not spec.enabled or gain == 0.0:
-        return 0.0
-    w = 2.0 * math.pi * f_hz
-    rate = spec.rate_hz
-    m = np.arange(-_ALIASES, _ALIASES + 1) * rate
-
-    def response(f):
-        big_w = 2.0 * math.pi * f
-        return gain * gain / ((w * w - big_w * big_w) ** 2 + (2.0 * zeta * w * big_w) ** 2)
-
-    if interpolated:
-        def kernel(g):
-            f = g + m
-            return float(np.sum(response(f) * np.sinc(f / rate) ** 4))
-        peak = abs(f_hz - rate * round(f_hz / rate))     # the resonance folded into [0, rate/2]
-    else:
-        kernel = response
-        peak = f_hz
-    width = zeta * f_hz
-    cuts = {peak} | {peak + s * width * 2.0 ** e for s in (-1.0, 1.0) for e in range(-3, 40)}
-    freq, s = spec.psd_frequency_hz, spec.psd
-    total = 0.0
-    for i in range(len(freq) - 1):
-        f0, f1 = freq[i], freq[i + 1]
-        if s[i] <= 0.0 or s[i + 1] <= 0.0:
-            continue
-        slope = math.log(s[i + 1] / s[i]) / math.log(f1 / f0)
-        s0 = s[i]
-
-        def integrand(g, f0=f0, s0=s0, slope=slope):
-            return s0 * (g / f0) ** slope * kernel(g)
-
-        edges = sorted({f0, f1} | {c for c in cuts if f0 < c < f1})
-        for a, b in zip(edges, edges[1:]):
-            total += quad(integrand, a, b, epsabs=0.0, epsrel=1e-10, limit=200)[0]
-    return math.sqrt(total)
-
-
-__all__ = ['BuffetGenerator', 'BuffetSpec', 'filter_length', 'KEYS', 'oscillator_rms']
+__all__ = ['BuffetGenerator', 'BuffetSpec', 'filter_length', 'first_pages', 'KEYS',
+           'oscillator_rms']

@@ -245,6 +245,7 @@ def bulk_table(spec, start: int, stop: int, reference: Callable[[list[int]], lis
     arrays[table_schema.get_field_index('status')] = pa.array(status.tolist(), pa.string())
     arrays[table_schema.get_field_index('solver')] = pa.array(['batch'] * fast.size,
                                                               pa.string())
+    arrays[table_schema.get_field_index('scalar_reason')] = pa.nulls(fast.size, pa.string())
     table = pa.Table.from_arrays(arrays, schema=table_schema)
     if slow:
         extra = rows_table(reference([start + i for i in slow]), table_schema)

@@ -91,6 +91,7 @@ def solve_cases(cases: list, solver: str = 'auto') -> list[dict]:
     kernel every case it supports (``batch.supports``) and the scalar path the rest.
     """
     results: list[dict | None] = [None] * len(cases)
+    why: dict[int, str] = {}    # why a case goes the scalar way (summary.json)
     batch = batch_module() if solver != 'scalar' else None
     if batch is None and solver == 'batch':
         raise ParameterError('--solver batch: the batch kernel (lv_aeroelastic.sweep.batch) '
@@ -99,18 +100,24 @@ def solve_cases(cases: list, solver: str = 'auto') -> list[dict]:
         inputs = [c.solver_input() for c in cases]
         # flight.duration_s (a held regime, Fig. 10) is this module's extension of CASE.md's
         # flight; the kernel is given only the flights CASE.md defines
-        chosen = [i for i, x in enumerate(inputs)
-                  if x['flight'].get('duration_s') is None and batch.supports(x)]
+        for i, x in enumerate(inputs):
+            why[i] = ('flight.duration_s (a held regime)' if x['flight'].get('duration_s')
+                      is not None else batch.unsupported_reason(x))
+        chosen = [i for i in why if why[i] is None]
         if chosen:
             try:
                 answers = batch.solve_batch([inputs[i] for i in chosen])
             except Exception as err:  # the kernel's failure is no case's: use the scalar path
                 warnings.warn(f'batch kernel failed ({_error_text(err)}); using the scalar path')
+                why.update(dict.fromkeys(chosen, f'the batch kernel failed: {_error_text(err)}'))
             else:
                 for i, a in zip(chosen, answers):
                     results[i] = {**_clean(a), 'status': a.get('status', 'ok'),
                                   'solver': 'batch'}
-    return [r if r is not None else _scalar(c) for r, c in zip(results, cases)]
+    default = ('requested (--solver scalar)' if solver == 'scalar'
+               else 'the batch kernel is not available')
+    return [r if r is not None else {**_scalar(c), 'scalar_reason': why.get(i) or default}
+            for i, (r, c) in enumerate(zip(results, cases))]
 
 
 def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):

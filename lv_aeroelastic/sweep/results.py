@@ -46,7 +46,8 @@ def schema(spec):
         fields.append(pa.field('buffet_seed', pa.int64()))
     fields += [pa.field(d.name, kinds[d.column_kind]) for d in spec.dispersions]
     fields += [pa.field(name, pa.float64()) for name in answer_names(spec)]
-    fields += [pa.field('status', pa.string()), pa.field('solver', pa.string())]
+    fields += [pa.field('status', pa.string()), pa.field('solver', pa.string()),
+               pa.field('scalar_reason', pa.string())]   # why a case went the scalar way
     return pa.schema(fields)
 
 
@@ -76,6 +77,21 @@ def numbers(table, name: str) -> np.ndarray:
     return np.asarray(table.column(name).to_numpy(), dtype=float)
 
 
+def _scalar_cases(table) -> dict[str, dict]:
+    """Why cases went the scalar way: per reason, how many and the first five case numbers."""
+    out: dict[str, dict] = {}
+    if 'scalar_reason' not in table.column_names:
+        return out
+    for case, reason in zip(table.column('case').to_pylist(),
+                            table.column('scalar_reason').to_pylist()):
+        if reason:
+            entry = out.setdefault(reason, {'cases': 0, 'first': []})
+            entry['cases'] += 1
+            if len(entry['first']) < 5:
+                entry['first'].append(case)
+    return out
+
+
 def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
     """
     Return counts, each answer's percentiles over the ok cases, exceedance of the levels.
@@ -92,6 +108,7 @@ def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
         'cases': spec.cases, 'done': len(cases), 'ok': int(ok.sum()), 'failed': len(failed),
         'seed': spec.seed,
         'solver': {name: solvers.count(name) for name in ('scalar', 'batch')},
+        'scalar_cases': _scalar_cases(table),
     }
     out.update(info or {})
     answers = {}
