@@ -201,8 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--model', choices=('nonlinear', 'linearized'),
                    help='linearized: Eqs. 39-40 in the regime (with buffet: compared with '
                         'the nonlinear run of the same seed)')
-    p.add_argument('--mach-topic', default='mach')
-    p.add_argument('--aoa-topic', default='angle_of_attack')
+    from .storage.inputs import ANGLE_OF_ATTACK, MACH  # the inputs table: no heavy import
+    p.add_argument('--mach-topic', default=MACH.bag_topic)
+    p.add_argument('--aoa-topic', default=ANGLE_OF_ATTACK.bag_topic)
     p.set_defaults(func=cmd_simulate)
 
     p = with_params(sub.add_parser('analyze', help='multiple-scales results (JSON)'))

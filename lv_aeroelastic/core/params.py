@@ -186,6 +186,22 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('managed', bool, False, '',
               'run as a lifecycle node (configure, activate, deactivate, cleanup)',
               group='node', live=False),
+    # closing the loop (MODEL.md section 10): the node's own flight, lockstep frames
+    ParamSpec('flight', str, '', '',
+              "'' = mach and angle_of_attack from their topics; default = the embedded pass; "
+              'a CSV or bag path; none = always in the regime. The node plays it on its clock',
+              group='node', live=False),
+    ParamSpec('duration_s', float, 0.0, 's',
+              'simulated seconds after which the node ends, closing its recording (0: never)',
+              0.0, 1e7, group='node', live=False),
+    ParamSpec('lockstep', bool, False, '',
+              'own time and /clock; integrate each frame once a gimbal_command stamped at '
+              'its start arrives (needs flight)', group='node', live=False),
+    ParamSpec('lockstep_rate_hz', float, 400.0, 'Hz', 'lockstep frames per simulated second',
+              1.0, 10000.0, group='node', live=False),
+    ParamSpec('lockstep_timeout_s', float, 1.0, 's',
+              'wall seconds waiting for a frame answer before a warning (it keeps waiting)',
+              0.001, 3600.0, group='node'),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}

@@ -47,6 +47,7 @@ from .parameters import declare, ros_value
 from ..core.params import ParamSpec
 from ..errors import FlightError, ParameterError
 from ..storage.flights import read_flight
+from ..storage.inputs import ANGLE_OF_ATTACK, MACH
 
 NODE_NAME = 'flight_replay'
 # A publisher sees a subscription matched when it has discovered the subscriber; the subscriber
@@ -75,10 +76,10 @@ REPLAY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('wait_for_subscriber_s', float, 10.0, 's',
               'wall seconds to wait for a mach subscriber before starting (samples sent '
               'before are lost)', 0.0, 3600.0, group='node', live=False),
-    ParamSpec('mach_topic', str, 'mach', '', 'Mach topic name inside a bag flight',
+    ParamSpec('mach_topic', str, MACH.bag_topic, '', 'Mach topic name inside a bag flight',
               group='node', live=False),
-    ParamSpec('aoa_topic', str, 'angle_of_attack', '', 'angle-of-attack topic in a bag',
-              group='node', live=False),
+    ParamSpec('aoa_topic', str, ANGLE_OF_ATTACK.bag_topic, '',
+              'angle-of-attack topic in a bag', group='node', live=False),
     ParamSpec('start_offset_s', float, 0.0, 's',
               'flight time to start at (the last sample at or before it goes out first)',
               0.0, 1e6, group='node', live=False),
@@ -124,8 +125,8 @@ class FlightReplay(Node):
 
         # reliable, keep-last: deep enough that a receiver stalled for 0.5 s at 200 samples/s
         # finds every sample still in this side's history when it asks for it again
-        self.mach_pub = self.create_publisher(Float64, 'mach', SAMPLE_DEPTH)
-        self.aoa_pub = self.create_publisher(Float64, 'angle_of_attack', SAMPLE_DEPTH)
+        self.mach_pub = self.create_publisher(Float64, MACH.topic, SAMPLE_DEPTH)
+        self.aoa_pub = self.create_publisher(Float64, ANGLE_OF_ATTACK.topic, SAMPLE_DEPTH)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10) \
             if self.publish_clock else None
         self.create_service(Trigger, 'pause', self._on_pause)
