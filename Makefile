@@ -1,6 +1,7 @@
 # lv_aeroelastic: everything a fresh machine needs, from the package registries.
 #   make demo   the main job: flight_replay -> aeroelastic_node over DDS, recorded, plotted
 #   make test   the whole test suite
+#   make hil    flight software in lockstep: rate loop without and with a bending notch
 #   make bench  benchmarks (reported, not asserted)
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -17,7 +18,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 # the source tree is importable as is; `colcon build` installs it the ROS way
 export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: all venv demo test bench lint clean
+.PHONY: all venv demo hil test bench lint clean
 
 all: test
 
@@ -39,6 +40,10 @@ venv: $(COMMAND)
 # make demo VEHICLE=config/vehicles/two_mode_example.yaml flies a vehicle file instead
 demo: $(COMMAND)
 	$(PY) tools/demo.py --out out $(if $(VEHICLE),--vehicle $(VEHICLE))
+
+# the flight software closes the loop: lockstep runs without and with a bending notch
+hil: $(COMMAND)
+	$(PY) tools/hil.py --out out
 
 test: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test

@@ -32,6 +32,7 @@ setup(
             'lv_aeroelastic = lv_aeroelastic.cli:main',
             'aeroelastic_node = lv_aeroelastic.ros.node:main',
             'flight_replay = lv_aeroelastic.ros.replay:main',
+            'flight_software_example = lv_aeroelastic.ros.flight_software_example:main',
         ],
     },
 )

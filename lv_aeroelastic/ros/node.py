@@ -49,6 +49,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.node import Node
@@ -62,18 +63,19 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
+from .lockstep import Lockstep
 from .main import run
 from .parameters import declare, ros_value
 from ..core import diagnostics
-from ..core.flow_state import check_aoa, check_mach
 from ..core.params import make_parameters, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
 from ..core.vehicle import check_sensor_name
-from ..errors import InputError, ParameterError, RecordingError
-from ..storage import topics as interface
+from ..errors import FlightError, InputError, ParameterError, RecordingError
+from ..storage import inputs, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
 from ..storage.config import load_vehicle
+from ..storage.flights import read_flight
 from ..storage.messages import flow_state_text
 
 NODE_NAME = 'aeroelastic_node'
@@ -134,6 +136,10 @@ class Runtime:
         self.counters: dict[str, int] = {}
         self.sensor_faults: dict[str, str] = {}   # fault_<sensor>: its parameter text
         self._startup: dict = {}
+        self.flight = None          # the flight the node plays itself (parameter flight)
+        self.engines: list[str] = []
+        self.lockstep = None
+        self.done = False
 
     # configuration ------------------------------------------------------------------------
     def configure(self) -> None:
@@ -144,7 +150,9 @@ class Runtime:
         except rclpy.exceptions.ParameterException as err:
             raise ParameterError(reason(err)) from None
         self.params = make_parameters(values)
+        self.flight = node_flight(self.params)
         self.vehicle = load_vehicle(self.params.vehicle) if self.params.vehicle else None
+        self.engines = [e.name for e in getattr(self.vehicle, 'engines', ())]
         sensors = [s.name for s in self.vehicle.sensors] if self.vehicle else []
         for name in sensors:
             check_sensor_name(name, f'{self.params.vehicle}: sensor name')  # the one rule
@@ -158,8 +166,8 @@ class Runtime:
         for name, text in texts.items():
             SensorFault.parse(text, name)
         self.sensor_faults = texts
-        self.sim = Simulation(self.params, vehicle=self.vehicle, always_active=False, t0=0.0,
-                              record=False)
+        self.sim = Simulation(self.params, vehicle=self.vehicle, t0=0.0, record=False,
+                              always_active=self.params.flight == 'none')
         self.sim.go_live()  # IMU readings on the sensors' grid, as offline; buffet ahead
         for name, text in texts.items():
             self.sim.set_sensor_fault(name[len('fault_'):], text)
@@ -181,7 +189,11 @@ class Runtime:
             text = (f'vehicle {p.vehicle}: {len(self.vehicle.modes)} modes, sensors '
                     f'{", ".join(sensors) or "none"}')
         node.get_logger().info(f'{NODE_NAME}: {text}, {p.rate_hz:g} Hz'
-                               + (', buffet' if self.buffet else ''))
+                               + (', buffet' if self.buffet else '')
+                               + (f', engines {", ".join(self.engines)}' if self.engines else '')
+                               + (f', flight {p.flight}' if p.flight else '')
+                               + (f', lockstep at {p.lockstep_rate_hz:g} Hz' if p.lockstep
+                                  else ''))
 
     def _reset_state(self) -> None:
         self.t0_ns: int | None = None
@@ -197,6 +209,12 @@ class Runtime:
         self._last_diag_ns = 0
         self._rigid_ns: dict[str, int] = {}
         self._overlay_last: dict[str, tuple] = {}
+        self.counters.update(commands=0, dropped_commands=0)
+        self._command_ns: int | None = None
+        self._pending_command = None
+        self._flight_next = 0
+        self._flight_ns = None if self.flight is None else \
+            np.round(self.flight.time_s * 1e9).astype(np.int64)
 
     def _create_entities(self, sensors: list[str]) -> None:
         node = self.node
@@ -204,29 +222,38 @@ class Runtime:
                           else QoSProfile(depth=OUTPUT_DEPTH))
         self.latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.buffet = self.sim.solver.buffet is not None
-        self.outputs = interface.run_outputs(self.vehicle is not None, sensors, self.buffet)
+        self.outputs = interface.run_outputs(self.vehicle is not None, sensors, self.buffet,
+                                             bool(self.engines))
         classes = {interface.FLOAT64: Float64, interface.STRING: String,
                    interface.JOINT_STATE: JointState, interface.IMU: Imu}
+        depth = self._output_depth()
         self.pubs = {name: node.create_publisher(
-            classes[type_name], name, self.latched if name == 'flow_state' else OUTPUT_DEPTH)
+            classes[type_name], name, self.latched if name == 'flow_state' else depth)
             for name, type_name in self.outputs.items()}
         self.pubs[interface.FAULTS] = node.create_publisher(String, interface.FAULTS,
                                                             self.latched)
         self.diag_pub = node.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                               OUTPUT_DEPTH)
-        subs = [node.create_subscription(Float64, 'mach', self._on_mach, self.input_qos),
-                node.create_subscription(Float64, 'angle_of_attack', self._on_aoa,
-                                         self.input_qos)]
+        subs = []
+        if not self.params.flight:  # else the node plays its own flight
+            subs = [node.create_subscription(
+                Float64, spec.topic, lambda msg, i=i: self._take_input(i, msg), self.input_qos)
+                for i, spec in enumerate(inputs.FLIGHT_INPUTS)]
+        # commands are reliable: a lost one would hold the previous angle a frame longer
+        self.command_sub = node.create_subscription(
+            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, depth)
+        subs.append(self.command_sub)
         for name in sensors:
             subs.append(node.create_subscription(
-                Imu, interface.rigid_topic(name),
+                Imu, inputs.RIGID_IMU.topic_of(name),
                 lambda msg, name=name: self._on_rigid(name, msg), self.input_qos))
         self._entities = [*self.pubs.values(), self.diag_pub, *subs,
                           node.create_service(Trigger, 'reset', self._on_reset)]
         # the absolute names after namespace and remapping, as a recording names them
-        rigid = [interface.rigid_topic(name) for name in sensors]
+        rigid = [inputs.RIGID_IMU.topic_of(name) for name in sensors]
         self.names = {name: node.resolve_topic_name(name) for name in (
-            *interface.INPUTS, *rigid, *self.outputs, interface.FAULTS)}
+            *(spec.topic for spec in inputs.FLIGHT_INPUTS), inputs.GIMBAL_COMMAND.topic,
+            *rigid, *self.outputs, interface.FAULTS)}
         self.imu_msgs = {}
         for model_name, model in self.sim.imus.items():
             msg = Imu()
@@ -249,13 +276,25 @@ class Runtime:
         self._imu_out = {name: (self.pubs[interface.imu_topic(name)],
                                 self.names[interface.imu_topic(name)], msg)
                          for name, msg in self.imu_msgs.items()}
+        if self.params.lockstep:
+            self.lockstep = Lockstep(self, self.params.lockstep_rate_hz, self.params.rate_hz,
+                                     self.params.lockstep_timeout_s)
+            self._entities.append(self.lockstep.clock_pub)
+
+    def _output_depth(self) -> int:
+        """Output history: in lockstep deeper than one frame's samples (none is lost)."""
+        if not self.params.lockstep:
+            return OUTPUT_DEPTH
+        fastest = max([self.params.rate_hz] + [m.rate for m in self.sim.imus.values()])
+        return OUTPUT_DEPTH + math.ceil(fastest / self.params.lockstep_rate_hz)
 
     def activate(self) -> None:
         """Open the recording (first activation), start the timer and take inputs."""
         if self.params.record_path and self.recorder is None:
             self._start_recording(self.params.record_path)
         self._last_tick_wall = None
-        self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
+        if self.lockstep is None:  # in lockstep the frames advance time, not a timer
+            self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
         self.active = True
 
     def deactivate(self) -> None:
@@ -271,6 +310,9 @@ class Runtime:
         self.deactivate()
         self.close()
         self.recorder = None
+        if self.lockstep is not None:
+            self.lockstep.close()
+            self.lockstep = None
         node = self.node
         for entity in self._entities:
             if isinstance(entity, Publisher):
@@ -308,6 +350,9 @@ class Runtime:
         if self.params is None:
             return SetParametersResult(successful=True)
         specs, sensors = self._split(parameters)
+        if self.lockstep is not None and 'rate_hz' in specs:
+            return SetParametersResult(successful=False, reason='rate_hz cannot change in '
+                                       'lockstep (the output grid of the frames)')
         try:
             new = make_parameters(specs, base=self.params)
             for name, text in sensors.items():
@@ -380,18 +425,20 @@ class Runtime:
             return
         self.recorder = Recorder(writer)
         self._recording_closed = False
-        reliable = self.input_qos is not qos_profile_sensor_data
-        input_qos = interface.qos_profile(reliable, self.input_qos.depth)
-        for name, type_name in interface.INPUTS.items():
-            self.recorder.add_topic(self.names[name], type_name, input_qos)
+        # the inputs as the table records them (faults: latched, below with the outputs)
+        sensor_qos, depth = self.params.sensor_qos, self.input_qos.depth
+        for spec in (*inputs.FLIGHT_INPUTS, inputs.GIMBAL_COMMAND):
+            self.recorder.add_topic(self.names[spec.topic], spec.type_name,
+                                    spec.qos(sensor_qos, depth))
         for name in self.sim.imus:
-            self.recorder.add_topic(self.names[interface.rigid_topic(name)], interface.IMU,
-                                    input_qos)
+            self.recorder.add_topic(self.names[inputs.RIGID_IMU.topic_of(name)],
+                                    inputs.RIGID_IMU.type_name,
+                                    inputs.RIGID_IMU.qos(sensor_qos, depth))
         for name, type_name in self.outputs.items():
             self.recorder.add_topic(self.names[name], type_name, interface.STATE_QOS
                                     if name == 'flow_state' else interface.OUTPUT_QOS)
-        self.recorder.add_topic(self.names[interface.FAULTS], interface.STRING,
-                                interface.STATE_QOS)
+        self.recorder.add_topic(self.names[inputs.FAULTS.topic], inputs.FAULTS.type_name,
+                                inputs.FAULTS.qos(sensor_qos))
         self.recorder.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
                                 interface.OUTPUT_QOS)
         self.node.get_logger().info(f'recording to {writer.folder}')
@@ -401,18 +448,14 @@ class Runtime:
             self.recorder.write(topic, serialize_message(msg), t_ns)
 
     # inputs -------------------------------------------------------------------------------
-    def _on_mach(self, msg: Float64) -> None:
-        self._take_input(0, msg)
-
-    def _on_aoa(self, msg: Float64) -> None:
-        self._take_input(1, msg)
-
     def _take_input(self, index: int, msg: Float64) -> None:
+        """A flight input (the table's FLIGHT_INPUTS[index]) from its topic, at arrival."""
         if not self.active:
             return
         value = msg.data
+        spec = inputs.FLIGHT_INPUTS[index]
         try:
-            (check_mach if index == 0 else check_aoa)(value)
+            spec.check(value)
         except InputError as err:
             self.counters['dropped_inputs'] += 1
             self.node.get_logger().warn(f'dropped input: {err}', throttle_duration_sec=1.0)
@@ -431,7 +474,54 @@ class Runtime:
             if self.sim.apply_inputs((now_ns - self.t0_ns) * 1e-9, *self._latest):
                 self._publish_flow(now_ns)  # a regime change goes out now, not next tick
             self._stale = False
-        self._record(self.names['mach' if index == 0 else 'angle_of_attack'], msg, now_ns)
+        self._record(self.names[spec.topic], msg, now_ns)
+
+    def _play_flight(self, t: float) -> None:
+        """Apply the node's own flight samples due up to t, each at its time (as offline)."""
+        flight = self.flight
+        times = self._flight_ns
+        while self._flight_next < times.size and times[self._flight_next] <= \
+                int(round(t * 1e9)):
+            i = self._flight_next
+            self._flight_next += 1
+            t_ns = int(times[i])
+            sample = (float(flight.mach[i]), float(flight.aoa_rad[i]))
+            # at the recorded nanosecond, so the replay of the bag applies the same double
+            if self.sim.apply_inputs(t_ns * 1e-9, *sample):
+                self._publish_flow(self.t0_ns + t_ns)
+            for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
+                self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+
+    def _on_command(self, msg: JointState) -> None:
+        """A gimbal command: from its arrival (free-running) or as a frame's answer."""
+        if not self.active:
+            return
+        try:
+            angles = inputs.check_gimbal_command(msg.name, msg.position, self.engines)
+        except InputError as err:
+            self.counters['dropped_commands'] += 1
+            self.node.get_logger().warn(f'dropped command: {err}', throttle_duration_sec=1.0)
+            return
+        if self.lockstep is not None:
+            stamp = msg.header.stamp
+            self.lockstep.answer(stamp.sec * 1_000_000_000 + stamp.nanosec, angles, msg)
+            return
+        if self.t0_ns is None:
+            self._pending_command = (angles, msg)  # applied at t0, as Mach is
+            return
+        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
+        self._last_ns = now_ns
+        self.apply_command(now_ns, angles, msg)
+
+    def apply_command(self, t_ns: int, angles: dict, msg: JointState) -> None:
+        """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
+        if angles:
+            self.sim.command((t_ns - self.t0_ns) * 1e-9, angles)
+        else:
+            self.sim.advance((t_ns - self.t0_ns) * 1e-9)
+        self._command_ns = t_ns
+        self.counters['commands'] += 1
+        self._record(self.names[inputs.GIMBAL_COMMAND.topic], msg, t_ns)
 
     def _on_rigid(self, name: str, msg: Imu) -> None:
         """Republish a rigid-body IMU message plus the bending contribution now."""
@@ -441,7 +531,7 @@ class Runtime:
         self._last_ns = now_ns
         self._rigid_ns[name] = now_ns
         self.counters['rigid_inputs'] += 1
-        self._record(self.names[interface.rigid_topic(name)], msg, now_ns)
+        self._record(self.names[inputs.RIGID_IMU.topic_of(name)], msg, now_ns)
         t = (now_ns - self.t0_ns) * 1e-9
         sim = self.sim
         # the readings due up to now go out first (this sensor's are withheld)
@@ -493,7 +583,7 @@ class Runtime:
         if self.recorder is not None:
             self.recorder.set_origin(now_ns)
         for index, msg in sorted(self._pending.items()):
-            self._record(self.names[('mach', 'angle_of_attack')[index]], msg, now_ns)
+            self._record(self.names[inputs.FLIGHT_INPUTS[index].topic], msg, now_ns)
             if index == 0:
                 self._mach_stamp_ns = now_ns
         self._publish_faults(0.0, dict(self._startup), now_ns)
@@ -518,23 +608,57 @@ class Runtime:
             sim.apply_inputs(t, *self._latest)  # what arrived before the first tick
             self._stale = False
         self._pending.clear()
-        age = (now_ns - self._mach_stamp_ns) * 1e-9 if self._mach_stamp_ns else math.inf
-        if sim.active and age > self.params.input_timeout_s:
-            sim.leave_regime(t)
-            self._stale = True
-            self.counters['stale_input_exits'] += 1
-            self.node.get_logger().warn(
-                f'no mach for {age:.2f} s: leaving the coupling regime',
-                throttle_duration_sec=1.0)
-        if sim.imus:
-            readings = sim.take_imu(t)  # advances to t, with the readings due on the way
-        else:
-            sim.advance(t)
-            readings = None
+        if self._pending_command is not None:
+            self.apply_command(now_ns, *self._pending_command)
+            self._pending_command = None
+        age = 0.0  # the node's own flight is never stale
+        if not self.params.flight:
+            age = (now_ns - self._mach_stamp_ns) * 1e-9 if self._mach_stamp_ns else math.inf
+            if sim.active and age > self.params.input_timeout_s:
+                sim.leave_regime(t)
+                self._stale = True
+                self.counters['stale_input_exits'] += 1
+                self.node.get_logger().warn(
+                    f'no mach for {age:.2f} s: leaving the coupling regime',
+                    throttle_duration_sec=1.0)
+        self.emit(now_ns, age)
+        duration = self.params.duration_s
+        if duration > 0.0 and t >= duration:
+            self.finish(f'{t:.3f} s simulated (duration_s)')
+
+    def emit(self, now_ns: int, age: float = 0.0) -> None:
+        """Advance to now_ns (the node's flight on the way) and publish the outputs there."""
+        readings = self._advance(now_ns)
         self.counters['ticks'] += 1
         self._publish(now_ns, age)
         if readings:
             self._publish_imu(readings, now_ns)
+
+    def _advance(self, t_ns: int):
+        """Advance to t_ns; return the IMU readings due on the way (None without IMUs)."""
+        t = (t_ns - self.t0_ns) * 1e-9
+        if self.flight is not None:
+            self._play_flight(t)
+        if self.sim.imus:
+            return self.sim.take_imu(t)  # advances to t, with the readings due on the way
+        self.sim.advance(t)
+        return None
+
+    def advance_to(self, t_ns: int) -> None:
+        """Advance to t_ns publishing only the IMU readings due (a lockstep frame's end)."""
+        readings = self._advance(t_ns)
+        if readings:
+            self._publish_imu(readings, t_ns)
+
+    def start_clock(self, t0_ns: int) -> None:
+        """Start the simulation clock at t0_ns (lockstep: 0, so /clock and stamps are t)."""
+        self._start(t0_ns)
+
+    def finish(self, text: str) -> None:
+        """End the run (duration_s reached): the node's main loop then closes it."""
+        if not self.done:
+            self.done = True
+            self.node.get_logger().info(f'{NODE_NAME}: done: {text}')
 
     def _publish(self, now_ns: int, age: float) -> None:
         sim = self.sim
@@ -568,10 +692,30 @@ class Runtime:
             joint.effort = [phi * total for phi in self._fairing_shape]
         self.pubs['bending_mode'].publish(joint)
         self._record(self.names['bending_mode'], joint, now_ns)
+        if self.engines:
+            self._publish_gimbal(stamp, now_ns)
         self._publish_flow(now_ns)
         if now_ns - self._last_diag_ns >= 1_000_000_000:
             self._last_diag_ns = now_ns
             self._publish_diagnostics(stamp, now_ns, age)
+
+    def _gimbal_states(self) -> list:
+        """Each engine's actuator state now, in file order (core GimbalState records)."""
+        states = self.sim.gimbal_state()
+        return list(states.values()) if isinstance(states, dict) else list(states)
+
+    def _publish_gimbal(self, stamp, now_ns: int) -> None:
+        """gimbal_state: position delta (rad), velocity delta' (rad/s), effort T delta (N)."""
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.params.frame_id
+        states = self._gimbal_states()
+        msg.name = [st.name for st in states]
+        msg.position = [st.angle_rad for st in states]
+        msg.velocity = [st.rate_rad_s for st in states]
+        msg.effort = [st.lateral_force_n for st in states]
+        self.pubs[interface.GIMBAL_STATE].publish(msg)
+        self._record(self.names[interface.GIMBAL_STATE], msg, now_ns)
 
     def _publish_imu(self, readings: dict, now_ns: int) -> None:
         """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
@@ -602,10 +746,31 @@ class Runtime:
             self.pubs['flow_state'].publish(msg)
             self._record(self.names['flow_state'], msg, now_ns)
 
-    def _publish_diagnostics(self, stamp, now_ns: int, age: float) -> None:
+    def publish_diagnostics(self, now_ns: int, warning: str = '') -> None:
+        """Publish /diagnostics now (lockstep: a late answer), ``warning`` raising the level."""
+        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning)
+
+    def _command_status(self, now_ns: int) -> dict:
+        """Command age (simulated s) and each engine's state and saturation."""
+        if not self.engines:
+            return {}
+        age = (now_ns - self._command_ns) * 1e-9 if self._command_ns is not None \
+            else math.inf
+        out = {'command_age_s': f'{age:.3f}'}
+        for state in self._gimbal_states():
+            out[f'gimbal_{state.name}_rad'] = f'{state.angle_rad:.6g}'
+            out[f'gimbal_{state.name}_saturation'] = saturation_text(state)
+        return out
+
+    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '') -> None:
         # the core's key/values: analytic values (the dominant mode for a vehicle, labelled),
         # each mode's amplitude, the faults; the node adds its transport counters
         extra = dict(self.counters, input_age_s=f'{age:.3f}')
+        extra.update(self._command_status(now_ns))
+        lock_level, lock_text = diagnostics.OK, ''
+        if self.lockstep is not None:
+            lock_level, lock_text, values = self.lockstep.status()
+            extra.update(values)
         if self.recorder is not None:
             extra.update(recording=self.recorder.error or str(self.recorder.writer.folder),
                          recording_backlog=self.recorder.backlog(),
@@ -615,6 +780,9 @@ class Runtime:
             level, text = max(level, diagnostics.WARN), f'stale input ({age:.1f} s): {text}'
         if self.recorder is not None and self.recorder.error:
             level, text = max(level, diagnostics.WARN), f'{self.recorder.error}; {text}'
+        if warning or lock_text:
+            level, text = max(level, lock_level, diagnostics.WARN if warning else 0), \
+                f'{warning or lock_text}; {text}'
         status = DiagnosticStatus(level=bytes([level]), name=diagnostics.NAME, message=text,
                                   hardware_id='lv_aeroelastic',
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])
@@ -622,6 +790,36 @@ class Runtime:
         array.header.stamp = stamp
         self.diag_pub.publish(array)
         self._record(interface.DIAGNOSTICS, array, now_ns)
+
+
+def saturation_text(state) -> str:
+    """An engine's saturation for diagnostics: none, rate, position or both."""
+    rate = bool(getattr(state, 'rate_limited', False))
+    position = bool(getattr(state, 'position_limited', False))
+    return {(False, False): 'none', (True, False): 'rate', (False, True): 'position',
+            (True, True): 'rate+position'}[(rate, position)]
+
+
+def node_flight(params):
+    """
+    The flight the node plays itself (parameter ``flight``), or None; ParameterError.
+
+    '' takes Mach and angle of attack from the topics (None), ``none`` keeps the vehicle in
+    the regime (None; the Simulation is always active), ``default`` is the embedded pass, any
+    other value a CSV or bag path. Lockstep needs one of the last three: the topics' Float64
+    samples carry no stamps, so they cannot be placed in frames.
+    """
+    if params.lockstep and not params.flight:
+        raise ParameterError(
+            "lockstep:=true needs flight (default, none, or a CSV or bag path): the mach and "
+            "angle_of_attack topics are Float64 without stamps, so their samples cannot be "
+            "placed in lockstep frames")
+    if params.flight in ('', 'none'):
+        return None
+    try:
+        return read_flight(None if params.flight == 'default' else params.flight)
+    except FlightError as err:
+        raise ParameterError(f'flight: {err}') from None
 
 
 def declare_missing(node: Node, specs) -> dict:
@@ -657,6 +855,11 @@ class AeroelasticNode(Node):
         self.runtime = Runtime(self)
         self.runtime.configure()
         self.runtime.activate()
+
+    @property
+    def done(self) -> bool:
+        """Whether the run has ended (duration_s): the shared main() then closes the node."""
+        return self.runtime.done
 
     def close(self) -> None:
         """Finish the recording (summary, metadata.yaml); safe to call twice."""

@@ -10,6 +10,7 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import float64_payloads, imu_covariances, imu_layout, joint_layout
+from .inputs import ANGLE_OF_ATTACK, FLIGHT_INPUTS, MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import Output
@@ -65,8 +66,8 @@ class BagRunWriter(RunWriter):
         outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet)
         try:
             self.writer.set_origin(self.origin_ns)
-            for name, type_name in interface.INPUTS.items():
-                self.writer.add_topic('/' + name, type_name, interface.SENSOR_QOS)
+            for spec in FLIGHT_INPUTS:
+                self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
             for name, type_name in outputs.items():
                 self.writer.add_topic('/' + name, type_name, self._qos(name))
             self.writer.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
@@ -106,8 +107,8 @@ class BagRunWriter(RunWriter):
             lo = self._input_done + 1
             if upto > lo:
                 sl = slice(lo, upto)
-                for topic, values in (('/mach', self.flight.mach[sl]),
-                                      ('/angle_of_attack', self.flight.aoa_rad[sl])):
+                for topic, values in (('/' + MACH.topic, self.flight.mach[sl]),
+                                      ('/' + ANGLE_OF_ATTACK.topic, self.flight.aoa_rad[sl])):
                     streams.append((topic, f_ns[sl], lambda a, b, v=values:
                                     float64_payloads(v[a:b])))
                 self._input_done = upto - 1

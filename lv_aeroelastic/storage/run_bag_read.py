@@ -71,6 +71,23 @@ def read_changes(path: str | Path) -> list[tuple[float, dict]]:
     return out
 
 
+def _gimbal_columns(decode, topic, grouped, times) -> dict:
+    """``gimbal_<engine>_rad``, ``gimbal_<engine>_rate_rad_s`` from gimbal_state (MODEL.md 10)."""
+    if topic is None or not grouped[topic][0]:
+        return {}
+    g_times = np.array(grouped[topic][0], dtype=np.int64)
+    names, delta, rate, _ = _decode_joints(decode, topic, grouped[topic][1])
+    same = g_times.size == times.size and np.array_equal(g_times, times)
+    out = {}
+    for i, name in enumerate(names):
+        out[f'gimbal_{name}_rad'] = delta[:, i] if same else np.interp(times, g_times,
+                                                                       delta[:, i])
+    for i, name in enumerate(names):
+        out[f'gimbal_{name}_rate_rad_s'] = rate[:, i] if same else np.interp(
+            times, g_times, rate[:, i])
+    return out
+
+
 def read_bag_run(path: str | Path) -> Output:
     """
     Return a run from a bag (folder or .mcap) of the node or ``simulate --out``.
@@ -93,7 +110,7 @@ def read_bag_run(path: str | Path) -> Output:
     imu_topics = {t.rsplit('/', 1)[-1]: t for t in contents.types
                   if t.rsplit('/', 2)[-2:-1] == ['imu']}
     wanted = {'displacement', 'force', 'envelope', 'amplitude', 'bending_mode', 'flow_state',
-              interface.FAIRING_DEFLECTION, interface.BUFFET_FORCE}
+              interface.FAIRING_DEFLECTION, interface.BUFFET_FORCE, interface.GIMBAL_STATE}
     keep = {by_suffix[s] for s in wanted if s in by_suffix} | set(imu_topics.values())
     grouped: dict[str, tuple[list, list]] = {t: ([], []) for t in keep}
     for topic, log_ns, _, data in contents.messages:
@@ -158,6 +175,7 @@ def read_bag_run(path: str | Path) -> Output:
                 velocity = qd @ coef
     elif names:
         velocity = qd[:, 0]
+    extra.update(_gimbal_columns(decode, by_suffix.get(interface.GIMBAL_STATE), grouped, times))
     buffet = aligned(interface.BUFFET_FORCE)
     if buffet is not None:
         extra['buffet_force'] = buffet

@@ -16,7 +16,7 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 
-INPUTS = {'mach': FLOAT64, 'angle_of_attack': FLOAT64}
+# the inputs are a table of their own: storage/inputs.py
 OUTPUTS = {
     'displacement': FLOAT64,   # z, normalized by its static value
     'force': FLOAT64,          # xi, normalized force variation (Eq. 1)
@@ -29,6 +29,7 @@ OUTPUTS = {
 FAIRING_DEFLECTION = 'fairing_deflection'   # y_f (m)
 BUFFET_FORCE = 'buffet_force'               # b: N for a vehicle file, units of F0 otherwise
 FAULTS = 'faults'                           # latched text of the injected faults, on change
+GIMBAL_STATE = 'gimbal_state'               # per engine: delta (rad), delta' (rad/s), T delta (N)
 IMU = 'sensor_msgs/msg/Imu'
 DIAGNOSTICS = '/diagnostics'
 JOINT_NAME = 'bending_mode'
@@ -44,18 +45,21 @@ def rigid_topic(sensor: str) -> str:
     return f'imu/{sensor}/rigid'
 
 
-def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False) -> dict:
+def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False,
+                engines: bool = False) -> dict:
     """
     Every output topic of a run and its type: the node publishes, bags record these.
 
     A vehicle file adds ``fairing_deflection`` and an ``imu/<sensor>`` per sensor; buffet
-    adds ``buffet_force``.
+    adds ``buffet_force``; engines (MODEL.md section 10) ``gimbal_state``.
     """
     out = dict(OUTPUTS)
     if vehicle_file:
         out[FAIRING_DEFLECTION] = FLOAT64
     if buffet:
         out[BUFFET_FORCE] = FLOAT64
+    if engines:
+        out[GIMBAL_STATE] = JOINT_STATE
     for name in sensors:
         out[imu_topic(name)] = IMU
     return out

@@ -1,0 +1,184 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``flight_software_example``: an example flight computer that closes the loop (MODEL.md 10).
+
+An example to copy from, not flight software: a rate loop on one IMU's gyro, with an optional
+bending filter, commanding one engine's gimbal. For each reading of ``imu/<imu>`` (the
+``axis`` component of angular_velocity, rad/s) it computes
+
+    delta_c = gain * N(z) omega
+
+and publishes it on ``gimbal_command`` (sensor_msgs/JointState: ``name`` = [engine],
+``position`` = [delta_c] rad). ``gain`` > 0 is the sign of rigid-body rate damping in the
+convention of MODEL.md section 10 (a positive delta turns the thrust toward +y at the tail,
+rotating the nose toward -y, so delta = +K theta' damps a rigid rotation rate theta'). N(z) is
+1, or with ``notch`` the classic second-order bending filter
+
+    N(s) = (s^2 + 2 zeta_z w_n s + w_n^2) / (s^2 + 2 zeta_p w_n s + w_n^2),
+
+w_n = 2 pi ``notch_frequency_hz``, zeta_z = ``notch_depth``, zeta_p = ``notch_width``,
+discretized at the IMU rate ``imu_rate_hz`` by the bilinear transform prewarped at w_n (so the
+notch sits exactly at its frequency).
+
+Lockstep-aware: free-running, it answers every reading, stamping the command with the
+reading's stamp. Once it hears ``/clock`` (an aeroelastic_node in lockstep owns time) it
+answers every frame t_j instead, stamped t_j, as soon as the reading due at the last IMU grid
+time <= t_j has arrived (so a frame between readings is answered with the command held from
+the last one, and the answer never depends on which topic DDS delivered first). Readings are
+processed in stamp order, so the same readings give the same commands, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from .main import run
+from .parameters import declare
+from ..core.params import ParamSpec
+from ..errors import ParameterError
+from ..storage import inputs, topics
+
+NODE_NAME = 'flight_software_example'
+DEPTH = 100   # reliable keep-last: deeper than any frame's readings
+
+FSW_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('imu', str, 'imu_fwd', '', 'the sensor whose gyro the loop reads (imu/<imu>)',
+              group='node', live=False),
+    ParamSpec('axis', str, 'y', '', 'angular_velocity component (pitch plane: y)',
+              group='node', live=False, choices=('x', 'y', 'z')),
+    ParamSpec('engine', str, 'main', '', "engine to command ('': empty commands)",
+              group='node', live=False),
+    ParamSpec('gain', float, 0.0, 'rad/(rad/s)', 'rate gain K: delta_c = K N(z) omega',
+              -100.0, 100.0, group='node', live=False),
+    ParamSpec('notch', bool, False, '', 'apply the second-order bending notch',
+              group='node', live=False),
+    ParamSpec('notch_frequency_hz', float, 1.8, 'Hz', 'notch centre frequency', 0.01, 1000.0,
+              group='node', live=False),
+    ParamSpec('notch_depth', float, 0.02, '', 'zeta_z of the zeros (0: infinitely deep)',
+              0.0, 1.0, group='node', live=False),
+    ParamSpec('notch_width', float, 0.5, '', 'zeta_p of the poles (wider with more)',
+              0.01, 2.0, group='node', live=False),
+    ParamSpec('imu_rate_hz', float, 400.0, 'Hz', 'reading rate the filter is discretized at',
+              1.0, 100000.0, group='node', live=False),
+)
+
+
+class Biquad:
+    """A second-order section y = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2) x."""
+
+    def __init__(self, b: tuple[float, float, float], a: tuple[float, float]):
+        self.b, self.a = b, a
+        self.x1 = self.x2 = self.y1 = self.y2 = 0.0
+
+    @classmethod
+    def notch(cls, frequency_hz: float, depth: float, width: float, rate_hz: float):
+        """The notch N(s) by the bilinear transform prewarped at its frequency."""
+        w = 2.0 * math.pi * frequency_hz
+        if w >= math.pi * rate_hz:
+            raise ParameterError(f'notch_frequency_hz = {frequency_hz:g} Hz is not below the '
+                                 f'Nyquist frequency {rate_hz / 2:g} Hz of imu_rate_hz')
+        c = w / math.tan(w / (2.0 * rate_hz))
+        cc, ww = c * c, w * w
+        b = (cc + 2 * depth * w * c + ww, 2 * (ww - cc), cc - 2 * depth * w * c + ww)
+        a = (cc + 2 * width * w * c + ww, 2 * (ww - cc), cc - 2 * width * w * c + ww)
+        return cls((b[0] / a[0], b[1] / a[0], b[2] / a[0]), (a[1] / a[0], a[2] / a[0]))
+
+    def step(self, x: float) -> float:
+        """Filter one sample."""
+        b, a = self.b, self.a
+        y = b[0] * x + b[1] * self.x1 + b[2] * self.x2 - a[0] * self.y1 - a[1] * self.y2
+        self.x2, self.x1, self.y2, self.y1 = self.x1, x, self.y1, y
+        return y
+
+
+def stamp_ns(stamp) -> int:
+    """builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class FlightSoftwareExample(Node):
+    """Rate loop with an optional notch: imu/<imu> in, gimbal_command out."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        try:
+            declared = declare(self, FSW_SPECS)
+        except rclpy.exceptions.ParameterException as err:
+            raise ParameterError(str(err)) from None
+        by_name = {spec.name: spec for spec in FSW_SPECS}
+        p = {name: by_name[name].check(value) for name, value in declared.items()}
+        self.axis, self.gain = p['axis'], p['gain']
+        self.engine = p['engine']
+        self.rate_hz = p['imu_rate_hz']
+        self.filter = Biquad.notch(p['notch_frequency_hz'], p['notch_depth'],
+                                   p['notch_width'], self.rate_hz) if p['notch'] else None
+        self.command = 0.0
+        self.last_reading_ns = -1
+        self.lockstep = False
+        self.frames: list[int] = []    # frame times heard on /clock, not yet answered
+        self.answered_ns = -1
+        self.readings = 0
+        self.pub = self.create_publisher(JointState, inputs.GIMBAL_COMMAND.topic, DEPTH)
+        reliable = QoSProfile(depth=DEPTH)
+        self.create_subscription(Imu, topics.imu_topic(p['imu']), self._on_reading, reliable)
+        self.create_subscription(Clock, '/clock', self._on_clock, reliable)
+        self.get_logger().info(
+            f'rate loop on imu/{p["imu"]} angular_velocity.{self.axis}, gain {self.gain:g} '
+            f'rad/(rad/s), ' + (f'notch at {p["notch_frequency_hz"]:g} Hz' if self.filter
+                                else 'no filter') + f', commanding {self.engine or "nothing"}')
+
+    def _on_reading(self, msg: Imu) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        if t_ns <= self.last_reading_ns:
+            return  # a repeat (or out of order): the loop runs on each reading once
+        self.last_reading_ns = t_ns
+        self.readings += 1
+        omega = getattr(msg.angular_velocity, self.axis)
+        self.command = self.gain * (self.filter.step(omega) if self.filter else omega)
+        if not self.lockstep:
+            self._publish(t_ns)
+        else:
+            self._answer_frames()
+
+    def _on_clock(self, msg: Clock) -> None:
+        t_ns = stamp_ns(msg.clock)
+        self.lockstep = True
+        if t_ns > self.answered_ns and t_ns not in self.frames:
+            self.frames.append(t_ns)
+        self._answer_frames()
+
+    def _due_ns(self, t_ns: int) -> int:
+        """Stamp of the last IMU grid time <= t_ns (readings at k / imu_rate_hz from 0)."""
+        k = math.floor(t_ns * self.rate_hz / 1e9 + 1e-6)
+        return int(round(k * 1e9 / self.rate_hz))
+
+    def _answer_frames(self) -> None:
+        while self.frames and self.last_reading_ns >= self._due_ns(self.frames[0]):
+            t_ns = self.frames.pop(0)
+            self._publish(t_ns)
+            self.answered_ns = t_ns
+
+    def _publish(self, t_ns: int) -> None:
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        if self.engine:
+            msg.name = [self.engine]
+            msg.position = [self.command]
+        self.pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run lv_aeroelastic flight_software_example``."""
+    return run(NODE_NAME, FlightSoftwareExample, (ParameterError,), args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,182 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Closing the loop (issue 14, MODEL.md section 10) with real nodes in real processes.
+
+aeroelastic_node in lockstep with flight_software_example over DDS: the same flight software
+gives the same recorded bits whatever the load; the recording replays offline (``simulate
+--flight BAG``) to 1e-9; the bare rate loop drives the first bending mode unstable and the
+notch keeps it stable (tools/hil.py explains why); a lockstep node without a flight is refused;
+bad commands are dropped and counted; free-running commands apply from their arrival and
+replay offline too.
+"""
+
+import math
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.simulation import Simulation
+from lv_aeroelastic.storage.bags import Decoder, read_bag
+from lv_aeroelastic.storage.config import load_vehicle
+from lv_aeroelastic.storage.flights import read_flight
+from lv_aeroelastic.storage.runfiles import read_run
+import numpy as np
+import pytest
+from ros_helpers import Listener, ROOT, run_cli, start, stop
+
+sys.path.insert(0, str(ROOT / 'tools'))
+import hil  # noqa: E402  (tools/hil.py: the bench's own functions)
+
+pytestmark = pytest.mark.ros
+VEHICLE = load_vehicle(hil.VEHICLE)
+DURATION = 4.0
+FRAMES = int(DURATION * hil.FRAME_HZ) + 1
+# outputs of the node (what must be the same bits); /diagnostics holds wall-clock numbers
+OUTPUTS = ('/displacement', '/force', '/envelope', '/amplitude', '/bending_mode',
+           '/fairing_deflection', '/flow_state', '/imu/imu_fwd', '/imu/imu_aft',
+           '/gimbal_state', '/gimbal_command', '/mach', '/angle_of_attack', '/faults')
+# the replay does the same arithmetic on the same doubles (command times are the frames'
+# integer nanoseconds), only evaluated at other points of the same closed forms (IMU grid
+# and output grid merged offline, one at a time live): round-off, far below 1e-9
+TOL = 1e-9
+
+
+def lockstep(tmp: Path, name: str, notch: bool, busy: bool = False) -> Path:
+    bag = tmp / name
+    hil.run_lockstep(bag, hil.node_args(hil.VEHICLE, hil.FLIGHT, DURATION, bag),
+                     hil.fsw_args(hil.GAIN, VEHICLE.modes[0].frequency_hz if notch else None),
+                     timeout=300, busy=busy)
+    return bag
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('lockstep')
+    return {'plain': lockstep(tmp, 'plain', False),
+            'plain_busy': lockstep(tmp, 'plain_busy', False, busy=True),
+            'notch': lockstep(tmp, 'notch', True)}
+
+
+def messages(bag: Path) -> list:
+    contents = read_bag(bag)
+    assert contents.complete
+    return [(topic, log_ns, data) for topic, log_ns, _, data in contents.messages
+            if topic in OUTPUTS]
+
+
+def test_same_flight_software_same_bits_whatever_the_load(runs):
+    a, b = messages(runs['plain']), messages(runs['plain_busy'])
+    assert a == b
+    counts = {}
+    for topic, _, _ in a:
+        counts[topic] = counts.get(topic, 0) + 1
+    # every frame's outputs and answer are there: none lost, none twice
+    assert counts['/displacement'] == FRAMES
+    assert counts['/imu/imu_fwd'] == FRAMES
+    assert counts['/gimbal_command'] == FRAMES - 1
+    assert counts['/gimbal_state'] == FRAMES
+
+
+def test_bare_loop_drives_the_first_mode_and_the_notch_stabilizes_it(runs):
+    rates = {}
+    for name in ('plain', 'notch'):
+        run = read_run(runs[name])
+        rates[name] = hil.growth_rate(run.time_s, hil.mode_amplitude(run, VEHICLE))
+    # the linearized closed loop (an eigenvalue problem, no solver code) agrees in sign
+    predicted = {name: hil.predicted_growth(VEHICLE, hil.GAIN, notch)[0]
+                 for name, notch in (('plain', None), ('notch', VEHICLE.modes[0].frequency_hz))}
+    assert rates['plain'] > 0.1 and predicted['plain'] > 0.1, (rates, predicted)
+    assert rates['notch'] < -0.05 and predicted['notch'] < -0.05, (rates, predicted)
+    # and in size, within the sampling, the frame hold and the fit (amplitude from peaks)
+    for name in rates:
+        assert abs(rates[name] - predicted[name]) < 0.1, (rates, predicted)
+    # without the notch the gimbal is moving: the loop is closed, not idle
+    run = read_run(runs['plain'])
+    assert np.abs(run.extra['gimbal_main_rad']).max() > 1e-3
+
+
+def test_a_lockstep_recording_replays_offline(runs, tmp_path):
+    bag = runs['plain']
+    live = read_run(bag)
+    csv = tmp_path / 'replay.csv'
+    run_cli('simulate', '--vehicle', str(hil.VEHICLE), '--flight', str(bag),
+            '--duration', str(DURATION), '--rate', str(hil.FRAME_HZ), '--csv', str(csv))
+    offline = read_run(csv)
+    assert offline.time_s.size == live.time_s.size == FRAMES
+    np.testing.assert_allclose(offline.time_s, live.time_s, rtol=0, atol=1e-9)
+    for column in ('fairing_deflection_m', 'q_bending_1', 'q_bending_2', 'gimbal_main_rad',
+                   'gimbal_main_rate_rad_s'):
+        scale = max(float(np.abs(live.extra[column]).max()), 1e-12)
+        np.testing.assert_allclose(offline.extra[column], live.extra[column], rtol=0,
+                                   atol=TOL * scale, err_msg=column)
+    # the IMU readings the flight software saw, on their grid
+    sim = Simulation(make_parameters(), vehicle=VEHICLE, always_active=False)
+    out = sim.run(DURATION, hil.FRAME_HZ, flight=read_flight(bag))
+    np.testing.assert_allclose(out.imu['imu_fwd'].angular_velocity,
+                               live.imu['imu_fwd'].angular_velocity, rtol=0, atol=TOL)
+
+
+def test_lockstep_without_a_flight_is_refused():
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args',
+                           '-p', 'lockstep:=true'], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if 'lockstep' in line]
+    assert len(lines) == 1 and 'needs flight' in lines[0] and 'stamps' in lines[0], proc.stderr
+
+
+def diagnostics_values(listener, key, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for _, array in reversed(listener.got('/diagnostics')):
+            for status in array.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if key in values:
+                    return values
+        time.sleep(0.1)
+    return None
+
+
+def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
+    """Bad commands dropped and counted; good ones applied at arrival, replayed to 1e-9."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    bag = tmp_path / 'free'
+    node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={hil.VEHICLE}',
+                 '-p', f'flight:={hil.FLIGHT}', '-p', 'rate_hz:=200',
+                 '-p', f'record_path:={bag}')
+    listener = Listener('command_listener')
+    try:
+        listener.listen(DiagnosticArray, '/diagnostics')
+        pub = listener.node.create_publisher(JointState, 'gimbal_command', 10)
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, 'the node never subscribed'
+            time.sleep(0.05)
+        time.sleep(0.5)
+        bad = [(['vernier'], [0.01]), (['main'], [math.nan]), (['main'], [0.01, 0.02])]
+        for names, positions in bad:
+            pub.publish(JointState(name=names, position=positions))
+        for k in range(40):
+            pub.publish(JointState(name=['main'], position=[0.02 * math.sin(k / 3.0)]))
+            time.sleep(0.025)
+        time.sleep(1.2)
+        values = diagnostics_values(listener, 'dropped_commands')
+        assert values is not None
+        assert values['dropped_commands'] == '3' and values['commands'] == '40'
+        assert 'gimbal_main_saturation' in values and 'command_age_s' in values
+    finally:
+        listener.close()
+        stop(node)
+    live = read_run(bag)
+    assert np.abs(live.extra['gimbal_main_rad']).max() > 1e-3
+    flight = read_flight(bag)
+    assert flight.commands['main'].size == 40
+    sim = Simulation(make_parameters(), vehicle=VEHICLE, always_active=False)
+    out = sim.run(times=live.time_s, flight=flight)
+    for column in ('fairing_deflection_m', 'gimbal_main_rad'):
+        scale = float(np.abs(live.extra[column]).max())
+        np.testing.assert_allclose(out.extra[column], live.extra[column], rtol=0,
+                                   atol=TOL * scale, err_msg=column)

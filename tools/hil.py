@@ -1,0 +1,253 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``make hil``: the flight software closes the loop on the bending modes, in lockstep.
+
+Runs ``aeroelastic_node`` in lockstep (MODEL.md section 10) with ``flight_software_example``
+twice on ``config/vehicles/hil_example.yaml`` (two_mode_example.yaml's modes and engine, its
+IMUs noiseless so the bench is deterministic) through a subsonic hold (Mach 0.6: outside the
+flow-alternation regime, so the loop alone decides whether a bending mode grows): once with
+the bare rate loop, once with the second-order notch at the first bending frequency. Both
+runs are recorded; ``out/hil.png`` shows them side by side (gyro, fairing deflection, gimbal
+angle) and the first mode's growth rate is printed, measured from the recording and predicted
+by the linearized closed loop (:func:`predicted_growth`, an eigenvalue problem that shares no
+code with the solver).
+
+Why the gain makes the outcome physical. The loop commands delta_c = K omega with omega the
+forward IMU's gyro, sum_i phi_i'(x_s) q_i'. Mode i then feels the force
+phi_i(x_e) T delta + (phi_i(x_e) m l - phi_i'(x_e) I) delta'' per unit generalized mass, so,
+with the actuator fast against the mode, the loop adds a damping term
+
+    2 zeta_i w_i  ->  2 zeta_i w_i - K phi_i'(x_s) (phi_i(x_e) T - (phi_i(x_e) m l
+                                                   - phi_i'(x_e) I) w_i^2) / M_i.
+
+K > 0 is rigid-body rate damping (MODEL.md 10 convention). For the first mode of this vehicle
+the forward gyro's slope (0.07 1/m) and the aft end's deflection (0.9) have the same sign and
+the mode (1.8 Hz) lies below the tail-wags-dog zero (4.0 Hz), so the loop removes damping: with
+K = 0.3 rad/(rad/s) it removes about 1.1 1/s against the structure's 2 zeta w = 0.23 1/s, and
+the mode grows at about +0.4 1/s (until the actuator's rate limit caps it). The second mode
+(5.2 Hz) lies above the zero, where the engine's inertial reaction outweighs the thrust, so the
+same loop damps it. The notch (zeros at zeta_z = 0.02, poles at zeta_p = 0.5) cuts the loop gain
+at 1.8 Hz to zeta_z / zeta_p = 4 %: the first mode keeps nearly all of its own damping and
+decays, while near 5.2 Hz the notch passes the loop (gain 0.93, 21 deg of lead) and the
+second mode stays damped. That is the classic reason for bending filters: phase-stabilize
+what can be, gain-stabilize the mode whose sign is wrong.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+VEHICLE = ROOT / 'config' / 'vehicles' / 'hil_example.yaml'
+FLIGHT = ROOT / 'config' / 'flights' / 'subsonic_hold.csv'
+GAIN = 0.3            # rad/(rad/s), see the module docstring
+FRAME_HZ = 400.0      # the IMUs' rate: one reading per frame
+NOTCH = {'depth': 0.02, 'width': 0.5}
+
+
+def ros_env() -> dict:
+    """The environment of the two processes: own domain (unless set), loopback only."""
+    env = os.environ.copy()
+    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [p for p in env.get(
+        'PYTHONPATH', '').split(os.pathsep) if p])
+    return env
+
+
+def node_args(vehicle: Path, flight: Path, duration: float, bag: Path) -> list[str]:
+    """The lockstep node's parameters."""
+    return ['-p', f'vehicle:={vehicle}', '-p', f'flight:={flight}', '-p', 'lockstep:=true',
+            '-p', f'lockstep_rate_hz:={FRAME_HZ}', '-p', f'rate_hz:={FRAME_HZ}',
+            '-p', f'duration_s:={duration}', '-p', f'record_path:={bag}']
+
+
+def fsw_args(gain: float, notch_hz: float | None, imu: str = 'imu_fwd',
+             engine: str = 'main') -> list[str]:
+    """The example flight software's parameters."""
+    args = ['-p', f'imu:={imu}', '-p', f'engine:={engine}', '-p', f'gain:={gain}',
+            '-p', f'imu_rate_hz:={FRAME_HZ}']
+    if notch_hz is not None:
+        args += ['-p', 'notch:=true', '-p', f'notch_frequency_hz:={notch_hz}',
+                 '-p', f'notch_depth:={NOTCH["depth"]}', '-p', f'notch_width:={NOTCH["width"]}']
+    return args
+
+
+def run_lockstep(bag: Path, node: list[str], fsw: list[str], env: dict | None = None,
+                 timeout: float = 600.0, busy: bool = False) -> tuple[str, str]:
+    """
+    Run the node in lockstep with the example flight software until the node ends.
+
+    Both are real processes over DDS; ``busy`` keeps a core busy meanwhile (a load that must
+    change nothing). Returns both outputs; raises RuntimeError if the node failed.
+    """
+    env = env or ros_env()
+    py = sys.executable
+    hog = subprocess.Popen([py, '-c', 'while True: pass']) if busy else None
+    fs = subprocess.Popen([py, '-m', 'lv_aeroelastic.ros.flight_software_example',
+                           '--ros-args', *fsw], env=env, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        proc = subprocess.run([py, '-m', 'lv_aeroelastic.ros.node', '--ros-args', *node],
+                              env=env, capture_output=True, text=True, timeout=timeout)
+    finally:
+        os.killpg(fs.pid, signal.SIGINT)
+        fs_out = fs.communicate(timeout=30)[0]
+        if hog is not None:
+            hog.kill()
+            hog.wait()
+    out = proc.stdout + proc.stderr
+    if proc.returncode != 0 or not bag.exists():
+        raise RuntimeError(f'aeroelastic_node failed ({proc.returncode}):\n{out}\n{fs_out}')
+    return out, fs_out
+
+
+def mode_amplitude(run, vehicle, index: int = 0) -> np.ndarray:
+    """sqrt(q^2 + (q' / w)^2) of one mode from a recorded run (m)."""
+    mode = vehicle.modes[index]
+    w = 2.0 * math.pi * mode.frequency_hz
+    q, qd = run.extra[f'q_{mode.name}'], run.extra[f'qdot_{mode.name}']
+    return np.hypot(q, qd / w)
+
+
+def growth_rate(t: np.ndarray, amplitude: np.ndarray, settle_s: float = 1.0) -> float:
+    """Least-squares slope of ln(amplitude) after ``settle_s`` (1/s; > 0 grows)."""
+    keep = (t >= settle_s) & (amplitude > 0.0)
+    return float(np.polyfit(t[keep], np.log(amplitude[keep]), 1)[0])
+
+
+def predicted_growth(vehicle, gain: float, notch_hz: float | None, sensor: str = 'imu_fwd',
+                     engine: int = 0) -> list[float]:
+    """
+    Real parts of the closed-loop poles nearest each mode (1/s), linearized, continuous time.
+
+    States: q_i, q_i', delta, delta', and the notch's two. The actuator law and the modal
+    equations of MODEL.md 10 without limits, the notch as N(s); no flow force (subsonic).
+    """
+    modes, eng = vehicle.modes, vehicle.engines[engine]
+    act = eng.actuator
+    n = len(modes)
+    w = np.array([2 * math.pi * m.frequency_hz for m in modes])
+    z = np.array([m.damping_ratio for m in modes])
+    mass = np.array([m.generalized_mass_kg for m in modes])
+    phi_e = np.array([m.shape[eng.station] for m in modes])
+    slope_e = np.array([m.slope[eng.station] for m in modes])
+    slope_s = np.array([m.slope[sensor] for m in modes])
+    c = phi_e * eng.thrust_n / mass
+    k = (phi_e * eng.mass_kg * eng.cg_offset_m - slope_e * eng.inertia_kg_m2) / mass
+    wa, za = act.omega, act.damping_ratio
+    size = 2 * n + 4
+    a = np.zeros((size, size))
+    iq, iv, idl, idd, ix = 0, n, 2 * n, 2 * n + 1, 2 * n + 2
+    # the notch in controllable form: x'' + 2 zp wn x' + wn^2 x = omega, N omega = the zeros'
+    # polynomial applied to x: y = x'' + 2 zz wn x' + wn^2 x = omega + 2 (zz - zp) wn x'
+    if notch_hz is not None:
+        wn = 2 * math.pi * notch_hz
+        zz, zp = NOTCH['depth'], NOTCH['width']
+        a[ix, ix + 1] = 1.0
+        a[ix + 1, ix], a[ix + 1, ix + 1] = -wn * wn, -2 * zp * wn
+        a[ix + 1, iv:iv + n] = slope_s
+        out = np.zeros(size)
+        out[iv:iv + n] = slope_s
+        out[ix + 1] = 2 * (zz - zp) * wn
+    else:
+        out = np.zeros(size)
+        out[iv:iv + n] = slope_s
+    # delta'' = wa^2 (K y - delta) - 2 za wa delta'
+    dd = wa * wa * gain * out
+    dd[idl] -= wa * wa
+    dd[idd] -= 2 * za * wa
+    a[idl, idd] = 1.0
+    a[idd] = dd
+    for i in range(n):
+        a[iq + i, iv + i] = 1.0
+        a[iv + i, iq + i] = -w[i] ** 2
+        a[iv + i, iv + i] = -2 * z[i] * w[i]
+        a[iv + i, idl] += c[i]
+        a[iv + i] += k[i] * dd
+    poles = np.linalg.eigvals(a)
+    return [float(poles[np.argmin(np.abs(poles - 1j * w[i]))].real) for i in range(n)]
+
+
+def plot(runs: dict, vehicle, path: Path) -> None:
+    """Gyro, fairing deflection and gimbal angle of each run, side by side."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(3, len(runs), figsize=(6 * len(runs), 8), sharex=True,
+                             squeeze=False)
+    engine = vehicle.engines[0].name
+    for col, (title, (run, sigma)) in enumerate(runs.items()):
+        imu = run.imu['imu_fwd']
+        axes[0, col].plot(imu.time_s, imu.angular_velocity[:, 1], lw=0.7)
+        axes[0, col].set_ylabel('imu_fwd gyro (rad/s)')
+        axes[0, col].set_title(f'{title}: first mode growth {sigma:+.3f} 1/s')
+        axes[1, col].plot(run.time_s, run.extra['fairing_deflection_m'] * 1e3, lw=0.7)
+        axes[1, col].set_ylabel('fairing deflection (mm)')
+        axes[2, col].plot(run.time_s, np.degrees(run.extra[f'gimbal_{engine}_rad']), lw=0.7)
+        axes[2, col].set_ylabel(f'gimbal {engine} (deg)')
+        axes[2, col].set_xlabel('time (s)')
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> int:
+    """Run both loops, plot, print the first mode's growth or decay."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--out', default='out')
+    parser.add_argument('--vehicle', default=str(VEHICLE))
+    parser.add_argument('--duration', type=float, default=8.0, help='simulated seconds')
+    parser.add_argument('--gain', type=float, default=GAIN, help='rate gain rad/(rad/s)')
+    args = parser.parse_args()
+    sys.path.insert(0, str(ROOT))
+    from lv_aeroelastic.storage.bags import unique_bag_path
+    from lv_aeroelastic.storage.config import load_vehicle
+    from lv_aeroelastic.storage.runfiles import read_run
+    vehicle = load_vehicle(args.vehicle)
+    first = vehicle.modes[0]
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    env = ros_env()
+    runs = {}
+    for label, notch in (('rate loop', None), ('rate loop + notch', first.frequency_hz)):
+        bag = unique_bag_path(out / ('hil_notch_bag' if notch else 'hil_plain_bag'))
+        print(f'[hil] {label}: lockstep at {FRAME_HZ:g} Hz, gain {args.gain:g}, '
+              f'recording to {bag}', flush=True)
+        start = time.monotonic()
+        text, _ = run_lockstep(bag, node_args(Path(args.vehicle).resolve(), FLIGHT,
+                                              args.duration, bag),
+                               fsw_args(args.gain, notch), env)
+        wall = time.monotonic() - start
+        run = read_run(bag)
+        sigma = growth_rate(run.time_s, mode_amplitude(run, vehicle))
+        predicted = predicted_growth(vehicle, args.gain, notch)[0]
+        runs[label] = (run, sigma)
+        verdict = 'GROWS (unstable)' if sigma > 0 else 'decays (stable)'
+        print(f'[hil] {label}: first mode {first.name} ({first.frequency_hz:g} Hz) {verdict}: '
+              f'{sigma:+.3f} 1/s recorded, {predicted:+.3f} 1/s linearized; '
+              f'{args.duration:g} s in {wall:.1f} s wall', flush=True)
+        for line in text.splitlines():
+            if 'real-time factor' in line:
+                print('[hil]   ' + line.split(': ', 1)[-1].strip(), flush=True)
+    png = out / 'hil.png'
+    plot(runs, vehicle, png)
+    print(f'[hil] {png}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
