@@ -258,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def error_line(err: BaseException) -> str:
-    """The one line of a refusal: the message, or for an OS error the file and the reason."""
+    """Return one line of a refusal: the message, or for an OS error the file and the reason."""
     if isinstance(err, OSError) and err.strerror:
         return f'{err.filename}: {err.strerror}' if err.filename else err.strerror
     return ' '.join(str(err).split()) or type(err).__name__

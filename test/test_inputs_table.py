@@ -19,7 +19,7 @@ READERS = ['ros/node.py', 'ros/replay.py', 'cli.py', 'storage/run_bag.py',
 def test_rows():
     names = [spec.name for spec in inputs.INPUTS]
     assert names == ['mach', 'angle_of_attack', 'gimbal_command', 'faults', 'rigid_imu']
-    assert len(set(spec.topic for spec in inputs.INPUTS)) == len(names)
+    assert len({spec.topic for spec in inputs.INPUTS}) == len(names)
     assert inputs.GIMBAL_COMMAND.type_name == 'sensor_msgs/msg/JointState'
     # lockstep applies a command from its stamp; Float64 inputs have none, so none in lockstep
     assert inputs.GIMBAL_COMMAND.live == (inputs.Applied.ARRIVAL, inputs.Applied.STAMP)
@@ -38,8 +38,8 @@ def test_flight_csv_header_and_units():
         'time_s', 'mach', 'aoa_deg', 'gimbal_main_rad', 'gimbal_vernier_rad')
     assert inputs.to_topic_unit(inputs.ANGLE_OF_ATTACK, 180.0) == math.pi
     assert inputs.to_topic_unit(inputs.MACH, 0.9) == 0.9
-    assert inputs.flight_topics({'mach': 'ns/m'}) == {'mach': 'ns/m',
-                                                       'angle_of_attack': 'angle_of_attack'}
+    topics = inputs.flight_topics({'mach': 'ns/m'})
+    assert topics == {'mach': 'ns/m', 'angle_of_attack': 'angle_of_attack'}
 
 
 def test_checks_are_the_cores():

@@ -19,7 +19,7 @@ import time
 
 from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.simulation import Simulation
-from lv_aeroelastic.storage.bags import Decoder, read_bag
+from lv_aeroelastic.storage.bags import read_bag
 from lv_aeroelastic.storage.config import load_vehicle
 from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.runfiles import read_run
@@ -28,7 +28,7 @@ import pytest
 from ros_helpers import Listener, ROOT, run_cli, start, stop
 
 sys.path.insert(0, str(ROOT / 'tools'))
-import hil  # noqa: E402  (tools/hil.py: the bench's own functions)
+import hil  # noqa: E402, I100  (tools/hil.py: the bench's own functions)
 
 pytestmark = pytest.mark.ros
 VEHICLE = load_vehicle(hil.VEHICLE)

@@ -17,6 +17,9 @@
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
 5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
+6. Closing the loop (issue 14, ``tools/bench_lockstep.py``): lockstep frames per second with
+   the example flight software against a bare ping-pong of the same two message types, and
+   the free-running node's CPU with an engine against without.
 """
 
 import argparse
@@ -40,7 +43,15 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency',
+            'lockstep', 'engine')
+
+
+def bench_lockstep():
+    """tools/bench_lockstep.py (imported when its sections run)."""
+    sys.path.insert(0, str(ROOT / 'tools'))
+    import bench_lockstep as module
+    return module
 
 
 def percentiles(values, qs=(50, 99)):
@@ -328,6 +339,11 @@ def main() -> int:
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',
          lambda: bench_memory(args.memory_duration)),
+        # issue 14 (tools/bench_lockstep.py): real nodes, each against its own baseline
+        ('lockstep', 'lockstep frames/s against a bare ping-pong', 'lockstep_frames_per_s',
+         lambda: bench_lockstep().lockstep_fps(4000)),
+        ('engine', 'node CPU with an engine against without', 'node_engine_cpu',
+         lambda: bench_lockstep().engine_cpu(args.seconds)),
     )
     for section, label, key, measure in offline:
         if section in sections:

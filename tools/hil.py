@@ -57,7 +57,7 @@ NOTCH = {'depth': 0.02, 'width': 0.5}
 
 
 def ros_env() -> dict:
-    """The environment of the two processes: own domain (unless set), loopback only."""
+    """Return the environment of the two processes: own domain (unless set), loopback only."""
     env = os.environ.copy()
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -67,7 +67,7 @@ def ros_env() -> dict:
 
 
 def node_args(vehicle: Path, flight: Path, duration: float, bag: Path) -> list[str]:
-    """The lockstep node's parameters."""
+    """Return the lockstep node's parameters."""
     return ['-p', f'vehicle:={vehicle}', '-p', f'flight:={flight}', '-p', 'lockstep:=true',
             '-p', f'lockstep_rate_hz:={FRAME_HZ}', '-p', f'rate_hz:={FRAME_HZ}',
             '-p', f'duration_s:={duration}', '-p', f'record_path:={bag}']
@@ -75,7 +75,7 @@ def node_args(vehicle: Path, flight: Path, duration: float, bag: Path) -> list[s
 
 def fsw_args(gain: float, notch_hz: float | None, imu: str = 'imu_fwd',
              engine: str = 'main') -> list[str]:
-    """The example flight software's parameters."""
+    """Return the example flight software's parameters."""
     args = ['-p', f'imu:={imu}', '-p', f'engine:={engine}', '-p', f'gain:={gain}',
             '-p', f'imu_rate_hz:={FRAME_HZ}']
     if notch_hz is not None:

@@ -80,7 +80,7 @@ class Biquad:
 
     @classmethod
     def notch(cls, frequency_hz: float, depth: float, width: float, rate_hz: float):
-        """The notch N(s) by the bilinear transform prewarped at its frequency."""
+        """Return the notch N(s) by the bilinear transform prewarped at its frequency."""
         w = 2.0 * math.pi * frequency_hz
         if w >= math.pi * rate_hz:
             raise ParameterError(f'notch_frequency_hz = {frequency_hz:g} Hz is not below the '

@@ -64,11 +64,11 @@ class Lockstep:
 
     @property
     def t_ns(self) -> int:
-        """The current frame's time (ns)."""
+        """Return the current frame's time (ns)."""
         return self.frame_ns(max(self.frame, 0))
 
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall second since frame 0."""
+        """Return the simulated seconds per wall second since frame 0."""
         if self.started_wall is None:
             return math.nan
         wall = time.monotonic() - self.started_wall
@@ -101,7 +101,7 @@ class Lockstep:
             self.rt.publish_diagnostics(self.t_ns, warning=text)
 
     def _ready(self) -> bool:
-        """A command publisher is matched, and every known subscriber of each output."""
+        """Whether a command publisher and every known subscriber of each output match."""
         rt = self.rt
         if rt.command_sub.get_publisher_count() == 0:
             return False

@@ -36,6 +36,16 @@ fault's value after it. ``Simulation.run(..., changes=[(t, changed), ...])`` ove
 ``faults`` messages reproduces the run. The first message (t = 0) holds the start-up faults
 that differ from the defaults.
 
+Closing the loop (issue 14, MODEL.md section 10). The inputs come from the one table of
+:mod:`lv_aeroelastic.storage.inputs`. ``gimbal_command`` (sensor_msgs/JointState: engine names,
+commanded angles in rad) is applied from its arrival; unknown names, NaN/inf and ragged
+messages are dropped with a throttled warning and counted. ``gimbal_state`` carries each
+engine's delta, delta' and T delta at ``rate_hz``. ``flight`` makes the node play a flight on
+its own clock ('' keeps the topics; ``default``, a CSV or bag path; ``none`` keeps the vehicle
+in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
+time: frames of 1 / ``lockstep_rate_hz``, each integrated once the flight software's command
+stamped at its start has arrived. ``duration_s`` ends the run (the bag is closed).
+
 With ``managed:=true`` the node is a lifecycle node (:mod:`lv_aeroelastic.ros.managed`); the
 logic is the one :class:`Runtime` either way.
 """
@@ -47,8 +57,7 @@ import math
 import sys
 import time
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -65,18 +74,18 @@ from std_srvs.srv import Trigger
 
 from .lockstep import Lockstep
 from .main import run
+from .node_inputs import NodeInputs
+from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
-from ..core import diagnostics
 from ..core.params import make_parameters, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
 from ..core.vehicle import check_sensor_name
-from ..errors import FlightError, InputError, ParameterError, RecordingError
+from ..errors import FlightError, ParameterError, RecordingError
 from ..storage import inputs, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
 from ..storage.config import load_vehicle
 from ..storage.flights import read_flight
-from ..storage.messages import flow_state_text
 
 NODE_NAME = 'aeroelastic_node'
 OUTPUT_DEPTH = 10
@@ -84,7 +93,6 @@ OUTPUT_DEPTH = 10
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
 # parameters the simulation does not read: a live change of one is not a simulation change
 NOT_SIMULATED = frozenset({'rate_hz'} | {s.name for s in SPECS if s.group == 'node'})
-AXES = ('x', 'y', 'z')
 
 
 def fault_name(sensor: str) -> str:
@@ -105,12 +113,7 @@ def reason(err: Exception) -> str:
     return str(err)
 
 
-def stamp_of(t_ns: int) -> Time:
-    """Return the builtin_interfaces/Time of integer nanoseconds."""
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-class Runtime:
+class Runtime(NodeInputs, NodeOutputs):
     """
     The simulation, its inputs, outputs, faults and recording on one ROS node.
 
@@ -447,128 +450,6 @@ class Runtime:
         if self.recorder is not None and self.active:
             self.recorder.write(topic, serialize_message(msg), t_ns)
 
-    # inputs -------------------------------------------------------------------------------
-    def _take_input(self, index: int, msg: Float64) -> None:
-        """A flight input (the table's FLIGHT_INPUTS[index]) from its topic, at arrival."""
-        if not self.active:
-            return
-        value = msg.data
-        spec = inputs.FLIGHT_INPUTS[index]
-        try:
-            spec.check(value)
-        except InputError as err:
-            self.counters['dropped_inputs'] += 1
-            self.node.get_logger().warn(f'dropped input: {err}', throttle_duration_sec=1.0)
-            return
-        self._latest[index] = value
-        if self.t0_ns is None:
-            self._pending[index] = msg  # before the first tick (or /clock): applied at t0
-            return
-        # arrival time, never behind the state (a tick may have read the clock later)
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
-        if index == 0:
-            self._mach_stamp_ns = now_ns
-        if not math.isnan(self._latest[0]):
-            # applied at its arrival time, as a replay of the recording applies it
-            if self.sim.apply_inputs((now_ns - self.t0_ns) * 1e-9, *self._latest):
-                self._publish_flow(now_ns)  # a regime change goes out now, not next tick
-            self._stale = False
-        self._record(self.names[spec.topic], msg, now_ns)
-
-    def _play_flight(self, t: float) -> None:
-        """Apply the node's own flight samples due up to t, each at its time (as offline)."""
-        flight = self.flight
-        times = self._flight_ns
-        while self._flight_next < times.size and times[self._flight_next] <= \
-                int(round(t * 1e9)):
-            i = self._flight_next
-            self._flight_next += 1
-            t_ns = int(times[i])
-            sample = (float(flight.mach[i]), float(flight.aoa_rad[i]))
-            # at the recorded nanosecond, so the replay of the bag applies the same double
-            if self.sim.apply_inputs(t_ns * 1e-9, *sample):
-                self._publish_flow(self.t0_ns + t_ns)
-            for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
-                self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
-
-    def _on_command(self, msg: JointState) -> None:
-        """A gimbal command: from its arrival (free-running) or as a frame's answer."""
-        if not self.active:
-            return
-        try:
-            angles = inputs.check_gimbal_command(msg.name, msg.position, self.engines)
-        except InputError as err:
-            self.counters['dropped_commands'] += 1
-            self.node.get_logger().warn(f'dropped command: {err}', throttle_duration_sec=1.0)
-            return
-        if self.lockstep is not None:
-            stamp = msg.header.stamp
-            self.lockstep.answer(stamp.sec * 1_000_000_000 + stamp.nanosec, angles, msg)
-            return
-        if self.t0_ns is None:
-            self._pending_command = (angles, msg)  # applied at t0, as Mach is
-            return
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
-        self.apply_command(now_ns, angles, msg)
-
-    def apply_command(self, t_ns: int, angles: dict, msg: JointState) -> None:
-        """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
-        if angles:
-            self.sim.command((t_ns - self.t0_ns) * 1e-9, angles)
-        else:
-            self.sim.advance((t_ns - self.t0_ns) * 1e-9)
-        self._command_ns = t_ns
-        self.counters['commands'] += 1
-        self._record(self.names[inputs.GIMBAL_COMMAND.topic], msg, t_ns)
-
-    def _on_rigid(self, name: str, msg: Imu) -> None:
-        """Republish a rigid-body IMU message plus the bending contribution now."""
-        if not self.active or self.t0_ns is None:
-            return
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
-        self._rigid_ns[name] = now_ns
-        self.counters['rigid_inputs'] += 1
-        self._record(self.names[inputs.RIGID_IMU.topic_of(name)], msg, now_ns)
-        t = (now_ns - self.t0_ns) * 1e-9
-        sim = self.sim
-        # the readings due up to now go out first (this sensor's are withheld)
-        self._publish_imu(sim.take_imu(t), now_ns)
-        data = sim.solver.sample([t], modal=True)  # the state now: the solver is at t
-        model = sim.imus[name]
-        rate, accel = model.bending(data['qdot'], data['qddot'])
-        out = self._overlay(name, msg, float(rate[0]), float(accel[0]))
-        if out is not None:
-            self.pubs[interface.imu_topic(name)].publish(out)
-            self._record(self.names[interface.imu_topic(name)], out, now_ns)
-
-    def _overlay(self, name: str, msg: Imu, rate: float, accel: float) -> Imu | None:
-        """
-        ``msg`` plus the bending rate and acceleration on the plane's axes, under the fault.
-
-        off: nothing; stuck: the last fault-free output's vectors again; bias: the value
-        added to both signal axes; noise: no effect (the overlay adds no noise to scale).
-        """
-        fault = self.sim.sensor_faults[name]
-        if fault.kind == 'off':
-            return None
-        model = self.sim.imus[name]
-        gyro, acc = AXES[model.gyro_axis], AXES[model.accel_axis]
-        w, a = msg.angular_velocity, msg.linear_acceleration
-        if fault.kind == 'stuck' and name in self._overlay_last:
-            (w.x, w.y, w.z), (a.x, a.y, a.z) = self._overlay_last[name]
-            return msg
-        setattr(w, gyro, getattr(w, gyro) + rate)
-        setattr(a, acc, getattr(a, acc) + accel)
-        if fault.kind == 'bias':
-            setattr(w, gyro, getattr(w, gyro) + fault.value)
-            setattr(a, acc, getattr(a, acc) + fault.value)
-        elif fault.kind == 'none':
-            self._overlay_last[name] = ((w.x, w.y, w.z), (a.x, a.y, a.z))
-        return msg
-
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:
             self.sim.reset(self.sim.solver.t)
@@ -660,149 +541,10 @@ class Runtime:
             self.done = True
             self.node.get_logger().info(f'{NODE_NAME}: done: {text}')
 
-    def _publish(self, now_ns: int, age: float) -> None:
-        sim = self.sim
-        s = sim.solver
-        v = sim.vehicle
-        stamp = stamp_of(now_ns)
-        y = s.y
-        # z = y_f / y_s exactly as ExactSolver.z computes it, from one phi @ q
-        values = [y / s.system.y_s, s.force, float(sim.envelope(s.t)), s.amplitude]
-        if self.vehicle is not None:
-            values.append(y)
-        if self.buffet:
-            values.append(s.buffet_force / v.force_unit_n)
-        for (pub, name), value in zip(self._float_pubs, values):
-            msg = Float64(data=value)
-            pub.publish(msg)
-            self._record(name, msg, now_ns)
-        joint = JointState()
-        joint.header.stamp = stamp
-        joint.header.frame_id = self.params.frame_id
-        if self.vehicle is None:
-            joint.name = [interface.JOINT_NAME]
-            joint.position, joint.velocity, joint.effort = [values[0]], [s.v], [values[1]]
-        else:
-            # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
-            total = ((0.0 if s.linear_active else v.force_n * values[1]) + s.buffet_force) \
-                / v.force_unit_n
-            joint.name = self._joint_names
-            joint.position = s.q.tolist()
-            joint.velocity = s.qd.tolist()
-            joint.effort = [phi * total for phi in self._fairing_shape]
-        self.pubs['bending_mode'].publish(joint)
-        self._record(self.names['bending_mode'], joint, now_ns)
-        if self.engines:
-            self._publish_gimbal(stamp, now_ns)
-        self._publish_flow(now_ns)
-        if now_ns - self._last_diag_ns >= 1_000_000_000:
-            self._last_diag_ns = now_ns
-            self._publish_diagnostics(stamp, now_ns, age)
-
-    def _gimbal_states(self) -> list:
-        """Each engine's actuator state now, in file order (core GimbalState records)."""
-        states = self.sim.gimbal_state()
-        return list(states.values()) if isinstance(states, dict) else list(states)
-
-    def _publish_gimbal(self, stamp, now_ns: int) -> None:
-        """gimbal_state: position delta (rad), velocity delta' (rad/s), effort T delta (N)."""
-        msg = JointState()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.params.frame_id
-        states = self._gimbal_states()
-        msg.name = [st.name for st in states]
-        msg.position = [st.angle_rad for st in states]
-        msg.velocity = [st.rate_rad_s for st in states]
-        msg.effort = [st.lateral_force_n for st in states]
-        self.pubs[interface.GIMBAL_STATE].publish(msg)
-        self._record(self.names[interface.GIMBAL_STATE], msg, now_ns)
-
-    def _publish_imu(self, readings: dict, now_ns: int) -> None:
-        """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
-        timeout_ns = self.params.input_timeout_s * 1e9
-        t0_ns = self.t0_ns
-        for name, samples in readings.items():
-            rigid_ns = self._rigid_ns.get(name)
-            if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
-                continue  # the rigid overlay is in charge of this sensor
-            pub, record_name, msg = self._imu_out[name]
-            w, a, stamp = msg.angular_velocity, msg.linear_acceleration, msg.header.stamp
-            for t, rate, accel in zip(samples.time_s.tolist(),
-                                      samples.angular_velocity.tolist(),
-                                      samples.linear_acceleration.tolist()):
-                t_ns = t0_ns + int(round(t * 1e9))
-                stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
-                w.x, w.y, w.z = rate
-                a.x, a.y, a.z = accel
-                pub.publish(msg)
-                self._record(record_name, msg, t_ns)
-
-    def _publish_flow(self, now_ns: int) -> None:
-        """Publish ``flow_state`` if the regime or a side changed since the last one."""
-        flow = (self.sim.active, self.sim.solver.flow.describe())
-        if flow != self._last_flow:
-            self._last_flow = flow
-            msg = String(data=flow_state_text(*flow))
-            self.pubs['flow_state'].publish(msg)
-            self._record(self.names['flow_state'], msg, now_ns)
-
-    def publish_diagnostics(self, now_ns: int, warning: str = '') -> None:
-        """Publish /diagnostics now (lockstep: a late answer), ``warning`` raising the level."""
-        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning)
-
-    def _command_status(self, now_ns: int) -> dict:
-        """Command age (simulated s) and each engine's state and saturation."""
-        if not self.engines:
-            return {}
-        age = (now_ns - self._command_ns) * 1e-9 if self._command_ns is not None \
-            else math.inf
-        out = {'command_age_s': f'{age:.3f}'}
-        for state in self._gimbal_states():
-            out[f'gimbal_{state.name}_rad'] = f'{state.angle_rad:.6g}'
-            out[f'gimbal_{state.name}_saturation'] = saturation_text(state)
-        return out
-
-    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '') -> None:
-        # the core's key/values: analytic values (the dominant mode for a vehicle, labelled),
-        # each mode's amplitude, the faults; the node adds its transport counters
-        extra = dict(self.counters, input_age_s=f'{age:.3f}')
-        extra.update(self._command_status(now_ns))
-        lock_level, lock_text = diagnostics.OK, ''
-        if self.lockstep is not None:
-            lock_level, lock_text, values = self.lockstep.status()
-            extra.update(values)
-        if self.recorder is not None:
-            extra.update(recording=self.recorder.error or str(self.recorder.writer.folder),
-                         recording_backlog=self.recorder.backlog(),
-                         recording_dropped=self.recorder.dropped)
-        level, text, values = diagnostics.simulation_status(self.sim, extra)
-        if self._stale:
-            level, text = max(level, diagnostics.WARN), f'stale input ({age:.1f} s): {text}'
-        if self.recorder is not None and self.recorder.error:
-            level, text = max(level, diagnostics.WARN), f'{self.recorder.error}; {text}'
-        if warning or lock_text:
-            level, text = max(level, lock_level, diagnostics.WARN if warning else 0), \
-                f'{warning or lock_text}; {text}'
-        status = DiagnosticStatus(level=bytes([level]), name=diagnostics.NAME, message=text,
-                                  hardware_id='lv_aeroelastic',
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = stamp
-        self.diag_pub.publish(array)
-        self._record(interface.DIAGNOSTICS, array, now_ns)
-
-
-def saturation_text(state) -> str:
-    """An engine's saturation for diagnostics: none, rate, position or both."""
-    rate = bool(getattr(state, 'rate_limited', False))
-    position = bool(getattr(state, 'position_limited', False))
-    return {(False, False): 'none', (True, False): 'rate', (False, True): 'position',
-            (True, True): 'rate+position'}[(rate, position)]
-
 
 def node_flight(params):
     """
-    The flight the node plays itself (parameter ``flight``), or None; ParameterError.
+    Return the flight the node plays itself (parameter ``flight``), or None.
 
     '' takes Mach and angle of attack from the topics (None), ``none`` keeps the vehicle in
     the regime (None; the Simulation is always active), ``default`` is the embedded pass, any
@@ -811,9 +553,9 @@ def node_flight(params):
     """
     if params.lockstep and not params.flight:
         raise ParameterError(
-            "lockstep:=true needs flight (default, none, or a CSV or bag path): the mach and "
-            "angle_of_attack topics are Float64 without stamps, so their samples cannot be "
-            "placed in lockstep frames")
+            'lockstep:=true needs flight (default, none, or a CSV or bag path): the mach and '
+            'angle_of_attack topics are Float64 without stamps, so their samples cannot be '
+            'placed in lockstep frames')
     if params.flight in ('', 'none'):
         return None
     try:

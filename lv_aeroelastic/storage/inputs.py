@@ -68,11 +68,11 @@ class InputSpec:
     offline: str = ''
 
     def topic_of(self, sensor: str = '') -> str:
-        """The relative topic (a sensor's own for a per-sensor row)."""
+        """Return the relative topic (a sensor's own for a per-sensor row)."""
         return self.topic.format(sensor=sensor) if '{sensor}' in self.topic else self.topic
 
     def qos(self, sensor_qos: bool, depth: int = 10) -> dict:
-        """The recording QoS (rosbag2 shape); ``sensor_qos`` as the node's parameter."""
+        """Return the recording QoS (rosbag2 shape); ``sensor_qos`` as the node's parameter."""
         if self.recording is Recording.LATCHED:
             return topics.STATE_QOS
         if self.recording is Recording.SENSOR and sensor_qos:
@@ -106,7 +106,7 @@ def check_gimbal_command(names: Sequence[str], positions: Sequence[float],
 
 
 def gimbal_column(engine: str) -> str:
-    """A flight CSV's (and a run file's) commanded-angle column of an engine."""
+    """Return the commanded-angle column of an engine (flight CSV, run files)."""
     return f'gimbal_{engine}_rad'
 
 
@@ -139,7 +139,7 @@ FLIGHT_INPUTS: tuple[InputSpec, ...] = (MACH, ANGLE_OF_ATTACK)
 
 
 def flight_csv_header(engines: Sequence[str] = ()) -> tuple[str, ...]:
-    """A flight CSV's header: ``time_s``, the flight inputs' columns, then each engine's."""
+    """Return a flight CSV's header: ``time_s``, the flight inputs' columns, then each engine's."""
     columns = ['time_s'] + [c for spec in FLIGHT_INPUTS for c in spec.csv_columns]
     return tuple(columns) + tuple(gimbal_column(e) for e in engines)
 
@@ -151,5 +151,5 @@ def flight_topics(overrides: Mapping[str, str] | None = None) -> dict[str, str]:
 
 
 def to_topic_unit(spec: InputSpec, value: float) -> float:
-    """A CSV value in the topic's unit (REP 103: the angle of attack in radians)."""
+    """Return a CSV value in the topic's unit (REP 103: the angle of attack in radians)."""
     return math.radians(value) if spec.csv_unit == 'deg' else value

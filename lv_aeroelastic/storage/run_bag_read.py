@@ -11,6 +11,7 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import imu_layout, joint_layout, parse_float64
+from .inputs import FAULTS
 from ..core.simulation import ImuSamples, Output
 from ..errors import RecordingError
 
@@ -59,7 +60,7 @@ def read_changes(path: str | Path) -> list[tuple[float, dict]]:
     import json
     from .bags import Decoder, read_bag
     contents = read_bag(path)
-    names = [t for t in contents.types if t.rsplit('/', 1)[-1] == interface.FAULTS]
+    names = [t for t in contents.types if t.rsplit('/', 1)[-1] == FAULTS.bag_topic]
     if not names:
         return []
     decode = Decoder(contents)

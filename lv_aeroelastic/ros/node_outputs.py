@@ -1,0 +1,171 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The outputs of ``aeroelastic_node``: one sample of every topic of storage/topics.py.
+
+A mixin of :class:`~lv_aeroelastic.ros.node.Runtime`: the Float64 outputs, ``bending_mode``,
+``gimbal_state`` (per engine delta, delta', T delta; MODEL.md section 10), the IMU readings at
+their own stamps, ``flow_state`` on change and ``/diagnostics`` with the transport counters,
+command age, saturation and the lockstep's state. Each is recorded as it is published.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+
+from ..core import diagnostics
+from ..storage import topics as interface
+from ..storage.messages import flow_state_text
+
+
+def stamp_of(t_ns: int):
+    """Return the builtin_interfaces/Time of integer nanoseconds."""
+    from builtin_interfaces.msg import Time
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+class NodeOutputs:
+    """Publishing of the Runtime (its attributes: sim, pubs, names, params, recorder)."""
+
+    def _publish(self, now_ns: int, age: float) -> None:
+        sim = self.sim
+        s = sim.solver
+        v = sim.vehicle
+        stamp = stamp_of(now_ns)
+        y = s.y
+        # z = y_f / y_s exactly as ExactSolver.z computes it, from one phi @ q
+        values = [y / s.system.y_s, s.force, float(sim.envelope(s.t)), s.amplitude]
+        if self.vehicle is not None:
+            values.append(y)
+        if self.buffet:
+            values.append(s.buffet_force / v.force_unit_n)
+        for (pub, name), value in zip(self._float_pubs, values):
+            msg = Float64(data=value)
+            pub.publish(msg)
+            self._record(name, msg, now_ns)
+        joint = JointState()
+        joint.header.stamp = stamp
+        joint.header.frame_id = self.params.frame_id
+        if self.vehicle is None:
+            joint.name = [interface.JOINT_NAME]
+            joint.position, joint.velocity, joint.effort = [values[0]], [s.v], [values[1]]
+        else:
+            # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
+            total = ((0.0 if s.linear_active else v.force_n * values[1]) + s.buffet_force) \
+                / v.force_unit_n
+            joint.name = self._joint_names
+            joint.position = s.q.tolist()
+            joint.velocity = s.qd.tolist()
+            joint.effort = [phi * total for phi in self._fairing_shape]
+        self.pubs['bending_mode'].publish(joint)
+        self._record(self.names['bending_mode'], joint, now_ns)
+        if self.engines:
+            self._publish_gimbal(stamp, now_ns)
+        self._publish_flow(now_ns)
+        if now_ns - self._last_diag_ns >= 1_000_000_000:
+            self._last_diag_ns = now_ns
+            self._publish_diagnostics(stamp, now_ns, age)
+
+    def _gimbal_states(self) -> list:
+        """Each engine's actuator state now, in file order (core GimbalState records)."""
+        states = self.sim.gimbal_state()
+        return list(states.values()) if isinstance(states, dict) else list(states)
+
+    def _publish_gimbal(self, stamp, now_ns: int) -> None:
+        """gimbal_state: position delta (rad), velocity delta' (rad/s), effort T delta (N)."""
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.params.frame_id
+        states = self._gimbal_states()
+        msg.name = [st.name for st in states]
+        msg.position = [st.angle_rad for st in states]
+        msg.velocity = [st.rate_rad_s for st in states]
+        msg.effort = [st.lateral_force_n for st in states]
+        self.pubs[interface.GIMBAL_STATE].publish(msg)
+        self._record(self.names[interface.GIMBAL_STATE], msg, now_ns)
+
+    def _publish_imu(self, readings: dict, now_ns: int) -> None:
+        """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
+        timeout_ns = self.params.input_timeout_s * 1e9
+        t0_ns = self.t0_ns
+        for name, samples in readings.items():
+            rigid_ns = self._rigid_ns.get(name)
+            if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
+                continue  # the rigid overlay is in charge of this sensor
+            pub, record_name, msg = self._imu_out[name]
+            w, a, stamp = msg.angular_velocity, msg.linear_acceleration, msg.header.stamp
+            for t, rate, accel in zip(samples.time_s.tolist(),
+                                      samples.angular_velocity.tolist(),
+                                      samples.linear_acceleration.tolist()):
+                t_ns = t0_ns + int(round(t * 1e9))
+                stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
+                w.x, w.y, w.z = rate
+                a.x, a.y, a.z = accel
+                pub.publish(msg)
+                self._record(record_name, msg, t_ns)
+
+    def _publish_flow(self, now_ns: int) -> None:
+        """Publish ``flow_state`` if the regime or a side changed since the last one."""
+        flow = (self.sim.active, self.sim.solver.flow.describe())
+        if flow != self._last_flow:
+            self._last_flow = flow
+            msg = String(data=flow_state_text(*flow))
+            self.pubs['flow_state'].publish(msg)
+            self._record(self.names['flow_state'], msg, now_ns)
+
+    def publish_diagnostics(self, now_ns: int, warning: str = '') -> None:
+        """Publish /diagnostics now (lockstep: a late answer), ``warning`` raising the level."""
+        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning)
+
+    def _command_status(self, now_ns: int) -> dict:
+        """Command age (simulated s) and each engine's state and saturation."""
+        if not self.engines:
+            return {}
+        age = (now_ns - self._command_ns) * 1e-9 if self._command_ns is not None \
+            else math.inf
+        out = {'command_age_s': f'{age:.3f}'}
+        for state in self._gimbal_states():
+            out[f'gimbal_{state.name}_rad'] = f'{state.angle_rad:.6g}'
+            out[f'gimbal_{state.name}_saturation'] = saturation_text(state)
+        return out
+
+    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '') -> None:
+        # the core's key/values: analytic values (the dominant mode for a vehicle, labelled),
+        # each mode's amplitude, the faults; the node adds its transport counters
+        extra = dict(self.counters, input_age_s=f'{age:.3f}')
+        extra.update(self._command_status(now_ns))
+        lock_level, lock_text = diagnostics.OK, ''
+        if self.lockstep is not None:
+            lock_level, lock_text, values = self.lockstep.status()
+            extra.update(values)
+        if self.recorder is not None:
+            extra.update(recording=self.recorder.error or str(self.recorder.writer.folder),
+                         recording_backlog=self.recorder.backlog(),
+                         recording_dropped=self.recorder.dropped)
+        level, text, values = diagnostics.simulation_status(self.sim, extra)
+        if self._stale:
+            level, text = max(level, diagnostics.WARN), f'stale input ({age:.1f} s): {text}'
+        if self.recorder is not None and self.recorder.error:
+            level, text = max(level, diagnostics.WARN), f'{self.recorder.error}; {text}'
+        if warning or lock_text:
+            level, text = max(level, lock_level, diagnostics.WARN if warning else 0), \
+                f'{warning or lock_text}; {text}'
+        status = DiagnosticStatus(level=bytes([level]), name=diagnostics.NAME, message=text,
+                                  hardware_id='lv_aeroelastic',
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = stamp
+        self.diag_pub.publish(array)
+        self._record(interface.DIAGNOSTICS, array, now_ns)
+
+
+def saturation_text(state) -> str:
+    """Return an engine's saturation for diagnostics: none, rate, position or both."""
+    rate = bool(getattr(state, 'rate_limited', False))
+    position = bool(getattr(state, 'position_limited', False))
+    return {(False, False): 'none', (True, False): 'rate', (False, True): 'position',
+            (True, True): 'rate+position'}[(rate, position)]

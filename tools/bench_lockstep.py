@@ -1,0 +1,103 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``make bench`` sections of issue 14 (closing the loop), against baselines of the same run.
+
+``lockstep``: frames per wall second of aeroelastic_node in lockstep with
+flight_software_example (config/vehicles/hil_example.yaml, 400 Hz frames, the bare rate loop)
+against a bare rclpy ping-pong of the same two message types (tools/bare_pingpong.py: an Imu
+out, a JointState back, per frame); target >= 0.7 of it.
+
+``engine``: CPU share of one core of the free-running node (1 kHz, its own subsonic flight,
+flight_software_example answering each reading) on hil_example.yaml against the same vehicle
+without its engine (the same commands' traffic, empty); target <= 1.15x.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / 'tools'))
+import hil  # noqa: E402, I100
+
+
+def lockstep_fps(frames: int) -> dict:
+    """Frames per second: the lockstep node with the example, and the bare ping-pong."""
+    env = hil.ros_env()
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / 'bench_lockstep'
+        args = hil.node_args(hil.VEHICLE, hil.FLIGHT, frames / hil.FRAME_HZ, bag)
+        text, _ = hil.run_lockstep(bag, args, hil.fsw_args(hil.GAIN, None), env)
+    match = re.search(r'lockstep: (\d+) frames, real-time factor ([0-9.e+-]+)', text)
+    node_fps = float(match.group(2)) * hil.FRAME_HZ if match else float('nan')
+    fsw = subprocess.Popen([sys.executable, str(ROOT / 'tools' / 'bare_pingpong.py'), 'fsw'],
+                           env=env, start_new_session=True, stdout=subprocess.DEVNULL)
+    try:
+        out = subprocess.run([sys.executable, str(ROOT / 'tools' / 'bare_pingpong.py'), 'sim',
+                              str(frames)], env=env, capture_output=True, text=True,
+                             timeout=600).stdout
+    finally:
+        fsw.terminate()
+        fsw.wait(timeout=20)
+    done = re.search(r'frames (\d+) seconds ([0-9.]+)', out)
+    bare_fps = int(done.group(1)) / float(done.group(2)) if done else float('nan')
+    return {'frames': frames, 'node_frames_per_s': round(node_fps, 1),
+            'bare_pingpong_frames_per_s': round(bare_fps, 1),
+            'ratio': round(node_fps / bare_fps, 3), 'target': '>= 0.7',
+            'real_time_factor_at_400_hz_frames': round(node_fps / hil.FRAME_HZ, 2)}
+
+
+def _cpu_share(vehicle: Path, seconds: float, env: dict) -> float:
+    from bench import cpu_seconds  # tools/bench.py: the same CPU reading as its sections
+    node = subprocess.Popen([sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args',
+                             '-p', f'vehicle:={vehicle}', '-p', f'flight:={hil.FLIGHT}'],
+                            env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.STDOUT)
+    engine = 'main' if 'engines' in vehicle.read_text() else "''"
+    fsw = subprocess.Popen([sys.executable, '-m', 'lv_aeroelastic.ros.flight_software_example',
+                            '--ros-args', *hil.fsw_args(hil.GAIN, None, engine=engine)],
+                           env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.STDOUT)
+    try:
+        time.sleep(4.0)  # discovery, the first pages of everything
+        t0, c0 = time.monotonic(), cpu_seconds(node.pid)
+        time.sleep(seconds)
+        return (cpu_seconds(node.pid) - c0) / (time.monotonic() - t0)
+    finally:
+        for proc in (fsw, node):
+            proc.terminate()
+            proc.wait(timeout=20)
+
+
+def engine_cpu(seconds: float, repeats: int = 3) -> dict:
+    """Measure the free-running node's CPU with the engine and without (median ratio)."""
+    env = hil.ros_env()
+    data = yaml.safe_load(hil.VEHICLE.read_text())
+    data.pop('engines')
+    with tempfile.TemporaryDirectory() as tmp:
+        bare = Path(tmp) / 'no_engine.yaml'
+        bare.write_text(yaml.safe_dump(data))
+        with_engine, without = [], []
+        for _ in range(repeats):
+            with_engine.append(_cpu_share(hil.VEHICLE, seconds, env))
+            without.append(_cpu_share(bare, seconds, env))
+    ratios = sorted(a / b for a, b in zip(with_engine, without))
+    return {'cpu_share_with_engine': [round(x, 3) for x in with_engine],
+            'cpu_share_without_engine': [round(x, 3) for x in without],
+            'ratio_median': round(ratios[len(ratios) // 2], 3), 'target': '<= 1.15',
+            'seconds_each': seconds}
+
+
+if __name__ == '__main__':
+    import json
+    os.environ.setdefault('ROS_DOMAIN_ID', '150')
+    print(json.dumps({'lockstep': lockstep_fps(2000), 'engine': engine_cpu(6.0, 1)}, indent=2))
