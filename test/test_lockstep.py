@@ -180,3 +180,35 @@ def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
         scale = float(np.abs(live.extra[column]).max())
         np.testing.assert_allclose(out.extra[column], live.extra[column], rtol=0,
                                    atol=TOL * scale, err_msg=column)
+
+
+def test_a_late_answer_is_reported_and_waited_for(tmp_path):
+    """Past lockstep_timeout_s: a warning and a diagnostics entry; the frame still waits."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={hil.VEHICLE}',
+                 '-p', f'flight:={hil.FLIGHT}', '-p', 'lockstep:=true',
+                 '-p', 'lockstep_timeout_s:=0.3')
+    listener = Listener('late_listener')
+    try:
+        listener.listen(DiagnosticArray, '/diagnostics')
+        listener.listen(Clock, '/clock')
+        pub = listener.node.create_publisher(JointState, 'gimbal_command', 10)
+        assert listener.wait_for('/clock', 1, timeout=30), 'frame 0 never came'
+        values = diagnostics_values(listener, 'lockstep_timeouts')
+        assert values is not None and values['lockstep_timeouts'] == '1'
+        assert values['lockstep_frame'] == '0'
+        levels = [s.level for _, a in listener.got('/diagnostics') for s in a.status]
+        assert bytes([1]) in levels  # WARN
+        time.sleep(0.5)
+        assert len(listener.got('/clock')) == 1  # still waiting: no frame went by
+        answer = JointState(name=['main'], position=[0.0])  # stamped 0: frame 0's answer
+        pub.publish(answer)
+        assert listener.wait_for('/clock', 2, timeout=10), 'the answer did not release frame 0'
+        clock = listener.got('/clock')[1][1].clock
+        assert clock.sec * 1_000_000_000 + clock.nanosec == 2_500_000  # t_1 at 400 Hz
+    finally:
+        listener.close()
+        out = stop(node)
+    assert 'still waiting' in out

@@ -86,8 +86,10 @@ from ..storage import inputs, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
 from ..storage.config import load_vehicle
 from ..storage.flights import read_flight
+from ..storage.messages import zero_padding
 
 NODE_NAME = 'aeroelastic_node'
+PADDED = {JointState: interface.JOINT_STATE, Imu: interface.IMU}  # CDR with alignment gaps
 OUTPUT_DEPTH = 10
 # faults that are parameters of SPECS; a sensor's is fault_<sensor>
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
@@ -448,7 +450,12 @@ class Runtime(NodeInputs, NodeOutputs):
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
         if self.recorder is not None and self.active:
-            self.recorder.write(topic, serialize_message(msg), t_ns)
+            payload = serialize_message(msg)
+            if isinstance(msg, (JointState, Imu)):
+                # Fast-CDR leaves padding bytes as it found them: zeroed, a run's bytes
+                # are a function of its values (lockstep: the same bits every run)
+                payload = zero_padding(PADDED[type(msg)], payload)
+            self.recorder.write(topic, payload, t_ns)
 
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:

@@ -277,3 +277,49 @@ def imu(t_ns: int, frame_id: str, angular_velocity, linear_acceleration,
 def flow_state_text(active: bool, sides: str) -> str:
     """Return the ``flow_state`` topic's text, e.g. ``regime:active A:changed B:nominal``."""
     return f'regime:{"active" if active else "inactive"} {sides}'
+
+
+def zero_padding(type_name: str, payload: bytes) -> bytes:
+    """
+    Return a JointState or Imu CDR payload with its alignment padding zeroed.
+
+    Fast-CDR (rclpy's ``serialize_message``) leaves the padding before an 8-byte field as it
+    found the buffer (and may return bytes past the message's end), so two serializations of
+    one message may differ in those bytes only.
+    Zeroed (as :func:`encode` writes them) the bytes are a function of the values alone: the
+    same run records the same bytes (issue 14, lockstep). Other types are returned as given.
+    """
+    if type_name not in (interface.JOINT_STATE, interface.IMU):
+        return payload
+    raw = bytearray(payload)
+    pos = 4
+
+    def align(n):
+        nonlocal pos
+        pad = (-(pos - 4)) % n
+        raw[pos:pos + pad] = bytes(pad)
+        pos += pad
+
+    def u32():
+        nonlocal pos
+        align(4)
+        value = int.from_bytes(raw[pos:pos + 4], 'little')
+        pos += 4
+        return value
+
+    pos += 8                  # header.stamp: int32 sec, uint32 nanosec
+    length = u32()            # header.frame_id: length (with its NUL), bytes
+    pos += length
+    if type_name == interface.IMU:
+        align(8)              # then 37 doubles: orientation, vectors and covariances
+        pos += 37 * 8
+    else:
+        for _ in range(u32()):    # name: strings
+            length = u32()        # (u32 moves pos: not ``pos += u32()``)
+            pos += length
+        for _ in range(3):        # position, velocity, effort: float64 sequences
+            count = u32()
+            if count:
+                align(8)
+                pos += 8 * count
+    return bytes(raw[:pos])   # and without the buffer's tail past the message
