@@ -25,6 +25,9 @@ import sys
 from .errors import LvAeroelasticError, ParameterError
 
 PROG = 'lv_aeroelastic'
+# a run beyond these is a typo, not a plan (1e12 samples is 8 TB of one column)
+MAX_SAMPLES = 1e12
+MAX_DURATION_S = 1e9
 
 
 def parameters_from(args):
@@ -79,6 +82,10 @@ def cmd_simulate(args) -> int:
         raise ParameterError(f'--duration must be positive, got {duration}')
     rate = args.rate if args.rate is not None else params.rate_hz
     make_parameters({'rate_hz': rate}, base=params)
+    if duration * rate > MAX_SAMPLES or duration > MAX_DURATION_S:
+        raise ParameterError(f'a run of {duration:g} s at {rate:g} Hz is {duration * rate:.3g} '
+                             f'samples; at most {MAX_SAMPLES:.0e} samples and '
+                             f'{MAX_DURATION_S:.0e} s (bag time stamps are int64 ns)')
     vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
                                      if params.vehicle else None)
     sim = Simulation(params, always_active=flight is None, vehicle=vehicle)
@@ -130,7 +137,7 @@ def cmd_plot(args) -> int:
     from .storage.runfiles import read_run
     output = read_run(args.run)
     target = args.out or str(Path(args.run).with_suffix('.png'))
-    plot_run(output, target, title=Path(args.run).name)
+    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle_from(args))
     print(target)
     return 0
 
@@ -174,11 +181,12 @@ def cmd_export(args) -> int:
 
 
 def cmd_repair(args) -> int:
-    from .storage.bags import read_bag, repair
-    folder = repair(args.bag)
-    contents = read_bag(folder)
-    print(json.dumps({'bag': str(folder), 'messages': len(contents.messages),
-                      'complete': contents.complete}))
+    from .storage.bags import repair
+    done = repair(args.bag)
+    print(json.dumps({'bag': str(done.folder), 'file': str(done.file),
+                      'messages': done.extent.messages, 'complete': done.extent.complete,
+                      'kept': done.extent.describe(), 'rewritten': done.rewritten,
+                      'metadata_yaml_written': done.metadata}))
     return 0
 
 
@@ -215,8 +223,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--times', help='times for the envelope, e.g. 0,1,2.5')
     p.set_defaults(func=cmd_analyze)
 
-    p = sub.add_parser('plot', help='plot a run (bag, .mcap or CSV)')
+    p = sub.add_parser('plot', help='plot a run (bag, .mcap, CSV or Parquet)')
     p.add_argument('run')
+    p.add_argument('--vehicle', help='the vehicle file of the run: thresholds, forces in N, '
+                   "a bag's IMU bending contributions")
     p.add_argument('--out', help='PNG to write (default: beside the run)')
     p.set_defaults(func=cmd_plot)
 
@@ -258,7 +268,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def error_line(err: BaseException) -> str:
+<<<<<<< ours
     """Return one line of a refusal: the message, or for an OS error the file and the reason."""
+=======
+    """Return the one line of a refusal: the message, or for an OS error file and reason."""
+>>>>>>> theirs
     if isinstance(err, OSError) and err.strerror:
         return f'{err.filename}: {err.strerror}' if err.filename else err.strerror
     return ' '.join(str(err).split()) or type(err).__name__
