@@ -77,3 +77,34 @@ def test_no_input_literals_outside_the_table(module):
                     "'gimbal_command'"):
         assert literal not in text, f'{module} names {literal} itself'
     assert not re.search(r"create_subscription\(\s*Float64,\s*'", text)
+
+
+def test_flight_csv_gimbal_columns_hold_from_their_row(tmp_path):
+    """``gimbal_<engine>_rad`` after time_s,mach,aoa_deg: commands held from the row's time."""
+    from lv_aeroelastic.core.flight import Flight
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.simulation import Simulation
+    from lv_aeroelastic.resources import config_dir
+    from lv_aeroelastic.storage.config import load_vehicle
+    from lv_aeroelastic.storage.flights import read_flight
+    import numpy as np
+    path = tmp_path / 'commanded.csv'
+    path.write_text(','.join(inputs.flight_csv_header(['main'])) + '\n'
+                    '0.0,0.6,0.5,0.0\n0.5,0.6,0.5,0.01\n1.0,0.6,0.5,-0.02\n')
+    flight = read_flight(path)
+    assert list(flight.commands) == ['main']
+    np.testing.assert_array_equal(flight.command_times, [0.0, 0.5, 1.0])
+    vehicle = load_vehicle(config_dir() / 'vehicles' / 'hil_example.yaml')
+    run = Simulation(make_parameters(), vehicle=vehicle, always_active=False).run(
+        2.0, 100.0, flight=flight)
+    # the same commands given by hand, as Flight arrays
+    hand = Flight([0.0], [0.6], [math.radians(0.5)], commands={'main': [0.0, 0.01, -0.02]},
+                  command_time_s=[0.0, 0.5, 1.0], source='hand')
+    ref = Simulation(make_parameters(), vehicle=vehicle, always_active=False).run(
+        2.0, 100.0, flight=hand)
+    np.testing.assert_array_equal(run.extra['gimbal_main_rad'], ref.extra['gimbal_main_rad'])
+    delta = run.extra['gimbal_main_rad']
+    assert delta[run.time_s <= 0.5].max() == 0.0          # held at 0 until the second row
+    # a 0.7-damped actuator overshoots by exp(-pi 0.7 / sqrt(1 - 0.49)) = 4.6 %
+    assert 0.005 < delta[(run.time_s > 0.5) & (run.time_s <= 1.0)].max() <= 0.0105
+    assert delta[-1] < -0.015                              # then toward -0.02
