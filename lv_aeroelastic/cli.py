@@ -268,11 +268,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def error_line(err: BaseException) -> str:
-<<<<<<< ours
-    """Return one line of a refusal: the message, or for an OS error the file and the reason."""
-=======
     """Return the one line of a refusal: the message, or for an OS error file and reason."""
->>>>>>> theirs
     if isinstance(err, OSError) and err.strerror:
         return f'{err.filename}: {err.strerror}' if err.filename else err.strerror
     return ' '.join(str(err).split()) or type(err).__name__
