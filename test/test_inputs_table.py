@@ -108,3 +108,27 @@ def test_flight_csv_gimbal_columns_hold_from_their_row(tmp_path):
     # a 0.7-damped actuator overshoots by exp(-pi 0.7 / sqrt(1 - 0.49)) = 4.6 %
     assert 0.005 < delta[(run.time_s > 0.5) & (run.time_s <= 1.0)].max() <= 0.0105
     assert delta[-1] < -0.015                              # then toward -0.02
+
+
+def test_simulate_out_records_gimbal_state(tmp_path):
+    """A bag from ``simulate --out`` carries gimbal_state: delta, delta', T delta."""
+    from lv_aeroelastic.resources import config_dir
+    from lv_aeroelastic.storage.bags import Decoder, read_bag
+    from lv_aeroelastic.storage.runfiles import read_run
+    import numpy as np
+    from ros_helpers import run_cli
+    flight = tmp_path / 'commanded.csv'
+    # below the rate limit (a rate-limited step at a flight row's time hangs h14c's solver
+    # at this writing; reported)
+    flight.write_text('time_s,mach,aoa_deg,gimbal_main_rad\n0.0,0.6,0.5,0.0\n0.2,0.6,0.5,0.002\n')
+    vehicle = str(config_dir() / 'vehicles' / 'hil_example.yaml')
+    run_cli('simulate', '--vehicle', vehicle, '--flight', str(flight), '--duration', '1',
+            '--rate', '100', '--csv', str(tmp_path / 'run.csv'), '--out', str(tmp_path / 'bag'))
+    csv, bag = read_run(tmp_path / 'run.csv'), read_run(tmp_path / 'bag')
+    for column in ('gimbal_main_rad', 'gimbal_main_rate_rad_s'):
+        np.testing.assert_array_equal(bag.extra[column], csv.extra[column])
+    contents = read_bag(tmp_path / 'bag')
+    decode = Decoder(contents)
+    last = [decode(t, d) for t, _, _, d in contents.messages if t == '/gimbal_state'][-1]
+    assert list(last.name) == ['main']
+    assert last.effort[0] == 6.0e5 * last.position[0] and last.position[0] > 0.0019

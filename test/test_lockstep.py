@@ -145,13 +145,13 @@ def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
     from sensor_msgs.msg import JointState
     bag = tmp_path / 'free'
     node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={hil.VEHICLE}',
-                 '-p', f'flight:={hil.FLIGHT}', '-p', 'rate_hz:=200',
+                 '-p', f'flight:={hil.FLIGHT}', '-p', 'rate_hz:=200.0',
                  '-p', f'record_path:={bag}')
     listener = Listener('command_listener')
     try:
         listener.listen(DiagnosticArray, '/diagnostics')
         pub = listener.node.create_publisher(JointState, 'gimbal_command', 10)
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60  # a loaded machine starts a node slowly
         while pub.get_subscription_count() == 0:
             assert time.monotonic() < deadline, 'the node never subscribed'
             time.sleep(0.05)

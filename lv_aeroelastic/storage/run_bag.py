@@ -44,8 +44,10 @@ class BagRunWriter(RunWriter):
 
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
-                 origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None):
+                 origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
+                 engines: dict | None = None):
         self.params = params
+        self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
         self.flight = flight
         self.origin_ns = int(origin_ns)
@@ -66,7 +68,10 @@ class BagRunWriter(RunWriter):
         self.messages = 0
         self.last_time = None
         self.closed = False
-        outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet)
+        outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet,
+                                        bool(self.engines))
+        self._gimbal_layout = joint_layout(self.frame_id, tuple(self.engines)) \
+            if self.engines else None
         try:
             self.writer.set_origin(self.origin_ns)
             for spec in FLIGHT_INPUTS:
@@ -96,7 +101,8 @@ class BagRunWriter(RunWriter):
         return cls(folder, params if params is not None else sim.params,
                    vehicle_file=not sim.vehicle.normalized, sensors=sensors,
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
-                   t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()))
+                   t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
+                   engines={e.name: e.thrust_n for e in sim.vehicle.engines})
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -135,6 +141,13 @@ class BagRunWriter(RunWriter):
             y = block.extra['fairing_deflection_m']
             streams.append(('/' + interface.FAIRING_DEFLECTION, t_ns,
                             lambda a, b: float64_array(y[a:b])))
+        if self._gimbal_layout is not None:   # MODEL.md 10: delta, delta', T delta
+            delta = np.column_stack([block.extra[f'gimbal_{e}_rad'] for e in self.engines])
+            gimbal = np.hstack([delta, np.column_stack([
+                block.extra[f'gimbal_{e}_rate_rad_s'] for e in self.engines]),
+                delta * np.array(list(self.engines.values()))])
+            streams.append(('/' + interface.GIMBAL_STATE, t_ns,
+                            lambda a, b: self._gimbal_layout.payloads(t_ns[a:b], gimbal[a:b])))
         if 'buffet_force' in block.extra:
             buffet = block.extra['buffet_force']
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,
