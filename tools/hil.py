@@ -210,7 +210,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', default='out')
     parser.add_argument('--vehicle', default=str(VEHICLE))
-    parser.add_argument('--duration', type=float, default=8.0, help='simulated seconds')
+    parser.add_argument('--duration', type=float, default=6.0,
+                        help='simulated seconds (6: the unstable loop stays below the rate limit)')
     parser.add_argument('--gain', type=float, default=GAIN, help='rate gain rad/(rad/s)')
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT))

@@ -246,7 +246,7 @@ class Runtime(NodeInputs, NodeOutputs):
                 for i, spec in enumerate(inputs.FLIGHT_INPUTS)]
         # commands are reliable: a lost one would hold the previous angle a frame longer
         self.command_sub = node.create_subscription(
-            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, depth)
+            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, max(depth, 100))
         subs.append(self.command_sub)
         for name in sensors:
             subs.append(node.create_subscription(
