@@ -26,6 +26,10 @@
 7. Closing the loop (issue 14, ``tools/bench_lockstep.py``): lockstep frames per second with
    the example flight software against a bare ping-pong of the same two message types, and
    the free-running node's CPU with an engine against without.
+8. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
+   on with no client, and on with one client subscribed to every channel
+   (test/foxglove_client), CPU per tick; target: one client <= 1.3x no client. And the CPU
+   one served message costs in one process (serialize + the SDK's log and frame writing).
 """
 
 import argparse
@@ -50,7 +54,7 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 SECTIONS = ('solver', 'modes', 'sweep', 'process', 'bag', 'memory', 'engines', 'node',
-            'vehicle', 'latency', 'lockstep', 'node_engine')
+            'vehicle', 'latency', 'foxglove', 'lockstep', 'node_engine')
 
 
 def bench_lockstep():
@@ -438,7 +442,7 @@ def main() -> int:
             print(f'[bench] {label} ...', flush=True)
             report[key] = measure()
             print(json.dumps(report[key]), flush=True)
-    if {'node', 'vehicle', 'latency'} & set(sections):
+    if {'node', 'vehicle', 'latency', 'foxglove'} & set(sections):
         report.update(bench_ros(args, sections))
     write_report(report, merge=set(sections) != set(SECTIONS))
     return 0
@@ -473,6 +477,8 @@ def bench_ros(args, sections) -> dict:
         if 'latency' in sections:
             print('[bench] latency ...', flush=True)
             report['latency'] = latency(listener, args.steps)
+        if 'foxglove' in sections:
+            report['foxglove_live_view_1kHz'] = bench_foxglove(args, listener)
     finally:
         listener.close()
     return report
@@ -654,6 +660,159 @@ def bench_vehicle_node(args, listener) -> dict:
     result['buffet_on_over_off'] = ratio('node_buffet_on', 'node_buffet_off')
     result['buffet_target'] = 1.10
     return result
+
+
+# --- issue 16: the Foxglove live view (a section of its own) ---------------------------------
+FOXGLOVE_CLIENT = ROOT / 'test' / 'foxglove_client'
+
+
+def bench_foxglove(args, listener) -> dict:
+    """
+    CPU of the default-vehicle node at 1 kHz: live view off, on with no client, on with one.
+
+    With one client twice: at the default ``foxglove_rate_hz`` (100 per topic) and with every
+    message served (0). The client is test/foxglove_client/client.mjs (Node.js; ``npm ci``
+    there first), which subscribes to every channel and decodes every message. On a loaded
+    machine late ticks coalesce (fewer ticks, less CPU), so the figure compared is CPU per
+    tick (the node's ``ticks`` counter in /diagnostics), the configurations interleaved
+    ``--repeats`` times, medians. Target: one client <= 1.3x no client.
+    """
+    import shutil
+    import socket
+    if shutil.which('node') is None or not (FOXGLOVE_CLIENT / 'node_modules').is_dir():
+        return {'skipped': 'needs node and `npm ci` in test/foxglove_client'}
+
+    def free_port() -> int:
+        with socket.socket() as s:
+            s.bind(('127.0.0.1', 0))
+            return s.getsockname()[1]
+    base = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
+            VEHICLE]
+    configs = (('off', (), False), ('served_no_client', (), False),
+               ('served_one_client', (), True),
+               ('served_one_client_every_message', ('-p', 'foxglove_rate_hz:=0.0'), True))
+    samples = {name: [] for name, _, _ in configs}
+    for repeat in range(args.repeats):
+        for name, extra, client in configs:
+            port = free_port()
+            cmd = base + (['-p', f'foxglove_port:={port}', *extra] if name != 'off' else [])
+            print(f'[bench] foxglove {name} ({args.seconds:g} s, {repeat + 1}/{args.repeats})'
+                  ' ...', flush=True)
+            samples[name].append(measure_served(cmd, listener, args.seconds,
+                                                port if client else None))
+            print(json.dumps(samples[name][-1]), flush=True)
+    runs = {name: {key: float(np.median([run[key] for run in runs]))
+                   for key in runs[0]} for name, runs in samples.items()}
+    per_tick = {name: run['cpu_us_per_tick'] for name, run in runs.items()}
+    runs['client_over_no_client'] = round(
+        per_tick['served_one_client'] / per_tick['served_no_client'], 3)
+    runs['client_over_off'] = round(per_tick['served_one_client'] / per_tick['off'], 3)
+    runs['every_message_over_no_client'] = round(
+        per_tick['served_one_client_every_message'] / per_tick['served_no_client'], 3)
+    runs['target_client_over_no_client'] = 1.3
+    runs['per_message_served'] = cost_per_message_served()
+    return runs
+
+
+def cost_per_message_served(messages: int = 30000) -> dict:
+    """
+    CPU per message of the live view in one process (serialize + log, the SDK's threads too).
+
+    A JointState serialized and logged on a channel one client subscribes, against the same
+    loop with nothing subscribed; the process's CPU (all threads), so the figure holds what
+    the SDK's own threads spend writing the frames. Independent of the machine's load, where
+    the node's CPU ratios above are not quite.
+    """
+    import foxglove
+    from foxglove import Channel, Schema
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from lv_aeroelastic.storage import msgdefs
+    context = foxglove.Context()
+    server = foxglove.start_server(port=0, context=context)
+    schema = Schema(name='sensor_msgs/msg/JointState', encoding='ros2msg',
+                    data=msgdefs.definition('sensor_msgs/msg/JointState').encode())
+    channel = Channel('/bending_mode', schema=schema, message_encoding='cdr',
+                      context=context).base
+    msg = JointState(name=['bending_mode'], position=[1.0], velocity=[0.0], effort=[0.0])
+
+    def loop() -> float:
+        c0 = time.process_time()
+        for i in range(messages):
+            channel.log(serialize_message(msg), i)
+            if i % 20 == 0:
+                time.sleep(0.001)  # paced, as a node's ticks are
+        return (time.process_time() - c0) / messages * 1e6
+    try:
+        idle = loop()
+        plan = {'url': f'ws://127.0.0.1:{server.port}', 'waitTopics': [],
+                'timeoutMs': 120000, 'steps': [{'op': 'sleep', 'ms': 100000}]}
+        client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
+                                   json.dumps(plan)], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 30
+            while not channel.has_sinks() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            served = loop()
+        finally:
+            client.kill()
+            client.wait()
+    finally:
+        server.stop()
+    return {'cpu_us_no_client': round(idle, 2), 'cpu_us_one_client': round(served, 2),
+            'cpu_us_per_message_served': round(served - idle, 2)}
+
+
+def measure_served(cmd, listener, seconds, port) -> dict:
+    """
+    CPU share and CPU per tick of ``cmd``, with a Foxglove client subscribed when ``port``.
+
+    The window runs from one /diagnostics message to another (1 Hz), the CPU read as each
+    arrives, so the node's own tick counter covers the same interval.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ros_helpers import stop
+    listener.messages.pop('/diagnostics', None)
+    sub = listener.listen(DiagnosticArray, '/diagnostics')
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    client = None
+
+    def next_diagnostics(timeout=30.0):
+        count = len(listener.got('/diagnostics'))
+        deadline = time.monotonic() + timeout
+        while len(listener.got('/diagnostics')) == count:
+            assert time.monotonic() < deadline, 'no /diagnostics'
+            time.sleep(0.002)
+        t, msg = listener.got('/diagnostics')[-1]
+        ticks = int({kv.key: kv.value for kv in msg.status[0].values}['ticks'])
+        return t, cpu_seconds(proc.pid), ticks, cpu_seconds(client.pid) if client else 0.0
+    try:
+        next_diagnostics()
+        if port is not None:
+            plan = {'url': f'ws://127.0.0.1:{port}', 'waitTopics': ['/displacement'],
+                    'timeoutMs': int((seconds + 40) * 1000),
+                    'steps': [{'op': 'sleep', 'ms': int((seconds + 20) * 1000)}]}
+            client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
+                                       json.dumps(plan)], stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(2.0)
+        t0, c0, k0, d0 = next_diagnostics()
+        time.sleep(seconds - 0.5)
+        t1, c1, k1, d1 = next_diagnostics()
+        assert client is None or client.poll() is None, 'the client left early'
+    finally:
+        if client is not None:
+            stop(client)
+        stop(proc)
+        listener.node.destroy_subscription(sub)
+    out = {'cpu_share_of_one_core': round((c1 - c0) / (t1 - t0), 3),
+           'ticks_per_s': round((k1 - k0) / (t1 - t0), 1),
+           'cpu_us_per_tick': round((c1 - c0) / max(k1 - k0, 1) * 1e6, 2)}
+    if client is not None:
+        out['client_cpu_share'] = round((d1 - d0) / (t1 - t0), 3)
+    return out
 
 
 if __name__ == '__main__':

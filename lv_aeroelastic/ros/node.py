@@ -133,6 +133,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self.vehicle = None
         self.sim: Simulation | None = None
         self.recorder: Recorder | None = None
+        self.live = None  # the Foxglove live view (foxglove_port), a second sink
         self._recording_closed = False
         self.timer = None
         self.active = False
@@ -297,6 +298,8 @@ class Runtime(NodeInputs, NodeOutputs):
         """Open the recording (first activation), start the timer and take inputs."""
         if self.params.record_path and self.recorder is None:
             self._start_recording(self.params.record_path)
+        if self.params.foxglove_port and self.live is None:
+            self._start_live_view()
         self._last_tick_wall = None
         if self.lockstep is None:  # in lockstep the frames advance time, not a timer
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
@@ -331,6 +334,9 @@ class Runtime(NodeInputs, NodeOutputs):
 
     def close(self) -> None:
         """Finish the recording (summary, metadata.yaml); safe to call twice."""
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         if self.recorder is not None and not self._recording_closed:
             self._recording_closed = True
             self.recorder.close()
@@ -430,32 +436,49 @@ class Runtime(NodeInputs, NodeOutputs):
             return
         self.recorder = Recorder(writer)
         self._recording_closed = False
-        # the inputs as the table records them (faults: latched, below with the outputs)
-        sensor_qos, depth = self.params.sensor_qos, self.input_qos.depth
-        for spec in (*inputs.FLIGHT_INPUTS, inputs.GIMBAL_COMMAND):
-            self.recorder.add_topic(self.names[spec.topic], spec.type_name,
-                                    spec.qos(sensor_qos, depth))
-        for name in self.sim.imus:
-            self.recorder.add_topic(self.names[inputs.RIGID_IMU.topic_of(name)],
-                                    inputs.RIGID_IMU.type_name,
-                                    inputs.RIGID_IMU.qos(sensor_qos, depth))
-        for name, type_name in self.outputs.items():
-            self.recorder.add_topic(self.names[name], type_name, interface.STATE_QOS
-                                    if name == 'flow_state' else interface.OUTPUT_QOS)
-        self.recorder.add_topic(self.names[inputs.FAULTS.topic], inputs.FAULTS.type_name,
-                                inputs.FAULTS.qos(sensor_qos))
-        self.recorder.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
-                                interface.OUTPUT_QOS)
+        self._add_topics(self.recorder)
         self.node.get_logger().info(f'recording to {writer.folder}')
 
+    def _start_live_view(self) -> None:
+        from .live_view import LiveView  # imports foxglove-sdk only when asked for
+        try:
+            self.live = LiveView(self.node, self.params.foxglove_host, self.params.foxglove_port,
+                                 services={'reset': (Trigger, self._on_reset)},
+                                 max_rate_hz=self.params.foxglove_rate_hz)
+        except RecordingError as err:
+            self.node.get_logger().error(f'{err}; simulating without it')
+            return
+        self._add_topics(self.live)
+
+    def _add_topics(self, sink) -> None:
+        """Declare every topic recorded or served on ``sink`` (Recorder, LiveView)."""
+        # the inputs as the table records them (faults: latched, with the outputs)
+        sensor_qos, depth = self.params.sensor_qos, self.input_qos.depth
+        for spec in (*inputs.FLIGHT_INPUTS, inputs.GIMBAL_COMMAND):
+            sink.add_topic(self.names[spec.topic], spec.type_name, spec.qos(sensor_qos, depth))
+        for name in self.sim.imus:
+            sink.add_topic(self.names[inputs.RIGID_IMU.topic_of(name)],
+                           inputs.RIGID_IMU.type_name, inputs.RIGID_IMU.qos(sensor_qos, depth))
+        for name, type_name in self.outputs.items():
+            sink.add_topic(self.names[name], type_name, interface.STATE_QOS
+                           if name == 'flow_state' else interface.OUTPUT_QOS)
+        sink.add_topic(self.names[inputs.FAULTS.topic], inputs.FAULTS.type_name,
+                       inputs.FAULTS.qos(sensor_qos))
+        sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
+
     def _record(self, topic: str, msg, t_ns: int) -> None:
-        if self.recorder is not None and self.active:
-            payload = serialize_message(msg)
+        # one serialization feeds both sinks: the bag, and the live view when a client wants it
+        live = self.live is not None and self.live.wants(topic)
+        if self.active and (self.recorder is not None or live):
+            data = serialize_message(msg)
             if isinstance(msg, (JointState, Imu)):
                 # Fast-CDR leaves padding bytes as it found them: zeroed, a run's bytes
                 # are a function of its values (lockstep: the same bits every run)
-                payload = zero_padding(PADDED[type(msg)], payload)
-            self.recorder.write(topic, payload, t_ns)
+                data = zero_padding(PADDED[type(msg)], data)
+            if self.recorder is not None:
+                self.recorder.write(topic, data, t_ns)
+            if live:
+                self.live.write(topic, data, t_ns)
 
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:
