@@ -21,7 +21,6 @@ import time
 
 from lv_aeroelastic.core import diagnostics
 from lv_aeroelastic.storage import inputs as table, msgdefs
-from lv_aeroelastic.storage.inputs import GIMBAL_COMMAND
 from lv_aeroelastic.storage import topics as interface
 from lv_aeroelastic.storage.config import load_vehicle
 import pytest
@@ -112,7 +111,8 @@ def listener():
 
 def expected_channels() -> dict:
     """Every topic the vehicle node records, resolved as it names them: its bag's channels."""
-    names = {spec.topic: spec.type_name for spec in (*table.FLIGHT_INPUTS, GIMBAL_COMMAND)}
+    specs = (*table.FLIGHT_INPUTS, table.GIMBAL_COMMAND)
+    names = {spec.topic: spec.type_name for spec in specs}
     names.update({table.RIGID_IMU.topic_of(s): interface.IMU for s in SENSORS})
     names.update(interface.run_outputs(True, SENSORS, False, bool(VEHICLE.engines)))
     names[interface.FAULTS] = interface.STRING
@@ -130,7 +130,7 @@ def test_client_decodes_every_channel_sets_parameters_and_resets(client_ready, l
         wait_listening(port, node)
         # what flows without a rigid source or a flight computer (no gimbal_command)
         outputs = [t for t in expected_channels() if '/rigid' not in t
-                   and t != '/' + GIMBAL_COMMAND.topic]
+                   and t != '/' + table.GIMBAL_COMMAND.topic]
         report = run_client(port, wait_topics=outputs, steps=[
             {'op': 'get'},
             {'op': 'set', 'name': 'fault_flow_state', 'value': 'off'},
