@@ -159,6 +159,7 @@ def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
         bad = [(['vernier'], [0.01]), (['main'], [math.nan]), (['main'], [0.01, 0.02])]
         for names, positions in bad:
             pub.publish(JointState(name=names, position=positions))
+        pub.publish(JointState())  # empty: valid, changes nothing (and must not break a tick)
         for k in range(40):
             pub.publish(JointState(name=['main'], position=[0.02 * math.sin(k / 3.0)]))
             time.sleep(0.025)

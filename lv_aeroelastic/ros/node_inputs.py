@@ -92,10 +92,8 @@ class NodeInputs:
 
     def apply_command(self, t_ns: int, angles: dict, msg: JointState) -> None:
         """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
-        if angles:
+        if angles:  # an empty command (no engines: a bare lockstep answer) changes nothing
             self.sim.command((t_ns - self.t0_ns) * 1e-9, angles)
-        else:
-            self.sim.advance((t_ns - self.t0_ns) * 1e-9)
         self._command_ns = t_ns
         self.counters['commands'] += 1
         self._record(self.names[inputs.GIMBAL_COMMAND.topic], msg, t_ns)
