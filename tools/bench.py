@@ -24,13 +24,16 @@
    whole process through the vehicle batch kernel, against the scalar path in the same run.
 6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
-7. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
+7. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
+   commands at 200 Hz, against the same vehicle without the engine and against that vehicle
+   fed Mach samples at 200 Hz (the same number of input events, none of which cuts a segment).
+8. Closing the loop (issue 14, ``tools/bench_lockstep.py``): lockstep frames per second with
+   the example flight software against a bare ping-pong of the same two message types, and
+   the free-running node's CPU with an engine against without.
+9. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
    on with no client, and on with one client subscribed to every channel
    (test/foxglove_client), CPU per tick; target: one client <= 1.3x no client. And the CPU
    one served message costs in one process (serialize + the SDK's log and frame writing).
-8. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
-   commands at 200 Hz, against the same vehicle without the engine and against that vehicle
-   fed Mach samples at 200 Hz (the same number of input events, none of which cuts a segment).
 """
 
 import argparse
@@ -55,7 +58,14 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'process', 'bag', 'memory', 'engines',
-            'node', 'vehicle', 'latency', 'foxglove')
+            'node', 'vehicle', 'latency', 'foxglove', 'lockstep', 'node_engine')
+
+
+def bench_lockstep():
+    """Return tools/bench_lockstep.py (imported when its sections run)."""
+    sys.path.insert(0, str(ROOT / 'tools'))
+    import bench_lockstep as module
+    return module
 
 
 def percentiles(values, qs=(50, 99)):
@@ -499,6 +509,11 @@ def main() -> int:
          lambda: bench_memory(args.memory_duration)),
         ('engines', 'offline: an engine, at rest and commanded at 200 Hz', 'engines_1kHz',
          lambda: bench_engines(args.repeats)),
+        # issue 14 (tools/bench_lockstep.py): real nodes, each against its own baseline
+        ('lockstep', 'lockstep frames/s against a bare ping-pong', 'lockstep_frames_per_s',
+         lambda: bench_lockstep().lockstep_fps(4000)),
+        ('node_engine', 'node CPU with an engine against without', 'node_engine_cpu',
+         lambda: bench_lockstep().engine_cpu(args.seconds)),
     )
     for section, label, key, measure in offline:
         if section in sections:

@@ -36,6 +36,16 @@ fault's value after it. ``Simulation.run(..., changes=[(t, changed), ...])`` ove
 ``faults`` messages reproduces the run. The first message (t = 0) holds the start-up faults
 that differ from the defaults.
 
+Closing the loop (issue 14, MODEL.md section 10). The inputs come from the one table of
+:mod:`lv_aeroelastic.storage.inputs`. ``gimbal_command`` (sensor_msgs/JointState: engine names,
+commanded angles in rad) is applied from its arrival; unknown names, NaN/inf and ragged
+messages are dropped with a throttled warning and counted. ``gimbal_state`` carries each
+engine's delta, delta' and T delta at ``rate_hz``. ``flight`` makes the node play a flight on
+its own clock ('' keeps the topics; ``default``, a CSV or bag path; ``none`` keeps the vehicle
+in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
+time: frames of 1 / ``lockstep_rate_hz``, each integrated once the flight software's command
+stamped at its start has arrived. ``duration_s`` ends the run (the bag is closed).
+
 With ``managed:=true`` the node is a lifecycle node (:mod:`lv_aeroelastic.ros.managed`); the
 logic is the one :class:`Runtime` either way.
 """
@@ -47,8 +57,8 @@ import math
 import sys
 import time
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.node import Node
@@ -62,27 +72,29 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
+from .lockstep import Lockstep
 from .main import run
+from .node_inputs import NodeInputs
+from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
-from ..core import diagnostics
-from ..core.flow_state import check_aoa, check_mach
 from ..core.params import make_parameters, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
 from ..core.vehicle import check_sensor_name
-from ..errors import InputError, ParameterError, RecordingError
-from ..storage import topics as interface
+from ..errors import FlightError, ParameterError, RecordingError
+from ..storage import inputs, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
 from ..storage.config import load_vehicle
-from ..storage.messages import flow_state_text
+from ..storage.flights import read_flight
+from ..storage.messages import zero_padding
 
 NODE_NAME = 'aeroelastic_node'
+PADDED = {JointState: interface.JOINT_STATE, Imu: interface.IMU}  # CDR with alignment gaps
 OUTPUT_DEPTH = 10
 # faults that are parameters of SPECS; a sensor's is fault_<sensor>
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
 # parameters the simulation does not read: a live change of one is not a simulation change
 NOT_SIMULATED = frozenset({'rate_hz'} | {s.name for s in SPECS if s.group == 'node'})
-AXES = ('x', 'y', 'z')
 
 
 def fault_name(sensor: str) -> str:
@@ -103,12 +115,7 @@ def reason(err: Exception) -> str:
     return str(err)
 
 
-def stamp_of(t_ns: int) -> Time:
-    """Return the builtin_interfaces/Time of integer nanoseconds."""
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-class Runtime:
+class Runtime(NodeInputs, NodeOutputs):
     """
     The simulation, its inputs, outputs, faults and recording on one ROS node.
 
@@ -135,6 +142,10 @@ class Runtime:
         self.counters: dict[str, int] = {}
         self.sensor_faults: dict[str, str] = {}   # fault_<sensor>: its parameter text
         self._startup: dict = {}
+        self.flight = None          # the flight the node plays itself (parameter flight)
+        self.engines: list[str] = []
+        self.lockstep = None
+        self.done = False
 
     # configuration ------------------------------------------------------------------------
     def configure(self) -> None:
@@ -145,7 +156,9 @@ class Runtime:
         except rclpy.exceptions.ParameterException as err:
             raise ParameterError(reason(err)) from None
         self.params = make_parameters(values)
+        self.flight = node_flight(self.params)
         self.vehicle = load_vehicle(self.params.vehicle) if self.params.vehicle else None
+        self.engines = [e.name for e in getattr(self.vehicle, 'engines', ())]
         sensors = [s.name for s in self.vehicle.sensors] if self.vehicle else []
         for name in sensors:
             check_sensor_name(name, f'{self.params.vehicle}: sensor name')  # the one rule
@@ -159,8 +172,8 @@ class Runtime:
         for name, text in texts.items():
             SensorFault.parse(text, name)
         self.sensor_faults = texts
-        self.sim = Simulation(self.params, vehicle=self.vehicle, always_active=False, t0=0.0,
-                              record=False)
+        self.sim = Simulation(self.params, vehicle=self.vehicle, t0=0.0, record=False,
+                              always_active=self.params.flight == 'none')
         self.sim.go_live()  # IMU readings on the sensors' grid, as offline; buffet ahead
         for name, text in texts.items():
             self.sim.set_sensor_fault(name[len('fault_'):], text)
@@ -182,7 +195,11 @@ class Runtime:
             text = (f'vehicle {p.vehicle}: {len(self.vehicle.modes)} modes, sensors '
                     f'{", ".join(sensors) or "none"}')
         node.get_logger().info(f'{NODE_NAME}: {text}, {p.rate_hz:g} Hz'
-                               + (', buffet' if self.buffet else ''))
+                               + (', buffet' if self.buffet else '')
+                               + (f', engines {", ".join(self.engines)}' if self.engines else '')
+                               + (f', flight {p.flight}' if p.flight else '')
+                               + (f', lockstep at {p.lockstep_rate_hz:g} Hz' if p.lockstep
+                                  else ''))
 
     def _reset_state(self) -> None:
         self.t0_ns: int | None = None
@@ -198,6 +215,12 @@ class Runtime:
         self._last_diag_ns = 0
         self._rigid_ns: dict[str, int] = {}
         self._overlay_last: dict[str, tuple] = {}
+        self.counters.update(commands=0, dropped_commands=0)
+        self._command_ns: int | None = None
+        self._pending_command = None
+        self._flight_next = 0
+        self._flight_ns = None if self.flight is None else \
+            np.round(self.flight.time_s * 1e9).astype(np.int64)
 
     def _create_entities(self, sensors: list[str]) -> None:
         node = self.node
@@ -205,29 +228,38 @@ class Runtime:
                           else QoSProfile(depth=OUTPUT_DEPTH))
         self.latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.buffet = self.sim.solver.buffet is not None
-        self.outputs = interface.run_outputs(self.vehicle is not None, sensors, self.buffet)
+        self.outputs = interface.run_outputs(self.vehicle is not None, sensors, self.buffet,
+                                             bool(self.engines))
         classes = {interface.FLOAT64: Float64, interface.STRING: String,
                    interface.JOINT_STATE: JointState, interface.IMU: Imu}
+        depth = self._output_depth()
         self.pubs = {name: node.create_publisher(
-            classes[type_name], name, self.latched if name == 'flow_state' else OUTPUT_DEPTH)
+            classes[type_name], name, self.latched if name == 'flow_state' else depth)
             for name, type_name in self.outputs.items()}
         self.pubs[interface.FAULTS] = node.create_publisher(String, interface.FAULTS,
                                                             self.latched)
         self.diag_pub = node.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                               OUTPUT_DEPTH)
-        subs = [node.create_subscription(Float64, 'mach', self._on_mach, self.input_qos),
-                node.create_subscription(Float64, 'angle_of_attack', self._on_aoa,
-                                         self.input_qos)]
+        subs = []
+        if not self.params.flight:  # else the node plays its own flight
+            subs = [node.create_subscription(
+                Float64, spec.topic, lambda msg, i=i: self._take_input(i, msg), self.input_qos)
+                for i, spec in enumerate(inputs.FLIGHT_INPUTS)]
+        # commands are reliable: a lost one would hold the previous angle a frame longer
+        self.command_sub = node.create_subscription(
+            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, max(depth, 100))
+        subs.append(self.command_sub)
         for name in sensors:
             subs.append(node.create_subscription(
-                Imu, interface.rigid_topic(name),
+                Imu, inputs.RIGID_IMU.topic_of(name),
                 lambda msg, name=name: self._on_rigid(name, msg), self.input_qos))
         self._entities = [*self.pubs.values(), self.diag_pub, *subs,
                           node.create_service(Trigger, 'reset', self._on_reset)]
         # the absolute names after namespace and remapping, as a recording names them
-        rigid = [interface.rigid_topic(name) for name in sensors]
+        rigid = [inputs.RIGID_IMU.topic_of(name) for name in sensors]
         self.names = {name: node.resolve_topic_name(name) for name in (
-            *interface.INPUTS, *rigid, *self.outputs, interface.FAULTS)}
+            *(spec.topic for spec in inputs.FLIGHT_INPUTS), inputs.GIMBAL_COMMAND.topic,
+            *rigid, *self.outputs, interface.FAULTS)}
         self.imu_msgs = {}
         for model_name, model in self.sim.imus.items():
             msg = Imu()
@@ -250,6 +282,17 @@ class Runtime:
         self._imu_out = {name: (self.pubs[interface.imu_topic(name)],
                                 self.names[interface.imu_topic(name)], msg)
                          for name, msg in self.imu_msgs.items()}
+        if self.params.lockstep:
+            self.lockstep = Lockstep(self, self.params.lockstep_rate_hz, self.params.rate_hz,
+                                     self.params.lockstep_timeout_s)
+            self._entities.append(self.lockstep.clock_pub)
+
+    def _output_depth(self) -> int:
+        """Output history: in lockstep deeper than one frame's samples (none is lost)."""
+        if not self.params.lockstep:
+            return OUTPUT_DEPTH
+        fastest = max([self.params.rate_hz] + [m.rate for m in self.sim.imus.values()])
+        return OUTPUT_DEPTH + math.ceil(fastest / self.params.lockstep_rate_hz)
 
     def activate(self) -> None:
         """Open the recording (first activation), start the timer and take inputs."""
@@ -258,7 +301,8 @@ class Runtime:
         if self.params.foxglove_port and self.live is None:
             self._start_live_view()
         self._last_tick_wall = None
-        self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
+        if self.lockstep is None:  # in lockstep the frames advance time, not a timer
+            self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
         self.active = True
 
     def deactivate(self) -> None:
@@ -274,6 +318,9 @@ class Runtime:
         self.deactivate()
         self.close()
         self.recorder = None
+        if self.lockstep is not None:
+            self.lockstep.close()
+            self.lockstep = None
         node = self.node
         for entity in self._entities:
             if isinstance(entity, Publisher):
@@ -314,6 +361,9 @@ class Runtime:
         if self.params is None:
             return SetParametersResult(successful=True)
         specs, sensors = self._split(parameters)
+        if self.lockstep is not None and 'rate_hz' in specs:
+            return SetParametersResult(successful=False, reason='rate_hz cannot change in '
+                                       'lockstep (the output grid of the frames)')
         try:
             new = make_parameters(specs, base=self.params)
             for name, text in sensors.items():
@@ -402,16 +452,18 @@ class Runtime:
 
     def _add_topics(self, sink) -> None:
         """Declare every topic recorded or served on ``sink`` (Recorder, LiveView)."""
-        reliable = self.input_qos is not qos_profile_sensor_data
-        input_qos = interface.qos_profile(reliable, self.input_qos.depth)
-        for name, type_name in interface.INPUTS.items():
-            sink.add_topic(self.names[name], type_name, input_qos)
+        # the inputs as the table records them (faults: latched, with the outputs)
+        sensor_qos, depth = self.params.sensor_qos, self.input_qos.depth
+        for spec in (*inputs.FLIGHT_INPUTS, inputs.GIMBAL_COMMAND):
+            sink.add_topic(self.names[spec.topic], spec.type_name, spec.qos(sensor_qos, depth))
         for name in self.sim.imus:
-            sink.add_topic(self.names[interface.rigid_topic(name)], interface.IMU, input_qos)
+            sink.add_topic(self.names[inputs.RIGID_IMU.topic_of(name)],
+                           inputs.RIGID_IMU.type_name, inputs.RIGID_IMU.qos(sensor_qos, depth))
         for name, type_name in self.outputs.items():
             sink.add_topic(self.names[name], type_name, interface.STATE_QOS
                            if name == 'flow_state' else interface.OUTPUT_QOS)
-        sink.add_topic(self.names[interface.FAULTS], interface.STRING, interface.STATE_QOS)
+        sink.add_topic(self.names[inputs.FAULTS.topic], inputs.FAULTS.type_name,
+                       inputs.FAULTS.qos(sensor_qos))
         sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
@@ -419,89 +471,14 @@ class Runtime:
         live = self.live is not None and self.live.wants(topic)
         if self.active and (self.recorder is not None or live):
             data = serialize_message(msg)
+            if isinstance(msg, (JointState, Imu)):
+                # Fast-CDR leaves padding bytes as it found them: zeroed, a run's bytes
+                # are a function of its values (lockstep: the same bits every run)
+                data = zero_padding(PADDED[type(msg)], data)
             if self.recorder is not None:
                 self.recorder.write(topic, data, t_ns)
             if live:
                 self.live.write(topic, data, t_ns)
-
-    # inputs -------------------------------------------------------------------------------
-    def _on_mach(self, msg: Float64) -> None:
-        self._take_input(0, msg)
-
-    def _on_aoa(self, msg: Float64) -> None:
-        self._take_input(1, msg)
-
-    def _take_input(self, index: int, msg: Float64) -> None:
-        if not self.active:
-            return
-        value = msg.data
-        try:
-            (check_mach if index == 0 else check_aoa)(value)
-        except InputError as err:
-            self.counters['dropped_inputs'] += 1
-            self.node.get_logger().warn(f'dropped input: {err}', throttle_duration_sec=1.0)
-            return
-        self._latest[index] = value
-        if self.t0_ns is None:
-            self._pending[index] = msg  # before the first tick (or /clock): applied at t0
-            return
-        # arrival time, never behind the state (a tick may have read the clock later)
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
-        if index == 0:
-            self._mach_stamp_ns = now_ns
-        if not math.isnan(self._latest[0]):
-            # applied at its arrival time, as a replay of the recording applies it
-            if self.sim.apply_inputs((now_ns - self.t0_ns) * 1e-9, *self._latest):
-                self._publish_flow(now_ns)  # a regime change goes out now, not next tick
-            self._stale = False
-        self._record(self.names['mach' if index == 0 else 'angle_of_attack'], msg, now_ns)
-
-    def _on_rigid(self, name: str, msg: Imu) -> None:
-        """Republish a rigid-body IMU message plus the bending contribution now."""
-        if not self.active or self.t0_ns is None:
-            return
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
-        self._rigid_ns[name] = now_ns
-        self.counters['rigid_inputs'] += 1
-        self._record(self.names[interface.rigid_topic(name)], msg, now_ns)
-        t = (now_ns - self.t0_ns) * 1e-9
-        sim = self.sim
-        # the readings due up to now go out first (this sensor's are withheld)
-        self._publish_imu(sim.take_imu(t), now_ns)
-        data = sim.solver.sample([t], modal=True)  # the state now: the solver is at t
-        model = sim.imus[name]
-        rate, accel = model.bending(data['qdot'], data['qddot'])
-        out = self._overlay(name, msg, float(rate[0]), float(accel[0]))
-        if out is not None:
-            self.pubs[interface.imu_topic(name)].publish(out)
-            self._record(self.names[interface.imu_topic(name)], out, now_ns)
-
-    def _overlay(self, name: str, msg: Imu, rate: float, accel: float) -> Imu | None:
-        """
-        ``msg`` plus the bending rate and acceleration on the plane's axes, under the fault.
-
-        off: nothing; stuck: the last fault-free output's vectors again; bias: the value
-        added to both signal axes; noise: no effect (the overlay adds no noise to scale).
-        """
-        fault = self.sim.sensor_faults[name]
-        if fault.kind == 'off':
-            return None
-        model = self.sim.imus[name]
-        gyro, acc = AXES[model.gyro_axis], AXES[model.accel_axis]
-        w, a = msg.angular_velocity, msg.linear_acceleration
-        if fault.kind == 'stuck' and name in self._overlay_last:
-            (w.x, w.y, w.z), (a.x, a.y, a.z) = self._overlay_last[name]
-            return msg
-        setattr(w, gyro, getattr(w, gyro) + rate)
-        setattr(a, acc, getattr(a, acc) + accel)
-        if fault.kind == 'bias':
-            setattr(w, gyro, getattr(w, gyro) + fault.value)
-            setattr(a, acc, getattr(a, acc) + fault.value)
-        elif fault.kind == 'none':
-            self._overlay_last[name] = ((w.x, w.y, w.z), (a.x, a.y, a.z))
-        return msg
 
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:
@@ -517,7 +494,7 @@ class Runtime:
         if self.recorder is not None:
             self.recorder.set_origin(now_ns)
         for index, msg in sorted(self._pending.items()):
-            self._record(self.names[('mach', 'angle_of_attack')[index]], msg, now_ns)
+            self._record(self.names[inputs.FLIGHT_INPUTS[index].topic], msg, now_ns)
             if index == 0:
                 self._mach_stamp_ns = now_ns
         self._publish_faults(0.0, dict(self._startup), now_ns)
@@ -542,110 +519,79 @@ class Runtime:
             sim.apply_inputs(t, *self._latest)  # what arrived before the first tick
             self._stale = False
         self._pending.clear()
-        age = (now_ns - self._mach_stamp_ns) * 1e-9 if self._mach_stamp_ns else math.inf
-        if sim.active and age > self.params.input_timeout_s:
-            sim.leave_regime(t)
-            self._stale = True
-            self.counters['stale_input_exits'] += 1
-            self.node.get_logger().warn(
-                f'no mach for {age:.2f} s: leaving the coupling regime',
-                throttle_duration_sec=1.0)
-        if sim.imus:
-            readings = sim.take_imu(t)  # advances to t, with the readings due on the way
-        else:
-            sim.advance(t)
-            readings = None
+        if self._pending_command is not None:
+            self.apply_command(now_ns, *self._pending_command)
+            self._pending_command = None
+        age = 0.0  # the node's own flight is never stale
+        if not self.params.flight:
+            age = (now_ns - self._mach_stamp_ns) * 1e-9 if self._mach_stamp_ns else math.inf
+            if sim.active and age > self.params.input_timeout_s:
+                sim.leave_regime(t)
+                self._stale = True
+                self.counters['stale_input_exits'] += 1
+                self.node.get_logger().warn(
+                    f'no mach for {age:.2f} s: leaving the coupling regime',
+                    throttle_duration_sec=1.0)
+        self.emit(now_ns, age)
+        duration = self.params.duration_s
+        if duration > 0.0 and t >= duration:
+            self.finish(f'{t:.3f} s simulated (duration_s)')
+
+    def emit(self, now_ns: int, age: float = 0.0) -> None:
+        """Advance to now_ns (the node's flight on the way) and publish the outputs there."""
+        readings = self._advance(now_ns)
         self.counters['ticks'] += 1
         self._publish(now_ns, age)
         if readings:
             self._publish_imu(readings, now_ns)
 
-    def _publish(self, now_ns: int, age: float) -> None:
-        sim = self.sim
-        s = sim.solver
-        v = sim.vehicle
-        stamp = stamp_of(now_ns)
-        y = s.y
-        # z = y_f / y_s exactly as ExactSolver.z computes it, from one phi @ q
-        values = [y / s.system.y_s, s.force, float(sim.envelope(s.t)), s.amplitude]
-        if self.vehicle is not None:
-            values.append(y)
-        if self.buffet:
-            values.append(s.buffet_force / v.force_unit_n)
-        for (pub, name), value in zip(self._float_pubs, values):
-            msg = Float64(data=value)
-            pub.publish(msg)
-            self._record(name, msg, now_ns)
-        joint = JointState()
-        joint.header.stamp = stamp
-        joint.header.frame_id = self.params.frame_id
-        if self.vehicle is None:
-            joint.name = [interface.JOINT_NAME]
-            joint.position, joint.velocity, joint.effort = [values[0]], [s.v], [values[1]]
-        else:
-            # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
-            total = ((0.0 if s.linear_active else v.force_n * values[1]) + s.buffet_force) \
-                / v.force_unit_n
-            joint.name = self._joint_names
-            joint.position = s.q.tolist()
-            joint.velocity = s.qd.tolist()
-            joint.effort = [phi * total for phi in self._fairing_shape]
-        self.pubs['bending_mode'].publish(joint)
-        self._record(self.names['bending_mode'], joint, now_ns)
-        self._publish_flow(now_ns)
-        if now_ns - self._last_diag_ns >= 1_000_000_000:
-            self._last_diag_ns = now_ns
-            self._publish_diagnostics(stamp, now_ns, age)
+    def _advance(self, t_ns: int):
+        """Advance to t_ns; return the IMU readings due on the way (None without IMUs)."""
+        t = (t_ns - self.t0_ns) * 1e-9
+        if self.flight is not None:
+            self._play_flight(t)
+        if self.sim.imus:
+            return self.sim.take_imu(t)  # advances to t, with the readings due on the way
+        self.sim.advance(t)
+        return None
 
-    def _publish_imu(self, readings: dict, now_ns: int) -> None:
-        """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
-        timeout_ns = self.params.input_timeout_s * 1e9
-        t0_ns = self.t0_ns
-        for name, samples in readings.items():
-            rigid_ns = self._rigid_ns.get(name)
-            if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
-                continue  # the rigid overlay is in charge of this sensor
-            pub, record_name, msg = self._imu_out[name]
-            w, a, stamp = msg.angular_velocity, msg.linear_acceleration, msg.header.stamp
-            for t, rate, accel in zip(samples.time_s.tolist(),
-                                      samples.angular_velocity.tolist(),
-                                      samples.linear_acceleration.tolist()):
-                t_ns = t0_ns + int(round(t * 1e9))
-                stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
-                w.x, w.y, w.z = rate
-                a.x, a.y, a.z = accel
-                pub.publish(msg)
-                self._record(record_name, msg, t_ns)
+    def advance_to(self, t_ns: int) -> None:
+        """Advance to t_ns publishing only the IMU readings due (a lockstep frame's end)."""
+        readings = self._advance(t_ns)
+        if readings:
+            self._publish_imu(readings, t_ns)
 
-    def _publish_flow(self, now_ns: int) -> None:
-        """Publish ``flow_state`` if the regime or a side changed since the last one."""
-        flow = (self.sim.active, self.sim.solver.flow.describe())
-        if flow != self._last_flow:
-            self._last_flow = flow
-            msg = String(data=flow_state_text(*flow))
-            self.pubs['flow_state'].publish(msg)
-            self._record(self.names['flow_state'], msg, now_ns)
+    def start_clock(self, t0_ns: int) -> None:
+        """Start the simulation clock at t0_ns (lockstep: 0, so /clock and stamps are t)."""
+        self._start(t0_ns)
 
-    def _publish_diagnostics(self, stamp, now_ns: int, age: float) -> None:
-        # the core's key/values: analytic values (the dominant mode for a vehicle, labelled),
-        # each mode's amplitude, the faults; the node adds its transport counters
-        extra = dict(self.counters, input_age_s=f'{age:.3f}')
-        if self.recorder is not None:
-            extra.update(recording=self.recorder.error or str(self.recorder.writer.folder),
-                         recording_backlog=self.recorder.backlog(),
-                         recording_dropped=self.recorder.dropped)
-        level, text, values = diagnostics.simulation_status(self.sim, extra)
-        if self._stale:
-            level, text = max(level, diagnostics.WARN), f'stale input ({age:.1f} s): {text}'
-        if self.recorder is not None and self.recorder.error:
-            level, text = max(level, diagnostics.WARN), f'{self.recorder.error}; {text}'
-        status = DiagnosticStatus(level=bytes([level]), name=diagnostics.NAME, message=text,
-                                  hardware_id='lv_aeroelastic',
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = stamp
-        self.diag_pub.publish(array)
-        self._record(interface.DIAGNOSTICS, array, now_ns)
+    def finish(self, text: str) -> None:
+        """End the run (duration_s reached): the node's main loop then closes it."""
+        if not self.done:
+            self.done = True
+            self.node.get_logger().info(f'{NODE_NAME}: done: {text}')
+
+
+def node_flight(params):
+    """
+    Return the flight the node plays itself (parameter ``flight``), or None.
+
+    '' takes Mach and angle of attack from the topics (None), ``none`` keeps the vehicle in
+    the regime (None; the Simulation is always active), ``default`` is the embedded pass, any
+    other value a CSV or bag path. Lockstep needs one of the last three: the topics' Float64
+    samples carry no stamps, so they cannot be placed in frames.
+    """
+    if params.lockstep and not params.flight:
+        raise ParameterError(
+            'lockstep:=true needs flight (default, none, or a CSV or bag path): the mach and '
+            'angle_of_attack topics are Float64 without stamps, so their samples cannot be '
+            'placed in lockstep frames')
+    if params.flight in ('', 'none'):
+        return None
+    try:
+        return read_flight(None if params.flight == 'default' else params.flight)
+    except FlightError as err:
+        raise ParameterError(f'flight: {err}') from None
 
 
 def declare_missing(node: Node, specs) -> dict:
@@ -681,6 +627,11 @@ class AeroelasticNode(Node):
         self.runtime = Runtime(self)
         self.runtime.configure()
         self.runtime.activate()
+
+    @property
+    def done(self) -> bool:
+        """Whether the run has ended (duration_s): the shared main() then closes the node."""
+        return self.runtime.done
 
     def close(self) -> None:
         """Finish the recording (summary, metadata.yaml); safe to call twice."""

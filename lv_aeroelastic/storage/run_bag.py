@@ -10,6 +10,7 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import float64_array, imu_covariances, imu_layout, joint_layout
+from .inputs import ANGLE_OF_ATTACK, FLIGHT_INPUTS, MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import Output
@@ -43,8 +44,10 @@ class BagRunWriter(RunWriter):
 
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
-                 origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None):
+                 origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
+                 engines: dict | None = None):
         self.params = params
+        self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
         self.flight = flight
         self.origin_ns = int(origin_ns)
@@ -65,11 +68,14 @@ class BagRunWriter(RunWriter):
         self.messages = 0
         self.last_time = None
         self.closed = False
-        outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet)
+        outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet,
+                                        bool(self.engines))
+        self._gimbal_layout = joint_layout(self.frame_id, tuple(self.engines)) \
+            if self.engines else None
         try:
             self.writer.set_origin(self.origin_ns)
-            for name, type_name in interface.INPUTS.items():
-                self.writer.add_topic('/' + name, type_name, interface.SENSOR_QOS)
+            for spec in FLIGHT_INPUTS:
+                self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
             for name, type_name in outputs.items():
                 self.writer.add_topic('/' + name, type_name, self._qos(name))
             self.writer.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
@@ -95,7 +101,8 @@ class BagRunWriter(RunWriter):
         return cls(folder, params if params is not None else sim.params,
                    vehicle_file=not sim.vehicle.normalized, sensors=sensors,
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
-                   t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()))
+                   t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
+                   engines={e.name: e.thrust_n for e in sim.vehicle.engines})
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -109,8 +116,8 @@ class BagRunWriter(RunWriter):
             lo = self._input_done + 1
             if upto > lo:
                 sl = slice(lo, upto)
-                for topic, values in (('/mach', self.flight.mach[sl]),
-                                      ('/angle_of_attack', self.flight.aoa_rad[sl])):
+                for topic, values in (('/' + MACH.topic, self.flight.mach[sl]),
+                                      ('/' + ANGLE_OF_ATTACK.topic, self.flight.aoa_rad[sl])):
                     streams.append((topic, f_ns[sl], lambda a, b, v=values:
                                     float64_array(v[a:b])))
                 self._input_done = upto - 1
@@ -134,6 +141,13 @@ class BagRunWriter(RunWriter):
             y = block.extra['fairing_deflection_m']
             streams.append(('/' + interface.FAIRING_DEFLECTION, t_ns,
                             lambda a, b: float64_array(y[a:b])))
+        if self._gimbal_layout is not None:   # MODEL.md 10: delta, delta', T delta
+            delta = np.column_stack([block.extra[f'gimbal_{e}_rad'] for e in self.engines])
+            gimbal = np.hstack([delta, np.column_stack([
+                block.extra[f'gimbal_{e}_rate_rad_s'] for e in self.engines]),
+                delta * np.array(list(self.engines.values()))])
+            streams.append(('/' + interface.GIMBAL_STATE, t_ns,
+                            lambda a, b: self._gimbal_layout.payloads(t_ns[a:b], gimbal[a:b])))
         if 'buffet_force' in block.extra:
             buffet = block.extra['buffet_force']
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,

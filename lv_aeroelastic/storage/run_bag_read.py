@@ -11,6 +11,7 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import imu_layout, joint_layout, parse_float64
+from .inputs import FAULTS
 from ..core.simulation import ImuSamples, Output
 from ..errors import RecordingError
 
@@ -59,7 +60,7 @@ def read_changes(path: str | Path) -> list[tuple[float, dict]]:
     import json
     from .bags import Decoder, read_bag
     contents = read_bag(path)
-    names = [t for t in contents.types if t.rsplit('/', 1)[-1] == interface.FAULTS]
+    names = [t for t in contents.types if t.rsplit('/', 1)[-1] == FAULTS.bag_topic]
     if not names:
         return []
     decode = Decoder(contents)
@@ -68,6 +69,23 @@ def read_changes(path: str | Path) -> list[tuple[float, dict]]:
         if topic == names[0]:
             record = json.loads(decode(topic, data).data)
             out.append((float(record['t']), dict(record['changed'])))
+    return out
+
+
+def _gimbal_columns(decode, topic, grouped, times) -> dict:
+    """``gimbal_<engine>_rad``, ``gimbal_<engine>_rate_rad_s`` from gimbal_state (MODEL.md 10)."""
+    if topic is None or not grouped[topic][0]:
+        return {}
+    g_times = np.array(grouped[topic][0], dtype=np.int64)
+    names, delta, rate, _ = _decode_joints(decode, topic, grouped[topic][1])
+    same = g_times.size == times.size and np.array_equal(g_times, times)
+    out = {}
+    for i, name in enumerate(names):
+        out[f'gimbal_{name}_rad'] = delta[:, i] if same else np.interp(times, g_times,
+                                                                       delta[:, i])
+    for i, name in enumerate(names):
+        out[f'gimbal_{name}_rate_rad_s'] = rate[:, i] if same else np.interp(
+            times, g_times, rate[:, i])
     return out
 
 
@@ -93,7 +111,7 @@ def read_bag_run(path: str | Path) -> Output:
     imu_topics = {t.rsplit('/', 1)[-1]: t for t in contents.types
                   if t.rsplit('/', 2)[-2:-1] == ['imu']}
     wanted = {'displacement', 'force', 'envelope', 'amplitude', 'bending_mode', 'flow_state',
-              interface.FAIRING_DEFLECTION, interface.BUFFET_FORCE}
+              interface.FAIRING_DEFLECTION, interface.BUFFET_FORCE, interface.GIMBAL_STATE}
     keep = {by_suffix[s] for s in wanted if s in by_suffix} | set(imu_topics.values())
     grouped: dict[str, tuple[list, list]] = {t: ([], []) for t in keep}
     for topic, log_ns, _, data in contents.messages:
@@ -158,6 +176,7 @@ def read_bag_run(path: str | Path) -> Output:
                 velocity = qd @ coef
     elif names:
         velocity = qd[:, 0]
+    extra.update(_gimbal_columns(decode, by_suffix.get(interface.GIMBAL_STATE), grouped, times))
     buffet = aligned(interface.BUFFET_FORCE)
     if buffet is not None:
         extra['buffet_force'] = buffet
