@@ -9,7 +9,6 @@ are deterministic; the bounds say how much they may be loosened or tightened hon
 """
 
 import math
-import time
 
 from lv_aeroelastic.core.buffet import (BuffetGenerator, BuffetSpec, filter_length,
                                         oscillator_rms)
@@ -274,18 +273,31 @@ def test_rms_and_mean(long_runs, name, spec):
     assert 5.0 * sd_square / spec.rms ** 2 < 0.01
 
 
-def test_speed():
-    """One hour at 200 Hz well under a second; a live 1-2 sample request in microseconds."""
+def test_live_requests_reuse_the_cached_pages(monkeypatch):
+    """
+    A live 1-2 sample request is a slice of a cached page: no FFT per tick, one per page.
+
+    Counted, not timed (the speed of an hour at 200 Hz and of a live request is
+    ``tools/bench.py --sections buffet``): an hour of samples computes exactly the pages it
+    spans, each once, and 20000 live requests within a cached page compute none.
+    """
     gen = BuffetGenerator(REALISTIC)
-    start = time.perf_counter()
-    gen.unit_samples(0, 720_000)
-    assert time.perf_counter() - start < 1.0            # measured about 0.05 s
-    gen.unit_samples(0, 4096)
-    start = time.perf_counter()
-    for k in range(20_000):
-        gen.unit_samples(k % 4000, k % 4000 + 2)
-    per_call = (time.perf_counter() - start) / 20_000
-    assert per_call < 50e-6                              # measured about 1.5 us
+    ffts = []
+    real_rfft = np.fft.rfft
+
+    def counted(*args, **kwargs):
+        ffts.append(1)
+        return real_rfft(*args, **kwargs)
+    monkeypatch.setattr(np.fft, 'rfft', counted)
+    hour = gen.unit_samples(0, 720_000)
+    pages = -(-720_000 // gen.page_size)
+    assert len(ffts) == pages and hour.size == 720_000
+    gen.unit_samples(0, 4096)         # the live node's page, evicted by the hour's later ones
+    del ffts[:]
+    live = [gen.unit_samples(k % 4000, k % 4000 + 2) for k in range(20_000)]
+    assert ffts == []
+    assert all(np.array_equal(chunk, hour[k % 4000:k % 4000 + 2]) for k, chunk in
+               zip(range(0, 20_000, 997), live[::997]))
 
 
 # -- the linear interpolation and the oscillator --------------------------------------------

@@ -17,6 +17,8 @@
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
 5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
+6. Figures the tests no longer assert (issue 17): the batch kernel in-process against the
+   scalar path (``batch``), the buffet generator against numpy's own draws (``buffet``).
 """
 
 import argparse
@@ -40,7 +42,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'node', 'vehicle', 'latency')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'batch', 'buffet', 'node',
+            'vehicle', 'latency')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -129,6 +132,73 @@ def bench_sweep() -> dict:
             'scalar_cases_per_s': round(400 / scalar_s, 1),
             'scalar_projected_20000_s': round(20000 * scalar_s / 400, 1),
             'speedup_vs_scalar': round(rate / (400 / scalar_s), 1)}
+
+
+def bench_batch() -> dict:
+    """
+    Issue 10 in-process (was test_batch.py's speed test): batch kernel against the scalar path.
+
+    The first solve_batch of the process (JIT compile or numba's cache) apart; then the
+    20000 cases of the issue's dispersions in one call, and the scalar event solver
+    (core.case.run_case) on the first 40 of them in the same run: the ratio is the speedup
+    the old test required to be at least 20 (and 1e6 cases within 10 minutes).
+    """
+    from lv_aeroelastic.sweep import batch
+    from test_batch import case, issue_cases, scalar
+    start = time.perf_counter()
+    batch.solve_batch([case()])
+    first_s = time.perf_counter() - start
+    cases = issue_cases(20000, np.random.default_rng(1))
+    start = time.perf_counter()
+    batch.solve_batch(cases)
+    batch_s = time.perf_counter() - start
+    start = time.perf_counter()
+    for c in cases[:40]:
+        scalar(c)
+    scalar_rate = 40 / (time.perf_counter() - start)
+    rate = len(cases) / batch_s
+    return {'first_call_s': round(first_s, 2), 'cases': len(cases),
+            'batch_s': round(batch_s, 3), 'cases_per_s': round(rate),
+            'projected_1e6_min': round(1e6 / rate / 60.0, 1),
+            'scalar_cases_per_s': round(scalar_rate, 1),
+            'batch_over_scalar': round(rate / scalar_rate, 1), 'target_ratio': 20}
+
+
+def bench_buffet(repeats: int) -> dict:
+    """
+    Buffet generation (was test_buffet.py's speed test), against numpy's own normal draws.
+
+    An hour at 200 Hz (720000 samples) from a fresh generator against drawing as many
+    standard normals with ``default_rng``; 20000 live requests of 2 samples from a cached
+    page against as many ``default_rng().standard_normal(2)`` draws from one generator.
+    """
+    from lv_aeroelastic.core.buffet import BuffetGenerator, BuffetSpec
+    spec = BuffetSpec(seed=11, rate_hz=200.0, psd_frequency_hz=(1.0, 10.0, 100.0),
+                      psd=(1e-3, 1e-3, 1e-5))
+    best = {'hour_s': float('inf'), 'draws_s': float('inf'), 'live_s': float('inf'),
+            'live_draws_s': float('inf')}
+    for _ in range(repeats):
+        gen = BuffetGenerator(spec)
+        start = time.perf_counter()
+        gen.unit_samples(0, 720_000)
+        best['hour_s'] = min(best['hour_s'], time.perf_counter() - start)
+        start = time.perf_counter()
+        np.random.default_rng(11).standard_normal(720_000)
+        best['draws_s'] = min(best['draws_s'], time.perf_counter() - start)
+        gen.unit_samples(0, 4096)
+        start = time.perf_counter()
+        for k in range(20_000):
+            gen.unit_samples(k % 4000, k % 4000 + 2)
+        best['live_s'] = min(best['live_s'], time.perf_counter() - start)
+        rng = np.random.default_rng(11)
+        start = time.perf_counter()
+        for _ in range(20_000):
+            rng.standard_normal(2)
+        best['live_draws_s'] = min(best['live_draws_s'], time.perf_counter() - start)
+    return {'hour_200Hz_s': round(best['hour_s'], 4),
+            'hour_over_normal_draws': round(best['hour_s'] / best['draws_s'], 1),
+            'live_request_us': round(best['live_s'] / 20_000 * 1e6, 2),
+            'live_over_normal_draw': round(best['live_s'] / best['live_draws_s'], 2)}
 
 
 def cli(*args) -> list:
@@ -324,6 +394,9 @@ def main() -> int:
         ('modes', 'offline: two modes against one', 'modes_120s_1kHz',
          lambda: bench_modes(args.repeats)),
         ('sweep', 'sweep: 20000 cases', 'sweep_paper_20000', bench_sweep),
+        ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
+        ('buffet', 'buffet generator', 'buffet_generator_200Hz',
+         lambda: bench_buffet(args.repeats)),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',
