@@ -191,7 +191,7 @@ def test_simulate_a_vehicle_to_parquet_read_by_pandas_and_polars(tmp_path):
 
 
 def test_linearized_model_with_buffet_is_compared_with_the_nonlinear_run():
-    """Eqs. 39-40 at the limit cycle have zero net damping: no growth, unlike the real thing."""
+    """With buffet, simulate --model linearized also runs the nonlinear model and compares."""
     out = json.loads(run_cli('simulate', '--params', str(CONFIG / 'default_vehicle.yaml'),
                              '--flight', 'default', '--rate', '200', '--model',
                              'linearized').stdout)
@@ -200,3 +200,31 @@ def test_linearized_model_with_buffet_is_compared_with_the_nonlinear_run():
     assert out['peak_response'] == pytest.approx(comparison['linearized']['peak'])
     assert comparison['linearized']['rms'] > 0.0
     assert comparison['nonlinear']['peak'] > comparison['linearized']['peak']
+    assert comparison['linearized_over_nonlinear']['peak'] == pytest.approx(
+        comparison['linearized']['peak'] / comparison['nonlinear']['peak'], rel=1e-6)
+
+
+def test_linearized_model_at_the_limit_cycle_neither_grows_nor_decays(tmp_path):
+    """
+    Eqs. 39-40 at the limit cycle (Eq. 30) have zero net damping: the amplitude stays z_ic.
+
+    The paper example without buffet, coupled throughout, 20 s at 1 kHz from z = 1 at rest:
+    the linearized model is then an undamped oscillator (net damping zeta - zeta_a(r_lc) = 0,
+    the aerodynamic stiffness only moves the frequency), so every peak of |z| is 1, short of
+    it only by the sampling, (w_e 0.5 ms)^2 / 2 < 3e-5. A net damping ratio of 1e-6 would
+    move the last peak by 2.5e-4 over the 40 cycles; the nonlinear model grows from 1 toward
+    its limit cycle 3.99.
+    """
+    peaks = {}
+    for model in ('linearized', 'nonlinear'):
+        target = tmp_path / f'{model}.csv'
+        run_cli('simulate', '--params', str(CONFIG / 'paper_example.yaml'), '--duration', '20',
+                '--rate', '1000', '--model', model, '--csv', str(target))
+        with open(target, newline='') as stream:
+            rows = list(csv.DictReader(stream))
+        z = [abs(float(r['displacement'])) for r in rows]
+        peaks[model] = [b for a, b, c in zip(z, z[1:], z[2:]) if a < b >= c]
+    linear = peaks['linearized']
+    assert len(linear) >= 75                               # 2 Hz, two |z| peaks a cycle
+    assert max(linear) <= 1.0 + 1e-9 and min(linear) > 1.0 - 3e-5
+    assert max(peaks['nonlinear'][-10:]) > 3.0

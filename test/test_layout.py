@@ -59,8 +59,10 @@ def vehicle_bag(tmp_path_factory):
     with open(next(folder.glob('*.mcap')), 'rb') as stream:
         summary = make_reader(stream).get_summary()
     schemas = summary.schemas
+    counts = summary.statistics.channel_message_counts
+    # topics that hold messages only: a declared channel with none would plot nothing
     return {c.topic: (schemas[c.schema_id].name, schemas[c.schema_id].data.decode())
-            for c in summary.channels.values()}
+            for c in summary.channels.values() if counts.get(c.id, 0) > 0}
 
 
 def test_every_plot_path_resolves_to_a_number(vehicle_bag):
@@ -79,8 +81,32 @@ def test_every_plot_path_resolves_to_a_number(vehicle_bag):
         assert leaf in ('float64', 'float32'), (path, leaf)
 
 
-def test_layout_names_the_panels_topics():
+def placed_panels(node) -> list[str]:
+    """Panel ids at the leaves of a Foxglove layout tree (a string or first/second splits)."""
+    if isinstance(node, str):
+        return [node]
+    return placed_panels(node['first']) + placed_panels(node['second'])
+
+
+def test_every_panel_is_placed_and_shows_a_recorded_topic(vehicle_bag):
+    """
+    Each configured panel sits in the layout tree, and each of its topics is in the bag.
+
+    A plot's topics are its paths' topics (the longest bag topic the path starts with; a path
+    that starts with none fails); the raw-messages panel's is its topicPath. Every topic
+    must hold messages in the two_mode_example bag, so no panel opens empty.
+    """
     layout = json.loads((CONFIG / 'foxglove_layout.json').read_text())
-    text = json.dumps(layout['layout'])
-    for panel in layout['configById']:
-        assert panel in text                       # every configured panel is placed
+    placed = placed_panels(layout['layout'])
+    assert sorted(placed) == sorted(layout['configById'])     # each once, nothing unknown
+    topics = sorted(vehicle_bag, key=len, reverse=True)
+    for panel, config in layout['configById'].items():
+        shown = set()
+        for path in config.get('paths', []):
+            match = [t for t in topics if path['value'].startswith(t + '.')]
+            assert match, (panel, path['value'], topics)
+            shown.add(match[0])
+        if 'topicPath' in config:
+            shown.add(config['topicPath'])
+        assert shown, f'{panel} shows no topic'
+        assert shown <= set(vehicle_bag), (panel, shown - set(vehicle_bag))

@@ -1,17 +1,26 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-No parameter set inside the declared ranges gives a traceback (issue 7 item 2).
+Every parameter set inside the declared ranges runs; every one outside is refused by name.
 
-A property-style test over :data:`lv_aeroelastic.core.params.SPECS`: every numeric model
-parameter at its minimum and at its maximum, the others drawn at random, plus fully random
-sets; each runs ``analyze`` and ``simulate --csv`` (some ``--flight default``) through
-``lv_aeroelastic.cli.main`` in this process. The command must return 0 (strict JSON, finite
-numbers, a CSV of finite values with one row per sample) or 2 (a refused combination: one line
-on stderr), and must not raise. Draws come from a seeded numpy generator, so a case id names
-one reproducible parameter set (the failure message prints it as ``--set`` arguments).
-Numbers with wide ranges are drawn log-uniformly, so both ends of e.g. ``flow_lag_s`` in
-[1e-5, 1] s are exercised, not just the upper decade.
+A property-style test over :data:`lv_aeroelastic.core.params.SPECS` (issue 7 item 2, issue 17):
+every numeric model parameter at its minimum and at its maximum, the others drawn at random,
+plus fully random sets; each runs ``analyze`` and ``simulate --csv`` (some ``--flight
+default``) through ``lv_aeroelastic.cli.main`` in this process. Which outcome a set must have
+is decided before it runs, from the documented rules alone (:func:`expected_refusal`): a set
+that breaks a combination rule (a Mach band that is no band, a buffet table with power above
+its Nyquist frequency or none at all) must be refused naming that parameter; the linearized
+model may refuse a set naming ``linearized`` (Eqs. 39-40 have no amplitude to linearize at, or
+an effective damping outside (-1, 1)), at most a third of such sets; every other set must
+exit 0 with strict JSON of finite numbers and a CSV of finite values with one row per sample.
+Then every numeric parameter just below its minimum and just above its maximum, non-finite
+values and unknown choices, each in an otherwise valid set: refused (exit 2, one line on
+stderr naming the parameter, nothing on stdout, no CSV written). ``test_case_counts`` checks
+that both kinds are many, so a validator that refused everything, or nothing, fails.
+
+Draws come from a seeded numpy generator, so a case id names one reproducible parameter set
+(the failure message prints it as ``--set`` arguments). Numbers with wide ranges are drawn
+log-uniformly, so both ends of e.g. ``flow_lag_s`` in [1e-5, 1] s are exercised.
 """
 
 import contextlib
@@ -23,6 +32,7 @@ import os
 import signal
 
 from lv_aeroelastic.cli import main
+from lv_aeroelastic.core.buffet import MAX_TAPS, TAPS_PER_LOWEST_PERIOD
 from lv_aeroelastic.core.params import SPECS
 import numpy as np
 import pytest
@@ -61,10 +71,11 @@ def _draw(spec, rng):
     return float(min(max(value, lo), hi))
 
 
-def _table(x_spec, y_spec, rng):
-    """Return a valid table: 2-4 strictly increasing abscissae, ordinates within range."""
+def _table(x_spec, y_spec, rng, top=50.0):
+    """Return a valid table: 2-4 strictly increasing abscissae below top, ordinates in range."""
     n = int(rng.integers(2, 5))
-    x = np.sort(rng.uniform(max(x_spec.minimum, 1e-3), min(x_spec.maximum, 50.0), n))
+    top = min(x_spec.maximum, top) - n * 1e-3
+    x = np.sort(rng.uniform(max(x_spec.minimum, 1e-3), top, n))
     x = x + np.arange(n) * 1e-3  # strictly increasing even if two draws coincide
     y = rng.uniform(y_spec.minimum, min(y_spec.maximum, 10.0), n)
     return [float(v) for v in x], [float(v) for v in y]
@@ -80,7 +91,10 @@ def parameter_set(case: str) -> dict:
         values[spec.name] = str(rng.choice(spec.choices))
     for x_name, y_name in TABLES:
         if rng.random() < 0.3:
-            values[x_name], values[y_name] = _table(BY_NAME[x_name], BY_NAME[y_name], rng)
+            # most PSD tables within the Nyquist frequency; one in ten may pass it (a refusal)
+            top = 50.0 if rng.random() < 0.1 else values['buffet_rate_hz'] / 2
+            values[x_name], values[y_name] = _table(BY_NAME[x_name], BY_NAME[y_name], rng,
+                                                    top if x_name.endswith('_hz') else 50.0)
     kind, *rest = case.split('-')
     if kind == 'edge':
         spec = BY_NAME[rest[0]]
@@ -106,6 +120,53 @@ def set_args(values: dict) -> list:
 
 CASES = ([f'edge-{s.name}-{end}' for s in NUMERIC for end in ('min', 'max')]
          + [f'rest-{k}' for k in range(10)] + [f'random-{k}' for k in range(RANDOM_CASES)])
+
+
+def expected_refusal(values: dict, command: str) -> str | None:
+    """
+    Return the parameter a documented combination rule makes ``command`` refuse, or None.
+
+    README and core/params.py: mach_min below mach_max. MODEL.md section 8 (simulate builds
+    the buffet): a PSD table with a positive value needs two adjacent positive values, no
+    power above the Nyquist frequency buffet_rate_hz / 2, and a lowest frequency with power
+    that a shaping filter of at most MAX_TAPS taps (32 per lowest period) resolves.
+    """
+    if values['mach_min'] >= values['mach_max']:
+        return 'mach_min'
+    freq, psd = values.get('buffet_psd_frequency_hz', []), values.get('buffet_psd', [])
+    if command == 'simulate' and any(v > 0 for v in psd):
+        live = [i for i in range(len(psd) - 1) if psd[i] > 0 and psd[i + 1] > 0]
+        if not live:
+            return 'buffet_psd'
+        low, high = freq[live[0]], freq[live[-1] + 1]
+        rate = values['buffet_rate_hz']
+        if high > rate / 2 * (1 + 1e-12) or TAPS_PER_LOWEST_PERIOD * rate / low > MAX_TAPS:
+            return 'buffet_psd_frequency_hz'
+    return None
+
+
+def _below(spec):
+    if spec.value_type is int:
+        return spec.minimum - 1
+    return spec.minimum - max(abs(spec.minimum) * 1e-3, 1e-6)
+
+
+def _above(spec):
+    if spec.value_type is int:
+        return spec.maximum + 1
+    return spec.maximum + max(abs(spec.maximum) * 1e-3, 1e-6)
+
+
+# outside the ranges: each in a valid set (the defaults), which must then be refused by name
+OUT_OF_RANGE = {
+    **{f'below-{s.name}': (s.name, _below(s)) for s in NUMERIC},
+    **{f'above-{s.name}': (s.name, _above(s)) for s in NUMERIC},
+    **{f'{word}-{s.name}': (s.name, word) for s in NUMERIC if s.value_type is float
+       for word in ('nan', 'inf', '-inf')},
+    **{f'choice-{s.name}': (s.name, 'bogus') for s in CHOICES},
+    **{f'element-{s.name}': (s.name, [1.0, float(_above(s))]) for s in SPECS
+       if s.group == 'model' and s.value_type is tuple},
+}
 
 
 def _strict(text: str):
@@ -140,8 +201,14 @@ def run(argv: list, values: dict):
     return status, out.getvalue(), err.getvalue()
 
 
-def check_status(status, stdout, stderr, values, command):
-    """0 with output, or 2 with exactly one error line and nothing on stdout."""
+def check_status(status, stdout, stderr, values, command, refusal=None, may_refuse=None):
+    """
+    Check one run against its expected outcome; return its JSON output, or None if refused.
+
+    ``refusal``: the parameter the run must be refused naming. ``may_refuse``: a word a
+    refusal may name instead of running (the linearized model's own limits). Otherwise the
+    run must exit 0 with JSON on stdout.
+    """
     where = f'{command} with {" ".join(set_args(values))}'
     assert status in (0, 2), f'{where}: exit status {status}, stderr {stderr!r}'
     if status == 2:
@@ -149,31 +216,64 @@ def check_status(status, stdout, stderr, values, command):
         assert len(lines) == 1 and lines[0].startswith('lv_aeroelastic: error: '), \
             f'{where}: refusal must be one line, got {stderr!r}'
         assert not stdout, where
+        named = refusal or may_refuse
+        assert named is not None, f'{where}: refused a valid set: {lines[0]}'
+        assert named in lines[0], f'{where}: the refusal does not name {named}: {lines[0]}'
         return None
+    assert refusal is None, f'{where}: ran although {refusal} breaks a rule'
     return _strict(stdout)
 
 
+def _finite_numbers(data) -> bool:
+    """Return whether every number of a JSON document is finite (None, text, flags aside)."""
+    if isinstance(data, dict):
+        return all(_finite_numbers(v) for v in data.values())
+    if isinstance(data, list):
+        return all(_finite_numbers(v) for v in data)
+    if isinstance(data, float):
+        return math.isfinite(data)
+    return True
+
+
+LINEARIZED_REFUSED = {}    # case -> refused?, over this run: at most a third may be
+
+
+def _may_refuse(values, case, command):
+    return 'linearized' if values['model'] == 'linearized' else None
+
+
 @pytest.mark.parametrize('case', CASES)
-def test_analyze_never_raises(case):
+def test_analyze_runs_every_valid_set(case):
     values = parameter_set(case)
     times = '0,0.5,4,100'
     status, stdout, stderr = run(['analyze', *set_args(values), '--times', times], values)
-    data = check_status(status, stdout, stderr, values, 'analyze')
+    data = check_status(status, stdout, stderr, values, 'analyze',
+                        expected_refusal(values, 'analyze'),
+                        _may_refuse(values, case, 'analyze'))
     if data is not None:
         assert len(data['envelope']) == len(data['fraction_of_limit_cycle']) == 4
         assert all(r is not None and r >= 0.0 for r in data['envelope']), data['envelope']
+        assert _finite_numbers(data)
 
 
 @pytest.mark.parametrize('case', CASES)
-def test_simulate_never_raises(case, tmp_path):
+def test_simulate_runs_every_valid_set(case, tmp_path):
     values = parameter_set(case)
     target = tmp_path / 'run.csv'
     flight = sum(map(ord, case)) % 4 == 0  # about a quarter of the cases fly the default pass
     extra = ['--flight', 'default', '--duration', '3'] if flight else ['--duration', '0.5']
     status, stdout, stderr = run(['simulate', *set_args(values), *extra, '--rate', '200',
                                   '--csv', str(target)], values)
-    summary = check_status(status, stdout, stderr, values, 'simulate')
+    refusal = expected_refusal(values, 'simulate')
+    summary = check_status(status, stdout, stderr, values, 'simulate', refusal,
+                           _may_refuse(values, case, 'simulate'))
+    if values['model'] == 'linearized' and refusal is None:
+        LINEARIZED_REFUSED[case] = summary is None
+        refused = sum(LINEARIZED_REFUSED.values())
+        assert refused <= 3 + len(LINEARIZED_REFUSED) // 3, \
+            f'{refused} of {len(LINEARIZED_REFUSED)} linearized sets refused'
     if summary is None:
+        assert not target.exists()
         return
     with open(target, newline='') as stream:
         rows = list(csv.reader(stream))[1:]
@@ -181,3 +281,46 @@ def test_simulate_never_raises(case, tmp_path):
     data = np.array(rows, dtype=float)
     bad = ~np.isfinite(data)
     assert not bad.any(), f'non-finite values in rows {np.flatnonzero(bad.any(axis=1))[:5]}'
+    assert _finite_numbers(summary)
+
+
+def _outside(case):
+    """Return the bad value alone: every other parameter at its default (a valid set)."""
+    name, value = OUT_OF_RANGE[case]
+    return name, {name: value}
+
+
+@pytest.mark.parametrize('case', list(OUT_OF_RANGE))
+def test_every_out_of_range_value_is_refused_by_name(case, tmp_path):
+    name, values = _outside(case)
+    status, stdout, stderr = run(['analyze', *set_args(values)], values)
+    check_status(status, stdout, stderr, values, 'analyze', refusal=name)
+    target = tmp_path / 'run.csv'
+    status, stdout, stderr = run(['simulate', *set_args(values), '--duration', '0.5', '--rate',
+                                  '200', '--csv', str(target)], values)
+    check_status(status, stdout, stderr, values, 'simulate', refusal=name)
+    assert not target.exists()
+
+
+def test_case_counts():
+    """
+    Both kinds of case are many.
+
+    So a validator that refused everything fails most of CASES, one that refused nothing all
+    of OUT_OF_RANGE.
+
+    Of the in-range sets, those a rule refuses are counted by the rules alone: the Mach edges
+    (mach_min at its maximum, mach_max at its minimum) and the sets whose PSD table was drawn
+    past the Nyquist frequency; at least 80 % must run. Every numeric parameter has both ends
+    outside, the floats three non-finite values too.
+    """
+    expected = {command: [expected_refusal(parameter_set(c), command) for c in CASES]
+                for command in ('analyze', 'simulate')}
+    for command, refusals in expected.items():
+        runs = sum(r is None for r in refusals)
+        assert runs >= 0.8 * len(CASES), (command, runs, len(CASES))
+        assert 'mach_min' in refusals
+    assert 'buffet_psd_frequency_hz' in expected['simulate']
+    floats = sum(s.value_type is float for s in NUMERIC)
+    assert len(OUT_OF_RANGE) >= 2 * len(NUMERIC) + 3 * floats + len(CHOICES)
+    assert len(NUMERIC) >= 15 and len(CHOICES) >= 2

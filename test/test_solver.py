@@ -159,14 +159,27 @@ def test_advance_in_irregular_steps_matches_sampling():
 
 
 def test_regime_exit_ramps_force_out_and_rings_down():
+    """
+    After the exit the force is gone within dt and z rings down freely: e^(-zeta w 19 s).
+
+    The largest |z| of the first second after the exit (t = 10-11 s) and of the second
+    second 19 s later (29-30 s) both sit at a peak of the free decay within the first half
+    period of their window, so their ratio is e^(-zeta w (19 + d)) with |d| < T_d / 2 = 0.25 s:
+    e^-2.388 = 0.092 within a factor e^(+-zeta w T_d / 2) = 1.032. A decay at another rate (a
+    force left on, a wrong damping) misses that band; "< 1" would not see it.
+    """
     p = params()
     solver = ExactSolver(p)
     solver.advance(10.0)
     solver.set_inputs(False, 0.0)
-    out = solver.sample(np.arange(10.0, 30.0, 1e-3))
+    out = solver.sample(np.arange(10.0, 30.0 + 1e-9, 1e-3))
     assert np.all(np.abs(out['force'][20:]) == 0.0)  # gone within dt = 10 ms
     z = out['displacement']
-    assert np.abs(z[-1000:]).max() < np.abs(z[:1000]).max()
+    sigma = 0.01 * 2 * math.pi * 2.0
+    half_period = 0.5 / (2.0 * math.sqrt(1 - 0.01 ** 2))
+    ratio = np.abs(z[-1001:]).max() / np.abs(z[:1001]).max()
+    assert math.exp(-sigma * (19 + half_period)) < ratio < math.exp(-sigma * (19 - half_period))
+    assert ratio == pytest.approx(math.exp(-2.4), rel=0.04)
 
 
 def test_force_is_continuous_and_bounded():
@@ -176,14 +189,37 @@ def test_force_is_continuous_and_bounded():
     assert np.max(np.abs(np.diff(xi))) <= 2 * 1e-4 / 0.01 + 1e-9  # slope <= 2/dt
 
 
-def test_reconfigure_keeps_the_state():
+def test_reconfigure_keeps_the_state_and_takes_the_new_values():
+    """
+    Reconfigure at t = 5 s to f = 2.5 Hz, z_cr = 0.3: the same state, then the new model.
+
+    Threshold: in the regime every flow-state change now starts where |z| crosses 0.3 (the
+    force leaves its level there), not 0.5; sampled every 10 us, |z| moves at most
+    |z'| 1e-5 <= w r 1e-5 < 1e-3 between the crossing and the sample (r < 6 here).
+    Frequency: after the regime exit at 8 s (force gone within dt = 10 ms) the free decay
+    crosses zero every
+    1 / (2 f sqrt(1 - zeta^2)) = 0.2000 s, to the 1e-6 s of interpolating between 10 us
+    samples, where 2 Hz would give 0.25 s.
+    """
     solver = ExactSolver(params())
     solver.advance(5.0)
     z, v, xi = solver.z, solver.v, solver.force
     solver.reconfigure(params(f=2.5, z_cr=0.3))
     assert (solver.z, solver.v, solver.force) == (z, v, xi)
-    solver.advance(6.0)
-    assert math.isfinite(solver.z)
+    out = solver.sample(np.arange(5.0, 8.0, 1e-5))
+    force, zs = out['force'], out['displacement']
+    moving = np.abs(np.diff(force)) > 0
+    starts = np.flatnonzero(moving[1:] & ~moving[:-1]) + 1   # the force leaves a level
+    assert starts.size >= 10
+    assert np.max(np.abs(np.abs(zs[starts]) - 0.3)) < 1e-3
+    solver.set_inputs(False, 0.0)
+    free = solver.sample(np.arange(8.05, 12.0, 1e-5))
+    t, zf = np.arange(8.05, 12.0, 1e-5), free['displacement']
+    i = np.flatnonzero(np.sign(zf[:-1]) * np.sign(zf[1:]) < 0)
+    crossings = t[i] - zf[i] * (t[i + 1] - t[i]) / (zf[i + 1] - zf[i])
+    half = np.diff(crossings)
+    assert half.size >= 15
+    assert np.max(np.abs(half - 0.5 / (2.5 * math.sqrt(1 - 0.01 ** 2)))) < 1e-6
 
 
 def test_force_between_events_matches_sampling():

@@ -399,8 +399,10 @@ def test_fig10(tmp_path):
     gives 0.896. Normalized by the simulated limit cycle only the transient's error of the
     multiple-scales envelope remains; MODEL.md section 6 reports exact peaks up to 5.7 % above
     it, so the check is |0.927 - 0.896| < 0.05. An independent integration (DOP853 with events,
-    test/reference_solution.py) must give the same peak: sampling at 0.1 ms misses a peak by
-    at most (w_e dt / 2)^2 / 2 < 1e-6 relative.
+    test/reference_solution.py) must give the same peak and the same converged limit cycle
+    (the mean |z| peak over 30-40 s): sampling at 0.1 ms misses a peak by at most
+    (w_e dt / 2)^2 / 2 < 1e-6 relative, and the converged value is taken from it, not from a
+    figure this code once printed.
     """
     from reference_solution import reference_trajectory
     spec = SweepSpec.from_file(CONFIG / 'sweeps' / 'fig10.yaml')
@@ -419,7 +421,13 @@ def test_fig10(tmp_path):
                                       'duration_s': 40.0, 'aoa_deg': 0.0}, 0.0)
     peaks = np.array(long_run.simulation.solver.peaks, dtype=float)
     converged = np.abs(peaks[peaks[:, 0] > 30.0, 1]).mean()
-    assert converged == pytest.approx(2.10, abs=0.02)
+    # the converged value from the independent integration, its |z| peaks over 30-40 s
+    late = np.arange(30.0, 40.0, 1e-4)
+    _, z_late = reference_trajectory(3.0, 0.03, 0.01, 0.0, 0.0, t_end=40.0, times=late)
+    a = np.abs(z_late)
+    ref_peaks = a[1:-1][(a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])]
+    assert ref_peaks.size > 50
+    assert converged == pytest.approx(ref_peaks.mean(), rel=1e-5)
     assert abs(row['peak_in_regime'] / converged - eq47) < 0.05
     times = np.arange(0.0, 4.0 + 1e-12, 1e-4)
     _, z_ref = reference_trajectory(3.0, 0.03, 0.01, 0.0, 0.0, t_end=4.0, times=times)

@@ -251,7 +251,12 @@ def parse_assignments(items: list[str]) -> dict[str, Any]:
         if not sep or not key:
             raise ParameterError(f'--set expects KEY=VALUE, got {item!r}')
         try:
-            result[key.strip()] = yaml.safe_load(text)
+            value = yaml.safe_load(text)
         except yaml.YAMLError:
-            result[key.strip()] = text
+            value = text
+        spec = SPEC_BY_NAME.get(key.strip())
+        if spec is not None and spec.value_type is str and not isinstance(value, str):
+            # YAML 1.1 reads off, no, on as booleans: a string parameter keeps what was typed
+            value = text.strip()
+        result[key.strip()] = value
     return result

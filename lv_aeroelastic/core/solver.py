@@ -398,6 +398,16 @@ class ExactSolver:
         """Apply new parameters at the current time without a jump in q, q' or xi."""
         self._cut()
         self.params = params
+        if self.vehicle.source == 'parameters':
+            # the normalized mode is made of the parameters (q = z, so the state carries over);
+            # without this a live frequency_hz, damping_ratio, flow_lag_s, critical_deflection
+            # or hysteresis changed nothing. Its buffet is in units of F0 = w^2.
+            self.vehicle = vehicle_from_parameters(params, self.vehicle.buffet)
+            if self._buffet_source is not None:
+                generator, spec, _ = self._buffet_source
+                self._buffet_source = (generator, spec, self.vehicle.force_unit_n)
+                if self.buffet is not None:
+                    self.buffet.gain = self.vehicle.force_unit_n
         self._configure(params)
         self.flow.reconcile(self.y)
 
