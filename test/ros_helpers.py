@@ -1,11 +1,21 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Real processes (the CLI, nodes) and a real listener node for the tests."""
+"""
+Real processes (the CLI, nodes) and a real listener node for the tests.
+
+Every test runs in a namespace of its own (:func:`fresh_namespace`, called by an autouse fixture
+of test/conftest.py): :func:`start` remaps each node into it (``-r __ns:=NS``; a namespace the
+caller gives is nested below it) and :class:`Listener` creates its node there, so the tests'
+relative names (``mach``, ``aeroelastic_node/set_parameters``) reach only that test's nodes.
+Absolute names (``/clock``, ``/diagnostics``) stay global, within the session's own domain.
+"""
 
 from __future__ import annotations
 
+import itertools
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -14,6 +24,38 @@ import time
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'config'
+_counter = itertools.count(1)
+#: The current test's namespace ('' outside tests: tools/bench.py runs in the root namespace).
+NAMESPACE = ''
+
+
+def fresh_namespace() -> str:
+    """Start a new namespace for the nodes and listeners created from now on; return it."""
+    global NAMESPACE
+    NAMESPACE = f'/lv_test_{os.getpid()}_{next(_counter)}'
+    return NAMESPACE
+
+
+def ns(name: str) -> str:
+    """Return the absolute name of a relative ``name`` in the current test's namespace."""
+    return f'{NAMESPACE}/{name.lstrip("/")}'
+
+
+def relative_topic(topic: str) -> str:
+    """Return a recorded topic name without a test namespace (``/lv_test_1_2/x`` -> ``/x``)."""
+    return re.sub(r'^/lv_test_\d+_\d+(?=/)', '', topic)
+
+
+def _namespaced(ros_args: tuple) -> list:
+    """Return ros_args with the node moved into NAMESPACE (below any ``__ns`` it sets)."""
+    args = list(ros_args)
+    if not NAMESPACE:
+        return args
+    for i, arg in enumerate(args):
+        if arg.startswith('__ns:='):
+            args[i] = '__ns:=' + NAMESPACE + '/' + arg[len('__ns:='):].strip('/')
+            return args
+    return ['-r', f'__ns:={NAMESPACE}', *args]
 
 
 def run_cli(*args, check=True) -> subprocess.CompletedProcess:
@@ -28,6 +70,7 @@ def run_cli(*args, check=True) -> subprocess.CompletedProcess:
 def start(module: str, *ros_args: str, env=None, executable=None) -> subprocess.Popen:
     """Start ``python -m module --ros-args ...`` (or ``executable``) in its own process group."""
     cmd = [executable] if executable else [sys.executable, '-m', module]
+    ros_args = _namespaced(ros_args)
     cmd += ['--ros-args', *ros_args] if ros_args else []
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env or os.environ.copy(), start_new_session=True)
@@ -54,7 +97,7 @@ class Listener:
         self.rclpy = rclpy
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=NAMESPACE or None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.messages: dict[str, list] = {}

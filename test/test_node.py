@@ -15,7 +15,7 @@ from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, Listener, ROOT, start, stop
+from ros_helpers import CONFIG, Listener, ns, ROOT, start, stop
 
 pytestmark = pytest.mark.ros
 VEHICLE = str(CONFIG / 'default_vehicle.yaml')
@@ -66,7 +66,14 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     assert 'recording closed' in out and 'Traceback' not in out, out
     run = read_run(bag)
     active = run.regime_active.astype(bool)
-    assert 1.5 < sum(b - a for a, b in run.regime_intervals()) < 2.6
+    # the regime as the recorded Mach samples (at their arrival times) call it: from the first
+    # at or above mach_min to the first above mach_max + mach_hysteresis; the node's flag is
+    # sampled at its ticks, so each edge is seen at the first tick after it
+    flight = read_flight(bag)
+    t_in = flight.time_s[np.flatnonzero(flight.mach >= 0.85)[0]]
+    t_out = flight.time_s[np.flatnonzero(flight.mach > 0.95 + 0.005)[0]]
+    assert t_out - t_in > 1.0                  # the ramp spent time in the band
+    assert np.array_equal(active, (run.time_s >= t_in) & (run.time_s < t_out))
     entry = np.flatnonzero(active)[0]
     exit_ = np.flatnonzero(active)[-1]
     assert np.all(run.force[:entry] == 0.0)
@@ -80,7 +87,6 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
 
     # the same inputs, at their recorded arrival times, through the offline core
     params = make_parameters(load_params_file(VEHICLE))
-    flight = read_flight(bag)
     sim = Simulation(params, always_active=False)
     offline = sim.run(flight=flight, times=run.time_s)
     # identical arithmetic but for the float time base: 1e-6 is far above round-off
@@ -88,48 +94,109 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     assert np.max(np.abs(offline.force - run.force)) < 1e-6
 
 
+def diagnostics(listener, after=0):
+    """Return the key-values and status of the latest /diagnostics heard (index >= after)."""
+    heard = listener.got('/diagnostics')
+    if len(heard) <= after:
+        return None, None
+    status = heard[-1][1].status[0]
+    return {v.key: v.value for v in status.values}, status
+
+
+def wait_diagnostics(listener, condition, timeout=30.0):
+    """Wait until the latest /diagnostics satisfies ``condition(kv)``; return (kv, status)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        kv, status = diagnostics(listener)
+        if kv is not None and condition(kv):
+            return kv, status
+        time.sleep(0.05)
+    kv, _ = diagnostics(listener)
+    raise AssertionError(f'diagnostics never satisfied the condition; last: {kv}')
+
+
 def test_bad_inputs_are_dropped_and_counted(listener):
+    """
+    Every non-finite or unphysical input is dropped and counted: exactly, over reliable QoS.
+
+    Each round sends the 7 bad values and one valid Mach (8 messages, within the node's
+    reliable input depth of 10) and waits until /diagnostics counts them, so no message can be
+    lost to a full queue however slow the machine. (Between rounds Mach may go stale: that is
+    not what is counted.) Then valid Mach brings the regime back, and when it stops the node
+    leaves the regime after input_timeout_s and says why.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Float64
     listener.listen(Float64, 'displacement')
     listener.listen(DiagnosticArray, '/diagnostics')
-    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE)
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', 'sensor_qos:=false')
+    rounds = 4
     try:
         mach = listener.node.create_publisher(Float64, 'mach', 10)
         alpha = listener.node.create_publisher(Float64, 'angle_of_attack', 10)
         wait_subscribed(mach)
-        time.sleep(0.5)
+        wait_subscribed(alpha)
         bad = [(mach, math.nan), (mach, math.inf), (mach, -0.5), (mach, 1e9),
                (alpha, 10.0), (alpha, -math.inf), (alpha, math.nan)]
-        for _ in range(12):
+        for done in range(1, rounds + 1):
             for pub, value in bad:
                 pub.publish(Float64(data=value))
             mach.publish(Float64(data=0.9))
-            time.sleep(0.2)
+            kv, _ = wait_diagnostics(listener,
+                                     lambda kv: int(kv['dropped_inputs']) >= 7 * done)
+            assert int(kv['dropped_inputs']) == 7 * done      # each once, nothing else
         assert node.poll() is None, 'the node died'
-        values = [m.data for _, m in listener.got('displacement')]
-        assert len(values) > 1000 and all(math.isfinite(v) for v in values)
-        status = listener.got('/diagnostics')[-1][1].status[0]
-        kv = {v.key: v.value for v in status.values}
-        assert int(kv['dropped_inputs']) >= 7 * 8
-        assert kv['regime'] == 'active'             # the valid Mach 0.9 got through
+        # valid Mach (0.9) is taken: sent every 0.1 s until /diagnostics shows the regime
+        deadline = time.monotonic() + 30.0
+        while True:
+            mach.publish(Float64(data=0.9))
+            kv, _ = diagnostics(listener)
+            if kv is not None and kv['regime'] == 'active':
+                break
+            assert time.monotonic() < deadline, f'never active: {kv}'
+            time.sleep(0.1)
+        assert int(kv['dropped_inputs']) == 7 * rounds      # none of the valid ones counted
         assert all(math.isfinite(float(kv[k])) for k in ('displacement', 'amplitude'))
+        values = [m.data for _, m in listener.got('displacement')]
+        assert values and all(math.isfinite(v) for v in values)
+        exits = int(kv['stale_input_exits'])
         # then Mach stops: after input_timeout_s the node leaves the regime and says why
-        time.sleep(2.2)
-        status = listener.got('/diagnostics')[-1][1].status[0]
-        kv = {v.key: v.value for v in status.values}
-        assert kv['regime'] == 'inactive' and 'stale input' in status.message
-        assert status.level == bytes([1])
+        kv, status = wait_diagnostics(listener, lambda kv: kv['regime'] == 'inactive')
+        assert 'stale input' in status.message and status.level == bytes([1])
+        assert int(kv['stale_input_exits']) == exits + 1
     finally:
         stop(node)
 
 
-def test_live_parameter_changes_through_the_parameter_service(listener):
+def zero_crossings(t, z):
+    """Return the times where z changes sign, interpolated linearly between the samples."""
+    i = np.flatnonzero(np.sign(z[:-1]) * np.sign(z[1:]) < 0)
+    return t[i] - z[i] * (t[i + 1] - t[i]) / (z[i + 1] - z[i])
+
+
+def test_live_parameter_changes_through_the_parameter_service(tmp_path, listener):
+    """
+    Refused changes leave the node as it was; an accepted frequency_hz = 2.5 shows in its output.
+
+    No Mach arrives, so the regime is off and, without buffet, the recorded displacement is
+    the free decay from z_ic = 1: its zero crossings are pi / w_d apart, w_d = 2 pi f
+    sqrt(1 - zeta^2), i.e. 0.25 s at 2 Hz and 0.2 s at 2.5 Hz. The change is made after at
+    least 1.5 s of node time (1500 outputs at most 1 kHz) and the run goes on as long again, so
+    some five intervals fall on each side; only the one that spans the change is in between.
+    Crossing times come from linear interpolation between ticks: at a zero crossing the
+    curvature of the free response is 2 zeta w |z'| only, so the error is below 1e-4 s even
+    with tick gaps of 20 ms; 2 ms is the tolerance, far below the 50 ms between the periods.
+    """
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE)
+    from std_msgs.msg import Float64
+    listener.listen(Float64, 'displacement')
+    bag = tmp_path / 'change'
+    node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p',
+                 'initial_displacement:=1.0', '-p', 'buffet_psd:=[0.0, 0.0, 0.0, 0.0]',
+                 '-p', f'record_path:={bag}')
     try:
-        client = listener.node.create_client(SetParameters, '/aeroelastic_node/set_parameters')
+        client = listener.node.create_client(SetParameters, 'aeroelastic_node/set_parameters')
         assert client.wait_for_service(timeout_sec=20.0)
 
         def set_double(name, value):
@@ -148,13 +215,25 @@ def test_live_parameter_changes_through_the_parameter_service(listener):
         assert not refused.successful and 'mach_max' in refused.reason
         refused = set_double('initial_displacement', 2.0)
         assert not refused.successful                 # read-only while running
+        assert listener.wait_for('displacement', 1500, timeout=60)
         accepted = set_double('frequency_hz', 2.5)
         assert accepted.successful, accepted.reason
-        time.sleep(0.3)
+        n = len(listener.got('displacement'))
+        assert listener.wait_for('displacement', n + 1500, timeout=60)
         assert node.poll() is None
     finally:
         out = stop(node)
-    assert 'frequency_hz=2.5' in out
+    assert 'frequency_hz=2.5' in out and 'recording closed' in out, out
+    run = read_run(bag)
+    assert not run.regime_active.any() and np.all(run.force == 0.0)
+    half = np.diff(zero_crossings(run.time_s, run.displacement))
+    zeta = 0.01
+    old_half, new_half = (0.5 / (f * math.sqrt(1 - zeta ** 2)) for f in (2.0, 2.5))
+    is_old, is_new = np.abs(half - old_half) < 2e-3, np.abs(half - new_half) < 2e-3
+    assert is_old.sum() >= 4 and is_new.sum() >= 4, half
+    # first the old period, then the new one, and at most the interval of the change between
+    first_new = np.flatnonzero(is_new)[0]
+    assert is_old[:first_new - 1].all() and is_new[first_new:].all(), half
 
 
 def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
@@ -207,31 +286,48 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
     assert peaks[1.0] > 1.9                      # on the limit cycle (Eq. 30: 1.98)
 
 
-def test_reset_service(listener):
+def test_reset_service(tmp_path, listener):
+    """
+    reset: back to z_ic = 1 at the node's current time, then the free decay again.
+
+    Heavy damping (zeta = 0.2, f = 2 Hz) and no Mach, so no regime and no force: before the
+    reset (after 1.5 s of node time, 1500 outputs at most 1 kHz) |z| is below
+    e^(-2 pi f zeta 1.5 s) / sqrt(1 - zeta^2) = 0.024; after it, every recorded sample is the
+    closed-form free response from (1, 0) started at the last tick before the reset (the
+    solver's time when reset), to 1e-9.
+    """
     from std_msgs.msg import Float64
     from std_srvs.srv import Trigger
     listener.listen(Float64, 'displacement')
-    # heavy damping: after 1.5 s the free response from z_ic = 1 is below 0.02
+    bag = tmp_path / 'reset'
     node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', 'damping_ratio:=0.2',
-                 '-p', 'initial_displacement:=1.0', '-p', 'buffet_psd:=[0.0, 0.0, 0.0, 0.0]')
+                 '-p', 'initial_displacement:=1.0', '-p', 'buffet_psd:=[0.0, 0.0, 0.0, 0.0]',
+                 '-p', f'record_path:={bag}')
     try:
         client = listener.node.create_client(Trigger, 'reset')
         assert client.wait_for_service(timeout_sec=20.0)
-        assert listener.wait_for('displacement', 10)
-        time.sleep(1.5)
-        before = [abs(m.data) for _, m in listener.got('displacement')[-200:]]
+        assert listener.wait_for('displacement', 1500, timeout=60)
         future = client.call_async(Trigger.Request())
         deadline = time.monotonic() + 10
         while not future.done() and time.monotonic() < deadline:
             time.sleep(0.02)
         assert future.result().success
-        called = time.monotonic()
-        time.sleep(0.6)
-        after = [abs(m.data) for t, m in listener.got('displacement') if t > called]
-        assert max(before) < 0.05
-        assert 0.5 < max(after) <= 1.0 + 1e-9       # rang again from z_ic = 1
+        n = len(listener.got('displacement'))
+        assert listener.wait_for('displacement', n + 600, timeout=60)
     finally:
-        stop(node)
+        out = stop(node)
+    assert 'recording closed' in out, out
+    run = read_run(bag)
+    t, z = run.time_s, run.displacement
+    jump = np.flatnonzero((np.abs(z[1:]) > 0.5) & (np.abs(z[:-1]) < 0.05))
+    assert jump.size == 1, jump                    # one reset
+    k = int(jump[0]) + 1                           # the first sample after it
+    assert t[k - 1] > 1.5 and np.abs(z[(t > 1.5) & (t <= t[k - 1])]).max() < 0.024
+    w, zeta = 2 * math.pi * 2.0, 0.2
+    sigma, wd = zeta * w, w * math.sqrt(1 - zeta ** 2)
+    tau = t[k:] - t[k - 1]
+    free = np.exp(-sigma * tau) * (np.cos(wd * tau) + sigma / wd * np.sin(wd * tau))
+    assert tau[-1] > 0.5 and np.max(np.abs(z[k:] - free)) < 1e-9
 
 
 def test_ros2_run_through_the_ament_index(tmp_path):
@@ -267,8 +363,8 @@ def test_ros2_run_through_the_ament_index(tmp_path):
     listener = Listener('ros2_run_listener')
     try:
         from std_msgs.msg import Float64
-        listener.listen(Float64, '/vehicle/displacement')
-        assert listener.wait_for('/vehicle/displacement', 50, timeout=30), stop(node)
+        listener.listen(Float64, ns('vehicle/displacement'))
+        assert listener.wait_for(ns('vehicle/displacement'), 50, timeout=30), stop(node)
     finally:
         listener.close()
         out = stop(node)

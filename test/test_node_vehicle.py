@@ -21,7 +21,7 @@ from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, Listener, start, stop
+from ros_helpers import CONFIG, fresh_namespace, Listener, start, stop
 
 pytestmark = pytest.mark.ros
 VEHICLE_FILE = str(CONFIG / 'vehicles' / 'two_mode_example.yaml')
@@ -68,7 +68,7 @@ def call(client, request, timeout=10.0):
 class Parameters:
     """Set parameters of the running node through its set_parameters service."""
 
-    def __init__(self, listener, node='/aeroelastic_node'):
+    def __init__(self, listener, node='aeroelastic_node'):
         from rcl_interfaces.srv import SetParameters
         self.client = listener.node.create_client(SetParameters, f'{node}/set_parameters')
 
@@ -121,10 +121,38 @@ def vec(v):
 
 
 def bag_messages(bag, topic):
-    """Return the decoded messages of one topic: [(log time ns, message)]."""
-    contents = read_bag(bag, topics={topic})
+    """
+    Return the decoded messages of one topic: [(log time ns, message)].
+
+    ``topic`` is matched whole or as the tail after the recording node's namespace
+    (``/imu/imu_fwd`` is ``/lv_test_1_2/imu/imu_fwd``, not ``.../imu/imu_fwd/rigid``).
+    """
+    contents = read_bag(bag)
+    names = [t for t in contents.types if t == topic or t.endswith(topic)]
+    assert len(names) == 1, (topic, sorted(contents.types))
     decode = Decoder(contents)
-    return [(log_ns, decode(name, data)) for name, log_ns, _, data in contents.messages]
+    return [(log_ns, decode(name, data)) for name, log_ns, _, data in contents.messages
+            if name == names[0]]
+
+
+def wait_ticks(listener, count, timeout=60.0):
+    """
+    Wait until ``count`` more displacement outputs are heard.
+
+    That is at least count ticks, so at least (count - 1) ms of node time at 1 kHz, however
+    slow the machine (a timer never fires faster than its period); the listener may miss
+    some outputs, never invent any.
+    """
+    n = len(listener.got('displacement'))
+    assert listener.wait_for('displacement', n + count, timeout=timeout), 'no ticks'
+
+
+def regime_span(bag):
+    """Return when the recorded Mach samples enter and leave the regime (node-time s)."""
+    flight = read_flight(bag)
+    t_in = flight.time_s[np.flatnonzero(flight.mach >= 0.85)[0]]
+    t_out = flight.time_s[np.flatnonzero(flight.mach > 0.95 + 0.005)[0]]
+    return t_in, t_out
 
 
 def bag_imu(bag, sensor, frame=None):
@@ -174,11 +202,13 @@ def test_vehicle_ramp_imus_at_their_rate_and_equal_to_the_offline_replay(tmp_pat
     """
     A Mach ramp through the regime with two_mode_example.yaml, recorded.
 
-    The IMU topics arrive at 400 Hz (+-10 %, what a loaded 2-core machine delivers to a
-    Python listener) with the sensor's frame_id, REP 145 covariances (orientation -1, the
+    The IMU topics arrive with the sensor's frame_id, REP 145 covariances (orientation -1, the
     white-noise variances N^2 rate on the diagonals) and stamps on the 2.5 ms grid; the
-    recording's displacement and every IMU reading (noise included, same seeds) equal the
-    offline Simulation run on the recorded inputs at the recorded output times.
+    recording holds every reading of the grid, none lost or repeated, and its displacement
+    and every IMU reading (noise included, same seeds) equal the offline Simulation run on
+    the recorded inputs at the recorded output times. How many readings a Python listener
+    receives per wall second measures the machine's load, not the node, and is not asserted
+    (``make bench`` reports the received share).
     """
     from sensor_msgs.msg import Imu
     from sensor_msgs.msg import JointState
@@ -189,24 +219,16 @@ def test_vehicle_ramp_imus_at_their_rate_and_equal_to_the_offline_replay(tmp_pat
     node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}'))
     try:
         feed = MachFeed(listener, lambda t: 0.80 + 0.20 * min(t, 4.0) / 4.0)
-        time.sleep(1.0)
-        n0, t0 = len(listener.got('imu/imu_fwd')), time.monotonic()
-        time.sleep(2.0)
-        n1, t1 = len(listener.got('imu/imu_fwd')), time.monotonic()
-        time.sleep(1.3)
+        time.sleep(4.3)
         feed.stop()
         time.sleep(0.5)
     finally:
         out = stop(node)
     assert 'recording closed' in out and 'Traceback' not in out, out
-    # the rate by the readings' own stamps (a wall-clock count over 2 s measures the load of
-    # the machine, not the node): on the 400 Hz grid, and almost all of them delivered
+    # the rate by the readings' own stamps: on the 400 Hz grid (the recording, checked
+    # below, holds every reading)
     stamps = np.array(sorted(stamp_ns(m.header) for _, m in listener.got('imu/imu_fwd')))
-    assert np.median(np.diff(stamps)) == GRID_NS
-    on_grid = (stamps[-1] - stamps[0]) // GRID_NS + 1
-    # delivery to this Python listener (the recording, checked below, holds every reading)
-    assert stamps.size >= 0.8 * on_grid, (stamps.size, on_grid)
-    assert n1 - n0 > 0.5 * 400 * (t1 - t0)   # and they flowed while the test listened
+    assert stamps.size > 10 and np.all(np.diff(stamps) % GRID_NS <= 1)
     for sensor in ('imu_fwd', 'imu_aft'):
         msgs = [m for _, m in listener.got(f'imu/{sensor}')]
         model = VEHICLE.sensors[[s.name for s in VEHICLE.sensors].index(sensor)]
@@ -231,7 +253,10 @@ def test_vehicle_ramp_imus_at_their_rate_and_equal_to_the_offline_replay(tmp_pat
     assert keys['fault_imu_fwd'] == keys['fault_flow_state'] == 'none'
 
     run = read_run(bag)
-    assert 1.4 < sum(b - a for a, b in run.regime_intervals()) < 2.6
+    t_in, t_out = regime_span(bag)
+    assert t_out - t_in > 1.0                          # the ramp spent time in the band
+    assert np.array_equal(run.regime_active.astype(bool),
+                          (run.time_s >= t_in) & (run.time_s < t_out))
     origin = read_origin(bag / 'ramp_0.mcap')
     offline = Simulation(PARAMS, vehicle=VEHICLE, always_active=False).run(
         flight=read_flight(bag), times=run.time_s)
@@ -252,14 +277,20 @@ def test_rigid_overlay_adds_the_bending_contribution(tmp_path, listener):
     equal the offline bending contribution (the CSV columns imu_fwd_rate_rad_s,
     imu_fwd_accel_m_s2) at the recorded arrival times; the other axes pass unchanged. While
     the input is fresh (input_timeout_s 0.3 s) the node's own imu_fwd readings are withheld;
-    after it stops they resume on the grid. imu_aft is untouched throughout.
+    after it stops they resume on the grid. imu_aft is untouched throughout. The inputs are
+    reliable (sensor_qos false) and sent one at a time, each after the previous one's output
+    was heard, so every one of them is received, overlaid and recorded: the counts are exact.
     """
     from sensor_msgs.msg import Imu
     listener.listen(Imu, 'imu/imu_fwd')
     bag = tmp_path / 'overlay'
     node = start('lv_aeroelastic.ros.node',
-                 *node_args('-p', f'record_path:={bag}', '-p', 'input_timeout_s:=0.3'))
+                 *node_args('-p', f'record_path:={bag}', '-p', 'input_timeout_s:=0.3', '-p',
+                            'sensor_qos:=false'))
     sent = {}
+
+    def overlaid():
+        return [m for _, m in listener.got('imu/imu_fwd') if m.header.frame_id == 'rigid_body']
     try:
         pub = listener.node.create_publisher(Imu, 'imu/imu_fwd/rigid', 10)
         wait_subscribed(pub)
@@ -278,12 +309,16 @@ def test_rigid_overlay_adds_the_bending_contribution(tmp_path, listener):
             sent[stamp_ns(msg.header)] = msg
             pub.publish(msg)
             time.sleep(0.01)
+            deadline = time.monotonic() + 20.0
+            while len(overlaid()) < len(sent):
+                assert time.monotonic() < deadline, f'no overlay for input {i}'
+                time.sleep(0.002)
         time.sleep(0.8)
     finally:
         out = stop(node)
     assert 'Traceback' not in out, out
-    got = [m for _, m in listener.got('imu/imu_fwd') if m.header.frame_id == 'rigid_body']
-    assert len(got) >= 0.9 * len(sent)
+    got = overlaid()
+    assert len(got) == len(sent) == 150
     for m in got:
         src = sent[stamp_ns(m.header)]
         assert m.angular_velocity.x == src.angular_velocity.x
@@ -297,7 +332,7 @@ def test_rigid_overlay_adds_the_bending_contribution(tmp_path, listener):
     rigid_in = bag_messages(bag, '/imu/imu_fwd/rigid')
     overlay = {log: m for log, m in bag_messages(bag, '/imu/imu_fwd')
                if m.header.frame_id == 'rigid_body'}
-    assert len(rigid_in) == len(overlay) >= 0.9 * len(sent)
+    assert len(rigid_in) == len(overlay) == len(sent)
     origin = read_origin(bag / 'overlay_0.mcap')
     arrivals = np.array([log for log, _ in rigid_in], dtype=np.int64)
     offline = Simulation(PARAMS, vehicle=VEHICLE, always_active=False).run(
@@ -330,25 +365,30 @@ def fault_run(tmp_path_factory):
     """
     One node run with faults injected through the parameter service in the regime (Mach 0.9).
 
-    fault_imu_fwd off, stuck, bias:0.5, none (0.5 s each), four refused values; then
-    fault_flow_state frozen, off, none (0.6 s each). Returns the bag, the wall times of the
-    sensor changes, the imu_fwd receive times and the node's output.
+    fault_imu_fwd off, stuck, bias:0.5, none, four refused values; then fault_flow_state
+    frozen, off, none; then fault_frequency_scale 1.25, until /diagnostics shows it. Each
+    phase lasts 600 heard ticks, so at least 0.6 s of node time (:func:`wait_ticks`).
+    Returns the bag, the stamps (ns) of the imu_fwd readings heard and the node's output.
     """
+    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float64
+    fresh_namespace()
     listener = Listener('fault_listener')
     listener.listen(Imu, 'imu/imu_fwd')
+    listener.listen(Float64, 'displacement')
+    listener.listen(DiagnosticArray, '/diagnostics')
     bag = tmp_path_factory.mktemp('faults') / 'faults'
     node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}'))
-    marks, refused = {}, {}
+    refused = {}
     try:
         params = Parameters(listener)
         feed = MachFeed(listener, lambda t: 0.9)
-        time.sleep(0.8)
+        wait_ticks(listener, 800)
         for value in ('off', 'stuck', 'bias:0.5', 'none'):
             result = params.assign('fault_imu_fwd', value)
             assert result.successful, result.reason
-            marks[value] = time.monotonic()
-            time.sleep(0.5)
+            wait_ticks(listener, 600)
         for name, bad in (('fault_imu_fwd', 'banana'), ('fault_imu_fwd', 'bias:x'),
                           ('fault_imu_fwd', 'noise:-1'), ('fault_imu_fwd', 'off:3'),
                           ('fault_flow_state', 'broken')):
@@ -356,12 +396,16 @@ def fault_run(tmp_path_factory):
         for value in ('frozen', 'off', 'none'):
             result = params.assign('fault_flow_state', value)
             assert result.successful, result.reason
-            time.sleep(0.6)
+            wait_ticks(listener, 600)
         result = params.assign('fault_frequency_scale', 1.25)
         assert result.successful, result.reason
-        time.sleep(1.3)                      # a /diagnostics message (1 Hz) in between
+        deadline = time.monotonic() + 30.0   # until a /diagnostics (1 Hz) shows it
+        while not any(v.key == 'fault_frequency_scale' and v.value == '1.25'
+                      for _, m in listener.got('/diagnostics') for v in m.status[0].values):
+            assert time.monotonic() < deadline, 'no /diagnostics with the new scale'
+            time.sleep(0.05)
         feed.stop()
-        received = [t for t, _ in listener.got('imu/imu_fwd')]
+        received = [stamp_ns(m.header) for _, m in listener.got('imu/imu_fwd')]
     finally:
         out = stop(node)
         listener.close()
@@ -373,7 +417,7 @@ def fault_run(tmp_path_factory):
         sim = Simulation(PARAMS, vehicle=VEHICLE, always_active=False)
         return sim.run(flight=read_flight(bag), times=run.time_s, changes=with_changes)
 
-    return {'bag': bag, 'marks': marks, 'refused': refused, 'received': received, 'out': out,
+    return {'bag': bag, 'refused': refused, 'received': received, 'out': out,
             'changes': changes, 'run': run, 'replay': replay,
             'origin': read_origin(bag / 'faults_0.mcap')}
 
@@ -394,11 +438,6 @@ def test_faults_live_recorded_and_reproduced_offline(fault_run):
         assert not result.successful and name in result.reason and bad in result.reason
     out = fault_run['out']
     assert 'fault_imu_fwd=off' in out and 'fault_flow_state=frozen' in out   # logged
-    marks, received = fault_run['marks'], fault_run['received']
-    # live: nothing on imu/imu_fwd while off (margins for messages in flight), then again
-    assert not [t for t in received if marks['off'] + 0.05 < t < marks['stuck'] - 0.05]
-    assert [t for t in received if marks['stuck'] + 0.05 < t < marks['bias:0.5'] - 0.05]
-
     changes, run, origin, bag = (fault_run[k] for k in ('changes', 'run', 'origin', 'bag'))
     assert changes[0] == (0.0, {})
     assert [c for _, c in changes[1:]] == [
@@ -408,6 +447,11 @@ def test_faults_live_recorded_and_reproduced_offline(fault_run):
     t_of = {next(iter(c.items())): t for t, c in changes[1:]}
     imu_at = {v: t_of['fault_imu_fwd', v] for v in ('off', 'stuck', 'bias:0.5', 'none')}
     flow_at = {v: t_of['fault_flow_state', v] for v in ('frozen', 'off', 'none')}
+    # live, by the heard readings' stamps against the recorded change times (node time):
+    # nothing on imu/imu_fwd while off, then readings again
+    heard = (np.array(fault_run['received'], dtype=np.int64) - origin) * 1e-9
+    assert not np.any((heard > imu_at['off']) & (heard < imu_at['stuck']))
+    assert np.any((heard > imu_at['stuck']) & (heard < imu_at['bias:0.5']))
     replay = fault_run['replay']
     offline = replay(changes)
     assert np.max(np.abs(offline.displacement - run.displacement)) < Z_TOL
@@ -474,7 +518,9 @@ def test_managed_lifecycle(tmp_path, listener):
     parameters exist only from configure on; the bag opens on activate and is closed
     (metadata.yaml written) on cleanup while the process still runs; a second node
     (namespace /bad) with an invalid fault value fails configure, stays unconfigured, and
-    logs the reason.
+    logs the reason. That nothing is published while inactive is read from the recording:
+    no output logged between the deactivate answer and the activate request (the node's
+    clock is this host's system clock, so the two marks bound the stretch whatever the load).
     """
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState, GetState
@@ -489,8 +535,8 @@ def test_managed_lifecycle(tmp_path, listener):
                 *node_args('-p', 'managed:=true', '-p', 'fault_imu_fwd:=banana',
                            '-r', '__ns:=/bad'))
     try:
-        change = listener.node.create_client(ChangeState, '/aeroelastic_node/change_state')
-        get = listener.node.create_client(GetState, '/aeroelastic_node/get_state')
+        change = listener.node.create_client(ChangeState, 'aeroelastic_node/change_state')
+        get = listener.node.create_client(GetState, 'aeroelastic_node/get_state')
 
         def state():
             return call(get, GetState.Request()).current_state.label
@@ -500,7 +546,7 @@ def test_managed_lifecycle(tmp_path, listener):
             return call(client, request).success
 
         parameters = listener.node.create_client(GetParameters,
-                                                 '/aeroelastic_node/get_parameters')
+                                                 'aeroelastic_node/get_parameters')
 
         def declared(name):
             values = call(parameters, GetParameters.Request(names=[name])).values
@@ -514,14 +560,15 @@ def test_managed_lifecycle(tmp_path, listener):
         time.sleep(0.5)
         assert not listener.got('displacement') and not bag.exists()
         assert transition(Transition.TRANSITION_ACTIVATE) and state() == 'active'
-        assert listener.wait_for('displacement', 300, timeout=10)
-        assert transition(Transition.TRANSITION_DEACTIVATE) and state() == 'inactive'
-        time.sleep(0.2)
-        n = len(listener.got('displacement'))
+        assert listener.wait_for('displacement', 300, timeout=30)
+        assert transition(Transition.TRANSITION_DEACTIVATE)
+        inactive_from = time.time_ns()
+        assert state() == 'inactive'
         time.sleep(0.6)
-        assert len(listener.got('displacement')) == n        # stopped
+        n = len(listener.got('displacement'))
+        inactive_to = time.time_ns()
         assert transition(Transition.TRANSITION_ACTIVATE)
-        assert listener.wait_for('displacement', n + 300, timeout=10)   # resumed
+        assert listener.wait_for('displacement', n + 300, timeout=30)   # resumed
         assert not (bag / 'metadata.yaml').exists()
         assert transition(Transition.TRANSITION_DEACTIVATE)
         assert transition(Transition.TRANSITION_CLEANUP) and state() == 'unconfigured'
@@ -529,8 +576,8 @@ def test_managed_lifecycle(tmp_path, listener):
         assert transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
         assert state() == 'finalized'
 
-        bad_change = listener.node.create_client(ChangeState, '/bad/aeroelastic_node/change_state')
-        bad_get = listener.node.create_client(GetState, '/bad/aeroelastic_node/get_state')
+        bad_change = listener.node.create_client(ChangeState, 'bad/aeroelastic_node/change_state')
+        bad_get = listener.node.create_client(GetState, 'bad/aeroelastic_node/get_state')
         assert not transition(Transition.TRANSITION_CONFIGURE, bad_change)
         assert call(bad_get, GetState.Request()).current_state.label == 'unconfigured'
     finally:
@@ -540,5 +587,8 @@ def test_managed_lifecycle(tmp_path, listener):
     assert 'configure failed: fault_imu_fwd' in bad_out and 'banana' in bad_out, bad_out
     run = read_run(bag)
     assert run.time_s.size > 600
-    gaps = np.diff(run.time_s)
-    assert np.sum(gaps > 0.5) == 1          # one inactive stretch, no outputs recorded in it
+    logged = np.array([log for log, _ in bag_messages(bag, '/displacement')], dtype=np.int64)
+    assert logged.size == run.time_s.size
+    # nothing while inactive; outputs on both sides of the stretch
+    assert not np.any((logged > inactive_from) & (logged < inactive_to))
+    assert np.any(logged <= inactive_from) and np.any(logged >= inactive_to)

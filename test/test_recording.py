@@ -203,23 +203,55 @@ def test_node_unwritable_record_path_keeps_simulating():
     assert 'cannot create bag' in out and 'simulating without recording' in out
 
 
-def _record_then(sig, tmp_path, seconds):
+def _displacement(topic):
+    """Whether a recorded topic is the node's displacement (in the test's namespace)."""
+    return topic == '/displacement' or topic.endswith('/displacement')
+
+
+def _readable(mcap_file):
+    """Return the displacement messages readable now from a bag file being written."""
+    try:
+        return [m for m in read_bag(mcap_file).messages if _displacement(m[0])]
+    except RecordingError:
+        return []
+
+
+def _record_then(sig, tmp_path, ticks):
+    """
+    Record until ``ticks`` outputs are heard and two flushes are readable, then send ``sig``.
+
+    Returns the bag, the outputs heard, the displacement messages that were readable from
+    the file just before the signal, and the node's output. Counted, not timed: however slow
+    the machine, at least ``ticks`` outputs were published (the listener can miss some, never
+    invent any), and the file had been flushed while the node ran (its readable part grew).
+    """
+    from std_msgs.msg import Float64
     bag = tmp_path / f'sig{int(sig)}'
+    listener = Listener()
+    listener.listen(Float64, 'displacement')
     node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
     mcap_file = bag / f'{bag.name}_0.mcap'
-    deadline = time.monotonic() + 30
-    while not (mcap_file.exists() and mcap_file.stat().st_size > 0):
-        assert time.monotonic() < deadline, stop(node)
-        time.sleep(0.05)
-    started = time.monotonic()
-    time.sleep(seconds)
-    os.killpg(node.pid, sig)
-    out, _ = node.communicate(timeout=30)
-    return bag, time.monotonic() - started, out
+    try:
+        assert listener.wait_for('displacement', ticks, timeout=120), stop(node)
+        first = _readable(mcap_file)
+        deadline = time.monotonic() + 60
+        while len(_readable(mcap_file)) <= max(len(first), 0):   # a later flush
+            assert time.monotonic() < deadline, 'the file never grew while recording'
+            time.sleep(0.1)
+        on_disk = _readable(mcap_file)
+        heard = len(listener.got('displacement'))
+        os.killpg(node.pid, sig)
+        out, _ = node.communicate(timeout=60)
+    finally:
+        listener.close()
+        if node.poll() is None:
+            stop(node)
+    return bag, heard, on_disk, out
 
 
 def test_sigterm_finishes_the_file(tmp_path):
-    bag, _, out = _record_then(signal.SIGTERM, tmp_path, 2.0)
+    """SIGTERM: the bag is complete (summary, metadata) and holds at least every output heard."""
+    bag, heard, _, out = _record_then(signal.SIGTERM, tmp_path, 1000)
     assert 'recording closed' in out and 'Traceback' not in out
     contents = read_bag(bag)
     assert contents.complete
@@ -228,49 +260,64 @@ def test_sigterm_finishes_the_file(tmp_path):
     meta = read_metadata(bag)
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
-    assert counts['/displacement'] == sum(1 for m in contents.messages
-                                          if m[0] == '/displacement') > 1000
+    (name,) = [t for t in counts if _displacement(t)]
+    recorded = sum(1 for m in contents.messages if _displacement(m[0]))
+    assert counts[name] == recorded >= heard >= 1000
 
 
-def test_sigkill_loses_at_most_the_last_second_and_repairs(tmp_path):
-    bag, elapsed, _ = _record_then(signal.SIGKILL, tmp_path, 4.0)
+def test_sigkill_keeps_what_was_flushed_and_repairs(tmp_path):
+    """
+    SIGKILL: everything flushed before the kill is still there, readable, and repair finishes it.
+
+    The recorder flushes a chunk at least once a second while it runs (the file grew while
+    the node ran, :func:`_record_then`); what the kill loses is only what was not flushed.
+    How many seconds that is depends on the machine's load and is not asserted.
+    """
+    bag, _, on_disk, _ = _record_then(signal.SIGKILL, tmp_path, 2000)
     assert read_metadata(bag) is None                 # killed: rosbag2 would not have one
     contents = read_bag(bag)
     assert not contents.complete
-    z = [m for m in contents.messages if m[0] == '/displacement']
-    span = (z[-1][1] - z[0][1]) * 1e-9
-    # chunks are flushed at least once a second; allow one more for start-up skew
-    assert span > elapsed - 2.0 and len(z) > 900 * (elapsed - 2.0)
+    z = [m for m in contents.messages if _displacement(m[0])]
+    assert len(z) >= len(on_disk) > 0
+    assert z[:len(on_disk)] == on_disk                # the flushed part, unchanged
     report = json.loads(run_cli('repair', str(bag)).stdout)
     assert report['complete'] and report['messages'] == len(contents.messages)
     messages, counts = rosbags_read(bag)             # an independent reader accepts it
-    assert counts['/displacement'] == len(z)
-    assert all(math.isfinite(m.data) for _, m in messages['/displacement'])
+    (name,) = [t for t in counts if _displacement(t)]
+    assert counts[name] == len(z)
+    assert all(math.isfinite(m.data) for _, m in messages[name])
 
 
 def test_live_recording_at_1khz_keeps_every_tick(tmp_path):
     """
-    Record twenty seconds at 1 kHz: every published tick is in the bag.
+    Record 10000 ticks at 1 kHz: every published tick is in the bag, nothing dropped.
 
-    Timing itself (tick intervals, overruns with and without recording) is measured by
-    ``make bench`` as ratios, not asserted here.
+    Counted, not timed: the run lasts until /diagnostics reports 10000 ticks, however long
+    that takes; the bag then holds at least as many displacement samples as the last
+    /diagnostics counted ticks. Timing itself (tick intervals, overruns, the writer's
+    backlog with and without recording) is ``make bench``, as ratios.
     """
     from diagnostic_msgs.msg import DiagnosticArray
     listener = Listener()
     listener.listen(DiagnosticArray, '/diagnostics')
     bag = tmp_path / 'long'
     node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
+
+    def last():
+        heard = listener.got('/diagnostics')
+        return {v.key: v.value for v in heard[-1][1].status[0].values} if heard else {}
     try:
-        assert listener.wait_for('/diagnostics', 1, timeout=30)
-        time.sleep(20.0)
-        kv = {v.key: v.value for v in listener.got('/diagnostics')[-1][1].status[0].values}
+        deadline = time.monotonic() + 180
+        while int(last().get('ticks', 0)) < 10000:
+            assert time.monotonic() < deadline and node.poll() is None, last()
+            time.sleep(0.2)
+        kv = last()
     finally:
         listener.close()
         out = stop(node)
     assert 'recording closed' in out
-    assert int(kv['recording_dropped']) == 0 and int(kv['recording_backlog']) < 5000
+    assert int(kv['recording_dropped']) == 0
     contents = read_bag(bag)
     assert contents.complete
-    z = [m for m in contents.messages if m[0] == '/displacement']
-    ticks = int(kv['ticks'])
-    assert len(z) >= ticks > 15000                    # all of them, and more since then
+    z = [m for m in contents.messages if _displacement(m[0])]
+    assert len(z) >= int(kv['ticks']) >= 10000       # all of them, and more since then

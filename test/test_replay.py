@@ -3,8 +3,15 @@
 """
 flight_replay control as real processes over real DDS: pause, resume, start offset, live rate.
 
-The node runs with the default parameters: the paper's example mode (2 Hz, 1 %, 10 ms,
-z_cr = 0.5, z_ic = 1), no buffet, so its trajectory is a function of its inputs alone.
+The node runs the paper's example mode (2 Hz, 1 %, 10 ms, z_cr = 0.5), no buffet, started at
+z = 0 with z' = 4 pi /s (amplitude 1, no side changed: the same start whether the coupling is
+on from t = 0 or switched on at t = 0), so its trajectory is a function of its inputs alone and,
+in the regime from its first tick, that of test/reference_modal.py (coupling on throughout).
+
+Nothing here is timed against the wall clock (issue 17): what a pause, an offset or a live rate
+change must do is checked on the values of /clock, the replay's own log of B (/clock = B +
+flight time) and the flight times it reports, and on the node's recording. The /clock slope
+against wall time before and after a live rate change is ``tools/bench.py --sections replay``.
 
 The flight used throughout holds Mach inside the flow-alternation regime (0.85-0.95) for 8 s
 at 10 Hz and 0.5 deg; Mach rises by 1e-3 per sample, so every received value names its
@@ -12,6 +19,8 @@ sample, while inside the regime Mach shapes nothing (the flow state only reads t
 flag and, with aoa_per_unit_z_deg = 0, not the angle of attack, Fig. 2).
 """
 
+import copy
+import math
 import re
 import subprocess
 import sys
@@ -24,29 +33,34 @@ from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
+from reference_modal import PAPER_MODE, reference_modal
 from ros_helpers import Listener, start, stop
 
 pytestmark = pytest.mark.ros
-# 0 .. 8 s at 10 Hz: at 4x, 40 samples per wall second, so the node's reliable inputs (10
-# deep) hold a 250 ms stall; its first tick on sim time stalls it by up to about 90 ms, which
-# at 50 Hz (200 samples/s) lost up to 7 samples
+# 0 .. 8 s at 10 Hz: at 2x, 20 samples per wall second, so the node's reliable inputs (10
+# deep) hold a 500 ms stall of the node (its first tick on sim time stalls it by up to about
+# 90 ms; at 50 Hz, 200 samples/s, that lost up to 7 samples)
 N_SAMPLES = 81
 FLIGHT_TIMES = np.arange(N_SAMPLES) / 10.0
 MACH_STEP = 1e-3
 FLIGHT_MACH = np.round(0.86 + MACH_STEP * np.arange(N_SAMPLES), 3)
-RATE = 4.0
+RATE = 2.0
 # /clock steps per wall second: the node on sim time ticks once per step, and 250 Hz keeps it
 # far from saturating 2 shared cores (its reliable inputs are only 10 deep)
 CLOCK_HZ = 250.0
-STEP_S = RATE / CLOCK_HZ              # flight seconds per /clock step: 16 ms
+STEP_S = RATE / CLOCK_HZ              # flight seconds per /clock step: 8 ms
 # Sim-time arrival jitter: a sample is stamped with the last /clock its receiver processed,
-# that of the step before its own or its own, so residuals spread over about one step;
-# measured on 2 shared cores: 95th percentile 12-18 ms, 99th 16-28 ms. TYPICAL_S allows two
-# steps for 95 % of the samples; STALL_S, for any sample, a 125 ms wall stall of a process.
-# Both are far below the 8 s that a clock which ran on (or jumped) over the 2 s pause
-# at 4x would shift every later sample by.
-TYPICAL_S = 2 * STEP_S + 0.003
-STALL_S = 0.5
+# so its residual is about a step on an idle machine (measured 95th percentile 12-18 ms at 4x)
+# and grows with any stall of a process on a loaded one (a 0.5 s stall is 1 s of flight at
+# 2x). The bound only has to tell such jitter from what a wrong pause does: a clock that ran
+# on (or jumped) over the 2 s pause at 2x shifts every later sample by 4 s.
+STALL_S = 2.0
+#: the node's mode and start (see the module docstring), and the same for the reference
+NODE_ARGS = ('-p', 'initial_displacement:=0.0', '-p', f'initial_velocity:={4 * math.pi!r}')
+REFERENCE = copy.deepcopy(PAPER_MODE)
+REFERENCE['modes'][0].update(initial_displacement=0.0, initial_velocity=4 * math.pi)
+# DEEP: a reader queue no Python listener falls behind (the test counts every message)
+DEEP = 1000
 
 
 @pytest.fixture
@@ -124,8 +138,13 @@ def arrivals(mach):
 
 
 def assert_jitter(residual):
-    assert np.percentile(np.abs(residual), 95) < TYPICAL_S
     assert np.max(np.abs(residual)) < STALL_S
+
+
+def clock_base(replay_out):
+    """Return B (s) from the replay's log: /clock = B + lead_s + flight time."""
+    sec, nanosec = re.search(r'/clock = (\d+)\.(\d{9}) s \+ lead_s', replay_out).groups()
+    return int(sec) + int(nanosec) * 1e-9
 
 
 def fly(tmp_path, flight_csv, name, pause_after_s=None, pause_wall_s=2.0):
@@ -137,7 +156,8 @@ def fly(tmp_path, flight_csv, name, pause_after_s=None, pause_wall_s=2.0):
     until the node answers a service call (its endpoints and the test's have matched both
     ways), then resumed. With ``pause_after_s``: pause once /clock has advanced that far, hold
     ``pause_wall_s`` wall seconds, resume. Returns the run, its recorded Mach samples, what
-    the test heard and the service answers.
+    the test heard, the service answers, the (monotonic) marks of the pause's answer and of
+    the resume call, and B of the replay's /clock.
     """
     from rcl_interfaces.srv import GetParameters
     from rosgraph_msgs.msg import Clock
@@ -145,12 +165,12 @@ def fly(tmp_path, flight_csv, name, pause_after_s=None, pause_wall_s=2.0):
     from std_srvs.srv import Trigger
     bag = tmp_path / name
     listener = Listener(f'replay_test_{name}')
-    clock = listener.listen(Clock, '/clock')
+    clock = listener.listen(Clock, '/clock', DEEP)
     displacement = listener.listen(Float64, 'displacement')
     pause = listener.node.create_client(Trigger, 'pause')
     resume = listener.node.create_client(Trigger, 'resume')
     node_parameters = listener.node.create_client(GetParameters,
-                                                  '/aeroelastic_node/get_parameters')
+                                                  'aeroelastic_node/get_parameters')
     replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight_csv}', '-p',
                    f'rate:={RATE}', '-p', 'publish_clock:=true', '-p',
                    f'clock_rate_hz:={CLOCK_HZ}', '-p', 'wait_for_subscriber_s:=60.0')
@@ -162,7 +182,7 @@ def fly(tmp_path, flight_csv, name, pause_after_s=None, pause_wall_s=2.0):
         answers['pause_first'] = call(pause, Trigger.Request())  # no node yet: not started
         # reliable inputs: the test counts every sample
         node = start('lv_aeroelastic.ros.node', '-p', f'record_path:={bag}', '-p',
-                     'use_sim_time:=true', '-p', 'sensor_qos:=false')
+                     'use_sim_time:=true', '-p', 'sensor_qos:=false', *NODE_ARGS)
         assert node_parameters.wait_for_service(timeout_sec=20.0)
         call(node_parameters, GetParameters.Request(names=['rate_hz']))
         for subscription in (clock, displacement):
@@ -186,7 +206,8 @@ def fly(tmp_path, flight_csv, name, pause_after_s=None, pause_wall_s=2.0):
         listener.close()
     assert 'recording closed' in node_out and 'Traceback' not in node_out, node_out
     assert f'flight ended after {N_SAMPLES} samples' in replay_out, replay_out
-    return read_run(bag), read_flight(bag), recorded_mach(bag), heard, answers, window
+    return (read_run(bag), read_flight(bag), recorded_mach(bag), heard, answers, window,
+            clock_base(replay_out))
 
 
 def test_pause_holds_the_node_and_the_run_equals_the_unpaused_one(tmp_path, flight_csv):
@@ -194,29 +215,41 @@ def test_pause_holds_the_node_and_the_run_equals_the_unpaused_one(tmp_path, flig
     Pause 2 s mid-regime: /clock stops, the node on sim time holds; resume goes on exactly.
 
     Compared with an unpaused run of the same flight: the node received the same samples
-    (values, in order) at the same sim times within the jitter (see TYPICAL_S), and the
+    (values, in order) at the same sim times within the jitter (see STALL_S), and the
     trajectories agree to 1e-6. They can be compared exactly because Mach is in the regime
     from the first sample, which goes out in the first replay step, with the first /clock,
     and so is applied at the node's t0 in both runs; after that, input arrival times shape
     nothing (inside the regime Mach only sets the regime flag). A clock that ran on during the
     pause would have made the node leave the regime (input_timeout_s = 0.5 s of silence) and
-    shifted every later arrival by 8 s; one that jumped on resume, the same shift.
+    shifted every later arrival by 4 s; one that jumped on resume, the same shift. While
+    paused, every /clock the test hears is one sent before the pause (at most B + the flight
+    time the pause reports), and the replay resumes at the flight time it paused at.
+
+    Each run is also the independent reference (test/reference_modal.py, DOP853 with events,
+    no code shared): measured against itself at rtol 1e-13 its error is 2.4e-9
+    (test_reference_modal.py), the live run equals the offline core to round-off, so 1e-7,
+    where a modelling difference (a lag, a threshold, a sign) shows at 1e-2.
     """
-    params = make_parameters()
+    params = make_parameters({'initial_displacement': 0.0, 'initial_velocity': 4 * math.pi})
     runs = {}
     for name, pause_after_s in (('unpaused', None), ('paused', 3.0)):
-        run, inputs, mach, heard, answers, window = fly(tmp_path, flight_csv, name,
-                                                        pause_after_s)
+        run, inputs, mach, heard, answers, window, base = fly(tmp_path, flight_csv, name,
+                                                              pause_after_s)
         # each run is the offline simulation of what it received, when it received it
         offline = Simulation(params, always_active=False).run(flight=inputs, times=run.time_s)
         assert np.max(np.abs(offline.displacement - run.displacement)) < 1e-6
         assert run.regime_active.all()              # never left the regime, not even paused
+        reference = reference_modal(REFERENCE, run.time_s[-1], run.time_s)
+        assert np.max(np.abs(reference['fairing_deflection_m'] - run.displacement)) < 1e-7
+        assert np.max(np.abs(reference['force'] - run.force)) < 1e-7
+        assert np.abs(run.displacement).max() > 1.5              # it grew: events happened
         residual = arrivals(mach)
         assert_jitter(residual)
         clock = np.array([clock_s(m) for _, m in heard['/clock']])
         assert np.all(np.diff(clock) >= 0.0)
         # the whole /clock span is the flight's 8 s, however long the wall time was
-        assert clock[-1] - clock[0] == pytest.approx(FLIGHT_TIMES[-1], abs=STALL_S)
+        assert 0.0 <= clock[0] - base < STALL_S
+        assert FLIGHT_TIMES[-1] <= clock[-1] - base < FLIGHT_TIMES[-1] + STALL_S
         runs[name] = run, inputs, residual
         assert answers['pause_first'].success
         assert 'paused before the start' in answers['pause_first'].message
@@ -229,22 +262,20 @@ def test_pause_holds_the_node_and_the_run_equals_the_unpaused_one(tmp_path, flig
         assert pause_after_s - STEP_S < paused_at < FLIGHT_TIMES[-1] - 0.5  # mid-flight
         assert not answers['pause_again'].success
         assert 'already paused' in answers['pause_again'].message
-        assert answers['resume'].success and 'resumed at flight time' in \
-            answers['resume'].message
+        assert f'already paused at flight time {paused_at:.3f} s' == \
+            answers['pause_again'].message                        # the flight time held
+        assert answers['resume'].success
+        assert answers['resume'].message.startswith(f'resumed at flight time {paused_at:.3f} s')
         assert not answers['resume_again'].success
         assert 'not paused' in answers['resume_again'].message
-        # during the pause (after the messages in flight, 0.1 s): no /clock, so no tick
-        # and no displacement from the node at all: its state is exactly held
-        hold = (window[0] + 0.1, window[1])
-        for topic in ('/clock', 'displacement'):
-            during = [t for t, _ in heard[topic] if hold[0] < t < hold[1]]
-            assert during == [], f'{len(during)} {topic} messages while paused'
-        before = [clock_s(m) for t, m in heard['/clock'] if t <= window[0]]
-        after = [clock_s(m) for t, m in heard['/clock'] if t >= window[1]]
-        assert 0.0 <= after[0] - before[-1] < STALL_S  # no jump over the pause
-        ticks = [t for t, _ in heard['displacement'] if t <= window[0]]
-        assert ticks and window[0] - ticks[-1] < 0.5  # it was ticking just before
-        assert any(t >= window[1] for t, _ in heard['displacement'])  # and after
+        # while paused no /clock was sent: all heard then were sent before the pause, so at
+        # most B + paused_at (its message rounds to 0.5 ms), and /clock goes on from there
+        during = [clock_s(m) for t, m in heard['/clock'] if window[0] < t < window[1]]
+        assert all(c - base <= paused_at + 5e-4 for c in during), during[-3:]
+        after = [clock_s(m) - base for t, m in heard['/clock'] if t >= window[1]]
+        assert after and paused_at - 5e-4 <= after[0]            # no jump back
+        assert after[0] < paused_at + STALL_S                    # nor over the pause
+        assert any(t >= window[1] for t, _ in heard['displacement'])  # ticking after it
 
     paused, _, paused_residual = runs['paused']
     unpaused, unpaused_inputs, unpaused_residual = runs['unpaused']
@@ -272,14 +303,14 @@ def start_replay(listener, flight_csv, *params):
     from std_srvs.srv import Trigger
     pause = listener.node.create_client(Trigger, 'pause')
     resume = listener.node.create_client(Trigger, 'resume')
-    clock = listener.listen(Clock, '/clock')
+    clock = listener.listen(Clock, '/clock', DEEP)
     replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight_csv}', '-p',
                    'publish_clock:=true', '-p', f'clock_rate_hz:={CLOCK_HZ}', '-p',
                    'wait_for_subscriber_s:=60.0', *params)
     assert pause.wait_for_service(timeout_sec=20.0), stop(replay)
     answer = call(pause, Trigger.Request())
     assert answer.success and 'before the start' in answer.message, answer.message
-    for subscription in (clock, listener.listen(Float64, 'mach')):
+    for subscription in (clock, listener.listen(Float64, 'mach', DEEP)):
         wait_matched(subscription)
     assert call(resume, Trigger.Request()).success
     return replay
@@ -306,7 +337,7 @@ def test_start_offset(listener, flight_csv):
     start_offset_s = 5.05 s: sample 50 (5.0 s) first, at the start, then 51 on; /clock too.
 
     Arrival sim times are those a node on sim time would stamp (the last /clock heard), so
-    they must be flight time - 5.05 s within the jitter of TYPICAL_S: a clock started at
+    they must be flight time - 5.05 s within the jitter of STALL_S: a clock started at
     flight time 0 would be 5 s off. /clock itself starts at B + 5.05 s (B logged).
     """
     offset = 5.05
@@ -325,7 +356,6 @@ def test_start_offset(listener, flight_csv):
     np.testing.assert_array_equal(values, FLIGHT_MACH[first:])
     stamps, clock0 = arrival_clock(listener.got('/clock'), heard_mach)
     due = np.maximum(FLIGHT_TIMES[first:], offset) - offset
-    assert np.percentile(np.abs(stamps - clock0 - due), 95) < TYPICAL_S
     assert np.max(np.abs(stamps - clock0 - due)) < STALL_S
     sec, nanosec = re.search(r'/clock = (\d+)\.(\d{9}) s \+ lead_s', out).groups()
     first_clock = listener.got('/clock')[0][1].clock
@@ -337,18 +367,19 @@ def test_start_offset(listener, flight_csv):
 
 def test_live_rate_change_goes_on_from_the_current_flight_time(listener, flight_csv):
     """
-    4x, then rate := 8 mid-flight: /clock's slope against wall time doubles, with no jump.
+    2x, then rate := 4 mid-flight: the flight goes on from where it was, at the new rate.
 
     Refused on the way: rate = 0 (below its range) and start_offset_s (read-only); neither
-    changes the replay. The slopes are fitted to /clock against its wall arrival times (ms
-    jitter over 0.5 s windows: well under 5 %); at the change the two fitted lines meet
-    within the change's response time times the slope difference plus STALL_S / 10, where
-    restarting at the new speed from the flight's start would jump 2 s of flight.
+    changes the replay. The replay logs the flight time X at which the new rate took effect:
+    every /clock heard before the request is at most B + X, every one heard after the answer
+    at least B + X (to the 0.5 ms of the log's rounding), /clock never goes back, and every
+    sample arrives once, in order, so the flight neither restarted nor skipped. How /clock's
+    slope against wall time doubles is a timing figure: ``tools/bench.py --sections replay``.
     """
     from rcl_interfaces.srv import SetParameters
     replay = start_replay(listener, flight_csv, '-p', f'rate:={RATE}')
     try:
-        client = listener.node.create_client(SetParameters, '/flight_replay/set_parameters')
+        client = listener.node.create_client(SetParameters, 'flight_replay/set_parameters')
         assert client.wait_for_service(timeout_sec=20.0)
         wait_clock_advance(listener, 1.0)
         refused = set_double(client, 'rate', 0.0)
@@ -364,20 +395,19 @@ def test_live_rate_change_goes_on_from_the_current_flight_time(listener, flight_
     finally:
         out = stop(replay)
     assert f'flight ended after {N_SAMPLES} samples' in out, out
-    assert f'rate = {2 * RATE}' in out, out
+    changed_at = float(re.search(rf'rate = {2 * RATE} at flight time ([\d.]+) s',
+                                 out).group(1))
+    assert 2.5 <= changed_at < FLIGHT_TIMES[-1]
+    base = clock_base(out)
     heard = listener.got('/clock')
+    clock = np.array([clock_s(m) for _, m in heard]) - base
     wall = np.array([t for t, _ in heard])
-    clock = np.array([clock_s(m) for _, m in heard]) - clock_s(heard[0][1])
     assert np.all(np.diff(clock) >= 0.0)
-    before = (wall > wall[0] + 0.05) & (wall < sent)
-    after = wall > answered + 0.02
-    slope_before, at_before = np.polyfit(wall[before] - sent, clock[before], 1)
-    slope_after, at_after = np.polyfit(wall[after] - sent, clock[after], 1)
-    assert slope_before == pytest.approx(RATE, rel=0.05)
-    assert slope_after == pytest.approx(2 * RATE, rel=0.05)
-    # the change took effect somewhere in [sent, answered]: the lines meet there
-    assert abs(at_after - at_before) < RATE * (answered - sent) + STALL_S / 10
-    assert len(listener.got('mach')) == N_SAMPLES
+    assert np.all(clock[wall < sent] <= changed_at + 5e-4)
+    assert np.all(clock[wall > answered] >= changed_at - 5e-4)
+    assert clock[-1] >= FLIGHT_TIMES[-1]
+    values = np.array([m.data for _, m in listener.got('mach')])
+    np.testing.assert_array_equal(values, FLIGHT_MACH)
 
 
 @pytest.mark.parametrize('setting, name', [('rate:=0.0', 'rate'),

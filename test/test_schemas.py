@@ -34,7 +34,7 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from ros_helpers import CONFIG, run_cli, start, stop
+from ros_helpers import CONFIG, relative_topic, run_cli, start, stop
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from rosidl_parser.definition import (AbstractGenericString, AbstractNestedType, Array,
@@ -281,7 +281,9 @@ def every_type_bag(tmp_path_factory):
 def bag_schemas(folder):
     with open(next(folder.glob('*.mcap')), 'rb') as stream:
         summary = make_reader(stream).get_summary()
-    return {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
+    # the live node records in its test's namespace (test/ros_helpers.py)
+    return {relative_topic(c.topic): summary.schemas[c.schema_id]
+            for c in summary.channels.values()}
 
 
 BAGS = ['offline_bag', 'live_bag', 'every_type_bag']
@@ -342,7 +344,8 @@ def decode_all(folder):
 def test_every_message_decodes_alike(bag, request):
     decoded = decode_all(request.getfixturevalue(bag))
     reference = decoded.pop('mcap_ros2')
-    assert len(reference['/bending_mode']) >= 50 and reference['/diagnostics']
+    short = {relative_topic(topic): items for topic, items in reference.items()}
+    assert len(short['/bending_mode']) >= 50 and short['/diagnostics']
     for name, by_topic in decoded.items():
         assert by_topic.keys() == reference.keys(), name
         for topic, items in reference.items():
