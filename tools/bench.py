@@ -18,7 +18,10 @@
 5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 6. Figures the tests no longer assert (issue 17): the batch kernel in-process against the
-   scalar path (``batch``), the buffet generator against numpy's own draws (``buffet``).
+   scalar path (``batch``), the buffet generator against numpy's own draws (``buffet``), the
+   replay's /clock slope against wall time before and after a live rate change (``replay``),
+   the node's ticks per second and writer backlog recording against not recording
+   (``recording``).
 """
 
 import argparse
@@ -43,7 +46,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'batch', 'buffet', 'node',
-            'vehicle', 'latency')
+            'vehicle', 'latency', 'replay', 'recording')
+ROS_SECTIONS = ('node', 'vehicle', 'latency', 'replay', 'recording')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -407,7 +411,7 @@ def main() -> int:
             print(f'[bench] {label} ...', flush=True)
             report[key] = measure()
             print(json.dumps(report[key]), flush=True)
-    if {'node', 'vehicle', 'latency'} & set(sections):
+    if set(ROS_SECTIONS) & set(sections):
         report.update(bench_ros(args, sections))
     write_report(report, merge=set(sections) != set(SECTIONS))
     return 0
@@ -442,6 +446,12 @@ def bench_ros(args, sections) -> dict:
         if 'latency' in sections:
             print('[bench] latency ...', flush=True)
             report['latency'] = latency(listener, args.steps)
+        if 'replay' in sections:
+            print('[bench] replay: live rate change ...', flush=True)
+            report['replay_rate_change'] = bench_replay(listener)
+            print(json.dumps(report['replay_rate_change']), flush=True)
+        if 'recording' in sections:
+            report['recording_1kHz'] = bench_recording(args, listener)
     finally:
         listener.close()
     return report
@@ -622,6 +632,119 @@ def bench_vehicle_node(args, listener) -> dict:
     result['vehicle_target'] = 1.3
     result['buffet_on_over_off'] = ratio('node_buffet_on', 'node_buffet_off')
     result['buffet_target'] = 1.10
+    return result
+
+
+
+# --- issue 17: timing that the tests check by rule, measured here --------------------------
+def bench_replay(listener, rate: float = 4.0, clock_hz: float = 250.0) -> dict:
+    """
+    flight_replay's /clock against wall time, before and after ``rate`` := 2 ``rate`` live.
+
+    An 8 s flight at 10 Hz with /clock at ``clock_hz``; the rate is doubled once /clock has
+    run 2.5 s of flight. The slopes are fitted to /clock against its arrival times at this
+    listener (0.5 s after the start, and from 20 ms after the change's answer); the baseline
+    is the rate asked for, so the ratios are 1 when the replay keeps time. ``meet_s`` is how
+    far apart (flight s) the two fitted lines are at the change (0: no jump).
+    """
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from ros_helpers import start, stop
+    from rosgraph_msgs.msg import Clock
+    sub = listener.listen(Clock, '/clock', 1000)
+    with tempfile.TemporaryDirectory() as tmp:
+        flight = Path(tmp) / 'flight.csv'
+        flight.write_text('time_s,mach,aoa_deg\n' + ''.join(
+            f'{k / 10:.2f},{0.86 + 1e-3 * k:.3f},0.5\n' for k in range(81)))
+        replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight}', '-p',
+                       f'rate:={rate}', '-p', 'publish_clock:=true', '-p',
+                       f'clock_rate_hz:={clock_hz}', '-p', 'wait_for_subscriber_s:=0.0')
+        client = listener.node.create_client(SetParameters, 'flight_replay/set_parameters')
+        try:
+            assert client.wait_for_service(timeout_sec=30.0), 'no replay'
+            assert listener.wait_for('/clock', 1, timeout=30), 'no /clock'
+
+            def flight_s():
+                heard = listener.got('/clock')
+                c0, c1 = heard[0][1].clock, heard[-1][1].clock
+                return (c1.sec - c0.sec) + (c1.nanosec - c0.nanosec) * 1e-9
+            while flight_s() < 2.5:
+                time.sleep(0.005)
+            request = SetParameters.Request(parameters=[Parameter(
+                name='rate', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                  double_value=2 * rate))])
+            sent = time.monotonic()
+            future = client.call_async(request)
+            while not future.done():
+                time.sleep(0.001)
+            answered = time.monotonic()
+            replay.wait(timeout=60)
+        finally:
+            stop(replay)
+            listener.node.destroy_subscription(sub)
+    heard = listener.got('/clock')
+    wall = np.array([t for t, _ in heard])
+    clock = np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in heard])
+    clock -= clock[0]
+    before = (wall > wall[0] + 0.5) & (wall < sent)
+    after = wall > answered + 0.02
+    slope_before, at_before = np.polyfit(wall[before] - sent, clock[before], 1)
+    slope_after, at_after = np.polyfit(wall[after] - sent, clock[after], 1)
+    return {'rate_before': rate, 'rate_after': 2 * rate,
+            'slope_over_rate_before': round(float(slope_before) / rate, 4),
+            'slope_over_rate_after': round(float(slope_after) / (2 * rate), 4),
+            'after_over_before': round(float(slope_after / slope_before), 4),
+            'meet_s': round(float(at_after - at_before), 4),
+            'change_response_ms': round((answered - sent) * 1e3, 2)}
+
+
+def bench_recording(args, listener) -> dict:
+    """
+    The 1 kHz node's ticks per second and the bag writer's backlog, recording or not.
+
+    ``args.seconds`` each, alternating, ``args.repeats`` times, counted from /diagnostics
+    (ticks, tick_overruns, recording_backlog, recording_dropped) over the wall time between
+    the first and the last one heard; the ratio is recording over not recording (1: the
+    recording costs the loop nothing), and the backlog's largest value is in messages.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ros_helpers import start, stop
+
+    def one(extra) -> dict:
+        listener.messages.pop('/diagnostics', None)
+        sub = listener.listen(DiagnosticArray, '/diagnostics')
+        node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, *extra)
+        try:
+            assert listener.wait_for('/diagnostics', 2, timeout=60), 'no diagnostics'
+            time.sleep(args.seconds)
+        finally:
+            stop(node)
+            listener.node.destroy_subscription(sub)
+        heard = listener.got('/diagnostics')[1:]
+        kv = [{v.key: v.value for v in m.status[0].values} for _, m in heard]
+        span = heard[-1][0] - heard[0][0]
+        ticks = int(kv[-1]['ticks']) - int(kv[0]['ticks'])
+        return {'ticks_per_s': round(ticks / span, 1),
+                'overruns': int(kv[-1]['tick_overruns']) - int(kv[0]['tick_overruns']),
+                'max_backlog': max((int(k.get('recording_backlog', 0)) for k in kv),
+                                   default=0),
+                'dropped': int(kv[-1].get('recording_dropped', 0))}
+    runs = {'plain': [], 'recording': []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for repeat in range(args.repeats):
+            for name in runs:
+                print(f'[bench] recording {name} ({args.seconds:g} s, {repeat + 1}/'
+                      f'{args.repeats}) ...', flush=True)
+                extra = ['-p', f'record_path:={tmp}/rec{repeat}'] if name == 'recording' \
+                    else []
+                runs[name].append(one(extra))
+                print(json.dumps(runs[name][-1]), flush=True)
+    result = {name: {'ticks_per_s': float(np.median([r['ticks_per_s'] for r in rs])),
+                     'overruns': [r['overruns'] for r in rs],
+                     'max_backlog': max(r['max_backlog'] for r in rs),
+                     'dropped': sum(r['dropped'] for r in rs)} for name, rs in runs.items()}
+    result['recording_over_plain_ticks'] = round(
+        result['recording']['ticks_per_s'] / result['plain']['ticks_per_s'], 3)
     return result
 
 
