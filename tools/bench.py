@@ -635,8 +635,8 @@ def bench_vehicle_node(args, listener) -> dict:
     return result
 
 
-
 # --- issue 17: timing that the tests check by rule, measured here --------------------------
+
 def bench_replay(listener, rate: float = 4.0, clock_hz: float = 250.0) -> dict:
     """
     flight_replay's /clock against wall time, before and after ``rate`` := 2 ``rate`` live.
@@ -700,7 +700,7 @@ def bench_replay(listener, rate: float = 4.0, clock_hz: float = 250.0) -> dict:
 
 def bench_recording(args, listener) -> dict:
     """
-    The 1 kHz node's ticks per second and the bag writer's backlog, recording or not.
+    Measure the 1 kHz node's ticks per second and the bag writer's backlog, recording or not.
 
     ``args.seconds`` each, alternating, ``args.repeats`` times, counted from /diagnostics
     (ticks, tick_overruns, recording_backlog, recording_dropped) over the wall time between
