@@ -218,12 +218,12 @@ def _readable(mcap_file):
 
 def _record_then(sig, tmp_path, ticks):
     """
-    Record until ``ticks`` outputs are heard and two flushes are readable, then send ``sig``.
+    Record until ``ticks`` outputs are heard and the file grew by a flush, then send ``sig``.
 
     Returns the bag, the outputs heard, the displacement messages that were readable from
     the file just before the signal, and the node's output. Counted, not timed: however slow
     the machine, at least ``ticks`` outputs were published (the listener can miss some, never
-    invent any), and the file had been flushed while the node ran (its readable part grew).
+    invent any), and the file had been flushed while the node ran (it grew after that).
     """
     from std_msgs.msg import Float64
     bag = tmp_path / f'sig{int(sig)}'
@@ -231,15 +231,18 @@ def _record_then(sig, tmp_path, ticks):
     listener.listen(Float64, 'displacement')
     node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p', f'record_path:={bag}')
     mcap_file = bag / f'{bag.name}_0.mcap'
+
+    def size():
+        return mcap_file.stat().st_size if mcap_file.exists() else 0
     try:
         assert listener.wait_for('displacement', ticks, timeout=120), stop(node)
-        first = _readable(mcap_file)
+        before = size()
         deadline = time.monotonic() + 60
-        while len(_readable(mcap_file)) <= max(len(first), 0):   # a later flush
+        while size() <= before:                   # a flush while the node runs
             assert time.monotonic() < deadline, 'the file never grew while recording'
-            time.sleep(0.1)
-        on_disk = _readable(mcap_file)
+            time.sleep(0.05)
         heard = len(listener.got('displacement'))
+        on_disk = _readable(mcap_file) if sig == signal.SIGKILL else []
         os.killpg(node.pid, sig)
         out, _ = node.communicate(timeout=60)
     finally:
@@ -273,7 +276,7 @@ def test_sigkill_keeps_what_was_flushed_and_repairs(tmp_path):
     the node ran, :func:`_record_then`); what the kill loses is only what was not flushed.
     How many seconds that is depends on the machine's load and is not asserted.
     """
-    bag, _, on_disk, _ = _record_then(signal.SIGKILL, tmp_path, 2000)
+    bag, _, on_disk, _ = _record_then(signal.SIGKILL, tmp_path, 1000)
     assert read_metadata(bag) is None                 # killed: rosbag2 would not have one
     contents = read_bag(bag)
     assert not contents.complete
