@@ -269,13 +269,15 @@ def test_pause_holds_the_node_and_the_run_equals_the_unpaused_one(tmp_path, flig
         assert not answers['resume_again'].success
         assert 'not paused' in answers['resume_again'].message
         # while paused no /clock was sent: all heard then were sent before the pause, so at
-        # most B + paused_at (its message rounds to 0.5 ms), and /clock goes on from there
+        # most B + paused_at (its message rounds to 0.5 ms); heard after, a message may be
+        # one sent before the pause (a loaded listener lags), so the rest is read from the
+        # values in their order: /clock goes on from the pause point, with no jump over it
         during = [clock_s(m) for t, m in heard['/clock'] if window[0] < t < window[1]]
         assert all(c - base <= paused_at + 5e-4 for c in during), during[-3:]
-        after = [clock_s(m) - base for t, m in heard['/clock'] if t >= window[1]]
-        assert after and paused_at - 5e-4 <= after[0]            # no jump back
-        assert after[0] < paused_at + STALL_S                    # nor over the pause
-        assert any(t >= window[1] for t, _ in heard['displacement'])  # ticking after it
+        values = clock - base
+        i = int(np.searchsorted(values, paused_at + 5e-4, side='right'))
+        assert 0 < i < values.size and values[i] - values[i - 1] < STALL_S
+        assert run.time_s[-1] > paused_at + 1.0                  # the node went on after it
 
     paused, _, paused_residual = runs['paused']
     unpaused, unpaused_inputs, unpaused_residual = runs['unpaused']
@@ -371,10 +373,11 @@ def test_live_rate_change_goes_on_from_the_current_flight_time(listener, flight_
 
     Refused on the way: rate = 0 (below its range) and start_offset_s (read-only); neither
     changes the replay. The replay logs the flight time X at which the new rate took effect:
-    every /clock heard before the request is at most B + X, every one heard after the answer
-    at least B + X (to the 0.5 ms of the log's rounding), /clock never goes back, and every
-    sample arrives once, in order, so the flight neither restarted nor skipped. How /clock's
-    slope against wall time doubles is a timing figure: ``tools/bench.py --sections replay``.
+    every /clock heard before the request is at most B + X (to the 0.5 ms of the log's
+    rounding; one heard after the answer may still be an old one, a loaded listener lags),
+    /clock never goes back nor jumps at X, and every sample arrives once, in order, so the
+    flight neither restarted nor skipped. How /clock's slope against wall time doubles is a
+    timing figure: ``tools/bench.py --sections replay``.
     """
     from rcl_interfaces.srv import SetParameters
     replay = start_replay(listener, flight_csv, '-p', f'rate:={RATE}')
@@ -389,7 +392,6 @@ def test_live_rate_change_goes_on_from_the_current_flight_time(listener, flight_
         wait_clock_advance(listener, 2.5)
         sent = time.monotonic()
         accepted = set_double(client, 'rate', 2 * RATE)
-        answered = time.monotonic()
         assert accepted.successful, accepted.reason
         assert replay.wait(timeout=30) == 0
     finally:
@@ -404,7 +406,8 @@ def test_live_rate_change_goes_on_from_the_current_flight_time(listener, flight_
     wall = np.array([t for t, _ in heard])
     assert np.all(np.diff(clock) >= 0.0)
     assert np.all(clock[wall < sent] <= changed_at + 5e-4)
-    assert np.all(clock[wall > answered] >= changed_at - 5e-4)
+    i = int(np.searchsorted(clock, changed_at + 5e-4, side='right'))
+    assert 0 < i < clock.size and clock[i] - clock[i - 1] < STALL_S    # no jump at X
     assert clock[-1] >= FLIGHT_TIMES[-1]
     values = np.array([m.data for _, m in listener.got('mach')])
     np.testing.assert_array_equal(values, FLIGHT_MACH)
