@@ -56,8 +56,10 @@ def publish_ramp(listener, m0, m1, duration, aoa=0.01, rate=100.0):
 def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     """No force outside the regime, growth inside, ring-down after; equal to the offline run."""
     bag = tmp_path / 'ramp'
+    # Mach fresh for 5 s: a stale-input exit happens at a live tick and is not in the
+    # recording, and a loaded machine stalls the test's publishing loop now and then
     node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p',
-                 f'record_path:={bag}')
+                 f'record_path:={bag}', '-p', 'input_timeout_s:=5.0')
     try:
         publish_ramp(listener, 0.80, 1.00, 4.0)  # 0.05 Mach/s: about 2 s in the regime
         time.sleep(1.0)
@@ -264,7 +266,8 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
         bag = tmp_path / f'run_{rate:g}'
         flag = str(sim_time).lower()
         node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, *mode, '-p',
-                     f'record_path:={bag}', '-p', f'use_sim_time:={flag}')
+                     f'record_path:={bag}', '-p', f'use_sim_time:={flag}', '-p',
+                     'input_timeout_s:=5.0')
         time.sleep(1.5)
         replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight_csv}', '-p',
                        f'rate:={rate}', '-p', f'publish_clock:={flag}')

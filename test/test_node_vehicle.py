@@ -35,6 +35,10 @@ GRID_NS = 2_500_000      # both IMUs of two_mode_example.yaml run at 400 Hz
 # any physical difference (one IMU sample of offset is ~1e-4 in rate).
 IMU_TOL = 1e-9
 Z_TOL = 1e-6             # as test/test_node.py for the normalized displacement
+# The runs compared with the offline replay of their recording keep Mach fresh for 5 s: the
+# stale-input exit happens at a tick of the live node and is not in the recording, and on a
+# loaded machine a 0.5 s gap between Mach callbacks happens (the feed is a Python thread).
+PATIENT = ('-p', 'input_timeout_s:=5.0')
 
 
 @pytest.fixture
@@ -216,7 +220,7 @@ def test_vehicle_ramp_imus_at_their_rate_and_equal_to_the_offline_replay(tmp_pat
         listener.listen(Imu, f'imu/{sensor}')
     listener.listen(JointState, 'bending_mode')
     bag = tmp_path / 'ramp'
-    node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}'))
+    node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}', *PATIENT))
     try:
         feed = MachFeed(listener, lambda t: 0.80 + 0.20 * min(t, 4.0) / 4.0)
         time.sleep(4.3)
@@ -379,7 +383,7 @@ def fault_run(tmp_path_factory):
     listener.listen(Float64, 'displacement')
     listener.listen(DiagnosticArray, '/diagnostics')
     bag = tmp_path_factory.mktemp('faults') / 'faults'
-    node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}'))
+    node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}', *PATIENT))
     refused = {}
     try:
         params = Parameters(listener)

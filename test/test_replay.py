@@ -59,6 +59,10 @@ STALL_S = 2.0
 NODE_ARGS = ('-p', 'initial_displacement:=0.0', '-p', f'initial_velocity:={4 * math.pi!r}')
 REFERENCE = copy.deepcopy(PAPER_MODE)
 REFERENCE['modes'][0].update(initial_displacement=0.0, initial_velocity=4 * math.pi)
+# Mach is stale after 2 s of sim time: 1 s of a stalled process at 2x (the stale exit happens at
+# a live tick and is not in the recording), while the 4 s of silence that a clock running on
+# over the 2 s pause would give still exits the regime
+INPUT_TIMEOUT_S = 2.0
 # DEEP: a reader queue no Python listener falls behind (the test counts every message)
 DEEP = 1000
 
@@ -182,7 +186,8 @@ def fly(tmp_path, flight_csv, name, pause_after_s=None, pause_wall_s=2.0):
         answers['pause_first'] = call(pause, Trigger.Request())  # no node yet: not started
         # reliable inputs: the test counts every sample
         node = start('lv_aeroelastic.ros.node', '-p', f'record_path:={bag}', '-p',
-                     'use_sim_time:=true', '-p', 'sensor_qos:=false', *NODE_ARGS)
+                     'use_sim_time:=true', '-p', 'sensor_qos:=false', *NODE_ARGS, '-p',
+                     f'input_timeout_s:={INPUT_TIMEOUT_S}')
         assert node_parameters.wait_for_service(timeout_sec=20.0)
         call(node_parameters, GetParameters.Request(names=['rate_hz']))
         for subscription in (clock, displacement):
@@ -220,7 +225,7 @@ def test_pause_holds_the_node_and_the_run_equals_the_unpaused_one(tmp_path, flig
     from the first sample, which goes out in the first replay step, with the first /clock,
     and so is applied at the node's t0 in both runs; after that, input arrival times shape
     nothing (inside the regime Mach only sets the regime flag). A clock that ran on during the
-    pause would have made the node leave the regime (input_timeout_s = 0.5 s of silence) and
+    pause would have made the node leave the regime (4 s of silence, input_timeout_s = 2 s) and
     shifted every later arrival by 4 s; one that jumped on resume, the same shift. While
     paused, every /clock the test hears is one sent before the pause (at most B + the flight
     time the pause reports), and the replay resumes at the flight time it paused at.
