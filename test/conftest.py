@@ -93,10 +93,20 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 
 
+# Test modules that still name their topics and services absolutely ('/displacement') and so
+# run their nodes in the root namespace (their session's domain is still their own). A module
+# can also say so itself with ``ROS_ROOT_NAMESPACE = True``. To be made relative, then removed.
+ROOT_NAMESPACE_MODULES = ('test_live_view',)
+
+
 @pytest.fixture(autouse=True)
-def ros_namespace():
+def ros_namespace(request):
     """Give each test's nodes and listeners a namespace of their own (ros_helpers.start)."""
     import ros_helpers
+    module = request.module
+    if module.__name__ in ROOT_NAMESPACE_MODULES or getattr(module, 'ROS_ROOT_NAMESPACE', False):
+        ros_helpers.NAMESPACE = ''
+        return ''
     return ros_helpers.fresh_namespace()
 
 

@@ -14,10 +14,22 @@
 4. Whole process (issue 7 item 4): ``simulate`` of the 120 s paper example at 1 kHz to CSV
    (and to Parquet, where the option exists), wall time of the whole process, best of 3,
    against ``tools/marcher.py`` (a plain-Python exact marcher that writes nothing) run the
-   same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``.
-5. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
+   same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``
+   (``_cpu``: the same in the processes' own CPU seconds).
+5. Bag against Parquet (issue 15 item 4): ``simulate`` of ten minutes of the two-mode
+   vehicle at 1 kHz to a bag and to Parquet, whole processes, best of 3 each, in the same
+   run: ``bag_over_parquet`` (target <= 2; ``_cpu``: the same in CPU seconds, steadier on
+   shared cores) and the bag's messages per second.
+6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
-6. Figures the tests no longer assert (issue 17): the batch kernel in-process against the
+7. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
+   on with no client, and on with one client subscribed to every channel
+   (test/foxglove_client), CPU per tick; target: one client <= 1.3x no client. And the CPU
+   one served message costs in one process (serialize + the SDK's log and frame writing).
+8. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
+   commands at 200 Hz, against the same vehicle without the engine and against that vehicle
+   fed Mach samples at 200 Hz (the same number of input events, none of which cuts a segment).
+9. Figures the tests no longer assert (issue 17): the batch kernel in-process against the
    scalar path (``batch``), the buffet generator against numpy's own draws (``buffet``), the
    replay's /clock slope against wall time before and after a live rate change (``replay``),
    the node's ticks per second and writer backlog recording against not recording
@@ -45,9 +57,9 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'process', 'memory', 'batch', 'buffet', 'node',
-            'vehicle', 'latency', 'replay', 'recording')
-ROS_SECTIONS = ('node', 'vehicle', 'latency', 'replay', 'recording')
+SECTIONS = ('solver', 'modes', 'sweep', 'process', 'bag', 'memory', 'engines', 'batch',
+            'buffet', 'node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
+ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
 
 
 def percentiles(values, qs=(50, 99)):
@@ -108,34 +120,109 @@ def bench_modes(repeats: int) -> dict:
             'two_over_one': round(best['two_mode_example'] / best['paper_mode'], 2)}
 
 
+def bench_engines(repeats: int, duration: float = 30.0) -> dict:
+    """
+    Issue 14: offline cost of an engine (MODEL.md section 10), best of ``repeats`` each.
+
+    ``duration`` s at 1 kHz of config/vehicles/two_mode_example.yaml in the regime (Mach 0.9):
+    without its engine; with the engine at rest (no command: the same bits as without); with
+    a command every 5 ms (a 0.5 deg sinusoid at the first mode's frequency, a closed loop's
+    kind of signal); and, as the baseline of the per-event cost, without the engine but with
+    a Mach sample every 5 ms (inside the regime: no segment is cut).
+    """
+    import copy
+    import math
+    from lv_aeroelastic.core.flight import Flight
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.simulation import Simulation
+    from lv_aeroelastic.core.vehicle import vehicle_from_mapping
+    from lv_aeroelastic.storage.config import load_vehicle_mapping
+    data = load_vehicle_mapping(ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml')
+    bare = copy.deepcopy(data)
+    del bare['engines']
+    t = np.arange(0.0, duration, 0.005)
+    one = np.array([0.0])
+    angle = math.radians(0.5) * np.sin(2 * math.pi * 1.8 * t)
+    runs = {
+        'without_engine': (bare, Flight(one, [0.9], [0.0])),
+        'engine_at_rest': (data, Flight(one, [0.9], [0.0])),
+        'commands_200hz': (data, Flight(one, [0.9], [0.0], commands={'main': angle},
+                                        command_time_s=t)),
+        'mach_200hz_without_engine': (bare, Flight(t, 0.9 + 0.01 * np.sin(t), np.zeros(t.size))),
+    }
+    vehicles = {name: vehicle_from_mapping(mapping) for name, (mapping, _) in runs.items()}
+    params = make_parameters()
+    best = dict.fromkeys(runs, float('inf'))
+    for _ in range(repeats):
+        for name, (_, flight) in runs.items():
+            start = time.process_time()
+            for _block in Simulation(params, vehicle=vehicles[name]).blocks(
+                    duration, 1000.0, flight=flight):
+                pass
+            best[name] = min(best[name], time.process_time() - start)
+    out = {f'{name}_s': round(value, 4) for name, value in best.items()}
+    base = best['without_engine']
+    out.update(at_rest_over_without=round(best['engine_at_rest'] / base, 3),
+               commands_over_without=round(best['commands_200hz'] / base, 2),
+               commands_over_mach_samples=round(
+                   best['commands_200hz'] / best['mach_200hz_without_engine'], 2),
+               simulated_s=duration)
+    return out
+
+
 def bench_sweep() -> dict:
     """
-    Issue 10: the 20000-case spec (paper mode, no buffet) as a whole process, and the scalar path.
+    Issues 10 and 15.3: the paper-mode spec as a whole process, the bulk path, the scalar path.
 
-    Wall time of ``lv_aeroelastic sweep config/sweeps/paper_20000.yaml`` (all cores, the batch
-    kernel, its numba cache warm from a first run), the projection of a million cases from its
-    measured rate, and the scalar event solver's rate on 400 of the same cases in the same run
-    (the baseline the batch path replaces).
+    Wall time of ``lv_aeroelastic sweep config/sweeps/paper_20000.yaml`` (all cores, its numba
+    cache warm from a first run) at 20000 and at 200000 cases (issue 15.3's target: 12 s on
+    2 cores), the projection of a million cases from the 200000-case rate; in this process,
+    on one core, the same 20000 cases' chunks built as arrays (sweep/bulk.py) against the
+    per-case build (``SweepSpec.case``, ``make_parameters``, row dicts) with the same kernel:
+    ``bulk_over_per_case``; and the scalar event solver's rate on 400 of the cases (the
+    baseline the batch path replaces).
     """
+    from lv_aeroelastic.sweep.engine import case_rows, chunk_bounds, run_chunk
+    from lv_aeroelastic.sweep.results import rows_table, schema
+    from lv_aeroelastic.sweep.spec import SweepSpec
     spec = str(ROOT / 'config' / 'sweeps' / 'paper_20000.yaml')
+    walls = {}
     with tempfile.TemporaryDirectory() as tmp:
         warm = cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '200', '--no-progress')
         subprocess.run(warm, check=True, capture_output=True)
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--no-progress'),
-                       check=True, capture_output=True)
-        batch_s = time.perf_counter() - start
+        for cases in (20000, 200000):
+            start = time.perf_counter()
+            subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch{cases}', '--cases',
+                               str(cases), '--no-progress'), check=True, capture_output=True)
+            walls[cases] = time.perf_counter() - start
         start = time.perf_counter()
         subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', '400',
                            '--solver', 'scalar', '--no-progress'), check=True,
                        capture_output=True)
         scalar_s = time.perf_counter() - start
-    rate = 20000 / batch_s
-    return {'cases': 20000, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
-            'projected_1e6_min': round(1e6 / rate / 60.0, 1),
+    sweep = SweepSpec.from_file(spec)
+    data, bounds = sweep.resolved(), chunk_bounds(sweep.cases)
+    import numba
+    numba.set_num_threads(1)  # one core, as each sweep worker runs the kernel
+    run_chunk(data, 0, 50)    # the kernel compiled (cached) in this process
+    start = time.perf_counter()
+    for a, b in bounds:
+        run_chunk(data, a, b)
+    bulk_s = time.perf_counter() - start
+    start = time.perf_counter()
+    for a, b in bounds:
+        rows_table(case_rows(SweepSpec(data), range(a, b)), schema(sweep))
+    per_case_s = time.perf_counter() - start
+    rate = 200000 / walls[200000]
+    return {'cases': 20000, 'wall_s': round(walls[20000], 2),
+            'cases_per_s': round(20000 / walls[20000]),
+            'wall_200000_s': round(walls[200000], 2), 'cases_per_s_200000': round(rate),
+            'projected_1e6_s': round(1e6 / rate, 1),
+            'one_core_bulk_s': round(bulk_s, 2), 'one_core_per_case_s': round(per_case_s, 2),
+            'bulk_over_per_case': round(bulk_s / per_case_s, 3),
             'scalar_cases_per_s': round(400 / scalar_s, 1),
             'scalar_projected_20000_s': round(20000 * scalar_s / 400, 1),
-            'speedup_vs_scalar': round(rate / (400 / scalar_s), 1)}
+            'speedup_vs_scalar': round((20000 / walls[20000]) / (400 / scalar_s), 1)}
 
 
 def bench_batch() -> dict:
@@ -229,18 +316,26 @@ else:
 
 
 def run_child(cmd) -> dict:
-    """Run cmd (python -m MODULE ... or python FILE ...) to its end: seconds, peak RSS (MB)."""
+    """
+    Run cmd (python -m MODULE ... or python FILE ...) to its end: seconds, CPU seconds, RSS.
+
+    The CPU seconds (user + system, the child's own from ``wait4``) move less than the wall
+    time when other processes share the cores.
+    """
     python, rest = cmd[0], cmd[1:]
     wrapped = [python, '-c', PEAK_RSS] + (['m', *rest[1:]] if rest[0] == '-m' else ['p', *rest])
     with tempfile.TemporaryFile() as errors:  # a file, not a pipe: no deadlock on a full pipe
         start = time.perf_counter()
-        proc = subprocess.run(wrapped, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
+        proc = subprocess.Popen(wrapped, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=errors)
+        _, status, usage = os.wait4(proc.pid, 0)
         seconds = time.perf_counter() - start
+        proc.returncode = os.waitstatus_to_exitcode(status)
         errors.seek(0)
         stderr = errors.read().decode(errors='replace').strip().splitlines()
     hwm = [float(line.split('=')[1]) for line in stderr if line.startswith('vmhwm_kb=')]
     text = [line for line in stderr if line and not line.startswith('vmhwm_kb=')]
-    return {'seconds': seconds, 'peak_rss_mb': round(hwm[-1] / 1024.0, 1) if hwm else None,
+    return {'seconds': seconds, 'cpu_s': usage.ru_utime + usage.ru_stime,
+            'peak_rss_mb': round(hwm[-1] / 1024.0, 1) if hwm else None,
             'returncode': proc.returncode, 'stderr': text[-1:] or ['']}
 
 
@@ -252,6 +347,7 @@ def best_of(cmd, repeats: int) -> dict:
         return {'error': f"exit {failed[0]['returncode']}: {failed[0]['stderr'][0]}"}
     return {'best_s': round(min(r['seconds'] for r in runs), 3),
             'runs_s': [round(r['seconds'], 3) for r in runs],
+            'best_cpu_s': round(min(r['cpu_s'] for r in runs), 3),
             'peak_rss_mb': max(r['peak_rss_mb'] for r in runs)}
 
 
@@ -276,10 +372,45 @@ def bench_whole_process(repeats: int) -> dict:
         else:
             result['simulate_parquet'] = {'skipped': 'simulate has no --parquet option'}
     base = result['marcher'].get('best_s')
+    base_cpu = result['marcher'].get('best_cpu_s')
     for name, key in (('simulate_csv', 'csv_over_marcher'),
                       ('simulate_parquet', 'parquet_over_marcher')):
         best = result[name].get('best_s')
         result[key] = round(best / base, 2) if best and base else None
+        cpu = result[name].get('best_cpu_s')
+        result[key + '_cpu'] = round(cpu / base_cpu, 2) if cpu and base_cpu else None
+    return result
+
+
+def bench_bag(repeats: int, duration: float = 600.0) -> dict:
+    """Time ``simulate`` of the two-mode vehicle at 1 kHz to a bag and to Parquet."""
+    import yaml
+    run = ['simulate', '--vehicle', str(ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml'),
+           '--duration', f'{duration:g}', '--rate', '1000']
+    result = {'duration_s': duration, 'rate_hz': 1000.0, 'target_bag_over_parquet': 2.0}
+    with tempfile.TemporaryDirectory() as tmp:
+        result['parquet'] = best_of(cli(*run, '--parquet', f'{tmp}/x.parquet'), repeats)
+        runs = [run_child(cli(*run, '--out', f'{tmp}/bag{k}')) for k in range(repeats)]
+        failed = [r for r in runs if r['returncode'] != 0]
+        if failed:
+            first = failed[0]
+            result['bag'] = {'error': f"exit {first['returncode']}: {first['stderr'][0]}"}
+            return result
+        best = min(r['seconds'] for r in runs)
+        best_cpu = min(r['cpu_s'] for r in runs)
+        info = yaml.safe_load((Path(tmp) / 'bag0' / 'metadata.yaml').read_text())
+        count = info['rosbag2_bagfile_information']['message_count']
+        size = sum(f.stat().st_size for f in (Path(tmp) / 'bag0').iterdir())
+        result['bag'] = {'best_s': round(best, 3),
+                         'runs_s': [round(r['seconds'], 3) for r in runs],
+                         'best_cpu_s': round(best_cpu, 3),
+                         'peak_rss_mb': max(r['peak_rss_mb'] for r in runs),
+                         'messages': count, 'messages_per_s': round(count / best),
+                         'mb': round(size / 1e6, 1)}
+    parquet = result['parquet'].get('best_s')
+    result['bag_over_parquet'] = round(best / parquet, 2) if parquet else None
+    parquet_cpu = result['parquet'].get('best_cpu_s')
+    result['bag_over_parquet_cpu'] = round(best_cpu / parquet_cpu, 2) if parquet_cpu else None
     return result
 
 
@@ -397,14 +528,18 @@ def main() -> int:
          lambda: bench_solver(args.repeats)),
         ('modes', 'offline: two modes against one', 'modes_120s_1kHz',
          lambda: bench_modes(args.repeats)),
-        ('sweep', 'sweep: 20000 cases', 'sweep_paper_20000', bench_sweep),
+        ('sweep', 'sweep: 20000 and 200000 cases', 'sweep_paper_20000', bench_sweep),
         ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
         ('buffet', 'buffet generator', 'buffet_generator_200Hz',
          lambda: bench_buffet(args.repeats)),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
+        ('bag', 'bag against Parquet: two-mode vehicle, 600 s at 1 kHz',
+         'bag_vs_parquet_600s_two_mode_1kHz', lambda: bench_bag(args.repeats)),
         ('memory', f'peak RSS, {args.memory_duration:g} s at 1 kHz', 'memory_simulate_1kHz',
          lambda: bench_memory(args.memory_duration)),
+        ('engines', 'offline: an engine, at rest and commanded at 200 Hz', 'engines_1kHz',
+         lambda: bench_engines(args.repeats)),
     )
     for section, label, key, measure in offline:
         if section in sections:
@@ -452,6 +587,8 @@ def bench_ros(args, sections) -> dict:
             print(json.dumps(report['replay_rate_change']), flush=True)
         if 'recording' in sections:
             report['recording_1kHz'] = bench_recording(args, listener)
+        if 'foxglove' in sections:
+            report['foxglove_live_view_1kHz'] = bench_foxglove(args, listener)
     finally:
         listener.close()
     return report
@@ -633,6 +770,159 @@ def bench_vehicle_node(args, listener) -> dict:
     result['buffet_on_over_off'] = ratio('node_buffet_on', 'node_buffet_off')
     result['buffet_target'] = 1.10
     return result
+
+
+# --- issue 16: the Foxglove live view (a section of its own) ---------------------------------
+FOXGLOVE_CLIENT = ROOT / 'test' / 'foxglove_client'
+
+
+def bench_foxglove(args, listener) -> dict:
+    """
+    CPU of the default-vehicle node at 1 kHz: live view off, on with no client, on with one.
+
+    With one client twice: at the default ``foxglove_rate_hz`` (100 per topic) and with every
+    message served (0). The client is test/foxglove_client/client.mjs (Node.js; ``npm ci``
+    there first), which subscribes to every channel and decodes every message. On a loaded
+    machine late ticks coalesce (fewer ticks, less CPU), so the figure compared is CPU per
+    tick (the node's ``ticks`` counter in /diagnostics), the configurations interleaved
+    ``--repeats`` times, medians. Target: one client <= 1.3x no client.
+    """
+    import shutil
+    import socket
+    if shutil.which('node') is None or not (FOXGLOVE_CLIENT / 'node_modules').is_dir():
+        return {'skipped': 'needs node and `npm ci` in test/foxglove_client'}
+
+    def free_port() -> int:
+        with socket.socket() as s:
+            s.bind(('127.0.0.1', 0))
+            return s.getsockname()[1]
+    base = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args', '--params-file',
+            VEHICLE]
+    configs = (('off', (), False), ('served_no_client', (), False),
+               ('served_one_client', (), True),
+               ('served_one_client_every_message', ('-p', 'foxglove_rate_hz:=0.0'), True))
+    samples = {name: [] for name, _, _ in configs}
+    for repeat in range(args.repeats):
+        for name, extra, client in configs:
+            port = free_port()
+            cmd = base + (['-p', f'foxglove_port:={port}', *extra] if name != 'off' else [])
+            print(f'[bench] foxglove {name} ({args.seconds:g} s, {repeat + 1}/{args.repeats})'
+                  ' ...', flush=True)
+            samples[name].append(measure_served(cmd, listener, args.seconds,
+                                                port if client else None))
+            print(json.dumps(samples[name][-1]), flush=True)
+    runs = {name: {key: float(np.median([run[key] for run in runs]))
+                   for key in runs[0]} for name, runs in samples.items()}
+    per_tick = {name: run['cpu_us_per_tick'] for name, run in runs.items()}
+    runs['client_over_no_client'] = round(
+        per_tick['served_one_client'] / per_tick['served_no_client'], 3)
+    runs['client_over_off'] = round(per_tick['served_one_client'] / per_tick['off'], 3)
+    runs['every_message_over_no_client'] = round(
+        per_tick['served_one_client_every_message'] / per_tick['served_no_client'], 3)
+    runs['target_client_over_no_client'] = 1.3
+    runs['per_message_served'] = cost_per_message_served()
+    return runs
+
+
+def cost_per_message_served(messages: int = 30000) -> dict:
+    """
+    CPU per message of the live view in one process (serialize + log, the SDK's threads too).
+
+    A JointState serialized and logged on a channel one client subscribes, against the same
+    loop with nothing subscribed; the process's CPU (all threads), so the figure holds what
+    the SDK's own threads spend writing the frames. Independent of the machine's load, where
+    the node's CPU ratios above are not quite.
+    """
+    import foxglove
+    from foxglove import Channel, Schema
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from lv_aeroelastic.storage import msgdefs
+    context = foxglove.Context()
+    server = foxglove.start_server(port=0, context=context)
+    schema = Schema(name='sensor_msgs/msg/JointState', encoding='ros2msg',
+                    data=msgdefs.definition('sensor_msgs/msg/JointState').encode())
+    channel = Channel('/bending_mode', schema=schema, message_encoding='cdr',
+                      context=context).base
+    msg = JointState(name=['bending_mode'], position=[1.0], velocity=[0.0], effort=[0.0])
+
+    def loop() -> float:
+        c0 = time.process_time()
+        for i in range(messages):
+            channel.log(serialize_message(msg), i)
+            if i % 20 == 0:
+                time.sleep(0.001)  # paced, as a node's ticks are
+        return (time.process_time() - c0) / messages * 1e6
+    try:
+        idle = loop()
+        plan = {'url': f'ws://127.0.0.1:{server.port}', 'waitTopics': [],
+                'timeoutMs': 120000, 'steps': [{'op': 'sleep', 'ms': 100000}]}
+        client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
+                                   json.dumps(plan)], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 30
+            while not channel.has_sinks() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            served = loop()
+        finally:
+            client.kill()
+            client.wait()
+    finally:
+        server.stop()
+    return {'cpu_us_no_client': round(idle, 2), 'cpu_us_one_client': round(served, 2),
+            'cpu_us_per_message_served': round(served - idle, 2)}
+
+
+def measure_served(cmd, listener, seconds, port) -> dict:
+    """
+    CPU share and CPU per tick of ``cmd``, with a Foxglove client subscribed when ``port``.
+
+    The window runs from one /diagnostics message to another (1 Hz), the CPU read as each
+    arrives, so the node's own tick counter covers the same interval.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ros_helpers import stop
+    listener.messages.pop('/diagnostics', None)
+    sub = listener.listen(DiagnosticArray, '/diagnostics')
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    client = None
+
+    def next_diagnostics(timeout=30.0):
+        count = len(listener.got('/diagnostics'))
+        deadline = time.monotonic() + timeout
+        while len(listener.got('/diagnostics')) == count:
+            assert time.monotonic() < deadline, 'no /diagnostics'
+            time.sleep(0.002)
+        t, msg = listener.got('/diagnostics')[-1]
+        ticks = int({kv.key: kv.value for kv in msg.status[0].values}['ticks'])
+        return t, cpu_seconds(proc.pid), ticks, cpu_seconds(client.pid) if client else 0.0
+    try:
+        next_diagnostics()
+        if port is not None:
+            plan = {'url': f'ws://127.0.0.1:{port}', 'waitTopics': ['/displacement'],
+                    'timeoutMs': int((seconds + 40) * 1000),
+                    'steps': [{'op': 'sleep', 'ms': int((seconds + 20) * 1000)}]}
+            client = subprocess.Popen(['node', str(FOXGLOVE_CLIENT / 'client.mjs'),
+                                       json.dumps(plan)], stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(2.0)
+        t0, c0, k0, d0 = next_diagnostics()
+        time.sleep(seconds - 0.5)
+        t1, c1, k1, d1 = next_diagnostics()
+        assert client is None or client.poll() is None, 'the client left early'
+    finally:
+        if client is not None:
+            stop(client)
+        stop(proc)
+        listener.node.destroy_subscription(sub)
+    out = {'cpu_share_of_one_core': round((c1 - c0) / (t1 - t0), 3),
+           'ticks_per_s': round((k1 - k0) / (t1 - t0), 1),
+           'cpu_us_per_tick': round((c1 - c0) / max(k1 - k0, 1) * 1e6, 2)}
+    if client is not None:
+        out['client_cpu_share'] = round((d1 - d0) / (t1 - t0), 3)
+    return out
 
 
 # --- issue 17: timing that the tests check by rule, measured here --------------------------

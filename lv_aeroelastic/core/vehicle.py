@@ -21,13 +21,41 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any, Mapping
 
-from .params import check_keys, ParamSpec
+from .params import check_keys, ParamSpec, SPEC_BY_NAME
 from ..errors import ParameterError
 
 PLANES = ('pitch', 'yaw')
 NORMALIZED_JOINT = 'bending_mode'
+# One ROS name token (topic ``imu/<sensor>``, joint, column ``q_<mode>``, parameter
+# ``fault_<sensor>``): no leading digit, no leading/trailing/doubled underscore (hidden or
+# reserved in ROS 2 names).
+NAME = re.compile(r'[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*')
+
+
+def check_name(name: Any, what: str) -> str:
+    """
+    Return ``name`` if it can name a sensor, mode or engine; else a ParameterError.
+
+    The one rule for every path (vehicle files, sweep vehicle data, the node, bags, the
+    Python API; :class:`Mode` and :class:`Sensor` check it on construction): ASCII letters
+    and digits in words joined by single underscores, starting with a letter.
+    """
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise ParameterError(f'{what} {name!r} is not a valid name (ASCII letters and digits, '
+                             'single underscores between them, starting with a letter)')
+    return name
+
+
+def check_sensor_name(name: Any, what: str = 'sensor name') -> str:
+    """Return a valid sensor name: :func:`check_name`, and ``fault_<name>`` is not taken."""
+    check_name(name, what)
+    if f'fault_{name}' in SPEC_BY_NAME:
+        raise ParameterError(f'{what} {name!r} would make the parameter fault_{name}, which '
+                             'the parameter table already has')
+    return name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +70,9 @@ class Mode:
     slope: Mapping[str, float] = dataclasses.field(default_factory=dict)
     initial_displacement: float = 0.0
     initial_velocity: float = 0.0
+
+    def __post_init__(self):
+        check_name(self.name, 'mode name')
 
     @property
     def omega(self) -> float:
@@ -65,6 +96,9 @@ class Sensor:
     accel_turn_on_bias_sigma: float = 0.0
     seed: int = 0
 
+    def __post_init__(self):
+        check_sensor_name(self.name)
+
 
 @dataclasses.dataclass(frozen=True)
 class Vehicle:
@@ -86,6 +120,7 @@ class Vehicle:
     force_unit_n: float = 1.0
     normalized: bool = False
     source: str = ''
+    engines: tuple = ()  # core.engines.Engine, MODEL.md section 10
 
     @property
     def fairing_shape(self) -> tuple[float, ...]:
@@ -179,7 +214,7 @@ SENSOR_KEYS = {
                                       0.0, 1000.0),
     'seed': _spec('seed', int, 0, '', 0, 2 ** 63 - 1),
 }
-TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet')
+TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines')
 
 
 def _section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
@@ -218,6 +253,7 @@ def _stations(data: Any, where: str) -> dict[str, float]:
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
     from .buffet import BuffetSpec
+    from .engines import engines_from_data
     check_keys(data, source, TOP_KEYS)
     for key in ('fairing_station', 'flow', 'modes'):
         if key not in data:
@@ -235,6 +271,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     sensors = []
     for k, item in enumerate(sensors_data):
         values = _section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
+        check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
             raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
                                  f'of {", ".join(PLANES)}')
@@ -248,6 +285,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     for k, item in enumerate(modes_data):
         where = f'{source}: modes[{k}]'
         values = _section(item, where, MODE_KEYS)
+        check_name(values['name'], f'{where}.name')
         for key in ('shape', 'slope'):
             if key not in item:
                 raise ParameterError(f'{where}: {key} is required')
@@ -263,7 +301,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
     vehicle = Vehicle(fairing, flow['force_n'], flow['critical_deflection_m'],
                       flow['flow_lag_s'], flow['hysteresis_m'], tuple(modes), tuple(sensors),
-                      source=source)
+                      source=source, engines=engines_from_data(data.get('engines'), source,
+                                                               modes))
     if vehicle.static_deflection_m <= 0.0:
         raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
                              '(all shape values there are 0)')
@@ -278,7 +317,11 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     """
     Return a copy of a vehicle mapping with the dotted ``path`` set to ``value``.
 
-    Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``.
+    Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``,
+    ``modes.0.shape.fairing``. Every path must name a value that exists: a key of the mapping,
+    or a key the file may leave at its default (a mode's ``initial_velocity``); a station a
+    mode does not have (``modes.0.shape.new_station``), an unknown key or a section is refused,
+    so that a dispersion never disperses nothing.
     """
     import copy
     out = copy.deepcopy(dict(data))
@@ -299,8 +342,22 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
             raise ParameterError(f'vehicle path {path!r}: no key {".".join(parts[:k + 1])!r}')
     if not isinstance(node, dict):
         raise ParameterError(f'vehicle path {path!r} does not name a value')
-    node[parts[-1]] = value
+    key = parts[-1]
+    if key not in node and key not in _defaulted_keys(parts):
+        known = sorted(set(node) | _defaulted_keys(parts))
+        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there (known: '
+                             f'{", ".join(map(str, known))})')
+    if isinstance(node.get(key), (Mapping, list)):
+        raise ParameterError(f'vehicle path {path!r} names a section, not a value')
+    node[key] = value
     return out
+
+
+def _defaulted_keys(parts: list[str]) -> set[str]:
+    """Keys a vehicle file may leave out at the section a path ends in (they have defaults)."""
+    table = {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS,
+             ('sensors', 3): SENSOR_KEYS}.get((parts[0], len(parts)), {})
+    return {k for k, spec in table.items() if spec is not None and spec.default is not None}
 
 
 def dominant_parameters(params, vehicle: Vehicle | None):
