@@ -34,6 +34,11 @@
    on with no client, and on with one client subscribed to every channel
    (test/foxglove_client), CPU per tick; target: one client <= 1.3x no client. And the CPU
    one served message costs in one process (serialize + the SDK's log and frame writing).
+10. Figures the tests no longer assert (issue 17): the batch kernel in-process against the
+   scalar path (``batch``), the buffet generator against numpy's own draws (``buffet``), the
+   replay's /clock slope against wall time before and after a live rate change (``replay``),
+   the node's ticks per second and writer backlog recording against not recording
+   (``recording``).
 """
 
 import argparse
@@ -58,7 +63,9 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'process', 'bag', 'memory', 'engines',
-            'node', 'vehicle', 'latency', 'foxglove', 'lockstep', 'node_engine')
+            'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording',
+            'lockstep', 'node_engine')
+ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
 
 
 def bench_lockstep():
@@ -260,6 +267,73 @@ def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40) -> dict:
             'scalar_cases_per_s': round(scalar_rate, 1),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
             'projected_20000_s': round(20000 / rate, 1)}
+
+
+def bench_batch() -> dict:
+    """
+    Issue 10 in-process (was test_batch.py's speed test): batch kernel against the scalar path.
+
+    The first solve_batch of the process (JIT compile or numba's cache) apart; then the
+    20000 cases of the issue's dispersions in one call, and the scalar event solver
+    (core.case.run_case) on the first 40 of them in the same run: the ratio is the speedup
+    the old test required to be at least 20 (and 1e6 cases within 10 minutes).
+    """
+    from lv_aeroelastic.sweep import batch
+    from test_batch import case, issue_cases, scalar
+    start = time.perf_counter()
+    batch.solve_batch([case()])
+    first_s = time.perf_counter() - start
+    cases = issue_cases(20000, np.random.default_rng(1))
+    start = time.perf_counter()
+    batch.solve_batch(cases)
+    batch_s = time.perf_counter() - start
+    start = time.perf_counter()
+    for c in cases[:40]:
+        scalar(c)
+    scalar_rate = 40 / (time.perf_counter() - start)
+    rate = len(cases) / batch_s
+    return {'first_call_s': round(first_s, 2), 'cases': len(cases),
+            'batch_s': round(batch_s, 3), 'cases_per_s': round(rate),
+            'projected_1e6_min': round(1e6 / rate / 60.0, 1),
+            'scalar_cases_per_s': round(scalar_rate, 1),
+            'batch_over_scalar': round(rate / scalar_rate, 1), 'target_ratio': 20}
+
+
+def bench_buffet(repeats: int) -> dict:
+    """
+    Buffet generation (was test_buffet.py's speed test), against numpy's own normal draws.
+
+    An hour at 200 Hz (720000 samples) from a fresh generator against drawing as many
+    standard normals with ``default_rng``; 20000 live requests of 2 samples from a cached
+    page against as many ``default_rng().standard_normal(2)`` draws from one generator.
+    """
+    from lv_aeroelastic.core.buffet import BuffetGenerator, BuffetSpec
+    spec = BuffetSpec(seed=11, rate_hz=200.0, psd_frequency_hz=(1.0, 10.0, 100.0),
+                      psd=(1e-3, 1e-3, 1e-5))
+    best = {'hour_s': float('inf'), 'draws_s': float('inf'), 'live_s': float('inf'),
+            'live_draws_s': float('inf')}
+    for _ in range(repeats):
+        gen = BuffetGenerator(spec)
+        start = time.perf_counter()
+        gen.unit_samples(0, 720_000)
+        best['hour_s'] = min(best['hour_s'], time.perf_counter() - start)
+        start = time.perf_counter()
+        np.random.default_rng(11).standard_normal(720_000)
+        best['draws_s'] = min(best['draws_s'], time.perf_counter() - start)
+        gen.unit_samples(0, 4096)
+        start = time.perf_counter()
+        for k in range(20_000):
+            gen.unit_samples(k % 4000, k % 4000 + 2)
+        best['live_s'] = min(best['live_s'], time.perf_counter() - start)
+        rng = np.random.default_rng(11)
+        start = time.perf_counter()
+        for _ in range(20_000):
+            rng.standard_normal(2)
+        best['live_draws_s'] = min(best['live_draws_s'], time.perf_counter() - start)
+    return {'hour_200Hz_s': round(best['hour_s'], 4),
+            'hour_over_normal_draws': round(best['hour_s'] / best['draws_s'], 1),
+            'live_request_us': round(best['live_s'] / 20_000 * 1e6, 2),
+            'live_over_normal_draw': round(best['live_s'] / best['live_draws_s'], 2)}
 
 
 def cli(*args) -> list:
@@ -501,6 +575,9 @@ def main() -> int:
         ('sweep', 'sweep: 20000 and 200000 cases', 'sweep_paper_20000', bench_sweep),
         ('sweep_vehicle', 'sweep: 1000 vehicle cases (3 modes, 2 IMUs, buffet)',
          'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
+        ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
+        ('buffet', 'buffet generator', 'buffet_generator_200Hz',
+         lambda: bench_buffet(args.repeats)),
         ('process', 'whole process: marcher, simulate --csv, --parquet',
          'whole_process_120s_paper_example_1kHz', lambda: bench_whole_process(args.repeats)),
         ('bag', 'bag against Parquet: two-mode vehicle, 600 s at 1 kHz',
@@ -520,7 +597,7 @@ def main() -> int:
             print(f'[bench] {label} ...', flush=True)
             report[key] = measure()
             print(json.dumps(report[key]), flush=True)
-    if {'node', 'vehicle', 'latency', 'foxglove'} & set(sections):
+    if set(ROS_SECTIONS) & set(sections):
         report.update(bench_ros(args, sections))
     write_report(report, merge=set(sections) != set(SECTIONS))
     return 0
@@ -555,6 +632,12 @@ def bench_ros(args, sections) -> dict:
         if 'latency' in sections:
             print('[bench] latency ...', flush=True)
             report['latency'] = latency(listener, args.steps)
+        if 'replay' in sections:
+            print('[bench] replay: live rate change ...', flush=True)
+            report['replay_rate_change'] = bench_replay(listener)
+            print(json.dumps(report['replay_rate_change']), flush=True)
+        if 'recording' in sections:
+            report['recording_1kHz'] = bench_recording(args, listener)
         if 'foxglove' in sections:
             report['foxglove_live_view_1kHz'] = bench_foxglove(args, listener)
     finally:
@@ -891,6 +974,119 @@ def measure_served(cmd, listener, seconds, port) -> dict:
     if client is not None:
         out['client_cpu_share'] = round((d1 - d0) / (t1 - t0), 3)
     return out
+
+
+# --- issue 17: timing that the tests check by rule, measured here --------------------------
+
+def bench_replay(listener, rate: float = 4.0, clock_hz: float = 250.0) -> dict:
+    """
+    flight_replay's /clock against wall time, before and after ``rate`` := 2 ``rate`` live.
+
+    An 8 s flight at 10 Hz with /clock at ``clock_hz``; the rate is doubled once /clock has
+    run 2.5 s of flight. The slopes are fitted to /clock against its arrival times at this
+    listener (0.5 s after the start, and from 20 ms after the change's answer); the baseline
+    is the rate asked for, so the ratios are 1 when the replay keeps time. ``meet_s`` is how
+    far apart (flight s) the two fitted lines are at the change (0: no jump).
+    """
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from ros_helpers import start, stop
+    from rosgraph_msgs.msg import Clock
+    sub = listener.listen(Clock, '/clock', 1000)
+    with tempfile.TemporaryDirectory() as tmp:
+        flight = Path(tmp) / 'flight.csv'
+        flight.write_text('time_s,mach,aoa_deg\n' + ''.join(
+            f'{k / 10:.2f},{0.86 + 1e-3 * k:.3f},0.5\n' for k in range(81)))
+        replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight}', '-p',
+                       f'rate:={rate}', '-p', 'publish_clock:=true', '-p',
+                       f'clock_rate_hz:={clock_hz}', '-p', 'wait_for_subscriber_s:=0.0')
+        client = listener.node.create_client(SetParameters, 'flight_replay/set_parameters')
+        try:
+            assert client.wait_for_service(timeout_sec=30.0), 'no replay'
+            assert listener.wait_for('/clock', 1, timeout=30), 'no /clock'
+
+            def flight_s():
+                heard = listener.got('/clock')
+                c0, c1 = heard[0][1].clock, heard[-1][1].clock
+                return (c1.sec - c0.sec) + (c1.nanosec - c0.nanosec) * 1e-9
+            while flight_s() < 2.5:
+                time.sleep(0.005)
+            request = SetParameters.Request(parameters=[Parameter(
+                name='rate', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                  double_value=2 * rate))])
+            sent = time.monotonic()
+            future = client.call_async(request)
+            while not future.done():
+                time.sleep(0.001)
+            answered = time.monotonic()
+            replay.wait(timeout=60)
+        finally:
+            stop(replay)
+            listener.node.destroy_subscription(sub)
+    heard = listener.got('/clock')
+    wall = np.array([t for t, _ in heard])
+    clock = np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in heard])
+    clock -= clock[0]
+    before = (wall > wall[0] + 0.5) & (wall < sent)
+    after = wall > answered + 0.02
+    slope_before, at_before = np.polyfit(wall[before] - sent, clock[before], 1)
+    slope_after, at_after = np.polyfit(wall[after] - sent, clock[after], 1)
+    return {'rate_before': rate, 'rate_after': 2 * rate,
+            'slope_over_rate_before': round(float(slope_before) / rate, 4),
+            'slope_over_rate_after': round(float(slope_after) / (2 * rate), 4),
+            'after_over_before': round(float(slope_after / slope_before), 4),
+            'meet_s': round(float(at_after - at_before), 4),
+            'change_response_ms': round((answered - sent) * 1e3, 2)}
+
+
+def bench_recording(args, listener) -> dict:
+    """
+    Measure the 1 kHz node's ticks per second and the bag writer's backlog, recording or not.
+
+    ``args.seconds`` each, alternating, ``args.repeats`` times, counted from /diagnostics
+    (ticks, tick_overruns, recording_backlog, recording_dropped) over the wall time between
+    the first and the last one heard; the ratio is recording over not recording (1: the
+    recording costs the loop nothing), and the backlog's largest value is in messages.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ros_helpers import start, stop
+
+    def one(extra) -> dict:
+        listener.messages.pop('/diagnostics', None)
+        sub = listener.listen(DiagnosticArray, '/diagnostics')
+        node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, *extra)
+        try:
+            assert listener.wait_for('/diagnostics', 2, timeout=60), 'no diagnostics'
+            time.sleep(args.seconds)
+        finally:
+            stop(node)
+            listener.node.destroy_subscription(sub)
+        heard = listener.got('/diagnostics')[1:]
+        kv = [{v.key: v.value for v in m.status[0].values} for _, m in heard]
+        span = heard[-1][0] - heard[0][0]
+        ticks = int(kv[-1]['ticks']) - int(kv[0]['ticks'])
+        return {'ticks_per_s': round(ticks / span, 1),
+                'overruns': int(kv[-1]['tick_overruns']) - int(kv[0]['tick_overruns']),
+                'max_backlog': max((int(k.get('recording_backlog', 0)) for k in kv),
+                                   default=0),
+                'dropped': int(kv[-1].get('recording_dropped', 0))}
+    runs = {'plain': [], 'recording': []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for repeat in range(args.repeats):
+            for name in runs:
+                print(f'[bench] recording {name} ({args.seconds:g} s, {repeat + 1}/'
+                      f'{args.repeats}) ...', flush=True)
+                extra = ['-p', f'record_path:={tmp}/rec{repeat}'] if name == 'recording' \
+                    else []
+                runs[name].append(one(extra))
+                print(json.dumps(runs[name][-1]), flush=True)
+    result = {name: {'ticks_per_s': float(np.median([r['ticks_per_s'] for r in rs])),
+                     'overruns': [r['overruns'] for r in rs],
+                     'max_backlog': max(r['max_backlog'] for r in rs),
+                     'dropped': sum(r['dropped'] for r in rs)} for name, rs in runs.items()}
+    result['recording_over_plain_ticks'] = round(
+        result['recording']['ticks_per_s'] / result['plain']['ticks_per_s'], 3)
+    return result
 
 
 if __name__ == '__main__':
