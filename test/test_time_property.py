@@ -158,5 +158,5 @@ def test_random_vehicle_sweeps_have_no_failing_case():
                 'modes.0.damping_ratio': {'loguniform': [0.005, 0.03]},
                 'flow.critical_deflection_m': {'uniform': [0.0, 0.004]},
                 'flight.acceleration_g': {'truncnormal': [2.0, 0.4, 1.2, 3.2]}}})
-        _, _, rows = run_chunk(spec.resolved(), 0, spec.cases)
-        assert [r['status'] for r in rows] == ['ok'] * spec.cases
+        _, _, table = run_chunk(spec.resolved(), 0, spec.cases)
+        assert table.column('status').to_pylist() == ['ok'] * spec.cases
