@@ -25,9 +25,13 @@ class FlightError(LvAeroelasticError, ValueError):
     """A flight file that cannot be read, with the reason."""
 
 
+class SolverError(LvAeroelasticError, RuntimeError):
+    """The solver cannot make progress in time (a guard against an event loop without end)."""
+
+
 class RecordingError(LvAeroelasticError, RuntimeError):
     """A bag or run file that cannot be written or read, with the reason."""
 
 
 __all__ = ['LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
-           'RecordingError']
+           'RecordingError', 'SolverError']

@@ -31,6 +31,9 @@ import numpy as np
 
 SUBSTEPS = 32
 REST = 1e-13  # a free piece within this fraction of the position limit is at rest
+# |delta'| within this fraction of the rate limit is at the limit: the one band in which
+# start() decides entering or leaving and _entry() follows that decision
+AT_LIMIT = 1e-12
 GRID = np.linspace(0.0, 1.0, SUBSTEPS + 1)
 
 
@@ -145,7 +148,7 @@ class GimbalActuator:
     def start(self) -> Piece:
         """Return the closed form from the current state (deciding rate-limited or free)."""
         d, r, big_r = self.delta, self.rate, self.rate_limit
-        if not self.limited and not self._left and abs(r) >= big_r * (1.0 - 1e-12):
+        if not self.limited and not self._left and abs(r) >= big_r * (1.0 - AT_LIMIT):
             s = 1 if r > 0.0 else -1
             if s * self.law(d, s * big_r) > 0.0:
                 self.limited = s  # at the limit (a command change) and pushed outward
@@ -190,7 +193,7 @@ class GimbalActuator:
         """
         big_r = self.rate_limit
         r0 = piece.rate0
-        if abs(r0) < big_r * (1.0 - 1e-9):
+        if abs(r0) < big_r * (1.0 - AT_LIMIT):
             return min(self._search(piece, 0.0, horizon, root, 1.0),
                        self._search(piece, 0.0, horizon, root, -1.0))
         s = 1.0 if r0 > 0.0 else -1.0
@@ -224,7 +227,7 @@ class GimbalActuator:
         tau = start + GRID * (horizon - start)
         r = sign * piece.rate(tau)
         acc = sign * piece.acceleration(tau)
-        r[0] = min(r[0], big_r * (1.0 - 1e-12))
+        r[0] = min(r[0], big_r * (1.0 - AT_LIMIT))
         over = np.flatnonzero(r[1:] >= big_r)
         last = int(over[0]) if over.size else SUBSTEPS
         peaks = np.flatnonzero((acc[:last] > 0.0) & (acc[1:last + 1] < 0.0)).tolist()

@@ -33,13 +33,15 @@ from .actuator import GimbalActuator, GimbalState
 from .flow_state import FairingFlow
 from .timegrid import grid_index, grid_time
 from .vehicle import Vehicle, vehicle_from_parameters
-from ..errors import ParameterError
+from ..errors import ParameterError, SolverError
 
 SUBSTEPS_PER_PERIOD = 32
 ROOT_XTOL = 1e-13
 SIMULTANEOUS = 1e-12
 BUFFET_PAGE = 4096
 MAX_INSTANT_TOGGLES = 4
+# zero-length events in a row after which the solver gives up (no progress in time: a bug)
+MAX_STALLED_EVENTS = 1000
 
 
 def _triggered(z: np.ndarray, c) -> np.ndarray:
@@ -769,6 +771,10 @@ class ExactSolver:
     def _close(self, seg: Segment) -> None:
         """Move to the end of ``seg`` and apply its event."""
         tau = seg.t_end - seg.t0
+        if tau == 0.0 and self._instant + 1 >= MAX_STALLED_EVENTS:
+            # the same instant over and over: refuse (state unchanged) rather than spin
+            raise SolverError(f'solver makes no progress: {self._instant + 1} events in a row '
+                              f'at t = {self.t!r} s (the last: {seg.kind})')
         self.q, self.qd = seg.state(tau)
         self.t = seg.t_end
         self.flow.advance(tau, ramp_end=seg.kind == 'ramp')
