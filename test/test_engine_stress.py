@@ -192,6 +192,26 @@ def test_commands_at_the_rate_limit_events(name):
                 assert top <= rate_limit * (1.0 + 1e-9), (t_event, at, second, top)
 
 
+@pytest.mark.parametrize('name', VEHICLES)
+@pytest.mark.parametrize('buffet', [False, True])
+def test_random_commands_near_the_limit_events(name, buffet):
+    """Random commands, then more at (or 1e-15 .. 3e-12 s before) that run's limit events."""
+    data = mapping(name, buffet)
+    rate_limit, position_limit = limits(data)
+    rng = np.random.default_rng(11)
+    commands = random_commands(rng, 1.5, position_limit)
+    events = actuator_event_times(data, commands, 1.5)
+    assert len(events) >= 4
+    for t_event in events[::max(1, len(events) // 8)]:
+        back = float(rng.choice([0.0, 1e-15, 1e-13, 3e-12]))
+        commands.append((max(0.0, t_event - back),
+                         float(rng.uniform(-1.5, 1.5)) * position_limit))
+    commands.sort(key=lambda c: c[0])
+    out = make_sim(data).run(duration=1.5, rate_hz=RATE,
+                             flight=flight_of(commands, 0.9 if buffet else 0.5))
+    assert_rate_held(out.extra['gimbal_main_rate_rad_s'], rate_limit)
+
+
 def test_the_reported_step_finishes():
     """The report: 0.01 rad at a flight row's time 0.2 s on hil_example.yaml (rate-limited)."""
     data = mapping('hil_example.yaml')
