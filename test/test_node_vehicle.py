@@ -34,6 +34,8 @@ GRID_NS = 2_500_000      # both IMUs of two_mode_example.yaml run at 400 Hz
 # relative on values of order 1e-3 rad/s and 1 m/s^2. 1e-9 is far above it and far below
 # any physical difference (one IMU sample of offset is ~1e-4 in rate).
 IMU_TOL = 1e-9
+FLOW_LAG_NS = 11_000_000  # the frozen and off windows start 11 ms after the change (dt = 10 ms)
+FLOW_TICKS = 450          # ticks waited for in each: the test checks more than 400
 Z_TOL = 1e-6             # as test/test_node.py for the normalized displacement
 
 
@@ -143,6 +145,19 @@ def bag_changes(bag):
         record = json.loads(msg.data)
         out.append((record['t'], record['changed']))
     return out
+
+
+def wait_ticks(listener, after_ns, count, timeout=30.0):
+    """
+    Wait until ``count`` ticks stamped after ``after_ns`` were received on bending_mode.
+
+    The node's timer skips the periods it misses on a loaded machine (rcl), so a wall-clock
+    wait holds a varying number of ticks; received ticks are a lower bound of the published.
+    """
+    deadline = time.monotonic() + timeout
+    while sum(stamp_ns(m.header) > after_ns for _, m in listener.got('bending_mode')) < count:
+        assert time.monotonic() < deadline, f'fewer than {count} ticks in {timeout} s'
+        time.sleep(0.05)
 
 
 def grid_index(stamps, origin):
@@ -331,12 +346,14 @@ def fault_run(tmp_path_factory):
     One node run with faults injected through the parameter service in the regime (Mach 0.9).
 
     fault_imu_fwd off, stuck, bias:0.5, none (0.5 s each), four refused values; then
-    fault_flow_state frozen, off, none (0.6 s each). Returns the bag, the wall times of the
-    sensor changes, the imu_fwd receive times and the node's output.
+    fault_flow_state frozen, off, none (0.6 s and FLOW_TICKS ticks each). Returns the bag,
+    the wall times of the sensor changes, the imu_fwd receive times and the node's output.
     """
     from sensor_msgs.msg import Imu
+    from sensor_msgs.msg import JointState
     listener = Listener('fault_listener')
     listener.listen(Imu, 'imu/imu_fwd')
+    listener.listen(JointState, 'bending_mode')   # one per tick, stamped with its time
     bag = tmp_path_factory.mktemp('faults') / 'faults'
     node = start('lv_aeroelastic.ros.node', *node_args('-p', f'record_path:={bag}'))
     marks, refused = {}, {}
@@ -356,7 +373,11 @@ def fault_run(tmp_path_factory):
         for value in ('frozen', 'off', 'none'):
             result = params.assign('fault_flow_state', value)
             assert result.successful, result.reason
+            applied_ns = time.time_ns()   # the change's node time is at or before this
             time.sleep(0.6)
+            # frozen and off are checked over > 400 ticks from 11 ms after the change: wait
+            # for them in the node's ticks, not in wall time (a loaded machine skips ticks)
+            wait_ticks(listener, applied_ns + FLOW_LAG_NS, FLOW_TICKS)
         result = params.assign('fault_frequency_scale', 1.25)
         assert result.successful, result.reason
         time.sleep(1.3)                      # a /diagnostics message (1 Hz) in between
