@@ -196,7 +196,7 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
 
 
 def _with_commands(flight: Flight, extra: dict) -> tuple[Flight, dict]:
-    """A CSV flight with its ``gimbal_<engine>_rad`` columns as held commands (MODEL.md 10)."""
+    """Return a CSV flight with its ``gimbal_<engine>_rad`` columns held (MODEL.md 10)."""
     commands = command_columns(extra)
     return (dataclasses.replace(flight, commands=commands) if commands else flight), extra
 
