@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
-from .params import check_keys, ParamSpec
-from .vehicle import check_name
+from .params import ParamSpec
+from .vehicle import check_name, check_section
 from ..errors import ParameterError
 
 
@@ -116,24 +116,6 @@ class Engine:
         return c, k
 
 
-def _values(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
-    check_keys(data, where, keys)
-    out = {}
-    for key, spec in keys.items():
-        if spec is None:
-            continue
-        if key not in data:
-            if spec.default is None:
-                raise ParameterError(f'{where}: {key} is required')
-            out[key] = spec.default
-            continue
-        try:
-            out[key] = spec.check(data[key])
-        except ParameterError as err:
-            raise ParameterError(f'{where}.{err}') from None
-    return out
-
-
 def engines_from_data(data: Any, source: str, modes: Sequence) -> tuple[Engine, ...]:
     """Validate a vehicle file's ``engines:`` list against its modes; return the engines."""
     if data is None:
@@ -143,12 +125,12 @@ def engines_from_data(data: Any, source: str, modes: Sequence) -> tuple[Engine, 
     engines = []
     for k, item in enumerate(data):
         where = f'{source}: engines[{k}]'
-        values = _values(item, where, ENGINE_KEYS)
+        values = check_section(item, where, ENGINE_KEYS)
         check_name(values['name'], f'{where}.name')  # the one rule of vehicle names
         if 'actuator' not in item:
             raise ParameterError(f'{where}: actuator is required')
-        actuator = ActuatorSpec(**_values(item['actuator'], f'{where}.actuator',
-                                          ACTUATOR_KEYS))
+        actuator = ActuatorSpec(**check_section(item['actuator'], f'{where}.actuator',
+                                                ACTUATOR_KEYS))
         station = values['station']
         for i, mode in enumerate(modes):
             for table in ('shape', 'slope'):

@@ -217,7 +217,7 @@ SENSOR_KEYS = {
 TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines')
 
 
-def _section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
+def check_section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
     """Check one mapping's keys and values against ``keys``; return the values, defaults in."""
     check_keys(data, where, keys)
     out = {}
@@ -261,7 +261,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     fairing = data['fairing_station']
     if not isinstance(fairing, str) or not fairing:
         raise ParameterError(f'{source}: fairing_station must be a station name, got {fairing!r}')
-    flow = _section(data['flow'], f'{source}: flow', FLOW_KEYS)
+    flow = check_section(data['flow'], f'{source}: flow', FLOW_KEYS)
     modes_data = data['modes']
     if not isinstance(modes_data, list) or not modes_data:
         raise ParameterError(f'{source}: modes must be a non-empty list')
@@ -270,7 +270,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         raise ParameterError(f'{source}: sensors must be a list')
     sensors = []
     for k, item in enumerate(sensors_data):
-        values = _section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
+        values = check_section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
         check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
             raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
@@ -284,7 +284,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     needed = {fairing, *names}
     for k, item in enumerate(modes_data):
         where = f'{source}: modes[{k}]'
-        values = _section(item, where, MODE_KEYS)
+        values = check_section(item, where, MODE_KEYS)
         check_name(values['name'], f'{where}.name')
         for key in ('shape', 'slope'):
             if key not in item:
