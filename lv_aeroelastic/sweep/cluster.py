@@ -11,6 +11,7 @@ line, the finished chunks kept (the caller merges them; ``--resume`` finishes th
 
 from __future__ import annotations
 
+import logging
 import sys
 
 from ..errors import LvAeroelasticError, ParameterError
@@ -18,7 +19,7 @@ from ..errors import LvAeroelasticError, ParameterError
 SCHEMES = ('tcp', 'tls', 'ws', 'wss', 'ucx')
 CONNECT_TIMEOUT_S = 20.0
 STALL_TIMEOUT_S = 600.0
-POLL_S = 1.0
+POLL_S = 0.1
 RESULT_TIMEOUT_S = 10.0
 
 
@@ -51,11 +52,15 @@ def run_on_cluster(tasks, address: str, task, take,
                    stall_timeout_s: float = STALL_TIMEOUT_S, say=None) -> None:
     """Run ``task(*args)`` for every args of ``tasks`` on the cluster; ``take`` each result."""
     try:
-        from dask.distributed import Client, wait
+        from dask.distributed import Client
     except ImportError as err:
         raise ParameterError(f'--scheduler needs dask.distributed: {err}') from None
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     address = check_address(address)
+    # A result() that times out (its data went with a dead worker) leaves the client's internal
+    # gather tasks to end in AllExit, which asyncio reports as "Task exception was never
+    # retrieved" with a traceback; the sweep has already handled it, so that is noise.
+    logging.getLogger('asyncio').setLevel(logging.CRITICAL)
     say(f'sweep: connecting to the Dask scheduler at {address} '
         f'(up to {CONNECT_TIMEOUT_S:g} s) ...')
     try:
@@ -66,7 +71,7 @@ def run_on_cluster(tasks, address: str, task, take,
     futures = []
     try:
         futures = [client.submit(task, *args, pure=False) for args in tasks]
-        _collect(client, futures, wait, take, stall_timeout_s, say)
+        _collect(client, futures, take, stall_timeout_s, say)
     finally:
         pending = [f for f in futures if not f.done()]
         if pending:
@@ -74,7 +79,7 @@ def run_on_cluster(tasks, address: str, task, take,
         client.close(timeout=10)
 
 
-def _collect(client, futures, wait, take, stall_timeout_s: float, say) -> None:
+def _collect(client, futures, take, stall_timeout_s: float, say) -> None:
     """Take results as they finish; stop when none has finished for ``stall_timeout_s``."""
     import time
     from distributed import KilledWorker
@@ -82,11 +87,12 @@ def _collect(client, futures, wait, take, stall_timeout_s: float, say) -> None:
     last = time.monotonic()
     warned = False
     while pending:
-        try:
-            with client.as_current():   # wait() takes the current client, not a default one
-                done, _ = wait(list(pending), timeout=POLL_S, return_when='FIRST_COMPLETED')
-        except TimeoutError:
-            done = []                   # nothing finished in POLL_S
+        # a poll of the futures' own state, not distributed.wait(timeout=...): a wait that
+        # times out leaves a task whose AllExit nobody retrieves, and asyncio prints its
+        # traceback when the process ends
+        done = [f for f in pending if f.done()]
+        if not done:
+            time.sleep(POLL_S)
         taken = 0
         for future in (f for f in done if f in pending):
             try:
