@@ -21,6 +21,12 @@ constant Mach): the same samples ``numpy.arange(0, duration_s + 0.01, 0.02)``, t
 ``mach_start + (a / c) t``. A flight that starts inside the regime and holds it for its whole
 duration is how Fig. 10's "0-4 s in the regime" is expressed.
 
+``commands`` (optional): gimbal commands given in the flight (MODEL.md section 10), a mapping
+``{time_s: [...], <engine>: [rad, ...]}`` (a flight CSV's ``time_s`` and
+``gimbal_<engine>_rad`` columns; the sweep spec reads them from a file), each held from its
+time (zero-order hold) and applied after the flight sample of the same time, as an offline run
+applies a flight CSV's commands.
+
 Answers (:data:`ANSWERS`; ``None`` where undefined):
 
 * ``time_in_regime_s``: ``t_out - t_in`` (0 if the regime is never entered). A regime never
@@ -88,9 +94,11 @@ def _number(name: str, value: Any, low: float, high: float, unit: str,
 def flight_spec(values: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Validate flight keys and fill the defaults; raise FlightError naming a bad key or value."""
     values = dict(values or {})
+    commands = values.pop('commands', None)
     unknown = sorted(set(values) - set(FLIGHT_KEYS))
     if unknown:
-        raise FlightError(f'unknown flight key {unknown[0]!r}; known: {", ".join(FLIGHT_KEYS)}')
+        raise FlightError(f'unknown flight key {unknown[0]!r}; known: '
+                          f'{", ".join(FLIGHT_KEYS)}, commands')
     spec = {}
     for name, (default, low, high, unit) in FLIGHT_KEYS.items():
         value = values.get(name, default)
@@ -105,21 +113,52 @@ def flight_spec(values: Mapping[str, Any] | None = None) -> dict[str, Any]:
                               f"flight.mach_start = {spec['mach_start']:g}")
     elif spec['duration_s'] <= 0.0:
         raise FlightError(f"flight.duration_s = {spec['duration_s']:g} must be positive")
+    if commands is not None:
+        spec['commands'] = check_commands(commands)
     return spec
+
+
+def check_commands(value: Any) -> dict[str, list[float]]:
+    """Validate a flight's ``commands`` table: ``time_s`` (>= 0, increasing), equal columns."""
+    if not isinstance(value, Mapping) or 'time_s' not in value or len(value) < 2:
+        raise FlightError('flight.commands: expected {time_s: [...], <engine>: [rad, ...]}, '
+                          f'got {str(value)[:80]!r}')
+    out = {}
+    for name, column in value.items():
+        try:
+            array = np.asarray(column, dtype=float)
+        except (TypeError, ValueError):
+            array = None
+        if array is None or array.ndim != 1 or not np.isfinite(array).all():
+            raise FlightError(f'flight.commands.{name}: expected a list of finite numbers')
+        out[str(name)] = array.tolist()
+    times = np.asarray(out['time_s'])
+    if any(len(c) != times.size for c in out.values()) or times.size == 0:
+        raise FlightError('flight.commands: every column needs one value per time_s')
+    if times[0] < 0.0 or np.any(np.diff(times) <= 0.0):
+        raise FlightError('flight.commands.time_s: times must be >= 0 and increase')
+    return out
 
 
 def make_flight(spec: Mapping[str, Any]) -> Flight:
     """Return the flight of a validated :func:`flight_spec` (see the module docstring)."""
     a = spec['acceleration_g'] * G0
     if spec['duration_s'] is None:
-        return constant_acceleration_pass(spec['mach_start'], spec['mach_end'], a,
-                                          spec['speed_of_sound_mps'], spec['aoa_deg'],
-                                          rate_hz=FLIGHT_RATE_HZ)
-    rate = a / spec['speed_of_sound_mps']
-    # the same sample times and Mach formula as constant_acceleration_pass
-    t = np.arange(0.0, spec['duration_s'] + 0.5 / FLIGHT_RATE_HZ, 1.0 / FLIGHT_RATE_HZ)
-    return Flight(t, spec['mach_start'] + rate * t,
-                  np.full(t.size, math.radians(spec['aoa_deg'])), source='flight.duration_s')
+        flight = constant_acceleration_pass(spec['mach_start'], spec['mach_end'], a,
+                                            spec['speed_of_sound_mps'], spec['aoa_deg'],
+                                            rate_hz=FLIGHT_RATE_HZ)
+    else:
+        rate = a / spec['speed_of_sound_mps']
+        # the same sample times and Mach formula as constant_acceleration_pass
+        t = np.arange(0.0, spec['duration_s'] + 0.5 / FLIGHT_RATE_HZ, 1.0 / FLIGHT_RATE_HZ)
+        flight = Flight(t, spec['mach_start'] + rate * t,
+                        np.full(t.size, math.radians(spec['aoa_deg'])),
+                        source='flight.duration_s')
+    commands = spec.get('commands')
+    if commands:
+        flight.commands = {k: np.array(v) for k, v in commands.items() if k != 'time_s'}
+        flight.command_time_s = np.array(commands['time_s'])
+    return flight
 
 
 def check_after_exit(value: Any) -> float:
@@ -211,13 +250,25 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
             vehicle.buffet, seed=params.buffet_seed))
     sim = _CaseSimulation(params, vehicle)
     output = None
+    if fl.commands:
+        unknown = sorted(set(fl.commands) - set(sim.engine_names))
+        if unknown:
+            raise FlightError(f'flight.commands: gimbal command for unknown engine '
+                              f"{unknown[0]!r}; engines: {', '.join(sim.engine_names) or 'none'}")
     if rate_hz is None:
         times = fl.time_s.tolist()
         machs, aoas = fl.mach.tolist(), fl.aoa_rad.tolist()
+        commands = _command_rows(fl, t_end)
+        c = 0
         for i, t in enumerate(times):
             if t > t_end:
                 break
+            while c < len(commands) and commands[c][0] < t:
+                sim.command(*commands[c])
+                c += 1
             sim.apply_inputs(t, machs[i], aoas[i])
+        for row in commands[c:]:    # at a sample's time: after its inputs (Simulation.blocks)
+            sim.command(*row)
         if sim.imus:
             sim.take_imu(t_end)
         sim.advance(t_end)
@@ -236,6 +287,15 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
                                  f"flight's {expected}")
     answers = _answers(params, sim, t_in, t_out, flight_end, t_end)
     return CaseRun(answers, sim, fl, t_in, t_out, t_end, output)
+
+
+def _command_rows(flight: Flight, t_end: float) -> list[tuple[float, dict]]:
+    """The flight's gimbal commands at or before t_end: (time, {engine: rad}) rows."""
+    if not flight.commands:
+        return []
+    columns = {name: values.tolist() for name, values in flight.commands.items()}
+    return [(t, {name: col[k] for name, col in columns.items()})
+            for k, t in enumerate(flight.command_times.tolist()) if t <= t_end]
 
 
 def run_case(params, flight: Mapping[str, Any] | None = None, after_exit_s: float = 0.0,

@@ -46,6 +46,8 @@ def reason(case: dict) -> str | None:
         return f'the {p.model} model'
     if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
         return 'a fault'
+    if (case.get('flight') or {}).get('commands'):
+        return 'gimbal commands in the flight'
     return None
 
 

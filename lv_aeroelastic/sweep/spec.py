@@ -10,6 +10,7 @@ Keys::
     base: {params: FILE}         # or {vehicle: FILE}; `set: {KEY: VALUE}` (or ["KEY=VALUE"])
     flight: {mach_start: 0.78, mach_end: 1.04, acceleration_g: 1.0,
              speed_of_sound_mps: 304.8, aoa_deg: 0.5}   # optional duration_s (core/case.py)
+                                 # and commands: FLIGHT.csv (its gimbal_<engine>_rad columns)
     after_exit_s: 1.0            # simulated time after the regime exit
     dispersions:                 # a parameter, flight.<key>, modes.<i|name>.<key>, flow.<key>
       frequency_hz: {uniform: [1.0, 3.0]}
@@ -342,7 +343,12 @@ class SweepSpec:
         flight = data.get('flight') or {}
         if not isinstance(flight, Mapping):
             raise ParameterError(f'flight: expected a mapping, got {flight!r}')
+        if isinstance(flight.get('commands'), str):   # a flight CSV's gimbal columns, inline
+            flight = {**flight, 'commands': self._commands(flight['commands'], Path(base_dir))}
         self.flight = flight_spec(flight)
+        if 'commands' in self.flight and self.vehicle_data is None:
+            raise ParameterError('flight.commands: gimbal commands need a vehicle with engines '
+                                 '(base.vehicle)')
         self.after_exit_s = check_after_exit(data.get('after_exit_s', 1.0))
         dispersions = data.get('dispersions') or {}
         if not isinstance(dispersions, Mapping):
@@ -384,6 +390,17 @@ class SweepSpec:
                 return candidate.resolve()
         raise ParameterError(f'base: cannot find {name!r} (looked in the working directory, '
                              f'{base_dir} and {config_dir().parent})')
+
+    def _commands(self, name: str, base_dir: Path) -> dict:
+        """``flight.commands: FILE``: the ``time_s`` and ``gimbal_<engine>_rad`` columns of a CSV."""
+        from ..storage.flights import command_columns, read_csv_table
+        path = self._find(name, base_dir)
+        self.origin['commands'] = str(path)
+        flight, extra = read_csv_table(path)
+        columns = command_columns(extra)
+        if not columns:
+            raise ParameterError(f'flight.commands: {path} has no gimbal_<engine>_rad column')
+        return {'time_s': flight.time_s.tolist(), **{k: v.tolist() for k, v in columns.items()}}
 
     def _load_base(self, base: Any, base_dir: Path) -> None:
         from ..storage.config import load_params_file
