@@ -1,0 +1,362 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Engines in the compiled vehicle kernel (MODEL.md section 10): actuator pieces, forcing terms.
+
+The scalar physics, transcribed operation for operation so that the kernel meets the same
+events as the scalar event solver:
+
+* the actuator of :mod:`lv_aeroelastic.core.actuator`: :func:`act_start` is
+  ``GimbalActuator.start`` (free, rate-limited or at rest), :func:`act_event_time` its
+  ``event_time`` (the rate limit's closed-form exit; the entry found on 32 sub-steps of the
+  actuator's damped period with the solver's safeguarded Newton/bisection, a grazing maximum
+  included), :func:`act_finish` its ``finish``;
+* the forcing of :mod:`lv_aeroelastic.core.engine_forcing`: :func:`pieces_forcing` gives each
+  mode's polynomial part (``ea + eb tau``) and the ``Re[K exp(lambda tau)]`` pairs of the free
+  pieces (K, K / (lambda - conj(mu)), h = lambda - mu), :func:`pair_values` a pair's q, q', q''
+  by the divided differences (resonance included), :func:`fairing_terms` the pairs' share of
+  y_f and its two derivatives (what the kernel's root finding adds to the modes' closed form).
+
+Per engine the actuator state is a row of ``state`` (:data:`DELTA`, :data:`RATE`,
+:data:`COMMAND`, :data:`LIMITED` (+-1 or 0), :data:`LEFT` (1: just left the limit)), its
+constants a row of ``const`` (:data:`W`, :data:`ZETA`, :data:`LAM_RE`, :data:`LAM_IM`,
+:data:`RLIM`, :data:`PLIM`, :data:`WINDOW`), its piece a row of ``piece`` (:data:`KIND`,
+:data:`P_COMMAND`, :data:`DELTA0`, :data:`RATE0`, :data:`SLOPE`) and a complex amplitude.
+A pair is a row of ``pz`` (lambda, mu, h, K, K / (lambda - conj(mu))) and of ``pf`` (mode,
+phi_i(x_f), 2 zeta_i w_i, w_i^2, w_d,i).
+"""
+
+import cmath
+import math
+
+from numba import njit
+import numpy as np
+
+from ..core.actuator import AT_LIMIT, REST, SUBSTEPS
+from ..core.solver import ROOT_XTOL
+
+REST_KIND, FREE, LIMITED_KIND = 0, 1, 2
+DELTA, RATE, COMMAND, LIMITED, LEFT = 0, 1, 2, 3, 4
+W, ZETA, LAM_RE, LAM_IM, RLIM, PLIM, WINDOW = 0, 1, 2, 3, 4, 5, 6
+KIND, P_COMMAND, DELTA0, RATE0, SLOPE = 0, 1, 2, 3, 4
+
+
+def actuator_constants(engine) -> np.ndarray:
+    """Return the row of ``const`` of one :class:`~lv_aeroelastic.core.engines.Engine`."""
+    spec = engine.actuator
+    lam = spec.pole
+    return np.array([spec.omega, spec.damping_ratio, lam.real, lam.imag, spec.rate_limit,
+                     spec.position_limit, 2.0 * math.pi / lam.imag])
+
+
+# the actuator ---------------------------------------------------------------------------------
+@njit(cache=True)
+def act_start(state, const, piece, amp):
+    """GimbalActuator.start: the piece from the state (deciding rate-limited or free)."""
+    d, r, big_r = state[DELTA], state[RATE], const[RLIM]
+    w, zeta, command = const[W], const[ZETA], state[COMMAND]
+    if state[LIMITED] == 0.0 and state[LEFT] == 0.0 and abs(r) >= big_r * (1.0 - AT_LIMIT):
+        s = 1.0 if r > 0.0 else -1.0
+        if s * (w * w * (command - d) - 2.0 * zeta * w * (s * big_r)) > 0.0:
+            state[LIMITED] = s
+    state[LEFT] = 0.0
+    piece[P_COMMAND] = command
+    piece[SLOPE] = 0.0
+    amp[0] = 0j
+    if state[LIMITED] != 0.0:
+        s = state[LIMITED]
+        if (command - d) / (s * big_r) - 2.0 * zeta / w > 0.0:
+            state[RATE] = s * big_r
+            piece[KIND], piece[DELTA0], piece[RATE0], piece[SLOPE] = LIMITED_KIND, d, s * big_r, \
+                s * big_r
+            return
+        state[LIMITED] = 0.0
+    err = d - command
+    limit = const[PLIM]
+    if abs(err) <= REST * limit and abs(r) <= REST * limit * w:
+        state[DELTA], state[RATE] = command, 0.0
+        piece[KIND], piece[DELTA0], piece[RATE0] = REST_KIND, command, 0.0
+        return
+    piece[KIND], piece[DELTA0], piece[RATE0] = FREE, d, r
+    amp[0] = complex(err, (err * const[LAM_RE] - r) / const[LAM_IM])
+
+
+@njit(cache=True)
+def _lam(const):
+    return complex(const[LAM_RE], const[LAM_IM])
+
+
+@njit(cache=True)
+def act_angle(piece, amp, const, tau):
+    """Piece.angle at one offset."""
+    if piece[KIND] == LIMITED_KIND:
+        return piece[DELTA0] + piece[SLOPE] * tau
+    if piece[KIND] == REST_KIND:
+        return piece[P_COMMAND] + 0.0 * tau
+    return piece[P_COMMAND] + (amp[0] * cmath.exp(_lam(const) * tau)).real
+
+
+@njit(cache=True)
+def act_derivative(piece, amp, const, tau, order):
+    """Piece.derivative: d^order delta / dt^order (order 1, 2 or 3) at one offset."""
+    if piece[KIND] != FREE:
+        value = piece[SLOPE] if (order == 1 and piece[KIND] == LIMITED_KIND) else 0.0
+        return value + 0.0 * tau
+    lam = _lam(const)
+    power = lam                  # lam ** order as CPython's complex power takes it
+    if order == 2:
+        power = lam * lam
+    elif order == 3:
+        power = lam * (lam * lam)
+    return (amp[0] * power * cmath.exp(lam * tau)).real
+
+
+@njit(cache=True)
+def _act_g(x, kind, sign, big_r, piece, amp, const):
+    """The root finder's function: 0 sign delta' - R, 1 delta'', 2 for (delta'', delta''')."""
+    if kind == 0:
+        return sign * act_derivative(piece, amp, const, x, 1) - big_r, \
+            sign * act_derivative(piece, amp, const, x, 2)
+    return act_derivative(piece, amp, const, x, 2), act_derivative(piece, amp, const, x, 3)
+
+
+@njit(cache=True)
+def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const):
+    """solver._root on sign delta' - R (kind 0) or on delta'' (kind 1)."""
+    neg = f_lo < 0.0
+    x = 0.5 * (lo + hi)
+    for _ in range(200):
+        fx, d = _act_g(x, kind, sign, big_r, piece, amp, const)
+        if fx == 0.0:
+            return x
+        if (fx < 0.0) == neg:
+            lo = x
+        else:
+            hi = x
+        step = fx / d if d != 0.0 else math.inf
+        xn = x - step
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= ROOT_XTOL or hi - lo <= ROOT_XTOL:
+            return xn
+        x = xn
+    return x
+
+
+@njit(cache=True)
+def _search(piece, amp, const, start, horizon, sign):
+    """GimbalActuator._search: first offset in [start, horizon] where sign delta' reaches R."""
+    big_r = const[RLIM]
+    n = SUBSTEPS
+    tau = np.empty(n + 1)
+    r = np.empty(n + 1)
+    acc = np.empty(n + 1)
+    for k in range(n + 1):
+        tau[k] = start + (k * (1.0 / n)) * (horizon - start) if k < n else \
+            start + 1.0 * (horizon - start)
+        r[k] = sign * act_derivative(piece, amp, const, tau[k], 1)
+        acc[k] = sign * act_derivative(piece, amp, const, tau[k], 2)
+    r[0] = min(r[0], big_r * (1.0 - AT_LIMIT))
+    last = n
+    for k in range(n):
+        if r[k + 1] >= big_r:
+            last = k
+            break
+    for k in range(last + 1):
+        is_peak = k < last and acc[k] > 0.0 and acc[k + 1] < 0.0
+        if not (is_peak or k == last):
+            continue
+        if k == n:
+            return math.inf
+        lo, hi = tau[k], tau[k + 1]
+        if k != last:
+            a_lo = act_derivative(piece, amp, const, lo, 2)
+            t_peak = lo if a_lo == 0.0 else _act_root(1, sign, big_r, lo, hi, a_lo, piece, amp,
+                                                      const)
+            if sign * act_derivative(piece, amp, const, t_peak, 1) - big_r < 0.0:
+                continue
+            hi = t_peak
+        g_lo = sign * act_derivative(piece, amp, const, lo, 1) - big_r
+        if g_lo >= 0.0:
+            return lo
+        return _act_root(0, sign, big_r, lo, hi, g_lo, piece, amp, const)
+    return math.inf
+
+
+@njit(cache=True)
+def _entry(piece, amp, const, horizon):
+    """GimbalActuator._entry: first offset in [0, horizon] where |delta'| reaches R, or inf."""
+    big_r = const[RLIM]
+    r0 = piece[RATE0]
+    if abs(r0) < big_r * (1.0 - AT_LIMIT):
+        return min(_search(piece, amp, const, 0.0, horizon, 1.0),
+                   _search(piece, amp, const, 0.0, horizon, -1.0))
+    s = 1.0 if r0 > 0.0 else -1.0
+    first = _search(piece, amp, const, 0.0, horizon, -s)
+    n = SUBSTEPS
+    inward = -1
+    m = -1
+    for k in range(n + 1):
+        tau = (k * (1.0 / n)) * horizon if k < n else 1.0 * horizon
+        acc = s * act_derivative(piece, amp, const, tau, 2)
+        if inward < 0:
+            if acc < 0.0:
+                inward = k
+        elif acc >= 0.0:
+            m = k
+            break
+    if m < 0:
+        return first        # never inward, or s delta' falls through the whole horizon
+    lo = ((m - 1) * (1.0 / n)) * horizon
+    hi = (m * (1.0 / n)) * horizon if m < n else 1.0 * horizon
+    a_lo = act_derivative(piece, amp, const, lo, 2)
+    t_min = lo if a_lo == 0.0 else _act_root(1, s, big_r, lo, hi, a_lo, piece, amp, const)
+    if s * act_derivative(piece, amp, const, t_min, 1) >= big_r:
+        return first        # a round-off graze of the limit, not a return
+    return min(first, _search(piece, amp, const, t_min, horizon, s))
+
+
+@njit(cache=True)
+def act_event_time(piece, amp, const, horizon):
+    """GimbalActuator.event_time: the piece's next event within ``horizon`` (inf: none)."""
+    if piece[KIND] == LIMITED_KIND:
+        return (piece[P_COMMAND] - piece[DELTA0]) / piece[SLOPE] - 2.0 * const[ZETA] / const[W]
+    if piece[KIND] != FREE or abs(amp[0] * _lam(const)) < const[RLIM]:
+        return math.inf
+    return _entry(piece, amp, const, min(horizon, const[WINDOW]))
+
+
+@njit(cache=True)
+def act_finish(state, piece, amp, const, tau, event):
+    """GimbalActuator.finish: the state at the piece's offset ``tau``; enter or leave the limit."""
+    state[DELTA] = act_angle(piece, amp, const, tau)
+    state[RATE] = act_derivative(piece, amp, const, tau, 1)
+    if not event:
+        return
+    if piece[KIND] == LIMITED_KIND:
+        state[LIMITED] = 0.0
+        state[LEFT] = 1.0
+    else:
+        s = 1.0 if state[RATE] > 0.0 else -1.0
+        state[LIMITED] = s
+        state[RATE] = s * const[RLIM]
+
+
+@njit(cache=True)
+def act_command(state, const, value):
+    """GimbalActuator.set_command's clamp; return whether the held command changes."""
+    limit = const[PLIM]
+    clamped = min(max(value, -limit), limit)
+    changed = clamped != state[COMMAND]
+    state[COMMAND] = clamped
+    return changed
+
+
+# the forcing ----------------------------------------------------------------------------------
+@njit(cache=True)
+def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb, pz, pf):
+    """
+    EngineSegment.__init__: each mode's polynomial part ``ea + eb tau`` and the pairs.
+
+    ``ce``, ``ke``: (engine, mode) modal coefficients. Returns the number of pairs (rows of
+    ``pz``, ``pf``); engines in file order, modes within each, as the scalar segment keeps them.
+    """
+    for i in range(n):
+        ea[i] = 0.0
+        eb[i] = 0.0
+    for e in range(n_e):
+        base = piece[e, DELTA0] if piece[e, KIND] == LIMITED_KIND else piece[e, P_COMMAND]
+        for i in range(n):
+            ea[i] += ce[e, i] * base
+            eb[i] += ce[e, i] * piece[e, SLOPE]
+    count = 0
+    for e in range(n_e):
+        if piece[e, KIND] != FREE:
+            continue
+        lam = complex(const[e, LAM_RE], const[e, LAM_IM])
+        for i in range(n):
+            kl = complex(ke[e, i] * lam.real, ke[e, i] * lam.imag) * lam
+            k = amp[e] * complex(ce[e, i] + kl.real, kl.imag)
+            if k == 0.0:
+                continue
+            mu = complex(-sg[i], wd[i])
+            pz[count, 0] = lam
+            pz[count, 1] = mu
+            pz[count, 2] = lam - mu
+            pz[count, 3] = k
+            pz[count, 4] = k / (lam - mu.conjugate())
+            pf[count, 0] = i
+            pf[count, 1] = phi[i]
+            pf[count, 2] = tz[i]
+            pf[count, 3] = w2[i]
+            pf[count, 4] = wd[i]
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def _expm1(z):
+    """engine_forcing.expm1 for one complex value."""
+    x, y = z.real, z.imag
+    s = math.sin(0.5 * y)
+    return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
+
+
+@njit(cache=True)
+def pair_values(pz, pf, p, tau):
+    """_Pair.values: pair p's q, q', q'' at one offset."""
+    lam, mu, h, k, kx = pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4]
+    wd = pf[p, 4]
+    e_mu = cmath.exp(mu * tau)
+    e_lam = cmath.exp(lam * tau)
+    if h != 0.0:
+        d1 = e_mu * _expm1(h * tau) / h
+    else:
+        d1 = tau * e_mu
+    d2 = e_mu.imag / wd
+    d2v = (mu * e_mu).imag / wd
+    x = (kx * (d1 - d2)).real
+    xv = (kx * (e_lam + mu * d1 - d2v)).real
+    xa = (k * e_lam).real - pf[p, 2] * xv - pf[p, 3] * x
+    return x, xv, xa
+
+
+@njit(cache=True)
+def fairing_terms(n_p, pz, pf, tau):
+    """EngineSegment._fairing_terms: the pairs' share of y_f, y_f', y_f'' at one offset."""
+    y = yd = ydd = 0.0
+    for p in range(n_p):
+        x, xv, xa = pair_values(pz, pf, p, tau)
+        phi = pf[p, 1]
+        y += phi * x
+        yd += phi * xv
+        ydd += phi * xa
+    return y, yd, ydd
+
+
+@njit(cache=True)
+def add_modal(n_p, pz, pf, tau, q, v):
+    """EngineSegment.state's pair terms: add each pair's q and q' to its mode."""
+    for p in range(n_p):
+        x, xv, _ = pair_values(pz, pf, p, tau)
+        i = int(pf[p, 0])
+        q[i] += x
+        v[i] += xv
+
+
+@njit(cache=True)
+def third_terms(n_p, pz, pf, acc0, f1):
+    """
+    EngineSegment.third's pair terms at tau = 0: Re K into ``acc0``, Re(K lambda) into ``f1``.
+
+    ``acc0`` holds ``ea + eb 0`` (engine_acceleration(0.0) before its pairs), ``f1`` the
+    force's slope ``g b + eb``.
+    """
+    for p in range(n_p):
+        i = int(pf[p, 0])
+        acc0[i] += (pz[p, 3] * complex(1.0, 0.0)).real
+        f1[i] += (pz[p, 3] * pz[p, 0]).real
+
+
+__all__ = ['act_command', 'act_event_time', 'act_finish', 'act_start', 'actuator_constants',
+           'add_modal', 'fairing_terms', 'pair_values', 'pieces_forcing', 'third_terms']

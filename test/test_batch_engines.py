@@ -1,0 +1,187 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The compiled engine pieces (sweep/batch_engines.py) against the core's scalar classes.
+
+The actuator (core.actuator.GimbalActuator) and the engine forcing (core.engine_forcing) are
+the reference: the same operations in the same order, so the compiled pieces must give their
+values to a few ulps (a compiled exp/cos/sin may differ in the last bit; 1e-12 relative of
+the largest value leaves room for that and for a Newton iteration ending one step apart at
+ROOT_XTOL = 1e-13 s, and is still a million times below any modelling error), over random
+actuators driven through many command steps so that both limits are hit.
+"""
+
+import math
+
+from lv_aeroelastic.core.actuator import GimbalActuator
+from lv_aeroelastic.core.engine_forcing import EngineSegment
+from lv_aeroelastic.core.engines import ActuatorSpec, Engine
+from lv_aeroelastic.core.solver import _root, ModalSystem
+from lv_aeroelastic.core.vehicle import vehicle_from_mapping
+from lv_aeroelastic.sweep import batch_engines as be
+import numpy as np
+import pytest
+
+TOL = 1e-12
+
+
+def random_engine(rng) -> Engine:
+    """An engine whose actuator limits are hit by commands of a few degrees."""
+    spec = ActuatorSpec(frequency_hz=float(rng.uniform(3.0, 25.0)),
+                        damping_ratio=float(rng.uniform(0.2, 0.95)),
+                        rate_limit_deg_s=float(rng.uniform(5.0, 60.0)),
+                        position_limit_deg=float(rng.uniform(2.0, 8.0)))
+    return Engine('main', 'gimbal', 6e5, 1200.0, 0.8, 900.0, spec)
+
+
+class Compiled:
+    """The compiled actuator's arrays for one engine."""
+
+    def __init__(self, engine):
+        self.const = be.actuator_constants(engine)
+        self.state = np.zeros(5)
+        self.piece = np.zeros(5)
+        self.amp = np.zeros(1, dtype=complex)
+
+
+def close(a, b, scale):
+    return abs(a - b) <= TOL * max(scale, abs(b))
+
+
+def test_the_actuator_pieces_and_events_are_the_scalar_ones():
+    """Random command steps: the same pieces, event times and states, limits hit."""
+    kinds = {'rest': be.REST_KIND, 'free': be.FREE, 'limited': be.LIMITED_KIND}
+    seen = {k: 0 for k in kinds}
+    events = exact = 0
+    for seed in range(30):
+        rng = np.random.default_rng([15, seed])
+        engine = random_engine(rng)
+        ref = GimbalActuator(engine)
+        got = Compiled(engine)
+        limit = ref.position_limit
+        for step in range(80):
+            if rng.uniform() < 0.3:
+                value = float(rng.uniform(-1.6, 1.6) * limit)
+                assert be.act_command(got.state, got.const, value) == ref.set_command(value)
+            piece = ref.start()
+            be.act_start(got.state, got.const, got.piece, got.amp)
+            seen[piece.kind] += 1
+            assert got.piece[be.KIND] == kinds[piece.kind]
+            for field, key in ((be.P_COMMAND, 'command'), (be.DELTA0, 'delta0'),
+                               (be.RATE0, 'rate0'), (be.SLOPE, 'slope')):
+                assert got.piece[field] == getattr(piece, key)
+            assert got.amp[0] == piece.amp
+            horizon = float(rng.uniform(0.2, 1.5)) * ref.window
+            t_ref = ref.event_time(piece, horizon, _root)
+            t_got = be.act_event_time(got.piece, got.amp, got.const, horizon)
+            assert (t_ref == math.inf) == (t_got == math.inf)
+            event = t_ref < horizon
+            if t_ref != math.inf:
+                assert close(t_got, t_ref, ref.window)
+                exact += t_got == t_ref
+            tau = max(t_ref, 0.0) if event else horizon * float(rng.uniform(0.1, 1.0))
+            events += event
+            ref.finish(piece, tau, event)
+            be.act_finish(got.state, got.piece, got.amp, got.const, tau, event)
+            assert close(got.state[be.DELTA], ref.delta, limit)
+            assert close(got.state[be.RATE], ref.rate, ref.rate_limit)
+            assert got.state[be.LIMITED] == ref.limited
+            assert bool(got.state[be.LEFT]) == ref._left
+            # carry the reference's state on, so that a last-bit difference cannot grow
+            got.state[be.DELTA], got.state[be.RATE] = ref.delta, ref.rate
+    assert min(seen.values()) > 20 and events > 100   # every kind and many limit events
+    assert exact > events // 2                         # mostly the scalar's very bits
+
+
+def two_mode_system(rng):
+    """A random two-mode vehicle with an engine at the gimbal station, its ModalSystem."""
+    modes = []
+    for i in range(2):
+        modes.append({'name': f'm{i}', 'frequency_hz': float(rng.uniform(1.0, 12.0)),
+                      'damping_ratio': float(rng.uniform(0.005, 0.05)),
+                      'generalized_mass_kg': float(rng.uniform(2000.0, 9000.0)),
+                      'shape': {'fairing': 1.0, 'gimbal': float(rng.uniform(-1.0, 1.0))},
+                      'slope': {'fairing': 0.1, 'gimbal': float(rng.uniform(-0.3, 0.3))}})
+    vehicle = vehicle_from_mapping({
+        'fairing_station': 'fairing', 'modes': modes,
+        'flow': {'force_n': 4000.0, 'critical_deflection_m': 0.002, 'flow_lag_s': 0.01}})
+    return vehicle, ModalSystem(vehicle)
+
+
+@pytest.mark.parametrize('resonant', [False, True])
+def test_the_forcing_terms_are_the_engine_segments(resonant):
+    """Pairs (resonance included), y_f and its derivatives, q and q' at random offsets."""
+    worst = 0.0
+    for seed in range(20):
+        rng = np.random.default_rng([152, seed, resonant])
+        vehicle, system = two_mode_system(rng)
+        engine = random_engine(rng)
+        if resonant:   # the actuator's pole on the first mode's
+            mode = vehicle.modes[0]
+            engine = Engine('main', 'gimbal', 6e5, 1200.0, 0.8, 900.0, ActuatorSpec(
+                mode.frequency_hz, mode.damping_ratio, 1e4, 8.0))
+        actuator = GimbalActuator(engine)
+        actuator.set_command(float(rng.uniform(-1.0, 1.0)) * actuator.position_limit)
+        actuator.delta = float(rng.uniform(-0.5, 0.5)) * actuator.position_limit
+        piece = actuator.start()
+        assert piece.kind == 'free'
+        coeffs = [engine.modal_coefficients(vehicle.modes)]
+        q0, v0 = rng.normal(0.0, 1e-3, 2), rng.normal(0.0, 1e-2, 2)
+        mass = np.array([m.generalized_mass_kg for m in vehicle.modes])
+        seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece], coeffs,
+                            mass)
+        got = Compiled(engine)
+        got.state[:] = [piece.delta0, piece.rate0, piece.command, 0.0, 0.0]
+        be.act_start(got.state, got.const, got.piece, got.amp)
+        pieces = got.piece[None, :]
+        ce, ke = (np.array([c]) for c in coeffs[0])
+        n = 2
+        ea, eb = np.zeros(n), np.zeros(n)
+        pz, pf = np.zeros((2, 5), dtype=complex), np.zeros((2, 5))
+        count = be.pieces_forcing(1, n, pieces, got.amp, got.const[None, :], ce, ke, seg.sigma,
+                                  seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
+        assert count == len(seg.pairs) == 2
+        assert (ea == seg.ea).all() and (eb == seg.eb).all()
+        for p, pair in enumerate(seg.pairs):
+            assert (pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4]) == \
+                (pair.lam, pair.mu, pair.h, pair.k, pair.kx)
+        if resonant:
+            assert pz[0, 2] == 0.0
+        for tau in rng.uniform(0.0, 0.5, 20).tolist() + [0.0]:
+            ref = seg._fairing_terms(tau)
+            terms = be.fairing_terms(count, pz, pf, tau)
+            scale = max(abs(x) for x in ref) + 1e-300
+            worst = max(worst, max(abs(a - b) / scale for a, b in zip(terms, ref)))
+            q_ref, v_ref = seg.state(tau)
+            q, v = EngineSegment.__mro__[1].state(seg, tau)    # the modes' part
+            be.add_modal(count, pz, pf, tau, q, v)
+            worst = max(worst, float(np.max(np.abs(q - q_ref)) / np.max(np.abs(q_ref))),
+                        float(np.max(np.abs(v - v_ref)) / np.max(np.abs(v_ref))))
+    assert worst <= TOL
+
+
+def test_the_third_derivative_terms_are_the_segments():
+    """EngineSegment.third's engine terms at tau = 0."""
+    rng = np.random.default_rng(7)
+    vehicle, system = two_mode_system(rng)
+    engine = random_engine(rng)
+    actuator = GimbalActuator(engine)
+    actuator.set_command(0.5 * actuator.position_limit)
+    piece = actuator.start()
+    coeffs = [engine.modal_coefficients(vehicle.modes)]
+    mass = np.array([m.generalized_mass_kg for m in vehicle.modes])
+    q0, v0 = np.array([1e-3, -2e-3]), np.array([0.01, 0.02])
+    seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece], coeffs, mass)
+    got = Compiled(engine)
+    got.state[be.COMMAND] = actuator.command
+    be.act_start(got.state, got.const, got.piece, got.amp)
+    ce, ke = (np.array([c]) for c in coeffs[0])
+    ea, eb = np.zeros(2), np.zeros(2)
+    pz, pf = np.zeros((2, 5), dtype=complex), np.zeros((2, 5))
+    count = be.pieces_forcing(1, 2, got.piece[None, :], got.amp, got.const[None, :], ce, ke,
+                              seg.sigma, seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
+    acc0, f1 = ea + eb * 0.0, seg.gain * seg.b + eb
+    be.third_terms(count, pz, pf, acc0, f1)
+    qdd = seg.gain * seg.a + acc0 - seg.two_zw * v0 - seg.w2 * q0
+    third = float(seg.phi @ (f1 - seg.two_zw * qdd - seg.w2 * v0))
+    assert third == pytest.approx(seg.third(), rel=1e-12)
