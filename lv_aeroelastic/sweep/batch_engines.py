@@ -49,6 +49,45 @@ def actuator_constants(engine) -> np.ndarray:
                      spec.position_limit, 2.0 * math.pi / lam.imag])
 
 
+def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
+    """
+    The vehicle kernel's engine arrays of many cases (``solve_all``'s ``engines`` tuple).
+
+    Per case its vehicle's engines (actuator constants, modal coefficients c, k per mode,
+    padded to ``width`` modes) and the flight's gimbal commands at or before ``t_end[c]``
+    (core.case: the rows of ``flight['commands']``; an engine without a column keeps 0).
+    """
+    n = len(vehicles)
+    n_e = np.array([len(v.engines) for v in vehicles], dtype=np.int64)
+    big_e = max(int(n_e.max()) if n else 0, 1)
+    const = np.ones((n, big_e, 7))
+    ce, ke = np.zeros((n, big_e, width)), np.zeros((n, big_e, width))
+    cmd_has = np.zeros((n, big_e), dtype=np.bool_)
+    offsets, parts_t, parts_v = [0], [], []
+    for c, (vehicle, flight) in enumerate(zip(vehicles, flights)):
+        for e, engine in enumerate(vehicle.engines):
+            const[c, e] = actuator_constants(engine)
+            cc, kk = engine.modal_coefficients(vehicle.modes)
+            ce[c, e, :len(cc)], ke[c, e, :len(kk)] = cc, kk
+        commands = (flight or {}).get('commands')
+        if not commands or not vehicle.engines:
+            offsets.append(offsets[-1])
+            continue
+        times = np.asarray(commands['time_s'], dtype=float)
+        keep = times <= t_end[c]
+        values = np.zeros((int(keep.sum()), big_e))
+        for e, engine in enumerate(vehicle.engines):
+            if engine.name in commands:
+                values[:, e] = np.asarray(commands[engine.name], dtype=float)[keep]
+                cmd_has[c, e] = True
+        parts_t.append(times[keep])
+        parts_v.append(values)
+        offsets.append(offsets[-1] + values.shape[0])
+    cmd_t = np.concatenate(parts_t) if parts_t else np.zeros(0)
+    cmd_v = np.concatenate(parts_v) if parts_v else np.zeros((0, big_e))
+    return n_e, const, ce, ke, np.array(offsets, dtype=np.int64), cmd_t, cmd_v, cmd_has
+
+
 # the actuator ---------------------------------------------------------------------------------
 @njit(cache=True)
 def act_start(state, const, piece, amp):
@@ -359,4 +398,4 @@ def third_terms(n_p, pz, pf, acc0, f1):
 
 
 __all__ = ['act_command', 'act_event_time', 'act_finish', 'act_start', 'actuator_constants',
-           'add_modal', 'fairing_terms', 'pair_values', 'pieces_forcing', 'third_terms']
+           'add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pieces_forcing', 'third_terms']

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from . import batch
+from .batch_engines import engine_arrays
 from .batch_vehicle_kernel import OUT_FIXED, solve_all
 from ..core.buffet import BuffetGenerator, BuffetSpec, first_pages
 from ..core.case import ANSWERS, FLIGHT_RATE_HZ
@@ -46,8 +47,10 @@ def reason(case: dict) -> str | None:
         return f'the {p.model} model'
     if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
         return 'a fault'
-    if (case.get('flight') or {}).get('commands'):
-        return 'gimbal commands in the flight'
+    commands = (case.get('flight') or {}).get('commands')
+    engines = case['vehicle'].engines if case.get('vehicle') is not None else ()
+    if commands and set(commands) - {'time_s'} - {e.name for e in engines}:
+        return 'a gimbal command for an engine the vehicle does not have'
     return None
 
 
@@ -127,11 +130,12 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     times = np.column_stack((t_in, t_split, t_split + after))
     cut0 = (flow[:, 4] != 0.0) & (t_in != 0.0)
     b_rate, b_gain, u, u_off, scale = _buffet_samples(prepared, times[:, 2], regime_cols)
+    engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width)
     with batch._KERNEL_LOCK:
         out = solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                         b_rate, b_gain, u, u_off, scale, n_s, s_rate, s_slope,
                         SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS, MAX_INSTANT_TOGGLES,
-                        batch.MAX_EVENTS)
+                        batch.MAX_EVENTS, engines)
     return _answers(cases, prepared, out, times, entered, left, regime[:, 2])
 
 

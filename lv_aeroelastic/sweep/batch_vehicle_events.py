@@ -10,6 +10,11 @@ that bracket events come from a rotation recurrence (one exp, cos and sin per mo
 segment instead of 33); every event is then located on the exact closed form by the solver's
 safeguarded Newton/bisection, so a sub-step value that differs from the scalar path's in the
 last bits can move a bracket by one sub-step, not the event.
+
+With engines (MODEL.md section 10) the segment also holds ``n_p`` pairs ``Re[K exp(lambda
+tau)]`` of the free actuators (:mod:`.batch_engines`, rows of ``pz``, ``pf``): y_f and its
+derivatives add their share (:func:`~.batch_engines.fairing_terms`) as
+core.engine_forcing.EngineSegment adds it; with pairs the sub-step walk is always taken.
 """
 
 import math
@@ -17,8 +22,9 @@ import math
 from numba import njit
 
 from .batch import _sign
+from .batch_engines import fairing_terms, pair_values
 
-NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET = 0, 1, 2, 3, 4, 5
+NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 
 
 @njit(cache=True)
@@ -28,37 +34,43 @@ def _on(y, level, up):
 
 
 @njit(cache=True)
-def _y(tau, n, Y0, Y1, sg, wd, ta, tc):
-    """Segment.y: y_f at offset tau."""
+def _y(tau, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf):
+    """Segment.y: y_f at offset tau (EngineSegment.y with pairs)."""
     out = Y0 + Y1 * tau
     for i in range(n):
         wt = wd[i] * tau
         out += math.exp(-sg[i] * tau) * (ta[i] * math.cos(wt) + tc[i] * math.sin(wt))
+    if n_p:
+        out += fairing_terms(n_p, pz, pf, tau)[0]
     return out
 
 
 @njit(cache=True)
-def _yd(tau, n, Y1, sg, wd, tcv, tdv):
+def _yd(tau, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf):
     """Segment.yd: dy_f/dt at offset tau."""
     out = Y1
     for i in range(n):
         wt = wd[i] * tau
         out += math.exp(-sg[i] * tau) * (tcv[i] * math.cos(wt) + tdv[i] * math.sin(wt))
+    if n_p:
+        out += fairing_terms(n_p, pz, pf, tau)[1]
     return out
 
 
 @njit(cache=True)
-def _ydd(tau, n, sg, wd, r1, r2):
+def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     """Segment.ydd: d2y_f/dt2 at offset tau (r1 = w d - s c, r2 = s d + w c)."""
     out = 0.0
     for i in range(n):
         wt = wd[i] * tau
         out += math.exp(-sg[i] * tau) * (r1[i] * math.cos(wt) - r2[i] * math.sin(wt))
+    if n_p:
+        out += fairing_terms(n_p, pz, pf, tau)[2]
     return out
 
 
 @njit(cache=True)
-def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
+def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
 
@@ -79,16 +91,23 @@ def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
         else:
             f += e * (ta[i] * cos + tc[i] * sin)
             d += e * (tcv[i] * cos + tdv[i] * sin)
+    if n_p:
+        y, yd, ydd = fairing_terms(n_p, pz, pf, tau)
+        if peak:
+            f, d = f + yd, d + ydd
+        else:
+            f, d = f + y, d + yd
     return f, d
 
 
 @njit(cache=True)
-def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
+def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p,
+          pz, pf):
     """solver._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
     neg = f_lo < 0.0
     x = 0.5 * (lo + hi)
     for _ in range(200):
-        fx, d = _pair(x, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2)
+        fx, d = _pair(x, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf)
         if not peak:
             fx -= level
         if fx == 0.0:
@@ -108,17 +127,18 @@ def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2
 
 
 @njit(cache=True)
-def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
+def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p, pz,
+                   pf):
     """ExactSolver._earliest for one bracket: lo itself when y_f(lo) is on the level."""
-    g_lo = _y(lo, n, Y0, Y1, sg, wd, ta, tc) - level
+    g_lo = _y(lo, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf) - level
     if g_lo == 0.0:
         return lo
     return _root(False, lo, hi, g_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2,
-                 xtol)
+                 xtol, n_p, pz, pf)
 
 
 @njit(cache=True)
-def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
+def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
     y = Y0 + Y1 * tau
@@ -126,6 +146,10 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
     for i in range(n):
         y += ta[i] * ec[i] + tc[i] * es[i]
         v += tcv[i] * ec[i] + tdv[i] * es[i]
+    for p in range(n_p):    # the pairs' values on the closed form (a bracket, not an event)
+        x, xv, _ = pair_values(pz, pf, p, tau)
+        y += pf[p, 1] * x
+        v += pf[p, 1] * xv
     return tau, y, v
 
 
@@ -184,7 +208,7 @@ def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, u
 @njit(cache=True)
 def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3,
                  at_peak, instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol,
-                 simultaneous, ec, es, E, C, S, eh, ch, sh):
+                 simultaneous, ec, es, E, C, S, eh, ch, sh, n_p, pz, pf):
     """
     Earliest peak or threshold crossing in [0, horizon]: ExactSolver._first_event.
 
@@ -194,7 +218,7 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     moves into the changed side toggles at once (at most ``max_instant`` times in a row).
     Returns (kind, tau, toggle A, toggle B).
     """
-    if not at_peak and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a,
+    if not at_peak and n_p == 0 and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a,
                               up_a, lev_b, up_b, eh, ch, sh):
         return NONE, horizon, False, False
     h = horizon / nsub
@@ -204,17 +228,20 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
         E[i] = math.exp(-sg[i] * h)
         C[i] = math.cos(wd[i] * h)
         S[i] = math.sin(wd[i] * h)
-    tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
+    tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
+                                   pf)
     _rotate(n, ec, es, E, C, S)
-    tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
+    tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
+                                   pf)
     sv_lo = _sign(v_lo)
     if at_peak or sv_lo == 0.0:
         # at a peak y' is zero but for round-off: the way the first sub-step shows, else y''
         sv_lo = _sign(v_hi)
         if sv_lo == 0.0:
-            sv_lo = _sign(_ydd(0.0, n, sg, wd, r1, r2))
+            sv_lo = _sign(_ydd(0.0, n, sg, wd, r1, r2, n_p, pz, pf))
     if sv_lo == 0.0:
-        sv_lo = _sign(_yd(horizon, n, Y1, sg, wd, tcv, tdv))  # np.sign's zero takes sv[-1]
+        # np.sign's zero takes sv[-1]
+        sv_lo = _sign(_yd(horizon, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf))
     hit_a = hit_b = False
     if active:
         now_a = now_b = False
@@ -224,7 +251,7 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             # which way y leaves its start: by y', else y'', else the third derivative
             motion = _sign(v_lo)
             if motion == 0.0:
-                motion = _sign(_ydd(0.0, n, sg, wd, r1, r2))
+                motion = _sign(_ydd(0.0, n, sg, wd, r1, r2, n_p, pz, pf))
                 if motion == 0.0:
                     motion = _sign(motion3)
             if y_lo == lev_a:
@@ -239,7 +266,7 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
         if k > 0:
             _rotate(n, ec, es, E, C, S)
             tau_hi, y_hi, v_hi = _grid(k + 1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv,
-                                       tdv)
+                                       tdv, n_p, pz, pf)
         sv_hi = _sign(v_hi)
         if sv_hi == 0.0:
             sv_hi = sv_lo  # a peak on a grid point counts in the step after it
@@ -252,15 +279,15 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             cross_b = next_b and not hit_b
         if sv_hi * sv_lo < 0.0:
             # a peak in this sub-step; a crossing before it comes first
-            v_lo = _yd(tau_lo, n, Y1, sg, wd, tcv, tdv)
+            v_lo = _yd(tau_lo, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf)
             t_peak = tau_lo
             if v_lo != 0.0:
                 t_peak = _root(True, tau_lo, tau_hi, v_lo, 0.0, n, Y0, Y1, sg, wd, ta, tc, tcv,
-                               tdv, r1, r2, xtol)
+                               tdv, r1, r2, xtol, n_p, pz, pf)
             cross_a = cross_b = False
             if active:
-                y_start = _y(tau_lo, n, Y0, Y1, sg, wd, ta, tc)
-                y_peak = _y(t_peak, n, Y0, Y1, sg, wd, ta, tc)
+                y_start = _y(tau_lo, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf)
+                y_peak = _y(t_peak, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf)
                 cross_a = (not _on(y_start, lev_a, up_a)) and _on(y_peak, lev_a, up_a)
                 cross_b = (not _on(y_start, lev_b, up_b)) and _on(y_peak, lev_b, up_b)
             if not (cross_a or cross_b):
@@ -270,10 +297,10 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             root_a = root_b = math.inf
             if cross_a:
                 root_a = _crossing_root(tau_lo, tau_hi, lev_a, n, Y0, Y1, sg, wd, ta, tc, tcv,
-                                        tdv, r1, r2, xtol)
+                                        tdv, r1, r2, xtol, n_p, pz, pf)
             if cross_b:
                 root_b = _crossing_root(tau_lo, tau_hi, lev_b, n, Y0, Y1, sg, wd, ta, tc, tcv,
-                                        tdv, r1, r2, xtol)
+                                        tdv, r1, r2, xtol, n_p, pz, pf)
             first = min(root_a, root_b)
             return (CROSSING, first, root_a - first <= simultaneous,
                     root_b - first <= simultaneous)

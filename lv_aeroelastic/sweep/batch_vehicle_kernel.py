@@ -17,7 +17,13 @@ One case per ``prange`` iteration, the algorithm of
 * the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
   index and its Mach scale as :class:`~lv_aeroelastic.core.solver.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
-  (core.timegrid), evaluated on the segment that holds the time, before any cut at it.
+  (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
+* engines (MODEL.md section 10, :mod:`.batch_engines`): at each segment start every actuator's
+  piece (GimbalActuator.start) and the forcing's polynomial part and pairs
+  (EngineSegment); a free actuator's damped period bounds the horizon, its next event
+  (entering or leaving the rate limit) ends the segment like a ramp end; the flight's gimbal
+  commands are cuts at their times (after a regime change at the same time) when they change
+  a held command (ExactSolver.set_commands).
 
 Output row per case: y_f at entry, |y_f| of the latest peak at entry (NaN: none), the largest
 peak |y_f| in the regime, y_f at the split (exit or flight end), the amplitude there, the
@@ -30,21 +36,24 @@ from numba import njit, prange
 import numpy as np
 
 from .batch import _ramp_move, _ramp_slope
-from .batch_vehicle_events import _dot, _first_event, _y, BUFFET, CROSSING, NONE, PEAK, RAMP, \
-    WINDOW
+from .batch_engines import act_command, act_event_time, act_finish, act_start, add_modal, \
+    FREE, KIND, P_COMMAND, pair_values, pieces_forcing, REST_KIND, third_terms, WINDOW as \
+    ACT_WINDOW
+from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
+    PEAK, RAMP, WINDOW
 OUT_FIXED = 9
 
 
 @njit(cache=True)
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel, skip, amp_v):
+                   s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf):
     """
     Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
 
     Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
     A sensor whose rate cannot reach its peak so far on this segment (``|sum s_i p1_i| +
     sum |s_i| hypot(yv0_i, d2_i)`` bounds it, the decay factors being <= 1) skips the
-    evaluation: the maximum is the same.
+    evaluation: the maximum is the same. With engine pairs (``n_p``) every reading is taken.
     """
     for i in range(n):
         amp_v[i] = math.sqrt(yv0[i] * yv0[i] + d2[i] * d2[i])
@@ -54,7 +63,7 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
         for i in range(n):
             drift += s_slope[s, i] * p1[i]
             bound += abs(s_slope[s, i]) * amp_v[i]
-        skip[s] = (abs(drift) + bound) * (1.0 + 1e-9) < peaks[s]
+        skip[s] = n_p == 0 and (abs(drift) + bound) * (1.0 + 1e-9) < peaks[s]
     while True:
         t = math.inf
         for s in range(n_s):
@@ -71,6 +80,8 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
                 e = math.exp(-sg[i] * tau)
                 wt = wd[i] * tau
                 vel[i] = p1[i] + e * (yv0[i] * math.cos(wt) + d2[i] * math.sin(wt))
+            for p in range(n_p):
+                vel[int(pf[p, 0])] += pair_values(pz, pf, p, tau)[1]
         for s in range(n_s):
             if s_next[s] == t:
                 if not skip[s]:
@@ -83,26 +94,57 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
 
 
 @njit(cache=True)
-def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v):
-    """Segment.state: q and q' of every mode at offset tau, into q and v."""
+def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
+    """Segment.state (EngineSegment.state): q and q' of every mode at offset tau, into q, v."""
     for i in range(n):
         e = math.exp(-sg[i] * tau)
         wt = wd[i] * tau
         cos, sin = math.cos(wt), math.sin(wt)
         q[i] = p0[i] + p1[i] * tau + e * (y0[i] * cos + c2[i] * sin)
         v[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
+    add_modal(n_p, pz, pf, tau, q, v)
+
+
+@njit(cache=True)
+def _finish_all(n_e, act, piece, amp, const, tau, kind, act_ev):
+    """Every actuator's GimbalActuator.finish at the segment's offset tau."""
+    for e in range(n_e):
+        act_finish(act[e], piece[e], amp[e:e + 1], const[e], tau,
+                   kind == ACTUATOR and act_ev[e])
+
+
+@njit(cache=True)
+def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb, pz, pf):
+    """
+    ExactSolver._build_engines' pieces and forcing: (engines on, number of pairs).
+
+    Every actuator's piece from its state (which start() may change); all at rest at zero:
+    no forcing (the plain segment).
+    """
+    on = False
+    for e in range(n_e):
+        act_start(act[e], const[e], piece[e], amp[e:e + 1])
+        if not (piece[e, KIND] == REST_KIND and piece[e, P_COMMAND] == 0.0):
+            on = True
+    if not on:
+        return False, 0
+    return True, pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb,
+                                pz, pf)
 
 
 @njit(cache=True)
 def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
                 t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
-                xtol, simultaneous, max_instant, max_events, out):
+                xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
+                cmd_v, cmd_has):
     """
     Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
 
     ``q``, ``v``: the initial modal state (overwritten). ``b_rate`` 0: no buffet; else ``u``
     holds the unit samples u_0.. and ``scale`` each interval's Mach scale. ``cut0``: the
     first input cuts at t = 0 (an angle of attack that moves the biased thresholds).
+    ``n_e`` engines: actuator constants ``const``, modal coefficients ``ce``, ``ke`` (engine,
+    mode), commands ``cmd_v[k, e]`` held from ``cmd_t[k]`` for the engines ``cmd_has``.
     """
     sg = np.empty(n)
     wd = np.empty(n)
@@ -129,6 +171,16 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     s_next = np.zeros(n_s)
     peaks = np.zeros(n_s)
     skip = np.zeros(n_s, dtype=np.bool_)
+    act = np.zeros((max(n_e, 1), 5))
+    piece = np.zeros((max(n_e, 1), 5))
+    amp_e = np.zeros(max(n_e, 1), dtype=np.complex128)
+    act_ev = np.zeros(max(n_e, 1), dtype=np.bool_)
+    ev_t = np.zeros(max(n_e, 1))
+    pz = np.zeros((max(n_e * n, 1), 5), dtype=np.complex128)
+    pf = np.zeros((max(n_e * n, 1), 5))
+    ea, eb, acc0, f1 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    ci = 0                      # the next command
+    n_cmd = cmd_t.size
     t = 0.0
     amp = math.nan              # |y| at the latest peak (NaN before the first)
     fa = fb = ta_ = tb_ = 0.0
@@ -164,12 +216,28 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             bu0, bu1 = s * (u0 + slope * (t - bk / b_rate)), s * slope
             b_next = (bk + 1) / b_rate
             horizon = min(horizon, b_next - t)
+        on, n_p = False, 0
+        if n_e:
+            on, n_p = _engines_start(n_e, n, act, piece, amp_e, const, ce, ke, sg, wd, phi, tz,
+                                     w2, ea, eb, pz, pf)
+            if on:
+                for e in range(n_e):
+                    if piece[e, KIND] == FREE:
+                        horizon = min(horizon, const[e, ACT_WINDOW])
+                for i in range(n):
+                    acc0[i] = ea[i] + eb[i] * 0.0
+                    f1[i] = 0.0
+                third_terms(n_p, pz, pf, acc0, f1)
         a = force_n * (fa + fb) + bu0
         b = force_n * (sa + sb) + bu1
         Y0 = Y1 = motion3 = 0.0
         for i in range(n):
-            p1[i] = gain[i] * b / w2[i]
-            p0[i] = gain[i] * a / w2[i] - tz[i] * p1[i] / w2[i]
+            if on:
+                p1[i] = (gain[i] * b + eb[i]) / w2[i]
+                p0[i] = (gain[i] * a + ea[i]) / w2[i] - tz[i] * p1[i] / w2[i]
+            else:
+                p1[i] = gain[i] * b / w2[i]
+                p0[i] = gain[i] * a / w2[i] - tz[i] * p1[i] / w2[i]
             y0[i] = q[i] - p0[i]
             yv0[i] = v[i] - p1[i]
             c2[i] = (yv0[i] + sg[i] * y0[i]) / wd[i]
@@ -180,14 +248,29 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             tcv[i], tdv[i] = phi[i] * yv0[i], phi[i] * d2[i]
             r1[i] = wd[i] * tdv[i] - sg[i] * tcv[i]
             r2[i] = sg[i] * tdv[i] + wd[i] * tcv[i]
-            motion3 += phi[i] * (gain[i] * b - tz[i] * (gain[i] * a - tz[i] * v[i]
-                                                        - w2[i] * q[i]) - w2[i] * v[i])
+            if on:      # EngineSegment.third
+                qdd = gain[i] * a + acc0[i] - tz[i] * v[i] - w2[i] * q[i]
+                motion3 += phi[i] * ((gain[i] * b + eb[i] + f1[i]) - tz[i] * qdd - w2[i] * v[i])
+            else:
+                motion3 += phi[i] * (gain[i] * b - tz[i] * (gain[i] * a - tz[i] * v[i]
+                                                            - w2[i] * q[i]) - w2[i] * v[i])
         ramp = math.inf
         if fa != ta_:
             ramp = abs(ta_ - fa) * lag
         if fb != tb_:
             ramp = min(ramp, abs(tb_ - fb) * lag)
         limit = min(horizon, ramp)
+        act_kind = False
+        if on:          # the actuators' next events end the segment like a ramp end
+            first = math.inf
+            for e in range(n_e):
+                ev_t[e] = act_event_time(piece[e], amp_e[e:e + 1], const[e], limit)
+                first = min(first, ev_t[e])
+            if first < limit:
+                limit = max(first, 0.0)
+                act_kind = True
+            for e in range(n_e):
+                act_ev[e] = act_kind and ev_t[e] - first <= simultaneous
         if active:
             # FairingFlow.crossings: a changed side reverts, a nominal one changes
             lev_a = (ycr + bias) - hyst if cha else ycr + bias
@@ -201,9 +284,11 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         kind, tau_end, tog_a, tog_b = _first_event(
             limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
-            ec, es, E, C, S, eh, ch, sh)
+            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf)
         if kind == NONE:
-            if ramp <= horizon:
+            if act_kind:
+                kind = ACTUATOR
+            elif ramp <= horizon:
                 kind = RAMP
             elif b_rate > 0.0 and limit == b_next - t:
                 kind = BUFFET
@@ -219,11 +304,34 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         # at the sample, after the events and readings up to it
         cut = False
         done = False
-        while mark < seg_end:
+        tau_m = 0.0
+        while True:
+            t_cmd = cmd_t[ci] if ci < n_cmd else math.inf
+            if not (mark < seg_end or t_cmd < seg_end):
+                break
+            if t_cmd < mark:
+                # a gimbal command (Simulation.command, after a regime change at its time):
+                # the readings up to it, then a cut if a held command changes
+                ci += 1
+                changed = False
+                for e in range(n_e):
+                    if cmd_has[e] and act_command(act[e], const[e], cmd_v[ci - 1, e]):
+                        changed = True
+                if not changed:
+                    continue
+                _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf)
+                tau_m = t_cmd - seg_t0
+                _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
+                fa = _ramp_move(fa, ta_, sa, tau_m, False)
+                fb = _ramp_move(fb, tb_, sb, tau_m, False)
+                t = t_cmd
+                cut = True
+                break
             _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel, skip, amp_v)
+                           s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf)
             tau_m = mark - seg_t0
-            _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
+            _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
             t_mark = mark
             if phase == -1:
@@ -276,17 +384,22 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             break
         if cut:
             at_peak = False
+            if on:      # ExactSolver._cut: the actuators' state now
+                _finish_all(n_e, act, piece, amp_e, const, tau_m, NONE, act_ev)
             continue
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel, skip, amp_v)
+                       s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):
                 q[i] = p0[i] + p1[i] * tau + eh[i] * (y0[i] * ch[i] + c2[i] * sh[i])
                 v[i] = p1[i] + eh[i] * (yv0[i] * ch[i] + d2[i] * sh[i])
+            add_modal(n_p, pz, pf, tau, q, v)
         else:
-            _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
+            _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
+        if on:
+            _finish_all(n_e, act, piece, amp_e, const, tau, kind, act_ev)
         t = seg_end
         fa = _ramp_move(fa, ta_, sa, tau, kind == RAMP)
         fb = _ramp_move(fb, tb_, sb, tau, kind == RAMP)
@@ -304,7 +417,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             ta_ = -1.0 if (active and cha) else 0.0
             tb_ = 1.0 if (active and chb) else 0.0
         elif kind == PEAK:
-            amp = abs(_y(tau, n, Y0, Y1, sg, wd, ta, tc))
+            amp = abs(_y(tau, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf))
             if phase == 1:
                 peak_in = max(peak_in, amp)
             elif phase == 2:
@@ -327,7 +440,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
 @njit(cache=True, parallel=True)
 def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, b_rate, b_gain,
               u, u_off, scale, n_s, s_rate, s_slope, nsub, xtol, simultaneous, max_instant,
-              max_events):
+              max_events, engines):
     """
     Every case, in parallel across cases; one row of results per case.
 
@@ -335,7 +448,10 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
     (F0, lag, y_cr, h, bias), ``times[c]`` = (t_in, t_split, t_end), buffet samples
     ``u[u_off[c]:u_off[c + 1]]`` and their scales at the same offsets (``b_rate[c]`` 0: none),
     ``n_s[c]`` sensors with rates ``s_rate[c]`` and slopes ``s_slope[c]`` (sensor, mode).
+    ``engines``: :func:`~.batch_engines.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
+    cmd_t, cmd_v, cmd_has): ``n_e[c]`` engines, commands ``cmd_t[cmd_off[c]:cmd_off[c + 1]]``.
     """
+    n_e, const, ce, ke, cmd_off, cmd_t, cmd_v, cmd_has = engines
     cases = n_modes.size
     out = np.full((cases, OUT_FIXED + s_rate.shape[1]), np.nan)
     for c in prange(cases):
@@ -346,5 +462,7 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
                     flow[c, 4], cut0[c], times[c, 0], times[c, 1], left[c], times[c, 2],
                     b_rate[c], b_gain[c], u[a:b], scale[a:b], n_s[c], s_rate[c],
                     s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
-                    out[c])
+                    out[c], n_e[c], const[c], ce[c, :, :n], ke[c, :, :n],
+                    cmd_t[cmd_off[c]:cmd_off[c + 1]], cmd_v[cmd_off[c]:cmd_off[c + 1]],
+                    cmd_has[c])
     return out
