@@ -3,6 +3,13 @@
 """
 The compiled engine pieces (sweep/batch_engines.py) against the core's scalar classes.
 
+And the vehicle kernel with engines commanded by the flight against the scalar path
+(core.case.run_case) on random vehicles, engines and commands, to 1e-9 relative: the sub-step
+values that bracket the events come from recurrences and may differ from the scalar path's
+in the last bits, every event and answer is taken on the same closed form (in practice the
+answers agree to a few ulps); 1e-9 is the issue's bound and a million times below any
+modelling error (a missed command, a wrong forcing term, an event a sub-step late).
+
 The actuator (core.actuator.GimbalActuator) and the engine forcing (core.engine_forcing) are
 the reference: the same operations in the same order, so the compiled pieces must give their
 values to a few ulps (a compiled exp/cos/sin may differ in the last bit; 1e-12 relative of
@@ -14,13 +21,17 @@ actuators driven through many command steps so that both limits are hit.
 import math
 
 from lv_aeroelastic.core.actuator import GimbalActuator
+from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.engine_forcing import EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine
+from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.solver import _root, ModalSystem
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
-from lv_aeroelastic.sweep import batch_engines as be
+from lv_aeroelastic.sweep import batch, batch_engines as be
 import numpy as np
 import pytest
+from random_cases import random_after_exit, random_flight, random_vehicle
+from test_batch_vehicle import difference
 
 TOL = 1e-12
 
@@ -185,3 +196,57 @@ def test_the_third_derivative_terms_are_the_segments():
     qdd = seg.gain * seg.a + acc0 - seg.two_zw * v0 - seg.w2 * q0
     third = float(seg.phi @ (f1 - seg.two_zw * qdd - seg.w2 * v0))
     assert third == pytest.approx(seg.third(), rel=1e-12)
+
+
+def random_engine_case(rng) -> dict:
+    """A random vehicle with 1-2 engines whose flight commands hit the actuator limits."""
+    data = random_vehicle(rng, buffet=bool(rng.uniform() < 0.4))
+    for mode in data['modes']:
+        mode['shape']['gimbal'] = float(rng.uniform(-1.0, 1.0))
+        mode['slope']['gimbal'] = float(rng.uniform(-0.3, 0.3))
+    names = [f'e{k}' for k in range(int(rng.integers(1, 3)))]
+    data['engines'] = [{
+        'name': name, 'station': 'gimbal', 'thrust_n': float(rng.uniform(5e4, 6e5)),
+        'mass_kg': float(rng.uniform(0.0, 1500.0)), 'cg_offset_m': float(rng.uniform(0.0, 1.0)),
+        'inertia_kg_m2': float(rng.uniform(0.0, 1000.0)),
+        'actuator': {'frequency_hz': float(rng.uniform(4.0, 20.0)),
+                     'damping_ratio': float(rng.uniform(0.3, 0.9)),
+                     'rate_limit_deg_s': float(rng.uniform(5.0, 40.0)),
+                     'position_limit_deg': float(rng.uniform(1.0, 5.0))}} for name in names]
+    flight = random_flight(rng)
+    count = int(rng.integers(5, 40))
+    times = np.sort(rng.uniform(0.0, 9.0, count))
+    times = np.unique(np.round(times, int(rng.choice([2, 3, 6]))))
+    commands = {'time_s': times.tolist()}
+    for name in names[:int(rng.integers(1, len(names) + 1))]:
+        commands[name] = np.radians(rng.uniform(-7.0, 7.0, times.size)).tolist()
+    flight['commands'] = commands
+    params = make_parameters({'buffet_seed': int(rng.integers(0, 2 ** 40)),
+                              'aoa_per_unit_z_deg': float(rng.choice([0.0, 0.0, 0.5]))})
+    return {'params': params, 'flight': flight, 'after_exit_s': random_after_exit(rng),
+            'vehicle': vehicle_from_mapping(data)}
+
+
+@pytest.mark.parametrize('block', range(2))
+def test_commanded_engine_cases_give_the_scalar_answers(block, monkeypatch):
+    """Random vehicles, engines and commands: the kernel's answers are the scalar path's."""
+    rng = np.random.default_rng([153, block])
+    cases = [random_engine_case(rng) for _ in range(25)]
+    assert all(batch.unsupported_reason(c) is None for c in cases)
+    got = batch.solve_batch(cases)
+    events = []
+    finish = GimbalActuator.finish
+
+    def counting(self, piece, tau, event):
+        events.append((piece.kind, event))
+        return finish(self, piece, tau, event)
+    monkeypatch.setattr(GimbalActuator, 'finish', counting)
+    worst, exact = 0.0, 0
+    for c, answer in zip(cases, got):
+        d = difference(answer, run_case(c))
+        worst = max(worst, d)
+        exact += d == 0.0
+    assert worst <= 1e-9
+    assert exact >= 3
+    # both ways in and out of the rate limit, many times over
+    assert events.count(('free', True)) > 20 and events.count(('limited', True)) > 20

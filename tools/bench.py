@@ -22,6 +22,9 @@
    shared cores) and the bag's messages per second.
 5b. Vehicle sweep (issue 15.2): 1000 cases of a three-mode, two-IMU vehicle with buffet as a
    whole process through the vehicle batch kernel, against the scalar path in the same run.
+5c. Engine sweep (issue 15.2, ``sweep_engines``): 1000 cases of the two-mode, two-IMU vehicle
+   with its engine commanded by the flight (``config/sweeps/vehicle_engine_1000.yaml``: 50 Hz
+   gimbal commands hitting both actuator limits) the same way, against the scalar path.
 6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 7. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
@@ -62,8 +65,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'process', 'bag', 'memory', 'engines',
-            'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording',
+SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'sweep_engines', 'process', 'bag',
+            'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording',
             'lockstep', 'node_engine')
 ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
 
@@ -267,6 +270,37 @@ def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40) -> dict:
             'scalar_cases_per_s': round(scalar_rate, 1),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
             'projected_20000_s': round(20000 / rate, 1)}
+
+
+def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10) -> dict:
+    """
+    Issue 15.2: the commanded-engine vehicle sweep as a whole process, and the scalar path.
+
+    As :func:`bench_sweep_vehicle` with ``config/sweeps/vehicle_engine_1000.yaml`` (two modes,
+    two IMUs, the main engine with its rate- and position-limited actuator, 50 Hz gimbal
+    commands in the flight): the kernel's whole process against ``--solver scalar`` on the
+    first cases in the same run.
+    """
+    spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_engine_1000.yaml')
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
+                           '--no-progress'), check=True, capture_output=True)
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--cases', str(cases),
+                           '--no-progress'), check=True, capture_output=True)
+        batch_s = time.perf_counter() - start
+        summary = json.loads(Path(f'{tmp}/batch/summary.json').read_text())
+        start = time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
+                           '--solver', 'scalar', '--no-progress'), check=True,
+                       capture_output=True)
+        scalar_s = time.perf_counter() - start
+    rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
+    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+            'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
+            'scalar_cases_per_s': round(scalar_rate, 2),
+            'speedup_vs_scalar': round(rate / scalar_rate, 1),
+            'target_cases_per_s': 500}
 
 
 def bench_batch() -> dict:
@@ -575,6 +609,8 @@ def main() -> int:
         ('sweep', 'sweep: 20000 and 200000 cases', 'sweep_paper_20000', bench_sweep),
         ('sweep_vehicle', 'sweep: 1000 vehicle cases (3 modes, 2 IMUs, buffet)',
          'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
+        ('sweep_engines', 'sweep: 1000 vehicle cases with gimbal commands in the flight',
+         'sweep_vehicle_engine_1000', bench_sweep_engines),
         ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
         ('buffet', 'buffet generator', 'buffet_generator_200Hz',
          lambda: bench_buffet(args.repeats)),

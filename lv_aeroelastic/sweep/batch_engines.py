@@ -374,6 +374,50 @@ def fairing_terms(n_p, pz, pf, tau):
 
 
 @njit(cache=True)
+def grid_start(n_p, pz, pg, step):
+    """Start the sub-step recurrence of every pair: exp(mu step), exp(lambda step), 1, 1."""
+    for p in range(n_p):
+        pg[p, 0] = cmath.exp(pz[p, 1] * step)
+        pg[p, 1] = cmath.exp(pz[p, 0] * step)
+        pg[p, 2] = 1.0
+        pg[p, 3] = 1.0
+
+
+@njit(cache=True)
+def grid_rotate(n_p, pg):
+    """Advance every pair's exp(mu tau), exp(lambda tau) by one sub-step."""
+    for p in range(n_p):
+        pg[p, 2] = pg[p, 2] * pg[p, 0]
+        pg[p, 3] = pg[p, 3] * pg[p, 1]
+
+
+@njit(cache=True)
+def grid_terms(n_p, pz, pf, pg, tau, horizon):
+    """
+    The pairs' share of y_f and y_f' at a sub-step point, from the recurrence.
+
+    ``D1 = (exp(lambda tau) - exp(mu tau)) / h``: with ``|h| horizon >= 1/2`` its cancellation
+    costs at most a factor 64 of round-off on the sub-step points (tau >= horizon / 32), which
+    only bracket events (the events themselves are found on :func:`pair_values`); nearer
+    resonance the divided difference is taken as the scalar takes it.
+    """
+    y = yd = 0.0
+    for p in range(n_p):
+        h = pz[p, 2]
+        if abs(h) * horizon < 0.5:
+            x, xv, _ = pair_values(pz, pf, p, tau)
+        else:
+            mu, kx, wd = pz[p, 1], pz[p, 4], pf[p, 4]
+            e_mu, e_lam = pg[p, 2], pg[p, 3]
+            d1 = (e_lam - e_mu) / h
+            x = (kx * (d1 - e_mu.imag / wd)).real
+            xv = (kx * (e_lam + mu * d1 - (mu * e_mu).imag / wd)).real
+        y += pf[p, 1] * x
+        yd += pf[p, 1] * xv
+    return y, yd
+
+
+@njit(cache=True)
 def add_modal(n_p, pz, pf, tau, q, v):
     """EngineSegment.state's pair terms: add each pair's q and q' to its mode."""
     for p in range(n_p):

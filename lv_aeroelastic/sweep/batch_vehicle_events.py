@@ -22,7 +22,7 @@ import math
 from numba import njit
 
 from .batch import _sign
-from .batch_engines import fairing_terms, pair_values
+from .batch_engines import fairing_terms, grid_rotate, grid_start, grid_terms
 
 NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 
@@ -138,7 +138,7 @@ def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, x
 
 
 @njit(cache=True)
-def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf):
+def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
     y = Y0 + Y1 * tau
@@ -146,10 +146,10 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf):
     for i in range(n):
         y += ta[i] * ec[i] + tc[i] * es[i]
         v += tcv[i] * ec[i] + tdv[i] * es[i]
-    for p in range(n_p):    # the pairs' values on the closed form (a bracket, not an event)
-        x, xv, _ = pair_values(pz, pf, p, tau)
-        y += pf[p, 1] * x
-        v += pf[p, 1] * xv
+    if n_p:                 # the pairs' values from their recurrence (a bracket, not an event)
+        py, pv = grid_terms(n_p, pz, pf, pg, tau, horizon)
+        y += py
+        v += pv
     return tau, y, v
 
 
@@ -208,7 +208,7 @@ def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, u
 @njit(cache=True)
 def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3,
                  at_peak, instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol,
-                 simultaneous, ec, es, E, C, S, eh, ch, sh, n_p, pz, pf):
+                 simultaneous, ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg, stop):
     """
     Earliest peak or threshold crossing in [0, horizon]: ExactSolver._first_event.
 
@@ -216,10 +216,12 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     holds an event: a crossing before the first peak step, or, within the peak step, a
     crossing between its start and the peak (else the peak). A state exactly on a level that
     moves into the changed side toggles at once (at most ``max_instant`` times in a row).
-    Returns (kind, tau, toggle A, toggle B).
+    Returns (kind, tau, toggle A, toggle B). ``stop``: the offset of a cut that certainly
+    comes (a command that changes a held command, a regime change): the walk ends after the
+    sub-step past it, since an event there or later never happens (the answer is the same).
     """
-    if not at_peak and n_p == 0 and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a,
-                              up_a, lev_b, up_b, eh, ch, sh):
+    if not at_peak and n_p == 0 and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2,
+                                           active, lev_a, up_a, lev_b, up_b, eh, ch, sh):
         return NONE, horizon, False, False
     h = horizon / nsub
     for i in range(n):
@@ -228,11 +230,13 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
         E[i] = math.exp(-sg[i] * h)
         C[i] = math.cos(wd[i] * h)
         S[i] = math.sin(wd[i] * h)
+    grid_start(n_p, pz, pg, h)
     tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
-                                   pf)
+                                   pf, pg)
     _rotate(n, ec, es, E, C, S)
+    grid_rotate(n_p, pg)
     tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
-                                   pf)
+                                   pf, pg)
     sv_lo = _sign(v_lo)
     if at_peak or sv_lo == 0.0:
         # at a peak y' is zero but for round-off: the way the first sub-step shows, else y''
@@ -265,8 +269,9 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     for k in range(nsub):
         if k > 0:
             _rotate(n, ec, es, E, C, S)
+            grid_rotate(n_p, pg)
             tau_hi, y_hi, v_hi = _grid(k + 1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv,
-                                       tdv, n_p, pz, pf)
+                                       tdv, n_p, pz, pf, pg)
         sv_hi = _sign(v_hi)
         if sv_hi == 0.0:
             sv_hi = sv_lo  # a peak on a grid point counts in the step after it
@@ -304,6 +309,8 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             first = min(root_a, root_b)
             return (CROSSING, first, root_a - first <= simultaneous,
                     root_b - first <= simultaneous)
+        if tau_hi > stop:
+            break
         tau_lo, y_lo, v_lo, sv_lo = tau_hi, y_hi, v_hi, sv_hi
         hit_a, hit_b = next_a, next_b
     return NONE, horizon, False, False

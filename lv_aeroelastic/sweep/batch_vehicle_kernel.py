@@ -37,8 +37,8 @@ import numpy as np
 
 from .batch import _ramp_move, _ramp_slope
 from .batch_engines import act_command, act_event_time, act_finish, act_start, add_modal, \
-    FREE, KIND, P_COMMAND, pair_values, pieces_forcing, REST_KIND, third_terms, WINDOW as \
-    ACT_WINDOW
+    COMMAND, FREE, KIND, P_COMMAND, pair_values, pieces_forcing, PLIM, REST_KIND, third_terms, \
+    WINDOW as ACT_WINDOW
 from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
     PEAK, RAMP, WINDOW
 OUT_FIXED = 9
@@ -114,6 +114,27 @@ def _finish_all(n_e, act, piece, amp, const, tau, kind, act_ev):
 
 
 @njit(cache=True)
+def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark, t_end):
+    """
+    Time of the next cut that certainly comes: a regime change or the end, or a command.
+
+    A command cuts where it changes a held command (ExactSolver.set_commands); commands that
+    do not change one leave the held commands as they are, so the first that does is found by
+    comparing each with the commands held now.
+    """
+    stop = t_end if phase == 1 and not left else mark
+    for k in range(ci, n_cmd):
+        if cmd_t[k] >= stop:
+            break
+        for e in range(n_e):
+            if cmd_has[e]:
+                limit = const[e, PLIM]
+                if min(max(cmd_v[k, e], -limit), limit) != act[e, COMMAND]:
+                    return cmd_t[k]
+    return stop
+
+
+@njit(cache=True)
 def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb, pz, pf):
     """
     ExactSolver._build_engines' pieces and forcing: (engines on, number of pairs).
@@ -178,6 +199,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     ev_t = np.zeros(max(n_e, 1))
     pz = np.zeros((max(n_e * n, 1), 5), dtype=np.complex128)
     pf = np.zeros((max(n_e * n, 1), 5))
+    pg = np.zeros((max(n_e * n, 1), 4), dtype=np.complex128)
     ea, eb, acc0, f1 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ci = 0                      # the next command
     n_cmd = cmd_t.size
@@ -284,7 +306,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         kind, tau_end, tog_a, tog_b = _first_event(
             limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
-            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf)
+            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg,
+            _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark,
+                      t_end) - t)
         if kind == NONE:
             if act_kind:
                 kind = ACTUATOR
