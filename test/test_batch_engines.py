@@ -37,7 +37,7 @@ TOL = 1e-12
 
 
 def random_engine(rng) -> Engine:
-    """An engine whose actuator limits are hit by commands of a few degrees."""
+    """Return an engine whose actuator limits are hit by commands of a few degrees."""
     spec = ActuatorSpec(frequency_hz=float(rng.uniform(3.0, 25.0)),
                         damping_ratio=float(rng.uniform(0.2, 0.95)),
                         rate_limit_deg_s=float(rng.uniform(5.0, 60.0)),
@@ -62,7 +62,7 @@ def close(a, b, scale):
 def test_the_actuator_pieces_and_events_are_the_scalar_ones():
     """Random command steps: the same pieces, event times and states, limits hit."""
     kinds = {'rest': be.REST_KIND, 'free': be.FREE, 'limited': be.LIMITED_KIND}
-    seen = {k: 0 for k in kinds}
+    seen = dict.fromkeys(kinds, 0)
     events = exact = 0
     for seed in range(30):
         rng = np.random.default_rng([15, seed])
@@ -105,7 +105,7 @@ def test_the_actuator_pieces_and_events_are_the_scalar_ones():
 
 
 def two_mode_system(rng):
-    """A random two-mode vehicle with an engine at the gimbal station, its ModalSystem."""
+    """Return a random two-mode vehicle with an engine at the gimbal station, its system."""
     modes = []
     for i in range(2):
         modes.append({'name': f'm{i}', 'frequency_hz': float(rng.uniform(1.0, 12.0)),
@@ -199,7 +199,7 @@ def test_the_third_derivative_terms_are_the_segments():
 
 
 def random_engine_case(rng) -> dict:
-    """A random vehicle with 1-2 engines whose flight commands hit the actuator limits."""
+    """Return a random vehicle with 1-2 engines whose flight commands hit the limits."""
     data = random_vehicle(rng, buffet=bool(rng.uniform() < 0.4))
     for mode in data['modes']:
         mode['shape']['gimbal'] = float(rng.uniform(-1.0, 1.0))

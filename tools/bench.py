@@ -66,8 +66,8 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'sweep_engines', 'process', 'bag',
-            'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording',
-            'lockstep', 'node_engine')
+            'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove',
+            'replay', 'recording', 'lockstep', 'node_engine')
 ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
 
 

@@ -290,7 +290,7 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
 
 
 def _command_rows(flight: Flight, t_end: float) -> list[tuple[float, dict]]:
-    """The flight's gimbal commands at or before t_end: (time, {engine: rad}) rows."""
+    """Return the flight's gimbal commands at or before t_end: (time, {engine: rad})."""
     if not flight.commands:
         return []
     columns = {name: values.tolist() for name, values in flight.commands.items()}

@@ -51,7 +51,7 @@ def actuator_constants(engine) -> np.ndarray:
 
 def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
     """
-    The vehicle kernel's engine arrays of many cases (``solve_all``'s ``engines`` tuple).
+    Return the vehicle kernel's engine arrays of many cases (solve_all's ``engines``).
 
     Per case its vehicle's engines (actuator constants, modal coefficients c, k per mode,
     padded to ``width`` modes) and the flight's gimbal commands at or before ``t_end[c]``
@@ -152,7 +152,7 @@ def act_derivative(piece, amp, const, tau, order):
 
 @njit(cache=True)
 def _act_g(x, kind, sign, big_r, piece, amp, const):
-    """The root finder's function: 0 sign delta' - R, 1 delta'', 2 for (delta'', delta''')."""
+    """Return the root finder's (f, f'): kind 0: sign delta' - R, else delta''."""
     if kind == 0:
         return sign * act_derivative(piece, amp, const, x, 1) - big_r, \
             sign * act_derivative(piece, amp, const, x, 2)
@@ -394,7 +394,7 @@ def grid_rotate(n_p, pg):
 @njit(cache=True)
 def grid_terms(n_p, pz, pf, pg, tau, horizon):
     """
-    The pairs' share of y_f and y_f' at a sub-step point, from the recurrence.
+    Return the pairs' share of y_f and y_f' at a sub-step point, from the recurrence.
 
     ``D1 = (exp(lambda tau) - exp(mu tau)) / h``: with ``|h| horizon >= 1/2`` its cancellation
     costs at most a factor 64 of round-off on the sub-step points (tau >= horizon / 32), which
@@ -442,4 +442,5 @@ def third_terms(n_p, pz, pf, acc0, f1):
 
 
 __all__ = ['act_command', 'act_event_time', 'act_finish', 'act_start', 'actuator_constants',
-           'add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pieces_forcing', 'third_terms']
+           'add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pieces_forcing',
+           'third_terms']

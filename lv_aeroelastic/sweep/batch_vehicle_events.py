@@ -232,11 +232,11 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
         S[i] = math.sin(wd[i] * h)
     grid_start(n_p, pz, pg, h)
     tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
-                                   pf, pg)
+                               pf, pg)
     _rotate(n, ec, es, E, C, S)
     grid_rotate(n_p, pg)
     tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
-                                   pf, pg)
+                               pf, pg)
     sv_lo = _sign(v_lo)
     if at_peak or sv_lo == 0.0:
         # at a peak y' is zero but for round-off: the way the first sub-step shows, else y''

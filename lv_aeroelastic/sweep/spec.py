@@ -392,7 +392,7 @@ class SweepSpec:
                              f'{base_dir} and {config_dir().parent})')
 
     def _commands(self, name: str, base_dir: Path) -> dict:
-        """``flight.commands: FILE``: the ``time_s`` and ``gimbal_<engine>_rad`` columns of a CSV."""
+        """Return ``flight.commands: FILE`` inline: a CSV's time_s, gimbal_<engine>_rad."""
         from ..storage.flights import command_columns, read_csv_table
         path = self._find(name, base_dir)
         self.origin['commands'] = str(path)
