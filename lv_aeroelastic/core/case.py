@@ -118,8 +118,13 @@ def flight_spec(values: Mapping[str, Any] | None = None) -> dict[str, Any]:
     return spec
 
 
+_CHECKED: dict[int, dict] = {}    # tables validated here (a sweep's cases share one)
+
+
 def check_commands(value: Any) -> dict[str, list[float]]:
     """Validate a flight's ``commands`` table: ``time_s`` (>= 0, increasing), equal columns."""
+    if _CHECKED.get(id(value)) is value:
+        return value
     if not isinstance(value, Mapping) or 'time_s' not in value or len(value) < 2:
         raise FlightError('flight.commands: expected {time_s: [...], <engine>: [rad, ...]}, '
                           f'got {str(value)[:80]!r}')
@@ -137,6 +142,9 @@ def check_commands(value: Any) -> dict[str, list[float]]:
         raise FlightError('flight.commands: every column needs one value per time_s')
     if times[0] < 0.0 or np.any(np.diff(times) <= 0.0):
         raise FlightError('flight.commands.time_s: times must be >= 0 and increase')
+    if len(_CHECKED) >= 8:
+        _CHECKED.clear()
+    _CHECKED[id(out)] = out   # kept alive here, so its id is never another's
     return out
 
 

@@ -64,6 +64,7 @@ def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
     ce, ke = np.zeros((n, big_e, width)), np.zeros((n, big_e, width))
     cmd_has = np.zeros((n, big_e), dtype=np.bool_)
     offsets, parts_t, parts_v = [0], [], []
+    arrays = {}    # each commands table as arrays once (a sweep's cases share one)
     for c, (vehicle, flight) in enumerate(zip(vehicles, flights)):
         for e, engine in enumerate(vehicle.engines):
             const[c, e] = actuator_constants(engine)
@@ -73,12 +74,16 @@ def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
         if not commands or not vehicle.engines:
             offsets.append(offsets[-1])
             continue
-        times = np.asarray(commands['time_s'], dtype=float)
+        if id(commands) not in arrays:
+            arrays[id(commands)] = (commands, {k: np.asarray(v, dtype=float)
+                                               for k, v in commands.items()})
+        table = arrays[id(commands)][1]
+        times = table['time_s']
         keep = times <= t_end[c]
         values = np.zeros((int(keep.sum()), big_e))
         for e, engine in enumerate(vehicle.engines):
-            if engine.name in commands:
-                values[:, e] = np.asarray(commands[engine.name], dtype=float)[keep]
+            if engine.name in table:
+                values[:, e] = table[engine.name][keep]
                 cmd_has[c, e] = True
         parts_t.append(times[keep])
         parts_v.append(values)
@@ -358,6 +363,35 @@ def pair_values(pz, pf, p, tau):
     xv = (kx * (e_lam + mu * d1 - d2v)).real
     xa = (k * e_lam).real - pf[p, 2] * xv - pf[p, 3] * x
     return x, xv, xa
+
+
+@njit(cache=True)
+def pair_velocities(n_p, pz, pf, tau, sc, vel):
+    """
+    Add every pair's q' at one offset to its mode's ``vel`` (the sensors' readings).
+
+    ``sc``: each mode's exp(-sigma tau), cos(w_d tau), sin(w_d tau) as the caller took them,
+    so exp(mu tau) costs no call (the same bits as cmath.exp); exp(lambda tau) once per
+    engine; ``D1 = (exp(lambda tau) - exp(mu tau)) / h`` where ``|h| tau >= 1/2`` (round-off
+    at most twice the divided difference's; a reading's value, no event), else as
+    :func:`pair_values` takes it.
+    """
+    lam_now = complex(math.nan, 0.0)
+    e_lam = complex(0.0, 0.0)
+    for p in range(n_p):
+        lam, mu, h, kx = pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 4]
+        i = int(pf[p, 0])
+        if lam != lam_now:
+            e_lam = cmath.exp(lam * tau)
+            lam_now = lam
+        e_mu = complex(sc[0, i] * sc[1, i], sc[0, i] * sc[2, i])
+        if abs(h) * tau >= 0.5:
+            d1 = (e_lam - e_mu) / h
+        elif h != 0.0:
+            d1 = e_mu * _expm1(h * tau) / h
+        else:
+            d1 = tau * e_mu
+        vel[i] += (kx * (e_lam + mu * d1 - (mu * e_mu).imag / pf[p, 4])).real
 
 
 @njit(cache=True)

@@ -37,8 +37,8 @@ import numpy as np
 
 from .batch import _ramp_move, _ramp_slope
 from .batch_engines import act_command, act_event_time, act_finish, act_start, add_modal, \
-    COMMAND, FREE, KIND, P_COMMAND, pair_values, pieces_forcing, PLIM, REST_KIND, third_terms, \
-    WINDOW as ACT_WINDOW
+    COMMAND, FREE, KIND, P_COMMAND, pair_velocities, pieces_forcing, PLIM, REST_KIND, \
+    third_terms, WINDOW as ACT_WINDOW
 from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
     PEAK, RAMP, WINDOW
 OUT_FIXED = 9
@@ -46,7 +46,7 @@ OUT_FIXED = 9
 
 @njit(cache=True)
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf):
+                   s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc):
     """
     Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
 
@@ -79,9 +79,11 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
             for i in range(n):
                 e = math.exp(-sg[i] * tau)
                 wt = wd[i] * tau
-                vel[i] = p1[i] + e * (yv0[i] * math.cos(wt) + d2[i] * math.sin(wt))
-            for p in range(n_p):
-                vel[int(pf[p, 0])] += pair_values(pz, pf, p, tau)[1]
+                cos, sin = math.cos(wt), math.sin(wt)
+                vel[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
+                sc[0, i], sc[1, i], sc[2, i] = e, cos, sin
+            if n_p:
+                pair_velocities(n_p, pz, pf, tau, sc, vel)
         for s in range(n_s):
             if s_next[s] == t:
                 if not skip[s]:
@@ -200,6 +202,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     pz = np.zeros((max(n_e * n, 1), 5), dtype=np.complex128)
     pf = np.zeros((max(n_e * n, 1), 5))
     pg = np.zeros((max(n_e * n, 1), 4), dtype=np.complex128)
+    sc = np.zeros((3, n))
     ea, eb, acc0, f1 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ci = 0                      # the next command
     n_cmd = cmd_t.size
@@ -344,7 +347,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 if not changed:
                     continue
                 _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
-                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf)
+                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
                 fa = _ramp_move(fa, ta_, sa, tau_m, False)
@@ -353,7 +356,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 cut = True
                 break
             _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf)
+                           s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -413,7 +416,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             continue
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf)
+                       s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):
