@@ -148,7 +148,7 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
         ce, ke = (np.array([c]) for c in coeffs[0])
         n = 2
         ea, eb = np.zeros(n), np.zeros(n)
-        pz, pf = np.zeros((2, 5), dtype=complex), np.zeros((2, 5))
+        pz, pf = np.zeros((2, 7), dtype=complex), np.zeros((2, 6))
         count = be.pieces_forcing(1, n, pieces, got.amp, got.const[None, :], ce, ke, seg.sigma,
                                   seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
         assert count == len(seg.pairs) == 2
@@ -188,7 +188,7 @@ def test_the_third_derivative_terms_are_the_segments():
     be.act_start(got.state, got.const, got.piece, got.amp)
     ce, ke = (np.array([c]) for c in coeffs[0])
     ea, eb = np.zeros(2), np.zeros(2)
-    pz, pf = np.zeros((2, 5), dtype=complex), np.zeros((2, 5))
+    pz, pf = np.zeros((2, 7), dtype=complex), np.zeros((2, 6))
     count = be.pieces_forcing(1, 2, got.piece[None, :], got.amp, got.const[None, :], ce, ke,
                               seg.sigma, seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
     acc0, f1 = ea + eb * 0.0, seg.gain * seg.b + eb

@@ -22,8 +22,9 @@ Per engine the actuator state is a row of ``state`` (:data:`DELTA`, :data:`RATE`
 constants a row of ``const`` (:data:`W`, :data:`ZETA`, :data:`LAM_RE`, :data:`LAM_IM`,
 :data:`RLIM`, :data:`PLIM`, :data:`WINDOW`), its piece a row of ``piece`` (:data:`KIND`,
 :data:`P_COMMAND`, :data:`DELTA0`, :data:`RATE0`, :data:`SLOPE`) and a complex amplitude.
-A pair is a row of ``pz`` (lambda, mu, h, K, K / (lambda - conj(mu))) and of ``pf`` (mode,
-phi_i(x_f), 2 zeta_i w_i, w_i^2, w_d,i).
+A pair is a row of ``pz`` (lambda, mu, h, K, kx = K / (lambda - conj(mu)), kx / h, kx mu / h)
+and of ``pf`` (mode, phi_i(x_f), 2 zeta_i w_i, w_i^2, w_d,i, |h|): the last two of ``pz`` and
+``|h|`` spare the sub-step values and the readings a complex division each (0 at resonance).
 """
 
 import cmath
@@ -140,7 +141,7 @@ def act_angle(piece, amp, const, tau):
     return piece[P_COMMAND] + (amp[0] * cmath.exp(_lam(const) * tau)).real
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def act_derivative(piece, amp, const, tau, order):
     """Piece.derivative: d^order delta / dt^order (order 1, 2 or 3) at one offset."""
     if piece[KIND] != FREE:
@@ -328,17 +329,22 @@ def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, e
             pz[count, 1] = mu
             pz[count, 2] = lam - mu
             pz[count, 3] = k
-            pz[count, 4] = k / (lam - mu.conjugate())
+            kx = k / (lam - mu.conjugate())
+            pz[count, 4] = kx
+            h = lam - mu
+            pz[count, 5] = kx / h if h != 0.0 else 0j
+            pz[count, 6] = kx * mu / h if h != 0.0 else 0j
             pf[count, 0] = i
             pf[count, 1] = phi[i]
             pf[count, 2] = tz[i]
             pf[count, 3] = w2[i]
             pf[count, 4] = wd[i]
+            pf[count, 5] = abs(h)
             count += 1
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _expm1(z):
     """engine_forcing.expm1 for one complex value."""
     x, y = z.real, z.imag
@@ -346,7 +352,7 @@ def _expm1(z):
     return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def pair_values(pz, pf, p, tau):
     """_Pair.values: pair p's q, q', q'' at one offset."""
     lam, mu, h, k, kx = pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4]
@@ -385,16 +391,18 @@ def pair_velocities(n_p, pz, pf, tau, sc, vel):
             e_lam = cmath.exp(lam * tau)
             lam_now = lam
         e_mu = complex(sc[0, i] * sc[1, i], sc[0, i] * sc[2, i])
-        if abs(h) * tau >= 0.5:
-            d1 = (e_lam - e_mu) / h
-        elif h != 0.0:
+        if pf[p, 5] * tau >= 0.5:
+            vel[i] += (kx * e_lam).real + (pz[p, 6] * (e_lam - e_mu)).real - kx.real * (
+                (mu * e_mu).imag / pf[p, 4])
+            continue
+        if h != 0.0:
             d1 = e_mu * _expm1(h * tau) / h
         else:
             d1 = tau * e_mu
         vel[i] += (kx * (e_lam + mu * d1 - (mu * e_mu).imag / pf[p, 4])).real
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def fairing_terms(n_p, pz, pf, tau):
     """EngineSegment._fairing_terms: the pairs' share of y_f, y_f', y_f'' at one offset."""
     y = yd = ydd = 0.0
@@ -417,7 +425,7 @@ def grid_start(n_p, pz, pg, step):
         pg[p, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def grid_rotate(n_p, pg):
     """Advance every pair's exp(mu tau), exp(lambda tau) by one sub-step."""
     for p in range(n_p):
@@ -425,7 +433,7 @@ def grid_rotate(n_p, pg):
         pg[p, 3] = pg[p, 3] * pg[p, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def grid_terms(n_p, pz, pf, pg, tau, horizon):
     """
     Return the pairs' share of y_f and y_f' at a sub-step point, from the recurrence.
@@ -437,15 +445,14 @@ def grid_terms(n_p, pz, pf, pg, tau, horizon):
     """
     y = yd = 0.0
     for p in range(n_p):
-        h = pz[p, 2]
-        if abs(h) * horizon < 0.5:
+        if pf[p, 5] * horizon < 0.5:
             x, xv, _ = pair_values(pz, pf, p, tau)
-        else:
+        else:           # kx D1 = (kx / h) (exp(lambda tau) - exp(mu tau)), mu likewise
             mu, kx, wd = pz[p, 1], pz[p, 4], pf[p, 4]
             e_mu, e_lam = pg[p, 2], pg[p, 3]
-            d1 = (e_lam - e_mu) / h
-            x = (kx * (d1 - e_mu.imag / wd)).real
-            xv = (kx * (e_lam + mu * d1 - (mu * e_mu).imag / wd)).real
+            diff = e_lam - e_mu
+            x = (pz[p, 5] * diff).real - kx.real * (e_mu.imag / wd)
+            xv = (kx * e_lam).real + (pz[p, 6] * diff).real - kx.real * ((mu * e_mu).imag / wd)
         y += pf[p, 1] * x
         yd += pf[p, 1] * xv
     return y, yd

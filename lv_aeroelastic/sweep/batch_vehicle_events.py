@@ -27,7 +27,7 @@ from .batch_engines import fairing_terms, grid_rotate, grid_start, grid_terms
 NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _on(y, level, up):
     """Whether y is on the changed side of a crossing (rising >=, falling <)."""
     return y >= level if up else y < level
@@ -69,7 +69,7 @@ def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
@@ -137,7 +137,7 @@ def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, x
                  xtol, n_p, pz, pf)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
@@ -153,7 +153,7 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg
     return tau, y, v
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _rotate(n, ec, es, E, C, S):
     """Advance every mode's (e cos, e sin) by one sub-step."""
     for i in range(n):
