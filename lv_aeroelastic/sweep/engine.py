@@ -139,8 +139,19 @@ def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
 
 
 def case_rows(spec: SweepSpec, numbers, solver: str = 'auto') -> list[dict]:
-    """Rows (dicts) of the cases ``numbers``, built and solved one by one (the reference)."""
-    cases = [spec.case(k) for k in numbers]
+    """
+    Rows (dicts) of the cases ``numbers``, solved one by one (the reference) or in batches.
+
+    A vehicle spec's consecutive cases are built in bulk (sweep/bulk_vehicle.py: the same
+    cases); any other spec's one by one.
+    """
+    numbers = list(numbers)
+    cases = None
+    if numbers and numbers == list(range(numbers[0], numbers[-1] + 1)):
+        from .bulk_vehicle import vehicle_cases
+        cases = vehicle_cases(spec, numbers[0], numbers[-1] + 1)
+    if cases is None:
+        cases = [spec.case(k) for k in numbers]
     valid = [c for c in cases if c.error is None]
     solved = iter(solve_cases(valid, solver))
     rows = []
