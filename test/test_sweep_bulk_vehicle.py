@@ -98,3 +98,32 @@ def _reference_rows(spec, numbers):
     from unittest import mock
     with mock.patch.object(bulk_vehicle, 'vehicle_cases', lambda *a: None):
         return engine.case_rows(spec, numbers, 'auto')
+
+
+def test_seed_states_are_numpys():
+    import numpy as np
+    from lv_aeroelastic.core.buffet_pages import seed_states
+    seeds = [0, 1, 5, 2 ** 32 - 1, 2 ** 32, 2 ** 53 - 1, 2 ** 63 + 12345, 2 ** 64 - 1]
+    for key in (0, 1, 4, 2 ** 31 + 5, 2 ** 32 - 1):
+        got = seed_states(np.array(seeds, dtype=np.uint64), key)
+        for s, row in zip(seeds, got):
+            want = np.random.SeedSequence(s, spawn_key=(key,)).generate_state(4, np.uint64)
+            assert np.array_equal(row, want), (s, key)
+
+
+def test_pages_of_many_seeds_are_bitwise_the_generators():
+    """first_pages_of_seeds: every seed's page 0 equals its own generator's, 1 to 19 rows."""
+    import dataclasses
+    import numpy as np
+    from lv_aeroelastic.core.buffet import BuffetGenerator
+    from lv_aeroelastic.core.buffet_pages import first_pages_of_seeds
+    from lv_aeroelastic.core.vehicle import vehicle_from_mapping
+    spec = vehicle_from_mapping(load_vehicle_mapping(CONFIG / 'vehicles' /
+                                                     'three_mode_buffet.yaml')).buffet
+    other = dataclasses.replace(spec, rate_hz=100.0, psd_frequency_hz=(2.0, 20.0),
+                                psd=(10.0, 1.0))
+    for s, seeds in ((spec, list(range(19)) + [2 ** 53 - 1, 2 ** 63 - 1]), (other, [7])):
+        pages = first_pages_of_seeds(s, seeds)
+        for seed, page in zip(seeds, pages):
+            alone = BuffetGenerator(dataclasses.replace(s, seed=seed))
+            assert np.array_equal(page, alone.unit_samples(0, alone.page_size)), seed

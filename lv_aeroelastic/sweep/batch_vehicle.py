@@ -27,7 +27,8 @@ import numpy as np
 
 from . import batch
 from .batch_vehicle_kernel import OUT_FIXED, solve_all
-from ..core.buffet import BuffetGenerator, BuffetSpec, first_pages
+from ..core.buffet import _shaping, BuffetGenerator, BuffetSpec
+from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import ANSWERS, FLIGHT_RATE_HZ
 from ..core.sensors import station_matrices
 from ..core.solver import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
@@ -55,7 +56,7 @@ class _Prepared:
 
     vehicle: Any
     spec: dict
-    buffet: tuple | None      # (generator, rate, gain, mach table, scale table)
+    buffet: tuple | None      # (BuffetSpec, the case's seed, gain)
     sensors: list
 
 
@@ -66,14 +67,14 @@ def _prepare(case: dict, spec: dict) -> _Prepared:
     if vehicle is None:
         vehicle = vehicle_from_parameters(p)
         bspec = BuffetSpec.from_parameters(p) if p.buffet_psd else None
+        seed = None if bspec is None else bspec.seed
         gain = vehicle.force_unit_n            # normalized buffet is in units of F0
     else:
-        bspec = vehicle.buffet
-        if bspec is not None:                  # the case's own seed (core.case.simulate_case)
-            bspec = dataclasses.replace(bspec, seed=p.buffet_seed)
+        bspec = vehicle.buffet                 # with the case's own seed (core.case.simulate_case)
+        seed = p.buffet_seed
         gain = 1.0
     if bspec is not None and bspec.enabled:
-        buffet = (BuffetGenerator(bspec), bspec, gain)
+        buffet = (bspec, seed, gain)
     sensors = [(s.name, s.rate_hz, station_matrices(vehicle, s)[0]) for s in vehicle.sensors]
     return _Prepared(vehicle, spec, buffet, sensors)
 
@@ -144,19 +145,30 @@ def _buffet_samples(prepared, t_end, regime_cols):
     n = len(prepared)
     b_rate, b_gain = np.zeros(n), np.ones(n)
     parts_u, parts_s, offsets = [], [], [0]
-    ends = [grid_index(0.0, x.buffet[1].rate_hz, float(t_end[c])) + 3 if x.buffet else 0
+    ends = [grid_index(0.0, x.buffet[0].rate_hz, float(t_end[c])) + 3 if x.buffet else 0
             for c, x in enumerate(prepared)]
-    # the first page of every case's generator in a few FFT calls (most cases need no more)
-    short = [c for c, x in enumerate(prepared) if x.buffet and ends[c] <= x.buffet[0].page_size]
-    first = dict(zip(short, first_pages([prepared[c].buffet[0] for c in short])))
+    # the first page of every case's generator at once, per spectrum (most cases need no
+    # more); a longer case gets its own generator
+    first, groups = {}, {}
+    for c, x in enumerate(prepared):
+        if x.buffet and ends[c] <= _shaping(x.buffet[0])[1]:
+            spec = x.buffet[0]
+            groups.setdefault((spec.rate_hz, spec.psd_frequency_hz, spec.psd), []).append(c)
+    for index in groups.values():
+        spec = prepared[index[0]].buffet[0]
+        pages = first_pages_of_seeds(spec, [prepared[c].buffet[1] for c in index])
+        first.update(zip(index, pages))
     for c, x in enumerate(prepared):
         if x.buffet is None:
             offsets.append(offsets[-1])
             continue
-        generator, spec, gain = x.buffet
+        spec, seed, gain = x.buffet
         rate = spec.rate_hz
         k_end = ends[c]
-        samples = first[c][:k_end] if c in first else generator.unit_samples(0, k_end)
+        if c in first:
+            samples = first[c][:k_end]
+        else:
+            samples = BuffetGenerator(dataclasses.replace(spec, seed=seed)).unit_samples(0, k_end)
         mach_start, mach_rate = regime_cols[1, c], regime_cols[2, c]
         duration = x.spec['duration_s']          # the samples of core.case.make_flight
         if duration is None:
