@@ -10,11 +10,11 @@ very error text of a refused case. Whole chunks then give the same rows.
 """
 
 from lv_aeroelastic.resources import config_dir
+from lv_aeroelastic.storage.config import load_vehicle_mapping
 from lv_aeroelastic.sweep import bulk_vehicle
 from lv_aeroelastic.sweep.engine import batch_module, run_chunk
 from lv_aeroelastic.sweep.results import rows_table, schema
 from lv_aeroelastic.sweep.spec import SweepSpec
-from lv_aeroelastic.storage.config import load_vehicle_mapping
 import pytest
 
 CONFIG = config_dir()

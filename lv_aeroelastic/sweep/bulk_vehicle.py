@@ -42,7 +42,7 @@ REGIME_PARAMS = ('mach_min', 'mach_max', 'mach_hysteresis', 'aoa_max_deg',
 
 def _slot(vehicle_data, path: str):
     """
-    What a vehicle path sets, as (section, mode index, key, station), or None (per case).
+    Return what a vehicle path sets: (section, mode index, key, station), or None (per case).
 
     Modes are found as ``set_dotted`` finds them: a digit is an index, else a name.
     """
@@ -120,8 +120,8 @@ def _accepted(spec, values: dict[str, np.ndarray], n: int) -> np.ndarray:
     f = spec.flight
     if f['duration_s'] is None:
         ok &= value('flight', 'acceleration_g', f['acceleration_g']) > 0.0
-        ok &= value('flight', 'mach_end', f['mach_end']) > value('flight', 'mach_start',
-                                                                f['mach_start'])
+        end = value('flight', 'mach_end', f['mach_end'])
+        ok &= end > value('flight', 'mach_start', f['mach_start'])
     return ok
 
 
@@ -168,7 +168,7 @@ def vehicle_cases(spec, start: int, stop: int) -> list | None:
 
 
 def _vehicle(base, slots, drawn: dict, source: str):
-    """The base vehicle with the dispersed values set (what vehicle_from_mapping returns)."""
+    """Return the base vehicle with the dispersed values set (vehicle_from_mapping's)."""
     flow: dict = {}
     modes: dict[int, dict] = {}
     for d, (section, index, key, station) in slots:
