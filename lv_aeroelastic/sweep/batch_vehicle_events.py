@@ -201,9 +201,12 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     for i in range(n):
         ec[i] = 1.0
         es[i] = 0.0
-        E[i] = math.exp(-sg[i] * h)
-        C[i] = math.cos(wd[i] * h)
-        S[i] = math.sin(wd[i] * h)
+    if E[n] != h:   # the rotation of the last sub-step this long is kept (E[n] holds its h)
+        E[n] = h
+        for i in range(n):
+            E[i] = math.exp(-sg[i] * h)
+            C[i] = math.cos(wd[i] * h)
+            S[i] = math.sin(wd[i] * h)
     tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
     _rotate(n, ec, es, E, C, S)
     tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)

@@ -111,12 +111,14 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     arrays = np.empty((16, n))
     p0, p1, y0, c2, yv0, d2 = arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5]
     ta, tc, tcv, tdv, r1, r2 = arrays[6], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11]
-    ec, es, E, C = arrays[12], arrays[13], arrays[14], arrays[15]
+    ec, es, C = arrays[12], arrays[13], arrays[15]
     S = np.empty(n)
+    E = np.full(n + 1, math.nan)    # E[n]: the sub-step E, C, S were made for (events)
     vel = np.empty(n)
     eh, ch, sh = np.empty(n), np.empty(n), np.empty(n)
     amp_v = np.empty(n)
     window_w = 0.0
+    last_limit = math.nan
     for i in range(n):
         w2[i] = omega[i] * omega[i]
         sg[i] = zeta[i] * omega[i]
@@ -194,10 +196,12 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             lev_b = (-ycr + bias) + hyst if chb else -ycr + bias
         else:
             lev_a = lev_b = 0.0
-        for i in range(n):      # the closed form's factors at the segment's end, if no event
-            eh[i] = math.exp(-sg[i] * limit)
-            wt = wd[i] * limit
-            ch[i], sh[i] = math.cos(wt), math.sin(wt)
+        if limit != last_limit:  # the closed form's factors at the segment's end, if no event
+            last_limit = limit  # (most buffet intervals have the same length: kept)
+            for i in range(n):
+                eh[i] = math.exp(-sg[i] * limit)
+                wt = wd[i] * limit
+                ch[i], sh[i] = math.cos(wt), math.sin(wt)
         kind, tau_end, tog_a, tog_b = _first_event(
             limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
