@@ -61,18 +61,30 @@ def _dominant_paths(spec, name: str) -> tuple[str, ...]:
 
 
 def plot_sweep(folder: str | Path, spec, table) -> Path:
-    """Write ``sweep.png`` into ``folder`` (matplotlib, Agg) and return its path."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    """
+    Write ``sweep.png`` into ``folder`` (matplotlib's Agg canvas) and return its path.
+
+    The figure is drawn once, on a Figure of its own (pyplot, its backend machinery and a
+    second layout pass are not needed: the histogram grid has fixed margins), and the PNG is
+    compressed at zlib level 1 (the picture is the same; a slightly larger file written in a
+    third of the time).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    class _Figures:
+        @staticmethod
+        def subplots(*args, figsize=None, **kwargs):
+            fig = Figure(figsize=figsize)
+            FigureCanvasAgg(fig)
+            return fig, fig.subplots(*args, **kwargs)
     path = Path(folder) / PNG
     ok = np.array([s == 'ok' for s in table.column('status').to_pylist()], dtype=bool)
     if spec.plot == 'fig10':
-        fig = _fig10(plt, table, spec, ok)
+        fig = _fig10(_Figures, table, spec, ok)
     else:
-        fig = _histograms(plt, table, spec, ok)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        fig = _histograms(_Figures, table, spec, ok)
+    fig.savefig(path, dpi=110, pil_kwargs={'compress_level': 1})
     return path
 
 
@@ -163,7 +175,10 @@ def _histograms(plt, table, spec, ok):
     _drivers(rest[len(sensors):], table, spec, ok, peak_name)
     for ax in rest[len(sensors) + len(drivers):]:
         ax.axis('off')
-    fig.tight_layout()
+    # fixed margins in inches (tight_layout would draw the whole figure once more to find them)
+    height = fig.get_figheight()
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.5 / height, top=1.0 - 0.3 / height,
+                        wspace=0.25, hspace=0.3)
     return fig
 
 
