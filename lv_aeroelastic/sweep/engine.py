@@ -176,6 +176,10 @@ def _init_worker() -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if 'pandas' not in sys.modules:
+        # pyarrow.array imports pandas (0.3 s) only to test for pandas objects; a worker
+        # builds its tables from lists and numpy arrays and never needs it
+        sys.modules['pandas'] = None
     if batch_module() is not None:
         import numba
         numba.set_num_threads(1)
@@ -186,10 +190,19 @@ def _run_chunk_args(args):
 
 
 def _local(tasks, workers: int, take) -> None:
+    """
+    Run the tasks here (one worker) or on a pool of ``workers`` processes.
+
+    With a pool the first chunk still runs here: it loads numba, the kernels' machine code
+    from numba's cache, scipy and pyarrow once (about a second), and the workers forked after
+    it inherit them instead of loading them each.
+    """
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             take(run_chunk(*task))
         return
+    take(run_chunk(*tasks[0]))
+    tasks = tasks[1:]
     import multiprocessing
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),

@@ -54,13 +54,38 @@ def schema(spec):
 def rows_table(rows: list[dict], schema):
     """Return a pyarrow Table of row dicts in the schema's column order."""
     import pyarrow as pa
-    columns = {}
+    columns = []
     for field in schema:
         values = [row.get(field.name) for row in rows]
         if pa.types.is_string(field.type):
             values = [None if v is None else str(v) for v in values]
-        columns[field.name] = pa.array(values, type=field.type)
-    return pa.table(columns, schema=schema)
+        columns.append(_array(values, field.type))
+    return pa.Table.from_arrays(columns, schema=schema)
+
+
+def _array(values: list, kind):
+    """
+    ``pyarrow.array(values, type=kind)``, from buffers for float, integer and string columns.
+
+    ``pyarrow.array`` imports pandas on its first call (0.3 s of a sweep's whole process,
+    in every worker) only to test whether the values are pandas objects.
+    """
+    import pyarrow as pa
+    nulls = np.array([v is None for v in values], dtype=bool)
+    validity = pa.py_buffer(np.packbits(~nulls, bitorder='little')) if nulls.any() else None
+    if kind in (pa.float64(), pa.int64()) and not any(isinstance(v, bool) for v in values):
+        dtype = np.float64 if kind == pa.float64() else np.int64
+        data = np.array([0 if v is None else v for v in values], dtype=dtype)
+        return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(data)],
+                                     null_count=int(nulls.sum()))
+    if kind == pa.string():
+        encoded = [b'' if v is None else v.encode() for v in values]
+        offsets = np.zeros(len(values) + 1, dtype=np.int32)
+        np.cumsum([len(b) for b in encoded], out=offsets[1:])
+        return pa.Array.from_buffers(kind, len(values), [
+            validity, pa.py_buffer(offsets), pa.py_buffer(b''.join(encoded))],
+            null_count=int(nulls.sum()))
+    return pa.array(values, type=kind)
 
 
 def write_spec(folder: str | Path, spec) -> Path:
@@ -73,8 +98,31 @@ def write_spec(folder: str | Path, spec) -> Path:
 
 
 def numbers(table, name: str) -> np.ndarray:
-    """Return a numeric column as floats, null as NaN."""
-    return np.asarray(table.column(name).to_numpy(), dtype=float)
+    """
+    Return a numeric column as floats, null as NaN.
+
+    Float and integer columns are read from their Arrow buffers (``to_numpy`` would import
+    pandas, 0.3 s of a sweep's whole process); other types through ``to_numpy``.
+    """
+    import pyarrow as pa
+    column = table.column(name)
+    kind = column.type
+    if kind not in (pa.float64(), pa.int64()):
+        return np.asarray(column.to_numpy(), dtype=float)
+    parts = [np.zeros(0)]
+    dtype = np.float64 if kind == pa.float64() else np.int64
+    for chunk in column.chunks:
+        if len(chunk) == 0:
+            continue
+        validity, data = chunk.buffers()[:2]
+        start, stop = chunk.offset, chunk.offset + len(chunk)
+        values = np.frombuffer(data, dtype=dtype, count=stop)[start:].astype(float)
+        if chunk.null_count:
+            bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8), count=stop,
+                                 bitorder='little')[start:]
+            values[bits == 0] = np.nan
+        parts.append(values)
+    return np.concatenate(parts)
 
 
 def _scalar_cases(table) -> dict[str, dict]:

@@ -215,7 +215,7 @@ class SweepFolder:
             nonlocal rows
             with pq.ParquetWriter(str(temp), schema, compression='zstd') as writer:
                 for start, stop in sorted(self.done().items()):
-                    table = pq.read_table(str(self.parts_dir / part_name(start, stop)))
+                    table = _read(self.parts_dir / part_name(start, stop))
                     writer.write_table(table.cast(schema))
                     rows += table.num_rows
         write_atomic(self.path / CASES_FILE, write)
@@ -239,10 +239,21 @@ def read_table(folder: str | Path):
     parts, a finished one from ``cases.parquet``.
     """
     import pyarrow as pa
-    import pyarrow.parquet as pq
     store = SweepFolder(folder)
     done = sorted(store.done().items())
     if not done:
-        return pq.read_table(str(store.path / CASES_FILE))
-    tables = [pq.read_table(str(store.parts_dir / part_name(a, b))) for a, b in done]
+        return _read(store.path / CASES_FILE)
+    tables = [_read(store.parts_dir / part_name(a, b)) for a, b in done]
     return pa.concat_tables(tables, promote_options='permissive')
+
+
+def _read(path: Path):
+    """
+    Read one Parquet file whole (``ParquetFile.read``: the same table as ``read_table``).
+
+    ``pyarrow.parquet.read_table`` goes through the datasets layer, which imports pandas
+    (0.3 s of a sweep's whole process) for nothing a sweep file holds.
+    """
+    import pyarrow.parquet as pq
+    with pq.ParquetFile(str(path)) as f:
+        return f.read()
