@@ -238,35 +238,47 @@ def bench_sweep() -> dict:
             'speedup_vs_scalar': round((20000 / walls[20000]) / (400 / scalar_s), 1)}
 
 
-def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40) -> dict:
+def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int = 3) -> dict:
     """
     Issue 15.2: the three-mode, two-IMU buffet vehicle sweep as a whole process, and scalar.
 
     Wall time of ``lv_aeroelastic sweep config/sweeps/vehicle_buffet_1000.yaml`` (all cores,
     the vehicle batch kernel, its numba cache warm from a first run; the whole process:
-    imports, cases, kernel, Parquet, summary and sweep.png), and of the scalar event solver
-    (``--solver scalar``) on the first cases of the same spec in the same run.
+    imports, cases, kernel, Parquet, summary and sweep.png), best of ``repeats``, with the
+    processes' own CPU seconds (steadier on shared cores), and of the scalar event solver
+    (``--solver scalar``) on the first cases of the same spec in the same run. Target: >= 500
+    cases/s (``cases_per_s``).
     """
+    import resource
     spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_buffet_1000.yaml')
+
+    def child_cpu():
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
                            '--no-progress'), check=True, capture_output=True)
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--cases', str(cases),
-                           '--no-progress'), check=True, capture_output=True)
-        batch_s = time.perf_counter() - start
-        summary = json.loads(Path(f'{tmp}/batch/summary.json').read_text())
+        runs = []
+        for k in range(repeats):
+            cpu, start = child_cpu(), time.perf_counter()
+            subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch{k}', '--cases', str(cases),
+                               '--no-progress'), check=True, capture_output=True)
+            runs.append((time.perf_counter() - start, child_cpu() - cpu))
+        batch_s, batch_cpu = min(runs)
+        summary = json.loads(Path(f'{tmp}/batch0/summary.json').read_text())
         start = time.perf_counter()
         subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
                            '--solver', 'scalar', '--no-progress'), check=True,
                        capture_output=True)
         scalar_s = time.perf_counter() - start
     rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
-    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cpu_s': round(batch_cpu, 2),
+            'cases_per_s': round(rate), 'target_cases_per_s': 500,
             'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
             'scalar_cases_per_s': round(scalar_rate, 1),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
-            'projected_20000_s': round(20000 / rate, 1)}
+            'projected_20000_s': round(20000 / rate, 1),
+            'load_average_1min': round(os.getloadavg()[0], 2)}
 
 
 def bench_batch() -> dict:

@@ -37,14 +37,15 @@ OUT_FIXED = 9
 
 @njit(cache=True)
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel, skip, amp_v):
+                   s_k, s_next, peaks, vel, skip, amp_v, rot):
     """
     Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
 
     Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
     A sensor whose rate cannot reach its peak so far on this segment (``|sum s_i p1_i| +
     sum |s_i| hypot(yv0_i, d2_i)`` bounds it, the decay factors being <= 1) skips the
-    evaluation: the maximum is the same.
+    evaluation: the maximum is the same. ``rot`` keeps exp, cos and sin of the last offset
+    (offset, then n of each): the readings fall at the same offsets of most segments.
     """
     for i in range(n):
         amp_v[i] = math.sqrt(yv0[i] * yv0[i] + d2[i] * d2[i])
@@ -67,10 +68,15 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
                 need = True
         if need:
             tau = t - seg_t0
+            if tau != rot[0]:
+                rot[0] = tau
+                for i in range(n):
+                    wt = wd[i] * tau
+                    rot[1 + i] = math.exp(-sg[i] * tau)
+                    rot[1 + n + i], rot[1 + 2 * n + i] = math.cos(wt), math.sin(wt)
             for i in range(n):
-                e = math.exp(-sg[i] * tau)
-                wt = wd[i] * tau
-                vel[i] = p1[i] + e * (yv0[i] * math.cos(wt) + d2[i] * math.sin(wt))
+                e, cos, sin = rot[1 + i], rot[1 + n + i], rot[1 + 2 * n + i]
+                vel[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
         for s in range(n_s):
             if s_next[s] == t:
                 if not skip[s]:
@@ -117,6 +123,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     vel = np.empty(n)
     eh, ch, sh = np.empty(n), np.empty(n), np.empty(n)
     amp_v = np.empty(n)
+    rot = np.full(3 * n + 1, math.nan)
     window_w = 0.0
     last_limit = math.nan
     for i in range(n):
@@ -225,7 +232,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         done = False
         while mark < seg_end:
             _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel, skip, amp_v)
+                           s_k, s_next, peaks, vel, skip, amp_v, rot)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -283,7 +290,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             continue
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel, skip, amp_v)
+                       s_k, s_next, peaks, vel, skip, amp_v, rot)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):
