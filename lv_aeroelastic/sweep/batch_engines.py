@@ -372,15 +372,15 @@ def pair_values(pz, pf, p, tau):
 
 
 @njit(cache=True)
-def pair_velocities(n_p, pz, pf, tau, sc, vel):
+def pair_velocities(n_p, pz, pf, tau, n, rot, vel):
     """
     Add every pair's q' at one offset to its mode's ``vel`` (the sensors' readings).
 
-    ``sc``: each mode's exp(-sigma tau), cos(w_d tau), sin(w_d tau) as the caller took them,
-    so exp(mu tau) costs no call (the same bits as cmath.exp); exp(lambda tau) once per
-    engine; ``D1 = (exp(lambda tau) - exp(mu tau)) / h`` where ``|h| tau >= 1/2`` (round-off
-    at most twice the divided difference's; a reading's value, no event), else as
-    :func:`pair_values` takes it.
+    ``rot``: the offset, then each mode's exp(-sigma tau), cos(w_d tau), sin(w_d tau) (n of
+    each) as the kernel took them, so exp(mu tau) costs no call (the same bits as cmath.exp);
+    exp(lambda tau) once per engine; ``kx D1 = (kx / h) (exp(lambda tau) - exp(mu tau))``
+    where ``|h| tau >= 1/2`` (round-off at most twice the divided difference's; a reading's
+    value, no event), else as :func:`pair_values` takes it.
     """
     lam_now = complex(math.nan, 0.0)
     e_lam = complex(0.0, 0.0)
@@ -390,7 +390,8 @@ def pair_velocities(n_p, pz, pf, tau, sc, vel):
         if lam != lam_now:
             e_lam = cmath.exp(lam * tau)
             lam_now = lam
-        e_mu = complex(sc[0, i] * sc[1, i], sc[0, i] * sc[2, i])
+        e = rot[1 + i]
+        e_mu = complex(e * rot[1 + n + i], e * rot[1 + 2 * n + i])
         if pf[p, 5] * tau >= 0.5:
             vel[i] += (kx * e_lam).real + (pz[p, 6] * (e_lam - e_mu)).real - kx.real * (
                 (mu * e_mu).imag / pf[p, 4])

@@ -46,14 +46,16 @@ OUT_FIXED = 9
 
 @njit(cache=True)
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc):
+                   s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf):
     """
     Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
 
     Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
     A sensor whose rate cannot reach its peak so far on this segment (``|sum s_i p1_i| +
     sum |s_i| hypot(yv0_i, d2_i)`` bounds it, the decay factors being <= 1) skips the
-    evaluation: the maximum is the same. With engine pairs (``n_p``) every reading is taken.
+    evaluation: the maximum is the same. ``rot`` keeps exp, cos and sin of the last offset
+    (offset, then n of each): the readings fall at the same offsets of most segments. With
+    engine pairs (``n_p``) every reading is taken.
     """
     for i in range(n):
         amp_v[i] = math.sqrt(yv0[i] * yv0[i] + d2[i] * d2[i])
@@ -76,14 +78,17 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
                 need = True
         if need:
             tau = t - seg_t0
+            if tau != rot[0]:
+                rot[0] = tau
+                for i in range(n):
+                    wt = wd[i] * tau
+                    rot[1 + i] = math.exp(-sg[i] * tau)
+                    rot[1 + n + i], rot[1 + 2 * n + i] = math.cos(wt), math.sin(wt)
             for i in range(n):
-                e = math.exp(-sg[i] * tau)
-                wt = wd[i] * tau
-                cos, sin = math.cos(wt), math.sin(wt)
+                e, cos, sin = rot[1 + i], rot[1 + n + i], rot[1 + 2 * n + i]
                 vel[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
-                sc[0, i], sc[1, i], sc[2, i] = e, cos, sin
             if n_p:
-                pair_velocities(n_p, pz, pf, tau, sc, vel)
+                pair_velocities(n_p, pz, pf, tau, n, rot, vel)
         for s in range(n_s):
             if s_next[s] == t:
                 if not skip[s]:
@@ -176,12 +181,15 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     arrays = np.empty((16, n))
     p0, p1, y0, c2, yv0, d2 = arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5]
     ta, tc, tcv, tdv, r1, r2 = arrays[6], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11]
-    ec, es, E, C = arrays[12], arrays[13], arrays[14], arrays[15]
+    ec, es, C = arrays[12], arrays[13], arrays[15]
     S = np.empty(n)
+    E = np.full(n + 1, math.nan)    # E[n]: the sub-step E, C, S were made for (events)
     vel = np.empty(n)
     eh, ch, sh = np.empty(n), np.empty(n), np.empty(n)
     amp_v = np.empty(n)
+    rot = np.full(3 * n + 1, math.nan)
     window_w = 0.0
+    last_limit = math.nan
     for i in range(n):
         w2[i] = omega[i] * omega[i]
         sg[i] = zeta[i] * omega[i]
@@ -202,7 +210,6 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     pz = np.zeros((max(n_e * n, 1), 7), dtype=np.complex128)
     pf = np.zeros((max(n_e * n, 1), 6))
     pg = np.zeros((max(n_e * n, 1), 4), dtype=np.complex128)
-    sc = np.zeros((3, n))
     ea, eb, acc0, f1 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ci = 0                      # the next command
     n_cmd = cmd_t.size
@@ -302,10 +309,12 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             lev_b = (-ycr + bias) + hyst if chb else -ycr + bias
         else:
             lev_a = lev_b = 0.0
-        for i in range(n):      # the closed form's factors at the segment's end, if no event
-            eh[i] = math.exp(-sg[i] * limit)
-            wt = wd[i] * limit
-            ch[i], sh[i] = math.cos(wt), math.sin(wt)
+        if limit != last_limit:  # the closed form's factors at the segment's end, if no event
+            last_limit = limit  # (most buffet intervals have the same length: kept)
+            for i in range(n):
+                eh[i] = math.exp(-sg[i] * limit)
+                wt = wd[i] * limit
+                ch[i], sh[i] = math.cos(wt), math.sin(wt)
         kind, tau_end, tog_a, tog_b = _first_event(
             limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
@@ -347,7 +356,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 if not changed:
                     continue
                 _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
-                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc)
+                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
                 fa = _ramp_move(fa, ta_, sa, tau_m, False)
@@ -356,7 +365,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 cut = True
                 break
             _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc)
+                           s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -416,7 +425,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             continue
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel, skip, amp_v, n_p, pz, pf, sc)
+                       s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):

@@ -139,8 +139,19 @@ def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
 
 
 def case_rows(spec: SweepSpec, numbers, solver: str = 'auto') -> list[dict]:
-    """Rows (dicts) of the cases ``numbers``, built and solved one by one (the reference)."""
-    cases = [spec.case(k) for k in numbers]
+    """
+    Rows (dicts) of the cases ``numbers``, solved one by one (the reference) or in batches.
+
+    A vehicle spec's consecutive cases are built in bulk (sweep/bulk_vehicle.py: the same
+    cases); any other spec's one by one.
+    """
+    numbers = list(numbers)
+    cases = None
+    if numbers and numbers == list(range(numbers[0], numbers[-1] + 1)):
+        from .bulk_vehicle import vehicle_cases
+        cases = vehicle_cases(spec, numbers[0], numbers[-1] + 1)
+    if cases is None:
+        cases = [spec.case(k) for k in numbers]
     valid = [c for c in cases if c.error is None]
     solved = iter(solve_cases(valid, solver))
     rows = []
@@ -165,6 +176,10 @@ def _init_worker() -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if 'pandas' not in sys.modules:
+        # pyarrow.array imports pandas (0.3 s) only to test for pandas objects; a worker
+        # builds its tables from lists and numpy arrays and never needs it
+        sys.modules['pandas'] = None
     if batch_module() is not None:
         import numba
         numba.set_num_threads(1)
@@ -175,10 +190,19 @@ def _run_chunk_args(args):
 
 
 def _local(tasks, workers: int, take) -> None:
+    """
+    Run the tasks here (one worker) or on a pool of ``workers`` processes.
+
+    With a pool the first chunk still runs here: it loads numba, the kernels' machine code
+    from numba's cache, scipy and pyarrow once (about a second), and the workers forked after
+    it inherit them instead of loading them each.
+    """
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             take(run_chunk(*task))
         return
+    take(run_chunk(*tasks[0]))
+    tasks = tasks[1:]
     import multiprocessing
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
