@@ -250,3 +250,16 @@ def test_commanded_engine_cases_give_the_scalar_answers(block, monkeypatch):
     assert exact >= 3
     # both ways in and out of the rate limit, many times over
     assert events.count(('free', True)) > 20 and events.count(('limited', True)) > 20
+
+
+def test_the_engine_sweep_is_built_in_bulk_as_case_by_case():
+    """The commanded-engine spec's cases in bulk (sweep/bulk_vehicle.py) are SweepSpec.case's."""
+    from lv_aeroelastic.resources import config_dir
+    from lv_aeroelastic.sweep import bulk_vehicle
+    from lv_aeroelastic.sweep.spec import SweepSpec
+    spec = SweepSpec.from_file(config_dir() / 'sweeps' / 'vehicle_engine_1000.yaml')
+    assert bulk_vehicle.eligible(spec)
+    got = bulk_vehicle.vehicle_cases(spec, 0, 60)
+    want = [spec.case(k) for k in range(60)]
+    assert got == want
+    assert all(c.vehicle.engines and c.flight['commands']['main'] for c in got)

@@ -71,9 +71,9 @@ def _slot(vehicle_data, path: str):
 
 
 def eligible(spec) -> bool:
-    """Whether every case of ``spec`` can be built in bulk (a vehicle without engines)."""
+    """Whether every case of ``spec`` can be built in bulk (engines are carried as they are)."""
     data = spec.vehicle_data
-    if data is None or data.get('engines'):
+    if data is None:
         return False
     for d in spec.dispersions:
         if not d.random and d.column_kind != 'float':
