@@ -141,7 +141,7 @@ def act_angle(piece, amp, const, tau):
     return piece[P_COMMAND] + (amp[0] * cmath.exp(_lam(const) * tau)).real
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def act_derivative(piece, amp, const, tau, order):
     """Piece.derivative: d^order delta / dt^order (order 1, 2 or 3) at one offset."""
     if piece[KIND] != FREE:
@@ -262,12 +262,28 @@ def _entry(piece, amp, const, horizon):
 
 
 @njit(cache=True)
+def act_event_quick(piece, amp, const, e):
+    """
+    GimbalActuator.event_time where no search is needed: (searched, time) of engine e.
+
+    Rate-limited: the closed-form exit; at rest, or free with ``|C lambda| < R``: none (inf).
+    A leaf (no arrays handed on), for the kernel's every segment.
+    """
+    if piece[e, KIND] == LIMITED_KIND:
+        return False, (piece[e, P_COMMAND] - piece[e, DELTA0]) / piece[e, SLOPE] - \
+            2.0 * const[e, ZETA] / const[e, W]
+    if piece[e, KIND] != FREE or \
+            abs(amp[e] * complex(const[e, LAM_RE], const[e, LAM_IM])) < const[e, RLIM]:
+        return False, math.inf
+    return True, math.inf
+
+
+@njit(cache=True)
 def act_event_time(piece, amp, const, horizon):
     """GimbalActuator.event_time: the piece's next event within ``horizon`` (inf: none)."""
-    if piece[KIND] == LIMITED_KIND:
-        return (piece[P_COMMAND] - piece[DELTA0]) / piece[SLOPE] - 2.0 * const[ZETA] / const[W]
-    if piece[KIND] != FREE or abs(amp[0] * _lam(const)) < const[RLIM]:
-        return math.inf
+    searched, quick = act_event_quick(piece[None, :], amp, const[None, :], 0)
+    if not searched:
+        return quick
     return _entry(piece, amp, const, min(horizon, const[WINDOW]))
 
 
@@ -344,7 +360,7 @@ def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, e
     return count
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _expm1(z):
     """engine_forcing.expm1 for one complex value."""
     x, y = z.real, z.imag
@@ -352,11 +368,22 @@ def _expm1(z):
     return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def pair_values(pz, pf, p, tau):
     """_Pair.values: pair p's q, q', q'' at one offset."""
-    lam, mu, h, k, kx = pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4]
-    wd = pf[p, 4]
+    return pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2], pf[p, 3],
+                    pf[p, 4], tau)
+
+
+@njit(cache=True)
+def pair_xyz(lam, mu, h, k, kx, tz, w2, wd, tau):
+    """
+    _Pair.values of one pair given as numbers: q, q', q'' at one offset.
+
+    Numbers, not rows: numba counts a reference of every array a function hands on to
+    another, two atomic operations per array and call, which in the sub-step and Newton
+    loops cost more than the arithmetic.
+    """
     e_mu = cmath.exp(mu * tau)
     e_lam = cmath.exp(lam * tau)
     if h != 0.0:
@@ -367,48 +394,37 @@ def pair_values(pz, pf, p, tau):
     d2v = (mu * e_mu).imag / wd
     x = (kx * (d1 - d2)).real
     xv = (kx * (e_lam + mu * d1 - d2v)).real
-    xa = (k * e_lam).real - pf[p, 2] * xv - pf[p, 3] * x
+    xa = (k * e_lam).real - tz * xv - w2 * x
     return x, xv, xa
 
 
 @njit(cache=True)
-def pair_velocities(n_p, pz, pf, tau, n, rot, vel):
+def pair_velocity(mu, h, kx, kxmuh, abs_h, wd, tau, e_mu, e_lam):
     """
-    Add every pair's q' at one offset to its mode's ``vel`` (the sensors' readings).
+    One pair's q' at one offset from exp(mu tau) and exp(lambda tau) (a sensor's reading).
 
-    ``rot``: the offset, then each mode's exp(-sigma tau), cos(w_d tau), sin(w_d tau) (n of
-    each) as the kernel took them, so exp(mu tau) costs no call (the same bits as cmath.exp);
-    exp(lambda tau) once per engine; ``kx D1 = (kx / h) (exp(lambda tau) - exp(mu tau))``
-    where ``|h| tau >= 1/2`` (round-off at most twice the divided difference's; a reading's
-    value, no event), else as :func:`pair_values` takes it.
+    The kernel takes exp(mu tau) from the mode's kept exp, cos, sin (the same bits as
+    cmath.exp) and exp(lambda tau) once per engine; ``kx D1 = (kx / h) (exp(lambda tau) -
+    exp(mu tau))`` where ``|h| tau >= 1/2`` (round-off at most twice the divided
+    difference's: a reading's value, no event), else as :func:`pair_xyz` takes it.
     """
-    lam_now = complex(math.nan, 0.0)
-    e_lam = complex(0.0, 0.0)
-    for p in range(n_p):
-        lam, mu, h, kx = pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 4]
-        i = int(pf[p, 0])
-        if lam != lam_now:
-            e_lam = cmath.exp(lam * tau)
-            lam_now = lam
-        e = rot[1 + i]
-        e_mu = complex(e * rot[1 + n + i], e * rot[1 + 2 * n + i])
-        if pf[p, 5] * tau >= 0.5:
-            vel[i] += (kx * e_lam).real + (pz[p, 6] * (e_lam - e_mu)).real - kx.real * (
-                (mu * e_mu).imag / pf[p, 4])
-            continue
-        if h != 0.0:
-            d1 = e_mu * _expm1(h * tau) / h
-        else:
-            d1 = tau * e_mu
-        vel[i] += (kx * (e_lam + mu * d1 - (mu * e_mu).imag / pf[p, 4])).real
+    if abs_h * tau >= 0.5:
+        return (kx * e_lam).real + (kxmuh * (e_lam - e_mu)).real - kx.real * (
+            (mu * e_mu).imag / wd)
+    if h != 0.0:
+        d1 = e_mu * _expm1(h * tau) / h
+    else:
+        d1 = tau * e_mu
+    return (kx * (e_lam + mu * d1 - (mu * e_mu).imag / wd)).real
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def fairing_terms(n_p, pz, pf, tau):
     """EngineSegment._fairing_terms: the pairs' share of y_f, y_f', y_f'' at one offset."""
     y = yd = ydd = 0.0
     for p in range(n_p):
-        x, xv, xa = pair_values(pz, pf, p, tau)
+        x, xv, xa = pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2],
+                             pf[p, 3], pf[p, 4], tau)
         phi = pf[p, 1]
         y += phi * x
         yd += phi * xv
@@ -426,37 +442,12 @@ def grid_start(n_p, pz, pg, step):
         pg[p, 3] = 1.0
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def grid_rotate(n_p, pg):
     """Advance every pair's exp(mu tau), exp(lambda tau) by one sub-step."""
     for p in range(n_p):
         pg[p, 2] = pg[p, 2] * pg[p, 0]
         pg[p, 3] = pg[p, 3] * pg[p, 1]
-
-
-@njit(cache=True, inline='always')
-def grid_terms(n_p, pz, pf, pg, tau, horizon):
-    """
-    Return the pairs' share of y_f and y_f' at a sub-step point, from the recurrence.
-
-    ``D1 = (exp(lambda tau) - exp(mu tau)) / h``: with ``|h| horizon >= 1/2`` its cancellation
-    costs at most a factor 64 of round-off on the sub-step points (tau >= horizon / 32), which
-    only bracket events (the events themselves are found on :func:`pair_values`); nearer
-    resonance the divided difference is taken as the scalar takes it.
-    """
-    y = yd = 0.0
-    for p in range(n_p):
-        if pf[p, 5] * horizon < 0.5:
-            x, xv, _ = pair_values(pz, pf, p, tau)
-        else:           # kx D1 = (kx / h) (exp(lambda tau) - exp(mu tau)), mu likewise
-            mu, kx, wd = pz[p, 1], pz[p, 4], pf[p, 4]
-            e_mu, e_lam = pg[p, 2], pg[p, 3]
-            diff = e_lam - e_mu
-            x = (pz[p, 5] * diff).real - kx.real * (e_mu.imag / wd)
-            xv = (kx * e_lam).real + (pz[p, 6] * diff).real - kx.real * ((mu * e_mu).imag / wd)
-        y += pf[p, 1] * x
-        yd += pf[p, 1] * xv
-    return y, yd
 
 
 @njit(cache=True)
@@ -484,5 +475,5 @@ def third_terms(n_p, pz, pf, acc0, f1):
 
 
 __all__ = ['act_command', 'act_event_time', 'act_finish', 'act_start', 'actuator_constants',
-           'add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pieces_forcing',
-           'third_terms']
+           'add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pair_velocity',
+           'pair_xyz', 'pieces_forcing', 'third_terms']

@@ -22,12 +22,12 @@ import math
 from numba import njit
 
 from .batch import _sign
-from .batch_engines import fairing_terms, grid_rotate, grid_start, grid_terms
+from .batch_engines import fairing_terms, grid_rotate, grid_start, pair_xyz
 
 NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _on(y, level, up):
     """Whether y is on the changed side of a crossing (rising >=, falling <)."""
     return y >= level if up else y < level
@@ -69,7 +69,7 @@ def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     return out
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
@@ -91,8 +91,14 @@ def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
         else:
             f += e * (ta[i] * cos + tc[i] * sin)
             d += e * (tcv[i] * cos + tdv[i] * sin)
-    if n_p:
-        y, yd, ydd = fairing_terms(n_p, pz, pf, tau)
+    if n_p:     # fairing_terms written out (no array handed on in the Newton loop)
+        y = yd = ydd = 0.0
+        for p in range(n_p):
+            x, xv, xa = pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2],
+                                 pf[p, 3], pf[p, 4], tau)
+            y += pf[p, 1] * x
+            yd += pf[p, 1] * xv
+            ydd += pf[p, 1] * xa
         if peak:
             f, d = f + yd, d + ydd
         else:
@@ -137,7 +143,7 @@ def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, x
                  xtol, n_p, pz, pf)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
@@ -146,14 +152,24 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg
     for i in range(n):
         y += ta[i] * ec[i] + tc[i] * es[i]
         v += tcv[i] * ec[i] + tdv[i] * es[i]
-    if n_p:                 # the pairs' values from their recurrence (a bracket, not an event)
-        py, pv = grid_terms(n_p, pz, pf, pg, tau, horizon)
-        y += py
-        v += pv
+    # the pairs' values from their recurrence (a bracket, not an event): grid_terms written
+    # out, since handing the arrays on would cost their reference counts at every sub-step
+    for p in range(n_p):
+        if pf[p, 5] * horizon < 0.5:
+            x, xv, _ = pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2],
+                                pf[p, 3], pf[p, 4], tau)
+        else:
+            mu, kx, wd = pz[p, 1], pz[p, 4], pf[p, 4]
+            e_mu, e_lam = pg[p, 2], pg[p, 3]
+            diff = e_lam - e_mu
+            x = (pz[p, 5] * diff).real - kx.real * (e_mu.imag / wd)
+            xv = (kx * e_lam).real + (pz[p, 6] * diff).real - kx.real * ((mu * e_mu).imag / wd)
+        y += pf[p, 1] * x
+        v += pf[p, 1] * xv
     return tau, y, v
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _rotate(n, ec, es, E, C, S):
     """Advance every mode's (e cos, e sin) by one sub-step."""
     for i in range(n):

@@ -30,15 +30,16 @@ peak |y_f| in the regime, y_f at the split (exit or flight end), the amplitude t
 largest peak after it, y_f at the end, events, status, then each sensor's peak rate.
 """
 
+import cmath
 import math
 
 from numba import njit, prange
 import numpy as np
 
 from .batch import _ramp_move, _ramp_slope
-from .batch_engines import act_command, act_event_time, act_finish, act_start, add_modal, \
-    COMMAND, FREE, KIND, P_COMMAND, pair_velocities, pieces_forcing, PLIM, REST_KIND, \
-    third_terms, WINDOW as ACT_WINDOW
+from .batch_engines import act_command, act_event_quick, act_event_time, act_finish, \
+    act_start, add_modal, COMMAND, FREE, KIND, P_COMMAND, pair_velocity, pieces_forcing, PLIM, \
+    REST_KIND, third_terms, WINDOW as ACT_WINDOW
 from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
     PEAK, RAMP, WINDOW
 OUT_FIXED = 9
@@ -87,8 +88,17 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
             for i in range(n):
                 e, cos, sin = rot[1 + i], rot[1 + n + i], rot[1 + 2 * n + i]
                 vel[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
-            if n_p:
-                pair_velocities(n_p, pz, pf, tau, n, rot, vel)
+            lam_now = complex(math.nan, 0.0)
+            e_lam = complex(0.0, 0.0)
+            for p in range(n_p):    # the engine pairs (written out: no array handed on)
+                i = int(pf[p, 0])
+                if pz[p, 0] != lam_now:
+                    lam_now = pz[p, 0]
+                    e_lam = cmath.exp(lam_now * tau)
+                e = rot[1 + i]
+                e_mu = complex(e * rot[1 + n + i], e * rot[1 + 2 * n + i])
+                vel[i] += pair_velocity(pz[p, 1], pz[p, 2], pz[p, 4], pz[p, 6], pf[p, 5],
+                                        pf[p, 4], tau, e_mu, e_lam)
         for s in range(n_s):
             if s_next[s] == t:
                 if not skip[s]:
@@ -296,7 +306,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         if on:          # the actuators' next events end the segment like a ramp end
             first = math.inf
             for e in range(n_e):
-                ev_t[e] = act_event_time(piece[e], amp_e[e:e + 1], const[e], limit)
+                searched, ev_t[e] = act_event_quick(piece, amp_e, const, e)
+                if searched:
+                    ev_t[e] = act_event_time(piece[e], amp_e[e:e + 1], const[e], limit)
                 first = min(first, ev_t[e])
             if first < limit:
                 limit = max(first, 0.0)
