@@ -185,17 +185,28 @@ def _init_worker() -> None:
         numba.set_num_threads(1)
 
 
+def _import_plotting() -> None:
+    """Import sweep.png's modules (matplotlib: about 0.4 s) while the workers compute."""
+    try:
+        from . import plot  # noqa: F401
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+    except Exception:  # the picture's own import reports it later, in the main thread
+        pass
+
+
 def _run_chunk_args(args):
     return run_chunk(*args)
 
 
-def _local(tasks, workers: int, take) -> None:
+def _local(tasks, workers: int, take, meanwhile=None) -> None:
     """
     Run the tasks here (one worker) or on a pool of ``workers`` processes.
 
     With a pool the first chunk still runs here: it loads numba, the kernels' machine code
     from numba's cache, scipy and pyarrow once (about a second), and the workers forked after
-    it inherit them instead of loading them each.
+    it inherit them instead of loading them each. ``meanwhile`` (say, importing what the
+    picture needs) runs on a thread of this process while the pool works.
     """
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
@@ -207,6 +218,9 @@ def _local(tasks, workers: int, take) -> None:
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
                                                     initializer=_init_worker)
+    if meanwhile is not None:   # after the fork: no thread of ours is copied into a worker
+        import threading
+        threading.Thread(target=meanwhile, daemon=True).start()
     try:
         for result in pool.imap_unordered(_run_chunk_args, tasks):
             take(result)
@@ -302,7 +316,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
             if scheduler:
                 run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
             else:
-                _local(tasks, workers, take)
+                _local(tasks, workers, take, _import_plotting if plot else None)
         except KeyboardInterrupt:
             pass
         except SweepStopped as err:
