@@ -31,6 +31,7 @@ PNG = 'sweep.png'
 HISTOGRAMS = ('peak_in_regime', 'peak_over_limit_cycle', 'amplitude_at_exit',
               'peak_after_exit', 'time_in_regime_s', 'envelope_at_exit')
 FIG10_MAX_CASES = 64
+DPI = 110
 
 
 def _column(table, name: str, ok: np.ndarray) -> np.ndarray:
@@ -65,17 +66,18 @@ def plot_sweep(folder: str | Path, spec, table) -> Path:
     Write ``sweep.png`` into ``folder`` (matplotlib's Agg canvas) and return its path.
 
     The figure is drawn once, on a Figure of its own (pyplot, its backend machinery and a
-    second layout pass are not needed: the histogram grid has fixed margins), and the PNG is
-    compressed at zlib level 1 (the picture is the same; a slightly larger file written in a
-    third of the time).
+    second layout pass are not needed: the histogram grid has fixed margins), its panels
+    split between this process and a forked one (:func:`_draw`), and the PNG is compressed
+    at zlib level 1 (the same picture, a slightly larger file written in a third of the time).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    import matplotlib.image
 
     class _Figures:
         @staticmethod
         def subplots(*args, figsize=None, **kwargs):
-            fig = Figure(figsize=figsize)
+            fig = Figure(figsize=figsize, dpi=DPI)
             FigureCanvasAgg(fig)
             return fig, fig.subplots(*args, **kwargs)
     path = Path(folder) / PNG
@@ -84,8 +86,54 @@ def plot_sweep(folder: str | Path, spec, table) -> Path:
         fig = _fig10(_Figures, table, spec, ok)
     else:
         fig = _histograms(_Figures, table, spec, ok)
-    fig.savefig(path, dpi=110, pil_kwargs={'compress_level': 1})
+    matplotlib.image.imsave(path, _draw(fig), format='png', dpi=DPI,
+                            pil_kwargs={'compress_level': 1})
     return path
+
+
+def _draw(fig) -> np.ndarray:
+    """
+    Return the figure's RGBA pixels, the second half of its panels drawn by a forked child.
+
+    Drawing (ticks, text) is most of the picture's cost and each panel is independent:
+    each process draws its half of the panels on the same white figure and the pixels are
+    combined by their minimum, which is each pixel of the panel drawn there (the other
+    process leaves it white). Without fork (or if the child fails) one process draws all.
+    """
+    import os
+    axes = fig.axes
+    if not hasattr(os, 'fork') or len(axes) < 4 or fig.texts or fig._suptitle is not None:
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())
+    child_axes = axes[len(axes) // 2:]
+    visible = [ax.get_visible() for ax in axes]
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:   # the child: draw the second half, send its pixels, leave at once
+        try:
+            for ax, shown in zip(axes, visible):
+                ax.set_visible(shown and ax in child_axes)
+            fig.canvas.draw()
+            with os.fdopen(write, 'wb') as out:
+                out.write(memoryview(fig.canvas.buffer_rgba()).cast('B'))
+        finally:
+            os._exit(0)
+    os.close(write)
+    try:
+        for ax in child_axes:
+            ax.set_visible(False)
+        fig.canvas.draw()
+        mine = np.asarray(fig.canvas.buffer_rgba())
+        with os.fdopen(read, 'rb') as source:
+            other = source.read()
+    finally:
+        os.waitpid(pid, 0)
+        for ax, shown in zip(axes, visible):
+            ax.set_visible(shown)
+    if len(other) != mine.nbytes:
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())
+    return np.minimum(mine, np.frombuffer(other, dtype=np.uint8).reshape(mine.shape))
 
 
 def _sensor_peaks(table) -> list[str]:
