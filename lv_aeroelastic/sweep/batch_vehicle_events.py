@@ -10,6 +10,10 @@ that bracket events come from a rotation recurrence (one exp, cos and sin per mo
 segment instead of 33); every event is then located on the exact closed form by the solver's
 safeguarded Newton/bisection, so a sub-step value that differs from the scalar path's in the
 last bits can move a bracket by one sub-step, not the event.
+
+The helpers called per segment allocate nothing and are compiled without numba's reference
+counting (``_nrt=False``): its atomic increment and decrement of every array argument took
+half of the kernel's time (measured with perf); the arithmetic is the same, bit for bit.
 """
 
 import math
@@ -21,13 +25,13 @@ from .batch import _sign
 NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET = 0, 1, 2, 3, 4, 5
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _on(y, level, up):
     """Whether y is on the changed side of a crossing (rising >=, falling <)."""
     return y >= level if up else y < level
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _y(tau, n, Y0, Y1, sg, wd, ta, tc):
     """Segment.y: y_f at offset tau."""
     out = Y0 + Y1 * tau
@@ -37,7 +41,7 @@ def _y(tau, n, Y0, Y1, sg, wd, ta, tc):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _yd(tau, n, Y1, sg, wd, tcv, tdv):
     """Segment.yd: dy_f/dt at offset tau."""
     out = Y1
@@ -47,7 +51,7 @@ def _yd(tau, n, Y1, sg, wd, tcv, tdv):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ydd(tau, n, sg, wd, r1, r2):
     """Segment.ydd: d2y_f/dt2 at offset tau (r1 = w d - s c, r2 = s d + w c)."""
     out = 0.0
@@ -57,7 +61,7 @@ def _ydd(tau, n, sg, wd, r1, r2):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
@@ -117,7 +121,7 @@ def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, x
                  xtol)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
@@ -129,7 +133,7 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
     return tau, y, v
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rotate(n, ec, es, E, C, S):
     """Advance every mode's (e cos, e sin) by one sub-step."""
     for i in range(n):
@@ -138,7 +142,7 @@ def _rotate(n, ec, es, E, C, S):
         es[i] = E[i] * (s * C[i] + c * S[i])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, up_a, lev_b,
            up_b, eh, ch, sh):
     """
@@ -181,7 +185,7 @@ def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, u
         _on(y0, lev_b, up_b) == _on(y1, lev_b, up_b)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3,
                  at_peak, instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol,
                  simultaneous, ec, es, E, C, S, eh, ch, sh):
@@ -285,7 +289,7 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     return NONE, horizon, False, False
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dot(n, a, b):
     out = 0.0
     for i in range(n):

@@ -35,7 +35,7 @@ from .batch_vehicle_events import _dot, _first_event, _y, BUFFET, CROSSING, NONE
 OUT_FIXED = 9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
                    s_k, s_next, peaks, vel, skip, amp_v, rot):
     """
@@ -88,7 +88,7 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
                 s_next[s] = s_k[s] / s_rate[s]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
 def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v):
     """Segment.state: q and q' of every mode at offset tau, into q and v."""
     for i in range(n):
