@@ -22,6 +22,10 @@ Per engine the actuator state is a row of ``state`` (:data:`DELTA`, :data:`RATE`
 constants a row of ``const`` (:data:`W`, :data:`ZETA`, :data:`LAM_RE`, :data:`LAM_IM`,
 :data:`RLIM`, :data:`PLIM`, :data:`WINDOW`), its piece a row of ``piece`` (:data:`KIND`,
 :data:`P_COMMAND`, :data:`DELTA0`, :data:`RATE0`, :data:`SLOPE`) and a complex amplitude.
+The helpers that allocate nothing are compiled without numba's reference counting
+(``_nrt=False``, as the kernel's own): its atomic increment and decrement of every array
+handed on would cost more than their arithmetic.
+
 A pair is a row of ``pz`` (lambda, mu, h, K, kx = K / (lambda - conj(mu)), kx / h, kx mu / h)
 and of ``pf`` (mode, phi_i(x_f), 2 zeta_i w_i, w_i^2, w_d,i, |h|): the last two of ``pz`` and
 ``|h|`` spare the sub-step values and the readings a complex division each (0 at resonance).
@@ -95,7 +99,7 @@ def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
 
 
 # the actuator ---------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def act_start(state, const, piece, amp):
     """GimbalActuator.start: the piece from the state (deciding rate-limited or free)."""
     d, r, big_r = state[DELTA], state[RATE], const[RLIM]
@@ -126,12 +130,12 @@ def act_start(state, const, piece, amp):
     amp[0] = complex(err, (err * const[LAM_RE] - r) / const[LAM_IM])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _lam(const):
     return complex(const[LAM_RE], const[LAM_IM])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def act_angle(piece, amp, const, tau):
     """Piece.angle at one offset."""
     if piece[KIND] == LIMITED_KIND:
@@ -141,7 +145,7 @@ def act_angle(piece, amp, const, tau):
     return piece[P_COMMAND] + (amp[0] * cmath.exp(_lam(const) * tau)).real
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def act_derivative(piece, amp, const, tau, order):
     """Piece.derivative: d^order delta / dt^order (order 1, 2 or 3) at one offset."""
     if piece[KIND] != FREE:
@@ -156,7 +160,7 @@ def act_derivative(piece, amp, const, tau, order):
     return (amp[0] * power * cmath.exp(lam * tau)).real
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _act_g(x, kind, sign, big_r, piece, amp, const):
     """Return the root finder's (f, f'): kind 0: sign delta' - R, else delta''."""
     if kind == 0:
@@ -165,7 +169,7 @@ def _act_g(x, kind, sign, big_r, piece, amp, const):
     return act_derivative(piece, amp, const, x, 2), act_derivative(piece, amp, const, x, 3)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const):
     """solver._root on sign delta' - R (kind 0) or on delta'' (kind 1)."""
     neg = f_lo < 0.0
@@ -261,7 +265,7 @@ def _entry(piece, amp, const, horizon):
     return min(first, _search(piece, amp, const, t_min, horizon, s))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def act_event_quick(piece, amp, const, e):
     """
     GimbalActuator.event_time where no search is needed: (searched, time) of engine e.
@@ -287,7 +291,7 @@ def act_event_time(piece, amp, const, horizon):
     return _entry(piece, amp, const, min(horizon, const[WINDOW]))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def act_finish(state, piece, amp, const, tau, event):
     """GimbalActuator.finish: the state at the piece's offset ``tau``; enter or leave the limit."""
     state[DELTA] = act_angle(piece, amp, const, tau)
@@ -303,7 +307,7 @@ def act_finish(state, piece, amp, const, tau, event):
         state[RATE] = s * const[RLIM]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def act_command(state, const, value):
     """GimbalActuator.set_command's clamp; return whether the held command changes."""
     limit = const[PLIM]
@@ -314,7 +318,7 @@ def act_command(state, const, value):
 
 
 # the forcing ----------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb, pz, pf):
     """
     EngineSegment.__init__: each mode's polynomial part ``ea + eb tau`` and the pairs.
@@ -360,7 +364,7 @@ def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, e
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _expm1(z):
     """engine_forcing.expm1 for one complex value."""
     x, y = z.real, z.imag
@@ -368,14 +372,14 @@ def _expm1(z):
     return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pair_values(pz, pf, p, tau):
     """_Pair.values: pair p's q, q', q'' at one offset."""
     return pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2], pf[p, 3],
                     pf[p, 4], tau)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pair_xyz(lam, mu, h, k, kx, tz, w2, wd, tau):
     """
     _Pair.values of one pair given as numbers: q, q', q'' at one offset.
@@ -398,7 +402,7 @@ def pair_xyz(lam, mu, h, k, kx, tz, w2, wd, tau):
     return x, xv, xa
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pair_velocity(mu, h, kx, kxmuh, abs_h, wd, tau, e_mu, e_lam):
     """
     One pair's q' at one offset from exp(mu tau) and exp(lambda tau) (a sensor's reading).
@@ -418,7 +422,7 @@ def pair_velocity(mu, h, kx, kxmuh, abs_h, wd, tau, e_mu, e_lam):
     return (kx * (e_lam + mu * d1 - (mu * e_mu).imag / wd)).real
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def fairing_terms(n_p, pz, pf, tau):
     """EngineSegment._fairing_terms: the pairs' share of y_f, y_f', y_f'' at one offset."""
     y = yd = ydd = 0.0
@@ -432,7 +436,7 @@ def fairing_terms(n_p, pz, pf, tau):
     return y, yd, ydd
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def grid_start(n_p, pz, pg, step):
     """Start the sub-step recurrence of every pair: exp(mu step), exp(lambda step), 1, 1."""
     for p in range(n_p):
@@ -442,7 +446,7 @@ def grid_start(n_p, pz, pg, step):
         pg[p, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def grid_rotate(n_p, pg):
     """Advance every pair's exp(mu tau), exp(lambda tau) by one sub-step."""
     for p in range(n_p):
@@ -450,7 +454,7 @@ def grid_rotate(n_p, pg):
         pg[p, 3] = pg[p, 3] * pg[p, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def add_modal(n_p, pz, pf, tau, q, v):
     """EngineSegment.state's pair terms: add each pair's q and q' to its mode."""
     for p in range(n_p):
@@ -460,7 +464,7 @@ def add_modal(n_p, pz, pf, tau, q, v):
         v[i] += xv
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def third_terms(n_p, pz, pf, acc0, f1):
     """
     EngineSegment.third's pair terms at tau = 0: Re K into ``acc0``, Re(K lambda) into ``f1``.

@@ -15,6 +15,10 @@ With engines (MODEL.md section 10) the segment also holds ``n_p`` pairs ``Re[K e
 tau)]`` of the free actuators (:mod:`.batch_engines`, rows of ``pz``, ``pf``): y_f and its
 derivatives add their share (:func:`~.batch_engines.fairing_terms`) as
 core.engine_forcing.EngineSegment adds it; with pairs the sub-step walk is always taken.
+
+The helpers called per segment allocate nothing and are compiled without numba's reference
+counting (``_nrt=False``): its atomic increment and decrement of every array argument took
+half of the kernel's time (measured with perf); the arithmetic is the same, bit for bit.
 """
 
 import math
@@ -27,13 +31,13 @@ from .batch_engines import fairing_terms, grid_rotate, grid_start, pair_xyz
 NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _on(y, level, up):
     """Whether y is on the changed side of a crossing (rising >=, falling <)."""
     return y >= level if up else y < level
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _y(tau, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf):
     """Segment.y: y_f at offset tau (EngineSegment.y with pairs)."""
     out = Y0 + Y1 * tau
@@ -45,7 +49,7 @@ def _y(tau, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _yd(tau, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf):
     """Segment.yd: dy_f/dt at offset tau."""
     out = Y1
@@ -57,7 +61,7 @@ def _yd(tau, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     """Segment.ydd: d2y_f/dt2 at offset tau (r1 = w d - s c, r2 = s d + w c)."""
     out = 0.0
@@ -69,7 +73,7 @@ def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
@@ -143,7 +147,7 @@ def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, x
                  xtol, n_p, pz, pf)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
@@ -169,7 +173,7 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg
     return tau, y, v
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rotate(n, ec, es, E, C, S):
     """Advance every mode's (e cos, e sin) by one sub-step."""
     for i in range(n):
@@ -178,7 +182,7 @@ def _rotate(n, ec, es, E, C, S):
         es[i] = E[i] * (s * C[i] + c * S[i])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, up_a, lev_b,
            up_b, eh, ch, sh):
     """
@@ -221,7 +225,7 @@ def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, u
         _on(y0, lev_b, up_b) == _on(y1, lev_b, up_b)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3,
                  at_peak, instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol,
                  simultaneous, ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg, stop):
@@ -335,7 +339,7 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     return NONE, horizon, False, False
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dot(n, a, b):
     out = 0.0
     for i in range(n):

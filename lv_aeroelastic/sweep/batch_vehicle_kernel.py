@@ -45,7 +45,7 @@ from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROS
 OUT_FIXED = 9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
 def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
                    s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf):
     """
@@ -110,7 +110,7 @@ def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate
                 s_next[s] = s_k[s] / s_rate[s]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
 def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
     """Segment.state (EngineSegment.state): q and q' of every mode at offset tau, into q, v."""
     for i in range(n):
@@ -130,7 +130,7 @@ def _finish_all(n_e, act, piece, amp, const, tau, kind, act_ev):
                    kind == ACTUATOR and act_ev[e])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark, t_end):
     """
     Time of the next cut that certainly comes: a regime change or the end, or a command.
