@@ -19,6 +19,8 @@ actuators driven through many command steps so that both limits are hit.
 """
 
 import math
+from pathlib import Path
+import re
 
 from lv_aeroelastic.core.actuator import GimbalActuator
 from lv_aeroelastic.core.case import run_case
@@ -27,11 +29,17 @@ from lv_aeroelastic.core.engines import ActuatorSpec, Engine
 from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.solver import _root, ModalSystem
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
+from lv_aeroelastic.errors import LvAeroelasticError
+from lv_aeroelastic.resources import config_dir
+from lv_aeroelastic.storage.config import load_vehicle_mapping
 from lv_aeroelastic.sweep import batch, batch_engines as be
+from lv_aeroelastic.sweep.engine import run_sweep
+from lv_aeroelastic.sweep.spec import SweepSpec
 import numpy as np
 import pytest
 from random_cases import random_after_exit, random_flight, random_vehicle
 from test_batch_vehicle import difference
+import yaml
 
 TOL = 1e-12
 
@@ -254,12 +262,70 @@ def test_commanded_engine_cases_give_the_scalar_answers(block, monkeypatch):
 
 def test_the_engine_sweep_is_built_in_bulk_as_case_by_case():
     """The commanded-engine spec's cases in bulk (sweep/bulk_vehicle.py) are SweepSpec.case's."""
-    from lv_aeroelastic.resources import config_dir
     from lv_aeroelastic.sweep import bulk_vehicle
-    from lv_aeroelastic.sweep.spec import SweepSpec
     spec = SweepSpec.from_file(config_dir() / 'sweeps' / 'vehicle_engine_1000.yaml')
     assert bulk_vehicle.eligible(spec)
     got = bulk_vehicle.vehicle_cases(spec, 0, 60)
     want = [spec.case(k) for k in range(60)]
     assert got == want
     assert all(c.vehicle.engines and c.flight['commands']['main'] for c in got)
+
+
+ENGINE_SPEC = Path(__file__).resolve().parent.parent / 'config' / 'sweeps' / \
+    'vehicle_engine_1000.yaml'
+
+
+def test_the_engine_sweep_spec_equals_the_scalar_path():
+    """The shipped commanded-engine spec: 6 cases through the kernel and the scalar way."""
+    spec = SweepSpec.from_file(ENGINE_SPEC, cases=6)
+    cases = [c.solver_input() for c in spec.cases_between(0, 6)]
+    assert len(cases[0]['flight']['commands']['time_s']) == 501
+    got = batch.solve_batch(cases)
+    assert max(difference(a, run_case(c)) for a, c in zip(got, cases)) <= 1e-9
+    assert all(a['peak_in_regime'] is not None and a['peak_imu_aft_rate_rad_s'] > 0.0
+               for a in got)
+
+
+def test_the_commands_change_the_answers_and_survive_the_resolved_spec():
+    """Commands are applied (the answers move) and spec.yaml's inline table rebuilds them."""
+    spec = SweepSpec.from_file(ENGINE_SPEC, cases=3)
+    again = SweepSpec(yaml.safe_load(yaml.safe_dump(spec.resolved(), sort_keys=False)))
+    assert [again.case(k) for k in range(3)] == [spec.case(k) for k in range(3)]
+    with_commands = spec.case(0).solver_input()
+    without = dict(with_commands, flight={k: v for k, v in with_commands['flight'].items()
+                                          if k != 'commands'})
+    a, b = batch.solve_batch([with_commands, without])
+    assert a['peak_after_exit'] > 2.0 * b['peak_after_exit']
+
+
+def test_commands_for_an_unknown_engine_go_the_scalar_way_with_their_reason(tmp_path):
+    """A case the kernel cannot run says why in summary.json, and the scalar path refuses it."""
+    data = load_vehicle_mapping(config_dir() / 'vehicles' / 'two_mode_example.yaml')
+    spec = SweepSpec({'cases': 2, 'base': {'vehicle_data': data}, 'after_exit_s': 0.2,
+                      'flight': {'commands': {'time_s': [0.0, 1.0], 'aux': [0.01, 0.0]}}})
+    summary = run_sweep(spec, tmp_path, workers=1, progress=False, plot=False)
+    assert summary['solver'] == {'scalar': 2, 'batch': 0}
+    assert list(summary['scalar_cases']) == [
+        'a gimbal command for an engine the vehicle does not have']
+    assert summary['failed'] == 2
+
+
+@pytest.mark.parametrize('flight, message', [
+    ({'commands': 'config/flights/transonic_1g.csv'}, 'has no gimbal_<engine>_rad column'),
+    ({'commands': 'config/flights/nowhere.csv'}, "cannot find 'config/flights/nowhere.csv'"),
+    ({'commands': {'time_s': [0.0, 0.0], 'main': [0.0, 0.1]}}, 'times must be >= 0 and incr'),
+    ({'commands': {'time_s': [0.0, 1.0], 'main': [0.0]}}, 'one value per time_s'),
+    ({'commands': {'time_s': [0.0], 'main': ['x']}}, 'commands.main: expected a list of fin'),
+    ({'commands': [1, 2]}, 'flight.commands: expected {time_s'),
+])
+def test_bad_commands_are_refused_in_one_line(flight, message):
+    data = load_vehicle_mapping(config_dir() / 'vehicles' / 'two_mode_example.yaml')
+    with pytest.raises(LvAeroelasticError, match=re.escape(message)) as err:
+        SweepSpec({'cases': 1, 'base': {'vehicle_data': data}, 'flight': flight},
+                  base_dir=config_dir().parent)
+    assert '\n' not in str(err.value)
+
+
+def test_commands_need_a_vehicle():
+    with pytest.raises(LvAeroelasticError, match='gimbal commands need a vehicle'):
+        SweepSpec({'cases': 1, 'flight': {'commands': {'time_s': [0.0], 'main': [0.0]}}})

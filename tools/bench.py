@@ -284,35 +284,45 @@ def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int 
             'load_average_1min': round(os.getloadavg()[0], 2)}
 
 
-def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10) -> dict:
+def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int = 3) -> dict:
     """
     Issue 15.2: the commanded-engine vehicle sweep as a whole process, and the scalar path.
 
-    As :func:`bench_sweep_vehicle` with ``config/sweeps/vehicle_engine_1000.yaml`` (two modes,
-    two IMUs, the main engine with its rate- and position-limited actuator, 50 Hz gimbal
-    commands in the flight): the kernel's whole process against ``--solver scalar`` on the
-    first cases in the same run.
+    As :func:`bench_sweep_vehicle` (best of ``repeats``, the processes' own CPU seconds) with
+    ``config/sweeps/vehicle_engine_1000.yaml``: two modes, two IMUs, the main engine with its
+    rate- and position-limited actuator, 50 Hz gimbal commands in the flight, through the
+    vehicle kernel's engine terms (sweep/batch_engines.py), against ``--solver scalar`` on the
+    first cases in the same run. Target: >= 500 cases/s (``cases_per_s``).
     """
+    import resource
     spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_engine_1000.yaml')
+
+    def child_cpu():
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
                            '--no-progress'), check=True, capture_output=True)
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--cases', str(cases),
-                           '--no-progress'), check=True, capture_output=True)
-        batch_s = time.perf_counter() - start
-        summary = json.loads(Path(f'{tmp}/batch/summary.json').read_text())
+        runs = []
+        for k in range(repeats):
+            cpu, start = child_cpu(), time.perf_counter()
+            subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch{k}', '--cases', str(cases),
+                               '--no-progress'), check=True, capture_output=True)
+            runs.append((time.perf_counter() - start, child_cpu() - cpu))
+        batch_s, batch_cpu = min(runs)
+        summary = json.loads(Path(f'{tmp}/batch0/summary.json').read_text())
         start = time.perf_counter()
         subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
                            '--solver', 'scalar', '--no-progress'), check=True,
                        capture_output=True)
         scalar_s = time.perf_counter() - start
     rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
-    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cpu_s': round(batch_cpu, 2),
+            'cases_per_s': round(rate), 'target_cases_per_s': 500,
             'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
             'scalar_cases_per_s': round(scalar_rate, 2),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
-            'target_cases_per_s': 500}
+            'load_average_1min': round(os.getloadavg()[0], 2)}
 
 
 def bench_batch() -> dict:
