@@ -57,9 +57,9 @@ class Compiled:
     """The compiled actuator's arrays for one engine."""
 
     def __init__(self, engine):
-        self.const = be.actuator_constants(engine)
-        self.state = np.zeros(5)
-        self.piece = np.zeros(5)
+        self.const = be.actuator_constants(engine)[None, :]   # engine 0 of one
+        self.state = np.zeros((1, 5))
+        self.piece = np.zeros((1, 5))
         self.amp = np.zeros(1, dtype=complex)
 
 
@@ -81,18 +81,18 @@ def test_the_actuator_pieces_and_events_are_the_scalar_ones():
         for step in range(80):
             if rng.uniform() < 0.3:
                 value = float(rng.uniform(-1.6, 1.6) * limit)
-                assert be.act_command(got.state, got.const, value) == ref.set_command(value)
+                assert be.act_command(got.state, got.const, 0, value) == ref.set_command(value)
             piece = ref.start()
-            be.act_start(got.state, got.const, got.piece, got.amp)
+            be.act_start(got.state, got.const, got.piece, got.amp, 0)
             seen[piece.kind] += 1
-            assert got.piece[be.KIND] == kinds[piece.kind]
+            assert got.piece[0, be.KIND] == kinds[piece.kind]
             for field, key in ((be.P_COMMAND, 'command'), (be.DELTA0, 'delta0'),
                                (be.RATE0, 'rate0'), (be.SLOPE, 'slope')):
-                assert got.piece[field] == getattr(piece, key)
+                assert got.piece[0, field] == getattr(piece, key)
             assert got.amp[0] == piece.amp
             horizon = float(rng.uniform(0.2, 1.5)) * ref.window
             t_ref = ref.event_time(piece, horizon, _root)
-            t_got = be.act_event_time(got.piece, got.amp, got.const, horizon)
+            t_got = be.act_event_time(got.piece, got.amp, got.const, 0, horizon)
             assert (t_ref == math.inf) == (t_got == math.inf)
             event = t_ref < horizon
             if t_ref != math.inf:
@@ -101,13 +101,14 @@ def test_the_actuator_pieces_and_events_are_the_scalar_ones():
             tau = max(t_ref, 0.0) if event else horizon * float(rng.uniform(0.1, 1.0))
             events += event
             ref.finish(piece, tau, event)
-            be.act_finish(got.state, got.piece, got.amp, got.const, tau, event)
-            assert close(got.state[be.DELTA], ref.delta, limit)
-            assert close(got.state[be.RATE], ref.rate, ref.rate_limit)
-            assert got.state[be.LIMITED] == ref.limited
-            assert bool(got.state[be.LEFT]) == ref._left
+            be.act_finish(got.state, got.piece, got.amp, got.const, 0, tau, event)
+            state = got.state[0]
+            assert close(state[be.DELTA], ref.delta, limit)
+            assert close(state[be.RATE], ref.rate, ref.rate_limit)
+            assert state[be.LIMITED] == ref.limited
+            assert bool(state[be.LEFT]) == ref._left
             # carry the reference's state on, so that a last-bit difference cannot grow
-            got.state[be.DELTA], got.state[be.RATE] = ref.delta, ref.rate
+            state[be.DELTA], state[be.RATE] = ref.delta, ref.rate
     assert min(seen.values()) > 20 and events > 100   # every kind and many limit events
     assert exact > events // 2                         # mostly the scalar's very bits
 
@@ -150,14 +151,14 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
         seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece], coeffs,
                             mass)
         got = Compiled(engine)
-        got.state[:] = [piece.delta0, piece.rate0, piece.command, 0.0, 0.0]
-        be.act_start(got.state, got.const, got.piece, got.amp)
-        pieces = got.piece[None, :]
+        got.state[0] = [piece.delta0, piece.rate0, piece.command, 0.0, 0.0]
+        be.act_start(got.state, got.const, got.piece, got.amp, 0)
+        pieces = got.piece
         ce, ke = (np.array([c]) for c in coeffs[0])
         n = 2
         ea, eb = np.zeros(n), np.zeros(n)
         pz, pf = np.zeros((2, 7), dtype=complex), np.zeros((2, 6))
-        count = be.pieces_forcing(1, n, pieces, got.amp, got.const[None, :], ce, ke, seg.sigma,
+        count = be.pieces_forcing(1, n, pieces, got.amp, got.const, ce, ke, seg.sigma,
                                   seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
         assert count == len(seg.pairs) == 2
         assert (ea == seg.ea).all() and (eb == seg.eb).all()
@@ -192,12 +193,12 @@ def test_the_third_derivative_terms_are_the_segments():
     q0, v0 = np.array([1e-3, -2e-3]), np.array([0.01, 0.02])
     seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece], coeffs, mass)
     got = Compiled(engine)
-    got.state[be.COMMAND] = actuator.command
-    be.act_start(got.state, got.const, got.piece, got.amp)
+    got.state[0, be.COMMAND] = actuator.command
+    be.act_start(got.state, got.const, got.piece, got.amp, 0)
     ce, ke = (np.array([c]) for c in coeffs[0])
     ea, eb = np.zeros(2), np.zeros(2)
     pz, pf = np.zeros((2, 7), dtype=complex), np.zeros((2, 6))
-    count = be.pieces_forcing(1, 2, got.piece[None, :], got.amp, got.const[None, :], ce, ke,
+    count = be.pieces_forcing(1, 2, got.piece, got.amp, got.const, ce, ke,
                               seg.sigma, seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
     acc0, f1 = ea + eb * 0.0, seg.gain * seg.b + eb
     be.third_terms(count, pz, pf, acc0, f1)

@@ -17,7 +17,8 @@ events as the scalar event solver:
   by the divided differences (resonance included), :func:`fairing_terms` the pairs' share of
   y_f and its two derivatives (what the kernel's root finding adds to the modes' closed form).
 
-Per engine the actuator state is a row of ``state`` (:data:`DELTA`, :data:`RATE`,
+Per engine ``e`` (the functions take the arrays and ``e``: no views, no reference counts)
+the actuator state is a row of ``state`` (:data:`DELTA`, :data:`RATE`,
 :data:`COMMAND`, :data:`LIMITED` (+-1 or 0), :data:`LEFT` (1: just left the limit)), its
 constants a row of ``const`` (:data:`W`, :data:`ZETA`, :data:`LAM_RE`, :data:`LAM_IM`,
 :data:`RLIM`, :data:`PLIM`, :data:`WINDOW`), its piece a row of ``piece`` (:data:`KIND`,
@@ -100,82 +101,84 @@ def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
 
 # the actuator ---------------------------------------------------------------------------------
 @njit(cache=True, _nrt=False)
-def act_start(state, const, piece, amp):
+def act_start(state, const, piece, amp, e):
     """GimbalActuator.start: the piece from the state (deciding rate-limited or free)."""
-    d, r, big_r = state[DELTA], state[RATE], const[RLIM]
-    w, zeta, command = const[W], const[ZETA], state[COMMAND]
-    if state[LIMITED] == 0.0 and state[LEFT] == 0.0 and abs(r) >= big_r * (1.0 - AT_LIMIT):
+    d, r, big_r = state[e, DELTA], state[e, RATE], const[e, RLIM]
+    w, zeta, command = const[e, W], const[e, ZETA], state[e, COMMAND]
+    if state[e, LIMITED] == 0.0 and state[e, LEFT] == 0.0 and \
+            abs(r) >= big_r * (1.0 - AT_LIMIT):
         s = 1.0 if r > 0.0 else -1.0
         if s * (w * w * (command - d) - 2.0 * zeta * w * (s * big_r)) > 0.0:
-            state[LIMITED] = s
-    state[LEFT] = 0.0
-    piece[P_COMMAND] = command
-    piece[SLOPE] = 0.0
-    amp[0] = 0j
-    if state[LIMITED] != 0.0:
-        s = state[LIMITED]
+            state[e, LIMITED] = s
+    state[e, LEFT] = 0.0
+    piece[e, P_COMMAND] = command
+    piece[e, SLOPE] = 0.0
+    amp[e] = 0j
+    if state[e, LIMITED] != 0.0:
+        s = state[e, LIMITED]
         if (command - d) / (s * big_r) - 2.0 * zeta / w > 0.0:
-            state[RATE] = s * big_r
-            piece[KIND], piece[DELTA0], piece[RATE0], piece[SLOPE] = LIMITED_KIND, d, s * big_r, \
-                s * big_r
+            state[e, RATE] = s * big_r
+            piece[e, KIND], piece[e, DELTA0] = LIMITED_KIND, d
+            piece[e, RATE0], piece[e, SLOPE] = s * big_r, s * big_r
             return
-        state[LIMITED] = 0.0
+        state[e, LIMITED] = 0.0
     err = d - command
-    limit = const[PLIM]
+    limit = const[e, PLIM]
     if abs(err) <= REST * limit and abs(r) <= REST * limit * w:
-        state[DELTA], state[RATE] = command, 0.0
-        piece[KIND], piece[DELTA0], piece[RATE0] = REST_KIND, command, 0.0
+        state[e, DELTA], state[e, RATE] = command, 0.0
+        piece[e, KIND], piece[e, DELTA0], piece[e, RATE0] = REST_KIND, command, 0.0
         return
-    piece[KIND], piece[DELTA0], piece[RATE0] = FREE, d, r
-    amp[0] = complex(err, (err * const[LAM_RE] - r) / const[LAM_IM])
+    piece[e, KIND], piece[e, DELTA0], piece[e, RATE0] = FREE, d, r
+    amp[e] = complex(err, (err * const[e, LAM_RE] - r) / const[e, LAM_IM])
 
 
 @njit(cache=True, _nrt=False)
-def _lam(const):
-    return complex(const[LAM_RE], const[LAM_IM])
+def _lam(const, e):
+    return complex(const[e, LAM_RE], const[e, LAM_IM])
 
 
 @njit(cache=True, _nrt=False)
-def act_angle(piece, amp, const, tau):
+def act_angle(piece, amp, const, e, tau):
     """Piece.angle at one offset."""
-    if piece[KIND] == LIMITED_KIND:
-        return piece[DELTA0] + piece[SLOPE] * tau
-    if piece[KIND] == REST_KIND:
-        return piece[P_COMMAND] + 0.0 * tau
-    return piece[P_COMMAND] + (amp[0] * cmath.exp(_lam(const) * tau)).real
+    if piece[e, KIND] == LIMITED_KIND:
+        return piece[e, DELTA0] + piece[e, SLOPE] * tau
+    if piece[e, KIND] == REST_KIND:
+        return piece[e, P_COMMAND] + 0.0 * tau
+    return piece[e, P_COMMAND] + (amp[e] * cmath.exp(_lam(const, e) * tau)).real
 
 
 @njit(cache=True, _nrt=False)
-def act_derivative(piece, amp, const, tau, order):
+def act_derivative(piece, amp, const, e, tau, order):
     """Piece.derivative: d^order delta / dt^order (order 1, 2 or 3) at one offset."""
-    if piece[KIND] != FREE:
-        value = piece[SLOPE] if (order == 1 and piece[KIND] == LIMITED_KIND) else 0.0
+    if piece[e, KIND] != FREE:
+        value = piece[e, SLOPE] if (order == 1 and piece[e, KIND] == LIMITED_KIND) else 0.0
         return value + 0.0 * tau
-    lam = _lam(const)
+    lam = _lam(const, e)
     power = lam                  # lam ** order as CPython's complex power takes it
     if order == 2:
         power = lam * lam
     elif order == 3:
         power = lam * (lam * lam)
-    return (amp[0] * power * cmath.exp(lam * tau)).real
+    return (amp[e] * power * cmath.exp(lam * tau)).real
 
 
 @njit(cache=True, _nrt=False)
-def _act_g(x, kind, sign, big_r, piece, amp, const):
+def _act_g(x, kind, sign, big_r, piece, amp, const, e):
     """Return the root finder's (f, f'): kind 0: sign delta' - R, else delta''."""
     if kind == 0:
-        return sign * act_derivative(piece, amp, const, x, 1) - big_r, \
-            sign * act_derivative(piece, amp, const, x, 2)
-    return act_derivative(piece, amp, const, x, 2), act_derivative(piece, amp, const, x, 3)
+        return sign * act_derivative(piece, amp, const, e, x, 1) - big_r, \
+            sign * act_derivative(piece, amp, const, e, x, 2)
+    return act_derivative(piece, amp, const, e, x, 2), \
+        act_derivative(piece, amp, const, e, x, 3)
 
 
 @njit(cache=True, _nrt=False)
-def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const):
+def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const, e):
     """solver._root on sign delta' - R (kind 0) or on delta'' (kind 1)."""
     neg = f_lo < 0.0
     x = 0.5 * (lo + hi)
     for _ in range(200):
-        fx, d = _act_g(x, kind, sign, big_r, piece, amp, const)
+        fx, d = _act_g(x, kind, sign, big_r, piece, amp, const, e)
         if fx == 0.0:
             return x
         if (fx < 0.0) == neg:
@@ -193,9 +196,9 @@ def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const):
 
 
 @njit(cache=True)
-def _search(piece, amp, const, start, horizon, sign):
+def _search(piece, amp, const, e, start, horizon, sign):
     """GimbalActuator._search: first offset in [start, horizon] where sign delta' reaches R."""
-    big_r = const[RLIM]
+    big_r = const[e, RLIM]
     n = SUBSTEPS
     tau = np.empty(n + 1)
     r = np.empty(n + 1)
@@ -203,8 +206,8 @@ def _search(piece, amp, const, start, horizon, sign):
     for k in range(n + 1):
         tau[k] = start + (k * (1.0 / n)) * (horizon - start) if k < n else \
             start + 1.0 * (horizon - start)
-        r[k] = sign * act_derivative(piece, amp, const, tau[k], 1)
-        acc[k] = sign * act_derivative(piece, amp, const, tau[k], 2)
+        r[k] = sign * act_derivative(piece, amp, const, e, tau[k], 1)
+        acc[k] = sign * act_derivative(piece, amp, const, e, tau[k], 2)
     r[0] = min(r[0], big_r * (1.0 - AT_LIMIT))
     last = n
     for k in range(n):
@@ -219,35 +222,35 @@ def _search(piece, amp, const, start, horizon, sign):
             return math.inf
         lo, hi = tau[k], tau[k + 1]
         if k != last:
-            a_lo = act_derivative(piece, amp, const, lo, 2)
+            a_lo = act_derivative(piece, amp, const, e, lo, 2)
             t_peak = lo if a_lo == 0.0 else _act_root(1, sign, big_r, lo, hi, a_lo, piece, amp,
-                                                      const)
-            if sign * act_derivative(piece, amp, const, t_peak, 1) - big_r < 0.0:
+                                                      const, e)
+            if sign * act_derivative(piece, amp, const, e, t_peak, 1) - big_r < 0.0:
                 continue
             hi = t_peak
-        g_lo = sign * act_derivative(piece, amp, const, lo, 1) - big_r
+        g_lo = sign * act_derivative(piece, amp, const, e, lo, 1) - big_r
         if g_lo >= 0.0:
             return lo
-        return _act_root(0, sign, big_r, lo, hi, g_lo, piece, amp, const)
+        return _act_root(0, sign, big_r, lo, hi, g_lo, piece, amp, const, e)
     return math.inf
 
 
 @njit(cache=True)
-def _entry(piece, amp, const, horizon):
+def _entry(piece, amp, const, e, horizon):
     """GimbalActuator._entry: first offset in [0, horizon] where |delta'| reaches R, or inf."""
-    big_r = const[RLIM]
-    r0 = piece[RATE0]
+    big_r = const[e, RLIM]
+    r0 = piece[e, RATE0]
     if abs(r0) < big_r * (1.0 - AT_LIMIT):
-        return min(_search(piece, amp, const, 0.0, horizon, 1.0),
-                   _search(piece, amp, const, 0.0, horizon, -1.0))
+        return min(_search(piece, amp, const, e, 0.0, horizon, 1.0),
+                   _search(piece, amp, const, e, 0.0, horizon, -1.0))
     s = 1.0 if r0 > 0.0 else -1.0
-    first = _search(piece, amp, const, 0.0, horizon, -s)
+    first = _search(piece, amp, const, e, 0.0, horizon, -s)
     n = SUBSTEPS
     inward = -1
     m = -1
     for k in range(n + 1):
         tau = (k * (1.0 / n)) * horizon if k < n else 1.0 * horizon
-        acc = s * act_derivative(piece, amp, const, tau, 2)
+        acc = s * act_derivative(piece, amp, const, e, tau, 2)
         if inward < 0:
             if acc < 0.0:
                 inward = k
@@ -258,11 +261,11 @@ def _entry(piece, amp, const, horizon):
         return first        # never inward, or s delta' falls through the whole horizon
     lo = ((m - 1) * (1.0 / n)) * horizon
     hi = (m * (1.0 / n)) * horizon if m < n else 1.0 * horizon
-    a_lo = act_derivative(piece, amp, const, lo, 2)
-    t_min = lo if a_lo == 0.0 else _act_root(1, s, big_r, lo, hi, a_lo, piece, amp, const)
-    if s * act_derivative(piece, amp, const, t_min, 1) >= big_r:
+    a_lo = act_derivative(piece, amp, const, e, lo, 2)
+    t_min = lo if a_lo == 0.0 else _act_root(1, s, big_r, lo, hi, a_lo, piece, amp, const, e)
+    if s * act_derivative(piece, amp, const, e, t_min, 1) >= big_r:
         return first        # a round-off graze of the limit, not a return
-    return min(first, _search(piece, amp, const, t_min, horizon, s))
+    return min(first, _search(piece, amp, const, e, t_min, horizon, s))
 
 
 @njit(cache=True, _nrt=False)
@@ -283,37 +286,37 @@ def act_event_quick(piece, amp, const, e):
 
 
 @njit(cache=True)
-def act_event_time(piece, amp, const, horizon):
+def act_event_time(piece, amp, const, e, horizon):
     """GimbalActuator.event_time: the piece's next event within ``horizon`` (inf: none)."""
-    searched, quick = act_event_quick(piece[None, :], amp, const[None, :], 0)
+    searched, quick = act_event_quick(piece, amp, const, e)
     if not searched:
         return quick
-    return _entry(piece, amp, const, min(horizon, const[WINDOW]))
+    return _entry(piece, amp, const, e, min(horizon, const[e, WINDOW]))
 
 
 @njit(cache=True, _nrt=False)
-def act_finish(state, piece, amp, const, tau, event):
+def act_finish(state, piece, amp, const, e, tau, event):
     """GimbalActuator.finish: the state at the piece's offset ``tau``; enter or leave the limit."""
-    state[DELTA] = act_angle(piece, amp, const, tau)
-    state[RATE] = act_derivative(piece, amp, const, tau, 1)
+    state[e, DELTA] = act_angle(piece, amp, const, e, tau)
+    state[e, RATE] = act_derivative(piece, amp, const, e, tau, 1)
     if not event:
         return
-    if piece[KIND] == LIMITED_KIND:
-        state[LIMITED] = 0.0
-        state[LEFT] = 1.0
+    if piece[e, KIND] == LIMITED_KIND:
+        state[e, LIMITED] = 0.0
+        state[e, LEFT] = 1.0
     else:
-        s = 1.0 if state[RATE] > 0.0 else -1.0
-        state[LIMITED] = s
-        state[RATE] = s * const[RLIM]
+        s = 1.0 if state[e, RATE] > 0.0 else -1.0
+        state[e, LIMITED] = s
+        state[e, RATE] = s * const[e, RLIM]
 
 
 @njit(cache=True, _nrt=False)
-def act_command(state, const, value):
+def act_command(state, const, e, value):
     """GimbalActuator.set_command's clamp; return whether the held command changes."""
-    limit = const[PLIM]
+    limit = const[e, PLIM]
     clamped = min(max(value, -limit), limit)
-    changed = clamped != state[COMMAND]
-    state[COMMAND] = clamped
+    changed = clamped != state[e, COMMAND]
+    state[e, COMMAND] = clamped
     return changed
 
 

@@ -122,11 +122,11 @@ def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
     add_modal(n_p, pz, pf, tau, q, v)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _finish_all(n_e, act, piece, amp, const, tau, kind, act_ev):
     """Every actuator's GimbalActuator.finish at the segment's offset tau."""
     for e in range(n_e):
-        act_finish(act[e], piece[e], amp[e:e + 1], const[e], tau,
+        act_finish(act, piece, amp, const, e, tau,
                    kind == ACTUATOR and act_ev[e])
 
 
@@ -151,7 +151,7 @@ def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, ma
     return stop
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb, pz, pf):
     """
     ExactSolver._build_engines' pieces and forcing: (engines on, number of pairs).
@@ -161,7 +161,7 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
     """
     on = False
     for e in range(n_e):
-        act_start(act[e], const[e], piece[e], amp[e:e + 1])
+        act_start(act, const, piece, amp, e)
         if not (piece[e, KIND] == REST_KIND and piece[e, P_COMMAND] == 0.0):
             on = True
     if not on:
@@ -308,7 +308,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             for e in range(n_e):
                 searched, ev_t[e] = act_event_quick(piece, amp_e, const, e)
                 if searched:
-                    ev_t[e] = act_event_time(piece[e], amp_e[e:e + 1], const[e], limit)
+                    ev_t[e] = act_event_time(piece, amp_e, const, e, limit)
                 first = min(first, ev_t[e])
             if first < limit:
                 limit = max(first, 0.0)
@@ -363,7 +363,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 ci += 1
                 changed = False
                 for e in range(n_e):
-                    if cmd_has[e] and act_command(act[e], const[e], cmd_v[ci - 1, e]):
+                    if cmd_has[e] and act_command(act, const, e, cmd_v[ci - 1, e]):
                         changed = True
                 if not changed:
                     continue
