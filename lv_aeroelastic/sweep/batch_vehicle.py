@@ -5,9 +5,11 @@ Vehicle cases at batch speed (issue 15.2): several modes, sensors and buffet in 
 
 The cases the paper kernel (:mod:`.batch`) does not run because they have a vehicle (modes in
 physical units sharing the fairing flow state, IMUs) or buffet go here: their constants are
-laid out as padded arrays, each case's buffet samples are generated at once by the scalar
-path's own :class:`~lv_aeroelastic.core.buffet.BuffetGenerator` (the same u_k, bit for bit;
-its shaping filter is designed once per spectrum), each interval's Mach scale is taken from
+laid out as padded arrays, every case's buffet samples are generated at once by
+:func:`~lv_aeroelastic.core.buffet_pages.first_pages_of_seeds` (the scalar path's
+:class:`~lv_aeroelastic.core.buffet.BuffetGenerator` arithmetic for all the seeds of a
+spectrum at once: the same u_k, bit for bit; a case longer than a page gets its own
+generator), each interval's Mach scale is taken from
 the flight as :class:`~lv_aeroelastic.core.solver.BuffetForce` takes it (the Mach received
 before the interval starts), and :mod:`.batch_vehicle_kernel` runs them all. The answers
 are core/case.py's (``_answers``), from the kernel's values at the regime changes and its

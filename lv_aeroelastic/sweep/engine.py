@@ -214,8 +214,12 @@ def _local(tasks, workers: int, take, meanwhile=None) -> None:
         return
     take(run_chunk(*tasks[0]))
     tasks = tasks[1:]
+    import gc
     import multiprocessing
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+    # what exists now is left out of the cycle collector while the pool runs: the workers'
+    # collections would otherwise walk (and so copy, page by page) the whole inherited heap
+    gc.freeze()
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
                                                     initializer=_init_worker)
     if meanwhile is not None:   # after the fork: no thread of ours is copied into a worker
@@ -230,6 +234,7 @@ def _local(tasks, workers: int, take, meanwhile=None) -> None:
         raise
     finally:
         pool.join()
+        gc.unfreeze()
 
 
 class _StopSignals:
