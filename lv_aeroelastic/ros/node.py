@@ -595,12 +595,20 @@ def node_flight(params):
 
 
 def declare_missing(node: Node, specs) -> dict:
-    """Declare the parameters of ``specs`` not yet declared (a lifecycle re-configure)."""
+    """
+    Declare the parameters of ``specs`` not yet declared (a lifecycle re-configure).
+
+    Those declared by an earlier configure keep their values; an empty array is declared by
+    type alone and stays uninitialized (get_parameter refuses it): its value is ().
+    """
     fresh = [s for s in specs if not node.has_parameter(s.name)]
     values = declare(node, fresh)
     for spec in specs:
         if spec.name not in values:
-            value = node.get_parameter(spec.name).value
+            try:
+                value = node.get_parameter(spec.name).value
+            except rclpy.exceptions.ParameterUninitializedException:
+                value = None
             values[spec.name] = ros_value(value) if spec.value_type is tuple else value
     return values
 

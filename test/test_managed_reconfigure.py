@@ -1,0 +1,72 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A lifecycle node configures again after cleanup (a HIL manager's reset).
+
+configure, activate, deactivate, cleanup, configure, activate on one real managed
+``aeroelastic_node`` process: the second configure must succeed (it failed with
+``buffet_psd_frequency_hz is not initialized``), outputs must flow again, and the second
+configuration must start from the initial condition with the parameters as they are then.
+"""
+
+import time
+
+import pytest
+from ros_helpers import CONFIG, Listener, start, stop
+
+pytestmark = pytest.mark.ros
+
+
+def call(client, request, timeout=20.0):
+    assert client.wait_for_service(timeout_sec=30.0), f'no service {client.srv_name}'
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert future.done(), f'{client.srv_name} did not answer'
+    return future.result()
+
+
+@pytest.mark.parametrize('extra', [(), ('--params-file', str(CONFIG / 'default_vehicle.yaml')),
+                                   ('-p', f'vehicle:={CONFIG / "vehicles/two_mode_example.yaml"}')],
+                         ids=['paper', 'buffet', 'vehicle'])
+def test_configure_again_after_cleanup(extra):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from std_msgs.msg import Float64
+    node = start('lv_aeroelastic.ros.node', '-p', 'managed:=true', '-p', 'rate_hz:=200.0',
+                 *extra)
+    listener = Listener('lifecycle_manager')
+    try:
+        sub = listener.listen(Float64, 'displacement')
+        change = listener.node.create_client(ChangeState, 'aeroelastic_node/change_state')
+        get = listener.node.create_client(GetState, 'aeroelastic_node/get_state')
+
+        round_ = 0
+
+        def go(transition_id, label):
+            request = ChangeState.Request(transition=Transition(id=transition_id))
+            assert call(change, request).success, (transition_id, label, round_)
+            assert call(get, GetState.Request()).current_state.label == label
+
+        firsts = []
+        for round_ in range(2):
+            go(Transition.TRANSITION_CONFIGURE, 'inactive')
+            deadline = time.monotonic() + 30   # the new publisher matched: no sample lost
+            while sub.get_publisher_count() == 0:
+                assert time.monotonic() < deadline, 'no displacement publisher'
+                time.sleep(0.02)
+            n = len(listener.got('displacement'))
+            go(Transition.TRANSITION_ACTIVATE, 'active')
+            assert listener.wait_for('displacement', n + 50, timeout=30), round_
+            firsts.append(listener.got('displacement')[n][1].data)
+            go(Transition.TRANSITION_DEACTIVATE, 'inactive')
+            go(Transition.TRANSITION_CLEANUP, 'unconfigured')
+    finally:
+        listener.close()
+        out = stop(node)
+    assert 'Traceback' not in out and 'failed' not in out, out
+    # each configuration starts from the initial condition (z(0) = 1 for the paper's mode)
+    assert firsts[0] == firsts[1], firsts
+    if not extra:
+        assert firsts == [1.0, 1.0]
