@@ -27,9 +27,11 @@ def call(client, request, timeout=20.0):
     return future.result()
 
 
-@pytest.mark.parametrize('extra', [(), ('--params-file', str(CONFIG / 'default_vehicle.yaml')),
-                                   ('-p', f'vehicle:={CONFIG / "vehicles/two_mode_example.yaml"}')],
-                         ids=['paper', 'buffet', 'vehicle'])
+CASES = {'paper': (), 'buffet': ('--params-file', str(CONFIG / 'default_vehicle.yaml')),
+         'vehicle': ('-p', f'vehicle:={CONFIG / "vehicles" / "two_mode_example.yaml"}')}
+
+
+@pytest.mark.parametrize('extra', CASES.values(), ids=CASES.keys())
 def test_configure_again_after_cleanup(extra):
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState, GetState
