@@ -12,79 +12,20 @@ test gets a namespace of its own (test/ros_helpers.py), so a node that outlives 
 heard by the next one.
 """
 
-import fcntl
 import os
 from pathlib import Path
-import random
 import sys
-import tempfile
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
+from ros_domain import allocate_domain  # noqa: E402, I100 (tools/bench.py takes one too)
+
 # node processes started by the tests import the same source tree
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(ROOT)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
-
-# Fast DDS on localhost: domains 0-232 exist, but above 101 the participants' unicast ports
-# (7400 + 250 d + 10 + 2 p) reach the kernel's ephemeral range (32768 up); 0 is every ROS
-# user's default. So 1-101.
-DOMAINS = range(1, 102)
-LOCK_DIR = Path(tempfile.gettempdir())
-_held = []  # the open lock file: the lock lives as long as this process
-
-
-def _bound_udp_ports() -> set[int]:
-    """Return the local UDP ports bound on the host (IPv4 and IPv6)."""
-    ports = set()
-    for table in ('/proc/net/udp', '/proc/net/udp6'):
-        try:
-            lines = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for line in lines:
-            fields = line.split()
-            if len(fields) > 1:
-                ports.add(int(fields[1].rsplit(':', 1)[1], 16))
-    return ports
-
-
-def _domain_in_use(domain: int, ports: set[int]) -> bool:
-    """Whether a participant of ``domain`` holds a unicast port (RTPS port mapping)."""
-    base = 7400 + 250 * domain
-    return any(base + 10 <= p < base + 250 for p in ports)
-
-
-def allocate_domain() -> int:
-    """
-    Return a domain id that this process now holds and no other run on the host uses.
-
-    Tried in a random order (two sessions starting together rarely try the same id first);
-    the lock is taken before the port check so two lock-taking runs can never share an id,
-    and a domain whose ports are bound (a run without the lock) is given back and skipped.
-    """
-    order = list(DOMAINS)
-    random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), 'little')).shuffle(order)
-    for domain in order:
-        path = LOCK_DIR / f'lv_aeroelastic_ros_domain_{domain}.lock'
-        try:
-            handle = open(path, 'a')
-        except OSError:
-            continue
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        if _domain_in_use(domain, _bound_udp_ports()):
-            handle.close()
-            continue
-        _held.append(handle)
-        return domain
-    raise RuntimeError(f'no free ROS domain in {DOMAINS.start}-{DOMAINS.stop - 1} on this host')
-
 
 # An explicit ROS_DOMAIN_ID (a CI job's own) is kept; otherwise one is allocated.
 if 'ROS_DOMAIN_ID' not in os.environ:

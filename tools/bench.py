@@ -45,7 +45,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import random
 import subprocess
 import sys
 import tempfile
@@ -56,7 +55,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(102, 200)))
+if 'ROS_DOMAIN_ID' not in os.environ:   # a free domain, held by its lock file as the tests do
+    from ros_domain import allocate_domain  # noqa: E402 (test/ros_domain.py)
+    os.environ['ROS_DOMAIN_ID'] = str(allocate_domain())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
