@@ -204,7 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_params(sub.add_parser('simulate', help='run the coupled response offline'))
     p.add_argument('--flight', help="CSV, MCAP or bag flight; 'default' for the embedded pass"
                                     ' (without: coupling active throughout)')
-    p.add_argument('--duration', type=float, help='seconds (default: the flight, or 30)')
+    p.add_argument('--duration', type=float, help="seconds (default: the flight's last "
+                   'input, a Mach/AoA sample or a gimbal command; without a flight 30)')
     p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')
     p.add_argument('--csv', help='write the run as CSV')
     p.add_argument('--out', help='write the run as a bag folder')

@@ -87,8 +87,18 @@ class Flight:
 
     @property
     def duration(self) -> float:
-        """Time of the last sample."""
-        return float(self.time_s[-1])
+        """
+        Time of the flight's last input: its last Mach/AoA sample or gimbal command, if later.
+
+        What ``simulate --flight`` runs without ``--duration``: a recorded closed loop whose
+        commands go on after the last Mach sample (a node playing a short flight file, which
+        holds its last row) is replayed to its last command, not cut at that row. Each input
+        holds after its last value; the node playing a flight (parameter ``flight``) holds
+        them too and runs until ``duration_s`` (0: until stopped).
+        """
+        last = float(self.time_s[-1])
+        times = self.command_times
+        return max(last, float(times[-1])) if self.commands and times.size else last
 
 
 def constant_acceleration_pass(mach_start: float = 0.78, mach_end: float = 1.04,
