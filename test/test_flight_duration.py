@@ -37,7 +37,7 @@ def test_duration_is_the_last_input_of_any_kind():
 
 
 def write_bag(folder, mach_s, command_s):
-    """A bag as the node records one: Mach samples, then gimbal commands that go on later."""
+    """Write a bag as the node records one: Mach samples, gimbal commands going on later."""
     writer = BagWriter(folder)
     writer.set_origin(0)
     writer.add_topic('/mach', 'std_msgs/msg/Float64', QOS)

@@ -28,7 +28,9 @@ class Flight:
 
     ``commands`` maps an engine name to its gimbal commands (rad), held from the matching
     ``command_time_s`` (default: the rows' ``time_s``, as a CSV's ``gimbal_<engine>_rad``
-    columns are).
+    columns are). ``command_stamp_ns``: the header stamps of recorded commands (a bag's,
+    e.g. the lockstep frame each one answers), which ``simulate --out`` records again; None:
+    each command is stamped with its time.
     """
 
     time_s: np.ndarray
@@ -38,6 +40,7 @@ class Flight:
     source: str = ''
     commands: dict = dataclasses.field(default_factory=dict)
     command_time_s: np.ndarray | None = None
+    command_stamp_ns: np.ndarray | None = None
 
     def __post_init__(self):
         self.time_s = np.asarray(self.time_s, dtype=float)
@@ -70,6 +73,11 @@ class Flight:
             if np.any(np.diff(times) < 0.0):
                 raise FlightError(f'{self.source}: gimbal command time goes backwards')
         size = self.command_times.size
+        if self.command_stamp_ns is not None:
+            self.command_stamp_ns = np.asarray(self.command_stamp_ns, dtype=np.int64)
+            if self.command_stamp_ns.shape != (size,):
+                raise FlightError(f'{self.source}: {self.command_stamp_ns.size} command stamps '
+                                  f'for {size} command times')
         for name, values in self.commands.items():
             if values.shape != (size,):
                 raise FlightError(f'{self.source}: gimbal_{name}_rad has {values.size} values '

@@ -135,6 +135,23 @@ def joint_layout(frame_id: str, names) -> FixedLayout:
     return FixedLayout(encode, 3 * n)
 
 
+def command_layout(names) -> FixedLayout:
+    """
+    ``gimbal_command`` JointState: one commanded position per engine, no velocity or effort.
+
+    As flight_software_example publishes it (empty frame_id), so a re-recorded command has
+    the recorded bytes.
+    """
+    from . import messages
+    names = tuple(names)
+
+    def encode(t_ns, v):
+        return messages.encode(interface.JOINT_STATE, {
+            'header': {'stamp': messages.stamp(t_ns), 'frame_id': ''}, 'name': names,
+            'position': list(v)})
+    return FixedLayout(encode, len(names))
+
+
 def imu_covariances(gyro_variance: float, accel_variance: float) -> tuple[list, list, list]:
     """
     (angular velocity, linear acceleration, orientation) covariances of sensor_msgs/Imu.

@@ -184,9 +184,10 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
     if path.is_dir() or path.suffix.lower() == '.mcap':
         from .bags import read_flight_from_bag  # mcap is imported only for bag flights
         flight = read_flight_from_bag(path, mach_topic, aoa_topic)
-        times, commands = read_bag_commands(path, flight.origin_ns)
+        times, commands, stamps = read_bag_commands(path, flight.origin_ns)
         if commands:  # a recorded closed loop: its commands replay at their times
-            flight = dataclasses.replace(flight, commands=commands, command_time_s=times)
+            flight = dataclasses.replace(flight, commands=commands, command_time_s=times,
+                                         command_stamp_ns=stamps)
         return flight, {}
     if path.suffix.lower() == '.csv':
         return _with_commands(*read_csv_table(path))
@@ -213,13 +214,15 @@ def command_columns(columns: dict) -> dict:
     return out
 
 
-def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dict]:
+def read_bag_commands(path: str | Path, origin_ns: int
+                      ) -> tuple[np.ndarray, dict, np.ndarray]:
     """
-    Return the ``gimbal_command`` messages recorded: (times s from origin_ns, {engine: rad}).
+    Return the ``gimbal_command`` messages recorded: (times, {engine: rad}, header stamps).
 
-    Each message holds from its log time (the node applied it then: at its arrival running
-    free, at its frame in lockstep); an engine a message does not name keeps its previous
-    command (0 before its first). Refused (FlightError): a NaN/inf angle or ragged message.
+    Times are seconds from origin_ns, stamps the messages' header stamps (ns). Each message
+    holds from its log time (the node applied it then: at its arrival running free, at its
+    frame in lockstep); an engine a message does not name keeps its previous command (0
+    before its first). Refused (FlightError): a NaN/inf angle or ragged message.
     """
     from .bags import Decoder, read_bag
     try:
@@ -229,10 +232,10 @@ def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dic
     wanted = inputs.GIMBAL_COMMAND.bag_topic
     topics = [t for t in contents.types if t.lstrip('/') == wanted or t.endswith('/' + wanted)]
     if not topics:
-        return np.empty(0), {}
+        return np.empty(0), {}, np.empty(0, dtype=np.int64)
     topic = min(topics, key=len)
     decode = Decoder(contents)
-    times, rows = [], []
+    times, rows, stamps = [], [], []
     for name, log_ns, _, data in contents.messages:
         if name == topic:
             msg = decode(name, data)
@@ -242,6 +245,7 @@ def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dic
             except InputError as err:
                 raise FlightError(f'{path}: {err}') from None
             times.append(log_ns)
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
     engines = list(dict.fromkeys(e for row in rows for e in row))
     held = dict.fromkeys(engines, 0.0)
     columns = {e: [] for e in engines}
@@ -250,4 +254,5 @@ def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dic
         for e in engines:
             columns[e].append(held[e])
     t = (np.array(times, dtype=np.int64) - origin_ns) * 1e-9
-    return t, {e: np.array(v, dtype=float) for e, v in columns.items()}
+    return (t, {e: np.array(v, dtype=float) for e, v in columns.items()},
+            np.array(stamps, dtype=np.int64))

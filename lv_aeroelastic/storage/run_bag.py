@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from . import topics as interface
-from .cdr_layouts import float64_array, imu_covariances, imu_layout, joint_layout
-from .inputs import ANGLE_OF_ATTACK, FLIGHT_INPUTS, MACH
+from .cdr_layouts import (command_layout, float64_array, imu_covariances, imu_layout,
+                          joint_layout)
+from .inputs import ANGLE_OF_ATTACK, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import Output
@@ -34,10 +35,11 @@ class BagRunWriter(RunWriter):
     Outputs (``displacement``, ``force``, ``envelope``, ``amplitude``, ``bending_mode`` with
     one joint per mode, ``fairing_deflection`` for a vehicle file, ``buffet_force`` with
     buffet) at every sample; ``imu/<sensor>`` at the sensor's own sample times; the inputs
-    at their flight times; ``flow_state`` at the start and at each change; ``/diagnostics``
+    at their flight times (the flight's gimbal commands on ``gimbal_command``, with their
+    recorded stamps, so the bag replays as the flight did); ``flow_state`` at the start and
+    at each change; ``/diagnostics``
     once a second. Payloads are built with numpy (:class:`FixedLayout`,
-    :func:`float64_payloads`) and merged in time order; the one per-message Python step left
-    XX
+    :func:`float64_payloads`) and merged in time order.
     """
 
     kind = 'bag'
@@ -62,6 +64,10 @@ class BagRunWriter(RunWriter):
         self._pending_initial = initial_flow is not None
         self._next_diag_ns = None
         self._input_done = -1                # index of the last flight sample written
+        self._command_done = -1              # and of the last gimbal command
+        self._command_layout = None
+        if flight is not None and flight.commands:
+            self._command_layout = command_layout(tuple(flight.commands))
         self._joint_layout = None
         self._imu_layouts = {name: imu_layout(frame, cov)
                              for name, (frame, cov) in self.sensors.items()}
@@ -76,6 +82,9 @@ class BagRunWriter(RunWriter):
             self.writer.set_origin(self.origin_ns)
             for spec in FLIGHT_INPUTS:
                 self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
+            if self._command_layout is not None:
+                self.writer.add_topic('/' + GIMBAL_COMMAND.topic, GIMBAL_COMMAND.type_name,
+                                      GIMBAL_COMMAND.qos(True, 100))
             for name, type_name in outputs.items():
                 self.writer.add_topic('/' + name, type_name, self._qos(name))
             self.writer.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
@@ -121,6 +130,8 @@ class BagRunWriter(RunWriter):
                     streams.append((topic, f_ns[sl], lambda a, b, v=values:
                                     float64_array(v[a:b])))
                 self._input_done = upto - 1
+            if self._command_layout is not None:
+                streams += self._command_stream(int(t_ns[-1]))
         values = {'displacement': block.displacement, 'force': block.force,
                   'envelope': block.envelope, 'amplitude': block.amplitude}
         for name, array in values.items():
@@ -172,6 +183,22 @@ class BagRunWriter(RunWriter):
             streams.append(('/flow_state', f_times, lambda a, b, x=texts: x[a:b]))
         streams.append(self._diagnostics(block, t_ns, flows))
         return streams
+
+    def _command_stream(self, last_ns: int) -> list:
+        """Return the flight's gimbal commands up to last_ns: at their times, with their stamps."""
+        flight = self.flight
+        c_ns = _ns(self.origin_ns, flight.command_times + self.t0)
+        upto = int(np.searchsorted(c_ns, last_ns, side='right'))
+        lo = self._command_done + 1
+        if upto <= lo:
+            return []
+        self._command_done = upto - 1
+        sl = slice(lo, upto)
+        stamps = c_ns[sl] if flight.command_stamp_ns is None else flight.command_stamp_ns[sl]
+        values = np.column_stack([v[sl] for v in flight.commands.values()])
+        layout = self._command_layout
+        return [('/' + GIMBAL_COMMAND.topic, c_ns[sl],
+                 lambda a, b: layout.payload_array(stamps[a:b], values[a:b]))]
 
     def _diagnostics(self, block: Output, t_ns: np.ndarray, flows: list) -> tuple:
         """``/diagnostics`` at the first sample at least 1 s after the previous one."""
