@@ -49,7 +49,8 @@ class ParamSpec:
             return self._check_array(value)
         if self.value_type is str:
             if not isinstance(value, str):
-                raise ParameterError(f'{self.name}: expected a string, got {value!r}')
+                raise ParameterError(f'{self.name}: expected a string, got {value!r}'
+                                     + quote_hint(value))
             if self.choices and value not in self.choices:
                 raise ParameterError(f'{self.name} = {value!r} is not one of '
                                      f'{", ".join(self.choices)}')
@@ -266,6 +267,19 @@ def make_parameters(overrides: Mapping[str, Any] | None = None,
         values[name] = spec.check(value)
     check_combination(values)
     return Parameters(**values)
+
+
+def quote_hint(value: Any) -> str:
+    """
+    Return the fix for a boolean given where text is expected ('' for anything else).
+
+    YAML 1.1 (PyYAML, and ROS's params-file and ``-p`` parser) reads unquoted off, on, yes,
+    no, true and false as booleans, so ``fault_flow_state: off`` is not the text 'off'.
+    """
+    if not isinstance(value, bool):
+        return ''
+    return ('; YAML reads unquoted off/on/yes/no/true/false as booleans: quote the text '
+            '("off" in a YAML file, -p name:="\'off\'" on a ROS command line)')
 
 
 def parse_assignments(items: list[str]) -> dict[str, Any]:

@@ -5,6 +5,11 @@ The ``main()`` shared by the lv_aeroelastic nodes: init, spin, quiet clean shutd
 
 SIGINT and SIGTERM only ask the executor to stop (no KeyboardInterrupt raised at a random
 point), so the node's ``close()`` always runs and a recording is finished, not cut.
+
+Every ``--params-file`` of the ROS arguments is read first by the project's one YAML reader
+(:func:`lv_aeroelastic.storage.config.read_yaml`), as the offline tool reads it: ROS's own
+parser lets a key given twice silently win, so such a file is refused at start-up with one
+line naming the file and the line (exit status 2).
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ from typing import Callable
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+
+from ..errors import ParameterError
+from ..storage.config import read_yaml
 
 EXECUTOR_ENV = 'LV_AEROELASTIC_EXECUTOR'
 
@@ -35,8 +43,35 @@ def make_executor():
     return EventsExecutor()
 
 
+def params_files(argv: list[str]) -> list[str]:
+    """Return the ``--params-file`` paths of every ``--ros-args`` section of ``argv``."""
+    files, ros = [], False
+    args = iter(argv)
+    for arg in args:
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--' and ros:
+            ros = False   # the end of a ROS section
+        elif ros and arg == '--params-file':
+            path = next(args, None)
+            if path is not None:
+                files.append(path)
+    return files
+
+
+def check_params_files(argv: list[str]) -> None:
+    """Read every ``--params-file`` with the one YAML reader: ParameterError (file, line)."""
+    for path in params_files(argv):
+        read_yaml(path, 'parameters file')
+
+
 def run(name: str, make_node: Callable, errors: tuple = (), args=None) -> int:
     """Run ``make_node()`` until a signal, shutdown or its ``done`` attribute; return a code."""
+    try:
+        check_params_files(sys.argv if args is None else args)
+    except ParameterError as err:
+        print(f'{name}: {err}', file=sys.stderr)
+        return 2
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
 

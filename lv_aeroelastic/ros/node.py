@@ -77,7 +77,7 @@ from .main import run
 from .node_inputs import NodeInputs
 from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
-from ..core.params import make_parameters, SPEC_BY_NAME, SPECS
+from ..core.params import make_parameters, quote_hint, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
 from ..core.vehicle import check_sensor_name
@@ -110,9 +110,15 @@ def faults_text(t: float, changed: dict, faults: dict) -> str:
 
 def reason(err: Exception) -> str:
     """Return an rclpy parameter exception as 'name: text' (its args: text, name)."""
+    text = str(err)
     if len(err.args) == 2 and isinstance(err.args[1], str):
-        return f'{err.args[1]}: {err.args[0]}'
-    return str(err)
+        text = f'{err.args[1]}: {err.args[0]}'
+    if isinstance(err, rclpy.exceptions.InvalidParameterTypeException) and \
+            "of type 'BOOL', expecting type 'STRING'" in text:
+        # off, on, yes, no: booleans to ROS's YAML parser (its text ends ': <name>')
+        name = text.rsplit(': ', 1)[-1]
+        return f'{name}: expected a string, got a boolean{quote_hint(True)}'
+    return text
 
 
 class Runtime(NodeInputs, NodeOutputs):

@@ -1,0 +1,92 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The node reads its ``--params-file`` as the offline tool does (storage/config.read_yaml).
+
+Real node processes: a key given twice (ROS's own parser lets the last win) is refused at
+start-up with one line naming the file and the line, exit status 2; so are broken YAML and a
+missing file. Text parameters given ``off`` unquoted (a boolean to YAML) are refused in one
+line that says how to quote them, from a params file and from ``-p``, as ``simulate`` does;
+quoted, they work.
+"""
+
+import subprocess
+import sys
+
+from lv_aeroelastic.ros.main import params_files
+from lv_aeroelastic.storage.runfiles import read_changes
+import pytest
+from ros_helpers import run_cli
+
+pytestmark = pytest.mark.ros
+DUPLICATE = """aeroelastic_node:
+  ros__parameters:
+    frequency_hz: 2.0
+    damping_ratio: 0.01
+    frequency_hz: 3.0
+"""
+
+
+def node(*ros_args, timeout=60):
+    """Run the node to its end (duration_s) or refusal; return (status, stdout, stderr)."""
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args',
+                           '-p', 'duration_s:=0.2', '-p', 'rate_hz:=200.0', *ros_args],
+                          capture_output=True, text=True, timeout=timeout)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def refused(status, out, err):
+    assert status == 2, (status, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in out + err, err
+    return lines[0]
+
+
+def test_params_files_of_every_ros_section():
+    argv = ['node', '--params-file', 'not_ros.yaml', '--ros-args', '--params-file', 'a.yaml',
+            '-p', 'x:=1', '--', 'user', '--params-file', 'user.yaml', '--ros-args',
+            '--params-file', 'b.yaml']
+    assert params_files(argv) == ['a.yaml', 'b.yaml']
+
+
+def test_a_duplicate_key_is_refused_with_file_and_line(tmp_path):
+    path = tmp_path / 'dup.yaml'
+    path.write_text(DUPLICATE)
+    line = refused(*node('--params-file', str(path)))
+    assert str(path) in line and 'line 5' in line and "duplicate key 'frequency_hz'" in line
+    assert 'first at line 3' in line
+    # the second of two files too, and the offline tool says the same
+    good = tmp_path / 'good.yaml'
+    good.write_text(DUPLICATE.replace('    frequency_hz: 3.0\n', ''))
+    assert str(path) in refused(*node('--params-file', str(good), '--params-file', str(path)))
+    cli = run_cli('simulate', '--params', str(path), '--duration', '0.1', check=False)
+    assert cli.returncode == 2 and line.split(': ', 1)[1] in cli.stderr
+
+
+@pytest.mark.parametrize('text, why', [('frequency_hz: [2.0\n', 'not valid YAML: line 4'),
+                                       (None, 'No such file')])
+def test_broken_or_missing_params_file(tmp_path, text, why):
+    path = tmp_path / 'p.yaml'
+    if text is not None:
+        path.write_text('aeroelastic_node:\n  ros__parameters:\n    ' + text)
+    line = refused(*node('--params-file', str(path)))
+    assert str(path) in line and why in line, line
+
+
+def test_unquoted_off_is_refused_with_the_fix_and_quoted_works(tmp_path):
+    path = tmp_path / 'off.yaml'
+    path.write_text('aeroelastic_node:\n  ros__parameters:\n    fault_flow_state: off\n')
+    for args in (('--params-file', str(path)), ('-p', 'fault_flow_state:=off')):
+        line = refused(*node(*args))
+        assert line.startswith('aeroelastic_node: fault_flow_state: expected a string, got a '
+                               'boolean'), line
+        assert 'quote' in line and '"off"' in line, line
+    cli = run_cli('simulate', '--params', str(path), '--duration', '0.1', check=False)
+    assert cli.returncode == 2 and 'quote' in cli.stderr, cli.stderr
+    # quoted: the text 'off', applied from the start (the recording's start-up faults)
+    path.write_text('aeroelastic_node:\n  ros__parameters:\n    fault_flow_state: "off"\n')
+    for args in (('--params-file', str(path)), ('-p', "fault_flow_state:='off'")):
+        bag = tmp_path / f'bag{len(args[1])}'
+        status, out, err = node(*args, '-p', f'record_path:={bag}')
+        assert status == 0, out + err
+        assert read_changes(bag)[0] == (0.0, {'fault_flow_state': 'off'})
