@@ -75,6 +75,10 @@ def cmd_simulate(args) -> int:
     duration = args.duration if args.duration is not None else (
         flight.duration if flight is not None else 30.0)
     if args.duration is None and flight is not None and not flight.duration > 0:
+        if flight.always_active:
+            raise ParameterError(f'flight {flight.source} holds no input after t = 0 s '
+                                 '(recorded in the regime throughout, flight:=none): give '
+                                 '--duration')
         raise ParameterError(f'flight {flight.source} holds {flight.time_s.size} sample(s), all '
                              f'at t = {flight.duration:g} s: give --duration to hold them, or '
                              'a flight with later samples')
@@ -88,7 +92,9 @@ def cmd_simulate(args) -> int:
                              f'{MAX_DURATION_S:.0e} s (bag time stamps are int64 ns)')
     vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
                                      if params.vehicle else None)
-    sim = Simulation(params, always_active=flight is None, vehicle=vehicle)
+    # a flight:=none recording replays in the regime throughout, as it ran
+    always = flight is None or flight.always_active
+    sim = Simulation(params, always_active=always, vehicle=vehicle)
     changes = None
     if args.flight and args.flight != 'default' and not args.flight.endswith('.csv'):
         from .storage.runfiles import read_changes

@@ -179,7 +179,8 @@ def compare_models(params, vehicle, flight, duration: float, rate_hz: float) -> 
     out = {}
     for model in ('nonlinear', 'linearized'):
         sim = Simulation(make_parameters({'model': model}, base=params),
-                         always_active=flight is None, vehicle=vehicle, record=False)
+                         always_active=flight is None or flight.always_active,
+                         vehicle=vehicle, record=False)
         n = n_in = 0
         sq = sq_in = peak = peak_in = 0.0
         for block in sim.blocks(duration, rate_hz, flight):

@@ -30,7 +30,9 @@ class Flight:
     ``command_time_s`` (default: the rows' ``time_s``, as a CSV's ``gimbal_<engine>_rad``
     columns are). ``command_stamp_ns``: the header stamps of recorded commands (a bag's,
     e.g. the lockstep frame each one answers), which ``simulate --out`` records again; None:
-    each command is stamped with its time.
+    each command is stamped with its time. ``always_active``: a run in the regime throughout,
+    without Mach and angle-of-attack samples (a node's ``flight:=none`` recording, whose gimbal
+    commands still replay); ``time_s`` may then be empty.
     """
 
     time_s: np.ndarray
@@ -41,6 +43,7 @@ class Flight:
     commands: dict = dataclasses.field(default_factory=dict)
     command_time_s: np.ndarray | None = None
     command_stamp_ns: np.ndarray | None = None
+    always_active: bool = False
 
     def __post_init__(self):
         self.time_s = np.asarray(self.time_s, dtype=float)
@@ -48,7 +51,7 @@ class Flight:
         self.aoa_rad = np.asarray(self.aoa_rad, dtype=float)
         if not (self.time_s.shape == self.mach.shape == self.aoa_rad.shape):
             raise FlightError(f'{self.source}: columns of different lengths')
-        if self.time_s.size == 0:
+        if self.time_s.size == 0 and not self.always_active:
             raise FlightError(f'{self.source}: no samples')
         if np.any(np.diff(self.time_s) < 0.0):
             raise FlightError(f'{self.source}: time goes backwards')
@@ -104,7 +107,7 @@ class Flight:
         holds after its last value; the node playing a flight (parameter ``flight``) holds
         them too and runs until ``duration_s`` (0: until stopped).
         """
-        last = float(self.time_s[-1])
+        last = float(self.time_s[-1]) if self.time_s.size else 0.0
         times = self.command_times
         return max(last, float(times[-1])) if self.commands and times.size else last
 

@@ -179,7 +179,8 @@ class Runtime(NodeInputs, NodeOutputs):
             SensorFault.parse(text, name)
         self.sensor_faults = texts
         self.sim = Simulation(self.params, vehicle=self.vehicle, t0=0.0, record=False,
-                              always_active=self.params.flight == 'none')
+                              always_active=self.params.flight == 'none'
+                              or getattr(self.flight, 'always_active', False))
         self.sim.go_live()  # IMU readings on the sensors' grid, as offline; buffet ahead
         for name, text in texts.items():
             self.sim.set_sensor_fault(name[len('fault_'):], text)

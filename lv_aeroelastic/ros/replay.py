@@ -116,6 +116,9 @@ class FlightReplay(Node):
         self.offset_s = values['start_offset_s']
         self.flight = read_flight(values['flight'] or None, values['mach_topic'],
                                   values['aoa_topic'])
+        if not self.flight.time_s.size:
+            raise ParameterError(f'flight {self.flight.source} has no Mach samples: it was '
+                                 'recorded in the regime throughout (flight:=none)')
         # flight times from the first sample, as lead_s, tail_s and the offset count them
         self.times = self.flight.time_s - self.flight.time_s[0]
         if self.offset_s > self.times[-1]:

@@ -18,7 +18,7 @@ import re
 
 import numpy as np
 
-from . import inputs
+from . import inputs, msgdefs
 from .config import decode_text
 from ..core.flight import Flight
 from ..errors import FlightError, InputError, LvAeroelasticError, RecordingError
@@ -27,6 +27,7 @@ from ..resources import config_dir
 CSV_HEADER = ('time_s', 'mach', 'aoa_deg')
 DEFAULT_FLIGHT = 'transonic_1g.csv'
 HEAD_BYTES = 64 * 1024
+FLOW_STATE = 'flow_state'   # the output of storage/topics.py that says whether in the regime
 
 
 def _header(path: Path) -> list[str]:
@@ -183,7 +184,11 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
     path = Path(path)
     if path.is_dir() or path.suffix.lower() == '.mcap':
         from .bags import read_flight_from_bag  # mcap is imported only for bag flights
-        flight = read_flight_from_bag(path, mach_topic, aoa_topic)
+        origin = recorded_in_regime(path) if mach_topic == inputs.MACH.bag_topic else None
+        if origin is not None:   # flight:=none: no Mach, in the regime throughout
+            flight = Flight([], [], [], origin_ns=origin, source=str(path), always_active=True)
+        else:
+            flight = read_flight_from_bag(path, mach_topic, aoa_topic)
         times, commands, stamps = read_bag_commands(path, flight.origin_ns)
         if commands:  # a recorded closed loop: its commands replay at their times
             flight = dataclasses.replace(flight, commands=commands, command_time_s=times,
@@ -212,6 +217,41 @@ def command_columns(columns: dict) -> dict:
         if match:
             out[match.group(1)] = np.asarray(values, dtype=float)
     return out
+
+
+def recorded_in_regime(path: str | Path) -> int | None:
+    """
+    Return the time origin (ns) of a node's bag recorded in the regime throughout, else None.
+
+    That is a bag of lv_aeroelastic with no Mach topic whose first ``flow_state`` is in the
+    regime: only ``flight:=none`` starts a run so (MODEL.md section 3: without inputs the
+    coupling is active throughout, as ``simulate`` without ``--flight``).
+    """
+    from .bags import Decoder, read_bag, read_origin
+    from .messages import flow_state_text
+    wanted = (inputs.MACH.bag_topic, FLOW_STATE)
+
+    def keep(topic: str) -> bool:
+        return any(topic.lstrip('/') == w or topic.endswith('/' + w) for w in wanted)
+    try:
+        contents = read_bag(path, keep)
+    except RecordingError as err:
+        raise FlightError(str(err)) from None
+    names = {w: sorted((t for t in contents.types if t.lstrip('/') == w
+                        or t.endswith('/' + w)), key=len) for w in wanted}
+    if names[inputs.MACH.bag_topic] or not names[FLOW_STATE]:
+        return None
+    flow = names[FLOW_STATE][0]
+    first = next((data for topic, _, _, data in contents.messages if topic == flow), None)
+    origin = read_origin(contents.file)
+    if first is None or origin is None or \
+            msgdefs.normalize(contents.types[flow]) != 'std_msgs/msg/String':
+        return None
+    try:
+        text = Decoder(contents)(flow, first).data
+    except RecordingError as err:
+        raise FlightError(str(err)) from None
+    return origin if text.startswith(flow_state_text(True, '').strip()) else None
 
 
 def read_bag_commands(path: str | Path, origin_ns: int

@@ -224,7 +224,7 @@ class BagRunWriter(RunWriter):
                      'force': float(block.force[k])}
             if self.vehicle_file:
                 state['fairing_deflection_m'] = float(block.extra['fairing_deflection_m'][k])
-            if self.flight is not None:
+            if self.flight is not None and self.flight.time_s.size:
                 i = max(0, int(np.searchsorted(self.flight.time_s + self.t0,
                                                float(block.time_s[k]), side='right')) - 1)
                 state.update(mach=float(self.flight.mach[i]),
