@@ -79,6 +79,14 @@ def test_flight_none_is_in_the_regime_from_the_start_and_matches_simulate(tmp_pa
     # without --duration: nothing in such a bag says how long to hold it
     proc = run_cli('simulate', '--params', str(PAPER), '--flight', str(bag), check=False)
     assert proc.returncode == 2 and 'flight:=none' in proc.stderr and '--duration' in proc.stderr
+    # a node playing that bag as its flight is in the regime throughout too
+    again = tmp_path / 'again'
+    played = subprocess.run([sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args',
+                             '--params-file', str(PAPER), '-p', f'flight:={bag}',
+                             '-p', 'duration_s:=0.3', '-p', f'record_path:={again}'],
+                            capture_output=True, text=True, timeout=60)
+    assert played.returncode == 0, played.stderr
+    assert read_run(again).regime_active.all()
     replay_node = subprocess.run([sys.executable, '-m', 'lv_aeroelastic.ros.replay',
                                   '--ros-args', '-p', f'flight:={bag}'],
                                  capture_output=True, text=True, timeout=60)
