@@ -6,7 +6,8 @@
 A bag of a closed-loop run (a real lockstep node with flight_software_example, and a CSV flight
 with ``gimbal_<engine>_rad`` columns) simulated to a new bag: the new bag holds the same
 ``gimbal_command`` messages (log times, stamps, values), so it replays in its turn and gives
-the same outputs, bit for bit; the CSV and Parquet outputs keep the gimbal columns.
+the same outputs, bit for bit; the CSV and Parquet outputs keep the gimbal columns. The
+recorded parameter changes and faults (``faults``) are recorded again as well.
 """
 
 import sys
@@ -96,3 +97,47 @@ def test_a_csv_flight_with_commands_rerecords_them(tmp_path):
     # each row's command at its time, stamped with it
     assert [(log, stamp, pos[0]) for log, stamp, _, pos, _ in live] == \
         [(round(x * 1e9), round(x * 1e9), a) for x, a in zip(t, angles)]
+
+
+def test_a_bag_with_faults_rerecords_them(tmp_path):
+    """The recorded changes (``faults``) go into the new bag too, and replay from it."""
+    import json
+    from lv_aeroelastic.storage import messages
+    from lv_aeroelastic.storage.bags import BagWriter
+    from lv_aeroelastic.storage.runfiles import read_changes
+    qos = {'history': 'keep_last', 'depth': 1, 'reliability': 'reliable',
+           'durability': 'transient_local'}
+    bag = tmp_path / 'faults'
+    writer = BagWriter(bag)
+    writer.set_origin(0)
+    writer.add_topic('/mach', 'std_msgs/msg/Float64', qos)
+    writer.add_topic('/faults', 'std_msgs/msg/String', qos)
+    writer.write('/mach', messages.float64(0.9), 0)
+    changes = [(0.0, {}), (0.3, {'fault_imu_fwd': 'bias:0.01'}),
+               (0.6, {'fault_frequency_scale': 1.1, 'fault_imu_fwd': 'none'})]
+    for t, changed in changes:
+        writer.write('/faults', messages.string(json.dumps(
+            {'t': t, 'changed': changed, 'faults': {}})), round(t * 1e9))
+    writer.close()
+    first, files = simulate(bag, tmp_path, 'first', 400.0)
+    assert read_changes(first) == changes
+    second, files2 = simulate(first, tmp_path, 'second', 400.0)
+    assert read_changes(second) == changes
+    a, b = read_run(first), read_run(second)
+    same_outputs(a, b)
+    for name in a.imu:
+        np.testing.assert_array_equal(a.imu[name].angular_velocity,
+                                      b.imu[name].angular_velocity, err_msg=name)
+    # and the changes did act: the bias is in the forward gyro (pitch: y) from 0.3 to 0.6 s
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.simulation import Simulation
+    from lv_aeroelastic.storage.config import load_vehicle
+    from lv_aeroelastic.storage.flights import read_flight
+    plain = Simulation(make_parameters(), vehicle=load_vehicle(hil.VEHICLE),
+                       always_active=False).run(DURATION, 400.0, flight=read_flight(bag))
+    imu = a.imu['imu_fwd']
+    t = imu.time_s
+    np.testing.assert_allclose(t, plain.imu['imu_fwd'].time_s, rtol=0, atol=1e-9)  # ns
+    bias = imu.angular_velocity[:, 1] - plain.imu['imu_fwd'].angular_velocity[:, 1]
+    assert np.all(bias[t < 0.3] == 0.0)
+    np.testing.assert_allclose(bias[(t >= 0.3) & (t < 0.6)], 0.01, rtol=0, atol=1e-12)

@@ -11,7 +11,7 @@ import numpy as np
 from . import topics as interface
 from .cdr_layouts import (command_layout, float64_array, imu_covariances, imu_layout,
                           joint_layout)
-from .inputs import ANGLE_OF_ATTACK, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
+from .inputs import ANGLE_OF_ATTACK, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import Output
@@ -36,7 +36,8 @@ class BagRunWriter(RunWriter):
     one joint per mode, ``fairing_deflection`` for a vehicle file, ``buffet_force`` with
     buffet) at every sample; ``imu/<sensor>`` at the sensor's own sample times; the inputs
     at their flight times (the flight's gimbal commands on ``gimbal_command``, with their
-    recorded stamps, so the bag replays as the flight did); ``flow_state`` at the start and
+    recorded stamps, and the replayed ``changes`` on ``faults``, so the bag replays as the
+    flight did); ``flow_state`` at the start and
     at each change; ``/diagnostics``
     once a second. Payloads are built with numpy (:class:`FixedLayout`,
     :func:`float64_payloads`) and merged in time order.
@@ -47,7 +48,7 @@ class BagRunWriter(RunWriter):
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
                  origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
-                 engines: dict | None = None):
+                 engines: dict | None = None, changes: list | None = None):
         self.params = params
         self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
@@ -68,6 +69,7 @@ class BagRunWriter(RunWriter):
         self._command_layout = None
         if flight is not None and flight.commands:
             self._command_layout = command_layout(tuple(flight.commands))
+        self._faults = self._fault_messages(changes or [])
         self._joint_layout = None
         self._imu_layouts = {name: imu_layout(frame, cov)
                              for name, (frame, cov) in self.sensors.items()}
@@ -85,6 +87,8 @@ class BagRunWriter(RunWriter):
             if self._command_layout is not None:
                 self.writer.add_topic('/' + GIMBAL_COMMAND.topic, GIMBAL_COMMAND.type_name,
                                       GIMBAL_COMMAND.qos(True, 100))
+            if self._faults:
+                self.writer.add_topic('/' + FAULTS.topic, FAULTS.type_name, FAULTS.qos(True))
             for name, type_name in outputs.items():
                 self.writer.add_topic('/' + name, type_name, self._qos(name))
             self.writer.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY,
@@ -100,9 +104,38 @@ class BagRunWriter(RunWriter):
             return interface.SENSOR_QOS     # sensor data, as IMU drivers offer it
         return interface.OUTPUT_QOS
 
+    def _fault_messages(self, changes: list) -> list:
+        """
+        Return the ``faults`` messages of ``changes`` as the node writes them: (log ns, data).
+
+        JSON ``{"t", "changed", "faults"}`` (``faults``: every fault in force after it),
+        keys sorted, floats as repr: read back by ``runfiles.read_changes`` to the same doubles.
+        """
+        import json
+        from . import messages
+        held = {'fault_flow_state': self.params.fault_flow_state,
+                'fault_frequency_scale': self.params.fault_frequency_scale}
+        held.update({f'fault_{name}': 'none' for name in self.sensors})
+        out = []
+        for t, changed in sorted(changes, key=lambda c: c[0]):
+            held.update({k: v for k, v in changed.items() if k.startswith('fault_')})
+            text = json.dumps({'t': t, 'changed': changed, 'faults': held},
+                              separators=(',', ':'), sort_keys=True)
+            out.append((int(_ns(self.origin_ns, t + self.t0)), messages.string(text)))
+        return out
+
+    def _fault_stream(self, last_ns: int) -> list:
+        """Return the ``faults`` messages due up to last_ns (each written once)."""
+        due = [m for m in self._faults if m[0] <= last_ns]
+        if not due:
+            return []
+        self._faults = self._faults[len(due):]
+        return [('/' + FAULTS.topic, np.array([t for t, _ in due], dtype=np.int64),
+                 lambda a, b, x=[p for _, p in due]: x[a:b])]
+
     @classmethod
     def for_simulation(cls, folder, sim, params=None, flight=None,
-                       origin_ns: int = 0) -> 'BagRunWriter':
+                       origin_ns: int = 0, changes: list | None = None) -> 'BagRunWriter':
         """Return a writer for ``sim``'s run: its topics, sensors, covariances, start state."""
         sensors = {name: (model.sensor.frame_id or name,
                           imu_covariances(model.gyro_variance, model.accel_variance))
@@ -111,7 +144,7 @@ class BagRunWriter(RunWriter):
                    vehicle_file=not sim.vehicle.normalized, sensors=sensors,
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
                    t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
-                   engines={e.name: e.thrust_n for e in sim.vehicle.engines})
+                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes)
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -132,6 +165,7 @@ class BagRunWriter(RunWriter):
                 self._input_done = upto - 1
             if self._command_layout is not None:
                 streams += self._command_stream(int(t_ns[-1]))
+        streams += self._fault_stream(int(t_ns[-1]))
         values = {'displacement': block.displacement, 'force': block.force,
                   'envelope': block.envelope, 'amplitude': block.amplitude}
         for name, array in values.items():

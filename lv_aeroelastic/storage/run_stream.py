@@ -58,7 +58,8 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
             writers.append(ParquetRunWriter(parquet))
         if bag:
             from .run_bag import BagRunWriter
-            writers.append(BagRunWriter.for_simulation(bag, sim, params, flight, origin_ns))
+            writers.append(BagRunWriter.for_simulation(bag, sim, params, flight, origin_ns,
+                                                       changes=changes))
     except BaseException:
         for w in writers:
             w.abort()
