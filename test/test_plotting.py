@@ -195,19 +195,20 @@ def test_vehicle_sweep_picture_shows_sensor_peaks_and_drivers(tmp_path):
         axis = by_title[name]
         (p9987,) = [line.get_xdata()[0] for line in axis.get_lines()]
         assert p9987 == np.percentile(numbers(table, name), 99.87)
-        assert sum(p.get_height() for p in axis.patches) == 6
+        (outline,) = axis.patches  # the stepfilled histogram: heights on its odd vertices
+        assert outline.get_xy()[1:-1:2, 1].sum() == 6
     drivers = [a for a in fig.axes if a.get_title().startswith('rank correlation')]
     assert [a.get_xlabel() for a in drivers] == ['modes.bending_1.frequency_hz',
                                                  'flow.critical_deflection_m']
     for axis in drivers:
-        x = np.concatenate([c.get_offsets()[:, 0] for c in axis.collections])
+        x = np.concatenate([line.get_xdata() for line in axis.get_lines()])
         np.testing.assert_array_equal(np.sort(x), np.sort(numbers(table, axis.get_xlabel())))
     # the f zeta t panel takes the dominant mode's dispersed frequency, not the base value
     from lv_aeroelastic.storage.config import load_vehicle
     vehicle = load_vehicle(VEHICLE)
     assert vehicle.dominant_mode == 0
     (scatter,) = [a for a in fig.axes if a.get_xlabel().startswith('f zeta t_regime')]
-    x = scatter.collections[0].get_offsets()[:, 0]
+    x = scatter.get_lines()[0].get_xdata()
     np.testing.assert_allclose(x, numbers(table, 'modes.bending_1.frequency_hz')
                                * vehicle.modes[0].damping_ratio
                                * numbers(table, 'time_in_regime_s'), rtol=1e-12)

@@ -88,7 +88,9 @@ def _numeric_dispersions(table, spec) -> list[str]:
 def _hist(ax, values, name: str, unit: str = '') -> None:
     values = values[np.isfinite(values)]
     if values.size:
-        ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0')
+        # one filled outline, not a bar patch per bin: the same picture, a fraction of the draw
+        ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0',
+                histtype='stepfilled')
         p = np.percentile(values, 99.87)
         ax.axvline(p, color='C3', lw=1, label=f'p99.87 = {p:.4g}{unit}')
         ax.legend(loc='upper right', fontsize=8)
@@ -118,8 +120,9 @@ def _drivers(axes, table, spec, ok, peak_name: str) -> None:
     tail = peak >= np.percentile(finite, 99.87) if finite.size else np.zeros(peak.size, bool)
     for ax, name in zip(axes, _numeric_dispersions(table, spec)):
         x = _column(table, name, ok)
-        ax.scatter(x[~tail], peak[~tail], s=4, alpha=0.4, color='C0')
-        ax.scatter(x[tail], peak[tail], s=10, color='C3', label='p99.87 tail')
+        # markers of one Line2D (Agg stamps one marker), not a scatter's path per point
+        ax.plot(x[~tail], peak[~tail], '.', ms=2, alpha=0.4, color='C0')
+        ax.plot(x[tail], peak[tail], '.', ms=4, color='C3', label='p99.87 tail')
         ax.set_xlabel(name, fontsize=9)
         ax.set_ylabel(peak_name, fontsize=9)
         ax.set_title(f'rank correlation {spearman(x, peak):+.2f}', fontsize=9)
@@ -130,8 +133,11 @@ def _histograms(plt, table, spec, ok):
     sensors = _sensor_peaks(table)
     drivers = _numeric_dispersions(table, spec)
     extra_rows = -(-(len(sensors) + len(drivers)) // 4)
-    fig, axes = plt.subplots(2 + extra_rows, 4, figsize=(16, 3.75 * (2 + extra_rows)),
-                             squeeze=False)
+    rows = 2 + extra_rows
+    fig, axes = plt.subplots(rows, 4, figsize=(16, 3.75 * rows), squeeze=False)
+    # a fixed grid's margins: tight_layout would lay out every tick label twice to find them
+    fig.subplots_adjust(left=0.05, right=0.985, bottom=0.45 / (3.75 * rows),
+                        top=1.0 - 0.3 / (3.75 * rows), wspace=0.28, hspace=0.55 / rows * 2)
     flat = axes.ravel()
     for ax, name in zip(flat, HISTOGRAMS):
         _hist(ax, _column(table, name, ok), name)
@@ -142,7 +148,7 @@ def _histograms(plt, table, spec, ok):
     ratio = _column(table, 'peak_over_limit_cycle', ok)
     x = f * zeta * t
     good = np.isfinite(x) & np.isfinite(ratio)
-    ax.scatter(x[good], ratio[good], s=4, alpha=0.4, label='exact simulation')
+    ax.plot(x[good], ratio[good], '.', ms=2, alpha=0.4, label='exact simulation')
     if good.any():
         grid = np.linspace(0.0, max(float(x[good].max()), 1e-3), 200)
         ax.plot(grid, 1.0 - np.exp(-2.0 * math.pi * grid), 'k-', lw=1.2,
@@ -163,7 +169,6 @@ def _histograms(plt, table, spec, ok):
     _drivers(rest[len(sensors):], table, spec, ok, peak_name)
     for ax in rest[len(sensors) + len(drivers):]:
         ax.axis('off')
-    fig.tight_layout()
     return fig
 
 
