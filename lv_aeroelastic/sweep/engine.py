@@ -171,10 +171,19 @@ def _init_worker() -> None:
 
 
 def _run_chunk_args(args):
-    return run_chunk(*args)
+    """
+    Run a chunk in a local worker, which writes its part itself (atomic, fsync'ed).
+
+    The table then never travels back through a pipe, and the parent, which shares the cores
+    with the workers, does no Parquet encoding while they compute.
+    """
+    *task, folder = args
+    start, stop, table = run_chunk(*task)
+    SweepFolder(folder).write_part(start, stop, table)
+    return start, stop, None
 
 
-def _local(tasks, workers: int, take) -> None:
+def _local(tasks, workers: int, take, folder) -> None:
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             take(run_chunk(*task))
@@ -184,7 +193,7 @@ def _local(tasks, workers: int, take) -> None:
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
                                                     initializer=_init_worker)
     try:
-        for result in pool.imap_unordered(_run_chunk_args, tasks):
+        for result in pool.imap_unordered(_run_chunk_args, [(*task, folder) for task in tasks]):
             take(result)
         pool.close()
     except BaseException:
@@ -270,7 +279,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     def take(result):
         nonlocal ran
         a, b, table = result
-        store.write_part(a, b, table)
+        if table is not None:  # a local worker has written its part itself
+            store.write_part(a, b, table)
         ran += b - a
         bar.update(b - a)
     with _StopSignals() as signals:
@@ -278,7 +288,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
             if scheduler:
                 run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
             else:
-                _local(tasks, workers, take)
+                _local(tasks, workers, take, store.path)
         except KeyboardInterrupt:
             pass
         except SweepStopped as err:
@@ -313,12 +323,14 @@ def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict):
 
     Returns the summary and the table of the rows.
     """
+    table = None
     if not store.complete:
         complete = all(store.done().get(a) == b for a, b in bounds)
-        store.merge(schema(spec))
+        table = store.merge(schema(spec))
         if complete:
             store.mark_complete()
-    table = read_table(store.path)
+    if table is None:
+        table = read_table(store.path)
     info['complete'] = store.complete
     summary = summarize(table, spec, info)
     write_summary(store.path, summary)

@@ -31,6 +31,9 @@ PNG = 'sweep.png'
 HISTOGRAMS = ('peak_in_regime', 'peak_over_limit_cycle', 'amplitude_at_exit',
               'peak_after_exit', 'time_in_regime_s', 'envelope_at_exit')
 FIG10_MAX_CASES = 64
+# points a scatter panel draws at most: past it every k-th case (a million markers draw as
+# the same cloud as twenty thousand, in fifty times the time); the p99.87 tail is always whole
+MAX_POINTS = 20000
 
 
 def _column(table, name: str, ok: np.ndarray) -> np.ndarray:
@@ -113,6 +116,12 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.corrcoef(_ranks(x[good]), _ranks(y[good]))[0, 1])
 
 
+def _thinned(x: np.ndarray, y: np.ndarray):
+    """Return every k-th of the points (x, y), at most MAX_POINTS, and the label saying so."""
+    k = -(-x.size // MAX_POINTS)
+    return x[::k], y[::k], (f'every {k}th of {x.size} cases' if k > 1 else None)
+
+
 def _drivers(axes, table, spec, ok, peak_name: str) -> None:
     """Each dispersed value against the peak; the cases at or above its p99.87 in red."""
     peak = _column(table, peak_name, ok)
@@ -121,7 +130,8 @@ def _drivers(axes, table, spec, ok, peak_name: str) -> None:
     for ax, name in zip(axes, _numeric_dispersions(table, spec)):
         x = _column(table, name, ok)
         # markers of one Line2D (Agg stamps one marker), not a scatter's path per point
-        ax.plot(x[~tail], peak[~tail], '.', ms=2, alpha=0.4, color='C0')
+        xs, ys, label = _thinned(x[~tail], peak[~tail])
+        ax.plot(xs, ys, '.', ms=2, alpha=0.4, color='C0', label=label)
         ax.plot(x[tail], peak[tail], '.', ms=4, color='C3', label='p99.87 tail')
         ax.set_xlabel(name, fontsize=9)
         ax.set_ylabel(peak_name, fontsize=9)
@@ -148,7 +158,9 @@ def _histograms(plt, table, spec, ok):
     ratio = _column(table, 'peak_over_limit_cycle', ok)
     x = f * zeta * t
     good = np.isfinite(x) & np.isfinite(ratio)
-    ax.plot(x[good], ratio[good], '.', ms=2, alpha=0.4, label='exact simulation')
+    xs, ys, label = _thinned(x[good], ratio[good])
+    ax.plot(xs, ys, '.', ms=2, alpha=0.4,
+            label='exact simulation' + (f' ({label})' if label else ''))
     if good.any():
         grid = np.linspace(0.0, max(float(x[good].max()), 1e-3), 200)
         ax.plot(grid, 1.0 - np.exp(-2.0 * math.pi * grid), 'k-', lw=1.2,

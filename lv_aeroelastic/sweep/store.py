@@ -202,24 +202,26 @@ class SweepFolder:
         return write_atomic(self.parts_dir / part_name(start, stop),
                             lambda p: pq.write_table(table, str(p), compression='zstd'))
 
-    def merge(self, schema) -> int:
+    def merge(self, schema):
         """
-        Write ``cases.parquet`` from the parts in case order (atomically); return its rows.
+        Write ``cases.parquet`` from the parts in case order (atomically); return its table.
 
-        The parts are streamed one row group each, so memory stays that of one part.
+        Each part is one row group of the file; the table returned is the one written (the
+        summary and the picture need every row, so it is not read back from disk).
         """
+        import pyarrow as pa
         import pyarrow.parquet as pq
-        rows = 0
+        tables = []
 
         def write(temp):
-            nonlocal rows
+            tables.clear()
             with pq.ParquetWriter(str(temp), schema, compression='zstd') as writer:
                 for start, stop in sorted(self.done().items()):
                     table = pq.read_table(str(self.parts_dir / part_name(start, stop)))
-                    writer.write_table(table.cast(schema))
-                    rows += table.num_rows
+                    tables.append(table.cast(schema))
+                    writer.write_table(tables[-1])
         write_atomic(self.path / CASES_FILE, write)
-        return rows
+        return pa.concat_tables(tables) if tables else schema.empty_table()
 
     def drop_parts(self) -> None:
         """Remove the parts (after a complete merge: cases.parquet holds every row)."""
