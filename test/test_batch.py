@@ -8,8 +8,10 @@ absolute 1e-9 for values up to 1, relative 1e-9 above. The answers are amplitude
 the static deflection (up to ~50 here: limit cycles 2 f dt / zeta) and times in seconds (a
 few). Both paths run the same event algorithm (same sub-step grid, same tie rules, the same
 Newton iteration for the roots), so what may differ is round-off: ~1e-16 per operation over
-some hundred events, grown at most by the limit-cycle growth, i.e. ~1e-12. (Measured: the
-simulated answers agree to the last bit; the envelope, Eq. 25 inverted two ways, to 1e-15.)
+some hundred events, grown at most by the limit-cycle growth, i.e. ~1e-12. (Measured on 400
+varied cases: 186 agree to the last bit, the worst to 7e-13; the kernel's sub-step grid comes
+from a rotation recurrence, so a peak that falls on a grid point may be bracketed one sub-step
+over and its root found to within ROOT_XTOL of the scalar's.)
 A wrong event order (a missed grazing crossing, a tie resolved the other way, a ramp cut at
 the wrong time) changes an amplitude by far more than 1e-6. Absolute below 1 because a
 decayed amplitude (1e-3) carries the absolute round-off of the trajectory it decayed from,

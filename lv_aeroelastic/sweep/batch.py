@@ -268,10 +268,24 @@ def _first_event(horizon, nsub, z0, v0, a, b, w2, two_zw, at_peak, instant, max_
             now_b = hit_b and instant < max_instant
         if now_a or now_b:
             return _CROSSING, 0.0, now_a, now_b
+    # the sub-step grid's exp(-sigma tau), cos(wd tau), sin(wd tau) by the rotation
+    # recurrence, three products per step instead of three transcendentals: the grid values
+    # only bracket the events (their signs), every root and every state comes from _zv
+    if nsub > 1:
+        h = step * horizon
+        e_step, c_step, s_step = math.exp(-sigma * h), math.cos(wd * h), math.sin(wd * h)
+        e_k, c_k, s_k = math.exp(-sigma * tau_hi), math.cos(wd * tau_hi), math.sin(wd * tau_hi)
     for k in range(nsub):
         if k > 0:
-            tau_hi = horizon if k + 1 == nsub else ((k + 1) * step) * horizon
-            z_hi, v_hi = _zv(tau_hi, p0, p1, y0, c2, yv0, d2, sigma, wd)
+            if k + 1 == nsub:
+                tau_hi = horizon
+                z_hi, v_hi = _zv(tau_hi, p0, p1, y0, c2, yv0, d2, sigma, wd)
+            else:
+                tau_hi = ((k + 1) * step) * horizon
+                e_k *= e_step
+                c_k, s_k = c_k * c_step - s_k * s_step, s_k * c_step + c_k * s_step
+                z_hi = p0 + p1 * tau_hi + e_k * (y0 * c_k + c2 * s_k)
+                v_hi = p1 + e_k * (yv0 * c_k + d2 * s_k)
         sv_hi = _sign(v_hi)
         if sv_hi == 0.0:
             sv_hi = sv_lo  # a peak on a grid point counts in the step after it
