@@ -190,7 +190,9 @@ SPECS: tuple[ParamSpec, ...] = (
     # closing the loop (MODEL.md section 10): the node's own flight, lockstep frames
     ParamSpec('flight', str, '', '',
               "'' = mach and angle_of_attack from their topics; default = the embedded pass; "
-              'a CSV or bag path; none = always in the regime. The node plays it on its clock',
+              'a CSV or bag path; none = always in the regime. The node plays its Mach and '
+              'angle of attack on its clock, holding the last (gimbal commands come from '
+              'gimbal_command; duration_s ends the run)',
               group='node', live=False),
     ParamSpec('duration_s', float, 0.0, 's',
               'simulated seconds after which the node ends, closing its recording (0: never)',
