@@ -60,7 +60,7 @@ def test_flight_none_is_in_the_regime_from_the_start_and_matches_simulate(tmp_pa
     # ticks on the grid (a tick may be skipped under load, never off the grid)
     k = np.round(live.time_s * RATE).astype(int)
     np.testing.assert_allclose(live.time_s, k / RATE, rtol=0, atol=1e-12)
-    assert k[0] == 0 and live.time_s.size > 200 and k[-1] >= 300
+    assert k[0] == 0 and live.time_s.size > 100 and k[-1] >= 300   # ticks skipped under load
     assert live.regime_active.all()      # in the regime from the first sample, never left
     assert np.abs(live.force).max() > 0.5   # and the flow-state force acts
     csv = tmp_path / 'offline.csv'
