@@ -90,3 +90,13 @@ def test_unquoted_off_is_refused_with_the_fix_and_quoted_works(tmp_path):
         status, out, err = node(*args, '-p', f'record_path:={bag}')
         assert status == 0, out + err
         assert read_changes(bag)[0] == (0.0, {'fault_flow_state': 'off'})
+
+
+@pytest.mark.parametrize('bad', [('-p',), ('-p', 'no_rule'), ('--params-file',)])
+def test_malformed_ros_arguments_end_in_one_line(bad):
+    status, out, err = node(*bad)
+    assert status == 2 and 'Traceback' not in out + err, err
+    # rcl logs its own "[ERROR] [rcl]: Failed to parse global arguments" first
+    lines = [line for line in err.strip().splitlines() if '[rcl]' not in line]
+    assert len(lines) == 1 and lines[0].startswith('aeroelastic_node: bad ROS arguments: '), err
+    assert ', at /' not in lines[0]

@@ -9,12 +9,14 @@ point), so the node's ``close()`` always runs and a recording is finished, not c
 Every ``--params-file`` of the ROS arguments is read first by the project's one YAML reader
 (:func:`lv_aeroelastic.storage.config.read_yaml`), as the offline tool reads it: ROS's own
 parser lets a key given twice silently win, so such a file is refused at start-up with one
-line naming the file and the line (exit status 2).
+line naming the file and the line (exit status 2). Malformed ROS arguments (``-p`` without a
+rule) end in one line too, not in rclpy's traceback.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import sys
 from typing import Callable
@@ -65,14 +67,25 @@ def check_params_files(argv: list[str]) -> None:
         read_yaml(path, 'parameters file')
 
 
+def init(args) -> None:
+    """rclpy.init; malformed ROS arguments (``-p`` without a rule, say): ParameterError."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as err:
+        # one line: rcl's message without its source locations (", at .../arguments.c:356")
+        text = re.sub(r',? at \S+:\d+', '', str(err)).strip()
+        raise ParameterError(f'bad ROS arguments: {text}') from None
+
+
 def run(name: str, make_node: Callable, errors: tuple = (), args=None) -> int:
     """Run ``make_node()`` until a signal, shutdown or its ``done`` attribute; return a code."""
     try:
         check_params_files(sys.argv if args is None else args)
+        init(args)
     except ParameterError as err:
         print(f'{name}: {err}', file=sys.stderr)
         return 2
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
 
     def request_stop(signum, _frame):
