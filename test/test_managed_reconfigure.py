@@ -6,11 +6,12 @@ A lifecycle node configures again after cleanup (a HIL manager's reset).
 configure, activate, deactivate, cleanup, configure, activate on one real managed
 ``aeroelastic_node`` process: the second configure must succeed (it failed with
 ``buffet_psd_frequency_hz is not initialized``), outputs must flow again, and the second
-configuration must start from the initial condition with the parameters as they are then.
+configuration must start from the initial condition, recording to a bag of its own.
 """
 
 import time
 
+from lv_aeroelastic.storage.runfiles import read_run
 import pytest
 from ros_helpers import CONFIG, Listener, start, stop
 
@@ -32,12 +33,12 @@ CASES = {'paper': (), 'buffet': ('--params-file', str(CONFIG / 'default_vehicle.
 
 
 @pytest.mark.parametrize('extra', CASES.values(), ids=CASES.keys())
-def test_configure_again_after_cleanup(extra):
+def test_configure_again_after_cleanup(extra, tmp_path):
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState, GetState
     from std_msgs.msg import Float64
     node = start('lv_aeroelastic.ros.node', '-p', 'managed:=true', '-p', 'rate_hz:=200.0',
-                 *extra)
+                 '-p', f'record_path:={tmp_path / "rec"}', *extra)
     listener = Listener('lifecycle_manager')
     try:
         sub = listener.listen(Float64, 'displacement')
@@ -64,6 +65,9 @@ def test_configure_again_after_cleanup(extra):
             firsts.append(listener.got('displacement')[n][1].data)
             go(Transition.TRANSITION_DEACTIVATE, 'inactive')
             go(Transition.TRANSITION_CLEANUP, 'unconfigured')
+            while sub.get_publisher_count() > 0:   # the old publisher gone from the graph
+                assert time.monotonic() < deadline + 60, 'the old publisher stays'
+                time.sleep(0.02)
     finally:
         listener.close()
         out = stop(node)
@@ -72,3 +76,9 @@ def test_configure_again_after_cleanup(extra):
     assert firsts[0] == firsts[1], firsts
     if not extra:
         assert firsts == [1.0, 1.0]
+    # one complete bag per configuration (the second beside the first, never over it)
+    bags = sorted(tmp_path.glob('rec*'))
+    assert len(bags) == 2, bags
+    runs = [read_run(bag) for bag in bags]
+    assert [run.displacement[0] for run in runs] == firsts
+    assert all(run.time_s[0] == 0.0 and run.time_s.size >= 50 for run in runs)
