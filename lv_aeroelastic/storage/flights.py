@@ -184,11 +184,15 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
     path = Path(path)
     if path.is_dir() or path.suffix.lower() == '.mcap':
         from .bags import read_flight_from_bag  # mcap is imported only for bag flights
-        origin = recorded_in_regime(path) if mach_topic == inputs.MACH.bag_topic else None
-        if origin is not None:   # flight:=none: no Mach, in the regime throughout
-            flight = Flight([], [], [], origin_ns=origin, source=str(path), always_active=True)
-        else:
+        try:
             flight = read_flight_from_bag(path, mach_topic, aoa_topic)
+        except FlightError:
+            # no Mach: a flight:=none recording is in the regime throughout (read again only
+            # on this path: a pass over a long bag takes seconds)
+            origin = recorded_in_regime(path) if mach_topic == inputs.MACH.bag_topic else None
+            if origin is None:
+                raise
+            flight = Flight([], [], [], origin_ns=origin, source=str(path), always_active=True)
         times, commands, stamps = read_bag_commands(path, flight.origin_ns)
         if commands:  # a recorded closed loop: its commands replay at their times
             flight = dataclasses.replace(flight, commands=commands, command_time_s=times,
