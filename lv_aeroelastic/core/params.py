@@ -49,7 +49,8 @@ class ParamSpec:
             return self._check_array(value)
         if self.value_type is str:
             if not isinstance(value, str):
-                raise ParameterError(f'{self.name}: expected a string, got {value!r}')
+                raise ParameterError(f'{self.name}: expected a string, got {value!r}'
+                                     + quote_hint(value))
             if self.choices and value not in self.choices:
                 raise ParameterError(f'{self.name} = {value!r} is not one of '
                                      f'{", ".join(self.choices)}')
@@ -189,7 +190,9 @@ SPECS: tuple[ParamSpec, ...] = (
     # closing the loop (MODEL.md section 10): the node's own flight, lockstep frames
     ParamSpec('flight', str, '', '',
               "'' = mach and angle_of_attack from their topics; default = the embedded pass; "
-              'a CSV or bag path; none = always in the regime. The node plays it on its clock',
+              'a CSV or bag path; none = always in the regime. The node plays its Mach and '
+              'angle of attack on its clock, holding the last (gimbal commands come from '
+              'gimbal_command; duration_s ends the run)',
               group='node', live=False),
     ParamSpec('duration_s', float, 0.0, 's',
               'simulated seconds after which the node ends, closing its recording (0: never)',
@@ -266,6 +269,19 @@ def make_parameters(overrides: Mapping[str, Any] | None = None,
         values[name] = spec.check(value)
     check_combination(values)
     return Parameters(**values)
+
+
+def quote_hint(value: Any) -> str:
+    """
+    Return the fix for a boolean given where text is expected ('' for anything else).
+
+    YAML 1.1 (PyYAML, and ROS's params-file and ``-p`` parser) reads unquoted off, on, yes,
+    no, true and false as booleans, so ``fault_flow_state: off`` is not the text 'off'.
+    """
+    if not isinstance(value, bool):
+        return ''
+    return ('; YAML reads unquoted off/on/yes/no/true/false as booleans: quote the text '
+            '("off" in a YAML file, -p name:="\'off\'" on a ROS command line)')
 
 
 def parse_assignments(items: list[str]) -> dict[str, Any]:

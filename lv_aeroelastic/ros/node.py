@@ -77,7 +77,7 @@ from .main import run
 from .node_inputs import NodeInputs
 from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
-from ..core.params import make_parameters, SPEC_BY_NAME, SPECS
+from ..core.params import make_parameters, quote_hint, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
 from ..core.vehicle import check_sensor_name
@@ -110,9 +110,15 @@ def faults_text(t: float, changed: dict, faults: dict) -> str:
 
 def reason(err: Exception) -> str:
     """Return an rclpy parameter exception as 'name: text' (its args: text, name)."""
+    text = str(err)
     if len(err.args) == 2 and isinstance(err.args[1], str):
-        return f'{err.args[1]}: {err.args[0]}'
-    return str(err)
+        text = f'{err.args[1]}: {err.args[0]}'
+    if isinstance(err, rclpy.exceptions.InvalidParameterTypeException) and \
+            "of type 'BOOL', expecting type 'STRING'" in text:
+        # off, on, yes, no: booleans to ROS's YAML parser (its text ends ': <name>')
+        name = text.rsplit(': ', 1)[-1]
+        return f'{name}: expected a string, got a boolean{quote_hint(True)}'
+    return text
 
 
 class Runtime(NodeInputs, NodeOutputs):
@@ -173,7 +179,8 @@ class Runtime(NodeInputs, NodeOutputs):
             SensorFault.parse(text, name)
         self.sensor_faults = texts
         self.sim = Simulation(self.params, vehicle=self.vehicle, t0=0.0, record=False,
-                              always_active=self.params.flight == 'none')
+                              always_active=self.params.flight == 'none'
+                              or getattr(self.flight, 'always_active', False))
         self.sim.go_live()  # IMU readings on the sensors' grid, as offline; buffet ahead
         for name, text in texts.items():
             self.sim.set_sensor_fault(name[len('fault_'):], text)
@@ -595,12 +602,20 @@ def node_flight(params):
 
 
 def declare_missing(node: Node, specs) -> dict:
-    """Declare the parameters of ``specs`` not yet declared (a lifecycle re-configure)."""
+    """
+    Declare the parameters of ``specs`` not yet declared (a lifecycle re-configure).
+
+    Those declared by an earlier configure keep their values; an empty array is declared by
+    type alone and stays uninitialized (get_parameter refuses it): its value is ().
+    """
     fresh = [s for s in specs if not node.has_parameter(s.name)]
     values = declare(node, fresh)
     for spec in specs:
         if spec.name not in values:
-            value = node.get_parameter(spec.name).value
+            try:
+                value = node.get_parameter(spec.name).value
+            except rclpy.exceptions.ParameterUninitializedException:
+                value = None
             values[spec.name] = ros_value(value) if spec.value_type is tuple else value
     return values
 
