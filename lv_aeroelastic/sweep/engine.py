@@ -196,10 +196,19 @@ def _import_plotting() -> None:
 
 
 def _run_chunk_args(args):
-    return run_chunk(*args)
+    """
+    Run a chunk in a local worker, which writes its part itself (atomic, fsync'ed).
+
+    The table then never travels back through a pipe, and the parent, which shares the cores
+    with the workers, does no Parquet encoding while they compute.
+    """
+    *task, folder = args
+    start, stop, table = run_chunk(*task)
+    SweepFolder(folder).write_part(start, stop, table)
+    return start, stop, None
 
 
-def _local(tasks, workers: int, take, meanwhile=None) -> None:
+def _local(tasks, workers: int, take, folder, meanwhile=None) -> None:
     """
     Run the tasks here (one worker) or on a pool of ``workers`` processes.
 
@@ -214,15 +223,19 @@ def _local(tasks, workers: int, take, meanwhile=None) -> None:
         return
     take(run_chunk(*tasks[0]))
     tasks = tasks[1:]
+    import gc
     import multiprocessing
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+    # what exists now is left out of the cycle collector while the pool runs: the workers'
+    # collections would otherwise walk (and so copy, page by page) the whole inherited heap
+    gc.freeze()
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
                                                     initializer=_init_worker)
     if meanwhile is not None:   # after the fork: no thread of ours is copied into a worker
         import threading
         threading.Thread(target=meanwhile, daemon=True).start()
     try:
-        for result in pool.imap_unordered(_run_chunk_args, tasks):
+        for result in pool.imap_unordered(_run_chunk_args, [(*task, folder) for task in tasks]):
             take(result)
         pool.close()
     except BaseException:
@@ -230,6 +243,7 @@ def _local(tasks, workers: int, take, meanwhile=None) -> None:
         raise
     finally:
         pool.join()
+        gc.unfreeze()
 
 
 class _StopSignals:
@@ -308,7 +322,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     def take(result):
         nonlocal ran
         a, b, table = result
-        store.write_part(a, b, table)
+        if table is not None:  # a local worker has written its part itself
+            store.write_part(a, b, table)
         ran += b - a
         bar.update(b - a)
     with _StopSignals() as signals:
@@ -316,7 +331,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
             if scheduler:
                 run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
             else:
-                _local(tasks, workers, take, _import_plotting if plot else None)
+                _local(tasks, workers, take, store.path, _import_plotting if plot else None)
         except KeyboardInterrupt:
             pass
         except SweepStopped as err:
@@ -351,12 +366,14 @@ def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict):
 
     Returns the summary and the table of the rows.
     """
+    table = None
     if not store.complete:
         complete = all(store.done().get(a) == b for a, b in bounds)
-        store.merge(schema(spec))
+        table = store.merge(schema(spec))
         if complete:
             store.mark_complete()
-    table = read_table(store.path)
+    if table is None:
+        table = read_table(store.path)
     info['complete'] = store.complete
     summary = summarize(table, spec, info)
     write_summary(store.path, summary)

@@ -32,6 +32,9 @@ HISTOGRAMS = ('peak_in_regime', 'peak_over_limit_cycle', 'amplitude_at_exit',
               'peak_after_exit', 'time_in_regime_s', 'envelope_at_exit')
 FIG10_MAX_CASES = 64
 DPI = 110
+# points a scatter panel draws at most: past it every k-th case (a million markers draw as
+# the same cloud as twenty thousand, in fifty times the time); the p99.87 tail is always whole
+MAX_POINTS = 20000
 
 
 def _column(table, name: str, ok: np.ndarray) -> np.ndarray:
@@ -148,7 +151,9 @@ def _numeric_dispersions(table, spec) -> list[str]:
 def _hist(ax, values, name: str, unit: str = '') -> None:
     values = values[np.isfinite(values)]
     if values.size:
-        ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0')
+        # one filled outline, not a bar patch per bin: the same picture, a fraction of the draw
+        ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0',
+                histtype='stepfilled')
         p = np.percentile(values, 99.87)
         ax.axvline(p, color='C3', lw=1, label=f'p99.87 = {p:.4g}{unit}')
         ax.legend(loc='upper right', fontsize=8)
@@ -171,6 +176,12 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.corrcoef(_ranks(x[good]), _ranks(y[good]))[0, 1])
 
 
+def _thinned(x: np.ndarray, y: np.ndarray):
+    """Return every k-th of the points (x, y), at most MAX_POINTS, and the label saying so."""
+    k = -(-x.size // MAX_POINTS)
+    return x[::k], y[::k], (f'every {k}th of {x.size} cases' if k > 1 else None)
+
+
 def _drivers(axes, table, spec, ok, peak_name: str) -> None:
     """Each dispersed value against the peak; the cases at or above its p99.87 in red."""
     peak = _column(table, peak_name, ok)
@@ -178,8 +189,10 @@ def _drivers(axes, table, spec, ok, peak_name: str) -> None:
     tail = peak >= np.percentile(finite, 99.87) if finite.size else np.zeros(peak.size, bool)
     for ax, name in zip(axes, _numeric_dispersions(table, spec)):
         x = _column(table, name, ok)
-        ax.scatter(x[~tail], peak[~tail], s=4, alpha=0.4, color='C0')
-        ax.scatter(x[tail], peak[tail], s=10, color='C3', label='p99.87 tail')
+        # markers of one Line2D (Agg stamps one marker), not a scatter's path per point
+        xs, ys, label = _thinned(x[~tail], peak[~tail])
+        ax.plot(xs, ys, '.', ms=2, alpha=0.4, color='C0', label=label)
+        ax.plot(x[tail], peak[tail], '.', ms=4, color='C3', label='p99.87 tail')
         ax.set_xlabel(name, fontsize=9)
         ax.set_ylabel(peak_name, fontsize=9)
         ax.set_title(f'rank correlation {spearman(x, peak):+.2f}', fontsize=9)
@@ -190,8 +203,11 @@ def _histograms(plt, table, spec, ok):
     sensors = _sensor_peaks(table)
     drivers = _numeric_dispersions(table, spec)
     extra_rows = -(-(len(sensors) + len(drivers)) // 4)
-    fig, axes = plt.subplots(2 + extra_rows, 4, figsize=(16, 3.75 * (2 + extra_rows)),
-                             squeeze=False)
+    rows = 2 + extra_rows
+    fig, axes = plt.subplots(rows, 4, figsize=(16, 3.75 * rows), squeeze=False)
+    # a fixed grid's margins: tight_layout would lay out every tick label twice to find them
+    fig.subplots_adjust(left=0.05, right=0.985, bottom=0.45 / (3.75 * rows),
+                        top=1.0 - 0.3 / (3.75 * rows), wspace=0.28, hspace=0.55 / rows * 2)
     flat = axes.ravel()
     for ax, name in zip(flat, HISTOGRAMS):
         _hist(ax, _column(table, name, ok), name)
@@ -202,7 +218,9 @@ def _histograms(plt, table, spec, ok):
     ratio = _column(table, 'peak_over_limit_cycle', ok)
     x = f * zeta * t
     good = np.isfinite(x) & np.isfinite(ratio)
-    ax.scatter(x[good], ratio[good], s=4, alpha=0.4, label='exact simulation')
+    xs, ys, label = _thinned(x[good], ratio[good])
+    ax.plot(xs, ys, '.', ms=2, alpha=0.4,
+            label='exact simulation' + (f' ({label})' if label else ''))
     if good.any():
         grid = np.linspace(0.0, max(float(x[good].max()), 1e-3), 200)
         ax.plot(grid, 1.0 - np.exp(-2.0 * math.pi * grid), 'k-', lw=1.2,
@@ -223,10 +241,6 @@ def _histograms(plt, table, spec, ok):
     _drivers(rest[len(sensors):], table, spec, ok, peak_name)
     for ax in rest[len(sensors) + len(drivers):]:
         ax.axis('off')
-    # fixed margins in inches (tight_layout would draw the whole figure once more to find them)
-    height = fig.get_figheight()
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.5 / height, top=1.0 - 0.3 / height,
-                        wspace=0.25, hspace=0.3)
     return fig
 
 
