@@ -330,3 +330,12 @@ def test_bad_commands_are_refused_in_one_line(flight, message):
 def test_commands_need_a_vehicle():
     with pytest.raises(LvAeroelasticError, match='gimbal commands need a vehicle'):
         SweepSpec({'cases': 1, 'flight': {'commands': {'time_s': [0.0], 'main': [0.0]}}})
+
+
+def test_commands_after_the_flight_do_not_move_the_flight_end():
+    """A regime never left ends at the last Mach sample, even with commands after it."""
+    data = load_vehicle_mapping(config_dir() / 'vehicles' / 'two_mode_example.yaml')
+    flight = {'mach_start': 0.86, 'acceleration_g': 0.0, 'duration_s': 1.0,
+              'commands': {'time_s': [0.2, 1.4], 'main': [0.02, -0.02]}}
+    answers = run_case(make_parameters(), flight, 0.5, vehicle=vehicle_from_mapping(data))
+    assert answers['status'] == 'ok' and answers['time_in_regime_s'] == 1.0

@@ -250,7 +250,7 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
     after = check_after_exit(after_exit_s)
     fl = make_flight(spec)
     t_in, t_out = regime_times(params, fl)
-    flight_end = fl.duration
+    flight_end = float(fl.time_s[-1])   # the last Mach sample (commands may go on after it)
     t_end = (t_out if t_out is not None else flight_end) + after
     if vehicle is not None and vehicle.buffet is not None:
         # the case's own buffet seed (the sweep derives one per case), as for the parameters'
