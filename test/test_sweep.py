@@ -261,6 +261,15 @@ def test_cli_error_is_one_line(tmp_path):
     assert "'damping' is not a parameter" in proc.stderr and 'Traceback' not in proc.stderr
 
 
+def test_no_plot_writes_the_table_and_summary_only(small, tmp_path):
+    out = tmp_path / 'quiet'
+    sweep_cli(small['spec'], '--out', out, '--workers', 1, '--solver', 'scalar', '--no-plot',
+              '--no-progress')
+    assert not (out / 'sweep.png').exists()
+    assert rows(out) == rows(small['one'])
+    assert json.loads((out / 'summary.json').read_text())['done'] == len(rows(out))
+
+
 def test_rerun_reproduces_the_row(small, tmp_path):
     """``sweep rerun`` writes the case's bag and CSV; its answers equal the row exactly."""
     from lv_aeroelastic.storage.runfiles import read_run

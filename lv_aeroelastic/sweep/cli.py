@@ -48,6 +48,8 @@ def add_parser(subparsers):
                    help='Dask: stop when no chunk finished for S seconds (default 600)')
     p.add_argument('--csv', help='rerun: also write the case as a run CSV')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    p.add_argument('--no-plot', action='store_true',
+                   help='no sweep.png (the table and summary only: scripted sweeps)')
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -85,6 +87,7 @@ def cmd_run(args) -> int:
     spec = SweepSpec.from_file(args.target[0], cases=args.cases, seed=args.seed)
     summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                         solver=args.solver, progress=not args.no_progress,
+                        plot=not args.no_plot,
                         resume=args.resume, overwrite=args.overwrite, stall_timeout_s=stall)
     keys = ('cases', 'done', 'ok', 'failed', 'interrupted', 'stopped_by', 'complete', 'resumed',
             'engine', 'workers', 'solver', 'elapsed_s', 'cases_per_s')
