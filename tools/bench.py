@@ -242,88 +242,67 @@ def bench_sweep() -> dict:
             'speedup_vs_scalar': round((20000 / walls[20000]) / (400 / scalar_s), 1)}
 
 
-def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int = 3) -> dict:
+def _whole_sweep(spec_file: str, cases: int, scalar_cases: int, repeats: int) -> dict:
     """
-    Issue 15.2: the three-mode, two-IMU buffet vehicle sweep as a whole process, and scalar.
+    A sweep spec as a whole process: batch (with and without sweep.png) against scalar.
 
-    Wall time of ``lv_aeroelastic sweep config/sweeps/vehicle_buffet_1000.yaml`` (all cores,
-    the vehicle batch kernel, its numba cache warm from a first run; the whole process:
-    imports, cases, kernel, Parquet, summary and sweep.png), best of ``repeats``, with the
-    processes' own CPU seconds (steadier on shared cores), and of the scalar event solver
-    (``--solver scalar``) on the first cases of the same spec in the same run. Target: >= 500
-    cases/s (``cases_per_s``).
+    Wall time of ``lv_aeroelastic sweep SPEC --cases N`` (all cores, the batch kernels, their
+    numba cache warm from a first run; the whole process: imports, cases, kernel, Parquet,
+    summary and sweep.png), best of ``repeats``, with the processes' own CPU seconds
+    (steadier on shared cores); the same with ``--no-plot`` (``no_plot_*``, interleaved); and
+    the scalar event solver (``--solver scalar``) on the first cases in the same run.
     """
     import resource
-    spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_buffet_1000.yaml')
+    spec = str(ROOT / 'config' / 'sweeps' / spec_file)
 
     def child_cpu():
         usage = resource.getrusage(resource.RUSAGE_CHILDREN)
         return usage.ru_utime + usage.ru_stime
-    with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
-                           '--no-progress'), check=True, capture_output=True)
-        runs = []
-        for k in range(repeats):
-            cpu, start = child_cpu(), time.perf_counter()
-            subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch{k}', '--cases', str(cases),
-                               '--no-progress'), check=True, capture_output=True)
-            runs.append((time.perf_counter() - start, child_cpu() - cpu))
-        batch_s, batch_cpu = min(runs)
-        summary = json.loads(Path(f'{tmp}/batch0/summary.json').read_text())
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
-                           '--solver', 'scalar', '--no-progress'), check=True,
+
+    def run(out, *extra):
+        cpu, start = child_cpu(), time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', out, '--no-progress', *extra), check=True,
                        capture_output=True)
-        scalar_s = time.perf_counter() - start
+        return time.perf_counter() - start, child_cpu() - cpu
+    with tempfile.TemporaryDirectory() as tmp:
+        run(f'{tmp}/warm', '--cases', '50')
+        runs, quiet = [], []
+        for k in range(repeats):
+            runs.append(run(f'{tmp}/batch{k}', '--cases', str(cases)))
+            quiet.append(run(f'{tmp}/quiet{k}', '--cases', str(cases), '--no-plot'))
+        (batch_s, batch_cpu), (quiet_s, quiet_cpu) = min(runs), min(quiet)
+        summary = json.loads(Path(f'{tmp}/batch0/summary.json').read_text())
+        scalar_s, _ = run(f'{tmp}/scalar', '--cases', str(scalar_cases), '--solver', 'scalar')
     rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
     return {'cases': cases, 'wall_s': round(batch_s, 2), 'cpu_s': round(batch_cpu, 2),
             'cases_per_s': round(rate), 'target_cases_per_s': 500,
+            'no_plot_wall_s': round(quiet_s, 2), 'no_plot_cpu_s': round(quiet_cpu, 2),
+            'no_plot_cases_per_s': round(cases / quiet_s),
             'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
-            'scalar_cases_per_s': round(scalar_rate, 1),
+            'scalar_cases_per_s': round(scalar_rate, 2),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
             'projected_20000_s': round(20000 / rate, 1),
             'load_average_1min': round(os.getloadavg()[0], 2)}
 
 
+def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int = 3) -> dict:
+    """
+    Issue 15.2: ``config/sweeps/vehicle_buffet_1000.yaml`` (three modes, two IMUs, buffet).
+
+    :func:`_whole_sweep` of it. Target: >= 500 cases/s (``cases_per_s``).
+    """
+    return _whole_sweep('vehicle_buffet_1000.yaml', cases, scalar_cases, repeats)
+
+
 def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int = 3) -> dict:
     """
-    Issue 15.2: the commanded-engine vehicle sweep as a whole process, and the scalar path.
+    Issue 15.2: the commanded-engine vehicle sweep ``config/sweeps/vehicle_engine_1000.yaml``.
 
-    As :func:`bench_sweep_vehicle` (best of ``repeats``, the processes' own CPU seconds) with
-    ``config/sweeps/vehicle_engine_1000.yaml``: two modes, two IMUs, the main engine with its
-    rate- and position-limited actuator, 50 Hz gimbal commands in the flight, through the
-    vehicle kernel's engine terms (sweep/batch_engines.py), against ``--solver scalar`` on the
-    first cases in the same run. Target: >= 500 cases/s (``cases_per_s``).
+    :func:`_whole_sweep` of it: two modes, two IMUs, the main engine with its rate- and
+    position-limited actuator, 50 Hz gimbal commands in the flight, through the vehicle
+    kernel's engine terms (sweep/batch_engines.py). Target: >= 500 cases/s (``cases_per_s``).
     """
-    import resource
-    spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_engine_1000.yaml')
-
-    def child_cpu():
-        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-        return usage.ru_utime + usage.ru_stime
-    with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
-                           '--no-progress'), check=True, capture_output=True)
-        runs = []
-        for k in range(repeats):
-            cpu, start = child_cpu(), time.perf_counter()
-            subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch{k}', '--cases', str(cases),
-                               '--no-progress'), check=True, capture_output=True)
-            runs.append((time.perf_counter() - start, child_cpu() - cpu))
-        batch_s, batch_cpu = min(runs)
-        summary = json.loads(Path(f'{tmp}/batch0/summary.json').read_text())
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
-                           '--solver', 'scalar', '--no-progress'), check=True,
-                       capture_output=True)
-        scalar_s = time.perf_counter() - start
-    rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
-    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cpu_s': round(batch_cpu, 2),
-            'cases_per_s': round(rate), 'target_cases_per_s': 500,
-            'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
-            'scalar_cases_per_s': round(scalar_rate, 2),
-            'speedup_vs_scalar': round(rate / scalar_rate, 1),
-            'load_average_1min': round(os.getloadavg()[0], 2)}
+    return _whole_sweep('vehicle_engine_1000.yaml', cases, scalar_cases, repeats)
 
 
 def bench_batch() -> dict:
