@@ -244,7 +244,7 @@ def bench_sweep() -> dict:
 
 def _whole_sweep(spec_file: str, cases: int, scalar_cases: int, repeats: int) -> dict:
     """
-    A sweep spec as a whole process: batch (with and without sweep.png) against scalar.
+    Time a sweep spec as a whole process: batch (with, without sweep.png) against scalar.
 
     Wall time of ``lv_aeroelastic sweep SPEC --cases N`` (all cores, the batch kernels, their
     numba cache warm from a first run; the whole process: imports, cases, kernel, Parquet,
