@@ -13,18 +13,29 @@ actuator is a closed form (:class:`~lv_aeroelastic.core.actuator.Piece`), so the
   the particular solution of :class:`~lv_aeroelastic.core.solver.Segment`; plus
 * for a free piece, ``Re[K_ie exp(lambda_e tau)]`` with ``K_ie = C_e (c_ie + k_ie lambda_e^2)``.
 
-The response of mode i (poles mu, conj(mu)) to ``exp(lambda tau)`` from zero initial
-conditions is the second divided difference of ``exp(z tau)`` over (lambda, mu, conj(mu)):
+Mode i (poles mu, conj(mu), ``D(z) = (z - mu)(z - conj(mu))``) answers ``exp(lambda tau)``
+from zero initial conditions with the second divided difference of ``exp(z tau)`` over
+(lambda, mu, conj(mu)). Away from resonance that is the textbook particular solution
+``Re[P exp(lambda tau)]``, ``P = K / D(lambda)``, plus the homogeneous solution that cancels
+its value ``Re P`` and rate ``Re(P lambda)`` at tau = 0: both fold into the base segment's
+closed form (its homogeneous coefficients, and one damped cosine per engine on y_f), so a
+segment costs one exponential per engine, whatever the number of modes. The constants
+``c_ie``, ``G_ie = c_ie + k_ie lambda_e^2`` and ``G_ie / D_i(lambda_e)`` depend on the
+configuration only and are computed once (:class:`EngineModes`), not per segment.
+
+Near resonance (``|D(lambda)| < w_i^2``: the actuator pole near a mode pole) P grows like
+1 / |lambda - mu| while the response over a segment stays bounded, so the folded form would
+lose digits; such a pair keeps the divided difference (:class:`_Pair`):
 
     X(tau) = (D1 - D2) / (lambda - conj(mu)),
     D1 = (exp(lambda tau) - exp(mu tau)) / (lambda - mu) = exp(mu tau) expm1(h tau) / h,
     D2 = exp(-sigma tau) sin(w_d tau) / w_d,                 h = lambda - mu,
 
 with the complex expm1 accurate near 0, so D1 keeps its digits as h goes to 0 and is
-``tau exp(mu tau)`` at h = 0 (the resonant solution, when the actuator pole meets a mode pole),
-where the textbook particular solution ``exp(lambda tau) / D(lambda)`` divides by zero.
-``lambda - conj(mu)`` never vanishes (both poles lie in the upper half plane). The
-homogeneous part is the base segment's, since X(0) = X'(0) = 0.
+``tau exp(mu tau)`` at h = 0 (the resonant solution). ``lambda - conj(mu)`` never vanishes
+(both poles lie in the upper half plane). Folding is exact algebra; its round-off is
+``eps |P| (1 + |lambda| / w_d)``, and with ``|D(lambda)| >= w_i^2`` that is at most
+``eps |K| / w_i^2 (1 + |lambda| / w_d)``: round-off of the static response to the forcing.
 """
 
 from __future__ import annotations
@@ -36,6 +47,9 @@ import numpy as np
 
 from .solver import Segment
 
+# a (mode, engine) pair folds into the closed form when |D(lambda)| >= FOLD w_i^2
+FOLD = 1.0
+
 
 def expm1(z):
     """Return exp(z) - 1 for complex z, accurate near 0 (a scalar: from the real expm1)."""
@@ -46,8 +60,47 @@ def expm1(z):
     return np.expm1(z)
 
 
+class EngineModes:
+    """
+    The engines' per-mode constants for one modal system (MODEL.md section 10).
+
+    ``coeffs`` are each engine's (c_i, k_i) per mode, ``poles`` each actuator's upper pole
+    lambda. Per engine, in plain Python numbers (a segment combines a few of them: cheaper
+    than numpy's call overhead): ``c``, ``g`` = c + k lambda^2 (the forcing's amplitude per
+    unit C) and ``gd`` = g / D(lambda) (zero where the pair is near resonance, ``resonant``
+    then lists those modes with their pole constants).
+    """
+
+    __slots__ = ('c', 'lam', 'g', 'gd', 'resonant', 'basis')
+
+    def __init__(self, system, linear: bool, coeffs, poles):
+        omega, zeta = system.constants(linear)
+        self.c, self.lam, self.g, self.gd, self.resonant = [], [], [], [], []
+        self.basis: dict = {}  # free engines -> (grid, exp cos, exp sin): EngineSegment
+        for (c, k), lam in zip(coeffs, poles):
+            g, gd, near = [], [], []
+            for i, (w, z, ph) in enumerate(zip(omega.tolist(), zeta.tolist(),
+                                               system.phi.tolist())):
+                sigma = z * w  # as Segment computes them, so the poles are the same doubles
+                wd = w * math.sqrt(1.0 - z * z)
+                mu = complex(-sigma, wd)
+                gi = c[i] + k[i] * lam * lam
+                d = (lam - mu) * (lam - mu.conjugate())
+                g.append(gi)
+                if abs(d) >= FOLD * w * w:
+                    gd.append(gi / d)
+                else:
+                    gd.append(0j)
+                    near.append((i, mu, sigma, wd, ph, 2.0 * sigma, w * w))
+            self.c.append(list(c))
+            self.lam.append(lam)
+            self.g.append(g)
+            self.gd.append(gd)
+            self.resonant.append(near)
+
+
 class _Pair:
-    """One (mode, engine) exponential term of a segment."""
+    """One (mode, engine) exponential term near resonance: the divided difference."""
 
     __slots__ = ('i', 'lam', 'mu', 'h', 'sigma', 'wd', 'k', 'kx', 'phi', 'two_zw', 'w2')
 
@@ -90,41 +143,61 @@ class EngineSegment(Segment):
     """
     A :class:`~lv_aeroelastic.core.solver.Segment` with the engines' forcing added.
 
-    ``pieces`` are the actuators' closed forms from the segment's start, ``coeffs`` each
-    engine's (c_i, k_i) per mode, ``mass`` the generalized masses (for the modal forces).
+    ``pieces`` are the actuators' closed forms from the segment's start, ``modes`` the
+    configuration's :class:`EngineModes`, ``mass`` the generalized masses (for the modal
+    forces).
     """
 
-    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'mass', 'coeffs', '_last')
+    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'mass', 'exps', 'per_mode', 'coefficients',
+                 'modes', '_last')
 
-    def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, coeffs, mass):
+    def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
         n = system.n
-        ea, eb = [0.0] * n, [0.0] * n
-        for piece, (c, _) in zip(pieces, coeffs):
+        ea, eb, xq, xv = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        # per free engine (lambda, [K_i], [(P_i, P_i lambda)]); the near-resonant pairs
+        exps, pairs = [], []
+        for e, piece in enumerate(pieces):
+            c = modes.c[e]
             base = piece.delta0 if piece.kind == 'limited' else piece.command
+            slope = piece.slope  # zero unless rate-limited
             for i in range(n):
                 ea[i] += c[i] * base
-                eb[i] += c[i] * piece.slope  # zero unless rate-limited
-        super().__init__(system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, list(zip(ea, eb)))
-        self.pieces, self.coeffs, self.mass = pieces, coeffs, mass
-        self.ea, self.eb = np.array(ea), np.array(eb)
-        pairs = []
-        for piece, (c, k) in zip(pieces, coeffs):
+                eb[i] += c[i] * slope
             if not piece.active:
                 continue
-            lam = piece.lam
-            for i in range(n):
-                amp = piece.amp * (c[i] + k[i] * lam * lam)
-                if amp == 0.0:
-                    continue
-                sigma, wd = float(self.sigma[i]), float(self.wd[i])
-                pairs.append(_Pair(i, lam, complex(-sigma, wd), sigma, wd, amp,
-                                   float(self.phi[i]), float(self.two_zw[i]),
-                                   float(self.w2[i])))
-        self.pairs = pairs
+            lam, amp = piece.lam, piece.amp
+            ks, ps = [], []
+            for i, (g, gd) in enumerate(zip(modes.g[e], modes.gd[e])):
+                p = amp * gd
+                pl = p * lam
+                xq[i] += p.real   # the particular solution's value and rate at tau = 0,
+                xv[i] += pl.real  # which the homogeneous part cancels
+                ks.append(amp * g)
+                ps.append((p, pl))
+            exps.append((lam, ks, ps))
+            for i, mu, sigma, wd, ph, two_zw, w2 in modes.resonant[e]:
+                if ks[i] != 0.0:
+                    pairs.append(_Pair(i, lam, mu, sigma, wd, ks[i], ph, two_zw, w2))
+        super().__init__(system, t0, q0, v0, xi0, xi1, bu0, bu1, linear,
+                         list(zip(ea, eb, xq, xv)))
+        phi = system.phi.tolist()
+        for lam, _, ps in exps:
+            # Re[P_y exp(lambda tau)] on y_f, P_y = sum_i phi_i P_i: a term like a mode's
+            py = pyl = 0j
+            for ph, (p, pl) in zip(phi, ps):
+                py += ph * p
+                pyl += ph * pl
+            self.terms.append((-lam.real, lam.imag, py.real, -py.imag, pyl.real, -pyl.imag))
+        self.pieces, self.mass, self.exps, self.pairs = pieces, mass, exps, pairs
+        self.modes = modes
+        # per mode, per free engine: (P_i, P_i lambda)
+        self.per_mode = list(zip(*[ps for _, _, ps in exps])) or [()] * n
+        self.ea, self.eb = ea, eb
+        self.coefficients = list(zip(self.gain.tolist(), self.two_zw.tolist(), self.w2.tolist()))
         self._last = (math.nan, (0.0, 0.0, 0.0))
 
-    def _fairing_terms(self, tau: float) -> tuple[float, float, float]:
-        """Return the pairs' share of y_f, y_f', y_f'' at one offset (cached: asked twice)."""
+    def _pair_terms(self, tau: float) -> tuple[float, float, float]:
+        """Return the near-resonant pairs' share of y_f, y_f', y_f'' (cached: asked twice)."""
         if self._last[0] == tau:
             return self._last[1]
         y = yd = ydd = 0.0
@@ -140,21 +213,35 @@ class EngineSegment(Segment):
     def y(self, tau: float) -> float:
         """Fairing deflection y_f at ``t0 + tau``."""
         out = super().y(tau)
-        return out + self._fairing_terms(tau)[0] if self.pairs else out
+        return out + self._pair_terms(tau)[0] if self.pairs else out
 
     def yd(self, tau: float) -> float:
         """dy_f/dt at ``t0 + tau``."""
         out = super().yd(tau)
-        return out + self._fairing_terms(tau)[1] if self.pairs else out
+        return out + self._pair_terms(tau)[1] if self.pairs else out
 
     def ydd(self, tau: float) -> float:
         """d2y_f/dt2 at ``t0 + tau``."""
         out = super().ydd(tau)
-        return out + self._fairing_terms(tau)[2] if self.pairs else out
+        return out + self._pair_terms(tau)[2] if self.pairs else out
 
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at one offset."""
-        q, v = super().state(tau)
+        # the base loop with each free engine's Re[P_i exp(lambda tau)] (and its rate) added
+        # per mode in plain floats: a few modes cost less than numpy's call overhead
+        es = [cmath.exp(lam * tau) for lam, _, _ in self.exps]
+        q, v = [], []
+        for (s, w, p0, p1, y0, c2, yv0, d2), terms in zip(self.rows, self.per_mode):
+            e = math.exp(-s * tau)
+            cos, sin = math.cos(w * tau), math.sin(w * tau)
+            qi = p0 + p1 * tau + e * (y0 * cos + c2 * sin)
+            vi = p1 + e * (yv0 * cos + d2 * sin)
+            for ek, (p, pl) in zip(es, terms):
+                qi += (p * ek).real
+                vi += (pl * ek).real
+            q.append(qi)
+            v.append(vi)
+        q, v = np.array(q), np.array(v)
         for p in self.pairs:
             x, xv, _ = p.values(tau)
             q[p.i] += x
@@ -165,6 +252,10 @@ class EngineSegment(Segment):
     def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
         q, v = super().modal(tau)
+        for lam, _, ps in self.exps:
+            e = np.exp(lam * tau)[:, None]
+            q += (e * np.array([p for p, _ in ps])).real
+            v += (e * np.array([pl for _, pl in ps])).real
         for p in self.pairs:
             x, xv = p.arrays(tau)
             q[:, p.i] += x
@@ -173,24 +264,55 @@ class EngineSegment(Segment):
 
     def fairing(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """y_f and y_f' at the offsets ``tau``."""
-        if not self.pairs:
+        if not self.exps and not self.pairs:
             return super().fairing(tau)
-        q, v = self.modal(tau)
-        return q @ self.phi, v @ self.phi
+        if self.pairs:
+            q, v = self.modal(tau)
+            return q @ self.phi, v @ self.phi
+        # every term of y_f (modes and engines) is exp(-s tau) (a cos + c sin)(w tau): the
+        # (N, terms) grid of exp cos and exp sin and two products give y_f and y_f'
+        ec, es = self._basis(tau)
+        coef = np.array([term[2:] for term in self.terms])  # a, c, cv, dv per term
+        r = ec.dot(coef[:, 0::2]) + es.dot(coef[:, 1::2])
+        return self.Y0 + self.Y1 * tau + r[:, 0], self.Y1 + r[:, 1]
+
+    def _basis(self, tau: np.ndarray):
+        """
+        exp(-s tau) cos(w tau) and exp(-s tau) sin(w tau) on the grid ``tau``: (N, terms).
+
+        They depend on the configuration's poles and the grid only, so they are kept with the
+        :class:`EngineModes` for the last grid array seen (the solver passes the same array
+        while the horizon repeats) and each set of free engines: the same bits, once.
+        """
+        key = tuple(k for k, p in enumerate(self.pieces) if p.active)
+        hit = self.modes.basis.get(key)
+        if hit is not None and hit[0] is tau:
+            return hit[1], hit[2]
+        s, w = np.array([term[:2] for term in self.terms]).T
+        t = tau[:, None]
+        e = np.exp(-s * t)
+        wt = w * t
+        ec, es = e * np.cos(wt), e * np.sin(wt)
+        self.modes.basis[key] = (tau, ec, es)
+        return ec, es
 
     # forcing ----------------------------------------------------------------------------------
     def engine_acceleration(self, tau):
         """Return the engines' modal acceleration per mode: c_ie delta_e + k_ie delta_e''."""
-        scalar = not np.ndim(tau)
-        t = tau if scalar else np.asarray(tau)[:, None]
-        out = self.ea + self.eb * t
-        if self.pairs:
-            out = np.array(out, dtype=float) if scalar else out
-            for p in self.pairs:
-                if scalar:
-                    out[p.i] += (p.k * cmath.exp(p.lam * tau)).real
-                else:
-                    out[:, p.i] += (p.k * np.exp(p.lam * np.asarray(tau))).real
+        if not np.ndim(tau):
+            return np.array(self._engine_acceleration(tau))
+        t = np.asarray(tau)
+        out = np.array(self.ea) + np.array(self.eb) * t[:, None]
+        for lam, ks, _ in self.exps:
+            out += (np.exp(lam * t)[:, None] * np.array(ks)).real
+        return out
+
+    def _engine_acceleration(self, tau: float) -> list[float]:
+        """Return the engines' modal acceleration per mode at one offset, as a list."""
+        out = [a + b * tau for a, b in zip(self.ea, self.eb)]
+        for lam, ks, _ in self.exps:
+            e = cmath.exp(lam * tau)
+            out = [o + (k * e).real for o, k in zip(out, ks)]
         return out
 
     def engine_force(self, tau):
@@ -199,14 +321,19 @@ class EngineSegment(Segment):
 
     def acceleration(self, tau, q, v):
         """Return q'' of every mode from the modal equation, engines included."""
-        return super().acceleration(tau, q, v) + self.engine_acceleration(tau)
+        if np.ndim(tau):
+            return super().acceleration(tau, q, v) + self.engine_acceleration(tau)
+        # one offset (an IMU reading): the modal equation per mode in plain floats
+        f = self.a + self.b * tau
+        return np.array([g * f - tz * vi - w2 * qi + ei for (g, tz, w2), qi, vi, ei in zip(
+            self.coefficients, q.tolist(), v.tolist(), self._engine_acceleration(tau))])
 
     def third(self) -> float:
         """d3y_f/dt3 at the start, engines included."""
         f0 = self.gain * self.a + self.engine_acceleration(0.0)
-        f1 = self.gain * self.b + self.eb
-        for p in self.pairs:
-            f1[p.i] += (p.k * p.lam).real
+        f1 = self.gain * self.b + np.array(self.eb)
+        for lam, ks, _ in self.exps:
+            f1 = f1 + np.array([(k * lam).real for k in ks])
         qdd = f0 - self.two_zw * self.v0 - self.w2 * self.q0
         return float(self.phi @ (f1 - self.two_zw * qdd - self.w2 * self.v0))
 

@@ -145,8 +145,9 @@ class Segment:
 
     def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False,
                  extra=None):
-        # extra: per mode (a_i, b_i) of a modal acceleration a_i + b_i tau added to g_i F
-        # (the engines' polynomial part, core.engine_forcing)
+        # extra: per mode (a_i, b_i, x_i, v_i): a modal acceleration a_i + b_i tau added to
+        # g_i F, and the value x_i and rate v_i at tau = 0 of a particular solution added
+        # outside (the engines' polynomial and exponential parts, core.engine_forcing)
         omega, zeta = system.constants(linear)
         self.t0, self.q0, self.v0 = t0, q0, v0
         self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
@@ -169,11 +170,14 @@ class Segment:
             if extra is None:
                 p1 = g * b / w2
                 p0 = g * a / w2 - two_zw * p1 / w2
+                y0 = qi - p0
+                yv0 = vi - p1
             else:
-                p1 = (g * b + extra[k][1]) / w2
-                p0 = (g * a + extra[k][0]) / w2 - two_zw * p1 / w2
-            y0 = qi - p0
-            yv0 = vi - p1
+                ea, eb, ex, ev = extra[k]
+                p1 = (g * b + eb) / w2
+                p0 = (g * a + ea) / w2 - two_zw * p1 / w2
+                y0 = qi - p0 - ex
+                yv0 = vi - p1 - ev
             c2 = (yv0 + sigma * y0) / wd
             d2 = -(sigma * yv0 + w2 * y0) / wd
             for col, value in zip(cols, (sigma, wd, w2, two_zw, g, p0, p1, y0, c2, yv0, d2)):
@@ -360,8 +364,9 @@ class ExactSolver:
                                for e in self.vehicle.engines]
         self._engine_segment = None
         if self.actuators:
-            from .engine_forcing import EngineSegment
+            from .engine_forcing import EngineModes, EngineSegment
             self._engine_segment = EngineSegment
+            self._engine_modes_of = EngineModes
             self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
         self._configure(params)
         self.reset(t0, active, aoa_deg)
@@ -380,6 +385,7 @@ class ExactSolver:
                                      'set linearized_amplitude')
             linear = float(r)
         self.system = ModalSystem(v, params.fault_frequency_scale, linear)
+        self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
         self.linear = linear is not None
         y_s = self.system.y_s
         self.flow.configure(v.critical_deflection_m, v.hysteresis_m, v.flow_lag_s,
@@ -390,6 +396,7 @@ class ExactSolver:
         self.zeta = float(self.system.zeta[dom])
         self.window = self.system.window
         self.grid = np.linspace(0.0, 1.0, SUBSTEPS_PER_PERIOD + 1)
+        self._grid_horizon, self._grid_tau = math.nan, self.grid
 
     def reset(self, t0: float = 0.0, active: bool | None = None,
               aoa_deg: float | None = None) -> None:
@@ -674,9 +681,13 @@ class ExactSolver:
         for actuator, piece in zip(self.actuators, pieces):
             if piece.active:
                 horizon = min(horizon, actuator.window)
+        linear = self.linear_active
+        modes = self._engine_modes.get(linear)
+        if modes is None:  # once per configuration, not per segment
+            modes = self._engine_modes[linear] = self._engine_modes_of(
+                self.system, linear, self._engine_coeffs, [a.lam for a in self.actuators])
         seg = self._engine_segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
-                                   self.linear_active, pieces, self._engine_coeffs,
-                                   self._mass)
+                                   linear, pieces, modes, self._mass)
         limit = min(horizon, ramp)
         times = [a.event_time(p, limit, _root) for a, p in zip(self.actuators, pieces)]
         first = min(times)
@@ -696,7 +707,11 @@ class ExactSolver:
         single crossing. A state that starts exactly on a level is resolved by the motion at
         0+: moving into the changed side of a crossing toggles the side at once.
         """
-        tau = self.grid * horizon
+        if horizon != self._grid_horizon:
+            # the same array while the horizon repeats (a closed loop's cuts): an engine
+            # segment keeps its grid's exponentials with it (core.engine_forcing)
+            self._grid_horizon, self._grid_tau = horizon, self.grid * horizon
+        tau = self._grid_tau
         z, yd = seg.fairing(tau)
         sv = np.sign(yd)
         crossings = list(self.flow.crossings())
