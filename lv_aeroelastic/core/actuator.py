@@ -26,6 +26,7 @@ from __future__ import annotations
 import cmath
 import dataclasses
 import math
+import typing
 
 import numpy as np
 
@@ -78,13 +79,26 @@ class Piece:
         """Gimbal rate delta' (rad/s)."""
         return self.derivative(tau, 1)
 
+    def at(self, tau: float) -> tuple[float, float]:
+        """
+        delta and delta' at one offset, bit for bit those of :meth:`angle` and :meth:`rate` on
+        an array of that one offset (the path of the offline columns), with one exponential.
+        """
+        if self.kind != 'free':
+            rate = self.slope if self.kind == 'limited' else 0.0
+            base = self.delta0 + self.slope * tau if self.kind == 'limited' else \
+                self.command + 0.0 * tau
+            return base, rate + 0.0 * tau
+        e = np.exp(self.lam * np.array([tau]))
+        return (self.command + float((self.amp * e).real[0]),
+                float(((self.amp * self.lam ** 1) * e).real[0]))
+
     def acceleration(self, tau):
         """Gimbal acceleration delta'' (rad/s^2)."""
         return self.derivative(tau, 2)
 
 
-@dataclasses.dataclass(frozen=True)
-class GimbalState:
+class GimbalState(typing.NamedTuple):
     """One engine's actuator now: angle, rate, lateral thrust T delta, saturation flags."""
 
     name: str
@@ -274,8 +288,7 @@ class GimbalActuator:
         if piece is None:
             delta, rate, limited = self.delta, self.rate, bool(self.limited)
         else:
-            at = np.array([tau])  # the array path of the offline columns: the same bits
-            delta, rate = float(piece.angle(at)[0]), float(piece.rate(at)[0])
+            delta, rate = piece.at(tau)  # the offline columns' bits
             limited = piece.kind == 'limited'
         return GimbalState(name, delta, rate, self.engine.thrust_n * delta, self.command,
                            self.requested, limited, self.position_limited)

@@ -143,6 +143,7 @@ class Simulation:
         self.t0 = t0
         self.mach = math.nan
         self.aoa_rad = 0.0
+        self._engine_index = {e.name: k for k, e in enumerate(self.vehicle.engines)}
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
         self._imu_next = dict.fromkeys(self.imus, 0)
@@ -213,7 +214,7 @@ class Simulation:
     @property
     def engine_names(self) -> tuple[str, ...]:
         """Engine names, in file order (the gimbal columns' order)."""
-        return tuple(e.name for e in self.vehicle.engines)
+        return tuple(self._engine_index)
 
     def check_command(self, t: float, angles: Mapping[str, float]) -> dict[int, float]:
         """
@@ -222,24 +223,27 @@ class Simulation:
         Raises :class:`~lv_aeroelastic.errors.InputError` for a time before now, an unknown
         engine or an angle that is not a finite number.
         """
-        if not isinstance(t, numbers.Real) or isinstance(t, bool) or not math.isfinite(t):
+        if type(t) is not float and (not isinstance(t, numbers.Real) or isinstance(t, bool)) \
+                or not math.isfinite(t):
             raise InputError(f'gimbal command: time {t!r} is not a finite number')
         if t < self.solver.t:
             raise InputError(f'gimbal command at t = {t:g} s is before the current time '
                              f'{self.solver.t:g} s')
         if not isinstance(angles, Mapping):
             raise InputError(f'gimbal command: expected engine: angle pairs, got {angles!r}')
-        names = self.engine_names
+        index = self._engine_index
         out = {}
         for name, value in angles.items():
-            if name not in names:
+            k = index.get(name) if isinstance(name, str) else None
+            if k is None:
                 raise InputError(f'gimbal command: unknown engine {name!r}; engines: '
-                                 f'{", ".join(names) or "none"}')
-            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                                 f'{", ".join(self.engine_names) or "none"}')
+            if type(value) is not float and (isinstance(value, bool)  # the common case first
+                                             or not isinstance(value, numbers.Real)):
                 raise InputError(f'gimbal command {name} = {value!r} is not a number')
             if not math.isfinite(value):
                 raise InputError(f'gimbal command {name} = {value!r} rad is not finite')
-            out[names.index(name)] = float(value)
+            out[k] = float(value)
         return out
 
     def command(self, t: float, angles: Mapping[str, float]) -> None:

@@ -131,9 +131,30 @@ class ModalSystem:
         object.__setattr__(self, 'window', float(2.0 * math.pi / max(wd.max(), (
             lin_w * np.sqrt(1.0 - lin_z ** 2)).max())))
 
+        for linear in (False, True):
+            object.__setattr__(self, f'_modes_{linear}', self._mode_constants(linear))
+
     def constants(self, linear: bool):
         """(omega, zeta) in force: the linearized ones inside the regime when linear."""
         return (self.lin_omega, self.lin_zeta) if linear else (self.omega, self.zeta)
+
+    def _mode_constants(self, linear: bool):
+        """Per mode (w^2, sigma, w_d, 2 sigma, g, phi), and sigma, w_d, w^2, 2 sigma, g arrays."""
+        omega, zeta = self.constants(linear)
+        rows = []
+        for w, z, g, ph in zip(omega.tolist(), zeta.tolist(), self.gain.tolist(),
+                               self.phi.tolist()):
+            sigma = z * w
+            rows.append((w * w, sigma, w * math.sqrt(1.0 - z * z), 2.0 * sigma, g, ph))
+        arrays = [np.array(col) for col in zip(*rows)]
+        for array in arrays:
+            array.flags.writeable = False  # shared by every segment of this configuration
+        w2, sigma, wd, two_zw, gain, _ = arrays
+        return rows, sigma, wd, w2, two_zw, gain
+
+    def mode_constants(self, linear: bool):
+        """The segments' per-mode constants (computed once per configuration)."""
+        return getattr(self, f'_modes_{linear}')
 
 
 class Segment:
@@ -148,7 +169,8 @@ class Segment:
         # extra: per mode (a_i, b_i, x_i, v_i): a modal acceleration a_i + b_i tau added to
         # g_i F, and the value x_i and rate v_i at tau = 0 of a particular solution added
         # outside (the engines' polynomial and exponential parts, core.engine_forcing)
-        omega, zeta = system.constants(linear)
+        rows, self.sigma, self.wd, self.w2, self.two_zw, self.gain = \
+            system.mode_constants(bool(linear))
         self.t0, self.q0, self.v0 = t0, q0, v0
         self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
         fn = 0.0 if linear else system.vehicle.force_n
@@ -157,16 +179,12 @@ class Segment:
         self.a, self.b = a, b
         self.n = system.n
         # per mode in plain floats: a handful of modes costs less than numpy's call overhead
-        cols = [[] for _ in range(11)]
+        cols = [[] for _ in range(6)]
+        own = []
         terms = []
         Y0 = Y1 = 0.0
-        for k, (w, z, g, ph, qi, vi) in enumerate(zip(
-                omega.tolist(), zeta.tolist(), system.gain.tolist(), system.phi.tolist(),
-                q0.tolist(), v0.tolist())):
-            w2 = w * w
-            sigma = z * w
-            wd = w * math.sqrt(1.0 - z * z)
-            two_zw = 2.0 * sigma
+        for k, ((w2, sigma, wd, two_zw, g, ph), qi, vi) in enumerate(zip(
+                rows, q0.tolist(), v0.tolist())):
             if extra is None:
                 p1 = g * b / w2
                 p0 = g * a / w2 - two_zw * p1 / w2
@@ -180,15 +198,16 @@ class Segment:
                 yv0 = vi - p1 - ev
             c2 = (yv0 + sigma * y0) / wd
             d2 = -(sigma * yv0 + w2 * y0) / wd
-            for col, value in zip(cols, (sigma, wd, w2, two_zw, g, p0, p1, y0, c2, yv0, d2)):
+            values = (p0, p1, y0, c2, yv0, d2)
+            for col, value in zip(cols, values):
                 col.append(value)
+            own.append((sigma, wd) + values)
             Y0 += ph * p0
             Y1 += ph * p1
             terms.append((sigma, wd, ph * y0, ph * c2, ph * yv0, ph * d2))
-        (self.sigma, self.wd, self.w2, self.two_zw, self.gain, self.p0, self.p1, self.y0,
-         self.c2, self.yv0, self.d2) = (np.array(c) for c in cols)
+        self.p0, self.p1, self.y0, self.c2, self.yv0, self.d2 = (np.array(c) for c in cols)
         # (sigma, wd, p0, p1, y0, c2, yv0, d2) of each mode, for state() at one offset
-        self.rows = list(zip(cols[0], cols[1], *cols[5:]))
+        self.rows = own
         self.phi = system.phi
         self.Y0, self.Y1, self.terms = Y0, Y1, terms
         self.t_end = math.inf
@@ -759,7 +778,7 @@ class ExactSolver:
             return self._earliest(seg, [(c, tau[k], tau[k + 1]) for k, c in hits if k == k0])
         if first == last:
             return None, horizon, ()
-        lo, hi = tau[first], tau[first + 1]
+        lo, hi = float(tau[first]), float(tau[first + 1])  # plain floats: the same bits, faster
         v_lo = seg.yd(lo)
         t_peak = lo if v_lo == 0.0 else _root(seg.yd, seg.ydd, lo, hi, v_lo)
         z_peak = seg.y(t_peak)
