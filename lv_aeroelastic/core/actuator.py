@@ -81,8 +81,10 @@ class Piece:
 
     def at(self, tau: float) -> tuple[float, float]:
         """
-        delta and delta' at one offset, bit for bit those of :meth:`angle` and :meth:`rate` on
-        an array of that one offset (the path of the offline columns), with one exponential.
+        Return delta and delta' at one offset, with one exponential.
+
+        Bit for bit those of :meth:`angle` and :meth:`rate` on an array of that one offset
+        (the path of the offline columns).
         """
         if self.kind != 'free':
             rate = self.slope if self.kind == 'limited' else 0.0

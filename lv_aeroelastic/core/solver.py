@@ -139,7 +139,7 @@ class ModalSystem:
         return (self.lin_omega, self.lin_zeta) if linear else (self.omega, self.zeta)
 
     def _mode_constants(self, linear: bool):
-        """Per mode (w^2, sigma, w_d, 2 sigma, g, phi), and sigma, w_d, w^2, 2 sigma, g arrays."""
+        """Return per mode (w^2, sigma, w_d, 2 sigma, g, phi); sigma, w_d, w^2, 2 sigma, g."""
         omega, zeta = self.constants(linear)
         rows = []
         for w, z, g, ph in zip(omega.tolist(), zeta.tolist(), self.gain.tolist(),
