@@ -153,7 +153,7 @@ class ModalSystem:
         return rows, sigma, wd, w2, two_zw, gain
 
     def mode_constants(self, linear: bool):
-        """The segments' per-mode constants (computed once per configuration)."""
+        """Return the segments' per-mode constants (computed once per configuration)."""
         return getattr(self, f'_modes_{linear}')
 
 
