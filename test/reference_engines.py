@@ -40,11 +40,12 @@ def _engine(e, modes):
 
 
 def reference_engines(vehicle: dict, commands: list, times: np.ndarray,
-                      rtol: float = 1e-12) -> dict:
+                      rtol: float = 1e-12, thrust_scale: list = ()) -> dict:
     """
     Integrate the vehicle's modes and actuators, sampled at ``times`` (from 0).
 
-    ``commands``: (t, {engine: angle rad}) pairs in time order. Returns q, qdot (N, n) and
+    ``commands``: (t, {engine: angle rad}) pairs in time order; ``thrust_scale``: (t, factor)
+    pairs, every engine's thrust times the factor from t on. Returns q, qdot (N, n) and
     delta, delta_dot (N, E), and the fraction of the run each engine spent rate-limited.
     """
     modes = vehicle['modes']
@@ -55,6 +56,7 @@ def reference_engines(vehicle: dict, commands: list, times: np.ndarray,
     names = [e['name'] for e in vehicle.get('engines', [])]
     n_e = len(engines)
     cmd = np.zeros(n_e)
+    scale = [1.0]
     mode = [0] * n_e  # 0 free, +-1 rate-limited
     y = np.zeros(2 * n + 2 * n_e)
     y[:n] = [m.get('initial_displacement', 0.0) for m in modes]
@@ -71,7 +73,7 @@ def reference_engines(vehicle: dict, commands: list, times: np.ndarray,
         dd = np.zeros(n_e)
         for k, e in enumerate(engines):
             dd[k] = 0.0 if mode[k] else law(k, d[k], r[k])
-            acc = acc + e['thrust'] * d[k] + e['swing'] * dd[k]
+            acc = acc + scale[0] * e['thrust'] * d[k] + e['swing'] * dd[k]
         return np.concatenate([v, acc, r, dd])
 
     left = set()  # engines that have just left the limit (the law's delta'' is 0 there)
@@ -110,7 +112,9 @@ def reference_engines(vehicle: dict, commands: list, times: np.ndarray,
     t_final = float(times[-1])
     out = np.empty((times.size, y.size))
     limited_time = np.zeros(n_e)
-    stops = [c for c in commands if c[0] < t_final] + [(t_final, None)]
+    stops = sorted([c for c in commands if c[0] < t_final]
+                   + [(t, float(f)) for t, f in thrust_scale if t < t_final],
+                   key=lambda c: c[0]) + [(t_final, None)]
     t, i = 0.0, 0
     for t_stop, change in stops:
         while t < t_stop:
@@ -138,7 +142,9 @@ def reference_engines(vehicle: dict, commands: list, times: np.ndarray,
             else:
                 end = t_stop
             t = end
-        if change is not None:
+        if isinstance(change, float):
+            scale[0] = change
+        elif change is not None:
             for name, angle in change.items():
                 k = names.index(name)
                 cmd[k] = min(max(angle, -engines[k]['limit']), engines[k]['limit'])

@@ -261,6 +261,47 @@ def test_thrust_and_reaction_terms():
     assert sim.solver.q[0] == pytest.approx(0.8 * 1e5 * 0.01 / (500.0 * w * w), rel=1e-9)
 
 
+def test_thrust_scale_changed_live_agrees_with_the_reference(limited_run):
+    """
+    ``thrust_scale`` changed during the run (throttling) acts from its time on.
+
+    The reference integrates the same commands with every engine's thrust scaled from the
+    change times; the actuator does not depend on thrust, so the gimbal columns stay those of
+    the unscaled run's (to round-off: each change starts a new closed form), and everything
+    before the first change is the unscaled run bit for bit.
+    """
+    data, commands, times, unscaled, _ = limited_run
+    changes = [(1.2, {'thrust_scale': 0.5}), (3.0, {'thrust_scale': 1.7})]
+    out = sim_of(data).run(times=times, flight=flight_of(commands), changes=changes)
+    ref = reference_engines(data, commands, times, thrust_scale=[(1.2, 0.5), (3.0, 1.7)])
+    q = np.column_stack([out.extra['q_bending_1'], out.extra['q_bending_2']])
+    assert np.abs(q - ref['q']).max() <= TOL * np.abs(ref['q']).max()
+    qdot = np.column_stack([out.extra['qdot_bending_1'], out.extra['qdot_bending_2']])
+    assert np.abs(qdot - ref['qdot']).max() <= TOL * np.abs(ref['qdot']).max()
+    gimbal = unscaled.extra['gimbal_main_rad']
+    assert np.abs(out.extra['gimbal_main_rad'] - gimbal).max() <= 1e-12 * np.abs(gimbal).max()
+    before = times < 1.2
+    assert np.array_equal(out.extra['q_bending_1'][before],
+                          unscaled.extra['q_bending_1'][before])
+    assert not np.allclose(out.extra['q_bending_1'], unscaled.extra['q_bending_1'])
+
+
+def test_thrust_scale_at_start_is_the_file_thrust_times_the_factor():
+    """A start-up thrust_scale gives the bits of a file whose thrust_n is scaled (0.5: exact)."""
+    data = example()
+    commands = [(0.05, {'main': math.radians(3.0)}), (0.4, {'main': math.radians(-1.0)})]
+    times = np.arange(0.0, 1.0, 0.001)
+    scaled = Simulation(make_parameters({'thrust_scale': 0.5}),
+                        vehicle=vehicle_from_mapping(data), always_active=False)
+    out = scaled.run(times=times, flight=flight_of(commands))
+    data['engines'][0]['thrust_n'] = float(data['engines'][0]['thrust_n']) * 0.5
+    want = sim_of(data).run(times=times, flight=flight_of(commands))
+    for name, column in zip(want.column_names, want.columns()):
+        assert np.array_equal(out.columns()[out.column_names.index(name)], column), name
+    state = scaled.gimbal_state()['main']
+    assert state.lateral_force_n == data['engines'][0]['thrust_n'] * state.angle_rad
+
+
 def test_two_engines_with_their_own_actuators_agree_with_the_reference():
     """Two engines (different stations, actuators and limits), one of them rate-limited."""
     data = example()

@@ -130,6 +130,7 @@ class GimbalActuator:
         self.lam = spec.pole
         self.rate_limit = spec.rate_limit
         self.position_limit = spec.position_limit
+        self.thrust_n = engine.thrust_n  # T_e: the solver sets it from thrust_scale
         self.window = 2.0 * math.pi / self.lam.imag
         self.reset()
 
@@ -292,5 +293,5 @@ class GimbalActuator:
         else:
             delta, rate = piece.at(tau)  # the offline columns' bits
             limited = piece.kind == 'limited'
-        return GimbalState(name, delta, rate, self.engine.thrust_n * delta, self.command,
+        return GimbalState(name, delta, rate, self.thrust_n * delta, self.command,
                            self.requested, limited, self.position_limited)

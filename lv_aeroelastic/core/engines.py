@@ -98,19 +98,26 @@ class Engine:
         """m_e l_e (kg m): the tail-wags-dog coefficient."""
         return self.mass_kg * self.cg_offset_m
 
+    def thrust(self, thrust_scale: float = 1.0) -> float:
+        """Thrust T_e (N): the file's ``thrust_n`` times the parameter ``thrust_scale``."""
+        return self.thrust_n * thrust_scale
+
     @property
     def zero_frequency_hz(self) -> float:
         """Tail-wags-dog zero sqrt(T / (m l)) / (2 pi), inf without a swinging mass."""
         ml = self.mass_moment
         return math.sqrt(self.thrust_n / ml) / (2.0 * math.pi) if ml > 0.0 else math.inf
 
-    def modal_coefficients(self, modes: Sequence) -> tuple[list[float], list[float]]:
+    def modal_coefficients(self, modes: Sequence, thrust_scale: float = 1.0
+                           ) -> tuple[list[float], list[float]]:
         """
         Per mode: (phi_i(x_e) T_e / M_i, (phi_i(x_e) m_e l_e - phi_i'(x_e) I_e) / M_i).
 
-        The modal acceleration of mode i is then ``c_i delta + k_i delta''`` (MODEL.md 10).
+        The modal acceleration of mode i is then ``c_i delta + k_i delta''`` (MODEL.md 10);
+        T_e is ``thrust_n`` times ``thrust_scale`` (the live parameter of that name).
         """
-        c = [m.shape[self.station] * self.thrust_n / m.generalized_mass_kg for m in modes]
+        thrust = self.thrust(thrust_scale)
+        c = [m.shape[self.station] * thrust / m.generalized_mass_kg for m in modes]
         k = [(m.shape[self.station] * self.mass_moment - m.slope[self.station]
               * self.inertia_kg_m2) / m.generalized_mass_kg for m in modes]
         return c, k

@@ -186,7 +186,11 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('managed', bool, False, '',
               'run as a lifecycle node (configure, activate, deactivate, cleanup)',
               group='node', live=False),
-    # closing the loop (MODEL.md section 10): the node's own flight, lockstep frames
+    # closing the loop (MODEL.md section 10): the engines' thrust, the node's own flight,
+    # lockstep frames
+    ParamSpec('thrust_scale', float, 1.0, '',
+              "every engine's thrust_n times this factor (throttling), from the next segment",
+              0.0, 2.0),
     ParamSpec('flight', str, '', '',
               "'' = mach and angle_of_attack from their topics; default = the embedded pass; "
               'a CSV or bag path; none = always in the regime. The node plays it on its clock',

@@ -379,8 +379,6 @@ class ExactSolver:
         self._buffet_source = buffet
         # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
         self.actuators = [GimbalActuator(e) for e in self.vehicle.engines]
-        self._engine_coeffs = [e.modal_coefficients(self.vehicle.modes)
-                               for e in self.vehicle.engines]
         self._engine_segment = None
         if self.actuators:
             from .engine_forcing import EngineModes, EngineSegment
@@ -405,6 +403,11 @@ class ExactSolver:
             linear = float(r)
         self.system = ModalSystem(v, params.fault_frequency_scale, linear)
         self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
+        # the engines' thrust T_e = thrust_n thrust_scale (live: from the next segment)
+        scale = params.thrust_scale
+        self._engine_coeffs = [e.modal_coefficients(v.modes, scale) for e in v.engines]
+        for actuator, engine in zip(self.actuators, v.engines):
+            actuator.thrust_n = engine.thrust(scale)
         self.linear = linear is not None
         y_s = self.system.y_s
         self.flow.configure(v.critical_deflection_m, v.hysteresis_m, v.flow_lag_s,
