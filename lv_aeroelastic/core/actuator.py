@@ -36,6 +36,9 @@ REST = 1e-13  # a free piece within this fraction of the position limit is at re
 # start() decides entering or leaving and _entry() follows that decision
 AT_LIMIT = 1e-12
 GRID = np.linspace(0.0, 1.0, SUBSTEPS + 1)
+# a free piece whose closed-form largest |delta'| stays this fraction below the rate limit
+# cannot enter it (far above the round-off of that bound): no search
+BOUND_MARGIN = 1e-9
 
 
 @dataclasses.dataclass
@@ -195,9 +198,27 @@ class GimbalActuator:
         """
         if piece.kind == 'limited':
             return (piece.command - piece.delta0) / piece.slope - 2.0 * self.zeta / self.w
-        if piece.kind != 'free' or abs(piece.amp * piece.lam) < self.rate_limit:
-            return math.inf  # |delta'| <= |C lambda| exp(-zeta w tau) stays inside
+        if piece.kind != 'free':
+            return math.inf
+        a = piece.amp * piece.lam  # delta' = Re[a exp(lambda tau)]
+        if abs(a) < self.rate_limit or self._peak_rate(piece, a) < self.rate_limit * (
+                1.0 - BOUND_MARGIN):
+            return math.inf  # |delta'| stays inside for ever
         return self._entry(piece, min(horizon, self.window), root)
+
+    @staticmethod
+    def _peak_rate(piece: Piece, a: complex) -> float:
+        """
+        Return the largest |delta'| of a free piece over tau >= 0, in closed form.
+
+        delta' = |a| exp(-zeta w tau) cos(w_d tau + arg a): its extrema are pi / w_d apart,
+        each smaller than the one before by exp(-zeta w pi / w_d), and it is monotone
+        between them, so the largest |delta'| is at tau = 0 or at the first extremum, where
+        ``Re[a lambda exp(lambda tau)] = 0``.
+        """
+        lam = piece.lam
+        first = ((0.5 * math.pi - cmath.phase(a * lam)) % math.pi) / lam.imag
+        return max(abs(piece.rate0), abs(a.real), abs((a * cmath.exp(lam * first)).real))
 
     def _entry(self, piece: Piece, horizon: float, root) -> float:
         """

@@ -147,6 +147,7 @@ class Simulation:
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
         self._imu_next = dict.fromkeys(self.imus, 0)
+        self._imu_due = -math.inf  # no IMU reading is due before this time (live path)
         self._imu_last: dict[str, tuple] = {}
         # the live path (node) samples the IMUs on their grid before every input it applies
         self.collect_imu = False
@@ -345,12 +346,16 @@ class Simulation:
         times, as the offline merge orders them), so the readings and their noise draws are
         the offline run's.
         """
+        if t < self._imu_due:
+            return  # the next reading of every IMU is later (a command between readings)
         due = []
         for name, model in self.imus.items():
             rate = model.rate
             k1 = grid_count(self.t0, rate, t)  # exactly the readings at or before t
             due += [(grid_time(self.t0, k, rate), name) for k in range(self._imu_next[name], k1)]
         if not due:
+            self._imu_due = min((grid_time(self.t0, self._imu_next[name], model.rate)
+                                 for name, model in self.imus.items()), default=math.inf)
             return
         due.sort(key=lambda item: item[0])  # stable
         solver = self.solver
@@ -389,6 +394,7 @@ class Simulation:
         model = self.imus[name]
         w, a = model.measure(qdot, qddot)
         self._imu_next[name] += len(w)
+        self._imu_due = -math.inf  # recomputed at the next live collection
         fault = self.sensor_faults[name]
         if fault.kind == 'none':
             if len(w):

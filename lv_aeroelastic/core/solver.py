@@ -162,7 +162,7 @@ class Segment:
 
     __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
                  'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
-                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows')
+                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows', 'pending')
 
     def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False,
                  extra=None):
@@ -214,6 +214,7 @@ class Segment:
         self.kind = 'open'
         self.toggles: tuple[int, ...] = ()
         self.amplitude = 0.0
+        self.pending = None  # a peak's bracket whose root waits until it is needed
 
     # y_f and its derivatives at one offset (root finding) ---------------------------------
     def y(self, tau: float) -> float:
@@ -562,7 +563,10 @@ class ExactSolver:
             seg = self._current()
             if t < seg.t_end:
                 break
-            self._close(seg)
+            if seg.kind == 'pending':
+                self._resolve(seg)
+            else:
+                self._close(seg)
         self._move_within(seg, t)
 
     def sample(self, times: np.ndarray, modal: bool = False) -> dict[str, np.ndarray]:
@@ -622,7 +626,10 @@ class ExactSolver:
                         out['engine_force'][i:j] = 0.0
                 i = j
             if i < n:
-                self._close(seg)
+                if seg.kind == 'pending':
+                    self._resolve(seg)
+                else:
+                    self._close(seg)
         if n:
             self.advance(times[-1])
         return out
@@ -676,15 +683,29 @@ class ExactSolver:
             else:
                 kind = 'window'
             tau_end = limit
+        elif kind == 'pending':
+            # a peak lies in [lo, hi]: the segment holds at least to lo, and its root (and
+            # whether a crossing comes before it) is found only if the run gets there; a
+            # closed loop's next command usually cuts the segment first
+            seg.pending, toggles = toggles, ()
+        self._set_end(seg, kind, tau_end, toggles)
+        return seg
+
+    def _set_end(self, seg: Segment, kind: str, tau_end: float, toggles: tuple) -> None:
         if kind == 'buffet':
             seg.t_end = self.buffet.next_time()  # exactly the sample time, no round-off
         else:
-            seg.t_end = self.t + tau_end
+            seg.t_end = seg.t0 + tau_end
             if self.buffet is not None:
                 # t + tau may round past the sample that bounds the segment (core.timegrid)
                 seg.t_end = min(seg.t_end, self.buffet.next_time())
         seg.kind, seg.toggles = kind, toggles
-        return seg
+
+    def _resolve(self, seg: Segment) -> None:
+        """Find the pending peak of ``seg`` (nothing it depends on has changed since)."""
+        lo, hi, crossings = seg.pending
+        seg.pending = None
+        self._set_end(seg, *self._peak(seg, lo, hi, crossings))
 
     def _build_engines(self, horizon, ramp, xi0, xi1, bu0, bu1):
         """
@@ -781,7 +802,11 @@ class ExactSolver:
             return self._earliest(seg, [(c, tau[k], tau[k + 1]) for k, c in hits if k == k0])
         if first == last:
             return None, horizon, ()
-        lo, hi = float(tau[first]), float(tau[first + 1])  # plain floats: the same bits, faster
+        lo, hi = float(tau[first]), float(tau[first + 1])  # plain floats: the same bits
+        return 'pending', lo, (lo, hi, crossings)
+
+    def _peak(self, seg: Segment, lo: float, hi: float, crossings):
+        """Return the peak of y_f in [lo, hi] or a crossing before it: kind, offset, toggles."""
         v_lo = seg.yd(lo)
         t_peak = lo if v_lo == 0.0 else _root(seg.yd, seg.ydd, lo, hi, v_lo)
         z_peak = seg.y(t_peak)
