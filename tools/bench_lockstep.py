@@ -10,7 +10,9 @@ out, a JointState back, per frame); target >= 0.7 of it.
 
 ``engine``: CPU share of one core of the free-running node (1 kHz, its own subsonic flight,
 flight_software_example answering each reading) on hil_example.yaml against the same vehicle
-without its engine (the same commands' traffic, empty); target <= 1.15x.
+without its engine (the same commands' traffic, empty); target <= 1.15x. Also the CPU per
+tick (from the node's tick counter in /diagnostics), which a loaded machine does not skew:
+there the node falls short of 1000 ticks a second and its CPU share says little.
 """
 
 from __future__ import annotations
@@ -56,7 +58,29 @@ def lockstep_fps(frames: int) -> dict:
             'real_time_factor_at_400_hz_frames': round(node_fps / hil.FRAME_HZ, 2)}
 
 
-def _cpu_share(vehicle: Path, seconds: float, env: dict) -> float:
+def _diagnostics_ticks(listener, after: float, timeout: float = 10.0):
+    """Wait for a /diagnostics message received after ``after``: (its time, the node's ticks)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for at, array in reversed(listener.got('/diagnostics')):
+            if at <= after:
+                break
+            for status in array.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if 'ticks' in values:
+                    return at, int(values['ticks'])
+        time.sleep(0.01)
+    return None, None
+
+
+def _cpu_share(vehicle: Path, seconds: float, env: dict, listener) -> tuple[float, float]:
+    """
+    Return the node's CPU share of one core and its CPU microseconds per tick.
+
+    Per tick: between two /diagnostics messages (1 Hz, with the node's tick counter), so a
+    loaded machine, on which the node falls short of 1000 ticks a second, still compares the
+    cost of the same work (each tick has the same readings and, with the engine, commands).
+    """
     from bench import cpu_seconds  # tools/bench.py: the same CPU reading as its sections
     node = subprocess.Popen([sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args',
                              '-p', f'vehicle:={vehicle}', '-p', f'flight:={hil.FLIGHT}'],
@@ -69,9 +93,15 @@ def _cpu_share(vehicle: Path, seconds: float, env: dict) -> float:
                            stderr=subprocess.STDOUT)
     try:
         time.sleep(4.0)  # discovery, the first pages of everything
+        at0, ticks0 = _diagnostics_ticks(listener, time.monotonic())
         t0, c0 = time.monotonic(), cpu_seconds(node.pid)
         time.sleep(seconds)
-        return (cpu_seconds(node.pid) - c0) / (time.monotonic() - t0)
+        at1, ticks1 = _diagnostics_ticks(listener, time.monotonic())
+        t1, c1 = time.monotonic(), cpu_seconds(node.pid)
+        share = (c1 - c0) / (t1 - t0)
+        per_tick = ((c1 - c0) / (ticks1 - ticks0) * 1e6 if ticks0 is not None
+                    and ticks1 is not None and ticks1 > ticks0 else float('nan'))
+        return share, per_tick
     finally:
         for proc in (fsw, node):
             proc.terminate()
@@ -79,22 +109,38 @@ def _cpu_share(vehicle: Path, seconds: float, env: dict) -> float:
 
 
 def engine_cpu(seconds: float, repeats: int = 3) -> dict:
-    """Measure the free-running node's CPU with the engine and without (median ratio)."""
+    """Measure the free-running node's CPU with the engine and without (median ratios)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     env = hil.ros_env()
+    os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']  # the listener joins the nodes' domain
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    sys.path.insert(0, str(ROOT / 'test'))
+    from ros_helpers import Listener
+    listener = Listener('bench_engine_cpu')
+    listener.listen(DiagnosticArray, '/diagnostics')
     data = yaml.safe_load(hil.VEHICLE.read_text())
     data.pop('engines')
-    with tempfile.TemporaryDirectory() as tmp:
-        bare = Path(tmp) / 'no_engine.yaml'
-        bare.write_text(yaml.safe_dump(data))
-        with_engine, without = [], []
-        for _ in range(repeats):
-            with_engine.append(_cpu_share(hil.VEHICLE, seconds, env))
-            without.append(_cpu_share(bare, seconds, env))
-    ratios = sorted(a / b for a, b in zip(with_engine, without))
-    return {'cpu_share_with_engine': [round(x, 3) for x in with_engine],
-            'cpu_share_without_engine': [round(x, 3) for x in without],
-            'ratio_median': round(ratios[len(ratios) // 2], 3), 'target': '<= 1.15',
-            'seconds_each': seconds}
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            bare = Path(tmp) / 'no_engine.yaml'
+            bare.write_text(yaml.safe_dump(data))
+            with_engine, without = [], []
+            for _ in range(repeats):  # interleaved: the same load on both
+                with_engine.append(_cpu_share(hil.VEHICLE, seconds, env, listener))
+                without.append(_cpu_share(bare, seconds, env, listener))
+    finally:
+        listener.close()
+
+    def median_ratio(k):
+        ratios = sorted(a[k] / b[k] for a, b in zip(with_engine, without))
+        return round(ratios[len(ratios) // 2], 3)
+    return {'cpu_share_with_engine': [round(x, 3) for x, _ in with_engine],
+            'cpu_share_without_engine': [round(x, 3) for x, _ in without],
+            'ratio_median': median_ratio(0),
+            'cpu_us_per_tick_with_engine': [round(x, 1) for _, x in with_engine],
+            'cpu_us_per_tick_without_engine': [round(x, 1) for _, x in without],
+            'per_tick_ratio_median': median_ratio(1), 'target': '<= 1.15',
+            'seconds_each': seconds, 'load_average': round(os.getloadavg()[0], 2)}
 
 
 if __name__ == '__main__':

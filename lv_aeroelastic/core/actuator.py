@@ -295,8 +295,13 @@ class GimbalActuator:
 
     def finish(self, piece: Piece, tau: float, event: bool) -> None:
         """Move the state to the piece's offset ``tau``; ``event``: enter or leave the limit."""
-        self.delta = float(piece.angle(tau))
-        self.rate = float(piece.rate(tau))
+        if piece.kind == 'free' and isinstance(tau, float):
+            e = cmath.exp(piece.lam * tau)  # once for both: the bits of angle() and rate()
+            self.delta = piece.command + (piece.amp * e).real
+            self.rate = ((piece.amp * piece.lam ** 1) * e).real
+        else:
+            self.delta = float(piece.angle(tau))
+            self.rate = float(piece.rate(tau))
         if not event:
             return
         if piece.kind == 'limited':

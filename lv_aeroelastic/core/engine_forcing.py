@@ -76,7 +76,7 @@ class EngineModes:
     def __init__(self, system, linear: bool, coeffs, poles):
         omega, zeta = system.constants(linear)
         self.c, self.lam, self.g, self.gd, self.resonant = [], [], [], [], []
-        self.basis: dict = {}  # free engines -> (grid, exp cos, exp sin): EngineSegment
+        self.basis: dict = {}  # free engines -> (grid, [exp cos, exp sin]): EngineSegment
         for (c, k), lam in zip(coeffs, poles):
             g, gd, near = [], [], []
             for i, (w, z, ph) in enumerate(zip(omega.tolist(), zeta.tolist(),
@@ -271,14 +271,15 @@ class EngineSegment(Segment):
             return q @ self.phi, v @ self.phi
         # every term of y_f (modes and engines) is exp(-s tau) (a cos + c sin)(w tau): the
         # (N, terms) grid of exp cos and exp sin and two products give y_f and y_f'
-        ec, es = self._basis(tau)
-        coef = np.array([term[2:] for term in self.terms])  # a, c, cv, dv per term
-        r = ec.dot(coef[:, 0::2]) + es.dot(coef[:, 1::2])
+        terms = self.terms
+        coef = np.array([(a, cv) for _, _, a, _, cv, _ in terms]
+                        + [(c, dv) for _, _, _, c, _, dv in terms])
+        r = self._basis(tau).dot(coef)
         return self.Y0 + self.Y1 * tau + r[:, 0], self.Y1 + r[:, 1]
 
     def _basis(self, tau: np.ndarray):
         """
-        exp(-s tau) cos(w tau) and exp(-s tau) sin(w tau) on the grid ``tau``: (N, terms).
+        Return [exp(-s tau) cos(w tau), exp(-s tau) sin(w tau)] on the grid: (N, 2 terms).
 
         They depend on the configuration's poles and the grid only, so they are kept with the
         :class:`EngineModes` for the last grid array seen (the solver passes the same array
@@ -287,14 +288,14 @@ class EngineSegment(Segment):
         key = tuple(k for k, p in enumerate(self.pieces) if p.active)
         hit = self.modes.basis.get(key)
         if hit is not None and hit[0] is tau:
-            return hit[1], hit[2]
+            return hit[1]
         s, w = np.array([term[:2] for term in self.terms]).T
         t = tau[:, None]
         e = np.exp(-s * t)
         wt = w * t
-        ec, es = e * np.cos(wt), e * np.sin(wt)
-        self.modes.basis[key] = (tau, ec, es)
-        return ec, es
+        basis = np.hstack([e * np.cos(wt), e * np.sin(wt)])
+        self.modes.basis[key] = (tau, basis)
+        return basis
 
     # forcing ----------------------------------------------------------------------------------
     def engine_acceleration(self, tau):

@@ -598,6 +598,10 @@ class ExactSolver:
         i = 0
         while i < n:
             seg = self._current()
+            while seg.kind == 'pending' and seg.t_end <= times[-1]:
+                # resolved before evaluating: the samples of one segment in one array, as
+                # without the wait (numpy's last bit depends on how an array is cut)
+                self._resolve(seg)
             j = int(np.searchsorted(times, seg.t_end, side='left'))
             if j > i:
                 tau = times[i:j] - seg.t0
@@ -626,10 +630,7 @@ class ExactSolver:
                         out['engine_force'][i:j] = 0.0
                 i = j
             if i < n:
-                if seg.kind == 'pending':
-                    self._resolve(seg)
-                else:
-                    self._close(seg)
+                self._close(seg)
         if n:
             self.advance(times[-1])
         return out
@@ -672,13 +673,52 @@ class ExactSolver:
                           slope_a + slope_b, bu0, bu1, self.linear_active)
             limit = min(horizon, ramp)
         seg.amplitude = self.amplitude
+        quiet = self._quiet_time(seg, limit) if self.live else 0.0
+        if quiet > 0.0:
+            # no peak or crossing can come before quiet: the search waits until the run gets
+            # there (the same search, the same bits); a closed loop's next command usually
+            # cuts the segment first
+            seg.pending = ('search', limit, ramp, horizon, engine_events)
+            self._set_end(seg, 'pending', quiet, ())
+        else:
+            self._search(seg, limit, ramp, horizon, engine_events)
+        return seg
+
+    def _quiet_time(self, seg: Segment, limit: float) -> float:
+        """
+        Return half an offset before which y_f has neither a peak nor a crossing (0: unknown).
+
+        Every term of y_f is ``exp(-s tau) (a cos + c sin)(w tau)`` (Segment.terms), so on
+        [0, limit] ``|y_f'| <= M1`` and ``|y_f''| <= M2`` with each term's amplitude (grown
+        by ``exp(-s limit)`` if s < 0); y_f' keeps its sign while ``|y_f'(0)| > M2 tau`` and
+        y_f stays off a level while ``|y_f(0) - level| > M1 tau``. Half of that leaves the
+        bound's round-off far behind.
+        """
+        if self._at_peak or getattr(seg, 'pairs', None):
+            return 0.0
+        m1, m2 = abs(seg.Y1), 0.0
+        for s, w, _, _, cv, dv in seg.terms:
+            amp = math.hypot(cv, dv) * (math.exp(-s * limit) if s < 0.0 else 1.0)
+            m1 += amp
+            m2 += amp * math.hypot(s, w)
+        yd0 = abs(seg.yd(0.0))
+        quiet = min(limit, yd0 / m2 if m2 > 0.0 else math.inf)
+        y0 = None
+        for c in self.flow.crossings():
+            y0 = seg.y(0.0) if y0 is None else y0
+            quiet = min(quiet, abs(y0 - c.level) / m1 if m1 > 0.0 else math.inf)
+        return 0.5 * quiet if math.isfinite(quiet) else 0.0
+
+    def _search(self, seg: Segment, limit: float, ramp: float, horizon: float,
+                engine_events: tuple) -> None:
+        """Find the segment's first event in [0, limit] and set its end."""
         kind, tau_end, toggles = self._first_event(seg, limit)
         if kind is None:
             if engine_events:
                 kind, toggles = 'actuator', engine_events
             elif ramp <= horizon:
                 kind = 'ramp'
-            elif self.buffet is not None and limit == self.buffet.next_time() - self.t:
+            elif self.buffet is not None and limit == self.buffet.next_time() - seg.t0:
                 kind = 'buffet'
             else:
                 kind = 'window'
@@ -689,7 +729,6 @@ class ExactSolver:
             # closed loop's next command usually cuts the segment first
             seg.pending, toggles = toggles, ()
         self._set_end(seg, kind, tau_end, toggles)
-        return seg
 
     def _set_end(self, seg: Segment, kind: str, tau_end: float, toggles: tuple) -> None:
         if kind == 'buffet':
@@ -702,10 +741,12 @@ class ExactSolver:
         seg.kind, seg.toggles = kind, toggles
 
     def _resolve(self, seg: Segment) -> None:
-        """Find the pending peak of ``seg`` (nothing it depends on has changed since)."""
-        lo, hi, crossings = seg.pending
-        seg.pending = None
-        self._set_end(seg, *self._peak(seg, lo, hi, crossings))
+        """Do the pending search or peak of ``seg`` (nothing they read has changed since)."""
+        pending, seg.pending = seg.pending, None
+        if pending[0] == 'search':
+            self._search(seg, *pending[1:])
+        else:
+            self._set_end(seg, *self._peak(seg, *pending))
 
     def _build_engines(self, horizon, ramp, xi0, xi1, bu0, bu1):
         """
