@@ -410,7 +410,13 @@ class BuffetGenerator:
         n_taps = filter_length(rate, spec.band[0])
         n_grid = 1 << math.ceil(math.log2(4 * n_taps))
         grid = np.arange(n_grid // 2 + 1) * (rate / n_grid)
-        ideal = np.fft.irfft(np.sqrt(spec.psd_at(grid) * (0.5 * rate)), n_grid)
+        psd = spec.psd_at(grid)
+        while not psd.any() and n_grid < 1 << 24:
+            # a band narrower than the grid's spacing: a finer grid (the same bits otherwise)
+            n_grid *= 2
+            grid = np.arange(n_grid // 2 + 1) * (rate / n_grid)
+            psd = spec.psd_at(grid)
+        ideal = np.fft.irfft(np.sqrt(psd * (0.5 * rate)), n_grid)
         half = (n_taps - 1) // 2
         taps = np.concatenate((ideal[-half:], ideal[:half + 1]))
         taps *= np.hanning(n_taps + 2)[1:-1]

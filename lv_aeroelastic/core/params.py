@@ -186,11 +186,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('managed', bool, False, '',
               'run as a lifecycle node (configure, activate, deactivate, cleanup)',
               group='node', live=False),
-    # closing the loop (MODEL.md section 10): the engines' thrust, the node's own flight,
-    # lockstep frames
-    ParamSpec('thrust_scale', float, 1.0, '',
-              "every engine's thrust_n times this factor (throttling), from the next segment",
-              0.0, 2.0),
+    # closing the loop (MODEL.md section 10): the node's own flight, lockstep frames
     ParamSpec('flight', str, '', '',
               "'' = mach and angle_of_attack from their topics; default = the embedded pass; "
               'a CSV or bag path; none = always in the regime. The node plays it on its clock',
@@ -215,6 +211,11 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('foxglove_rate_hz', float, 100.0, 'Hz',
               'most messages per second the live view serves per topic (0: every one; '
               'the bag keeps them all)', 0.0, 10000.0, group='node', live=False),
+    # the engines' thrust (MODEL.md section 10), live: last, so that the seeded draws of
+    # test/test_ranges.py over the parameters before it stay the same sets
+    ParamSpec('thrust_scale', float, 1.0, '',
+              "every engine's thrust_n times this factor (throttling), from the next segment",
+              0.0, 2.0),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}
