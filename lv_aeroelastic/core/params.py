@@ -214,6 +214,11 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('foxglove_rate_hz', float, 100.0, 'Hz',
               'most messages per second the live view serves per topic (0: every one; '
               'the bag keeps them all)', 0.0, 10000.0, group='node', live=False),
+    # the engines' thrust (MODEL.md section 10), live: last, so that the seeded draws of
+    # test/test_ranges.py over the parameters before it stay the same sets
+    ParamSpec('thrust_scale', float, 1.0, '',
+              "every engine's thrust_n times this factor (throttling), from the next segment",
+              0.0, 2.0),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}
