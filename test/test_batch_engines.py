@@ -339,3 +339,16 @@ def test_commands_after_the_flight_do_not_move_the_flight_end():
               'commands': {'time_s': [0.2, 1.4], 'main': [0.02, -0.02]}}
     answers = run_case(make_parameters(), flight, 0.5, vehicle=vehicle_from_mapping(data))
     assert answers['status'] == 'ok' and answers['time_in_regime_s'] == 1.0
+
+
+def test_the_thrust_scale_parameter_reaches_the_kernel():
+    """thrust_scale (MODEL.md 10, T_e times it) in a case: the kernel's answers are scalar's."""
+    import dataclasses
+    spec = SweepSpec.from_file(ENGINE_SPEC, cases=4)
+    base = [c.solver_input() for c in spec.cases_between(0, 4)]
+    scaled = [dict(c, params=dataclasses.replace(c['params'], thrust_scale=s))
+              for c, s in zip(base, (0.0, 0.5, 1.5, 2.0))]
+    got = batch.solve_batch(scaled)
+    assert max(difference(a, run_case(c)) for a, c in zip(got, scaled)) <= 1e-9
+    nominal = batch.solve_batch(base)
+    assert all(a['peak_after_exit'] != b['peak_after_exit'] for a, b in zip(got, nominal))

@@ -55,13 +55,14 @@ def actuator_constants(engine) -> np.ndarray:
                      spec.position_limit, 2.0 * math.pi / lam.imag])
 
 
-def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
+def engine_arrays(vehicles, flights, t_end, width: int, thrust_scales=None) -> tuple:
     """
     Return the vehicle kernel's engine arrays of many cases (solve_all's ``engines``).
 
     Per case its vehicle's engines (actuator constants, modal coefficients c, k per mode,
-    padded to ``width`` modes) and the flight's gimbal commands at or before ``t_end[c]``
-    (core.case: the rows of ``flight['commands']``; an engine without a column keeps 0).
+    padded to ``width`` modes; c with the case's parameter ``thrust_scale``, default 1) and
+    the flight's gimbal commands at or before ``t_end[c]`` (core.case: the rows of
+    ``flight['commands']``; an engine without a column keeps 0).
     """
     n = len(vehicles)
     n_e = np.array([len(v.engines) for v in vehicles], dtype=np.int64)
@@ -74,7 +75,8 @@ def engine_arrays(vehicles, flights, t_end, width: int) -> tuple:
     for c, (vehicle, flight) in enumerate(zip(vehicles, flights)):
         for e, engine in enumerate(vehicle.engines):
             const[c, e] = actuator_constants(engine)
-            cc, kk = engine.modal_coefficients(vehicle.modes)
+            cc, kk = engine.modal_coefficients(
+                vehicle.modes, 1.0 if thrust_scales is None else thrust_scales[c])
             ce[c, e, :len(cc)], ke[c, e, :len(kk)] = cc, kk
         commands = (flight or {}).get('commands')
         if not commands or not vehicle.engines:

@@ -133,7 +133,8 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     times = np.column_stack((t_in, t_split, t_split + after))
     cut0 = (flow[:, 4] != 0.0) & (t_in != 0.0)
     b_rate, b_gain, u, u_off, scale = _buffet_samples(prepared, times[:, 2], regime_cols)
-    engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width)
+    engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width,
+                            [c['params'].thrust_scale for c in cases])
     with batch._KERNEL_LOCK:
         out = solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                         b_rate, b_gain, u, u_off, scale, n_s, s_rate, s_slope,
