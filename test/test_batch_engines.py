@@ -24,10 +24,10 @@ import re
 
 from lv_aeroelastic.core.actuator import GimbalActuator
 from lv_aeroelastic.core.case import run_case
-from lv_aeroelastic.core.engine_forcing import EngineSegment
+from lv_aeroelastic.core.engine_forcing import EngineModes, EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine
 from lv_aeroelastic.core.params import make_parameters
-from lv_aeroelastic.core.solver import _root, ModalSystem
+from lv_aeroelastic.core.solver import _root, ModalSystem, Segment
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import LvAeroelasticError
 from lv_aeroelastic.resources import config_dir
@@ -148,8 +148,8 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
         coeffs = [engine.modal_coefficients(vehicle.modes)]
         q0, v0 = rng.normal(0.0, 1e-3, 2), rng.normal(0.0, 1e-2, 2)
         mass = np.array([m.generalized_mass_kg for m in vehicle.modes])
-        seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece], coeffs,
-                            mass)
+        seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece],
+                            EngineModes(system, False, coeffs, [actuator.lam]), mass)
         got = Compiled(engine)
         got.state[0] = [piece.delta0, piece.rate0, piece.command, 0.0, 0.0]
         be.act_start(got.state, got.const, got.piece, got.amp, 0)
@@ -160,20 +160,23 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
         pz, pf = np.zeros((2, 7), dtype=complex), np.zeros((2, 6))
         count = be.pieces_forcing(1, n, pieces, got.amp, got.const, ce, ke, seg.sigma,
                                   seg.wd, seg.phi, seg.two_zw, seg.w2, ea, eb, pz, pf)
-        assert count == len(seg.pairs) == 2
-        assert (ea == seg.ea).all() and (eb == seg.eb).all()
-        for p, pair in enumerate(seg.pairs):
-            assert (pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4]) == \
-                (pair.lam, pair.mu, pair.h, pair.k, pair.kx)
+        assert count == 2   # one divided-difference pair per (mode, engine)
+        assert (ea == np.array(seg.ea)).all() and (eb == np.array(seg.eb)).all()
         if resonant:
             assert pz[0, 2] == 0.0
+        # the kernel's segment: the polynomial forcing in the closed form plus its pairs;
+        # the scalar one folds the non-resonant exponentials into its closed form instead,
+        # so the two agree on every value to round-off, not term by term
+        base = Segment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False,
+                       [(a, b, 0.0, 0.0) for a, b in zip(ea.tolist(), eb.tolist())])
         for tau in rng.uniform(0.0, 0.5, 20).tolist() + [0.0]:
-            ref = seg._fairing_terms(tau)
+            ref = (seg.y(tau), seg.yd(tau), seg.ydd(tau))
             terms = be.fairing_terms(count, pz, pf, tau)
+            mine = (base.y(tau) + terms[0], base.yd(tau) + terms[1], base.ydd(tau) + terms[2])
             scale = max(abs(x) for x in ref) + 1e-300
-            worst = max(worst, max(abs(a - b) / scale for a, b in zip(terms, ref)))
+            worst = max(worst, max(abs(a - b) / scale for a, b in zip(mine, ref)))
             q_ref, v_ref = seg.state(tau)
-            q, v = EngineSegment.__mro__[1].state(seg, tau)    # the modes' part
+            q, v = base.state(tau)
             be.add_modal(count, pz, pf, tau, q, v)
             worst = max(worst, float(np.max(np.abs(q - q_ref)) / np.max(np.abs(q_ref))),
                         float(np.max(np.abs(v - v_ref)) / np.max(np.abs(v_ref))))
@@ -191,7 +194,8 @@ def test_the_third_derivative_terms_are_the_segments():
     coeffs = [engine.modal_coefficients(vehicle.modes)]
     mass = np.array([m.generalized_mass_kg for m in vehicle.modes])
     q0, v0 = np.array([1e-3, -2e-3]), np.array([0.01, 0.02])
-    seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece], coeffs, mass)
+    seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece],
+                        EngineModes(system, False, coeffs, [actuator.lam]), mass)
     got = Compiled(engine)
     got.state[0, be.COMMAND] = actuator.command
     be.act_start(got.state, got.const, got.piece, got.amp, 0)
@@ -250,13 +254,15 @@ def test_commanded_engine_cases_give_the_scalar_answers(block, monkeypatch):
         events.append((piece.kind, event))
         return finish(self, piece, tau, event)
     monkeypatch.setattr(GimbalActuator, 'finish', counting)
-    worst, exact = 0.0, 0
+    worst = 0.0
     for c, answer in zip(cases, got):
         d = difference(answer, run_case(c))
         worst = max(worst, d)
-        exact += d == 0.0
+    # the scalar segment folds the non-resonant engine exponentials into its closed form, the
+    # kernel keeps a divided difference per (mode, engine): round-off apart (median ~2e-15,
+    # worst 3e-13 measured over these 50 cases), never an event apart (that would be >1e-6)
     assert worst <= 1e-9
-    assert exact >= 3
+    assert sum(a['peak_in_regime'] is not None for a in got) >= 20   # not vacuous
     # both ways in and out of the rate limit, many times over
     assert events.count(('free', True)) > 20 and events.count(('limited', True)) > 20
 
