@@ -17,18 +17,30 @@ history deeper than one frame's samples. Past ``lockstep_timeout_s`` of wall tim
 answer the node warns and says so in ``/diagnostics``, and keeps waiting. The achieved
 real-time factor (simulated over wall seconds since frame 0) is in ``/diagnostics`` and logged
 at the end.
+
+A frame's wall time is the node's work, the flight software's and the transport between them
+in series, so the node keeps its part short: the IMU readings and ``/clock`` go out as
+serialized CDR; an output with no matched subscription is not put on DDS (as gz-sim does);
+and when no output but the IMUs is subscribed, the frame's outputs are packed and recorded
+after ``/clock``, while the flight software computes its answer, and the recording is handed
+to its writer thread once a frame (:meth:`Recorder.commit
+<lv_aeroelastic.storage.bags.Recorder.commit>`). What is recorded, and in which order, is the
+same either way.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 import time
 
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core import diagnostics
+from ..storage.messages import HEADER
 
+CLOCK_CDR = struct.Struct('<4siI')
 SETTLE_S = 0.5      # as flight_replay: a matched publisher may not yet be matched back
 WATCH_S = 0.05      # wall period of the readiness and timeout watch
 
@@ -115,25 +127,40 @@ class Lockstep:
         self.rt.node.get_logger().info(
             f'lockstep: frames of {1e3 / self.rate_hz:g} ms; frame 0 out, waiting for '
             'gimbal_command')
-        self._emit_through(0)
-        self._open(0)
+        self._open(0, self._emit_through(0))
 
-    def _emit_through(self, t_ns: int) -> None:
-        """Publish every output sample up to t_ns, then advance (IMU readings) to t_ns."""
+    def _emit_through(self, t_ns: int) -> bool:
+        """
+        Publish every output sample up to t_ns, advancing to t_ns (IMU readings on the way).
+
+        Return True if the sample at t_ns itself is left for after ``/clock``: no output
+        but the IMUs has a subscription, so it only goes to the bag, and it is packed and
+        recorded while the flight software works on its answer (the solver stays at t_ns
+        until that answer is taken).
+        """
         rt = self.rt
-        while self._output_ns(self._out_k) <= t_ns:
-            rt.emit(self._output_ns(self._out_k))
+        while (out_ns := self._output_ns(self._out_k)) < t_ns:
+            rt.emit(out_ns)
             self._out_k += 1
-        rt.advance_to(t_ns)
+        rt.advance_to(t_ns)   # the readings due up to t_ns go out first
+        if out_ns > t_ns:
+            return False
+        self._out_k += 1
+        if not rt.outputs_matched():
+            return True
+        rt.publish_outputs(t_ns)
+        return False
 
-    def _open(self, j: int) -> None:
-        """Frame j: /clock = t_j, then wait for its answer."""
+    def _open(self, j: int, outputs_due: bool) -> None:
+        """Frame j: /clock = t_j, then wait for its answer (recording the outputs meanwhile)."""
         self.frame = j
-        msg = ClockMsg()
         t_ns = self.frame_ns(j)
-        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
-        self.clock_pub.publish(msg)
+        # rosgraph_msgs/Clock serialized (CDR: header, int32 sec, uint32 nanosec)
+        self.clock_pub.publish(CLOCK_CDR.pack(HEADER, *divmod(t_ns, 1_000_000_000)))
         self._since, self._warned = time.monotonic(), False
+        if outputs_due:
+            self.rt.publish_outputs(t_ns)
+        self.rt.commit_recording()   # the writer works while the flight software answers
         duration = self.rt.params.duration_s
         if duration > 0.0 and t_ns * 1e-9 >= duration:
             self.rt.finish(f'lockstep: {j} frames, real-time factor '
@@ -154,8 +181,7 @@ class Lockstep:
             return False
         self.rt.apply_command(t_ns, angles, msg)
         self.counters['lockstep_frames'] += 1
-        self._emit_through(self.frame_ns(self.frame + 1))
-        self._open(self.frame + 1)
+        self._open(self.frame + 1, self._emit_through(self.frame_ns(self.frame + 1)))
         return True
 
     def status(self) -> tuple[int, str, dict]:

@@ -84,13 +84,15 @@ from ..core.vehicle import check_sensor_name
 from ..errors import FlightError, ParameterError, RecordingError
 from ..storage import inputs, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
+from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout
 from ..storage.config import load_vehicle
 from ..storage.flights import read_flight
-from ..storage.messages import zero_padding
+from ..storage.messages import float64, zero_padding
 
 NODE_NAME = 'aeroelastic_node'
 PADDED = {JointState: interface.JOINT_STATE, Imu: interface.IMU}  # CDR with alignment gaps
 OUTPUT_DEPTH = 10
+MAX_JOINT_LAYOUTS = 64   # recorded JointState layouts cached (names, lengths); then serialized
 # faults that are parameters of SPECS; a sensor's is fault_<sensor>
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
 # parameters the simulation does not read: a live change of one is not a simulation change
@@ -260,28 +262,28 @@ class Runtime(NodeInputs, NodeOutputs):
         self.names = {name: node.resolve_topic_name(name) for name in (
             *(spec.topic for spec in inputs.FLIGHT_INPUTS), inputs.GIMBAL_COMMAND.topic,
             *rigid, *self.outputs, interface.FAULTS)}
-        self.imu_msgs = {}
-        for model_name, model in self.sim.imus.items():
-            msg = Imu()
-            msg.header.frame_id = model.sensor.frame_id
-            # REP 145: no orientation estimate; white-noise variance on each rate/accel axis
-            msg.orientation_covariance[0] = -1.0
-            for k in (0, 4, 8):
-                msg.angular_velocity_covariance[k] = model.gyro_variance
-                msg.linear_acceleration_covariance[k] = model.accel_variance
-            self.imu_msgs[model_name] = msg
-        # the tick's publishing order, resolved once
+        # the tick's publishing order and CDR packers, resolved once (node_outputs.py)
         floats = ['displacement', 'force', 'envelope', 'amplitude']
         if self.vehicle is not None:
             floats.append(interface.FAIRING_DEFLECTION)
         if self.buffet:
             floats.append(interface.BUFFET_FORCE)
         self._float_pubs = [(self.pubs[name], self.names[name]) for name in floats]
-        self._joint_names = list(self.sim.vehicle.joint_names)
+        self._joint_names = list(self.sim.vehicle.joint_names) if self.vehicle is not None \
+            else [interface.JOINT_NAME]
         self._fairing_shape = list(self.sim.vehicle.fairing_shape)
-        self._imu_out = {name: (self.pubs[interface.imu_topic(name)],
-                                self.names[interface.imu_topic(name)], msg)
-                         for name, msg in self.imu_msgs.items()}
+        self._packers: dict = {}
+        imu_topics = {interface.imu_topic(name) for name in self.sim.imus}
+        self._output_pubs = [pub for name, pub in self.pubs.items() if name not in imu_topics]
+        self._output_pubs.append(self.diag_pub)
+        self._joint_packers: dict = {}
+        self._imu_out = {}
+        for name, model in self.sim.imus.items():
+            # REP 145: no orientation estimate; white-noise variance on each rate/accel axis
+            covariances = imu_covariances(model.gyro_variance, model.accel_variance)
+            topic = interface.imu_topic(name)
+            self._imu_out[name] = (self.pubs[topic], self.names[topic],
+                                   imu_layout(model.sensor.frame_id, covariances).packer())
         if self.params.lockstep:
             self.lockstep = Lockstep(self, self.params.lockstep_rate_hz, self.params.rate_hz,
                                      self.params.lockstep_timeout_s)
@@ -467,18 +469,56 @@ class Runtime(NodeInputs, NodeOutputs):
         sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
-        # one serialization feeds both sinks: the bag, and the live view when a client wants it
+        """Record a message object (serialized now: the caller may change it afterwards)."""
         live = self.live is not None and self.live.wants(topic)
         if self.active and (self.recorder is not None or live):
-            data = serialize_message(msg)
-            if isinstance(msg, (JointState, Imu)):
-                # Fast-CDR leaves padding bytes as it found them: zeroed, a run's bytes
-                # are a function of its values (lockstep: the same bits every run)
-                data = zero_padding(PADDED[type(msg)], data)
+            kind, padded = type(msg), None
+            # a Float64 is its 12 bytes, a JointState (gimbal_command) packed by its layout
+            data = float64(msg.data) if kind is Float64 else \
+                self._joint_payload(msg) if kind is JointState else None
+            if data is None:
+                data = serialize_message(msg)
+                # Fast-CDR leaves padding bytes as it found them: zeroed (on the writer
+                # thread), a run's bytes are a function of its values (lockstep: the same
+                # bits every run)
+                padded = PADDED.get(kind)
+            if self.recorder is not None:
+                self.recorder.write(topic, data, t_ns, padding=padded)
+            if live:
+                self.live.write(topic, data if padded is None else zero_padding(padded, data),
+                                t_ns)
+
+    def _joint_payload(self, msg: JointState) -> bytes | None:
+        """Return a JointState's CDR (padding zeroed) by a cached packer; None: serialize."""
+        position, velocity, effort = msg.position, msg.velocity, msg.effort
+        key = (msg.header.frame_id, tuple(msg.name), len(position), len(velocity), len(effort))
+        pack = self._joint_packers.get(key, False)
+        if pack is False:
+            pack = None
+            if len(self._joint_packers) < MAX_JOINT_LAYOUTS:
+                try:
+                    pack = joint_layout(key[0], key[1], key[2:]).packer()
+                except (RuntimeError, ValueError):   # no fixed layout (bad text): serialize
+                    pack = None
+            self._joint_packers[key] = pack
+        if pack is None:
+            return None
+        stamp = msg.header.stamp
+        return pack(stamp.sec * 1_000_000_000 + stamp.nanosec, [*position, *velocity, *effort])
+
+    def _record_bytes(self, topic: str, data: bytes, t_ns: int) -> None:
+        """Record a payload already in its final CDR form (the packed outputs)."""
+        # one payload feeds both sinks: the bag, and the live view when a client wants it
+        if self.active:
             if self.recorder is not None:
                 self.recorder.write(topic, data, t_ns)
-            if live:
+            if self.live is not None and self.live.wants(topic):
                 self.live.write(topic, data, t_ns)
+
+    def commit_recording(self) -> None:
+        """Hand what this tick or frame recorded to the writer thread (after publishing)."""
+        if self.recorder is not None:
+            self.recorder.commit()
 
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:
@@ -533,17 +573,24 @@ class Runtime(NodeInputs, NodeOutputs):
                     f'no mach for {age:.2f} s: leaving the coupling regime',
                     throttle_duration_sec=1.0)
         self.emit(now_ns, age)
+        self.commit_recording()
         duration = self.params.duration_s
         if duration > 0.0 and t >= duration:
             self.finish(f'{t:.3f} s simulated (duration_s)')
 
     def emit(self, now_ns: int, age: float = 0.0) -> None:
-        """Advance to now_ns (the node's flight on the way) and publish the outputs there."""
-        readings = self._advance(now_ns)
+        """Advance to now_ns (the node's flight on the way): its IMU readings, the outputs."""
+        self.advance_to(now_ns)
+        self.publish_outputs(now_ns, age)
+
+    def publish_outputs(self, now_ns: int, age: float = 0.0) -> None:
+        """Publish and record every output's sample at now_ns (the solver is at now_ns)."""
         self.counters['ticks'] += 1
         self._publish(now_ns, age)
-        if readings:
-            self._publish_imu(readings, now_ns)
+
+    def outputs_matched(self) -> bool:
+        """Whether an output other than the IMUs (the latched ones too) has a subscription."""
+        return any(pub.get_subscription_count() for pub in self._output_pubs)
 
     def _advance(self, t_ns: int):
         """Advance to t_ns; return the IMU readings due on the way (None without IMUs)."""

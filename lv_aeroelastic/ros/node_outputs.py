@@ -14,12 +14,12 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, String
+from std_msgs.msg import String
 
 from ..core import diagnostics
 from ..storage import topics as interface
-from ..storage.messages import flow_state_text
+from ..storage.cdr_layouts import joint_layout
+from ..storage.messages import float64, flow_state_text
 
 
 def stamp_of(t_ns: int):
@@ -29,13 +29,39 @@ def stamp_of(t_ns: int):
 
 
 class NodeOutputs:
-    """Publishing of the Runtime (its attributes: sim, pubs, names, params, recorder)."""
+    """
+    Publishing of the Runtime (its attributes: sim, pubs, names, params, recorder).
+
+    The periodic outputs are packed once as CDR (:meth:`FixedLayout.packer
+    <lv_aeroelastic.storage.cdr_layouts.FixedLayout.packer>`, the bytes ``serialize_message``
+    gives with zeroed padding) and those bytes are both recorded and published (serialized:
+    no message object, no conversion). As gz-sim does, a sample goes onto DDS only while its
+    publisher has a matched subscription; the recording keeps every one. A lockstep run
+    loses nothing by it: frame 0 waits until every subscriber the graph knows of is matched
+    (:mod:`.lockstep`), and a matched reliable reader gets every sample. The latched topics
+    (``flow_state``, ``faults``) and ``/diagnostics`` are always published.
+    """
+
+    def _send(self, pub, topic: str, data: bytes, t_ns: int) -> None:
+        """Publish a serialized sample if a subscription is matched; record it."""
+        if pub.get_subscription_count():
+            pub.publish(data)
+        self._record_bytes(topic, data, t_ns)
+
+    def _packer(self, kind: str):
+        """Return the CDR packer of ``bending_mode`` or ``gimbal_state`` (current frame_id)."""
+        frame_id = self.params.frame_id   # a live parameter: one packer per value seen
+        key = (kind, frame_id)
+        pack = self._packers.get(key)
+        if pack is None:
+            names = self._joint_names if kind == 'bending_mode' else self.engines
+            pack = self._packers[key] = joint_layout(frame_id, names).packer()
+        return pack
 
     def _publish(self, now_ns: int, age: float) -> None:
         sim = self.sim
         s = sim.solver
         v = sim.vehicle
-        stamp = stamp_of(now_ns)
         y = s.y
         # z = y_f / y_s exactly as ExactSolver.z computes it, from one phi @ q
         values = [y / s.system.y_s, s.force, float(sim.envelope(s.t)), s.amplitude]
@@ -43,70 +69,53 @@ class NodeOutputs:
             values.append(y)
         if self.buffet:
             values.append(s.buffet_force / v.force_unit_n)
+        send = self._send
         for (pub, name), value in zip(self._float_pubs, values):
-            msg = Float64(data=value)
-            pub.publish(msg)
-            self._record(name, msg, now_ns)
-        joint = JointState()
-        joint.header.stamp = stamp
-        joint.header.frame_id = self.params.frame_id
+            send(pub, name, float64(value), now_ns)
         if self.vehicle is None:
-            joint.name = [interface.JOINT_NAME]
-            joint.position, joint.velocity, joint.effort = [values[0]], [s.v], [values[1]]
+            joint = [values[0], s.v, values[1]]
         else:
             # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
             total = ((0.0 if s.linear_active else v.force_n * values[1]) + s.buffet_force) \
                 / v.force_unit_n
-            joint.name = self._joint_names
-            joint.position = s.q.tolist()
-            joint.velocity = s.qd.tolist()
-            joint.effort = [phi * total for phi in self._fairing_shape]
-        self.pubs['bending_mode'].publish(joint)
-        self._record(self.names['bending_mode'], joint, now_ns)
+            joint = s.q.tolist() + s.qd.tolist() + [phi * total for phi in self._fairing_shape]
+        send(self.pubs['bending_mode'], self.names['bending_mode'],
+             self._packer('bending_mode')(now_ns, joint), now_ns)
         if self.engines:
-            self._publish_gimbal(stamp, now_ns)
+            self._publish_gimbal(now_ns)
         self._publish_flow(now_ns)
         if now_ns - self._last_diag_ns >= 1_000_000_000:
             self._last_diag_ns = now_ns
-            self._publish_diagnostics(stamp, now_ns, age)
+            self._publish_diagnostics(stamp_of(now_ns), now_ns, age)
 
     def _gimbal_states(self) -> list:
         """Each engine's actuator state now, in file order (core GimbalState records)."""
         states = self.sim.gimbal_state()
         return list(states.values()) if isinstance(states, dict) else list(states)
 
-    def _publish_gimbal(self, stamp, now_ns: int) -> None:
+    def _publish_gimbal(self, now_ns: int) -> None:
         """gimbal_state: position delta (rad), velocity delta' (rad/s), effort T delta (N)."""
-        msg = JointState()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.params.frame_id
         states = self._gimbal_states()
-        msg.name = [st.name for st in states]
-        msg.position = [st.angle_rad for st in states]
-        msg.velocity = [st.rate_rad_s for st in states]
-        msg.effort = [st.lateral_force_n for st in states]
-        self.pubs[interface.GIMBAL_STATE].publish(msg)
-        self._record(self.names[interface.GIMBAL_STATE], msg, now_ns)
+        values = [st.angle_rad for st in states] + [st.rate_rad_s for st in states] + \
+            [st.lateral_force_n for st in states]
+        self._send(self.pubs[interface.GIMBAL_STATE], self.names[interface.GIMBAL_STATE],
+                   self._packer(interface.GIMBAL_STATE)(now_ns, values), now_ns)
 
     def _publish_imu(self, readings: dict, now_ns: int) -> None:
         """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
         timeout_ns = self.params.input_timeout_s * 1e9
         t0_ns = self.t0_ns
+        send = self._send
         for name, samples in readings.items():
             rigid_ns = self._rigid_ns.get(name)
             if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
                 continue  # the rigid overlay is in charge of this sensor
-            pub, record_name, msg = self._imu_out[name]
-            w, a, stamp = msg.angular_velocity, msg.linear_acceleration, msg.header.stamp
+            pub, record_name, pack = self._imu_out[name]
             for t, rate, accel in zip(samples.time_s.tolist(),
                                       samples.angular_velocity.tolist(),
                                       samples.linear_acceleration.tolist()):
                 t_ns = t0_ns + int(round(t * 1e9))
-                stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
-                w.x, w.y, w.z = rate
-                a.x, a.y, a.z = accel
-                pub.publish(msg)
-                self._record(record_name, msg, t_ns)
+                send(pub, record_name, pack(t_ns, rate + accel), t_ns)
 
     def _publish_flow(self, now_ns: int) -> None:
         """Publish ``flow_state`` if the regime or a side changed since the last one."""

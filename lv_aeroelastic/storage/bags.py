@@ -15,13 +15,13 @@ that flushes a chunk at least once a second, so a crash loses at most the last s
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import copy
 import dataclasses
 import io
 import os
 from pathlib import Path
-import queue
 import stat
 import tempfile
 import threading
@@ -36,6 +36,7 @@ import yaml
 
 from . import msgdefs
 from .mcap_writer import McapWriter
+from .messages import zero_padding
 from ..core.flight import Flight, merge_topics
 from ..errors import FlightError, LvAeroelasticError, RecordingError
 
@@ -223,10 +224,16 @@ class Recorder:
     """
     Record from a real-time loop: a queue and a writer thread that flushes every second.
 
-    :meth:`write` never touches the disk. A write error (full disk, unwritable path) stops
-    the recording, is kept in :attr:`error`, and later messages are counted in
+    :meth:`write` never touches the disk and wakes nothing: it appends to a deque (a tenth of
+    a microsecond). The writer thread takes what is queued when :meth:`commit` wakes it (the
+    node commits once per tick or lockstep frame, after publishing, so the thread works
+    while the node waits for its next event instead of taking the GIL message by message),
+    and on its own every ``POLL_S`` otherwise. A write error (full disk, unwritable path)
+    stops the recording, is kept in :attr:`error`, and later messages are counted in
     :attr:`dropped`; the caller keeps running.
     """
+
+    POLL_S = 0.1
 
     def __init__(self, writer: BagWriter, flush_interval_s: float = FLUSH_INTERVAL_S):
         self.writer = writer
@@ -234,50 +241,69 @@ class Recorder:
         self.error: str | None = None
         self.dropped = 0
         self.written = 0
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._queue: collections.deque = collections.deque()   # append/popleft: thread-safe
+        self._wake = threading.Event()
         self._thread = threading.Thread(target=self._run, name='bag-writer', daemon=True)
         self._thread.start()
 
     def add_topic(self, name: str, type_name: str, qos: dict) -> None:
         """Declare a topic (from any thread, before its first message)."""
-        self._queue.put(('topic', name, type_name, qos))
+        self._queue.append(('topic', name, type_name, qos))
 
     def set_origin(self, start_ns: int) -> None:
         """Store the simulation start time in the bag (see :meth:`BagWriter.set_origin`)."""
-        self._queue.put(('origin', start_ns))
+        self._queue.append(('origin', start_ns))
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None) -> None:
-        """Queue one serialized message."""
+              publish_time_ns: int | None = None, padding: str | None = None) -> None:
+        """
+        Queue one serialized message (written at the next :meth:`commit` or poll).
+
+        ``padding``: its type (JointState, Imu) if the bytes are rclpy's, whose alignment
+        padding the writer thread zeroes (:func:`~.messages.zero_padding`) off the caller's
+        time.
+        """
         if self.error is not None:
             self.dropped += 1
             return
-        self._queue.put(('msg', topic, data, log_time_ns, publish_time_ns))
+        self._queue.append(('msg', topic, data, log_time_ns, publish_time_ns, padding))
+
+    def commit(self) -> None:
+        """Wake the writer thread for what is queued (the end of a tick or frame)."""
+        if self._queue:
+            self._wake.set()
 
     def backlog(self) -> int:
         """Messages queued but not yet written."""
-        return self._queue.qsize()
+        return len(self._queue)
 
     def _run(self) -> None:
         last_flush = time.monotonic()
+        pending = self._queue
         while True:
-            try:
-                item = self._queue.get(timeout=0.1)
-            except queue.Empty:
-                item = None
-            if item is not None and item[0] == 'stop':
-                break
-            try:
-                if item is not None and self.error is None:
-                    if item[0] == 'topic':
-                        self.writer.add_topic(*item[1:])
-                    elif item[0] == 'origin':
-                        self.writer.set_origin(item[1])
-                    else:
-                        self.writer.write(*item[1:])
+            self._wake.wait(self.POLL_S)
+            self._wake.clear()
+            while pending:
+                item = pending.popleft()
+                if item[0] == 'stop':
+                    return
+                try:
+                    if self.error is not None:
+                        self.dropped += item[0] == 'msg'
+                    elif item[0] == 'msg':
+                        _, topic, data, log_ns, publish_ns, padding = item
+                        if padding is not None:
+                            data = zero_padding(padding, data)
+                        self.writer.write(topic, data, log_ns, publish_ns)
                         self.written += 1
-                elif item is not None:
-                    self.dropped += 1
+                    elif item[0] == 'topic':
+                        self.writer.add_topic(*item[1:])
+                    else:
+                        self.writer.set_origin(item[1])
+                except OSError as err:
+                    self.error = f'recording to {self.writer.folder} failed: ' \
+                        f'{err.strerror or err}'
+            try:
                 if self.error is None and time.monotonic() - last_flush >= self.flush_interval_s:
                     self.writer.flush()
                     last_flush = time.monotonic()
@@ -287,7 +313,8 @@ class Recorder:
     def close(self) -> Path | None:
         """Write what is queued, finish the file and metadata.yaml; idempotent."""
         if self._thread.is_alive():
-            self._queue.put(('stop',))
+            self._queue.append(('stop',))
+            self._wake.set()
             self._thread.join()
         if self.error is None:
             try:

@@ -70,6 +70,52 @@ class FixedLayout:
             rec[f'v{k}'] = values[:, k]
         return raw.reshape(n, self.size)
 
+    def packer(self):
+        """
+        Return ``pack(t_ns, values) -> bytes``: one payload from Python numbers (the node).
+
+        One ``struct`` call over the whole payload, the template's constant bytes as ``s``
+        fields between the stamp and the float64 ones: the same bytes as :meth:`payloads`
+        (and the encoder) at about a microsecond a message, for the live node's one sample
+        per topic per tick.
+        """
+        fields = self.dtype.fields
+        varying = sorted([(fields['sec'][1], 'i', 'sec'), (fields['nsec'][1], 'I', 'nsec')] +
+                         [(fields[f'v{k}'][1], 'd', k) for k in range(self.count)])
+        template = self.template.tobytes()
+        fmt, args, at, slot = '<', [], 0, {}
+        for offset, code, name in varying:
+            if offset > at:
+                fmt += f'{offset - at}s'
+                args.append(template[at:offset])
+            fmt += code
+            slot[name] = len(args)
+            args.append(0)
+            at = offset + struct.calcsize(code)
+        if at < len(template):
+            fmt += f'{len(template) - at}s'
+            args.append(template[at:])
+        runs = []   # [first arg, end arg, first value, end value]: adjacent doubles
+        for k in range(self.count):
+            if runs and slot[k] == runs[-1][1]:
+                runs[-1][1] += 1
+                runs[-1][3] += 1
+            else:
+                runs.append([slot[k], slot[k] + 1, k, k + 1])
+        whole = struct.Struct(fmt).pack
+        sec, nsec = slot['sec'], slot['nsec']
+
+        def pack(t_ns: int, values) -> bytes:
+            row = args.copy()
+            row[sec], row[nsec] = divmod(t_ns, 1_000_000_000)
+            for lo, hi, a, b in runs:
+                row[lo:hi] = values[a:b]
+            return whole(*row)
+        check_t, check_v = 1_234_567_890_123, [0.25 + k for k in range(self.count)]
+        if pack(check_t, check_v) != self.encode(check_t, check_v):
+            raise RuntimeError('FixedLayout: packed payload differs from the encoder')
+        return pack
+
     def payloads(self, t_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
         """One payload per row: stamps ``t_ns`` (int64), ``values`` (n, count)."""
         return self.payload_array(t_ns, values).view(f'V{self.size}').ravel().tolist()
@@ -121,18 +167,25 @@ def parse_float64(payloads: list[bytes]) -> np.ndarray | None:
     return rec['v'].copy()
 
 
-def joint_layout(frame_id: str, names) -> FixedLayout:
-    """``bending_mode`` JointState: position, velocity, effort of each joint (in that order)."""
+def joint_layout(frame_id: str, names, counts: tuple[int, int, int] | None = None
+                 ) -> FixedLayout:
+    """
+    ``bending_mode`` JointState: position, velocity, effort of each joint (in that order).
+
+    ``counts``: the lengths of position, velocity and effort if not one each per name (a
+    gimbal_command has positions only).
+    """
     from . import messages
     names = tuple(names)
     n = len(names)
+    a, b, c = counts if counts is not None else (n, n, n)
 
     def encode(t_ns, v):
         return messages.encode(interface.JOINT_STATE, {
             'header': {'stamp': messages.stamp(t_ns), 'frame_id': frame_id}, 'name': names,
-            'position': list(v[:n]), 'velocity': list(v[n:2 * n]),
-            'effort': list(v[2 * n:3 * n])})
-    return FixedLayout(encode, 3 * n)
+            'position': list(v[:a]), 'velocity': list(v[a:a + b]),
+            'effort': list(v[a + b:a + b + c])})
+    return FixedLayout(encode, a + b + c)
 
 
 def imu_covariances(gyro_variance: float, accel_variance: float) -> tuple[list, list, list]:
