@@ -127,6 +127,8 @@ class FlightSoftwareExample(Node):
         self.answered_ns = -1
         self.readings = 0
         self.pub = self.create_publisher(JointState, inputs.GIMBAL_COMMAND.topic, DEPTH)
+        self.out = JointState(name=[self.engine], position=[0.0]) if self.engine else \
+            JointState()
         reliable = QoSProfile(depth=DEPTH)
         self.create_subscription(Imu, topics.imu_topic(p['imu']), self._on_reading, reliable)
         self.create_subscription(Clock, '/clock', self._on_clock, reliable)
@@ -167,11 +169,10 @@ class FlightSoftwareExample(Node):
             self.answered_ns = t_ns
 
     def _publish(self, t_ns: int) -> None:
-        msg = JointState()
+        msg = self.out   # one message, refilled: a frame's answer allocates nothing new
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
         if self.engine:
-            msg.name = [self.engine]
-            msg.position = [self.command]
+            msg.position[0] = self.command
         self.pub.publish(msg)
 
 

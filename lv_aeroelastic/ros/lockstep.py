@@ -101,6 +101,7 @@ class Lockstep:
             if now - self._ready_since >= SETTLE_S:
                 self._begin()
             return
+        self.rt.refresh_matches()
         if self.rt.done or self._since is None or self._warned:
             return
         waited = now - self._since
@@ -123,6 +124,7 @@ class Lockstep:
 
     def _begin(self) -> None:
         self.started_wall = time.monotonic()
+        self.rt.refresh_matches()
         self.rt.start_clock(0)
         self.rt.node.get_logger().info(
             f'lockstep: frames of {1e3 / self.rate_hz:g} ms; frame 0 out, waiting for '

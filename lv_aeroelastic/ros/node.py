@@ -276,6 +276,8 @@ class Runtime(NodeInputs, NodeOutputs):
         imu_topics = {interface.imu_topic(name) for name in self.sim.imus}
         self._output_pubs = [pub for name, pub in self.pubs.items() if name not in imu_topics]
         self._output_pubs.append(self.diag_pub)
+        self._matched: set | None = None   # None: ask each publisher at each sample
+        self._outputs_matched = False
         self._joint_packers: dict = {}
         self._imu_out = {}
         for name, model in self.sim.imus.items():
@@ -590,7 +592,20 @@ class Runtime(NodeInputs, NodeOutputs):
 
     def outputs_matched(self) -> bool:
         """Whether an output other than the IMUs (the latched ones too) has a subscription."""
+        if self._matched is not None:
+            return self._outputs_matched
         return any(pub.get_subscription_count() for pub in self._output_pubs)
+
+    def refresh_matches(self) -> None:
+        """
+        Note which outputs have a matched subscription, for :meth:`_send` to read (lockstep).
+
+        Lockstep refreshes it at frame 0 and every watch period (0.05 s of wall time): the
+        subscribers of frame 0 stay matched, and a later one is served from its next refresh.
+        """
+        pubs = [*self.pubs.values(), self.diag_pub]
+        self._matched = {pub for pub in pubs if pub.get_subscription_count()}
+        self._outputs_matched = any(pub in self._matched for pub in self._output_pubs)
 
     def _advance(self, t_ns: int):
         """Advance to t_ns; return the IMU readings due on the way (None without IMUs)."""

@@ -44,7 +44,8 @@ class NodeOutputs:
 
     def _send(self, pub, topic: str, data: bytes, t_ns: int) -> None:
         """Publish a serialized sample if a subscription is matched; record it."""
-        if pub.get_subscription_count():
+        matched = self._matched   # lockstep: noted each watch period (Runtime.refresh_matches)
+        if pub.get_subscription_count() if matched is None else pub in matched:
             pub.publish(data)
         self._record_bytes(topic, data, t_ns)
 

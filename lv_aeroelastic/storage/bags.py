@@ -22,6 +22,7 @@ import dataclasses
 import io
 import os
 from pathlib import Path
+import queue
 import stat
 import tempfile
 import threading
@@ -242,7 +243,7 @@ class Recorder:
         self.dropped = 0
         self.written = 0
         self._queue: collections.deque = collections.deque()   # append/popleft: thread-safe
-        self._wake = threading.Event()
+        self._wake: queue.SimpleQueue = queue.SimpleQueue()    # a token: work is queued
         self._thread = threading.Thread(target=self._run, name='bag-writer', daemon=True)
         self._thread.start()
 
@@ -270,8 +271,8 @@ class Recorder:
 
     def commit(self) -> None:
         """Wake the writer thread for what is queued (the end of a tick or frame)."""
-        if self._queue:
-            self._wake.set()
+        if self._queue and self._wake.empty():
+            self._wake.put(True)
 
     def backlog(self) -> int:
         """Messages queued but not yet written."""
@@ -281,8 +282,10 @@ class Recorder:
         last_flush = time.monotonic()
         pending = self._queue
         while True:
-            self._wake.wait(self.POLL_S)
-            self._wake.clear()
+            try:
+                self._wake.get(timeout=self.POLL_S)
+            except queue.Empty:
+                pass
             while pending:
                 item = pending.popleft()
                 if item[0] == 'stop':
@@ -314,7 +317,7 @@ class Recorder:
         """Write what is queued, finish the file and metadata.yaml; idempotent."""
         if self._thread.is_alive():
             self._queue.append(('stop',))
-            self._wake.set()
+            self._wake.put(True)
             self._thread.join()
         if self.error is None:
             try:
