@@ -27,6 +27,12 @@ answers every frame t_j instead, stamped t_j, as soon as the reading due at the 
 time <= t_j has arrived (so a frame between readings is answered with the command held from
 the last one, and the answer never depends on which topic DDS delivered first). Readings are
 processed in stamp order, so the same readings give the same commands, bit for bit.
+
+A frame's wall time is the node's work, this node's and the messages between them in series.
+So while the frames heard on ``/clock`` are evenly spaced (400 Hz frames: 2.5 ms exactly), a
+reading stamped at the next frame time is answered at once, without waiting for that frame's
+``/clock``: the command is the one the ``/clock`` would have released (the same readings), and
+the node takes it once the frame is open, so the run is the same, only sooner.
 """
 
 from __future__ import annotations
@@ -125,6 +131,8 @@ class FlightSoftwareExample(Node):
         self.lockstep = False
         self.frames: list[int] = []    # frame times heard on /clock, not yet answered
         self.answered_ns = -1
+        self.last_frame_ns = -1        # the latest frame time heard on /clock
+        self.frame_step_ns = None      # their spacing while even (0: uneven, never predicted)
         self.readings = 0
         self.pub = self.create_publisher(JointState, inputs.GIMBAL_COMMAND.topic, DEPTH)
         self.out = JointState(name=[self.engine], position=[0.0]) if self.engine else \
@@ -147,12 +155,23 @@ class FlightSoftwareExample(Node):
         self.command = self.gain * (self.filter.step(omega) if self.filter else omega)
         if not self.lockstep:
             self._publish(t_ns)
-        else:
-            self._answer_frames()
+            return
+        self._answer_frames()
+        if self.frame_step_ns and t_ns == self.last_frame_ns + self.frame_step_ns and \
+                t_ns > self.answered_ns:
+            # this reading lands on the next frame: its answer needs nothing more, so it
+            # goes now instead of after that frame's /clock (the node takes it once the
+            # frame is open: a shorter frame, the same command and stamp, the same bits)
+            self._publish(t_ns)
+            self.answered_ns = t_ns
 
     def _on_clock(self, msg: Clock) -> None:
         t_ns = stamp_ns(msg.clock)
         self.lockstep = True
+        if t_ns > self.last_frame_ns >= 0:
+            step = t_ns - self.last_frame_ns
+            self.frame_step_ns = step if self.frame_step_ns in (None, step) else 0
+        self.last_frame_ns = max(self.last_frame_ns, t_ns)
         if t_ns > self.answered_ns and t_ns not in self.frames:
             self.frames.append(t_ns)
         self._answer_frames()
