@@ -495,13 +495,13 @@ class Runtime(NodeInputs, NodeOutputs):
         position, velocity, effort = msg.position, msg.velocity, msg.effort
         key = (msg.header.frame_id, tuple(msg.name), len(position), len(velocity), len(effort))
         pack = self._joint_packers.get(key, False)
-        if pack is False:
-            pack = None
-            if len(self._joint_packers) < MAX_JOINT_LAYOUTS:
-                try:
-                    pack = joint_layout(key[0], key[1], key[2:]).packer()
-                except (RuntimeError, ValueError):   # no fixed layout (bad text): serialize
-                    pack = None
+        if pack is False:   # a new layout: cached while there is room (else serialized)
+            if len(self._joint_packers) >= MAX_JOINT_LAYOUTS:
+                return None
+            try:
+                pack = joint_layout(key[0], key[1], key[2:]).packer()
+            except (RuntimeError, ValueError):   # no fixed layout (odd text): serialize
+                pack = None
             self._joint_packers[key] = pack
         if pack is None:
             return None
