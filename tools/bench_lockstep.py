@@ -6,7 +6,7 @@
 ``lockstep``: frames per wall second of aeroelastic_node in lockstep with
 flight_software_example (config/vehicles/hil_example.yaml, 400 Hz frames, the bare rate loop)
 against a bare rclpy ping-pong of the same two message types (tools/bare_pingpong.py: an Imu
-out, a JointState back, per frame); target >= 0.7 of it.
+out, a JointState back, per frame), interleaved runs, best against best; target >= 0.7 of it.
 
 ``engine``: CPU share of one core of the free-running node (1 kHz, its own subsonic flight,
 flight_software_example answering each reading) on hil_example.yaml against the same vehicle
@@ -30,15 +30,18 @@ sys.path.insert(0, str(ROOT / 'tools'))
 import hil  # noqa: E402, I100
 
 
-def lockstep_fps(frames: int) -> dict:
-    """Frames per second: the lockstep node with the example, and the bare ping-pong."""
-    env = hil.ros_env()
+def _node_fps(frames: int, env: dict) -> float:
+    """Frames per wall second of one lockstep run (the node's own real-time factor)."""
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / 'bench_lockstep'
         args = hil.node_args(hil.VEHICLE, hil.FLIGHT, frames / hil.FRAME_HZ, bag)
         text, _ = hil.run_lockstep(bag, args, hil.fsw_args(hil.GAIN, None), env)
     match = re.search(r'lockstep: (\d+) frames, real-time factor ([0-9.e+-]+)', text)
-    node_fps = float(match.group(2)) * hil.FRAME_HZ if match else float('nan')
+    return float(match.group(2)) * hil.FRAME_HZ if match else float('nan')
+
+
+def _bare_fps(frames: int, env: dict) -> float:
+    """Frames per wall second of the bare ping-pong (tools/bare_pingpong.py)."""
     fsw = subprocess.Popen([sys.executable, str(ROOT / 'tools' / 'bare_pingpong.py'), 'fsw'],
                            env=env, start_new_session=True, stdout=subprocess.DEVNULL)
     try:
@@ -49,10 +52,28 @@ def lockstep_fps(frames: int) -> dict:
         fsw.terminate()
         fsw.wait(timeout=20)
     done = re.search(r'frames (\d+) seconds ([0-9.]+)', out)
-    bare_fps = int(done.group(1)) / float(done.group(2)) if done else float('nan')
-    return {'frames': frames, 'node_frames_per_s': round(node_fps, 1),
+    return int(done.group(1)) / float(done.group(2)) if done else float('nan')
+
+
+def lockstep_fps(frames: int, repeats: int = 3) -> dict:
+    """
+    Frames per second: the lockstep node with the example, and the bare ping-pong.
+
+    Interleaved ``repeats`` times (node, bare, node, bare, ...) and compared best against
+    best: on 2 shared cores one run of either can lose half its speed to a neighbour, and a
+    ping-pong's speed also depends on how deeply idle cores sleep between messages.
+    """
+    env = hil.ros_env()
+    node, bare = [], []
+    for _ in range(repeats):
+        node.append(_node_fps(frames, env))
+        bare.append(_bare_fps(frames, env))
+    node_fps, bare_fps = max(node), max(bare)
+    return {'frames': frames, 'repeats': repeats,
+            'node_frames_per_s': round(node_fps, 1),
             'bare_pingpong_frames_per_s': round(bare_fps, 1),
             'ratio': round(node_fps / bare_fps, 3), 'target': '>= 0.7',
+            'node_runs': [round(x, 1) for x in node], 'bare_runs': [round(x, 1) for x in bare],
             'real_time_factor_at_400_hz_frames': round(node_fps / hil.FRAME_HZ, 2)}
 
 
