@@ -22,6 +22,9 @@
    shared cores) and the bag's messages per second.
 5b. Vehicle sweep (issue 15.2): 1000 cases of a three-mode, two-IMU vehicle with buffet as a
    whole process through the vehicle batch kernel, against the scalar path in the same run.
+5c. Engine sweep (issue 15.2, ``sweep_engines``): 1000 cases of the two-mode, two-IMU vehicle
+   with its engine commanded by the flight (``config/sweeps/vehicle_engine_1000.yaml``: 50 Hz
+   gimbal commands hitting both actuator limits) the same way, against the scalar path.
 6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 7. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
@@ -45,7 +48,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import random
 import subprocess
 import sys
 import tempfile
@@ -56,15 +58,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(102, 200)))
+if 'ROS_DOMAIN_ID' not in os.environ:   # a free domain, held by its lock file as the tests do
+    from ros_domain import allocate_domain  # noqa: E402 (test/ros_domain.py)
+    os.environ['ROS_DOMAIN_ID'] = str(allocate_domain())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'process', 'bag', 'memory', 'engines',
-            'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording',
-            'lockstep', 'node_engine')
+SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'sweep_engines', 'process', 'bag',
+            'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove',
+            'replay', 'recording', 'lockstep', 'node_engine')
 ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
 
 
@@ -238,35 +242,67 @@ def bench_sweep() -> dict:
             'speedup_vs_scalar': round((20000 / walls[20000]) / (400 / scalar_s), 1)}
 
 
-def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40) -> dict:
+def _whole_sweep(spec_file: str, cases: int, scalar_cases: int, repeats: int) -> dict:
     """
-    Issue 15.2: the three-mode, two-IMU buffet vehicle sweep as a whole process, and scalar.
+    Time a sweep spec as a whole process: batch (with, without sweep.png) against scalar.
 
-    Wall time of ``lv_aeroelastic sweep config/sweeps/vehicle_buffet_1000.yaml`` (all cores,
-    the vehicle batch kernel, its numba cache warm from a first run; the whole process:
-    imports, cases, kernel, Parquet, summary and sweep.png), and of the scalar event solver
-    (``--solver scalar``) on the first cases of the same spec in the same run.
+    Wall time of ``lv_aeroelastic sweep SPEC --cases N`` (all cores, the batch kernels, their
+    numba cache warm from a first run; the whole process: imports, cases, kernel, Parquet,
+    summary and sweep.png), best of ``repeats``, with the processes' own CPU seconds
+    (steadier on shared cores); the same with ``--no-plot`` (``no_plot_*``, interleaved); and
+    the scalar event solver (``--solver scalar``) on the first cases in the same run.
     """
-    spec = str(ROOT / 'config' / 'sweeps' / 'vehicle_buffet_1000.yaml')
-    with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/warm', '--cases', '50',
-                           '--no-progress'), check=True, capture_output=True)
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/batch', '--cases', str(cases),
-                           '--no-progress'), check=True, capture_output=True)
-        batch_s = time.perf_counter() - start
-        summary = json.loads(Path(f'{tmp}/batch/summary.json').read_text())
-        start = time.perf_counter()
-        subprocess.run(cli('sweep', spec, '--out', f'{tmp}/scalar', '--cases', str(scalar_cases),
-                           '--solver', 'scalar', '--no-progress'), check=True,
+    import resource
+    spec = str(ROOT / 'config' / 'sweeps' / spec_file)
+
+    def child_cpu():
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+
+    def run(out, *extra):
+        cpu, start = child_cpu(), time.perf_counter()
+        subprocess.run(cli('sweep', spec, '--out', out, '--no-progress', *extra), check=True,
                        capture_output=True)
-        scalar_s = time.perf_counter() - start
+        return time.perf_counter() - start, child_cpu() - cpu
+    with tempfile.TemporaryDirectory() as tmp:
+        run(f'{tmp}/warm', '--cases', '50')
+        runs, quiet = [], []
+        for k in range(repeats):
+            runs.append(run(f'{tmp}/batch{k}', '--cases', str(cases)))
+            quiet.append(run(f'{tmp}/quiet{k}', '--cases', str(cases), '--no-plot'))
+        (batch_s, batch_cpu), (quiet_s, quiet_cpu) = min(runs), min(quiet)
+        summary = json.loads(Path(f'{tmp}/batch0/summary.json').read_text())
+        scalar_s, _ = run(f'{tmp}/scalar', '--cases', str(scalar_cases), '--solver', 'scalar')
     rate, scalar_rate = cases / batch_s, scalar_cases / scalar_s
-    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cases_per_s': round(rate),
+    return {'cases': cases, 'wall_s': round(batch_s, 2), 'cpu_s': round(batch_cpu, 2),
+            'cases_per_s': round(rate), 'target_cases_per_s': 500,
+            'no_plot_wall_s': round(quiet_s, 2), 'no_plot_cpu_s': round(quiet_cpu, 2),
+            'no_plot_cases_per_s': round(cases / quiet_s),
             'batch_cases': summary['solver']['batch'], 'failed': summary['failed'],
-            'scalar_cases_per_s': round(scalar_rate, 1),
+            'scalar_cases_per_s': round(scalar_rate, 2),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
-            'projected_20000_s': round(20000 / rate, 1)}
+            'projected_20000_s': round(20000 / rate, 1),
+            'load_average_1min': round(os.getloadavg()[0], 2)}
+
+
+def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int = 3) -> dict:
+    """
+    Issue 15.2: ``config/sweeps/vehicle_buffet_1000.yaml`` (three modes, two IMUs, buffet).
+
+    :func:`_whole_sweep` of it. Target: >= 500 cases/s (``cases_per_s``).
+    """
+    return _whole_sweep('vehicle_buffet_1000.yaml', cases, scalar_cases, repeats)
+
+
+def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int = 3) -> dict:
+    """
+    Issue 15.2: the commanded-engine vehicle sweep ``config/sweeps/vehicle_engine_1000.yaml``.
+
+    :func:`_whole_sweep` of it: two modes, two IMUs, the main engine with its rate- and
+    position-limited actuator, 50 Hz gimbal commands in the flight, through the vehicle
+    kernel's engine terms (sweep/batch_engines.py). Target: >= 500 cases/s (``cases_per_s``).
+    """
+    return _whole_sweep('vehicle_engine_1000.yaml', cases, scalar_cases, repeats)
 
 
 def bench_batch() -> dict:
@@ -575,6 +611,8 @@ def main() -> int:
         ('sweep', 'sweep: 20000 and 200000 cases', 'sweep_paper_20000', bench_sweep),
         ('sweep_vehicle', 'sweep: 1000 vehicle cases (3 modes, 2 IMUs, buffet)',
          'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
+        ('sweep_engines', 'sweep: 1000 vehicle cases with gimbal commands in the flight',
+         'sweep_vehicle_engine_1000', bench_sweep_engines),
         ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
         ('buffet', 'buffet generator', 'buffet_generator_200Hz',
          lambda: bench_buffet(args.repeats)),

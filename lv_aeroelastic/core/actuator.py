@@ -26,6 +26,7 @@ from __future__ import annotations
 import cmath
 import dataclasses
 import math
+import typing
 
 import numpy as np
 
@@ -35,6 +36,9 @@ REST = 1e-13  # a free piece within this fraction of the position limit is at re
 # start() decides entering or leaving and _entry() follows that decision
 AT_LIMIT = 1e-12
 GRID = np.linspace(0.0, 1.0, SUBSTEPS + 1)
+# a free piece whose closed-form largest |delta'| stays this fraction below the rate limit
+# cannot enter it (far above the round-off of that bound): no search
+BOUND_MARGIN = 1e-9
 
 
 @dataclasses.dataclass
@@ -78,13 +82,28 @@ class Piece:
         """Gimbal rate delta' (rad/s)."""
         return self.derivative(tau, 1)
 
+    def at(self, tau: float) -> tuple[float, float]:
+        """
+        Return delta and delta' at one offset, with one exponential.
+
+        Bit for bit those of :meth:`angle` and :meth:`rate` on an array of that one offset
+        (the path of the offline columns).
+        """
+        if self.kind != 'free':
+            rate = self.slope if self.kind == 'limited' else 0.0
+            base = self.delta0 + self.slope * tau if self.kind == 'limited' else \
+                self.command + 0.0 * tau
+            return base, rate + 0.0 * tau
+        e = np.exp(self.lam * np.array([tau]))
+        return (self.command + float((self.amp * e).real[0]),
+                float(((self.amp * self.lam ** 1) * e).real[0]))
+
     def acceleration(self, tau):
         """Gimbal acceleration delta'' (rad/s^2)."""
         return self.derivative(tau, 2)
 
 
-@dataclasses.dataclass(frozen=True)
-class GimbalState:
+class GimbalState(typing.NamedTuple):
     """One engine's actuator now: angle, rate, lateral thrust T delta, saturation flags."""
 
     name: str
@@ -114,6 +133,7 @@ class GimbalActuator:
         self.lam = spec.pole
         self.rate_limit = spec.rate_limit
         self.position_limit = spec.position_limit
+        self.thrust_n = engine.thrust_n  # T_e: the solver sets it from thrust_scale
         self.window = 2.0 * math.pi / self.lam.imag
         self.reset()
 
@@ -178,9 +198,27 @@ class GimbalActuator:
         """
         if piece.kind == 'limited':
             return (piece.command - piece.delta0) / piece.slope - 2.0 * self.zeta / self.w
-        if piece.kind != 'free' or abs(piece.amp * piece.lam) < self.rate_limit:
-            return math.inf  # |delta'| <= |C lambda| exp(-zeta w tau) stays inside
+        if piece.kind != 'free':
+            return math.inf
+        a = piece.amp * piece.lam  # delta' = Re[a exp(lambda tau)]
+        if abs(a) < self.rate_limit or self._peak_rate(piece, a) < self.rate_limit * (
+                1.0 - BOUND_MARGIN):
+            return math.inf  # |delta'| stays inside for ever
         return self._entry(piece, min(horizon, self.window), root)
+
+    @staticmethod
+    def _peak_rate(piece: Piece, a: complex) -> float:
+        """
+        Return the largest |delta'| of a free piece over tau >= 0, in closed form.
+
+        delta' = |a| exp(-zeta w tau) cos(w_d tau + arg a): its extrema are pi / w_d apart,
+        each smaller than the one before by exp(-zeta w pi / w_d), and it is monotone
+        between them, so the largest |delta'| is at tau = 0 or at the first extremum, where
+        ``Re[a lambda exp(lambda tau)] = 0``.
+        """
+        lam = piece.lam
+        first = ((0.5 * math.pi - cmath.phase(a * lam)) % math.pi) / lam.imag
+        return max(abs(piece.rate0), abs(a.real), abs((a * cmath.exp(lam * first)).real))
 
     def _entry(self, piece: Piece, horizon: float, root) -> float:
         """
@@ -257,8 +295,13 @@ class GimbalActuator:
 
     def finish(self, piece: Piece, tau: float, event: bool) -> None:
         """Move the state to the piece's offset ``tau``; ``event``: enter or leave the limit."""
-        self.delta = float(piece.angle(tau))
-        self.rate = float(piece.rate(tau))
+        if piece.kind == 'free' and isinstance(tau, float):
+            e = cmath.exp(piece.lam * tau)  # once for both: the bits of angle() and rate()
+            self.delta = piece.command + (piece.amp * e).real
+            self.rate = ((piece.amp * piece.lam ** 1) * e).real
+        else:
+            self.delta = float(piece.angle(tau))
+            self.rate = float(piece.rate(tau))
         if not event:
             return
         if piece.kind == 'limited':
@@ -274,8 +317,7 @@ class GimbalActuator:
         if piece is None:
             delta, rate, limited = self.delta, self.rate, bool(self.limited)
         else:
-            at = np.array([tau])  # the array path of the offline columns: the same bits
-            delta, rate = float(piece.angle(at)[0]), float(piece.rate(at)[0])
+            delta, rate = piece.at(tau)  # the offline columns' bits
             limited = piece.kind == 'limited'
-        return GimbalState(name, delta, rate, self.engine.thrust_n * delta, self.command,
+        return GimbalState(name, delta, rate, self.thrust_n * delta, self.command,
                            self.requested, limited, self.position_limited)

@@ -28,7 +28,11 @@ class Flight:
 
     ``commands`` maps an engine name to its gimbal commands (rad), held from the matching
     ``command_time_s`` (default: the rows' ``time_s``, as a CSV's ``gimbal_<engine>_rad``
-    columns are).
+    columns are). ``command_stamp_ns``: the header stamps of recorded commands (a bag's,
+    e.g. the lockstep frame each one answers), which ``simulate --out`` records again; None:
+    each command is stamped with its time. ``always_active``: a run in the regime throughout,
+    without Mach and angle-of-attack samples (a node's ``flight:=none`` recording, whose gimbal
+    commands still replay); ``time_s`` may then be empty.
     """
 
     time_s: np.ndarray
@@ -38,6 +42,8 @@ class Flight:
     source: str = ''
     commands: dict = dataclasses.field(default_factory=dict)
     command_time_s: np.ndarray | None = None
+    command_stamp_ns: np.ndarray | None = None
+    always_active: bool = False
 
     def __post_init__(self):
         self.time_s = np.asarray(self.time_s, dtype=float)
@@ -45,7 +51,7 @@ class Flight:
         self.aoa_rad = np.asarray(self.aoa_rad, dtype=float)
         if not (self.time_s.shape == self.mach.shape == self.aoa_rad.shape):
             raise FlightError(f'{self.source}: columns of different lengths')
-        if self.time_s.size == 0:
+        if self.time_s.size == 0 and not self.always_active:
             raise FlightError(f'{self.source}: no samples')
         if np.any(np.diff(self.time_s) < 0.0):
             raise FlightError(f'{self.source}: time goes backwards')
@@ -70,6 +76,11 @@ class Flight:
             if np.any(np.diff(times) < 0.0):
                 raise FlightError(f'{self.source}: gimbal command time goes backwards')
         size = self.command_times.size
+        if self.command_stamp_ns is not None:
+            self.command_stamp_ns = np.asarray(self.command_stamp_ns, dtype=np.int64)
+            if self.command_stamp_ns.shape != (size,):
+                raise FlightError(f'{self.source}: {self.command_stamp_ns.size} command stamps '
+                                  f'for {size} command times')
         for name, values in self.commands.items():
             if values.shape != (size,):
                 raise FlightError(f'{self.source}: gimbal_{name}_rad has {values.size} values '
@@ -87,8 +98,18 @@ class Flight:
 
     @property
     def duration(self) -> float:
-        """Time of the last sample."""
-        return float(self.time_s[-1])
+        """
+        Time of the flight's last input: its last Mach/AoA sample or gimbal command, if later.
+
+        What ``simulate --flight`` runs without ``--duration``: a recorded closed loop whose
+        commands go on after the last Mach sample (a node playing a short flight file, which
+        holds its last row) is replayed to its last command, not cut at that row. Each input
+        holds after its last value; the node playing a flight (parameter ``flight``) holds
+        them too and runs until ``duration_s`` (0: until stopped).
+        """
+        last = float(self.time_s[-1]) if self.time_s.size else 0.0
+        times = self.command_times
+        return max(last, float(times[-1])) if self.commands and times.size else last
 
 
 def constant_acceleration_pass(mach_start: float = 0.78, mach_end: float = 1.04,

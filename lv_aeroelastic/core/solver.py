@@ -131,9 +131,30 @@ class ModalSystem:
         object.__setattr__(self, 'window', float(2.0 * math.pi / max(wd.max(), (
             lin_w * np.sqrt(1.0 - lin_z ** 2)).max())))
 
+        for linear in (False, True):
+            object.__setattr__(self, f'_modes_{linear}', self._mode_constants(linear))
+
     def constants(self, linear: bool):
         """(omega, zeta) in force: the linearized ones inside the regime when linear."""
         return (self.lin_omega, self.lin_zeta) if linear else (self.omega, self.zeta)
+
+    def _mode_constants(self, linear: bool):
+        """Return per mode (w^2, sigma, w_d, 2 sigma, g, phi); sigma, w_d, w^2, 2 sigma, g."""
+        omega, zeta = self.constants(linear)
+        rows = []
+        for w, z, g, ph in zip(omega.tolist(), zeta.tolist(), self.gain.tolist(),
+                               self.phi.tolist()):
+            sigma = z * w
+            rows.append((w * w, sigma, w * math.sqrt(1.0 - z * z), 2.0 * sigma, g, ph))
+        arrays = [np.array(col) for col in zip(*rows)]
+        for array in arrays:
+            array.flags.writeable = False  # shared by every segment of this configuration
+        w2, sigma, wd, two_zw, gain, _ = arrays
+        return rows, sigma, wd, w2, two_zw, gain
+
+    def mode_constants(self, linear: bool):
+        """Return the segments' per-mode constants (computed once per configuration)."""
+        return getattr(self, f'_modes_{linear}')
 
 
 class Segment:
@@ -141,13 +162,15 @@ class Segment:
 
     __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
                  'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
-                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows')
+                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows', 'pending')
 
     def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False,
                  extra=None):
-        # extra: per mode (a_i, b_i) of a modal acceleration a_i + b_i tau added to g_i F
-        # (the engines' polynomial part, core.engine_forcing)
-        omega, zeta = system.constants(linear)
+        # extra: per mode (a_i, b_i, x_i, v_i): a modal acceleration a_i + b_i tau added to
+        # g_i F, and the value x_i and rate v_i at tau = 0 of a particular solution added
+        # outside (the engines' polynomial and exponential parts, core.engine_forcing)
+        rows, self.sigma, self.wd, self.w2, self.two_zw, self.gain = \
+            system.mode_constants(bool(linear))
         self.t0, self.q0, self.v0 = t0, q0, v0
         self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
         fn = 0.0 if linear else system.vehicle.force_n
@@ -156,41 +179,42 @@ class Segment:
         self.a, self.b = a, b
         self.n = system.n
         # per mode in plain floats: a handful of modes costs less than numpy's call overhead
-        cols = [[] for _ in range(11)]
+        cols = [[] for _ in range(6)]
+        own = []
         terms = []
         Y0 = Y1 = 0.0
-        for k, (w, z, g, ph, qi, vi) in enumerate(zip(
-                omega.tolist(), zeta.tolist(), system.gain.tolist(), system.phi.tolist(),
-                q0.tolist(), v0.tolist())):
-            w2 = w * w
-            sigma = z * w
-            wd = w * math.sqrt(1.0 - z * z)
-            two_zw = 2.0 * sigma
+        for k, ((w2, sigma, wd, two_zw, g, ph), qi, vi) in enumerate(zip(
+                rows, q0.tolist(), v0.tolist())):
             if extra is None:
                 p1 = g * b / w2
                 p0 = g * a / w2 - two_zw * p1 / w2
+                y0 = qi - p0
+                yv0 = vi - p1
             else:
-                p1 = (g * b + extra[k][1]) / w2
-                p0 = (g * a + extra[k][0]) / w2 - two_zw * p1 / w2
-            y0 = qi - p0
-            yv0 = vi - p1
+                ea, eb, ex, ev = extra[k]
+                p1 = (g * b + eb) / w2
+                p0 = (g * a + ea) / w2 - two_zw * p1 / w2
+                y0 = qi - p0 - ex
+                yv0 = vi - p1 - ev
             c2 = (yv0 + sigma * y0) / wd
             d2 = -(sigma * yv0 + w2 * y0) / wd
-            for col, value in zip(cols, (sigma, wd, w2, two_zw, g, p0, p1, y0, c2, yv0, d2)):
+            values = (p0, p1, y0, c2, yv0, d2)
+            for col, value in zip(cols, values):
                 col.append(value)
+            own.append((sigma, wd) + values)
             Y0 += ph * p0
             Y1 += ph * p1
             terms.append((sigma, wd, ph * y0, ph * c2, ph * yv0, ph * d2))
-        (self.sigma, self.wd, self.w2, self.two_zw, self.gain, self.p0, self.p1, self.y0,
-         self.c2, self.yv0, self.d2) = (np.array(c) for c in cols)
+        self.p0, self.p1, self.y0, self.c2, self.yv0, self.d2 = (np.array(c) for c in cols)
         # (sigma, wd, p0, p1, y0, c2, yv0, d2) of each mode, for state() at one offset
-        self.rows = list(zip(cols[0], cols[1], *cols[5:]))
+        self.rows = own
         self.phi = system.phi
         self.Y0, self.Y1, self.terms = Y0, Y1, terms
         self.t_end = math.inf
         self.kind = 'open'
         self.toggles: tuple[int, ...] = ()
         self.amplitude = 0.0
+        self.pending = None  # a peak's bracket whose root waits until it is needed
 
     # y_f and its derivatives at one offset (root finding) ---------------------------------
     def y(self, tau: float) -> float:
@@ -356,12 +380,11 @@ class ExactSolver:
         self._buffet_source = buffet
         # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
         self.actuators = [GimbalActuator(e) for e in self.vehicle.engines]
-        self._engine_coeffs = [e.modal_coefficients(self.vehicle.modes)
-                               for e in self.vehicle.engines]
         self._engine_segment = None
         if self.actuators:
-            from .engine_forcing import EngineSegment
+            from .engine_forcing import EngineModes, EngineSegment
             self._engine_segment = EngineSegment
+            self._engine_modes_of = EngineModes
             self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
         self._configure(params)
         self.reset(t0, active, aoa_deg)
@@ -380,6 +403,12 @@ class ExactSolver:
                                      'set linearized_amplitude')
             linear = float(r)
         self.system = ModalSystem(v, params.fault_frequency_scale, linear)
+        self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
+        # the engines' thrust T_e = thrust_n thrust_scale (live: from the next segment)
+        scale = params.thrust_scale
+        self._engine_coeffs = [e.modal_coefficients(v.modes, scale) for e in v.engines]
+        for actuator, engine in zip(self.actuators, v.engines):
+            actuator.thrust_n = engine.thrust(scale)
         self.linear = linear is not None
         y_s = self.system.y_s
         self.flow.configure(v.critical_deflection_m, v.hysteresis_m, v.flow_lag_s,
@@ -390,6 +419,7 @@ class ExactSolver:
         self.zeta = float(self.system.zeta[dom])
         self.window = self.system.window
         self.grid = np.linspace(0.0, 1.0, SUBSTEPS_PER_PERIOD + 1)
+        self._grid_horizon, self._grid_tau = math.nan, self.grid
 
     def reset(self, t0: float = 0.0, active: bool | None = None,
               aoa_deg: float | None = None) -> None:
@@ -533,7 +563,10 @@ class ExactSolver:
             seg = self._current()
             if t < seg.t_end:
                 break
-            self._close(seg)
+            if seg.kind == 'pending':
+                self._resolve(seg)
+            else:
+                self._close(seg)
         self._move_within(seg, t)
 
     def sample(self, times: np.ndarray, modal: bool = False) -> dict[str, np.ndarray]:
@@ -565,6 +598,10 @@ class ExactSolver:
         i = 0
         while i < n:
             seg = self._current()
+            while seg.kind == 'pending' and seg.t_end <= times[-1]:
+                # resolved before evaluating: the samples of one segment in one array, as
+                # without the wait (numpy's last bit depends on how an array is cut)
+                self._resolve(seg)
             j = int(np.searchsorted(times, seg.t_end, side='left'))
             if j > i:
                 tau = times[i:j] - seg.t0
@@ -636,26 +673,80 @@ class ExactSolver:
                           slope_a + slope_b, bu0, bu1, self.linear_active)
             limit = min(horizon, ramp)
         seg.amplitude = self.amplitude
+        quiet = self._quiet_time(seg, limit) if self.live else 0.0
+        if quiet > 0.0:
+            # no peak or crossing can come before quiet: the search waits until the run gets
+            # there (the same search, the same bits); a closed loop's next command usually
+            # cuts the segment first
+            seg.pending = ('search', limit, ramp, horizon, engine_events)
+            self._set_end(seg, 'pending', quiet, ())
+        else:
+            self._search(seg, limit, ramp, horizon, engine_events)
+        return seg
+
+    def _quiet_time(self, seg: Segment, limit: float) -> float:
+        """
+        Return half an offset before which y_f has neither a peak nor a crossing (0: unknown).
+
+        Every term of y_f is ``exp(-s tau) (a cos + c sin)(w tau)`` (Segment.terms), so on
+        [0, limit] ``|y_f'| <= M1`` and ``|y_f''| <= M2`` with each term's amplitude (grown
+        by ``exp(-s limit)`` if s < 0); y_f' keeps its sign while ``|y_f'(0)| > M2 tau`` and
+        y_f stays off a level while ``|y_f(0) - level| > M1 tau``. Half of that leaves the
+        bound's round-off far behind.
+        """
+        if self._at_peak or getattr(seg, 'pairs', None):
+            return 0.0
+        m1, m2 = abs(seg.Y1), 0.0
+        for s, w, _, _, cv, dv in seg.terms:
+            amp = math.hypot(cv, dv) * (math.exp(-s * limit) if s < 0.0 else 1.0)
+            m1 += amp
+            m2 += amp * math.hypot(s, w)
+        yd0 = abs(seg.yd(0.0))
+        quiet = min(limit, yd0 / m2 if m2 > 0.0 else math.inf)
+        y0 = None
+        for c in self.flow.crossings():
+            y0 = seg.y(0.0) if y0 is None else y0
+            quiet = min(quiet, abs(y0 - c.level) / m1 if m1 > 0.0 else math.inf)
+        return 0.5 * quiet if math.isfinite(quiet) else 0.0
+
+    def _search(self, seg: Segment, limit: float, ramp: float, horizon: float,
+                engine_events: tuple) -> None:
+        """Find the segment's first event in [0, limit] and set its end."""
         kind, tau_end, toggles = self._first_event(seg, limit)
         if kind is None:
             if engine_events:
                 kind, toggles = 'actuator', engine_events
             elif ramp <= horizon:
                 kind = 'ramp'
-            elif self.buffet is not None and limit == self.buffet.next_time() - self.t:
+            elif self.buffet is not None and limit == self.buffet.next_time() - seg.t0:
                 kind = 'buffet'
             else:
                 kind = 'window'
             tau_end = limit
+        elif kind == 'pending':
+            # a peak lies in [lo, hi]: the segment holds at least to lo, and its root (and
+            # whether a crossing comes before it) is found only if the run gets there; a
+            # closed loop's next command usually cuts the segment first
+            seg.pending, toggles = toggles, ()
+        self._set_end(seg, kind, tau_end, toggles)
+
+    def _set_end(self, seg: Segment, kind: str, tau_end: float, toggles: tuple) -> None:
         if kind == 'buffet':
             seg.t_end = self.buffet.next_time()  # exactly the sample time, no round-off
         else:
-            seg.t_end = self.t + tau_end
+            seg.t_end = seg.t0 + tau_end
             if self.buffet is not None:
                 # t + tau may round past the sample that bounds the segment (core.timegrid)
                 seg.t_end = min(seg.t_end, self.buffet.next_time())
         seg.kind, seg.toggles = kind, toggles
-        return seg
+
+    def _resolve(self, seg: Segment) -> None:
+        """Do the pending search or peak of ``seg`` (nothing they read has changed since)."""
+        pending, seg.pending = seg.pending, None
+        if pending[0] == 'search':
+            self._search(seg, *pending[1:])
+        else:
+            self._set_end(seg, *self._peak(seg, *pending))
 
     def _build_engines(self, horizon, ramp, xi0, xi1, bu0, bu1):
         """
@@ -674,9 +765,13 @@ class ExactSolver:
         for actuator, piece in zip(self.actuators, pieces):
             if piece.active:
                 horizon = min(horizon, actuator.window)
+        linear = self.linear_active
+        modes = self._engine_modes.get(linear)
+        if modes is None:  # once per configuration, not per segment
+            modes = self._engine_modes[linear] = self._engine_modes_of(
+                self.system, linear, self._engine_coeffs, [a.lam for a in self.actuators])
         seg = self._engine_segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
-                                   self.linear_active, pieces, self._engine_coeffs,
-                                   self._mass)
+                                   linear, pieces, modes, self._mass)
         limit = min(horizon, ramp)
         times = [a.event_time(p, limit, _root) for a, p in zip(self.actuators, pieces)]
         first = min(times)
@@ -696,7 +791,11 @@ class ExactSolver:
         single crossing. A state that starts exactly on a level is resolved by the motion at
         0+: moving into the changed side of a crossing toggles the side at once.
         """
-        tau = self.grid * horizon
+        if horizon != self._grid_horizon:
+            # the same array while the horizon repeats (a closed loop's cuts): an engine
+            # segment keeps its grid's exponentials with it (core.engine_forcing)
+            self._grid_horizon, self._grid_tau = horizon, self.grid * horizon
+        tau = self._grid_tau
         z, yd = seg.fairing(tau)
         sv = np.sign(yd)
         crossings = list(self.flow.crossings())
@@ -744,7 +843,11 @@ class ExactSolver:
             return self._earliest(seg, [(c, tau[k], tau[k + 1]) for k, c in hits if k == k0])
         if first == last:
             return None, horizon, ()
-        lo, hi = tau[first], tau[first + 1]
+        lo, hi = float(tau[first]), float(tau[first + 1])  # plain floats: the same bits
+        return 'pending', lo, (lo, hi, crossings)
+
+    def _peak(self, seg: Segment, lo: float, hi: float, crossings):
+        """Return the peak of y_f in [lo, hi] or a crossing before it: kind, offset, toggles."""
         v_lo = seg.yd(lo)
         t_peak = lo if v_lo == 0.0 else _root(seg.yd, seg.ydd, lo, hi, v_lo)
         z_peak = seg.y(t_peak)

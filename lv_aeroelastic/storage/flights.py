@@ -18,7 +18,7 @@ import re
 
 import numpy as np
 
-from . import inputs
+from . import inputs, msgdefs
 from .config import decode_text
 from ..core.flight import Flight
 from ..errors import FlightError, InputError, LvAeroelasticError, RecordingError
@@ -27,6 +27,7 @@ from ..resources import config_dir
 CSV_HEADER = ('time_s', 'mach', 'aoa_deg')
 DEFAULT_FLIGHT = 'transonic_1g.csv'
 HEAD_BYTES = 64 * 1024
+FLOW_STATE = 'flow_state'   # the output of storage/topics.py that says whether in the regime
 
 
 def _header(path: Path) -> list[str]:
@@ -183,10 +184,19 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
     path = Path(path)
     if path.is_dir() or path.suffix.lower() == '.mcap':
         from .bags import read_flight_from_bag  # mcap is imported only for bag flights
-        flight = read_flight_from_bag(path, mach_topic, aoa_topic)
-        times, commands = read_bag_commands(path, flight.origin_ns)
+        try:
+            flight = read_flight_from_bag(path, mach_topic, aoa_topic)
+        except FlightError:
+            # no Mach: a flight:=none recording is in the regime throughout (read again only
+            # on this path: a pass over a long bag takes seconds)
+            origin = recorded_in_regime(path) if mach_topic == inputs.MACH.bag_topic else None
+            if origin is None:
+                raise
+            flight = Flight([], [], [], origin_ns=origin, source=str(path), always_active=True)
+        times, commands, stamps = read_bag_commands(path, flight.origin_ns)
         if commands:  # a recorded closed loop: its commands replay at their times
-            flight = dataclasses.replace(flight, commands=commands, command_time_s=times)
+            flight = dataclasses.replace(flight, commands=commands, command_time_s=times,
+                                         command_stamp_ns=stamps)
         return flight, {}
     if path.suffix.lower() == '.csv':
         return _with_commands(*read_csv_table(path))
@@ -213,13 +223,50 @@ def command_columns(columns: dict) -> dict:
     return out
 
 
-def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dict]:
+def recorded_in_regime(path: str | Path) -> int | None:
     """
-    Return the ``gimbal_command`` messages recorded: (times s from origin_ns, {engine: rad}).
+    Return the time origin (ns) of a node's bag recorded in the regime throughout, else None.
 
-    Each message holds from its log time (the node applied it then: at its arrival running
-    free, at its frame in lockstep); an engine a message does not name keeps its previous
-    command (0 before its first). Refused (FlightError): a NaN/inf angle or ragged message.
+    That is a bag of lv_aeroelastic with no Mach topic whose first ``flow_state`` is in the
+    regime: only ``flight:=none`` starts a run so (MODEL.md section 3: without inputs the
+    coupling is active throughout, as ``simulate`` without ``--flight``).
+    """
+    from .bags import Decoder, read_bag, read_origin
+    from .messages import flow_state_text
+    wanted = (inputs.MACH.bag_topic, FLOW_STATE)
+
+    def keep(topic: str) -> bool:
+        return any(topic.lstrip('/') == w or topic.endswith('/' + w) for w in wanted)
+    try:
+        contents = read_bag(path, keep)
+    except RecordingError as err:
+        raise FlightError(str(err)) from None
+    names = {w: sorted((t for t in contents.types if t.lstrip('/') == w
+                        or t.endswith('/' + w)), key=len) for w in wanted}
+    if names[inputs.MACH.bag_topic] or not names[FLOW_STATE]:
+        return None
+    flow = names[FLOW_STATE][0]
+    first = next((data for topic, _, _, data in contents.messages if topic == flow), None)
+    origin = read_origin(contents.file)
+    if first is None or origin is None or \
+            msgdefs.normalize(contents.types[flow]) != 'std_msgs/msg/String':
+        return None
+    try:
+        text = Decoder(contents)(flow, first).data
+    except RecordingError as err:
+        raise FlightError(str(err)) from None
+    return origin if text.startswith(flow_state_text(True, '').strip()) else None
+
+
+def read_bag_commands(path: str | Path, origin_ns: int
+                      ) -> tuple[np.ndarray, dict, np.ndarray]:
+    """
+    Return the ``gimbal_command`` messages recorded: (times, {engine: rad}, header stamps).
+
+    Times are seconds from origin_ns, stamps the messages' header stamps (ns). Each message
+    holds from its log time (the node applied it then: at its arrival running free, at its
+    frame in lockstep); an engine a message does not name keeps its previous command (0
+    before its first). Refused (FlightError): a NaN/inf angle or ragged message.
     """
     from .bags import Decoder, read_bag
     try:
@@ -229,10 +276,10 @@ def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dic
     wanted = inputs.GIMBAL_COMMAND.bag_topic
     topics = [t for t in contents.types if t.lstrip('/') == wanted or t.endswith('/' + wanted)]
     if not topics:
-        return np.empty(0), {}
+        return np.empty(0), {}, np.empty(0, dtype=np.int64)
     topic = min(topics, key=len)
     decode = Decoder(contents)
-    times, rows = [], []
+    times, rows, stamps = [], [], []
     for name, log_ns, _, data in contents.messages:
         if name == topic:
             msg = decode(name, data)
@@ -242,6 +289,7 @@ def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dic
             except InputError as err:
                 raise FlightError(f'{path}: {err}') from None
             times.append(log_ns)
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
     engines = list(dict.fromkeys(e for row in rows for e in row))
     held = dict.fromkeys(engines, 0.0)
     columns = {e: [] for e in engines}
@@ -250,4 +298,5 @@ def read_bag_commands(path: str | Path, origin_ns: int) -> tuple[np.ndarray, dic
         for e in engines:
             columns[e].append(held[e])
     t = (np.array(times, dtype=np.int64) - origin_ns) * 1e-9
-    return t, {e: np.array(v, dtype=float) for e, v in columns.items()}
+    return (t, {e: np.array(v, dtype=float) for e, v in columns.items()},
+            np.array(stamps, dtype=np.int64))

@@ -5,9 +5,11 @@ Vehicle cases at batch speed (issue 15.2): several modes, sensors and buffet in 
 
 The cases the paper kernel (:mod:`.batch`) does not run because they have a vehicle (modes in
 physical units sharing the fairing flow state, IMUs) or buffet go here: their constants are
-laid out as padded arrays, each case's buffet samples are generated at once by the scalar
-path's own :class:`~lv_aeroelastic.core.buffet.BuffetGenerator` (the same u_k, bit for bit;
-its shaping filter is designed once per spectrum), each interval's Mach scale is taken from
+laid out as padded arrays, every case's buffet samples are generated at once by
+:func:`~lv_aeroelastic.core.buffet_pages.first_pages_of_seeds` (the scalar path's
+:class:`~lv_aeroelastic.core.buffet.BuffetGenerator` arithmetic for all the seeds of a
+spectrum at once: the same u_k, bit for bit; a case longer than a page gets its own
+generator), each interval's Mach scale is taken from
 the flight as :class:`~lv_aeroelastic.core.solver.BuffetForce` takes it (the Mach received
 before the interval starts), and :mod:`.batch_vehicle_kernel` runs them all. The answers
 are core/case.py's (``_answers``), from the kernel's values at the regime changes and its
@@ -26,8 +28,10 @@ from typing import Any
 import numpy as np
 
 from . import batch
+from .batch_engines import engine_arrays
 from .batch_vehicle_kernel import OUT_FIXED, solve_all
-from ..core.buffet import BuffetGenerator, BuffetSpec, first_pages
+from ..core.buffet import _shaping, BuffetGenerator, BuffetSpec
+from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import ANSWERS, FLIGHT_RATE_HZ
 from ..core.sensors import station_matrices
 from ..core.solver import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
@@ -46,6 +50,10 @@ def reason(case: dict) -> str | None:
         return f'the {p.model} model'
     if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
         return 'a fault'
+    commands = (case.get('flight') or {}).get('commands')
+    engines = case['vehicle'].engines if case.get('vehicle') is not None else ()
+    if commands and set(commands) - {'time_s'} - {e.name for e in engines}:
+        return 'a gimbal command for an engine the vehicle does not have'
     return None
 
 
@@ -55,7 +63,7 @@ class _Prepared:
 
     vehicle: Any
     spec: dict
-    buffet: tuple | None      # (generator, rate, gain, mach table, scale table)
+    buffet: tuple | None      # (BuffetSpec, the case's seed, gain)
     sensors: list
 
 
@@ -66,14 +74,14 @@ def _prepare(case: dict, spec: dict) -> _Prepared:
     if vehicle is None:
         vehicle = vehicle_from_parameters(p)
         bspec = BuffetSpec.from_parameters(p) if p.buffet_psd else None
+        seed = None if bspec is None else bspec.seed
         gain = vehicle.force_unit_n            # normalized buffet is in units of F0
     else:
-        bspec = vehicle.buffet
-        if bspec is not None:                  # the case's own seed (core.case.simulate_case)
-            bspec = dataclasses.replace(bspec, seed=p.buffet_seed)
+        bspec = vehicle.buffet                 # with the case's own seed (core.case.simulate_case)
+        seed = p.buffet_seed
         gain = 1.0
     if bspec is not None and bspec.enabled:
-        buffet = (BuffetGenerator(bspec), bspec, gain)
+        buffet = (bspec, seed, gain)
     sensors = [(s.name, s.rate_hz, station_matrices(vehicle, s)[0]) for s in vehicle.sensors]
     return _Prepared(vehicle, spec, buffet, sensors)
 
@@ -125,11 +133,13 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     times = np.column_stack((t_in, t_split, t_split + after))
     cut0 = (flow[:, 4] != 0.0) & (t_in != 0.0)
     b_rate, b_gain, u, u_off, scale = _buffet_samples(prepared, times[:, 2], regime_cols)
+    engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width,
+                            [c['params'].thrust_scale for c in cases])
     with batch._KERNEL_LOCK:
         out = solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                         b_rate, b_gain, u, u_off, scale, n_s, s_rate, s_slope,
                         SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS, MAX_INSTANT_TOGGLES,
-                        batch.MAX_EVENTS)
+                        batch.MAX_EVENTS, engines)
     return _answers(cases, prepared, out, times, entered, left, regime[:, 2])
 
 
@@ -144,19 +154,30 @@ def _buffet_samples(prepared, t_end, regime_cols):
     n = len(prepared)
     b_rate, b_gain = np.zeros(n), np.ones(n)
     parts_u, parts_s, offsets = [], [], [0]
-    ends = [grid_index(0.0, x.buffet[1].rate_hz, float(t_end[c])) + 3 if x.buffet else 0
+    ends = [grid_index(0.0, x.buffet[0].rate_hz, float(t_end[c])) + 3 if x.buffet else 0
             for c, x in enumerate(prepared)]
-    # the first page of every case's generator in a few FFT calls (most cases need no more)
-    short = [c for c, x in enumerate(prepared) if x.buffet and ends[c] <= x.buffet[0].page_size]
-    first = dict(zip(short, first_pages([prepared[c].buffet[0] for c in short])))
+    # the first page of every case's generator at once, per spectrum (most cases need no
+    # more); a longer case gets its own generator
+    first, groups = {}, {}
+    for c, x in enumerate(prepared):
+        if x.buffet and ends[c] <= _shaping(x.buffet[0])[1]:
+            spec = x.buffet[0]
+            groups.setdefault((spec.rate_hz, spec.psd_frequency_hz, spec.psd), []).append(c)
+    for index in groups.values():
+        spec = prepared[index[0]].buffet[0]
+        pages = first_pages_of_seeds(spec, [prepared[c].buffet[1] for c in index])
+        first.update(zip(index, pages))
     for c, x in enumerate(prepared):
         if x.buffet is None:
             offsets.append(offsets[-1])
             continue
-        generator, spec, gain = x.buffet
+        spec, seed, gain = x.buffet
         rate = spec.rate_hz
         k_end = ends[c]
-        samples = first[c][:k_end] if c in first else generator.unit_samples(0, k_end)
+        if c in first:
+            samples = first[c][:k_end]
+        else:
+            samples = BuffetGenerator(dataclasses.replace(spec, seed=seed)).unit_samples(0, k_end)
         mach_start, mach_rate = regime_cols[1, c], regime_cols[2, c]
         duration = x.spec['duration_s']          # the samples of core.case.make_flight
         if duration is None:

@@ -10,6 +10,15 @@ that bracket events come from a rotation recurrence (one exp, cos and sin per mo
 segment instead of 33); every event is then located on the exact closed form by the solver's
 safeguarded Newton/bisection, so a sub-step value that differs from the scalar path's in the
 last bits can move a bracket by one sub-step, not the event.
+
+With engines (MODEL.md section 10) the segment also holds ``n_p`` pairs ``Re[K exp(lambda
+tau)]`` of the free actuators (:mod:`.batch_engines`, rows of ``pz``, ``pf``): y_f and its
+derivatives add their share (:func:`~.batch_engines.fairing_terms`) as
+core.engine_forcing.EngineSegment adds it; with pairs the sub-step walk is always taken.
+
+The helpers called per segment allocate nothing and are compiled without numba's reference
+counting (``_nrt=False``): its atomic increment and decrement of every array argument took
+half of the kernel's time (measured with perf); the arithmetic is the same, bit for bit.
 """
 
 import math
@@ -17,48 +26,55 @@ import math
 from numba import njit
 
 from .batch import _sign
+from .batch_engines import fairing_terms, grid_rotate, grid_start, pair_xyz
 
-NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET = 0, 1, 2, 3, 4, 5
+NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _on(y, level, up):
     """Whether y is on the changed side of a crossing (rising >=, falling <)."""
     return y >= level if up else y < level
 
 
-@njit(cache=True)
-def _y(tau, n, Y0, Y1, sg, wd, ta, tc):
-    """Segment.y: y_f at offset tau."""
+@njit(cache=True, _nrt=False)
+def _y(tau, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf):
+    """Segment.y: y_f at offset tau (EngineSegment.y with pairs)."""
     out = Y0 + Y1 * tau
     for i in range(n):
         wt = wd[i] * tau
         out += math.exp(-sg[i] * tau) * (ta[i] * math.cos(wt) + tc[i] * math.sin(wt))
+    if n_p:
+        out += fairing_terms(n_p, pz, pf, tau)[0]
     return out
 
 
-@njit(cache=True)
-def _yd(tau, n, Y1, sg, wd, tcv, tdv):
+@njit(cache=True, _nrt=False)
+def _yd(tau, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf):
     """Segment.yd: dy_f/dt at offset tau."""
     out = Y1
     for i in range(n):
         wt = wd[i] * tau
         out += math.exp(-sg[i] * tau) * (tcv[i] * math.cos(wt) + tdv[i] * math.sin(wt))
+    if n_p:
+        out += fairing_terms(n_p, pz, pf, tau)[1]
     return out
 
 
-@njit(cache=True)
-def _ydd(tau, n, sg, wd, r1, r2):
+@njit(cache=True, _nrt=False)
+def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     """Segment.ydd: d2y_f/dt2 at offset tau (r1 = w d - s c, r2 = s d + w c)."""
     out = 0.0
     for i in range(n):
         wt = wd[i] * tau
         out += math.exp(-sg[i] * tau) * (r1[i] * math.cos(wt) - r2[i] * math.sin(wt))
+    if n_p:
+        out += fairing_terms(n_p, pz, pf, tau)[2]
     return out
 
 
-@njit(cache=True)
-def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
+@njit(cache=True, _nrt=False)
+def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
 
@@ -79,16 +95,29 @@ def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2):
         else:
             f += e * (ta[i] * cos + tc[i] * sin)
             d += e * (tcv[i] * cos + tdv[i] * sin)
+    if n_p:     # fairing_terms written out (no array handed on in the Newton loop)
+        y = yd = ydd = 0.0
+        for p in range(n_p):
+            x, xv, xa = pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2],
+                                 pf[p, 3], pf[p, 4], tau)
+            y += pf[p, 1] * x
+            yd += pf[p, 1] * xv
+            ydd += pf[p, 1] * xa
+        if peak:
+            f, d = f + yd, d + ydd
+        else:
+            f, d = f + y, d + yd
     return f, d
 
 
 @njit(cache=True)
-def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
+def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p,
+          pz, pf):
     """solver._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
     neg = f_lo < 0.0
     x = 0.5 * (lo + hi)
     for _ in range(200):
-        fx, d = _pair(x, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2)
+        fx, d = _pair(x, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf)
         if not peak:
             fx -= level
         if fx == 0.0:
@@ -108,17 +137,18 @@ def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2
 
 
 @njit(cache=True)
-def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol):
+def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p, pz,
+                   pf):
     """ExactSolver._earliest for one bracket: lo itself when y_f(lo) is on the level."""
-    g_lo = _y(lo, n, Y0, Y1, sg, wd, ta, tc) - level
+    g_lo = _y(lo, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf) - level
     if g_lo == 0.0:
         return lo
     return _root(False, lo, hi, g_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2,
-                 xtol)
+                 xtol, n_p, pz, pf)
 
 
-@njit(cache=True)
-def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
+@njit(cache=True, _nrt=False)
+def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
     y = Y0 + Y1 * tau
@@ -126,10 +156,24 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv):
     for i in range(n):
         y += ta[i] * ec[i] + tc[i] * es[i]
         v += tcv[i] * ec[i] + tdv[i] * es[i]
+    # the pairs' values from their recurrence (a bracket, not an event): grid_terms written
+    # out, since handing the arrays on would cost their reference counts at every sub-step
+    for p in range(n_p):
+        if pf[p, 5] * horizon < 0.5:
+            x, xv, _ = pair_xyz(pz[p, 0], pz[p, 1], pz[p, 2], pz[p, 3], pz[p, 4], pf[p, 2],
+                                pf[p, 3], pf[p, 4], tau)
+        else:
+            mu, kx, wd = pz[p, 1], pz[p, 4], pf[p, 4]
+            e_mu, e_lam = pg[p, 2], pg[p, 3]
+            diff = e_lam - e_mu
+            x = (pz[p, 5] * diff).real - kx.real * (e_mu.imag / wd)
+            xv = (kx * e_lam).real + (pz[p, 6] * diff).real - kx.real * ((mu * e_mu).imag / wd)
+        y += pf[p, 1] * x
+        v += pf[p, 1] * xv
     return tau, y, v
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rotate(n, ec, es, E, C, S):
     """Advance every mode's (e cos, e sin) by one sub-step."""
     for i in range(n):
@@ -138,7 +182,7 @@ def _rotate(n, ec, es, E, C, S):
         es[i] = E[i] * (s * C[i] + c * S[i])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, up_a, lev_b,
            up_b, eh, ch, sh):
     """
@@ -181,10 +225,10 @@ def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, u
         _on(y0, lev_b, up_b) == _on(y1, lev_b, up_b)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3,
                  at_peak, instant, max_instant, active, lev_a, up_a, lev_b, up_b, xtol,
-                 simultaneous, ec, es, E, C, S, eh, ch, sh):
+                 simultaneous, ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg, stop):
     """
     Earliest peak or threshold crossing in [0, horizon]: ExactSolver._first_event.
 
@@ -192,29 +236,39 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     holds an event: a crossing before the first peak step, or, within the peak step, a
     crossing between its start and the peak (else the peak). A state exactly on a level that
     moves into the changed side toggles at once (at most ``max_instant`` times in a row).
-    Returns (kind, tau, toggle A, toggle B).
+    Returns (kind, tau, toggle A, toggle B). ``stop``: the offset of a cut that certainly
+    comes (a command that changes a held command, a regime change): the walk ends after the
+    sub-step past it, since an event there or later never happens (the answer is the same).
     """
-    if not at_peak and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a,
-                              up_a, lev_b, up_b, eh, ch, sh):
+    if not at_peak and n_p == 0 and _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2,
+                                           active, lev_a, up_a, lev_b, up_b, eh, ch, sh):
         return NONE, horizon, False, False
     h = horizon / nsub
     for i in range(n):
         ec[i] = 1.0
         es[i] = 0.0
-        E[i] = math.exp(-sg[i] * h)
-        C[i] = math.cos(wd[i] * h)
-        S[i] = math.sin(wd[i] * h)
-    tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
+    if E[n] != h:   # the rotation of the last sub-step this long is kept (E[n] holds its h)
+        E[n] = h
+        for i in range(n):
+            E[i] = math.exp(-sg[i] * h)
+            C[i] = math.cos(wd[i] * h)
+            S[i] = math.sin(wd[i] * h)
+    grid_start(n_p, pz, pg, h)
+    tau_lo, y_lo, v_lo = _grid(0, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
+                               pf, pg)
     _rotate(n, ec, es, E, C, S)
-    tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv)
+    grid_rotate(n_p, pg)
+    tau_hi, y_hi, v_hi = _grid(1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz,
+                               pf, pg)
     sv_lo = _sign(v_lo)
     if at_peak or sv_lo == 0.0:
         # at a peak y' is zero but for round-off: the way the first sub-step shows, else y''
         sv_lo = _sign(v_hi)
         if sv_lo == 0.0:
-            sv_lo = _sign(_ydd(0.0, n, sg, wd, r1, r2))
+            sv_lo = _sign(_ydd(0.0, n, sg, wd, r1, r2, n_p, pz, pf))
     if sv_lo == 0.0:
-        sv_lo = _sign(_yd(horizon, n, Y1, sg, wd, tcv, tdv))  # np.sign's zero takes sv[-1]
+        # np.sign's zero takes sv[-1]
+        sv_lo = _sign(_yd(horizon, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf))
     hit_a = hit_b = False
     if active:
         now_a = now_b = False
@@ -224,7 +278,7 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             # which way y leaves its start: by y', else y'', else the third derivative
             motion = _sign(v_lo)
             if motion == 0.0:
-                motion = _sign(_ydd(0.0, n, sg, wd, r1, r2))
+                motion = _sign(_ydd(0.0, n, sg, wd, r1, r2, n_p, pz, pf))
                 if motion == 0.0:
                     motion = _sign(motion3)
             if y_lo == lev_a:
@@ -238,8 +292,9 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
     for k in range(nsub):
         if k > 0:
             _rotate(n, ec, es, E, C, S)
+            grid_rotate(n_p, pg)
             tau_hi, y_hi, v_hi = _grid(k + 1, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv,
-                                       tdv)
+                                       tdv, n_p, pz, pf, pg)
         sv_hi = _sign(v_hi)
         if sv_hi == 0.0:
             sv_hi = sv_lo  # a peak on a grid point counts in the step after it
@@ -252,15 +307,15 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             cross_b = next_b and not hit_b
         if sv_hi * sv_lo < 0.0:
             # a peak in this sub-step; a crossing before it comes first
-            v_lo = _yd(tau_lo, n, Y1, sg, wd, tcv, tdv)
+            v_lo = _yd(tau_lo, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf)
             t_peak = tau_lo
             if v_lo != 0.0:
                 t_peak = _root(True, tau_lo, tau_hi, v_lo, 0.0, n, Y0, Y1, sg, wd, ta, tc, tcv,
-                               tdv, r1, r2, xtol)
+                               tdv, r1, r2, xtol, n_p, pz, pf)
             cross_a = cross_b = False
             if active:
-                y_start = _y(tau_lo, n, Y0, Y1, sg, wd, ta, tc)
-                y_peak = _y(t_peak, n, Y0, Y1, sg, wd, ta, tc)
+                y_start = _y(tau_lo, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf)
+                y_peak = _y(t_peak, n, Y0, Y1, sg, wd, ta, tc, n_p, pz, pf)
                 cross_a = (not _on(y_start, lev_a, up_a)) and _on(y_peak, lev_a, up_a)
                 cross_b = (not _on(y_start, lev_b, up_b)) and _on(y_peak, lev_b, up_b)
             if not (cross_a or cross_b):
@@ -270,19 +325,21 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             root_a = root_b = math.inf
             if cross_a:
                 root_a = _crossing_root(tau_lo, tau_hi, lev_a, n, Y0, Y1, sg, wd, ta, tc, tcv,
-                                        tdv, r1, r2, xtol)
+                                        tdv, r1, r2, xtol, n_p, pz, pf)
             if cross_b:
                 root_b = _crossing_root(tau_lo, tau_hi, lev_b, n, Y0, Y1, sg, wd, ta, tc, tcv,
-                                        tdv, r1, r2, xtol)
+                                        tdv, r1, r2, xtol, n_p, pz, pf)
             first = min(root_a, root_b)
             return (CROSSING, first, root_a - first <= simultaneous,
                     root_b - first <= simultaneous)
+        if tau_hi > stop:
+            break
         tau_lo, y_lo, v_lo, sv_lo = tau_hi, y_hi, v_hi, sv_hi
         hit_a, hit_b = next_a, next_b
     return NONE, horizon, False, False
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dot(n, a, b):
     out = 0.0
     for i in range(n):

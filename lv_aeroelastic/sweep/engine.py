@@ -139,8 +139,19 @@ def run_chunk(spec_data: dict, start: int, stop: int, solver: str = 'auto'):
 
 
 def case_rows(spec: SweepSpec, numbers, solver: str = 'auto') -> list[dict]:
-    """Rows (dicts) of the cases ``numbers``, built and solved one by one (the reference)."""
-    cases = [spec.case(k) for k in numbers]
+    """
+    Rows (dicts) of the cases ``numbers``, solved one by one (the reference) or in batches.
+
+    A vehicle spec's consecutive cases are built in bulk (sweep/bulk_vehicle.py: the same
+    cases); any other spec's one by one.
+    """
+    numbers = list(numbers)
+    cases = None
+    if numbers and numbers == list(range(numbers[0], numbers[-1] + 1)):
+        from .bulk_vehicle import vehicle_cases
+        cases = vehicle_cases(spec, numbers[0], numbers[-1] + 1)
+    if cases is None:
+        cases = [spec.case(k) for k in numbers]
     valid = [c for c in cases if c.error is None]
     solved = iter(solve_cases(valid, solver))
     rows = []
@@ -165,26 +176,66 @@ def _init_worker() -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if 'pandas' not in sys.modules:
+        # pyarrow.array imports pandas (0.3 s) only to test for pandas objects; a worker
+        # builds its tables from lists and numpy arrays and never needs it
+        sys.modules['pandas'] = None
     if batch_module() is not None:
         import numba
         numba.set_num_threads(1)
 
 
+def _import_plotting() -> None:
+    """Import sweep.png's modules (matplotlib: about 0.4 s) while the workers compute."""
+    try:
+        from . import plot  # noqa: F401
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+    except Exception:  # the picture's own import reports it later, in the main thread
+        pass
+
+
 def _run_chunk_args(args):
-    return run_chunk(*args)
+    """
+    Run a chunk in a local worker, which writes its part itself (atomic, fsync'ed).
+
+    The table then never travels back through a pipe, and the parent, which shares the cores
+    with the workers, does no Parquet encoding while they compute.
+    """
+    *task, folder = args
+    start, stop, table = run_chunk(*task)
+    SweepFolder(folder).write_part(start, stop, table)
+    return start, stop, None
 
 
-def _local(tasks, workers: int, take) -> None:
+def _local(tasks, workers: int, take, folder, meanwhile=None) -> None:
+    """
+    Run the tasks here (one worker) or on a pool of ``workers`` processes.
+
+    With a pool the first chunk still runs here: it loads numba, the kernels' machine code
+    from numba's cache, scipy and pyarrow once (about a second), and the workers forked after
+    it inherit them instead of loading them each. ``meanwhile`` (say, importing what the
+    picture needs) runs on a thread of this process while the pool works.
+    """
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             take(run_chunk(*task))
         return
+    take(run_chunk(*tasks[0]))
+    tasks = tasks[1:]
+    import gc
     import multiprocessing
     method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+    # what exists now is left out of the cycle collector while the pool runs: the workers'
+    # collections would otherwise walk (and so copy, page by page) the whole inherited heap
+    gc.freeze()
     pool = multiprocessing.get_context(method).Pool(min(workers, len(tasks)),
                                                     initializer=_init_worker)
+    if meanwhile is not None:   # after the fork: no thread of ours is copied into a worker
+        import threading
+        threading.Thread(target=meanwhile, daemon=True).start()
     try:
-        for result in pool.imap_unordered(_run_chunk_args, tasks):
+        for result in pool.imap_unordered(_run_chunk_args, [(*task, folder) for task in tasks]):
             take(result)
         pool.close()
     except BaseException:
@@ -192,6 +243,7 @@ def _local(tasks, workers: int, take) -> None:
         raise
     finally:
         pool.join()
+        gc.unfreeze()
 
 
 class _StopSignals:
@@ -270,7 +322,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     def take(result):
         nonlocal ran
         a, b, table = result
-        store.write_part(a, b, table)
+        if table is not None:  # a local worker has written its part itself
+            store.write_part(a, b, table)
         ran += b - a
         bar.update(b - a)
     with _StopSignals() as signals:
@@ -278,7 +331,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
             if scheduler:
                 run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
             else:
-                _local(tasks, workers, take)
+                _local(tasks, workers, take, store.path, _import_plotting if plot else None)
         except KeyboardInterrupt:
             pass
         except SweepStopped as err:
@@ -313,12 +366,14 @@ def _finish(store: SweepFolder, spec: SweepSpec, bounds, info: dict):
 
     Returns the summary and the table of the rows.
     """
+    table = None
     if not store.complete:
         complete = all(store.done().get(a) == b for a, b in bounds)
-        store.merge(schema(spec))
+        table = store.merge(schema(spec))
         if complete:
             store.mark_complete()
-    table = read_table(store.path)
+    if table is None:
+        table = read_table(store.path)
     info['complete'] = store.complete
     summary = summarize(table, spec, info)
     write_summary(store.path, summary)
