@@ -6,7 +6,7 @@ The node's outputs as packed CDR (the lockstep frame path, issue 14), without DD
 The packers (FixedLayout.packer), the node's JointState layouts for recorded commands and the
 serialized ``/clock`` give exactly the bytes of rclpy's ``serialize_message`` with its padding
 zeroed, so a recording and a subscriber see what they saw before; the Recorder writes what is
-queued without a commit (its poll) and zeroes rclpy's padding on its thread.
+queued on its own poll and zeroes rclpy's padding on its thread.
 """
 
 import random
@@ -111,7 +111,7 @@ def test_recorded_commands_packed_by_their_layout():
     assert len(runtime._joint_packers) <= 64
 
 
-def test_recorder_zeroes_rclpy_padding_and_writes_without_a_commit(tmp_path):
+def test_recorder_zeroes_rclpy_padding_on_its_thread(tmp_path):
     clean = messages.encode(JOINT, {'header': {'stamp': {'sec': 1, 'nanosec': 2},
                                                'frame_id': 'ab'},
                                     'name': ['abc'], 'position': [0.5], 'velocity': [],
@@ -126,11 +126,10 @@ def test_recorder_zeroes_rclpy_padding_and_writes_without_a_commit(tmp_path):
     recorder.add_topic('/gimbal_command', JOINT, {'history': 'keep_last'})
     recorder.write('/gimbal_command', bytes(dirty), 1_000_000_002, padding=JOINT)
     recorder.write('/gimbal_command', clean, 1_000_000_003)
-    deadline = time.monotonic() + 5   # no commit(): the writer's own poll takes them
+    deadline = time.monotonic() + 5   # the writer's own poll takes them
     while recorder.written < 2 and time.monotonic() < deadline:
         time.sleep(0.01)
     assert recorder.written == 2 and recorder.backlog() == 0
-    recorder.commit()
     recorder.close()
     payloads = [data for _, _, _, data in read_bag(tmp_path / 'bag').messages]
     assert payloads == [clean, clean]

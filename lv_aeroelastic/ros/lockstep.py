@@ -22,10 +22,9 @@ A frame's wall time is the node's work, the flight software's and the transport 
 in series, so the node keeps its part short: the IMU readings and ``/clock`` go out as
 serialized CDR; an output with no matched subscription is not put on DDS (as gz-sim does);
 and when no output but the IMUs is subscribed, the frame's outputs are packed and recorded
-after ``/clock``, while the flight software computes its answer, and the recording is handed
-to its writer thread once a frame (:meth:`Recorder.commit
-<lv_aeroelastic.storage.bags.Recorder.commit>`). What is recorded, and in which order, is the
-same either way.
+after ``/clock``, while the flight software computes its answer (the recorder's thread takes
+them in batches, :class:`~lv_aeroelastic.storage.bags.Recorder`). What is recorded, and in
+which order, is the same either way.
 """
 
 from __future__ import annotations
@@ -162,7 +161,6 @@ class Lockstep:
         self._since, self._warned = time.monotonic(), False
         if outputs_due:
             self.rt.publish_outputs(t_ns)
-        self.rt.commit_recording()   # the writer works while the flight software answers
         duration = self.rt.params.duration_s
         if duration > 0.0 and t_ns * 1e-9 >= duration:
             self.rt.finish(f'lockstep: {j} frames, real-time factor '

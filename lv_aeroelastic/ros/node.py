@@ -524,11 +524,6 @@ class Runtime(NodeInputs, NodeOutputs):
             if self.live is not None and self.live.wants(topic):
                 self.live.write(topic, data, t_ns)
 
-    def commit_recording(self) -> None:
-        """Hand what this tick or frame recorded to the writer thread (after publishing)."""
-        if self.recorder is not None:
-            self.recorder.commit()
-
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:
             self.sim.reset(self.sim.solver.t)
@@ -582,7 +577,6 @@ class Runtime(NodeInputs, NodeOutputs):
                     f'no mach for {age:.2f} s: leaving the coupling regime',
                     throttle_duration_sec=1.0)
         self.emit(now_ns, age)
-        self.commit_recording()
         duration = self.params.duration_s
         if duration > 0.0 and t >= duration:
             self.finish(f'{t:.3f} s simulated (duration_s)')

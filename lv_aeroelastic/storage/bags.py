@@ -226,12 +226,13 @@ class Recorder:
     Record from a real-time loop: a queue and a writer thread that flushes every second.
 
     :meth:`write` never touches the disk and wakes nothing: it appends to a deque (a tenth of
-    a microsecond). The writer thread takes what is queued when :meth:`commit` wakes it (the
-    node commits once per tick or lockstep frame, after publishing, so the thread works
-    while the node waits for its next event instead of taking the GIL message by message),
-    and on its own every ``POLL_S`` otherwise. A write error (full disk, unwritable path)
-    stops the recording, is kept in :attr:`error`, and later messages are counted in
-    :attr:`dropped`; the caller keeps running.
+    a microsecond). The writer thread takes what is queued every ``POLL_S``, in one go (a few
+    microseconds a message). Measured in lockstep (``make bench``, 2 shared cores), waking it
+    per frame instead costs a tenth of the frames per second: the woken thread competes with
+    the node and the flight software for the cores and the GIL exactly while a frame is in
+    flight. A write error (full disk, unwritable path) stops the recording, is kept in
+    :attr:`error`, and later messages are counted in :attr:`dropped`; the caller keeps
+    running.
     """
 
     POLL_S = 0.1
@@ -243,7 +244,7 @@ class Recorder:
         self.dropped = 0
         self.written = 0
         self._queue: collections.deque = collections.deque()   # append/popleft: thread-safe
-        self._wake: queue.SimpleQueue = queue.SimpleQueue()    # a token: work is queued
+        self._wake: queue.SimpleQueue = queue.SimpleQueue()    # a token: stop now
         self._thread = threading.Thread(target=self._run, name='bag-writer', daemon=True)
         self._thread.start()
 
@@ -258,7 +259,7 @@ class Recorder:
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None, padding: str | None = None) -> None:
         """
-        Queue one serialized message (written at the next :meth:`commit` or poll).
+        Queue one serialized message (written at the writer thread's next poll).
 
         ``padding``: its type (JointState, Imu) if the bytes are rclpy's, whose alignment
         padding the writer thread zeroes (:func:`~.messages.zero_padding`) off the caller's
@@ -268,11 +269,6 @@ class Recorder:
             self.dropped += 1
             return
         self._queue.append(('msg', topic, data, log_time_ns, publish_time_ns, padding))
-
-    def commit(self) -> None:
-        """Wake the writer thread for what is queued (the end of a tick or frame)."""
-        if self._queue and self._wake.empty():
-            self._wake.put(True)
 
     def backlog(self) -> int:
         """Messages queued but not yet written."""
