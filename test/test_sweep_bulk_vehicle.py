@@ -127,3 +127,20 @@ def test_pages_of_many_seeds_are_bitwise_the_generators():
         for seed, page in zip(seeds, pages):
             alone = BuffetGenerator(dataclasses.replace(s, seed=seed))
             assert np.array_equal(page, alone.unit_samples(0, alone.page_size)), seed
+
+
+def test_seed_sequence_states_are_numpys_for_any_seed_and_key():
+    """core.seed_sequence: multi-word seeds, two spawn-key words, no spawn key."""
+    import numpy as np
+    from lv_aeroelastic.core import seed_sequence
+    rng = np.random.default_rng(3)
+    cases = rng.integers(0, 2 ** 32, 40)
+    for seed in (0, 7, 2 ** 32 - 1, 2 ** 32, 2 ** 64 - 1, 2 ** 130 + 17):
+        for child, words in ((0, 4), (1, 1)):
+            got = seed_sequence.states(seed_sequence.int_words(seed), [cases, child], words)
+            want = [np.random.SeedSequence(seed, spawn_key=(int(k), child)).generate_state(
+                words, np.uint64) for k in cases]
+            np.testing.assert_array_equal(got, want)
+        alone = seed_sequence.states(seed_sequence.int_words(seed), [], 4)[0]
+        np.testing.assert_array_equal(alone, np.random.SeedSequence(seed).generate_state(
+            4, np.uint64))

@@ -8,6 +8,8 @@ Re-exported by :mod:`lv_aeroelastic.core.buffet`; see :class:`~.buffet.BuffetGen
 
 import numpy as np
 
+from . import seed_sequence
+
 FIRST_PAGES_ROWS = 8
 """Pages convolved per two-dimensional FFT call by :func:`first_pages` (bounds its memory)."""
 
@@ -44,67 +46,16 @@ def first_pages(generators: list) -> list[np.ndarray]:
     return out
 
 
-# numpy.random.SeedSequence's hash constants (numpy/random/bit_generator.pyx)
-_INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43b0d7e5, 0x931e8875, 0x8b51f9dd, 0x58f38ded
-_MIX_L, _MIX_R, _MASK = 0xca01f9dd, 0x4973f715, 0xFFFFFFFF
-
-
 def seed_states(seeds: np.ndarray, key: int, words: int = 4) -> np.ndarray:
     """
     ``SeedSequence(seed, spawn_key=(key,)).generate_state(words, uint64)`` of every seed.
 
-    SeedSequence's algorithm on an array of seeds (0 <= seed < 2^64, 0 <= key < 2^32): the
-    entropy words (the seed's two 32-bit halves, padded with zeros to the pool size of 4, as
-    a spawned sequence pads them), hashed into the pool and mixed, then the key word mixed
-    into each pool word, then the output hash; uint32 arithmetic, wrapping. Shape
-    (seeds, words); equal to numpy's (test_batch_vehicle.py).
+    Seeds 0 <= seed < 2^64 as their two 32-bit words (:func:`.seed_sequence.states`); shape
+    (seeds, words).
     """
     seeds = np.asarray(seeds, dtype=np.uint64)
-    n = seeds.size
-    entropy = [(seeds & np.uint64(_MASK)).astype(np.uint32),
-               (seeds >> np.uint64(32)).astype(np.uint32)]
-    entropy += [np.zeros(n, dtype=np.uint32)] * 2 + [np.full(n, key, dtype=np.uint32)]
-    h = _INIT_A
-
-    def hashmix(value):
-        nonlocal h
-        value = value ^ np.uint32(h)
-        h = (h * _MULT_A) & _MASK
-        value = value * np.uint32(h)
-        return value ^ (value >> np.uint32(16))
-
-    def mix(x, y):
-        out = np.uint32(_MIX_L) * x - np.uint32(_MIX_R) * y
-        return out ^ (out >> np.uint32(16))
-    with np.errstate(over='ignore'):
-        pool = [hashmix(entropy[i]) for i in range(4)]
-        for src in range(4):
-            for dst in range(4):
-                if src != dst:
-                    pool[dst] = mix(pool[dst], hashmix(pool[src]))
-        for dst in range(4):
-            pool[dst] = mix(pool[dst], hashmix(entropy[4]))
-        out = np.empty((n, 2 * words), dtype=np.uint32)
-        h = _INIT_B
-        for i in range(2 * words):
-            value = pool[i % 4] ^ np.uint32(h)
-            h = (h * _MULT_B) & _MASK
-            value = value * np.uint32(h)
-            out[:, i] = value ^ (value >> np.uint32(16))
-    return np.ascontiguousarray(out.astype('<u4')).view('<u8').astype(np.uint64)
-
-
-class _State(np.random.bit_generator.ISeedSequence):
-    """A seed sequence whose state is already computed (PCG64 asks it for 4 words)."""
-
-    __slots__ = ('state',)
-
-    def __init__(self, state):
-        self.state = state
-
-    def generate_state(self, n_words, dtype=np.uint32):
-        """Return the precomputed words (PCG64 asks for exactly these: 4 uint64)."""
-        return self.state
+    return seed_sequence.states([seeds & np.uint64(0xFFFFFFFF), seeds >> np.uint64(32)],
+                                [key], words)
 
 
 def first_pages_of_seeds(spec, seeds) -> np.ndarray:
@@ -131,7 +82,8 @@ def first_pages_of_seeds(spec, seeds) -> np.ndarray:
         rows = min(FIRST_PAGES_ROWS, seeds.size - a)
         for j, state in enumerate(states):
             for i in range(rows):
-                np.random.Generator(np.random.PCG64(_State(state[a + i]))).standard_normal(
+                bits = np.random.PCG64(seed_sequence.State(state[a + i]))
+                np.random.Generator(bits).standard_normal(
                     out=white[i, j * WHITE_PAGE:(j + 1) * WHITE_PAGE])
         segments = white[:rows, first:first + history + size]
         full = np.fft.irfft(np.fft.rfft(segments, fft_size, axis=1) * taps_fft, fft_size,

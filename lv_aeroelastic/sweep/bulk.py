@@ -34,6 +34,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..core import seed_sequence
 from ..core.case import ANSWERS, FLIGHT_KEYS, FLIGHT_RATE_HZ, G0
 from ..core.params import SPEC_BY_NAME
 
@@ -66,56 +67,14 @@ def eligible(spec) -> bool:
     return True
 
 
-# numpy.random.SeedSequence's hash constants (numpy/random/bit_generator.pyx)
-_INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43b0d7e5, 0x931e8875, 0x8b51f9dd, 0x58f38ded
-_MIX_L, _MIX_R, _MASK = 0xca01f9dd, 0x4973f715, 0xFFFFFFFF
-
-
 def seed_states(seed: int, cases: np.ndarray, child: int, words: int) -> np.ndarray:
     """
     ``SeedSequence(seed, spawn_key=(k, child)).generate_state(words, uint64)`` for every k.
 
-    SeedSequence's algorithm on arrays of cases (the same uint32 arithmetic, wrapping): the
-    pool of ``SeedSequence(seed)`` (a seed of up to 4 words is padded with zeros, which
-    hashes as the unpadded pool), then each spawn-key word (k < 2^32, then ``child``) mixed
-    into each pool word, then the output hash. Shape (cases, words); equal to numpy's
-    (tested), at a tenth of the cost of one SeedSequence per case.
+    :func:`~lv_aeroelastic.core.seed_sequence.states` of the cases (k < 2^32): shape (cases,
+    words), equal to numpy's (tested), at a tenth of the cost of one SeedSequence per case.
     """
-    n = cases.size
-    pool = np.tile(np.random.SeedSequence(seed).pool, (n, 1))
-    h = _INIT_A
-    for _ in range(16):           # 4 hashes to fill the pool, 12 to mix it (pool size 4)
-        h = (h * _MULT_A) & _MASK
-    with np.errstate(over='ignore'):
-        for word in (cases.astype(np.uint32), np.full(n, child, dtype=np.uint32)):
-            for dst in range(4):
-                value = word ^ np.uint32(h)
-                h = (h * _MULT_A) & _MASK
-                value = value * np.uint32(h)
-                value ^= value >> np.uint32(16)
-                mixed = np.uint32(_MIX_L) * pool[:, dst] - np.uint32(_MIX_R) * value
-                pool[:, dst] = mixed ^ (mixed >> np.uint32(16))
-        out = np.empty((n, 2 * words), dtype=np.uint32)
-        h = _INIT_B
-        for i in range(2 * words):
-            value = pool[:, i % 4] ^ np.uint32(h)
-            h = (h * _MULT_B) & _MASK
-            value = value * np.uint32(h)
-            out[:, i] = value ^ (value >> np.uint32(16))
-    return np.ascontiguousarray(out.astype('<u4')).view('<u8').astype(np.uint64)
-
-
-class _State(np.random.bit_generator.ISeedSequence):
-    """A seed sequence whose state is already computed (PCG64 asks it for 4 words)."""
-
-    __slots__ = ('state',)
-
-    def __init__(self, state):
-        self.state = state
-
-    def generate_state(self, n_words, dtype=np.uint32):
-        """Return the precomputed words (PCG64 asks for exactly these: 4 uint64)."""
-        return self.state
+    return seed_sequence.states(seed_sequence.int_words(seed), [cases, child], words)
 
 
 def draw(spec, start: int, stop: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -133,7 +92,7 @@ def draw(spec, start: int, stop: int) -> tuple[dict[str, np.ndarray], np.ndarray
     if randoms:
         states = seed_states(spec.seed, numbers, 0, 4)
         for i in range(n):
-            rng = np.random.Generator(np.random.PCG64(_State(states[i])))
+            rng = np.random.Generator(np.random.PCG64(seed_sequence.State(states[i])))
             for j, d in enumerate(randoms):
                 raw[j, i] = d.raw(rng)
     seeds = (seed_states(spec.seed, numbers, 1, 1)[:, 0] >> np.uint64(11)).astype(np.int64)
