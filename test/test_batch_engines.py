@@ -358,3 +358,11 @@ def test_the_thrust_scale_parameter_reaches_the_kernel():
     assert max(difference(a, run_case(c)) for a, c in zip(got, scaled)) <= 1e-9
     nominal = batch.solve_batch(base)
     assert all(a['peak_after_exit'] != b['peak_after_exit'] for a, b in zip(got, nominal))
+
+
+def test_a_missing_commands_file_is_named_by_its_key(tmp_path):
+    """flight.commands: FILE that does not exist: one line naming flight.commands."""
+    spec = yaml.safe_load(ENGINE_SPEC.read_text())
+    spec['flight']['commands'] = str(tmp_path / 'nowhere.csv')
+    with pytest.raises(LvAeroelasticError, match=r'^flight\.commands: cannot find'):
+        SweepSpec(spec, ENGINE_SPEC.parent)

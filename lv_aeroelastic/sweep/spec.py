@@ -381,20 +381,20 @@ class SweepSpec:
                 data['seed'] = seed
         return cls(data, path.parent, str(path))
 
-    def _find(self, name: str, base_dir: Path) -> Path:
-        """Find a file the spec names: as given (cwd), beside the spec, or in the package tree."""
+    def _find(self, name: str, base_dir: Path, key: str = 'base') -> Path:
+        """Find a file the spec names at ``key``: as given (cwd), beside the spec, or the tree."""
         from ..resources import config_dir
         given = Path(name)
         for candidate in (given, base_dir / given, config_dir().parent / given):
             if candidate.is_file():
                 return candidate.resolve()
-        raise ParameterError(f'base: cannot find {name!r} (looked in the working directory, '
+        raise ParameterError(f'{key}: cannot find {name!r} (looked in the working directory, '
                              f'{base_dir} and {config_dir().parent})')
 
     def _commands(self, name: str, base_dir: Path) -> dict:
         """Return ``flight.commands: FILE`` inline: a CSV's time_s, gimbal_<engine>_rad."""
         from ..storage.flights import command_columns, read_csv_table
-        path = self._find(name, base_dir)
+        path = self._find(name, base_dir, 'flight.commands')
         self.origin['commands'] = str(path)
         flight, extra = read_csv_table(path)
         columns = command_columns(extra)
