@@ -167,7 +167,7 @@ def bulk_table(spec, start: int, stop: int, reference: Callable[[list[int]], lis
     import pyarrow as pa
     from . import batch
     from ..core.flow_state import MACH_LIMITS
-    from .results import rows_table, schema
+    from .results import arrow_array, numpy_array, rows_table, schema
     n = stop - start
     values, seeds = draw(spec, start, stop)
     params, flight, ok = _inputs(spec, values, n)
@@ -199,11 +199,11 @@ def bulk_table(spec, start: int, stop: int, reference: Callable[[list[int]], lis
             v[~entered | failed] = np.nan
         columns[name] = v
     status = np.where(failed, f'batch kernel: more than {batch.MAX_EVENTS} events', 'ok')
-    arrays = [pa.array(columns[f.name], type=f.type, from_pandas=True)
-              if f.name in columns else None for f in table_schema]
-    arrays[table_schema.get_field_index('status')] = pa.array(status.tolist(), pa.string())
-    arrays[table_schema.get_field_index('solver')] = pa.array(['batch'] * fast.size,
-                                                              pa.string())
+    arrays = [numpy_array(columns[f.name], f.type) if f.name in columns else None
+              for f in table_schema]
+    arrays[table_schema.get_field_index('status')] = arrow_array(status.tolist(), pa.string())
+    arrays[table_schema.get_field_index('solver')] = arrow_array(['batch'] * fast.size,
+                                                                 pa.string())
     arrays[table_schema.get_field_index('scalar_reason')] = pa.nulls(fast.size, pa.string())
     table = pa.Table.from_arrays(arrays, schema=table_schema)
     if slow:

@@ -59,11 +59,35 @@ def rows_table(rows: list[dict], schema):
         values = [row.get(field.name) for row in rows]
         if pa.types.is_string(field.type):
             values = [None if v is None else str(v) for v in values]
-        columns.append(_array(values, field.type))
+        columns.append(arrow_array(values, field.type))
     return pa.Table.from_arrays(columns, schema=schema)
 
 
-def _array(values: list, kind):
+def _numeric(kind, data: np.ndarray, nulls: np.ndarray):
+    """Return a float64 or int64 Arrow array of numpy data and its null mask (buffers)."""
+    import pyarrow as pa
+    validity = pa.py_buffer(np.packbits(~nulls, bitorder='little')) if nulls.any() else None
+    return pa.Array.from_buffers(kind, data.size, [validity, pa.py_buffer(data)],
+                                 null_count=int(nulls.sum()))
+
+
+def numpy_array(values: np.ndarray, kind):
+    """
+    ``pyarrow.array(values, type=kind, from_pandas=True)`` of a numpy column: NaN as null.
+
+    From buffers for float and integer columns, as :func:`arrow_array` builds them.
+    """
+    import pyarrow as pa
+    if kind in (pa.float64(), pa.int64()):
+        dtype = np.float64 if kind == pa.float64() else np.int64
+        nulls = np.isnan(values) if values.dtype.kind == 'f' else np.zeros(values.size, bool)
+        data = np.where(nulls, 0, values).astype(dtype) if nulls.any() else \
+            np.ascontiguousarray(values, dtype=dtype)
+        return _numeric(kind, data, nulls)
+    return pa.array(values, type=kind, from_pandas=True)
+
+
+def arrow_array(values: list, kind):
     """
     ``pyarrow.array(values, type=kind)``, from buffers for float, integer and string columns.
 
@@ -76,8 +100,7 @@ def _array(values: list, kind):
     if kind in (pa.float64(), pa.int64()) and not any(isinstance(v, bool) for v in values):
         dtype = np.float64 if kind == pa.float64() else np.int64
         data = np.array([0 if v is None else v for v in values], dtype=dtype)
-        return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(data)],
-                                     null_count=int(nulls.sum()))
+        return _numeric(kind, data, nulls)
     if kind == pa.string():
         encoded = [b'' if v is None else v.encode() for v in values]
         offsets = np.zeros(len(values) + 1, dtype=np.int32)
