@@ -71,12 +71,16 @@ class EngineModes:
     then lists those modes with their pole constants).
     """
 
-    __slots__ = ('c', 'lam', 'g', 'gd', 'resonant', 'basis')
+    __slots__ = ('c', 'lam', 'g', 'gd', 'resonant', 'basis', 'phi', 'coefficients')
 
     def __init__(self, system, linear: bool, coeffs, poles):
         omega, zeta = system.constants(linear)
         self.c, self.lam, self.g, self.gd, self.resonant = [], [], [], [], []
         self.basis: dict = {}  # free engines -> (grid, [exp cos, exp sin]): EngineSegment
+        # per mode (g, 2 zeta w, w^2) of the modal equation, and phi_i(x_f), as floats
+        _, _, _, w2, two_zw, gain = system.mode_constants(linear)
+        self.coefficients = list(zip(gain.tolist(), two_zw.tolist(), w2.tolist()))
+        self.phi = system.phi.tolist()
         for (c, k), lam in zip(coeffs, poles):
             g, gd, near = [], [], []
             for i, (w, z, ph) in enumerate(zip(omega.tolist(), zeta.tolist(),
@@ -180,7 +184,7 @@ class EngineSegment(Segment):
                     pairs.append(_Pair(i, lam, mu, sigma, wd, ks[i], ph, two_zw, w2))
         super().__init__(system, t0, q0, v0, xi0, xi1, bu0, bu1, linear,
                          list(zip(ea, eb, xq, xv)))
-        phi = system.phi.tolist()
+        phi = modes.phi
         for lam, _, ps in exps:
             # Re[P_y exp(lambda tau)] on y_f, P_y = sum_i phi_i P_i: a term like a mode's
             py = pyl = 0j
@@ -193,7 +197,7 @@ class EngineSegment(Segment):
         # per mode, per free engine: (P_i, P_i lambda)
         self.per_mode = list(zip(*[ps for _, _, ps in exps])) or [()] * n
         self.ea, self.eb = ea, eb
-        self.coefficients = list(zip(self.gain.tolist(), self.two_zw.tolist(), self.w2.tolist()))
+        self.coefficients = modes.coefficients
         self._last = (math.nan, (0.0, 0.0, 0.0))
 
     def _pair_terms(self, tau: float) -> tuple[float, float, float]:

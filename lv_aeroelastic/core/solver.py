@@ -161,8 +161,8 @@ class Segment:
     """Closed-form solution of every mode from ``t0`` with total force ``a + b (t - t0)``."""
 
     __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
-                 'two_zw', 'gain', 'p0', 'p1', 'y0', 'c2', 'yv0', 'd2', 'phi', 'Y0', 'Y1',
-                 'terms', 't_end', 'kind', 'toggles', 'amplitude', 'n', 'rows', 'pending')
+                 'two_zw', 'gain', 'phi', 'Y0', 'Y1', 'terms', 't_end', 'kind', 'toggles',
+                 'amplitude', 'n', 'rows', 'pending', '_columns')
 
     def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False,
                  extra=None):
@@ -179,7 +179,6 @@ class Segment:
         self.a, self.b = a, b
         self.n = system.n
         # per mode in plain floats: a handful of modes costs less than numpy's call overhead
-        cols = [[] for _ in range(6)]
         own = []
         terms = []
         Y0 = Y1 = 0.0
@@ -198,14 +197,10 @@ class Segment:
                 yv0 = vi - p1 - ev
             c2 = (yv0 + sigma * y0) / wd
             d2 = -(sigma * yv0 + w2 * y0) / wd
-            values = (p0, p1, y0, c2, yv0, d2)
-            for col, value in zip(cols, values):
-                col.append(value)
-            own.append((sigma, wd) + values)
+            own.append((sigma, wd, p0, p1, y0, c2, yv0, d2))
             Y0 += ph * p0
             Y1 += ph * p1
             terms.append((sigma, wd, ph * y0, ph * c2, ph * yv0, ph * d2))
-        self.p0, self.p1, self.y0, self.c2, self.yv0, self.d2 = (np.array(c) for c in cols)
         # (sigma, wd, p0, p1, y0, c2, yv0, d2) of each mode, for state() at one offset
         self.rows = own
         self.phi = system.phi
@@ -215,6 +210,13 @@ class Segment:
         self.toggles: tuple[int, ...] = ()
         self.amplitude = 0.0
         self.pending = None  # a peak's bracket whose root waits until it is needed
+        self._columns = None
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        """Return p0, p1, y0, c2, yv0, d2 as arrays over the modes (made when first asked)."""
+        if self._columns is None:
+            self._columns = tuple(np.array(c) for c in zip(*self.rows))[2:]
+        return self._columns
 
     # y_f and its derivatives at one offset (root finding) ---------------------------------
     def y(self, tau: float) -> float:
@@ -258,11 +260,12 @@ class Segment:
     def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
         t = tau[:, None]
+        p0, p1, y0, c2, yv0, d2 = self.columns()
         e = np.exp(-self.sigma * t)
         c = np.cos(self.wd * t)
         s = np.sin(self.wd * t)
-        q = self.p0 + self.p1 * t + e * (self.y0 * c + self.c2 * s)
-        v = self.p1 + e * (self.yv0 * c + self.d2 * s)
+        q = p0 + p1 * t + e * (y0 * c + c2 * s)
+        v = p1 + e * (yv0 * c + d2 * s)
         return q, v
 
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -443,6 +446,8 @@ class ExactSolver:
             self.buffet.prefetch = self.live
             self.buffet.locate(t0)
         self._segment: Segment | None = None
+        self._at: Segment | None = None
+        self._qdd = (None, math.nan, None)
         self._at_peak = yd == 0.0
         for actuator in self.actuators:
             actuator.reset()
@@ -551,14 +556,22 @@ class ExactSolver:
         return seg.bu0 + seg.bu1 * (self.t - seg.t0)
 
     def acceleration(self) -> np.ndarray:
-        """Return q'' of every mode now, from the modal equation."""
+        """Return q'' of every mode now, from the modal equation (read-only)."""
         seg = self._current()
-        return seg.acceleration(self.t - seg.t0, self.q, self.qd)
+        kept = self._qdd
+        if kept[0] is seg and kept[1] == self.t and self._at is seg:
+            return kept[2]  # several sensors read at one time: one evaluation
+        qdd = seg.acceleration(self.t - seg.t0, self.q, self.qd)
+        qdd.flags.writeable = False
+        self._qdd = (seg, self.t, qdd)
+        return qdd
 
     def advance(self, t: float) -> None:
         """Move the state to time ``t`` (>= the current time) exactly."""
         if t < self.t:
             raise ValueError(f'cannot go back in time from {self.t} to {t}')
+        if t == self.t and self._at is not None and self._at is self._segment:
+            return  # the state is already this segment's at t (moved there): the same bits
         while True:
             seg = self._current()
             if t < seg.t_end:
@@ -639,6 +652,7 @@ class ExactSolver:
     def _move_within(self, seg: Segment, t: float) -> None:
         self.q, self.qd = seg.state(t - seg.t0)
         self.t = t
+        self._at = seg  # the segment the state was last evaluated on, at self.t
 
     def _cut(self) -> None:
         """End the current segment at the current time (inputs or parameters change)."""
