@@ -227,7 +227,8 @@ def test_live_stepping_with_commands_at_any_time_equals_the_offline_flight(limit
         now = live.solver.sample([float(tick)], modal=True)  # as the node publishes
         q1.append(now['q'][0, 0])
         gimbal.append(live.gimbal_state()['main'].angle_rad)
-        assert gimbal[-1] == now['gimbal'][0, 0]
+        # the live state takes the scalar exponential, the columns numpy's: the last bit
+        assert gimbal[-1] == pytest.approx(now['gimbal'][0, 0], rel=1e-14, abs=1e-18)
 
     assert [c[0] for c in live.solver.toggles] == [c[0] for c in offline.flow_changes]
 

@@ -84,19 +84,18 @@ class Piece:
 
     def at(self, tau: float) -> tuple[float, float]:
         """
-        Return delta and delta' at one offset, with one exponential.
+        Return delta and delta' at one offset, with one exponential (as :meth:`angle`).
 
-        Bit for bit those of :meth:`angle` and :meth:`rate` on an array of that one offset
-        (the path of the offline columns).
+        The scalar exponential (cmath), as :meth:`GimbalActuator.finish` takes it: the
+        array path of the offline columns (numpy's) may differ from it in the last bit.
         """
         if self.kind != 'free':
             rate = self.slope if self.kind == 'limited' else 0.0
             base = self.delta0 + self.slope * tau if self.kind == 'limited' else \
                 self.command + 0.0 * tau
             return base, rate + 0.0 * tau
-        e = np.exp(self.lam * np.array([tau]))
-        return (self.command + float((self.amp * e).real[0]),
-                float(((self.amp * self.lam ** 1) * e).real[0]))
+        e = cmath.exp(self.lam * tau)
+        return self.command + (self.amp * e).real, ((self.amp * self.lam ** 1) * e).real
 
     def acceleration(self, tau):
         """Gimbal acceleration delta'' (rad/s^2)."""

@@ -15,10 +15,10 @@ and :meth:`Simulation.advance`, :meth:`Simulation.sample`).
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 import dataclasses
 import math
 import numbers
-from typing import Iterator, Mapping
 
 import numpy as np
 
