@@ -711,15 +711,15 @@ class ExactSolver:
         if self._at_peak or getattr(seg, 'pairs', None):
             return 0.0
         m1, m2 = abs(seg.Y1), 0.0
-        for s, w, _, _, cv, dv in seg.terms:
+        y0, yd0 = seg.Y0, seg.Y1   # y_f and y_f' at 0: each term's a and cv
+        for s, w, a, _, cv, dv in seg.terms:
             amp = math.hypot(cv, dv) * (math.exp(-s * limit) if s < 0.0 else 1.0)
             m1 += amp
             m2 += amp * math.hypot(s, w)
-        yd0 = abs(seg.yd(0.0))
-        quiet = min(limit, yd0 / m2 if m2 > 0.0 else math.inf)
-        y0 = None
+            y0 += a
+            yd0 += cv
+        quiet = min(limit, abs(yd0) / m2 if m2 > 0.0 else math.inf)
         for c in self.flow.crossings():
-            y0 = seg.y(0.0) if y0 is None else y0
             quiet = min(quiet, abs(y0 - c.level) / m1 if m1 > 0.0 else math.inf)
         return 0.5 * quiet if math.isfinite(quiet) else 0.0
 
