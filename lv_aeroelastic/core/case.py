@@ -210,11 +210,11 @@ class _CaseSimulation(Simulation):
         self.peak_rate = dict.fromkeys(self.imus, 0.0)
         self.collect_imu = bool(self.imus)
 
-    def _imu_readings(self, name, qdot, qddot):
-        rate, _ = self.imus[name].bending(qdot, qddot)
-        if rate.size:
-            self.peak_rate[name] = max(self.peak_rate[name], float(np.abs(rate).max()))
-        return super()._imu_readings(name, qdot, qddot)
+    def _imu_readings(self, name, rate, accel):
+        # rate: one live sample's bending rate (a float) or a block's (an array)
+        peak = abs(rate) if isinstance(rate, float) else float(np.abs(rate).max(initial=0.0))
+        self.peak_rate[name] = max(self.peak_rate[name], peak)
+        return super()._imu_readings(name, rate, accel)
 
     def apply_inputs(self, t: float, mach: float, aoa_rad: float) -> bool:
         changed = super().apply_inputs(t, mach, aoa_rad)

@@ -42,10 +42,12 @@ def axes(sensor: Sensor) -> tuple[int, int]:
 
 class ImuModel:
     """
-    One IMU's samples: bending signals into angular velocity and acceleration vectors.
+    One IMU's samples: bending signals into the readings of its two signal axes.
 
-    :meth:`measure` takes consecutive samples (the sensor's own rate) and returns (n, 3)
-    arrays including noise and biases.
+    A reading is the gyro's value on :attr:`gyro_axis` and the accelerometer's on
+    :attr:`accel_axis`; the other axes are zero whatever the errors and faults, so the
+    readings are computed on those two signals and :meth:`vectors` makes the (n, 3) arrays
+    at the end. :meth:`measure` takes consecutive samples (the sensor's own rate).
     """
 
     def __init__(self, vehicle: Vehicle, sensor: Sensor):
@@ -71,6 +73,15 @@ class ImuModel:
         """Bending rate (rad/s) and acceleration (m/s^2) at the station, before errors."""
         return qdot @ self.slope, qddot @ self.shape
 
+    def bending_now(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[float, float]:
+        """
+        :meth:`bending` of one state (q' and q'' of every mode) as floats (the live path).
+
+        Two vectors' dot is numpy's vector dot, as a (1, N) block's product is; a block of
+        several rows goes through the matrix product and may differ in the last bit.
+        """
+        return float(qdot.dot(self.slope)), float(qddot.dot(self.shape))
+
     def _errors(self, normal: np.ndarray, density: float, walk: float, bias: float):
         """White noise plus bias (turn-on and random walk) from two columns of N(0, 1) draws."""
         white = normal[:, 0] * (density * math.sqrt(self.rate))
@@ -88,33 +99,35 @@ class ImuModel:
             bias = bias + draws[1] * (walk / math.sqrt(self.rate))
         return white + bias, bias
 
-    def measure(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(n, 3) angular velocity and linear acceleration of consecutive samples."""
-        rate, accel = self.bending(qdot, qddot)
-        n = rate.size
-        if n == 1:
-            s = self.sensor
+    def measure(self, rate, accel):
+        """
+        Return the gyro and accelerometer readings of samples from their bending signals.
+
+        ``rate`` and ``accel`` are (n,) arrays of consecutive samples, or floats: one sample
+        (the live node's case, the same draws and arithmetic in floats). Four draws a sample,
+        in sample order: the noise is the same however the run is cut.
+        """
+        s = self.sensor
+        if isinstance(rate, float):
             draws = self.rng.standard_normal(4).tolist()  # the same draws as a (1, 4) block
             gyro_err, self.gyro_bias = self._one_error(
                 draws[:2], s.gyro_noise_density, s.gyro_bias_random_walk, self.gyro_bias)
             accel_err, self.accel_bias = self._one_error(
                 draws[2:], s.accel_noise_density, s.accel_bias_random_walk, self.accel_bias)
-            w = np.zeros((1, 3))
-            a = np.zeros((1, 3))
-            w[0, self.gyro_axis] = float(rate[0]) + gyro_err
-            a[0, self.accel_axis] = float(accel[0]) + accel_err
-            return w, a
-        s = self.sensor
-        # four draws a sample, in sample order: the noise is the same however the run is cut
-        normal = self.rng.standard_normal((n, 4))
+            return rate + gyro_err, accel + accel_err
+        normal = self.rng.standard_normal((rate.size, 4))
         gyro_err, self.gyro_bias = self._errors(normal[:, :2], s.gyro_noise_density,
                                                 s.gyro_bias_random_walk, self.gyro_bias)
         accel_err, self.accel_bias = self._errors(normal[:, 2:], s.accel_noise_density,
                                                   s.accel_bias_random_walk, self.accel_bias)
-        w = np.zeros((n, 3))
-        a = np.zeros((n, 3))
-        w[:, self.gyro_axis] = rate + gyro_err
-        a[:, self.accel_axis] = accel + accel_err
+        return rate + gyro_err, accel + accel_err
+
+    def vectors(self, gyro, accel) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 3) angular velocity and linear acceleration of n readings of the two signals."""
+        w = np.zeros((len(gyro), 3))
+        a = np.zeros((len(accel), 3))
+        w[:, self.gyro_axis] = gyro
+        a[:, self.accel_axis] = accel
         return w, a
 
 
@@ -147,23 +160,24 @@ class SensorFault:
         return cls(kind)
 
 
-def apply_fault(fault: SensorFault, w: np.ndarray, a: np.ndarray, clean_w: np.ndarray,
-                clean_a: np.ndarray, last: tuple | None):
+def apply_fault(fault: SensorFault, w, a, clean_w, clean_a, last: tuple | None):
     """
     Return the readings under a fault, or None for ``off`` (no message).
 
-    ``bias`` adds the value to every axis of both instruments' signal axes; ``noise``
-    scales the error (reading minus clean signal) by the factor; ``stuck`` repeats
-    ``last`` (the last reading before the fault).
+    ``w``, ``a`` are the two signals' readings (floats or (n,) arrays, see
+    :meth:`ImuModel.measure`), ``clean_w``, ``clean_a`` their bending signals. ``bias`` adds
+    the value to both signals where the bending signal is not zero; ``noise`` scales the error
+    (reading minus clean signal) by the factor; ``stuck`` repeats ``last`` (the last reading
+    before the fault). The other axes stay zero under every fault.
     """
     if fault.kind == 'off':
         return None
     if fault.kind == 'stuck' and last is not None:
-        return (np.broadcast_to(last[0], w.shape).copy(),
-                np.broadcast_to(last[1], a.shape).copy())
+        if isinstance(w, float):
+            return last
+        return np.full(w.shape, last[0]), np.full(a.shape, last[1])
     if fault.kind == 'bias':
-        mask_w, mask_a = clean_w != 0.0, clean_a != 0.0
-        return w + fault.value * mask_w, a + fault.value * mask_a
+        return w + fault.value * (clean_w != 0.0), a + fault.value * (clean_a != 0.0)
     if fault.kind == 'noise':
         return clean_w + (w - clean_w) * fault.value, clean_a + (a - clean_a) * fault.value
     return w, a

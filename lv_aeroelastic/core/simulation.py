@@ -147,7 +147,8 @@ class Simulation:
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
         self._imu_next = dict.fromkeys(self.imus, 0)
-        self._imu_due = -math.inf  # no IMU reading is due before this time (live path)
+        # no IMU reading is due before this time (live path; never without IMUs)
+        self._imu_due = -math.inf if self.imus else math.inf
         self._imu_last: dict[str, tuple] = {}
         # the live path (node) samples the IMUs on their grid before every input it applies
         self.collect_imu = False
@@ -332,39 +333,39 @@ class Simulation:
             buffet.warm()  # the first pages now, not at the first tick
 
     # sensors ------------------------------------------------------------------------------
-    def _to(self, t: float) -> None:
-        """Advance to t; on the live path, sample the IMUs on their grid on the way."""
-        if self.collect_imu and self.imus:
-            self._collect_imu(t)
+    def _to(self, t: float, imu: bool | None = None) -> None:
+        """Advance to t; on the live path (or with ``imu``), take the IMU readings on the way."""
+        if (self.collect_imu if imu is None else imu) and t >= self._imu_due \
+                and self._collect_imu(t) == t:
+            return  # the last reading was at t: the solver is there, on the same segment
         self.solver.advance(t)
 
-    def _collect_imu(self, t: float) -> None:
+    def _collect_imu(self, t: float) -> float:
         """
-        Sample every IMU reading due up to t, one at a time (the live path: a tick has few).
+        Take every IMU reading due up to t in time order; return the last one's time.
 
         The solver advances to each grid time in order (sensors in file order at equal
         times, as the offline merge orders them), so the readings and their noise draws are
-        the offline run's.
+        the offline run's. The IMUs read at one time share its state and q''.
         """
-        if t < self._imu_due:
-            return  # the next reading of every IMU is later (a command between readings)
-        due = []
-        for name, model in self.imus.items():
-            rate = model.rate
-            k1 = grid_count(self.t0, rate, t)  # exactly the readings at or before t
-            due += [(grid_time(self.t0, k, rate), name) for k in range(self._imu_next[name], k1)]
-        if not due:
-            self._imu_due = min((grid_time(self.t0, self._imu_next[name], model.rate)
-                                 for name, model in self.imus.items()), default=math.inf)
-            return
-        due.sort(key=lambda item: item[0])  # stable
-        solver = self.solver
-        for time_k, name in due:
+        solver, t0, nxt = self.solver, self.t0, self._imu_next
+        models = self.imus.items()
+        last = -math.inf
+        while True:
+            times = [grid_time(t0, nxt[name], model.rate) for name, model in models]
+            time_k = min(times)
+            if time_k > t:
+                break
             solver.advance(time_k)
-            readings = self._imu_readings(name, solver.qd[None, :],
-                                          solver.acceleration()[None, :])
-            if readings is not None:
-                self._pending_imu[name].append(ImuSamples(np.array([time_k]), *readings))
+            qdot, qddot = solver.qd, solver.acceleration()
+            for (name, model), time_n in zip(models, times):
+                if time_n == time_k:
+                    readings = self._imu_readings(name, *model.bending_now(qdot, qddot))
+                    if readings is not None:
+                        self._pending_imu[name].append((time_k, *readings))
+            last = time_k
+        self._imu_due = time_k  # nothing to take before then (a command between readings)
+        return last
 
     def take_imu(self, t: float) -> dict[str, ImuSamples]:
         """
@@ -373,15 +374,13 @@ class Simulation:
         Readings are at the sensors' own grid times ``t0 + k / rate``, exactly those of an
         offline run of the same inputs, with the same noise.
         """
-        self._collect_imu(t)
-        self.solver.advance(t)
+        self._to(t, imu=True)
         out = {}
-        for name, parts in self._pending_imu.items():
-            if parts:
-                out[name] = ImuSamples(*(np.concatenate([getattr(p, f) for p in parts])
-                                         for f in ('time_s', 'angular_velocity',
-                                                   'linear_acceleration')))
-                parts.clear()
+        for name, pending in self._pending_imu.items():
+            if pending:
+                times, w, a = zip(*pending)
+                out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+                pending.clear()
         return out
 
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
@@ -389,23 +388,24 @@ class Simulation:
         rate = self.imus[name].rate
         return grid_times(self.t0, self._imu_next[name], grid_count(self.t0, rate, t_end), rate)
 
-    def _imu_readings(self, name: str, qdot: np.ndarray, qddot: np.ndarray):
-        """Return readings of consecutive samples after faults: (w, a), None when off."""
-        model = self.imus[name]
-        w, a = model.measure(qdot, qddot)
-        self._imu_next[name] += len(w)
+    def _imu_readings(self, name: str, rate, accel):
+        """
+        Return the two signals' readings of samples after faults: (w, a), None when off.
+
+        ``rate``, ``accel``: the bending signals of consecutive samples ((n,) arrays) or of
+        one (floats, the live path); see :meth:`ImuModel.measure`.
+        """
+        w, a = self.imus[name].measure(rate, accel)
+        one = isinstance(w, float)
+        n = 1 if one else w.size
+        self._imu_next[name] += n
         self._imu_due = -math.inf  # recomputed at the next live collection
         fault = self.sensor_faults[name]
         if fault.kind == 'none':
-            if len(w):
-                self._imu_last[name] = (w[-1].copy(), a[-1].copy())
+            if n:
+                self._imu_last[name] = (w, a) if one else (w[-1], a[-1])
             return w, a
-        clean_w = np.zeros_like(w)
-        clean_a = np.zeros_like(a)
-        rate, accel = model.bending(qdot, qddot)
-        clean_w[:, model.gyro_axis] = rate
-        clean_a[:, model.accel_axis] = accel
-        return apply_fault(fault, w, a, clean_w, clean_a, self._imu_last.get(name))
+        return apply_fault(fault, w, a, rate, accel, self._imu_last.get(name))
 
     # offline ------------------------------------------------------------------------------
     def blocks(self, duration: float = 0.0, rate_hz: float = 1000.0,
@@ -494,12 +494,12 @@ class Simulation:
                 sampled['regime_active'] = np.full(chunk.size, self.regime.active)
                 pieces.append(sampled)
                 # readings under the sensor faults in force now, before the next change
-                for m, name in enumerate(self.imus, start=1):
+                for m, (name, model) in enumerate(self.imus.items(), start=1):
                     rows = tags[i:j] == m
-                    readings = self._imu_readings(name, sampled['qdot'][rows],
-                                                  sampled['qddot'][rows])
+                    readings = self._imu_readings(name, *model.bending(sampled['qdot'][rows],
+                                                                       sampled['qddot'][rows]))
                     if readings is not None:
-                        imu_parts[name].append(ImuSamples(chunk[rows], *readings))
+                        imu_parts[name].append(ImuSamples(chunk[rows], *model.vectors(*readings)))
                 i = j
             if i >= merged.size or k >= len(events):
                 if i >= merged.size:
