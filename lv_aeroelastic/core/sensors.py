@@ -40,6 +40,11 @@ def axes(sensor: Sensor) -> tuple[int, int]:
     return (1, 2) if sensor.plane == 'pitch' else (2, 1)
 
 
+def _scales(density: float, walk: float, rate: float) -> tuple[float, float | None]:
+    """Scales of a sample's white-noise draw and bias-walk draw (None without a walk)."""
+    return density * math.sqrt(rate), (walk / math.sqrt(rate) if walk > 0.0 else None)
+
+
 class ImuModel:
     """
     One IMU's samples: bending signals into the readings of its two signal axes.
@@ -58,6 +63,12 @@ class ImuModel:
         self.gyro_bias = self.rng.normal(0.0, 1.0) * sensor.gyro_turn_on_bias_sigma
         self.accel_bias = self.rng.normal(0.0, 1.0) * sensor.accel_turn_on_bias_sigma
         self.rate = sensor.rate_hz
+        # the draws' scales: white noise N sqrt(rate), the walk's steps K / sqrt(rate) (None:
+        # no walk, the bias stays as drawn)
+        self._gyro_scales = _scales(sensor.gyro_noise_density, sensor.gyro_bias_random_walk,
+                                    self.rate)
+        self._accel_scales = _scales(sensor.accel_noise_density,
+                                     sensor.accel_bias_random_walk, self.rate)
 
     @property
     def gyro_variance(self) -> float:
@@ -82,21 +93,14 @@ class ImuModel:
         """
         return float(qdot.dot(self.slope)), float(qddot.dot(self.shape))
 
-    def _errors(self, normal: np.ndarray, density: float, walk: float, bias: float):
+    def _errors(self, normal: np.ndarray, scales: tuple, bias: float):
         """White noise plus bias (turn-on and random walk) from two columns of N(0, 1) draws."""
-        white = normal[:, 0] * (density * math.sqrt(self.rate))
-        if walk > 0.0 and normal.shape[0]:
+        white_scale, walk_scale = scales
+        white = normal[:, 0] * white_scale
+        if walk_scale is not None and normal.shape[0]:
             # summed from the carried bias, in order: the same bits however the run is cut
-            steps = normal[:, 1] * (walk / math.sqrt(self.rate))
-            path = np.cumsum(np.concatenate(([bias], steps)))[1:]
+            path = np.cumsum(np.concatenate(([bias], normal[:, 1] * walk_scale)))[1:]
             return white + path, float(path[-1])
-        return white + bias, bias
-
-    def _one_error(self, draws, density: float, walk: float, bias: float):
-        """One sample of :meth:`_errors` in floats (the live node's case), same arithmetic."""
-        white = draws[0] * (density * math.sqrt(self.rate))
-        if walk > 0.0:
-            bias = bias + draws[1] * (walk / math.sqrt(self.rate))
         return white + bias, bias
 
     def measure(self, rate, accel):
@@ -104,22 +108,23 @@ class ImuModel:
         Return the gyro and accelerometer readings of samples from their bending signals.
 
         ``rate`` and ``accel`` are (n,) arrays of consecutive samples, or floats: one sample
-        (the live node's case, the same draws and arithmetic in floats). Four draws a sample,
-        in sample order: the noise is the same however the run is cut.
+        (the live node's case: the same draws and arithmetic as a block of one, in floats).
+        Four draws a sample, in sample order: the noise is the same however the run is cut.
         """
-        s = self.sensor
         if isinstance(rate, float):
-            draws = self.rng.standard_normal(4).tolist()  # the same draws as a (1, 4) block
-            gyro_err, self.gyro_bias = self._one_error(
-                draws[:2], s.gyro_noise_density, s.gyro_bias_random_walk, self.gyro_bias)
-            accel_err, self.accel_bias = self._one_error(
-                draws[2:], s.accel_noise_density, s.accel_bias_random_walk, self.accel_bias)
-            return rate + gyro_err, accel + accel_err
+            g_white, g_walk, a_white, a_walk = self.rng.standard_normal(4).tolist()
+            (gw, gk), (aw, ak) = self._gyro_scales, self._accel_scales
+            if gk is not None:
+                self.gyro_bias = self.gyro_bias + g_walk * gk
+            if ak is not None:
+                self.accel_bias = self.accel_bias + a_walk * ak
+            return (rate + (g_white * gw + self.gyro_bias),
+                    accel + (a_white * aw + self.accel_bias))
         normal = self.rng.standard_normal((rate.size, 4))
-        gyro_err, self.gyro_bias = self._errors(normal[:, :2], s.gyro_noise_density,
-                                                s.gyro_bias_random_walk, self.gyro_bias)
-        accel_err, self.accel_bias = self._errors(normal[:, 2:], s.accel_noise_density,
-                                                  s.accel_bias_random_walk, self.accel_bias)
+        gyro_err, self.gyro_bias = self._errors(normal[:, :2], self._gyro_scales,
+                                                self.gyro_bias)
+        accel_err, self.accel_bias = self._errors(normal[:, 2:], self._accel_scales,
+                                                  self.accel_bias)
         return rate + gyro_err, accel + accel_err
 
     def vectors(self, gyro, accel) -> tuple[np.ndarray, np.ndarray]:
