@@ -135,6 +135,13 @@ class ImuModel:
         a[:, self.accel_axis] = accel
         return w, a
 
+    def row(self, gyro: float, accel: float) -> list[float]:
+        """One reading's angular velocity and linear acceleration: six floats (x, y, z twice)."""
+        row = [0.0] * 6
+        row[self.gyro_axis] = gyro
+        row[3 + self.accel_axis] = accel
+        return row
+
 
 @dataclasses.dataclass(frozen=True)
 class SensorFault:

@@ -383,6 +383,21 @@ class Simulation:
                 pending.clear()
         return out
 
+    def take_imu_rows(self, t: float) -> dict[str, list[tuple[float, list[float]]]]:
+        """
+        :meth:`take_imu` in plain floats, as the node publishes them (no arrays on the way).
+
+        name -> [(time_s, [w_x, w_y, w_z, a_x, a_y, a_z]), ...]: the same readings, bit for bit.
+        """
+        self._to(t, imu=True)
+        out = {}
+        for name, pending in self._pending_imu.items():
+            if pending:
+                row = self.imus[name].row
+                out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
+                pending.clear()
+        return out
+
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
         """Return the next sample times of IMU ``name`` up to t_end (grid t0 + k / rate)."""
         rate = self.imus[name].rate
@@ -403,7 +418,7 @@ class Simulation:
         fault = self.sensor_faults[name]
         if fault.kind == 'none':
             if n:
-                self._imu_last[name] = (w, a) if one else (w[-1], a[-1])
+                self._imu_last[name] = (w, a) if one else (float(w[-1]), float(a[-1]))
             return w, a
         return apply_fault(fault, w, a, rate, accel, self._imu_last.get(name))
 
