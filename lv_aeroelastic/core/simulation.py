@@ -147,7 +147,9 @@ class Simulation:
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
         self._imu_next = dict.fromkeys(self.imus, 0)
-        # no IMU reading is due before this time (live path; never without IMUs)
+        # the live path's schedule: each IMU's next grid time and the first of them, before
+        # which no reading is due (-inf: to be made from _imu_next; inf: no IMUs)
+        self._imu_times = [math.nan] * len(self.imus)
         self._imu_due = -math.inf if self.imus else math.inf
         self._imu_last: dict[str, tuple] = {}
         # the live path (node) samples the IMUs on their grid before every input it applies
@@ -348,21 +350,20 @@ class Simulation:
         times, as the offline merge orders them), so the readings and their noise draws are
         the offline run's. The IMUs read at one time share its state and q''.
         """
-        solver, t0, nxt = self.solver, self.t0, self._imu_next
-        models = self.imus.items()
+        solver, t0, nxt, pending = self.solver, self.t0, self._imu_next, self._pending_imu
+        times = self._imu_times  # each IMU's next grid time, in file order
+        if self._imu_due == -math.inf:  # the first collection, or after offline blocks
+            times[:] = [grid_time(t0, nxt[name], model.rate) for name, model in self.imus.items()]
         last = -math.inf
-        while True:
-            times = [grid_time(t0, nxt[name], model.rate) for name, model in models]
-            time_k = min(times)
-            if time_k > t:
-                break
+        while (time_k := min(times)) <= t:
             solver.advance(time_k)
             qdot, qddot = solver.qd, solver.acceleration()
-            for (name, model), time_n in zip(models, times):
-                if time_n == time_k:
+            for k, (name, model) in enumerate(self.imus.items()):
+                if times[k] == time_k:
                     readings = self._imu_readings(name, *model.bending_now(qdot, qddot))
                     if readings is not None:
-                        self._pending_imu[name].append((time_k, *readings))
+                        pending[name].append((time_k, *readings))
+                    times[k] = grid_time(t0, nxt[name], model.rate)
             last = time_k
         self._imu_due = time_k  # nothing to take before then (a command between readings)
         return last
@@ -414,7 +415,6 @@ class Simulation:
         one = isinstance(w, float)
         n = 1 if one else w.size
         self._imu_next[name] += n
-        self._imu_due = -math.inf  # recomputed at the next live collection
         fault = self.sensor_faults[name]
         if fault.kind == 'none':
             if n:
@@ -515,6 +515,8 @@ class Simulation:
                                                                        sampled['qddot'][rows]))
                     if readings is not None:
                         imu_parts[name].append(ImuSamples(chunk[rows], *model.vectors(*readings)))
+                if self.imus:
+                    self._imu_due = -math.inf  # the live schedule is remade from the counts
                 i = j
             if i >= merged.size or k >= len(events):
                 if i >= merged.size:
