@@ -23,6 +23,8 @@ from .vehicle import Sensor, Vehicle
 from ..errors import ParameterError
 
 FAULT_KINDS = ('none', 'off', 'stuck', 'bias', 'noise')
+DRAWS_AHEAD = 256
+"""Live samples whose noise draws are drawn at once (the same draws, in the same order)."""
 
 
 def station_matrices(vehicle: Vehicle, sensor: Sensor) -> tuple[np.ndarray, np.ndarray]:
@@ -63,6 +65,10 @@ class ImuModel:
         self.gyro_bias = self.rng.normal(0.0, 1.0) * sensor.gyro_turn_on_bias_sigma
         self.accel_bias = self.rng.normal(0.0, 1.0) * sensor.accel_turn_on_bias_sigma
         self.rate = sensor.rate_hz
+        # draws the live samples take from, DRAWS_AHEAD samples' at a time (one numpy call
+        # costs as much as a few hundred draws); the stream of draws is the same, in order
+        self._ahead: list[float] = []
+        self._taken = 0
         # the draws' scales: white noise N sqrt(rate), the walk's steps K / sqrt(rate) (None:
         # no walk, the bias stays as drawn)
         self._gyro_scales = _scales(sensor.gyro_noise_density, sensor.gyro_bias_random_walk,
@@ -103,6 +109,16 @@ class ImuModel:
             return white + path, float(path[-1])
         return white + bias, bias
 
+    def _draws(self, n: int) -> np.ndarray:
+        """Return the next n samples' N(0, 1) draws, (n, 4): any drawn ahead first."""
+        ahead, i = self._ahead, self._taken
+        k = min(n, (len(ahead) - i) // 4)
+        if not k:
+            return self.rng.standard_normal((n, 4))
+        self._taken = i + 4 * k
+        first = np.array(ahead[i:i + 4 * k]).reshape(k, 4)
+        return first if k == n else np.vstack([first, self.rng.standard_normal((n - k, 4))])
+
     def measure(self, rate, accel):
         """
         Return the gyro and accelerometer readings of samples from their bending signals.
@@ -112,7 +128,12 @@ class ImuModel:
         Four draws a sample, in sample order: the noise is the same however the run is cut.
         """
         if isinstance(rate, float):
-            g_white, g_walk, a_white, a_walk = self.rng.standard_normal(4).tolist()
+            ahead, i = self._ahead, self._taken
+            if i == len(ahead):
+                ahead[:] = self.rng.standard_normal(4 * DRAWS_AHEAD).tolist()
+                i = 0
+            g_white, g_walk, a_white, a_walk = ahead[i:i + 4]
+            self._taken = i + 4
             (gw, gk), (aw, ak) = self._gyro_scales, self._accel_scales
             if gk is not None:
                 self.gyro_bias = self.gyro_bias + g_walk * gk
@@ -120,7 +141,7 @@ class ImuModel:
                 self.accel_bias = self.accel_bias + a_walk * ak
             return (rate + (g_white * gw + self.gyro_bias),
                     accel + (a_white * aw + self.accel_bias))
-        normal = self.rng.standard_normal((rate.size, 4))
+        normal = self._draws(rate.size)
         gyro_err, self.gyro_bias = self._errors(normal[:, :2], self._gyro_scales,
                                                 self.gyro_bias)
         accel_err, self.accel_bias = self._errors(normal[:, 2:], self._accel_scales,
