@@ -100,3 +100,30 @@ def test_live_readings_under_faults_are_the_offline_ones():
     stuck = [r for k, r in fwd.items() if 0.301 <= k < 0.501]
     before = fwd[max(k for k in fwd if k < 0.301)]
     assert len(stuck) > 50 and all(r == before for r in stuck)
+
+
+def test_noise_is_the_same_however_live_and_offline_stretches_follow():
+    """
+    Live readings, an offline stretch, live again: the readings of one offline run.
+
+    The live samples draw their noise ahead (sensors.DRAWS_AHEAD) and a block takes those
+    first: a draw out of order would shift the noise by its sigma (6e-3 rad/s), not 1e-12.
+    """
+    whole = Simulation(PARAMS, vehicle=vehicle()).run(1.0, 1000.0).imu
+    sim = Simulation(PARAMS, vehicle=vehicle())
+    sim.go_live()
+    got = {name: [] for name in sim.imus}
+    for t in np.arange(1, 301) / 1000.0:
+        for name, readings in sim.take_imu_rows(float(t)).items():
+            got[name] += [(k, *r) for k, r in readings]
+    for name, s in sim.run(times=np.arange(301, 600) / 1000.0).imu.items():
+        got[name] += np.column_stack([s.time_s, s.angular_velocity,
+                                      s.linear_acceleration]).tolist()
+    for t in np.arange(600, 1001) / 1000.0:
+        for name, readings in sim.take_imu_rows(float(t)).items():
+            got[name] += [(k, *r) for k, r in readings]
+    for name, s in whole.items():
+        want = np.column_stack([s.time_s, s.angular_velocity, s.linear_acceleration])
+        have = np.array(got[name])
+        assert have.shape == want.shape and np.array_equal(have[:, 0], want[:, 0])
+        assert np.all(np.abs(have[:, 1:] - want[:, 1:]) <= 1e-12 * np.abs(want[:, 1:]).max())
