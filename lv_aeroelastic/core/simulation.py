@@ -339,7 +339,7 @@ class Simulation:
         """Advance to t; on the live path (or with ``imu``), take the IMU readings on the way."""
         if (self.collect_imu if imu is None else imu) and t >= self._imu_due \
                 and self._collect_imu(t) == t:
-            return  # the last reading was at t: the solver is there, on the same segment
+            return  # the last reading was at t: the solver is there and nothing cut it since
         self.solver.advance(t)
 
     def _collect_imu(self, t: float) -> float:
