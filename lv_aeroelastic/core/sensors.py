@@ -23,6 +23,8 @@ from .vehicle import Sensor, Vehicle
 from ..errors import ParameterError
 
 FAULT_KINDS = ('none', 'off', 'stuck', 'bias', 'noise')
+DRAWS_AHEAD = 256
+"""Live samples whose noise draws are drawn at once (the same draws, in the same order)."""
 
 
 def station_matrices(vehicle: Vehicle, sensor: Sensor) -> tuple[np.ndarray, np.ndarray]:
@@ -40,12 +42,19 @@ def axes(sensor: Sensor) -> tuple[int, int]:
     return (1, 2) if sensor.plane == 'pitch' else (2, 1)
 
 
+def _scales(density: float, walk: float, rate: float) -> tuple[float, float | None]:
+    """Scales of a sample's white-noise draw and bias-walk draw (None without a walk)."""
+    return density * math.sqrt(rate), (walk / math.sqrt(rate) if walk > 0.0 else None)
+
+
 class ImuModel:
     """
-    One IMU's samples: bending signals into angular velocity and acceleration vectors.
+    One IMU's samples: bending signals into the readings of its two signal axes.
 
-    :meth:`measure` takes consecutive samples (the sensor's own rate) and returns (n, 3)
-    arrays including noise and biases.
+    A reading is the gyro's value on :attr:`gyro_axis` and the accelerometer's on
+    :attr:`accel_axis`; the other axes are zero whatever the errors and faults, so the
+    readings are computed on those two signals and :meth:`vectors` makes the (n, 3) arrays
+    at the end. :meth:`measure` takes consecutive samples (the sensor's own rate).
     """
 
     def __init__(self, vehicle: Vehicle, sensor: Sensor):
@@ -56,6 +65,16 @@ class ImuModel:
         self.gyro_bias = self.rng.normal(0.0, 1.0) * sensor.gyro_turn_on_bias_sigma
         self.accel_bias = self.rng.normal(0.0, 1.0) * sensor.accel_turn_on_bias_sigma
         self.rate = sensor.rate_hz
+        # draws the live samples take from, DRAWS_AHEAD samples' at a time (one numpy call
+        # costs as much as a few hundred draws); the stream of draws is the same, in order
+        self._ahead: list[float] = []
+        self._taken = 0
+        # the draws' scales: white noise N sqrt(rate), the walk's steps K / sqrt(rate) (None:
+        # no walk, the bias stays as drawn)
+        self._gyro_scales = _scales(sensor.gyro_noise_density, sensor.gyro_bias_random_walk,
+                                    self.rate)
+        self._accel_scales = _scales(sensor.accel_noise_density,
+                                     sensor.accel_bias_random_walk, self.rate)
 
     @property
     def gyro_variance(self) -> float:
@@ -71,51 +90,78 @@ class ImuModel:
         """Bending rate (rad/s) and acceleration (m/s^2) at the station, before errors."""
         return qdot @ self.slope, qddot @ self.shape
 
-    def _errors(self, normal: np.ndarray, density: float, walk: float, bias: float):
+    def bending_now(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[float, float]:
+        """
+        :meth:`bending` of one state (q' and q'' of every mode) as floats (the live path).
+
+        Two vectors' dot is numpy's vector dot, as a (1, N) block's product is; a block of
+        several rows goes through the matrix product and may differ in the last bit.
+        """
+        return float(qdot.dot(self.slope)), float(qddot.dot(self.shape))
+
+    def _errors(self, normal: np.ndarray, scales: tuple, bias: float):
         """White noise plus bias (turn-on and random walk) from two columns of N(0, 1) draws."""
-        white = normal[:, 0] * (density * math.sqrt(self.rate))
-        if walk > 0.0 and normal.shape[0]:
+        white_scale, walk_scale = scales
+        white = normal[:, 0] * white_scale
+        if walk_scale is not None and normal.shape[0]:
             # summed from the carried bias, in order: the same bits however the run is cut
-            steps = normal[:, 1] * (walk / math.sqrt(self.rate))
-            path = np.cumsum(np.concatenate(([bias], steps)))[1:]
+            path = np.cumsum(np.concatenate(([bias], normal[:, 1] * walk_scale)))[1:]
             return white + path, float(path[-1])
         return white + bias, bias
 
-    def _one_error(self, draws, density: float, walk: float, bias: float):
-        """One sample of :meth:`_errors` in floats (the live node's case), same arithmetic."""
-        white = draws[0] * (density * math.sqrt(self.rate))
-        if walk > 0.0:
-            bias = bias + draws[1] * (walk / math.sqrt(self.rate))
-        return white + bias, bias
+    def _draws(self, n: int) -> np.ndarray:
+        """Return the next n samples' N(0, 1) draws, (n, 4): any drawn ahead first."""
+        ahead, i = self._ahead, self._taken
+        k = min(n, (len(ahead) - i) // 4)
+        if not k:
+            return self.rng.standard_normal((n, 4))
+        self._taken = i + 4 * k
+        first = np.array(ahead[i:i + 4 * k]).reshape(k, 4)
+        return first if k == n else np.vstack([first, self.rng.standard_normal((n - k, 4))])
 
-    def measure(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(n, 3) angular velocity and linear acceleration of consecutive samples."""
-        rate, accel = self.bending(qdot, qddot)
-        n = rate.size
-        if n == 1:
-            s = self.sensor
-            draws = self.rng.standard_normal(4).tolist()  # the same draws as a (1, 4) block
-            gyro_err, self.gyro_bias = self._one_error(
-                draws[:2], s.gyro_noise_density, s.gyro_bias_random_walk, self.gyro_bias)
-            accel_err, self.accel_bias = self._one_error(
-                draws[2:], s.accel_noise_density, s.accel_bias_random_walk, self.accel_bias)
-            w = np.zeros((1, 3))
-            a = np.zeros((1, 3))
-            w[0, self.gyro_axis] = float(rate[0]) + gyro_err
-            a[0, self.accel_axis] = float(accel[0]) + accel_err
-            return w, a
-        s = self.sensor
-        # four draws a sample, in sample order: the noise is the same however the run is cut
-        normal = self.rng.standard_normal((n, 4))
-        gyro_err, self.gyro_bias = self._errors(normal[:, :2], s.gyro_noise_density,
-                                                s.gyro_bias_random_walk, self.gyro_bias)
-        accel_err, self.accel_bias = self._errors(normal[:, 2:], s.accel_noise_density,
-                                                  s.accel_bias_random_walk, self.accel_bias)
-        w = np.zeros((n, 3))
-        a = np.zeros((n, 3))
-        w[:, self.gyro_axis] = rate + gyro_err
-        a[:, self.accel_axis] = accel + accel_err
+    def measure(self, rate, accel):
+        """
+        Return the gyro and accelerometer readings of samples from their bending signals.
+
+        ``rate`` and ``accel`` are (n,) arrays of consecutive samples, or floats: one sample
+        (the live node's case: the same draws and arithmetic as a block of one, in floats).
+        Four draws a sample, in sample order: the noise is the same however the run is cut.
+        """
+        if isinstance(rate, float):
+            ahead, i = self._ahead, self._taken
+            if i == len(ahead):
+                ahead[:] = self.rng.standard_normal(4 * DRAWS_AHEAD).tolist()
+                i = 0
+            g_white, g_walk, a_white, a_walk = ahead[i:i + 4]
+            self._taken = i + 4
+            (gw, gk), (aw, ak) = self._gyro_scales, self._accel_scales
+            if gk is not None:
+                self.gyro_bias = self.gyro_bias + g_walk * gk
+            if ak is not None:
+                self.accel_bias = self.accel_bias + a_walk * ak
+            return (rate + (g_white * gw + self.gyro_bias),
+                    accel + (a_white * aw + self.accel_bias))
+        normal = self._draws(rate.size)
+        gyro_err, self.gyro_bias = self._errors(normal[:, :2], self._gyro_scales,
+                                                self.gyro_bias)
+        accel_err, self.accel_bias = self._errors(normal[:, 2:], self._accel_scales,
+                                                  self.accel_bias)
+        return rate + gyro_err, accel + accel_err
+
+    def vectors(self, gyro, accel) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 3) angular velocity and linear acceleration of n readings of the two signals."""
+        w = np.zeros((len(gyro), 3))
+        a = np.zeros((len(accel), 3))
+        w[:, self.gyro_axis] = gyro
+        a[:, self.accel_axis] = accel
         return w, a
+
+    def row(self, gyro: float, accel: float) -> list[float]:
+        """One reading's angular velocity and linear acceleration: six floats (x, y, z twice)."""
+        row = [0.0] * 6
+        row[self.gyro_axis] = gyro
+        row[3 + self.accel_axis] = accel
+        return row
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,23 +193,24 @@ class SensorFault:
         return cls(kind)
 
 
-def apply_fault(fault: SensorFault, w: np.ndarray, a: np.ndarray, clean_w: np.ndarray,
-                clean_a: np.ndarray, last: tuple | None):
+def apply_fault(fault: SensorFault, w, a, clean_w, clean_a, last: tuple | None):
     """
     Return the readings under a fault, or None for ``off`` (no message).
 
-    ``bias`` adds the value to every axis of both instruments' signal axes; ``noise``
-    scales the error (reading minus clean signal) by the factor; ``stuck`` repeats
-    ``last`` (the last reading before the fault).
+    ``w``, ``a`` are the two signals' readings (floats or (n,) arrays, see
+    :meth:`ImuModel.measure`), ``clean_w``, ``clean_a`` their bending signals. ``bias`` adds
+    the value to both signals where the bending signal is not zero; ``noise`` scales the error
+    (reading minus clean signal) by the factor; ``stuck`` repeats ``last`` (the last reading
+    before the fault). The other axes stay zero under every fault.
     """
     if fault.kind == 'off':
         return None
     if fault.kind == 'stuck' and last is not None:
-        return (np.broadcast_to(last[0], w.shape).copy(),
-                np.broadcast_to(last[1], a.shape).copy())
+        if isinstance(w, float):
+            return last
+        return np.full(w.shape, last[0]), np.full(a.shape, last[1])
     if fault.kind == 'bias':
-        mask_w, mask_a = clean_w != 0.0, clean_a != 0.0
-        return w + fault.value * mask_w, a + fault.value * mask_a
+        return w + fault.value * (clean_w != 0.0), a + fault.value * (clean_a != 0.0)
     if fault.kind == 'noise':
         return clean_w + (w - clean_w) * fault.value, clean_a + (a - clean_a) * fault.value
     return w, a
