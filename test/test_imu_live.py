@@ -14,8 +14,7 @@ import numpy as np
 
 PARAMS = make_parameters()
 # (time, sensor, fault): each kind, on both sensors, some while another is in force; at 1 kHz
-# ticks off both IMU grids (an event at a reading's own time comes after it live, before it
-# offline)
+# ticks off both IMU grids (test_events_on_a_reading_time_come_after_it puts them on)
 FAULTS = [(0.301, 'imu_fwd', 'stuck'), (0.501, 'imu_fwd', 'none'),
           (0.701, 'imu_aft', 'bias:0.01'), (0.901, 'imu_fwd', 'noise:3'),
           (1.101, 'imu_aft', 'off'), (1.301, 'imu_aft', 'none'), (1.351, 'imu_fwd', 'bias:-0.02'),
@@ -127,3 +126,42 @@ def test_noise_is_the_same_however_live_and_offline_stretches_follow():
         have = np.array(got[name])
         assert have.shape == want.shape and np.array_equal(have[:, 0], want[:, 0])
         assert np.all(np.abs(have[:, 1:] - want[:, 1:]) <= 1e-12 * np.abs(want[:, 1:]).max())
+
+
+def test_events_on_a_reading_time_come_after_it():
+    """
+    A command or a fault at a reading's own time comes after that reading, live and offline.
+
+    A lockstep frame's command is stamped with the reading it answers, so it lands on the
+    IMU grid: the reading saw the state before it (q'' jumps with the actuator's delta'' at
+    a command, so the accelerometer would differ by far more than round-off otherwise).
+    """
+    sim = Simulation(PARAMS, always_active=False, vehicle=vehicle(), record=False)
+    sim.go_live()
+    sim.apply_inputs(0.0, 0.9, 0.0)
+    frames = 400
+    commands = 0.004 * np.sin(np.arange(frames) * 0.2)
+    faults = [(0.5, 'imu_fwd', 'bias:0.03'), (0.76, 'imu_fwd', 'none')]   # on every grid
+    live = {name: [] for name in sim.imus}
+    for j in range(frames):                       # frames of 4 ms: the 250 Hz grid
+        t = j / 250.0
+        for when, name, fault in faults:
+            if when == t:
+                sim.change(t, {f'fault_{name}': fault})
+        sim.command(t, {'main': float(commands[j])})
+        for name, readings in sim.take_imu_rows((j + 1) / 250.0).items():
+            live[name] += [(k, *r) for k, r in readings]
+    flight = Flight(np.array([0.0]), np.array([0.9]), np.array([0.0]),
+                    commands={'main': commands}, command_time_s=np.arange(frames) / 250.0)
+    offline = Simulation(PARAMS, always_active=False, vehicle=vehicle()).run(
+        frames / 250.0, 250.0, flight=flight,
+        changes=[(t, {f'fault_{n}': f}) for t, n, f in faults])
+    jumps = 0.0
+    for name, s in offline.imu.items():
+        want = np.column_stack([s.time_s, s.angular_velocity, s.linear_acceleration])
+        have = np.array(live[name])
+        assert have.shape == want.shape and np.array_equal(have[:, 0], want[:, 0])
+        scale = np.abs(want[:, 1:]).max()
+        assert np.all(np.abs(have[:, 1:] - want[:, 1:]) <= 1e-12 * scale), name
+        jumps = max(jumps, np.abs(np.diff(want[:, 4:], axis=0)).max() / scale)
+    assert jumps > 1e-3   # the commands move the accelerometers: the check has teeth

@@ -115,8 +115,13 @@ def test_a_lockstep_recording_replays_offline(runs, tmp_path):
     # the IMU readings the flight software saw, on their grid
     sim = Simulation(make_parameters(), vehicle=VEHICLE, always_active=False)
     out = sim.run(DURATION, hil.FRAME_HZ, flight=read_flight(bag))
-    np.testing.assert_allclose(out.imu['imu_fwd'].angular_velocity,
-                               live.imu['imu_fwd'].angular_velocity, rtol=0, atol=TOL)
+    for name in ('imu_fwd', 'imu_aft'):
+        np.testing.assert_allclose(out.imu[name].angular_velocity,
+                                   live.imu[name].angular_velocity, rtol=0, atol=TOL)
+        # a frame's command lands on the reading it answers: the reading saw the state
+        # before it, offline too (q'' jumps with the actuator's delta'' at a command)
+        np.testing.assert_allclose(out.imu[name].linear_acceleration,
+                                   live.imu[name].linear_acceleration, rtol=0, atol=TOL)
 
 
 def test_lockstep_without_a_flight_is_refused():

@@ -139,5 +139,7 @@ def test_a_bag_with_faults_rerecords_them(tmp_path):
     t = imu.time_s
     np.testing.assert_allclose(t, plain.imu['imu_fwd'].time_s, rtol=0, atol=1e-9)  # ns
     bias = imu.angular_velocity[:, 1] - plain.imu['imu_fwd'].angular_velocity[:, 1]
-    assert np.all(bias[t < 0.3] == 0.0)
-    np.testing.assert_allclose(bias[(t >= 0.3) & (t < 0.6)], 0.01, rtol=0, atol=1e-12)
+    # a reading at a change's own time is taken before it (as live): (0.3, 0.6]
+    assert np.all(bias[t <= 0.3 + 1e-9] == 0.0)
+    np.testing.assert_allclose(bias[(t > 0.3 + 1e-9) & (t <= 0.6 + 1e-9)], 0.01, rtol=0,
+                               atol=1e-12)

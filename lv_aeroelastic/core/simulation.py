@@ -490,7 +490,10 @@ class Simulation:
         parts = [out_times] + [self.imu_times(name, t_end) for name in self.imus]
         tags = np.concatenate([np.full(p.size, k) for k, p in enumerate(parts)])
         merged = np.concatenate(parts)
-        order = np.argsort(merged, kind='stable')
+        # by time; at one time the readings (tags 1..) before the outputs (tag 0): a reading
+        # at an event's time is taken before the event, as live (a sensor reads the state
+        # it has, and in lockstep the frame's command answers that reading)
+        order = np.lexsort((tags == 0, merged))
         merged, tags = merged[order], tags[order]
         modal = not self.vehicle.normalized or bool(self.imus)
         pieces = []
@@ -501,6 +504,8 @@ class Simulation:
             k = cursor[0]
             t_next = events[k][0] if k < len(events) else math.inf
             j = int(np.searchsorted(merged, t_next, side='left'))
+            while j < merged.size and merged[j] == t_next and tags[j] != 0:
+                j += 1  # the readings at the event's time go before it
             if j > i:
                 chunk = merged[i:j]
                 sampled = self.solver.sample(chunk, modal=modal)
