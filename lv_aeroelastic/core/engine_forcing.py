@@ -153,7 +153,7 @@ class EngineSegment(Segment):
     """
 
     __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'mass', 'exps', 'per_mode', 'coefficients',
-                 'modes', '_last')
+                 'modes', '_last', '_exps_at')
 
     def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
         n = system.n
@@ -199,6 +199,7 @@ class EngineSegment(Segment):
         self.ea, self.eb = ea, eb
         self.coefficients = modes.coefficients
         self._last = (math.nan, (0.0, 0.0, 0.0))
+        self._exps_at = (math.nan, [])   # exp(lambda tau) of the free engines at one offset
 
     def _pair_terms(self, tau: float) -> tuple[float, float, float]:
         """Return the near-resonant pairs' share of y_f, y_f', y_f'' (cached: asked twice)."""
@@ -233,7 +234,7 @@ class EngineSegment(Segment):
         """Return q and q' of every mode at one offset."""
         # the base loop with each free engine's Re[P_i exp(lambda tau)] (and its rate) added
         # per mode in plain floats: a few modes cost less than numpy's call overhead
-        es = [cmath.exp(lam * tau) for lam, _, _ in self.exps]
+        es = self._exps(tau)
         q, v = [], []
         for (s, w, p0, p1, y0, c2, yv0, d2), terms in zip(self.rows, self.per_mode):
             e = math.exp(-s * tau)
@@ -315,10 +316,17 @@ class EngineSegment(Segment):
     def _engine_acceleration(self, tau: float) -> list[float]:
         """Return the engines' modal acceleration per mode at one offset, as a list."""
         out = [a + b * tau for a, b in zip(self.ea, self.eb)]
-        for lam, ks, _ in self.exps:
-            e = cmath.exp(lam * tau)
+        for (_, ks, _), e in zip(self.exps, self._exps(tau)):
             out = [o + (k * e).real for o, k in zip(out, ks)]
         return out
+
+    def _exps(self, tau: float) -> list[complex]:
+        """exp(lambda tau) of each free engine (kept: a reading asks q, q' then q'' there)."""
+        at, es = self._exps_at
+        if at != tau:
+            es = [cmath.exp(lam * tau) for lam, _, _ in self.exps]
+            self._exps_at = (tau, es)
+        return es
 
     def engine_force(self, tau):
         """Return the engines' generalized forces Q_i = M_i (c_i delta + k_i delta'') (N)."""
@@ -326,7 +334,7 @@ class EngineSegment(Segment):
 
     def acceleration(self, tau, q, v):
         """Return q'' of every mode from the modal equation, engines included."""
-        if np.ndim(tau):
+        if not isinstance(tau, float) and np.ndim(tau):
             return super().acceleration(tau, q, v) + self.engine_acceleration(tau)
         # one offset (an IMU reading): the modal equation per mode in plain floats
         f = self.a + self.b * tau
