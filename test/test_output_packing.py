@@ -93,6 +93,44 @@ def test_clock_bytes():
             serialize_message(msg)
 
 
+def test_parse_joint_state_reads_what_rclpy_reads():
+    """The raw gimbal_command path: rclpy's bytes read back to rclpy's fields, or refused."""
+    rng = random.Random(15)
+    for _ in range(300):
+        msg = random_joint_state(rng)
+        data = serialize_message(msg)
+        got = cdr_layouts.parse_joint_state(data)
+        assert got.stamp_ns == stamp_ns(msg.header.stamp)
+        assert (got.frame_id, list(got.name)) == (msg.header.frame_id, list(msg.name))
+        for field in ('position', 'velocity', 'effort'):
+            assert list(getattr(got, field)) == list(getattr(msg, field))
+        cut = rng.randrange(len(data))   # cut anywhere: refused with ValueError, or (cut in
+        try:                             # the tail past the last field) read the same
+            short = cdr_layouts.parse_joint_state(data[:cut])
+        except ValueError:
+            continue
+        assert short == got
+    for bad in (b'', b'\x00\x01\x00\x00', b'\x00\x07\x00\x00' + bytes(40),
+                b'\x00\x01\x00\x00' + bytes(8) + b'\x02\x00\x00\x00ab' + bytes(30),
+                b'\x00\x01\x00\x00' + bytes(8) + b'\x01\x00\x00\x00\x00\x00\x00\x00'
+                + b'\xff\xff\xff\x7f' + bytes(16)):
+        try:
+            cdr_layouts.parse_joint_state(bad)
+        except ValueError:
+            continue
+        raise AssertionError(f'{bad!r} was read as a JointState')
+
+
+def test_parse_joint_state_big_endian():
+    """CDR_BE (header 00 00): the same fields as its little-endian twin."""
+    import struct
+    body = struct.pack('>iII', 7, 9, 2) + b'a\x00' + bytes(2) + struct.pack('>II', 1, 5) + \
+        b'main\x00' + bytes(3) + struct.pack('>I', 1) + bytes(4) + struct.pack('>d', 0.25) + \
+        struct.pack('>II', 0, 0)
+    got = cdr_layouts.parse_joint_state(b'\x00\x00\x00\x00' + body)
+    assert got == (7_000_000_009, 'a', ('main',), (0.25,), (), ())
+
+
 class _Commands(Runtime):
     """The Runtime's command recording alone (no node: _joint_payload needs its cache)."""
 

@@ -166,7 +166,7 @@ class Lockstep:
             self.rt.finish(f'lockstep: {j} frames, real-time factor '
                            f'{self.real_time_factor():.3g}')
 
-    def answer(self, stamp_ns: int, angles: dict, msg) -> bool:
+    def answer(self, stamp_ns: int, angles: dict, command) -> bool:
         """
         Take a valid command stamped ``stamp_ns``: the current frame's answer if >= t_j.
 
@@ -179,7 +179,7 @@ class Lockstep:
         if stamp_ns < t_ns:
             self.counters['commands_before_frame'] += 1
             return False
-        self.rt.apply_command(t_ns, angles, msg)
+        self.rt.apply_command(t_ns, angles, command)
         self.counters['lockstep_frames'] += 1
         self._open(self.frame + 1, self._emit_through(self.frame_ns(self.frame + 1)))
         return True

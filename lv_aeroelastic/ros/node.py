@@ -82,9 +82,9 @@ from ..core.sensors import SensorFault
 from ..core.simulation import Simulation
 from ..core.vehicle import check_sensor_name
 from ..errors import FlightError, ParameterError, RecordingError
-from ..storage import inputs, topics as interface
+from ..storage import inputs, messages, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
-from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout
+from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout, JointStateFields
 from ..storage.config import load_vehicle
 from ..storage.flights import read_flight
 from ..storage.messages import float64, zero_padding
@@ -256,7 +256,8 @@ class Runtime(NodeInputs, NodeOutputs):
                 for i, spec in enumerate(inputs.FLIGHT_INPUTS)]
         # commands are reliable: a lost one would hold the previous angle a frame longer
         self.command_sub = node.create_subscription(
-            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, max(depth, 100))
+            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, max(depth, 100),
+            raw=True)
         subs.append(self.command_sub)
         for name in sensors:
             subs.append(node.create_subscription(
@@ -499,8 +500,15 @@ class Runtime(NodeInputs, NodeOutputs):
 
     def _joint_payload(self, msg: JointState) -> bytes | None:
         """Return a JointState's CDR (padding zeroed) by a cached packer; None: serialize."""
-        position, velocity, effort = msg.position, msg.velocity, msg.effort
-        key = (msg.header.frame_id, tuple(msg.name), len(position), len(velocity), len(effort))
+        stamp = msg.header.stamp
+        return self._joint_bytes(stamp.sec * 1_000_000_000 + stamp.nanosec,
+                                 msg.header.frame_id, msg.name, msg.position, msg.velocity,
+                                 msg.effort)
+
+    def _joint_bytes(self, stamp_ns: int, frame_id: str, names, position, velocity,
+                     effort) -> bytes | None:
+        """Return a JointState's CDR from its fields by a cached packer; None: no packer."""
+        key = (frame_id, tuple(names), len(position), len(velocity), len(effort))
         pack = self._joint_packers.get(key, False)
         if pack is False:   # a new layout: cached while there is room (else serialized)
             if len(self._joint_packers) >= MAX_JOINT_LAYOUTS:
@@ -512,8 +520,24 @@ class Runtime(NodeInputs, NodeOutputs):
             self._joint_packers[key] = pack
         if pack is None:
             return None
-        stamp = msg.header.stamp
-        return pack(stamp.sec * 1_000_000_000 + stamp.nanosec, [*position, *velocity, *effort])
+        return pack(stamp_ns, [*position, *velocity, *effort])
+
+    def _record_command(self, command: JointStateFields, t_ns: int) -> None:
+        """Record a gimbal_command as :meth:`_record` records a JointState (the same bytes)."""
+        topic = self.names[inputs.GIMBAL_COMMAND.topic]
+        live = self.live is not None and self.live.wants(topic)
+        if self.active and (self.recorder is not None or live):
+            data = self._joint_bytes(*command)
+            if data is None:   # an uncached layout: encoded, its padding zero
+                data = messages.encode(interface.JOINT_STATE, {
+                    'header': {'stamp': messages.stamp(command.stamp_ns),
+                               'frame_id': command.frame_id},
+                    'name': command.name, 'position': command.position,
+                    'velocity': command.velocity, 'effort': command.effort})
+            if self.recorder is not None:
+                self.recorder.write(topic, data, t_ns)
+            if live:
+                self.live.write(topic, data, t_ns)
 
     def _record_bytes(self, topic: str, data: bytes, t_ns: int) -> None:
         """Record a payload already in its final CDR form (the packed outputs)."""

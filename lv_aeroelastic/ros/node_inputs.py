@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import math
 
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
 from ..errors import InputError
 from ..storage import inputs, topics as interface
+from ..storage.cdr_layouts import JointStateFields, parse_joint_state
 
 AXES = ('x', 'y', 'z')
 
@@ -69,34 +70,41 @@ class NodeInputs:
             for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
                 self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
 
-    def _on_command(self, msg: JointState) -> None:
-        """Take a gimbal command: from its arrival (free-running) or as a frame's answer."""
+    def _on_command(self, data: bytes) -> None:
+        """
+        Take a gimbal command: from its arrival (free-running) or as a frame's answer.
+
+        Taken as its CDR bytes (a raw subscription) and read by
+        :func:`~lv_aeroelastic.storage.cdr_layouts.parse_joint_state`: a lockstep frame waits
+        for it, and a message object would cost it several times as much. Bytes that do not
+        read as a JointState are dropped like any other bad command.
+        """
         if not self.active:
             return
         try:
-            angles = inputs.check_gimbal_command(msg.name, msg.position, self.engines)
-        except InputError as err:
+            command = parse_joint_state(data)
+            angles = inputs.check_gimbal_command(command.name, command.position, self.engines)
+        except (InputError, ValueError) as err:
             self.counters['dropped_commands'] += 1
             self.node.get_logger().warn(f'dropped command: {err}', throttle_duration_sec=1.0)
             return
         if self.lockstep is not None:
-            stamp = msg.header.stamp
-            self.lockstep.answer(stamp.sec * 1_000_000_000 + stamp.nanosec, angles, msg)
+            self.lockstep.answer(command.stamp_ns, angles, command)
             return
         if self.t0_ns is None:
-            self._pending_command = (angles, msg)  # applied at t0, as Mach is
+            self._pending_command = (angles, command)  # applied at t0, as Mach is
             return
         now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
         self._last_ns = now_ns
-        self.apply_command(now_ns, angles, msg)
+        self.apply_command(now_ns, angles, command)
 
-    def apply_command(self, t_ns: int, angles: dict, msg: JointState) -> None:
+    def apply_command(self, t_ns: int, angles: dict, command: JointStateFields) -> None:
         """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
         if angles:  # an empty command (no engines: a bare lockstep answer) changes nothing
             self.sim.command((t_ns - self.t0_ns) * 1e-9, angles)
         self._command_ns = t_ns
         self.counters['commands'] += 1
-        self._record(self.names[inputs.GIMBAL_COMMAND.topic], msg, t_ns)
+        self._record_command(command, t_ns)
 
     def _on_rigid(self, name: str, msg: Imu) -> None:
         """Republish a rigid-body IMU message plus the bending contribution now."""

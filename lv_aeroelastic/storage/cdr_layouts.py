@@ -5,12 +5,14 @@ Fixed-layout CDR payloads: Float64, JointState and Imu messages built and parsed
 
 A message whose strings are fixed has a fixed size: a template from :mod:`.messages` with the
 stamp and the float64 fields patched in, for whole arrays at once (the bag writer's payloads,
-the bag reader's fast path).
+the bag reader's fast path). :func:`parse_joint_state` reads one JointState of any layout
+(the node's ``gimbal_command``, taken as CDR bytes).
 """
 
 from __future__ import annotations
 
 import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -227,3 +229,79 @@ def imu_layout(frame_id: str, covariances) -> FixedLayout:
     def encode(t_ns, v):
         return messages.imu(t_ns, frame_id, v[0:3], v[3:6], *covariances)
     return FixedLayout(encode, 6)
+
+
+class JointStateFields(NamedTuple):
+    """The fields of one sensor_msgs/JointState, as :func:`parse_joint_state` reads them."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple
+    position: tuple
+    velocity: tuple
+    effort: tuple
+
+
+_STAMP = {b'\x01': struct.Struct('<iII'), b'\x00': struct.Struct('>iII')}
+_COUNT = {b'\x01': struct.Struct('<I'), b'\x00': struct.Struct('>I')}
+
+
+def parse_joint_state(data: bytes) -> JointStateFields:
+    """
+    Read a sensor_msgs/JointState from its CDR bytes (as rclpy delivers with ``raw=True``).
+
+    Plain CDR (XCDR1) either endianness, as :mod:`.messages` describes it: alignment counted
+    from the byte after the 4-byte header, strings with their NUL, sequences as a count and
+    the elements (float64 ones 8-aligned once not empty). Bytes past the message are allowed
+    (Fast-CDR's computed size can exceed what it wrote). ValueError for anything else: a
+    header that is not plain CDR, a truncated message, a string without its NUL or not UTF-8.
+    About 3 us where rclpy's deserialization to a message object takes 17.
+    """
+    try:
+        return _joint_state(data)
+    except struct.error:   # a count or a length past the end
+        raise ValueError('a JointState cut short') from None
+
+
+def _joint_state(data: bytes) -> JointStateFields:
+    end = len(data)
+    kind = data[1:2]
+    if end < 16 or data[0] != 0 or kind not in _STAMP or data[2:4] != b'\x00\x00':
+        raise ValueError('not a plain-CDR JointState (header or length)')
+    sec, nanosec, length = _STAMP[kind].unpack_from(data, 4)
+    count_of = _COUNT[kind].unpack_from
+    pos = 16
+
+    def text(pos: int, length: int) -> str:
+        if length < 1 or pos + length > end or data[pos + length - 1] != 0:
+            raise ValueError('a JointState string is cut or lacks its NUL')
+        return data[pos:pos + length - 1].decode()
+
+    frame_id = text(pos, length)
+    pos += length
+    pos += -(pos - 4) & 3
+    (count,) = count_of(data, pos)
+    pos += 4
+    if count > (end - pos) // 4:   # each string takes 4 bytes at least
+        raise ValueError('a JointState name count past its bytes')
+    names = []
+    for _ in range(count):
+        pos += -(pos - 4) & 3
+        (length,) = count_of(data, pos)
+        names.append(text(pos + 4, length))
+        pos += 4 + length
+    arrays = []
+    double = '<d' if kind == b'\x01' else '>d'
+    for _ in range(3):   # position, velocity, effort
+        pos += -(pos - 4) & 3
+        (count,) = count_of(data, pos)
+        pos += 4
+        if count:
+            pos += -(pos - 4) & 7
+            if pos + 8 * count > end:
+                raise ValueError('a JointState array past its bytes')
+            arrays.append(struct.unpack_from(f'{double[0]}{count}d', data, pos))
+            pos += 8 * count
+        else:
+            arrays.append(())
+    return JointStateFields(sec * 1_000_000_000 + nanosec, frame_id, tuple(names), *arrays)
