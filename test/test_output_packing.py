@@ -131,6 +131,39 @@ def test_parse_joint_state_big_endian():
     assert got == (7_000_000_009, 'a', ('main',), (0.25,), (), ())
 
 
+def test_imu_and_clock_read_from_their_bytes():
+    """The example flight software's raw reading: the stamp and rates rclpy would give."""
+    rng = random.Random(16)
+    for _ in range(200):
+        msg = Imu()
+        msg.header.frame_id = text(rng, 13)
+        msg.header.stamp.sec = rng.randint(0, 2 ** 31 - 1)
+        msg.header.stamp.nanosec = rng.randint(0, 999_999_999)
+        w = msg.angular_velocity
+        w.x, w.y, w.z = (rng.uniform(-9, 9) for _ in range(3))
+        msg.linear_acceleration.y = rng.uniform(-9, 9)
+        msg.angular_velocity_covariance[4] = rng.random()
+        data = serialize_message(msg)
+        assert cdr_layouts.imu_angular_velocity(data) == (stamp_ns(msg.header.stamp),
+                                                          (w.x, w.y, w.z))
+        for cut in (3, 15, len(data) - 8 * 23 - 1):   # inside the header, the text, the rates
+            try:
+                cdr_layouts.imu_angular_velocity(data[:cut])
+            except ValueError:
+                continue
+            raise AssertionError(f'an Imu cut at {cut} was read')
+        t_ns = stamp_ns(msg.header.stamp)
+        clock = Clock()
+        clock.clock = msg.header.stamp
+        assert cdr_layouts.clock_ns(serialize_message(clock)) == t_ns
+    for bad in (b'', b'\x00\x01\x00', b'\x00\x06\x00\x00' + bytes(8)):
+        try:
+            cdr_layouts.clock_ns(bad)
+        except ValueError:
+            continue
+        raise AssertionError(f'{bad!r} was read as a Clock')
+
+
 class _Commands(Runtime):
     """The Runtime's command recording alone (no node: _joint_payload needs its cache)."""
 

@@ -28,6 +28,16 @@ time <= t_j has arrived (so a frame between readings is answered with the comman
 the last one, and the answer never depends on which topic DDS delivered first). Readings are
 processed in stamp order, so the same readings give the same commands, bit for bit.
 
+The three topics travel as their CDR bytes (rclpy's ``raw=True`` and serialized publishing):
+the loop reads one stamp and three rates of each Imu
+(:func:`~lv_aeroelastic.storage.cdr_layouts.imu_angular_velocity`) and the stamp of each
+Clock, and its JointState is packed by :func:`~lv_aeroelastic.storage.cdr_layouts.
+command_layout` (the bytes rclpy would send, padding zeroed). Measured on 2 shared cores, an
+rclpy Imu object costs about 140 us of CPU to receive and a JointState object about 50 us to
+publish, more than the rest of a frame's answer: in a loop that answers every frame, that is
+needless work. A flight computer that wants the message objects subscribes and publishes
+them as usual; the node takes either.
+
 A frame's wall time is the node's work, this node's and the messages between them in series.
 So while the frames heard on ``/clock`` are evenly spaced (400 Hz frames: 2.5 ms exactly), a
 reading stamped at the next frame time is answered at once, without waiting for that frame's
@@ -51,6 +61,7 @@ from .parameters import declare
 from ..core.params import ParamSpec
 from ..errors import ParameterError
 from ..storage import inputs, topics
+from ..storage.cdr_layouts import clock_ns, command_layout, imu_angular_velocity
 
 NODE_NAME = 'flight_software_example'
 DEPTH = 100   # reliable keep-last: deeper than any frame's readings
@@ -105,11 +116,6 @@ class Biquad:
         return y
 
 
-def stamp_ns(stamp) -> int:
-    """builtin_interfaces/Time as integer nanoseconds."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 class FlightSoftwareExample(Node):
     """Rate loop with an optional notch: imu/<imu> in, gimbal_command out."""
 
@@ -121,7 +127,7 @@ class FlightSoftwareExample(Node):
             raise ParameterError(str(err)) from None
         by_name = {spec.name: spec for spec in FSW_SPECS}
         p = {name: by_name[name].check(value) for name, value in declared.items()}
-        self.axis, self.gain = p['axis'], p['gain']
+        self.axis, self.gain = 'xyz'.index(p['axis']), p['gain']
         self.engine = p['engine']
         self.rate_hz = p['imu_rate_hz']
         self.filter = Biquad.notch(p['notch_frequency_hz'], p['notch_depth'],
@@ -135,23 +141,28 @@ class FlightSoftwareExample(Node):
         self.frame_step_ns = None      # their spacing while even (0: uneven, never predicted)
         self.readings = 0
         self.pub = self.create_publisher(JointState, inputs.GIMBAL_COMMAND.topic, DEPTH)
-        self.out = JointState(name=[self.engine], position=[0.0]) if self.engine else \
-            JointState()
+        # the JointState (name [engine], position [delta_c]; empty without an engine) as CDR
+        self.pack = command_layout([self.engine] if self.engine else []).packer()
         reliable = QoSProfile(depth=DEPTH)
-        self.create_subscription(Imu, topics.imu_topic(p['imu']), self._on_reading, reliable)
-        self.create_subscription(Clock, '/clock', self._on_clock, reliable)
+        self.create_subscription(Imu, topics.imu_topic(p['imu']), self._on_reading, reliable,
+                                 raw=True)
+        self.create_subscription(Clock, '/clock', self._on_clock, reliable, raw=True)
         self.get_logger().info(
-            f'rate loop on imu/{p["imu"]} angular_velocity.{self.axis}, gain {self.gain:g} '
+            f'rate loop on imu/{p["imu"]} angular_velocity.{p["axis"]}, gain {self.gain:g} '
             f'rad/(rad/s), ' + (f'notch at {p["notch_frequency_hz"]:g} Hz' if self.filter
                                 else 'no filter') + f', commanding {self.engine or "nothing"}')
 
-    def _on_reading(self, msg: Imu) -> None:
-        t_ns = stamp_ns(msg.header.stamp)
+    def _on_reading(self, data: bytes) -> None:
+        try:
+            t_ns, rates = imu_angular_velocity(data)   # the stamp, angular_velocity x, y, z
+        except ValueError as err:
+            self.get_logger().warn(f'dropped reading: {err}', throttle_duration_sec=1.0)
+            return
         if t_ns <= self.last_reading_ns:
             return  # a repeat (or out of order): the loop runs on each reading once
         self.last_reading_ns = t_ns
         self.readings += 1
-        omega = getattr(msg.angular_velocity, self.axis)
+        omega = rates[self.axis]
         self.command = self.gain * (self.filter.step(omega) if self.filter else omega)
         if not self.lockstep:
             self._publish(t_ns)
@@ -165,8 +176,8 @@ class FlightSoftwareExample(Node):
             self._publish(t_ns)
             self.answered_ns = t_ns
 
-    def _on_clock(self, msg: Clock) -> None:
-        t_ns = stamp_ns(msg.clock)
+    def _on_clock(self, data: bytes) -> None:
+        t_ns = clock_ns(data)
         self.lockstep = True
         if t_ns > self.last_frame_ns >= 0:
             step = t_ns - self.last_frame_ns
@@ -188,11 +199,7 @@ class FlightSoftwareExample(Node):
             self.answered_ns = t_ns
 
     def _publish(self, t_ns: int) -> None:
-        msg = self.out   # one message, refilled: a frame's answer allocates nothing new
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
-        if self.engine:
-            msg.position[0] = self.command
-        self.pub.publish(msg)
+        self.pub.publish(self.pack(t_ns, [self.command] if self.engine else []))
 
 
 def main(args: list[str] | None = None) -> int:

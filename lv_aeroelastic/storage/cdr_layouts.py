@@ -6,7 +6,8 @@ Fixed-layout CDR payloads: Float64, JointState and Imu messages built and parsed
 A message whose strings are fixed has a fixed size: a template from :mod:`.messages` with the
 stamp and the float64 fields patched in, for whole arrays at once (the bag writer's payloads,
 the bag reader's fast path). :func:`parse_joint_state` reads one JointState of any layout
-(the node's ``gimbal_command``, taken as CDR bytes).
+(the node's ``gimbal_command``, taken as CDR bytes), :func:`imu_angular_velocity` an Imu's
+stamp and rates (the example flight software's reading).
 """
 
 from __future__ import annotations
@@ -244,6 +245,7 @@ class JointStateFields(NamedTuple):
 
 _STAMP = {b'\x01': struct.Struct('<iII'), b'\x00': struct.Struct('>iII')}
 _COUNT = {b'\x01': struct.Struct('<I'), b'\x00': struct.Struct('>I')}
+_TIME = {b'\x01': struct.Struct('<iI'), b'\x00': struct.Struct('>iI')}
 
 
 def parse_joint_state(data: bytes) -> JointStateFields:
@@ -305,3 +307,37 @@ def _joint_state(data: bytes) -> JointStateFields:
         else:
             arrays.append(())
     return JointStateFields(sec * 1_000_000_000 + nanosec, frame_id, tuple(names), *arrays)
+
+
+_VECTOR = {b'\x01': struct.Struct('<3d'), b'\x00': struct.Struct('>3d')}
+#: sensor_msgs/Imu after its header: orientation (4 doubles) and its covariance (9), then
+#: angular_velocity (3), its covariance (9), linear_acceleration (3), its covariance (9)
+IMU_RATES_AT = 13 * 8
+IMU_BODY = 37 * 8
+
+
+def imu_angular_velocity(data: bytes) -> tuple[int, tuple[float, float, float]]:
+    """
+    Return (stamp ns, angular_velocity x, y, z) of a sensor_msgs/Imu from its CDR bytes.
+
+    The layout of :func:`parse_joint_state`'s docstring: the stamp, the frame_id string,
+    then 37 float64 8-aligned. ValueError if the bytes are not a plain-CDR Imu.
+    """
+    kind = data[1:2]
+    if len(data) < 16 or data[0] != 0 or kind not in _STAMP or data[2:4] != b'\x00\x00':
+        raise ValueError('not a plain-CDR Imu (header or length)')
+    sec, nanosec, length = _STAMP[kind].unpack_from(data, 4)
+    body = 16 + length
+    body += -(body - 4) & 7
+    if length < 1 or body + IMU_BODY > len(data):
+        raise ValueError('an Imu cut short')
+    return sec * 1_000_000_000 + nanosec, _VECTOR[kind].unpack_from(data, body + IMU_RATES_AT)
+
+
+def clock_ns(data: bytes) -> int:
+    """Return the stamp (ns) of a rosgraph_msgs/Clock from its CDR bytes (as ``/clock`` has it)."""
+    time = _TIME.get(data[1:2])
+    if len(data) < 12 or data[0] != 0 or time is None:
+        raise ValueError('not a plain-CDR Clock')
+    sec, nanosec = time.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
