@@ -31,11 +31,11 @@ processed in stamp order, so the same readings give the same commands, bit for b
 The three topics travel as their CDR bytes (rclpy's ``raw=True`` and serialized publishing):
 the loop reads one stamp and three rates of each Imu and the stamp of each Clock
 (:mod:`lv_aeroelastic.storage.cdr_layouts`: ``imu_angular_velocity``, ``clock_ns``), and
-packs its JointState by ``command_layout`` (the message's CDR, padding zeroed). Measured on 2 shared cores, an
-rclpy Imu object costs about 140 us of CPU to receive and a JointState object about 50 us to
-publish, more than the rest of a frame's answer: in a loop that answers every frame, that is
-needless work. A flight computer that wants the message objects subscribes and publishes
-them as usual; the node takes either.
+packs its JointState by ``command_layout`` (the message's CDR, padding zeroed). Measured on
+2 shared cores, an rclpy Imu object costs about 140 us of CPU to receive and a JointState
+object about 50 us to publish, more than the rest of a frame's answer: in a loop that answers
+every frame, that is needless work. A flight computer that wants the message objects
+subscribes and publishes them as usual; the node takes either.
 
 A frame's wall time is the node's work, this node's and the messages between them in series.
 So while the frames heard on ``/clock`` are evenly spaced (400 Hz frames: 2.5 ms exactly), a

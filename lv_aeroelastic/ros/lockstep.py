@@ -22,11 +22,12 @@ A frame's wall time is the node's work, the flight software's and the transport 
 in series, so the node keeps its part short: the IMU readings and ``/clock`` go out as
 serialized CDR, and ``gimbal_command`` comes in as CDR bytes, read by
 :func:`~lv_aeroelastic.storage.cdr_layouts.parse_joint_state` (an rclpy JointState object
-costs about 60 us more CPU a message to receive); an output with no matched subscription is not put on DDS (as gz-sim does);
-and when no output but the IMUs is subscribed, the frame's outputs are packed and recorded
-after ``/clock``, while the flight software computes its answer (the recorder's thread takes
-them in batches, :class:`~lv_aeroelastic.storage.bags.Recorder`). What is recorded, and in
-which order, is the same either way.
+costs about 60 us more CPU a message to receive); an output with no matched subscription is
+not put on DDS (as gz-sim does); and when no output but the IMUs is subscribed, the frame's
+outputs are packed and recorded after ``/clock``, while the flight software computes its
+answer (the recorder's thread takes them in batches,
+:class:`~lv_aeroelastic.storage.bags.Recorder`). What is recorded, and in which order, is the
+same either way.
 """
 
 from __future__ import annotations
