@@ -20,11 +20,14 @@ at the end.
 
 A frame's wall time is the node's work, the flight software's and the transport between them
 in series, so the node keeps its part short: the IMU readings and ``/clock`` go out as
-serialized CDR; an output with no matched subscription is not put on DDS (as gz-sim does);
-and when no output but the IMUs is subscribed, the frame's outputs are packed and recorded
-after ``/clock``, while the flight software computes its answer (the recorder's thread takes
-them in batches, :class:`~lv_aeroelastic.storage.bags.Recorder`). What is recorded, and in
-which order, is the same either way.
+serialized CDR, and ``gimbal_command`` comes in as CDR bytes, read by
+:func:`~lv_aeroelastic.storage.cdr_layouts.parse_joint_state` (an rclpy JointState object
+costs about 60 us more CPU a message to receive); an output with no matched subscription is
+not put on DDS (as gz-sim does); and when no output but the IMUs is subscribed, the frame's
+outputs are packed and recorded after ``/clock``, while the flight software computes its
+answer (the recorder's thread takes them in batches,
+:class:`~lv_aeroelastic.storage.bags.Recorder`). What is recorded, and in which order, is the
+same either way.
 """
 
 from __future__ import annotations
@@ -166,7 +169,7 @@ class Lockstep:
             self.rt.finish(f'lockstep: {j} frames, real-time factor '
                            f'{self.real_time_factor():.3g}')
 
-    def answer(self, stamp_ns: int, angles: dict, msg) -> bool:
+    def answer(self, stamp_ns: int, angles: dict, command) -> bool:
         """
         Take a valid command stamped ``stamp_ns``: the current frame's answer if >= t_j.
 
@@ -179,7 +182,7 @@ class Lockstep:
         if stamp_ns < t_ns:
             self.counters['commands_before_frame'] += 1
             return False
-        self.rt.apply_command(t_ns, angles, msg)
+        self.rt.apply_command(t_ns, angles, command)
         self.counters['lockstep_frames'] += 1
         self._open(self.frame + 1, self._emit_through(self.frame_ns(self.frame + 1)))
         return True
