@@ -638,7 +638,7 @@ class Runtime(NodeInputs, NodeOutputs):
         if self.flight is not None:
             self._play_flight(t)
         if self.sim.imus:
-            return self.sim.take_imu(t)  # advances to t, with the readings due on the way
+            return self.sim.take_imu_rows(t)  # advances to t, with the readings due on the way
         self.sim.advance(t)
         return None
 

@@ -118,7 +118,7 @@ class NodeInputs:
         t = (now_ns - self.t0_ns) * 1e-9
         sim = self.sim
         # the readings due up to now go out first (this sensor's are withheld)
-        self._publish_imu(sim.take_imu(t), now_ns)
+        self._publish_imu(sim.take_imu_rows(t), now_ns)
         data = sim.solver.sample([t], modal=True)  # the state now: the solver is at t
         model = sim.imus[name]
         rate, accel = model.bending(data['qdot'], data['qddot'])

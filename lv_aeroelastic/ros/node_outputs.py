@@ -112,11 +112,9 @@ class NodeOutputs:
             if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
                 continue  # the rigid overlay is in charge of this sensor
             pub, record_name, pack = self._imu_out[name]
-            for t, rate, accel in zip(samples.time_s.tolist(),
-                                      samples.angular_velocity.tolist(),
-                                      samples.linear_acceleration.tolist()):
+            for t, values in samples:  # Simulation.take_imu_rows: (t, [w_xyz, a_xyz]) floats
                 t_ns = t0_ns + int(round(t * 1e9))
-                send(pub, record_name, pack(t_ns, rate + accel), t_ns)
+                send(pub, record_name, pack(t_ns, values), t_ns)
 
     def _publish_flow(self, now_ns: int) -> None:
         """Publish ``flow_state`` if the regime or a side changed since the last one."""
