@@ -42,14 +42,15 @@ def _node_fps(frames: int, env: dict) -> float:
     return float(match.group(2)) * hil.FRAME_HZ if match else float('nan')
 
 
-def _bare_fps(frames: int, env: dict) -> float:
-    """Frames per wall second of the bare ping-pong (tools/bare_pingpong.py)."""
-    fsw = subprocess.Popen([sys.executable, str(ROOT / 'tools' / 'bare_pingpong.py'), 'fsw'],
-                           env=env, start_new_session=True, stdout=subprocess.DEVNULL)
+def _bare_fps(frames: int, env: dict, raw: bool = False) -> float:
+    """Frames per wall second of the bare ping-pong (tools/bare_pingpong.py; raw: CDR bytes)."""
+    script = str(ROOT / 'tools' / 'bare_pingpong.py')
+    flag = ['--raw'] if raw else []
+    fsw = subprocess.Popen([sys.executable, script, 'fsw', *flag], env=env,
+                           start_new_session=True, stdout=subprocess.DEVNULL)
     try:
-        out = subprocess.run([sys.executable, str(ROOT / 'tools' / 'bare_pingpong.py'), 'sim',
-                              str(frames)], env=env, capture_output=True, text=True,
-                             timeout=600).stdout
+        out = subprocess.run([sys.executable, script, 'sim', str(frames), *flag], env=env,
+                             capture_output=True, text=True, timeout=600).stdout
     finally:
         fsw.terminate()
         fsw.wait(timeout=20)
@@ -61,21 +62,28 @@ def lockstep_fps(frames: int, repeats: int = 3) -> dict:
     """
     Frames per second: the lockstep node with the example, and the bare ping-pong.
 
-    Interleaved ``repeats`` times (node, bare, node, bare, ...) and compared best against
+    Interleaved ``repeats`` times (node, bare, bare raw, node, ...) and compared best against
     best: on 2 shared cores one run of either can lose half its speed to a neighbour, and a
-    ping-pong's speed also depends on how deeply idle cores sleep between messages.
+    ping-pong's speed also depends on how deeply idle cores sleep between messages. ``ratio``
+    is against the bare rclpy ping-pong (message objects, the issue's baseline);
+    ``ratio_to_raw`` against the same ping-pong exchanging CDR bytes, as the node and the
+    example flight software do: the transport alone.
     """
     env = hil.ros_env()
-    node, bare = [], []
+    node, bare, raw = [], [], []
     for _ in range(repeats):
         node.append(_node_fps(frames, env))
         bare.append(_bare_fps(frames, env))
-    node_fps, bare_fps = max(node), max(bare)
+        raw.append(_bare_fps(frames, env, raw=True))
+    node_fps, bare_fps, raw_fps = max(node), max(bare), max(raw)
     return {'frames': frames, 'repeats': repeats,
             'node_frames_per_s': round(node_fps, 1),
             'bare_pingpong_frames_per_s': round(bare_fps, 1),
             'ratio': round(node_fps / bare_fps, 3), 'target': '>= 0.7',
+            'raw_bare_pingpong_frames_per_s': round(raw_fps, 1),
+            'ratio_to_raw': round(node_fps / raw_fps, 3),
             'node_runs': [round(x, 1) for x in node], 'bare_runs': [round(x, 1) for x in bare],
+            'raw_bare_runs': [round(x, 1) for x in raw],
             'real_time_factor_at_400_hz_frames': round(node_fps / hil.FRAME_HZ, 2)}
 
 
@@ -129,7 +137,7 @@ def _cpu_share(vehicle: Path, seconds: float, env: dict, listener) -> tuple[floa
             proc.wait(timeout=20)
 
 
-def engine_cpu(seconds: float, repeats: int = 3) -> dict:
+def engine_cpu(seconds: float, repeats: int = 5) -> dict:
     """Measure the free-running node's CPU with the engine and without (median ratios)."""
     from diagnostic_msgs.msg import DiagnosticArray
     env = hil.ros_env()
@@ -152,15 +160,18 @@ def engine_cpu(seconds: float, repeats: int = 3) -> dict:
     finally:
         listener.close()
 
+    def ratios(k):
+        return [round(a[k] / b[k], 3) for a, b in zip(with_engine, without)]
+
     def median_ratio(k):
-        ratios = sorted(a[k] / b[k] for a, b in zip(with_engine, without))
-        return round(ratios[len(ratios) // 2], 3)
+        return sorted(ratios(k))[len(with_engine) // 2]
     return {'cpu_share_with_engine': [round(x, 3) for x, _ in with_engine],
             'cpu_share_without_engine': [round(x, 3) for x, _ in without],
             'ratio_median': median_ratio(0),
             'cpu_us_per_tick_with_engine': [round(x, 1) for _, x in with_engine],
             'cpu_us_per_tick_without_engine': [round(x, 1) for _, x in without],
-            'per_tick_ratio_median': median_ratio(1), 'target': '<= 1.15',
+            'per_tick_ratio_median': median_ratio(1), 'per_tick_ratios': ratios(1),
+            'target': '<= 1.15',
             'seconds_each': seconds, 'load_average': round(os.getloadavg()[0], 2)}
 
 

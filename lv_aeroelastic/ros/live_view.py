@@ -126,6 +126,10 @@ class LiveView:
         if qos.get('durability') == 'transient_local':
             self._latched[name] = None
 
+    def serves(self, topic: str) -> bool:
+        """Whether ``topic`` is latched or a client subscribes it (no rate budget taken)."""
+        return topic in self._latched or bool(self._subscribers.get(topic))
+
     def wants(self, topic: str) -> bool:
         """
         Return whether to serve the next message of ``topic`` (then :meth:`write` it).

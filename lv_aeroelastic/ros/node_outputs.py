@@ -38,14 +38,25 @@ class NodeOutputs:
     no message object, no conversion). As gz-sim does, a sample goes onto DDS only while its
     publisher has a matched subscription; the recording keeps every one. A lockstep run
     loses nothing by it: frame 0 waits until every subscriber the graph knows of is matched
-    (:mod:`.lockstep`), and a matched reliable reader gets every sample. The latched topics
-    (``flow_state``, ``faults``) and ``/diagnostics`` are always published.
+    (:mod:`.lockstep`), and a matched reliable reader gets every sample. A ``bending_mode``
+    or ``gimbal_state`` sample that no subscription, bag or live-view client takes is not even
+    computed. The latched topics (``flow_state``, ``faults``) and ``/diagnostics`` are always
+    published.
     """
 
-    def _send(self, pub, topic: str, data: bytes, t_ns: int) -> None:
+    def _is_matched(self, pub) -> bool:
+        """Whether ``pub`` has a matched subscription (lockstep: as noted each watch period)."""
+        matched = self._matched   # Runtime.refresh_matches
+        return pub.get_subscription_count() > 0 if matched is None else pub in matched
+
+    def _kept(self, topic: str) -> bool:
+        """Whether a sample of ``topic`` is recorded or served to the live view."""
+        return self.active and (self.recorder is not None
+                                or (self.live is not None and self.live.serves(topic)))
+
+    def _send(self, pub, topic: str, data: bytes, t_ns: int, matched: bool | None = None) -> None:
         """Publish a serialized sample if a subscription is matched; record it."""
-        matched = self._matched   # lockstep: noted each watch period (Runtime.refresh_matches)
-        if pub.get_subscription_count() if matched is None else pub in matched:
+        if self._is_matched(pub) if matched is None else matched:
             pub.publish(data)
         self._record_bytes(topic, data, t_ns)
 
@@ -73,15 +84,18 @@ class NodeOutputs:
         send = self._send
         for (pub, name), value in zip(self._float_pubs, values):
             send(pub, name, float64(value), now_ns)
-        if self.vehicle is None:
-            joint = [values[0], s.v, values[1]]
-        else:
-            # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
-            total = ((0.0 if s.linear_active else v.force_n * values[1]) + s.buffet_force) \
-                / v.force_unit_n
-            joint = s.q.tolist() + s.qd.tolist() + [phi * total for phi in self._fairing_shape]
-        send(self.pubs['bending_mode'], self.names['bending_mode'],
-             self._packer('bending_mode')(now_ns, joint), now_ns)
+        pub, name = self.pubs['bending_mode'], self.names['bending_mode']
+        matched = self._is_matched(pub)
+        if matched or self._kept(name):   # a sample that goes nowhere is not made (gz-sim)
+            if self.vehicle is None:
+                joint = [values[0], s.v, values[1]]
+            else:
+                # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
+                total = ((0.0 if s.linear_active else v.force_n * values[1])
+                         + s.buffet_force) / v.force_unit_n
+                joint = s.q.tolist() + s.qd.tolist() + [phi * total
+                                                        for phi in self._fairing_shape]
+            send(pub, name, self._packer('bending_mode')(now_ns, joint), now_ns, matched)
         if self.engines:
             self._publish_gimbal(now_ns)
         self._publish_flow(now_ns)
@@ -96,11 +110,15 @@ class NodeOutputs:
 
     def _publish_gimbal(self, now_ns: int) -> None:
         """gimbal_state: position delta (rad), velocity delta' (rad/s), effort T delta (N)."""
+        pub, name = self.pubs[interface.GIMBAL_STATE], self.names[interface.GIMBAL_STATE]
+        matched = self._is_matched(pub)
+        if not (matched or self._kept(name)):
+            return  # nobody reads it and nothing records it: not computed
         states = self._gimbal_states()
         values = [st.angle_rad for st in states] + [st.rate_rad_s for st in states] + \
             [st.lateral_force_n for st in states]
-        self._send(self.pubs[interface.GIMBAL_STATE], self.names[interface.GIMBAL_STATE],
-                   self._packer(interface.GIMBAL_STATE)(now_ns, values), now_ns)
+        self._send(pub, name, self._packer(interface.GIMBAL_STATE)(now_ns, values), now_ns,
+                   matched)
 
     def _publish_imu(self, readings: dict, now_ns: int) -> None:
         """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
