@@ -88,6 +88,23 @@ def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=20.0) -> str:
     return out or ''
 
 
+def call(client, request, timeout: float = 10.0, wait: float | None = 20.0):
+    """
+    Call a service from the test (a Listener's thread spins the client); return the answer.
+
+    ``wait``: seconds to wait for the service first (None: call at once); ``timeout``:
+    seconds for the answer. Either running out fails the test, naming the service.
+    """
+    if wait is not None:
+        assert client.wait_for_service(timeout_sec=wait), f'no service {client.srv_name}'
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert future.done(), f'{client.srv_name} did not answer'
+    return future.result()
+
+
 class Listener:
     """An rclpy node in the test process that records what it hears, spun in a thread."""
 

@@ -13,19 +13,9 @@ import time
 
 from lv_aeroelastic.storage.runfiles import read_run
 import pytest
-from ros_helpers import CONFIG, Listener, start, stop
+from ros_helpers import call, CONFIG, Listener, start, stop
 
 pytestmark = pytest.mark.ros
-
-
-def call(client, request, timeout=20.0):
-    assert client.wait_for_service(timeout_sec=30.0), f'no service {client.srv_name}'
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert future.done(), f'{client.srv_name} did not answer'
-    return future.result()
 
 
 CASES = {'paper': (), 'buffet': ('--params-file', str(CONFIG / 'default_vehicle.yaml')),
@@ -49,8 +39,8 @@ def test_configure_again_after_cleanup(extra, tmp_path):
 
         def go(transition_id, label):
             request = ChangeState.Request(transition=Transition(id=transition_id))
-            assert call(change, request).success, (transition_id, label, round_)
-            assert call(get, GetState.Request()).current_state.label == label
+            assert call(change, request, 20.0, 30.0).success, (transition_id, label, round_)
+            assert call(get, GetState.Request(), 20.0, 30.0).current_state.label == label
 
         firsts = []
         for round_ in range(2):

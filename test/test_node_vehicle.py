@@ -21,7 +21,7 @@ from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, fresh_namespace, Listener, start, stop
+from ros_helpers import call, CONFIG, fresh_namespace, Listener, start, stop
 
 pytestmark = pytest.mark.ros
 VEHICLE_FILE = str(CONFIG / 'vehicles' / 'two_mode_example.yaml')
@@ -57,16 +57,6 @@ def wait_subscribed(publisher, timeout=20.0):
     while publisher.get_subscription_count() == 0:
         assert time.monotonic() < deadline, 'the node never subscribed'
         time.sleep(0.05)
-
-
-def call(client, request, timeout=10.0):
-    assert client.wait_for_service(timeout_sec=20.0), f'no service {client.srv_name}'
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert future.done(), f'{client.srv_name} did not answer'
-    return future.result()
 
 
 class Parameters:

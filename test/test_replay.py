@@ -20,6 +20,7 @@ flag and, with aoa_per_unit_z_deg = 0, not the angle of attack, Fig. 2).
 """
 
 import copy
+import functools
 import math
 import re
 import subprocess
@@ -34,7 +35,7 @@ from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
 from reference_modal import PAPER_MODE, reference_modal
-from ros_helpers import Listener, start, stop
+from ros_helpers import call as call_service, Listener, start, stop
 
 pytestmark = pytest.mark.ros
 # 0 .. 8 s at 10 Hz: at 2x, 20 samples per wall second, so the node's reliable inputs (10
@@ -66,6 +67,9 @@ INPUT_TIMEOUT_S = 2.0
 # DEEP: a reader queue no Python listener falls behind (the test counts every message)
 DEEP = 1000
 
+# the replay's services are called at once (the tests ask before and after the node runs)
+call = functools.partial(call_service, wait=None)
+
 
 @pytest.fixture
 def flight_csv(tmp_path):
@@ -73,16 +77,6 @@ def flight_csv(tmp_path):
     rows = [f'{t:.2f},{m:.3f},0.5' for t, m in zip(FLIGHT_TIMES, FLIGHT_MACH)]
     path.write_text('time_s,mach,aoa_deg\n' + '\n'.join(rows) + '\n')
     return path
-
-
-def call(client, request, timeout=10.0):
-    """Call a service from the test (the Listener's thread spins the client)."""
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.005)
-    assert future.done(), 'no service response'
-    return future.result()
 
 
 def set_double(client, name, value):
