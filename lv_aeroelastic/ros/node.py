@@ -426,8 +426,7 @@ class Runtime(NodeInputs, NodeOutputs):
                 sim.reconfigure(make_parameters(model, base=sim.params))
             self._startup.update(changed)
             return
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
+        now_ns = self._arrival_ns()
         t = (now_ns - self.t0_ns) * 1e-9
         sim.change(t, changed)
         self.node.get_logger().info(f'change at t={t:.6f} s: ' + ', '.join(

@@ -42,9 +42,7 @@ class NodeInputs:
         if self.t0_ns is None:
             self._pending[index] = msg  # before the first tick (or /clock): applied at t0
             return
-        # arrival time, never behind the state (a tick may have read the clock later)
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
+        now_ns = self._arrival_ns()
         if index == 0:
             self._mach_stamp_ns = now_ns
         if not math.isnan(self._latest[0]):
@@ -53,6 +51,21 @@ class NodeInputs:
                 self._publish_flow(now_ns)  # a regime change goes out now, not next tick
             self._stale = False
         self._record(self.names[spec.topic], msg, now_ns)
+
+    def _arrival_ns(self) -> int:
+        """
+        Return the time an input arriving now applies from, with the node's flight played to it.
+
+        Never behind the state (a tick may have read the clock later). The node's own flight
+        samples due by then go first, so every input reaches the simulation in time order, as
+        a replay of the recording applies them (a sample left for the next tick would be
+        behind a command or a change applied now).
+        """
+        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
+        self._last_ns = now_ns
+        if self.flight is not None:
+            self._play_flight((now_ns - self.t0_ns) * 1e-9)
+        return now_ns
 
     def _play_flight(self, t: float) -> None:
         """Apply the node's own flight samples due up to t, each at its time (as offline)."""
@@ -94,9 +107,7 @@ class NodeInputs:
         if self.t0_ns is None:
             self._pending_command = (angles, command)  # applied at t0, as Mach is
             return
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
-        self.apply_command(now_ns, angles, command)
+        self.apply_command(self._arrival_ns(), angles, command)
 
     def apply_command(self, t_ns: int, angles: dict, command: JointStateFields) -> None:
         """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
@@ -110,8 +121,7 @@ class NodeInputs:
         """Republish a rigid-body IMU message plus the bending contribution now."""
         if not self.active or self.t0_ns is None:
             return
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
-        self._last_ns = now_ns
+        now_ns = self._arrival_ns()
         self._rigid_ns[name] = now_ns
         self.counters['rigid_inputs'] += 1
         self._record(self.names[inputs.RIGID_IMU.topic_of(name)], msg, now_ns)
