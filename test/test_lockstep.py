@@ -8,7 +8,7 @@ gives the same recorded bits whatever the load; the recording replays offline (`
 --flight BAG``) to 1e-9; the bare rate loop drives the first bending mode unstable and the
 notch keeps it stable (tools/hil.py explains why); a lockstep node without a flight is refused;
 bad commands are dropped and counted; free-running commands apply from their arrival and
-replay offline too.
+replay offline too; a live parameter change applies at the frame the node is on.
 """
 
 import math
@@ -22,10 +22,11 @@ from lv_aeroelastic.core.simulation import Simulation
 from lv_aeroelastic.storage.bags import read_bag
 from lv_aeroelastic.storage.config import load_vehicle
 from lv_aeroelastic.storage.flights import read_flight
+from lv_aeroelastic.storage.run_bag_read import read_changes
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
-from ros_helpers import Listener, ROOT, run_cli, start, stop
+from ros_helpers import call, Listener, ROOT, run_cli, start, stop
 
 sys.path.insert(0, str(ROOT / 'tools'))
 import hil  # noqa: E402, I100  (tools/hil.py: the bench's own functions)
@@ -220,3 +221,54 @@ def test_a_late_answer_is_reported_and_waited_for(tmp_path):
         listener.close()
         out = stop(node)
     assert 'still waiting' in out
+
+
+def test_a_live_change_applies_at_the_frame_the_node_is_on_and_replays(tmp_path):
+    """
+    A parameter changed mid-run applies at the frame the node waits on (the node's own time).
+
+    The test is the flight software here: it answers each frame itself, and changes a
+    parameter while the node waits on frame CHANGE_FRAME, so the change must come at exactly
+    that frame's time; the recording replays offline with it.
+    """
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    bag = tmp_path / 'changed'
+    duration, change_frame = 1.0, 100
+    frames = int(duration * hil.FRAME_HZ)
+    node = start('lv_aeroelastic.ros.node', *hil.node_args(hil.VEHICLE, hil.FLIGHT, duration, bag))
+    listener = Listener('change_listener')
+    try:
+        listener.listen(Clock, '/clock', qos=frames + 10)
+        pub = listener.node.create_publisher(JointState, 'gimbal_command', frames + 10)
+        client = listener.node.create_client(SetParameters, 'aeroelastic_node/set_parameters')
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1.05)
+        for j in range(frames):
+            assert listener.wait_for('/clock', j + 1, timeout=60), f'no frame {j}'
+            if j == change_frame:
+                answer = call(client, SetParameters.Request(parameters=[
+                    Parameter(name='fault_frequency_scale', value=value)]))
+                assert answer.results[0].successful, answer.results[0].reason
+            msg = JointState(name=['main'], position=[0.002 * math.sin(j / 7.0)])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
+                round(j * 1e9 / hil.FRAME_HZ), 1_000_000_000)
+            pub.publish(msg)
+        node.wait(timeout=60)
+    finally:
+        listener.close()
+        out = stop(node)
+    assert 'recording closed' in out and 'Traceback' not in out, out
+    changed = [t for t, c in read_changes(bag) if 'fault_frequency_scale' in c]
+    assert changed == [pytest.approx(change_frame / hil.FRAME_HZ, abs=1e-12)]
+    live = read_run(bag)
+    csv = tmp_path / 'replay.csv'
+    run_cli('simulate', '--vehicle', str(hil.VEHICLE), '--flight', str(bag),
+            '--duration', str(duration), '--rate', str(hil.FRAME_HZ), '--csv', str(csv))
+    offline = read_run(csv)
+    assert offline.time_s.size == live.time_s.size == frames + 1
+    for column in ('fairing_deflection_m', 'gimbal_main_rad'):
+        scale = max(float(np.abs(live.extra[column]).max()), 1e-12)
+        np.testing.assert_allclose(offline.extra[column], live.extra[column], rtol=0,
+                                   atol=TOL * scale, err_msg=column)

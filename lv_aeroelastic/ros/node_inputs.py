@@ -56,12 +56,15 @@ class NodeInputs:
         """
         Return the time an input arriving now applies from, with the node's flight played to it.
 
-        Never behind the state (a tick may have read the clock later). The node's own flight
-        samples due by then go first, so every input reaches the simulation in time order, as
-        a replay of the recording applies them (a sample left for the next tick would be
-        behind a command or a change applied now).
+        Never behind the state (a tick may have read the clock later). In lockstep the node
+        owns time: the current frame's (the node's clock says nothing about it). The node's
+        own flight samples due by then go first, so every input reaches the simulation in
+        time order, as a replay of the recording applies them (a sample left for the next
+        tick would be behind a command or a change applied now).
         """
-        now_ns = max(self.node.get_clock().now().nanoseconds, self._last_ns)
+        clock_ns = self.lockstep.t_ns if self.lockstep is not None else \
+            self.node.get_clock().now().nanoseconds
+        now_ns = max(clock_ns, self._last_ns)
         self._last_ns = now_ns
         if self.flight is not None:
             self._play_flight((now_ns - self.t0_ns) * 1e-9)
