@@ -63,6 +63,7 @@ def cmd_simulate(args) -> int:
     from .core.params import make_parameters
     from .core.simulation import Simulation
     from .core.vehicle import dominant_parameters
+    from .storage.outputs import check_outputs
     from .storage.runfiles import simulate_to_files
     params = parameters_from(args)
     if args.model:
@@ -92,6 +93,9 @@ def cmd_simulate(args) -> int:
                              f'{MAX_DURATION_S:.0e} s (bag time stamps are int64 ns)')
     vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
                                      if params.vehicle else None)
+    check_outputs({'--csv': args.csv, '--parquet': args.parquet},
+                  [args.params, args.vehicle, params.vehicle,
+                   None if args.flight == 'default' else args.flight], bag=args.out)
     # a flight:=none recording replays in the regime throughout, as it ran
     always = flight is None or flight.always_active
     sim = Simulation(params, always_active=always, vehicle=vehicle)
@@ -140,9 +144,16 @@ def cmd_analyze(args) -> int:
 
 def cmd_plot(args) -> int:
     from .plotting import plot_run
+    from .storage.outputs import check_outputs
     from .storage.runfiles import read_run
     output = read_run(args.run)
     target = args.out or str(Path(args.run).with_suffix('.png'))
+    check_outputs({'--out': target}, [args.run, args.vehicle])
+    from matplotlib.backend_bases import FigureCanvasBase
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if Path(target).suffix.lower().lstrip('.') not in formats:
+        raise ParameterError(f'--out {target}: the picture needs a file type matplotlib '
+                             f'writes ({", ".join("." + f for f in sorted(formats))})')
     plot_run(output, target, title=Path(args.run).name, vehicle=vehicle_from(args))
     print(target)
     return 0
@@ -180,8 +191,11 @@ def cmd_info(args) -> int:
 
 
 def cmd_export(args) -> int:
+    from .storage.outputs import check_outputs
     from .storage.runfiles import read_run, write_csv
-    write_csv(read_run(args.bag), args.csv)
+    output = read_run(args.bag)
+    check_outputs({'--csv': args.csv}, [args.bag])
+    write_csv(output, args.csv)
     print(args.csv)
     return 0
 

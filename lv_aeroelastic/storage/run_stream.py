@@ -12,6 +12,7 @@ duration (issue 7 item 3).
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -44,30 +45,40 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     if csv or parquet or bag:
         run_sizes.check_space(run_sizes.estimate_bytes(sim, samples, duration, csv, parquet,
                                                        bag), samples, rate)
+    from .outputs import check_file_target
+    for path, option in ((csv, 'csv'), (parquet, 'parquet')):
+        if path:
+            check_file_target(path, option)
     if origin_ns is None:
         origin_ns = flight.origin_ns if flight is not None else 0
+    blocks = sim.blocks(duration, rate, flight, progress, changes=changes,
+                        block_samples=block_samples)
     writers = []
     try:
         # each format's module only where it is used (a whole short run costs less than
         # the imports and compilation of the other formats)
-        if csv:
-            from .run_csv import CsvRunWriter
-            writers.append(CsvRunWriter(csv))
-        if parquet:
-            from .run_parquet import ParquetRunWriter
-            writers.append(ParquetRunWriter(parquet))
-        if bag:
+        if bag:   # a new folder, never an existing one; it takes the state before the run
             from .run_bag import BagRunWriter
             writers.append(BagRunWriter.for_simulation(bag, sim, params, flight, origin_ns,
                                                        changes=changes))
+        # the first block before a CSV or Parquet file is opened (truncated): a flight or
+        # change the simulation refuses (an engine the vehicle lacks) leaves it as it was
+        first = next(blocks, None)
+        if csv:
+            from .run_csv import CsvRunWriter
+            writers.insert(0, CsvRunWriter(csv))
+        if parquet:
+            from .run_parquet import ParquetRunWriter
+            writers.insert(1 if csv else 0, ParquetRunWriter(parquet))
     except BaseException:
         for w in writers:
             w.abort()
+            if getattr(w, 'messages', 1) == 0 and hasattr(w, 'discard'):
+                w.discard()   # the bag this run created holds nothing
         raise
     summary = RunSummary()
     try:
-        for block in sim.blocks(duration, rate, flight, progress, changes=changes,
-                                block_samples=block_samples):
+        for block in itertools.chain([first] if first is not None else [], blocks):
             summary.add(block)
             for w in writers:
                 w.write(block)

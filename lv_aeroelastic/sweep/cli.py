@@ -131,6 +131,7 @@ def cmd_rerun(folder: str, case_text: str, out: str, csv: str | None) -> int:
     """
     from .spec import SweepSpec
     from ..core.case import simulate_case
+    from ..storage.outputs import check_outputs
     from ..storage.runfiles import write_bag, write_csv
     folder_path = Path(folder)
     spec_path = folder_path / 'spec.yaml'
@@ -141,6 +142,7 @@ def cmd_rerun(folder: str, case_text: str, out: str, csv: str | None) -> int:
     except ValueError:
         raise ParameterError(f'CASE must be a case number, got {case_text!r}') from None
     spec = SweepSpec.from_file(spec_path)
+    check_outputs({'--csv': csv}, [folder_path, folder_path / 'parts'], bag=out)
     if not 0 <= case < spec.cases:
         raise ParameterError(f"CASE = {case} is outside the sweep's cases [0, {spec.cases - 1}]")
     built = spec.case(case)
