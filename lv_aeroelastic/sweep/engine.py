@@ -309,7 +309,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     store.prepare(spec_hash(data), resume=resume, overwrite=overwrite)
     write_spec(store.path, spec)
     bounds = chunk_bounds(spec.cases, spec.chunk_size)
-    done = dict(bounds) if store.complete else store.done()
+    done = dict(bounds) if store.complete else store.done(check=True)
     tasks = [(data, a, b, solver) for a, b in bounds if done.get(a) != b]
     from tqdm import tqdm
     bar = tqdm(total=spec.cases, initial=spec.cases - sum(b - a for _, a, b, _ in tasks),

@@ -186,14 +186,23 @@ class SweepFolder:
                 pass  # it holds files the sweep did not write: they stay
 
     # parts ----------------------------------------------------------------------------------
-    def done(self) -> dict[int, int]:
-        """Return start: stop of every complete part."""
+    def done(self, check: bool = False) -> dict[int, int]:
+        """
+        Return start: stop of every complete part.
+
+        With ``check``, only the parts whose Parquet footer reads and holds their stop - start
+        rows: a part damaged after it was written (a copy cut short, a disk error; a run's own
+        parts are whole or absent) then counts as not done, and ``--resume`` runs its chunk
+        again, replacing it, instead of failing at the merge after every other chunk.
+        """
         out = {}
         if self.parts_dir.is_dir():
             for item in self.parts_dir.iterdir():
                 match = _PART.match(item.name)
                 if match:
-                    out[int(match.group(1))] = int(match.group(2))
+                    start, stop = int(match.group(1)), int(match.group(2))
+                    if not check or _rows(item) == stop - start:
+                        out[start] = stop
         return out
 
     def write_part(self, start: int, stop: int, table) -> Path:
@@ -242,11 +251,21 @@ def read_table(folder: str | Path):
     """
     import pyarrow as pa
     store = SweepFolder(folder)
-    done = sorted(store.done().items())
+    done = sorted(store.done(check=True).items())
     if not done:
         return _read(store.path / CASES_FILE)
     tables = [_read(store.parts_dir / part_name(a, b)) for a, b in done]
     return pa.concat_tables(tables, promote_options='permissive')
+
+
+def _rows(path: Path) -> int | None:
+    """Return the rows of a Parquet file from its footer, or None when it cannot be read."""
+    import pyarrow.parquet as pq
+    try:
+        with pq.ParquetFile(str(path)) as f:
+            return f.metadata.num_rows
+    except (OSError, ValueError):   # pyarrow's ArrowInvalid is a ValueError
+        return None
 
 
 def _read(path: Path):
@@ -257,5 +276,10 @@ def _read(path: Path):
     (0.3 s of a sweep's whole process) for nothing a sweep file holds.
     """
     import pyarrow.parquet as pq
-    with pq.ParquetFile(str(path)) as f:
-        return f.read()
+    try:
+        with pq.ParquetFile(str(path)) as f:
+            return f.read()
+    except (OSError, ValueError) as err:   # missing, cut short, not Parquet (ArrowInvalid)
+        reason = ' '.join(str(err).split())[:160]
+        raise ParameterError(f'{path}: cannot be read ({reason}); --overwrite runs the sweep '
+                             'again') from None
