@@ -70,7 +70,7 @@ def cmd_simulate(args) -> int:
         params = make_parameters({'model': args.model}, base=params)
     flight = None
     if args.flight:
-        from .storage.flights import read_flight
+        from .storage.flights import is_bag, read_flight
         flight = read_flight(None if args.flight == 'default' else args.flight,
                              args.mach_topic, args.aoa_topic)
     duration = args.duration if args.duration is not None else (
@@ -100,7 +100,7 @@ def cmd_simulate(args) -> int:
     always = flight is None or flight.always_active
     sim = Simulation(params, always_active=always, vehicle=vehicle)
     changes = None
-    if args.flight and args.flight != 'default' and not args.flight.endswith('.csv'):
+    if flight is not None and args.flight != 'default' and is_bag(args.flight):
         from .storage.runfiles import read_changes
         changes = read_changes(args.flight)  # a node's recorded faults: replayed at their times
     update, bar = _progress(duration)

@@ -182,7 +182,7 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
     if path is None:
         return _with_commands(*read_csv_table(config_dir() / 'flights' / DEFAULT_FLIGHT))
     path = Path(path)
-    if path.is_dir() or path.suffix.lower() == '.mcap':
+    if is_bag(path):
         from .bags import read_flight_from_bag  # mcap is imported only for bag flights
         try:
             flight = read_flight_from_bag(path, mach_topic, aoa_topic)
@@ -203,6 +203,12 @@ def read_flight_table(path: str | Path | None = None, mach_topic: str = inputs.M
     if not path.exists():
         raise FlightError(f'flight {path} does not exist')
     raise FlightError(f'flight {path}: unknown format (expected .csv, .mcap or a bag folder)')
+
+
+def is_bag(path: str | Path) -> bool:
+    """Whether a flight path names a bag (a folder or an MCAP file, any case) and not a CSV."""
+    path = Path(path)
+    return path.is_dir() or path.suffix.lower() == '.mcap'
 
 
 def _with_commands(flight: Flight, extra: dict) -> tuple[Flight, dict]:

@@ -57,7 +57,6 @@ def read_changes(path: str | Path) -> list[tuple[float, dict]]:
     (the node's start-up faults come first, at t = 0); ``Simulation.run(..., changes=...)``
     applies them at their times, so the replay reproduces the run.
     """
-    import json
     from .bags import Decoder, read_bag
     contents = read_bag(path)
     names = [t for t in contents.types if t.rsplit('/', 1)[-1] == FAULTS.bag_topic]
@@ -67,9 +66,36 @@ def read_changes(path: str | Path) -> list[tuple[float, dict]]:
     out = []
     for topic, _, _, data in contents.messages:
         if topic == names[0]:
-            record = json.loads(decode(topic, data).data)
-            out.append((float(record['t']), dict(record['changed'])))
+            out.append(_change(path, topic, len(out) + 1, decode(topic, data)))
     return out
+
+
+def _change(path, topic: str, number: int, msg) -> tuple[float, dict]:
+    """
+    Return one recorded change (t, {name: value}); refuse what the node never writes.
+
+    A bag of another tool may have a topic of that name holding anything: a message that is
+    not a JSON object with a finite ``t`` >= 0 and a ``changed`` map is one RecordingError
+    naming it (the values themselves are checked when they are applied, as a live change).
+    """
+    import json
+    text = getattr(msg, 'data', None)
+    where = f'{path}: {topic} message {number}'
+    if not isinstance(text, str):
+        raise RecordingError(f"{where} is not a std_msgs/String of the node's JSON changes")
+    try:
+        record = json.loads(text)
+    except ValueError:
+        raise RecordingError(f'{where} is not JSON: {text[:60]!r}') from None
+    t = record.get('t') if isinstance(record, dict) else None
+    changed = record.get('changed') if isinstance(record, dict) else None
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+        raise RecordingError(f'{where}: "t" must be the seconds since the run start (a finite '
+                             f'number >= 0), got {text[:80]!r}')
+    if not isinstance(changed, dict):
+        raise RecordingError(f'{where}: "changed" must map parameter names to values, got '
+                             f'{text[:80]!r}')
+    return float(t), dict(changed)
 
 
 def _gimbal_columns(decode, topic, grouped, times) -> dict:

@@ -1,0 +1,81 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Flights a careless user gives ``simulate``: each runs, or is one line with exit status 2.
+
+A CSV flight named ``*.CSV`` was read as a CSV and then opened as a bag for its recorded
+changes ("is not an MCAP file"). A bag of another tool whose ``faults`` topic is not the
+node's JSON changes (text, another object, a NaN or negative time) ended in a traceback, or a
+NaN time was taken silently.
+"""
+
+import json
+import shutil
+
+from lv_aeroelastic import cli
+from lv_aeroelastic.storage import messages
+from lv_aeroelastic.storage.bags import BagWriter
+import pytest
+from ros_helpers import CONFIG
+
+FLIGHT = CONFIG / 'flights' / 'transonic_1g.csv'
+
+
+def run(capsys, *args):
+    status = cli.main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err.strip().splitlines()
+
+
+def test_a_flight_csv_in_capitals_flies_as_the_same_csv(tmp_path, capsys):
+    upper = tmp_path / 'PASS.CSV'
+    shutil.copy(FLIGHT, upper)
+    results = []
+    for flight in (FLIGHT, upper):
+        status, out, err = run(capsys, 'simulate', '--flight', flight, '--rate', '100',
+                               '--duration', '2')
+        assert status == 0, err
+        results.append(json.loads(out)['peak_response'])
+    assert results[0] == results[1]
+
+
+def faults_bag(folder, text: str):
+    """Write a bag with a 1 s Mach ramp and one ``faults`` message holding ``text``."""
+    writer = BagWriter(folder)
+    writer.set_origin(0)
+    for name, kind in (('/mach', 'std_msgs/msg/Float64'),
+                       ('/angle_of_attack', 'std_msgs/msg/Float64'),
+                       ('/faults', 'std_msgs/msg/String')):
+        writer.add_topic(name, kind, {})
+    for k in range(11):
+        writer.write('/mach', messages.float64(0.8 + 0.02 * k), k * 100_000_000)
+        writer.write('/angle_of_attack', messages.float64(0.0), k * 100_000_000)
+    writer.write('/faults', messages.string(text), 0)
+    writer.close()
+    return folder
+
+
+@pytest.mark.parametrize('text, needle', [
+    ('hello', 'is not JSON'),
+    ('[1, 2]', '"t" must be'),
+    ('{"x": 1}', '"t" must be'),
+    ('{"t": "abc", "changed": {}}', '"t" must be'),
+    ('{"t": NaN, "changed": {}}', '"t" must be'),
+    ('{"t": -5, "changed": {"frequency_hz": 3}}', '"t" must be'),
+    ('{"t": 0.5, "changed": [1]}', '"changed" must'),
+])
+def test_a_faults_topic_that_is_not_the_nodes_is_one_line(tmp_path, capsys, text, needle):
+    bag = faults_bag(tmp_path / 'other_tool', text)
+    status, _, err = run(capsys, 'simulate', '--flight', bag, '--rate', '100')
+    assert status == 2 and len(err) == 1 and needle in err[0], (status, err)
+    assert '/faults message 1' in err[0]
+
+
+def test_the_nodes_own_changes_still_replay(tmp_path, capsys):
+    bag = faults_bag(tmp_path / 'node', '{"t": 0.5, "changed": {"fault_frequency_scale": 1.1}}')
+    status, out, err = run(capsys, 'simulate', '--flight', bag, '--rate', '100')
+    assert status == 0, err
+    base = faults_bag(tmp_path / 'unchanged', '{"t": 0.5, "changed": {}}')
+    status, unchanged, err = run(capsys, 'simulate', '--flight', base, '--rate', '100')
+    assert status == 0, err
+    assert json.loads(out)['peak_response'] != json.loads(unchanged)['peak_response']
