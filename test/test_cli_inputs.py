@@ -79,3 +79,41 @@ def test_the_nodes_own_changes_still_replay(tmp_path, capsys):
     status, unchanged, err = run(capsys, 'simulate', '--flight', base, '--rate', '100')
     assert status == 0, err
     assert json.loads(out)['peak_response'] != json.loads(unchanged)['peak_response']
+
+
+def test_numbers_with_an_exponent_and_no_dot_are_numbers_in_every_yaml_file(tmp_path, capsys):
+    """
+    ``1e-2`` is a number (YAML 1.2, ROS's parser), not the string PyYAML's YAML 1.1 makes.
+
+    A params file and a vehicle file converted such strings, but a sweep spec refused
+    ``grid: [5e-3, 1e-2]``, ``levels: [1e0]`` and ``cases: 1e1`` as "expected finite numbers,
+    got ['1e0']"; quoted, a value stays a string (and is refused for a number).
+    """
+    params = tmp_path / 'params.yaml'
+    params.write_text((CONFIG / 'paper_example.yaml').read_text().replace(
+        'damping_ratio: 0.01', 'damping_ratio: 1e-2'))
+    results = []
+    for source in (CONFIG / 'paper_example.yaml', params):
+        status, out, err = run(capsys, 'simulate', '--params', source, '--duration', '1')
+        assert status == 0, err
+        results.append(json.loads(out))
+    assert results[0] == results[1]
+    spec = tmp_path / 'spec.yaml'
+    text = f"""
+cases: 1e1
+seed: 1
+base: {{params: {CONFIG / 'paper_example.yaml'}}}
+flight: {{mach_start: 0.84, mach_end: 0.97, acceleration_g: 3.0, aoa_deg: 0.5}}
+after_exit_s: 2e-1
+levels: {{peak_in_regime: [1e0]}}
+dispersions:
+  flow_lag_s: {{grid: [5e-3, 1e-2]}}
+"""
+    spec.write_text(text)
+    args = ('--solver', 'scalar', '--workers', '1', '--no-progress', '--no-plot')
+    status, out, err = run(capsys, 'sweep', spec, '--out', tmp_path / 'sweep', *args)
+    assert status == 0, err
+    assert json.loads(out)['ok'] == 10
+    spec.write_text(text.replace('[5e-3, 1e-2]', '["5e-3", "1e-2"]'))
+    status, _, err = run(capsys, 'sweep', spec, '--out', tmp_path / 'quoted', *args)
+    assert status == 2 and 'takes numbers' in err[0], err

@@ -11,6 +11,7 @@ The values are validated by :mod:`lv_aeroelastic.core.params`; this module only 
 from __future__ import annotations
 
 from pathlib import Path
+import re
 from typing import Any
 
 import yaml
@@ -40,6 +41,15 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                         key_node.start_mark)
                 seen[key] = key_node.start_mark.line + 1
         return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.1 (PyYAML) reads 1e-3, 2E5 and 1e9 (an exponent without a dot) as strings; YAML 1.2,
+# and ROS's own params-file parser, read them as numbers, as a user writing them means. Quoted,
+# they stay strings.
+_UniqueKeyLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)[eE][-+]?[0-9]+$'),
+    list('-+.0123456789'))
 
 
 def decode_text(data: bytes, path: str | Path, what: str) -> str:
