@@ -59,6 +59,13 @@ DEFAULT_LEVELS = {'peak_over_limit_cycle': [0.5, 0.9, 1.0]}
 MAX_CASES = 10 ** 9
 
 
+def _did_you_mean(name: str, known) -> str:
+    """Return ``did you mean 'x'? `` for a near miss of ``known`` (a typo), else ''."""
+    import difflib
+    close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1, cutoff=0.75)
+    return f'did you mean {close[0]!r}? ' if close else ''
+
+
 def _int(name: str, value: Any, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
         raise ParameterError(f'{name}: expected an integer, got {value!r}')
@@ -182,7 +189,8 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
     (kind, args), = body.items()
     where = f'dispersions.{name}.{kind}'
     if kind not in DISTRIBUTIONS:
-        raise ParameterError(f'dispersions.{name}: unknown distribution {kind!r}; known: '
+        raise ParameterError(f'dispersions.{name}: unknown distribution {kind!r}; '
+                             f'{_did_you_mean(kind, DISTRIBUTIONS)}known: '
                              f'{", ".join(DISTRIBUTIONS)}')
     if kind == 'grid':
         if not isinstance(args, (list, tuple)) or not args:
@@ -243,7 +251,8 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
     if name.startswith('flight.'):
         key = name[len('flight.'):]
         if key not in FLIGHT_KEYS:
-            raise ParameterError(f'{name!r}: unknown flight key {key!r}; known: '
+            raise ParameterError(f'{name!r}: unknown flight key {key!r}; '
+                                 f'{_did_you_mean(key, FLIGHT_KEYS)}known: '
                                  f'{", ".join(FLIGHT_KEYS)}')
         return 'flight', key
     if name.split('.', 1)[0] in ('modes', 'flow'):
@@ -251,8 +260,10 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
             raise ParameterError(f'{name!r} is a vehicle path; it needs base: {{vehicle: FILE}}')
         _check_vehicle_path(vehicle_data, name)
         return 'vehicle', name
-    raise ParameterError(f'{name!r} is not a parameter (known: {", ".join(SPEC_BY_NAME)}), '
-                         'a flight.<key> or a vehicle path (modes.<i|name>.<key>, flow.<key>)')
+    known = list(SPEC_BY_NAME) + [f'flight.{key}' for key in FLIGHT_KEYS]
+    raise ParameterError(f'{name!r} is not a parameter; {_did_you_mean(name, known)}known: '
+                         f'{", ".join(SPEC_BY_NAME)}, a flight.<key> or a vehicle path '
+                         '(modes.<i|name>.<key>, flow.<key>)')
 
 
 def _vehicle_api():
@@ -440,16 +451,19 @@ class SweepSpec:
         self.params = make_parameters(values)
 
     def _levels(self, levels: Any) -> dict[str, list[float]]:
-        from ..core.case import ANSWERS
+        """Exceedance levels of any answer, a vehicle's per-sensor peak rates included."""
+        from .results import answer_names
+        answers = answer_names(self)
         out = {k: list(v) for k, v in DEFAULT_LEVELS.items()}
         if levels is None:
             return out
         if not isinstance(levels, Mapping):
             raise ParameterError(f'levels: expected {{answer: [levels]}}, got {levels!r}')
         for name, values in levels.items():
-            if name not in ANSWERS:
-                raise ParameterError(f'levels: {name!r} is not an answer; answers: '
-                                     f'{", ".join(ANSWERS)}')
+            if name not in answers:
+                raise ParameterError(f'levels: {name!r} is not an answer; '
+                                     f'{_did_you_mean(name, answers)}answers: '
+                                     f'{", ".join(answers)}')
             if not isinstance(values, (list, tuple)) or not values:
                 raise ParameterError(f'levels.{name}: expected a list of numbers, got {values!r}')
             out[name] = _numbers(f'levels.{name}', list(values), len(values))
