@@ -117,3 +117,25 @@ dispersions:
     spec.write_text(text.replace('[5e-3, 1e-2]', '["5e-3", "1e-2"]'))
     status, _, err = run(capsys, 'sweep', spec, '--out', tmp_path / 'quoted', *args)
     assert status == 2 and 'takes numbers' in err[0], err
+
+
+@pytest.mark.parametrize('option, source, needle', [
+    ('--params', CONFIG / 'vehicles' / 'two_mode_example.yaml', 'it is a vehicle file'),
+    ('--vehicle', CONFIG / 'paper_example.yaml', 'is a ROS parameters file'),
+])
+def test_a_vehicle_file_and_a_params_file_mixed_up_say_so(capsys, option, source, needle):
+    status, _, err = run(capsys, 'simulate', option, source, '--duration', '0.1')
+    assert status == 2 and len(err) == 1 and needle in err[0], err
+
+
+@pytest.mark.parametrize('text, needle', [
+    ('aeroelastic_nod:\n  ros__parameters: {frequency_hz: 2.0}\n',
+     "did you mean 'aeroelastic_node'?"),
+    ('frequency_hz: 2.0\n', 'must sit under "/**: ros__parameters:"'),
+])
+def test_a_params_file_without_the_node_section_says_what_it_holds(
+        tmp_path, capsys, text, needle):
+    params = tmp_path / 'params.yaml'
+    params.write_text(text)
+    status, _, err = run(capsys, 'simulate', '--params', params, '--duration', '0.1')
+    assert status == 2 and len(err) == 1 and needle in err[0], err

@@ -124,10 +124,25 @@ def load_params_file(path: str | Path, node_name: str = 'aeroelastic_node') -> d
             raise ParameterError(f'parameters file {path}: {key!r} has no ros__parameters map')
         merged.update(section['ros__parameters'])
     if not wildcard and not named:
-        raise ParameterError(
-            f'parameters file {path} has no section for /** or {node_name}')
+        raise ParameterError(f'parameters file {path} has no section for /** or {node_name}'
+                             f'{_section_hint(document, node_name)}')
     merged.pop('use_sim_time', None)
     return merged
+
+
+def _section_hint(document: dict, node_name: str) -> str:
+    """Say what a params file without the node's section holds instead (the likely mix-up)."""
+    import difflib
+    keys = [str(k) for k in document]
+    if {'fairing_station', 'modes'} & set(keys):
+        return ': it is a vehicle file (give it as --vehicle, or vehicle: FILE in a params file)'
+    if any(isinstance(v, dict) and 'ros__parameters' in v for v in document.values()):
+        near = difflib.get_close_matches(node_name, [k.rstrip('/').split('/')[-1] for k in keys],
+                                         n=1, cutoff=0.75)
+        hint = f' (did you mean {node_name!r}?)' if near else ''
+        return f'; its sections: {", ".join(keys)[:120]}{hint}'
+    return (f'; its keys ({", ".join(keys)[:80]}) must sit under "/**: ros__parameters:" (or '
+            f'"{node_name}: ros__parameters:")')
 
 
 def load_vehicle_mapping(path: str | Path) -> dict:
@@ -136,6 +151,10 @@ def load_vehicle_mapping(path: str | Path) -> dict:
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')
+    if 'fairing_station' not in document and any(
+            isinstance(v, dict) and 'ros__parameters' in v for v in document.values()):
+        raise ParameterError(f'vehicle file {path} is a ROS parameters file (it has '
+                             'ros__parameters): give it as --params')
     return document
 
 
