@@ -147,7 +147,7 @@ def cmd_plot(args) -> int:
     from .storage.outputs import check_outputs
     from .storage.runfiles import read_run
     output = read_run(args.run)
-    target = args.out or str(Path(args.run).with_suffix('.png'))
+    target = args.out if args.out is not None else str(Path(args.run).with_suffix('.png'))
     check_outputs({'--out': target}, [args.run, args.vehicle])
     from matplotlib.backend_bases import FigureCanvasBase
     formats = FigureCanvasBase.get_supported_filetypes()

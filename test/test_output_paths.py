@@ -128,3 +128,23 @@ def test_sweep_rerun_never_writes_over_the_sweep_it_reads(tmp_path, capsys):
         refused(capsys, 'sweep', 'rerun', out, '0', '--out', tmp_path / 'bag', '--csv',
                 out / name, needle='is an input')
     assert tree_hash(out) == before
+
+
+@pytest.mark.parametrize('args', [
+    ('simulate', '--duration', '0.1', '--csv', ''),
+    ('simulate', '--duration', '0.1', '--parquet', ' '),
+    ('simulate', '--duration', '0.1', '--out', ''),
+    ('export', CONFIG / 'no_bag_needed', '--csv', ''),
+])
+def test_an_empty_output_name_is_refused_not_ignored(tmp_path, capsys, monkeypatch, args):
+    """``--csv "$OUT"`` with OUT unset ran to exit 0 and wrote nothing (or named the cwd)."""
+    monkeypatch.chdir(tmp_path)
+    if args[0] == 'export':
+        bag = tmp_path / 'run'
+        assert cli.main(['simulate', '--duration', '0.1', '--rate', '100', '--out',
+                         str(bag)]) == 0
+        capsys.readouterr()
+        args = ('export', bag, *args[2:])
+    before = tree_hash(tmp_path)
+    refused(capsys, *args, needle='names no file')
+    assert tree_hash(tmp_path) == before

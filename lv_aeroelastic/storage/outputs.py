@@ -57,6 +57,10 @@ def check_outputs(outputs: dict[str, str | Path | None],
     folder (``--out``; never overwritten: :func:`.bags.unique_bag_path`) is only compared
     with the file outputs.
     """
+    for option, p in [*outputs.items(), ('--out', bag)]:
+        if p is not None and str(p).strip() == '':   # an unset shell variable, say
+            raise ParameterError(f'{option} {str(p)!r} names no file: give a path, or leave the '
+                                 'option out')
     given = {option: Path(p) for option, p in outputs.items() if p}
     files = dict(given)
     if bag:
