@@ -273,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lv_aeroelastic`` console script."""
     args = build_parser().parse_args(argv)
     try:
+        _refuse_empty_inputs(args)
         status = args.func(args)
         sys.stdout.flush()   # a closed pipe shows here, not at interpreter exit
         return status
@@ -286,6 +287,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def _refuse_empty_inputs(args) -> None:
+    """
+    Refuse an input file named by an empty string (``--flight "$F"`` with F unset).
+
+    Left falsy, it would be taken as not given: a run without its flight (in the regime
+    throughout), its vehicle or its parameters, ending with exit 0 as if nothing were wrong.
+    """
+    options = {'params': '--params', 'vehicle': '--vehicle', 'flight': '--flight',
+               'run': 'RUN', 'bag': 'BAG'}
+    for name, shown in options.items():
+        value = getattr(args, name, None)
+        if isinstance(value, str) and value.strip() == '':
+            raise ParameterError(f'{shown} {value!r} names no file: give a path'
+                                 + (', or leave the option out' if shown[0] == '-' else ''))
 
 
 def error_line(err: BaseException) -> str:

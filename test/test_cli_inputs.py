@@ -139,3 +139,15 @@ def test_a_params_file_without_the_node_section_says_what_it_holds(
     params.write_text(text)
     status, _, err = run(capsys, 'simulate', '--params', params, '--duration', '0.1')
     assert status == 2 and len(err) == 1 and needle in err[0], err
+
+
+@pytest.mark.parametrize('args', [
+    ('simulate', '--duration', '0.1', '--flight', ''),
+    ('simulate', '--duration', '0.1', '--vehicle', ' '),
+    ('analyze', '--params', ''),
+    ('info', ''),
+])
+def test_an_empty_input_name_is_refused_not_taken_as_absent(capsys, args):
+    """``--flight "$F"`` with F unset ran without a flight (in the regime throughout), exit 0."""
+    status, _, err = run(capsys, *args)
+    assert status == 2 and len(err) == 1 and 'names no file' in err[0], (status, err)
