@@ -26,8 +26,9 @@ from lv_aeroelastic.core.actuator import GimbalActuator
 from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.engine_forcing import EngineModes, EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine
+from lv_aeroelastic.core.event_search import _root
 from lv_aeroelastic.core.params import make_parameters
-from lv_aeroelastic.core.solver import _root, ModalSystem, Segment
+from lv_aeroelastic.core.segment import ModalSystem, Segment
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import LvAeroelasticError
 from lv_aeroelastic.resources import config_dir

@@ -10,7 +10,7 @@ actuator is a closed form (:class:`~lv_aeroelastic.core.actuator.Piece`), so the
 
 * a polynomial ``c_ie (delta_0 + s R tau)`` (rate-limited, delta'' = 0) or the constant
   ``c_ie delta_c`` (free or at rest), which joins the flow and buffet force's polynomial in
-  the particular solution of :class:`~lv_aeroelastic.core.solver.Segment`; plus
+  the particular solution of :class:`~lv_aeroelastic.core.segment.Segment`; plus
 * for a free piece, ``Re[K_ie exp(lambda_e tau)]`` with ``K_ie = C_e (c_ie + k_ie lambda_e^2)``.
 
 Mode i (poles mu, conj(mu), ``D(z) = (z - mu)(z - conj(mu))``) answers ``exp(lambda tau)``
@@ -45,7 +45,7 @@ import math
 
 import numpy as np
 
-from .solver import Segment
+from .segment import Segment
 
 # a (mode, engine) pair folds into the closed form when |D(lambda)| >= FOLD w_i^2
 FOLD = 1.0
@@ -145,7 +145,7 @@ class _Pair:
 
 class EngineSegment(Segment):
     """
-    A :class:`~lv_aeroelastic.core.solver.Segment` with the engines' forcing added.
+    A :class:`~lv_aeroelastic.core.segment.Segment` with the engines' forcing added.
 
     ``pieces`` are the actuators' closed forms from the segment's start, ``modes`` the
     configuration's :class:`EngineModes`, ``mass`` the generalized masses (for the modal

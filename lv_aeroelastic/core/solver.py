@@ -22,345 +22,25 @@ section 4).
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import threading
 
 import numpy as np
 
 from . import analytic
 from .actuator import GimbalActuator, GimbalState
+from .buffet_force import BuffetForce
+from .engine_forcing import EngineModes, EngineSegment
+from .event_search import _root, EventSearch, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from .flow_state import FairingFlow
-from .timegrid import grid_index, grid_time
+from .segment import ModalSystem, Segment
 from .vehicle import Vehicle, vehicle_from_parameters
 from ..errors import ParameterError, SolverError
 
-SUBSTEPS_PER_PERIOD = 32
-ROOT_XTOL = 1e-13
-SIMULTANEOUS = 1e-12
-BUFFET_PAGE = 4096
-MAX_INSTANT_TOGGLES = 4
 # zero-length events in a row after which the solver gives up (no progress in time: a bug)
 MAX_STALLED_EVENTS = 1000
 
 
-def _triggered(z: np.ndarray, c) -> np.ndarray:
-    """Whether each y is on the changed side of a crossing's level (A-type >=, B-type <)."""
-    g = (z - c.level) * c.direction
-    return g >= 0.0 if c.direction > 0 else g > 0.0
-
-
-def _root(f, df, lo: float, hi: float, f_lo: float) -> float:
-    """
-    Return the root of f in [lo, hi] (f(lo) and f(hi) of opposite signs) to ROOT_XTOL.
-
-    Newton steps on the closed form converge quadratically; a step that leaves the bracket is
-    replaced by bisection, so the iteration cannot fail.
-    """
-    neg = f_lo < 0.0
-    x = 0.5 * (lo + hi)
-    for _ in range(200):
-        fx = f(x)
-        if fx == 0.0:
-            return x
-        if (fx < 0.0) == neg:
-            lo = x
-        else:
-            hi = x
-        d = df(x)
-        step = fx / d if d != 0.0 else math.inf
-        xn = x - step
-        if not lo < xn < hi:
-            xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= ROOT_XTOL or hi - lo <= ROOT_XTOL:
-            return xn
-        x = xn
-    return x
-
-
-@dataclasses.dataclass(frozen=True)
-class ModalSystem:
-    """
-    The constants of the modal equations the solver integrates (MODEL.md section 7).
-
-    ``frequency_scale`` multiplies every mode frequency (a fault: the model error flight
-    software must tolerate); the thresholds and the normalization y_s stay the nominal ones.
-    ``linearized`` replaces, in the regime, the flow-state force by the constant aerodynamic
-    damping and stiffness of Eqs. (39)-(40) at that amplitude, acting on the dominant mode
-    (the single-mode approximation of MODEL.md section 7; exact for one mode).
-    """
-
-    vehicle: Vehicle
-    frequency_scale: float = 1.0
-    linearized: float | None = None
-
-    def __post_init__(self):
-        v = self.vehicle
-        modes = v.modes
-        omega = np.array([m.omega for m in modes]) * self.frequency_scale
-        zeta = np.array([m.damping_ratio for m in modes])
-        object.__setattr__(self, 'phi', np.array(v.fairing_shape))
-        object.__setattr__(self, 'gain', self.phi / np.array([m.generalized_mass_kg
-                                                              for m in modes]))
-        object.__setattr__(self, 'omega', omega)
-        object.__setattr__(self, 'zeta', zeta)
-        object.__setattr__(self, 'y_s', v.static_deflection_m)
-        object.__setattr__(self, 'n', len(modes))
-        lin_w, lin_z = omega.copy(), zeta.copy()
-        if self.linearized is not None:
-            d = v.dominant_mode
-            z_cr = v.critical_deflection
-            r = self.linearized
-            n_stiff = float(analytic.aerodynamic_stiffness(r, z_cr))
-            n_damp = float(analytic.aerodynamic_damping(r, modes[d].frequency_hz,
-                                                        v.flow_lag_s, z_cr))
-            # the share of the fairing force's feedback on the dominant mode's own deflection
-            kappa = self.gain[d] * v.force_n * self.phi[d] / self.y_s
-            w2 = omega[d] ** 2 + kappa * n_stiff
-            c = 2.0 * zeta[d] * omega[d] + 2.0 * kappa * n_damp / omega[d]
-            if w2 <= 0.0:
-                raise ParameterError(f'linearized model: negative stiffness at r = {r:g}')
-            lin_w[d] = math.sqrt(w2)
-            lin_z[d] = c / (2.0 * lin_w[d])
-            if not abs(lin_z[d]) < 1.0:
-                raise ParameterError(f'linearized model: damping ratio {lin_z[d]:g} at r = '
-                                     f'{r:g} is not within (-1, 1)')
-        object.__setattr__(self, 'lin_omega', lin_w)
-        object.__setattr__(self, 'lin_zeta', lin_z)
-        wd = omega * np.sqrt(1.0 - zeta ** 2)
-        object.__setattr__(self, 'window', float(2.0 * math.pi / max(wd.max(), (
-            lin_w * np.sqrt(1.0 - lin_z ** 2)).max())))
-
-        for linear in (False, True):
-            object.__setattr__(self, f'_modes_{linear}', self._mode_constants(linear))
-
-    def constants(self, linear: bool):
-        """(omega, zeta) in force: the linearized ones inside the regime when linear."""
-        return (self.lin_omega, self.lin_zeta) if linear else (self.omega, self.zeta)
-
-    def _mode_constants(self, linear: bool):
-        """Return per mode (w^2, sigma, w_d, 2 sigma, g, phi); sigma, w_d, w^2, 2 sigma, g."""
-        omega, zeta = self.constants(linear)
-        rows = []
-        for w, z, g, ph in zip(omega.tolist(), zeta.tolist(), self.gain.tolist(),
-                               self.phi.tolist()):
-            sigma = z * w
-            rows.append((w * w, sigma, w * math.sqrt(1.0 - z * z), 2.0 * sigma, g, ph))
-        arrays = [np.array(col) for col in zip(*rows)]
-        for array in arrays:
-            array.flags.writeable = False  # shared by every segment of this configuration
-        w2, sigma, wd, two_zw, gain, _ = arrays
-        return rows, sigma, wd, w2, two_zw, gain
-
-    def mode_constants(self, linear: bool):
-        """Return the segments' per-mode constants (computed once per configuration)."""
-        return getattr(self, f'_modes_{linear}')
-
-
-class Segment:
-    """Closed-form solution of every mode from ``t0`` with total force ``a + b (t - t0)``."""
-
-    __slots__ = ('t0', 'q0', 'v0', 'xi0', 'xi1', 'bu0', 'bu1', 'a', 'b', 'sigma', 'wd', 'w2',
-                 'two_zw', 'gain', 'phi', 'Y0', 'Y1', 'terms', 't_end', 'kind', 'toggles',
-                 'amplitude', 'n', 'rows', 'pending', '_columns')
-
-    def __init__(self, system: ModalSystem, t0, q0, v0, xi0, xi1, bu0, bu1, linear=False,
-                 extra=None):
-        # extra: per mode (a_i, b_i, x_i, v_i): a modal acceleration a_i + b_i tau added to
-        # g_i F, and the value x_i and rate v_i at tau = 0 of a particular solution added
-        # outside (the engines' polynomial and exponential parts, core.engine_forcing)
-        rows, self.sigma, self.wd, self.w2, self.two_zw, self.gain = \
-            system.mode_constants(bool(linear))
-        self.t0, self.q0, self.v0 = t0, q0, v0
-        self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
-        fn = 0.0 if linear else system.vehicle.force_n
-        a = fn * xi0 + bu0
-        b = fn * xi1 + bu1
-        self.a, self.b = a, b
-        self.n = system.n
-        # per mode in plain floats: a handful of modes costs less than numpy's call overhead
-        own = []
-        terms = []
-        Y0 = Y1 = 0.0
-        for k, ((w2, sigma, wd, two_zw, g, ph), qi, vi) in enumerate(zip(
-                rows, q0.tolist(), v0.tolist())):
-            if extra is None:
-                p1 = g * b / w2
-                p0 = g * a / w2 - two_zw * p1 / w2
-                y0 = qi - p0
-                yv0 = vi - p1
-            else:
-                ea, eb, ex, ev = extra[k]
-                p1 = (g * b + eb) / w2
-                p0 = (g * a + ea) / w2 - two_zw * p1 / w2
-                y0 = qi - p0 - ex
-                yv0 = vi - p1 - ev
-            c2 = (yv0 + sigma * y0) / wd
-            d2 = -(sigma * yv0 + w2 * y0) / wd
-            own.append((sigma, wd, p0, p1, y0, c2, yv0, d2))
-            Y0 += ph * p0
-            Y1 += ph * p1
-            terms.append((sigma, wd, ph * y0, ph * c2, ph * yv0, ph * d2))
-        # (sigma, wd, p0, p1, y0, c2, yv0, d2) of each mode, for state() at one offset
-        self.rows = own
-        self.phi = system.phi
-        self.Y0, self.Y1, self.terms = Y0, Y1, terms
-        self.t_end = math.inf
-        self.kind = 'open'
-        self.toggles: tuple[int, ...] = ()
-        self.amplitude = 0.0
-        self.pending = None  # a peak's bracket whose root waits until it is needed
-        self._columns = None
-
-    def columns(self) -> tuple[np.ndarray, ...]:
-        """Return p0, p1, y0, c2, yv0, d2 as arrays over the modes (made when first asked)."""
-        if self._columns is None:
-            self._columns = tuple(np.array(c) for c in zip(*self.rows))[2:]
-        return self._columns
-
-    # y_f and its derivatives at one offset (root finding) ---------------------------------
-    def y(self, tau: float) -> float:
-        """Fairing deflection y_f at ``t0 + tau``."""
-        out = self.Y0 + self.Y1 * tau
-        for s, w, a, c, _, _ in self.terms:
-            wt = w * tau
-            out += math.exp(-s * tau) * (a * math.cos(wt) + c * math.sin(wt))
-        return out
-
-    def yd(self, tau: float) -> float:
-        """dy_f/dt at ``t0 + tau``."""
-        out = self.Y1
-        for s, w, _, _, c, d in self.terms:
-            wt = w * tau
-            out += math.exp(-s * tau) * (c * math.cos(wt) + d * math.sin(wt))
-        return out
-
-    def ydd(self, tau: float) -> float:
-        """d2y_f/dt2 at ``t0 + tau``."""
-        out = 0.0
-        for s, w, _, _, c, d in self.terms:
-            wt = w * tau
-            out += math.exp(-s * tau) * ((w * d - s * c) * math.cos(wt)
-                                         - (s * d + w * c) * math.sin(wt))
-        return out
-
-    # many offsets at once ------------------------------------------------------------------
-    def fairing(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """y_f and y_f' at the offsets ``tau`` (one mode: without the (n, N) detour)."""
-        if self.n == 1:
-            s, w, a, c, cv, dv = self.terms[0]
-            e = np.exp(-s * tau)
-            cos = np.cos(w * tau)
-            sin = np.sin(w * tau)
-            return (self.Y0 + self.Y1 * tau + e * (a * cos + c * sin),
-                    self.Y1 + e * (cv * cos + dv * sin))
-        q, v = self.modal(tau)
-        return q @ self.phi, v @ self.phi
-
-    def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
-        t = tau[:, None]
-        p0, p1, y0, c2, yv0, d2 = self.columns()
-        e = np.exp(-self.sigma * t)
-        c = np.cos(self.wd * t)
-        s = np.sin(self.wd * t)
-        q = p0 + p1 * t + e * (y0 * c + c2 * s)
-        v = p1 + e * (yv0 * c + d2 * s)
-        return q, v
-
-    def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """Return q and q' of every mode at one offset."""
-        q, v = [], []
-        for s, w, p0, p1, y0, c2, yv0, d2 in self.rows:
-            e = math.exp(-s * tau)
-            cos, sin = math.cos(w * tau), math.sin(w * tau)
-            q.append(p0 + p1 * tau + e * (y0 * cos + c2 * sin))
-            v.append(p1 + e * (yv0 * cos + d2 * sin))
-        return np.array(q), np.array(v)
-
-    def force_at(self, tau):
-        """Total force F (N) at the offsets ``tau``."""
-        return self.a + self.b * tau
-
-    def acceleration(self, tau, q, v):
-        """Return q'' of every mode from the modal equation (exact, no differencing)."""
-        f = np.asarray(self.force_at(tau))[..., None] if np.ndim(tau) else self.force_at(tau)
-        return self.gain * f - self.two_zw * v - self.w2 * q
-
-    def third(self) -> float:
-        """d3y_f/dt3 at the start (which way y leaves a state where y' = y'' = 0)."""
-        return float(self.phi @ (self.gain * self.b - self.two_zw * (
-            self.gain * self.a - self.two_zw * self.v0 - self.w2 * self.q0) - self.w2 * self.v0))
-
-
-class BuffetForce:
-    """
-    The buffet force b(t) as the solver consumes it (MODEL.md section 8).
-
-    Sample k is at ``t0 + k / rate``; on [t_k, t_k+1] the force is
-    ``s_k (u_k + (u_k+1 - u_k)(t - t_k) rate)``: the generator's unit samples u linear between
-    them, times the RMS scale s_k at the Mach received before t_k. It therefore depends on
-    the seed and the inputs only, never on how the run is cut into blocks or sampled.
-    """
-
-    def __init__(self, generator, spec, t0: float, gain: float = 1.0):
-        self.generator, self.spec, self.t0 = generator, spec, t0
-        self.rate = spec.rate_hz
-        self.gain = gain
-        self.mach = math.nan
-        self._page_k = -1
-        self._page = np.empty(0)
-        self.k = 0
-        self.scale_k = spec.scale(math.nan)
-        # live runs compute the next page on a thread while this one is in use, so a tick
-        # never waits for a page's FFT (the generator is thread-safe; the values are the same)
-        self.prefetch = False
-
-    def _u(self, k: int) -> float:
-        page = k // BUFFET_PAGE
-        if page != self._page_k:
-            self._page = self.generator.unit_samples(page * BUFFET_PAGE,
-                                                     (page + 1) * BUFFET_PAGE + 1)
-            self._page_k = page
-            if self.prefetch:
-                nxt = (page + 1) * BUFFET_PAGE
-                threading.Thread(target=self.generator.unit_samples,
-                                 args=(nxt, nxt + BUFFET_PAGE + 1), daemon=True).start()
-        return float(self._page[k - page * BUFFET_PAGE])
-
-    def warm(self) -> None:
-        """Compute the current page and the next one now (before a real-time run)."""
-        self._u(self.k)
-        nxt = (self.k // BUFFET_PAGE + 1) * BUFFET_PAGE
-        self.generator.unit_samples(nxt, nxt + BUFFET_PAGE + 1)
-
-    def time(self, k: int) -> float:
-        """Time of sample k."""
-        return grid_time(self.t0, k, self.rate)
-
-    def locate(self, t: float) -> None:
-        """Put the current interval at the one that holds t (start, reset)."""
-        self.k = grid_index(self.t0, self.rate, t)
-        self.scale_k = self.spec.scale(self.mach)
-
-    def step(self) -> None:
-        """Move to the next interval; its scale is the one at the latest Mach."""
-        self.k += 1
-        self.scale_k = self.spec.scale(self.mach)
-
-    def value_and_slope(self, t: float) -> tuple[float, float]:
-        """b(t) and db/dt on the current interval (N, N/s)."""
-        u0, u1 = self._u(self.k), self._u(self.k + 1)
-        slope = (u1 - u0) * self.rate
-        s = self.scale_k * self.gain
-        return s * (u0 + slope * (t - self.time(self.k))), s * slope
-
-    def next_time(self) -> float:
-        """End of the current interval."""
-        return self.time(self.k + 1)
-
-
-class ExactSolver:
+class ExactSolver(EventSearch):
     """
     March the modal equations with the two-sided flow-state force of Fig. 2 event to event.
 
@@ -383,11 +63,7 @@ class ExactSolver:
         self._buffet_source = buffet
         # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
         self.actuators = [GimbalActuator(e) for e in self.vehicle.engines]
-        self._engine_segment = None
         if self.actuators:
-            from .engine_forcing import EngineModes, EngineSegment
-            self._engine_segment = EngineSegment
-            self._engine_modes_of = EngineModes
             self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
         self._configure(params)
         self.reset(t0, active, aoa_deg)
@@ -698,70 +374,6 @@ class ExactSolver:
             self._search(seg, limit, ramp, horizon, engine_events)
         return seg
 
-    def _quiet_time(self, seg: Segment, limit: float) -> float:
-        """
-        Return half an offset before which y_f has neither a peak nor a crossing (0: unknown).
-
-        Every term of y_f is ``exp(-s tau) (a cos + c sin)(w tau)`` (Segment.terms), so on
-        [0, limit] ``|y_f'| <= M1`` and ``|y_f''| <= M2`` with each term's amplitude (grown
-        by ``exp(-s limit)`` if s < 0); y_f' keeps its sign while ``|y_f'(0)| > M2 tau`` and
-        y_f stays off a level while ``|y_f(0) - level| > M1 tau``. Half of that leaves the
-        bound's round-off far behind.
-        """
-        if self._at_peak or getattr(seg, 'pairs', None):
-            return 0.0
-        m1, m2 = abs(seg.Y1), 0.0
-        y0, yd0 = seg.Y0, seg.Y1   # y_f and y_f' at 0: each term's a and cv
-        for s, w, a, _, cv, dv in seg.terms:
-            amp = math.hypot(cv, dv) * (math.exp(-s * limit) if s < 0.0 else 1.0)
-            m1 += amp
-            m2 += amp * math.hypot(s, w)
-            y0 += a
-            yd0 += cv
-        quiet = min(limit, abs(yd0) / m2 if m2 > 0.0 else math.inf)
-        for c in self.flow.crossings():
-            quiet = min(quiet, abs(y0 - c.level) / m1 if m1 > 0.0 else math.inf)
-        return 0.5 * quiet if math.isfinite(quiet) else 0.0
-
-    def _search(self, seg: Segment, limit: float, ramp: float, horizon: float,
-                engine_events: tuple) -> None:
-        """Find the segment's first event in [0, limit] and set its end."""
-        kind, tau_end, toggles = self._first_event(seg, limit)
-        if kind is None:
-            if engine_events:
-                kind, toggles = 'actuator', engine_events
-            elif ramp <= horizon:
-                kind = 'ramp'
-            elif self.buffet is not None and limit == self.buffet.next_time() - seg.t0:
-                kind = 'buffet'
-            else:
-                kind = 'window'
-            tau_end = limit
-        elif kind == 'pending':
-            # a peak lies in [lo, hi]: the segment holds at least to lo, and its root (and
-            # whether a crossing comes before it) is found only if the run gets there; a
-            # closed loop's next command usually cuts the segment first
-            seg.pending, toggles = toggles, ()
-        self._set_end(seg, kind, tau_end, toggles)
-
-    def _set_end(self, seg: Segment, kind: str, tau_end: float, toggles: tuple) -> None:
-        if kind == 'buffet':
-            seg.t_end = self.buffet.next_time()  # exactly the sample time, no round-off
-        else:
-            seg.t_end = seg.t0 + tau_end
-            if self.buffet is not None:
-                # t + tau may round past the sample that bounds the segment (core.timegrid)
-                seg.t_end = min(seg.t_end, self.buffet.next_time())
-        seg.kind, seg.toggles = kind, toggles
-
-    def _resolve(self, seg: Segment) -> None:
-        """Do the pending search or peak of ``seg`` (nothing they read has changed since)."""
-        pending, seg.pending = seg.pending, None
-        if pending[0] == 'search':
-            self._search(seg, *pending[1:])
-        else:
-            self._set_end(seg, *self._peak(seg, *pending))
-
     def _build_engines(self, horizon, ramp, xi0, xi1, bu0, bu1):
         """
         Return the segment with the engines' forcing, its horizon and limit, the engines' events.
@@ -782,10 +394,10 @@ class ExactSolver:
         linear = self.linear_active
         modes = self._engine_modes.get(linear)
         if modes is None:  # once per configuration, not per segment
-            modes = self._engine_modes[linear] = self._engine_modes_of(
+            modes = self._engine_modes[linear] = EngineModes(
                 self.system, linear, self._engine_coeffs, [a.lam for a in self.actuators])
-        seg = self._engine_segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
-                                   linear, pieces, modes, self._mass)
+        seg = EngineSegment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1, linear,
+                            pieces, modes, self._mass)
         limit = min(horizon, ramp)
         times = [a.event_time(p, limit, _root) for a, p in zip(self.actuators, pieces)]
         first = min(times)
@@ -794,106 +406,6 @@ class ExactSolver:
             limit = max(first, 0.0)
             events = tuple(k for k, t in enumerate(times) if t - first <= SIMULTANEOUS)
         return seg, horizon, limit, events
-
-    def _first_event(self, seg: Segment, horizon: float):
-        """
-        Earliest peak or threshold crossing in [0, horizon], found on sub-steps.
-
-        Within one sub-step (<= 1/32 of the shortest period) y_f' changes sign at most once,
-        so a grazing double crossing near a peak shows up as a peak first; between peaks y_f
-        is monotone and a sign change of ``y_f - level`` at the sub-step ends brackets the
-        single crossing. A state that starts exactly on a level is resolved by the motion at
-        0+: moving into the changed side of a crossing toggles the side at once.
-        """
-        if horizon != self._grid_horizon:
-            # the same array while the horizon repeats (a closed loop's cuts): an engine
-            # segment keeps its grid's exponentials with it (core.engine_forcing)
-            self._grid_horizon, self._grid_tau = horizon, self.grid * horizon
-        tau = self._grid_tau
-        z, yd = seg.fairing(tau)
-        sv = np.sign(yd)
-        crossings = list(self.flow.crossings())
-        if self._at_peak or sv[0] == 0.0:
-            # starting at a peak, where y' is zero but for round-off: the motion goes the way
-            # the first sub-step shows (y' may only graze zero again: no peak is ever found in
-            # the very step a peak was left, which could repeat it with zero length), else
-            # the way y'' points
-            sv[0] = sv[1] or np.sign(seg.ydd(0.0))
-        if not sv.all():
-            for k in np.flatnonzero(sv == 0.0):
-                sv[k] = sv[k - 1]  # a peak on a grid point counts in the step after it
-        peak_steps = np.flatnonzero(sv[1:] * sv[:-1] < 0.0)
-        last = len(tau) - 1
-        first = int(peak_steps[0]) if peak_steps.size else last
-        hits, instant = [], []
-        if crossings:
-            # grid points 0..first lie before the first peak: y is monotone there, so each
-            # side's state along them changes at most once, and a bisection finds where
-            zl = z[:first + 1].tolist()
-            for c in crossings:
-                level, up = c.level, c.direction > 0
-
-                def on(y, level=level, up=up):
-                    return y >= level if up else y < level  # the changed side (tie-break)
-                start = on(zl[0])
-                if zl[0] == level:
-                    start = on(level + self._motion(seg))  # the state at 0+
-                    if start and self._instant < MAX_INSTANT_TOGGLES:
-                        instant.append(c.side)  # it moves into the changed side at once
-                if start or not on(zl[-1]):
-                    continue
-                lo, hi = 0, len(zl) - 1  # on(zl[lo]) false, on(zl[hi]) true
-                while hi - lo > 1:
-                    mid = (lo + hi) // 2
-                    if on(zl[mid]):
-                        hi = mid
-                    else:
-                        lo = mid
-                hits.append((lo, c))
-        if instant:
-            return 'crossing', 0.0, tuple(instant)
-        if hits:
-            k0 = min(k for k, _ in hits)
-            return self._earliest(seg, [(c, tau[k], tau[k + 1]) for k, c in hits if k == k0])
-        if first == last:
-            return None, horizon, ()
-        lo, hi = float(tau[first]), float(tau[first + 1])  # plain floats: the same bits
-        return 'pending', lo, (lo, hi, crossings)
-
-    def _peak(self, seg: Segment, lo: float, hi: float, crossings):
-        """Return the peak of y_f in [lo, hi] or a crossing before it: kind, offset, toggles."""
-        v_lo = seg.yd(lo)
-        t_peak = lo if v_lo == 0.0 else _root(seg.yd, seg.ydd, lo, hi, v_lo)
-        z_peak = seg.y(t_peak)
-        before_peak = [(c, lo, t_peak) for c in crossings
-                       if _triggered(np.array([seg.y(lo), z_peak]), c).tolist() == [False, True]]
-        if before_peak:
-            return self._earliest(seg, before_peak)
-        return 'peak', t_peak, ()
-
-    @staticmethod
-    def _motion(seg: Segment) -> float:
-        """Which way y leaves its start: by y', else y'', else the third derivative."""
-        sign = math.copysign
-        yd0, ydd0 = seg.yd(0.0), seg.ydd(0.0)
-        if yd0:
-            return sign(1.0, yd0)
-        if ydd0:
-            return sign(1.0, ydd0)
-        third = seg.third()
-        return sign(1.0, third) if third else 0.0
-
-    @staticmethod
-    def _earliest(seg: Segment, brackets):
-        roots = []
-        for c, lo, hi in brackets:
-            def g(x, level=c.level):
-                return seg.y(x) - level
-            g_lo = g(lo)
-            root = lo if g_lo == 0.0 else _root(g, seg.yd, lo, hi, g_lo)
-            roots.append((root, c.side))
-        first = min(r for r, _ in roots)
-        return 'crossing', first, tuple(s for r, s in roots if r - first <= SIMULTANEOUS)
 
     def _close(self, seg: Segment) -> None:
         """Move to the end of ``seg`` and apply its event."""

@@ -45,8 +45,8 @@ from numba import njit, prange
 import numpy as np
 
 from ..core.case import ANSWERS, check_after_exit, FLIGHT_RATE_HZ, flight_spec, G0, run_case
+from ..core.event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from ..core.flow_state import MACH_LIMITS
-from ..core.solver import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from ..errors import LvAeroelasticError
 
 MAX_EVENTS = 10_000_000         # a guard against a case that would never end
@@ -176,7 +176,7 @@ def _zdd(tau, q1, q2, sigma, wd):
 @njit(cache=True)
 def _root(peak, lo, hi, f_lo, level, p0, p1, y0, c2, yv0, d2, sigma, wd, q1, q2, xtol):
     """
-    Root of z - level (or of z' for a ``peak``) in [lo, hi]: solver._root, step for step.
+    Root of z - level (or of z' for a ``peak``) in [lo, hi]: event_search._root, step for step.
 
     f(lo) and f(hi) have opposite signs; Newton steps on the closed form (derivative z',
     resp. z'') converge quadratically, and a step that leaves the shrinking bracket is

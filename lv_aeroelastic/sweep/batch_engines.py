@@ -39,7 +39,7 @@ from numba import njit
 import numpy as np
 
 from ..core.actuator import AT_LIMIT, REST, SUBSTEPS
-from ..core.solver import ROOT_XTOL
+from ..core.event_search import ROOT_XTOL
 
 REST_KIND, FREE, LIMITED_KIND = 0, 1, 2
 DELTA, RATE, COMMAND, LIMITED, LEFT = 0, 1, 2, 3, 4
@@ -176,7 +176,7 @@ def _act_g(x, kind, sign, big_r, piece, amp, const, e):
 
 @njit(cache=True, _nrt=False)
 def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const, e):
-    """solver._root on sign delta' - R (kind 0) or on delta'' (kind 1)."""
+    """event_search._root on sign delta' - R (kind 0) or on delta'' (kind 1)."""
     neg = f_lo < 0.0
     x = 0.5 * (lo + hi)
     for _ in range(200):

@@ -10,7 +10,7 @@ laid out as padded arrays, every case's buffet samples are generated at once by
 :class:`~lv_aeroelastic.core.buffet.BuffetGenerator` arithmetic for all the seeds of a
 spectrum at once: the same u_k, bit for bit; a case longer than a page gets its own
 generator), each interval's Mach scale is taken from
-the flight as :class:`~lv_aeroelastic.core.solver.BuffetForce` takes it (the Mach received
+the flight as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` takes it (the Mach received
 before the interval starts), and :mod:`.batch_vehicle_kernel` runs them all. The answers
 are core/case.py's (``_answers``), from the kernel's values at the regime changes and its
 peaks: equal to the scalar path's to about 1e-12 (the sub-step values come from a
@@ -33,8 +33,8 @@ from .batch_vehicle_kernel import OUT_FIXED, solve_all
 from ..core.buffet import _shaping, BuffetGenerator, BuffetSpec
 from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import ANSWERS, FLIGHT_RATE_HZ
+from ..core.event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from ..core.sensors import station_matrices
-from ..core.solver import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from ..core.timegrid import grid_index
 from ..core.vehicle import vehicle_from_parameters
 

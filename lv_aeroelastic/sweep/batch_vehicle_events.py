@@ -3,7 +3,7 @@
 """
 Events of one segment of several modes, compiled: ExactSolver._first_event for the batch.
 
-The segment is the closed form of core.solver.Segment: ``y_f(tau) = Y0 + Y1 tau + sum_i
+The segment is the closed form of core.segment.Segment: ``y_f(tau) = Y0 + Y1 tau + sum_i
 exp(-sigma_i tau) (ta_i cos(wd_i tau) + tc_i sin(wd_i tau))`` and its derivatives, with the
 per-mode terms already multiplied by phi_i(x_f) as the Segment keeps them. The sub-step values
 that bracket events come from a rotation recurrence (one exp, cos and sin per mode and
@@ -113,7 +113,7 @@ def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
 @njit(cache=True)
 def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p,
           pz, pf):
-    """solver._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
+    """event_search._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
     neg = f_lo < 0.0
     x = 0.5 * (lo + hi)
     for _ in range(200):

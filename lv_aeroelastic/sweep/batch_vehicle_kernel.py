@@ -15,7 +15,7 @@ One case per ``prange`` iteration, the algorithm of
   the closed form (1e-13 s) for a peak or a crossing; the same tie rules at a segment start;
 * the events of each segment as :mod:`.batch_vehicle_events` finds them;
 * the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
-  index and its Mach scale as :class:`~lv_aeroelastic.core.solver.BuffetForce` steps it, and
+  index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
   (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
 * engines (MODEL.md section 10, :mod:`.batch_engines`): at each segment start every actuator's
