@@ -29,9 +29,10 @@ from .flow_state import check_inputs, Regime
 from .params import make_parameters
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
-from .timegrid import grid_count, grid_time, grid_times, samples_in
+from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
+    samples_in
 from .vehicle import Vehicle, vehicle_from_parameters
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
                   'regime_active')
@@ -303,7 +304,6 @@ class Simulation:
     def set_sensor_fault(self, name: str, text: str) -> None:
         """Inject an IMU fault (issue 9): none, off, stuck, bias:<value>, noise:<factor>."""
         if name not in self.sensor_faults:
-            from ..errors import ParameterError
             raise ParameterError(f'fault_{name}: no sensor {name!r}; sensors: '
                                  f'{", ".join(self.sensor_faults) or "none"}')
         self.sensor_faults[name] = SensorFault.parse(text, f'fault_{name}')
@@ -337,6 +337,9 @@ class Simulation:
     # sensors ------------------------------------------------------------------------------
     def _to(self, t: float, imu: bool | None = None) -> None:
         """Advance to t; on the live path (or with ``imu``), take the IMU readings on the way."""
+        if not t < math.inf:
+            # NaN and inf never reach the solver (nor the readings' loop: an endless one)
+            raise ValueError(f'cannot advance to t = {t!r}: not a finite time')
         if (self.collect_imu if imu is None else imu) and t >= self._imu_due \
                 and self._collect_imu(t) == t:
             return  # the last reading was at t: the solver is there and nothing cut it since
@@ -437,12 +440,15 @@ class Simulation:
         whatever the duration.
         """
         if times is None:
+            check_sampling(duration, rate_hz)
             n = samples_in(duration, rate_hz)
             index = range(0, n, block_samples)
             chunks = (grid_times(self.t0, k, min(n, k + block_samples), rate_hz) for k in index)
             t_last = grid_time(self.t0, n - 1, rate_hz)
         else:
             times = np.asarray(times, dtype=float)
+            if times.ndim != 1 or not np.isfinite(times).all() or (np.diff(times) < 0.0).any():
+                raise ParameterError('sample times must be finite and non-decreasing, one axis')
             chunks = (times[k:k + block_samples] for k in range(0, times.size, block_samples))
             t_last = float(times[-1]) if times.size else self.t0
         events = []
@@ -481,6 +487,13 @@ class Simulation:
             progress=None, times: np.ndarray | None = None, changes: list | None = None
             ) -> Output:
         """All of :meth:`blocks` at once (tests, plots, short runs)."""
+        if times is None:
+            check_sampling(duration, rate_hz)
+        n = samples_in(duration, rate_hz) if times is None else np.size(times)
+        if n > RUN_MAX_SAMPLES:
+            raise ParameterError(f'a run of {n:.3g} samples at once would not fit in memory '
+                                 f'(at most {RUN_MAX_SAMPLES:.0e}): iterate over blocks(), '
+                                 'whose memory is bounded, or simulate_to_files')
         return Output.concatenate(list(self.blocks(duration, rate_hz, flight, progress, times,
                                                    changes)))
 

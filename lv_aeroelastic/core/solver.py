@@ -244,8 +244,9 @@ class ExactSolver(EventSearch):
 
     def advance(self, t: float) -> None:
         """Move the state to time ``t`` (>= the current time) exactly."""
-        if t < self.t:
-            raise ValueError(f'cannot go back in time from {self.t} to {t}')
+        if not self.t <= t < math.inf:   # NaN and inf too: they never reach the segments
+            raise ValueError(f'cannot go back in time from {self.t} to {t}' if t < self.t
+                             else f'cannot advance to t = {t!r}: not a finite time')
         if t == self.t and self._at is not None and self._at is self._segment:
             return  # the state is already this segment's at t (moved there): the same bits
         while True:
@@ -270,6 +271,9 @@ class ExactSolver(EventSearch):
         n = times.size
         if n and times[0] < self.t:
             raise ValueError(f'cannot sample at {times[0]} before the current time {self.t}')
+        if n and not (times.ndim == 1 and times[0] >= self.t and math.isfinite(times[-1])
+                      and (n == 1 or (np.diff(times) >= 0.0).all())):
+            raise ValueError('sample times must be finite and non-decreasing (one axis)')
         keys = ['displacement', 'velocity', 'force', 'amplitude', 'fairing_deflection',
                 'buffet']
         out = {k: np.empty(n) for k in keys}

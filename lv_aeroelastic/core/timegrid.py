@@ -25,8 +25,11 @@ of samples (:func:`samples_in`) counts ``--duration 2.3 --rate 100`` as 231 samp
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
+
+from ..errors import ParameterError
 
 DURATION_SLACK = 1e-9
 """Fraction of a sample period by which a duration may fall short of its last sample."""
@@ -69,4 +72,21 @@ def samples_in(duration: float, rate: float) -> int:
     return int(math.floor(duration * rate + DURATION_SLACK)) + 1
 
 
-__all__ = ['grid_count', 'grid_index', 'grid_time', 'grid_times', 'samples_in']
+# Simulation.run holds every column of every sample at once (a vehicle's modal columns and
+# IMU readings: a few hundred bytes a sample); past this a run goes through blocks()
+RUN_MAX_SAMPLES = 50_000_000
+
+
+def check_sampling(duration: float, rate_hz: float) -> None:
+    """Raise ParameterError unless a run of ``duration`` s at ``rate_hz`` can be sampled."""
+    if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or \
+            not 0.0 <= duration < math.inf:
+        raise ParameterError(f'duration must be a finite number of seconds >= 0, got '
+                             f'{duration!r}')
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, numbers.Real) or \
+            not 0.0 < rate_hz < math.inf:
+        raise ParameterError(f'rate must be a finite number of Hz > 0, got {rate_hz!r}')
+
+
+__all__ = ['check_sampling', 'grid_count', 'grid_index', 'grid_time', 'grid_times',
+           'RUN_MAX_SAMPLES', 'samples_in']
