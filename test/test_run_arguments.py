@@ -5,8 +5,8 @@ The core from a plain script, used carelessly: bad run arguments and times are r
 
 A NaN or infinite time never reaches the solver (an infinite one used to spin for ever taking
 IMU readings or building segments), a run's duration and rate are checked as the command line
-checks them, sample times must be finite and in order, and a run too big to hold at once
-points to the bounded-memory blocks.
+checks them, sample times must be finite and in order, a run too big to hold at once
+points to the bounded-memory blocks, and a change with one bad value changes nothing.
 """
 
 import math
@@ -64,3 +64,17 @@ def test_a_non_finite_time_never_reaches_the_solver(call):
     np.testing.assert_array_equal(sim.solver.qd, before[2])
     sim.take_imu(0.02)   # and the run goes on
     assert sim.solver.t == 0.02
+
+
+@pytest.mark.parametrize('changes', [
+    {'fault_imu_fwd': 'bias:0.01', 'fault_frequency_scale': 9.0},
+    {'fault_frequency_scale': 1.1, 'fault_imu_fwd': 'bias:x'},
+    {'fault_frequency_scale': 1.1, 'fault_imu_fwd': 'off', 'fault_imu_nose': 'off'}])
+def test_a_change_with_one_bad_value_changes_nothing(changes):
+    sim = Simulation(make_parameters(), vehicle=load_vehicle(HIL), always_active=False)
+    sim.apply_inputs(0.0, 0.9, 0.0)
+    sim.advance(0.1)
+    faults, params = dict(sim.sensor_faults), sim.params
+    with pytest.raises(ParameterError):
+        sim.change(0.5, changes)
+    assert sim.solver.t == 0.1 and sim.sensor_faults == faults and sim.params is params

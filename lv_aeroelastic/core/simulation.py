@@ -292,21 +292,28 @@ class Simulation:
         The node applies a live parameter change at its time; an offline replay of a bag
         applies the recorded changes the same way, so it reproduces the run.
         """
-        self._to(t)
         model = {k: v for k, v in overrides.items() if not k.startswith('fault_')
                  or k in ('fault_flow_state', 'fault_frequency_scale')}
-        for key, value in overrides.items():
-            if key not in model:
-                self.set_sensor_fault(key[len('fault_'):], value)
-        if model:
-            self.reconfigure(make_parameters(model, base=self.params))
+        # everything checked before anything moves: a refused change changes nothing
+        params = make_parameters(model, base=self.params) if model else None
+        keys = [key for key in overrides if key not in model]
+        for key in keys:
+            self._check_sensor(key[len('fault_'):])
+        sensors = {key[len('fault_'):]: SensorFault.parse(overrides[key], key) for key in keys}
+        self._to(t)
+        self.sensor_faults.update(sensors)
+        if params is not None:
+            self.reconfigure(params)
 
     def set_sensor_fault(self, name: str, text: str) -> None:
         """Inject an IMU fault (issue 9): none, off, stuck, bias:<value>, noise:<factor>."""
+        self._check_sensor(name)
+        self.sensor_faults[name] = SensorFault.parse(text, f'fault_{name}')
+
+    def _check_sensor(self, name: str) -> None:
         if name not in self.sensor_faults:
             raise ParameterError(f'fault_{name}: no sensor {name!r}; sensors: '
                                  f'{", ".join(self.sensor_faults) or "none"}')
-        self.sensor_faults[name] = SensorFault.parse(text, f'fault_{name}')
 
     def reset(self, t: float) -> None:
         """Return the modes to their initial condition at time t."""
