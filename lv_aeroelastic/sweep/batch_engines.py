@@ -38,8 +38,11 @@ import math
 from numba import njit
 import numpy as np
 
+from .kernel_cache import install
 from ..core.actuator import AT_LIMIT, REST, SUBSTEPS
 from ..core.event_search import ROOT_XTOL
+
+install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 REST_KIND, FREE, LIMITED_KIND = 0, 1, 2
 DELTA, RATE, COMMAND, LIMITED, LEFT = 0, 1, 2, 3, 4

@@ -27,6 +27,9 @@ from numba import njit
 
 from .batch import _sign
 from .batch_engines import fairing_terms, grid_rotate, grid_start, pair_xyz
+from .kernel_cache import install
+
+install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
 

@@ -42,6 +42,10 @@ from .batch_engines import act_command, act_event_quick, act_event_time, act_fin
     REST_KIND, third_terms, WINDOW as ACT_WINDOW
 from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
     PEAK, RAMP, WINDOW
+from .kernel_cache import install
+
+install()  # numba caches these kernels keyed by all their sources (kernel_cache)
+
 OUT_FIXED = 9
 
 

@@ -1,0 +1,61 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The batch kernels' numba cache is keyed by every source compiled into them (kernel_cache).
+
+numba keys a cached function by its own file: after an edit of batch_engines.py alone the
+kernel of batch_vehicle_kernel.py, which inlines it, would come from the stale cache. Here
+every cached kernel function's locator stamps its entry with the digest of all the kernel
+sources (and the core constants they freeze), and the digest changes with any one of them.
+Nothing is compiled.
+"""
+
+from lv_aeroelastic.sweep import batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel
+from lv_aeroelastic.sweep import kernel_cache
+from numba import njit
+from numba.core.registry import CPUDispatcher
+
+
+def _dispatchers(module):
+    return [f for f in vars(module).values()
+            if isinstance(f, CPUDispatcher) and f.__module__ == module.__name__]
+
+
+def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
+    modules = (batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel)
+    found = 0
+    for module in modules:
+        for dispatcher in _dispatchers(module):
+            cache = dispatcher._cache
+            if not hasattr(cache, '_impl'):
+                continue   # not cached
+            locator = cache._impl.locator
+            assert type(locator) in kernel_cache.LOCATORS, (module.__name__, dispatcher)
+            stamp = locator.get_source_stamp()
+            assert stamp[1] == kernel_cache.sources_digest()
+            found += 1
+    assert found >= 40   # the four modules hold about 56 cached functions
+    assert {p.name for p in kernel_cache.KERNEL_SOURCES} >= {
+        'batch_engines.py', 'batch_vehicle_kernel.py', 'actuator.py'}
+
+
+def test_the_digest_changes_with_any_one_source(tmp_path):
+    copies = []
+    for k, path in enumerate(kernel_cache.KERNEL_SOURCES):
+        copy = tmp_path / f'{k}_{path.name}'
+        copy.write_bytes(path.read_bytes())
+        copies.append(copy)
+    base = kernel_cache.sources_digest(copies)
+    assert base == kernel_cache.sources_digest()
+    for copy in copies:
+        text = copy.read_bytes()
+        copy.write_bytes(text + b'\n# edited\n')
+        assert kernel_cache.sources_digest(copies) != base, copy.name
+        copy.write_bytes(text)
+
+
+def test_other_numba_functions_keep_numbas_own_locator():
+    @njit(cache=True)
+    def elsewhere(x):
+        return x + 1.0
+    assert type(elsewhere._cache._impl.locator) not in kernel_cache.LOCATORS
