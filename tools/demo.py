@@ -15,13 +15,14 @@ import argparse
 import json
 import os
 from pathlib import Path
-import random
 import signal
 import subprocess
 import sys
 import time
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / 'test'))
+from ros_domain import allocate_domain  # noqa: E402, I100 (test/ros_domain.py, as bench.py)
 
 
 def sourced_environment(install: Path) -> dict:
@@ -38,6 +39,14 @@ def executable(env: dict, name: str) -> str:
     prefix = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
                             text=True, check=True, cwd='/').stdout.strip()
     return os.path.join(prefix, 'lib', 'lv_aeroelastic', name)
+
+
+def own_domain(env: dict) -> dict:
+    """Give ``env`` a DDS domain no other run on the host holds (unless set), loopback only."""
+    if 'ROS_DOMAIN_ID' not in env:   # held by its lock file as long as this process lives
+        env['ROS_DOMAIN_ID'] = str(allocate_domain())
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
 
 
 def main() -> int:
@@ -62,8 +71,7 @@ def main() -> int:
                     '--event-handlers', 'console_direct-'], check=True,
                    stdout=subprocess.DEVNULL)
     env = sourced_environment(out / 'colcon' / 'install')
-    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    own_domain(env)
     node_exe, replay_exe = executable(env, 'aeroelastic_node'), executable(env, 'flight_replay')
 
     from lv_aeroelastic.storage.bags import unique_bag_path

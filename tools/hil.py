@@ -40,7 +40,6 @@ import argparse
 import math
 import os
 from pathlib import Path
-import random
 import signal
 import subprocess
 import sys
@@ -49,6 +48,9 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / 'test'))
+from ros_domain import allocate_domain  # noqa: E402, I100 (test/ros_domain.py, as bench.py)
+
 VEHICLE = ROOT / 'config' / 'vehicles' / 'hil_example.yaml'
 FLIGHT = ROOT / 'config' / 'flights' / 'subsonic_hold.csv'
 GAIN = 0.3            # rad/(rad/s), see the module docstring
@@ -58,8 +60,11 @@ NOTCH = {'depth': 0.02, 'width': 0.5}
 
 def ros_env() -> dict:
     """Return the environment of the two processes: own domain (unless set), loopback only."""
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        # a domain no other run on the host holds (its lock lives as long as this process),
+        # taken once: every run of this process shares it
+        os.environ['ROS_DOMAIN_ID'] = str(allocate_domain())
     env = os.environ.copy()
-    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [p for p in env.get(
         'PYTHONPATH', '').split(os.pathsep) if p])
