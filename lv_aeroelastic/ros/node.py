@@ -24,7 +24,7 @@ and covariances, plus the bending contribution at its arrival time (the bending 
 the plane's angular_velocity axis, the bending acceleration to the plane's
 linear_acceleration axis, no noise of the node's own: the rigid source carries the sensor
 errors), and the node's own readings of that sensor are withheld; they resume when the rigid
-input stops.
+input stops. Not in lockstep (inputs.RIGID_IMU): there it is dropped with a warning.
 
 Faults (issue 9) are parameters: ``fault_flow_state``, ``fault_frequency_scale`` and one
 ``fault_<sensor>`` per vehicle sensor (none, off, stuck, bias:<value>, noise:<factor>).

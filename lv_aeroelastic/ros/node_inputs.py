@@ -122,7 +122,17 @@ class NodeInputs:
 
     def _on_rigid(self, name: str, msg: Imu) -> None:
         """Republish a rigid-body IMU message plus the bending contribution now."""
-        if not self.active or self.t0_ns is None:
+        if not self.active:
+            return
+        if self.lockstep is not None:
+            # not a lockstep input (the table's live[1]): no frame to place it in, and taken
+            # it would withhold the readings the flight software answers each frame with
+            self.counters['dropped_inputs'] += 1
+            self.node.get_logger().warn(
+                f'dropped {inputs.RIGID_IMU.topic_of(name)}: the rigid overlay is not taken '
+                'in lockstep', throttle_duration_sec=1.0)
+            return
+        if self.t0_ns is None:
             return
         now_ns = self._arrival_ns()
         self._rigid_ns[name] = now_ns

@@ -1,0 +1,90 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Inputs a lockstep node does not take, or takes at its own time (storage/inputs.py's table).
+
+The test is the flight software: it answers each frame itself (stamped at the frame), so what
+the node records is a function of the answers and of what the test sends between them.
+"""
+
+import math
+from pathlib import Path
+import sys
+
+from lv_aeroelastic.storage.bags import Decoder, read_bag
+import numpy as np
+import pytest
+from ros_helpers import Listener, ROOT, start, stop
+
+sys.path.insert(0, str(ROOT / 'tools'))
+import hil  # noqa: E402, I100  (tools/hil.py: the node's lockstep arguments)
+
+pytestmark = pytest.mark.ros
+DURATION = 0.2
+FRAMES = int(DURATION * hil.FRAME_HZ)
+
+
+def imu_stamps(bag: Path, sensor: str) -> np.ndarray:
+    """Return the header stamps (ns) of every recorded ``imu/<sensor>`` message."""
+    contents = read_bag(bag)
+    assert contents.complete
+    names = [t for t in contents.types if t.endswith(f'/imu/{sensor}')]
+    assert len(names) == 1, sorted(contents.types)
+    decode = Decoder(contents)
+    stamps = [decode(name, data).header.stamp for name, _, _, data in contents.messages
+              if name == names[0]]
+    return np.array([s.sec * 1_000_000_000 + s.nanosec for s in stamps], dtype=np.int64)
+
+
+def answer_frames(listener, pub, frames: int, between=None) -> None:
+    """Answer frames 0..frames-1 as the flight software does; ``between(j)`` before each."""
+    from sensor_msgs.msg import JointState
+    for j in range(frames):
+        assert listener.wait_for('/clock', j + 1, timeout=60), f'no frame {j}'
+        if between is not None:
+            between(j)
+        msg = JointState(name=['main'], position=[0.002 * math.sin(j / 7.0)])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
+            round(j * 1e9 / hil.FRAME_HZ), 1_000_000_000)
+        pub.publish(msg)
+
+
+def test_a_rigid_imu_in_lockstep_does_not_withhold_the_readings(tmp_path):
+    """
+    imu/<sensor>/rigid is not a lockstep input (no stamp to place it in a frame).
+
+    Taken, it withheld the node's own readings of that sensor for input_timeout_s: a flight
+    software waiting for the reading due at a frame (flight_software_example) never answered
+    it, and the node hung. Every reading on the sensor's grid must be recorded.
+    """
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+    bag = tmp_path / 'rigid'
+    node = start('lv_aeroelastic.ros.node',
+                 *hil.node_args(hil.VEHICLE, hil.FLIGHT, DURATION, bag))
+    listener = Listener('rigid_lockstep')
+    try:
+        listener.listen(Clock, '/clock', qos=FRAMES + 10)
+        pub = listener.node.create_publisher(JointState, 'gimbal_command', FRAMES + 10)
+        rigid = listener.node.create_publisher(Imu, 'imu/imu_fwd/rigid', 10)
+
+        def send_rigid(j):
+            if j == 10:
+                msg = Imu()
+                msg.header.frame_id = 'rigid_body'
+                msg.angular_velocity.y = math.nan   # odd content too: nothing may change
+                for _ in range(20):
+                    if rigid.get_subscription_count():
+                        break
+                    listener.wait_for('never', timeout=0.05)
+                rigid.publish(msg)
+                listener.wait_for('never', timeout=0.3)   # the node has it
+        answer_frames(listener, pub, FRAMES, send_rigid)
+        node.wait(timeout=60)
+    finally:
+        listener.close()
+        out = stop(node)
+    assert 'recording closed' in out and 'Traceback' not in out, out
+    grid = np.round(np.arange(FRAMES + 1) * 1e9 / hil.FRAME_HZ).astype(np.int64)
+    for sensor in ('imu_fwd', 'imu_aft'):
+        np.testing.assert_array_equal(imu_stamps(bag, sensor), grid, err_msg=sensor)
