@@ -74,7 +74,7 @@ from std_srvs.srv import Trigger
 
 from .lockstep import Lockstep
 from .main import run
-from .node_inputs import NodeInputs
+from .node_inputs import CATCH_UP_NS, NodeInputs
 from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
 from ..core.params import make_parameters, quote_hint, SPEC_BY_NAME, SPECS
@@ -93,6 +93,11 @@ NODE_NAME = 'aeroelastic_node'
 PADDED = {JointState: interface.JOINT_STATE, Imu: interface.IMU}  # CDR with alignment gaps
 OUTPUT_DEPTH = 10
 MAX_JOINT_LAYOUTS = 64   # recorded JointState layouts cached (names, lengths); then serialized
+# A clock more than CATCH_UP_NS ahead of the simulation (a /clock jump, a stalled process) is
+# caught up in steps of CATCH_UP_STEP_NS of simulated time, for at most CATCH_UP_WALL_S of wall
+# time per tick, so the node keeps serving its services, inputs and signals meanwhile
+CATCH_UP_STEP_NS = 1_000_000_000
+CATCH_UP_WALL_S = 0.1
 # faults that are parameters of SPECS; a sensor's is fault_<sensor>
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
 # parameters the simulation does not read: a live change of one is not a simulation change
@@ -558,6 +563,7 @@ class Runtime(NodeInputs, NodeOutputs):
     def _start(self, now_ns: int) -> None:
         """Start the simulation clock at the first tick (t = 0 at now_ns)."""
         self.t0_ns = now_ns
+        self._last_ns = max(self._last_ns, now_ns)
         if self.recorder is not None:
             self.recorder.set_origin(now_ns)
         for index, msg in sorted(self._pending.items()):
@@ -579,6 +585,8 @@ class Runtime(NodeInputs, NodeOutputs):
             self._start(now_ns)
         if now_ns < self._last_ns:
             return  # the clock went back (sim time restarted); hold until it catches up
+        if now_ns - self._last_ns > CATCH_UP_NS:
+            now_ns = self._catch_up(now_ns)
         self._last_ns = now_ns
         t = (now_ns - self.t0_ns) * 1e-9
         sim = self.sim
@@ -603,6 +611,26 @@ class Runtime(NodeInputs, NodeOutputs):
         duration = self.params.duration_s
         if duration > 0.0 and t >= duration:
             self.finish(f'{t:.3f} s simulated (duration_s)')
+
+    def _catch_up(self, clock_ns: int) -> int:
+        """
+        Advance towards a clock far ahead in bounded steps; return the time reached.
+
+        Every IMU reading and flight sample on the way goes out as usual; what is left is
+        caught up at the next ticks (an hour's jump at 400 Hz IMUs is minutes of work).
+        """
+        deadline = time.monotonic() + CATCH_UP_WALL_S
+        t_ns = self._last_ns
+        while t_ns < clock_ns - CATCH_UP_STEP_NS and time.monotonic() < deadline:
+            t_ns += CATCH_UP_STEP_NS
+            self.advance_to(t_ns)
+            self._last_ns = t_ns
+        if t_ns < clock_ns - CATCH_UP_STEP_NS:
+            self.node.get_logger().warn(
+                f'{(clock_ns - t_ns) * 1e-9:.1f} s behind the clock (it jumped ahead): '
+                'catching up', throttle_duration_sec=5.0)
+            return t_ns
+        return clock_ns
 
     def emit(self, now_ns: int, age: float = 0.0) -> None:
         """Advance to now_ns (the node's flight on the way): its IMU readings, the outputs."""

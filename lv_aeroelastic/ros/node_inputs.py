@@ -21,6 +21,10 @@ from ..storage import inputs, topics as interface
 from ..storage.cdr_layouts import JointStateFields, parse_joint_state
 
 AXES = ('x', 'y', 'z')
+# a clock further ahead of the simulation than this (more than any tick period: rate_hz >= 1)
+# jumped: the ticks catch it up in steps (Runtime._catch_up), and an input meanwhile applies
+# at the time the simulation has reached
+CATCH_UP_NS = 10_000_000_000
 
 
 class NodeInputs:
@@ -62,8 +66,12 @@ class NodeInputs:
         time order, as a replay of the recording applies them (a sample left for the next
         tick would be behind a command or a change applied now).
         """
-        clock_ns = self.lockstep.t_ns if self.lockstep is not None else \
-            self.node.get_clock().now().nanoseconds
+        if self.lockstep is not None:
+            clock_ns = self.lockstep.t_ns
+        else:
+            clock_ns = self.node.get_clock().now().nanoseconds
+            if clock_ns - self._last_ns > CATCH_UP_NS:
+                clock_ns = self._last_ns   # far behind a clock that jumped: ticks catch up
         now_ns = max(clock_ns, self._last_ns)
         self._last_ns = now_ns
         if self.flight is not None:
