@@ -441,7 +441,8 @@ class Runtime(NodeInputs, NodeOutputs):
     def _publish_faults(self, t: float, changed: dict, now_ns: int) -> None:
         msg = String(data=faults_text(t, changed, self.fault_values()))
         self.pubs[interface.FAULTS].publish(msg)
-        self._record(self.names[interface.FAULTS], msg, now_ns)
+        # recorded while inactive too (managed): the change applies then, so a replay needs it
+        self._record(self.names[interface.FAULTS], msg, now_ns, inactive=True)
 
     # recording ----------------------------------------------------------------------------
     def _start_recording(self, path: str) -> None:
@@ -482,10 +483,10 @@ class Runtime(NodeInputs, NodeOutputs):
                        inputs.FAULTS.qos(sensor_qos))
         sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
 
-    def _record(self, topic: str, msg, t_ns: int) -> None:
-        """Record a message object (serialized now: the caller may change it afterwards)."""
+    def _record(self, topic: str, msg, t_ns: int, inactive: bool = False) -> None:
+        """Record a message object (serialized now; ``inactive``: even while not active)."""
         live = self.live is not None and self.live.wants(topic)
-        if self.active and (self.recorder is not None or live):
+        if (self.active or inactive) and (self.recorder is not None or live):
             kind, padded = type(msg), None
             # a Float64 is its 12 bytes, a JointState (gimbal_command) packed by its layout
             data = float64(msg.data) if kind is Float64 else \
