@@ -14,7 +14,7 @@ import sys
 from lv_aeroelastic.storage.bags import Decoder, read_bag
 import numpy as np
 import pytest
-from ros_helpers import Listener, ROOT, start, stop
+from ros_helpers import call, Listener, ROOT, start, stop
 
 sys.path.insert(0, str(ROOT / 'tools'))
 import hil  # noqa: E402, I100  (tools/hil.py: the node's lockstep arguments)
@@ -88,3 +88,34 @@ def test_a_rigid_imu_in_lockstep_does_not_withhold_the_readings(tmp_path):
     grid = np.round(np.arange(FRAMES + 1) * 1e9 / hil.FRAME_HZ).astype(np.int64)
     for sensor in ('imu_fwd', 'imu_aft'):
         np.testing.assert_array_equal(imu_stamps(bag, sensor), grid, err_msg=sensor)
+
+
+def test_a_live_lockstep_timeout_takes_effect():
+    """lockstep_timeout_s is live: lowered while a frame waits, the late answer is reported."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={hil.VEHICLE}',
+                 '-p', f'flight:={hil.FLIGHT}', '-p', 'lockstep:=true',
+                 '-p', 'lockstep_timeout_s:=3600.0')
+    listener = Listener('timeout_listener')
+    try:
+        listener.listen(Clock, '/clock')
+        listener.listen(DiagnosticArray, '/diagnostics')
+        listener.node.create_publisher(JointState, 'gimbal_command', 10)
+        client = listener.node.create_client(SetParameters, 'aeroelastic_node/set_parameters')
+        assert listener.wait_for('/clock', 1, timeout=60), 'frame 0 never came'
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.2)
+        answer = call(client, SetParameters.Request(parameters=[
+            Parameter(name='lockstep_timeout_s', value=value)]))
+        assert answer.results[0].successful, answer.results[0].reason
+        # frame 0 waits on (nobody answers): the new timeout passes, the warning goes out
+        assert listener.wait_for('/diagnostics', 1, timeout=20), 'no late-answer warning'
+        text = listener.got('/diagnostics')[0][1].status[0].message
+        assert 'waiting' in text and 'frame 0' in text, text
+    finally:
+        listener.close()
+        out = stop(node)
+    assert 'still waiting' in out and 'Traceback' not in out, out

@@ -404,6 +404,8 @@ class Runtime(NodeInputs, NodeOutputs):
         changed.update(sensors)
         if changed and self.sim is not None:
             self._change(changed)
+        if self.lockstep is not None:   # live: the next watch of a waiting frame uses it
+            self.lockstep.timeout_s = self.params.lockstep_timeout_s
         if self.params.rate_hz != old.rate_hz and self.timer is not None:
             self.timer.cancel()
             self.node.destroy_timer(self.timer)
