@@ -377,6 +377,14 @@ class Runtime(NodeInputs, NodeOutputs):
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         if self.params is None:
             return SetParametersResult(successful=True)
+        sim_time = self.node.get_parameter('use_sim_time').value
+        if self.sim is not None and self.t0_ns is not None and any(
+                p.name == 'use_sim_time' and p.value != sim_time for p in parameters):
+            # the simulation's time is tied to its clock: the other time base is a jump of
+            # decades (it would stop for good, or catch up for ever)
+            return SetParametersResult(successful=False, reason='use_sim_time cannot change '
+                                       'once the simulation clock has started: restart the '
+                                       'node')
         specs, sensors = self._split(parameters)
         if self.lockstep is not None and 'rate_hz' in specs:
             return SetParametersResult(successful=False, reason='rate_hz cannot change in '
