@@ -9,6 +9,7 @@ the node records is a function of the answers and of what the test sends between
 
 import math
 from pathlib import Path
+import subprocess
 import sys
 
 from lv_aeroelastic.storage.bags import Decoder, read_bag
@@ -119,3 +120,21 @@ def test_a_live_lockstep_timeout_takes_effect():
         listener.close()
         out = stop(node)
     assert 'still waiting' in out and 'Traceback' not in out, out
+
+
+def test_the_example_says_why_a_frame_waits_for_a_reading_that_never_comes(tmp_path):
+    """flight_software_example at imu_rate_hz 400 on a 200 Hz sensor: a hint, not silence."""
+    vehicle = tmp_path / 'slow_imus.yaml'
+    vehicle.write_text(hil.VEHICLE.read_text().replace('rate_hz: 400', 'rate_hz: 200'))
+    fsw = start('lv_aeroelastic.ros.flight_software_example', '-p', 'gain:=0.1')
+    node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={vehicle}', '-p', 'flight:=default',
+                 '-p', 'lockstep:=true', '-p', 'duration_s:=0.1')
+    try:
+        # frame 1 (2.5 ms) waits for a reading at 2.5 ms the sensor never takes: no end
+        with pytest.raises(subprocess.TimeoutExpired):
+            node.wait(timeout=8)
+    finally:
+        out = stop(node)
+        fsw_out = stop(fsw)
+    assert 'frame 1' in out and 'still waiting' in out, out
+    assert 'set imu_rate_hz' in fsw_out and 'Traceback' not in fsw_out, fsw_out

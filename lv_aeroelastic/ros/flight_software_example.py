@@ -26,7 +26,9 @@ reading's stamp. Once it hears ``/clock`` (an aeroelastic_node in lockstep owns 
 answers every frame t_j instead, stamped t_j, as soon as the reading due at the last IMU grid
 time <= t_j has arrived (so a frame between readings is answered with the command held from
 the last one, and the answer never depends on which topic DDS delivered first). Readings are
-processed in stamp order, so the same readings give the same commands, bit for bit.
+processed in stamp order, so the same readings give the same commands, bit for bit. So
+``imu_rate_hz`` must be the sensor's rate: a frame waiting for a reading the sensor never
+takes (a slower sensor) waits for ever, and after WAIT_WARN_S the node says so.
 
 The three topics travel as their CDR bytes (rclpy's ``raw=True`` and serialized publishing):
 the loop reads one stamp and three rates of each Imu and the stamp of each Clock
@@ -48,8 +50,10 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 import rclpy
+from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -64,6 +68,7 @@ from ..storage.cdr_layouts import clock_ns, command_layout, imu_angular_velocity
 
 NODE_NAME = 'flight_software_example'
 DEPTH = 100   # reliable keep-last: deeper than any frame's readings
+WAIT_WARN_S = 2.0   # wall seconds a frame waits for its reading before the hint
 
 FSW_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('imu', str, 'imu_fwd', '', 'the sensor whose gyro the loop reads (imu/<imu>)',
@@ -82,7 +87,8 @@ FSW_SPECS: tuple[ParamSpec, ...] = (
               0.0, 1.0, group='node', live=False),
     ParamSpec('notch_width', float, 0.5, '', 'zeta_p of the poles (wider with more)',
               0.01, 2.0, group='node', live=False),
-    ParamSpec('imu_rate_hz', float, 400.0, 'Hz', 'reading rate the filter is discretized at',
+    ParamSpec('imu_rate_hz', float, 400.0, 'Hz', 'the sensor\'s reading rate: the filter is '
+              'discretized at it, lockstep frames wait for the reading on its grid',
               1.0, 100000.0, group='node', live=False),
 )
 
@@ -139,6 +145,8 @@ class FlightSoftwareExample(Node):
         self.last_frame_ns = -1        # the latest frame time heard on /clock
         self.frame_step_ns = None      # their spacing while even (0: uneven, never predicted)
         self.readings = 0
+        self._waiting = (None, 0.0, False)   # (frame, wall time it began waiting, warned)
+        self.create_timer(0.5, self._watch, clock=WallClock(clock_type=ClockType.STEADY_TIME))
         self.pub = self.create_publisher(JointState, inputs.GIMBAL_COMMAND.topic, DEPTH)
         # the JointState (name [engine], position [delta_c]; empty without an engine) as CDR
         self.pack = command_layout([self.engine] if self.engine else []).packer()
@@ -196,6 +204,26 @@ class FlightSoftwareExample(Node):
             t_ns = self.frames.pop(0)
             self._publish(t_ns)
             self.answered_ns = t_ns
+
+    def _watch(self) -> None:
+        """
+        Say why a frame is not answered: its reading never came (imu_rate_hz not the sensor's).
+
+        The frame waits for the reading at the last grid time k / imu_rate_hz <= t_j; a sensor
+        slower than that grid has none there, so the frame (and the node in lockstep) waits
+        for ever. The answer is not guessed (a late reading would change the run): it is said.
+        """
+        frame = self.frames[0] if self.frames else None
+        since, warned = self._waiting[1:] if frame == self._waiting[0] else (time.monotonic(),
+                                                                             False)
+        if frame is not None and not warned and time.monotonic() - since > WAIT_WARN_S:
+            warned = True
+            self.get_logger().warn(
+                f'frame {frame * 1e-9:.6f} s waits for the imu reading stamped '
+                f'{self._due_ns(frame) * 1e-9:.6f} s (the imu_rate_hz = {self.rate_hz:g} Hz '
+                f'grid); the last came at {self.last_reading_ns * 1e-9:.6f} s. If the sensor '
+                'runs at another rate, set imu_rate_hz to it')
+        self._waiting = (frame, since, warned)
 
     def _publish(self, t_ns: int) -> None:
         self.pub.publish(self.pack(t_ns, [self.command] if self.engine else []))
