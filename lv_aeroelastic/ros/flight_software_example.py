@@ -87,7 +87,7 @@ FSW_SPECS: tuple[ParamSpec, ...] = (
               0.0, 1.0, group='node', live=False),
     ParamSpec('notch_width', float, 0.5, '', 'zeta_p of the poles (wider with more)',
               0.01, 2.0, group='node', live=False),
-    ParamSpec('imu_rate_hz', float, 400.0, 'Hz', 'the sensor\'s reading rate: the filter is '
+    ParamSpec('imu_rate_hz', float, 400.0, 'Hz', "the sensor's reading rate: the filter is "
               'discretized at it, lockstep frames wait for the reading on its grid',
               1.0, 100000.0, group='node', live=False),
 )
