@@ -252,9 +252,14 @@ def _record_then(sig, tmp_path, ticks):
     return bag, heard, on_disk, out
 
 
-def test_sigterm_finishes_the_file(tmp_path):
-    """SIGTERM: the bag is complete (summary, metadata) and holds at least every output heard."""
-    bag, heard, _, out = _record_then(signal.SIGTERM, tmp_path, 1000)
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGHUP], ids=['SIGTERM', 'SIGHUP'])
+def test_sigterm_finishes_the_file(tmp_path, sig):
+    """
+    SIGTERM: the bag is complete (summary, metadata) and holds at least every output heard.
+
+    SIGHUP (the terminal or ssh session closed) too: by default it ended the process at once.
+    """
+    bag, heard, _, out = _record_then(sig, tmp_path, 1000)
     assert 'recording closed' in out and 'Traceback' not in out
     contents = read_bag(bag)
     assert contents.complete

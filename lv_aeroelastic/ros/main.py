@@ -3,8 +3,8 @@
 """
 The ``main()`` shared by the lv_aeroelastic nodes: init, spin, quiet clean shutdown.
 
-SIGINT and SIGTERM only ask the executor to stop (no KeyboardInterrupt raised at a random
-point), so the node's ``close()`` always runs and a recording is finished, not cut.
+SIGINT, SIGTERM and SIGHUP only ask the executor to stop (no KeyboardInterrupt raised at a
+random point), so the node's ``close()`` always runs and a recording is finished, not cut.
 
 Every ``--params-file`` of the ROS arguments is read first by the project's one YAML reader
 (:func:`lv_aeroelastic.storage.config.read_yaml`), as the offline tool reads it: ROS's own
@@ -91,7 +91,9 @@ def run(name: str, make_node: Callable, errors: tuple = (), args=None) -> int:
     def request_stop(signum, _frame):
         stop.append(signum)
 
-    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    # SIGHUP: the terminal or ssh session went away (by default it ends the process at once)
+    previous = {s: signal.signal(s, request_stop)
+                for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     node = None
     code = 0
     try:
