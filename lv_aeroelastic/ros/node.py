@@ -24,7 +24,7 @@ and covariances, plus the bending contribution at its arrival time (the bending 
 the plane's angular_velocity axis, the bending acceleration to the plane's
 linear_acceleration axis, no noise of the node's own: the rigid source carries the sensor
 errors), and the node's own readings of that sensor are withheld; they resume when the rigid
-input stops.
+input stops. Not in lockstep (inputs.RIGID_IMU): there it is dropped with a warning.
 
 Faults (issue 9) are parameters: ``fault_flow_state``, ``fault_frequency_scale`` and one
 ``fault_<sensor>`` per vehicle sensor (none, off, stuck, bias:<value>, noise:<factor>).
@@ -74,7 +74,7 @@ from std_srvs.srv import Trigger
 
 from .lockstep import Lockstep
 from .main import run
-from .node_inputs import NodeInputs
+from .node_inputs import CATCH_UP_NS, NodeInputs
 from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
 from ..core.params import make_parameters, quote_hint, SPEC_BY_NAME, SPECS
@@ -93,6 +93,11 @@ NODE_NAME = 'aeroelastic_node'
 PADDED = {JointState: interface.JOINT_STATE, Imu: interface.IMU}  # CDR with alignment gaps
 OUTPUT_DEPTH = 10
 MAX_JOINT_LAYOUTS = 64   # recorded JointState layouts cached (names, lengths); then serialized
+# A clock more than CATCH_UP_NS ahead of the simulation (a /clock jump, a stalled process) is
+# caught up in steps of CATCH_UP_STEP_NS of simulated time, for at most CATCH_UP_WALL_S of wall
+# time per tick, so the node keeps serving its services, inputs and signals meanwhile
+CATCH_UP_STEP_NS = 1_000_000_000
+CATCH_UP_WALL_S = 0.1
 # faults that are parameters of SPECS; a sensor's is fault_<sensor>
 MODEL_FAULTS = ('fault_flow_state', 'fault_frequency_scale')
 # parameters the simulation does not read: a live change of one is not a simulation change
@@ -372,6 +377,14 @@ class Runtime(NodeInputs, NodeOutputs):
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         if self.params is None:
             return SetParametersResult(successful=True)
+        sim_time = self.node.get_parameter('use_sim_time').value
+        if self.sim is not None and self.t0_ns is not None and any(
+                p.name == 'use_sim_time' and p.value != sim_time for p in parameters):
+            # the simulation's time is tied to its clock: the other time base is a jump of
+            # decades (it would stop for good, or catch up for ever)
+            return SetParametersResult(successful=False, reason='use_sim_time cannot change '
+                                       'once the simulation clock has started: restart the '
+                                       'node')
         specs, sensors = self._split(parameters)
         if self.lockstep is not None and 'rate_hz' in specs:
             return SetParametersResult(successful=False, reason='rate_hz cannot change in '
@@ -399,6 +412,8 @@ class Runtime(NodeInputs, NodeOutputs):
         changed.update(sensors)
         if changed and self.sim is not None:
             self._change(changed)
+        if self.lockstep is not None:   # live: the next watch of a waiting frame uses it
+            self.lockstep.timeout_s = self.params.lockstep_timeout_s
         if self.params.rate_hz != old.rate_hz and self.timer is not None:
             self.timer.cancel()
             self.node.destroy_timer(self.timer)
@@ -436,7 +451,8 @@ class Runtime(NodeInputs, NodeOutputs):
     def _publish_faults(self, t: float, changed: dict, now_ns: int) -> None:
         msg = String(data=faults_text(t, changed, self.fault_values()))
         self.pubs[interface.FAULTS].publish(msg)
-        self._record(self.names[interface.FAULTS], msg, now_ns)
+        # recorded while inactive too (managed): the change applies then, so a replay needs it
+        self._record(self.names[interface.FAULTS], msg, now_ns, inactive=True)
 
     # recording ----------------------------------------------------------------------------
     def _start_recording(self, path: str) -> None:
@@ -477,10 +493,10 @@ class Runtime(NodeInputs, NodeOutputs):
                        inputs.FAULTS.qos(sensor_qos))
         sink.add_topic(interface.DIAGNOSTICS, interface.DIAGNOSTIC_ARRAY, interface.OUTPUT_QOS)
 
-    def _record(self, topic: str, msg, t_ns: int) -> None:
-        """Record a message object (serialized now: the caller may change it afterwards)."""
+    def _record(self, topic: str, msg, t_ns: int, inactive: bool = False) -> None:
+        """Record a message object (serialized now; ``inactive``: even while not active)."""
         live = self.live is not None and self.live.wants(topic)
-        if self.active and (self.recorder is not None or live):
+        if (self.active or inactive) and (self.recorder is not None or live):
             kind, padded = type(msg), None
             # a Float64 is its 12 bytes, a JointState (gimbal_command) packed by its layout
             data = float64(msg.data) if kind is Float64 else \
@@ -558,6 +574,7 @@ class Runtime(NodeInputs, NodeOutputs):
     def _start(self, now_ns: int) -> None:
         """Start the simulation clock at the first tick (t = 0 at now_ns)."""
         self.t0_ns = now_ns
+        self._last_ns = max(self._last_ns, now_ns)
         if self.recorder is not None:
             self.recorder.set_origin(now_ns)
         for index, msg in sorted(self._pending.items()):
@@ -579,6 +596,8 @@ class Runtime(NodeInputs, NodeOutputs):
             self._start(now_ns)
         if now_ns < self._last_ns:
             return  # the clock went back (sim time restarted); hold until it catches up
+        if now_ns - self._last_ns > CATCH_UP_NS:
+            now_ns = self._catch_up(now_ns)
         self._last_ns = now_ns
         t = (now_ns - self.t0_ns) * 1e-9
         sim = self.sim
@@ -603,6 +622,26 @@ class Runtime(NodeInputs, NodeOutputs):
         duration = self.params.duration_s
         if duration > 0.0 and t >= duration:
             self.finish(f'{t:.3f} s simulated (duration_s)')
+
+    def _catch_up(self, clock_ns: int) -> int:
+        """
+        Advance towards a clock far ahead in bounded steps; return the time reached.
+
+        Every IMU reading and flight sample on the way goes out as usual; what is left is
+        caught up at the next ticks (an hour's jump at 400 Hz IMUs is minutes of work).
+        """
+        deadline = time.monotonic() + CATCH_UP_WALL_S
+        t_ns = self._last_ns
+        while t_ns < clock_ns - CATCH_UP_STEP_NS and time.monotonic() < deadline:
+            t_ns += CATCH_UP_STEP_NS
+            self.advance_to(t_ns)
+            self._last_ns = t_ns
+        if t_ns < clock_ns - CATCH_UP_STEP_NS:
+            self.node.get_logger().warn(
+                f'{(clock_ns - t_ns) * 1e-9:.1f} s behind the clock (it jumped ahead): '
+                'catching up', throttle_duration_sec=5.0)
+            return t_ns
+        return clock_ns
 
     def emit(self, now_ns: int, age: float = 0.0) -> None:
         """Advance to now_ns (the node's flight on the way): its IMU readings, the outputs."""

@@ -21,6 +21,10 @@ from ..storage import inputs, topics as interface
 from ..storage.cdr_layouts import JointStateFields, parse_joint_state
 
 AXES = ('x', 'y', 'z')
+# a clock further ahead of the simulation than this (more than any tick period: rate_hz >= 1)
+# jumped: the ticks catch it up in steps (Runtime._catch_up), and an input meanwhile applies
+# at the time the simulation has reached
+CATCH_UP_NS = 10_000_000_000
 
 
 class NodeInputs:
@@ -62,8 +66,12 @@ class NodeInputs:
         time order, as a replay of the recording applies them (a sample left for the next
         tick would be behind a command or a change applied now).
         """
-        clock_ns = self.lockstep.t_ns if self.lockstep is not None else \
-            self.node.get_clock().now().nanoseconds
+        if self.lockstep is not None:
+            clock_ns = self.lockstep.t_ns
+        else:
+            clock_ns = self.node.get_clock().now().nanoseconds
+            if clock_ns - self._last_ns > CATCH_UP_NS:
+                clock_ns = self._last_ns   # far behind a clock that jumped: ticks catch up
         now_ns = max(clock_ns, self._last_ns)
         self._last_ns = now_ns
         if self.flight is not None:
@@ -122,7 +130,17 @@ class NodeInputs:
 
     def _on_rigid(self, name: str, msg: Imu) -> None:
         """Republish a rigid-body IMU message plus the bending contribution now."""
-        if not self.active or self.t0_ns is None:
+        if not self.active:
+            return
+        if self.lockstep is not None:
+            # not a lockstep input (the table's live[1]): no frame to place it in, and taken
+            # it would withhold the readings the flight software answers each frame with
+            self.counters['dropped_inputs'] += 1
+            self.node.get_logger().warn(
+                f'dropped {inputs.RIGID_IMU.topic_of(name)}: the rigid overlay is not taken '
+                'in lockstep', throttle_duration_sec=1.0)
+            return
+        if self.t0_ns is None:
             return
         now_ns = self._arrival_ns()
         self._rigid_ns[name] = now_ns
