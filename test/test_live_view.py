@@ -184,7 +184,7 @@ def test_client_decodes_every_channel_sets_parameters_and_resets(client_ready, l
     assert answers['fault_flow_state']['value'] == 'off'
     faults = json.loads(messages['/faults']['last']['data'])
     assert faults['faults']['fault_flow_state'] == 'off'
-    assert faults['changed'] == {'fault_flow_state': 'off'}
+    assert faults['changed'] == {'reset': True}   # the last change: the reset (recorded too)
     # refused values stay, and the client is told why
     assert answers['model']['value'] == 'nonlinear'
     assert answers['fault_imu_fwd']['value'] == 'none'

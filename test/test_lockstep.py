@@ -8,7 +8,7 @@ gives the same recorded bits whatever the load; the recording replays offline (`
 --flight BAG``) to 1e-9; the bare rate loop drives the first bending mode unstable and the
 notch keeps it stable (tools/hil.py explains why); a lockstep node without a flight is refused;
 bad commands are dropped and counted; free-running commands apply from their arrival and
-replay offline too; a live parameter change applies at the frame the node is on.
+replay offline too; a live parameter change or a reset applies at the next frame time.
 """
 
 import math
@@ -223,20 +223,22 @@ def test_a_late_answer_is_reported_and_waited_for(tmp_path):
     assert 'still waiting' in out
 
 
-def test_a_live_change_applies_at_the_frame_the_node_is_on_and_replays(tmp_path):
+def test_a_live_change_and_a_reset_apply_at_the_next_frame_and_replay(tmp_path):
     """
-    A parameter changed mid-run applies at the frame the node waits on (the node's own time).
+    A parameter change and a reset mid-run apply at the next frame time, and replay.
 
-    The test is the flight software here: it answers each frame itself, and changes a
-    parameter while the node waits on frame CHANGE_FRAME, so the change must come at exactly
-    that frame's time; the recording replays offline with it.
+    The test is the flight software here: it answers each frame itself, changes a parameter
+    while the node waits on frame 100 and calls ``reset`` while it waits on frame 200, so each
+    must come at exactly the next frame's time (the node's own, not its wall clock); both are
+    recorded and the recording replays offline with them, the reset's jump included.
     """
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
     bag = tmp_path / 'changed'
-    duration, change_frame = 1.0, 100
+    duration, change_frame, reset_frame = 1.0, 100, 200
     frames = int(duration * hil.FRAME_HZ)
     node = start('lv_aeroelastic.ros.node', *hil.node_args(hil.VEHICLE, hil.FLIGHT, duration, bag))
     listener = Listener('change_listener')
@@ -244,6 +246,7 @@ def test_a_live_change_applies_at_the_frame_the_node_is_on_and_replays(tmp_path)
         listener.listen(Clock, '/clock', qos=frames + 10)
         pub = listener.node.create_publisher(JointState, 'gimbal_command', frames + 10)
         client = listener.node.create_client(SetParameters, 'aeroelastic_node/set_parameters')
+        reset = listener.node.create_client(Trigger, 'reset')
         value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1.05)
         for j in range(frames):
             assert listener.wait_for('/clock', j + 1, timeout=60), f'no frame {j}'
@@ -251,6 +254,8 @@ def test_a_live_change_applies_at_the_frame_the_node_is_on_and_replays(tmp_path)
                 answer = call(client, SetParameters.Request(parameters=[
                     Parameter(name='fault_frequency_scale', value=value)]))
                 assert answer.results[0].successful, answer.results[0].reason
+            if j == reset_frame:
+                assert call(reset, Trigger.Request()).success
             msg = JointState(name=['main'], position=[0.002 * math.sin(j / 7.0)])
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
                 round(j * 1e9 / hil.FRAME_HZ), 1_000_000_000)
@@ -260,14 +265,19 @@ def test_a_live_change_applies_at_the_frame_the_node_is_on_and_replays(tmp_path)
         listener.close()
         out = stop(node)
     assert 'recording closed' in out and 'Traceback' not in out, out
-    changed = [t for t, c in read_changes(bag) if 'fault_frequency_scale' in c]
-    assert changed == [pytest.approx(change_frame / hil.FRAME_HZ, abs=1e-12)]
+    changes = read_changes(bag)
+    changed = [t for t, c in changes if 'fault_frequency_scale' in c]
+    assert changed == [pytest.approx((change_frame + 1) / hil.FRAME_HZ, abs=1e-12)]
+    assert [t for t, c in changes if c.get('reset')] == [
+        pytest.approx((reset_frame + 1) / hil.FRAME_HZ, abs=1e-12)]
     live = read_run(bag)
-    csv = tmp_path / 'replay.csv'
-    run_cli('simulate', '--vehicle', str(hil.VEHICLE), '--flight', str(bag),
-            '--duration', str(duration), '--rate', str(hil.FRAME_HZ), '--csv', str(csv))
-    offline = read_run(csv)
-    assert offline.time_s.size == live.time_s.size == frames + 1
+    assert live.time_s.size == frames + 1
+    # replayed at the recorded sample times (the frames' nanoseconds as seconds): the reset
+    # lands on a sample time and, as live, comes before that sample
+    sim = Simulation(make_parameters(), vehicle=VEHICLE, always_active=False)
+    offline = sim.run(times=live.time_s, flight=read_flight(bag), changes=changes)
+    assert abs(live.extra['fairing_deflection_m'][reset_frame + 1]
+               - live.extra['fairing_deflection_m'][reset_frame]) > 1e-4   # the reset's jump
     for column in ('fairing_deflection_m', 'gimbal_main_rad'):
         scale = max(float(np.abs(live.extra[column]).max()), 1e-12)
         np.testing.assert_allclose(offline.extra[column], live.extra[column], rtol=0,

@@ -12,6 +12,7 @@ from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.simulation import Simulation
 from lv_aeroelastic.storage.config import load_params_file
 from lv_aeroelastic.storage.flights import read_flight
+from lv_aeroelastic.storage.run_bag_read import read_changes
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
@@ -291,13 +292,13 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
 
 def test_reset_service(tmp_path, listener):
     """
-    reset: back to z_ic = 1 at the node's current time, then the free decay again.
+    reset: back to z_ic = 1 at its arrival, then the free decay again; recorded on faults.
 
     Heavy damping (zeta = 0.2, f = 2 Hz) and no Mach, so no regime and no force: before the
     reset (after 1.5 s of node time, 1500 outputs at most 1 kHz) |z| is below
     e^(-2 pi f zeta 1.5 s) / sqrt(1 - zeta^2) = 0.024; after it, every recorded sample is the
-    closed-form free response from (1, 0) started at the last tick before the reset (the
-    solver's time when reset), to 1e-9.
+    closed-form free response from (1, 0) started at the reset's recorded time, between the
+    last sample before it and the first after, to 1e-9.
     """
     from std_msgs.msg import Float64
     from std_srvs.srv import Trigger
@@ -328,7 +329,9 @@ def test_reset_service(tmp_path, listener):
     assert t[k - 1] > 1.5 and np.abs(z[(t > 1.5) & (t <= t[k - 1])]).max() < 0.024
     w, zeta = 2 * math.pi * 2.0, 0.2
     sigma, wd = zeta * w, w * math.sqrt(1 - zeta ** 2)
-    tau = t[k:] - t[k - 1]
+    resets = [t_r for t_r, c in read_changes(bag) if c.get('reset')]
+    assert len(resets) == 1 and t[k - 1] <= resets[0] < t[k], (resets, t[k - 1], t[k])
+    tau = t[k:] - resets[0]
     free = np.exp(-sigma * tau) * (np.cos(wd * tau) + sigma / wd * np.sin(wd * tau))
     assert tau[-1] > 0.5 and np.max(np.abs(z[k:] - free)) < 1e-9
 

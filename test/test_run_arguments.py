@@ -69,7 +69,8 @@ def test_a_non_finite_time_never_reaches_the_solver(call):
 @pytest.mark.parametrize('changes', [
     {'fault_imu_fwd': 'bias:0.01', 'fault_frequency_scale': 9.0},
     {'fault_frequency_scale': 1.1, 'fault_imu_fwd': 'bias:x'},
-    {'fault_frequency_scale': 1.1, 'fault_imu_fwd': 'off', 'fault_imu_nose': 'off'}])
+    {'fault_frequency_scale': 1.1, 'fault_imu_fwd': 'off', 'fault_imu_nose': 'off'},
+    {'reset': 'yes', 'fault_frequency_scale': 1.1}])
 def test_a_change_with_one_bad_value_changes_nothing(changes):
     sim = Simulation(make_parameters(), vehicle=load_vehicle(HIL), always_active=False)
     sim.apply_inputs(0.0, 0.9, 0.0)

@@ -34,6 +34,7 @@ from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX
 from .vehicle import Vehicle, vehicle_from_parameters
 from ..errors import InputError, ParameterError
 
+RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
                   'regime_active')
 BLOCK_SAMPLES = 65536
@@ -289,9 +290,15 @@ class Simulation:
         """
         Advance to t and apply parameter changes and sensor faults (``fault_<sensor>``).
 
-        The node applies a live parameter change at its time; an offline replay of a bag
-        applies the recorded changes the same way, so it reproduces the run.
+        ``RESET: True`` among them first returns the modes to their initial condition at t
+        (the node's ``reset`` service). The node applies a live change at its time and
+        records it; an offline replay of a bag applies the recorded changes the same way, so
+        it reproduces the run.
         """
+        overrides = dict(overrides)
+        reset = overrides.pop(RESET, False)
+        if reset is not True and reset is not False:
+            raise ParameterError(f'{RESET}: expected true, got {reset!r}')
         model = {k: v for k, v in overrides.items() if not k.startswith('fault_')
                  or k in ('fault_flow_state', 'fault_frequency_scale')}
         # everything checked before anything moves: a refused change changes nothing
@@ -301,6 +308,8 @@ class Simulation:
             self._check_sensor(key[len('fault_'):])
         sensors = {key[len('fault_'):]: SensorFault.parse(overrides[key], key) for key in keys}
         self._to(t)
+        if reset:
+            self.reset(t)
         self.sensor_faults.update(sensors)
         if params is not None:
             self.reconfigure(params)

@@ -16,7 +16,9 @@ knows of each output is matched, so no frame is lost to discovery; outputs are r
 history deeper than one frame's samples. Past ``lockstep_timeout_s`` of wall time without an
 answer the node warns and says so in ``/diagnostics``, and keeps waiting. The achieved
 real-time factor (simulated over wall seconds since frame 0) is in ``/diagnostics`` and logged
-at the end.
+at the end. A live parameter change or a ``reset`` made while frame j waits applies at
+t_{j+1}, after that time's IMU readings and before its outputs, as the offline replay of the
+recording orders them (frame j's outputs are out already).
 
 A frame's wall time is the node's work, the flight software's and the transport between them
 in series, so the node keeps its part short: the IMU readings and ``/clock`` go out as
@@ -61,6 +63,7 @@ class Lockstep:
         self._warned = False
         self._ready_since: float | None = None
         self.started_wall: float | None = None
+        self.changes: list[dict] = []   # live changes waiting for the next frame time
         self.counters = {'lockstep_frames': 0, 'lockstep_timeouts': 0,
                          'commands_before_frame': 0}
         node = runtime.node
@@ -147,6 +150,8 @@ class Lockstep:
             rt.emit(out_ns)
             self._out_k += 1
         rt.advance_to(t_ns)   # the readings due up to t_ns go out first
+        while self.changes:   # live changes made while the last frame waited: from t_ns
+            rt.apply_change(t_ns, self.changes.pop(0))
         if out_ns > t_ns:
             return False
         self._out_k += 1

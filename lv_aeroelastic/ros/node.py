@@ -79,7 +79,7 @@ from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old
 from .parameters import declare, ros_value
 from ..core.params import make_parameters, quote_hint, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
-from ..core.simulation import Simulation
+from ..core.simulation import RESET, Simulation
 from ..core.vehicle import check_sensor_name
 from ..errors import FlightError, ParameterError, RecordingError
 from ..storage import inputs, messages, topics as interface
@@ -441,9 +441,17 @@ class Runtime(NodeInputs, NodeOutputs):
                 sim.reconfigure(make_parameters(model, base=sim.params))
             self._startup.update(changed)
             return
-        now_ns = self._arrival_ns()
+        if self.lockstep is not None:
+            # at the next frame time, after its readings and before its outputs, as a replay
+            # applies a change (the current frame's outputs are out already)
+            self.lockstep.changes.append(changed)
+            return
+        self.apply_change(self._arrival_ns(), changed)
+
+    def apply_change(self, now_ns: int, changed: dict) -> None:
+        """Apply simulation changes at now_ns, log them and publish (record) them on faults."""
         t = (now_ns - self.t0_ns) * 1e-9
-        sim.change(t, changed)
+        self.sim.change(t, changed)
         self.node.get_logger().info(f'change at t={t:.6f} s: ' + ', '.join(
             f'{k}={v}' for k, v in changed.items()))
         self._publish_faults(t, changed, now_ns)
@@ -565,7 +573,8 @@ class Runtime(NodeInputs, NodeOutputs):
 
     def _on_reset(self, request, response):
         if self.sim is not None and self.t0_ns is not None:
-            self.sim.reset(self.sim.solver.t)
+            # a change at its arrival, logged and recorded on faults: a replay resets too
+            self._change({RESET: True})
         response.success = True
         response.message = 'bending mode reset to its initial condition'
         return response

@@ -60,18 +60,15 @@ class NodeInputs:
         """
         Return the time an input arriving now applies from, with the node's flight played to it.
 
-        Never behind the state (a tick may have read the clock later). In lockstep the node
-        owns time: the current frame's (the node's clock says nothing about it). The node's
-        own flight samples due by then go first, so every input reaches the simulation in
-        time order, as a replay of the recording applies them (a sample left for the next
-        tick would be behind a command or a change applied now).
+        Never behind the state (a tick may have read the clock later). Running free only:
+        lockstep places its inputs in frames (commands answer one, a change waits for the
+        next). The node's own flight samples due by then go first, so every input reaches the
+        simulation in time order, as a replay of the recording applies them (a sample left
+        for the next tick would be behind a command or a change applied now).
         """
-        if self.lockstep is not None:
-            clock_ns = self.lockstep.t_ns
-        else:
-            clock_ns = self.node.get_clock().now().nanoseconds
-            if clock_ns - self._last_ns > CATCH_UP_NS:
-                clock_ns = self._last_ns   # far behind a clock that jumped: ticks catch up
+        clock_ns = self.node.get_clock().now().nanoseconds
+        if clock_ns - self._last_ns > CATCH_UP_NS:
+            clock_ns = self._last_ns   # far behind a clock that jumped: ticks catch up
         now_ns = max(clock_ns, self._last_ns)
         self._last_ns = now_ns
         if self.flight is not None:
