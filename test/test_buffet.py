@@ -432,3 +432,22 @@ def test_oscillator_rms_against_simulation(long_runs, f_hz, zeta):
         assert predicted / table < 0.92
     else:
         assert predicted == pytest.approx(table, rel=1e-3)
+
+
+@pytest.mark.parametrize('tiny', [5e-324, 1e-308, 1e-300])
+@pytest.mark.parametrize('where', [0, 1, 2])
+def test_a_table_value_next_to_the_doubles_limit_stays_finite(tiny, where):
+    """A positive PSD value whose ratio to its neighbour leaves the doubles: the same line."""
+    freq, psd = (1.0, 10.0, 50.0), [3000.0, 3000.0, 120.0]
+    psd[where] = tiny
+    spec = BuffetSpec(seed=3, rate_hz=200.0, psd_frequency_hz=freq, psd=tuple(psd))
+    s = spec.psd_at(np.linspace(1.0, 50.0, 2001))
+    assert np.isfinite(s).all() and (s >= 0.0).all() and s.max() <= 3000.0 * (1 + 1e-12)
+    # log-log: halfway (in log f) between two table points, the geometric mean of their values
+    for a in (0, 1):
+        mid = spec.psd_at(np.array([math.sqrt(freq[a] * freq[a + 1])]))[0]
+        expected = math.exp(0.5 * (math.log(psd[a]) + math.log(psd[a + 1])))
+        assert mid == pytest.approx(expected, rel=1e-9)
+    assert math.isfinite(spec.rms) and spec.rms > 0.0   # was: math domain error at 5e-324
+    samples = BuffetGenerator(spec).unit_samples(0, 4096)
+    assert np.isfinite(samples).all() and samples.std() > 0.1   # was: NaN at 1e-308

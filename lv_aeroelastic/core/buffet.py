@@ -69,6 +69,12 @@ def _zigzag(q: int) -> int:
     return 2 * q if q >= 0 else -2 * q - 1
 
 
+def _log_ratio(s_b: float, s_a: float) -> float:
+    """ln(s_b / s_a) of two positive values, also where their ratio over- or underflows."""
+    ratio = s_b / s_a
+    return math.log(ratio) if 0.0 < ratio < math.inf else math.log(s_b) - math.log(s_a)
+
+
 def _segment_power(f_a: float, f_b: float, s_a: float, s_b: float) -> float:
     """
     Closed-form integral of S = s_a (f / f_a)^k over [f_a, f_b], k = ln(s_b/s_a) / ln(f_b/f_a).
@@ -80,7 +86,7 @@ def _segment_power(f_a: float, f_b: float, s_a: float, s_b: float) -> float:
     if f_b <= f_a or s_a <= 0.0 or s_b <= 0.0:
         return 0.0
     big_l = math.log(f_b / f_a)
-    x = math.log(s_b / s_a) + big_l          # (k + 1) L
+    x = _log_ratio(s_b, s_a) + big_l          # (k + 1) L
     if abs(x) < 1.0:
         ratio = math.expm1(x) / x if x != 0.0 else 1.0
         return s_a * f_a * big_l * ratio
@@ -176,8 +182,17 @@ class BuffetSpec:
             f0, s0, s1 = freq[i], s[i], s[i + 1]
             live = inside & (s0 > 0.0) & (s1 > 0.0)
             with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
-                slope = np.log(s1 / s0) / np.log(freq[i + 1] / f0)
+                ratio = s1 / s0
+                slope = np.log(ratio) / np.log(freq[i + 1] / f0)
                 value = s0 * (f / f0) ** slope
+                # adjacent values so far apart that their ratio (or a power on the way)
+                # leaves the doubles: the same line in logs, which stays between them
+                wide = live & ~(np.isfinite(ratio) & (ratio > 0.0) & np.isfinite(value))
+                if wide.any():
+                    log_s0 = np.log(np.where(live, s0, 1.0))
+                    slope = np.where(wide, (np.log(np.where(live, s1, 1.0)) - log_s0)
+                                     / np.log(freq[i + 1] / f0), slope)
+                    value = np.where(wide, np.exp(log_s0 + slope * np.log(f / f0)), value)
             out[live] = np.maximum(out[live], value[live])
         return out
 
