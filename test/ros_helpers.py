@@ -105,6 +105,25 @@ def call(client, request, timeout: float = 10.0, wait: float | None = 20.0):
     return future.result()
 
 
+def wait_subscribed(proc: subprocess.Popen, *publishers, timeout: float = 60.0) -> None:
+    """Wait until the node process has subscribed to every publisher (it may start slowly)."""
+    deadline = time.monotonic() + timeout
+    while any(pub.get_subscription_count() == 0 for pub in publishers):
+        assert time.monotonic() < deadline and proc.poll() is None, 'the node never subscribed'
+        time.sleep(0.05)
+    time.sleep(0.5)   # matched one way: give the other way a moment
+
+
+def step_clock(clock_pub, t_ns: int, proc: subprocess.Popen, settle: float = 0.15) -> None:
+    """Publish /clock = t_ns, give the node ``settle`` s to take it, check it still runs."""
+    from rosgraph_msgs.msg import Clock
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+    clock_pub.publish(msg)
+    time.sleep(settle)
+    assert proc.poll() is None, 'the node stopped'
+
+
 class Listener:
     """An rclpy node in the test process that records what it hears, spun in a thread."""
 

@@ -10,12 +10,11 @@ of work per tick: a service answers at once, a command sent meanwhile applies at
 simulation has reached, SIGINT closes the bag, and the recording replays offline to round-off.
 """
 
-import time
-
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
-from ros_helpers import call, CONFIG, Listener, run_cli, start, stop
+from ros_helpers import call, CONFIG, Listener, run_cli, start, step_clock, stop, \
+    wait_subscribed
 
 pytestmark = pytest.mark.ros
 VEHICLE = CONFIG / 'vehicles' / 'hil_example.yaml'
@@ -36,18 +35,10 @@ def test_an_hour_jump_of_the_clock_is_caught_up_without_freezing(tmp_path):
         clock = listener.node.create_publisher(Clock, '/clock', 10)
         command = listener.node.create_publisher(JointState, 'gimbal_command', 10)
         params = listener.node.create_client(GetParameters, 'aeroelastic_node/get_parameters')
-        deadline = time.monotonic() + 60  # a loaded machine starts a node slowly
-        while clock.get_subscription_count() == 0 or command.get_subscription_count() == 0:
-            assert time.monotonic() < deadline and node.poll() is None, 'the node never subscribed'
-            time.sleep(0.05)
-        time.sleep(0.5)
+        wait_subscribed(node, clock, command)
 
         def step(t_ns):
-            msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
-            clock.publish(msg)
-            time.sleep(0.15)
-            assert node.poll() is None, 'the node stopped'
+            step_clock(clock, t_ns, node)
 
         for k in range(3):
             step(START_NS + k * TICK_NS)

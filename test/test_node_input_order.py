@@ -18,7 +18,8 @@ from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.runfiles import read_run
 import numpy as np
 import pytest
-from ros_helpers import call, CONFIG, Listener, run_cli, start, stop
+from ros_helpers import call, CONFIG, Listener, run_cli, start, step_clock, stop, \
+    wait_subscribed
 
 pytestmark = pytest.mark.ros
 VEHICLE = CONFIG / 'vehicles' / 'hil_example.yaml'
@@ -40,18 +41,10 @@ def test_inputs_between_ticks_follow_the_flight_samples_due_before_them(tmp_path
         clock = listener.node.create_publisher(Clock, '/clock', 10)
         command = listener.node.create_publisher(JointState, 'gimbal_command', 10)
         params = listener.node.create_client(SetParameters, 'aeroelastic_node/set_parameters')
-        deadline = time.monotonic() + 60  # a loaded machine starts a node slowly
-        while clock.get_subscription_count() == 0 or command.get_subscription_count() == 0:
-            assert time.monotonic() < deadline and node.poll() is None, 'the node never subscribed'
-            time.sleep(0.05)
-        time.sleep(0.5)
+        wait_subscribed(node, clock, command)
 
         def step(t_ns):
-            msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
-            clock.publish(msg)
-            time.sleep(0.15)  # the node has the time (and ticked, on a tick time)
-            assert node.poll() is None, 'the node stopped'
+            step_clock(clock, t_ns, node)   # the node has the time (and ticked, on a tick)
 
         step(START_NS)
         for k in range(TICKS):
