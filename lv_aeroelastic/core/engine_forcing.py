@@ -60,26 +60,39 @@ def expm1(z):
     return np.expm1(z)
 
 
+_KERNEL = []
+
+
+def kernel():
+    """Return :mod:`.engine_kernel` (numba: imported and loaded at the first engine's solver)."""
+    if not _KERNEL:
+        from . import engine_kernel
+        engine_kernel.warm_up()
+        _KERNEL.append(engine_kernel)
+    return _KERNEL[0]
+
+
 class EngineModes:
     """
     The engines' per-mode constants for one modal system (MODEL.md section 10).
 
     ``coeffs`` are each engine's (c_i, k_i) per mode, ``poles`` each actuator's upper pole
-    lambda. Per engine, in plain Python numbers (a segment combines a few of them: cheaper
-    than numpy's call overhead): ``c``, ``g`` = c + k lambda^2 (the forcing's amplitude per
-    unit C) and ``gd`` = g / D(lambda) (zero where the pair is near resonance, ``resonant``
-    then lists those modes with their pole constants).
+    lambda. As the compiled segment (:mod:`.engine_kernel`) takes them: ``modes`` (w^2,
+    sigma, w_d, 2 sigma, g, phi_i(x_f)) per mode, and per (engine, mode) ``ce`` = c, ``g`` =
+    c + k lambda^2 (the forcing's amplitude per unit C) and ``gd`` = g / D(lambda) (zero
+    where the pair is near resonance, ``resonant`` then lists those modes with their pole
+    constants), ``lam`` per engine.
     """
 
-    __slots__ = ('c', 'lam', 'g', 'gd', 'resonant', 'basis', 'phi', 'coefficients')
+    __slots__ = ('ce', 'lam', 'g', 'gd', 'resonant', 'basis', 'phi', 'modes', 'kernel')
 
     def __init__(self, system, linear: bool, coeffs, poles):
+        self.kernel = kernel()
         omega, zeta = system.constants(linear)
-        self.c, self.lam, self.g, self.gd, self.resonant = [], [], [], [], []
+        self.g, self.gd, self.resonant = [], [], []
         self.basis: dict = {}  # free engines -> (grid, [exp cos, exp sin]): EngineSegment
-        # per mode (g, 2 zeta w, w^2) of the modal equation, and phi_i(x_f), as floats
-        _, _, _, w2, two_zw, gain = system.mode_constants(linear)
-        self.coefficients = list(zip(gain.tolist(), two_zw.tolist(), w2.tolist()))
+        rows = system.mode_constants(linear)[0]
+        self.modes = np.array(rows, dtype=float).reshape(len(rows), 6)
         self.phi = system.phi.tolist()
         for (c, k), lam in zip(coeffs, poles):
             g, gd, near = [], [], []
@@ -96,11 +109,14 @@ class EngineModes:
                 else:
                     gd.append(0j)
                     near.append((i, mu, sigma, wd, ph, 2.0 * sigma, w * w))
-            self.c.append(list(c))
-            self.lam.append(lam)
             self.g.append(g)
             self.gd.append(gd)
             self.resonant.append(near)
+        n = system.n
+        self.ce = np.array([list(c) for c, _ in coeffs], dtype=float).reshape(-1, n)
+        self.g = np.array(self.g, dtype=complex).reshape(-1, n)
+        self.gd = np.array(self.gd, dtype=complex).reshape(-1, n)
+        self.lam = np.array(poles, dtype=complex)
 
 
 class _Pair:
@@ -149,57 +165,59 @@ class EngineSegment(Segment):
 
     ``pieces`` are the actuators' closed forms from the segment's start, ``modes`` the
     configuration's :class:`EngineModes`, ``mass`` the generalized masses (for the modal
-    forces).
+    forces). The per-mode arithmetic is :mod:`.engine_kernel`'s; ``rows`` is then an (n, 8)
+    array, ``pp`` each mode's (P, P lambda) per engine (zero unless free).
     """
 
-    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'mass', 'exps', 'per_mode', 'coefficients',
-                 'modes', '_last', '_exps_at')
+    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'ks', 'pp', 'mass', 'modes', 'free', '_pc',
+                 '_last')
 
     def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
-        n = system.n
-        ea, eb, xq, xv = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
-        # per free engine (lambda, [K_i], [(P_i, P_i lambda)]); the near-resonant pairs
-        exps, pairs = [], []
-        for e, piece in enumerate(pieces):
-            c = modes.c[e]
-            base = piece.delta0 if piece.kind == 'limited' else piece.command
-            slope = piece.slope  # zero unless rate-limited
-            for i in range(n):
-                ea[i] += c[i] * base
-                eb[i] += c[i] * slope
-            if not piece.active:
-                continue
-            lam, amp = piece.lam, piece.amp
-            ks, ps = [], []
-            for i, (g, gd) in enumerate(zip(modes.g[e], modes.gd[e])):
-                p = amp * gd
-                pl = p * lam
-                xq[i] += p.real   # the particular solution's value and rate at tau = 0,
-                xv[i] += pl.real  # which the homogeneous part cancels
-                ks.append(amp * g)
-                ps.append((p, pl))
-            exps.append((lam, ks, ps))
+        n, big_e = system.n, len(pieces)
+        _, self.sigma, self.wd, self.w2, self.two_zw, self.gain = \
+            system.mode_constants(bool(linear))
+        self.t0, self.q0, self.v0 = t0, q0, v0
+        self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
+        fn = 0.0 if linear else system.vehicle.force_n
+        self.a = fn * xi0 + bu0
+        self.b = fn * xi1 + bu1
+        self.n = n
+        # per engine (kind, base, slope, Re C, Im C): the kernel's piece rows
+        self._pc = pc = np.array([(1.0 if p.kind == 'free' else 0.0,
+                                   p.delta0 if p.kind == 'limited' else p.command, p.slope,
+                                   p.amp.real, p.amp.imag) for p in pieces])
+        self.rows = rows = np.empty((n, 8))
+        terms = np.empty((n + big_e, 6))
+        self.pp = np.empty((n, 2 * big_e), dtype=complex)
+        self.ea, self.eb = np.empty(n), np.empty(n)
+        self.ks = np.empty((big_e, n), dtype=complex)
+        self.Y0, self.Y1, count = modes.kernel.fold(
+            modes.modes, q0, v0, self.a, self.b, pc, modes.ce, modes.g, modes.gd, modes.lam,
+            rows, terms, self.pp, self.ea, self.eb, self.ks)
+        self.terms = terms[:count].tolist()
+        self.free = [e for e, p in enumerate(pieces) if p.active]
+        pairs = []
+        for e in self.free:
             for i, mu, sigma, wd, ph, two_zw, w2 in modes.resonant[e]:
-                if ks[i] != 0.0:
-                    pairs.append(_Pair(i, lam, mu, sigma, wd, ks[i], ph, two_zw, w2))
-        super().__init__(system, t0, q0, v0, xi0, xi1, bu0, bu1, linear,
-                         list(zip(ea, eb, xq, xv)))
-        phi = modes.phi
-        for lam, _, ps in exps:
-            # Re[P_y exp(lambda tau)] on y_f, P_y = sum_i phi_i P_i: a term like a mode's
-            py = pyl = 0j
-            for ph, (p, pl) in zip(phi, ps):
-                py += ph * p
-                pyl += ph * pl
-            self.terms.append((-lam.real, lam.imag, py.real, -py.imag, pyl.real, -pyl.imag))
-        self.pieces, self.mass, self.exps, self.pairs = pieces, mass, exps, pairs
-        self.modes = modes
-        # per mode, per free engine: (P_i, P_i lambda)
-        self.per_mode = list(zip(*[ps for _, _, ps in exps])) or [()] * n
-        self.ea, self.eb = ea, eb
-        self.coefficients = modes.coefficients
+                k = complex(self.ks[e, i])
+                if k != 0.0:
+                    pairs.append(_Pair(i, complex(modes.lam[e]), mu, sigma, wd, k, ph, two_zw,
+                                       w2))
+        self.phi = system.phi
+        self.t_end = math.inf
+        self.kind = 'open'
+        self.toggles = ()
+        self.amplitude = 0.0
+        self.pending = None
+        self._columns = None
+        self.pieces, self.mass, self.pairs, self.modes = pieces, mass, pairs, modes
         self._last = (math.nan, (0.0, 0.0, 0.0))
-        self._exps_at = (math.nan, [])   # exp(lambda tau) of the free engines at one offset
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        """Return p0, p1, y0, c2, yv0, d2 as arrays over the modes."""
+        if self._columns is None:
+            self._columns = tuple(self.rows[:, k].copy() for k in range(2, 8))
+        return self._columns
 
     def _pair_terms(self, tau: float) -> tuple[float, float, float]:
         """Return the near-resonant pairs' share of y_f, y_f', y_f'' (cached: asked twice)."""
@@ -232,21 +250,8 @@ class EngineSegment(Segment):
 
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at one offset."""
-        # the base loop with each free engine's Re[P_i exp(lambda tau)] (and its rate) added
-        # per mode in plain floats: a few modes cost less than numpy's call overhead
-        es = self._exps(tau)
-        q, v = [], []
-        for (s, w, p0, p1, y0, c2, yv0, d2), terms in zip(self.rows, self.per_mode):
-            e = math.exp(-s * tau)
-            cos, sin = math.cos(w * tau), math.sin(w * tau)
-            qi = p0 + p1 * tau + e * (y0 * cos + c2 * sin)
-            vi = p1 + e * (yv0 * cos + d2 * sin)
-            for ek, (p, pl) in zip(es, terms):
-                qi += (p * ek).real
-                vi += (pl * ek).real
-            q.append(qi)
-            v.append(vi)
-        q, v = np.array(q), np.array(v)
+        q, v = np.empty(self.n), np.empty(self.n)
+        self.modes.kernel.state(self.rows, self.pp, self._pc, self.modes.lam, tau, q, v)
         for p in self.pairs:
             x, xv, _ = p.values(tau)
             q[p.i] += x
@@ -257,10 +262,11 @@ class EngineSegment(Segment):
     def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
         q, v = super().modal(tau)
-        for lam, _, ps in self.exps:
-            e = np.exp(lam * tau)[:, None]
-            q += (e * np.array([p for p, _ in ps])).real
-            v += (e * np.array([pl for _, pl in ps])).real
+        big_e = len(self.pieces)
+        for e in self.free:
+            ex = np.exp(self.modes.lam[e] * tau)[:, None]
+            q += (ex * self.pp[:, e]).real
+            v += (ex * self.pp[:, big_e + e]).real
         for p in self.pairs:
             x, xv = p.arrays(tau)
             q[:, p.i] += x
@@ -269,7 +275,7 @@ class EngineSegment(Segment):
 
     def fairing(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """y_f and y_f' at the offsets ``tau``."""
-        if not self.exps and not self.pairs:
+        if not self.free and not self.pairs:
             return super().fairing(tau)
         if self.pairs:
             q, v = self.modal(tau)
@@ -290,7 +296,7 @@ class EngineSegment(Segment):
         :class:`EngineModes` for the last grid array seen (the solver passes the same array
         while the horizon repeats) and each set of free engines: the same bits, once.
         """
-        key = tuple(k for k, p in enumerate(self.pieces) if p.active)
+        key = tuple(self.free)
         hit = self.modes.basis.get(key)
         if hit is not None and hit[0] is tau:
             return hit[1]
@@ -305,28 +311,11 @@ class EngineSegment(Segment):
     # forcing ----------------------------------------------------------------------------------
     def engine_acceleration(self, tau):
         """Return the engines' modal acceleration per mode: c_ie delta_e + k_ie delta_e''."""
-        if not np.ndim(tau):
-            return np.array(self._engine_acceleration(tau))
-        t = np.asarray(tau)
-        out = np.array(self.ea) + np.array(self.eb) * t[:, None]
-        for lam, ks, _ in self.exps:
-            out += (np.exp(lam * t)[:, None] * np.array(ks)).real
+        t = np.asarray(tau, dtype=float)
+        out = self.ea + self.eb * t[..., None]
+        for e in self.free:
+            out = out + (np.exp(self.modes.lam[e] * t)[..., None] * self.ks[e]).real
         return out
-
-    def _engine_acceleration(self, tau: float) -> list[float]:
-        """Return the engines' modal acceleration per mode at one offset, as a list."""
-        out = [a + b * tau for a, b in zip(self.ea, self.eb)]
-        for (_, ks, _), e in zip(self.exps, self._exps(tau)):
-            out = [o + (k * e).real for o, k in zip(out, ks)]
-        return out
-
-    def _exps(self, tau: float) -> list[complex]:
-        """exp(lambda tau) of each free engine (kept: a reading asks q, q' then q'' there)."""
-        at, es = self._exps_at
-        if at != tau:
-            es = [cmath.exp(lam * tau) for lam, _, _ in self.exps]
-            self._exps_at = (tau, es)
-        return es
 
     def engine_force(self, tau):
         """Return the engines' generalized forces Q_i = M_i (c_i delta + k_i delta'') (N)."""
@@ -336,17 +325,19 @@ class EngineSegment(Segment):
         """Return q'' of every mode from the modal equation, engines included."""
         if not isinstance(tau, float) and np.ndim(tau):
             return super().acceleration(tau, q, v) + self.engine_acceleration(tau)
-        # one offset (an IMU reading): the modal equation per mode in plain floats
-        f = self.a + self.b * tau
-        return np.array([g * f - tz * vi - w2 * qi + ei for (g, tz, w2), qi, vi, ei in zip(
-            self.coefficients, q.tolist(), v.tolist(), self._engine_acceleration(tau))])
+        # one offset (an IMU reading): compiled (core.engine_kernel)
+        out = np.empty(self.n)
+        modes = self.modes
+        modes.kernel.acceleration(modes.modes, self.a, self.b, self.ea, self.eb, self.ks,
+                                  self._pc, modes.lam, float(tau), q, v, out)
+        return out
 
     def third(self) -> float:
         """d3y_f/dt3 at the start, engines included."""
         f0 = self.gain * self.a + self.engine_acceleration(0.0)
-        f1 = self.gain * self.b + np.array(self.eb)
-        for lam, ks, _ in self.exps:
-            f1 = f1 + np.array([(k * lam).real for k in ks])
+        f1 = self.gain * self.b + self.eb
+        for e in self.free:
+            f1 = f1 + (self.ks[e] * self.modes.lam[e]).real
         qdd = f0 - self.two_zw * self.v0 - self.w2 * self.q0
         return float(self.phi @ (f1 - self.two_zw * qdd - self.w2 * self.v0))
 

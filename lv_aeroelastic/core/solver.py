@@ -29,7 +29,7 @@ import numpy as np
 from . import analytic
 from .actuator import GimbalActuator, GimbalState
 from .buffet_force import BuffetForce
-from .engine_forcing import EngineModes, EngineSegment
+from .engine_forcing import EngineModes, EngineSegment, kernel
 from .event_search import _root, EventSearch, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from .flow_state import FairingFlow
 from .segment import ModalSystem, Segment
@@ -65,6 +65,7 @@ class ExactSolver(EventSearch):
         self.actuators = [GimbalActuator(e) for e in self.vehicle.engines]
         if self.actuators:
             self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
+            kernel()  # numba loaded now, not at the run's first command
         self._configure(params)
         self.reset(t0, active, aoa_deg)
 
