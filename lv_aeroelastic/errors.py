@@ -8,6 +8,8 @@ be read, a bag that cannot be written) is an :class:`LvAeroelasticError`; the co
 catches that base and prints one line, so a programming error still shows its traceback.
 """
 
+import difflib
+
 
 class LvAeroelasticError(Exception):
     """Base of every error lv_aeroelastic raises on purpose, with the reason as text."""
@@ -33,5 +35,11 @@ class RecordingError(LvAeroelasticError, RuntimeError):
     """A bag or run file that cannot be written or read, with the reason."""
 
 
-__all__ = ['LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
+def did_you_mean(name, known) -> str:
+    """Return ``did you mean 'x'? `` for a near miss of one of ``known`` (a typo), else ''."""
+    close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1, cutoff=0.75)
+    return f'did you mean {close[0]!r}? ' if close else ''
+
+
+__all__ = ['did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
            'RecordingError', 'SolverError']

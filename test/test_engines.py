@@ -66,7 +66,7 @@ def _with(path, value, drop=False):
     (('engines', 0, 'station'), 'nozzle', False,
      "engines[0].station = 'nozzle' is not a station of modes[0].shape"),
     (('engines', 0, 'name'), '2nd', False, "engines[0].name '2nd' is not a valid name"),
-    (('engines', 0, 'thrust'), 1.0, False, "engines[0]: unknown key 'thrust'"),
+    (('engines', 0, 'thrust'), 1.0, False, "engines[0]: unknown key 'thrust'; did you mean 'thrust_n'?"),
     (('engines', 0, 'actuator'), None, True, 'engines[0]: actuator is required'),
     (('engines', 0, 'thrust_n'), None, True, 'engines[0]: thrust_n is required'),
     (('engines',), {'name': 'main'}, False, 'engines must be a list'),

@@ -28,7 +28,7 @@ def test_configure_again_after_cleanup(extra, tmp_path):
     from lifecycle_msgs.srv import ChangeState, GetState
     from std_msgs.msg import Float64
     node = start('lv_aeroelastic.ros.node', '-p', 'managed:=true', '-p', 'rate_hz:=200.0',
-                 '-p', f'record_path:={tmp_path / "rec"}', *extra)
+                 '-p', f'record_path:={tmp_path / "rec"}', '-p', 'lockstpe:=false', *extra)
     listener = Listener('lifecycle_manager')
     try:
         sub = listener.listen(Float64, 'displacement')
@@ -62,6 +62,10 @@ def test_configure_again_after_cleanup(extra, tmp_path):
         listener.close()
         out = stop(node)
     assert 'Traceback' not in out and 'failed' not in out, out
+    # a misspelt parameter is warned of at each configure (where the node declares its own)
+    assert out.count("'lockstpe' is not a parameter of aeroelastic_node and is ignored; "
+                     "did you mean 'lockstep'?") == 2, out
+    assert out.count('is not a parameter of') == 2, out
     # each configuration starts from the initial condition (z(0) = 1 for the paper's mode)
     assert firsts[0] == firsts[1], firsts
     if not extra:

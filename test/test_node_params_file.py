@@ -100,3 +100,19 @@ def test_malformed_ros_arguments_end_in_one_line(bad):
     lines = [line for line in err.strip().splitlines() if '[rcl]' not in line]
     assert len(lines) == 1 and lines[0].startswith('aeroelastic_node: bad ROS arguments: '), err
     assert ', at /' not in lines[0]
+
+
+def test_a_misspelt_parameter_is_warned_of_with_its_near_miss(tmp_path):
+    """ROS ignores a parameter the node does not have; the node says so, naming the fix."""
+    path = tmp_path / 'typo.yaml'
+    path.write_text('aeroelastic_node:\n  ros__parameters:\n    dampng_ratio: 0.02\n')
+    status, out, err = node('--params-file', str(path), '-p', 'lockstpe:=true',
+                            '-p', 'colour:=red')
+    assert status == 0, out + err
+    said = out + err
+    for typo, fix in (('lockstpe', "did you mean 'lockstep'?"),
+                      ('dampng_ratio', "did you mean 'damping_ratio'?"), ('colour', '')):
+        line = next((x for x in said.splitlines() if f"parameter '{typo}'" in x), '')
+        assert 'is not a parameter of aeroelastic_node and is ignored' in line, said
+        assert fix in line if fix else 'did you mean' not in line, line
+    assert said.count('is not a parameter of') == 3, said   # the node's own: no warning

@@ -35,6 +35,12 @@ def test_invalid_values_are_refused_with_the_reason(name, value, words):
 def test_unknown_and_inconsistent():
     with pytest.raises(ParameterError, match='unknown parameter'):
         make_parameters({'frequency': 2.0})
+    # a typo is named with its near miss; a name like nothing known is not guessed at
+    with pytest.raises(ParameterError, match="did you mean 'frequency_hz'"):
+        make_parameters({'frequncy_hz': 2.0})
+    with pytest.raises(ParameterError) as err:
+        make_parameters({'colour': 'red'})
+    assert 'did you mean' not in str(err.value)
     with pytest.raises(ParameterError, match='mach_min'):
         make_parameters({'mach_min': 0.95, 'mach_max': 0.9})
 

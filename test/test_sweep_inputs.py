@@ -83,6 +83,7 @@ def test_vehicle_path_must_name_an_existing_value():
     for path, needle in (('modes.bending_1.shape.new_station', "unknown key 'new_station'"),
                          ('modes.0.slope.nowhere', "unknown key 'nowhere'"),
                          ('flow.no_such', "unknown key 'no_such'"),
+                         ('modes.0.frequncy_hz', "did you mean 'frequency_hz'?"),
                          ('modes.bending_1.shape', 'names a section'),
                          ('modes.bending_9.frequency_hz', "no item 'bending_9'")):
         with pytest.raises(ParameterError, match=re.escape(needle)):

@@ -19,7 +19,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..errors import ParameterError
+from ..errors import did_you_mean, ParameterError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -239,7 +239,8 @@ def check_keys(data: Any, where: str, known) -> Mapping:
         raise ParameterError(f'{where}: expected a mapping of {", ".join(known)}, got {data!r}')
     unknown = [k for k in data if k not in known]
     if unknown:
-        raise ParameterError(f'{where}: unknown key {unknown[0]!r}; known: {", ".join(known)}')
+        raise ParameterError(f'{where}: unknown key {unknown[0]!r}; '
+                             f'{did_you_mean(unknown[0], known)}known: {", ".join(known)}')
     return data
 
 
@@ -270,7 +271,8 @@ def make_parameters(overrides: Mapping[str, Any] | None = None,
     for name, value in (overrides or {}).items():
         spec = SPEC_BY_NAME.get(name)
         if spec is None:
-            raise ParameterError(f'unknown parameter {name!r}; known: {", ".join(SPEC_BY_NAME)}')
+            raise ParameterError(f'unknown parameter {name!r}; {did_you_mean(name, SPEC_BY_NAME)}'
+                                 f'known: {", ".join(SPEC_BY_NAME)}')
         values[name] = spec.check(value)
     check_combination(values)
     return Parameters(**values)

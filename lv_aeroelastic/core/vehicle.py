@@ -25,7 +25,7 @@ import re
 from typing import Any, Mapping
 
 from .params import check_keys, ParamSpec, SPEC_BY_NAME
-from ..errors import ParameterError
+from ..errors import did_you_mean, ParameterError
 
 PLANES = ('pitch', 'yaw')
 NORMALIZED_JOINT = 'bending_mode'
@@ -345,8 +345,8 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     key = parts[-1]
     if key not in node and key not in _defaulted_keys(parts):
         known = sorted(set(node) | _defaulted_keys(parts))
-        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there (known: '
-                             f'{", ".join(map(str, known))})')
+        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there; '
+                             f'{did_you_mean(key, known)}known: {", ".join(map(str, known))}')
     if isinstance(node.get(key), (Mapping, list)):
         raise ParameterError(f'vehicle path {path!r} names a section, not a value')
     node[key] = value

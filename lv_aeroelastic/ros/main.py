@@ -25,6 +25,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from .parameters import override_names, warn_unknown
 from ..errors import ParameterError
 from ..storage.config import read_yaml
 
@@ -97,7 +98,10 @@ def run(name: str, make_node: Callable, errors: tuple = (), args=None) -> int:
     node = None
     code = 0
     try:
+        given = override_names(name)
         node = make_node()
+        # a lifecycle node declares at configure and checks then (ros.managed)
+        getattr(node, 'check_given_parameters', lambda g: warn_unknown(node, g))(given)
         executor = make_executor()
         executor.add_node(node)
         # spin_once in a loop: EventsExecutor.spin() hangs here (rclpy 7.1.6), and the loop

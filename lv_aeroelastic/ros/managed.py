@@ -22,6 +22,7 @@ from __future__ import annotations
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from .node import NODE_NAME, Runtime
+from .parameters import warn_unknown
 from ..errors import ParameterError
 
 
@@ -31,7 +32,12 @@ class ManagedAeroelasticNode(LifecycleNode):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self.runtime = Runtime(self)
+        self._given: set[str] = set()
         self.get_logger().info(f'{NODE_NAME}: managed, waiting for configure')
+
+    def check_given_parameters(self, given: set[str]) -> None:
+        """Keep the names given at start-up: the unknown ones are warned of at configure."""
+        self._given = given
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Declare and validate the parameters, read the vehicle, create the topics."""
@@ -41,6 +47,7 @@ class ManagedAeroelasticNode(LifecycleNode):
             self.get_logger().error(f'configure failed: {err}')
             self.runtime.cleanup()
             return TransitionCallbackReturn.FAILURE
+        warn_unknown(self, self._given)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:

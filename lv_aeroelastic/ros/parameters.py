@@ -13,10 +13,12 @@ from __future__ import annotations
 from typing import Iterable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..core.params import ParamSpec
+from ..errors import did_you_mean
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -48,6 +50,38 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict:
         value = node.declare_parameter(spec.name, default, descriptor(spec)).value
         values[spec.name] = ros_value(value) if spec.value_type is tuple else value
     return values
+
+
+def override_names(name: str) -> set[str]:
+    """
+    Return the names of every parameter given to node ``name`` (params files, ``-p``).
+
+    Read by a short-lived probe of the same name that declares whatever it is given, so the
+    node's remapped name and namespace, wildcards and every source count as for the node.
+    """
+    probe = rclpy.create_node(name, start_parameter_services=False, enable_rosout=False,
+                              allow_undeclared_parameters=True,
+                              automatically_declare_parameters_from_overrides=True)
+    try:
+        return set(probe.get_parameters_by_prefix(''))
+    finally:
+        probe.destroy_node()
+
+
+def warn_unknown(node: Node, given: set[str]) -> list[str]:
+    """
+    Warn of each given parameter the node does not have (a typo); return their names.
+
+    ROS ignores such a value without a word, so ``-p lockstpe:=true`` would run free-running.
+    A warning, not a refusal: a params file with a ``/**`` section feeds other nodes too.
+    """
+    declared = set(node.get_parameters_by_prefix(''))
+    unknown = sorted(given - declared)
+    for name in unknown:
+        node.get_logger().warning(
+            f'parameter {name!r} is not a parameter of {node.get_name()} and is ignored; '
+            f'{did_you_mean(name, declared)}see its parameters in the README')
+    return unknown
 
 
 def ros_value(value):

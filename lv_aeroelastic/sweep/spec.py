@@ -48,7 +48,7 @@ import numpy as np
 
 from ..core.case import check_after_exit, FLIGHT_KEYS, flight_spec
 from ..core.params import check_keys, make_parameters, parse_assignments, SPEC_BY_NAME
-from ..errors import LvAeroelasticError, ParameterError
+from ..errors import did_you_mean, LvAeroelasticError, ParameterError
 
 DISTRIBUTIONS = {'uniform': 2, 'loguniform': 2, 'normal': 2, 'truncnormal': 4, 'grid': None}
 TOP_KEYS = ('cases', 'seed', 'base', 'flight', 'after_exit_s', 'dispersions', 'levels', 'plot',
@@ -57,13 +57,6 @@ BASE_KEYS = ('params', 'vehicle', 'set', 'parameters', 'vehicle_data', 'from')
 PLOTS = ('histograms', 'fig10')
 DEFAULT_LEVELS = {'peak_over_limit_cycle': [0.5, 0.9, 1.0]}
 MAX_CASES = 10 ** 9
-
-
-def _did_you_mean(name: str, known) -> str:
-    """Return ``did you mean 'x'? `` for a near miss of ``known`` (a typo), else ''."""
-    import difflib
-    close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1, cutoff=0.75)
-    return f'did you mean {close[0]!r}? ' if close else ''
 
 
 def _int(name: str, value: Any, low: int, high: int) -> int:
@@ -190,7 +183,7 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
     where = f'dispersions.{name}.{kind}'
     if kind not in DISTRIBUTIONS:
         raise ParameterError(f'dispersions.{name}: unknown distribution {kind!r}; '
-                             f'{_did_you_mean(kind, DISTRIBUTIONS)}known: '
+                             f'{did_you_mean(kind, DISTRIBUTIONS)}known: '
                              f'{", ".join(DISTRIBUTIONS)}')
     if kind == 'grid':
         if not isinstance(args, (list, tuple)) or not args:
@@ -252,7 +245,7 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
         key = name[len('flight.'):]
         if key not in FLIGHT_KEYS:
             raise ParameterError(f'{name!r}: unknown flight key {key!r}; '
-                                 f'{_did_you_mean(key, FLIGHT_KEYS)}known: '
+                                 f'{did_you_mean(key, FLIGHT_KEYS)}known: '
                                  f'{", ".join(FLIGHT_KEYS)}')
         return 'flight', key
     if name.split('.', 1)[0] in ('modes', 'flow'):
@@ -261,7 +254,7 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
         _check_vehicle_path(vehicle_data, name)
         return 'vehicle', name
     known = list(SPEC_BY_NAME) + [f'flight.{key}' for key in FLIGHT_KEYS]
-    raise ParameterError(f'{name!r} is not a parameter; {_did_you_mean(name, known)}known: '
+    raise ParameterError(f'{name!r} is not a parameter; {did_you_mean(name, known)}known: '
                          f'{", ".join(SPEC_BY_NAME)}, a flight.<key> or a vehicle path '
                          '(modes.<i|name>.<key>, flow.<key>)')
 
@@ -462,7 +455,7 @@ class SweepSpec:
         for name, values in levels.items():
             if name not in answers:
                 raise ParameterError(f'levels: {name!r} is not an answer; '
-                                     f'{_did_you_mean(name, answers)}answers: '
+                                     f'{did_you_mean(name, answers)}answers: '
                                      f'{", ".join(answers)}')
             if not isinstance(values, (list, tuple)) or not values:
                 raise ParameterError(f'levels.{name}: expected a list of numbers, got {values!r}')
