@@ -81,17 +81,21 @@ class EngineModes:
     sigma, w_d, 2 sigma, g, phi_i(x_f)) per mode, and per (engine, mode) ``ce`` = c, ``g`` =
     c + k lambda^2 (the forcing's amplitude per unit C) and ``gd`` = g / D(lambda) (zero
     where the pair is near resonance, ``resonant`` then lists those modes with their pole
-    constants), ``lam`` per engine.
+    constants per engine; None when no pair is), ``lam`` per engine. ``constants`` and
+    ``force_n`` are the segments' per-mode constants and F0 (0 in the linearized regime).
     """
 
-    __slots__ = ('ce', 'lam', 'g', 'gd', 'resonant', 'basis', 'phi', 'modes', 'kernel')
+    __slots__ = ('ce', 'lam', 'g', 'gd', 'resonant', 'basis', 'phi', 'modes', 'kernel',
+                 'constants', 'force_n')
 
     def __init__(self, system, linear: bool, coeffs, poles):
         self.kernel = kernel()
         omega, zeta = system.constants(linear)
         self.g, self.gd, self.resonant = [], [], []
         self.basis: dict = {}  # free engines -> (grid, [exp cos, exp sin]): EngineSegment
-        rows = system.mode_constants(linear)[0]
+        rows, *constants = system.mode_constants(linear)
+        self.constants = tuple(constants)  # sigma, w_d, w^2, 2 sigma, g: as a Segment keeps them
+        self.force_n = 0.0 if linear else system.vehicle.force_n
         self.modes = np.array(rows, dtype=float).reshape(len(rows), 6)
         self.phi = system.phi.tolist()
         for (c, k), lam in zip(coeffs, poles):
@@ -112,6 +116,8 @@ class EngineModes:
             self.g.append(g)
             self.gd.append(gd)
             self.resonant.append(near)
+        if not any(self.resonant):
+            self.resonant = None  # no pair anywhere: segments skip the look
         n = system.n
         self.ce = np.array([list(c) for c, _ in coeffs], dtype=float).reshape(-1, n)
         self.g = np.array(self.g, dtype=complex).reshape(-1, n)
@@ -174,11 +180,10 @@ class EngineSegment(Segment):
 
     def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
         n, big_e = system.n, len(pieces)
-        _, self.sigma, self.wd, self.w2, self.two_zw, self.gain = \
-            system.mode_constants(bool(linear))
+        self.sigma, self.wd, self.w2, self.two_zw, self.gain = modes.constants
         self.t0, self.q0, self.v0 = t0, q0, v0
         self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
-        fn = 0.0 if linear else system.vehicle.force_n
+        fn = modes.force_n
         self.a = fn * xi0 + bu0
         self.b = fn * xi1 + bu1
         self.n = n
@@ -197,7 +202,7 @@ class EngineSegment(Segment):
         self.terms = terms[:count].tolist()
         self.free = [e for e, p in enumerate(pieces) if p.active]
         pairs = []
-        for e in self.free:
+        for e in self.free if modes.resonant else ():
             for i, mu, sigma, wd, ph, two_zw, w2 in modes.resonant[e]:
                 k = complex(self.ks[e, i])
                 if k != 0.0:
