@@ -68,14 +68,18 @@ def cmd_simulate(args) -> int:
     params = parameters_from(args)
     if args.model:
         params = make_parameters({'model': args.model}, base=params)
+    # a params file written for the node brings its flight and duration_s (the flags win);
+    # the node's '' (topics) and none both run in the regime throughout, as without a flight
+    name = args.flight if args.flight is not None else (
+        params.flight if params.flight not in ('', 'none') else None)
     flight = None
-    if args.flight:
+    if name:
         from .storage.flights import is_bag, read_flight
-        flight = read_flight(None if args.flight == 'default' else args.flight,
-                             args.mach_topic, args.aoa_topic)
-    duration = args.duration if args.duration is not None else (
-        flight.duration if flight is not None else 30.0)
-    if args.duration is None and flight is not None and not flight.duration > 0:
+        flight = read_flight(None if name == 'default' else name, args.mach_topic,
+                             args.aoa_topic)
+    held = args.duration if args.duration is not None else (params.duration_s or None)
+    duration = held if held is not None else flight.duration if flight is not None else 30.0
+    if held is None and flight is not None and not flight.duration > 0:
         if flight.always_active:
             raise ParameterError(f'flight {flight.source} holds no input after t = 0 s '
                                  '(recorded in the regime throughout, flight:=none): give '
@@ -95,14 +99,14 @@ def cmd_simulate(args) -> int:
                                      if params.vehicle else None)
     check_outputs({'--csv': args.csv, '--parquet': args.parquet},
                   [args.params, args.vehicle, params.vehicle,
-                   None if args.flight == 'default' else args.flight], bag=args.out)
+                   None if name == 'default' else name], bag=args.out)
     # a flight:=none recording replays in the regime throughout, as it ran
     always = flight is None or flight.always_active
     sim = Simulation(params, always_active=always, vehicle=vehicle)
     changes = None
-    if flight is not None and args.flight != 'default' and is_bag(args.flight):
+    if flight is not None and name != 'default' and is_bag(name):
         from .storage.runfiles import read_changes
-        changes = read_changes(args.flight)  # a node's recorded faults: replayed at their times
+        changes = read_changes(name)  # a node's recorded faults: replayed at their times
     update, bar = _progress(duration)
     try:
         result = simulate_to_files(sim, duration, rate, flight, csv=args.csv,

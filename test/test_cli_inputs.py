@@ -151,3 +151,24 @@ def test_an_empty_input_name_is_refused_not_taken_as_absent(capsys, args):
     """``--flight "$F"`` with F unset ran without a flight (in the regime throughout), exit 0."""
     status, _, err = run(capsys, *args)
     assert status == 2 and len(err) == 1 and 'names no file' in err[0], (status, err)
+
+
+def test_a_node_params_file_brings_its_flight_and_duration(tmp_path, capsys):
+    """``flight`` and ``duration_s`` of the node's params file were ignored by ``simulate``."""
+    params = tmp_path / 'node.yaml'
+    params.write_text('aeroelastic_node:\n  ros__parameters:\n'
+                      f'    flight: {FLIGHT}\n    duration_s: 3.5\n    rate_hz: 100.0\n')
+    status, out, err = run(capsys, 'simulate', '--params', params)
+    assert status == 0, err
+    from_file = json.loads(out)
+    status, out, err = run(capsys, 'simulate', '--flight', FLIGHT, '--duration', '3.5',
+                           '--rate', '100')
+    assert status == 0, err
+    assert from_file == json.loads(out) and from_file['duration_s'] == 3.5
+    # the flags win; the node's none (and '') run in the regime throughout, as no flight does
+    status, out, _ = run(capsys, 'simulate', '--params', params, '--duration', '1.5')
+    assert json.loads(out)['duration_s'] == 1.5
+    params.write_text('aeroelastic_node:\n  ros__parameters:\n    flight: none\n'
+                      '    duration_s: 2.0\n')
+    status, out, _ = run(capsys, 'simulate', '--params', params)
+    assert status == 0 and json.loads(out)['time_in_regime_s'] == 2.0
