@@ -151,6 +151,8 @@ def cmd_plot(args) -> int:
     from .storage.outputs import check_outputs
     from .storage.runfiles import read_run
     output = read_run(args.run)
+    if output.time_s.size == 0:
+        raise ParameterError(f'{args.run} holds no samples: nothing to plot')
     target = args.out if args.out is not None else str(Path(args.run).with_suffix('.png'))
     check_outputs({'--out': target}, [args.run, args.vehicle])
     from matplotlib.backend_bases import FigureCanvasBase

@@ -6,7 +6,8 @@ Output paths a careless user gives: nothing that existed before a refused comman
 An output naming one of the command's inputs (the flight, the params or vehicle file, the
 bag's own MCAP file or metadata) or another output is refused in one line; an existing output
 file survives a run refused after the outputs were named (a flight commanding an engine the
-vehicle lacks, a second output in a missing folder); ``plot --out`` needs a picture type.
+vehicle lacks, a second output in a missing folder); ``plot --out`` needs a picture type
+and a run with samples.
 """
 
 import hashlib
@@ -92,6 +93,17 @@ def test_plot_to_a_file_type_matplotlib_cannot_write_is_one_line(tmp_path, capsy
     assert cli.main(['simulate', '--duration', '0.2', '--rate', '100', '--csv', str(csv)]) == 0
     refused(capsys, 'plot', csv, '--out', tmp_path / name, needle='file type')
     assert not (tmp_path / name).exists()
+
+
+def test_plot_of_a_run_without_samples_is_one_line_not_an_empty_picture(tmp_path, capsys):
+    csv = tmp_path / 'run.csv'
+    assert cli.main(['simulate', '--duration', '0.2', '--rate', '100', '--csv', str(csv)]) == 0
+    header = tmp_path / 'header.csv'
+    header.write_text(csv.read_text().splitlines()[0] + '\n')
+    picture = tmp_path / 'header.png'
+    picture.write_bytes(PRECIOUS)
+    refused(capsys, 'plot', header, '--out', picture, needle='holds no samples')
+    assert picture.read_bytes() == PRECIOUS
 
 
 def test_an_existing_output_survives_a_flight_the_vehicle_refuses(tmp_path, capsys):
