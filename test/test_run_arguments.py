@@ -12,6 +12,7 @@ points to the bounded-memory blocks, and a change with one bad value changes not
 import math
 
 from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.sensors import SensorFault
 from lv_aeroelastic.core.simulation import RUN_MAX_SAMPLES, Simulation
 from lv_aeroelastic.errors import ParameterError
 from lv_aeroelastic.storage.config import load_vehicle
@@ -79,3 +80,15 @@ def test_a_change_with_one_bad_value_changes_nothing(changes):
     with pytest.raises(ParameterError):
         sim.change(0.5, changes)
     assert sim.solver.t == 0.1 and sim.sensor_faults == faults and sim.params is params
+
+
+@pytest.mark.parametrize('text, words', [
+    ('noise:1e308', 'within [0, 1e+06]'), ('noise:-1', 'within [0, 1e+06]'),
+    ('bias:-1e300', 'within [-1e+06, 1e+06]'), ('bias:nan', 'within'), ('noise:inf', 'within'),
+])
+def test_a_sensor_fault_beyond_any_sensor_is_refused(text, words):
+    """``noise:1e308`` was taken and gave inf readings (the flight computer's input)."""
+    with pytest.raises(ParameterError) as err:
+        SensorFault.parse(text, 'fault_imu_fwd')
+    assert words in str(err.value) and 'fault_imu_fwd' in str(err.value)
+    assert SensorFault.parse('noise:1e6').value == 1e6

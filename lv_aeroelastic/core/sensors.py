@@ -164,6 +164,10 @@ class ImuModel:
         return row
 
 
+# the largest |bias| (rad/s and m/s^2) and noise factor a fault takes: far beyond any sensor
+FAULT_LIMIT = 1e6
+
+
 @dataclasses.dataclass(frozen=True)
 class SensorFault:
     """An injected IMU fault: none, off, stuck, bias:<value> or noise:<factor>."""
@@ -184,9 +188,11 @@ class SensorFault:
             except ValueError:
                 raise ParameterError(f'{name} = {text!r}: {kind} needs a number, e.g. '
                                      f'{kind}:0.01') from None
-            if not math.isfinite(value) or (kind == 'noise' and value < 0.0):
-                raise ParameterError(f'{name} = {text!r}: {kind} must be finite'
-                                     + (' and >= 0' if kind == 'noise' else ''))
+            low = 0.0 if kind == 'noise' else -FAULT_LIMIT
+            if not low <= value <= FAULT_LIMIT:   # NaN too
+                # a reading of 1e308 times the noise is inf: no flight computer input
+                raise ParameterError(f'{name} = {text!r}: {kind} must be within '
+                                     f'[{low:g}, {FAULT_LIMIT:g}]')
             return cls(kind, value)
         if arg:
             raise ParameterError(f'{name} = {text!r}: {kind} takes no value')
