@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The compiled engine pieces (sweep/batch_engines.py) against the core's scalar classes.
+The compiled engine forcing (sweep/batch_engines.py) against the core's scalar segment.
 
 And the vehicle kernel with engines commanded by the flight against the scalar path
 (core.case.run_case) on random vehicles, engines and commands, to 1e-9 relative: the sub-step
@@ -10,23 +10,22 @@ in the last bits, every event and answer is taken on the same closed form (in pr
 answers agree to a few ulps); 1e-9 is the issue's bound and a million times below any
 modelling error (a missed command, a wrong forcing term, an event a sub-step late).
 
-The actuator (core.actuator.GimbalActuator) and the engine forcing (core.engine_forcing) are
-the reference: the same operations in the same order, so the compiled pieces must give their
-values to a few ulps (a compiled exp/cos/sin may differ in the last bit; 1e-12 relative of
-the largest value leaves room for that and for a Newton iteration ending one step apart at
-ROOT_XTOL = 1e-13 s, and is still a million times below any modelling error), over random
-actuators driven through many command steps so that both limits are hit.
+The actuator is one algorithm for both paths (core.engine_kernel, checked against an
+independent integration in test_engines_physics). The forcing differs in form: the scalar
+segment (core.engine_forcing) folds each free engine's exponential into its closed form, the
+kernel keeps divided-difference pairs, so the two must agree on every value to round-off
+(1e-12 relative of the largest value: a compiled exp/cos/sin may differ in the last bit, and
+that is still a million times below any modelling error).
 """
 
-import math
 from pathlib import Path
 import re
 
+from lv_aeroelastic.core import engine_kernel as ek
 from lv_aeroelastic.core.actuator import GimbalActuator
 from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.engine_forcing import EngineModes, EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine
-from lv_aeroelastic.core.event_search import _root
 from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.segment import ModalSystem, Segment
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
@@ -58,60 +57,10 @@ class Compiled:
     """The compiled actuator's arrays for one engine."""
 
     def __init__(self, engine):
-        self.const = be.actuator_constants(engine)[None, :]   # engine 0 of one
+        self.const = ek.actuator_constants(engine)[None, :]   # engine 0 of one
         self.state = np.zeros((1, 5))
         self.piece = np.zeros((1, 5))
         self.amp = np.zeros(1, dtype=complex)
-
-
-def close(a, b, scale):
-    return abs(a - b) <= TOL * max(scale, abs(b))
-
-
-def test_the_actuator_pieces_and_events_are_the_scalar_ones():
-    """Random command steps: the same pieces, event times and states, limits hit."""
-    kinds = {'rest': be.REST_KIND, 'free': be.FREE, 'limited': be.LIMITED_KIND}
-    seen = dict.fromkeys(kinds, 0)
-    events = exact = 0
-    for seed in range(30):
-        rng = np.random.default_rng([15, seed])
-        engine = random_engine(rng)
-        ref = GimbalActuator(engine)
-        got = Compiled(engine)
-        limit = ref.position_limit
-        for step in range(80):
-            if rng.uniform() < 0.3:
-                value = float(rng.uniform(-1.6, 1.6) * limit)
-                assert be.act_command(got.state, got.const, 0, value) == ref.set_command(value)
-            piece = ref.start()
-            be.act_start(got.state, got.const, got.piece, got.amp, 0)
-            seen[piece.kind] += 1
-            assert got.piece[0, be.KIND] == kinds[piece.kind]
-            for field, key in ((be.P_COMMAND, 'command'), (be.DELTA0, 'delta0'),
-                               (be.RATE0, 'rate0'), (be.SLOPE, 'slope')):
-                assert got.piece[0, field] == getattr(piece, key)
-            assert got.amp[0] == piece.amp
-            horizon = float(rng.uniform(0.2, 1.5)) * ref.window
-            t_ref = ref.event_time(piece, horizon, _root)
-            t_got = be.act_event_time(got.piece, got.amp, got.const, 0, horizon)
-            assert (t_ref == math.inf) == (t_got == math.inf)
-            event = t_ref < horizon
-            if t_ref != math.inf:
-                assert close(t_got, t_ref, ref.window)
-                exact += t_got == t_ref
-            tau = max(t_ref, 0.0) if event else horizon * float(rng.uniform(0.1, 1.0))
-            events += event
-            ref.finish(piece, tau, event)
-            be.act_finish(got.state, got.piece, got.amp, got.const, 0, tau, event)
-            state = got.state[0]
-            assert close(state[be.DELTA], ref.delta, limit)
-            assert close(state[be.RATE], ref.rate, ref.rate_limit)
-            assert state[be.LIMITED] == ref.limited
-            assert bool(state[be.LEFT]) == ref._left
-            # carry the reference's state on, so that a last-bit difference cannot grow
-            state[be.DELTA], state[be.RATE] = ref.delta, ref.rate
-    assert min(seen.values()) > 20 and events > 100   # every kind and many limit events
-    assert exact > events // 2                         # mostly the scalar's very bits
 
 
 def two_mode_system(rng):
@@ -153,7 +102,7 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
                             EngineModes(system, False, coeffs, [actuator.lam]), mass)
         got = Compiled(engine)
         got.state[0] = [piece.delta0, piece.rate0, piece.command, 0.0, 0.0]
-        be.act_start(got.state, got.const, got.piece, got.amp, 0)
+        ek.act_start(got.state, got.const, got.piece, got.amp, 0)
         pieces = got.piece
         ce, ke = (np.array([c]) for c in coeffs[0])
         n = 2
@@ -198,8 +147,8 @@ def test_the_third_derivative_terms_are_the_segments():
     seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece],
                         EngineModes(system, False, coeffs, [actuator.lam]), mass)
     got = Compiled(engine)
-    got.state[0, be.COMMAND] = actuator.command
-    be.act_start(got.state, got.const, got.piece, got.amp, 0)
+    got.state[0, ek.COMMAND] = actuator.command
+    ek.act_start(got.state, got.const, got.piece, got.amp, 0)
     ce, ke = (np.array([c]) for c in coeffs[0])
     ea, eb = np.zeros(2), np.zeros(2)
     pz, pf = np.zeros((2, 7), dtype=complex), np.zeros((2, 6))

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The batch kernels' numba cache is keyed by every source compiled into them (kernel_cache).
+The compiled kernels' numba cache is keyed by every source compiled into them (kernel_cache).
 
 numba keys a cached function by its own file: after an edit of batch_engines.py alone the
 kernel of batch_vehicle_kernel.py, which inlines it, would come from the stale cache. Here
@@ -10,8 +10,8 @@ sources (and the core constants they freeze), and the digest changes with any on
 Nothing is compiled.
 """
 
+from lv_aeroelastic.core import engine_kernel, kernel_cache
 from lv_aeroelastic.sweep import batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel
-from lv_aeroelastic.sweep import kernel_cache
 from numba import njit
 from numba.core.registry import CPUDispatcher
 
@@ -22,7 +22,7 @@ def _dispatchers(module):
 
 
 def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
-    modules = (batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel)
+    modules = (batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel, engine_kernel)
     found = 0
     for module in modules:
         for dispatcher in _dispatchers(module):
@@ -34,9 +34,9 @@ def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
             stamp = locator.get_source_stamp()
             assert stamp[1] == kernel_cache.sources_digest()
             found += 1
-    assert found >= 40   # the four modules hold about 56 cached functions
+    assert found >= 40   # the five modules hold about 59 cached functions
     assert {p.name for p in kernel_cache.KERNEL_SOURCES} >= {
-        'batch_engines.py', 'batch_vehicle_kernel.py', 'actuator.py'}
+        'batch_engines.py', 'batch_vehicle_kernel.py', 'actuator.py', 'engine_kernel.py'}
 
 
 def test_the_digest_changes_with_any_one_source(tmp_path):

@@ -18,7 +18,10 @@ Entering the rate limit is an event found like a threshold crossing: the first r
 ``|delta'| = R`` on sub-steps of at most 1/32 of the actuator's damped period, a grazing
 maximum of |delta'| inside a sub-step included. The solver asks :meth:`GimbalActuator.start`
 for the piece at a segment's start, :meth:`GimbalActuator.event_time` for its next event, and
-:meth:`GimbalActuator.finish` at the segment's end (an event or a cut).
+:meth:`GimbalActuator.finish` at the segment's end (an event or a cut). Those three are the
+compiled functions of :mod:`.engine_kernel`, the very ones the sweeps' batch kernel calls:
+one actuator algorithm for the scalar and the batch path. Here: the state they keep, and the
+pieces' values for the outputs (one offset or many).
 """
 
 from __future__ import annotations
@@ -35,10 +38,6 @@ REST = 1e-13  # a free piece within this fraction of the position limit is at re
 # |delta'| within this fraction of the rate limit is at the limit: the one band in which
 # start() decides entering or leaving and _entry() follows that decision
 AT_LIMIT = 1e-12
-GRID = np.linspace(0.0, 1.0, SUBSTEPS + 1)
-# a free piece whose closed-form largest |delta'| stays this fraction below the rate limit
-# cannot enter it (far above the round-off of that bound): no search
-BOUND_MARGIN = 1e-9
 
 
 @dataclasses.dataclass
@@ -52,6 +51,8 @@ class Piece:
     lam: complex = 0j
     amp: complex = 0j
     slope: float = 0.0
+    #: the kernel's (piece rows, amplitudes, engine index) this piece was started into
+    rows: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def active(self) -> bool:
@@ -86,8 +87,8 @@ class Piece:
         """
         Return delta and delta' at one offset, with one exponential (as :meth:`angle`).
 
-        The scalar exponential (cmath), as :meth:`GimbalActuator.finish` takes it: the
-        array path of the offline columns (numpy's) may differ from it in the last bit.
+        The scalar exponential (cmath): the array path of the offline columns (numpy's) and
+        the compiled :meth:`GimbalActuator.finish` may differ from it in the last bit.
         """
         if self.kind != 'free':
             rate = self.slope if self.kind == 'limited' else 0.0
@@ -96,10 +97,6 @@ class Piece:
             return base, rate + 0.0 * tau
         e = cmath.exp(self.lam * tau)
         return self.command + (self.amp * e).real, ((self.amp * self.lam ** 1) * e).real
-
-    def acceleration(self, tau):
-        """Gimbal acceleration delta'' (rad/s^2)."""
-        return self.derivative(tau, 2)
 
 
 class GimbalState(typing.NamedTuple):
@@ -115,15 +112,22 @@ class GimbalState(typing.NamedTuple):
     position_limited: bool
 
 
+KINDS = ('rest', 'free', 'limited')   # engine_kernel's REST_KIND, FREE, LIMITED_KIND
+
+
 class GimbalActuator:
     """
     One engine's actuator state, its command (zero-order hold) and its closed-form pieces.
 
     ``delta = delta' = 0`` at the start (MODEL.md section 10); a command is clamped to the
-    position limit, the request kept for the saturation flag.
+    position limit, the request kept for the saturation flag. The state is row ``index`` of
+    ``state`` (:mod:`.engine_kernel`'s layout), the solver's array of all its engines, or an
+    own row.
     """
 
-    def __init__(self, engine):
+    def __init__(self, engine, state: np.ndarray | None = None, index: int = 0):
+        from . import engine_kernel  # numba: only for vehicles with engines
+        self._kernel = engine_kernel
         spec = engine.actuator
         self.engine = engine
         self.name = engine.name
@@ -134,189 +138,89 @@ class GimbalActuator:
         self.position_limit = spec.position_limit
         self.thrust_n = engine.thrust_n  # T_e: the solver sets it from thrust_scale
         self.window = 2.0 * math.pi / self.lam.imag
+        self.index = index
+        self.state = np.zeros((index + 1, 5)) if state is None else state
+        self.const = np.zeros((index + 1, 7))
+        self.const[index] = engine_kernel.actuator_constants(engine)
         self.reset()
 
     def reset(self) -> None:
         """Back to rest at zero with a zero command."""
-        self.delta = 0.0
-        self.rate = 0.0
-        self.command = 0.0
+        self.state[self.index] = 0.0
         self.requested = 0.0
-        self.limited = 0
-        self._left = False
+
+    # the state, as the kernel keeps it ---------------------------------------------------
+    def _get(column: int):
+        def get(self) -> float:
+            return float(self.state[self.index, column])
+
+        def put(self, value: float) -> None:
+            self.state[self.index, column] = value
+        return property(get, put)
+
+    delta = _get(0)       #: gimbal angle (rad)
+    rate = _get(1)        #: gimbal rate (rad/s)
+    command = _get(2)     #: the held command, clamped (rad)
+    del _get
+
+    @property
+    def limited(self) -> int:
+        """+1 or -1 while held at that sign's rate limit, else 0."""
+        return int(self.state[self.index, 3])
+
+    @property
+    def left_limit(self) -> bool:
+        """Whether the last event left the rate limit (the next piece starts inside it)."""
+        return bool(self.state[self.index, 4])
 
     def set_command(self, angle: float) -> bool:
         """Hold ``angle`` (rad, clamped) from now; return whether the held command changed."""
         self.requested = float(angle)
-        limit = self.position_limit
-        clamped = min(max(self.requested, -limit), limit)
-        changed = clamped != self.command
-        self.command = clamped
-        return changed
+        return self._kernel.act_command(self.state, self.const, self.index, self.requested)
 
     @property
     def position_limited(self) -> bool:
         """Whether the request exceeds the position limit (the command is clamped)."""
         return abs(self.requested) > self.position_limit
 
-    def law(self, delta: float, rate: float) -> float:
-        """Return the second-order law's delta'' at (delta, delta')."""
-        return self.w * self.w * (self.command - delta) - 2.0 * self.zeta * self.w * rate
-
     # pieces -------------------------------------------------------------------------------
-    def start(self) -> Piece:
-        """Return the closed form from the current state (deciding rate-limited or free)."""
-        d, r, big_r = self.delta, self.rate, self.rate_limit
-        if not self.limited and not self._left and abs(r) >= big_r * (1.0 - AT_LIMIT):
-            s = 1 if r > 0.0 else -1
-            if s * self.law(d, s * big_r) > 0.0:
-                self.limited = s  # at the limit (a command change) and pushed outward
-        self._left = False
-        if self.limited:
-            s = self.limited
-            # held while the law pushes outward, until tau_x (> 0: not a round-off sliver)
-            if (self.command - d) / (s * big_r) - 2.0 * self.zeta / self.w > 0.0:
-                self.rate = s * big_r
-                return Piece('limited', self.command, d, s * big_r, slope=s * big_r)
-            self.limited = 0
-        err = d - self.command
-        limit = self.position_limit
-        if abs(err) <= REST * limit and abs(r) <= REST * limit * self.w:
-            self.delta, self.rate = self.command, 0.0
-            return Piece('rest', self.command, self.command, 0.0)
-        lam = self.lam
-        return Piece('free', self.command, d, r, lam,
-                     complex(err, (err * lam.real - r) / lam.imag))
+    def start(self, piece: np.ndarray | None = None, amp: np.ndarray | None = None) -> Piece:
+        """
+        Return the closed form from the current state (deciding rate-limited or free).
 
-    def event_time(self, piece: Piece, horizon: float, root) -> float:
+        Into row ``index`` of ``piece`` and ``amp`` (a segment's arrays of all its engines),
+        or rows of its own.
+        """
+        e = self.index
+        if piece is None:
+            piece, amp = np.zeros((e + 1, 5)), np.zeros(e + 1, dtype=complex)
+        self._kernel.act_start(self.state, self.const, piece, amp, e)
+        kind, command, delta0, rate0, slope = piece[e].tolist()
+        kind = KINDS[int(kind)]
+        return Piece(kind, command, delta0, rate0, self.lam if kind == 'free' else 0j,
+                     complex(amp[e]), slope, (piece, amp, e))
+
+    def event_time(self, piece: Piece, horizon: float) -> float:
         """
         Offset of the piece's next event within ``horizon`` (inf when none).
 
         Limited: where the law's delta'' reverses sign (closed form). Free: the first entry
-        into ``|delta'| = R`` (``root`` is the solver's bracketed root finder).
+        into ``|delta'| = R``.
         """
-        if piece.kind == 'limited':
-            return (piece.command - piece.delta0) / piece.slope - 2.0 * self.zeta / self.w
-        if piece.kind != 'free':
-            return math.inf
-        a = piece.amp * piece.lam  # delta' = Re[a exp(lambda tau)]
-        if abs(a) < self.rate_limit or self._peak_rate(piece, a) < self.rate_limit * (
-                1.0 - BOUND_MARGIN):
-            return math.inf  # |delta'| stays inside for ever
-        return self._entry(piece, min(horizon, self.window), root)
-
-    @staticmethod
-    def _peak_rate(piece: Piece, a: complex) -> float:
-        """
-        Return the largest |delta'| of a free piece over tau >= 0, in closed form.
-
-        delta' = |a| exp(-zeta w tau) cos(w_d tau + arg a): its extrema are pi / w_d apart,
-        each smaller than the one before by exp(-zeta w pi / w_d), and it is monotone
-        between them, so the largest |delta'| is at tau = 0 or at the first extremum, where
-        ``Re[a lambda exp(lambda tau)] = 0``.
-        """
-        lam = piece.lam
-        first = ((0.5 * math.pi - cmath.phase(a * lam)) % math.pi) / lam.imag
-        return max(abs(piece.rate0), abs(a.real), abs((a * cmath.exp(lam * first)).real))
-
-    def _entry(self, piece: Piece, horizon: float, root) -> float:
-        """
-        First offset in [0, horizon] where |delta'| reaches R from inside, or inf.
-
-        Each limit, +R and -R, is searched on its own. A piece that starts at the limit s R
-        is leaving it (:meth:`start` decided so): s delta' falls away from R first (its
-        delta'' is the law's, zero or inward but for round-off), so a return to s R counts
-        only after the first minimum of s delta'; the opposite limit counts from the start.
-        """
-        big_r = self.rate_limit
-        r0 = piece.rate0
-        if abs(r0) < big_r * (1.0 - AT_LIMIT):
-            return min(self._search(piece, 0.0, horizon, root, 1.0),
-                       self._search(piece, 0.0, horizon, root, -1.0))
-        s = 1.0 if r0 > 0.0 else -1.0
-        first = self._search(piece, 0.0, horizon, root, -s)
-        tau = GRID * horizon
-        acc = s * piece.acceleration(tau)
-        inward = np.flatnonzero(acc < 0.0)
-        if not inward.size:
-            return first
-        back = np.flatnonzero(acc[inward[0]:] >= 0.0)
-        if not back.size:
-            return first  # s delta' falls through the whole horizon: no return to s R
-        m = int(inward[0] + back[0])
-        lo, hi = float(tau[m - 1]), float(tau[m])
-        a_lo = piece.acceleration(lo)
-        t_min = lo if a_lo == 0.0 else root(piece.acceleration,
-                                            lambda x: piece.derivative(x, 3), lo, hi, a_lo)
-        if s * piece.rate(t_min) >= big_r:
-            return first  # a round-off graze of the limit, not a return
-        return min(first, self._search(piece, t_min, horizon, root, s))
-
-    def _search(self, piece: Piece, start: float, horizon: float, root, sign: float) -> float:
-        """
-        First offset in [start, horizon] where sign delta' reaches R from below, or inf.
-
-        On sub-steps of 1/32 of the damped period delta' has at most one extremum each: an
-        end beyond R brackets the one crossing, and a maximum of sign delta' inside a
-        sub-step whose ends are below R is checked too (a grazing entry).
-        """
-        big_r = self.rate_limit
-        tau = start + GRID * (horizon - start)
-        r = sign * piece.rate(tau)
-        acc = sign * piece.acceleration(tau)
-        r[0] = min(r[0], big_r * (1.0 - AT_LIMIT))
-        over = np.flatnonzero(r[1:] >= big_r)
-        last = int(over[0]) if over.size else SUBSTEPS
-        peaks = np.flatnonzero((acc[:last] > 0.0) & (acc[1:last + 1] < 0.0)).tolist()
-
-        def g(x):
-            return sign * piece.rate(x) - big_r
-
-        def dg(x):
-            return sign * piece.acceleration(x)
-
-        for k in peaks + [last]:
-            if k == SUBSTEPS:
-                return math.inf
-            lo, hi = float(tau[k]), float(tau[k + 1])
-            if k != last:
-                a_lo = piece.acceleration(lo)
-                t_peak = lo if a_lo == 0.0 else root(
-                    piece.acceleration, lambda x: piece.derivative(x, 3), lo, hi, a_lo)
-                if g(t_peak) < 0.0:
-                    continue
-                hi = t_peak
-            g_lo = g(lo)
-            if g_lo >= 0.0:
-                return lo
-            return root(g, dg, lo, hi, g_lo)
-        return math.inf
+        rows, amp, e = piece.rows
+        return self._kernel.act_event_time(rows, amp, self.const, e, float(horizon))
 
     def finish(self, piece: Piece, tau: float, event: bool) -> None:
         """Move the state to the piece's offset ``tau``; ``event``: enter or leave the limit."""
-        if piece.kind == 'free' and isinstance(tau, float):
-            e = cmath.exp(piece.lam * tau)  # once for both: the bits of angle() and rate()
-            self.delta = piece.command + (piece.amp * e).real
-            self.rate = ((piece.amp * piece.lam ** 1) * e).real
-        else:
-            self.delta = float(piece.angle(tau))
-            self.rate = float(piece.rate(tau))
-        if not event:
-            return
-        if piece.kind == 'limited':
-            self.limited = 0
-            self._left = True  # the law's delta'' is zero here and turns inward
-        else:
-            s = 1 if self.rate > 0.0 else -1
-            self.limited = s
-            self.rate = s * self.rate_limit
+        rows, amp, e = piece.rows
+        self._kernel.act_finish(self.state, rows, amp, self.const, e, float(tau), bool(event))
 
-    def state(self, name: str, piece: Piece | None, tau: float) -> GimbalState:
+    def state_at(self, piece: Piece | None, tau: float) -> GimbalState:
         """Return the :class:`GimbalState` at offset ``tau`` of ``piece`` (None: as stored)."""
         if piece is None:
             delta, rate, limited = self.delta, self.rate, bool(self.limited)
         else:
             delta, rate = piece.at(tau)  # the offline columns' bits
             limited = piece.kind == 'limited'
-        return GimbalState(name, delta, rate, self.thrust_n * delta, self.command,
+        return GimbalState(self.name, delta, rate, self.thrust_n * delta, self.command,
                            self.requested, limited, self.position_limited)

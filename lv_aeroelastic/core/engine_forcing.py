@@ -60,18 +60,6 @@ def expm1(z):
     return np.expm1(z)
 
 
-_KERNEL = []
-
-
-def kernel():
-    """Return :mod:`.engine_kernel` (numba: imported and loaded at the first engine's solver)."""
-    if not _KERNEL:
-        from . import engine_kernel
-        engine_kernel.warm_up()
-        _KERNEL.append(engine_kernel)
-    return _KERNEL[0]
-
-
 class EngineModes:
     """
     The engines' per-mode constants for one modal system (MODEL.md section 10).
@@ -89,7 +77,8 @@ class EngineModes:
                  'constants', 'force_n')
 
     def __init__(self, system, linear: bool, coeffs, poles):
-        self.kernel = kernel()
+        from . import engine_kernel  # numba: only for vehicles with engines
+        self.kernel = engine_kernel
         omega, zeta = system.constants(linear)
         self.g, self.gd, self.resonant = [], [], []
         self.basis: dict = {}  # free engines -> (grid, [exp cos, exp sin]): EngineSegment
@@ -175,8 +164,8 @@ class EngineSegment(Segment):
     array, ``pp`` each mode's (P, P lambda) per engine (zero unless free).
     """
 
-    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'ks', 'pp', 'mass', 'modes', 'free', '_pc',
-                 '_last')
+    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'ks', 'pp', 'mass', 'modes', 'free', '_piece',
+                 '_amp', '_last')
 
     def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
         n, big_e = system.n, len(pieces)
@@ -187,18 +176,20 @@ class EngineSegment(Segment):
         self.a = fn * xi0 + bu0
         self.b = fn * xi1 + bu1
         self.n = n
-        # per engine (kind, base, slope, Re C, Im C): the kernel's piece rows
-        self._pc = pc = np.array([(1.0 if p.kind == 'free' else 0.0,
-                                   p.delta0 if p.kind == 'limited' else p.command, p.slope,
-                                   p.amp.real, p.amp.imag) for p in pieces])
+        # the kernel's piece rows and amplitudes, those the actuators started the pieces into
+        piece, amp, _ = pieces[0].rows
+        if any(p.rows[0] is not piece or p.rows[2] != e for e, p in enumerate(pieces)):
+            piece = np.concatenate([p.rows[0][p.rows[2]:p.rows[2] + 1] for p in pieces])
+            amp = np.array([p.rows[1][p.rows[2]] for p in pieces])
+        self._piece, self._amp = piece, amp
         self.rows = rows = np.empty((n, 8))
         terms = np.empty((n + big_e, 6))
         self.pp = np.empty((n, 2 * big_e), dtype=complex)
         self.ea, self.eb = np.empty(n), np.empty(n)
         self.ks = np.empty((big_e, n), dtype=complex)
         self.Y0, self.Y1, count = modes.kernel.fold(
-            modes.modes, q0, v0, self.a, self.b, pc, modes.ce, modes.g, modes.gd, modes.lam,
-            rows, terms, self.pp, self.ea, self.eb, self.ks)
+            modes.modes, q0, v0, self.a, self.b, piece, amp, modes.ce, modes.g, modes.gd,
+            modes.lam, rows, terms, self.pp, self.ea, self.eb, self.ks)
         self.terms = terms[:count].tolist()
         self.free = [e for e, p in enumerate(pieces) if p.active]
         pairs = []
@@ -256,7 +247,7 @@ class EngineSegment(Segment):
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at one offset."""
         q, v = np.empty(self.n), np.empty(self.n)
-        self.modes.kernel.state(self.rows, self.pp, self._pc, self.modes.lam, tau, q, v)
+        self.modes.kernel.state(self.rows, self.pp, self._piece, self.modes.lam, tau, q, v)
         for p in self.pairs:
             x, xv, _ = p.values(tau)
             q[p.i] += x
@@ -334,7 +325,7 @@ class EngineSegment(Segment):
         out = np.empty(self.n)
         modes = self.modes
         modes.kernel.acceleration(modes.modes, self.a, self.b, self.ea, self.eb, self.ks,
-                                  self._pc, modes.lam, float(tau), q, v, out)
+                                  self._piece, modes.lam, float(tau), q, v, out)
         return out
 
     def third(self) -> float:

@@ -29,8 +29,8 @@ import numpy as np
 from . import analytic
 from .actuator import GimbalActuator, GimbalState
 from .buffet_force import BuffetForce
-from .engine_forcing import EngineModes, EngineSegment, kernel
-from .event_search import _root, EventSearch, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
+from .engine_forcing import EngineModes, EngineSegment
+from .event_search import EventSearch, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from .flow_state import FairingFlow
 from .segment import ModalSystem, Segment
 from .vehicle import Vehicle, vehicle_from_parameters
@@ -62,10 +62,13 @@ class ExactSolver(EventSearch):
         self.live = False  # set by Simulation.go_live: buffet pages computed ahead
         self._buffet_source = buffet
         # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
-        self.actuators = [GimbalActuator(e) for e in self.vehicle.engines]
+        engines = self.vehicle.engines
+        self._act_state = np.zeros((len(engines), 5))  # every actuator's state: engine_kernel
+        self.actuators = [GimbalActuator(e, self._act_state, k) for k, e in enumerate(engines)]
         if self.actuators:
             self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
-            kernel()  # numba loaded now, not at the run's first command
+            from . import engine_kernel  # numba, loaded now rather than at the first command
+            engine_kernel.warm_up()
         self._configure(params)
         self.reset(t0, active, aoa_deg)
 
@@ -188,7 +191,7 @@ class ExactSolver(EventSearch):
         seg = self._segment
         pieces = getattr(seg, 'pieces', None) or [None] * len(self.actuators)
         tau = self.t - seg.t0 if seg is not None else 0.0
-        return [a.state(a.name, p, tau) for a, p in zip(self.actuators, pieces)]
+        return [a.state_at(p, tau) for a, p in zip(self.actuators, pieces)]
 
     # state --------------------------------------------------------------------------------
     @property
@@ -387,7 +390,9 @@ class ExactSolver(EventSearch):
         resolve its period too; an actuator's next event (entering or leaving the rate
         limit) ends the segment like a ramp end.
         """
-        pieces = [a.start() for a in self.actuators]
+        count = len(self.actuators)
+        rows, amp = np.empty((count, 5)), np.empty(count, dtype=complex)  # this segment's
+        pieces = [a.start(rows, amp) for a in self.actuators]
         if all(p.kind == 'rest' and p.command == 0.0 for p in pieces):
             # every engine at rest at zero: no forcing, the plain segment (and its cost)
             seg = Segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
@@ -404,7 +409,7 @@ class ExactSolver(EventSearch):
         seg = EngineSegment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1, linear,
                             pieces, modes, self._mass)
         limit = min(horizon, ramp)
-        times = [a.event_time(p, limit, _root) for a, p in zip(self.actuators, pieces)]
+        times = [a.event_time(p, limit) for a, p in zip(self.actuators, pieces)]
         first = min(times)
         events = ()
         if first < limit:

@@ -44,10 +44,10 @@ import numba
 from numba import njit, prange
 import numpy as np
 
-from .kernel_cache import install
 from ..core.case import ANSWERS, check_after_exit, FLIGHT_RATE_HZ, flight_spec, G0, run_case
 from ..core.event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from ..core.flow_state import MACH_LIMITS
+from ..core.kernel_cache import install
 from ..errors import LvAeroelasticError
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)

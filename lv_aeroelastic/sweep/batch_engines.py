@@ -1,31 +1,17 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Engines in the compiled vehicle kernel (MODEL.md section 10): actuator pieces, forcing terms.
+The engines' forcing in the compiled vehicle kernel (MODEL.md section 10): the pairs.
 
-The scalar physics, transcribed operation for operation so that the kernel meets the same
-events as the scalar event solver:
-
-* the actuator of :mod:`lv_aeroelastic.core.actuator`: :func:`act_start` is
-  ``GimbalActuator.start`` (free, rate-limited or at rest), :func:`act_event_time` its
-  ``event_time`` (the rate limit's closed-form exit; the entry found on 32 sub-steps of the
-  actuator's damped period with the solver's safeguarded Newton/bisection, a grazing maximum
-  included), :func:`act_finish` its ``finish``;
-* the forcing of :mod:`lv_aeroelastic.core.engine_forcing`: :func:`pieces_forcing` gives each
-  mode's polynomial part (``ea + eb tau``) and the ``Re[K exp(lambda tau)]`` pairs of the free
-  pieces (K, K / (lambda - conj(mu)), h = lambda - mu), :func:`pair_values` a pair's q, q', q''
-  by the divided differences (resonance included), :func:`fairing_terms` the pairs' share of
-  y_f and its two derivatives (what the kernel's root finding adds to the modes' closed form).
-
-Per engine ``e`` (the functions take the arrays and ``e``: no views, no reference counts)
-the actuator state is a row of ``state`` (:data:`DELTA`, :data:`RATE`,
-:data:`COMMAND`, :data:`LIMITED` (+-1 or 0), :data:`LEFT` (1: just left the limit)), its
-constants a row of ``const`` (:data:`W`, :data:`ZETA`, :data:`LAM_RE`, :data:`LAM_IM`,
-:data:`RLIM`, :data:`PLIM`, :data:`WINDOW`), its piece a row of ``piece`` (:data:`KIND`,
-:data:`P_COMMAND`, :data:`DELTA0`, :data:`RATE0`, :data:`SLOPE`) and a complex amplitude.
-The helpers that allocate nothing are compiled without numba's reference counting
-(``_nrt=False``, as the kernel's own): its atomic increment and decrement of every array
-handed on would cost more than their arithmetic.
+The actuator is the core's own (:mod:`lv_aeroelastic.core.engine_kernel`: the scalar solver
+calls the same compiled functions). Here the forcing as the kernel takes it, beside the
+scalar segment's folded form: :func:`pieces_forcing` gives each mode's polynomial part
+(``ea + eb tau``) and the ``Re[K exp(lambda tau)]`` pairs of the free pieces (K,
+K / (lambda - conj(mu)), h = lambda - mu), :func:`pair_values` a pair's q, q', q'' by the
+divided differences (resonance included), :func:`fairing_terms` the pairs' share of y_f and
+its two derivatives (what the kernel's root finding adds to the modes' closed form).
+:func:`engine_arrays` packs many cases' engines and commands. The helpers that allocate
+nothing are compiled without numba's reference counting (``_nrt=False``).
 
 A pair is a row of ``pz`` (lambda, mu, h, K, kx = K / (lambda - conj(mu)), kx / h, kx mu / h)
 and of ``pf`` (mode, phi_i(x_f), 2 zeta_i w_i, w_i^2, w_d,i, |h|): the last two of ``pz`` and
@@ -38,24 +24,11 @@ import math
 from numba import njit
 import numpy as np
 
-from .kernel_cache import install
-from ..core.actuator import AT_LIMIT, REST, SUBSTEPS
-from ..core.event_search import ROOT_XTOL
+from ..core.engine_kernel import actuator_constants, FREE, KIND, LAM_IM, LAM_RE, \
+    polynomial_forcing
+from ..core.kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
-
-REST_KIND, FREE, LIMITED_KIND = 0, 1, 2
-DELTA, RATE, COMMAND, LIMITED, LEFT = 0, 1, 2, 3, 4
-W, ZETA, LAM_RE, LAM_IM, RLIM, PLIM, WINDOW = 0, 1, 2, 3, 4, 5, 6
-KIND, P_COMMAND, DELTA0, RATE0, SLOPE = 0, 1, 2, 3, 4
-
-
-def actuator_constants(engine) -> np.ndarray:
-    """Return the row of ``const`` of one :class:`~lv_aeroelastic.core.engines.Engine`."""
-    spec = engine.actuator
-    lam = spec.pole
-    return np.array([spec.omega, spec.damping_ratio, lam.real, lam.imag, spec.rate_limit,
-                     spec.position_limit, 2.0 * math.pi / lam.imag])
 
 
 def engine_arrays(vehicles, flights, t_end, width: int, thrust_scales=None) -> tuple:
@@ -104,227 +77,6 @@ def engine_arrays(vehicles, flights, t_end, width: int, thrust_scales=None) -> t
     return n_e, const, ce, ke, np.array(offsets, dtype=np.int64), cmd_t, cmd_v, cmd_has
 
 
-# the actuator ---------------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)
-def act_start(state, const, piece, amp, e):
-    """GimbalActuator.start: the piece from the state (deciding rate-limited or free)."""
-    d, r, big_r = state[e, DELTA], state[e, RATE], const[e, RLIM]
-    w, zeta, command = const[e, W], const[e, ZETA], state[e, COMMAND]
-    if state[e, LIMITED] == 0.0 and state[e, LEFT] == 0.0 and \
-            abs(r) >= big_r * (1.0 - AT_LIMIT):
-        s = 1.0 if r > 0.0 else -1.0
-        if s * (w * w * (command - d) - 2.0 * zeta * w * (s * big_r)) > 0.0:
-            state[e, LIMITED] = s
-    state[e, LEFT] = 0.0
-    piece[e, P_COMMAND] = command
-    piece[e, SLOPE] = 0.0
-    amp[e] = 0j
-    if state[e, LIMITED] != 0.0:
-        s = state[e, LIMITED]
-        if (command - d) / (s * big_r) - 2.0 * zeta / w > 0.0:
-            state[e, RATE] = s * big_r
-            piece[e, KIND], piece[e, DELTA0] = LIMITED_KIND, d
-            piece[e, RATE0], piece[e, SLOPE] = s * big_r, s * big_r
-            return
-        state[e, LIMITED] = 0.0
-    err = d - command
-    limit = const[e, PLIM]
-    if abs(err) <= REST * limit and abs(r) <= REST * limit * w:
-        state[e, DELTA], state[e, RATE] = command, 0.0
-        piece[e, KIND], piece[e, DELTA0], piece[e, RATE0] = REST_KIND, command, 0.0
-        return
-    piece[e, KIND], piece[e, DELTA0], piece[e, RATE0] = FREE, d, r
-    amp[e] = complex(err, (err * const[e, LAM_RE] - r) / const[e, LAM_IM])
-
-
-@njit(cache=True, _nrt=False)
-def _lam(const, e):
-    return complex(const[e, LAM_RE], const[e, LAM_IM])
-
-
-@njit(cache=True, _nrt=False)
-def act_angle(piece, amp, const, e, tau):
-    """Piece.angle at one offset."""
-    if piece[e, KIND] == LIMITED_KIND:
-        return piece[e, DELTA0] + piece[e, SLOPE] * tau
-    if piece[e, KIND] == REST_KIND:
-        return piece[e, P_COMMAND] + 0.0 * tau
-    return piece[e, P_COMMAND] + (amp[e] * cmath.exp(_lam(const, e) * tau)).real
-
-
-@njit(cache=True, _nrt=False)
-def act_derivative(piece, amp, const, e, tau, order):
-    """Piece.derivative: d^order delta / dt^order (order 1, 2 or 3) at one offset."""
-    if piece[e, KIND] != FREE:
-        value = piece[e, SLOPE] if (order == 1 and piece[e, KIND] == LIMITED_KIND) else 0.0
-        return value + 0.0 * tau
-    lam = _lam(const, e)
-    power = lam                  # lam ** order as CPython's complex power takes it
-    if order == 2:
-        power = lam * lam
-    elif order == 3:
-        power = lam * (lam * lam)
-    return (amp[e] * power * cmath.exp(lam * tau)).real
-
-
-@njit(cache=True, _nrt=False)
-def _act_g(x, kind, sign, big_r, piece, amp, const, e):
-    """Return the root finder's (f, f'): kind 0: sign delta' - R, else delta''."""
-    if kind == 0:
-        return sign * act_derivative(piece, amp, const, e, x, 1) - big_r, \
-            sign * act_derivative(piece, amp, const, e, x, 2)
-    return act_derivative(piece, amp, const, e, x, 2), \
-        act_derivative(piece, amp, const, e, x, 3)
-
-
-@njit(cache=True, _nrt=False)
-def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const, e):
-    """event_search._root on sign delta' - R (kind 0) or on delta'' (kind 1)."""
-    neg = f_lo < 0.0
-    x = 0.5 * (lo + hi)
-    for _ in range(200):
-        fx, d = _act_g(x, kind, sign, big_r, piece, amp, const, e)
-        if fx == 0.0:
-            return x
-        if (fx < 0.0) == neg:
-            lo = x
-        else:
-            hi = x
-        step = fx / d if d != 0.0 else math.inf
-        xn = x - step
-        if not lo < xn < hi:
-            xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= ROOT_XTOL or hi - lo <= ROOT_XTOL:
-            return xn
-        x = xn
-    return x
-
-
-@njit(cache=True)
-def _search(piece, amp, const, e, start, horizon, sign):
-    """GimbalActuator._search: first offset in [start, horizon] where sign delta' reaches R."""
-    big_r = const[e, RLIM]
-    n = SUBSTEPS
-    tau = np.empty(n + 1)
-    r = np.empty(n + 1)
-    acc = np.empty(n + 1)
-    for k in range(n + 1):
-        tau[k] = start + (k * (1.0 / n)) * (horizon - start) if k < n else \
-            start + 1.0 * (horizon - start)
-        r[k] = sign * act_derivative(piece, amp, const, e, tau[k], 1)
-        acc[k] = sign * act_derivative(piece, amp, const, e, tau[k], 2)
-    r[0] = min(r[0], big_r * (1.0 - AT_LIMIT))
-    last = n
-    for k in range(n):
-        if r[k + 1] >= big_r:
-            last = k
-            break
-    for k in range(last + 1):
-        is_peak = k < last and acc[k] > 0.0 and acc[k + 1] < 0.0
-        if not (is_peak or k == last):
-            continue
-        if k == n:
-            return math.inf
-        lo, hi = tau[k], tau[k + 1]
-        if k != last:
-            a_lo = act_derivative(piece, amp, const, e, lo, 2)
-            t_peak = lo if a_lo == 0.0 else _act_root(1, sign, big_r, lo, hi, a_lo, piece, amp,
-                                                      const, e)
-            if sign * act_derivative(piece, amp, const, e, t_peak, 1) - big_r < 0.0:
-                continue
-            hi = t_peak
-        g_lo = sign * act_derivative(piece, amp, const, e, lo, 1) - big_r
-        if g_lo >= 0.0:
-            return lo
-        return _act_root(0, sign, big_r, lo, hi, g_lo, piece, amp, const, e)
-    return math.inf
-
-
-@njit(cache=True)
-def _entry(piece, amp, const, e, horizon):
-    """GimbalActuator._entry: first offset in [0, horizon] where |delta'| reaches R, or inf."""
-    big_r = const[e, RLIM]
-    r0 = piece[e, RATE0]
-    if abs(r0) < big_r * (1.0 - AT_LIMIT):
-        return min(_search(piece, amp, const, e, 0.0, horizon, 1.0),
-                   _search(piece, amp, const, e, 0.0, horizon, -1.0))
-    s = 1.0 if r0 > 0.0 else -1.0
-    first = _search(piece, amp, const, e, 0.0, horizon, -s)
-    n = SUBSTEPS
-    inward = -1
-    m = -1
-    for k in range(n + 1):
-        tau = (k * (1.0 / n)) * horizon if k < n else 1.0 * horizon
-        acc = s * act_derivative(piece, amp, const, e, tau, 2)
-        if inward < 0:
-            if acc < 0.0:
-                inward = k
-        elif acc >= 0.0:
-            m = k
-            break
-    if m < 0:
-        return first        # never inward, or s delta' falls through the whole horizon
-    lo = ((m - 1) * (1.0 / n)) * horizon
-    hi = (m * (1.0 / n)) * horizon if m < n else 1.0 * horizon
-    a_lo = act_derivative(piece, amp, const, e, lo, 2)
-    t_min = lo if a_lo == 0.0 else _act_root(1, s, big_r, lo, hi, a_lo, piece, amp, const, e)
-    if s * act_derivative(piece, amp, const, e, t_min, 1) >= big_r:
-        return first        # a round-off graze of the limit, not a return
-    return min(first, _search(piece, amp, const, e, t_min, horizon, s))
-
-
-@njit(cache=True, _nrt=False)
-def act_event_quick(piece, amp, const, e):
-    """
-    GimbalActuator.event_time where no search is needed: (searched, time) of engine e.
-
-    Rate-limited: the closed-form exit; at rest, or free with ``|C lambda| < R``: none (inf).
-    A leaf (no arrays handed on), for the kernel's every segment.
-    """
-    if piece[e, KIND] == LIMITED_KIND:
-        return False, (piece[e, P_COMMAND] - piece[e, DELTA0]) / piece[e, SLOPE] - \
-            2.0 * const[e, ZETA] / const[e, W]
-    if piece[e, KIND] != FREE or \
-            abs(amp[e] * complex(const[e, LAM_RE], const[e, LAM_IM])) < const[e, RLIM]:
-        return False, math.inf
-    return True, math.inf
-
-
-@njit(cache=True)
-def act_event_time(piece, amp, const, e, horizon):
-    """GimbalActuator.event_time: the piece's next event within ``horizon`` (inf: none)."""
-    searched, quick = act_event_quick(piece, amp, const, e)
-    if not searched:
-        return quick
-    return _entry(piece, amp, const, e, min(horizon, const[e, WINDOW]))
-
-
-@njit(cache=True, _nrt=False)
-def act_finish(state, piece, amp, const, e, tau, event):
-    """GimbalActuator.finish: the state at the piece's offset ``tau``; enter or leave the limit."""
-    state[e, DELTA] = act_angle(piece, amp, const, e, tau)
-    state[e, RATE] = act_derivative(piece, amp, const, e, tau, 1)
-    if not event:
-        return
-    if piece[e, KIND] == LIMITED_KIND:
-        state[e, LIMITED] = 0.0
-        state[e, LEFT] = 1.0
-    else:
-        s = 1.0 if state[e, RATE] > 0.0 else -1.0
-        state[e, LIMITED] = s
-        state[e, RATE] = s * const[e, RLIM]
-
-
-@njit(cache=True, _nrt=False)
-def act_command(state, const, e, value):
-    """GimbalActuator.set_command's clamp; return whether the held command changes."""
-    limit = const[e, PLIM]
-    clamped = min(max(value, -limit), limit)
-    changed = clamped != state[e, COMMAND]
-    state[e, COMMAND] = clamped
-    return changed
-
-
 # the forcing ----------------------------------------------------------------------------------
 @njit(cache=True, _nrt=False)
 def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb, pz, pf):
@@ -334,14 +86,7 @@ def pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, e
     ``ce``, ``ke``: (engine, mode) modal coefficients. Returns the number of pairs (rows of
     ``pz``, ``pf``); engines in file order, modes within each, as the scalar segment keeps them.
     """
-    for i in range(n):
-        ea[i] = 0.0
-        eb[i] = 0.0
-    for e in range(n_e):
-        base = piece[e, DELTA0] if piece[e, KIND] == LIMITED_KIND else piece[e, P_COMMAND]
-        for i in range(n):
-            ea[i] += ce[e, i] * base
-            eb[i] += ce[e, i] * piece[e, SLOPE]
+    polynomial_forcing(n_e, n, piece, ce, ea, eb)
     count = 0
     for e in range(n_e):
         if piece[e, KIND] != FREE:
@@ -486,6 +231,5 @@ def third_terms(n_p, pz, pf, acc0, f1):
         f1[i] += (pz[p, 3] * pz[p, 0]).real
 
 
-__all__ = ['act_command', 'act_event_time', 'act_finish', 'act_start', 'actuator_constants',
-           'add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pair_velocity',
+__all__ = ['add_modal', 'engine_arrays', 'fairing_terms', 'pair_values', 'pair_velocity',
            'pair_xyz', 'pieces_forcing', 'third_terms']

@@ -27,7 +27,7 @@ from numba import njit
 
 from .batch import _sign
 from .batch_engines import fairing_terms, grid_rotate, grid_start, pair_xyz
-from .kernel_cache import install
+from ..core.kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 

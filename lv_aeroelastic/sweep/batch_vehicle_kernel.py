@@ -18,7 +18,8 @@ One case per ``prange`` iteration, the algorithm of
   index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
   (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
-* engines (MODEL.md section 10, :mod:`.batch_engines`): at each segment start every actuator's
+* engines (MODEL.md section 10, :mod:`lv_aeroelastic.core.engine_kernel`'s actuator, the scalar
+  solver's own, and :mod:`.batch_engines`' forcing): at each segment start every actuator's
   piece (GimbalActuator.start) and the forcing's polynomial part and pairs
   (EngineSegment); a free actuator's damped period bounds the horizon, its next event
   (entering or leaving the rate limit) ends the segment like a ramp end; the flight's gimbal
@@ -37,12 +38,12 @@ from numba import njit, prange
 import numpy as np
 
 from .batch import _ramp_move, _ramp_slope
-from .batch_engines import act_command, act_event_quick, act_event_time, act_finish, \
-    act_start, add_modal, COMMAND, FREE, KIND, P_COMMAND, pair_velocity, pieces_forcing, PLIM, \
-    REST_KIND, third_terms, WINDOW as ACT_WINDOW
+from .batch_engines import add_modal, pair_velocity, pieces_forcing, third_terms
 from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
     PEAK, RAMP, WINDOW
-from .kernel_cache import install
+from ..core.engine_kernel import act_command, act_event_quick, act_event_time, act_finish, \
+    act_start, COMMAND, FREE, KIND, P_COMMAND, PLIM, REST_KIND, WINDOW as ACT_WINDOW
+from ..core.kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
