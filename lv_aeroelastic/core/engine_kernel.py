@@ -290,7 +290,7 @@ def act_command(state, const, e, value):
 @njit(cache=True, _nrt=False)
 def polynomial_forcing(n_e, n, piece, ce, ea, eb):
     """
-    The engines' polynomial forcing ``ea + eb tau`` per mode: c_ie times delta's line.
+    Fill the engines' polynomial forcing ``ea + eb tau`` per mode: c_ie times delta's line.
 
     That line is delta_0 + slope tau rate-limited, else the command (the free pieces'
     exponentials are apart); the batch kernel's pairs and the scalar fold both start here.
