@@ -22,7 +22,7 @@ import math
 from pathlib import Path
 import sys
 
-from .errors import LvAeroelasticError, ParameterError
+from .errors import LvAeroelasticError, ParameterError, RecordingError
 
 PROG = 'lv_aeroelastic'
 # a run beyond these is a typo, not a plan (1e12 samples is 8 TB of one column)
@@ -152,7 +152,7 @@ def cmd_plot(args) -> int:
     from .storage.runfiles import read_run
     output = read_run(args.run)
     if output.time_s.size == 0:
-        raise ParameterError(f'{args.run} holds no samples: nothing to plot')
+        raise RecordingError(f'{args.run} holds no samples: nothing to plot')
     target = args.out if args.out is not None else str(Path(args.run).with_suffix('.png'))
     check_outputs({'--out': target}, [args.run, args.vehicle])
     from matplotlib.backend_bases import FigureCanvasBase

@@ -10,14 +10,18 @@ in the last bits, every event and answer is taken on the same closed form (in pr
 answers agree to a few ulps); 1e-9 is the issue's bound and a million times below any
 modelling error (a missed command, a wrong forcing term, an event a sub-step late).
 
-The actuator is one algorithm for both paths (core.engine_kernel, checked against an
-independent integration in test_engines_physics). The forcing differs in form: the scalar
-segment (core.engine_forcing) folds each free engine's exponential into its closed form, the
-kernel keeps divided-difference pairs, so the two must agree on every value to round-off
-(1e-12 relative of the largest value: a compiled exp/cos/sin may differ in the last bit, and
-that is still a million times below any modelling error).
+The actuator is one algorithm for both paths (core.engine_kernel). Its pieces, event times
+and states are those of a plain-Python transcription (test/reference_actuator.py, the scalar
+actuator before the solver took the compiled one) to 1e-12 relative, over random actuators
+driven through many command steps so that both limits are hit (the physics itself is checked
+against an independent integration in test_engines_physics). The forcing differs in form:
+the scalar segment (core.engine_forcing) folds each free engine's exponential into its closed
+form, the kernel keeps divided-difference pairs, so the two must agree on every value to
+round-off (1e-12 relative of the largest value: a compiled exp/cos/sin may differ in the last
+bit, and that is still a million times below any modelling error).
 """
 
+import math
 from pathlib import Path
 import re
 
@@ -38,6 +42,7 @@ from lv_aeroelastic.sweep.spec import SweepSpec
 import numpy as np
 import pytest
 from random_cases import random_after_exit, random_flight, random_vehicle
+from reference_actuator import ReferenceActuator, root
 from test_batch_vehicle import difference
 import yaml
 
@@ -61,6 +66,58 @@ class Compiled:
         self.state = np.zeros((1, 5))
         self.piece = np.zeros((1, 5))
         self.amp = np.zeros(1, dtype=complex)
+
+
+def close(a, b, scale):
+    return abs(a - b) <= TOL * max(scale, abs(b))
+
+
+def test_the_actuator_pieces_and_events_are_the_references():
+    """Random command steps: the reference's pieces, event times and states, limits hit."""
+    kinds = {'rest': ek.REST_KIND, 'free': ek.FREE, 'limited': ek.LIMITED_KIND}
+    seen = dict.fromkeys(kinds, 0)
+    events = exact = 0
+    for seed in range(30):
+        rng = np.random.default_rng([15, seed])
+        engine = random_engine(rng)
+        spec = engine.actuator
+        ref = ReferenceActuator(spec.frequency_hz, spec.damping_ratio, spec.rate_limit_deg_s,
+                                spec.position_limit_deg)
+        got = Compiled(engine)
+        limit = ref.position_limit
+        for step in range(80):
+            if rng.uniform() < 0.3:
+                value = float(rng.uniform(-1.6, 1.6) * limit)
+                assert ek.act_command(got.state, got.const, 0, value) == ref.set_command(value)
+            piece = ref.start()
+            ek.act_start(got.state, got.const, got.piece, got.amp, 0)
+            seen[piece.kind] += 1
+            assert got.piece[0, ek.KIND] == kinds[piece.kind]
+            for field, key in ((ek.P_COMMAND, 'command'), (ek.DELTA0, 'delta0'),
+                               (ek.RATE0, 'rate0'), (ek.SLOPE, 'slope')):
+                assert got.piece[0, field] == getattr(piece, key)
+            assert got.amp[0] == piece.amp
+            horizon = float(rng.uniform(0.2, 1.5)) * ref.window
+            t_ref = ref.event_time(piece, horizon, root)
+            t_got = ek.act_event_time(got.piece, got.amp, got.const, 0, horizon)
+            assert (t_ref == math.inf) == (t_got == math.inf)
+            event = t_ref < horizon
+            if t_ref != math.inf:
+                assert close(t_got, t_ref, ref.window)
+                exact += t_got == t_ref
+            tau = max(t_ref, 0.0) if event else horizon * float(rng.uniform(0.1, 1.0))
+            events += event
+            ref.finish(piece, tau, event)
+            ek.act_finish(got.state, got.piece, got.amp, got.const, 0, tau, event)
+            state = got.state[0]
+            assert close(state[ek.DELTA], ref.delta, limit)
+            assert close(state[ek.RATE], ref.rate, ref.rate_limit)
+            assert state[ek.LIMITED] == ref.limited
+            assert bool(state[ek.LEFT]) == ref._left
+            # carry the reference's state on, so that a last-bit difference cannot grow
+            state[ek.DELTA], state[ek.RATE] = ref.delta, ref.rate
+    assert min(seen.values()) > 20 and events > 100   # every kind and many limit events
+    assert exact > events // 2                         # mostly the scalar's very bits
 
 
 def two_mode_system(rng):

@@ -164,7 +164,7 @@ def test_commands_import_only_what_they_use(tmp_path):
     analyze = _loaded('analyze', '--times', '1')
     assert not set(HEAVY) & set(analyze['modules']), analyze['modules']
     simulate = _loaded('simulate', '--duration', '1', '--csv', str(tmp_path / 'r.csv'))
-    assert not {'matplotlib', 'rclpy'} & set(simulate['modules'])
+    assert not {'matplotlib', 'rclpy', 'numba'} & set(simulate['modules'])  # no engine: no numba
     assert not simulate['integrate']  # scipy.integrate was 0.3 s of a 1.1 s run
 
 

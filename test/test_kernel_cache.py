@@ -36,7 +36,7 @@ def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
             found += 1
     assert found >= 40   # the five modules hold about 59 cached functions
     assert {p.name for p in kernel_cache.KERNEL_SOURCES} >= {
-        'batch_engines.py', 'batch_vehicle_kernel.py', 'actuator.py', 'engine_kernel.py'}
+        'batch_engines.py', 'batch_vehicle_kernel.py', 'engine_kernel.py', 'event_search.py'}
 
 
 def test_the_digest_changes_with_any_one_source(tmp_path):

@@ -111,8 +111,25 @@ def test_a_misspelt_parameter_is_warned_of_with_its_near_miss(tmp_path):
     assert status == 0, out + err
     said = out + err
     for typo, fix in (('lockstpe', "did you mean 'lockstep'?"),
-                      ('dampng_ratio', "did you mean 'damping_ratio'?"), ('colour', '')):
+                      ('dampng_ratio', "did you mean 'damping_ratio'?")):
         line = next((x for x in said.splitlines() if f"parameter '{typo}'" in x), '')
-        assert 'is not a parameter of aeroelastic_node and is ignored' in line, said
-        assert fix in line if fix else 'did you mean' not in line, line
-    assert said.count('is not a parameter of') == 3, said   # the node's own: no warning
+        assert 'is not a parameter of aeroelastic_node and is ignored; ' + fix in line, said
+    # no near miss (another node's, say, from a /** section): all such in one line
+    assert '1 given parameter(s) are not parameters of aeroelastic_node and are ignored: ' \
+        'colour' in said, said
+    assert said.count('is not a parameter of') == 2, said   # the node's own: no warning
+
+
+def test_a_params_file_with_no_section_for_the_node_is_warned_of(tmp_path):
+    """ROS skips a file whose section names another node (a misspelt name) in silence."""
+    path = tmp_path / 'other.yaml'
+    path.write_text('aeroelastic:\n  ros__parameters:\n    damping_ratio: 0.02\n')
+    status, out, err = node('--params-file', str(path))
+    assert status == 0, out + err
+    assert f'parameters file {path} has no section for aeroelastic_node or /** and gives it ' \
+        "nothing; did you mean 'aeroelastic_node'? its sections: aeroelastic" in out + err
+    # a section of its own, or a wildcard one, is no warning
+    for key in ('aeroelastic_node', '/**', '/ns/aeroelastic_node'):
+        path.write_text(f'{key}:\n  ros__parameters:\n    damping_ratio: 0.02\n')
+        status, out, err = node('--params-file', str(path))
+        assert status == 0 and 'has no section' not in out + err, (key, out + err)

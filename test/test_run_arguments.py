@@ -83,8 +83,9 @@ def test_a_change_with_one_bad_value_changes_nothing(changes):
 
 
 @pytest.mark.parametrize('text, words', [
-    ('noise:1e308', 'within [0, 1e+06]'), ('noise:-1', 'within [0, 1e+06]'),
-    ('bias:-1e300', 'within [-1e+06, 1e+06]'), ('bias:nan', 'within'), ('noise:inf', 'within'),
+    ('noise:1e308', 'within [0, 1000000]'), ('noise:-1', 'within [0, 1000000]'),
+    ('bias:-1e300', 'within [-1000000, 1000000]'), ('bias:nan', 'within'),
+    ('noise:inf', 'within'),
 ])
 def test_a_sensor_fault_beyond_any_sensor_is_refused(text, words):
     """``noise:1e308`` was taken and gave inf readings (the flight computer's input)."""

@@ -3,7 +3,8 @@
 """
 The physics core: parameters, flow state, exact solver, analytic formulas, simulation.
 
-numpy only (scipy where a formula needs it, imported where it is used): a sweep worker or a
-plain script imports it without rclpy, mcap or matplotlib. Files and ROS live in
+numpy (scipy where a formula needs it, numba for the engines' arithmetic: each imported
+where it is used, numba only with a vehicle that has engines): a sweep worker or a plain
+script imports it without rclpy, mcap or matplotlib. Files and ROS live in
 :mod:`lv_aeroelastic.storage` and :mod:`lv_aeroelastic.ros`.
 """

@@ -33,12 +33,6 @@ import typing
 
 import numpy as np
 
-SUBSTEPS = 32
-REST = 1e-13  # a free piece within this fraction of the position limit is at rest
-# |delta'| within this fraction of the rate limit is at the limit: the one band in which
-# start() decides entering or leaving and _entry() follows that decision
-AT_LIMIT = 1e-12
-
 
 @dataclasses.dataclass
 class Piece:
@@ -52,7 +46,7 @@ class Piece:
     amp: complex = 0j
     slope: float = 0.0
     #: the kernel's (piece rows, amplitudes, engine index) this piece was started into
-    rows: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
+    arrays: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def active(self) -> bool:
@@ -192,7 +186,7 @@ class GimbalActuator:
         or rows of its own.
         """
         e = self.index
-        if piece is None:
+        if piece is None or amp is None:
             piece, amp = np.zeros((e + 1, 5)), np.zeros(e + 1, dtype=complex)
         self._kernel.act_start(self.state, self.const, piece, amp, e)
         kind, command, delta0, rate0, slope = piece[e].tolist()
@@ -207,12 +201,12 @@ class GimbalActuator:
         Limited: where the law's delta'' reverses sign (closed form). Free: the first entry
         into ``|delta'| = R``.
         """
-        rows, amp, e = piece.rows
+        rows, amp, e = piece.arrays
         return self._kernel.act_event_time(rows, amp, self.const, e, float(horizon))
 
     def finish(self, piece: Piece, tau: float, event: bool) -> None:
         """Move the state to the piece's offset ``tau``; ``event``: enter or leave the limit."""
-        rows, amp, e = piece.rows
+        rows, amp, e = piece.arrays
         self._kernel.act_finish(self.state, rows, amp, self.const, e, float(tau), bool(event))
 
     def state_at(self, piece: Piece | None, tau: float) -> GimbalState:

@@ -73,8 +73,8 @@ class EngineModes:
     ``force_n`` are the segments' per-mode constants and F0 (0 in the linearized regime).
     """
 
-    __slots__ = ('ce', 'lam', 'g', 'gd', 'resonant', 'basis', 'phi', 'modes', 'kernel',
-                 'constants', 'force_n')
+    __slots__ = ('ce', 'lam', 'g', 'gd', 'resonant', 'basis', 'modes', 'kernel', 'constants',
+                 'force_n')
 
     def __init__(self, system, linear: bool, coeffs, poles):
         from . import engine_kernel  # numba: only for vehicles with engines
@@ -86,7 +86,6 @@ class EngineModes:
         self.constants = tuple(constants)  # sigma, w_d, w^2, 2 sigma, g: as a Segment keeps them
         self.force_n = 0.0 if linear else system.vehicle.force_n
         self.modes = np.array(rows, dtype=float).reshape(len(rows), 6)
-        self.phi = system.phi.tolist()
         for (c, k), lam in zip(coeffs, poles):
             g, gd, near = [], [], []
             for i, (w, z, ph) in enumerate(zip(omega.tolist(), zeta.tolist(),
@@ -165,9 +164,11 @@ class EngineSegment(Segment):
     """
 
     __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'ks', 'pp', 'mass', 'modes', 'free', '_piece',
-                 '_amp', '_last')
+                 '_last')
 
     def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
+        # Segment.__init__'s fields, set here with the kernel's coefficients instead of its
+        # per-mode loop (a field added there belongs here too; ``linear`` is the modes')
         n, big_e = system.n, len(pieces)
         self.sigma, self.wd, self.w2, self.two_zw, self.gain = modes.constants
         self.t0, self.q0, self.v0 = t0, q0, v0
@@ -177,11 +178,11 @@ class EngineSegment(Segment):
         self.b = fn * xi1 + bu1
         self.n = n
         # the kernel's piece rows and amplitudes, those the actuators started the pieces into
-        piece, amp, _ = pieces[0].rows
-        if any(p.rows[0] is not piece or p.rows[2] != e for e, p in enumerate(pieces)):
-            piece = np.concatenate([p.rows[0][p.rows[2]:p.rows[2] + 1] for p in pieces])
-            amp = np.array([p.rows[1][p.rows[2]] for p in pieces])
-        self._piece, self._amp = piece, amp
+        piece, amp, _ = pieces[0].arrays
+        if any(p.arrays[0] is not piece or p.arrays[2] != e for e, p in enumerate(pieces)):
+            piece = np.concatenate([p.arrays[0][p.arrays[2]:p.arrays[2] + 1] for p in pieces])
+            amp = np.array([p.arrays[1][p.arrays[2]] for p in pieces])
+        self._piece = piece
         self.rows = rows = np.empty((n, 8))
         terms = np.empty((n + big_e, 6))
         self.pp = np.empty((n, 2 * big_e), dtype=complex)

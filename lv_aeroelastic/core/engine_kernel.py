@@ -20,10 +20,10 @@ constants a row of ``const`` (:data:`W`, :data:`ZETA`, :data:`LAM_RE`, :data:`LA
 
 One engine segment (:class:`~lv_aeroelastic.core.engine_forcing.EngineSegment`): a closed
 loop cuts a segment at every gimbal command (400 a second in a HIL bench), and each is
-sampled a few times (ticks, IMU readings). :func:`fold` fills its coefficients (the
-forcing's polynomial part, :func:`polynomial_forcing` as the batch kernel's pairs start from
-it, in each mode's particular solution, each free engine's
-``Re[P_i exp(lambda tau)]`` folded into the homogeneous part: Segment's rows and y_f terms),
+sampled a few times (ticks, IMU readings). :func:`fold` fills its coefficients: the
+forcing's polynomial part (:func:`polynomial_forcing`, where the batch kernel's pairs start
+too) in each mode's particular solution, and each free engine's ``Re[P_i exp(lambda tau)]``
+folded into the homogeneous part (Segment's rows and y_f terms);
 :func:`state` gives q and q' at one offset, :func:`acceleration` q'' from the modal equation.
 Their layouts: ``modes`` (n, 6) per mode (w^2, sigma, w_d, 2 sigma, g, phi_i(x_f)); ``ce``
 (E, n) the modal coefficients c_ie, ``g`` and ``gd`` (E, n) the complex ``c_ie + k_ie
@@ -45,12 +45,16 @@ import math
 from numba import njit
 import numpy as np
 
-from .actuator import AT_LIMIT, REST, SUBSTEPS
 from .event_search import ROOT_XTOL
 from .kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
+SUBSTEPS = 32  # sub-steps of the actuator's damped period in the entry search
+REST = 1e-13   # a free piece within this fraction of the position limit is at rest
+# |delta'| within this fraction of the rate limit is at the limit: the one band in which
+# act_start decides entering or leaving and _entry follows that decision
+AT_LIMIT = 1e-12
 REST_KIND, FREE, LIMITED_KIND = 0, 1, 2
 DELTA, RATE, COMMAND, LIMITED, LEFT = 0, 1, 2, 3, 4
 W, ZETA, LAM_RE, LAM_IM, RLIM, PLIM, WINDOW = 0, 1, 2, 3, 4, 5, 6
@@ -163,7 +167,13 @@ def _act_root(kind, sign, big_r, lo, hi, f_lo, piece, amp, const, e):
 
 @njit(cache=True)
 def _search(piece, amp, const, e, start, horizon, sign):
-    """GimbalActuator._search: first offset in [start, horizon] where sign delta' reaches R."""
+    """
+    Return the first offset in [start, horizon] where sign delta' reaches R from below, or inf.
+
+    On sub-steps of 1/32 of the damped period delta' has at most one extremum each: an end
+    beyond R brackets the one crossing, and a maximum of sign delta' inside a sub-step whose
+    ends are below R is checked too (a grazing entry).
+    """
     big_r = const[e, RLIM]
     n = SUBSTEPS
     tau = np.empty(n + 1)
@@ -203,7 +213,14 @@ def _search(piece, amp, const, e, start, horizon, sign):
 
 @njit(cache=True)
 def _entry(piece, amp, const, e, horizon):
-    """GimbalActuator._entry: first offset in [0, horizon] where |delta'| reaches R, or inf."""
+    """
+    Return the first offset in [0, horizon] where |delta'| reaches R from inside, or inf.
+
+    Each limit, +R and -R, is searched on its own. A piece that starts at the limit s R is
+    leaving it (act_start decided so): s delta' falls away from R first (its delta'' is the
+    law's, zero or inward but for round-off), so a return to s R counts only after the first
+    minimum of s delta'; the opposite limit counts from the start.
+    """
     big_r = const[e, RLIM]
     r0 = piece[e, RATE0]
     if abs(r0) < big_r * (1.0 - AT_LIMIT):
@@ -237,7 +254,7 @@ def _entry(piece, amp, const, e, horizon):
 @njit(cache=True, _nrt=False)
 def act_event_quick(piece, amp, const, e):
     """
-    GimbalActuator.event_time where no search is needed: (searched, time) of engine e.
+    act_event_time where no search is needed: (searched, time) of engine e.
 
     Rate-limited: the closed-form exit; at rest, or free with ``|C lambda| < R``: none (inf).
     A leaf (no arrays handed on), for the kernel's every segment.

@@ -4,8 +4,8 @@
 numba's disk cache of the compiled kernels, keyed by every source they are compiled from.
 
 numba keys a cached function by its own file only, but a kernel inlines the compiled helpers
-of the other kernel modules and freezes the core constants it reads (the actuator's REST,
-AT_LIMIT and SUBSTEPS, ROOT_XTOL). After an edit of one of those files alone, the cache would
+of the other kernel modules and freezes the core constants it reads (the event search's
+ROOT_XTOL, SIMULTANEOUS, ...). After an edit of one of those files alone, the cache would
 serve the old machine code. The engines' kernel (core.engine_kernel, the scalar solver's too)
 and the sweeps' batch kernels share it. The locators below are numba's own with one change:
 the source stamp also holds a digest of all those files, so any edit recompiles every kernel
@@ -25,7 +25,7 @@ CORE = Path(__file__).resolve().parent
 #: the files whose compiled code or constants end up in the kernels' machine code
 KERNEL_SOURCES = tuple(CORE.parent / 'sweep' / name for name in (
     'batch.py', 'batch_engines.py', 'batch_vehicle_events.py', 'batch_vehicle_kernel.py')) \
-    + tuple(CORE / name for name in ('actuator.py', 'engine_kernel.py', 'event_search.py'))
+    + tuple(CORE / name for name in ('engine_kernel.py', 'event_search.py'))
 
 
 def sources_digest(sources=KERNEL_SOURCES) -> str:

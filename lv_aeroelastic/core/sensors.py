@@ -192,7 +192,7 @@ class SensorFault:
             if not low <= value <= FAULT_LIMIT:   # NaN too
                 # a reading of 1e308 times the noise is inf: no flight computer input
                 raise ParameterError(f'{name} = {text!r}: {kind} must be within '
-                                     f'[{low:g}, {FAULT_LIMIT:g}]')
+                                     f'[{low:.0f}, {FAULT_LIMIT:.0f}]')
             return cls(kind, value)
         if arg:
             raise ParameterError(f'{name} = {text!r}: {kind} takes no value')

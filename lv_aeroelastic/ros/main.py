@@ -26,7 +26,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from .parameters import override_names, warn_unknown
-from ..errors import ParameterError
+from ..errors import did_you_mean, ParameterError
 from ..storage.config import read_yaml
 
 EXECUTOR_ENV = 'LV_AEROELASTIC_EXECUTOR'
@@ -62,10 +62,34 @@ def params_files(argv: list[str]) -> list[str]:
     return files
 
 
-def check_params_files(argv: list[str]) -> None:
-    """Read every ``--params-file`` with the one YAML reader: ParameterError (file, line)."""
+def check_params_files(argv: list[str]) -> dict:
+    """
+    Read every ``--params-file`` with the one YAML reader: ParameterError (file, line).
+
+    Return each file's section names (path -> names), for :func:`warn_sections`.
+    """
+    sections = {}
     for path in params_files(argv):
-        read_yaml(path, 'parameters file')
+        document = read_yaml(path, 'parameters file')
+        sections[path] = [str(k) for k in document] if isinstance(document, dict) else []
+    return sections
+
+
+def warn_sections(node_name: str, sections: dict) -> None:
+    """
+    Warn of a params file with no section for this node (a misspelt node name, say).
+
+    ROS skips such a file without a word. A section counts when its last name is the node's
+    or holds a wildcard (``/**``, ``/ns/*``).
+    """
+    logger = rclpy.logging.get_logger(node_name)
+    for path, names in sections.items():
+        if any(n.rstrip('/').split('/')[-1] in (node_name, '*', '**') or '*' in n
+               for n in names):
+            continue
+        logger.warning(f'parameters file {path} has no section for {node_name} or /** and '
+                       f'gives it nothing; {did_you_mean(names[0] if names else "", [node_name])}'
+                       f'its sections: {", ".join(names) or "none"}')
 
 
 def init(args) -> None:
@@ -82,7 +106,7 @@ def init(args) -> None:
 def run(name: str, make_node: Callable, errors: tuple = (), args=None) -> int:
     """Run ``make_node()`` until a signal, shutdown or its ``done`` attribute; return a code."""
     try:
-        check_params_files(sys.argv if args is None else args)
+        sections = check_params_files(sys.argv if args is None else args)
         init(args)
     except ParameterError as err:
         print(f'{name}: {err}', file=sys.stderr)
@@ -98,7 +122,13 @@ def run(name: str, make_node: Callable, errors: tuple = (), args=None) -> int:
     node = None
     code = 0
     try:
-        given = override_names(name)
+        try:
+            node_name, given = override_names(name)
+            warn_sections(node_name, sections)
+        except Exception as err:   # the checks only advise: the node runs without them
+            print(f'{name}: could not list the parameters given ({err}); unknown ones are not '
+                  'warned of', file=sys.stderr)
+            given = set()
         node = make_node()
         # a lifecycle node declares at configure and checks then (ros.managed)
         getattr(node, 'check_given_parameters', lambda g: warn_unknown(node, g))(given)

@@ -52,35 +52,48 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict:
     return values
 
 
-def override_names(name: str) -> set[str]:
+def override_names(name: str) -> tuple[str, set[str]]:
     """
-    Return the names of every parameter given to node ``name`` (params files, ``-p``).
+    Return node ``name``'s name as remapped and the names of every parameter given to it.
 
     Read by a short-lived probe of the same name that declares whatever it is given, so the
-    node's remapped name and namespace, wildcards and every source count as for the node.
+    node's remapped name and namespace, wildcards and every source (params files, ``-p``)
+    count as for the node.
     """
     probe = rclpy.create_node(name, start_parameter_services=False, enable_rosout=False,
                               allow_undeclared_parameters=True,
                               automatically_declare_parameters_from_overrides=True)
     try:
-        return set(probe.get_parameters_by_prefix(''))
+        return probe.get_name(), set(probe.get_parameters_by_prefix(''))
     finally:
         probe.destroy_node()
 
 
 def warn_unknown(node: Node, given: set[str]) -> list[str]:
     """
-    Warn of each given parameter the node does not have (a typo); return their names.
+    Warn of each given parameter the node does not have; return their names.
 
     ROS ignores such a value without a word, so ``-p lockstpe:=true`` would run free-running.
-    A warning, not a refusal: a params file with a ``/**`` section feeds other nodes too.
+    A warning, not a refusal: a params file with a ``/**`` section feeds other nodes too. A
+    near miss of one of the node's names (a typo) gets a line of its own; the others one line.
     """
     declared = set(node.get_parameters_by_prefix(''))
     unknown = sorted(given - declared)
+    others = []
     for name in unknown:
+        hint = did_you_mean(name, declared)
+        if hint:
+            node.get_logger().warning(
+                f'parameter {name!r} is not a parameter of {node.get_name()} and is ignored; '
+                f'{hint.strip()}')
+        else:
+            others.append(name)
+    if others:
+        shown = ', '.join(others[:8]) + (f' and {len(others) - 8} more' if len(others) > 8
+                                         else '')
         node.get_logger().warning(
-            f'parameter {name!r} is not a parameter of {node.get_name()} and is ignored; '
-            f'{did_you_mean(name, declared)}see its parameters in the README')
+            f'{len(others)} given parameter(s) are not parameters of {node.get_name()} and are '
+            f'ignored: {shown}')
     return unknown
 
 
