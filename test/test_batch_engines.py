@@ -26,7 +26,7 @@ from pathlib import Path
 import re
 
 from lv_aeroelastic.core import engine_kernel as ek
-from lv_aeroelastic.core.actuator import GimbalActuator
+from lv_aeroelastic.core.actuator import ActuatorBank, Piece
 from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.engine_forcing import EngineModes, EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine
@@ -120,6 +120,16 @@ def test_the_actuator_pieces_and_events_are_the_references():
     assert exact > events // 2                         # mostly the scalar's very bits
 
 
+def started(engine, command: float, delta: float):
+    """Start a lone engine's piece from a command and an angle (fractions of its limit)."""
+    bank = ActuatorBank([engine])
+    actuator = bank.actuators[0]
+    actuator.set_command(command * actuator.position_limit)
+    actuator.delta = delta * actuator.position_limit
+    rows, amp, _, _ = bank.start()
+    return Piece.from_arrays(rows, amp, 0, actuator.lam), rows, amp, actuator
+
+
 def two_mode_system(rng):
     """Return a random two-mode vehicle with an engine at the gimbal station, its system."""
     modes = []
@@ -147,15 +157,13 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
             mode = vehicle.modes[0]
             engine = Engine('main', 'gimbal', 6e5, 1200.0, 0.8, 900.0, ActuatorSpec(
                 mode.frequency_hz, mode.damping_ratio, 1e4, 8.0))
-        actuator = GimbalActuator(engine)
-        actuator.set_command(float(rng.uniform(-1.0, 1.0)) * actuator.position_limit)
-        actuator.delta = float(rng.uniform(-0.5, 0.5)) * actuator.position_limit
-        piece = actuator.start()
+        piece, rows, amp, actuator = started(
+            engine, float(rng.uniform(-1.0, 1.0)), float(rng.uniform(-0.5, 0.5)))
         assert piece.kind == 'free'
         coeffs = [engine.modal_coefficients(vehicle.modes)]
         q0, v0 = rng.normal(0.0, 1e-3, 2), rng.normal(0.0, 1e-2, 2)
         mass = np.array([m.generalized_mass_kg for m in vehicle.modes])
-        seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece],
+        seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, rows, amp,
                             EngineModes(system, False, coeffs, [actuator.lam]), mass)
         got = Compiled(engine)
         got.state[0] = [piece.delta0, piece.rate0, piece.command, 0.0, 0.0]
@@ -195,13 +203,11 @@ def test_the_third_derivative_terms_are_the_segments():
     rng = np.random.default_rng(7)
     vehicle, system = two_mode_system(rng)
     engine = random_engine(rng)
-    actuator = GimbalActuator(engine)
-    actuator.set_command(0.5 * actuator.position_limit)
-    piece = actuator.start()
+    _, rows, amp, actuator = started(engine, 0.5, 0.0)
     coeffs = [engine.modal_coefficients(vehicle.modes)]
     mass = np.array([m.generalized_mass_kg for m in vehicle.modes])
     q0, v0 = np.array([1e-3, -2e-3]), np.array([0.01, 0.02])
-    seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, [piece],
+    seg = EngineSegment(system, 0.0, q0, v0, 0.3, 1.0, 10.0, 5.0, False, rows, amp,
                         EngineModes(system, False, coeffs, [actuator.lam]), mass)
     got = Compiled(engine)
     got.state[0, ek.COMMAND] = actuator.command
@@ -255,12 +261,12 @@ def test_commanded_engine_cases_give_the_scalar_answers(block, monkeypatch):
     assert all(batch.unsupported_reason(c) is None for c in cases)
     got = batch.solve_batch(cases)
     events = []
-    finish = GimbalActuator.finish
+    finish = ActuatorBank.finish
 
-    def counting(self, piece, tau, event):
-        events.append((piece.kind, event))
-        return finish(self, piece, tau, event)
-    monkeypatch.setattr(GimbalActuator, 'finish', counting)
+    def counting(self, piece, amp, tau, toggles=()):
+        events.extend((('rest', 'free', 'limited')[int(piece[e, 0])], True) for e in toggles)
+        return finish(self, piece, amp, tau, toggles)
+    monkeypatch.setattr(ActuatorBank, 'finish', counting)
     worst = 0.0
     for c, answer in zip(cases, got):
         d = difference(answer, run_case(c))

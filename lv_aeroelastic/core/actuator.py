@@ -33,6 +33,8 @@ import typing
 
 import numpy as np
 
+from .event_search import SIMULTANEOUS
+
 
 @dataclasses.dataclass
 class Piece:
@@ -47,6 +49,14 @@ class Piece:
     slope: float = 0.0
     #: the kernel's (piece rows, amplitudes, engine index) this piece was started into
     arrays: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def from_arrays(cls, piece: np.ndarray, amp: np.ndarray, e: int, lam: complex) -> 'Piece':
+        """Return engine ``e``'s piece of the kernel's rows ``piece`` and ``amp``."""
+        kind, command, delta0, rate0, slope = piece[e].tolist()
+        kind = KINDS[int(kind)]
+        return cls(kind, command, delta0, rate0, lam if kind == 'free' else 0j,
+                   complex(amp[e]), slope, (piece, amp, e))
 
     @property
     def active(self) -> bool:
@@ -119,7 +129,8 @@ class GimbalActuator:
     own row.
     """
 
-    def __init__(self, engine, state: np.ndarray | None = None, index: int = 0):
+    def __init__(self, engine, state: np.ndarray | None = None, index: int = 0,
+                 const: np.ndarray | None = None):
         from . import engine_kernel  # numba: only for vehicles with engines
         self._kernel = engine_kernel
         spec = engine.actuator
@@ -134,7 +145,7 @@ class GimbalActuator:
         self.window = 2.0 * math.pi / self.lam.imag
         self.index = index
         self.state = np.zeros((index + 1, 5)) if state is None else state
-        self.const = np.zeros((index + 1, 7))
+        self.const = np.zeros((index + 1, 7)) if const is None else const
         self.const[index] = engine_kernel.actuator_constants(engine)
         self.reset()
 
@@ -177,44 +188,69 @@ class GimbalActuator:
         """Whether the request exceeds the position limit (the command is clamped)."""
         return abs(self.requested) > self.position_limit
 
-    # pieces -------------------------------------------------------------------------------
-    def start(self, piece: np.ndarray | None = None, amp: np.ndarray | None = None) -> Piece:
-        """
-        Return the closed form from the current state (deciding rate-limited or free).
-
-        Into row ``index`` of ``piece`` and ``amp`` (a segment's arrays of all its engines),
-        or rows of its own.
-        """
-        e = self.index
-        if piece is None or amp is None:
-            piece, amp = np.zeros((e + 1, 5)), np.zeros(e + 1, dtype=complex)
-        self._kernel.act_start(self.state, self.const, piece, amp, e)
-        kind, command, delta0, rate0, slope = piece[e].tolist()
-        kind = KINDS[int(kind)]
-        return Piece(kind, command, delta0, rate0, self.lam if kind == 'free' else 0j,
-                     complex(amp[e]), slope, (piece, amp, e))
-
-    def event_time(self, piece: Piece, horizon: float) -> float:
-        """
-        Offset of the piece's next event within ``horizon`` (inf when none).
-
-        Limited: where the law's delta'' reverses sign (closed form). Free: the first entry
-        into ``|delta'| = R``.
-        """
-        rows, amp, e = piece.arrays
-        return self._kernel.act_event_time(rows, amp, self.const, e, float(horizon))
-
-    def finish(self, piece: Piece, tau: float, event: bool) -> None:
-        """Move the state to the piece's offset ``tau``; ``event``: enter or leave the limit."""
-        rows, amp, e = piece.arrays
-        self._kernel.act_finish(self.state, rows, amp, self.const, e, float(tau), bool(event))
-
-    def state_at(self, piece: Piece | None, tau: float) -> GimbalState:
-        """Return the :class:`GimbalState` at offset ``tau`` of ``piece`` (None: as stored)."""
-        if piece is None:
-            delta, rate, limited = self.delta, self.rate, bool(self.limited)
-        else:
-            delta, rate = piece.at(tau)  # the offline columns' bits
-            limited = piece.kind == 'limited'
+    def gimbal_state(self, delta: float, rate: float, limited: bool) -> GimbalState:
+        """Return the :class:`GimbalState` of this engine at angle ``delta``, rate ``rate``."""
         return GimbalState(self.name, delta, rate, self.thrust_n * delta, self.command,
                            self.requested, limited, self.position_limited)
+
+
+class ActuatorBank:
+    """
+    Every engine's actuator of one solver, their state and constants as the kernel's arrays.
+
+    A segment's pieces are two arrays (:mod:`.engine_kernel`'s rows and amplitudes), started,
+    searched for their next event and finished for all the engines in one compiled call each.
+    """
+
+    def __init__(self, engines):
+        from . import engine_kernel  # numba: only for vehicles with engines
+        self.kernel = engine_kernel
+        count = len(engines)
+        self.state = np.zeros((count, 5))
+        self.const = np.zeros((count, 7))
+        self.actuators = [GimbalActuator(e, self.state, k, self.const)
+                          for k, e in enumerate(engines)]
+        self._times = np.empty(count)
+        self._no_events = np.zeros(count, dtype=np.bool_)
+        self._values = np.empty((count, 3))   # delta, delta', rate-limited: states()
+
+    def reset(self) -> None:
+        """Every actuator back to rest at zero with a zero command."""
+        for actuator in self.actuators:
+            actuator.reset()
+
+    def start(self) -> tuple[np.ndarray, np.ndarray, bool, float]:
+        """
+        Start every engine's piece from its state: (rows, amplitudes, forcing, window).
+
+        ``forcing``: any engine not at rest at zero; ``window``: the shortest damped period
+        of the free pieces (inf: none), which the sub-steps must resolve.
+        """
+        count = len(self.actuators)
+        piece, amp = np.empty((count, 5)), np.empty(count, dtype=complex)
+        forcing, window = self.kernel.start_all(self.state, self.const, piece, amp)
+        return piece, amp, forcing, window
+
+    def first_event(self, piece: np.ndarray, amp: np.ndarray, limit: float):
+        """Return the pieces' first event within ``limit`` and the engines that have it then."""
+        times = self._times
+        first = self.kernel.event_times(piece, amp, self.const, float(limit), times)
+        if not first < limit:
+            return first, ()
+        return first, tuple(k for k, t in enumerate(times.tolist()) if t - first <= SIMULTANEOUS)
+
+    def finish(self, piece: np.ndarray, amp: np.ndarray, tau: float, events=()) -> None:
+        """Move every actuator to offset ``tau`` of its piece; ``events``: those that toggle."""
+        flags = self._no_events
+        if events:
+            flags = flags.copy()
+            flags[list(events)] = True
+        self.kernel.finish_all(self.state, piece, amp, self.const, float(tau), flags)
+
+    def states(self, piece: np.ndarray | None, amp, tau: float) -> list[GimbalState]:
+        """Every engine's :class:`GimbalState` at offset ``tau`` of the pieces (None: stored)."""
+        if piece is None:
+            return [a.gimbal_state(a.delta, a.rate, bool(a.limited)) for a in self.actuators]
+        self.kernel.gimbal_at(piece, amp, self.const, float(tau), self._values)
+        return [a.gimbal_state(d, r, lim == 1.0) for a, (d, r, lim) in zip(
+            self.actuators, self._values.tolist())]

@@ -157,19 +157,21 @@ class EngineSegment(Segment):
     """
     A :class:`~lv_aeroelastic.core.segment.Segment` with the engines' forcing added.
 
-    ``pieces`` are the actuators' closed forms from the segment's start, ``modes`` the
-    configuration's :class:`EngineModes`, ``mass`` the generalized masses (for the modal
-    forces). The per-mode arithmetic is :mod:`.engine_kernel`'s; ``rows`` is then an (n, 8)
-    array, ``pp`` each mode's (P, P lambda) per engine (zero unless free).
+    ``piece``, ``amp`` are the actuators' closed forms from the segment's start, as
+    :class:`~lv_aeroelastic.core.actuator.ActuatorBank` starts them (:mod:`.engine_kernel`'s
+    rows; :attr:`pieces` the same as objects), ``modes`` the configuration's
+    :class:`EngineModes`, ``mass`` the generalized masses (for the modal forces). The
+    per-mode arithmetic is :mod:`.engine_kernel`'s; ``rows`` is then an (n, 8) array, ``pp``
+    each mode's (P, P lambda) per engine (zero unless free).
     """
 
-    __slots__ = ('pieces', 'pairs', 'ea', 'eb', 'ks', 'pp', 'mass', 'modes', 'free', '_piece',
-                 '_last')
+    __slots__ = ('piece', 'amp', 'pairs', 'ea', 'eb', 'ks', 'pp', 'mass', 'modes', 'free',
+                 '_pieces', '_last')
 
-    def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, pieces, modes, mass):
+    def __init__(self, system, t0, q0, v0, xi0, xi1, bu0, bu1, linear, piece, amp, modes, mass):
         # Segment.__init__'s fields, set here with the kernel's coefficients instead of its
         # per-mode loop (a field added there belongs here too; ``linear`` is the modes')
-        n, big_e = system.n, len(pieces)
+        n, big_e = system.n, piece.shape[0]
         self.sigma, self.wd, self.w2, self.two_zw, self.gain = modes.constants
         self.t0, self.q0, self.v0 = t0, q0, v0
         self.xi0, self.xi1, self.bu0, self.bu1 = xi0, xi1, bu0, bu1
@@ -177,12 +179,7 @@ class EngineSegment(Segment):
         self.a = fn * xi0 + bu0
         self.b = fn * xi1 + bu1
         self.n = n
-        # the kernel's piece rows and amplitudes, those the actuators started the pieces into
-        piece, amp, _ = pieces[0].arrays
-        if any(p.arrays[0] is not piece or p.arrays[2] != e for e, p in enumerate(pieces)):
-            piece = np.concatenate([p.arrays[0][p.arrays[2]:p.arrays[2] + 1] for p in pieces])
-            amp = np.array([p.arrays[1][p.arrays[2]] for p in pieces])
-        self._piece = piece
+        self.piece, self.amp = piece, amp   # the actuators' pieces (ActuatorBank.start)
         self.rows = rows = np.empty((n, 8))
         terms = np.empty((n + big_e, 6))
         self.pp = np.empty((n, 2 * big_e), dtype=complex)
@@ -192,7 +189,7 @@ class EngineSegment(Segment):
             modes.modes, q0, v0, self.a, self.b, piece, amp, modes.ce, modes.g, modes.gd,
             modes.lam, rows, terms, self.pp, self.ea, self.eb, self.ks)
         self.terms = terms[:count].tolist()
-        self.free = [e for e, p in enumerate(pieces) if p.active]
+        self.free = [e for e, kind in enumerate(piece[:, 0].tolist()) if kind == 1.0]  # FREE
         pairs = []
         for e in self.free if modes.resonant else ():
             for i, mu, sigma, wd, ph, two_zw, w2 in modes.resonant[e]:
@@ -207,8 +204,18 @@ class EngineSegment(Segment):
         self.amplitude = 0.0
         self.pending = None
         self._columns = None
-        self.pieces, self.mass, self.pairs, self.modes = pieces, mass, pairs, modes
+        self.mass, self.pairs, self.modes = mass, pairs, modes
+        self._pieces = None
         self._last = (math.nan, (0.0, 0.0, 0.0))
+
+    @property
+    def pieces(self) -> list:
+        """Each engine's :class:`~lv_aeroelastic.core.actuator.Piece` (made when first asked)."""
+        if self._pieces is None:
+            from .actuator import Piece
+            self._pieces = [Piece.from_arrays(self.piece, self.amp, e, complex(lam))
+                            for e, lam in enumerate(self.modes.lam.tolist())]
+        return self._pieces
 
     def columns(self) -> tuple[np.ndarray, ...]:
         """Return p0, p1, y0, c2, yv0, d2 as arrays over the modes."""
@@ -248,7 +255,7 @@ class EngineSegment(Segment):
     def state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at one offset."""
         q, v = np.empty(self.n), np.empty(self.n)
-        self.modes.kernel.state(self.rows, self.pp, self._piece, self.modes.lam, tau, q, v)
+        self.modes.kernel.state(self.rows, self.pp, self.piece, self.modes.lam, tau, q, v)
         for p in self.pairs:
             x, xv, _ = p.values(tau)
             q[p.i] += x
@@ -259,7 +266,7 @@ class EngineSegment(Segment):
     def modal(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return q and q' of every mode at the offsets ``tau``: two (n, N) arrays."""
         q, v = super().modal(tau)
-        big_e = len(self.pieces)
+        big_e = self.piece.shape[0]
         for e in self.free:
             ex = np.exp(self.modes.lam[e] * tau)[:, None]
             q += (ex * self.pp[:, e]).real
@@ -326,7 +333,7 @@ class EngineSegment(Segment):
         out = np.empty(self.n)
         modes = self.modes
         modes.kernel.acceleration(modes.modes, self.a, self.b, self.ea, self.eb, self.ks,
-                                  self._piece, modes.lam, float(tau), q, v, out)
+                                  self.piece, modes.lam, float(tau), q, v, out)
         return out
 
     def third(self) -> float:

@@ -303,6 +303,52 @@ def act_command(state, const, e, value):
     return changed
 
 
+# every engine of a segment at once (the scalar solver's calls) -----------------------------
+@njit(cache=True, _nrt=False)
+def start_all(state, const, piece, amp):
+    """
+    act_start every engine; return (any engine not at rest at zero, shortest free window).
+
+    The window is the damped period of the free pieces (inf: none): the sub-steps of the
+    segment's event search must resolve it.
+    """
+    forcing = False
+    window = math.inf
+    for e in range(state.shape[0]):
+        act_start(state, const, piece, amp, e)
+        if piece[e, KIND] == FREE:
+            window = min(window, const[e, WINDOW])
+        if piece[e, KIND] != REST_KIND or piece[e, P_COMMAND] != 0.0:
+            forcing = True
+    return forcing, window
+
+
+@njit(cache=True)
+def event_times(piece, amp, const, horizon, times):
+    """act_event_time of every engine into ``times``; return the first."""
+    first = math.inf
+    for e in range(piece.shape[0]):
+        times[e] = act_event_time(piece, amp, const, e, horizon)
+        first = min(first, times[e])
+    return first
+
+
+@njit(cache=True, _nrt=False)
+def finish_all(state, piece, amp, const, tau, events):
+    """act_finish every engine at offset ``tau``; ``events[e]``: engine e enters or leaves."""
+    for e in range(piece.shape[0]):
+        act_finish(state, piece, amp, const, e, tau, events[e])
+
+
+@njit(cache=True, _nrt=False)
+def gimbal_at(piece, amp, const, tau, out):
+    """Every engine's delta, delta' and rate-limited flag (1, 0) at offset ``tau`` into ``out``."""
+    for e in range(piece.shape[0]):
+        out[e, 0] = act_angle(piece, amp, const, e, tau)
+        out[e, 1] = act_derivative(piece, amp, const, e, tau, 1)
+        out[e, 2] = 1.0 if piece[e, KIND] == LIMITED_KIND else 0.0
+
+
 # one engine segment -----------------------------------------------------------------------
 @njit(cache=True, _nrt=False)
 def polynomial_forcing(n_e, n, piece, ce, ea, eb):
@@ -417,9 +463,10 @@ def warm_up() -> None:
     piece = np.zeros((big_e, 5))
     amp = np.zeros(big_e, dtype=complex)
     act_command(state_row, const, 0, 0.5)
-    act_start(state_row, const, piece, amp, 0)
-    act_event_time(piece, amp, const, 0, 1.0)
-    act_finish(state_row, piece, amp, const, 0, 0.1, False)
+    start_all(state_row, const, piece, amp)
+    event_times(piece, amp, const, 1.0, np.zeros(big_e))
+    finish_all(state_row, piece, amp, const, 0.1, np.zeros(big_e, dtype=np.bool_))
+    gimbal_at(piece, amp, const, 0.1, np.zeros((big_e, 3)))
     modes = np.ones((n, 6))
     z = np.zeros((big_e, n), dtype=complex)
     lam = np.array([-0.5 + 0.8660254037844386j])

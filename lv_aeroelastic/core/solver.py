@@ -27,10 +27,10 @@ import math
 import numpy as np
 
 from . import analytic
-from .actuator import GimbalActuator, GimbalState
+from .actuator import ActuatorBank, GimbalState
 from .buffet_force import BuffetForce
 from .engine_forcing import EngineModes, EngineSegment
-from .event_search import EventSearch, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
+from .event_search import EventSearch, SUBSTEPS_PER_PERIOD
 from .flow_state import FairingFlow
 from .segment import ModalSystem, Segment
 from .vehicle import Vehicle, vehicle_from_parameters
@@ -62,9 +62,8 @@ class ExactSolver(EventSearch):
         self.live = False  # set by Simulation.go_live: buffet pages computed ahead
         self._buffet_source = buffet
         # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
-        engines = self.vehicle.engines
-        self._act_state = np.zeros((len(engines), 5))  # every actuator's state: engine_kernel
-        self.actuators = [GimbalActuator(e, self._act_state, k) for k, e in enumerate(engines)]
+        self._bank = ActuatorBank(self.vehicle.engines) if self.vehicle.engines else None
+        self.actuators = self._bank.actuators if self._bank else []
         if self.actuators:
             self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
             from . import engine_kernel  # numba, loaded now rather than at the first command
@@ -129,8 +128,8 @@ class ExactSolver(EventSearch):
         self._at: Segment | None = None
         self._qdd = (None, math.nan, None)
         self._at_peak = yd == 0.0
-        for actuator in self.actuators:
-            actuator.reset()
+        if self._bank is not None:
+            self._bank.reset()
         self._instant = 0
 
     def _fairing(self, q, qd) -> tuple[float, float]:
@@ -180,18 +179,22 @@ class ExactSolver(EventSearch):
 
     def set_commands(self, angles: dict[int, float]) -> None:
         """Hold gimbal commands (engine index: rad, finite; clamped) from the current time."""
-        if any(min(max(v, -self.actuators[k].position_limit), self.actuators[k].position_limit)
-               != self.actuators[k].command for k, v in angles.items()):
-            self._cut()  # the actuators' state now, under the old commands
+        changed = False
         for k, value in angles.items():
-            self.actuators[k].set_command(value)
+            changed = self.actuators[k].set_command(value) or changed
+        if changed:
+            # the actuators' state now, on the pieces of the old commands (the segment keeps
+            # them: the held command in the state is the next piece's)
+            self._cut()
 
     def gimbal_states(self) -> list[GimbalState]:
         """Each engine's actuator now (angle, rate, lateral thrust, saturation)."""
+        if self._bank is None:
+            return []
         seg = self._segment
-        pieces = getattr(seg, 'pieces', None) or [None] * len(self.actuators)
-        tau = self.t - seg.t0 if seg is not None else 0.0
-        return [a.state_at(p, tau) for a, p in zip(self.actuators, pieces)]
+        if not isinstance(seg, EngineSegment):
+            return self._bank.states(None, None, 0.0)  # at rest, or as the last cut left them
+        return self._bank.states(seg.piece, seg.amp, self.t - seg.t0)
 
     # state --------------------------------------------------------------------------------
     @property
@@ -343,8 +346,8 @@ class ExactSolver(EventSearch):
         seg = self._segment
         if seg is not None:
             self.flow.advance(self.t - seg.t0)
-            for actuator, piece in zip(self.actuators, getattr(seg, 'pieces', ())):
-                actuator.finish(piece, self.t - seg.t0, False)
+            if isinstance(seg, EngineSegment):
+                self._bank.finish(seg.piece, seg.amp, self.t - seg.t0)
             self._segment = None
             self._at_peak = False
 
@@ -390,31 +393,24 @@ class ExactSolver(EventSearch):
         resolve its period too; an actuator's next event (entering or leaving the rate
         limit) ends the segment like a ramp end.
         """
-        count = len(self.actuators)
-        rows, amp = np.empty((count, 5)), np.empty(count, dtype=complex)  # this segment's
-        pieces = [a.start(rows, amp) for a in self.actuators]
-        if all(p.kind == 'rest' and p.command == 0.0 for p in pieces):
+        piece, amp, forcing, window = self._bank.start()
+        if not forcing:
             # every engine at rest at zero: no forcing, the plain segment (and its cost)
             seg = Segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
                           self.linear_active)
             return seg, horizon, min(horizon, ramp), ()
-        for actuator, piece in zip(self.actuators, pieces):
-            if piece.active:
-                horizon = min(horizon, actuator.window)
+        horizon = min(horizon, window)
         linear = self.linear_active
         modes = self._engine_modes.get(linear)
         if modes is None:  # once per configuration, not per segment
             modes = self._engine_modes[linear] = EngineModes(
                 self.system, linear, self._engine_coeffs, [a.lam for a in self.actuators])
         seg = EngineSegment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1, linear,
-                            pieces, modes, self._mass)
+                            piece, amp, modes, self._mass)
         limit = min(horizon, ramp)
-        times = [a.event_time(p, limit) for a, p in zip(self.actuators, pieces)]
-        first = min(times)
-        events = ()
-        if first < limit:
+        first, events = self._bank.first_event(piece, amp, limit)
+        if events:
             limit = max(first, 0.0)
-            events = tuple(k for k, t in enumerate(times) if t - first <= SIMULTANEOUS)
         return seg, horizon, limit, events
 
     def _close(self, seg: Segment) -> None:
@@ -431,11 +427,9 @@ class ExactSolver(EventSearch):
         self.events += 1
         self._at_peak = seg.kind == 'peak'
         self._instant = self._instant + 1 if tau == 0.0 else 0
-        if self.actuators:
-            events = seg.toggles if seg.kind == 'actuator' else ()
-            for k, (actuator, piece) in enumerate(zip(self.actuators,
-                                                      getattr(seg, 'pieces', ()))):
-                actuator.finish(piece, tau, k in events)
+        if isinstance(seg, EngineSegment):
+            self._bank.finish(seg.piece, seg.amp, tau,
+                              seg.toggles if seg.kind == 'actuator' else ())
         if seg.kind == 'crossing':
             for index in seg.toggles:
                 self.flow.toggle(index)
