@@ -16,19 +16,17 @@ angle is therefore one of three closed forms (a :class:`Piece`):
 
 Entering the rate limit is an event found like a threshold crossing: the first root of
 ``|delta'| = R`` on sub-steps of at most 1/32 of the actuator's damped period, a grazing
-maximum of |delta'| inside a sub-step included. The solver asks :meth:`GimbalActuator.start`
-for the piece at a segment's start, :meth:`GimbalActuator.event_time` for its next event, and
-:meth:`GimbalActuator.finish` at the segment's end (an event or a cut). Those three are the
-compiled functions of :mod:`.engine_kernel`, the very ones the sweeps' batch kernel calls:
-one actuator algorithm for the scalar and the batch path. Here: the state they keep, and the
-pieces' values for the outputs (one offset or many).
+maximum of |delta'| inside a sub-step included. The solver asks :class:`ActuatorBank` for
+every engine's piece at a segment's start, their first event, and their state at the
+segment's end (an event or a cut). Those are the compiled functions of :mod:`.engine_kernel`,
+the very ones the sweeps' batch kernel calls: one actuator algorithm for the scalar and the
+batch path. Here: the state they keep, each engine's command and saturation, and the pieces'
+values on a grid of offsets for the offline columns.
 """
 
 from __future__ import annotations
 
-import cmath
 import dataclasses
-import math
 import typing
 
 import numpy as np
@@ -47,8 +45,6 @@ class Piece:
     lam: complex = 0j
     amp: complex = 0j
     slope: float = 0.0
-    #: the kernel's (piece rows, amplitudes, engine index) this piece was started into
-    arrays: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @classmethod
     def from_arrays(cls, piece: np.ndarray, amp: np.ndarray, e: int, lam: complex) -> 'Piece':
@@ -56,51 +52,22 @@ class Piece:
         kind, command, delta0, rate0, slope = piece[e].tolist()
         kind = KINDS[int(kind)]
         return cls(kind, command, delta0, rate0, lam if kind == 'free' else 0j,
-                   complex(amp[e]), slope, (piece, amp, e))
+                   complex(amp[e]), slope)
 
-    @property
-    def active(self) -> bool:
-        """Whether delta carries the exponential term (a free piece not at rest)."""
-        return self.kind == 'free'
-
-    def angle(self, tau):
-        """Gimbal angle delta (rad) at the offsets ``tau`` (a float or an array)."""
+    # the offline columns' values on a grid of offsets (numpy); one offset is the kernel's
+    def angle(self, tau: np.ndarray) -> np.ndarray:
+        """Gimbal angle delta (rad) at the offsets ``tau``."""
         if self.kind == 'limited':
             return self.delta0 + self.slope * tau
         if self.kind == 'rest':
             return self.command + 0.0 * tau
-        if isinstance(tau, float):
-            return self.command + (self.amp * cmath.exp(self.lam * tau)).real
         return self.command + (self.amp * np.exp(self.lam * tau)).real
 
-    def derivative(self, tau, order: int):
-        """d^order delta / dt^order (order >= 1) at the offsets ``tau``."""
+    def rate(self, tau: np.ndarray) -> np.ndarray:
+        """Gimbal rate delta' (rad/s) at the offsets ``tau``."""
         if self.kind != 'free':
-            value = self.slope if (order == 1 and self.kind == 'limited') else 0.0
-            return value + 0.0 * tau
-        c = self.amp * self.lam ** order
-        if isinstance(tau, float):
-            return (c * cmath.exp(self.lam * tau)).real
-        return (c * np.exp(self.lam * tau)).real
-
-    def rate(self, tau):
-        """Gimbal rate delta' (rad/s)."""
-        return self.derivative(tau, 1)
-
-    def at(self, tau: float) -> tuple[float, float]:
-        """
-        Return delta and delta' at one offset, with one exponential (as :meth:`angle`).
-
-        The scalar exponential (cmath): the array path of the offline columns (numpy's) and
-        the compiled :meth:`GimbalActuator.finish` may differ from it in the last bit.
-        """
-        if self.kind != 'free':
-            rate = self.slope if self.kind == 'limited' else 0.0
-            base = self.delta0 + self.slope * tau if self.kind == 'limited' else \
-                self.command + 0.0 * tau
-            return base, rate + 0.0 * tau
-        e = cmath.exp(self.lam * tau)
-        return self.command + (self.amp * e).real, ((self.amp * self.lam ** 1) * e).real
+            return (self.slope if self.kind == 'limited' else 0.0) + 0.0 * tau
+        return (self.amp * self.lam ** 1 * np.exp(self.lam * tau)).real
 
 
 class GimbalState(typing.NamedTuple):
@@ -124,29 +91,22 @@ class GimbalActuator:
     One engine's actuator state, its command (zero-order hold) and its closed-form pieces.
 
     ``delta = delta' = 0`` at the start (MODEL.md section 10); a command is clamped to the
-    position limit, the request kept for the saturation flag. The state is row ``index`` of
-    ``state`` (:mod:`.engine_kernel`'s layout), the solver's array of all its engines, or an
-    own row.
+    position limit, the request kept for the saturation flag. Its state and constants are row
+    ``index`` of :class:`ActuatorBank`'s ``state`` and ``const`` (:mod:`.engine_kernel`'s
+    layouts).
     """
 
-    def __init__(self, engine, state: np.ndarray | None = None, index: int = 0,
-                 const: np.ndarray | None = None):
+    def __init__(self, engine, state: np.ndarray, index: int, const: np.ndarray):
         from . import engine_kernel  # numba: only for vehicles with engines
         self._kernel = engine_kernel
-        spec = engine.actuator
         self.engine = engine
         self.name = engine.name
-        self.w = spec.omega
-        self.zeta = spec.damping_ratio
-        self.lam = spec.pole
-        self.rate_limit = spec.rate_limit
-        self.position_limit = spec.position_limit
+        self.lam = engine.actuator.pole
+        self.position_limit = engine.actuator.position_limit
         self.thrust_n = engine.thrust_n  # T_e: the solver sets it from thrust_scale
-        self.window = 2.0 * math.pi / self.lam.imag
         self.index = index
-        self.state = np.zeros((index + 1, 5)) if state is None else state
-        self.const = np.zeros((index + 1, 7)) if const is None else const
-        self.const[index] = engine_kernel.actuator_constants(engine)
+        self.state, self.const = state, const
+        const[index] = engine_kernel.actuator_constants(engine)
         self.reset()
 
     def reset(self) -> None:
@@ -172,11 +132,6 @@ class GimbalActuator:
     def limited(self) -> int:
         """+1 or -1 while held at that sign's rate limit, else 0."""
         return int(self.state[self.index, 3])
-
-    @property
-    def left_limit(self) -> bool:
-        """Whether the last event left the rate limit (the next piece starts inside it)."""
-        return bool(self.state[self.index, 4])
 
     def set_command(self, angle: float) -> bool:
         """Hold ``angle`` (rad, clamped) from now; return whether the held command changed."""
@@ -228,7 +183,7 @@ class ActuatorBank:
         """
         count = len(self.actuators)
         piece, amp = np.empty((count, 5)), np.empty(count, dtype=complex)
-        forcing, window = self.kernel.start_all(self.state, self.const, piece, amp)
+        forcing, window = self.kernel.start_all(count, self.state, self.const, piece, amp)
         return piece, amp, forcing, window
 
     def first_event(self, piece: np.ndarray, amp: np.ndarray, limit: float):
@@ -245,7 +200,8 @@ class ActuatorBank:
         if events:
             flags = flags.copy()
             flags[list(events)] = True
-        self.kernel.finish_all(self.state, piece, amp, self.const, float(tau), flags)
+        self.kernel.finish_all(len(self.actuators), self.state, piece, amp, self.const,
+                               float(tau), flags, True)
 
     def states(self, piece: np.ndarray | None, amp, tau: float) -> list[GimbalState]:
         """Every engine's :class:`GimbalState` at offset ``tau`` of the pieces (None: stored)."""

@@ -305,16 +305,16 @@ def act_command(state, const, e, value):
 
 # every engine of a segment at once (the scalar solver's calls) -----------------------------
 @njit(cache=True, _nrt=False)
-def start_all(state, const, piece, amp):
+def start_all(n_e, state, const, piece, amp):
     """
-    act_start every engine; return (any engine not at rest at zero, shortest free window).
+    act_start engines 0..n_e-1; return (any not at rest at zero, shortest free window).
 
-    The window is the damped period of the free pieces (inf: none): the sub-steps of the
-    segment's event search must resolve it.
+    None at rest at zero means no forcing: the plain segment. The window is the damped
+    period of the free pieces (inf: none), which the segment's sub-steps must resolve.
     """
     forcing = False
     window = math.inf
-    for e in range(state.shape[0]):
+    for e in range(n_e):
         act_start(state, const, piece, amp, e)
         if piece[e, KIND] == FREE:
             window = min(window, const[e, WINDOW])
@@ -334,10 +334,15 @@ def event_times(piece, amp, const, horizon, times):
 
 
 @njit(cache=True, _nrt=False)
-def finish_all(state, piece, amp, const, tau, events):
-    """act_finish every engine at offset ``tau``; ``events[e]``: engine e enters or leaves."""
-    for e in range(piece.shape[0]):
-        act_finish(state, piece, amp, const, e, tau, events[e])
+def finish_all(n_e, state, piece, amp, const, tau, events, toggle):
+    """
+    act_finish engines 0..n_e-1 at offset ``tau``.
+
+    With ``toggle`` (the segment ended at an actuator event), engine e enters or leaves the
+    rate limit where ``events[e]``.
+    """
+    for e in range(n_e):
+        act_finish(state, piece, amp, const, e, tau, toggle and events[e])
 
 
 @njit(cache=True, _nrt=False)
@@ -463,9 +468,9 @@ def warm_up() -> None:
     piece = np.zeros((big_e, 5))
     amp = np.zeros(big_e, dtype=complex)
     act_command(state_row, const, 0, 0.5)
-    start_all(state_row, const, piece, amp)
+    start_all(big_e, state_row, const, piece, amp)
     event_times(piece, amp, const, 1.0, np.zeros(big_e))
-    finish_all(state_row, piece, amp, const, 0.1, np.zeros(big_e, dtype=np.bool_))
+    finish_all(big_e, state_row, piece, amp, const, 0.1, np.zeros(big_e, dtype=np.bool_), True)
     gimbal_at(piece, amp, const, 0.1, np.zeros((big_e, 3)))
     modes = np.ones((n, 6))
     z = np.zeros((big_e, n), dtype=complex)

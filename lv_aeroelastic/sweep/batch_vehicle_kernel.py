@@ -41,8 +41,8 @@ from .batch import _ramp_move, _ramp_slope
 from .batch_engines import add_modal, pair_velocity, pieces_forcing, third_terms
 from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
     PEAK, RAMP, WINDOW
-from ..core.engine_kernel import act_command, act_event_quick, act_event_time, act_finish, \
-    act_start, COMMAND, FREE, KIND, P_COMMAND, PLIM, REST_KIND, WINDOW as ACT_WINDOW
+from ..core.engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
+    finish_all, FREE, KIND, PLIM, start_all, WINDOW as ACT_WINDOW
 from ..core.kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
@@ -128,14 +128,6 @@ def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
 
 
 @njit(cache=True, _nrt=False)
-def _finish_all(n_e, act, piece, amp, const, tau, kind, act_ev):
-    """Every actuator's GimbalActuator.finish at the segment's offset tau."""
-    for e in range(n_e):
-        act_finish(act, piece, amp, const, e, tau,
-                   kind == ACTUATOR and act_ev[e])
-
-
-@njit(cache=True, _nrt=False)
 def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark, t_end):
     """
     Time of the next cut that certainly comes: a regime change or the end, or a command.
@@ -161,14 +153,10 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
     """
     ExactSolver._build_engines' pieces and forcing: (engines on, number of pairs).
 
-    Every actuator's piece from its state (which start() may change); all at rest at zero:
-    no forcing (the plain segment).
+    Every actuator's piece from its state (start_all, the scalar solver's, may change it);
+    all at rest at zero: no forcing (the plain segment).
     """
-    on = False
-    for e in range(n_e):
-        act_start(act, const, piece, amp, e)
-        if not (piece[e, KIND] == REST_KIND and piece[e, P_COMMAND] == 0.0):
-            on = True
+    on, _ = start_all(n_e, act, const, piece, amp)
     if not on:
         return False, 0
     return True, pieces_forcing(n_e, n, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, ea, eb,
@@ -438,7 +426,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         if cut:
             at_peak = False
             if on:      # ExactSolver._cut: the actuators' state now
-                _finish_all(n_e, act, piece, amp_e, const, tau_m, NONE, act_ev)
+                finish_all(n_e, act, piece, amp_e, const, tau_m, act_ev, False)
             continue
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
@@ -452,7 +440,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         else:
             _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
         if on:
-            _finish_all(n_e, act, piece, amp_e, const, tau, kind, act_ev)
+            finish_all(n_e, act, piece, amp_e, const, tau, act_ev, kind == ACTUATOR)
         t = seg_end
         fa = _ramp_move(fa, ta_, sa, tau, kind == RAMP)
         fb = _ramp_move(fb, tb_, sb, tau, kind == RAMP)
