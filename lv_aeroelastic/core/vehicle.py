@@ -318,9 +318,10 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     Return a copy of a vehicle mapping with the dotted ``path`` set to ``value``.
 
     Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``,
-    ``modes.0.shape.fairing``. Every path must name a value that exists: a key of the mapping,
-    or a key the file may leave at its default (a mode's ``initial_velocity``); a station a
-    mode does not have (``modes.0.shape.new_station``), an unknown key or a section is refused,
+    ``modes.0.shape.fairing``, ``engines.main.thrust_n``, ``engines.main.actuator.frequency_hz``,
+    ``sensors.imu_fwd.gyro_noise_density``. Every path must name a value that exists: a key of
+    the mapping, or a key the file may leave at its default (a mode's ``initial_velocity``); a
+    station a mode does not have (``modes.0.shape.new_station``), an unknown key or a section is refused,
     so that a dispersion never disperses nothing.
     """
     import copy
@@ -353,11 +354,28 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     return out
 
 
+#: the sections whose values a dotted path (a sweep dispersion, ``set_dotted``) may name
+VALUE_SECTIONS = ('flow', 'modes', 'sensors', 'engines')
+
+
+def section_keys(parts: list[str]) -> Mapping[str, Any]:
+    """
+    Return the key table of the section a dotted path's last part is a key of ({}: none).
+
+    ``flow.<key>``, ``modes|sensors|engines.<i|name>.<key>`` and
+    ``engines.<i|name>.actuator.<key>``; a mode's ``shape``/``slope`` stations have no table.
+    """
+    from .engines import ACTUATOR_KEYS, ENGINE_KEYS
+    if parts[0] == 'engines' and len(parts) == 4 and parts[2] == 'actuator':
+        return ACTUATOR_KEYS
+    return {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS, ('sensors', 3): SENSOR_KEYS,
+            ('engines', 3): ENGINE_KEYS}.get((parts[0], len(parts)), {})
+
+
 def _defaulted_keys(parts: list[str]) -> set[str]:
     """Keys a vehicle file may leave out at the section a path ends in (they have defaults)."""
-    table = {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS,
-             ('sensors', 3): SENSOR_KEYS}.get((parts[0], len(parts)), {})
-    return {k for k, spec in table.items() if spec is not None and spec.default is not None}
+    return {k for k, spec in section_keys(parts).items()
+            if spec is not None and spec.default is not None}
 
 
 def dominant_parameters(params, vehicle: Vehicle | None):

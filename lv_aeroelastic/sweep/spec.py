@@ -12,7 +12,9 @@ Keys::
              speed_of_sound_mps: 304.8, aoa_deg: 0.5}   # optional duration_s (core/case.py)
                                  # and commands: FLIGHT.csv (its gimbal_<engine>_rad columns)
     after_exit_s: 1.0            # simulated time after the regime exit
-    dispersions:                 # a parameter, flight.<key>, modes.<i|name>.<key>, flow.<key>
+    dispersions:                 # a parameter, flight.<key>, or a vehicle path: flow.<key>,
+                                 # modes|sensors|engines.<i|name>.<key>,
+                                 # engines.<i|name>.actuator.<key>, modes.<i|name>.shape.<station>
       frequency_hz: {uniform: [1.0, 3.0]}
       damping_ratio: {loguniform: [0.005, 0.03]}
       initial_displacement: {normal: [1.0, 0.2]}              # mean, sd
@@ -48,6 +50,7 @@ import numpy as np
 
 from ..core.case import check_after_exit, FLIGHT_KEYS, flight_spec
 from ..core.params import check_keys, make_parameters, parse_assignments, SPEC_BY_NAME
+from ..core.vehicle import VALUE_SECTIONS
 from ..errors import did_you_mean, LvAeroelasticError, ParameterError
 
 DISTRIBUTIONS = {'uniform': 2, 'loguniform': 2, 'normal': 2, 'truncnormal': 4, 'grid': None}
@@ -248,7 +251,7 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
                                  f'{did_you_mean(key, FLIGHT_KEYS)}known: '
                                  f'{", ".join(FLIGHT_KEYS)}')
         return 'flight', key
-    if name.split('.', 1)[0] in ('modes', 'flow'):
+    if name.split('.', 1)[0] in VALUE_SECTIONS:
         if vehicle_data is None:
             raise ParameterError(f'{name!r} is a vehicle path; it needs base: {{vehicle: FILE}}')
         _check_vehicle_path(vehicle_data, name)
@@ -256,7 +259,8 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
     known = list(SPEC_BY_NAME) + [f'flight.{key}' for key in FLIGHT_KEYS]
     raise ParameterError(f'{name!r} is not a parameter; {did_you_mean(name, known)}known: '
                          f'{", ".join(SPEC_BY_NAME)}, a flight.<key> or a vehicle path '
-                         '(modes.<i|name>.<key>, flow.<key>)')
+                         '(modes|sensors|engines.<i|name>.<key>, '
+                         'engines.<i|name>.actuator.<key>, flow.<key>)')
 
 
 def _vehicle_api():
@@ -303,11 +307,9 @@ def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
 
 def _vehicle_default(path: str) -> Any:
     """Return the default of a vehicle key a file may leave out (core.vehicle), else 1.0."""
-    from ..core import vehicle
+    from ..core.vehicle import section_keys
     parts = path.split('.')
-    table = {('flow', 2): vehicle.FLOW_KEYS, ('modes', 3): vehicle.MODE_KEYS,
-             ('sensors', 3): vehicle.SENSOR_KEYS}.get((parts[0], len(parts))) or {}
-    spec = table.get(parts[-1])
+    spec = section_keys(parts).get(parts[-1])
     return spec.default if spec is not None and spec.default is not None else 1.0
 
 
