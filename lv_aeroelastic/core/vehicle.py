@@ -321,8 +321,8 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     ``modes.0.shape.fairing``, ``engines.main.thrust_n``, ``engines.main.actuator.frequency_hz``,
     ``sensors.imu_fwd.gyro_noise_density``. Every path must name a value that exists: a key of
     the mapping, or a key the file may leave at its default (a mode's ``initial_velocity``); a
-    station a mode does not have (``modes.0.shape.new_station``), an unknown key or a section is refused,
-    so that a dispersion never disperses nothing.
+    station a mode does not have (``modes.0.shape.new_station``), an unknown key or a section
+    is refused, so that a dispersion never disperses nothing.
     """
     import copy
     out = copy.deepcopy(dict(data))
