@@ -31,8 +31,10 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 # scripts pip writes to $(VENV)/bin. --use-pep517 because pip's legacy path (`setup.py develop`,
 # taken when the `wheel` package is present) would follow setup.cfg's [develop] script_dir,
 # which is colcon's layout (lib/lv_aeroelastic, for `ros2 run`) and must stay as it is.
+# Then every numba kernel is compiled into its disk cache once, so no first run waits for it.
 $(COMMAND): $(STAMP)
 	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --use-pep517 -e .
+	$(PY) -m lv_aeroelastic.sweep.warm
 	touch $@
 
 venv: $(COMMAND)

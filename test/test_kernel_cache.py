@@ -59,3 +59,27 @@ def test_other_numba_functions_keep_numbas_own_locator():
     def elsewhere(x):
         return x + 1.0
     assert type(elsewhere._cache._impl.locator) not in kernel_cache.LOCATORS
+
+
+def test_a_compile_is_announced_once_and_a_warm_load_never(tmp_path, monkeypatch):
+    """The notice speaks before a slow first call and after it, once per sources' digest."""
+    import io
+    import time
+    import numba
+    monkeypatch.setattr(numba.config, 'CACHE_DIR', str(tmp_path))  # numba's first locator
+
+    def run(kind, seconds):
+        out = io.StringIO()
+        with kernel_cache.compile_notice(kind, 'sweep', stream=out, after_s=0.05):
+            time.sleep(seconds)
+        return out.getvalue()
+    first = run('paper', 0.4).splitlines()
+    assert len(first) == 2
+    assert first[0].startswith('sweep: compiling the paper kernels once')
+    assert first[1].startswith('sweep: compiled in ')
+    assert list(tmp_path.rglob('lv_aeroelastic-paper-*.warm'))
+    assert run('paper', 0.4) == ''           # compiled before: silent however long it takes
+    assert run('vehicle', 0.0) == ''         # a quick first call (a warm cache) says nothing
+    assert run('vehicle', 0.4) == ''         # ... and counts as compiled
+    monkeypatch.setattr(kernel_cache, '_digest', lambda: '0' * 64)   # the sources changed
+    assert run('paper', 0.4).startswith('sweep: compiling the paper kernels once')

@@ -11,13 +11,20 @@ and the sweeps' batch kernels share it. The locators below are numba's own with 
 the source stamp also holds a digest of all those files, so any edit recompiles every kernel
 (about 70 s, once). Each kernel module calls :func:`install` before its first
 ``@njit(cache=True)``.
+
+A run that would compile says so first (:func:`compile_notice`): it looks for a marker that
+the last compile of a kind of kernel left beside numba's cache, keyed by the same digest, so
+a warm cache costs a file lookup and a cold one a line before the wait and one after it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 from pathlib import Path
+import sys
+import time
 
 from numba.core import caching
 
@@ -67,3 +74,50 @@ def install() -> None:
     classes = caching.CacheImpl._locator_classes
     if classes[:len(LOCATORS)] != list(LOCATORS):
         classes[:0] = LOCATORS
+
+
+def _marker(kind: str) -> Path | None:
+    """Return the file that says the ``kind`` kernels are compiled for these sources."""
+    def probe():
+        pass
+    for locator in LOCATORS:
+        found = locator.from_function(probe, str(KERNEL_SOURCES[0]))
+        if found is not None:
+            return Path(found.get_cache_path()) / f'lv_aeroelastic-{kind}-{_digest()[:16]}.warm'
+    return None
+
+
+@contextlib.contextmanager
+def compile_notice(kind: str, what: str, stream=None, after_s: float = 2.0):
+    """
+    Say, around a first call of the ``kind`` kernels, that it compiles them and how long it took.
+
+    Silent when the marker of an earlier compile of the same sources is there, or when the
+    call returns within ``after_s`` (numba's cache was warm without a marker: tests, a copy).
+    """
+    import threading
+    stream = stream or sys.stderr
+    marker = _marker(kind)
+    if marker is None or marker.exists():
+        yield
+        return
+    said = threading.Event()
+
+    def say():
+        said.set()
+        print(f'{what}: compiling the {kind} kernels once (after an install or an edit of their '
+              'sources; a minute or two on 2 cores) ...', file=stream, flush=True)
+    timer = threading.Timer(after_s, say)
+    timer.daemon = True
+    start = time.perf_counter()
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+        timer.join()
+    with contextlib.suppress(OSError):
+        marker.touch()
+    if said.is_set():
+        print(f'{what}: compiled in {time.perf_counter() - start:.0f} s; later runs load them '
+              "from numba's cache", file=stream, flush=True)

@@ -289,6 +289,27 @@ def _check_options(solver: str, workers: int | None, scheduler: str | None) -> N
         check_address(scheduler)
 
 
+def warm_kernels(spec: SweepSpec, solver: str) -> None:
+    """
+    Load the kernels this sweep runs here, once, before any worker needs them.
+
+    On a cold cache they compile now, with a line saying so (core.kernel_cache), instead of
+    the progress bar sitting at 0 % while every worker compiles on its own.
+    """
+    if solver == 'scalar' or batch_module() is None:
+        return
+    case = next((c for c in map(spec.case, range(min(spec.cases, 100))) if c.error is None),
+                None)
+    if case is None:
+        return
+    vehicle = case.vehicle
+    kind = ('paper' if vehicle is None or vehicle.normalized
+            else 'vehicle-engines' if vehicle.engines else 'vehicle')
+    from ..core.kernel_cache import compile_notice
+    with compile_notice(kind, 'sweep'):
+        solve_cases([case], solver)
+
+
 def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
               scheduler: str | None = None, solver: str = 'auto', progress: bool = True,
               plot: bool = True, resume: bool = False, overwrite: bool = False,
@@ -328,6 +349,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
         bar.update(b - a)
     with _StopSignals() as signals:
         try:
+            if tasks:
+                warm_kernels(spec, solver)
             if scheduler:
                 run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
             else:
