@@ -1,5 +1,5 @@
 # The default vehicle (config/default_vehicle.yaml: the paper's 2 Hz, 1 % mode, 10 ms lag,
-# z_cr = 0.25, regime Mach 0.85-0.95) with transonic buffet (MODEL.md section 8). The force is in
+# z_cr = 0.25, regime Mach 0.85-0.95) with transonic buffet (docs/model.md sec. 8). The force is in
 # units of F0 (one fully developed flow-state change), so the PSD is in 1/Hz.
 #
 # Where the numbers come from: a plausible order of magnitude, NOT flight or wind-tunnel data.

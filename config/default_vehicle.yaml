@@ -1,7 +1,7 @@
 # Default vehicle of lv_aeroelastic: the paper's example bending mode (f = 2 Hz, zeta = 1 %,
 # flow lag 10 ms) with flow changes at z_cr = 0.25 (unstable limit cycle 0.25), flying the
 # transonic flow-alternation regime between Mach 0.85 and 0.95 at up to 4 deg angle of attack,
-# excited all along by transonic buffet (MODEL.md section 8: the shape of the table of
+# excited all along by transonic buffet (docs/model.md section 8: the shape of the table of
 # config/buffet_example.yaml at twice its PSD, RMS 0.16 F0 at scale 1, broadband 1-50 Hz,
 # strongest near Mach 0.9; a plausible order of magnitude, not flight data: the mode's linear
 # buffet response, RMS z = 0.42 at scale 1, reaches z_cr). The mode starts at rest: the amplitude it enters the regime with is the buffet's,

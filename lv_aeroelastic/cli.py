@@ -141,7 +141,7 @@ def cmd_analyze(args) -> int:
     result = analysis(dominant_parameters(params, vehicle), times)
     if vehicle is not None and len(vehicle.modes) > 1:
         result['analytic_mode'] = vehicle.modes[vehicle.dominant_mode].name
-        result['analytic_note'] = 'single-mode approximation (dominant mode, MODEL.md sec. 7)'
+        result['analytic_note'] = 'single-mode approximation (dominant mode, docs/model.md sec. 7)'
     print(json.dumps(result, indent=2))
     return 0
 
@@ -236,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--csv', help='write the run as CSV')
     p.add_argument('--out', help='write the run as a bag folder')
     p.add_argument('--parquet', help='write the run as Parquet (pandas, polars)')
-    p.add_argument('--vehicle', help='vehicle file: several modes, sensors (MODEL.md section 7)')
+    p.add_argument('--vehicle', help='vehicle file: several modes, sensors (docs/model.md sec. 7)')
     p.add_argument('--model', choices=('nonlinear', 'linearized'),
                    help='linearized: Eqs. 39-40 in the regime (with buffet: compared with '
                         'the nonlinear run of the same seed)')

@@ -4,12 +4,12 @@
 The pictures an engineer checks first, drawn from a run's own data (never a re-simulation).
 
 A paper-mode run (normalized, Eq. 1) gets z with the analytic and simulated envelopes and the
-force xi. A vehicle run (MODEL.md section 7) is shown in the vehicle's own terms, what a HIL or
+force xi. A vehicle run (docs/model.md sec. 7) is shown in the vehicle's own terms, what a HIL or
 loads engineer reads on the bench: the fairing deflection in mm with the regime shaded (and the
 thresholds +-y_cr when the vehicle is known), each mode's coordinate (which mode carries the
 response), each IMU's rate and acceleration (the bending contribution and the published
 reading with its noise, where the run holds them), the forces at the fairing in N (flow state
-F0 xi and buffet), and the gimbal angles where engines are present (MODEL.md section 10).
+F0 xi and buffet), and the gimbal angles where engines are present (docs/model.md section 10).
 
 Long runs are decimated for drawing only (:func:`decimate`: the minimum and the maximum of each
 of a few thousand buckets, so every peak stays visible); every number a caller reports comes
@@ -196,7 +196,7 @@ def _signal_axes(output, sensor, vehicle) -> tuple[int, int]:
 
 def _bag_bending(output, vehicle, sensors) -> dict:
     """
-    Each IMU's bending rate and acceleration from a bag's modal coordinates (MODEL.md sec. 7).
+    Each IMU's bending rate and acceleration from a bag's modal coordinates (docs/model.md sec. 7).
 
     A bag carries q_i, q_i' and the modal forces (the joints' effort) but not the bending
     contribution alone; with the vehicle, omega_s = sum phi_i'(x_s) q_i' and

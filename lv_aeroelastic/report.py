@@ -3,7 +3,7 @@
 """
 The loads analyst's answers, as JSON-ready dicts (used by the CLI and ``make demo``).
 
-:func:`analysis` gathers the multiple-scales results for a vehicle (MODEL.md section 5);
+:func:`analysis` gathers the multiple-scales results for a vehicle (docs/model.md section 5);
 :func:`summarize` says how big the simulated response got in the regime against the limit
 cycle it would reach given unlimited time, the paper's question; :class:`RunSummary` gives the
 same answer block by block (the offline writers' streamed runs).
@@ -26,7 +26,7 @@ def _number(x):
 
 def analysis(params, times=()) -> dict:
     """
-    Return the analytic answers for a vehicle (MODEL.md section 5) as a JSON-ready dict.
+    Return the analytic answers for a vehicle (docs/model.md section 5) as a JSON-ready dict.
 
     The ``*_initial`` damping and stiffness are Eqs. (39), (40), (42) at the initial amplitude
     ``initial_damping_amplitude``. At exact rest with z_cr = 0 (the Hopf case, Fig. 10) they

@@ -139,7 +139,7 @@ def bench_modes(repeats: int) -> dict:
 
 def bench_engines(repeats: int, duration: float = 30.0) -> dict:
     """
-    Issue 14: offline cost of an engine (MODEL.md section 10), best of ``repeats`` each.
+    Issue 14: offline cost of an engine (docs/model.md section 10), best of ``repeats`` each.
 
     ``duration`` s at 1 kHz of config/vehicles/two_mode_example.yaml in the regime (Mach 0.9):
     without its engine; with the engine at rest (no command: the same bits as without); with

@@ -3,7 +3,7 @@
 """
 ``make hil``: the flight software closes the loop on the bending modes, in lockstep.
 
-Runs ``aeroelastic_node`` in lockstep (MODEL.md section 10) with ``flight_software_example``
+Runs ``aeroelastic_node`` in lockstep (docs/model.md section 10) with ``flight_software_example``
 twice on ``config/vehicles/hil_example.yaml`` (two_mode_example.yaml's modes and engine, its
 IMUs noiseless so the bench is deterministic) through a subsonic hold (Mach 0.6: outside the
 flow-alternation regime, so the loop alone decides whether a bending mode grows): once with
@@ -21,7 +21,7 @@ with the actuator fast against the mode, the loop adds a damping term
     2 zeta_i w_i  ->  2 zeta_i w_i - K phi_i'(x_s) (phi_i(x_e) T - (phi_i(x_e) m l
                                                    - phi_i'(x_e) I) w_i^2) / M_i.
 
-K > 0 is rigid-body rate damping (MODEL.md 10 convention). For the first mode of this vehicle
+K > 0 is rigid-body rate damping (docs/model.md 10 convention). For the first mode of this vehicle
 the forward gyro's slope (0.07 1/m) and the aft end's deflection (0.9) have the same sign and
 the mode (1.8 Hz) lies below the tail-wags-dog zero (4.0 Hz), so the loop removes damping: with
 K = 0.3 rad/(rad/s) it removes about 1.1 1/s against the structure's 2 zeta w = 0.23 1/s, and
@@ -138,7 +138,7 @@ def predicted_growth(vehicle, gain: float, notch_hz: float | None, sensor: str =
     Real parts of the closed-loop poles nearest each mode (1/s), linearized, continuous time.
 
     States: q_i, q_i', delta, delta', and the notch's two. The actuator law and the modal
-    equations of MODEL.md 10 without limits, the notch as N(s); no flow force (subsonic).
+    equations of docs/model.md 10 without limits, the notch as N(s); no flow force (subsonic).
     """
     modes, eng = vehicle.modes, vehicle.engines[engine]
     act = eng.actuator

@@ -4,13 +4,13 @@
 Plain-Python exact marcher of Eq. (1): the baseline of ``make bench`` (issue 7 item 4).
 
 The paper example (f = 2 Hz, zeta = 1 %, dt = 10 ms, z_cr = 0.5, z_ic = 1) with the two-sided
-lagged flow force of MODEL.md section 2, marched as section 4 says: closed form between events,
+lagged flow force of docs/model.md sec. 2, marched as sec. 4 says: closed form between events,
 threshold crossings by bisection on the closed form, ramp ends, sub-steps of 1/32 period. It
 samples z at 1 kHz for 120 s with the math module only (no numpy, no lv_aeroelastic) and writes
 nothing but one summary line: the work a whole ``simulate`` process is compared against.
 Unlike the package's solver it does not look for peaks, so a double crossing inside one
 sub-step (a peak grazing a threshold) would be missed; the paper example never grazes: its z
-agrees with ``lv_aeroelastic`` to 6e-9 over the 120 s (peak 4.07 at the end, MODEL.md sec. 6).
+agrees with ``lv_aeroelastic`` to 6e-9 over the 120 s (peak 4.07 at the end, docs/model.md sec. 6).
 """
 
 from math import copysign, cos, exp, pi, sin, sqrt

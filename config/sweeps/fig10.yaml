@@ -1,4 +1,4 @@
-# The paper's Fig. 10 as a sweep: z_cr = 0 and z_ic = 0 (exact rest, MODEL.md section 2), the
+# The paper's Fig. 10 as a sweep: z_cr = 0 and z_ic = 0 (exact rest, docs/model.md section 2), the
 # flow lag of the paper's example (10 ms), f = 1, 2, 3 Hz by zeta = 1, 2, 3 % (9 cases, the grids
 # cycle through their product), 0-4 s in the regime: the flight holds Mach 0.9 (inside the
 # 0.85-0.95 regime) for duration_s = 4 s, so the regime starts at t = 0 and its end is the

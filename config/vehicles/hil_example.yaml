@@ -1,6 +1,6 @@
 # The HIL bench vehicle of `make hil` (tools/hil.py): the modes and the main engine of
 # two_mode_example.yaml, its IMUs without noise or bias so that the closed loop is a
-# deterministic function of the flight software alone (MODEL.md section 10). The engine sits at
+# deterministic function of the flight software alone (docs/model.md sec. 10). The engine sits at
 # the aft end (station gimbal): 600 kN, a 1.2 t gimballed part 0.8 m aft of the pivot (the
 # tail-wags-dog zero sqrt(T / (m l)) at 4.0 Hz), 900 kg m^2, a 15 Hz, 0.7-damped actuator limited
 # to 20 deg/s and 5 deg. The aft end moves with the nose in the first free-free mode (1.8 Hz) and

@@ -6,7 +6,7 @@
 # of a few kPa over a small part of the fairing's cylinder. The critical deflection (2 mm) gives
 # z_cr = 0.48 of the static deflection y_s = 4.2 mm. Noise densities are those of a tactical-grade
 # IMU (gyro 0.0003 rad/s/sqrt(Hz), accelerometer 0.002 m/s^2/sqrt(Hz)).
-# One gimballed main engine at the aft end (station gimbal; MODEL.md section 10): 600 kN of thrust,
+# One gimballed main engine at the aft end (station gimbal; docs/model.md 10): 600 kN of thrust,
 # a 1.2 t gimballed part with its mass centre 0.8 m aft of the pivot (m l = 960 kg m, so the
 # tail-wags-dog zero is at sqrt(T / (m l)) = 25 rad/s = 4.0 Hz) and 900 kg m^2 about the pivot, and a
 # 15 Hz, 0.7-damped actuator limited to 20 deg/s and 5 deg. The aft end moves with the nose in the

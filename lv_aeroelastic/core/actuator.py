@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The gimbal actuator of one engine, in closed form between events (MODEL.md section 10).
+The gimbal actuator of one engine, in closed form between events (docs/model.md section 10).
 
     delta'' = w_a^2 (delta_c - delta) - 2 zeta_a w_a delta'
 
@@ -90,7 +90,7 @@ class GimbalActuator:
     """
     One engine's actuator state, its command (zero-order hold) and its closed-form pieces.
 
-    ``delta = delta' = 0`` at the start (MODEL.md section 10); a command is clamped to the
+    ``delta = delta' = 0`` at the start (docs/model.md section 10); a command is clamped to the
     position limit, the request kept for the saturation flag. Its state and constants are row
     ``index`` of :class:`ActuatorBank`'s ``state`` and ``const`` (:mod:`.engine_kernel`'s
     layouts).

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The paper's multiple-scales results, one function per equation (MODEL.md section 5).
+The paper's multiple-scales results, one function per equation (docs/model.md section 5).
 
 Notation: ``f`` frequency in Hz, ``zeta`` damping ratio, ``dt`` flow lag in seconds, ``z_cr``
 critical deflection, ``r`` response amplitude. The salient ratio ``F = f dt / zeta`` appears
@@ -60,7 +60,7 @@ def frequency_ratio_zero_order(r, z_cr: float):
 
 
 def frequency_ratio(r, z_cr: float):
-    """Eq. (29), bracket as MODEL.md reads it: ``(1 + sqrt(1 + (8/pi) s / r^2)) / 2``."""
+    """Eq. (29), bracket as docs/model.md reads it: ``(1 + sqrt(1 + (8/pi) s / r^2)) / 2``."""
     return 0.5 * (1.0 + np.sqrt(1.0 + (8.0 / math.pi) * _pulse_ratio(r, z_cr)))
 
 

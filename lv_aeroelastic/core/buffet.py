@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Transonic buffet: a seeded, stationary, zero-mean Gaussian random force (MODEL.md section 8).
+Transonic buffet: a seeded, stationary, zero-mean Gaussian random force (docs/model.md section 8).
 
 The paper (Introduction, Ref. 7) names buffeting as the random excitation that is present with or
 without the flow-state alternations of Eq. (1). The force b(t) at the fairing station is given by
@@ -96,7 +96,7 @@ def _segment_power(f_a: float, f_b: float, s_a: float, s_b: float) -> float:
 @dataclasses.dataclass(frozen=True)
 class BuffetSpec:
     """
-    The buffet force's statistics (MODEL.md section 8): seed, sample rate, PSD table, Mach scale.
+    The buffet force's statistics (docs/model.md 8): seed, sample rate, PSD table, Mach scale.
 
     ``psd`` is one-sided, in force^2/Hz at ``psd_frequency_hz`` (strictly increasing, > 0).
     The table must put no power above the Nyquist frequency ``rate_hz / 2`` (samples cannot

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The buffet force as the exact solver consumes it: linear between its samples (MODEL.md 8).
+The buffet force as the exact solver consumes it: linear between its samples (docs/model.md 8).
 
 The unit samples come from :mod:`.buffet` (a seeded spectrum, in pages of BUFFET_PAGE
 samples); the solver ends a segment at every sample time, so the force is linear on each.
@@ -21,7 +21,7 @@ BUFFET_PAGE = 4096
 
 class BuffetForce:
     """
-    The buffet force b(t) as the solver consumes it (MODEL.md section 8).
+    The buffet force b(t) as the solver consumes it (docs/model.md section 8).
 
     Sample k is at ``t0 + k / rate``; on [t_k, t_k+1] the force is
     ``s_k (u_k + (u_k+1 - u_k)(t - t_k) rate)``: the generator's unit samples u linear between

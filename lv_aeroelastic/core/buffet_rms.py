@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The linear random response of one mode to the buffet PSD (MODEL.md section 8).
+The linear random response of one mode to the buffet PSD (docs/model.md section 8).
 
 Re-exported by :mod:`lv_aeroelastic.core.buffet`: the regime-off check of the solver with buffet.
 """

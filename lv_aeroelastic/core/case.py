@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-One dispersion case, the scalar reference path (MODEL.md section 9, /tmp/plan/CASE.md).
+One dispersion case, the scalar reference path (docs/model.md section 9).
 
 A case is one pass through the transonic regime: validated parameters, a constant-acceleration
 flight (Mach rising at ``a / c``, Eq. 48) and the time simulated after the regime exit. The
@@ -21,7 +21,7 @@ constant Mach): the same samples ``numpy.arange(0, duration_s + 0.01, 0.02)``, t
 ``mach_start + (a / c) t``. A flight that starts inside the regime and holds it for its whole
 duration is how Fig. 10's "0-4 s in the regime" is expressed.
 
-``commands`` (optional): gimbal commands given in the flight (MODEL.md section 10), a mapping
+``commands`` (optional): gimbal commands given in the flight (docs/model.md section 10), a mapping
 ``{time_s: [...], <engine>: [rad, ...]}`` (a flight CSV's ``time_s`` and
 ``gimbal_<engine>_rad`` columns; the sweep spec reads them from a file), each held from its
 time (zero-order hold) and applied after the flight sample of the same time, as an offline run
@@ -244,7 +244,7 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
     Run one case; with ``rate_hz`` also sample the outputs (for ``sweep rerun``).
 
     The answers do not depend on ``rate_hz``: both ways the same inputs are applied at the same
-    times, so the solver meets the same events (MODEL.md section 4).
+    times, so the solver meets the same events (docs/model.md section 4).
     """
     spec = flight_spec(flight)
     after = check_after_exit(after_exit_s)
@@ -322,7 +322,7 @@ def run_case(params, flight: Mapping[str, Any] | None = None, after_exit_s: floa
 
 
 def _answers(params, sim: _CaseSimulation, t_in, t_out, flight_end, t_end) -> dict:
-    # the multiple-scales values are the dominant mode's (MODEL.md section 7; for the
+    # the multiple-scales values are the dominant mode's (docs/model.md section 7; for the
     # parameters' own mode, exactly the paper's)
     vehicle = sim.vehicle
     mode = vehicle.modes[vehicle.dominant_mode]

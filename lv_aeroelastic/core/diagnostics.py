@@ -26,7 +26,7 @@ def status(params, active: bool, amplitude: float, state: dict,
     ``state`` holds what the caller knows of the instant (mach, flow state, displacement,
     ...); ``extra`` adds transport counters. The analytic values come from the amplitude:
     Eq. (42) damping, Eq. (29) frequency ratio, Eqs. (30)-(31) limit cycles, for the
-    parameters' mode or, with a ``vehicle`` of several modes, for its dominant mode (MODEL.md
+    parameters' mode or, with a ``vehicle`` of several modes, for its dominant mode (docs/model.md
     section 7: a single-mode approximation, said in ``analytic_note``). At zero amplitude with
     z_cr = 0 the damping is the rest state's eigenvalue's (Eq. 46a). The level is WARN while
     the response is above the stable limit cycle; the caller raises it for its own faults

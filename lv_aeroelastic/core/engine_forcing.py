@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The modes' closed form over one segment with the engines' forcing (MODEL.md section 10).
+The modes' closed form over one segment with the engines' forcing (docs/model.md section 10).
 
 Engine e adds to mode i the modal acceleration ``c_ie delta_e + k_ie delta_e''`` with
 ``c_ie = phi_i(x_e) T_e / M_i`` and ``k_ie = (phi_i(x_e) m_e l_e - phi_i'(x_e) I_e) / M_i``
@@ -62,7 +62,7 @@ def expm1(z):
 
 class EngineModes:
     """
-    The engines' per-mode constants for one modal system (MODEL.md section 10).
+    The engines' per-mode constants for one modal system (docs/model.md section 10).
 
     ``coeffs`` are each engine's (c_i, k_i) per mode, ``poles`` each actuator's upper pole
     lambda. As the compiled segment (:mod:`.engine_kernel`) takes them: ``modes`` (w^2,

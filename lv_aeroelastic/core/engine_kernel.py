@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The engines' compiled arithmetic (MODEL.md section 10): the gimbal actuator, one segment.
+The engines' compiled arithmetic (docs/model.md section 10): the gimbal actuator, one segment.
 
 One algorithm for the scalar solver and the sweeps' batch kernel, which both call these.
 

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Gimballed engines of a vehicle file (MODEL.md section 10): the ``engines:`` block.
+Gimballed engines of a vehicle file (docs/model.md section 10): the ``engines:`` block.
 
 Engine e sits at a gimbal station x_e (a station of every mode's shape and slope) with thrust
 T_e, a gimballed part of mass m_e whose mass centre lies l_e aft of the pivot, and moment of
@@ -51,7 +51,7 @@ class ActuatorSpec:
     """
     A gimbal actuator: delta'' = w_a^2 (delta_c - delta) - 2 zeta_a w_a delta'.
 
-    The command is clamped to +-position_limit, the rate held at +-rate_limit (MODEL.md 10).
+    The command is clamped to +-position_limit, the rate held at +-rate_limit (docs/model.md 10).
     """
 
     frequency_hz: float
@@ -113,7 +113,7 @@ class Engine:
         """
         Per mode: (phi_i(x_e) T_e / M_i, (phi_i(x_e) m_e l_e - phi_i'(x_e) I_e) / M_i).
 
-        The modal acceleration of mode i is then ``c_i delta + k_i delta''`` (MODEL.md 10);
+        The modal acceleration of mode i is then ``c_i delta + k_i delta''`` (docs/model.md 10);
         T_e is ``thrust_n`` times ``thrust_scale`` (the live parameter of that name).
         """
         thrust = self.thrust(thrust_scale)

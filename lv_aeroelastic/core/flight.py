@@ -4,7 +4,7 @@
 Flight profiles: Mach and angle of attack against time.
 
 A flight is arrays of time, Mach and angle of attack (radians, REP 103), and optionally gimbal
-commands (rad) per engine at their own times (MODEL.md section 10); reading one from a CSV or a
+commands (rad) per engine at their own times (docs/model.md sec. 10); reading one from a CSV or a
 bag is :mod:`lv_aeroelastic.storage.flights`. Samples and commands hold until the next one
 (zero-order hold), as a receiving node would see them. A constant-acceleration pass: with
 c = 1000 ft/s at 1 g the 0.1 Mach regime lasts about 3 s (Eq. 48).

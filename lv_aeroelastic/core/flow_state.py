@@ -5,7 +5,7 @@ Flow state at the payload-fairing cone/cylinder junction (the paper's Fig. 2 and
 
 Pure logic, no integration: which side of the fairing has changed flow, what force each side
 is ramping toward, and whether the vehicle is in the Mach / angle-of-attack regime where flow
-alternations exist (Introduction, Eq. 48). MODEL.md sections 2 and 3 fix the reading.
+alternations exist (Introduction, Eq. 48). docs/model.md sections 2 and 3 fix the reading.
 
 A side's threshold is expressed like a ``scipy.integrate.solve_ivp`` event: a level of z and a
 direction of crossing. The solver finds the crossing and calls :meth:`FairingFlow.toggle`.
@@ -99,7 +99,7 @@ class Side:
         """
         Whether z is on the changed side of ``level`` (z >= level for A, z < level for B).
 
-        The asymmetric equality is the z_cr = 0 tie-break of MODEL.md: z = 0 counts as
+        The asymmetric equality is the z_cr = 0 tie-break of docs/model.md: z = 0 counts as
         side A changed, so exactly one side is changed at any z.
         """
         return z >= level if self.sign > 0 else z < level
@@ -118,7 +118,7 @@ class FairingFlow:
     """
     Both sides of the fairing: thresholds with hysteresis, linear force ramps, gating.
 
-    The force on each side moves linearly toward its target at rate ``1/dt`` (MODEL.md
+    The force on each side moves linearly toward its target at rate ``1/dt`` (docs/model.md
     section 2); the total ``xi = xi_A + xi_B`` (Eq. 1) is therefore continuous and piecewise
     linear, which is what lets the solver march exactly from event to event.
     """
@@ -142,7 +142,7 @@ class FairingFlow:
     # thresholds ---------------------------------------------------------------------------
     @property
     def bias(self) -> float:
-        """Shift of both thresholds by the angle-of-attack bias, -alpha/k (MODEL.md sec. 3)."""
+        """Shift of both thresholds by the angle-of-attack bias, -alpha/k (docs/model.md 3)."""
         return -self.aoa_deg / self.aoa_per_z if self.aoa_per_z > 0.0 else 0.0
 
     def change_level(self, side: Side) -> float:
@@ -217,7 +217,7 @@ class FairingFlow:
 
     def degenerate_rest(self, z: float, v: float) -> bool:
         """
-        Whether (z, z') is the degenerate point of MODEL.md section 2: z_cr = 0 and exact rest.
+        Whether (z, z') is the degenerate point of docs/model.md sec. 2: z_cr = 0, exact rest.
 
         Both change levels coincide with z (z_cr = 0, biased alike), z' = 0 and no force acts:
         the tie-break changes side A, whose force ramping from zero would make z leave rest
@@ -229,7 +229,7 @@ class FairingFlow:
 
     def _develop_tie_break(self, z: float, v: float) -> None:
         """
-        Resolve the degenerate rest state as the project does (README, "Hopf case").
+        Resolve the degenerate rest state as the project does (docs/model.md section 2).
 
         The tie-break side starts with its force fully developed, as a side beyond its
         threshold does; the mode then leaves rest downwards, so at that same instant side A
@@ -243,7 +243,7 @@ class FairingFlow:
 
     def start(self, z: float, v: float = 0.0) -> None:
         """
-        Set the initial condition inside the regime (MODEL.md section 2).
+        Set the initial condition inside the regime (docs/model.md section 2).
 
         Sides whose threshold z already exceeds start changed with the force fully developed;
         a side changed only by the tie-break (z exactly at the level) ramps from zero, except

@@ -150,11 +150,11 @@ SPECS: tuple[ParamSpec, ...] = (
               live=False),
     ParamSpec('frame_id', str, 'bending_mode', '', 'frame_id of the stamped outputs',
               group='node'),
-    # a vehicle file: modes in physical units, sensor stations (MODEL.md section 7)
+    # a vehicle file: modes in physical units, sensor stations (docs/model.md section 7)
     ParamSpec('vehicle', str, '', '',
               'vehicle YAML file (empty: the normalized single mode of the parameters above)',
               live=False),
-    # buffet (MODEL.md section 8); normalized runs: force in units of F0, PSD in 1/Hz
+    # buffet (docs/model.md section 8); normalized runs: force in units of F0, PSD in 1/Hz
     ParamSpec('buffet_seed', int, 0, '', 'seed of the buffet force', 0, 2 ** 63 - 1,
               live=False),
     ParamSpec('buffet_rate_hz', float, 200.0, 'Hz',
@@ -187,7 +187,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('managed', bool, False, '',
               'run as a lifecycle node (configure, activate, deactivate, cleanup)',
               group='node', live=False),
-    # closing the loop (MODEL.md section 10): the node's own flight, lockstep frames
+    # closing the loop (docs/model.md section 10): the node's own flight, lockstep frames
     ParamSpec('flight', str, '', '',
               "'' = mach and angle_of_attack from their topics; default = the embedded pass; "
               'a CSV or bag path; none = always in the regime. The node plays its Mach and '
@@ -214,7 +214,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('foxglove_rate_hz', float, 100.0, 'Hz',
               'most messages per second the live view serves per topic (0: every one; '
               'the bag keeps them all)', 0.0, 10000.0, group='node', live=False),
-    # the engines' thrust (MODEL.md section 10), live: last, so that the seeded draws of
+    # the engines' thrust (docs/model.md section 10), live: last, so that the seeded draws of
     # test/test_ranges.py over the parameters before it stay the same sets
     ParamSpec('thrust_scale', float, 1.0, '',
               "every engine's thrust_n times this factor (throttling), from the next segment",

@@ -4,7 +4,7 @@
 numpy's ``SeedSequence`` on arrays: the generator states of many seeds or spawn keys at once.
 
 A sweep draws case k from ``SeedSequence(seed, spawn_key=(k, 0))`` and a case's buffet page
-from ``SeedSequence(buffet_seed, spawn_key=(q,))`` (MODEL.md section 9); building one
+from ``SeedSequence(buffet_seed, spawn_key=(q,))`` (docs/model.md section 9); building one
 SeedSequence per case costs more than the case's kernel. :func:`states` runs SeedSequence's
 own algorithm (numpy/random/bit_generator.pyx: the entropy hashed into a pool of four 32-bit
 words and mixed, the spawn key's words mixed in, the output hash) in uint32 arithmetic on

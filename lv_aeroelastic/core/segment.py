@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The closed form of the modal equations over one segment (MODEL.md sections 1, 7, 8).
+The closed form of the modal equations over one segment (docs/model.md sections 1, 7, 8).
 
     q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = g_i F(t),   g_i = phi_i(x_f) / M_i
 
@@ -28,13 +28,13 @@ from ..errors import ParameterError
 @dataclasses.dataclass(frozen=True)
 class ModalSystem:
     """
-    The constants of the modal equations the solver integrates (MODEL.md section 7).
+    The constants of the modal equations the solver integrates (docs/model.md section 7).
 
     ``frequency_scale`` multiplies every mode frequency (a fault: the model error flight
     software must tolerate); the thresholds and the normalization y_s stay the nominal ones.
     ``linearized`` replaces, in the regime, the flow-state force by the constant aerodynamic
     damping and stiffness of Eqs. (39)-(40) at that amplitude, acting on the dominant mode
-    (the single-mode approximation of MODEL.md section 7; exact for one mode).
+    (the single-mode approximation of docs/model.md section 7; exact for one mode).
     """
 
     vehicle: Vehicle

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-What a rate gyro and an accelerometer at a sensor station read (MODEL.md section 7).
+What a rate gyro and an accelerometer at a sensor station read (docs/model.md section 7).
 
 The bending contribution at station s is exact: ``omega_s = sum phi_i'(x_s) q_i'`` (rad/s)
 and ``a_s = sum phi_i(x_s) q_i''`` (m/s^2), q'' from the modal equation. On top, each

@@ -56,7 +56,7 @@ class Output:
 
     ``extra`` holds, in CSV order, the vehicle columns (``fairing_deflection_m``, ``q_<mode>``,
     ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``), then per engine in file
-    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (MODEL.md section 10), then
+    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (docs/model.md sec. 10), then
     ``buffet_force``; ``effort`` the modal forces (n, N) of the ``bending_mode`` joints (fairing
     force and engines' generalized forces); ``imu`` each sensor's readings with noise at the
     sensor's rate.
@@ -131,7 +131,7 @@ class Simulation:
 
     Without inputs the coupling is active throughout (the paper's setting); once
     :meth:`apply_inputs` has been called the Mach / angle-of-attack regime decides. Without a
-    ``vehicle`` the parameters' normalized single mode is simulated (MODEL.md section 1).
+    ``vehicle`` the parameters' normalized single mode is simulated (docs/model.md section 1).
     """
 
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
@@ -254,7 +254,7 @@ class Simulation:
 
     def command(self, t: float, angles: Mapping[str, float]) -> None:
         """
-        Hold gimbal commands (rad, by engine name) from time t (zero-order hold, MODEL.md 10).
+        Hold gimbal commands (rad, by engine name) from time t (zero-order hold, docs/model.md 10).
 
         Each angle is clamped to its actuator's position limit; engines not named keep their
         command. A refused command (:meth:`check_command`) changes nothing.

@@ -4,7 +4,7 @@
 Exact event-to-event solution of the bending equations: Eq. (1) and its several-mode form.
 
     q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = g_i F(t),   g_i = phi_i(x_f) / M_i,
-    F(t) = F0 xi(t) + b(t)                               (MODEL.md sections 1, 7, 8)
+    F(t) = F0 xi(t) + b(t)                               (docs/model.md sections 1, 7, 8)
 
 The paper's normalized mode is the one-mode case phi = M = 1, F0 = w^2 (so q = z and this is
 Eq. 1). Between events the total force F is linear in time (the flow force ramps linearly,
@@ -16,7 +16,7 @@ response is computed over each piecewise linear force segment and the time at wh
 fairing deflection y_f = sum phi_i q_i reaches a threshold is located, here by safeguarded
 Newton iteration on the closed form. Events are threshold crossings, ramp ends, peaks of y_f
 (for the simulated envelope), buffet samples and input changes. There is no time step: the
-trajectory depends on the events alone, never on the rate at which it is sampled (MODEL.md
+trajectory depends on the events alone, never on the rate at which it is sampled (docs/model.md
 section 4).
 """
 
@@ -61,7 +61,7 @@ class ExactSolver(EventSearch):
         self.record = record
         self.live = False  # set by Simulation.go_live: buffet pages computed ahead
         self._buffet_source = buffet
-        # one actuator per engine (MODEL.md section 10); none: the solver of sections 1-8
+        # one actuator per engine (docs/model.md section 10); none: the solver of sections 1-8
         self._bank = ActuatorBank(self.vehicle.engines) if self.vehicle.engines else None
         self.actuators = self._bank.actuators if self._bank else []
         if self.actuators:

@@ -3,7 +3,7 @@
 """
 A vehicle: lateral bending modes in physical units, the fairing flow, sensor stations.
 
-MODEL.md section 7 extends the paper's single normalized mode (Eq. 1) to modes i = 1..N,
+docs/model.md section 7 extends the paper's single normalized mode (Eq. 1) to modes i = 1..N,
 
     q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = phi_i(x_f) (F0 xi(t) + b(t)) / M_i,
 
@@ -103,7 +103,7 @@ class Sensor:
 @dataclasses.dataclass(frozen=True)
 class Vehicle:
     """
-    Modes, flow and sensors of one vehicle (MODEL.md section 7).
+    Modes, flow and sensors of one vehicle (docs/model.md section 7).
 
     ``force_unit_n`` is the force that published forces are divided by: 1 N for a vehicle
     file, F0 for the normalized mode of the paper (its buffet is in units of F0).
@@ -120,7 +120,7 @@ class Vehicle:
     force_unit_n: float = 1.0
     normalized: bool = False
     source: str = ''
-    engines: tuple = ()  # core.engines.Engine, MODEL.md section 10
+    engines: tuple = ()  # core.engines.Engine, docs/model.md section 10
 
     @property
     def fairing_shape(self) -> tuple[float, ...]:
@@ -134,7 +134,7 @@ class Vehicle:
 
     @property
     def static_deflection_m(self) -> float:
-        """y_s: the static fairing deflection under F0 (MODEL.md section 7)."""
+        """y_s: the static fairing deflection under F0 (docs/model.md section 7)."""
         return self.force_n * sum(self.participation())
 
     @property
@@ -366,7 +366,7 @@ def dominant_parameters(params, vehicle: Vehicle | None):
 
     Eqs. 23-49 are for one mode.
 
-    The multiple-scales results are single-mode (MODEL.md section 7): a vehicle of several
+    The multiple-scales results are single-mode (docs/model.md section 7): a vehicle of several
     modes is reported through its dominant mode (largest static participation at the
     fairing) with the flow's normalized z_cr = y_cr / y_s and the initial fairing deflection
     over y_s. Without a vehicle (or for the normalized mode) the parameters themselves.

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``flight_software_example``: an example flight computer that closes the loop (MODEL.md 10).
+``flight_software_example``: an example flight computer that closes the loop (docs/model.md 10).
 
 An example to copy from, not flight software: a rate loop on one IMU's gyro, with an optional
 bending filter, commanding one engine's gimbal. For each reading of ``imu/<imu>`` (the
@@ -11,7 +11,7 @@ bending filter, commanding one engine's gimbal. For each reading of ``imu/<imu>`
 
 and publishes it on ``gimbal_command`` (sensor_msgs/JointState: ``name`` = [engine],
 ``position`` = [delta_c] rad). ``gain`` > 0 is the sign of rigid-body rate damping in the
-convention of MODEL.md section 10 (a positive delta turns the thrust toward +y at the tail,
+convention of docs/model.md section 10 (a positive delta turns the thrust toward +y at the tail,
 rotating the nose toward -y, so delta = +K theta' damps a rigid rotation rate theta'). N(z) is
 1, or with ``notch`` the classic second-order bending filter
 

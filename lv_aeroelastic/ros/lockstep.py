@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Lockstep: the node owns time and steps in frames the flight software answers (MODEL.md 10).
+Lockstep: the node owns time and steps in frames the flight software answers (docs/model.md 10).
 
 Time advances in frames of 1 / ``lockstep_rate_hz``. At frame j (t_j = j / lockstep_rate_hz,
 integer nanoseconds from 0) the node has published every output sample stamped <= t_j (the

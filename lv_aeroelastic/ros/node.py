@@ -10,12 +10,12 @@ node clock's time, whatever interval has really passed (late ticks cost no accur
 simulation never drifts from the clock; with ``use_sim_time`` it follows ``/clock``).
 Everything it receives and publishes can be recorded to a bag, off the tick path.
 
-With ``vehicle`` (a vehicle file, MODEL.md section 7) it simulates N modes in physical units:
+With ``vehicle`` (a vehicle file, docs/model.md section 7) it simulates N modes in physical units:
 ``bending_mode`` carries one joint per mode (q_i, q_i', modal force phi_i(x_f) F), the node
 adds ``fairing_deflection`` y_f (m) and an ``imu/<sensor>`` (sensor_msgs/Imu) per sensor, at
 the sensor's own grid t0 + k / rate with each reading stamped at its own time, so the readings
 equal those of an offline run of the same inputs, noise included. Without it the paper's
-normalized single mode (Eq. 1) is simulated exactly as before. Buffet (MODEL.md section 8)
+normalized single mode (Eq. 1) is simulated exactly as before. Buffet (docs/model.md section 8)
 adds ``buffet_force``.
 
 Rigid-body overlay: while ``imu/<sensor>/rigid`` messages arrive (each fresher than
@@ -36,7 +36,7 @@ fault's value after it. ``Simulation.run(..., changes=[(t, changed), ...])`` ove
 ``faults`` messages reproduces the run. The first message (t = 0) holds the start-up faults
 that differ from the defaults.
 
-Closing the loop (issue 14, MODEL.md section 10). The inputs come from the one table of
+Closing the loop (docs/model.md section 10). The inputs come from the one table of
 :mod:`lv_aeroelastic.storage.inputs`. ``gimbal_command`` (sensor_msgs/JointState: engine names,
 commanded angles in rad) is applied from its arrival; unknown names, NaN/inf and ragged
 messages are dropped with a throttled warning and counted. ``gimbal_state`` carries each

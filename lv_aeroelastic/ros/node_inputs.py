@@ -5,8 +5,8 @@ The inputs of ``aeroelastic_node``, as :mod:`lv_aeroelastic.storage.inputs` list
 
 A mixin of :class:`~lv_aeroelastic.ros.node.Runtime`: the flight inputs from their topics (at
 arrival) or from the node's own flight (at their times), gimbal commands (at arrival running
-free, as a frame's answer in lockstep; MODEL.md section 10) and the rigid-body IMU overlay
-(MODEL.md section 7). Each is checked by the table's check, recorded as the table says.
+free, as a frame's answer in lockstep; docs/model.md section 10) and the rigid-body IMU overlay
+(docs/model.md section 7). Each is checked by the table's check, recorded as the table says.
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ class NodeInputs:
         self.apply_command(self._arrival_ns(), angles, command)
 
     def apply_command(self, t_ns: int, angles: dict, command: JointStateFields) -> None:
-        """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
+        """Hold ``angles`` from t_ns (zero-order hold, docs/model.md 10) and record the command."""
         if angles:  # an empty command (no engines: a bare lockstep answer) changes nothing
             self.sim.command((t_ns - self.t0_ns) * 1e-9, angles)
         self._command_ns = t_ns

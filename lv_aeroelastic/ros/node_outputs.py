@@ -4,7 +4,7 @@
 The outputs of ``aeroelastic_node``: one sample of every topic of storage/topics.py.
 
 A mixin of :class:`~lv_aeroelastic.ros.node.Runtime`: the Float64 outputs, ``bending_mode``,
-``gimbal_state`` (per engine delta, delta', T delta; MODEL.md section 10), the IMU readings at
+``gimbal_state`` (per engine delta, delta', T delta; docs/model.md section 10), the IMU readings at
 their own stamps, ``flow_state`` on change and ``/diagnostics`` with the transport counters,
 command age, saturation and the lockstep's state. Each is recorded as it is published.
 """

@@ -159,6 +159,6 @@ def load_vehicle_mapping(path: str | Path) -> dict:
 
 
 def load_vehicle(path: str | Path):
-    """Read and validate a vehicle file (MODEL.md section 7, issue 8's key names)."""
+    """Read and validate a vehicle file (docs/model.md section 7, docs/vehicle_file.md)."""
     from ..core.vehicle import vehicle_from_mapping
     return vehicle_from_mapping(load_vehicle_mapping(path), source=str(path))

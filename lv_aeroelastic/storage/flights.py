@@ -154,7 +154,7 @@ def read_csv(path: Path) -> Flight:
     """
     Read a ``time_s,mach,aoa_deg`` CSV and its ``gimbal_<engine>_rad`` columns, if any.
 
-    Each row's commands hold from its time (MODEL.md 10); other extra columns are ignored.
+    Each row's commands hold from its time (docs/model.md 10); other extra columns are ignored.
     """
     return _with_commands(*read_csv_table(path))[0]
 
@@ -234,7 +234,7 @@ def recorded_in_regime(path: str | Path) -> int | None:
     Return the time origin (ns) of a node's bag recorded in the regime throughout, else None.
 
     That is a bag of lv_aeroelastic with no Mach topic whose first ``flow_state`` is in the
-    regime: only ``flight:=none`` starts a run so (MODEL.md section 3: without inputs the
+    regime: only ``flight:=none`` starts a run so (docs/model.md section 3: without inputs the
     coupling is active throughout, as ``simulate`` without ``--flight``).
     """
     from .bags import Decoder, read_bag, read_origin

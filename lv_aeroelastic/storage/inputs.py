@@ -12,7 +12,7 @@ how an offline replay applies it: the columns of a flight CSV and the topic of a
 The node, ``flight_replay``, the flight readers, the run-file bag reader and the command line
 read this table instead of naming Mach and angle of attack themselves, so a new input is a row.
 
-MODEL.md sections 3 (Mach, angle of attack), 7 (rigid IMUs), 10 (gimbal commands, lockstep)
+docs/model.md sections 3 (Mach, angle of attack), 7 (rigid IMUs), 10 (gimbal commands, lockstep)
 and the faults of issue 9. ``faults`` carries every live change the simulation takes: parameter
 changes, faults and the ``reset`` service (``{"reset": true}``, Simulation.change).
 """
@@ -30,7 +30,7 @@ from ..errors import InputError
 
 
 class Applied(enum.Enum):
-    """When the node applies a sample (MODEL.md section 10)."""
+    """When the node applies a sample (docs/model.md section 10)."""
 
     ARRIVAL = 'arrival'   # at the node clock's time when it arrives (free-running)
     STAMP = 'stamp'       # from its header stamp (lockstep: the frame it answers)
@@ -88,7 +88,7 @@ def check_gimbal_command(names: Sequence[str], positions: Sequence[float],
 
     sensor_msgs/JointState: ``name`` the engine names, ``position`` the commanded angles.
     Refused: lengths that differ, a name that is not an engine of the vehicle (or twice),
-    a NaN or infinite angle. The actuator clamps to its position limit (MODEL.md 10).
+    a NaN or infinite angle. The actuator clamps to its position limit (docs/model.md 10).
     """
     if len(names) != len(positions):
         raise InputError(f'gimbal_command: {len(names)} names but {len(positions)} positions')

@@ -186,7 +186,7 @@ class BagRunWriter(RunWriter):
             y = block.extra['fairing_deflection_m']
             streams.append(('/' + interface.FAIRING_DEFLECTION, t_ns,
                             lambda a, b: float64_array(y[a:b])))
-        if self._gimbal_layout is not None:   # MODEL.md 10: delta, delta', T delta
+        if self._gimbal_layout is not None:   # docs/model.md 10: delta, delta', T delta
             delta = np.column_stack([block.extra[f'gimbal_{e}_rad'] for e in self.engines])
             gimbal = np.hstack([delta, np.column_stack([
                 block.extra[f'gimbal_{e}_rate_rad_s'] for e in self.engines]),

@@ -99,7 +99,7 @@ def _change(path, topic: str, number: int, msg) -> tuple[float, dict]:
 
 
 def _gimbal_columns(decode, topic, grouped, times) -> dict:
-    """``gimbal_<engine>_rad``, ``gimbal_<engine>_rate_rad_s`` from gimbal_state (MODEL.md 10)."""
+    """``gimbal_<engine>_rad`` and ``_rate_rad_s`` from gimbal_state (docs/model.md 10)."""
     if topic is None or not grouped[topic][0]:
         return {}
     g_times = np.array(grouped[topic][0], dtype=np.int64)

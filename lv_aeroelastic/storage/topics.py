@@ -51,7 +51,7 @@ def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False,
     Every output topic of a run and its type: the node publishes, bags record these.
 
     A vehicle file adds ``fairing_deflection`` and an ``imu/<sensor>`` per sensor; buffet
-    adds ``buffet_force``; engines (MODEL.md section 10) ``gimbal_state``.
+    adds ``buffet_force``; engines (docs/model.md section 10) ``gimbal_state``.
     """
     out = dict(OUTPUTS)
     if vehicle_file:

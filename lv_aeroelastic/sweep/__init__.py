@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Dispersion sweeps: thousands to millions of transonic passes (MODEL.md section 9, issue 10).
+Dispersion sweeps: thousands to millions of transonic passes (docs/model.md section 9).
 
 * :mod:`.spec`: the YAML spec, its distributions and per-case seeds (:class:`.spec.SweepSpec`).
 * :mod:`.engine`: chunks, the local engine (processes), signals, the scalar / batch switch.

@@ -10,14 +10,14 @@ compiled with numba across cases (``prange``, one case per iteration) on flat fl
 of per-case parameters, and gives the same answers (in practice to the last bit):
 
 * Eq. (1), ``z'' + 2 zeta w z' + w^2 z = w^2 xi``, in the modal closed form of the solver's
-  Segment over each stretch where the force xi of Fig. 2 is linear in time (MODEL.md
+  Segment over each stretch where the force xi of Fig. 2 is linear in time (docs/model.md
   section 4), with its coefficients computed in the same order;
 * the events as the solver finds them: sub-steps of 1/32 of the damped period (a grazing
   double crossing near a peak shows up as a peak first), threshold crossings and peaks
   (z' = 0) located by the solver's safeguarded Newton/bisection on the closed form (1e-13 s),
   ramp ends, windows, the regime entry and exit and the end time; the same tie rules at a
   segment start (the state at 0+, toggles at once into a changed side);
-* the two-sided flow state with hysteresis and the angle-of-attack bias (MODEL.md sections
+* the two-sided flow state with hysteresis and the angle-of-attack bias (docs/model.md sections
   2-3), including CASE.md's degenerate exact rest at a regime entry with z_cr = 0 (the
   tie-break side's force fully developed, then A reverts and B changes at that instant).
 

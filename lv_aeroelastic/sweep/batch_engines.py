@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The engines' forcing in the compiled vehicle kernel (MODEL.md section 10): the pairs.
+The engines' forcing in the compiled vehicle kernel (docs/model.md section 10): the pairs.
 
 The actuator is the core's own (:mod:`lv_aeroelastic.core.engine_kernel`: the scalar solver
 calls the same compiled functions). Here the forcing as the kernel takes it, beside the

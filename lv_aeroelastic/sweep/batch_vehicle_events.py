@@ -11,7 +11,7 @@ segment instead of 33); every event is then located on the exact closed form by 
 safeguarded Newton/bisection, so a sub-step value that differs from the scalar path's in the
 last bits can move a bracket by one sub-step, not the event.
 
-With engines (MODEL.md section 10) the segment also holds ``n_p`` pairs ``Re[K exp(lambda
+With engines (docs/model.md section 10) the segment also holds ``n_p`` pairs ``Re[K exp(lambda
 tau)]`` of the free actuators (:mod:`.batch_engines`, rows of ``pz``, ``pf``): y_f and its
 derivatives add their share (:func:`~.batch_engines.fairing_terms`) as
 core.engine_forcing.EngineSegment adds it; with pairs the sub-step walk is always taken.

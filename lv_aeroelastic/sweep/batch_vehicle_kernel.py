@@ -4,7 +4,7 @@
 The compiled vehicle kernel: N modes sharing the fairing flow state, IMU peaks, buffet.
 
 One case per ``prange`` iteration, the algorithm of
-:class:`~lv_aeroelastic.core.solver.ExactSolver` for a vehicle (MODEL.md sections 7-8):
+:class:`~lv_aeroelastic.core.solver.ExactSolver` for a vehicle (docs/model.md sections 7-8):
 
 * every mode in the closed form of the solver's Segment over each stretch where the total
   force ``F0 xi + b`` is linear (flow-state ramps, buffet samples held linear), with the
@@ -18,7 +18,7 @@ One case per ``prange`` iteration, the algorithm of
   index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
   (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
-* engines (MODEL.md section 10, :mod:`lv_aeroelastic.core.engine_kernel`'s actuator, the scalar
+* engines (docs/model.md sec. 10, :mod:`lv_aeroelastic.core.engine_kernel`'s actuator, the scalar
   solver's own, and :mod:`.batch_engines`' forcing): at each segment start every actuator's
   piece (GimbalActuator.start) and the forcing's polynomial part and pairs
   (EngineSegment); a free actuator's damped period bounds the horizon, its next event
@@ -393,7 +393,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 tb_ = 1.0 if chb else 0.0
                 if ycr == 0.0 and vm == 0.0 and fa + fb == 0.0 and ym == ycr + bias and \
                         ycr + bias == -ycr + bias:
-                    # MODEL.md's degenerate exact rest (FairingFlow._develop_tie_break)
+                    # docs/model.md's degenerate exact rest (FairingFlow._develop_tie_break)
                     if cha:
                         fa = ta_
                     if chb:

@@ -45,7 +45,7 @@ def _per_case(table, spec, name: str, ok: np.ndarray) -> np.ndarray:
     """
     Return a parameter of every ok case: its dispersed column, else the base value.
 
-    For a vehicle the analytic answers are the dominant mode's (MODEL.md section 7), so its
+    For a vehicle the analytic answers are the dominant mode's (docs/model.md section 7), so its
     ``frequency_hz`` and ``damping_ratio`` are that mode's dispersed values where dispersed.
     """
     for column in (name, *_dominant_paths(spec, name)):

@@ -4,7 +4,7 @@
 What a sweep writes: ``cases.parquet``, ``spec.yaml`` and ``summary.json`` in its folder.
 
 ``cases.parquet`` has one row per case, sorted by case: ``case``, ``seed``, ``buffet_seed``,
-each dispersed value under its spec name, the answers of MODEL.md section 9
+each dispersed value under its spec name, the answers of docs/model.md section 9
 (:data:`~lv_aeroelastic.core.case.ANSWERS`; null where undefined), ``status`` (``ok`` or the
 error of that case) and ``solver`` (``scalar``, ``batch``, or empty for a refused case). It is
 merged from one complete part file per finished chunk (sweep/store.py), so an interrupted or
@@ -31,7 +31,7 @@ MAX_LISTED_FAILURES = 1000
 
 
 def answer_names(spec) -> tuple[str, ...]:
-    """Return the answers of a sweep's cases: MODEL.md section 9's, a peak rate per sensor."""
+    """Return the answers of a sweep's cases: docs/model.md section 9's, a peak rate per sensor."""
     sensors = ((spec.vehicle_data or {}).get('sensors') or []) if spec.vehicle_data else []
     return ANSWERS + tuple(f'peak_{s["name"]}_rate_rad_s' for s in sensors)
 

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-A sweep specification (YAML) and the cases it defines (MODEL.md section 9, issue 10).
+A sweep specification (YAML) and the cases it defines (docs/model.md section 9).
 
 Keys::
 
