@@ -2,7 +2,8 @@
 #   make demo   the main job: flight_replay -> aeroelastic_node over DDS, recorded, plotted
 #   make test   the whole test suite
 #   make hil    flight software in lockstep: rate loop without and with a bending notch
-#   make bench  benchmarks (reported, not asserted)
+#   make bench  benchmarks (reported, not asserted; writes docs/benchmarks.md)
+#   make docs   the generated documentation pages (docs/parameters.md)
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -18,7 +19,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 # the source tree is importable as is; `colcon build` installs it the ROS way
 export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: all venv demo hil test bench lint clean
+.PHONY: all venv demo hil test bench docs lint clean
 
 all: test
 
@@ -50,6 +51,10 @@ test: $(COMMAND)
 
 bench: $(COMMAND)
 	$(PY) tools/bench.py
+
+# pages generated from the code (test/test_docs.py checks the committed ones are current)
+docs: $(COMMAND)
+	$(PY) tools/docs.py
 
 lint: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test/test_flake8.py test/test_pep257.py test/test_copyright.py

@@ -58,6 +58,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
+import bench_page  # noqa: E402 (tools/bench_page.py, beside this file)
 if 'ROS_DOMAIN_ID' not in os.environ:   # a free domain, held by its lock file as the tests do
     from ros_domain import allocate_domain  # noqa: E402 (test/ros_domain.py)
     os.environ['ROS_DOMAIN_ID'] = str(allocate_domain())
@@ -602,7 +603,8 @@ def main() -> int:
     unknown = sorted(set(sections) - set(SECTIONS))
     if unknown:
         parser.error(f'unknown sections {", ".join(unknown)}; known: {", ".join(SECTIONS)}')
-    report = {'machine': {'cores': os.cpu_count()}}
+    host = bench_page.machine()
+    report = {'machine': host, 'runs': {}, 'labels': {}}
     offline = (  # section, what it prints, its key in the report, how it is measured
         ('solver', 'solver', 'solver_120s_paper_example_1kHz',
          lambda: bench_solver(args.repeats)),
@@ -633,28 +635,41 @@ def main() -> int:
     for section, label, key, measure in offline:
         if section in sections:
             print(f'[bench] {label} ...', flush=True)
-            report[key] = measure()
+            with bench_page.LoadSampler() as load:
+                report[key] = measure()
+            report['runs'][key] = load.run_info(host)
+            report['labels'][key] = label
             print(json.dumps(report[key]), flush=True)
     if set(ROS_SECTIONS) & set(sections):
-        report.update(bench_ros(args, sections))
+        with bench_page.LoadSampler() as load:   # one sampler: they share the listener
+            measured = bench_ros(args, sections)
+        report.update(measured)
+        for key in measured:
+            report['runs'][key] = load.run_info(host)
+            report['labels'][key] = dict(bench_page.SECTION_KEYS.values())[key]
     write_report(report, merge=set(sections) != set(SECTIONS))
     return 0
 
 
-def write_report(report: dict, merge: bool = False) -> None:
-    """Print the report and write it to out/bench.json (a partial run updates its sections)."""
-    text = json.dumps(report, indent=2)
-    print(text)
-    out = ROOT / 'out'
+def write_report(report: dict, merge: bool = False, root: Path = ROOT) -> dict:
+    """
+    Print the report, write out/bench.json and docs/benchmarks.md; return what was written.
+
+    A partial run (``merge``) updates its sections in the existing out/bench.json (or, in a
+    fresh clone, the report docs/benchmarks.md embeds) and their ``runs`` and ``labels``
+    entries, keeping the other sections' own.
+    """
+    print(json.dumps(report, indent=2))
+    out = root / 'out'
     out.mkdir(exist_ok=True)
     target = out / 'bench.json'
-    if merge and target.exists():
-        try:
-            report = {**json.loads(target.read_text()), **report}
-        except ValueError:
-            pass  # an unreadable old report is replaced
-        text = json.dumps(report, indent=2)
-    target.write_text(text + '\n')
+    page = root / 'docs' / 'benchmarks.md'
+    if merge:   # an unreadable old report is replaced
+        report = bench_page.merge(bench_page.previous_report(target, page), report)
+    target.write_text(json.dumps(report, indent=2) + '\n')
+    bench_page.write_page(report, page)
+    print(f'[bench] wrote {target} and {page}', flush=True)
+    return report
 
 
 def bench_ros(args, sections) -> dict:

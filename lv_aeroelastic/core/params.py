@@ -114,7 +114,7 @@ class ParamSpec:
 SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('frequency_hz', float, 2.0, 'Hz', 'bending mode natural frequency f, Eq. (1)',
               0.01, 100.0),
-    ParamSpec('damping_ratio', float, 0.01, '', 'structural damping ratio zeta, 0 < zeta < 1',
+    ParamSpec('damping_ratio', float, 0.01, '', 'structural damping ratio zeta, Eq. (1)',
               1e-4, 0.99),
     ParamSpec('flow_lag_s', float, 0.01, 's', 'time dt a flow-state change takes (force lag)',
               1e-5, 1.0),
