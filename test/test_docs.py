@@ -105,3 +105,18 @@ def test_bench_page_reads_a_report_without_run_records(tmp_path):
     assert '| `node` | node CPU and ticks' in text and 'not recorded' in text
     assert '`physics_cpu_overhead_events` 0.22' in text
     assert '| `latency` |' in text
+
+
+def fenced_blocks(text: str, language: str) -> list:
+    """The contents of the ```language blocks of a markdown text, in order."""
+    return re.findall(rf'^```{language}\n(.*?)^```$', text, flags=re.S | re.M)
+
+
+def test_readme_python_example_prints_what_the_readme_says():
+    section = (ROOT / 'README.md').read_text().split('## From Python', 1)[1].split('\n## ')[0]
+    code, = fenced_blocks(section, 'python')
+    expected, = fenced_blocks(section, 'text')
+    proc = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == expected
