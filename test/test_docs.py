@@ -120,3 +120,42 @@ def test_readme_python_example_prints_what_the_readme_says():
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == expected
+
+
+def synopses(text: str) -> dict:
+    """Subcommand -> the options its synopsis in docs/offline.md names."""
+    found = {}
+    command = None
+    for line in text.split('## `simulate`')[0].splitlines():
+        words = line.split()
+        if words[:1] == ['lv_aeroelastic']:
+            command = words[1]
+            found[command] = set()
+        elif not line.startswith('    '):
+            command = None
+        if command is not None:
+            found[command] |= set(re.findall(r'--[a-z][a-z-]*', line))
+    return found
+
+
+def test_offline_synopses_name_the_options_of_help():
+    documented = synopses((ROOT / 'docs' / 'offline.md').read_text())
+    assert set(documented) == {'simulate', 'analyze', 'plot', 'info', 'export', 'repair',
+                               'sweep'}
+    for command, options in documented.items():
+        proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', command, '--help'],
+                              cwd=ROOT, capture_output=True, text=True, timeout=60)
+        usage = proc.stdout.split('\n\n')[0]
+        assert options == set(re.findall(r'--[a-z][a-z-]*', usage)) - {'--help'}, command
+
+
+def test_vehicle_file_example_is_a_valid_vehicle(tmp_path):
+    from lv_aeroelastic.storage.config import load_vehicle
+    text = (ROOT / 'docs' / 'vehicle_file.md').read_text()
+    block = text.split('## Example, key by key')[1].split('\n## ')[0]
+    yaml_text = '\n'.join(line[4:] for line in block.splitlines() if line.startswith('    '))
+    (tmp_path / 'vehicle.yaml').write_text(yaml_text)
+    vehicle = load_vehicle(str(tmp_path / 'vehicle.yaml'))
+    assert [m.name for m in vehicle.modes] == ['bending_1']
+    assert [s.name for s in vehicle.sensors] == ['imu_fwd']
+    assert [e.name for e in vehicle.engines] == ['main'] and vehicle.buffet is not None
