@@ -159,3 +159,13 @@ def test_vehicle_file_example_is_a_valid_vehicle(tmp_path):
     assert [m.name for m in vehicle.modes] == ['bending_1']
     assert [s.name for s in vehicle.sensors] == ['imu_fwd']
     assert [e.name for e in vehicle.engines] == ['main'] and vehicle.buffet is not None
+
+
+def test_python_page_examples_run():
+    text = (ROOT / 'docs' / 'python.md').read_text()
+    blocks = fenced_blocks(text, 'python')
+    assert len(blocks) >= 4
+    for code in blocks:
+        proc = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                              text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
