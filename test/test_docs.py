@@ -108,7 +108,7 @@ def test_bench_page_reads_a_report_without_run_records(tmp_path):
 
 
 def fenced_blocks(text: str, language: str) -> list:
-    """The contents of the ```language blocks of a markdown text, in order."""
+    """Return the contents of the ```language blocks of a markdown text, in order."""
     return re.findall(rf'^```{language}\n(.*?)^```$', text, flags=re.S | re.M)
 
 

@@ -58,7 +58,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
-import bench_page  # noqa: E402 (tools/bench_page.py, beside this file)
+import bench_page  # noqa: E402, I100 (tools/bench_page.py, beside this file)
 if 'ROS_DOMAIN_ID' not in os.environ:   # a free domain, held by its lock file as the tests do
     from ros_domain import allocate_domain  # noqa: E402 (test/ros_domain.py)
     os.environ['ROS_DOMAIN_ID'] = str(allocate_domain())

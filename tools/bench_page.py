@@ -54,7 +54,7 @@ HEADLINES = 6
 
 
 def machine() -> dict:
-    """Cores, CPU model, memory and OS of this machine (what /proc tells; '' if unknown)."""
+    """Describe this machine: cores, CPU model, memory, OS (as /proc tells; '' if unknown)."""
     model = ''
     memory_gb = None
     try:
@@ -98,7 +98,7 @@ class LoadSampler:
         self.samples.append(os.getloadavg()[0])
 
     def run_info(self, host: dict) -> dict:
-        """The ``runs`` entry of a section measured in this block."""
+        """Return the ``runs`` entry of a section measured in this block."""
         s = self.samples
         return {'date': self.started.strftime('%Y-%m-%d %H:%M UTC'), 'machine': host,
                 'load_1min': {'min': round(min(s), 2), 'mean': round(sum(s) / len(s), 2),
@@ -116,7 +116,7 @@ def flatten(value, prefix='') -> list:
 
 
 def value_text(value) -> str:
-    """A figure as the report holds it; lists inline."""
+    """Return a figure as the report holds it; lists inline."""
     if isinstance(value, float):
         return f'{value:.4g}'
     if isinstance(value, (list, tuple)):
@@ -125,7 +125,7 @@ def value_text(value) -> str:
 
 
 def headlines(section) -> str:
-    """The section's headline figures: ratios, rates, targets (else its first figures)."""
+    """Return the headline figures: ratios, rates, targets (else the first figures)."""
     pairs = [(k, v) for k, v in flatten(section) if not isinstance(v, (list, dict))]
     chosen = [(k, v) for k, v in pairs if any(w in k for w in HEADLINE_WORDS)]
     chosen = (chosen or pairs)[:HEADLINES]
@@ -150,7 +150,7 @@ def machine_text(host: dict) -> str:
 
 
 def page(report: dict) -> str:
-    """The markdown of docs/benchmarks.md for a (merged) report."""
+    """Return the markdown of docs/benchmarks.md for a (merged) report."""
     runs = report.get('runs', {})
     host = report.get('machine', {})
     dates = sorted(info['date'] for info in runs.values() if 'date' in info)
@@ -166,7 +166,7 @@ def page(report: dict) -> str:
         'others kept from their own runs.', '',
         f'Machine (latest run): {machine_text(host)}' + (
             f", {host['system']}" if host.get('system') else '') + '.  ',
-        f"Runs: {dates[0]} to {dates[-1]}." if dates else 'Runs: dates not recorded.', '',
+        f'Runs: {dates[0]} to {dates[-1]}.' if dates else 'Runs: dates not recorded.', '',
         '| section | what | headline figures | measured |', '|---|---|---|---|']
     present = [(s, k, labels.get(k, label)) for s, (k, label) in SECTION_KEYS.items()
                if k in report]
@@ -192,7 +192,7 @@ EMBED = '<!-- bench.json (the report this page was made from; tools/bench.py mer
 
 
 def previous_report(out_json: Path, page_file: Path):
-    """The report a partial run merges into: out/bench.json, else the one the page embeds."""
+    """Return what a partial run merges into: out/bench.json, else the page's report."""
     for path, embedded in ((out_json, False), (page_file, True)):
         try:
             text = path.read_text()
@@ -207,7 +207,7 @@ def previous_report(out_json: Path, page_file: Path):
 
 def merge(old, new: dict) -> dict:
     """
-    ``new`` over ``old`` (out/bench.json before a partial run): new sections replace theirs.
+    Return ``new`` over ``old`` (out/bench.json before a partial run): new sections win.
 
     ``runs`` and ``labels`` are merged per section, so the kept sections keep their own date,
     machine and load; an old report that is no mapping (unreadable) is dropped.
