@@ -3,7 +3,7 @@
 """
 ``lv_aeroelastic``: the offline command line.
 
-Commands: simulate, analyze, plot, info, export, repair, sweep.
+Commands: simulate, analyze, plot, info, export, repair, rerun, sweep.
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -61,22 +61,41 @@ def vehicle_from(args):
 
 def cmd_simulate(args) -> int:
     from .core.params import make_parameters
+    params = parameters_from(args)
+    if args.model:
+        params = make_parameters({'model': args.model}, base=params)
+    return simulate(args, params)
+
+
+def simulate(args, params, vehicle=None, carried=None) -> int:
+    """
+    Run ``simulate`` with these parameters (``rerun``: a recording's).
+
+    ``args``: simulate's options (flight, vehicle, duration, rate, outputs). ``vehicle``:
+    (vehicle, its file's bytes, its path) instead of the vehicle file; ``carried``: an
+    offline recording's (flight, changes), run as they are instead of ``--flight``.
+    """
+    from .core.params import make_parameters
+    from .storage.config import load_vehicle_file
     from .core.simulation import Simulation
     from .core.vehicle import dominant_parameters
     from .storage.outputs import check_outputs
     from .storage.runfiles import simulate_to_files
-    params = parameters_from(args)
-    if args.model:
-        params = make_parameters({'model': args.model}, base=params)
     # a params file written for the node brings its flight and duration_s (the flags win);
     # the node's '' (topics) and none both run in the regime throughout, as without a flight
     name = args.flight if args.flight is not None else (
         params.flight if params.flight not in ('', 'none') else None)
-    flight = None
-    if name:
+    flight = changes = None
+    if carried is not None:
+        flight, changes = carried
+        name = flight.source if flight is not None else None
+    elif name:
         from .storage.flights import is_bag, read_flight
         flight = read_flight(None if name == 'default' else name, args.mach_topic,
                              args.aoa_topic)
+        if name != 'default' and is_bag(name):
+            from .storage.runfiles import read_changes
+            changes = read_changes(name)  # a node's recorded faults: replayed at their times
     held = args.duration if args.duration is not None else (params.duration_s or None)
     duration = held if held is not None else flight.duration if flight is not None else 30.0
     if held is None and flight is not None and not flight.duration > 0:
@@ -95,24 +114,27 @@ def cmd_simulate(args) -> int:
         raise ParameterError(f'a run of {duration:g} s at {rate:g} Hz is {duration * rate:.3g} '
                              f'samples; at most {MAX_SAMPLES:.0e} samples and '
                              f'{MAX_DURATION_S:.0e} s (bag time stamps are int64 ns)')
-    vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
-                                     if params.vehicle else None)
+    if vehicle is None:
+        path = args.vehicle or params.vehicle or None
+        vehicle = (*load_vehicle_file(path), path) if path else (None, None, None)
+    vehicle, vehicle_data, vehicle_path = vehicle
     check_outputs({'--csv': args.csv, '--parquet': args.parquet},
                   [args.params, args.vehicle, params.vehicle,
                    None if name == 'default' else name], bag=args.out)
     # a flight:=none recording replays in the regime throughout, as it ran
     always = flight is None or flight.always_active
     sim = Simulation(params, always_active=always, vehicle=vehicle)
-    changes = None
-    if flight is not None and name != 'default' and is_bag(name):
-        from .storage.runfiles import read_changes
-        changes = read_changes(name)  # a node's recorded faults: replayed at their times
+    recorded = None
+    if args.out:
+        from .storage import provenance
+        recorded = provenance.offline(params, vehicle_data, vehicle_path, flight, name,
+                                      changes, duration, rate)
     update, bar = _progress(duration)
     try:
         result = simulate_to_files(sim, duration, rate, flight, csv=args.csv,
                                    parquet=args.parquet, bag=args.out,
                                    params=dominant_parameters(params, sim.vehicle),
-                                   progress=update, changes=changes)
+                                   progress=update, changes=changes, carried=recorded)
     finally:
         if bar is not None:
             bar.close()
@@ -169,6 +191,7 @@ def cmd_info(args) -> int:
     import numpy as np
 
     from .storage.bags import bag_files, read_bag, read_metadata
+    from .storage.provenance import describe
     from .storage.runfiles import read_run
     contents = read_bag(args.bag)
     counts = {}
@@ -184,6 +207,7 @@ def cmd_info(args) -> int:
         'start_ns': min(times) if times else None,
         'duration_s': (max(times) - min(times)) * 1e-9 if times else 0.0,
         'metadata_yaml': read_metadata(bag_files(args.bag)[0]) is not None,
+        'carries': describe(args.bag),   # what made it: vehicle, parameters, flight
     }
     if any(t.rsplit('/', 1)[-1] == 'displacement' for t in contents.types):
         run = read_run(args.bag)
@@ -270,7 +294,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('bag')
     p.set_defaults(func=cmd_repair)
 
-    from .sweep.cli import add_parser as add_sweep_parser  # argparse only: no heavy import
+    from .rerun import add_parser as add_rerun_parser  # argparse only: no heavy import
+    add_rerun_parser(sub)
+    from .sweep.cli import add_parser as add_sweep_parser
     add_sweep_parser(sub)
     return parser
 

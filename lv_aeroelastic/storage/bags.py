@@ -146,6 +146,14 @@ class BagWriter:
         """Store the simulation start time, so a replay of this bag lines up with it."""
         self._writer.add_metadata(ORIGIN_KEY, {'start_ns': str(int(start_ns))})
 
+    def add_metadata(self, name: str, data: dict) -> None:
+        """Write an MCAP Metadata record ``name``: a map of strings (what made the run)."""
+        self._writer.add_metadata(name, data)
+
+    def add_attachment(self, name: str, media_type: str, data: bytes) -> None:
+        """Write an MCAP Attachment (a file the run was made from: its vehicle, flight)."""
+        self._writer.add_attachment(name, media_type, data)
+
     def add_topic(self, name: str, type_name: str, qos: dict) -> None:
         """Declare a topic (absolute name, ``pkg/msg/Type``, offered QoS profile)."""
         if name in self._channels:
@@ -534,6 +542,28 @@ def read_origin(mcap_file: Path) -> int | None:
     return None
 
 
+def head_records(mcap_file: Path) -> list:
+    """
+    Return the Metadata and Attachment records written before the first message.
+
+    The writers put what made a run there when the bag is opened, so a recording cut short
+    (SIGKILL) still carries it; a damaged head reads as far as it goes.
+    """
+    from mcap.records import Attachment, Chunk, DataEnd, Metadata
+    out = []
+    try:
+        with open(mcap_file, 'rb') as stream:
+            for record in StreamReader(stream, emit_chunks=True,
+                                       record_size_limit=1 << 30).records:
+                if isinstance(record, (Metadata, Attachment)):
+                    out.append(record)
+                elif isinstance(record, (Message, Chunk, DataEnd)):
+                    break
+    except Exception:  # noqa: B902 - a damaged head holds what was read before the damage
+        pass
+    return out
+
+
 def _header_library(mcap_file: Path) -> str | None:
     """Return the ``library`` of the MCAP header record (the writer's name), or None."""
     try:
@@ -686,11 +716,15 @@ def _rewrite(mcap_file: Path, stream) -> tuple[dict, int | None, int]:
     """Copy the readable messages of ``mcap_file`` into a new, finished MCAP ``stream``."""
     topics: dict[str, TopicInfo] = {}
     start, end = None, 0
-    origin = read_origin(mcap_file)
+    from mcap.records import Attachment
     writer = Writer(stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
     writer.start(profile='ros2', library=LIBRARY)
-    if origin is not None:
-        writer.add_metadata(ORIGIN_KEY, {'start_ns': str(origin)})
+    for record in head_records(mcap_file):   # the origin and what made the run
+        if isinstance(record, Attachment):
+            writer.add_attachment(record.create_time, record.log_time, record.name,
+                                  record.media_type, record.data)
+        else:
+            writer.add_metadata(record.name, dict(record.metadata))
     schema_ids, channel_ids = {}, {}
     try:
         for schema, channel, message in _records(mcap_file):

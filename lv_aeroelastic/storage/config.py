@@ -70,14 +70,8 @@ def decode_text(data: bytes, path: str | Path, what: str) -> str:
                              f'at offset {err.start}); save it as UTF-8') from None
 
 
-def read_yaml(path: str | Path, what: str) -> Any:
-    """
-    Parse a YAML file: the one reader of params files, vehicle files and sweep specs.
-
-    A missing or unreadable file, a file that is not UTF-8 text, bad YAML and a key given twice
-    in one mapping (the last would silently win) are each a ParameterError naming the file and,
-    for YAML errors, the line.
-    """
+def read_bytes(path: str | Path, what: str) -> bytes:
+    """Return a configuration file's bytes; unreadable or too large: a ParameterError."""
     try:
         with open(path, 'rb') as stream:
             data = stream.read(MAX_BYTES + 1)   # /dev/zero or a 2 GB log is not a config
@@ -86,6 +80,22 @@ def read_yaml(path: str | Path, what: str) -> Any:
     if len(data) > MAX_BYTES:
         raise ParameterError(f'{what} {path} is larger than {MAX_BYTES >> 20} MB: not a '
                              'configuration file')
+    return data
+
+
+def read_yaml(path: str | Path, what: str) -> Any:
+    """
+    Parse a YAML file: the one reader of params files, vehicle files and sweep specs.
+
+    A missing or unreadable file, a file that is not UTF-8 text, bad YAML and a key given twice
+    in one mapping (the last would silently win) are each a ParameterError naming the file and,
+    for YAML errors, the line.
+    """
+    return parse_yaml(read_bytes(path, what), path, what)
+
+
+def parse_yaml(data: bytes, path: str | Path, what: str) -> Any:
+    """Parse the bytes of a YAML file named ``path`` (see :func:`read_yaml`)."""
     text = decode_text(data, path, what)
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
@@ -145,9 +155,10 @@ def _section_hint(document: dict, node_name: str) -> str:
             f'"{node_name}: ros__parameters:")')
 
 
-def load_vehicle_mapping(path: str | Path) -> dict:
-    """Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`)."""
-    document = read_yaml(path, 'vehicle file')
+def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
+    """Read a vehicle YAML file (or its bytes ``data``) as a mapping (see :func:`load_vehicle`)."""
+    document = read_yaml(path, 'vehicle file') if data is None else \
+        parse_yaml(data, path, 'vehicle file')
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')
@@ -158,7 +169,13 @@ def load_vehicle_mapping(path: str | Path) -> dict:
     return document
 
 
-def load_vehicle(path: str | Path):
-    """Read and validate a vehicle file (MODEL.md section 7, issue 8's key names)."""
+def load_vehicle(path: str | Path, data: bytes | None = None):
+    """Read and validate a vehicle file, or its bytes ``data`` (MODEL.md section 7)."""
     from ..core.vehicle import vehicle_from_mapping
-    return vehicle_from_mapping(load_vehicle_mapping(path), source=str(path))
+    return vehicle_from_mapping(load_vehicle_mapping(path, data), source=str(path))
+
+
+def load_vehicle_file(path: str | Path) -> tuple:
+    """Return (vehicle, the file's bytes): the file read once, so a recording carries them."""
+    data = read_bytes(path, 'vehicle file')
+    return load_vehicle(path, data), data

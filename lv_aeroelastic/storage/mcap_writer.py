@@ -3,10 +3,11 @@
 """
 A small MCAP writer (https://mcap.dev/spec, major version 0) whose chunks numpy builds whole.
 
-The bags' writer (:class:`~.bags.BagWriter`): schema, channel and metadata records in the
-data section as they come (so a file cut short still names its topics), messages in zstd
-chunks each followed by its message index records, then a summary (the schemas and
-channels repeated, statistics, chunk and metadata indexes, summary offsets) and the footer
+The bags' writer (:class:`~.bags.BagWriter`): schema, channel, metadata and attachment
+records in the data section as they come (so a file cut short still names its topics and
+carries what made it), messages in zstd chunks each followed by its message index records,
+then a summary (the schemas and channels repeated, statistics, chunk, attachment and metadata
+indexes, summary offsets) and the footer
 with the summary's CRC, as the ``mcap`` library writes it.
 
 Two ways in. :meth:`McapWriter.add_message` takes one message (the live node's recorder, a
@@ -31,6 +32,7 @@ import numpy as np
 
 MAGIC = b'\x89MCAP0\r\n'
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = range(1, 9)
+ATTACHMENT, ATTACHMENT_INDEX = 0x09, 0x0A
 STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = 0x0B, 0x0C, 0x0D, 0x0E, 0x0F
 #: zstd level of the chunks: 1 compresses the bags' records about twice as fast as the mcap
 #: library's 3, and as small (12.3 MB against 12.5 MB for two minutes of the two-mode vehicle)
@@ -171,6 +173,7 @@ class McapWriter:
         self._channels: list[bytes] = []
         self._chunk_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
+        self._attachment_indexes: list[bytes] = []
         self.channel_counts: dict[int, int] = {}
         self.message_count = 0
         self.start_ns: int | None = None
@@ -221,6 +224,19 @@ class McapWriter:
         record = _record(METADATA, _string(name) + _string_map(data))
         self._metadata_indexes.append(_record(METADATA_INDEX, struct.pack(
             '<QQ', self.position, len(record)) + _string(name)))
+        self._write(record)
+
+    def add_attachment(self, name: str, media_type: str, data: bytes, log_time: int = 0,
+                       create_time: int = 0) -> None:
+        """Write an Attachment record (CRC of the fields before it), indexed in the summary."""
+        self._finish_open()
+        data = bytes(data)
+        fields = struct.pack('<QQ', log_time, create_time) + _string(name) + \
+            _string(media_type) + struct.pack('<Q', len(data)) + data
+        record = _record(ATTACHMENT, fields + struct.pack('<I', zlib.crc32(fields)))
+        self._attachment_indexes.append(_record(ATTACHMENT_INDEX, struct.pack(
+            '<QQQQQ', self.position, len(record), log_time, create_time, len(data)) +
+            _string(name) + _string(media_type)))
         self._write(record)
 
     # --- messages one at a time ------------------------------------------------------------------
@@ -361,12 +377,13 @@ class McapWriter:
         counts = b''.join(struct.pack('<HQ', c, n) for c, n in self.channel_counts.items()
                           if n)   # as the mcap library: channels with messages
         statistics = [_record(STATISTICS, struct.pack(
-            '<QHIIIIQQ', self.message_count, len(self._schemas), len(self._channels), 0,
-            len(self._metadata_indexes), len(self._chunk_indexes), self.start_ns or 0,
-            self.end_ns) + struct.pack('<I', len(counts)) + counts)]
+            '<QHIIIIQQ', self.message_count, len(self._schemas), len(self._channels),
+            len(self._attachment_indexes), len(self._metadata_indexes),
+            len(self._chunk_indexes), self.start_ns or 0, self.end_ns) + struct.pack('<I', len(counts)) + counts)]
         body = bytearray()
         for op, records in ((SCHEMA, self._schemas), (CHANNEL, self._channels),
                             (STATISTICS, statistics), (CHUNK_INDEX, self._chunk_indexes),
+                            (ATTACHMENT_INDEX, self._attachment_indexes),
                             (METADATA_INDEX, self._metadata_indexes)):
             if records:
                 groups.append((op, summary_start + len(body), sum(map(len, records))))

@@ -48,7 +48,7 @@ class BagRunWriter(RunWriter):
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
                  origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
-                 engines: dict | None = None, changes: list | None = None):
+                 engines: dict | None = None, changes: list | None = None, carried=None):
         self.params = params
         self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
@@ -81,6 +81,8 @@ class BagRunWriter(RunWriter):
         self._gimbal_layout = joint_layout(self.frame_id, tuple(self.engines)) \
             if self.engines else None
         try:
+            from . import provenance
+            provenance.write(carried, self.writer)   # first: a bag cut short still has it
             self.writer.set_origin(self.origin_ns)
             for spec in FLIGHT_INPUTS:
                 self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
@@ -134,9 +136,13 @@ class BagRunWriter(RunWriter):
                  lambda a, b, x=[p for _, p in due]: x[a:b])]
 
     @classmethod
-    def for_simulation(cls, folder, sim, params=None, flight=None,
-                       origin_ns: int = 0, changes: list | None = None) -> 'BagRunWriter':
-        """Return a writer for ``sim``'s run: its topics, sensors, covariances, start state."""
+    def for_simulation(cls, folder, sim, params=None, flight=None, origin_ns: int = 0,
+                       changes: list | None = None, carried=None) -> 'BagRunWriter':
+        """
+        Return a writer for ``sim``'s run: its topics, sensors, covariances, start state.
+
+        ``carried``: what made the run (:class:`~.provenance.Carried`), stored in the bag.
+        """
         sensors = {name: (model.sensor.frame_id or name,
                           imu_covariances(model.gyro_variance, model.accel_variance))
                    for name, model in sim.imus.items()}
@@ -144,7 +150,8 @@ class BagRunWriter(RunWriter):
                    vehicle_file=not sim.vehicle.normalized, sensors=sensors,
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
                    t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
-                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes)
+                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes,
+                   carried=carried)
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:

@@ -24,14 +24,15 @@ from ..report import RunSummary
 
 def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, parquet=None,
                       bag=None, params=None, progress=None, origin_ns: int | None = None,
-                      block_samples: int = BLOCK_SAMPLES, changes=None) -> dict:
+                      block_samples: int = BLOCK_SAMPLES, changes=None, carried=None) -> dict:
     """
     Run ``sim`` once over ``duration`` s at ``rate`` Hz, streaming to the outputs given.
 
     Returns the summary (report.summarize's keys) plus the path of each output written
     (``csv``, ``parquet``, ``bag``). Refuses up front (:func:`~.run_sizes.check_space`) an
     output that cannot fit; a write error later raises :class:`RecordingError` after every
-    output has been left readable (see :mod:`.runfiles`).
+    output has been left readable (see :mod:`.runfiles`). ``carried``: what made the run
+    (:class:`~.provenance.Carried`), stored in the bag.
     """
     if not (math.isfinite(duration) and duration >= 0):
         raise ParameterError(f'duration must be finite and >= 0 s, got {duration}')
@@ -60,7 +61,7 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
         if bag:   # a new folder, never an existing one; it takes the state before the run
             from .run_bag import BagRunWriter
             writers.append(BagRunWriter.for_simulation(bag, sim, params, flight, origin_ns,
-                                                       changes=changes))
+                                                       changes=changes, carried=carried))
         # the first block before a CSV or Parquet file is opened (truncated): a flight or
         # change the simulation refuses (an engine the vehicle lacks) leaves it as it was
         first = next(blocks, None)
