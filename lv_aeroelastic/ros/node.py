@@ -83,9 +83,10 @@ from ..core.simulation import RESET, Simulation
 from ..core.vehicle import check_sensor_name
 from ..errors import FlightError, ParameterError, RecordingError
 from ..storage import inputs, messages, topics as interface
+from ..storage import provenance
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
 from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout, JointStateFields
-from ..storage.config import load_vehicle
+from ..storage.config import load_vehicle_file
 from ..storage.flights import read_flight
 from ..storage.messages import float64, zero_padding
 
@@ -144,6 +145,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self.node = node
         self.params = None
         self.vehicle = None
+        self.vehicle_data: bytes | None = None   # the vehicle file as loaded: the bag keeps it
         self.sim: Simulation | None = None
         self.recorder: Recorder | None = None
         self.live = None  # the Foxglove live view (foxglove_port), a second sink
@@ -170,7 +172,8 @@ class Runtime(NodeInputs, NodeOutputs):
             raise ParameterError(reason(err)) from None
         self.params = make_parameters(values)
         self.flight = node_flight(self.params)
-        self.vehicle = load_vehicle(self.params.vehicle) if self.params.vehicle else None
+        self.vehicle, self.vehicle_data = load_vehicle_file(self.params.vehicle) \
+            if self.params.vehicle else (None, None)
         self.engines = [e.name for e in getattr(self.vehicle, 'engines', ())]
         sensors = [s.name for s in self.vehicle.sensors] if self.vehicle else []
         for name in sensors:
@@ -468,6 +471,13 @@ class Runtime(NodeInputs, NodeOutputs):
             writer = BagWriter(unique_bag_path(path))
         except RecordingError as err:
             self.node.get_logger().error(f'{err}; simulating without recording')
+            return
+        try:   # what made the run, first in the file: a recording cut short still has it
+            provenance.write(provenance.live(self.params, self.vehicle_data), writer)
+        except OSError as err:
+            writer.abort()
+            self.node.get_logger().error(f'recording to {writer.folder} failed: '
+                                         f'{err.strerror or err}; simulating without recording')
             return
         self.recorder = Recorder(writer)
         self._recording_closed = False
