@@ -107,7 +107,7 @@ def test_one_and_two_workers_give_the_same_table(small):
     one, two = read_table(small['one']), read_table(small['two'])
     assert one.equals(two)
     assert one.column('case').to_pylist() == list(range(60))
-    expected = ['case', 'seed', 'buffet_seed', 'frequency_hz', 'damping_ratio',
+    expected = ['case', 'sweep_seed', 'buffet_seed', 'frequency_hz', 'damping_ratio',
                 'critical_deflection', 'initial_displacement', 'flight.acceleration_g',
                 'flight.aoa_deg', 'flow_lag_s', *ANSWERS, 'status', 'solver', 'scalar_reason']
     assert one.column_names == expected

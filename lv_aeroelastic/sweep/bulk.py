@@ -183,7 +183,7 @@ def bulk_table(spec, start: int, stop: int, reference: Callable[[list[int]], lis
     keep = ~twice
     fast = fast[keep]
     table_schema = schema(spec)
-    columns = {'case': np.arange(start, stop)[fast], 'seed': np.full(fast.size, spec.seed)}
+    columns = {'case': np.arange(start, stop)[fast], 'sweep_seed': np.full(fast.size, spec.seed)}
     if 'buffet_seed' in table_schema.names and 'buffet_seed' not in values:
         buffet = seeds if spec.derive_buffet_seed else np.full(n, spec.params.buffet_seed)
         columns['buffet_seed'] = buffet[fast]

@@ -89,9 +89,13 @@ def cmd_run(args) -> int:
                         solver=args.solver, progress=not args.no_progress,
                         plot=not args.no_plot,
                         resume=args.resume, overwrite=args.overwrite, stall_timeout_s=stall)
+    from .results import headline
     keys = ('cases', 'done', 'ok', 'failed', 'interrupted', 'stopped_by', 'complete', 'resumed',
             'engine', 'workers', 'solver', 'elapsed_s', 'cases_per_s')
-    print(json.dumps({'out': str(args.out), **{k: summary.get(k) for k in keys}}, indent=2))
+    # the counts, then the answer the sweep exists for and where its files are
+    print(json.dumps({'out': str(args.out), **{k: summary.get(k) for k in keys},
+                      **headline(summary, args.out, not args.no_plot and summary.get('done'))},
+                     indent=2, default=lambda x: None))
     if summary.get('stopped_by') == 'SIGTERM':
         return 128 + signal.SIGTERM
     return 130 if summary.get('interrupted') else 0
@@ -151,7 +155,7 @@ def cmd_rerun(folder: str, case_text: str, out: str, csv: str | None) -> int:
     params = built.params
     run = simulate_case(params, built.flight, built.after_exit_s, rate_hz=params.rate_hz,
                         vehicle=built.vehicle)
-    result = {'case': case, 'seed': spec.seed, 'buffet_seed': built.buffet_seed,
+    result = {'case': case, 'sweep_seed': spec.seed, 'buffet_seed': built.buffet_seed,
               **built.values, **run.answers}
     result['bag'] = str(write_bag(out, run.output, params, run.flight))
     if csv:

@@ -156,7 +156,7 @@ def case_rows(spec: SweepSpec, numbers, solver: str = 'auto') -> list[dict]:
     solved = iter(solve_cases(valid, solver))
     rows = []
     for c in cases:
-        row = {'case': c.case, 'seed': c.seed, 'buffet_seed': c.buffet_seed, **c.values}
+        row = {'case': c.case, 'sweep_seed': c.seed, 'buffet_seed': c.buffet_seed, **c.values}
         if c.error is None:
             row.update(next(solved))
         else:

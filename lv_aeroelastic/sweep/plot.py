@@ -6,7 +6,10 @@
 A vehicle sweep adds the histograms of each sensor's peak bending rate with its p99.87, and for
 every sweep each dispersed value is drawn against the peak (the first sensor's peak rate for a
 vehicle, ``peak_in_regime`` otherwise) with the tail cases marked and the rank correlation, so
-the analyst sees which dispersion drives the tail.
+the analyst sees which dispersion drives the tail: a drawn value as a scatter, a grid's values
+as a strip (its cases spread across each value's column). The title names the spec, the cases
+and the seed; every axis has its unit. ``amplitude_at_exit``, within a few per cent of
+``peak_in_regime`` in every case but those still growing at exit, is not drawn a second time.
 
 Eq. (47) (z_cr = 0, from rest) gives ``r / r_lc = 1 - exp(-2 pi f zeta t)``: the fraction of the
 limit cycle reached after t in the regime depends on the product ``f zeta t`` alone, so the
@@ -28,8 +31,19 @@ from ..core import analytic
 from ..core.case import simulate_case
 
 PNG = 'sweep.png'
-HISTOGRAMS = ('peak_in_regime', 'peak_over_limit_cycle', 'amplitude_at_exit',
-              'peak_after_exit', 'time_in_regime_s', 'envelope_at_exit')
+HISTOGRAMS = ('peak_in_regime', 'peak_after_exit', 'peak_over_limit_cycle', 'time_in_regime_s',
+              'envelope_at_exit')
+#: z is normalized by its static value (storage/topics.py) in every sweep
+Z_UNIT = 'z / z_static'
+UNITS = {'time_in_regime_s': 's', 'peak_in_regime': Z_UNIT, 'amplitude_at_exit': Z_UNIT,
+         'peak_after_exit': Z_UNIT, 'limit_cycle': Z_UNIT, 'envelope_at_exit': Z_UNIT,
+         'peak_over_limit_cycle': '-'}
+#: units of names by their ending (vehicle paths, sensor rates, loads)
+SUFFIX_UNITS = (('_rate_rad_s', 'rad/s'), ('_bending_moment_nm', 'N m'), ('_shear_n', 'N'),
+                ('_hz', 'Hz'), ('_s', 's'), ('_m', 'm'), ('_deg', 'deg'), ('_rad', 'rad'),
+                ('_kg', 'kg'), ('_kg_m2', 'kg m^2'), ('_n', 'N'), ('_g', 'g'), ('_mps', 'm/s'))
+#: half the width of a strip's column of cases (grid values are 1 apart)
+STRIP_HALF_WIDTH = 0.3
 FIG10_MAX_CASES = 64
 DPI = 110
 # points a scatter panel draws at most: past it every k-th case (a million markers draw as
@@ -64,6 +78,51 @@ def _dominant_paths(spec, name: str) -> tuple[str, ...]:
     return (f'modes.{vehicle.modes[i].name}.{name}', f'modes.{i}.{name}')
 
 
+def unit_of(name: str) -> str:
+    """Return the unit of an answer or dispersed value (``-``: dimensionless)."""
+    from ..core.case import FLIGHT_KEYS
+    from ..core.params import SPEC_BY_NAME
+    if name in UNITS:
+        return UNITS[name]
+    if name in SPEC_BY_NAME:
+        return SPEC_BY_NAME[name].unit or '-'
+    if name.startswith('flight.') and name[len('flight.'):] in FLIGHT_KEYS:
+        return FLIGHT_KEYS[name[len('flight.'):]][3] or '-'
+    for suffix, unit in sorted(SUFFIX_UNITS, key=lambda x: -len(x[0])):
+        if name.endswith(suffix):
+            return unit
+    return '-'
+
+
+def label(name: str) -> str:
+    """``name (unit)``: an axis label."""
+    return f'{name} ({unit_of(name)})'
+
+
+def title(spec, table, ok: np.ndarray) -> str:
+    """The picture's title: the spec, the cases done, ok and failed, the seed."""
+    done, good = table.num_rows, int(ok.sum())
+    return (f'{spec.source or "sweep"}: {done} of {spec.cases} cases (ok {good}, failed '
+            f'{done - good}), seed {spec.seed}')
+
+
+def sweep_figure(spec, table):
+    """Return the Figure of ``sweep.png`` (on matplotlib's Agg canvas, without pyplot)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    class _Figures:
+        @staticmethod
+        def subplots(*args, figsize=None, **kwargs):
+            fig = Figure(figsize=figsize, dpi=DPI)
+            FigureCanvasAgg(fig)
+            return fig, fig.subplots(*args, **kwargs)
+    ok = np.array([s == 'ok' for s in table.column('status').to_pylist()], dtype=bool)
+    if spec.plot == 'fig10':
+        return _fig10(_Figures, table, spec, ok)
+    return _histograms(_Figures, table, spec, ok)
+
+
 def plot_sweep(folder: str | Path, spec, table) -> Path:
     """
     Write ``sweep.png`` into ``folder`` (matplotlib's Agg canvas) and return its path.
@@ -73,22 +132,9 @@ def plot_sweep(folder: str | Path, spec, table) -> Path:
     split between this process and a forked one (:func:`_draw`), and the PNG is compressed
     at zlib level 1 (the same picture, a slightly larger file written in a third of the time).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     import matplotlib.image
-
-    class _Figures:
-        @staticmethod
-        def subplots(*args, figsize=None, **kwargs):
-            fig = Figure(figsize=figsize, dpi=DPI)
-            FigureCanvasAgg(fig)
-            return fig, fig.subplots(*args, **kwargs)
     path = Path(folder) / PNG
-    ok = np.array([s == 'ok' for s in table.column('status').to_pylist()], dtype=bool)
-    if spec.plot == 'fig10':
-        fig = _fig10(_Figures, table, spec, ok)
-    else:
-        fig = _histograms(_Figures, table, spec, ok)
+    fig = sweep_figure(spec, table)
     matplotlib.image.imsave(path, _draw(fig), format='png', dpi=DPI,
                             pil_kwargs={'compress_level': 1})
     return path
@@ -101,11 +147,12 @@ def _draw(fig) -> np.ndarray:
     Drawing (ticks, text) is most of the picture's cost and each panel is independent:
     each process draws its half of the panels on the same white figure and the pixels are
     combined by their minimum, which is each pixel of the panel drawn there (the other
-    process leaves it white). Without fork (or if the child fails) one process draws all.
+    process leaves it white; the title, drawn by both, is the same in both). Without fork (or
+    if the child fails) one process draws all.
     """
     import os
     axes = fig.axes
-    if not hasattr(os, 'fork') or len(axes) < 4 or fig.texts or fig._suptitle is not None:
+    if not hasattr(os, 'fork') or len(axes) < 4 or fig.texts:
         fig.canvas.draw()
         return np.asarray(fig.canvas.buffer_rgba())
     child_axes = axes[len(axes) // 2:]
@@ -148,17 +195,20 @@ def _numeric_dispersions(table, spec) -> list[str]:
             if d.name in table.column_names and d.column_kind in ('float', 'int')]
 
 
-def _hist(ax, values, name: str, unit: str = '') -> None:
+def _hist(ax, values, name: str) -> None:
     values = values[np.isfinite(values)]
+    unit = unit_of(name)
     if values.size:
         # one filled outline, not a bar patch per bin: the same picture, a fraction of the draw
         ax.hist(values, bins=min(60, max(5, int(math.sqrt(values.size)))), color='C0',
                 histtype='stepfilled')
         p = np.percentile(values, 99.87)
-        ax.axvline(p, color='C3', lw=1, label=f'p99.87 = {p:.4g}{unit}')
+        ax.axvline(p, color='C3', lw=1,
+                   label=f'p99.87 = {p:.4g}' + ('' if unit == '-' else f' {unit}'))
         ax.legend(loc='upper right', fontsize=8)
     ax.set_title(name, fontsize=10)
-    ax.set_ylabel('cases')
+    ax.set_xlabel(label(name), fontsize=9)
+    ax.set_ylabel('cases (count)', fontsize=9)
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
@@ -182,19 +232,43 @@ def _thinned(x: np.ndarray, y: np.ndarray):
     return x[::k], y[::k], (f'every {k}th of {x.size} cases' if k > 1 else None)
 
 
+def strip_positions(x: np.ndarray, values) -> np.ndarray:
+    """
+    Return the x of a grid's cases in a strip: value j's cases spread over j +- STRIP_HALF_WIDTH.
+
+    The spread is each case's rank among those of its value (the same picture every time), so
+    cases of one value do not hide one another as they do in a scatter over the values.
+    """
+    out = np.full(x.size, np.nan)
+    for j, value in enumerate(values):
+        mine = np.flatnonzero(x == value)
+        if mine.size:
+            spread = np.linspace(-STRIP_HALF_WIDTH, STRIP_HALF_WIDTH, mine.size) \
+                if mine.size > 1 else np.zeros(1)
+            out[mine] = j + spread
+    return out
+
+
 def _drivers(axes, table, spec, ok, peak_name: str) -> None:
     """Each dispersed value against the peak; the cases at or above its p99.87 in red."""
     peak = _column(table, peak_name, ok)
     finite = peak[np.isfinite(peak)]
     tail = peak >= np.percentile(finite, 99.87) if finite.size else np.zeros(peak.size, bool)
+    grids = {d.name: d for d in spec.dispersions if not d.random}
     for ax, name in zip(axes, _numeric_dispersions(table, spec)):
         x = _column(table, name, ok)
+        where = x
+        if name in grids:   # a strip: one column per grid value, its cases side by side
+            values = [float(v) for v in grids[name].args]
+            where = strip_positions(x, values)
+            ax.set_xticks(range(len(values)), [f'{v:g}' for v in values])
+            ax.set_xlim(-0.5, len(values) - 0.5)
         # markers of one Line2D (Agg stamps one marker), not a scatter's path per point
-        xs, ys, label = _thinned(x[~tail], peak[~tail])
-        ax.plot(xs, ys, '.', ms=2, alpha=0.4, color='C0', label=label)
-        ax.plot(x[tail], peak[tail], '.', ms=4, color='C3', label='p99.87 tail')
-        ax.set_xlabel(name, fontsize=9)
-        ax.set_ylabel(peak_name, fontsize=9)
+        xs, ys, thinned = _thinned(where[~tail], peak[~tail])
+        ax.plot(xs, ys, '.', ms=2, alpha=0.4, color='C0', label=thinned)
+        ax.plot(where[tail], peak[tail], '.', ms=4, color='C3', label='p99.87 tail')
+        ax.set_xlabel(label(name) + (' (grid)' if name in grids else ''), fontsize=9)
+        ax.set_ylabel(label(peak_name), fontsize=9)
         ax.set_title(f'rank correlation {spearman(x, peak):+.2f}', fontsize=9)
         ax.legend(loc='upper right', fontsize=7)
 
@@ -202,13 +276,14 @@ def _drivers(axes, table, spec, ok, peak_name: str) -> None:
 def _histograms(plt, table, spec, ok):
     sensors = _sensor_peaks(table)
     drivers = _numeric_dispersions(table, spec)
-    extra_rows = -(-(len(sensors) + len(drivers)) // 4)
-    rows = 2 + extra_rows
+    panels = len(HISTOGRAMS) + 1 + len(sensors) + len(drivers)
+    rows = -(-panels // 4)
     fig, axes = plt.subplots(rows, 4, figsize=(16, 3.75 * rows), squeeze=False)
     # a fixed grid's margins: tight_layout would lay out every tick label twice to find them
-    fig.subplots_adjust(left=0.05, right=0.985, bottom=0.45 / (3.75 * rows),
-                        top=1.0 - 0.3 / (3.75 * rows), wspace=0.28, hspace=0.55 / rows * 2)
-    flat = axes.ravel()
+    fig.subplots_adjust(left=0.05, right=0.985, bottom=0.55 / (3.75 * rows),
+                        top=1.0 - 0.75 / (3.75 * rows), wspace=0.28, hspace=0.65 / rows * 2)
+    fig.suptitle(title(spec, table, ok), fontsize=12)
+    flat = list(axes.ravel())
     for ax, name in zip(flat, HISTOGRAMS):
         _hist(ax, _column(table, name, ok), name)
     ax = flat[len(HISTOGRAMS)]
@@ -218,25 +293,19 @@ def _histograms(plt, table, spec, ok):
     ratio = _column(table, 'peak_over_limit_cycle', ok)
     x = f * zeta * t
     good = np.isfinite(x) & np.isfinite(ratio)
-    xs, ys, label = _thinned(x[good], ratio[good])
+    xs, ys, thinned = _thinned(x[good], ratio[good])
     ax.plot(xs, ys, '.', ms=2, alpha=0.4,
-            label='exact simulation' + (f' ({label})' if label else ''))
+            label='exact simulation' + (f' ({thinned})' if thinned else ''))
     if good.any():
         grid = np.linspace(0.0, max(float(x[good].max()), 1e-3), 200)
         ax.plot(grid, 1.0 - np.exp(-2.0 * math.pi * grid), 'k-', lw=1.2,
                 label='Eq. 47 (z_cr = 0, from rest): 1 - exp(-2 pi f zeta t)')
-    ax.set_xlabel('f zeta t_regime' + (' (dominant mode)' if sensors else ''))
-    ax.set_ylabel('peak_over_limit_cycle')
+    ax.set_xlabel('f zeta t_regime (-)' + (' (dominant mode)' if sensors else ''))
+    ax.set_ylabel(label('peak_over_limit_cycle'))
     ax.legend(loc='upper left', fontsize=8)
-    ax = flat[7]
-    ax.axis('off')
-    done, good_cases = table.num_rows, int(ok.sum())
-    ax.text(0.0, 0.9, f'{spec.source or "sweep"}\ncases {done} of {spec.cases}\n'
-            f'ok {good_cases}, failed {done - good_cases}\nseed {spec.seed}',
-            va='top', fontsize=10, family='monospace')
-    rest = list(flat[8:])
+    rest = flat[len(HISTOGRAMS) + 1:]
     for ax, name in zip(rest, sensors):
-        _hist(ax, _column(table, name, ok), name, ' rad/s')
+        _hist(ax, _column(table, name, ok), name)
     peak_name = sensors[0] if sensors else 'peak_in_regime'
     _drivers(rest[len(sensors):], table, spec, ok, peak_name)
     for ax in rest[len(sensors) + len(drivers):]:
@@ -271,9 +340,10 @@ def _fig10(plt, table, spec, ok):
         ax.set_xlabel('time in the regime (s)')
         ax.set_xlim(0.0, 4.0)
         ax.grid(alpha=0.3)
-    left.set_ylabel('r / dt')
+    left.set_ylabel('r / dt (1/s)')
     left.legend(loc='upper left', fontsize=7)
-    fig.suptitle('Fig. 10 (z_cr = 0, z_ic = 0): peak over the limit cycle at 4 s\n'
+    fig.suptitle(title(spec, table, ok) + '\n'
+                 'Fig. 10 (z_cr = 0, z_ic = 0): peak over the limit cycle at 4 s\n'
                  + '; '.join(ratios[-3:]), fontsize=9)
     fig.tight_layout()
     return fig

@@ -3,8 +3,11 @@
 """
 What a sweep writes: ``cases.parquet``, ``spec.yaml`` and ``summary.json`` in its folder.
 
-``cases.parquet`` has one row per case, sorted by case: ``case``, ``seed``, ``buffet_seed``,
-each dispersed value under its spec name, the answers of MODEL.md section 9
+``cases.parquet`` has one row per case, sorted by case: ``case``, ``sweep_seed`` (the sweep's
+seed, the same in every row: case k draws its values from ``SeedSequence(sweep_seed,
+spawn_key=(k, 0))``, so ``sweep_seed`` and ``case`` reproduce it), ``buffet_seed`` (the case's
+own buffet seed, from ``spawn_key=(k, 1)`` unless pinned), each dispersed value under its spec
+name, the answers of MODEL.md section 9
 (:data:`~lv_aeroelastic.core.case.ANSWERS`; null where undefined), ``status`` (``ok`` or the
 error of that case) and ``solver`` (``scalar``, ``batch``, or empty for a refused case). It is
 merged from one complete part file per finished chunk (sweep/store.py), so an interrupted or
@@ -28,6 +31,11 @@ SUMMARY_FILE = 'summary.json'
 # p99.87: the one-sided 3-sigma-equivalent level (Phi(3) = 0.99865, quoted as 99.87 %)
 PERCENTILES = {'p50': 50.0, 'p90': 90.0, 'p99': 99.0, 'p99.87': 99.87}
 MAX_LISTED_FAILURES = 1000
+MAX_PRINTED_FAILURES = 20
+#: the answers a sweep is run for, printed at its end (with each sensor's peak rate and the
+#: loads, by their suffixes)
+HEADLINE = ('peak_in_regime', 'peak_after_exit')
+LOAD_SUFFIXES = ('_rate_rad_s', '_bending_moment_nm', '_shear_n')
 
 
 def answer_names(spec) -> tuple[str, ...]:
@@ -40,7 +48,7 @@ def schema(spec):
     """Return the Parquet schema of a sweep's rows."""
     import pyarrow as pa
     kinds = {'float': pa.float64(), 'int': pa.int64(), 'bool': pa.bool_(), 'str': pa.string()}
-    fields = [pa.field('case', pa.int64(), nullable=False), pa.field('seed', pa.int64())]
+    fields = [pa.field('case', pa.int64(), nullable=False), pa.field('sweep_seed', pa.int64())]
     names = {d.name for d in spec.dispersions}
     if 'buffet_seed' not in names:
         fields.append(pa.field('buffet_seed', pa.int64()))
@@ -169,6 +177,7 @@ def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
 
     Percentiles (numpy's linear interpolation) and exceedances are over the ok cases where the
     answer is defined (``count``); the exceedance of level L is the fraction of those above L.
+    ``max_case`` is the case that gave the maximum (the first, at a tie).
     """
     status = table.column('status').to_pylist()
     cases = table.column('case').to_pylist()
@@ -183,15 +192,19 @@ def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
     }
     out.update(info or {})
     answers = {}
+    case_numbers = np.asarray(cases, dtype=np.int64)[ok]
     for name in answer_names(spec):
         values = numbers(table, name)[ok]
-        values = values[np.isfinite(values)]
+        finite = np.isfinite(values)
+        values, where = values[finite], case_numbers[finite]
         entry: dict[str, Any] = {'count': int(values.size)}
         if values.size:
             entry['mean'] = float(values.mean())
             for key, q in PERCENTILES.items():
                 entry[key] = float(np.percentile(values, q))
-            entry['max'] = float(values.max())
+            k = int(np.argmax(values))
+            entry['max'] = float(values[k])
+            entry['max_case'] = int(where[k])
         answers[name] = entry
     out['answers'] = answers
     exceed = {}
@@ -205,6 +218,32 @@ def summarize(table, spec, info: dict | None = None) -> dict[str, Any]:
     if len(failed) > MAX_LISTED_FAILURES:
         out['failed_cases_truncated'] = len(failed) - MAX_LISTED_FAILURES
     return out
+
+
+def is_headline(name: str) -> bool:
+    """Whether an answer is one a sweep exists for: the peaks, of the mode, sensors, loads."""
+    return name in HEADLINE or (name.startswith('peak_') and name.endswith(LOAD_SUFFIXES))
+
+
+def headline(summary: dict, folder: str | Path, plotted: bool) -> dict[str, Any]:
+    """
+    What ``sweep`` prints at its end: each peak's p99.87 and maximum with its case, the failed
+    cases and where the files are.
+    """
+    answers = {}
+    for name, entry in summary.get('answers', {}).items():
+        if is_headline(name):
+            answers[name] = {k: entry.get(k) for k in ('count', 'p99.87', 'max', 'max_case')}
+    failed = summary.get('failed_cases', [])
+    folder = Path(folder)
+    files = {'cases': str(folder / CASES_FILE), 'summary': str(folder / SUMMARY_FILE)}
+    if plotted:
+        from .plot import PNG
+        files['plot'] = str(folder / PNG)
+    return {'answers': answers, 'failed_cases': failed[:MAX_PRINTED_FAILURES],
+            **({'failed_cases_not_printed': summary['failed'] - MAX_PRINTED_FAILURES}
+               if summary.get('failed', 0) > MAX_PRINTED_FAILURES else {}),
+            'files': files}
 
 
 def write_summary(folder: str | Path, summary: dict) -> Path:
