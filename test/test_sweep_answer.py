@@ -93,5 +93,6 @@ def test_the_picture_has_a_title_units_a_strip_and_no_histogram_twice(swept):
     ok = np.array([s == 'ok' for s in table.column('status').to_pylist()])
     lag = numbers(table, 'flow_lag_s')[ok]
     column = np.round(x).astype(int)
-    assert np.all(np.abs(x - column) <= STRIP_HALF_WIDTH + 1e-12)  # each case in its value's column
+    # each case in its value's column
+    assert np.all(np.abs(x - column) <= STRIP_HALF_WIDTH + 1e-12)
     assert sorted(np.array([0.005, 0.01, 0.02])[column]) == sorted(lag)

@@ -379,7 +379,8 @@ class McapWriter:
         statistics = [_record(STATISTICS, struct.pack(
             '<QHIIIIQQ', self.message_count, len(self._schemas), len(self._channels),
             len(self._attachment_indexes), len(self._metadata_indexes),
-            len(self._chunk_indexes), self.start_ns or 0, self.end_ns) + struct.pack('<I', len(counts)) + counts)]
+            len(self._chunk_indexes), self.start_ns or 0, self.end_ns) +
+            struct.pack('<I', len(counts)) + counts)]
         body = bytearray()
         for op, records in ((SCHEMA, self._schemas), (CHANNEL, self._channels),
                             (STATISTICS, statistics), (CHUNK_INDEX, self._chunk_indexes),

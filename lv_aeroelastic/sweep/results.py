@@ -227,8 +227,10 @@ def is_headline(name: str) -> bool:
 
 def headline(summary: dict, folder: str | Path, plotted: bool) -> dict[str, Any]:
     """
-    What ``sweep`` prints at its end: each peak's p99.87 and maximum with its case, the failed
-    cases and where the files are.
+    Return what ``sweep`` prints at its end.
+
+    Each peak's p99.87 and maximum with the case that gave it, the failed cases (the first
+    MAX_PRINTED_FAILURES) and where cases.parquet, summary.json and sweep.png are.
     """
     answers = {}
     for name, entry in summary.get('answers', {}).items():
