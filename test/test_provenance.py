@@ -21,7 +21,7 @@ TWO_MODE = CONFIG / 'vehicles' / 'two_mode_example.yaml'
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """An offline run of copies of a vehicle, flight and params file, then the copies deleted."""
+    """Record an offline run of copies of a vehicle, flight and params file; delete them."""
     root = tmp_path_factory.mktemp('carried')
     vehicle = root / 'vehicle.yaml'
     flight = root / 'flight.csv'

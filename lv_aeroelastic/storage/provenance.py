@@ -72,7 +72,7 @@ class Carried:
         return load_vehicle(self.vehicle_source or VEHICLE, self.vehicle_data)
 
     def differing(self) -> dict:
-        """The parameters that differ from their defaults: {name: value}."""
+        """Return the parameters that differ from their defaults: {name: value}."""
         from ..core.params import SPECS
         out = {}
         for spec in SPECS:
@@ -225,7 +225,7 @@ def _flight(data: bytes, run: dict):
 
 
 def describe(path: str | Path) -> dict | None:
-    """What ``info`` shows of what a bag carries; None when it carries nothing."""
+    """Return what ``info`` shows of what a bag carries; None when it carries nothing."""
     try:
         carried = read(path)
     except NothingCarried:
@@ -254,7 +254,7 @@ def describe(path: str | Path) -> dict | None:
 
 
 def describe_vehicle(vehicle, source: str) -> dict:
-    """A vehicle's modes, sensors and engines, as ``info`` lists them."""
+    """Return a vehicle's modes, sensors and engines, as ``info`` lists them."""
     return {
         'source': source,
         'fairing_station': vehicle.fairing_station,

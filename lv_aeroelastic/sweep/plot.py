@@ -100,7 +100,7 @@ def label(name: str) -> str:
 
 
 def title(spec, table, ok: np.ndarray) -> str:
-    """The picture's title: the spec, the cases done, ok and failed, the seed."""
+    """Return the picture's title: the spec, the cases done, ok and failed, the seed."""
     done, good = table.num_rows, int(ok.sum())
     return (f'{spec.source or "sweep"}: {done} of {spec.cases} cases (ok {good}, failed '
             f'{done - good}), seed {spec.seed}')
