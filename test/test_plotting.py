@@ -198,11 +198,12 @@ def test_vehicle_sweep_picture_shows_sensor_peaks_and_drivers(tmp_path):
         (outline,) = axis.patches  # the stepfilled histogram: heights on its odd vertices
         assert outline.get_xy()[1:-1:2, 1].sum() == 6
     drivers = [a for a in fig.axes if a.get_title().startswith('rank correlation')]
-    assert [a.get_xlabel() for a in drivers] == ['modes.bending_1.frequency_hz',
-                                                 'flow.critical_deflection_m']
+    assert [a.get_xlabel() for a in drivers] == ['modes.bending_1.frequency_hz (Hz)',
+                                                 'flow.critical_deflection_m (m)']
     for axis in drivers:
         x = np.concatenate([line.get_xdata() for line in axis.get_lines()])
-        np.testing.assert_array_equal(np.sort(x), np.sort(numbers(table, axis.get_xlabel())))
+        name = axis.get_xlabel().rsplit(' (', 1)[0]
+        np.testing.assert_array_equal(np.sort(x), np.sort(numbers(table, name)))
     # the f zeta t panel takes the dominant mode's dispersed frequency, not the base value
     from lv_aeroelastic.storage.config import load_vehicle
     vehicle = load_vehicle(VEHICLE)
