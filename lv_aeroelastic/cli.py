@@ -119,8 +119,15 @@ def cmd_simulate(args) -> int:
     if params.model == 'linearized' and sim.solver.buffet is not None:
         from .report import compare_models
         result['comparison'] = compare_models(params, vehicle, flight, duration, rate)
-    print(json.dumps(result, indent=2))
+    # with the CSV on standard output the summary goes beside it, to stderr
+    print(json.dumps(result, indent=2), file=_report_stream(args.csv))
     return 0
+
+
+def _report_stream(*outputs):
+    """Return where a command's report goes: stderr when an output is standard output."""
+    from .storage.outputs import is_stdout
+    return sys.stderr if any(map(is_stdout, outputs)) else sys.stdout
 
 
 def cmd_analyze(args) -> int:
@@ -202,7 +209,7 @@ def cmd_export(args) -> int:
     output = read_run(args.bag)
     check_outputs({'--csv': args.csv}, [args.bag])
     write_csv(output, args.csv)
-    print(args.csv)
+    print(args.csv, file=_report_stream(args.csv))
     return 0
 
 
@@ -233,7 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=float, help="seconds (default: the flight's last "
                    'input, a Mach/AoA sample or a gimbal command; without a flight 30)')
     p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')
-    p.add_argument('--csv', help='write the run as CSV')
+    p.add_argument('--csv', help="write the run as CSV ('-': standard output, the summary "
+                                 'then goes to stderr)')
     p.add_argument('--out', help='write the run as a bag folder')
     p.add_argument('--parquet', help='write the run as Parquet (pandas, polars)')
     p.add_argument('--vehicle', help='vehicle file: several modes, sensors (MODEL.md section 7)')
@@ -263,7 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('export', help='a bag as a run CSV')
     p.add_argument('bag')
-    p.add_argument('--csv', required=True)
+    p.add_argument('--csv', required=True, help="CSV to write ('-': standard output)")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser('repair', help='finish a bag that was never closed (crash, SIGKILL)')

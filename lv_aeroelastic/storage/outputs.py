@@ -17,6 +17,16 @@ from typing import Iterable
 
 from ..errors import ParameterError
 
+#: the output path that means standard output (``--csv -``)
+STDOUT = '-'
+#: the outputs that may be standard output
+STDOUT_OPTIONS = ('--csv',)
+
+
+def is_stdout(path) -> bool:
+    """Whether an output path means standard output (``-``)."""
+    return path is not None and str(path) == STDOUT
+
 
 def _files(path: Path) -> list[Path]:
     """Return the files an input stands for: itself, a folder's files, an MCAP's bag."""
@@ -52,7 +62,8 @@ def check_outputs(outputs: dict[str, str | Path | None],
     """
     Refuse outputs that are an input or each other, and file outputs that cannot be created.
 
-    ``outputs`` maps each file output's option (``--csv``) to its path (None: not given);
+    ``outputs`` maps each file output's option (``--csv``) to its path (None: not given; ``-``:
+    standard output, for the options of :data:`STDOUT_OPTIONS` only);
     ``inputs`` are the files or folders read (a folder stands for its own files). A ``bag``
     folder (``--out``; never overwritten: :func:`.bags.unique_bag_path`) is only compared
     with the file outputs.
@@ -61,7 +72,12 @@ def check_outputs(outputs: dict[str, str | Path | None],
         if p is not None and str(p).strip() == '':   # an unset shell variable, say
             raise ParameterError(f'{option} {str(p)!r} names no file: give a path, or leave the '
                                  'option out')
-    given = {option: Path(p) for option, p in outputs.items() if p}
+    for option, p in outputs.items():
+        if is_stdout(p) and option not in STDOUT_OPTIONS:
+            raise ParameterError(f'{option} -: only --csv writes to standard output; give a '
+                                 'file name')
+    # standard output is neither an input nor a file to create
+    given = {option: Path(p) for option, p in outputs.items() if p and not is_stdout(p)}
     files = dict(given)
     if bag:
         given['--out'] = Path(bag)

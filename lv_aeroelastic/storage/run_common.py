@@ -9,15 +9,58 @@ and Parquet writers both use (see :mod:`.run_csv`, :mod:`.run_parquet`, :mod:`.r
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 from pathlib import Path
 import re
+import stat
+import sys
 
 import numpy as np
 
+from .outputs import is_stdout
 from ..core.simulation import Output, OUTPUT_COLUMNS
 from ..errors import RecordingError
+
+
+class _CountingStream:
+    """A binary stream that counts what was written to it: a pipe has no position to ask."""
+
+    def __init__(self, raw):
+        self.raw = raw
+        self.written = 0
+        self.closed = False
+
+    def write(self, data) -> int:
+        self.raw.write(data)
+        self.written += len(data)
+        return len(data)
+
+    def flush(self) -> None:
+        self.raw.flush()
+
+    def tell(self) -> int:
+        return self.written
+
+    def writable(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        """Flush, leaving standard output itself open (the interpreter closes it)."""
+        if not self.closed:
+            self.closed = True
+            self.raw.flush()
+
+
+def broken_pipe(path, kept: str) -> BrokenPipeError:
+    """
+    Return the error of a write to a pipe whose reader has gone (``--csv - | head``).
+
+    Not a :class:`RecordingError`: the command line ends quietly when the pipe is its own
+    standard output, as Unix tools do (``lv_aeroelastic.cli``), and says this line otherwise.
+    """
+    return BrokenPipeError(errno.EPIPE, f'writing {path} failed: Broken pipe; {kept}')
 
 
 def human_bytes(n: float) -> str:
@@ -124,6 +167,7 @@ class RunWriter:
 
     kind = ''
     closed = False
+    regular = False
     path: Path
 
     def __enter__(self) -> 'RunWriter':
@@ -147,13 +191,39 @@ class RunWriter:
         return self.path
 
     def _open(self, path: str | Path) -> None:
-        """Create the file as a pyarrow sink (CSV, Parquet); refuse with the reason."""
+        """
+        Create the file as a pyarrow sink (CSV, Parquet); refuse with the reason.
+
+        ``-`` is standard output. Only a regular file is ever cut back or removed after a
+        failure: a path such as ``/dev/stdout`` names a pipe or terminal that is not this
+        writer's to delete.
+        """
         import pyarrow as pa
         self.path = Path(path)
+        if is_stdout(path):
+            sys.stdout.flush()
+            self._sink = pa.PythonFile(_CountingStream(sys.stdout.buffer), mode='w')
+            self.regular = False
+            return
         try:
             self._sink = pa.OSFile(str(self.path), 'wb')
+            self.regular = stat.S_ISREG(os.stat(self.path).st_mode)
         except OSError as err:
             raise RecordingError(f'cannot create {self.path}: {_reason(err)}') from None
+
+    def remove(self) -> None:
+        """Remove the file this writer created (a regular file only; see :meth:`_open`)."""
+        if self.regular:
+            self.path.unlink(missing_ok=True)
+
+    def cut(self, size: int) -> None:
+        """Cut the file back to ``size`` bytes (0: remove it); a regular file only."""
+        if not self.regular:
+            return
+        if size:
+            os.truncate(self.path, size)
+        else:
+            self.path.unlink(missing_ok=True)
 
     def _finish(self) -> None:
         raise NotImplementedError

@@ -4,13 +4,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .run_common import _arrow, _close_quietly, _column_arrays, _reason, _strings, \
-    output_from_columns, RunWriter
+    broken_pipe, output_from_columns, RunWriter
 from ..core.simulation import Output, OUTPUT_COLUMNS
 from ..errors import RecordingError
 
@@ -114,10 +113,12 @@ class CsvRunWriter(RunWriter):
         self.rows += n
         self.last_time = float(block.time_s[-1])
 
-    def _fail(self, err: OSError) -> RecordingError:
+    def _fail(self, err: OSError) -> OSError:
         self.abort()
         kept = (f'kept {self.rows} whole rows (to t = {self.last_time:.6g} s)' if self.rows
                 else 'nothing was written')
+        if isinstance(err, BrokenPipeError):
+            return broken_pipe(self.path, kept)
         return RecordingError(f'writing {self.path} failed: {_reason(err)}; {kept}')
 
     def abort(self) -> None:
@@ -127,10 +128,7 @@ class CsvRunWriter(RunWriter):
         self.closed = True
         _close_quietly(self._writer, self._sink)  # the cut below repairs a failed flush
         try:
-            if self.good_bytes:
-                os.truncate(self.path, self.good_bytes)
-            else:
-                self.path.unlink(missing_ok=True)
+            self.cut(self.good_bytes)
         except OSError:
             pass
 

@@ -119,7 +119,7 @@ class ParquetRunWriter(RunWriter):
             return
         self.closed = True
         _close_quietly(self._writer, self._sink)
-        self.path.unlink(missing_ok=True)
+        self.remove()
 
     def _finish(self) -> None:
         """Write the footer."""

@@ -62,6 +62,8 @@ def check_space(estimates: dict, samples: int, rate_hz: float) -> None:
     """Refuse outputs that cannot fit: the free space of each file system, and a sanity cap."""
     per_device: dict[int, list] = {}
     for path, size in estimates.items():
+        if path.exists() and not path.is_file():
+            continue   # a pipe or device (/dev/stdout, a FIFO) takes no space of a disk
         folder = _existing_dir(path.parent)
         entry = per_device.setdefault(os.stat(folder).st_dev, [folder, 0.0, []])
         entry[1] += size

@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 
 from . import run_sizes
+from .outputs import is_stdout
 from ..core.simulation import BLOCK_SAMPLES, Output
 from ..errors import ParameterError, RecordingError
 from ..report import RunSummary
@@ -29,7 +30,7 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     Run ``sim`` once over ``duration`` s at ``rate`` Hz, streaming to the outputs given.
 
     Returns the summary (report.summarize's keys) plus the path of each output written
-    (``csv``, ``parquet``, ``bag``). Refuses up front (:func:`~.run_sizes.check_space`) an
+    (``csv``, ``parquet``, ``bag``; ``csv`` ``-`` is standard output). Refuses up front (:func:`~.run_sizes.check_space`) an
     output that cannot fit; a write error later raises :class:`RecordingError` after every
     output has been left readable (see :mod:`.runfiles`).
     """
@@ -42,11 +43,12 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     if bag:
         from .bags import unique_bag_path
         bag = unique_bag_path(bag)   # the folder the writer will create
-    if csv or parquet or bag:
-        run_sizes.check_space(run_sizes.estimate_bytes(sim, samples, duration, csv, parquet,
-                                                       bag), samples, rate)
+    file_csv = None if is_stdout(csv) else csv   # standard output takes no disk space
+    if file_csv or parquet or bag:
+        run_sizes.check_space(run_sizes.estimate_bytes(sim, samples, duration, file_csv,
+                                                       parquet, bag), samples, rate)
     from .outputs import check_file_target
-    for path, option in ((csv, 'csv'), (parquet, 'parquet')):
+    for path, option in ((file_csv, 'csv'), (parquet, 'parquet')):
         if path:
             check_file_target(path, option)
     if origin_ns is None:
@@ -115,7 +117,7 @@ def _close_all(writers, failed: bool = False) -> list[str]:
             if hasattr(w, 'discard'):
                 w.discard()
             else:
-                Path(w.path).unlink(missing_ok=True)
+                w.remove()
             continue
         try:
             w.close()

@@ -172,7 +172,15 @@ def main(argv: list[str] | None = None) -> int:
     add_parser(parser.add_subparsers(dest='command', required=True))
     args = parser.parse_args(['sweep'] + list(sys.argv[1:] if argv is None else argv))
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()   # a closed pipe shows here, not at interpreter exit
+        return status
+    except BrokenPipeError as err:
+        from ..cli import _quiet_broken_pipe, _stdout_gone
+        if _stdout_gone():
+            return _quiet_broken_pipe()
+        print(f'{PROG} sweep: error: {err.strerror or err}', file=sys.stderr)
+        return 2
     except (LvAeroelasticError, OSError) as err:
         message = str(err) if not isinstance(err, OSError) or not err.strerror else \
             f'{err.filename}: {err.strerror}'
