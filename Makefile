@@ -37,9 +37,10 @@ $(COMMAND): $(STAMP)
 
 venv: $(COMMAND)
 
-# make demo VEHICLE=config/vehicles/two_mode_example.yaml flies a vehicle file instead
+# make demo VEHICLE=config/vehicles/two_mode_example.yaml flies a vehicle file instead;
+# make demo HOLD=1 waits for Enter before the flight and keeps the live view up until Ctrl-C
 demo: $(COMMAND)
-	$(PY) tools/demo.py --out out $(if $(VEHICLE),--vehicle $(VEHICLE))
+	$(PY) tools/demo.py --out out $(if $(VEHICLE),--vehicle $(VEHICLE)) $(if $(HOLD),--hold)
 
 # the flight software closes the loop: lockstep runs without and with a bending notch
 hil: $(COMMAND)

@@ -9,7 +9,10 @@ loads engineer reads on the bench: the fairing deflection in mm with the regime 
 thresholds +-y_cr when the vehicle is known), each mode's coordinate (which mode carries the
 response), each IMU's rate and acceleration (the bending contribution and the published
 reading with its noise, where the run holds them), the forces at the fairing in N (flow state
-F0 xi and buffet), and the gimbal angles where engines are present (MODEL.md section 10).
+F0 xi and buffet), the gimbal angles of the engines that moved (MODEL.md section 10), and the
+flight's Mach where the caller has it. With the run's parameters the stable limit cycle of
+Eq. (30) is drawn as a level, and the largest response after the regime exit is marked with
+why it can exceed the regime's peak (MODEL.md section 3).
 
 Long runs are decimated for drawing only (:func:`decimate`: the minimum and the maximum of each
 of a few thousand buckets, so every peak stays visible); every number a caller reports comes
@@ -68,49 +71,160 @@ def _line(axis, t, y, **style):
     return axis.plot(td, yd, **style)[0]
 
 
-def plot_run(output, path: str, title: str = '', vehicle=None) -> str:
+def plot_run(output, path: str, title: str = '', vehicle=None, params=None,
+             inputs=None) -> str:
     """Write the run's PNG to ``path`` and return the path (see :func:`run_figure`)."""
-    fig, _ = run_figure(output, title, vehicle)
+    fig, _ = run_figure(output, title, vehicle, params, inputs)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def run_figure(output, title: str = '', vehicle=None):
+def run_figure(output, title: str = '', vehicle=None, params=None, inputs=None):
     """
     Return (figure, {panel name: axes}) for a run: the paper's panels or the vehicle's.
 
     ``vehicle`` (optional, the :class:`~lv_aeroelastic.core.vehicle.Vehicle` the run was made
     with) adds what the run's files do not carry: the thresholds +-y_cr, the forces in N
     (F0 xi) and, for a bag, each IMU's bending contribution from the recorded modal
-    coordinates. Without it the flow-state force is drawn in units of F0.
+    coordinates. Without it the flow-state force is drawn in units of F0. ``params`` (the
+    run's single-mode parameters, :func:`~lv_aeroelastic.core.vehicle.dominant_parameters`)
+    adds the stable limit cycle of Eq. (30) as a level. ``inputs`` ({name: (time_s, values)}
+    on the run's time base, e.g. a bag's Mach: :func:`~lv_aeroelastic.storage.runfiles.
+    read_inputs`) adds the flight panel. A panel with nothing to show (an engine never
+    gimballed, a quantity zero throughout) is left out.
     """
+    inputs = {k: v for k, v in (inputs or {}).items() if _has_signal(v[1])}
     if 'fairing_deflection_m' in output.extra:
-        return _vehicle_figure(output, title, vehicle)
-    return _paper_figure(output, title)
+        return _vehicle_figure(output, title, vehicle, params, inputs)
+    return _paper_figure(output, title, params, inputs)
 
 
-def _paper_figure(output, title: str):
+def _has_signal(y) -> bool:
+    """Whether a series holds anything to draw: a finite value other than zero."""
+    y = np.asarray(y, dtype=float)
+    return bool(y.size and np.any(np.isfinite(y) & (y != 0.0)))
+
+
+def limit_cycle(params) -> float:
+    """Eq. (30)'s stable limit cycle of the run's mode (NaN where there is none)."""
+    from .core import analytic
+    return analytic.limit_cycle_amplitude(params.frequency_hz, params.damping_ratio,
+                                          params.flow_lag_s, params.critical_deflection)
+
+
+def _entered(output, y: np.ndarray) -> np.ndarray:
+    """
+    ``y`` with NaN before the regime is first entered: the envelope starts there.
+
+    A bag's envelope may still read 0 at the first sample in the regime (the envelope message
+    of that tick follows the flow state's); those zeros are not drawn either.
+    """
+    active = output.regime_active.astype(bool)
+    y = np.array(y, dtype=float)
+    if not active.any():
+        y[:] = np.nan
+        return y
+    entry = int(np.argmax(active))
+    started = np.flatnonzero(y[entry:] != 0.0)
+    y[:entry + (int(started[0]) if started.size else y.size)] = np.nan
+    return y
+
+
+def _levels(axis, level: float, label: str, unit_scale: float = 1.0) -> None:
+    """Draw +-level as dashed horizontal lines, labelled once."""
+    if not math.isfinite(level):
+        return
+    for sign in (1.0, -1.0):
+        axis.axhline(sign * level * unit_scale, color='tab:purple', ls='-.', lw=1.1,
+                     label=label if sign > 0 else None)
+
+
+def _annotate_after_exit(axis, output, values, scale: float, unit: str, r_lc: float) -> None:
+    """Mark the peak in the regime and the larger one after the exit, with why."""
+    from .report import after_exit_peak
+    active = output.regime_active.astype(bool)
+    after = after_exit_peak(output, values)
+    if after is None:
+        return
+    z = np.abs(values)
+    k_in = int(np.flatnonzero(active)[np.argmax(z[active])])
+    t_in, peak_in = float(output.time_s[k_in]), float(z[k_in])
+    t_after, peak_after, _ = after
+    share = f' = {100 * peak_in / r_lc:.0f} % of the limit cycle' if math.isfinite(
+        r_lc) and r_lc > 0 else ''
+    arrow = {'arrowstyle': '->', 'color': '0.35', 'lw': 0.8}
+    axis.plot([t_in], [scale * values[k_in]], 'o', color='tab:orange', ms=6, zorder=5)
+    axis.annotate(f'peak in the regime {scale * peak_in:.3g}{unit}{share}',
+                  (t_in, scale * values[k_in]), xytext=(0.36, 0.84),
+                  textcoords='axes fraction', fontsize=8, arrowprops=arrow)
+    if peak_after <= peak_in:
+        return
+    k = int(np.searchsorted(output.time_s, t_after))
+    axis.plot([t_after], [scale * values[k]], 'o', color='tab:red', ms=6, zorder=5)
+    axis.annotate(f'largest {scale * peak_after:.3g}{unit}, {t_after - after[2]:.2g} s after '
+                  'the exit: in the regime the flow\nforce +-F0 held the swing off centre; '
+                  'once it ramps out, the mode\nswings freely about 0 with its amplitude at '
+                  'exit, buffet\nforcing it on (Ref. 3: it can exceed the regime\'s peak)',
+                  (t_after, scale * values[k]), xytext=(0.52, 0.06),
+                  textcoords='axes fraction', fontsize=8, arrowprops=arrow,
+                  bbox={'boxstyle': 'round', 'fc': 'white', 'ec': '0.7', 'alpha': 0.9})
+
+
+def _flight_panel(axis, inputs: dict, params=None) -> None:
+    """
+    Mach (and any other flight input) against time; a second quantity on its own axis.
+
+    With the run's parameters, Mach's regime edges (``mach_min``, ``mach_max``) are drawn.
+    """
+    names = list(inputs)
+    axis.set_ylabel(names[0].replace('_', ' '))
+    t, y = inputs[names[0]]
+    _line(axis, t, y, lw=1.0, color='tab:gray', label=names[0])
+    if names[0] == 'mach' and params is not None:
+        for level in (params.mach_min, params.mach_max):
+            axis.axhline(level, color=REGIME_COLOR, ls='--', lw=0.9)
+        axis.plot([], [], color=REGIME_COLOR, ls='--', lw=0.9,
+                  label=f'regime Mach {params.mach_min:g}-{params.mach_max:g}')
+        axis.legend(loc='upper left', fontsize=7)
+    for i, name in enumerate(names[1:]):
+        twin = axis.twinx()
+        _line(twin, *inputs[name], lw=1.0, color=f'C{i + 4}', label=name)
+        twin.set_ylabel(name.replace('_', ' '), color=f'C{i + 4}')
+
+
+def _paper_figure(output, title: str, params, inputs: dict):
     t = output.time_s
     intervals = output.regime_intervals()
-    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(11, 6.5),
-                                      gridspec_kw={'height_ratios': [3, 1.3]})
-    for axis in (top, bottom):
+    names = ['displacement', 'force'] + (['flight'] if inputs else [])
+    ratios = {'displacement': 3, 'force': 1.3, 'flight': 1.1}
+    fig, axes = plt.subplots(len(names), 1, sharex=True,
+                             figsize=(11, 6.5 + (1.6 if inputs else 0)),
+                             gridspec_kw={'height_ratios': [ratios[n] for n in names]})
+    panels = dict(zip(names, axes))
+    top, bottom = panels['displacement'], panels['force']
+    for axis in axes:
         _shade(axis, intervals)
     _line(top, t, output.displacement, lw=0.7, color='tab:blue', label='displacement z')
     _line(top, t, output.amplitude, lw=1.4, color='black', label='simulated amplitude (peaks)')
     _line(top, t, -output.amplitude, lw=1.4, color='black')
-    _line(top, t, output.envelope, ls='--', lw=1.4, color='tab:red',
+    envelope = _entered(output, output.envelope)
+    _line(top, t, envelope, ls='--', lw=1.4, color='tab:red',
           label='multiple-scales envelope r(t), Eq. 25')
-    _line(top, t, -output.envelope, ls='--', lw=1.4, color='tab:red')
+    _line(top, t, -envelope, ls='--', lw=1.4, color='tab:red')
+    r_lc = limit_cycle(params) if params is not None else math.nan
+    _levels(top, r_lc, f'stable limit cycle r_lc = {r_lc:.3g}, Eq. 30')
+    _annotate_after_exit(top, output, output.displacement, 1.0, '', r_lc)
     top.set_ylabel('z (normalized)')
     top.legend(loc='upper left', fontsize=8)
     top.set_title(title + ('  (shaded: flow-alternation regime)' if intervals else ''))
     _line(bottom, t, output.force, lw=0.8, color='tab:green')
     bottom.set_ylabel('force xi')
-    bottom.set_xlabel('time (s)')
+    if inputs:
+        _flight_panel(panels['flight'], inputs, params)
+    axes[-1].set_xlabel('time (s)')
     fig.tight_layout()
-    return fig, {'displacement': top, 'force': bottom}
+    return fig, panels
 
 
 def _modes(output) -> list[str]:
@@ -129,12 +243,15 @@ def _gimbals(output) -> list[str]:
     return [m.group(1) for m in map(_GIMBAL.match, output.extra) if m]
 
 
-def _vehicle_figure(output, title: str, vehicle):
+def _vehicle_figure(output, title: str, vehicle, params, inputs: dict):
     sensors = _sensors(output)
-    gimbals = _gimbals(output)
-    names = (['fairing_deflection', 'modes']
-             + [f'{s}_{kind}' for s in sensors for kind in ('rate', 'accel')]
-             + ['forces'] + (['gimbal'] if gimbals else []))
+    gimbals = [g for g in _gimbals(output) if _has_signal(output.extra[f'gimbal_{g}_rad'])]
+    bending = _bag_bending(output, vehicle, sensors)
+    imu = [f'{s}_{kind}' for s in sensors for kind in ('rate', 'accel')
+           if _imu_has_signal(output, s, kind, bending.get(s))]
+    forces = _has_signal(output.force) or _has_signal(output.extra.get('buffet_force', ()))
+    names = (['fairing_deflection', 'modes'] + imu + (['forces'] if forces else [])
+             + (['gimbal'] if gimbals else []) + (['flight'] if inputs else []))
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(12, 1.9 * len(names) + 1.2))
     axes = np.atleast_1d(axes)
     panels = dict(zip(names, axes))
@@ -142,7 +259,7 @@ def _vehicle_figure(output, title: str, vehicle):
     for axis in axes:
         _shade(axis, intervals)
     t = output.time_s
-    _deflection(panels['fairing_deflection'], output, vehicle)
+    _deflection(panels['fairing_deflection'], output, vehicle, params)
     panels['fairing_deflection'].set_title(
         title + ('  (shaded: flow-alternation regime)' if intervals else ''))
     axis = panels['modes']
@@ -150,11 +267,11 @@ def _vehicle_figure(output, title: str, vehicle):
         _line(axis, t, 1e3 * output.extra[f'q_{mode}'], lw=0.7, color=f'C{i}', label=mode)
     axis.set_ylabel('q_i (mm)')
     axis.legend(loc='upper left', fontsize=7, title='modal coordinates', title_fontsize=7)
-    bending = _bag_bending(output, vehicle, sensors)
     for sensor in sensors:
-        _imu_panels(panels[f'{sensor}_rate'], panels[f'{sensor}_accel'], output, sensor,
-                    vehicle, bending.get(sensor))
-    _forces(panels['forces'], output, vehicle)
+        _imu_panels(panels.get(f'{sensor}_rate'), panels.get(f'{sensor}_accel'), output,
+                    sensor, vehicle, bending.get(sensor))
+    if forces:
+        _forces(panels['forces'], output, vehicle)
     if gimbals:
         axis = panels['gimbal']
         for i, engine in enumerate(gimbals):
@@ -162,20 +279,30 @@ def _vehicle_figure(output, title: str, vehicle):
                   color=f'C{i}', label=engine)
         axis.set_ylabel('gimbal (deg)')
         axis.legend(loc='upper left', fontsize=7)
+    if inputs:
+        _flight_panel(panels['flight'], inputs, params)
     axes[-1].set_xlabel('time (s)')
     fig.tight_layout()
     return fig, panels
 
 
-def _deflection(axis, output, vehicle) -> None:
+def _deflection(axis, output, vehicle, params) -> None:
     t = output.time_s
-    _line(axis, t, 1e3 * output.extra['fairing_deflection_m'], lw=0.7, color='tab:blue',
-          label='fairing deflection y_f')
+    y = output.extra['fairing_deflection_m']
+    _line(axis, t, 1e3 * y, lw=0.7, color='tab:blue', label='fairing deflection y_f')
     if vehicle is not None:
         y_cr = 1e3 * vehicle.critical_deflection_m
         for level in (y_cr, -y_cr):
             axis.axhline(level, color='tab:red', ls=':', lw=0.9)
         axis.plot([], [], color='tab:red', ls=':', lw=0.9, label='+-y_cr (flow changes)')
+        if params is not None:
+            # the dominant mode's normalized z is y_f / y_s (MODEL.md section 7)
+            scale = 1e3 * vehicle.static_deflection_m
+            r_lc = limit_cycle(params)
+            _levels(axis, r_lc, f'limit cycle {scale * r_lc:.3g} mm (Eq. 30, dominant mode)',
+                    scale)
+            _annotate_after_exit(axis, output, y / vehicle.static_deflection_m, scale,
+                                 ' mm', r_lc)
     axis.set_ylabel('y_f (mm)')
     axis.legend(loc='upper left', fontsize=7)
 
@@ -225,6 +352,16 @@ def _bag_bending(output, vehicle, sensors) -> dict:
     return out
 
 
+def _imu_has_signal(output, sensor, kind, bending) -> bool:
+    """Whether an IMU's rate or acceleration panel would show anything."""
+    column = output.extra.get(f'{sensor}_{"rate_rad_s" if kind == "rate" else "accel_m_s2"}')
+    samples = output.imu.get(sensor)
+    reading = None if samples is None else (
+        samples.angular_velocity if kind == 'rate' else samples.linear_acceleration)
+    derived = None if bending is None else bending[0 if kind == 'rate' else 1]
+    return any(v is not None and _has_signal(v) for v in (column, reading, derived))
+
+
 def _imu_panels(rate_axis, accel_axis, output, sensor, vehicle, bending) -> None:
     t = output.time_s
     gyro_axis, accel_axis_index = _signal_axes(output, sensor, vehicle)
@@ -233,6 +370,8 @@ def _imu_panels(rate_axis, accel_axis, output, sensor, vehicle, bending) -> None
             (rate_axis, 'angular_velocity', f'{sensor}_rate_rad_s', gyro_axis, 'rad/s', 'rate'),
             (accel_axis, 'linear_acceleration', f'{sensor}_accel_m_s2', accel_axis_index,
              'm/s^2', 'accel')):
+        if axis is None:
+            continue
         if samples is not None and samples.time_s.size:
             _line(axis, samples.time_s, getattr(samples, key)[:, index], lw=0.5,
                   color='0.55', label=f'published reading ({"xyz"[index]}, with noise)')

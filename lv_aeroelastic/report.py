@@ -93,6 +93,92 @@ def _answer(params, samples: int, duration: float, intervals: list, peak, peak_i
     }
 
 
+def after_exit_peak(output, values=None):
+    """
+    Return (time, |value|, exit time) of the largest response after the last regime exit.
+
+    ``values`` defaults to the displacement z. The exit time is the first sample outside the
+    regime. None when the run never left the regime or holds no sample after its exit.
+    """
+    values = np.abs(output.displacement if values is None else np.asarray(values))
+    active = output.regime_active.astype(bool)
+    if not active.any():
+        return None
+    last = int(np.flatnonzero(active)[-1])
+    if last + 1 >= active.size:
+        return None
+    k = last + 1 + int(np.nanargmax(values[last + 1:]))
+    return float(output.time_s[k]), float(values[k]), float(output.time_s[last + 1])
+
+
+def after_exit(output, params) -> dict:
+    """
+    Return the response after the regime exit (MODEL.md section 3), JSON-ready.
+
+    Outside the regime the flow force ramps out over dt_lag and the mode rings down freely
+    about z = 0 (with buffet, still forced), so the largest |z| after the exit follows the
+    amplitude of free vibration at exit, ``hypot(z, z' / w)``, not the peaks inside the regime:
+    there the force +-F0 held the oscillation's centre off zero. Ref. 3 notes it can exceed
+    the limit cycle.
+    """
+    found = after_exit_peak(output)
+    if found is None:
+        return {'peak_response_after_exit': None, 'peak_after_exit_time_s': None,
+                'regime_exit_time_s': None, 'free_amplitude_at_exit': None}
+    t_peak, peak, t_exit = found
+    k = int(np.searchsorted(output.time_s, t_exit))
+    w = 2.0 * math.pi * params.frequency_hz
+    return {'peak_response_after_exit': peak, 'peak_after_exit_time_s': t_peak,
+            'regime_exit_time_s': t_exit,
+            'free_amplitude_at_exit': _number(math.hypot(output.displacement[k],
+                                                         output.velocity[k] / w))}
+
+
+#: the unit of the normalized displacement z (Eq. 1; a vehicle's: the fairing deflection over
+#: its static deflection y_s, MODEL.md section 7)
+Z_UNIT = 'z (static deflections)'
+#: unit and meaning of each key of a run's summary (``make demo``'s summary.json)
+FIELDS = {
+    'duration_s': ('s', 'length of the recorded run'),
+    'samples': ('', 'number of displacement samples'),
+    'regime_intervals_s': ('s', '[entry, exit] times of each stretch in the flow-alternation '
+                                'regime (MODEL.md section 3), from the run start'),
+    'time_in_regime_s': ('s', 'total time in the regime'),
+    'peak_response_in_regime': (Z_UNIT, 'largest |z| inside the regime: the headline'),
+    'peak_response': (Z_UNIT, 'largest |z| over the whole run (often after the exit)'),
+    'final_amplitude': (Z_UNIT, 'simulated amplitude (last peak |z|) at the end of the run'),
+    'limit_cycle': (Z_UNIT, 'stable limit cycle amplitude r_lc, Eq. 30 (null: none exists)'),
+    'peak_over_limit_cycle': ('1', 'peak_response_in_regime / limit_cycle'),
+    'peak_response_after_exit': (Z_UNIT, 'largest |z| after the last regime exit (Ref. 3: can '
+                                      'exceed the limit cycle)'),
+    'peak_after_exit_time_s': ('s', 'time of peak_response_after_exit'),
+    'regime_exit_time_s': ('s', 'first sample outside the regime after the last stretch'),
+    'free_amplitude_at_exit': (Z_UNIT, "hypot(z, z'/w) at the exit: the amplitude of the free "
+                                    'ring-down that follows'),
+    'vehicle': ('', 'vehicle file flown (null: the parameters file\'s single mode)'),
+    'buffet': ('', 'buffet excitation (MODEL.md section 8): seed, rate_hz (samples/s), rms '
+                   'and PSD in "unit" (F0: normalized, N: a vehicle), psd_frequency_hz (Hz), '
+                   'psd (unit^2/Hz), the RMS scale against mach'),
+    'bag': ('', 'the run\'s bag folder'),
+    'plot': ('', 'the run\'s picture'),
+    'eq48_time_in_regime_s': ('s', 'time in the regime at 1 g, Eq. 48'),
+    'eq25_envelope_at_exit_from_z_ic': (Z_UNIT, 'multiple-scales envelope (Eq. 25) after '
+                                             'time_in_regime_s, started from the initial '
+                                             'condition (0: at rest)'),
+    'effective_damping_at_entry': ('1', 'effective damping ratio at the initial amplitude, '
+                                        'Eqs. 39-42'),
+    'unstable_limit_cycle': (Z_UNIT, 'unstable limit cycle amplitude, Eq. 31: above it the '
+                                  'flow alternations grow'),
+}
+
+
+def describe(summary: dict) -> dict:
+    """Return ``{'units': ..., 'meaning': ...}`` for the keys of ``summary`` in :data:`FIELDS`."""
+    keys = [k for k in summary if k in FIELDS]
+    return {'units': {k: FIELDS[k][0] for k in keys},
+            'meaning': {k: FIELDS[k][1] for k in keys}}
+
+
 def summarize(output, params) -> dict:
     """Return the loads analyst's answer: peak response in the regime against the limit cycle."""
     active = output.regime_active.astype(bool)

@@ -219,3 +219,44 @@ def read_bag_run(path: str | Path) -> Output:
                   *[c if c is not None else nan for c in columns],
                   regime.astype(float), extra=extra, effort=effort, imu=imu,
                   joint_names=names)
+
+
+def read_inputs(path: str | Path, names=('mach',)) -> dict:
+    """
+    Return flight inputs a bag recorded: {name: (time_s, values)}, in the order of ``names``.
+
+    Scalar (Float64) rows of the inputs table (:data:`.inputs.INPUTS`) named in ``names`` whose
+    topic the bag holds, on :func:`read_bag_run`'s time base (log times from the first
+    displacement message), in the topic's units.
+    """
+    from .bags import Decoder, read_bag
+    from .inputs import INPUTS
+    contents = read_bag(Path(path))
+    decode = Decoder(contents)
+    wanted = {}
+    for spec in sorted(INPUTS, key=lambda row: (names.index(row.name)
+                                                if row.name in names else len(names))):
+        if spec.name in names and spec.type_name == interface.FLOAT64 and spec.bag_topic:
+            for topic in contents.types:
+                if topic.rsplit('/', 1)[-1] == spec.bag_topic:
+                    wanted[topic] = spec.name
+    series = {topic: ([], []) for topic in wanted}
+    origin = None
+    for topic, log_ns, _, data in contents.messages:
+        if origin is None and topic.rsplit('/', 1)[-1] == 'displacement':
+            origin = log_ns
+        if topic in series:
+            series[topic][0].append(log_ns)
+            series[topic][1].append(data)
+    if origin is None:
+        raise RecordingError(f'{path}: no displacement messages')
+    out = {}
+    for topic, name in wanted.items():
+        times, payloads = series[topic]
+        if not payloads:
+            continue
+        values = parse_float64(payloads)
+        if values is None:
+            values = np.array([decode(topic, p).data for p in payloads], dtype=float)
+        out[name] = ((np.array(times, dtype=np.int64) - origin) * 1e-9, values)
+    return out

@@ -33,7 +33,7 @@ _HOME = {
     'cdr_layouts': ('FixedLayout', 'float64_array', 'float64_payloads', 'imu_covariances',
                     'imu_layout', 'joint_layout', 'parse_float64'),
     'run_bag': ('BAG_PIECE', 'BagRunWriter', 'RUN_CHUNK_SIZE', 'write_bag'),
-    'run_bag_read': ('read_bag_run', 'read_changes'),
+    'run_bag_read': ('read_bag_run', 'read_changes', 'read_inputs'),
     'run_common': ('human_bytes', 'RunWriter'),
     'run_csv': ('CSV_BATCH', 'CsvRunWriter', 'float_text', 'read_csv', 'write_csv'),
     'run_parquet': ('PARQUET_COMPRESSION', 'ParquetRunWriter', 'read_parquet',
