@@ -9,9 +9,11 @@ IMUs noiseless so the bench is deterministic) through a subsonic hold (Mach 0.6:
 flow-alternation regime, so the loop alone decides whether a bending mode grows): once with
 the bare rate loop, once with the second-order notch at the first bending frequency. Both
 runs are recorded; ``out/hil.png`` shows them side by side (gyro, fairing deflection, gimbal
-angle) and the first mode's growth rate is printed, measured from the recording and predicted
-by the linearized closed loop (:func:`predicted_growth`, an eigenvalue problem that shares no
-code with the solver).
+angle, and the first mode's amplitude on a log scale with its fitted rate), and the first
+mode's growth rate is printed, measured from the recording and predicted by the linearized
+closed loop (:func:`predicted_growth`, an eigenvalue problem that shares no code with the
+solver), with each run's simulated time, its wall time from frame 0 and their ratio, the
+real-time factor.
 
 Why the gain makes the outcome physical. The loop commands delta_c = K omega with omega the
 forward IMU's gyro, sum_i phi_i'(x_s) q_i'. Mode i then feels the force
@@ -40,6 +42,7 @@ import argparse
 import math
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -56,6 +59,7 @@ FLIGHT = ROOT / 'config' / 'flights' / 'subsonic_hold.csv'
 GAIN = 0.3            # rad/(rad/s), see the module docstring
 FRAME_HZ = 400.0      # the IMUs' rate: one reading per frame
 NOTCH = {'depth': 0.02, 'width': 0.5}
+SETTLE_S = 1.0        # s: the growth rates are fitted after the loop's start-up transient
 
 
 def ros_env() -> dict:
@@ -126,10 +130,26 @@ def mode_amplitude(run, vehicle, index: int = 0) -> np.ndarray:
     return np.hypot(q, qd / w)
 
 
-def growth_rate(t: np.ndarray, amplitude: np.ndarray, settle_s: float = 1.0) -> float:
-    """Least-squares slope of ln(amplitude) after ``settle_s`` (1/s; > 0 grows)."""
+def growth_fit(t: np.ndarray, amplitude: np.ndarray,
+               settle_s: float = SETTLE_S) -> tuple[float, float]:
+    """Least-squares (slope, intercept) of ln(amplitude) after ``settle_s`` (1/s; > 0 grows)."""
     keep = (t >= settle_s) & (amplitude > 0.0)
-    return float(np.polyfit(t[keep], np.log(amplitude[keep]), 1)[0])
+    slope, intercept = np.polyfit(t[keep], np.log(amplitude[keep]), 1)
+    return float(slope), float(intercept)
+
+
+def growth_rate(t: np.ndarray, amplitude: np.ndarray, settle_s: float = SETTLE_S) -> float:
+    """Least-squares slope of ln(amplitude) after ``settle_s`` (1/s; > 0 grows)."""
+    return growth_fit(t, amplitude, settle_s)[0]
+
+
+def lockstep_timing(node_output: str) -> tuple[float, float, float] | None:
+    """(simulated s, wall s since frame 0, real-time factor) from the node's closing line."""
+    match = re.search(r'real-time factor ([0-9.e+-]+|nan) \(([0-9.e+-]+) s simulated in '
+                      r'([0-9.e+-]+|nan) s wall since frame 0\)', node_output)
+    if match is None:
+        return None
+    return float(match.group(2)), float(match.group(3)), float(match.group(1))
 
 
 def predicted_growth(vehicle, gain: float, notch_hz: float | None, sensor: str = 'imu_fwd',
@@ -185,27 +205,81 @@ def predicted_growth(vehicle, gain: float, notch_hz: float | None, sensor: str =
     return [float(poles[np.argmin(np.abs(poles - 1j * w[i]))].real) for i in range(n)]
 
 
-def plot(runs: dict, vehicle, path: Path) -> None:
-    """Gyro, fairing deflection and gimbal angle of each run, side by side."""
+def hil_figure(runs: dict, vehicle):
+    """
+    Return the figure of the runs side by side, one row per quantity on a shared y axis.
+
+    ``runs`` maps a title to (run, growth rate fitted, linearized rate). Rows: the forward
+    gyro, the fairing deflection, the gimbal angle, and the first mode's amplitude
+    ``hypot(q, q'/w)`` on a log scale with its fitted exponential (a straight line there), so
+    growth and decay read at a glance. The first second is the loop's start-up (annotated).
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(3, len(runs), figsize=(6 * len(runs), 8), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(4, len(runs), figsize=(6.5 * len(runs), 10.5), sharex=True,
+                             sharey='row', squeeze=False)
     engine = vehicle.engines[0].name
-    for col, (title, (run, sigma)) in enumerate(runs.items()):
+    first = vehicle.modes[0]
+    for col, (title, (run, sigma, predicted)) in enumerate(runs.items()):
+        gyro, deflection, gimbal, envelope = axes[:, col]
         imu = run.imu['imu_fwd']
-        axes[0, col].plot(imu.time_s, imu.angular_velocity[:, 1], lw=0.7)
-        axes[0, col].set_ylabel('imu_fwd gyro (rad/s)')
-        axes[0, col].set_title(f'{title}: first mode growth {sigma:+.3f} 1/s')
-        axes[1, col].plot(run.time_s, run.extra['fairing_deflection_m'] * 1e3, lw=0.7)
-        axes[1, col].set_ylabel('fairing deflection (mm)')
-        axes[2, col].plot(run.time_s, np.degrees(run.extra[f'gimbal_{engine}_rad']), lw=0.7)
-        axes[2, col].set_ylabel(f'gimbal {engine} (deg)')
-        axes[2, col].set_xlabel('time (s)')
+        gyro.plot(imu.time_s, imu.angular_velocity[:, 1], lw=0.7)
+        gyro.set_title(f'{title}: first mode {"grows" if sigma > 0 else "decays"} '
+                       f'{sigma:+.3f} 1/s')
+        deflection.plot(run.time_s, run.extra['fairing_deflection_m'] * 1e3, lw=0.7)
+        gimbal.plot(run.time_s, np.degrees(run.extra[f'gimbal_{engine}_rad']), lw=0.7)
+        amplitude = mode_amplitude(run, vehicle)
+        slope, intercept = growth_fit(run.time_s, amplitude)
+        envelope.semilogy(run.time_s, amplitude * 1e3, lw=1.0, color='black',
+                          label=f"{first.name} amplitude hypot(q, q'/w)")
+        fit = run.time_s >= SETTLE_S
+        envelope.semilogy(run.time_s[fit], 1e3 * np.exp(intercept + slope * run.time_s[fit]),
+                          ls='--', lw=1.6, color='tab:red',
+                          label=f'fit after {SETTLE_S:g} s: {slope:+.3f} 1/s '
+                                f'(linearized loop {predicted:+.3f} 1/s)')
+        envelope.legend(loc='upper left', fontsize=8)
+        envelope.set_xlabel('time (s)')
         for ax in axes[:, col]:
-            ax.grid(alpha=0.3)
+            ax.grid(alpha=0.3, which='both')
+            ax.axvspan(0.0, SETTLE_S, color='0.85', alpha=0.5, lw=0)
+        if col == len(runs) - 1:
+            _explain_start(gimbal, run, engine, first)
+    axes[0, 0].set_ylabel('imu_fwd gyro (rad/s)')
+    axes[1, 0].set_ylabel('fairing deflection (mm)')
+    axes[2, 0].set_ylabel(f'gimbal {engine} (deg)')
+    axes[3, 0].set_ylabel(f'{first.name} amplitude (mm, log)')
+    from matplotlib.ticker import FuncFormatter
+    axes[3, 0].yaxis.set_major_formatter(FuncFormatter(lambda y, _: f'{y:g}'))
+    axes[3, 0].yaxis.set_minor_formatter(FuncFormatter(
+        lambda y, _: f'{y:g}' if f'{y:.0e}'[0] in '235' else ''))
     fig.tight_layout()
+    return fig
+
+
+def _explain_start(axis, run, engine: str, mode) -> None:
+    """Annotate the start-up transient of a run's gimbal (the grey first second)."""
+    t = run.time_s
+    angle = np.degrees(run.extra[f'gimbal_{engine}_rad'])
+    early, late = angle[t < SETTLE_S], angle[t >= SETTLE_S]
+    k = int(np.argmax(np.abs(early)))
+    tau = 1.0 / (NOTCH['width'] * 2.0 * math.pi * mode.frequency_hz)
+    axis.annotate(
+        f'grey, the loop\'s start-up: the gimbal swings to {early[k]:+.3f} deg, then holds\n'
+        f'within {np.abs(late).max():.3f} deg. The first mode is released from its initial\n'
+        f'deflection at t = 0, and the notch, starting from rest, passes the\n'
+        f'onset of its {mode.frequency_hz:g} Hz until its poles\' transient decays '
+        f'(1/(zeta_p w_n)\n= {tau:.2f} s); then it cuts that frequency to '
+        f'{100 * NOTCH["depth"] / NOTCH["width"]:.0f} %. Rates are fitted after {SETTLE_S:g} s.',
+        (t[k], early[k]), xytext=(0.22, 0.60), textcoords='axes fraction', fontsize=8,
+        arrowprops={'arrowstyle': '->', 'color': '0.35', 'lw': 0.8},
+        bbox={'boxstyle': 'round', 'fc': 'white', 'ec': '0.7', 'alpha': 0.9})
+
+
+def plot(runs: dict, vehicle, path: Path) -> None:
+    """Write :func:`hil_figure` to ``path``."""
+    import matplotlib.pyplot as plt
+    fig = hil_figure(runs, vehicle)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -237,18 +311,22 @@ def main() -> int:
         text, _ = run_lockstep(bag, node_args(Path(args.vehicle).resolve(), FLIGHT,
                                               args.duration, bag),
                                fsw_args(args.gain, notch), env)
-        wall = time.monotonic() - start
+        total = time.monotonic() - start
         run = read_run(bag)
         sigma = growth_rate(run.time_s, mode_amplitude(run, vehicle))
         predicted = predicted_growth(vehicle, args.gain, notch)[0]
-        runs[label] = (run, sigma)
+        runs[label] = (run, sigma, predicted)
         verdict = 'GROWS (unstable)' if sigma > 0 else 'decays (stable)'
         print(f'[hil] {label}: first mode {first.name} ({first.frequency_hz:g} Hz) {verdict}: '
-              f'{sigma:+.3f} 1/s recorded, {predicted:+.3f} 1/s linearized; '
-              f'{args.duration:g} s in {wall:.1f} s wall', flush=True)
-        for line in text.splitlines():
-            if 'real-time factor' in line:
-                print('[hil]   ' + line.split(': ', 1)[-1].strip(), flush=True)
+              f'{sigma:+.3f} 1/s recorded (ln of its amplitude fitted after {SETTLE_S:g} s), '
+              f'{predicted:+.3f} 1/s linearized', flush=True)
+        timing = lockstep_timing(text)
+        if timing is not None:
+            simulated, wall, factor = timing
+            print(f'[hil]   {simulated:g} s simulated in {wall:.2f} s wall from frame 0 to the '
+                  f'last: real-time factor {factor:.3g} (= {simulated:g} / {wall:.2f}); '
+                  f'{total:.1f} s wall in all, with the processes\' start, discovery and '
+                  'closing the bag', flush=True)
     png = out / 'hil.png'
     plot(runs, vehicle, png)
     print(f'[hil] {png}')

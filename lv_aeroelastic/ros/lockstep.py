@@ -84,11 +84,15 @@ class Lockstep:
         """Return the current frame's time (ns)."""
         return self.frame_ns(max(self.frame, 0))
 
-    def real_time_factor(self) -> float:
-        """Return the simulated seconds per wall second since frame 0."""
+    def wall_s(self) -> float:
+        """Return the wall seconds since frame 0 (NaN before it)."""
         if self.started_wall is None:
             return math.nan
-        wall = time.monotonic() - self.started_wall
+        return time.monotonic() - self.started_wall
+
+    def real_time_factor(self, wall: float | None = None) -> float:
+        """Return the simulated seconds per wall second since frame 0 (or per ``wall``)."""
+        wall = self.wall_s() if wall is None else wall
         return self.t_ns * 1e-9 / wall if wall > 0 else math.nan
 
     # the loop -----------------------------------------------------------------------------
@@ -171,8 +175,10 @@ class Lockstep:
             self.rt.publish_outputs(t_ns)
         duration = self.rt.params.duration_s
         if duration > 0.0 and t_ns * 1e-9 >= duration:
+            wall = self.wall_s()
             self.rt.finish(f'lockstep: {j} frames, real-time factor '
-                           f'{self.real_time_factor():.3g}')
+                           f'{self.real_time_factor(wall):.3g} ({t_ns * 1e-9:.6g} s simulated '
+                           f'in {wall:.4g} s wall since frame 0)')
 
     def answer(self, stamp_ns: int, angles: dict, command) -> bool:
         """
