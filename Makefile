@@ -3,6 +3,7 @@
 #   make test   the whole test suite
 #   make hil    flight software in lockstep: rate loop without and with a bending notch
 #   make bench  benchmarks (reported, not asserted)
+#   make pictures  docs/vehicle_run.png, drawn by the commands the docs name
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -18,7 +19,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 # the source tree is importable as is; `colcon build` installs it the ROS way
 export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: all venv demo hil test bench lint clean
+.PHONY: all venv demo hil test bench pictures lint clean
 
 all: test
 
@@ -51,6 +52,10 @@ test: $(COMMAND)
 
 bench: $(COMMAND)
 	$(PY) tools/bench.py
+
+# the documentation's pictures, redrawn by the commands the documents name
+pictures: $(COMMAND)
+	$(PY) tools/pictures.py
 
 lint: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test/test_flake8.py test/test_pep257.py test/test_copyright.py

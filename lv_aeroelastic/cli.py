@@ -35,7 +35,7 @@ def parameters_from(args):
     from .core.params import make_parameters, parse_assignments
     from .storage.config import load_params_file
     values = load_params_file(args.params) if args.params else {}
-    values.update(parse_assignments(args.set or []))
+    values.update(parse_assignments(getattr(args, 'set', None) or []))
     return make_parameters(values)
 
 
@@ -161,13 +161,24 @@ def cmd_plot(args) -> int:
     if output.time_s.size == 0:
         raise RecordingError(f'{args.run} holds no samples: nothing to plot')
     target = args.out if args.out is not None else str(Path(args.run).with_suffix('.png'))
-    check_outputs({'--out': target}, [args.run, args.vehicle])
+    check_outputs({'--out': target}, [args.run, args.vehicle, args.params])
     from matplotlib.backend_bases import FigureCanvasBase
     formats = FigureCanvasBase.get_supported_filetypes()
     if Path(target).suffix.lower().lstrip('.') not in formats:
         raise ParameterError(f'--out {target}: the picture needs a file type matplotlib '
                              f'writes ({", ".join("." + f for f in sorted(formats))})')
-    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle_from(args))
+    vehicle = vehicle_from(args)
+    params = None
+    if args.params or vehicle is not None:   # a vehicle run without --params had the defaults
+        from .core.vehicle import dominant_parameters
+        params = dominant_parameters(parameters_from(args), vehicle)
+    inputs = None
+    from .storage.flights import is_bag
+    if is_bag(args.run):
+        from .storage.runfiles import read_inputs
+        inputs = read_inputs(args.run)
+    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle, params=params,
+             inputs=inputs)
     print(target)
     return 0
 
@@ -262,6 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('run')
     p.add_argument('--vehicle', help='the vehicle file of the run: thresholds, forces in N, '
                    "a bag's IMU bending contributions")
+    p.add_argument('--params', help="the run's parameters file: the limit cycle (Eq. 30) "
+                   "and the regime's Mach edges (with --vehicle, default: the defaults)")
     p.add_argument('--out', help='PNG to write (default: beside the run)')
     p.set_defaults(func=cmd_plot)
 

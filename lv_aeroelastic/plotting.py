@@ -94,7 +94,10 @@ def run_figure(output, title: str = '', vehicle=None, params=None, inputs=None):
     read_inputs`) adds the flight panel. A panel with nothing to show (an engine never
     gimballed, a quantity zero throughout) is left out.
     """
-    inputs = {k: v for k, v in (inputs or {}).items() if _has_signal(v[1])}
+    end = output.time_s[-1] if output.time_s.size else 0.0
+    inputs = {k: (np.asarray(t)[np.asarray(t) <= end], np.asarray(v)[np.asarray(t) <= end])
+              for k, (t, v) in (inputs or {}).items()}   # drawn over the run's time only
+    inputs = {k: v for k, v in inputs.items() if _has_signal(v[1])}
     if 'fairing_deflection_m' in output.extra:
         return _vehicle_figure(output, title, vehicle, params, inputs)
     return _paper_figure(output, title, params, inputs)
@@ -162,12 +165,13 @@ def _annotate_after_exit(axis, output, values, scale: float, unit: str, r_lc: fl
         return
     k = int(np.searchsorted(output.time_s, t_after))
     axis.plot([t_after], [scale * values[k]], 'o', color='tab:red', ms=6, zorder=5)
+    buffet = ', buffet forcing it on' if _has_signal(output.extra.get('buffet_force', ())) else ''
     axis.annotate(f'largest {scale * peak_after:.3g}{unit}, {t_after - after[2]:.2g} s after '
-                  'the exit: in the regime the flow\nforce +-F0 held the swing off centre; '
-                  'once it ramps out, the mode\nswings freely about 0 with its amplitude at '
-                  'exit, buffet\nforcing it on (Ref. 3: it can exceed the regime\'s peak)',
-                  (t_after, scale * values[k]), xytext=(0.52, 0.06),
-                  textcoords='axes fraction', fontsize=8, arrowprops=arrow,
+                  'the exit: the flow force (which held the swing off\ncentre) ramps out and '
+                  f'the mode swings freely about 0 with its amplitude at exit{buffet}\n'
+                  "(MODEL.md section 3, Ref. 3: it can exceed the regime's peak)",
+                  (t_after, scale * values[k]), xytext=(0.40, 0.04),
+                  textcoords='axes fraction', fontsize=7.5, arrowprops=arrow,
                   bbox={'boxstyle': 'round', 'fc': 'white', 'ec': '0.7', 'alpha': 0.9})
 
 
@@ -252,7 +256,8 @@ def _vehicle_figure(output, title: str, vehicle, params, inputs: dict):
     forces = _has_signal(output.force) or _has_signal(output.extra.get('buffet_force', ()))
     names = (['fairing_deflection', 'modes'] + imu + (['forces'] if forces else [])
              + (['gimbal'] if gimbals else []) + (['flight'] if inputs else []))
-    fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(12, 1.9 * len(names) + 1.2))
+    fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(12, 1.9 * len(names) + 2.2),
+                             gridspec_kw={'height_ratios': [1.8] + [1] * (len(names) - 1)})
     axes = np.atleast_1d(axes)
     panels = dict(zip(names, axes))
     intervals = output.regime_intervals()

@@ -5,7 +5,7 @@
 
     lv_aeroelastic sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS] [--cases N]
                          [--seed S] [--solver auto|scalar|batch] [--resume | --overwrite]
-    lv_aeroelastic sweep rerun DIR CASE --out BAG_DIR [--csv OUT.csv]
+    lv_aeroelastic sweep rerun DIR CASE --out BAG_DIR [--csv OUT.csv] [--no-plot]
 
 The main command line adds the subcommand with :func:`add_parser`; heavy libraries (pyarrow,
 dask, matplotlib) are imported only when a command runs.
@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+import sys
 
 from ..errors import ParameterError
 
@@ -49,7 +50,8 @@ def add_parser(subparsers):
     p.add_argument('--csv', help='rerun: also write the case as a run CSV')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     p.add_argument('--no-plot', action='store_true',
-                   help='no sweep.png (the table and summary only: scripted sweeps)')
+                   help='no sweep.png (the table and summary only: scripted sweeps); rerun: '
+                        'no BAG_DIR.png')
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -66,7 +68,8 @@ def cmd_sweep(args) -> int:
                                      'rerun')
         if args.resume or args.overwrite:
             raise ParameterError('--resume and --overwrite do not apply to sweep rerun')
-        return cmd_rerun(args.target[1], args.target[2], args.out, args.csv)
+        return cmd_rerun(args.target[1], args.target[2], args.out, args.csv,
+                         plot=not args.no_plot)
     if len(args.target) != 1:
         raise ParameterError(f'usage: sweep {USAGE}, got {" ".join(args.target)}')
     if args.csv:
@@ -122,12 +125,19 @@ def _matches(answers: dict, row: dict) -> bool:
     return answers.get('status') == row.get('status')
 
 
-def cmd_rerun(folder: str, case_text: str, out: str, csv: str | None) -> int:
+def _beside(folder: str, suffix: str) -> Path:
+    """``BAG_DIR`` + ``suffix``: a file beside a folder (its name's dots kept)."""
+    path = Path(folder)
+    return path.with_name(path.name + suffix)
+
+
+def cmd_rerun(folder: str, case_text: str, out: str, csv: str | None, plot: bool = True) -> int:
     """
     Rebuild case CASE from DIR/spec.yaml, run it through the scalar path, write bag and CSV.
 
     The outputs are sampled at the case's ``rate_hz``; the answers (printed as JSON) come from
-    the event solution as in the sweep, so they equal the case's Parquet row.
+    the event solution as in the sweep, so they equal the case's Parquet row. With ``plot``
+    the case's picture goes beside the bag (``BAG_DIR.png``), titled with its dispersed values.
     """
     from .spec import SweepSpec
     from ..core.case import simulate_case
@@ -156,17 +166,23 @@ def cmd_rerun(folder: str, case_text: str, out: str, csv: str | None) -> int:
     result['bag'] = str(write_bag(out, run.output, params, run.flight))
     if csv:
         result['csv'] = str(write_csv(run.output, csv))
+    if plot:
+        from .plot import plot_rerun
+        from ..core.vehicle import dominant_parameters
+        result['plot'] = plot_rerun(_beside(result['bag'], '.png'), run, folder_path,
+                                    case, built.values, vehicle=built.vehicle,
+                                    params=dominant_parameters(params, built.vehicle))
     row = _row(folder_path, case)
     result['matches_row'] = None if row is None else _matches(run.answers, row)
+    from ..storage.outputs import is_stdout
     print(json.dumps(result, indent=2, default=lambda x: None if isinstance(x, float) and
-                     math.isnan(x) else str(x)))
+                     math.isnan(x) else str(x)), file=sys.stderr if is_stdout(csv) else sys.stdout)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``sweep`` as its own command (until the main command line adds it)."""
     import argparse
-    import sys
     from ..errors import LvAeroelasticError
     parser = argparse.ArgumentParser(prog=PROG)
     add_parser(parser.add_subparsers(dest='command', required=True))

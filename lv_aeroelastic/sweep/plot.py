@@ -277,3 +277,26 @@ def _fig10(plt, table, spec, ok):
                  + '; '.join(ratios[-3:]), fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def rerun_title(folder, case: int, values: dict, per_line: int = 3) -> str:
+    """Title of a rerun case's picture: the sweep, the case and its dispersed values."""
+    items = [f'{name} = {value:.4g}' if isinstance(value, float) else f'{name} = {value}'
+             for name, value in values.items()]
+    lines = [', '.join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return '\n'.join([f'sweep {Path(folder).name}, case {case}'] + lines)
+
+
+def plot_rerun(path, run, folder, case: int, values: dict, vehicle=None, params=None) -> str:
+    """
+    Draw a rerun case (:func:`~lv_aeroelastic.core.case.simulate_case`) to ``path``.
+
+    The run's picture (:func:`lv_aeroelastic.plotting.run_figure`: the limit cycle with
+    ``params``, the flight's Mach) titled by :func:`rerun_title`.
+    """
+    from ..plotting import plot_run
+    flight = run.flight
+    inputs = ({'mach': (np.asarray(flight.time_s), np.asarray(flight.mach))}
+              if flight is not None and len(flight.time_s) else None)
+    return plot_run(run.output, str(path), title=rerun_title(folder, case, values),
+                    vehicle=vehicle, params=params, inputs=inputs)
