@@ -45,11 +45,15 @@ OUTPUTS = ('/displacement', '/force', '/envelope', '/amplitude', '/bending_mode'
 TOL = 1e-9
 
 
+NODE_OUTPUT = {}   # each run's node output, by name
+
+
 def lockstep(tmp: Path, name: str, notch: bool, busy: bool = False) -> Path:
     bag = tmp / name
-    hil.run_lockstep(bag, hil.node_args(hil.VEHICLE, hil.FLIGHT, DURATION, bag),
-                     hil.fsw_args(hil.GAIN, VEHICLE.modes[0].frequency_hz if notch else None),
-                     timeout=300, busy=busy)
+    NODE_OUTPUT[name], _ = hil.run_lockstep(
+        bag, hil.node_args(hil.VEHICLE, hil.FLIGHT, DURATION, bag),
+        hil.fsw_args(hil.GAIN, VEHICLE.modes[0].frequency_hz if notch else None),
+        timeout=300, busy=busy)
     return bag
 
 
@@ -97,6 +101,14 @@ def test_bare_loop_drives_the_first_mode_and_the_notch_stabilizes_it(runs):
     # without the notch the gimbal is moving: the loop is closed, not idle
     run = read_run(runs['plain'])
     assert np.abs(run.extra['gimbal_main_rad']).max() > 1e-3
+
+
+def test_node_reports_simulated_time_wall_time_and_their_ratio(runs):
+    """The closing line's real-time factor is its simulated time over its wall time."""
+    for name in runs:
+        simulated, wall, factor = hil.lockstep_timing(NODE_OUTPUT[name])
+        assert simulated == pytest.approx(DURATION)
+        assert factor == pytest.approx(simulated / wall, rel=1e-3)
 
 
 def test_a_lockstep_recording_replays_offline(runs, tmp_path):
