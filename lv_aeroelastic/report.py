@@ -149,26 +149,26 @@ FIELDS = {
     'final_amplitude': (Z_UNIT, 'simulated amplitude (last peak |z|) at the end of the run'),
     'limit_cycle': (Z_UNIT, 'stable limit cycle amplitude r_lc, Eq. 30 (null: none exists)'),
     'peak_over_limit_cycle': ('1', 'peak_response_in_regime / limit_cycle'),
-    'peak_response_after_exit': (Z_UNIT, 'largest |z| after the last regime exit (Ref. 3: can '
-                                      'exceed the limit cycle)'),
+    'peak_response_after_exit': (Z_UNIT, 'largest |z| after the last regime exit (Ref. 3: '
+                                         'can exceed the limit cycle)'),
     'peak_after_exit_time_s': ('s', 'time of peak_response_after_exit'),
     'regime_exit_time_s': ('s', 'first sample outside the regime after the last stretch'),
-    'free_amplitude_at_exit': (Z_UNIT, "hypot(z, z'/w) at the exit: the amplitude of the free "
-                                    'ring-down that follows'),
-    'vehicle': ('', 'vehicle file flown (null: the parameters file\'s single mode)'),
+    'free_amplitude_at_exit': (Z_UNIT, "hypot(z, z'/w) at the exit: the amplitude of the "
+                                       'free ring-down that follows'),
+    'vehicle': ('', "vehicle file flown (null: the parameters file's single mode)"),
     'buffet': ('', 'buffet excitation (MODEL.md section 8): seed, rate_hz (samples/s), rms '
                    'and PSD in "unit" (F0: normalized, N: a vehicle), psd_frequency_hz (Hz), '
                    'psd (unit^2/Hz), the RMS scale against mach'),
-    'bag': ('', 'the run\'s bag folder'),
-    'plot': ('', 'the run\'s picture'),
+    'bag': ('', "the run's bag folder"),
+    'plot': ('', "the run's picture"),
     'eq48_time_in_regime_s': ('s', 'time in the regime at 1 g, Eq. 48'),
     'eq25_envelope_at_exit_from_z_ic': (Z_UNIT, 'multiple-scales envelope (Eq. 25) after '
-                                             'time_in_regime_s, started from the initial '
-                                             'condition (0: at rest)'),
+                                                'time_in_regime_s, started from the initial '
+                                                'condition (0: at rest)'),
     'effective_damping_at_entry': ('1', 'effective damping ratio at the initial amplitude, '
-                                        'Eqs. 39-42'),
+                                   'Eqs. 39-42'),
     'unstable_limit_cycle': (Z_UNIT, 'unstable limit cycle amplitude, Eq. 31: above it the '
-                                  'flow alternations grow'),
+                                     'flow alternations grow'),
 }
 
 

@@ -108,7 +108,7 @@ def test_node_reports_simulated_time_wall_time_and_their_ratio(runs):
     for name in runs:
         simulated, wall, factor = hil.lockstep_timing(NODE_OUTPUT[name])
         assert simulated == pytest.approx(DURATION)
-        assert factor == pytest.approx(simulated / wall, rel=1e-3)
+        assert factor == pytest.approx(simulated / wall, rel=1.5e-3)  # 4 digits each
 
 
 def test_a_lockstep_recording_replays_offline(runs, tmp_path):

@@ -38,7 +38,7 @@ PARAMS = make_parameters({'frequency_hz': 2.0, 'damping_ratio': 0.01, 'flow_lag_
 
 
 def _paper_run(after_peak: float = 1.9) -> Output:
-    """A run in the regime from 2 s to 5 s (peak 1.5 there), ``after_peak`` after it."""
+    """Return a run in the regime from 2 s to 5 s (peak near 1.5), ``after_peak`` after."""
     t = np.arange(0.0, 8.0, 1e-3)
     active = (t >= 2.0) & (t < 5.0)
     z = np.sin(2 * np.pi * 2.0 * t) * np.where(t < 5.0, 1.5 * np.clip(t / 5.0, 0, 1),

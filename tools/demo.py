@@ -180,7 +180,6 @@ def main() -> int:
 
 def report(args, folder: Path, bag: Path) -> int:
     """Plot the bag, write and print the summary, the headline and what to do next."""
-
     from lv_aeroelastic.core import analytic
     from lv_aeroelastic.core.params import make_parameters
     from lv_aeroelastic.core.vehicle import dominant_parameters
@@ -236,11 +235,12 @@ def report(args, folder: Path, bag: Path) -> int:
 
 
 def headline(summary: dict, buffet, newtons: bool) -> list[str]:
-    """The loads analyst's answer in words: the regime's peak, then the one after the exit."""
+    """Return the loads analyst's answer in words: the regime's peak, then the one after it."""
     lines = []
     ratio = summary['peak_over_limit_cycle']
     if ratio is not None:
-        lines.append(f"\n[demo] peak response in the regime {summary['peak_response_in_regime']:.3f}"
+        peak = summary['peak_response_in_regime']
+        lines.append(f'\n[demo] peak response in the regime {peak:.3f}'
                      f" = {100 * ratio:.0f} % of the limit cycle {summary['limit_cycle']:.2f} "
                      f"(Eq. 30): {summary['time_in_regime_s']:.2f} s in the transonic regime is "
                      "too short to converge to it (the paper's point).")
@@ -248,7 +248,7 @@ def headline(summary: dict, buffet, newtons: bool) -> list[str]:
     if after is not None and inside is not None and after > inside:
         free = summary['free_amplitude_at_exit']
         lines.append(
-            f"[demo] the largest response, {after:.3f}, comes after the exit (t = "
+            f'[demo] the largest response, {after:.3f}, comes after the exit (t = '
             f"{summary['peak_after_exit_time_s']:.2f} s, "
             f"{summary['peak_after_exit_time_s'] - summary['regime_exit_time_s']:.2f} s after "
             "it): in the regime the flow force +-F0 holds the swing's centre off zero; once it "

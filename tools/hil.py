@@ -144,7 +144,7 @@ def growth_rate(t: np.ndarray, amplitude: np.ndarray, settle_s: float = SETTLE_S
 
 
 def lockstep_timing(node_output: str) -> tuple[float, float, float] | None:
-    """(simulated s, wall s since frame 0, real-time factor) from the node's closing line."""
+    """Return (simulated s, wall s since frame 0, real-time factor) of the node's last line."""
     match = re.search(r'real-time factor ([0-9.e+-]+|nan) \(([0-9.e+-]+) s simulated in '
                       r'([0-9.e+-]+|nan) s wall since frame 0\)', node_output)
     if match is None:
@@ -265,10 +265,10 @@ def _explain_start(axis, run, engine: str, mode) -> None:
     k = int(np.argmax(np.abs(early)))
     tau = 1.0 / (NOTCH['width'] * 2.0 * math.pi * mode.frequency_hz)
     axis.annotate(
-        f'grey, the loop\'s start-up: the gimbal swings to {early[k]:+.3f} deg, then holds\n'
+        f"grey, the loop's start-up: the gimbal swings to {early[k]:+.3f} deg, then holds\n"
         f'within {np.abs(late).max():.3f} deg. The first mode is released from its initial\n'
         f'deflection at t = 0, and the notch, starting from rest, passes the\n'
-        f'onset of its {mode.frequency_hz:g} Hz until its poles\' transient decays '
+        f"onset of its {mode.frequency_hz:g} Hz until its poles' transient decays "
         f'(1/(zeta_p w_n)\n= {tau:.2f} s); then it cuts that frequency to '
         f'{100 * NOTCH["depth"] / NOTCH["width"]:.0f} %. Rates are fitted after {SETTLE_S:g} s.',
         (t[k], early[k]), xytext=(0.22, 0.60), textcoords='axes fraction', fontsize=8,
@@ -325,7 +325,7 @@ def main() -> int:
             simulated, wall, factor = timing
             print(f'[hil]   {simulated:g} s simulated in {wall:.2f} s wall from frame 0 to the '
                   f'last: real-time factor {factor:.3g} (= {simulated:g} / {wall:.2f}); '
-                  f'{total:.1f} s wall in all, with the processes\' start, discovery and '
+                  f"{total:.1f} s wall in all, with the processes' start, discovery and "
                   'closing the bag', flush=True)
     png = out / 'hil.png'
     plot(runs, vehicle, png)

@@ -177,7 +177,7 @@ class Lockstep:
         if duration > 0.0 and t_ns * 1e-9 >= duration:
             wall = self.wall_s()
             self.rt.finish(f'lockstep: {j} frames, real-time factor '
-                           f'{self.real_time_factor(wall):.3g} ({t_ns * 1e-9:.6g} s simulated '
+                           f'{self.real_time_factor(wall):.4g} ({t_ns * 1e-9:.6g} s simulated '
                            f'in {wall:.4g} s wall since frame 0)')
 
     def answer(self, stamp_ns: int, angles: dict, command) -> bool:

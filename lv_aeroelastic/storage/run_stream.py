@@ -30,9 +30,9 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     Run ``sim`` once over ``duration`` s at ``rate`` Hz, streaming to the outputs given.
 
     Returns the summary (report.summarize's keys) plus the path of each output written
-    (``csv``, ``parquet``, ``bag``; ``csv`` ``-`` is standard output). Refuses up front (:func:`~.run_sizes.check_space`) an
-    output that cannot fit; a write error later raises :class:`RecordingError` after every
-    output has been left readable (see :mod:`.runfiles`).
+    (``csv``, ``parquet``, ``bag``; ``csv`` ``-`` is standard output). Refuses up front
+    (:func:`~.run_sizes.check_space`) an output that cannot fit; a write error later raises
+    :class:`RecordingError` after every output has been left readable (see :mod:`.runfiles`).
     """
     if not (math.isfinite(duration) and duration >= 0):
         raise ParameterError(f'duration must be finite and >= 0 s, got {duration}')
