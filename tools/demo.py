@@ -112,6 +112,26 @@ def hold(prompt: str) -> None:
         pass
 
 
+def wait_for_interrupt(node: subprocess.Popen) -> None:
+    """
+    Return on Ctrl-C (or SIGTERM), or when the node ends by itself.
+
+    SIGINT is taken even where the shell started this process with it ignored (a background
+    job); the node has a session of its own, so it is stopped by the caller, not the terminal.
+    """
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while node.poll() is None:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        print(flush=True)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def main() -> int:
     """Build, run the two nodes, plot, summarize."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
@@ -164,13 +184,10 @@ def main() -> int:
         if args.hold:
             print(f'[demo] the flight is over; the node and its live view ({url}) stay up '
                   'until Ctrl-C', flush=True)
-            try:
-                while node.poll() is None:
-                    time.sleep(0.2)
-            except KeyboardInterrupt:
-                print(flush=True)
+            wait_for_interrupt(node)
     finally:
-        os.killpg(node.pid, signal.SIGINT)
+        if node.poll() is None:
+            os.killpg(node.pid, signal.SIGINT)
         node.wait(timeout=30)
     if node.returncode != 0:
         print(f'[demo] aeroelastic_node exited with {node.returncode}', file=sys.stderr)
