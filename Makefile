@@ -3,7 +3,7 @@
 #   make test   the whole test suite
 #   make hil    flight software in lockstep: rate loop without and with a bending notch
 #   make bench  benchmarks (reported, not asserted; writes docs/benchmarks.md)
-#   make docs   the generated documentation pages (docs/parameters.md)
+#   make docs   the generated documentation: docs/parameters.md and docs/vehicle_run.png
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -19,7 +19,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 # the source tree is importable as is; `colcon build` installs it the ROS way
 export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: all venv demo hil test bench docs lint clean
+.PHONY: all venv demo hil test bench docs pictures lint clean
 
 all: test
 
@@ -40,9 +40,10 @@ $(COMMAND): $(STAMP)
 
 venv: $(COMMAND)
 
-# make demo VEHICLE=config/vehicles/two_mode_example.yaml flies a vehicle file instead
+# make demo VEHICLE=config/vehicles/two_mode_example.yaml flies a vehicle file instead;
+# make demo HOLD=1 waits for Enter before the flight and keeps the live view up until Ctrl-C
 demo: $(COMMAND)
-	$(PY) tools/demo.py --out out $(if $(VEHICLE),--vehicle $(VEHICLE))
+	$(PY) tools/demo.py --out out $(if $(VEHICLE),--vehicle $(VEHICLE)) $(if $(HOLD),--hold)
 
 # the flight software closes the loop: lockstep runs without and with a bending notch
 hil: $(COMMAND)
@@ -55,8 +56,12 @@ bench: $(COMMAND)
 	$(PY) tools/bench.py
 
 # pages generated from the code (test/test_docs.py checks the committed ones are current)
-docs: $(COMMAND)
+docs: $(COMMAND) pictures
 	$(PY) tools/docs.py
+
+# the documentation's pictures, redrawn by the commands the documents name
+pictures: $(COMMAND)
+	$(PY) tools/pictures.py
 
 lint: $(COMMAND)
 	$(PY) -m pytest -q -p no:cacheprovider test/test_flake8.py test/test_pep257.py test/test_copyright.py

@@ -35,7 +35,7 @@ def parameters_from(args):
     from .core.params import make_parameters, parse_assignments
     from .storage.config import load_params_file
     values = load_params_file(args.params) if args.params else {}
-    values.update(parse_assignments(args.set or []))
+    values.update(parse_assignments(getattr(args, 'set', None) or []))
     return make_parameters(values)
 
 
@@ -141,8 +141,15 @@ def simulate(args, params, vehicle=None, carried=None) -> int:
     if params.model == 'linearized' and sim.solver.buffet is not None:
         from .report import compare_models
         result['comparison'] = compare_models(params, vehicle, flight, duration, rate)
-    print(json.dumps(result, indent=2))
+    # with the CSV on standard output the summary goes beside it, to stderr
+    print(json.dumps(result, indent=2), file=_report_stream(args.csv))
     return 0
+
+
+def _report_stream(*outputs):
+    """Return where a command's report goes: stderr when an output is standard output."""
+    from .storage.outputs import is_stdout
+    return sys.stderr if any(map(is_stdout, outputs)) else sys.stdout
 
 
 def cmd_analyze(args) -> int:
@@ -176,13 +183,24 @@ def cmd_plot(args) -> int:
     if output.time_s.size == 0:
         raise RecordingError(f'{args.run} holds no samples: nothing to plot')
     target = args.out if args.out is not None else str(Path(args.run).with_suffix('.png'))
-    check_outputs({'--out': target}, [args.run, args.vehicle])
+    check_outputs({'--out': target}, [args.run, args.vehicle, args.params])
     from matplotlib.backend_bases import FigureCanvasBase
     formats = FigureCanvasBase.get_supported_filetypes()
     if Path(target).suffix.lower().lstrip('.') not in formats:
         raise ParameterError(f'--out {target}: the picture needs a file type matplotlib '
                              f'writes ({", ".join("." + f for f in sorted(formats))})')
-    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle_from(args))
+    vehicle = vehicle_from(args)
+    params = None
+    if args.params or vehicle is not None:   # a vehicle run without --params had the defaults
+        from .core.vehicle import dominant_parameters
+        params = dominant_parameters(parameters_from(args), vehicle)
+    inputs = None
+    from .storage.flights import is_bag
+    if is_bag(args.run):
+        from .storage.runfiles import read_inputs
+        inputs = read_inputs(args.run)
+    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle, params=params,
+             inputs=inputs)
     print(target)
     return 0
 
@@ -226,7 +244,7 @@ def cmd_export(args) -> int:
     output = read_run(args.bag)
     check_outputs({'--csv': args.csv}, [args.bag])
     write_csv(output, args.csv)
-    print(args.csv)
+    print(args.csv, file=_report_stream(args.csv))
     return 0
 
 
@@ -257,7 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=float, help="seconds (default: the flight's last "
                    'input, a Mach/AoA sample or a gimbal command; without a flight 30)')
     p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')
-    p.add_argument('--csv', help='write the run as CSV')
+    p.add_argument('--csv', help="write the run as CSV ('-': standard output, the summary "
+                                 'then goes to stderr)')
     p.add_argument('--out', help='write the run as a bag folder')
     p.add_argument('--parquet', help='write the run as Parquet (pandas, polars)')
     p.add_argument('--vehicle', help='vehicle file: several modes, sensors (docs/model.md sec. 7)')
@@ -278,6 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('run')
     p.add_argument('--vehicle', help='the vehicle file of the run: thresholds, forces in N, '
                    "a bag's IMU bending contributions")
+    p.add_argument('--params', help="the run's parameters file: the limit cycle (Eq. 30) "
+                   "and the regime's Mach edges (with --vehicle, default: the defaults)")
     p.add_argument('--out', help='PNG to write (default: beside the run)')
     p.set_defaults(func=cmd_plot)
 
@@ -287,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('export', help='a bag as a run CSV')
     p.add_argument('bag')
-    p.add_argument('--csv', required=True)
+    p.add_argument('--csv', required=True, help="CSV to write ('-': standard output)")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser('repair', help='finish a bag that was never closed (crash, SIGKILL)')
