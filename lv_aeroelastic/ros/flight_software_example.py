@@ -61,36 +61,13 @@ from sensor_msgs.msg import Imu, JointState
 
 from .main import run
 from .parameters import declare
-from ..core.params import ParamSpec
+from ..core.flight_software import FSW_SPECS, NODE_NAME, notch_coefficients
 from ..errors import ParameterError
 from ..storage import inputs, topics
 from ..storage.cdr_layouts import clock_ns, command_layout, imu_angular_velocity
 
-NODE_NAME = 'flight_software_example'
 DEPTH = 100   # reliable keep-last: deeper than any frame's readings
 WAIT_WARN_S = 2.0   # wall seconds a frame waits for its reading before the hint
-
-FSW_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('imu', str, 'imu_fwd', '', 'the sensor whose gyro the loop reads (imu/<imu>)',
-              group='node', live=False),
-    ParamSpec('axis', str, 'y', '', 'angular_velocity component (pitch plane: y)',
-              group='node', live=False, choices=('x', 'y', 'z')),
-    ParamSpec('engine', str, 'main', '', "engine to command ('': empty commands)",
-              group='node', live=False),
-    ParamSpec('gain', float, 0.0, 'rad/(rad/s)', 'rate gain K: delta_c = K N(z) omega',
-              -100.0, 100.0, group='node', live=False),
-    ParamSpec('notch', bool, False, '', 'apply the second-order bending notch',
-              group='node', live=False),
-    ParamSpec('notch_frequency_hz', float, 1.8, 'Hz', 'notch centre frequency', 0.01, 1000.0,
-              group='node', live=False),
-    ParamSpec('notch_depth', float, 0.02, '', 'zeta_z of the zeros (0: infinitely deep)',
-              0.0, 1.0, group='node', live=False),
-    ParamSpec('notch_width', float, 0.5, '', 'zeta_p of the poles (wider with more)',
-              0.01, 2.0, group='node', live=False),
-    ParamSpec('imu_rate_hz', float, 400.0, 'Hz', "the sensor's reading rate: the filter is "
-              'discretized at it, lockstep frames wait for the reading on its grid',
-              1.0, 100000.0, group='node', live=False),
-)
 
 
 class Biquad:
@@ -103,15 +80,8 @@ class Biquad:
     @classmethod
     def notch(cls, frequency_hz: float, depth: float, width: float, rate_hz: float):
         """Return the notch N(s) by the bilinear transform prewarped at its frequency."""
-        w = 2.0 * math.pi * frequency_hz
-        if w >= math.pi * rate_hz:
-            raise ParameterError(f'notch_frequency_hz = {frequency_hz:g} Hz is not below the '
-                                 f'Nyquist frequency {rate_hz / 2:g} Hz of imu_rate_hz')
-        c = w / math.tan(w / (2.0 * rate_hz))
-        cc, ww = c * c, w * w
-        b = (cc + 2 * depth * w * c + ww, 2 * (ww - cc), cc - 2 * depth * w * c + ww)
-        a = (cc + 2 * width * w * c + ww, 2 * (ww - cc), cc - 2 * width * w * c + ww)
-        return cls((b[0] / a[0], b[1] / a[0], b[2] / a[0]), (a[1] / a[0], a[2] / a[0]))
+        b0, b1, b2, a1, a2 = notch_coefficients(frequency_hz, depth, width, rate_hz)
+        return cls((b0, b1, b2), (a1, a2))
 
     def step(self, x: float) -> float:
         """Filter one sample."""
