@@ -3,7 +3,7 @@
 """
 ``lv_aeroelastic``: the offline command line.
 
-Commands: simulate, analyze, plot, info, export, repair, sweep.
+Commands: simulate, analyze, plot, info, export, repair, sweep, bode.
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -272,6 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .sweep.cli import add_parser as add_sweep_parser  # argparse only: no heavy import
     add_sweep_parser(sub)
+    from .bode import add_parser as add_bode_parser
+    add_bode_parser(sub)
     return parser
 
 
