@@ -1,0 +1,226 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``lv_aeroelastic bode`` and its core (MODEL.md sections 7, 10).
+
+The plant against a closed form computed by hand (``reference_bode``); the discrete loop
+against the closed loop the solver runs: the example flight software's law stepped in lockstep
+offline on the exact solver (the frame's reading answered at the frame, held one frame, as
+``make hil`` runs it), whose gyro samples must follow the predicted closed-loop recursion and
+whose envelope must grow or decay at the predicted rates; bad input refused in one line.
+"""
+
+import copy
+import math
+from pathlib import Path
+
+from lv_aeroelastic.core import frequency_response as fr
+from lv_aeroelastic.core.flight_software import controller, fsw_values, notch_coefficients
+from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.simulation import Simulation
+from lv_aeroelastic.core.vehicle import vehicle_from_mapping
+from lv_aeroelastic.resources import config_dir
+from lv_aeroelastic.storage.config import load_vehicle_mapping
+import numpy as np
+import pytest
+import reference_bode
+from ros_helpers import run_cli
+import yaml
+
+HIL = config_dir() / 'vehicles' / 'hil_example.yaml'
+FSW = config_dir() / 'flight_software_example.yaml'
+RATE = 400.0
+GAIN = 0.3
+
+
+def hil_mapping():
+    return load_vehicle_mapping(HIL)
+
+
+def one_mode(mapping):
+    out = copy.deepcopy(mapping)
+    out['modes'] = out['modes'][:1]
+    return out
+
+
+@pytest.mark.parametrize('keep', ['one mode', 'two modes'])
+def test_plant_matches_the_closed_form(keep):
+    mapping = one_mode(hil_mapping()) if keep == 'one mode' else hil_mapping()
+    vehicle = vehicle_from_mapping(mapping)
+    f = np.geomspace(0.05, 150.0, 2000)
+    for sensor in ('imu_fwd', 'imu_aft'):
+        got = fr.response(fr.plant(vehicle, sensor), f)
+        want = reference_bode.gyro_over_command(mapping, sensor, 0, f)
+        # one solve of a 6x6 system per frequency against a hand-reduced rational function:
+        # round-off only, relative to |G| (the closed form has no cancellation near the zero)
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=0)
+
+
+def test_the_grid_resolves_every_peak():
+    vehicle = vehicle_from_mapping(hil_mapping())
+    for mode in vehicle.modes:
+        grid = fr.frequency_grid(0.1, 50.0, [(m.frequency_hz, m.damping_ratio)
+                                             for m in vehicle.modes])
+        near = grid[np.abs(grid - mode.frequency_hz) < mode.damping_ratio * mode.frequency_hz]
+        assert near.size >= 10   # ten points within the half-power band
+
+
+def test_zero_order_hold_is_exact():
+    """The discretization against the continuous response to a held step (Euler-free check)."""
+    vehicle = vehicle_from_mapping(hil_mapping())
+    plant = fr.plant(vehicle, 'imu_fwd')
+    d = fr.zero_order_hold(plant, 1.0 / RATE)
+    # one step of a unit held input from rest: x(T) = int_0^T exp(A s) ds B, by eigenvectors
+    lam, vec = np.linalg.eig(plant.a)
+    integral = vec @ np.diag((np.exp(lam / RATE) - 1.0) / lam) @ np.linalg.inv(vec)
+    np.testing.assert_allclose(d.b, (integral @ plant.b).real, rtol=1e-9, atol=1e-15)
+    transition = vec @ np.diag(np.exp(lam / RATE)) @ np.linalg.inv(vec)
+    np.testing.assert_allclose(d.a, transition.real, rtol=1e-9, atol=1e-12)
+
+
+def notch_law(notch: bool):
+    values = fsw_values({'gain': GAIN, 'notch': notch, 'notch_frequency_hz': 1.8,
+                         'imu_rate_hz': RATE})
+    return controller(values)
+
+
+def offline_lockstep(vehicle, law, duration: float):
+    """
+    The lockstep loop of MODEL.md 10 without DDS: at frame t_j the IMU reading stamped t_j,
+    the example flight software's Biquad and gain, the command held from t_j (as the node).
+    """
+    from lv_aeroelastic.ros.flight_software_example import Biquad
+    sim = Simulation(make_parameters(), vehicle=vehicle, always_active=False)
+    filt = Biquad((law.notch[0], law.notch[1], law.notch[2]), (law.notch[3], law.notch[4])) \
+        if law.notch else None
+    t, gyro, states = [], [], []
+    for j in range(int(duration * RATE) + 1):
+        tj = j / RATE
+        rows = sim.take_imu_rows(tj)['imu_fwd']
+        omega = rows[-1][1][1]
+        t.append(tj)
+        gyro.append(omega)
+        states.append(np.concatenate((sim.solver.q, sim.solver.qd)))
+        sim.command(tj, {'main': law.gain * (filt.step(omega) if filt else omega)})
+    return np.array(t), np.array(gyro), np.array(states)
+
+
+def growth_from_peaks(t, signal, settle_s):
+    """Least-squares slope of ln |peak| over the local maxima of |signal| after settle_s."""
+    a = np.abs(signal)
+    k = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
+    k = k[t[k] >= settle_s]
+    return float(np.polyfit(t[k], np.log(a[k]), 1)[0])
+
+
+@pytest.mark.parametrize('notch', [False, True])
+def test_closed_loop_matches_the_solver_in_lockstep(notch):
+    vehicle = vehicle_from_mapping(hil_mapping())
+    law = notch_law(notch)
+    d = fr.zero_order_hold(fr.plant(vehicle, 'imu_fwd'), 1.0 / RATE)
+    t, gyro, states = offline_lockstep(vehicle, law, 6.0)
+    # the recursion x[k+1] = A_cl x[k] from the solver's own state at frame 0 (gimbal and
+    # notch at rest) gives every later reading: the model is the loop that runs, to round-off
+    n = len(vehicle.modes)
+    size = d.a.shape[0] + (2 if notch else 0)
+    x = np.zeros(size)
+    x[:2 * n] = states[0]
+    a_cl = fr.closed_loop(d, law)
+    predicted = []
+    for _ in t:
+        predicted.append(d.c @ x[:d.a.shape[0]])
+        x = a_cl @ x
+    scale = np.abs(gyro).max()
+    np.testing.assert_allclose(predicted, gyro, rtol=0, atol=1e-9 * scale)
+    # and the first mode's growth rate fitted to the gyro envelope. After 2 s the second mode
+    # (decaying at >= 3.3 1/s) and the notch and actuator transients (>= 4 1/s) are below
+    # e^-6.6 of their start, so the envelope is the first mode's; its peaks are sampled at
+    # 400 Hz (a peak found to within T / 2, an amplitude error < (w T / 2)^2 / 2 = 1.0e-4,
+    # scattered) over 4 s: a fit error ~1e-4 / 4 s, tolerance 5e-3 1/s with margin
+    sigma = fr.mode_poles(d, law, vehicle)[0].growth_rate
+    fitted = growth_from_peaks(t, gyro, 2.0)
+    assert abs(fitted - sigma) < 5e-3, (fitted, sigma)
+    assert (sigma > 0.3) if not notch else (sigma < -0.05)
+
+
+def test_fsw_notch_is_the_nodes():
+    from lv_aeroelastic.ros.flight_software_example import Biquad
+    filt = Biquad.notch(1.8, 0.02, 0.5, RATE)
+    assert (*filt.b, *filt.a) == notch_coefficients(1.8, 0.02, 0.5, RATE)
+
+
+def test_bode_command_writes_csv_and_png(tmp_path):
+    csv, png = tmp_path / 'bode.csv', tmp_path / 'bode.png'
+    proc = run_cli('bode', '--vehicle', str(HIL), '--controller', str(FSW), '--csv', str(csv),
+                   '--out', str(png))
+    assert 'closed loop: stable' in proc.stdout
+    assert 'gain margin' in proc.stdout and 'phase margin' in proc.stdout
+    header = csv.read_text().splitlines()[0]
+    assert header == ('frequency_hz,plant_magnitude_db,plant_phase_deg,loop_magnitude_db,'
+                      'loop_phase_deg')
+    data = np.loadtxt(csv, delimiter=',', skiprows=1)
+    assert data.shape[0] > 300 and np.all(np.diff(data[:, 0]) > 0)
+    assert data[:, 0].max() < RATE / 2
+    assert png.stat().st_size > 10000
+    plain = run_cli('bode', '--vehicle', str(HIL), '--csv', str(tmp_path / 'plant.csv'))
+    assert (tmp_path / 'plant.csv').read_text().splitlines()[0] == \
+        'frequency_hz,plant_magnitude_db,plant_phase_deg'
+    assert 'loop' not in plain.stdout
+
+
+def test_linearized_flow_moves_the_dominant_mode(tmp_path):
+    out = run_cli('bode', '--vehicle', str(HIL), '--model', 'linearized', '--amplitude', '2',
+                  '--csv', str(tmp_path / 'lin.csv')).stdout
+    base = run_cli('bode', '--vehicle', str(HIL)).stdout
+    assert out != base   # Eq. 40 stiffens the dominant mode: its peak moves up
+
+
+def _write(path: Path, data) -> Path:
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--sensor', 'imu_mid'], "no sensor 'imu_mid'"),
+    (['--engine', 'vernier'], "no engine 'vernier'"),
+    (['--from-hz', '10', '--to-hz', '5'], 'is empty'),
+    (['--from-hz', '0'], 'must be a positive frequency'),
+    (['--to-hz', '-3'], 'must be a positive frequency'),
+    (['--from-hz', 'nan'], 'must be a positive frequency'),
+    (['--controller', 'PARAMS'], 'no section for /** or flight_software_example'),
+    (['--controller', str(HIL)], 'it is a vehicle file'),
+    (['--controller', 'BADKEY'], "unknown key 'gian'"),
+    (['--controller', str(FSW), '--sensor', 'imu_aft'], "not the controller's sensor"),
+    (['--controller', str(FSW), '--to-hz', '300'], 'Nyquist'),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, message):
+    params = _write(tmp_path / 'node.yaml', {'aeroelastic_node': {'ros__parameters': {
+        'rate_hz': 100.0}}})
+    badkey = _write(tmp_path / 'fsw.yaml', {'flight_software_example': {'ros__parameters': {
+        'gian': 0.3}}})
+    args = [{'PARAMS': str(params), 'BADKEY': str(badkey)}.get(a, a) for a in args]
+    csv, png = tmp_path / 'out.csv', tmp_path / 'out.png'
+    proc = run_cli('bode', '--vehicle', str(HIL), *args, '--csv', str(csv), '--out', str(png),
+                   check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not csv.exists() and not png.exists()
+
+
+def test_a_vehicle_without_engines_is_refused(tmp_path):
+    mapping = hil_mapping()
+    del mapping['engines']
+    path = _write(tmp_path / 'v.yaml', mapping)
+    proc = run_cli('bode', '--vehicle', str(path), check=False)
+    assert proc.returncode == 2 and 'has no engines' in proc.stderr
+
+
+def test_closed_loop_poles_are_those_of_the_sampled_system():
+    """Cross-check the pole extraction: |z| of the closed loop against the mode's sigma."""
+    vehicle = vehicle_from_mapping(hil_mapping())
+    law = notch_law(False)
+    d = fr.zero_order_hold(fr.plant(vehicle, 'imu_fwd'), 1.0 / RATE)
+    z = np.linalg.eigvals(fr.closed_loop(d, law))
+    sigma = fr.mode_poles(d, law, vehicle)[0].growth_rate
+    assert np.isclose(np.abs(z), math.exp(sigma / RATE), rtol=1e-12).any()
