@@ -94,6 +94,12 @@ def test_bare_loop_drives_the_first_mode_and_the_notch_stabilizes_it(runs):
     # and in size, within the sampling, the frame hold and the fit (amplitude from peaks)
     for name in rates:
         assert abs(rates[name] - predicted[name]) < 0.1, (rates, predicted)
+    # the sampled closed loop of `bode` (the frames as they run, no frame of delay) agrees
+    # closer: what is left is the fit's, the ripple of sqrt(q^2 + (q'/w)^2) at a closed-loop
+    # frequency that is not w (8e-4 1/s on the same frames stepped offline)
+    for name, notch in (('plain', None), ('notch', VEHICLE.modes[0].frequency_hz)):
+        sampled = hil.bode_growth(VEHICLE, hil.GAIN, notch)[0]
+        assert abs(rates[name] - sampled) < 3e-3, (name, rates[name], sampled)
     # without the notch the gimbal is moving: the loop is closed, not idle
     run = read_run(runs['plain'])
     assert np.abs(run.extra['gimbal_main_rad']).max() > 1e-3

@@ -185,6 +185,26 @@ def predicted_growth(vehicle, gain: float, notch_hz: float | None, sensor: str =
     return [float(poles[np.argmin(np.abs(poles - 1j * w[i]))].real) for i in range(n)]
 
 
+def bode_growth(vehicle, gain: float, notch_hz: float | None, sensor: str = 'imu_fwd'
+                ) -> list[float]:
+    """
+    Growth rate of each mode's closed-loop pole as the bench runs it (1/s), as ``bode`` says.
+
+    The frames' loop: the plant discretized exactly under the zero-order hold at FRAME_HZ,
+    joined with the example flight software's discrete filter
+    (:mod:`lv_aeroelastic.core.frequency_response`).
+    """
+    from lv_aeroelastic.core import frequency_response as fr
+    from lv_aeroelastic.core.flight_software import controller, fsw_values
+    values = {'gain': gain, 'imu_rate_hz': FRAME_HZ, 'imu': sensor}
+    if notch_hz is not None:
+        values.update(notch=True, notch_frequency_hz=notch_hz, notch_depth=NOTCH['depth'],
+                      notch_width=NOTCH['width'])
+    law = controller(fsw_values(values))
+    discrete = fr.zero_order_hold(fr.plant(vehicle, sensor), 1.0 / FRAME_HZ)
+    return [p.growth_rate for p in fr.mode_poles(discrete, law, vehicle)]
+
+
 def plot(runs: dict, vehicle, path: Path) -> None:
     """Gyro, fairing deflection and gimbal angle of each run, side by side."""
     import matplotlib
@@ -241,10 +261,12 @@ def main() -> int:
         run = read_run(bag)
         sigma = growth_rate(run.time_s, mode_amplitude(run, vehicle))
         predicted = predicted_growth(vehicle, args.gain, notch)[0]
+        sampled = bode_growth(vehicle, args.gain, notch)[0]
         runs[label] = (run, sigma)
         verdict = 'GROWS (unstable)' if sigma > 0 else 'decays (stable)'
         print(f'[hil] {label}: first mode {first.name} ({first.frequency_hz:g} Hz) {verdict}: '
-              f'{sigma:+.3f} 1/s recorded, {predicted:+.3f} 1/s linearized; '
+              f'{sigma:+.3f} 1/s recorded, {predicted:+.3f} 1/s linearized, '
+              f'{sampled:+.3f} 1/s sampled (bode); '
               f'{args.duration:g} s in {wall:.1f} s wall', flush=True)
         for line in text.splitlines():
             if 'real-time factor' in line:
