@@ -57,6 +57,7 @@ class Output:
     ``extra`` holds, in CSV order, the vehicle columns (``fairing_deflection_m``, ``q_<mode>``,
     ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``), then per engine in file
     order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (MODEL.md section 10), then
+    per load station ``<station>_bending_moment_nm`` and ``<station>_shear_n``, then
     ``buffet_force``; ``effort`` the modal forces (n, N) of the ``bending_mode`` joints (fairing
     force and engines' generalized forces); ``imu`` each sensor's readings with noise at the
     sensor's rate.
@@ -108,6 +109,30 @@ class Output:
                    extra={k: cat([b.extra[k] for b in blocks]) for k in first.extra},
                    effort=cat([b.effort for b in blocks]) if first.effort is not None else None,
                    imu=imu, joint_names=first.joint_names)
+
+
+def load_columns(station: str) -> tuple[str, str]:
+    """Run-file columns of a load station: bending moment (N m), shear (N)."""
+    return f'{station}_bending_moment_nm', f'{station}_shear_n'
+
+
+def station_loads(vehicle: Vehicle, q: np.ndarray) -> dict[str, np.ndarray]:
+    """
+    Bending moment and shear at each load station from modal coordinates q (n, modes).
+
+    The mode-displacement method: ``sum_i c_si q_i`` with the modes' load coefficients,
+    exact wherever q is (the sample grid).
+    """
+    stations = vehicle.load_stations
+    if not stations:
+        return {}
+    moment, shear = vehicle.load_matrices()
+    m, v = q @ moment.T, q @ shear.T
+    out = {}
+    for k, station in enumerate(stations):
+        name_m, name_v = load_columns(station)
+        out[name_m], out[name_v] = m[:, k], v[:, k]
+    return out
 
 
 def buffet_source(params, vehicle: Vehicle):
@@ -589,6 +614,7 @@ class Simulation:
             for k, engine in enumerate(v.engines):
                 extra[f'gimbal_{engine.name}_rad'] = pick['gimbal'][:, k]
                 extra[f'gimbal_{engine.name}_rate_rad_s'] = pick['gimbal_rate'][:, k]
+            extra.update(station_loads(v, pick['q']))
         if self.solver.buffet is not None:
             extra['buffet_force'] = pick['buffet'] / v.force_unit_n
         total = pick['total_force'] if 'total_force' in pick else (

@@ -24,6 +24,8 @@ import math
 import re
 from typing import Any, Mapping
 
+import numpy as np
+
 from .params import check_keys, ParamSpec, SPEC_BY_NAME
 from ..errors import did_you_mean, ParameterError
 
@@ -70,6 +72,9 @@ class Mode:
     slope: Mapping[str, float] = dataclasses.field(default_factory=dict)
     initial_displacement: float = 0.0
     initial_velocity: float = 0.0
+    # modal load coefficients at load stations: N m and N per unit q (mode-displacement method)
+    moment: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    shear: Mapping[str, float] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         check_name(self.name, 'mode name')
@@ -158,6 +163,31 @@ class Vehicle:
         """Joint names of the ``bending_mode`` JointState: one per mode."""
         return tuple(m.name for m in self.modes)
 
+    @property
+    def load_stations(self) -> tuple[str, ...]:
+        """Stations with modal load coefficients (in every mode), in the first mode's order."""
+        return tuple(self.modes[0].moment) if self.modes else ()
+
+    @property
+    def bending_plane(self) -> str:
+        """The modes' plane: the one every sensor shares (pitch without sensors, or mixed)."""
+        planes = {s.plane for s in self.sensors}
+        return planes.pop() if len(planes) == 1 else 'pitch'
+
+    def load_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (moment, shear): (stations, modes) coefficients, so loads are ``matrix @ q``.
+
+        The mode-displacement method: the internal bending moment at station s is
+        ``M_s = sum_i m_si q_i`` and the shear ``V_s = sum_i v_si q_i``, with m_si, v_si the
+        modal internal loads per unit modal displacement.
+        """
+        stations = self.load_stations
+        return (np.array([[m.moment[s] for m in self.modes] for s in stations]).reshape(
+                    len(stations), len(self.modes)),
+                np.array([[m.shear[s] for m in self.modes] for s in stations]).reshape(
+                    len(stations), len(self.modes)))
+
 
 def vehicle_from_parameters(params, buffet=None) -> Vehicle:
     """
@@ -194,6 +224,8 @@ MODE_KEYS = {
     'generalized_mass_kg': _spec('generalized_mass_kg', float, 1.0, 'kg', 1e-9, 1e12),
     'shape': None,
     'slope': None,
+    'moment': None,
+    'shear': None,
     'initial_displacement': _spec('initial_displacement', float, 0.0, 'm', -1e6, 1e6),
     'initial_velocity': _spec('initial_velocity', float, 0.0, 'm/s', -1e6, 1e6),
 }
@@ -236,10 +268,13 @@ def check_section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
     return out
 
 
-def _stations(data: Any, where: str) -> dict[str, float]:
+LOAD_LIMIT = 1e15   # |N m| or |N| per unit q: beyond any structure, below overflow
+
+
+def _stations(data: Any, where: str, limit: float = 1e6) -> dict[str, float]:
     if not isinstance(data, Mapping) or not data:
         raise ParameterError(f'{where}: expected a mapping of station: value, got {data!r}')
-    spec = _spec('value', float, None, '', -1e6, 1e6)
+    spec = _spec('value', float, None, '', -limit, limit)
     out = {}
     for station, value in data.items():
         try:
@@ -295,7 +330,19 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
                 raise ParameterError(f'{where}.shape has no value at station {station!r}')
             if station in names and station not in values['slope']:
                 raise ParameterError(f'{where}.slope has no value at sensor station {station!r}')
+        for key in ('moment', 'shear'):
+            if key in item:
+                values[key] = _stations(item[key], f'{where}.{key}', LOAD_LIMIT)
+                for station in values[key]:
+                    check_name(station, f'{where}.{key}: load station')
+                    known = values['shape']
+                    if station not in known:
+                        raise ParameterError(
+                            f'{where}.{key}: unknown station {station!r} (not in the mode\'s '
+                            f'shape); {did_you_mean(station, known)}stations: '
+                            f'{", ".join(known)}')
         modes.append(Mode(**values))
+    _check_load_stations(modes, source)
     mode_names = [m.name for m in modes]
     if len(set(mode_names)) != len(mode_names):
         raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
@@ -311,6 +358,26 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         spec = BuffetSpec.from_mapping(buffet, f'{source}: buffet')
         vehicle = dataclasses.replace(vehicle, buffet=spec if spec.enabled else None)
     return vehicle
+
+
+def _check_load_stations(modes: list[Mode], source: str) -> None:
+    """
+    Refuse load coefficients that do not make a load: each load station needs a moment and a
+    shear coefficient in every mode (0 where a mode carries none), so the sum is over all.
+    """
+    stations = list(dict.fromkeys(st for m in modes for table in (m.moment, m.shear)
+                                  for st in table))
+    for station in stations:
+        for k, mode in enumerate(modes):
+            for key in ('moment', 'shear'):
+                if station not in getattr(mode, key):
+                    raise ParameterError(
+                        f'{source}: modes[{k}].{key} has no value at load station '
+                        f'{station!r}: a load station needs moment and shear in every mode '
+                        '(0 where a mode carries none)')
+    for mode in modes:   # one order for every table: the first mode's
+        object.__setattr__(mode, 'moment', {st: mode.moment[st] for st in stations})
+        object.__setattr__(mode, 'shear', {st: mode.shear[st] for st in stations})
 
 
 def set_dotted(data: Mapping, path: str, value: Any) -> dict:

@@ -232,6 +232,23 @@ def imu_layout(frame_id: str, covariances) -> FixedLayout:
     return FixedLayout(encode, 6)
 
 
+def wrench_layout(frame_id: str, plane: str) -> FixedLayout:
+    """
+    geometry_msgs/WrenchStamped of one load station: values (bending moment, shear).
+
+    The pair goes where :func:`~.topics.wrench_axes` puts it for the bending ``plane``; the
+    other four components are 0.
+    """
+    from . import messages
+    at_m, at_v = interface.wrench_axes(plane)
+
+    def encode(t_ns, v):
+        six = [0.0] * 6
+        six[at_m], six[at_v] = v[0], v[1]
+        return messages.wrench_stamped(t_ns, frame_id, six[0:3], six[3:6])
+    return FixedLayout(encode, 2)
+
+
 class JointStateFields(NamedTuple):
     """The fields of one sensor_msgs/JointState, as :func:`parse_joint_state` reads them."""
 

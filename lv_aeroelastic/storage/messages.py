@@ -274,6 +274,13 @@ def imu(t_ns: int, frame_id: str, angular_velocity, linear_acceleration,
         'linear_acceleration_covariance': linear_acceleration_covariance})
 
 
+def wrench_stamped(t_ns: int, frame_id: str, force, torque) -> bytes:
+    """geometry_msgs/WrenchStamped: force (N) and torque (N m) along/about ``frame_id``'s axes."""
+    return encoder(interface.WRENCH_STAMPED)({
+        'header': {'stamp': stamp(t_ns), 'frame_id': frame_id},
+        'wrench': {'force': _vector3(force), 'torque': _vector3(torque)}})
+
+
 def flow_state_text(active: bool, sides: str) -> str:
     """Return the ``flow_state`` topic's text, e.g. ``regime:active A:changed B:nominal``."""
     return f'regime:{"active" if active else "inactive"} {sides}'

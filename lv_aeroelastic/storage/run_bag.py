@@ -10,11 +10,11 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import (command_layout, float64_array, imu_covariances, imu_layout,
-                          joint_layout)
+                          joint_layout, wrench_layout)
 from .inputs import ANGLE_OF_ATTACK, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
-from ..core.simulation import Output
+from ..core.simulation import load_columns, Output
 from ..errors import RecordingError
 
 #: A block's messages are merged and written in pieces of this many output samples (bounded
@@ -48,8 +48,12 @@ class BagRunWriter(RunWriter):
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
                  origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
-                 engines: dict | None = None, changes: list | None = None):
+                 engines: dict | None = None, changes: list | None = None,
+                 loads: dict | None = None):
         self.params = params
+        # load station: bending plane (loads/<station>, MODEL.md 7 mode-displacement loads)
+        self.loads = dict(loads or {})
+        self._load_layouts = {st: wrench_layout(st, plane) for st, plane in self.loads.items()}
         self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
         self.flight = flight
@@ -77,7 +81,7 @@ class BagRunWriter(RunWriter):
         self.last_time = None
         self.closed = False
         outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet,
-                                        bool(self.engines))
+                                        bool(self.engines), tuple(self.loads))
         self._gimbal_layout = joint_layout(self.frame_id, tuple(self.engines)) \
             if self.engines else None
         try:
@@ -144,7 +148,8 @@ class BagRunWriter(RunWriter):
                    vehicle_file=not sim.vehicle.normalized, sensors=sensors,
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
                    t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
-                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes)
+                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes,
+                   loads=dict.fromkeys(sim.vehicle.load_stations, sim.vehicle.bending_plane))
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -193,6 +198,11 @@ class BagRunWriter(RunWriter):
                 delta * np.array(list(self.engines.values()))])
             streams.append(('/' + interface.GIMBAL_STATE, t_ns,
                             lambda a, b: self._gimbal_layout.payloads(t_ns[a:b], gimbal[a:b])))
+        for station, layout in self._load_layouts.items():
+            pair = np.column_stack([block.extra[c] for c in load_columns(station)])
+            streams.append(('/' + interface.loads_topic(station), t_ns,
+                            lambda a, b, v=pair, lay=layout: lay.payload_array(t_ns[a:b],
+                                                                               v[a:b])))
         if 'buffet_force' in block.extra:
             buffet = block.extra['buffet_force']
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from . import topics as interface
-from .cdr_layouts import imu_layout, joint_layout, parse_float64
+from .cdr_layouts import imu_layout, joint_layout, parse_float64, wrench_layout
 from .inputs import FAULTS
-from ..core.simulation import ImuSamples, Output
+from ..core.simulation import ImuSamples, load_columns, Output
 from ..errors import RecordingError
 
 
@@ -115,6 +115,34 @@ def _gimbal_columns(decode, topic, grouped, times) -> dict:
     return out
 
 
+def _load_columns(decode, load_topics: dict, grouped, times) -> dict:
+    """``<station>_bending_moment_nm``, ``<station>_shear_n`` from ``loads/<station>``."""
+    out = {}
+    for station, topic in sorted(load_topics.items()):
+        stamps, payloads = grouped[topic]
+        if not payloads:
+            continue
+        l_times = np.array(stamps, dtype=np.int64)
+        pair = None
+        for plane in ('pitch', 'yaw'):   # the writers' own layout: numpy, no decoding
+            parsed = wrench_layout(station, plane).parse(payloads)
+            if parsed is not None:
+                pair = parsed[1]
+                break
+        if pair is None:   # another writer's frame_id or padding: decode each message
+            six = np.array([(w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y,
+                             w.torque.z) for w in (decode(topic, p).wrench for p in payloads)])
+            # the pair sits on its plane's axes, the other components 0 (MODEL.md 7)
+            at = interface.wrench_axes('yaw' if np.any(six[:, [1, 5]]) else 'pitch')
+            pair = six[:, list(at)]
+        moment, shear = pair[:, 0], pair[:, 1]
+        same = l_times.size == times.size and np.array_equal(l_times, times)
+        name_m, name_v = load_columns(station)
+        out[name_m] = moment if same else np.interp(times, l_times, moment)
+        out[name_v] = shear if same else np.interp(times, l_times, shear)
+    return out
+
+
 def read_bag_run(path: str | Path) -> Output:
     """
     Return a run from a bag (folder or .mcap) of the node or ``simulate --out``.
@@ -136,9 +164,12 @@ def read_bag_run(path: str | Path) -> Output:
         by_suffix[topic.rsplit('/', 1)[-1]] = topic
     imu_topics = {t.rsplit('/', 1)[-1]: t for t in contents.types
                   if t.rsplit('/', 2)[-2:-1] == ['imu']}
+    load_topics = {t.rsplit('/', 1)[-1]: t for t in contents.types
+                   if t.rsplit('/', 2)[-2:-1] == ['loads']}
     wanted = {'displacement', 'force', 'envelope', 'amplitude', 'bending_mode', 'flow_state',
               interface.FAIRING_DEFLECTION, interface.BUFFET_FORCE, interface.GIMBAL_STATE}
-    keep = {by_suffix[s] for s in wanted if s in by_suffix} | set(imu_topics.values())
+    keep = {by_suffix[s] for s in wanted if s in by_suffix} | set(imu_topics.values()) | \
+        set(load_topics.values())
     grouped: dict[str, tuple[list, list]] = {t: ([], []) for t in keep}
     for topic, log_ns, _, data in contents.messages:
         if topic in grouped:
@@ -203,6 +234,7 @@ def read_bag_run(path: str | Path) -> Output:
     elif names:
         velocity = qd[:, 0]
     extra.update(_gimbal_columns(decode, by_suffix.get(interface.GIMBAL_STATE), grouped, times))
+    extra.update(_load_columns(decode, load_topics, grouped, times))
     buffet = aligned(interface.BUFFET_FORCE)
     if buffet is not None:
         extra['buffet_force'] = buffet

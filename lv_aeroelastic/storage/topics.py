@@ -31,6 +31,7 @@ BUFFET_FORCE = 'buffet_force'               # b: N for a vehicle file, units of 
 FAULTS = 'faults'                           # latched text of the injected faults, on change
 GIMBAL_STATE = 'gimbal_state'               # per engine: delta (rad), delta' (rad/s), T delta (N)
 IMU = 'sensor_msgs/msg/Imu'
+WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'   # loads/<station>: bending moment, shear
 DIAGNOSTICS = '/diagnostics'
 JOINT_NAME = 'bending_mode'
 
@@ -45,13 +46,29 @@ def rigid_topic(sensor: str) -> str:
     return f'imu/{sensor}/rigid'
 
 
+def loads_topic(station: str) -> str:
+    """Relative topic of a load station's bending moment and shear: ``loads/<station>``."""
+    return f'loads/{station}'
+
+
+def wrench_axes(plane: str) -> tuple[int, int]:
+    """
+    Indices in (force x, y, z, torque x, y, z) of a load station's (bending moment, shear).
+
+    REP 103 body axes, x forward: the pitch plane's moment is about y (torque.y) and its
+    shear along z (force.z); the yaw plane's about z (torque.z) and along y (force.y).
+    """
+    return (4, 2) if plane == 'pitch' else (5, 1)
+
+
 def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False,
-                engines: bool = False) -> dict:
+                engines: bool = False, loads=()) -> dict:
     """
     Every output topic of a run and its type: the node publishes, bags record these.
 
     A vehicle file adds ``fairing_deflection`` and an ``imu/<sensor>`` per sensor; buffet
-    adds ``buffet_force``; engines (MODEL.md section 10) ``gimbal_state``.
+    adds ``buffet_force``; engines (MODEL.md section 10) ``gimbal_state``; each load station
+    a ``loads/<station>`` WrenchStamped.
     """
     out = dict(OUTPUTS)
     if vehicle_file:
@@ -62,6 +79,8 @@ def run_outputs(vehicle_file: bool, sensors=(), buffet: bool = False,
         out[GIMBAL_STATE] = JOINT_STATE
     for name in sensors:
         out[imu_topic(name)] = IMU
+    for station in loads:
+        out[loads_topic(station)] = WRENCH_STAMPED
     return out
 
 
