@@ -55,7 +55,7 @@ import numpy as np
 from . import analytic
 from .flight import constant_acceleration_pass, Flight
 from .flow_state import Regime
-from .simulation import Output, Simulation
+from .simulation import load_columns, Output, Simulation
 from ..errors import FlightError, LvAeroelasticError, ParameterError
 
 FLIGHT_RATE_HZ = 50.0
@@ -200,7 +200,9 @@ class _CaseSimulation(Simulation):
     A Simulation that notes the solver state at each regime change and the last input.
 
     With a vehicle's sensors it also samples them on their own grid (as the node does) and
-    keeps each station's largest bending rate, the gyro signal before its errors.
+    keeps each station's largest bending rate, the gyro signal before its errors; with load
+    stations it samples q on the grid ``k / rate_hz`` (the ``loads/<station>`` topic's) and
+    keeps each station's largest |bending moment| and |shear| (mode-displacement method).
     """
 
     def __init__(self, params, vehicle=None):
@@ -209,6 +211,31 @@ class _CaseSimulation(Simulation):
         self.last_input: tuple[float, float] | None = None
         self.peak_rate = dict.fromkeys(self.imus, 0.0)
         self.collect_imu = bool(self.imus)
+        v = self.vehicle
+        stations = () if v.normalized else v.load_stations
+        self.load_names = [f'peak_{name}' for st in stations for name in load_columns(st)]
+        if stations:
+            moment, shear = v.load_matrices()
+            # channels in answer order: each station's moment, then its shear
+            self._load_coef = np.stack((moment, shear), axis=1).reshape(-1, len(v.modes))
+        self.peak_load = np.zeros(len(self.load_names))
+        self._load_rate = float(params.rate_hz)
+        self._load_k = 0 if stations else None
+
+    def _to(self, t: float, imu: bool | None = None) -> None:
+        k = self._load_k
+        if k is not None:
+            while (t_k := k / self._load_rate) <= t:
+                super()._to(t_k, imu)   # the readings due up to t_k first, as the kernel
+                np.maximum(self.peak_load, np.abs(self._load_coef @ self.solver.q),
+                           out=self.peak_load)
+                k += 1
+            self._load_k = k
+        super()._to(t, imu)
+
+    def advance(self, t: float) -> None:
+        """Move to time t, taking the load samples on the way."""
+        self._to(t, imu=False)
 
     def _imu_readings(self, name, rate, accel):
         # rate: one live sample's bending rate (a float) or a block's (an array)
@@ -285,7 +312,11 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
         # answers are taken
         times = np.arange(0.0, t_end, 1.0 / rate_hz)
         times = np.append(times[times < t_end], t_end)
+        sim._load_k = None   # the run's own samples hold the loads: their peaks below
         output = sim.run(flight=fl, times=times)
+        for k, name in enumerate(sim.load_names):
+            column = output.extra[name[len('peak_'):]]
+            sim.peak_load[k] = float(np.abs(column).max(initial=0.0))
     if sim.solver.t != t_end:
         raise LvAeroelasticError(f'internal: the case ended at {sim.solver.t} instead of {t_end}')
     expected = [(t_in, True)] if t_in is not None else []
@@ -335,6 +366,7 @@ def _answers(params, sim: _CaseSimulation, t_in, t_out, flight_end, t_end) -> di
     answers['limit_cycle'] = limit_cycle
     answers['status'] = 'ok'
     answers.update({f'peak_{name}_rate_rad_s': value for name, value in sim.peak_rate.items()})
+    answers.update(zip(sim.load_names, sim.peak_load.tolist()))
     if t_in is None:
         return answers
     solver = sim.solver

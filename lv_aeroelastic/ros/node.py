@@ -58,6 +58,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -84,7 +85,8 @@ from ..core.vehicle import check_sensor_name
 from ..errors import FlightError, ParameterError, RecordingError
 from ..storage import inputs, messages, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
-from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout, JointStateFields
+from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout, \
+    JointStateFields, wrench_layout
 from ..storage.config import load_vehicle
 from ..storage.flights import read_flight
 from ..storage.messages import float64, zero_padding
@@ -242,10 +244,12 @@ class Runtime(NodeInputs, NodeOutputs):
                           else QoSProfile(depth=OUTPUT_DEPTH))
         self.latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.buffet = self.sim.solver.buffet is not None
+        loads = self.sim.vehicle.load_stations if self.vehicle is not None else ()
         self.outputs = interface.run_outputs(self.vehicle is not None, sensors, self.buffet,
-                                             bool(self.engines))
+                                             bool(self.engines), loads)
         classes = {interface.FLOAT64: Float64, interface.STRING: String,
-                   interface.JOINT_STATE: JointState, interface.IMU: Imu}
+                   interface.JOINT_STATE: JointState, interface.IMU: Imu,
+                   interface.WRENCH_STAMPED: WrenchStamped}
         depth = self._output_depth()
         self.pubs = {name: node.create_publisher(
             classes[type_name], name, self.latched if name == 'flow_state' else depth)
@@ -299,6 +303,15 @@ class Runtime(NodeInputs, NodeOutputs):
             topic = interface.imu_topic(name)
             self._imu_out[name] = (self.pubs[topic], self.names[topic],
                                    imu_layout(model.sensor.frame_id, covariances).packer())
+        self._load_out = []   # per load station: publisher, name, packer, moment, shear rows
+        if loads:
+            moment, shear = self.sim.vehicle.load_matrices()
+            plane = self.sim.vehicle.bending_plane
+            for k, station in enumerate(loads):
+                topic = interface.loads_topic(station)
+                self._load_out.append((self.pubs[topic], self.names[topic],
+                                       wrench_layout(station, plane).packer(),
+                                       moment[k].tolist(), shear[k].tolist()))
         if self.params.lockstep:
             self.lockstep = Lockstep(self, self.params.lockstep_rate_hz, self.params.rate_hz,
                                      self.params.lockstep_timeout_s)

@@ -4,7 +4,8 @@
 The outputs of ``aeroelastic_node``: one sample of every topic of storage/topics.py.
 
 A mixin of :class:`~lv_aeroelastic.ros.node.Runtime`: the Float64 outputs, ``bending_mode``,
-``gimbal_state`` (per engine delta, delta', T delta; MODEL.md section 10), the IMU readings at
+``gimbal_state`` (per engine delta, delta', T delta; MODEL.md section 10), ``loads/<station>``
+(bending moment and shear of the mode-displacement method), the IMU readings at
 their own stamps, ``flow_state`` on change and ``/diagnostics`` with the transport counters,
 command age, saturation and the lockstep's state. Each is recorded as it is published.
 """
@@ -98,6 +99,8 @@ class NodeOutputs:
             send(pub, name, self._packer('bending_mode')(now_ns, joint), now_ns, matched)
         if self.engines:
             self._publish_gimbal(now_ns)
+        if self._load_out:
+            self._publish_loads(now_ns, s.q.tolist())
         self._publish_flow(now_ns)
         if now_ns - self._last_diag_ns >= 1_000_000_000:
             self._last_diag_ns = now_ns
@@ -119,6 +122,16 @@ class NodeOutputs:
             [st.lateral_force_n for st in states]
         self._send(pub, name, self._packer(interface.GIMBAL_STATE)(now_ns, values), now_ns,
                    matched)
+
+    def _publish_loads(self, now_ns: int, q: list) -> None:
+        """loads/<station>: bending moment sum m_i q_i (N m) and shear sum v_i q_i (N)."""
+        for pub, name, pack, moment, shear in self._load_out:
+            matched = self._is_matched(pub)
+            if not (matched or self._kept(name)):
+                continue   # nobody reads it and nothing records it: not computed
+            m = math.fsum(c * x for c, x in zip(moment, q))
+            v = math.fsum(c * x for c, x in zip(shear, q))
+            self._send(pub, name, pack(now_ns, [m, v]), now_ns, matched)
 
     def _publish_imu(self, readings: dict, now_ns: int) -> None:
         """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""

@@ -35,6 +35,7 @@ from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import ANSWERS, FLIGHT_RATE_HZ
 from ..core.event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from ..core.sensors import station_matrices
+from ..core.simulation import load_columns
 from ..core.timegrid import grid_index
 from ..core.vehicle import vehicle_from_parameters
 
@@ -65,6 +66,7 @@ class _Prepared:
     spec: dict
     buffet: tuple | None      # (BuffetSpec, the case's seed, gain)
     sensors: list
+    loads: list               # (answer name, coefficients per mode): moment, shear per station
 
 
 def _prepare(case: dict, spec: dict) -> _Prepared:
@@ -83,7 +85,19 @@ def _prepare(case: dict, spec: dict) -> _Prepared:
     if bspec is not None and bspec.enabled:
         buffet = (bspec, seed, gain)
     sensors = [(s.name, s.rate_hz, station_matrices(vehicle, s)[0]) for s in vehicle.sensors]
-    return _Prepared(vehicle, spec, buffet, sensors)
+    return _Prepared(vehicle, spec, buffet, sensors, load_channels(vehicle))
+
+
+def load_channels(vehicle) -> list[tuple[str, np.ndarray]]:
+    """(answer, coefficients) of each station's bending moment, then shear (core.case)."""
+    if vehicle.normalized or not vehicle.load_stations:
+        return []
+    moment, shear = vehicle.load_matrices()
+    out = []
+    for k, station in enumerate(vehicle.load_stations):
+        name_m, name_v = load_columns(station)
+        out += [(f'peak_{name_m}', moment[k]), (f'peak_{name_v}', shear[k])]
+    return out
 
 
 def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
@@ -97,6 +111,10 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     s_rate = np.ones((n, n_sens))
     s_slope = np.zeros((n, n_sens, width))
     n_s = np.zeros(n, dtype=np.int64)
+    n_lch = max([len(x.loads) for x in prepared] + [1])
+    n_l = np.zeros(n, dtype=np.int64)
+    l_rate = np.array([float(c['params'].rate_hz) for c in cases])
+    l_coef = np.zeros((n, n_lch, width))
     flow = np.empty((n, 5))
     regime_cols = np.empty((8, n))
     for c, (case, x) in enumerate(zip(cases, prepared)):
@@ -114,6 +132,9 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
             s_rate[c, k] = rate
             s_slope[c, k, :m] = slope
         n_s[c] = len(x.sensors)
+        for k, (_, coef) in enumerate(x.loads):
+            l_coef[c, k, :m] = coef
+        n_l[c] = len(x.loads)
         count, mach_rate, aoa_deg = batch._flight_samples(x.spec)
         per_z = p.aoa_per_unit_z_deg / v.static_deflection_m
         flow[c] = (v.force_n, v.flow_lag_s, v.critical_deflection_m, v.hysteresis_m,
@@ -139,8 +160,8 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
         out = solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                         b_rate, b_gain, u, u_off, scale, n_s, s_rate, s_slope,
                         SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS, MAX_INSTANT_TOGGLES,
-                        batch.MAX_EVENTS, engines)
-    return _answers(cases, prepared, out, times, entered, left, regime[:, 2])
+                        batch.MAX_EVENTS, engines, (n_l, l_rate, l_coef))
+    return _answers(cases, prepared, out, times, entered, left, regime[:, 2], n_sens)
 
 
 def _buffet_samples(prepared, t_end, regime_cols):
@@ -198,7 +219,7 @@ def _buffet_samples(prepared, t_end, regime_cols):
     return b_rate, b_gain, u, np.array(offsets, dtype=np.int64), scale
 
 
-def _answers(cases, prepared, out, times, entered, left, changes) -> list[dict]:
+def _answers(cases, prepared, out, times, entered, left, changes, n_sens) -> list[dict]:
     """core.case._answers from the kernel's row of each case."""
     n = len(cases)
     dom = [x.vehicle.modes[x.vehicle.dominant_mode] for x in prepared]
@@ -237,6 +258,8 @@ def _answers(cases, prepared, out, times, entered, left, changes) -> list[dict]:
                       status='ok')
         for k, (name, _, _) in enumerate(prepared[c].sensors):
             answer[f'peak_{name}_rate_rad_s'] = float(out[c, OUT_FIXED + k])
+        for k, (name, _) in enumerate(prepared[c].loads):
+            answer[name] = float(out[c, OUT_FIXED + n_sens + k])
         if out[c, 8] != 0.0:
             answer['status'] = (f'batch kernel: more than {batch.MAX_EVENTS} events'
                                 if out[c, 8] == 1.0 else 'batch kernel: buffet samples short')

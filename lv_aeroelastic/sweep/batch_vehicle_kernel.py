@@ -28,7 +28,9 @@ One case per ``prange`` iteration, the algorithm of
 
 Output row per case: y_f at entry, |y_f| of the latest peak at entry (NaN: none), the largest
 peak |y_f| in the regime, y_f at the split (exit or flight end), the amplitude there, the
-largest peak after it, y_f at the end, events, status, then each sensor's peak rate.
+largest peak after it, y_f at the end, events, status, then each sensor's peak rate, then
+each load channel's peak |sum_i c_i q_i| on the grid ``k / rate_hz`` (stations' bending
+moment and shear, the mode-displacement method).
 """
 
 import cmath
@@ -127,6 +129,29 @@ def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
     add_modal(n_p, pz, pf, tau, q, v)
 
 
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
+def _loads_until(limit, inclusive, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
+                 l_coef, l_at, l_peaks, q, v, n_p, pz, pf):
+    """
+    Take every load sample due before ``limit`` (or at it, ``inclusive``) on this segment.
+
+    The loads' grid is ``k / l_rate`` (``l_at`` = [k, its time]); at each time q from the
+    segment's closed form (Segment.state), each channel ``sum_i c_i q_i`` (the
+    mode-displacement method) and its largest magnitude so far.
+    """
+    if n_l == 0:
+        return
+    while l_at[1] < limit or (inclusive and l_at[1] == limit):
+        _state(l_at[1] - seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
+        for k in range(n_l):
+            value = 0.0
+            for i in range(n):
+                value += l_coef[k, i] * q[i]
+            l_peaks[k] = max(l_peaks[k], abs(value))
+        l_at[0] += 1.0
+        l_at[1] = l_at[0] / l_rate
+
+
 @njit(cache=True, _nrt=False)
 def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark, t_end):
     """
@@ -167,7 +192,7 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
 def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
                 t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
                 xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
-                cmd_v, cmd_has):
+                cmd_v, cmd_has, n_l, l_rate, l_coef):
     """
     Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
 
@@ -176,6 +201,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     first input cuts at t = 0 (an angle of attack that moves the biased thresholds).
     ``n_e`` engines: actuator constants ``const``, modal coefficients ``ce``, ``ke`` (engine,
     mode), commands ``cmd_v[k, e]`` held from ``cmd_t[k]`` for the engines ``cmd_has``.
+    ``n_l`` load channels ``l_coef`` (channel, mode) sampled at ``k / l_rate``.
     """
     sg = np.empty(n)
     wd = np.empty(n)
@@ -205,6 +231,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     s_next = np.zeros(n_s)
     peaks = np.zeros(n_s)
     skip = np.zeros(n_s, dtype=np.bool_)
+    l_peaks = np.zeros(max(n_l, 1))
+    l_at = np.zeros(2)          # the next load sample: k, k / l_rate
+    l_q, l_v = np.empty(n), np.empty(n)
     act = np.zeros((max(n_e, 1), 5))
     piece = np.zeros((max(n_e, 1), 5))
     amp_e = np.zeros(max(n_e, 1), dtype=np.complex128)
@@ -362,6 +391,8 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                     continue
                 _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                                s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+                _loads_until(t_cmd, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                             l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
                 fa = _ramp_move(fa, ta_, sa, tau_m, False)
@@ -371,6 +402,8 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 break
             _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
                            s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+            _loads_until(mark, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
+                         l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -431,6 +464,8 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         # -- close the segment at its event: ExactSolver._close
         _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
                        s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+        _loads_until(seg_end, False, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
+                     l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):
@@ -476,12 +511,14 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     out[8] = status
     for s in range(n_s):
         out[OUT_FIXED + s] = peaks[s]
+    for k in range(n_l):
+        out[OUT_FIXED + s_rate.size + k] = l_peaks[k]
 
 
 @njit(cache=True, parallel=True)
 def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, b_rate, b_gain,
               u, u_off, scale, n_s, s_rate, s_slope, nsub, xtol, simultaneous, max_instant,
-              max_events, engines):
+              max_events, engines, loads):
     """
     Every case, in parallel across cases; one row of results per case.
 
@@ -491,10 +528,14 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
     ``n_s[c]`` sensors with rates ``s_rate[c]`` and slopes ``s_slope[c]`` (sensor, mode).
     ``engines``: :func:`~.batch_engines.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
     cmd_t, cmd_v, cmd_has): ``n_e[c]`` engines, commands ``cmd_t[cmd_off[c]:cmd_off[c + 1]]``.
+    ``loads``: (n_l, l_rate, l_coef): ``n_l[c]`` load channels (bending moment and shear of
+    each station), coefficients ``l_coef[c]`` (channel, mode), sampled at ``k / l_rate[c]``;
+    their peaks follow the sensors' in the row.
     """
     n_e, const, ce, ke, cmd_off, cmd_t, cmd_v, cmd_has = engines
+    n_l, l_rate, l_coef = loads
     cases = n_modes.size
-    out = np.full((cases, OUT_FIXED + s_rate.shape[1]), np.nan)
+    out = np.full((cases, OUT_FIXED + s_rate.shape[1] + l_coef.shape[1]), np.nan)
     for c in prange(cases):
         n = n_modes[c]
         a, b = u_off[c], u_off[c + 1]
@@ -505,5 +546,5 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
                     s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
                     out[c], n_e[c], const[c], ce[c, :, :n], ke[c, :, :n],
                     cmd_t[cmd_off[c]:cmd_off[c + 1]], cmd_v[cmd_off[c]:cmd_off[c + 1]],
-                    cmd_has[c])
+                    cmd_has[c], n_l[c], l_rate[c], l_coef[c, :, :n])
     return out
