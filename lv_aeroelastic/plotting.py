@@ -129,12 +129,20 @@ def _gimbals(output) -> list[str]:
     return [m.group(1) for m in map(_GIMBAL.match, output.extra) if m]
 
 
+def _load_stations(output) -> list[str]:
+    suffix = '_bending_moment_nm'
+    return [name[:-len(suffix)] for name in output.extra if name.endswith(suffix)
+            and f'{name[:-len(suffix)]}_shear_n' in output.extra]
+
+
 def _vehicle_figure(output, title: str, vehicle):
     sensors = _sensors(output)
     gimbals = _gimbals(output)
+    stations = _load_stations(output)
     names = (['fairing_deflection', 'modes']
              + [f'{s}_{kind}' for s in sensors for kind in ('rate', 'accel')]
-             + ['forces'] + (['gimbal'] if gimbals else []))
+             + ['forces'] + (['gimbal'] if gimbals else [])
+             + (['bending_moment', 'shear'] if stations else []))
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(12, 1.9 * len(names) + 1.2))
     axes = np.atleast_1d(axes)
     panels = dict(zip(names, axes))
@@ -162,6 +170,15 @@ def _vehicle_figure(output, title: str, vehicle):
                   color=f'C{i}', label=engine)
         axis.set_ylabel('gimbal (deg)')
         axis.legend(loc='upper left', fontsize=7)
+    if stations:
+        for panel, column, label in (('bending_moment', '_bending_moment_nm', 'bending moment (N m)'),
+                                     ('shear', '_shear_n', 'shear (N)')):
+            axis = panels[panel]
+            for i, station in enumerate(stations):
+                _line(axis, t, output.extra[station + column], lw=0.8, color=f'C{i}',
+                      label=station)
+            axis.set_ylabel(label)
+            axis.legend(loc='upper left', fontsize=7, title='load stations', title_fontsize=7)
     axes[-1].set_xlabel('time (s)')
     fig.tight_layout()
     return fig, panels

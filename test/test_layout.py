@@ -8,6 +8,7 @@ import re
 from mcap.reader import make_reader
 import pytest
 from ros_helpers import CONFIG, run_cli
+import yaml
 
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
@@ -51,9 +52,16 @@ def vehicle_bag(tmp_path_factory):
     base = tmp_path_factory.mktemp('layout')
     folder = base / 'bag'
     vehicle = base / 'two_mode_buffet.yaml'   # the example with a buffet section (N^2/Hz)
-    vehicle.write_text((CONFIG / 'vehicles' / 'two_mode_example.yaml').read_text()
-                       + 'buffet: {seed: 3, rate_hz: 200, psd_frequency_hz: [1.0, 10.0, 50.0],'
-                         ' psd: [3000.0, 3000.0, 120.0]}\n')
+    data = yaml.safe_load((CONFIG / 'vehicles' / 'two_mode_example.yaml').read_text())
+    data['buffet'] = {'seed': 3, 'rate_hz': 200, 'psd_frequency_hz': [1.0, 10.0, 50.0],
+                      'psd': [3000.0, 3000.0, 120.0]}
+    # and the load stations of loads_example.yaml (the layout's loads panel)
+    loads = yaml.safe_load((CONFIG / 'vehicles' / 'loads_example.yaml').read_text())
+    for mode, with_loads in zip(data['modes'], loads['modes']):
+        for key in ('moment', 'shear'):
+            mode[key] = with_loads[key]
+        mode['shape'].update({s: with_loads['shape'][s] for s in with_loads['moment']})
+    vehicle.write_text(yaml.safe_dump(data))
     run_cli('simulate', '--vehicle', str(vehicle), '--duration', '2', '--rate', '200',
             '--out', str(folder))
     with open(next(folder.glob('*.mcap')), 'rb') as stream:

@@ -3,7 +3,8 @@
 """
 ``sweep.png``: histograms of a sweep's answers and the peak against the paper's f zeta t.
 
-A vehicle sweep adds the histograms of each sensor's peak bending rate with its p99.87, and for
+A vehicle sweep adds the histograms of each sensor's peak bending rate and each load station's
+peak bending moment and shear with their p99.87, and for
 every sweep each dispersed value is drawn against the peak (the first sensor's peak rate for a
 vehicle, ``peak_in_regime`` otherwise) with the tail cases marked and the rank correlation, so
 the analyst sees which dispersion drives the tail.
@@ -143,6 +144,13 @@ def _sensor_peaks(table) -> list[str]:
     return [n for n in table.column_names if n.startswith('peak_') and n.endswith('_rate_rad_s')]
 
 
+def _load_peaks(table) -> list[tuple[str, str]]:
+    """(answer, unit) of each station's peak bending moment and shear."""
+    return [(n, ' N m' if n.endswith('_bending_moment_nm') else ' N')
+            for n in table.column_names if n.startswith('peak_')
+            and n.endswith(('_bending_moment_nm', '_shear_n'))]
+
+
 def _numeric_dispersions(table, spec) -> list[str]:
     return [d.name for d in spec.dispersions
             if d.name in table.column_names and d.column_kind in ('float', 'int')]
@@ -201,8 +209,9 @@ def _drivers(axes, table, spec, ok, peak_name: str) -> None:
 
 def _histograms(plt, table, spec, ok):
     sensors = _sensor_peaks(table)
+    loads = _load_peaks(table)
     drivers = _numeric_dispersions(table, spec)
-    extra_rows = -(-(len(sensors) + len(drivers)) // 4)
+    extra_rows = -(-(len(sensors) + len(loads) + len(drivers)) // 4)
     rows = 2 + extra_rows
     fig, axes = plt.subplots(rows, 4, figsize=(16, 3.75 * rows), squeeze=False)
     # a fixed grid's margins: tight_layout would lay out every tick label twice to find them
@@ -237,9 +246,13 @@ def _histograms(plt, table, spec, ok):
     rest = list(flat[8:])
     for ax, name in zip(rest, sensors):
         _hist(ax, _column(table, name, ok), name, ' rad/s')
+    for ax, (name, unit) in zip(rest[len(sensors):], loads):
+        _hist(ax, _column(table, name, ok), name, unit)
+        ax.set_xlabel(unit.strip())
+    shown = len(sensors) + len(loads)
     peak_name = sensors[0] if sensors else 'peak_in_regime'
-    _drivers(rest[len(sensors):], table, spec, ok, peak_name)
-    for ax in rest[len(sensors) + len(drivers):]:
+    _drivers(rest[shown:], table, spec, ok, peak_name)
+    for ax in rest[shown + len(drivers):]:
         ax.axis('off')
     return fig
 

@@ -31,9 +31,17 @@ MAX_LISTED_FAILURES = 1000
 
 
 def answer_names(spec) -> tuple[str, ...]:
-    """Return the answers of a sweep's cases: MODEL.md section 9's, a peak rate per sensor."""
-    sensors = ((spec.vehicle_data or {}).get('sensors') or []) if spec.vehicle_data else []
-    return ANSWERS + tuple(f'peak_{s["name"]}_rate_rad_s' for s in sensors)
+    """
+    Return the answers of a sweep's cases: MODEL.md section 9's, a peak rate per sensor, and
+    per load station its peak bending moment and shear (the first mode's order).
+    """
+    data = spec.vehicle_data or {}
+    sensors = data.get('sensors') or []
+    modes = data.get('modes') or [{}]
+    stations = list((modes[0] or {}).get('moment') or {})
+    return ANSWERS + tuple(f'peak_{s["name"]}_rate_rad_s' for s in sensors) + tuple(
+        f'peak_{station}_{kind}' for station in stations
+        for kind in ('bending_moment_nm', 'shear_n'))
 
 
 def schema(spec):
