@@ -56,6 +56,7 @@ from . import analytic
 from .flight import constant_acceleration_pass, Flight
 from .flow_state import Regime
 from .simulation import load_columns, Output, Simulation
+from .timegrid import grid_count
 from ..errors import FlightError, LvAeroelasticError, ParameterError
 
 FLIGHT_RATE_HZ = 50.0
@@ -314,8 +315,11 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
         times = np.append(times[times < t_end], t_end)
         sim._load_k = None   # the run's own samples hold the loads: their peaks below
         output = sim.run(flight=fl, times=times)
+        # the samples on the loads' grid k / rate_hz <= t_end (the answers path's, to round-off
+        # in the sample times when rate_hz is the case's)
+        count = grid_count(0.0, float(params.rate_hz), t_end)
         for k, name in enumerate(sim.load_names):
-            column = output.extra[name[len('peak_'):]]
+            column = output.extra[name[len('peak_'):]][:count]
             sim.peak_load[k] = float(np.abs(column).max(initial=0.0))
     if sim.solver.t != t_end:
         raise LvAeroelasticError(f'internal: the case ended at {sim.solver.t} instead of {t_end}')

@@ -113,11 +113,14 @@ def _matches(answers: dict, row: dict) -> bool:
     """Answers equal to the row: exactly for a scalar row, to 1e-9 for a batch row."""
     from ..core.case import ANSWERS
     tolerance = 1e-9 if row.get('solver') == 'batch' else 0.0
-    for name in ANSWERS + tuple(k for k in row if k.endswith('_rate_rad_s')):
+    loads = tuple(k for k in row if k.endswith(('_bending_moment_nm', '_shear_n')))
+    for name in ANSWERS + tuple(k for k in row if k.endswith('_rate_rad_s')) + loads:
+        # the loads' peaks are the rerun's own samples' (their times k / rate_hz to round-off)
+        tol = max(tolerance, 1e-12) if name in loads else tolerance
         a, b = answers.get(name), row.get(name)
         if (a is None) != (b is None):
             return False
-        if a is not None and not (a == b or abs(a - b) <= tolerance * max(1.0, abs(b))):
+        if a is not None and not (a == b or abs(a - b) <= tol * max(1.0, abs(b))):
             return False
     return answers.get('status') == row.get('status')
 
