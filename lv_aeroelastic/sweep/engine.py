@@ -68,7 +68,9 @@ def _error_text(err: BaseException) -> str:
 def _clean(answers: dict) -> dict:
     """Answers as column values: floats, with NaN as null."""
     out = {}
-    for name in ANSWERS + tuple(k for k in answers if k.endswith('_rate_rad_s')):
+    peaks = ('_rate_rad_s', '_bending_moment_nm', '_shear_n')   # per sensor, per load station
+    for name in ANSWERS + tuple(k for k in answers
+                                if k.startswith('peak_') and k.endswith(peaks)):
         value = answers.get(name)
         out[name] = None if value is None or (isinstance(value, float) and math.isnan(value)) \
             else float(value)

@@ -186,7 +186,7 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
 
 def _thinned(x: np.ndarray, y: np.ndarray):
     """Return every k-th of the points (x, y), at most MAX_POINTS, and the label saying so."""
-    k = -(-x.size // MAX_POINTS)
+    k = max(1, -(-x.size // MAX_POINTS))   # none left (every case in the tail): no points
     return x[::k], y[::k], (f'every {k}th of {x.size} cases' if k > 1 else None)
 
 
