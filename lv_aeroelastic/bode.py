@@ -17,10 +17,9 @@ import csv
 import math
 from pathlib import Path
 
-import numpy as np
-
-from .core import frequency_response as fr
 from .errors import ParameterError
+
+GRID_POINTS = 600   # core.frequency_response.GRID_POINTS (numpy is not imported for --help)
 
 
 def _pick(vehicle, kind: str, given: str | None, wanted: str | None):
@@ -73,6 +72,8 @@ def analyse(vehicle, sensor: int, engine: int, control, low_hz: float | None,
             high_hz: float | None, points: int, omega=None, zeta=None,
             notch_hz: float | None = None) -> dict:
     """Return the grid, plant, loop, margins and closed-loop poles as one mapping."""
+    import numpy as np
+    from .core import frequency_response as fr
     eng = vehicle.engines[engine]
     plant = fr.plant(vehicle, vehicle.sensors[sensor].name, engine, omega, zeta)
     w = [m.omega for m in vehicle.modes] if omega is None else list(omega)
@@ -106,13 +107,15 @@ def analyse(vehicle, sensor: int, engine: int, control, low_hz: float | None,
     return out
 
 
-def db(x: np.ndarray) -> np.ndarray:
+def db(x):
     """20 log10 |x|."""
+    import numpy as np
     return 20.0 * np.log10(np.abs(x))
 
 
-def phase_deg(x: np.ndarray) -> np.ndarray:
+def phase_deg(x):
     """Unwrapped phase (deg), the first point within (-180, 180]."""
+    import numpy as np
     return np.degrees(np.unwrap(np.angle(x)))
 
 
@@ -134,6 +137,7 @@ def write_csv(result: dict, path: Path) -> None:
 
 def report(result: dict, vehicle, sensor: int, engine: int, values: dict | None) -> str:
     """Return the text printed on stdout: what was analysed, margins, closed-loop poles."""
+    import numpy as np
     sensor_name, eng = vehicle.sensors[sensor].name, vehicle.engines[engine]
     lines = [f'plant: gimbal {eng.name} command (rad) -> {sensor_name} gyro (rad/s); '
              f'{len(vehicle.modes)} modes, actuator {eng.actuator.frequency_hz:g} Hz '
@@ -228,7 +232,7 @@ def add_parser(sub) -> None:
     p.add_argument('--from-hz', type=float, help='lowest frequency (default: lowest mode / 10)')
     p.add_argument('--to-hz', type=float, help='highest frequency (default: 3 x the highest '
                    "mode or actuator, below the controller's Nyquist frequency)")
-    p.add_argument('--points', type=int, default=fr.GRID_POINTS,
+    p.add_argument('--points', type=int, default=GRID_POINTS,
                    help='points of the log grid, before those refined at each mode')
     p.add_argument('--model', choices=('structure', 'linearized'), default='structure',
                    help='structure: the flow state left out; linearized: as the damping and '
@@ -243,6 +247,7 @@ def plot(result: dict, vehicle, path: Path, title: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    import numpy as np
     loop = 'loop' in result
     fig = plt.figure(figsize=(13 if loop else 8, 7))
     grid = fig.add_gridspec(2, 2 if loop else 1, width_ratios=[3, 2] if loop else [1])

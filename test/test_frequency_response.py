@@ -224,3 +224,8 @@ def test_closed_loop_poles_are_those_of_the_sampled_system():
     z = np.linalg.eigvals(fr.closed_loop(d, law))
     sigma = fr.mode_poles(d, law, vehicle)[0].growth_rate
     assert np.isclose(np.abs(z), math.exp(sigma / RATE), rtol=1e-12).any()
+
+
+def test_the_commands_default_grid_is_the_cores():
+    from lv_aeroelastic import bode
+    assert bode.GRID_POINTS == fr.GRID_POINTS

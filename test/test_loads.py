@@ -175,14 +175,15 @@ def test_sweep_summary_and_table_carry_the_loads(tmp_path):
     import pandas as pd
     spec = tmp_path / 'spec.yaml'
     spec.write_text(
-        f'cases: 4\nseed: 3\nbase: {{vehicle: {LOADS}, rate_hz: 200.0}}\n'
+        f'cases: 4\nseed: 3\nbase: {{vehicle: {LOADS}, set: {{rate_hz: 200.0}}}}\n'
         'flight: {mach_start: 0.8, mach_end: 1.0, acceleration_g: 2.0}\n'
         'after_exit_s: 0.5\n'
         'dispersions:\n  modes.bending_1.moment.interstage: {uniform: [6.0e6, 1.0e7]}\n')
     out = tmp_path / 'out'
-    subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', str(spec), '--out',
-                    str(out), '--workers', '1', '--no-progress'], check=True,
-                   capture_output=True, timeout=600)
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', str(spec), '--out',
+                           str(out), '--workers', '1', '--no-progress'], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
     table = pd.read_parquet(out / 'cases.parquet')
     summary = json.loads((out / 'summary.json').read_text())
     for station in STATIONS:
