@@ -30,7 +30,7 @@ def _pick(vehicle, kind: str, given: str | None, wanted: str | None):
         raise ParameterError(f'vehicle {vehicle.source} has no {kind}s: bode needs one '
                              f'{kind} (the {"gyro" if kind == "sensor" else "gimbal"})')
     if given is not None and wanted is not None and given != wanted:
-        raise ParameterError(f'--{kind} {given} is not the controller\'s {kind} {wanted}')
+        raise ParameterError(f"--{kind} {given} is not the controller's {kind} {wanted}")
     name = given or wanted or names[0]
     if name not in names:
         raise ParameterError(f'vehicle {vehicle.source} has no {kind} {name!r}; '
@@ -87,7 +87,7 @@ def analyse(vehicle, sensor: int, engine: int, control, low_hz: float | None,
         if high_hz is None:
             high = min(high, nyquist * 0.999)
         elif high_hz >= nyquist:
-            raise ParameterError(f'--to-hz {high_hz:g} is not below the controller\'s Nyquist '
+            raise ParameterError(f"--to-hz {high_hz:g} is not below the controller's Nyquist "
                                  f'frequency {nyquist:g} Hz')
         if low_hz is None:
             low = min(low, high / 10.0)
@@ -211,8 +211,8 @@ def cmd_bode(args) -> int:
         print(f'csv: {args.csv}')
     if args.out:
         plot(result, vehicle, Path(args.out),
-                  title=f'{Path(args.vehicle).name}: {vehicle.engines[engine].name} -> '
-                        f'{vehicle.sensors[sensor].name}')
+             title=f'{Path(args.vehicle).name}: {vehicle.engines[engine].name} -> '
+                   f'{vehicle.sensors[sensor].name}')
         print(f'plot: {args.out}')
     return 0
 
@@ -254,8 +254,9 @@ def plot(result: dict, vehicle, path: Path, title: str) -> None:
     mag, ph = fig.add_subplot(grid[0, 0]), None
     ph = fig.add_subplot(grid[1, 0], sharex=mag)
     f = result['frequency_hz']
-    curves = [('plant G(s)', result['plant'])] + ([('loop L(z)', result['loop'])] if loop
-                                                 else [])
+    curves = [('plant G(s)', result['plant'])]
+    if loop:
+        curves.append(('loop L(z)', result['loop']))
     for label, h in curves:
         mag.semilogx(f, db(h), lw=1.0, label=label)
         ph.semilogx(f, phase_deg(h), lw=1.0, label=label)

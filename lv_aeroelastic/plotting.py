@@ -171,8 +171,9 @@ def _vehicle_figure(output, title: str, vehicle):
         axis.set_ylabel('gimbal (deg)')
         axis.legend(loc='upper left', fontsize=7)
     if stations:
-        for panel, column, label in (('bending_moment', '_bending_moment_nm', 'bending moment (N m)'),
-                                     ('shear', '_shear_n', 'shear (N)')):
+        for panel, column, label in (
+                ('bending_moment', '_bending_moment_nm', 'bending moment (N m)'),
+                ('shear', '_shear_n', 'shear (N)')):
             axis = panels[panel]
             for i, station in enumerate(stations):
                 _line(axis, t, output.extra[station + column], lw=0.8, color=f'C{i}',

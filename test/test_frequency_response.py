@@ -86,8 +86,10 @@ def notch_law(notch: bool):
 
 def offline_lockstep(vehicle, law, duration: float):
     """
-    The lockstep loop of MODEL.md 10 without DDS: at frame t_j the IMU reading stamped t_j,
-    the example flight software's Biquad and gain, the command held from t_j (as the node).
+    Run the lockstep loop of MODEL.md 10 without DDS.
+
+    At frame t_j: the IMU reading stamped t_j, the example flight software's Biquad and gain,
+    the command held from t_j (as the node applies it).
     """
     from lv_aeroelastic.ros.flight_software_example import Biquad
     sim = Simulation(make_parameters(), vehicle=vehicle, always_active=False)

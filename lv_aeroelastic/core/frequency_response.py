@@ -72,7 +72,7 @@ class Controller:
         return self.gain * (b0 + b1 * z1 + b2 * z1 * z1) / (1.0 + a1 * z1 + a2 * z1 * z1)
 
     def state_space(self):
-        """(a, b, c, d) of N(z) in transposed direct form II (no states without a notch)."""
+        """Return (a, b, c, d) of N(z) in transposed direct form II (no states without a notch)."""
         if self.notch is None:
             return np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0
         b0, b1, b2, a1, a2 = self.notch
@@ -192,7 +192,7 @@ class Pole:
 def poles(discrete: StateSpace, controller: Controller, names: Sequence[tuple[str, float]]
           ) -> list[Pole]:
     """
-    Return the closed loop's oscillatory poles (upper half plane), lowest frequency first.
+    List the closed loop's oscillatory poles, upper half plane, lowest frequency first.
 
     ``names``: (label, open-loop frequency in Hz) of each oscillator, to say which one a pole
     belongs to (the nearest in frequency). Real poles are listed with frequency 0.

@@ -170,7 +170,7 @@ class Vehicle:
 
     @property
     def bending_plane(self) -> str:
-        """The modes' plane: the one every sensor shares (pitch without sensors, or mixed)."""
+        """Return the modes' plane: the one every sensor shares (pitch without any, or mixed)."""
         planes = {s.plane for s in self.sensors}
         return planes.pop() if len(planes) == 1 else 'pitch'
 
@@ -338,7 +338,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
                     known = values['shape']
                     if station not in known:
                         raise ParameterError(
-                            f'{where}.{key}: unknown station {station!r} (not in the mode\'s '
+                            f"{where}.{key}: unknown station {station!r} (not in the mode's "
                             f'shape); {did_you_mean(station, known)}stations: '
                             f'{", ".join(known)}')
         modes.append(Mode(**values))
@@ -362,8 +362,10 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
 
 def _check_load_stations(modes: list[Mode], source: str) -> None:
     """
-    Refuse load coefficients that do not make a load: each load station needs a moment and a
-    shear coefficient in every mode (0 where a mode carries none), so the sum is over all.
+    Refuse load coefficients that do not make a load; order every mode's tables alike.
+
+    Each load station needs a moment and a shear coefficient in every mode (0 where a mode
+    carries none), so the sum is over all of them.
     """
     stations = list(dict.fromkeys(st for m in modes for table in (m.moment, m.shear)
                                   for st in table))

@@ -53,7 +53,7 @@ def loads_topic(station: str) -> str:
 
 def wrench_axes(plane: str) -> tuple[int, int]:
     """
-    Indices in (force x, y, z, torque x, y, z) of a load station's (bending moment, shear).
+    Return where a load station's (bending moment, shear) sit in (force xyz, torque xyz).
 
     REP 103 body axes, x forward: the pitch plane's moment is about y (torque.y) and its
     shear along z (force.z); the yaw plane's about z (torque.z) and along y (force.y).

@@ -32,8 +32,10 @@ MAX_LISTED_FAILURES = 1000
 
 def answer_names(spec) -> tuple[str, ...]:
     """
-    Return the answers of a sweep's cases: MODEL.md section 9's, a peak rate per sensor, and
-    per load station its peak bending moment and shear (the first mode's order).
+    Return the answers of a sweep's cases.
+
+    MODEL.md section 9's, a peak rate per sensor, and per load station its peak bending
+    moment and shear (in the first mode's order of stations).
     """
     data = spec.vehicle_data or {}
     sensors = data.get('sensors') or []
