@@ -213,3 +213,35 @@ def test_plot_draws_the_loads_in_n_m(tmp_path):
     png = tmp_path / 'run.png'
     run_cli('plot', str(csv), '--out', str(png))
     assert png.stat().st_size > 10000
+
+
+@pytest.mark.ros
+def test_the_live_node_publishes_and_records_the_loads_as_offline(tmp_path):
+    """aeroelastic_node in lockstep with the example flight software: loads = offline replay."""
+    import sys
+    from ros_helpers import ROOT
+    sys.path.insert(0, str(ROOT / 'tools'))
+    import hil  # noqa: I100 (tools/hil.py: the bench's own functions)
+    bag, duration = tmp_path / 'live', 1.5
+    hil.run_lockstep(bag, hil.node_args(LOADS, hil.FLIGHT, duration, bag),
+                     hil.fsw_args(hil.GAIN, None), timeout=300)
+    live = read_run(bag)
+    assert read_bag(bag).types['/loads/interstage'] == 'geometry_msgs/msg/WrenchStamped'
+    csv = tmp_path / 'replay.csv'
+    run_cli('simulate', '--vehicle', str(LOADS), '--flight', str(bag), '--duration',
+            str(duration), '--rate', str(hil.FRAME_HZ), '--csv', str(csv))
+    offline = read_run(csv)
+    assert offline.time_s.size == live.time_s.size
+    data = mapping()
+    q = np.column_stack([live.extra[f'q_{m["name"]}'] for m in data['modes']])
+    for station in STATIONS:
+        for key, column in (('moment', f'{station}_bending_moment_nm'),
+                            ('shear', f'{station}_shear_n')):
+            scale = float(np.abs(live.extra[column]).max())
+            assert scale > 100.0
+            # the node's sum of the same products (math.fsum) against numpy's: round-off;
+            # the replay evaluates the same closed forms (test_lockstep.py's 1e-9)
+            np.testing.assert_allclose(live.extra[column], q @ coefficients(data, key, station),
+                                       rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(offline.extra[column], live.extra[column], rtol=0,
+                                       atol=1e-9 * scale)
