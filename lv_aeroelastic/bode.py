@@ -70,7 +70,7 @@ def modal_constants(vehicle, amplitude: float | None):
 
 def analyse(vehicle, sensor: int, engine: int, control, low_hz: float | None,
             high_hz: float | None, points: int, omega=None, zeta=None,
-            notch_hz: float | None = None) -> dict:
+            notch: tuple[float, float] | None = None) -> dict:
     """Return the grid, plant, loop, margins and closed-loop poles as one mapping."""
     import numpy as np
     from .core import frequency_response as fr
@@ -96,10 +96,11 @@ def analyse(vehicle, sensor: int, engine: int, control, low_hz: float | None,
     if control is not None:
         discrete = fr.zero_order_hold(plant, 1.0 / control.rate_hz)
         loop = fr.loop_response(discrete, control, grid)
-        names = [(m.name, f) for m, (f, _) in zip(vehicle.modes, peaks)]
-        names.append((f'actuator {eng.name}', eng.actuator.frequency_hz))
-        if control.notch is not None and notch_hz is not None:
-            names.append(('notch', notch_hz))
+        names = [(m.name, fr.oscillator_pole(f, z)) for m, (f, z) in zip(vehicle.modes, peaks)]
+        names.append((f'actuator {eng.name}', fr.oscillator_pole(
+            eng.actuator.frequency_hz, eng.actuator.damping_ratio)))
+        if control.notch is not None and notch is not None:
+            names.append(('notch poles', fr.oscillator_pole(*notch)))
         out.update(loop=loop, margins=fr.margins(grid, loop), discrete=discrete,
                    poles=fr.poles(discrete, control, names),
                    unstable=int(np.sum(np.abs(np.linalg.eigvals(
@@ -171,7 +172,7 @@ def report(result: dict, vehicle, sensor: int, engine: int, values: dict | None)
         if p.frequency_hz <= 0.0:
             continue
         lines.append(f'  {p.frequency_hz:8.4f} Hz  damping {p.damping_ratio:+.4f}  '
-                     f'growth {p.growth_rate:+.4f} 1/s  (nearest {p.nearest})')
+                     f'growth {p.growth_rate:+.4f} 1/s  (from {p.nearest})')
     return '\n'.join(lines)
 
 
@@ -188,8 +189,11 @@ def cmd_bode(args) -> int:
         raise ParameterError(f'--points must be within 10 .. 100000, got {args.points}')
     vehicle = load_vehicle(args.vehicle)
     values, control = load_controller(args.controller) if args.controller else (None, None)
+    if values is not None and not values['engine']:
+        raise ParameterError(f"controller {args.controller}: engine is '' (it commands no "
+                             'engine): no loop to analyse')
     sensor = _pick(vehicle, 'sensor', args.sensor, values and values['imu'])
-    engine = _pick(vehicle, 'engine', args.engine, values and (values['engine'] or None))
+    engine = _pick(vehicle, 'engine', args.engine, values and values['engine'])
     if values is not None:
         plane = vehicle.sensors[sensor].plane
         axis = 'y' if plane == 'pitch' else 'z'
@@ -204,7 +208,8 @@ def cmd_bode(args) -> int:
     check_outputs({'--csv': args.csv, '--out': args.out},
                   [args.vehicle, args.controller])
     result = analyse(vehicle, sensor, engine, control, args.from_hz, args.to_hz, args.points,
-                     omega, zeta, values and values['notch_frequency_hz'])
+                     omega, zeta, values and (values['notch_frequency_hz'],
+                                              values['notch_width']))
     print(report(result, vehicle, sensor, engine, values))
     if args.csv:
         write_csv(result, Path(args.csv))

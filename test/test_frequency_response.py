@@ -231,3 +231,22 @@ def test_closed_loop_poles_are_those_of_the_sampled_system():
 def test_the_commands_default_grid_is_the_cores():
     from lv_aeroelastic import bode
     assert bode.GRID_POINTS == fr.GRID_POINTS
+
+
+def test_each_closed_loop_pole_is_named_for_its_origin():
+    vehicle = vehicle_from_mapping(hil_mapping())
+    law = notch_law(True)
+    d = fr.zero_order_hold(fr.plant(vehicle, 'imu_fwd'), 1.0 / RATE)
+    act = vehicle.engines[0].actuator
+    names = [(m.name, fr.oscillator_pole(m.frequency_hz, m.damping_ratio))
+             for m in vehicle.modes]
+    names += [('actuator', fr.oscillator_pole(act.frequency_hz, act.damping_ratio)),
+              ('notch', fr.oscillator_pole(1.8, 0.5))]
+    found = fr.poles(d, law, names)
+    assert sorted(p.nearest for p in found) == sorted(n for n, _ in names)
+    by_name = {p.nearest: p for p in found}
+    # the loop moves the actuator's pair from zeta 0.7 to a light damping near 15 Hz, and
+    # leaves the modes near their frequencies (the mode poles agree with mode_poles)
+    assert by_name['actuator'].damping_ratio < 0.1
+    for mode, pole in zip(vehicle.modes, fr.mode_poles(d, law, vehicle)):
+        assert by_name[mode.name].s == pytest.approx(pole.s, rel=1e-12)   # another eigvals call

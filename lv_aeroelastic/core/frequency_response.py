@@ -37,6 +37,7 @@ from ..errors import ParameterError
 GRID_POINTS = 600          # the log grid of a response, before the points at each mode
 PEAK_HALF_WIDTHS = 6.0     # points around a mode's peak span this many half-power widths
 PEAK_POINTS = 61
+LOCUS_STEPS = 64           # gain steps a closed-loop pole is followed along to name it
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,26 +187,48 @@ class Pole:
     frequency_hz: float
     damping_ratio: float
     growth_rate: float   # Re s (1/s): > 0 grows
-    nearest: str         # the plant state pair (mode, gimbal, notch) it lies nearest
+    nearest: str         # the open-loop oscillator (mode, actuator, notch) it comes from
 
 
-def poles(discrete: StateSpace, controller: Controller, names: Sequence[tuple[str, float]]
-          ) -> list[Pole]:
+def oscillator_pole(frequency_hz: float, damping_ratio: float) -> complex:
+    """Return the upper pole -zeta w + j w sqrt(1 - zeta^2) of an oscillator (1/s)."""
+    w = 2.0 * math.pi * frequency_hz
+    z = min(damping_ratio, 1.0)
+    return complex(-z * w, w * math.sqrt(1.0 - z * z))
+
+
+def poles(discrete: StateSpace, controller: Controller, names: Sequence[tuple[str, complex]],
+          steps: int = LOCUS_STEPS) -> list[Pole]:
     """
     List the closed loop's oscillatory poles, upper half plane, lowest frequency first.
 
-    ``names``: (label, open-loop frequency in Hz) of each oscillator, to say which one a pole
-    belongs to (the nearest in frequency). Real poles are listed with frequency 0.
+    ``names``: (label, open-loop pole s) of each oscillator (modes, actuator, notch). Each
+    closed-loop pole is labelled with the open-loop pole it comes from, followed along the
+    root locus as the gain rises from 0 in ``steps`` steps (nearest-neighbour matching in the
+    z plane): a pole the loop moves far keeps its origin's name. Real poles have frequency 0.
     """
-    z = np.linalg.eigvals(closed_loop(discrete, controller))
+    dt = discrete.dt
+
+    def upper(s: complex) -> complex:
+        return complex(s.real, abs(s.imag))
+
+    z = np.linalg.eigvals(closed_loop(discrete, dataclasses.replace(controller, gain=0.0)))
+    labels = [min(names, key=lambda item: abs(item[1] - upper(complex(np.log(zk)) / dt)))[0]
+              if names and zk != 0.0 else '' for zk in z]
+    for g in np.linspace(0.0, controller.gain, steps + 1)[1:]:
+        new = list(np.linalg.eigvals(closed_loop(discrete, dataclasses.replace(controller,
+                                                                               gain=float(g)))))
+        order = []
+        for zk in z:
+            k = int(np.argmin([abs(zk - zn) for zn in new]))
+            order.append(new.pop(k))
+        z = np.array(order)
     out = []
-    for zk in z:
+    for zk, label in zip(z, labels):
         if zk.imag < -1e-12 or abs(zk) == 0.0:
             continue
-        s = complex(np.log(zk)) / discrete.dt
-        f = abs(s.imag) / (2.0 * math.pi)
-        label = min(names, key=lambda item: abs(item[1] - f))[0] if names else ''
-        out.append(Pole(s, f, -s.real / abs(s), s.real, label))
+        s = complex(np.log(zk)) / dt
+        out.append(Pole(s, abs(s.imag) / (2.0 * math.pi), -s.real / abs(s), s.real, label))
     return sorted(out, key=lambda p: (p.frequency_hz, p.growth_rate))
 
 
@@ -216,8 +239,7 @@ def mode_poles(discrete: StateSpace, controller: Controller, vehicle) -> list[Po
     s = np.log(z) / discrete.dt
     out = []
     for mode in vehicle.modes:
-        target = complex(-mode.damping_ratio * mode.omega,
-                         mode.omega * math.sqrt(1.0 - mode.damping_ratio ** 2))
+        target = oscillator_pole(mode.frequency_hz, mode.damping_ratio)
         sk = complex(s[np.argmin(np.abs(s - target))])
         out.append(Pole(sk, abs(sk.imag) / (2.0 * math.pi), -sk.real / abs(sk), sk.real,
                         mode.name))
