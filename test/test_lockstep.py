@@ -191,8 +191,18 @@ def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
                                    atol=TOL * scale, err_msg=column)
 
 
+def clock_ns(listener) -> list[int]:
+    """Return the times of every /clock heard (ns)."""
+    return [m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in listener.got('/clock')]
+
+
 def test_a_late_answer_is_reported_and_waited_for(tmp_path):
-    """Past lockstep_timeout_s: a warning and a diagnostics entry; the frame still waits."""
+    """
+    Past lockstep_timeout_s: a warning and a diagnostics entry; the frame still waits.
+
+    Its /clock is offered again at each timeout (for a flight software started meanwhile),
+    with the same time: no frame goes by until the answer comes.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
@@ -211,12 +221,15 @@ def test_a_late_answer_is_reported_and_waited_for(tmp_path):
         levels = [s.level for _, a in listener.got('/diagnostics') for s in a.status]
         assert bytes([1]) in levels  # WARN
         time.sleep(0.5)
-        assert len(listener.got('/clock')) == 1  # still waiting: no frame went by
+        assert set(clock_ns(listener)) == {0}  # still waiting: no frame went by
+        assert len(clock_ns(listener)) >= 2    # offered again
         answer = JointState(name=['main'], position=[0.0])  # stamped 0: frame 0's answer
         pub.publish(answer)
-        assert listener.wait_for('/clock', 2, timeout=10), 'the answer did not release frame 0'
-        clock = listener.got('/clock')[1][1].clock
-        assert clock.sec * 1_000_000_000 + clock.nanosec == 2_500_000  # t_1 at 400 Hz
+        deadline = time.monotonic() + 10
+        while clock_ns(listener)[-1] == 0:
+            assert time.monotonic() < deadline, 'the answer did not release frame 0'
+            time.sleep(0.02)
+        assert clock_ns(listener)[-1] == 2_500_000  # t_1 at 400 Hz
     finally:
         listener.close()
         out = stop(node)

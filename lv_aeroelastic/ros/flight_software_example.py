@@ -30,6 +30,14 @@ processed in stamp order, so the same readings give the same commands, bit for b
 ``imu_rate_hz`` must be the sensor's rate: a frame waiting for a reading the sensor never
 takes (a slower sensor) waits for ever, and after WAIT_WARN_S the node says so.
 
+A repeat is a re-offer: a node whose frame waits past its ``lockstep_timeout_s`` publishes
+that frame's readings and ``/clock`` again (for a flight software started meanwhile), and
+they change nothing here (each reading is taken once, by its stamp). ``/clock`` going back
+means the simulation started again (a lifecycle cleanup and configure, or a new node): the
+loop starts over from its initial state, as a fresh process would, so the new run gives the
+bits a fresh pair gives; the newest reading that came just before that ``/clock`` (it looked
+old) is taken then.
+
 The three topics travel as their CDR bytes (rclpy's ``raw=True`` and serialized publishing):
 the loop reads one stamp and three rates of each Imu and the stamp of each Clock
 (:mod:`lv_aeroelastic.storage.cdr_layouts`: ``imu_angular_velocity``, ``clock_ns``), and
@@ -145,6 +153,7 @@ class FlightSoftwareExample(Node):
         self.last_frame_ns = -1        # the latest frame time heard on /clock
         self.frame_step_ns = None      # their spacing while even (0: uneven, never predicted)
         self.readings = 0
+        self._behind = None   # the newest reading older than the last taken: (stamp, rates)
         self._waiting = (None, 0.0, False)   # (frame, wall time it began waiting, warned)
         self.create_timer(0.5, self._watch, clock=WallClock(clock_type=ClockType.STEADY_TIME))
         self.pub = self.create_publisher(JointState, inputs.GIMBAL_COMMAND.topic, DEPTH)
@@ -166,7 +175,17 @@ class FlightSoftwareExample(Node):
             self.get_logger().warn(f'dropped reading: {err}', throttle_duration_sec=1.0)
             return
         if t_ns <= self.last_reading_ns:
-            return  # a repeat (or out of order): the loop runs on each reading once
+            # a repeat (a re-offer): the loop runs on each reading once; an older one may be
+            # the first of a simulation started again (taken if /clock then goes back)
+            if t_ns < self.last_reading_ns and (self._behind is None
+                                                or t_ns >= self._behind[0]):
+                self._behind = (t_ns, rates)
+            return
+        self._take(t_ns, rates)
+
+    def _take(self, t_ns: int, rates) -> None:
+        """Run the loop on one new reading; answer the frames it completes."""
+        self._behind = None
         self.last_reading_ns = t_ns
         self.readings += 1
         omega = rates[self.axis]
@@ -186,6 +205,8 @@ class FlightSoftwareExample(Node):
     def _on_clock(self, data: bytes) -> None:
         t_ns = clock_ns(data)
         self.lockstep = True
+        if t_ns < self.last_frame_ns:
+            self._start_over(t_ns)
         if t_ns > self.last_frame_ns >= 0:
             step = t_ns - self.last_frame_ns
             self.frame_step_ns = step if self.frame_step_ns in (None, step) else 0
@@ -193,6 +214,19 @@ class FlightSoftwareExample(Node):
         if t_ns > self.answered_ns and t_ns not in self.frames:
             self.frames.append(t_ns)
         self._answer_frames()
+
+    def _start_over(self, t_ns: int) -> None:
+        """The simulation's time went back to t_ns: the loop's initial state, as at start."""
+        self.get_logger().info(f'/clock went back to {t_ns * 1e-9:.6f} s: the simulation '
+                               'started again, so does the loop')
+        if self.filter is not None:
+            self.filter.x1 = self.filter.x2 = self.filter.y1 = self.filter.y2 = 0.0
+        self.command = 0.0
+        self.last_reading_ns = self.answered_ns = self.last_frame_ns = -1
+        self.frames, self.frame_step_ns = [], None
+        behind, self._behind = self._behind, None
+        if behind is not None and behind[0] <= t_ns:
+            self._take(*behind)
 
     def _due_ns(self, t_ns: int) -> int:
         """Stamp of the last IMU grid time <= t_ns (readings at k / imu_rate_hz from 0)."""

@@ -158,6 +158,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self.flight = None          # the flight the node plays itself (parameter flight)
         self.engines: list[str] = []
         self.lockstep = None
+        self.imu_sent: dict | None = None   # lockstep: the IMU payloads sent in a frame
         self.done = False
 
     # configuration ------------------------------------------------------------------------
@@ -216,6 +217,7 @@ class Runtime(NodeInputs, NodeOutputs):
                                   else ''))
 
     def _reset_state(self) -> None:
+        self.done = False   # a configure after a finished run runs again
         self.t0_ns: int | None = None
         self._latest = [math.nan, 0.0]
         self._pending: dict[int, Float64] = {}
@@ -321,6 +323,8 @@ class Runtime(NodeInputs, NodeOutputs):
         if self.lockstep is None:  # in lockstep the frames advance time, not a timer
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
         self.active = True
+        if self.lockstep is not None:   # the open frame offered again, a held answer taken
+            self.lockstep.resume()
 
     def deactivate(self) -> None:
         """Stop the timer, inputs and recording; the simulation state is kept."""

@@ -98,9 +98,10 @@ class NodeInputs:
         Taken as its CDR bytes (a raw subscription) and read by
         :func:`~lv_aeroelastic.storage.cdr_layouts.parse_joint_state`: a lockstep frame waits
         for it, and a message object would cost it several times as much. Bytes that do not
-        read as a JointState are dropped like any other bad command.
+        read as a JointState are dropped like any other bad command. In lockstep one that
+        comes while the node is inactive is still placed in its frame (held for activation).
         """
-        if not self.active:
+        if not self.active and self.lockstep is None:
             return
         try:
             command = parse_joint_state(data)

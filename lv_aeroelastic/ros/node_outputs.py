@@ -125,6 +125,7 @@ class NodeOutputs:
         timeout_ns = self.params.input_timeout_s * 1e9
         t0_ns = self.t0_ns
         send = self._send
+        sent = self.imu_sent   # lockstep: the frame's readings, kept to offer again
         for name, samples in readings.items():
             rigid_ns = self._rigid_ns.get(name)
             if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
@@ -132,7 +133,10 @@ class NodeOutputs:
             pub, record_name, pack = self._imu_out[name]
             for t, values in samples:  # Simulation.take_imu_rows: (t, [w_xyz, a_xyz]) floats
                 t_ns = t0_ns + int(round(t * 1e9))
-                send(pub, record_name, pack(t_ns, values), t_ns)
+                data = pack(t_ns, values)
+                send(pub, record_name, data, t_ns)
+                if sent is not None:
+                    sent.setdefault(name, []).append((pub, data))
 
     def _publish_flow(self, now_ns: int) -> None:
         """Publish ``flow_state`` if the regime or a side changed since the last one."""
@@ -143,9 +147,9 @@ class NodeOutputs:
             self.pubs['flow_state'].publish(msg)
             self._record(self.names['flow_state'], msg, now_ns)
 
-    def publish_diagnostics(self, now_ns: int, warning: str = '') -> None:
+    def publish_diagnostics(self, now_ns: int, warning: str = '', record: bool = True) -> None:
         """Publish /diagnostics now (lockstep: a late answer), ``warning`` raising the level."""
-        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning)
+        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning, record)
 
     def _command_status(self, now_ns: int) -> dict:
         """Command age (simulated s) and each engine's state and saturation."""
@@ -159,7 +163,8 @@ class NodeOutputs:
             out[f'gimbal_{state.name}_saturation'] = saturation_text(state)
         return out
 
-    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '') -> None:
+    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '',
+                             record: bool = True) -> None:
         # the core's key/values: analytic values (the dominant mode for a vehicle, labelled),
         # each mode's amplitude, the faults; the node adds its transport counters
         extra = dict(self.counters, input_age_s=f'{age:.3f}')
@@ -186,7 +191,8 @@ class NodeOutputs:
         array = DiagnosticArray(status=[status])
         array.header.stamp = stamp
         self.diag_pub.publish(array)
-        self._record(interface.DIAGNOSTICS, array, now_ns)
+        if record:   # not before the simulation clock starts (lockstep's frame 0 waiting)
+            self._record(interface.DIAGNOSTICS, array, now_ns)
 
 
 def saturation_text(state) -> str:
