@@ -280,11 +280,10 @@ class Lockstep:
             self.rt.publish_outputs(t_ns)
         duration = self.rt.params.duration_s
         if duration > 0.0 and t_ns * 1e-9 >= duration:
-            refused = ', '.join(f'{k} {v}' for k, v in self.counters.items()
-                                if k.startswith('commands_') and v)
+            placed = ', '.join(f'{k} {v}' for k, v in self.counters.items()
+                               if k.startswith('commands_') and v)
             self.rt.finish(f'lockstep: {j} frames, real-time factor '
-                           f'{self.real_time_factor():.3g}'
-                           + (f'; {refused}' if refused else ''))
+                           f'{self.real_time_factor():.3g}' + (f'; {placed}' if placed else ''))
             self.rt.publish_diagnostics(t_ns, record=False)
 
     def offer(self) -> None:

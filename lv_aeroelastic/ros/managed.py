@@ -12,6 +12,12 @@ A HIL system manager drives it through ``<node>/change_state`` and reads ``get_s
 * deactivate: the timer, inputs and recording stop; the simulation state is kept, its time
   still being the node clock's (the modes are where physics puts them on reactivation).
 * cleanup, shutdown: the bag is closed and the topics removed.
+* a transition the current state does not have (activate while active, say) is refused with
+  a warning, and the node goes on (rclpy's own service raised, ending the process).
+
+In lockstep (:mod:`lv_aeroelastic.ros.lockstep`) every transition leaves the frames able to go
+on: an answer that comes while inactive is held, activation offers the open frame again and
+takes it, and a cleanup and configure starts again at frame 0.
 
 The simulation and its topics are :class:`~lv_aeroelastic.ros.node.Runtime`, the code of the
 plain node.
@@ -33,7 +39,24 @@ class ManagedAeroelasticNode(LifecycleNode):
         super().__init__(NODE_NAME, **kwargs)
         self.runtime = Runtime(self)
         self._given: set[str] = set()
+        change = self._service_change_state
+        change.callback = self._guard(change.callback)
         self.get_logger().info(f'{NODE_NAME}: managed, waiting for configure')
+
+    def _guard(self, change_state):
+        """Wrap the change_state service: a transition not available now is refused."""
+        def guarded(request, response):
+            transition = request.transition
+            available = self._state_machine.available_transitions
+            if not transition.label and transition.id not in {t[0] for t in available}:
+                state = self._state_machine.current_state[1]
+                self.get_logger().warn(
+                    f'change_state: no transition {transition.id} from {state} (available: '
+                    + ', '.join(f'{t[0]} {t[1]}' for t in available) + '); refused')
+                response.success = False
+                return response
+            return change_state(request, response)
+        return guarded
 
     def check_given_parameters(self, given: set[str]) -> None:
         """Keep the names given at start-up: the unknown ones are warned of at configure."""
