@@ -84,7 +84,7 @@ def run_to_end(node, timeout: float = 180.0) -> str:
 
 @pytest.fixture(scope='module')
 def reference(tmp_path_factory) -> list:
-    """An uninterrupted run's recording."""
+    """Return an uninterrupted run's recording (the outputs)."""
     bag = tmp_path_factory.mktemp('reference') / 'bag'
     fs = fsw()
     try:
@@ -140,6 +140,8 @@ def test_a_managed_lockstep_node_goes_on_after_every_transition(reference, tmp_p
     """
     deactivate, activate; cleanup, configure, activate: lockstep goes on each time.
 
+    An activate while active is refused (rclpy's own service raised, ending the process).
+
     The flight software is stopped (SIGSTOP) before the deactivate, so the frame is open when
     the node deactivates, and its answer comes (SIGCONT) while the node is inactive: the node
     holds it and, activated, goes on. The first configuration's recording is the reference
@@ -157,13 +159,14 @@ def test_a_managed_lockstep_node_goes_on_after_every_transition(reference, tmp_p
         change = listener.node.create_client(ChangeState, 'aeroelastic_node/change_state')
         get = listener.node.create_client(GetState, 'aeroelastic_node/get_state')
 
-        def go(transition_id, label):
+        def go(transition_id, label, ok=True):
             request = ChangeState.Request(transition=Transition(id=transition_id))
-            assert call(change, request, 20.0, 60.0).success, label
+            assert call(change, request, 20.0, 60.0).success == ok, label
             assert call(get, GetState.Request(), 20.0, 30.0).current_state.label == label
 
         go(Transition.TRANSITION_CONFIGURE, 'inactive')
         go(Transition.TRANSITION_ACTIVATE, 'active')
+        go(Transition.TRANSITION_ACTIVATE, 'active', ok=False)   # refused; the node goes on
         wait_frame(listener, 40, proc=node)
         os.killpg(fs.pid, signal.SIGSTOP)
         time.sleep(0.2)
@@ -189,6 +192,7 @@ def test_a_managed_lockstep_node_goes_on_after_every_transition(reference, tmp_p
         out = stop(node)
         fsw_out = stop(fs)
     assert 'Traceback' not in out and 'failed' not in out, out
+    assert 'change_state: no transition 3 from active' in out, out
     assert 'started again' in fsw_out, fsw_out
     bags = sorted(tmp_path.glob('rec*'))
     assert len(bags) == 2, bags
@@ -301,7 +305,7 @@ def test_a_command_answers_only_the_frame_its_stamp_falls_in(tmp_path):
 
 
 def imu_stamps(bag: Path) -> list[int]:
-    """The recorded header stamps of imu/imu_fwd (ns)."""
+    """Return the recorded header stamps of imu/imu_fwd (ns)."""
     from lv_aeroelastic.storage.bags import Decoder
     contents = read_bag(bag)
     decode = Decoder(contents)

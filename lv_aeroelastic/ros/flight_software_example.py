@@ -216,7 +216,7 @@ class FlightSoftwareExample(Node):
         self._answer_frames()
 
     def _start_over(self, t_ns: int) -> None:
-        """The simulation's time went back to t_ns: the loop's initial state, as at start."""
+        """Start the loop over from its initial state: the simulation's time went back to t_ns."""
         self.get_logger().info(f'/clock went back to {t_ns * 1e-9:.6f} s: the simulation '
                                'started again, so does the loop')
         if self.filter is not None:

@@ -192,7 +192,7 @@ class Lockstep:
             self._begin()
 
     def _missing(self) -> str | None:
-        """What frame 0 still waits for: a command publisher, or a subscriber to match."""
+        """Return what frame 0 still waits for (a command publisher, a subscriber), or None."""
         rt = self.rt
         if rt.command_sub.get_publisher_count() == 0:
             return 'a gimbal_command publisher (the flight software)'
