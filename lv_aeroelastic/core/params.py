@@ -198,12 +198,13 @@ SPECS: tuple[ParamSpec, ...] = (
               'simulated seconds after which the node ends, closing its recording (0: never)',
               0.0, 1e7, group='node', live=False),
     ParamSpec('lockstep', bool, False, '',
-              'own time and /clock; integrate each frame once a gimbal_command stamped at '
-              'its start arrives (needs flight)', group='node', live=False),
+              'own time and /clock; integrate each frame once a gimbal_command stamped in '
+              'it arrives (needs flight)', group='node', live=False),
     ParamSpec('lockstep_rate_hz', float, 400.0, 'Hz', 'lockstep frames per simulated second',
               1.0, 10000.0, group='node', live=False),
     ParamSpec('lockstep_timeout_s', float, 1.0, 's',
-              'wall seconds waiting for a frame answer before a warning (it keeps waiting)',
+              'wall seconds a frame waits for its answer before a warning and a re-offer '
+              'of its /clock and IMU readings (again at each further timeout)',
               0.001, 3600.0, group='node'),
     # live view (issue 16): a Foxglove WebSocket server in the node
     ParamSpec('foxglove_port', int, 0, '',

@@ -92,6 +92,7 @@ class Lockstep:
         self.started_wall: float | None = None
         self.changes: list[dict] = []   # live changes waiting for the next frame time
         self._held: dict[int, tuple] = {}   # frame -> (angles, command) stamped in it
+        self._open_ns = self._next_ns = 0   # the open frame's [t_j, t_{j+1}) (ns)
         self._clock = b''                   # the open frame's /clock, as published
         self._readings: dict[str, list] = {}   # each IMU's last frame of readings (pub, data)
         self.counters = {'lockstep_frames': 0, 'lockstep_timeouts': 0, 'lockstep_offers': 0,
@@ -121,6 +122,7 @@ class Lockstep:
         duration = self.rt.params.duration_s
         if duration <= 0.0:
             return None
+        # the first frame _open finishes at
         j = max(math.ceil(duration * self.rate_hz) - 1, 0)
         while self.frame_ns(j) * 1e-9 < duration:
             j += 1
@@ -271,7 +273,8 @@ class Lockstep:
     def _open(self, j: int, outputs_due: bool) -> None:
         """Frame j: /clock = t_j, then wait for its answer (recording the outputs meanwhile)."""
         self.frame = j
-        t_ns = self.frame_ns(j)
+        t_ns = self._open_ns = self.frame_ns(j)
+        self._next_ns = self.frame_ns(j + 1)
         # rosgraph_msgs/Clock serialized (CDR: header, int32 sec, uint32 nanosec)
         self._clock = CLOCK_CDR.pack(HEADER, *divmod(t_ns, 1_000_000_000))
         self.clock_pub.publish(self._clock)
@@ -317,10 +320,13 @@ class Lockstep:
         """
         if self.rt.done:
             return False
-        if self.frame < 0 or stamp_ns < self.t_ns:
+        if self.frame < 0 or stamp_ns < self._open_ns:
             self.counters['commands_stale'] += 1   # no frame open, or one already answered
             return False
-        k = self.frame_of(stamp_ns) if stamp_ns < self.t_ns + AHEAD_S * 1e9 else None
+        if stamp_ns < self._next_ns and self.rt.active and self.frame not in self._held:
+            self._take(angles, command)   # the open frame's answer (the usual case)
+            return True
+        k = self.frame_of(stamp_ns) if stamp_ns < self._open_ns + AHEAD_S * 1e9 else None
         end = self.end_frame()
         if k is None or (end is not None and k >= end):
             self.counters['commands_refused'] += 1
