@@ -204,10 +204,6 @@ class Lockstep:
                 return f'the subscribers of {pub.topic_name} to match'
         return None
 
-    def _ready(self) -> bool:
-        """Whether a command publisher and every known subscriber of each output match."""
-        return self._missing() is None
-
     def _check_publishers(self) -> None:
         """Warn once per change of the number of matched gimbal_command publishers."""
         count = self.rt.command_sub.get_publisher_count()
