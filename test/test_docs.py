@@ -141,7 +141,7 @@ def synopses(text: str) -> dict:
 def test_offline_synopses_name_the_options_of_help():
     documented = synopses((ROOT / 'docs' / 'offline.md').read_text())
     assert set(documented) == {'simulate', 'analyze', 'plot', 'info', 'export', 'repair',
-                               'sweep'}
+                               'rerun', 'sweep', 'bode'}
     for command, options in documented.items():
         proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', command, '--help'],
                               cwd=ROOT, capture_output=True, text=True, timeout=60)
