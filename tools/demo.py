@@ -272,8 +272,8 @@ def headline(summary: dict, buffet, newtons: bool) -> list[str]:
             'ramps out the mode rings down freely about 0 with its amplitude at exit'
             + (f" (hypot(z, z'/w) = {free:.3f})" if free is not None else '')
             + (', buffet forcing it on' if buffet is not None else '')
-            + " (docs/model.md section 3, Ref. 3: the amplitude after exit can exceed the regime's "
-            'peak).')
+            + ' (docs/model.md section 3, Ref. 3: the amplitude after exit can exceed the '
+            "regime's peak).")
     if buffet is not None:
         unit = 'N' if newtons else 'F0'
         lines.append(f'[demo] buffet: seed {buffet.seed}, {buffet.rate_hz:g} samples/s, RMS '
