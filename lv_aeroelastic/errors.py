@@ -35,11 +35,27 @@ class RecordingError(LvAeroelasticError, RuntimeError):
     """A bag or run file that cannot be written or read, with the reason."""
 
 
+TEXT_LIMIT = 100   # characters of a user's text (a name, a frame_id) that a message quotes
+
+
+def bounded(text, limit: int = TEXT_LIMIT) -> str:
+    """
+    Return ``str(text)`` cut to ``limit`` characters, with its length noted when cut.
+
+    Every user-provided text that goes into a log line or an error message passes through
+    this, so a 1 MB frame_id or a 100 KB name costs a line, not a megabyte of log.
+    """
+    text = text if isinstance(text, str) else str(text)
+    if len(text) <= limit:
+        return text
+    return f'{text[:limit]}... ({len(text)} characters)'
+
+
 def did_you_mean(name, known) -> str:
     """Return ``did you mean 'x'? `` for a near miss of one of ``known`` (a typo), else ''."""
     close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1, cutoff=0.75)
     return f'did you mean {close[0]!r}? ' if close else ''
 
 
-__all__ = ['did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
+__all__ = ['bounded', 'did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
            'RecordingError', 'SolverError']

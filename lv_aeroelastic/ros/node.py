@@ -61,6 +61,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -74,14 +75,14 @@ from std_srvs.srv import Trigger
 
 from .lockstep import Lockstep
 from .main import run
-from .node_inputs import CATCH_UP_NS, NodeInputs
+from .node_inputs import CATCH_UP_NS, NodeInputs, POLL_S
 from .node_outputs import NodeOutputs, stamp_of  # noqa: F401 (stamp_of: the old name)
 from .parameters import declare, ros_value
 from ..core.params import make_parameters, quote_hint, SPEC_BY_NAME, SPECS
 from ..core.sensors import SensorFault
 from ..core.simulation import RESET, Simulation
 from ..core.vehicle import check_sensor_name
-from ..errors import FlightError, ParameterError, RecordingError
+from ..errors import bounded, FlightError, ParameterError, RecordingError
 from ..storage import inputs, messages, topics as interface
 from ..storage.bags import BagWriter, Recorder, unique_bag_path
 from ..storage.cdr_layouts import imu_covariances, imu_layout, joint_layout, JointStateFields
@@ -149,6 +150,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self.live = None  # the Foxglove live view (foxglove_port), a second sink
         self._recording_closed = False
         self.timer = None
+        self.poll_timer = None
         self.active = False
         self._entities: list = []
         self._callbacks_added = False
@@ -172,6 +174,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self.flight = node_flight(self.params)
         self.vehicle = load_vehicle(self.params.vehicle) if self.params.vehicle else None
         self.engines = [e.name for e in getattr(self.vehicle, 'engines', ())]
+        self._flight_commands = flight_commands(self.flight, self.engines, self.params)
         sensors = [s.name for s in self.vehicle.sensors] if self.vehicle else []
         for name in sensors:
             check_sensor_name(name, f'{self.params.vehicle}: sensor name')  # the one rule
@@ -229,12 +232,16 @@ class Runtime(NodeInputs, NodeOutputs):
         self._last_diag_ns = 0
         self._rigid_ns: dict[str, int] = {}
         self._overlay_last: dict[str, tuple] = {}
-        self.counters.update(commands=0, dropped_commands=0)
+        self.counters.update(commands=0, dropped_commands=0, coalesced_commands=0,
+                             refused_commands=0, coalesced_inputs=0)
         self._command_ns: int | None = None
         self._pending_command = None
-        self._flight_next = 0
+        self._warned_refused = False
+        self._flight_next = self._command_next = 0
         self._flight_ns = None if self.flight is None else \
             np.round(self.flight.time_s * 1e9).astype(np.int64)
+        self._flight_command_ns = np.round(self.flight.command_times * 1e9).astype(np.int64) \
+            if self._flight_commands else np.zeros(0, dtype=np.int64)
 
     def _create_entities(self, sensors: list[str]) -> None:
         node = self.node
@@ -254,20 +261,7 @@ class Runtime(NodeInputs, NodeOutputs):
                                                             self.latched)
         self.diag_pub = node.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                               OUTPUT_DEPTH)
-        subs = []
-        if not self.params.flight:  # else the node plays its own flight
-            subs = [node.create_subscription(
-                Float64, spec.topic, lambda msg, i=i: self._take_input(i, msg), self.input_qos)
-                for i, spec in enumerate(inputs.FLIGHT_INPUTS)]
-        # commands are reliable: a lost one would hold the previous angle a frame longer
-        self.command_sub = node.create_subscription(
-            JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, max(depth, 100),
-            raw=True)
-        subs.append(self.command_sub)
-        for name in sensors:
-            subs.append(node.create_subscription(
-                Imu, inputs.RIGID_IMU.topic_of(name),
-                lambda msg, name=name: self._on_rigid(name, msg), self.input_qos))
+        subs = self._create_inputs(sensors, depth)
         self._entities = [*self.pubs.values(), self.diag_pub, *subs,
                           node.create_service(Trigger, 'reset', self._on_reset)]
         # the absolute names after namespace and remapping, as a recording names them
@@ -318,9 +312,33 @@ class Runtime(NodeInputs, NodeOutputs):
         if self.params.foxglove_port and self.live is None:
             self._start_live_view()
         self._last_tick_wall = None
+        self.drain_inputs()   # what waited while inactive is not applied now
         if self.lockstep is None:  # in lockstep the frames advance time, not a timer
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
+        self._update_poll_timer()
         self.active = True
+
+    def _update_poll_timer(self) -> None:
+        """
+        Poll the inputs every POLL_S on the steady clock, unless each tick already does.
+
+        The ticks poll too; a timer of its own is needed when they are further apart (a
+        lower rate_hz), may stand still (use_sim_time: /clock stopped) or do not run
+        (lockstep).
+        """
+        needed = self.lockstep is not None or self.params.rate_hz * POLL_S < 1.0 or \
+            self.node.get_parameter('use_sim_time').value
+        if needed and self.poll_timer is None:
+            self.poll_timer = self.node.create_timer(
+                POLL_S, self.poll_inputs, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        elif not needed and self.poll_timer is not None:
+            self._destroy_poll_timer()
+
+    def _destroy_poll_timer(self) -> None:
+        if self.poll_timer is not None:
+            self.poll_timer.cancel()
+            self.node.destroy_timer(self.poll_timer)
+            self.poll_timer = None
 
     def deactivate(self) -> None:
         """Stop the timer, inputs and recording; the simulation state is kept."""
@@ -329,6 +347,7 @@ class Runtime(NodeInputs, NodeOutputs):
             self.timer.cancel()
             self.node.destroy_timer(self.timer)
             self.timer = None
+        self._destroy_poll_timer()
 
     def cleanup(self) -> None:
         """Deactivate, close the bag, remove topics and the simulation (back to unconfigured)."""
@@ -350,7 +369,9 @@ class Runtime(NodeInputs, NodeOutputs):
         self.sim = None
 
     def close(self) -> None:
-        """Finish the recording (summary, metadata.yaml); safe to call twice."""
+        """Finish the recording (summary, metadata.yaml), end the inputs; safe to call twice."""
+        self._destroy_poll_timer()
+        self._destroy_inputs()
         if self.live is not None:
             self.live.close()
             self.live = None
@@ -418,8 +439,10 @@ class Runtime(NodeInputs, NodeOutputs):
             self.timer.cancel()
             self.node.destroy_timer(self.timer)
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
+        if self.params.rate_hz != old.rate_hz and self.active:
+            self._update_poll_timer()
         self.node.get_logger().info('parameters changed: ' + ', '.join(
-            f'{p.name}={p.value}' for p in parameters))
+            f'{p.name}={bounded(p.value)}' for p in parameters))
 
     def fault_values(self) -> dict:
         """Every fault's current value (the ``faults`` topic, diagnostics)."""
@@ -593,6 +616,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self._publish_faults(0.0, dict(self._startup), now_ns)
 
     def _tick(self) -> None:
+        self.poll_inputs()   # what arrived goes first, at its arrival (before the clock read)
         now_ns = self.node.get_clock().now().nanoseconds
         if now_ns == 0:
             return  # use_sim_time and no /clock yet
@@ -726,6 +750,26 @@ def node_flight(params):
         return read_flight(None if params.flight == 'default' else params.flight)
     except FlightError as err:
         raise ParameterError(f'flight: {err}') from None
+
+
+def flight_commands(flight, engines: list, params) -> bool:
+    """
+    Whether the node's flight carries gimbal commands it plays (as ``simulate`` does).
+
+    Refused as ``simulate`` refuses them: a command for an engine the vehicle lacks. And in
+    lockstep, where the flight software's commands answer the frames.
+    """
+    if flight is None or not flight.commands:
+        return False
+    unknown = [name for name in flight.commands if name not in engines]
+    if unknown:
+        raise ParameterError(f'flight: {flight.source}: gimbal command for unknown engine '
+                             f'{bounded(unknown[0])!r}; engines: {", ".join(engines) or "none"}')
+    if params.lockstep:
+        raise ParameterError(f'flight: {flight.source} carries gimbal commands, and in '
+                             'lockstep the flight software commands: use a flight without '
+                             'gimbal_<engine>_rad columns (or gimbal_command messages)')
+    return True
 
 
 def declare_missing(node: Node, specs) -> dict:

@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import math
 
-from sensor_msgs.msg import Imu
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
-from ..errors import InputError
+from .intake import float64_value, PolledSubscription, Refusals
+from ..errors import bounded, InputError
 from ..storage import inputs, topics as interface
 from ..storage.cdr_layouts import JointStateFields, parse_joint_state
 
@@ -25,26 +28,150 @@ AXES = ('x', 'y', 'z')
 # jumped: the ticks catch it up in steps (Runtime._catch_up), and an input meanwhile applies
 # at the time the simulation has reached
 CATCH_UP_NS = 10_000_000_000
+POLL_S = 0.001         # inputs are taken at least this often (steady clock), and each tick
+COMMAND_DEPTH = 100    # gimbal_command history in lockstep (a frame takes each)
+RIGID_PER_POLL = 2     # rigid IMU messages of one sensor overlaid per poll (2 kHz at 1 kHz)
 
 
 class NodeInputs:
     """Input callbacks of the Runtime (its attributes: sim, names, counters, clocks)."""
 
-    def _take_input(self, index: int, msg: Float64) -> None:
-        """Take a flight input (the table's FLIGHT_INPUTS[index]) from its topic, at arrival."""
-        if not self.active:
-            return
-        value = msg.data
+    def _create_inputs(self, sensors: list, depth: int) -> list:
+        """
+        Subscribe the inputs; return the subscriptions the executor serves (lockstep's).
+
+        Running free every input is a :class:`~lv_aeroelastic.ros.intake.PolledSubscription`
+        read by :meth:`poll_inputs`; in lockstep the commands answer frames, so they stay a
+        callback (raw CDR): a frame waits for one.
+        """
+        node = self.node
+        self.refusals = Refusals(node.get_logger(), self.counters)
+        self._polled_flight = [] if self.params.flight else [
+            PolledSubscription(node, Float64, spec.topic, self.input_qos)
+            for spec in inputs.FLIGHT_INPUTS]   # else the node plays its own flight
+        self._polled_rigid = {name: PolledSubscription(
+            node, Imu, inputs.RIGID_IMU.topic_of(name), self.input_qos) for name in sensors}
+        # commands are reliable: a lost one would hold the previous angle a frame longer
+        served = []
+        self._polled_command = None
+        if self.params.lockstep:
+            self.command_sub = node.create_subscription(
+                JointState, inputs.GIMBAL_COMMAND.topic, self._on_command,
+                QoSProfile(depth=max(depth, COMMAND_DEPTH)), raw=True)
+            served.append(self.command_sub)
+        else:
+            # of what one poll takes only the newest valid command applies: a short history
+            # (DDS drops the oldest of a flood, not the node)
+            self._polled_command = self.command_sub = PolledSubscription(
+                node, JointState, inputs.GIMBAL_COMMAND.topic, QoSProfile(depth=depth))
+        self._polled = [*self._polled_flight, *self._polled_rigid.values(),
+                        *([self._polled_command] if self._polled_command else [])]
+        return served
+
+    def _destroy_inputs(self) -> None:
+        for sub in getattr(self, '_polled', ()):
+            sub.destroy()
+        self._polled = []
+
+    def drain_inputs(self) -> None:
+        """Discard what arrived while inactive (a managed node's inputs wait in DDS)."""
+        for sub in self._polled:
+            sub.drain()
+
+    def poll_inputs(self) -> None:
+        """
+        Take what arrived since the last poll, a bounded amount of work whatever arrived.
+
+        Messages taken in one poll all arrive now: of the flight inputs and the commands only
+        the newest valid one can matter (the later one of two at one instant holds), so the
+        others are counted as coalesced (commands older than the newest valid one are not
+        even read); of a rigid IMU the newest RIGID_PER_POLL are overlaid.
+        """
+        if self.active:
+            for index, sub in enumerate(self._polled_flight):
+                batch = sub.take()
+                if batch:
+                    self._take_flight_batch(index, batch)
+            if self._polled_command is not None:
+                batch = self._polled_command.take()
+                if batch:
+                    self._take_command_batch(batch)
+            for name, sub in self._polled_rigid.items():
+                batch = sub.take()
+                if batch:
+                    self._take_rigid_batch(name, batch)
+        self.refusals.summarise()
+
+    def _take_flight_batch(self, index: int, batch: list) -> None:
         spec = inputs.FLIGHT_INPUTS[index]
-        try:
-            spec.check(value)
-        except InputError as err:
-            self.counters['dropped_inputs'] += 1
-            self.node.get_logger().warn(f'dropped input: {err}', throttle_duration_sec=1.0)
+        value = None
+        for data in batch:
+            try:
+                sample = float64_value(data)
+                spec.check(sample)
+            except (InputError, ValueError) as err:
+                self.refusals.refuse('dropped_inputs', spec.topic, err)
+                continue
+            if value is not None:
+                self.counters['coalesced_inputs'] += 1
+            value = sample
+        if value is not None:
+            self._take_input(index, value)
+
+    def _take_command_batch(self, batch: list) -> None:
+        if self._flight_commands:
+            # the node's flight plays its own commands: one source, as simulate --params
+            self.counters['refused_commands'] += len(batch)
+            if not self._warned_refused:
+                self._warned_refused = True
+                self.node.get_logger().warn(
+                    f'gimbal_command refused: the flight {bounded(self.params.flight)} plays '
+                    'its own gimbal commands (as simulate --params does); refused messages '
+                    'are counted in /diagnostics refused_commands')
             return
+        for k in range(len(batch) - 1, -1, -1):
+            try:
+                command = parse_joint_state(batch[k])
+                angles = inputs.check_gimbal_command(command.name, command.position,
+                                                     self.engines)
+            except (InputError, ValueError) as err:
+                self.refusals.refuse('dropped_commands', 'gimbal_command', err)
+                continue
+            self.counters['coalesced_commands'] += k   # superseded by this one, unread
+            if self.t0_ns is None:
+                self._pending_command = (angles, command)  # applied at t0, as Mach is
+            else:
+                self.apply_command(self._arrival_ns(), angles, command)
+            return
+
+    def _take_rigid_batch(self, name: str, batch: list) -> None:
+        topic = inputs.RIGID_IMU.topic_of(name)
+        if self.lockstep is not None:
+            # not a lockstep input (the table's live[1]): no frame to place it in, and taken
+            # it would withhold the readings the flight software answers each frame with
+            for _ in batch:
+                self.refusals.refuse('dropped_inputs', topic,
+                                     'the rigid overlay is not taken in lockstep')
+            return
+        if self.t0_ns is None:
+            return
+        if len(batch) > RIGID_PER_POLL:
+            self.counters['coalesced_inputs'] += len(batch) - RIGID_PER_POLL
+            batch = batch[-RIGID_PER_POLL:]
+        for data in batch:
+            try:
+                msg = deserialize_message(data, Imu)
+            except Exception as err:  # noqa: B902 - rclpy raises a bare error on bad CDR
+                self.refusals.refuse('dropped_inputs', topic, err)
+                continue
+            self._on_rigid(name, msg)
+
+    def _take_input(self, index: int, value: float) -> None:
+        """Take a valid flight input (the table's FLIGHT_INPUTS[index]), arrived now."""
+        spec = inputs.FLIGHT_INPUTS[index]
         self._latest[index] = value
         if self.t0_ns is None:
-            self._pending[index] = msg  # before the first tick (or /clock): applied at t0
+            self._pending[index] = Float64(data=value)  # before the first tick: at t0
             return
         now_ns = self._arrival_ns()
         if index == 0:
@@ -54,7 +181,8 @@ class NodeInputs:
             if self.sim.apply_inputs((now_ns - self.t0_ns) * 1e-9, *self._latest):
                 self._publish_flow(now_ns)  # a regime change goes out now, not next tick
             self._stale = False
-        self._record(self.names[spec.topic], msg, now_ns)
+        if self.recorder is not None or self.live is not None:
+            self._record(self.names[spec.topic], Float64(data=value), now_ns)
 
     def _arrival_ns(self) -> int:
         """
@@ -76,24 +204,48 @@ class NodeInputs:
         return now_ns
 
     def _play_flight(self, t: float) -> None:
-        """Apply the node's own flight samples due up to t, each at its time (as offline)."""
+        """
+        Apply the node's own flight samples and commands due up to t, each at its time.
+
+        In time order, a sample before a command at the same time, as ``simulate`` applies a
+        flight (Simulation.blocks); a flight's gimbal commands hold from their times.
+        """
+        until = int(round(t * 1e9))
+        times, command_times = self._flight_ns, self._flight_command_ns
+        while True:
+            i, k = self._flight_next, self._command_next
+            sample_ns = times[i] if i < times.size else None
+            command_ns = command_times[k] if k < command_times.size else None
+            if sample_ns is not None and sample_ns <= until and (
+                    command_ns is None or sample_ns <= command_ns):
+                self._flight_next += 1
+                self._play_sample(i, int(sample_ns))
+            elif command_ns is not None and command_ns <= until:
+                self._command_next += 1
+                self._play_command(k, int(command_ns))
+            else:
+                return
+
+    def _play_sample(self, i: int, t_ns: int) -> None:
         flight = self.flight
-        times = self._flight_ns
-        while self._flight_next < times.size and times[self._flight_next] <= \
-                int(round(t * 1e9)):
-            i = self._flight_next
-            self._flight_next += 1
-            t_ns = int(times[i])
-            sample = (float(flight.mach[i]), float(flight.aoa_rad[i]))
-            # at the recorded nanosecond, so the replay of the bag applies the same double
-            if self.sim.apply_inputs(t_ns * 1e-9, *sample):
-                self._publish_flow(self.t0_ns + t_ns)
-            for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
-                self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+        sample = (float(flight.mach[i]), float(flight.aoa_rad[i]))
+        # at the recorded nanosecond, so the replay of the bag applies the same double
+        if self.sim.apply_inputs(t_ns * 1e-9, *sample):
+            self._publish_flow(self.t0_ns + t_ns)
+        for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
+            self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+
+    def _play_command(self, k: int, t_ns: int) -> None:
+        """Hold the flight's k-th gimbal command from t_ns, recorded as a gimbal_command."""
+        angles = {name: float(values[k]) for name, values in self.flight.commands.items()}
+        names = tuple(angles)
+        command = JointStateFields(self.t0_ns + t_ns, '', names, tuple(angles.values()), (),
+                                   ())
+        self.apply_command(self.t0_ns + t_ns, angles, command)
 
     def _on_command(self, data: bytes) -> None:
         """
-        Take a gimbal command: from its arrival (free-running) or as a frame's answer.
+        Take a gimbal command as a lockstep frame's answer (a callback: the frame waits for it).
 
         Taken as its CDR bytes (a raw subscription) and read by
         :func:`~lv_aeroelastic.storage.cdr_layouts.parse_joint_state`: a lockstep frame waits
@@ -106,16 +258,10 @@ class NodeInputs:
             command = parse_joint_state(data)
             angles = inputs.check_gimbal_command(command.name, command.position, self.engines)
         except (InputError, ValueError) as err:
-            self.counters['dropped_commands'] += 1
-            self.node.get_logger().warn(f'dropped command: {err}', throttle_duration_sec=1.0)
+            self.refusals.refuse('dropped_commands', 'gimbal_command', err)
             return
         if self.lockstep is not None:
             self.lockstep.answer(command.stamp_ns, angles, command)
-            return
-        if self.t0_ns is None:
-            self._pending_command = (angles, command)  # applied at t0, as Mach is
-            return
-        self.apply_command(self._arrival_ns(), angles, command)
 
     def apply_command(self, t_ns: int, angles: dict, command: JointStateFields) -> None:
         """Hold ``angles`` from t_ns (zero-order hold, MODEL.md 10) and record the command."""
@@ -127,18 +273,6 @@ class NodeInputs:
 
     def _on_rigid(self, name: str, msg: Imu) -> None:
         """Republish a rigid-body IMU message plus the bending contribution now."""
-        if not self.active:
-            return
-        if self.lockstep is not None:
-            # not a lockstep input (the table's live[1]): no frame to place it in, and taken
-            # it would withhold the readings the flight software answers each frame with
-            self.counters['dropped_inputs'] += 1
-            self.node.get_logger().warn(
-                f'dropped {inputs.RIGID_IMU.topic_of(name)}: the rigid overlay is not taken '
-                'in lockstep', throttle_duration_sec=1.0)
-            return
-        if self.t0_ns is None:
-            return
         now_ns = self._arrival_ns()
         self._rigid_ns[name] = now_ns
         self.counters['rigid_inputs'] += 1

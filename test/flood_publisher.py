@@ -1,0 +1,83 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A flood of one input topic for the node's flood tests (a process of its own).
+
+``python test/flood_publisher.py KIND RATE_HZ SECONDS --ros-args ...``: publishes KIND's
+message on its topic at RATE_HZ (0: as fast as one Python thread can, pre-serialized bytes)
+for SECONDS, then prints ``{"sent": N, "seconds": S}``. It waits (up to 60 s) for the node to
+subscribe first. KIND: ``command_nan``, ``command`` (valid, the angle changing each message),
+``mach_nan``, ``mach``, ``aoa_nan``, ``aoa``, ``rigid_nan``, ``rigid`` (imu/imu_fwd/rigid).
+"""
+
+import json
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
+
+
+def payloads(kind: str) -> tuple[type, str, list[bytes], object]:
+    """(type, topic, a cycle of serialized messages, QoS) of a flood KIND."""
+    if kind.startswith('command'):
+        def command(angle):
+            return serialize_message(JointState(name=['main'], position=[angle]))
+        if kind == 'command_nan':
+            return JointState, 'gimbal_command', [command(math.nan)], 100
+        return JointState, 'gimbal_command', [command(0.01 * math.sin(0.01 * k))
+                                              for k in range(628)], 100
+    if kind.startswith('rigid'):
+        value = math.nan if kind == 'rigid_nan' else 0.01
+        msg = Imu()
+        msg.header.frame_id = 'imu_fwd_link'
+        msg.angular_velocity.y = value
+        msg.linear_acceleration.x = 9.81
+        return Imu, 'imu/imu_fwd/rigid', [serialize_message(msg)], qos_profile_sensor_data
+    topic, value = ('mach', 0.8) if kind.startswith('mach') else ('angle_of_attack', 0.01)
+    if kind.endswith('_nan'):
+        value = math.nan
+    return Float64, topic, [serialize_message(Float64(data=value + 1e-9 * k))
+                            for k in range(100)], qos_profile_sensor_data
+
+
+def main() -> int:
+    """Flood, then print what was sent."""
+    kind, rate, seconds = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+    rclpy.init(args=sys.argv)
+    node = rclpy.create_node('flood_publisher')
+    msg_type, topic, cycle, qos = payloads(kind)
+    pub = node.create_publisher(msg_type, topic, qos)
+    deadline = time.monotonic() + 60
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    print(json.dumps({'subscribed': True}), flush=True)
+    sent, n = 0, len(cycle)
+    start = time.monotonic()
+    end = start + seconds
+    period = 1.0 / rate if rate > 0 else 0.0
+    next_at = start
+    while True:
+        now = time.monotonic()
+        if now >= end:
+            break
+        if period:
+            if now < next_at:
+                time.sleep(min(next_at - now, 0.001))
+                continue
+            next_at += period
+        pub.publish(cycle[sent % n])
+        sent += 1
+    print(json.dumps({'sent': sent, 'seconds': time.monotonic() - start}), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
