@@ -211,6 +211,8 @@ def test_replay_pause_resume_and_sim_time(client_ready):
         wait_listening(node_port, node)
         control = run_client(replay_port, wait_topics=['/mach', '/angle_of_attack'], steps=[
             {'op': 'waitTime', 'count': 3},
+            # a payload Trigger has no field for: refused, not paused (as ros2 service call)
+            {'op': 'call', 'service': '/pause', 'extra': 'until t=5'},
             {'op': 'call', 'service': '/pause'},
             {'op': 'sleep', 'ms': 200},
             {'op': 'mark'},
@@ -228,7 +230,9 @@ def test_replay_pause_resume_and_sim_time(client_ready):
     assert 'time' in control['serverInfo']['capabilities']
     assert set(control['services']) == {'/pause', '/resume'}
     calls = [a for a in control['answers'] if a['op'] == 'call']
-    assert calls[0]['response']['success'] is True
+    refused = calls.pop(0)
+    assert 'response' not in refused and 'takes no request data' in refused['failure'], refused
+    assert calls[0]['response']['success'] is True   # not paused by the refused call
     assert calls[0]['response']['message'].startswith('paused at flight time')
     assert calls[1]['response']['success'] is False  # already paused
     assert calls[2]['response']['success'] is True
@@ -336,3 +340,56 @@ def test_parameter_values_keep_their_ros_types():
     assert from_foxglove(2, Parameter.Type.INTEGER) == 2
     with pytest.raises(ValueError):
         from_foxglove(None, Parameter.Type.STRING)
+
+
+MAX_SET_PARAMETERS = 64   # live_view.MAX_SET_PARAMETERS: entries of one request set
+
+
+def test_a_request_of_5000_parameters_never_stops_the_node(client_ready, listener):
+    """One setParameters of 5000 entries: 64 are set, a few per poll; the ticks go on."""
+    from std_msgs.msg import Float64
+    port = free_port()
+    node = start('lv_aeroelastic.ros.node', '-p', f'foxglove_port:={port}')
+    listener.listen(Float64, 'displacement', 10)
+    # each entry a real change (alternating values), applied, logged and published on faults
+    values = [1.0, 1.01]
+    try:
+        wait_listening(port, node)
+        assert listener.wait_for('displacement', 100, timeout=60)
+        begin = time.monotonic()
+        time.sleep(2.0)
+        control = len([t for t, _ in listener.got('displacement') if t >= begin]) / 2.0
+        wall_minus_monotonic = time.time() - time.monotonic()
+        report = run_client(port, wait_topics=['/displacement'], steps=[
+            {'op': 'setMany', 'name': 'fault_frequency_scale', 'values': values, 'count': 5000},
+            {'op': 'sleep', 'ms': 1000}])
+    finally:
+        out = stop(node)
+    answer = next(a for a in report['answers'] if a['op'] == 'setMany')
+    # the answer: the values, after the request, of the parameters it set
+    last = values[(MAX_SET_PARAMETERS - 1) % 2]
+    assert answer['values'] == [{'name': 'fault_frequency_scale', 'value': last}], answer
+    assert any(s['id'] == 'parameters:too_many' and f'{5000 - MAX_SET_PARAMETERS} refused'
+               in s['message'] for s in report['statuses']), report['statuses']
+    assert out.count('parameters changed: fault_frequency_scale') == MAX_SET_PARAMETERS
+    # while it was served (and a second after), the node went on publishing over DDS
+    start_ = answer['sent'] / 1000 - wall_minus_monotonic
+    end = answer['answered'] / 1000 - wall_minus_monotonic + 1.0
+    stamps = [start_] + [t for t, _ in listener.got('displacement') if start_ < t < end] + [end]
+    assert max(b - a for a, b in zip(stamps, stamps[1:])) < 1.0, (answer, control)
+    assert (len(stamps) - 2) / (end - start_) >= 0.5 * control, (len(stamps), end - start_,
+                                                                    control)
+
+
+def test_an_ipv6_host_is_printed_in_brackets(listener):
+    from std_msgs.msg import Float64
+    port = free_port()
+    listener.listen(Float64, 'displacement', 10)
+    node = start('lv_aeroelastic.ros.node', '-p', 'foxglove_host:=::1',
+                 '-p', f'foxglove_port:={port}')
+    try:
+        assert listener.wait_for('displacement', 10, timeout=60)
+    finally:
+        out = stop(node)
+    # served (ws://[::1]:PORT) or, without IPv6, refused naming [::1]:PORT: bracketed both
+    assert f'[::1]:{port}' in out and '::1:' not in out.replace('[::1]:', ''), out

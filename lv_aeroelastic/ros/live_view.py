@@ -50,10 +50,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-from ..errors import RecordingError
+from ..errors import bounded, RecordingError
 from ..storage import msgdefs
 
 POLL_S = 0.02            # the executor picks up client requests within this (steady clock)
+REQUESTS_PER_POLL = 2    # client requests served per poll: the rest wait for the next polls
+SET_PER_POLL = 8         # parameters one poll sets (each is a node set_parameters call)
+MAX_SET_PARAMETERS = 64  # entries of one setParameters request set; the rest are refused
 REQUEST_TIMEOUT_S = 5.0  # a client request the executor has not served by then fails
 MESSAGE_BACKLOG = 1024   # data messages queued per client before the oldest are dropped
 
@@ -104,9 +107,10 @@ class LiveView:
                 supported_encodings=['cdr'], services=fox_services, context=self._context,
                 message_backlog_size=MESSAGE_BACKLOG)
         except Exception as err:  # noqa: B902 - the SDK raises a bare RuntimeError
-            raise RecordingError(f'foxglove live view on {host}:{port}: {err}') from None
+            raise RecordingError(f'foxglove live view on {url_host(host)}:{port}: {err}') \
+                from None
         self.port = self.server.port
-        self.url = f'ws://{host}:{self.port}'
+        self.url = f'ws://{url_host(host)}:{self.port}'
         # a steady-clock timer: it serves requests while a sim clock stands still
         self._timer = node.create_timer(POLL_S, self._poll,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -194,7 +198,7 @@ class LiveView:
 
     def _poll(self) -> None:
         self._flush()
-        while True:
+        for _ in range(REQUESTS_PER_POLL):
             try:
                 future, function, args = self._requests.get_nowait()
             except queue.Empty:
@@ -241,7 +245,28 @@ class LiveView:
             params = {name: params[name] for name in names if name in params}
         return [to_foxglove(p) for _, p in sorted(params.items())]
 
-    def set_parameters(self, changes: list[FoxParameter]) -> list[FoxParameter]:
+    def request_set(self, changes: list[FoxParameter]) -> list[FoxParameter]:
+        """
+        Serve a client's setParameters (on the SDK's thread); return the values now.
+
+        At most MAX_SET_PARAMETERS entries are set, SET_PER_POLL per poll of the executor
+        (each entry is a set_parameters call of the node: validated, applied, logged), so one
+        request cannot hold the node's ticks; the client is told of the rest by a status, and
+        the answer holds the values, after the request, of the entries set.
+        """
+        taken = changes[:MAX_SET_PARAMETERS]
+        if len(changes) > len(taken):
+            text = (f'setParameters of {len(changes)} entries: the first {len(taken)} set, '
+                    f'the other {len(changes) - len(taken)} refused (at most '
+                    f'{MAX_SET_PARAMETERS} per request)')
+            self.server.publish_status(text, StatusLevel.Error, 'parameters:too_many')
+            self.node.get_logger().warn(f'foxglove client: {text}')
+        for k in range(0, len(taken), SET_PER_POLL):
+            self.call(self.set_parameters, taken[k:k + SET_PER_POLL], False)
+        return self.call(self.get_parameters, list(dict.fromkeys(c.name for c in taken)))
+
+    def set_parameters(self, changes: list[FoxParameter], answer: bool = True
+                       ) -> list[FoxParameter] | None:
         """Set each through the node (its callbacks decide); return the values now."""
         for change in changes:
             ok, reason = self._set_one(change)
@@ -252,10 +277,11 @@ class LiveView:
                     self.server.remove_status([status_id])
             else:
                 self._status_ids.add(status_id)
-                self.server.publish_status(f'{change.name} refused: {reason}',
+                self.server.publish_status(f'{bounded(change.name)} refused: {reason}',
                                            StatusLevel.Error, status_id)
-                self.node.get_logger().warn(f'foxglove client: {change.name} refused: {reason}')
-        return self.get_parameters([change.name for change in changes])
+                self.node.get_logger().warn(
+                    f'foxglove client: {bounded(change.name)} refused: {bounded(reason, 300)}')
+        return self.get_parameters([change.name for change in changes]) if answer else None
 
     def _set_one(self, change: FoxParameter) -> tuple[bool, str]:
         node = self.node
@@ -303,6 +329,7 @@ class LiveView:
             request = deserialize_message(payload, srv_type.Request)
         except Exception:  # noqa: B902 - an empty request may come without its dummy byte
             request = srv_type.Request()
+        check_request(srv_type, request, payload)
         return serialize_message(handler(request, srv_type.Response()))
 
 
@@ -326,9 +353,31 @@ class _Listener(foxglove.ServerListener):
 
     def on_set_parameters(self, client, parameters, request_id=None):
         try:
-            return self.view.call(self.view.set_parameters, list(parameters))
+            return self.view.request_set(list(parameters))
         except (RuntimeError, FutureTimeout):
             return []
+
+
+def url_host(host: str) -> str:
+    """Return a host as a URL writes it: an IPv6 address in brackets (``[::1]``)."""
+    return f'[{host}]' if ':' in host and not host.startswith('[') else host
+
+
+def check_request(srv_type: type, request, payload: bytes) -> None:
+    """
+    Refuse a service request whose bytes hold more than its type's fields (ValueError).
+
+    As a ROS client cannot send a std_srvs/Trigger request with data (``ros2 service call``
+    refuses an unknown field), a Foxglove client's request with bytes beyond the message's
+    own (past its CDR alignment padding) is refused, and nothing is done: it cannot mean what
+    its sender meant by them. The client receives the reason as the call's failure.
+    """
+    own = serialize_message(request)
+    extra = payload[len(own):]
+    if len(extra) > 8 or any(extra):
+        name = srv_type.__module__.split('.')[0] + '/srv/' + srv_type.__name__
+        raise ValueError(f'{name} takes {"no request data" if len(own) <= 8 else "its fields"}'
+                         f'; {len(payload)} bytes refused, nothing done')
 
 
 def to_foxglove(p: Parameter) -> FoxParameter:

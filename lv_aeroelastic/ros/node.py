@@ -312,7 +312,7 @@ class Runtime(NodeInputs, NodeOutputs):
         if self.params.foxglove_port and self.live is None:
             self._start_live_view()
         self._last_tick_wall = None
-        self.drain_inputs()   # what waited while inactive is not applied now
+        self.drain_inputs()   # what waited while inactive (not since configure) is not applied
         if self.lockstep is None:  # in lockstep the frames advance time, not a timer
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
         self._update_poll_timer()
@@ -343,6 +343,7 @@ class Runtime(NodeInputs, NodeOutputs):
     def deactivate(self) -> None:
         """Stop the timer, inputs and recording; the simulation state is kept."""
         self.active = False
+        self._deactivated = True
         if self.timer is not None:
             self.timer.cancel()
             self.node.destroy_timer(self.timer)

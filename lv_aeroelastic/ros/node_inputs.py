@@ -64,6 +64,7 @@ class NodeInputs:
             # (DDS drops the oldest of a flood, not the node)
             self._polled_command = self.command_sub = PolledSubscription(
                 node, JointState, inputs.GIMBAL_COMMAND.topic, QoSProfile(depth=depth))
+        self._deactivated = False   # what arrives from now to the first activation is taken
         self._polled = [*self._polled_flight, *self._polled_rigid.values(),
                         *([self._polled_command] if self._polled_command else [])]
         return served
@@ -74,18 +75,20 @@ class NodeInputs:
         self._polled = []
 
     def drain_inputs(self) -> None:
-        """Discard what arrived while inactive (a managed node's inputs wait in DDS)."""
-        for sub in self._polled:
-            sub.drain()
+        """Discard what arrived while deactivated (a managed node's inputs wait in DDS)."""
+        if self._deactivated:
+            for sub in self._polled:
+                sub.drain()
+        self._deactivated = False
 
     def poll_inputs(self) -> None:
         """
         Take what arrived since the last poll, a bounded amount of work whatever arrived.
 
-        Messages taken in one poll all arrive now: of the flight inputs and the commands only
-        the newest valid one can matter (the later one of two at one instant holds), so the
-        others are counted as coalesced (commands older than the newest valid one are not
-        even read); of a rigid IMU the newest RIGID_PER_POLL are overlaid.
+        Messages taken in one poll (at most a history's depth) all arrive now: each is read
+        and checked, but of the flight inputs and the commands only the newest valid one can
+        matter (the later one of two at one instant holds), so the others are counted as
+        coalesced; of a rigid IMU the newest RIGID_PER_POLL are overlaid.
         """
         if self.active:
             for index, sub in enumerate(self._polled_flight):
@@ -129,20 +132,24 @@ class NodeInputs:
                     'its own gimbal commands (as simulate --params does); refused messages '
                     'are counted in /diagnostics refused_commands')
             return
-        for k in range(len(batch) - 1, -1, -1):
+        newest = None
+        for data in batch:   # each read and checked: a refusal is counted exactly
             try:
-                command = parse_joint_state(batch[k])
+                command = parse_joint_state(data)
                 angles = inputs.check_gimbal_command(command.name, command.position,
                                                      self.engines)
             except (InputError, ValueError) as err:
                 self.refusals.refuse('dropped_commands', 'gimbal_command', err)
                 continue
-            self.counters['coalesced_commands'] += k   # superseded by this one, unread
-            if self.t0_ns is None:
-                self._pending_command = (angles, command)  # applied at t0, as Mach is
-            else:
-                self.apply_command(self._arrival_ns(), angles, command)
+            if newest is not None:
+                self.counters['coalesced_commands'] += 1   # superseded at the same instant
+            newest = (angles, command)
+        if newest is None:
             return
+        if self.t0_ns is None:
+            self._pending_command = newest  # applied at t0, as Mach is
+        else:
+            self.apply_command(self._arrival_ns(), *newest)
 
     def _take_rigid_batch(self, name: str, batch: list) -> None:
         topic = inputs.RIGID_IMU.topic_of(name)

@@ -7,8 +7,8 @@
 //
 // node client.mjs '<plan JSON>'  prints one JSON line: what it saw and what it was answered.
 // plan: {url, waitTopics: [topic, ...], timeoutMs,
-//        steps: [{op: "get"} | {op: "set", name, value} |
-//                {op: "call", service, request} | {op: "wait", topics: [...]} |
+//        steps: [{op: "get"} | {op: "set", name, value} | {op: "setMany", name, values, count} |
+//                {op: "call", service, request, extra} | {op: "wait", topics: [...]} |
 //                {op: "waitTime", count} | {op: "mark"} | {op: "sleep", ms} |
 //                {op: "subscribeParams", names} | {op: "waitParam", name, value} |
 //                {op: "stall", ms}]}
@@ -125,7 +125,7 @@ client.on("serviceCallFailure", (failure) => {
   if (resolve) resolve({ failure });
 });
 
-async function callService(name, request) {
+async function callService(name, request, extra) {
   const service = services.get(name);
   if (!service) return { service: name, error: "not advertised" };
   // the SDK server puts the schemas under request/response (protocol v1.1)
@@ -134,9 +134,16 @@ async function callService(name, request) {
   const writer = new MessageWriter(parse(reqSchema.schema, { ros2: true }));
   const id = callId++;
   const answer = waitFor(`call:${id}`);
+  let bytes = writer.writeMessage(request ?? {});
+  if (extra) {   // bytes past the message: a payload the request type has no field for
+    const longer = new Uint8Array(bytes.length + extra.length);
+    longer.set(bytes);
+    longer.set(new TextEncoder().encode(extra), bytes.length);
+    bytes = longer;
+  }
   client.sendServiceCallRequest({
     serviceId: service.id, callId: id, encoding: reqSchema.encoding ?? "cdr",
-    data: new DataView(writer.writeMessage(request ?? {}).buffer),
+    data: new DataView(bytes.buffer),
   });
   const { response, failure } = await answer;
   if (failure) return { service: name, failure: failure.message };
@@ -163,8 +170,21 @@ async function run() {
       const values = await answer;
       const now = values.find((p) => p.name === step.name);
       report.answers.push({ op: "set", name: step.name, value: now ? now.value : null });
+    } else if (step.op === "setMany") {
+      // one request of many entries: {op: "setMany", name, values, count}: count entries
+      // of name, cycling through values
+      const entries = Array.from({ length: step.count }, (_, k) => (
+        { name: step.name, value: step.values[k % step.values.length] }));
+      const id = `setMany:${n}`;
+      const answer = waitFor(id);
+      const sent = Date.now();
+      client.setParameters(entries, id);
+      const values = await answer;
+      report.answers.push({ op: "setMany", sent, answered: Date.now(),
+                            values: values.map((p) => ({ name: p.name, value: p.value })) });
     } else if (step.op === "call") {
-      report.answers.push({ op: "call", ...(await callService(step.service, step.request)) });
+      report.answers.push({ op: "call",
+                            ...(await callService(step.service, step.request, step.extra)) });
     } else if (step.op === "wait") {
       await until(() => received(step.topics));
     } else if (step.op === "waitTime") {
