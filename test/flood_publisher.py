@@ -4,7 +4,8 @@
 A flood of one input topic for the node's flood tests (a process of its own).
 
 ``python test/flood_publisher.py KIND RATE_HZ SECONDS --ros-args ...``: publishes KIND's
-message on its topic at RATE_HZ (0: as fast as one Python thread can, pre-serialized bytes)
+message on its topic at RATE_HZ (in bursts of a millisecond's worth; 0: as fast as one
+Python thread can; pre-serialized bytes)
 for SECONDS, then prints ``{"sent": N, "seconds": S}``. It waits (up to 60 s) for the node to
 subscribe first. KIND: ``command_nan``, ``command`` (valid, the angle changing each message),
 ``mach_nan``, ``mach``, ``aoa_nan``, ``aoa``, ``rigid_nan``, ``rigid`` (imu/imu_fwd/rigid).
@@ -60,7 +61,9 @@ def main() -> int:
     sent, n = 0, len(cycle)
     start = time.monotonic()
     end = start + seconds
-    period = 1.0 / rate if rate > 0 else 0.0
+    # paced in bursts of a millisecond's messages (a sleep per message would be slower)
+    burst = max(1, int(rate / 1000)) if rate > 0 else 1
+    period = burst / rate if rate > 0 else 0.0
     next_at = start
     while True:
         now = time.monotonic()
@@ -71,8 +74,9 @@ def main() -> int:
                 time.sleep(min(next_at - now, 0.001))
                 continue
             next_at += period
-        pub.publish(cycle[sent % n])
-        sent += 1
+        for _ in range(burst):
+            pub.publish(cycle[sent % n])
+            sent += 1
     print(json.dumps({'sent': sent, 'seconds': time.monotonic() - start}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()

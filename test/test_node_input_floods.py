@@ -4,7 +4,7 @@
 Floods on every input topic of a real node: the tick keeps its rate, /diagnostics counts.
 
 A publisher process (test/flood_publisher.py) floods one input (refused messages at 2 kHz,
-valid ones as fast as it can) while a listener counts ``displacement``: its rate during the
+valid ones at 20 kHz) while a listener counts ``displacement``: its rate during the
 flood must be at least half of the rate an unflooded window of the same node gave just
 before (a ratio within the test, never an absolute speed), ``/diagnostics`` must keep
 arriving, and its counters must count the refused (or coalesced) messages.
@@ -24,6 +24,10 @@ FLOODER = str(CONFIG.parent / 'test' / 'flood_publisher.py')
 RATE_HZ = 1000.0
 WINDOW_S = 2.5      # the window counted, flooded and not
 MIN_RATIO = 0.5
+# valid floods: paced at 20 kHz, more than a flight software or sensor sends by far, and
+# less than the 60-100 kHz one Python thread manages, so the flooding process itself leaves
+# the (shared, 2-core) machine some CPU to measure the node on
+VALID_HZ = 20_000.0
 
 
 def diagnostic_values(msg) -> dict:
@@ -95,18 +99,72 @@ def check(result: dict, counter: str, before: int) -> int:
     return now
 
 
+def log_lines(out: str, word: str) -> int:
+    return sum(1 for line in out.splitlines() if word in line)
+
+
 def test_gimbal_command_floods_refused_and_valid_never_starve_the_tick():
+    begin = time.monotonic()
     rig = Rig()
     try:
         nan = rig.flood('command_nan', 2000.0)
         dropped = check(nan, 'dropped_commands', 0)
         assert dropped >= 0.5 * nan['sent'] * WINDOW_S, nan   # counted, not lost uncounted
-        valid = rig.flood('command', 0.0)
+        valid = rig.flood('command', VALID_HZ)
         assert valid['sent'] > 10_000, valid   # the flood this test claims
         check(valid, 'coalesced_commands', 0)
         assert int(valid['values']['commands']) > 0, valid
     finally:
         out = rig.close()
-    # refused messages are counted, not logged one by one: one summary line a second at most
-    lines = [line for line in out.splitlines() if 'dropped command' in line]
-    assert len(lines) <= 2 * (2 * WINDOW_S + 6), out[-3000:]
+    # refused messages are counted, not logged one by one: one summary a second at most
+    assert log_lines(out, 'dropped') <= time.monotonic() - begin, out[-3000:]
+
+
+@pytest.mark.parametrize('topic', ['mach', 'aoa'])
+def test_floods_of_the_flight_inputs_never_starve_the_tick(topic):
+    rig = Rig()
+    try:
+        nan = rig.flood(f'{topic}_nan', 2000.0)
+        dropped = check(nan, 'dropped_inputs', 0)
+        assert dropped >= 0.5 * nan['sent'] * WINDOW_S, nan
+        valid = rig.flood(topic, VALID_HZ)
+        assert valid['sent'] > 10_000, valid
+        check(valid, 'coalesced_inputs', 0)
+    finally:
+        rig.close()
+
+
+def test_a_flood_of_a_rigid_imu_never_starves_the_tick():
+    rig = Rig()
+    try:
+        valid = rig.flood('rigid', VALID_HZ)
+        assert valid['sent'] > 10_000, valid
+        check(valid, 'coalesced_inputs', 0)
+        assert int(valid['values']['rigid_inputs']) > 0, valid   # overlaid, at a bound
+    finally:
+        rig.close()
+
+
+def test_a_long_name_or_frame_id_is_cut_in_the_log():
+    """A 100 KB engine name and a 1 MB frame_id: refused, counted, logged in one short line."""
+    from sensor_msgs.msg import JointState
+    rig = Rig()
+    try:
+        pub = rig.listener.node.create_publisher(JointState, 'gimbal_command', 10)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        msg = JointState(name=['x' * 100_000], position=[0.01])
+        msg.header.frame_id = 'f' * 1_000_000
+        pub.publish(msg)
+        deadline = time.monotonic() + 30
+        while int(rig.last_diagnostics().get('dropped_commands', 0)) < 1:
+            assert time.monotonic() < deadline, rig.last_diagnostics()
+            time.sleep(0.1)
+        time.sleep(1.5)   # the summary line is written
+    finally:
+        out = rig.close()
+    lines = [line for line in out.splitlines() if 'dropped' in line]
+    assert len(lines) == 1 and '(100000 characters)' in lines[0], out[-2000:]
+    assert len(out) < 10_000, len(out)

@@ -477,7 +477,7 @@ class Runtime(NodeInputs, NodeOutputs):
         t = (now_ns - self.t0_ns) * 1e-9
         self.sim.change(t, changed)
         self.node.get_logger().info(f'change at t={t:.6f} s: ' + ', '.join(
-            f'{k}={v}' for k, v in changed.items()))
+            f'{k}={bounded(v)}' for k, v in changed.items()))
         self._publish_faults(t, changed, now_ns)
 
     def _publish_faults(self, t: float, changed: dict, now_ns: int) -> None:

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..core.params import ParamSpec
-from ..errors import did_you_mean
+from ..errors import bounded, did_you_mean
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -84,12 +84,12 @@ def warn_unknown(node: Node, given: set[str]) -> list[str]:
         hint = did_you_mean(name, declared)
         if hint:
             node.get_logger().warning(
-                f'parameter {name!r} is not a parameter of {node.get_name()} and is ignored; '
+                f'parameter {bounded(name)!r} is not a parameter of {node.get_name()} and is ignored; '
                 f'{hint.strip()}')
         else:
             others.append(name)
     if others:
-        shown = ', '.join(others[:8]) + (f' and {len(others) - 8} more' if len(others) > 8
+        shown = ', '.join(bounded(n) for n in others[:8]) + (f' and {len(others) - 8} more' if len(others) > 8
                                          else '')
         node.get_logger().warning(
             f'{len(others)} given parameter(s) are not parameters of {node.get_name()} and are '

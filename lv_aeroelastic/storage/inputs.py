@@ -26,7 +26,7 @@ from typing import Callable, Mapping, Sequence
 
 from . import topics
 from ..core.flow_state import check_aoa, check_mach
-from ..errors import InputError
+from ..errors import bounded, InputError
 
 
 class Applied(enum.Enum):
@@ -95,13 +95,13 @@ def check_gimbal_command(names: Sequence[str], positions: Sequence[float],
     out = {}
     for name, value in zip(names, positions):
         if name not in engines:
-            raise InputError(f'gimbal_command: {name!r} is not an engine '
+            raise InputError(f'gimbal_command: {bounded(name)!r} is not an engine '
                              f'({", ".join(engines) or "the vehicle has none"})')
         if name in out:
-            raise InputError(f'gimbal_command: {name!r} twice')
+            raise InputError(f'gimbal_command: {bounded(name)!r} twice')
         value = float(value)
         if not math.isfinite(value):
-            raise InputError(f'gimbal_command: {name} = {value!r} rad is not finite')
+            raise InputError(f'gimbal_command: {bounded(name)} = {value!r} rad is not finite')
         out[name] = value
     return out
 
