@@ -57,5 +57,5 @@ def did_you_mean(name, known) -> str:
     return f'did you mean {close[0]!r}? ' if close else ''
 
 
-__all__ = ['bounded', 'did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
-           'RecordingError', 'SolverError']
+__all__ = ['bounded', 'did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError',
+           'FlightError', 'RecordingError', 'SolverError']

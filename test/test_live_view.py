@@ -377,8 +377,8 @@ def test_a_request_of_5000_parameters_never_stops_the_node(client_ready, listene
     end = answer['answered'] / 1000 - wall_minus_monotonic + 1.0
     stamps = [start_] + [t for t, _ in listener.got('displacement') if start_ < t < end] + [end]
     assert max(b - a for a, b in zip(stamps, stamps[1:])) < 1.0, (answer, control)
-    assert (len(stamps) - 2) / (end - start_) >= 0.5 * control, (len(stamps), end - start_,
-                                                                    control)
+    rate = (len(stamps) - 2) / (end - start_)
+    assert rate >= 0.5 * control, (rate, control)
 
 
 def test_an_ipv6_host_is_printed_in_brackets(listener):

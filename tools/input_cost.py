@@ -19,18 +19,17 @@ import struct
 import sys
 import time
 
-import rclpy
-from std_msgs.msg import Float64
-
 from lv_aeroelastic.ros.node import AeroelasticNode
 from lv_aeroelastic.storage import messages, topics
 from lv_aeroelastic.storage.messages import float64
+import rclpy
+from std_msgs.msg import Float64
 
 N = 2000
 
 
 def command_bytes(angle: float) -> bytes:
-    """A JointState gimbal_command for the engine ``main`` as CDR."""
+    """Return a JointState gimbal_command for the engine ``main`` as CDR."""
     return messages.encode(topics.JOINT_STATE, {
         'header': {'stamp': messages.stamp(0), 'frame_id': ''},
         'name': ['main'], 'position': [angle], 'velocity': [], 'effort': []})

@@ -186,8 +186,8 @@ class SensorFault:
             try:
                 value = float(arg)
             except ValueError:
-                raise ParameterError(f'{name} = {bounded(repr(text))}: {kind} needs a number, e.g. '
-                                     f'{kind}:0.01') from None
+                raise ParameterError(f'{name} = {bounded(repr(text))}: {kind} needs a number, '
+                                     f'e.g. {kind}:0.01') from None
             low = 0.0 if kind == 'noise' else -FAULT_LIMIT
             if not low <= value <= FAULT_LIMIT:   # NaN too
                 # a reading of 1e308 times the noise is inf: no flight computer input

@@ -84,13 +84,13 @@ def warn_unknown(node: Node, given: set[str]) -> list[str]:
         hint = did_you_mean(name, declared)
         if hint:
             node.get_logger().warning(
-                f'parameter {bounded(name)!r} is not a parameter of {node.get_name()} and is ignored; '
-                f'{hint.strip()}')
+                f'parameter {bounded(name)!r} is not a parameter of {node.get_name()} and is '
+                f'ignored; {hint.strip()}')
         else:
             others.append(name)
     if others:
-        shown = ', '.join(bounded(n) for n in others[:8]) + (f' and {len(others) - 8} more' if len(others) > 8
-                                         else '')
+        shown = ', '.join(bounded(n) for n in others[:8]) + (
+            f' and {len(others) - 8} more' if len(others) > 8 else '')
         node.get_logger().warning(
             f'{len(others)} given parameter(s) are not parameters of {node.get_name()} and are '
             f'ignored: {shown}')
