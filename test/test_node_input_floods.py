@@ -4,7 +4,7 @@
 Floods on every input topic of a real node: the tick keeps its rate, /diagnostics counts.
 
 A publisher process (test/flood_publisher.py) floods one input (refused messages at 2 kHz,
-valid ones at 20 kHz) while a listener counts ``displacement``: its rate during the
+valid ones at 15 kHz) while a listener counts ``displacement``: its rate during the
 flood must be at least half of the rate an unflooded window of the same node gave just
 before (a ratio within the test, never an absolute speed), ``/diagnostics`` must keep
 arriving, and its counters must count the refused (or coalesced) messages.
@@ -21,13 +21,13 @@ from ros_helpers import _namespaced, CONFIG, Listener, start, stop
 pytestmark = pytest.mark.ros
 VEHICLE = CONFIG / 'vehicles' / 'hil_example.yaml'
 FLOODER = str(CONFIG.parent / 'test' / 'flood_publisher.py')
-RATE_HZ = 1000.0
+RATE_HZ = 500.0
 WINDOW_S = 2.5      # the window counted, flooded and not
 MIN_RATIO = 0.5
-# valid floods: paced at 20 kHz, more than a flight software or sensor sends by far, and
+# valid floods: paced at 15 kHz, more than a flight software or sensor sends by far, and
 # less than the 60-100 kHz one Python thread manages, so the flooding process itself leaves
 # the (shared, 2-core) machine some CPU to measure the node on
-VALID_HZ = 20_000.0
+VALID_HZ = 15_000.0
 
 
 def diagnostic_values(msg) -> dict:

@@ -76,6 +76,24 @@ def float64_value(data: bytes) -> float:
     return _FLOAT64[data[1]].unpack_from(data, 4)[0]
 
 
+class Budget:
+    """A token bucket: at most ``rate`` a second on the steady clock, ``burst`` at once."""
+
+    def __init__(self, rate: float, burst: int):
+        self.rate, self.burst = float(rate), burst
+        self._tokens = float(burst)
+        self._at = time.monotonic()
+
+    def take(self, wanted: int) -> int:
+        """Return how many of ``wanted`` may go now (and spend them)."""
+        now = time.monotonic()
+        self._tokens = min(self.burst, self._tokens + (now - self._at) * self.rate)
+        self._at = now
+        granted = min(wanted, int(self._tokens))
+        self._tokens -= granted
+        return granted
+
+
 class Refusals:
     """Refused messages per input: counted in ``counters``, summarised in the log at most 1/s."""
 

@@ -39,7 +39,12 @@ that differ from the defaults.
 Closing the loop (issue 14, MODEL.md section 10). The inputs come from the one table of
 :mod:`lv_aeroelastic.storage.inputs`. ``gimbal_command`` (sensor_msgs/JointState: engine names,
 commanded angles in rad) is applied from its arrival; unknown names, NaN/inf and ragged
-messages are dropped with a throttled warning and counted. ``gimbal_state`` carries each
+messages are dropped and counted (``/diagnostics``; one log line a second at most). Running
+free the inputs are taken by bounded polls (:mod:`lv_aeroelastic.ros.intake`), so a flood
+costs a bounded amount of work per poll; what arrives in one poll arrives at one instant, so
+only the newest valid sample of each input applies (the others counted as coalesced). A
+``flight`` whose file carries gimbal commands plays them at their times, as ``simulate``
+does; ``gimbal_command`` messages are then refused, counted and warned of once. ``gimbal_state`` carries each
 engine's delta, delta' and T delta at ``rate_hz``. ``flight`` makes the node play a flight on
 its own clock ('' keeps the topics; ``default``, a CSV or bag path; ``none`` keeps the vehicle
 in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
@@ -440,7 +445,8 @@ class Runtime(NodeInputs, NodeOutputs):
             self.timer.cancel()
             self.node.destroy_timer(self.timer)
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
-        if self.params.rate_hz != old.rate_hz and self.active:
+        if self.active and (self.params.rate_hz != old.rate_hz
+                            or any(p.name == 'use_sim_time' for p in parameters)):
             self._update_poll_timer()
         self.node.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}={bounded(p.value)}' for p in parameters))

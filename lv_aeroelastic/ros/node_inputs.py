@@ -5,8 +5,11 @@ The inputs of ``aeroelastic_node``, as :mod:`lv_aeroelastic.storage.inputs` list
 
 A mixin of :class:`~lv_aeroelastic.ros.node.Runtime`: the flight inputs from their topics (at
 arrival) or from the node's own flight (at their times), gimbal commands (at arrival running
-free, as a frame's answer in lockstep; MODEL.md section 10) and the rigid-body IMU overlay
-(MODEL.md section 7). Each is checked by the table's check, recorded as the table says.
+free, or the flight's own at their times; as a frame's answer in lockstep; MODEL.md section
+10) and the rigid-body IMU overlay (MODEL.md section 7). Each is checked by the table's
+check, recorded as the table says. Running free the topics are polled
+(:mod:`~lv_aeroelastic.ros.intake`) from the tick and a steady-clock timer: a refusal is a
+counter, the log gets a summary at most once a second.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
-from .intake import float64_value, PolledSubscription, Refusals
+from .intake import Budget, float64_value, PolledSubscription, Refusals
 from ..errors import bounded, InputError
 from ..storage import inputs, topics as interface
 from ..storage.cdr_layouts import JointStateFields, parse_joint_state
@@ -30,7 +33,8 @@ AXES = ('x', 'y', 'z')
 CATCH_UP_NS = 10_000_000_000
 POLL_S = 0.001         # inputs are taken at least this often (steady clock), and each tick
 COMMAND_DEPTH = 100    # gimbal_command history in lockstep (a frame takes each)
-RIGID_PER_POLL = 2     # rigid IMU messages of one sensor overlaid per poll (2 kHz at 1 kHz)
+RIGID_PER_POLL = 2     # rigid IMU messages of one sensor overlaid per poll, at most
+RIGID_RATE_FACTOR = 2  # and at most this times the sensor's rate_hz a second (a burst of 4)
 
 
 class NodeInputs:
@@ -51,6 +55,9 @@ class NodeInputs:
             for spec in inputs.FLIGHT_INPUTS]   # else the node plays its own flight
         self._polled_rigid = {name: PolledSubscription(
             node, Imu, inputs.RIGID_IMU.topic_of(name), self.input_qos) for name in sensors}
+        # each overlay samples the solver and publishes: a budget, twice the sensor's rate
+        self._rigid_budget = {name: Budget(RIGID_RATE_FACTOR * self.sim.imus[name].rate, 4)
+                              for name in sensors}
         # commands are reliable: a lost one would hold the previous angle a frame longer
         served = []
         self._polled_command = None
@@ -162,9 +169,10 @@ class NodeInputs:
             return
         if self.t0_ns is None:
             return
-        if len(batch) > RIGID_PER_POLL:
-            self.counters['coalesced_inputs'] += len(batch) - RIGID_PER_POLL
-            batch = batch[-RIGID_PER_POLL:]
+        allowed = min(RIGID_PER_POLL, self._rigid_budget[name].take(len(batch)))
+        if len(batch) > allowed:
+            self.counters['coalesced_inputs'] += len(batch) - allowed
+            batch = batch[len(batch) - allowed:]
         for data in batch:
             try:
                 msg = deserialize_message(data, Imu)
