@@ -45,9 +45,9 @@ costs a bounded amount of work per poll; what arrives in one poll arrives at one
 only the newest valid sample of each input applies (the others counted as coalesced). A
 ``flight`` whose file carries gimbal commands plays them at their times, as ``simulate``
 does; ``gimbal_command`` messages are then refused, counted and warned of once.
-``gimbal_state`` carries each engine's delta, delta' and T delta at ``rate_hz``. ``flight`` makes the node play a flight on
-its own clock ('' keeps the topics; ``default``, a CSV or bag path; ``none`` keeps the vehicle
-in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
+``gimbal_state`` carries each engine's delta, delta' and T delta at ``rate_hz``. ``flight``
+makes the node play a flight on its own clock ('' keeps the topics; ``default``, a CSV or bag
+path; ``none`` keeps the vehicle in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
 time: frames of 1 / ``lockstep_rate_hz``, each integrated once the flight software's command
 stamped at its start has arrived. ``duration_s`` ends the run (the bag is closed).
 
