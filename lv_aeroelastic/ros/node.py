@@ -47,9 +47,10 @@ only the newest valid sample of each input applies (the others counted as coales
 does; ``gimbal_command`` messages are then refused, counted and warned of once.
 ``gimbal_state`` carries each engine's delta, delta' and T delta at ``rate_hz``. ``flight``
 makes the node play a flight on its own clock ('' keeps the topics; ``default``, a CSV or bag
-path; ``none`` keeps the vehicle in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
-time: frames of 1 / ``lockstep_rate_hz``, each integrated once the flight software's command
-stamped at its start has arrived. ``duration_s`` ends the run (the bag is closed).
+path; ``none`` keeps the vehicle in the regime). ``lockstep:=true``
+(:mod:`lv_aeroelastic.ros.lockstep`) makes the node own time: frames of 1 /
+``lockstep_rate_hz``, each integrated once the flight software's command stamped at its start
+has arrived. ``duration_s`` ends the run (the bag is closed).
 
 With ``managed:=true`` the node is a lifecycle node (:mod:`lv_aeroelastic.ros.managed`); the
 logic is the one :class:`Runtime` either way.
