@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT / 'tools'))
 import hil  # noqa: E402, I100  (tools/hil.py: the bench's arguments)
 
 pytestmark = pytest.mark.ros
-DURATION = 1.0
+DURATION = 4.0   # long enough that a kill at frame 80 lands mid-run at full lockstep speed
 FRAMES = int(DURATION * hil.FRAME_HZ)
 TIMEOUT = '0.3'   # lockstep_timeout_s: a late frame is offered again every 0.3 s
 # what must be the same bits (/diagnostics holds wall-clock numbers)
@@ -107,11 +107,19 @@ def test_a_restarted_flight_software_is_answered_with_the_same_bits(reference, t
     from rosgraph_msgs.msg import Clock
     bag = tmp_path / 'bag'
     listener = Listener('restart_watch')
-    listener.listen(Clock, '/clock', qos=100)
+    clock = listener.listen(Clock, '/clock', qos=100)
     listener.listen(DiagnosticArray, '/diagnostics')
-    first = fsw()
     node = start(NODE, *node_args(bag))
+    first = None
     try:
+        # frame 0 waits for the flight software: the run starts only once this listener
+        # hears the node, so a run faster than discovery cannot end unseen
+        deadline = time.monotonic() + 60.0
+        while clock.get_publisher_count() == 0:
+            assert time.monotonic() < deadline and node.poll() is None, 'no /clock publisher'
+            time.sleep(0.05)
+        time.sleep(0.5)
+        first = fsw()
         wait_frame(listener, 80, proc=node)
         os.killpg(first.pid, signal.SIGKILL)
         first.wait()
@@ -130,7 +138,8 @@ def test_a_restarted_flight_software_is_answered_with_the_same_bits(reference, t
     finally:
         listener.close()
         stop(node)
-        stop(first)
+        if first is not None:
+            stop(first)
     assert 'offered again' in out, out
     assert 'Traceback' not in fsw_out, fsw_out
     assert messages(bag) == reference
@@ -169,9 +178,9 @@ def test_a_managed_lockstep_node_goes_on_after_every_transition(reference, tmp_p
         go(Transition.TRANSITION_ACTIVATE, 'active', ok=False)   # refused; the node goes on
         wait_frame(listener, 40, proc=node)
         os.killpg(fs.pid, signal.SIGSTOP)
-        time.sleep(0.2)
-        stuck = max(clock_ns(listener))
         go(Transition.TRANSITION_DEACTIVATE, 'inactive')
+        time.sleep(0.2)   # a frame answered before the deactivate may still be on its way
+        stuck = max(clock_ns(listener))
         os.killpg(fs.pid, signal.SIGCONT)   # its answer comes while the node is inactive
         time.sleep(1.0)
         assert max(clock_ns(listener)) == stuck, 'an inactive node went on'
