@@ -6,13 +6,46 @@ The one base exception of lv_aeroelastic, and the errors derived from it.
 Every refusal the package makes on purpose (a parameter out of range, a flight that cannot
 be read, a bag that cannot be written) is an :class:`LvAeroelasticError`; the command line
 catches that base and prints one line, so a programming error still shows its traceback.
+A message is bounded (:data:`MAX_MESSAGE` characters): a value that comes from a file is
+formatted through :func:`brief`, and the base cuts whatever is still longer.
 """
 
 import difflib
+import reprlib
+
+MAX_MESSAGE = 1000   # characters of one error line
+MAX_VALUE = 200      # characters of one value quoted in it
 
 
 class LvAeroelasticError(Exception):
     """Base of every error lv_aeroelastic raises on purpose, with the reason as text."""
+
+    def __init__(self, *args):
+        if len(args) == 1 and isinstance(args[0], str) and len(args[0]) > MAX_MESSAGE:
+            text = args[0]
+            args = (f'{text[:MAX_MESSAGE - 80]} ...[{len(text) - MAX_MESSAGE + 80} characters '
+                    f'cut]... {text[-60:]}',)
+        super().__init__(*args)
+
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = MAX_VALUE
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
+_REPR.maxlevel = 3
+
+
+def brief(value) -> str:
+    """
+    Return ``repr(value)`` bounded to about :data:`MAX_VALUE` characters.
+
+    Built without walking all of a large value (a list of 10^6 items, a 10 MB string), so a
+    message about a value taken from a file costs little whatever the file holds.
+    """
+    if isinstance(value, BaseException):
+        value = str(value)
+        return value if len(value) <= MAX_VALUE else f'{value[:MAX_VALUE - 4]} ...'
+    text = _REPR.repr(value)
+    return text if len(text) <= MAX_VALUE + 10 else f'{text[:MAX_VALUE]}...'
 
 
 class ParameterError(LvAeroelasticError, ValueError):
@@ -41,5 +74,5 @@ def did_you_mean(name, known) -> str:
     return f'did you mean {close[0]!r}? ' if close else ''
 
 
-__all__ = ['did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
+__all__ = ['brief', 'did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
            'RecordingError', 'SolverError']

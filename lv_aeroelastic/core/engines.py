@@ -22,7 +22,7 @@ from typing import Any, Sequence
 
 from .params import ParamSpec
 from .vehicle import check_name, check_section
-from ..errors import ParameterError
+from ..errors import brief, ParameterError
 
 
 def _spec(name, value_type, default, unit, low=None, high=None):
@@ -142,7 +142,7 @@ def engines_from_data(data: Any, source: str, modes: Sequence) -> tuple[Engine, 
         for i, mode in enumerate(modes):
             for table in ('shape', 'slope'):
                 if station not in getattr(mode, table):
-                    raise ParameterError(f'{where}.station = {station!r} is not a station of '
+                    raise ParameterError(f'{where}.station = {brief(station)} is not a station of '
                                          f'modes[{i}].{table}')
         engines.append(Engine(actuator=actuator, **values))
     names = [e.name for e in engines]

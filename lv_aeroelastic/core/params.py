@@ -19,7 +19,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..errors import did_you_mean, ParameterError
+from ..errors import brief, did_you_mean, ParameterError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,10 +49,10 @@ class ParamSpec:
             return self._check_array(value)
         if self.value_type is str:
             if not isinstance(value, str):
-                raise ParameterError(f'{self.name}: expected a string, got {value!r}'
+                raise ParameterError(f'{self.name}: expected a string, got {brief(value)}'
                                      + quote_hint(value))
             if self.choices and value not in self.choices:
-                raise ParameterError(f'{self.name} = {value!r} is not one of '
+                raise ParameterError(f'{self.name} = {brief(value)} is not one of '
                                      f'{", ".join(self.choices)}')
             return value
         if self.value_type is bool:
@@ -60,9 +60,9 @@ class ParamSpec:
                 return value
             if isinstance(value, str) and value.lower() in ('true', 'false'):
                 return value.lower() == 'true'
-            raise ParameterError(f'{self.name}: expected true or false, got {value!r}')
+            raise ParameterError(f'{self.name}: expected true or false, got {brief(value)}')
         if isinstance(value, bool):
-            raise ParameterError(f'{self.name}: expected a number, got {value!r}')
+            raise ParameterError(f'{self.name}: expected a number, got {brief(value)}')
         if self.value_type is int and isinstance(value, int):
             number = value  # exact: a 64-bit seed does not survive a trip through float
         elif self.value_type is int and isinstance(value, str) and value.strip().isdigit():
@@ -72,7 +72,7 @@ class ParamSpec:
         if (self.minimum is not None and number < self.minimum) or (
                 self.maximum is not None and number > self.maximum):
             raise ParameterError(
-                f'{self.name} = {value!r} is outside the allowed range '
+                f'{self.name} = {brief(value)} is outside the allowed range '
                 f'[{self.minimum:g}, {self.maximum:g}] {self.unit}'.rstrip())
         return number
 
@@ -81,19 +81,19 @@ class ParamSpec:
         try:
             number = float(value)
         except (TypeError, ValueError):
-            raise ParameterError(f'{self.name}: expected a number, got {value!r}') from None
+            raise ParameterError(f'{self.name}: expected a number, got {brief(value)}') from None
         if not math.isfinite(number):
-            raise ParameterError(f'{self.name}: must be finite, got {value!r}')
+            raise ParameterError(f'{self.name}: must be finite, got {brief(value)}')
         if self.value_type is int:
             if number != int(number):
-                raise ParameterError(f'{self.name}: expected an integer, got {value!r}')
+                raise ParameterError(f'{self.name}: expected an integer, got {brief(value)}')
             number = int(number)
         return number
 
     def _check_array(self, value: Any) -> tuple[float, ...]:
         """Check a double array: every element a finite number within the range."""
         if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
-            raise ParameterError(f'{self.name}: expected a list of numbers, got {value!r}')
+            raise ParameterError(f'{self.name}: expected a list of numbers, got {brief(value)}')
         element = dataclasses.replace(self, value_type=float)
         out = []
         for i, item in enumerate(value):
@@ -236,10 +236,10 @@ def check_keys(data: Any, where: str, known) -> Mapping:
     The one check of every mapping a user writes: vehicle files, buffet sections, sweep specs.
     """
     if not isinstance(data, Mapping):
-        raise ParameterError(f'{where}: expected a mapping of {", ".join(known)}, got {data!r}')
+        raise ParameterError(f'{where}: expected a mapping of {", ".join(known)}, got {brief(data)}')
     unknown = [k for k in data if k not in known]
     if unknown:
-        raise ParameterError(f'{where}: unknown key {unknown[0]!r}; '
+        raise ParameterError(f'{where}: unknown key {brief(unknown[0])}; '
                              f'{did_you_mean(unknown[0], known)}known: {", ".join(known)}')
     return data
 
@@ -271,7 +271,7 @@ def make_parameters(overrides: Mapping[str, Any] | None = None,
     for name, value in (overrides or {}).items():
         spec = SPEC_BY_NAME.get(name)
         if spec is None:
-            raise ParameterError(f'unknown parameter {name!r}; {did_you_mean(name, SPEC_BY_NAME)}'
+            raise ParameterError(f'unknown parameter {brief(name)}; {did_you_mean(name, SPEC_BY_NAME)}'
                                  f'known: {", ".join(SPEC_BY_NAME)}')
         values[name] = spec.check(value)
     check_combination(values)
@@ -297,7 +297,7 @@ def parse_assignments(items: list[str]) -> dict[str, Any]:
     for item in items:
         key, sep, text = item.partition('=')
         if not sep or not key:
-            raise ParameterError(f'--set expects KEY=VALUE, got {item!r}')
+            raise ParameterError(f'--set expects KEY=VALUE, got {brief(item)}')
         try:
             value = yaml.safe_load(text)
         except yaml.YAMLError:

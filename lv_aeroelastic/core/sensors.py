@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from .vehicle import Sensor, Vehicle
-from ..errors import ParameterError
+from ..errors import brief, ParameterError
 
 FAULT_KINDS = ('none', 'off', 'stuck', 'bias', 'noise')
 DRAWS_AHEAD = 256
@@ -180,22 +180,22 @@ class SensorFault:
         """Parse the parameter text; refuse anything else with the reason."""
         kind, _, arg = str(text).strip().partition(':')
         if kind not in FAULT_KINDS:
-            raise ParameterError(f'{name} = {text!r}: expected none, off, stuck, '
+            raise ParameterError(f'{name} = {brief(text)}: expected none, off, stuck, '
                                  'bias:<value> or noise:<factor>')
         if kind in ('bias', 'noise'):
             try:
                 value = float(arg)
             except ValueError:
-                raise ParameterError(f'{name} = {text!r}: {kind} needs a number, e.g. '
+                raise ParameterError(f'{name} = {brief(text)}: {kind} needs a number, e.g. '
                                      f'{kind}:0.01') from None
             low = 0.0 if kind == 'noise' else -FAULT_LIMIT
             if not low <= value <= FAULT_LIMIT:   # NaN too
                 # a reading of 1e308 times the noise is inf: no flight computer input
-                raise ParameterError(f'{name} = {text!r}: {kind} must be within '
+                raise ParameterError(f'{name} = {brief(text)}: {kind} must be within '
                                      f'[{low:.0f}, {FAULT_LIMIT:.0f}]')
             return cls(kind, value)
         if arg:
-            raise ParameterError(f'{name} = {text!r}: {kind} takes no value')
+            raise ParameterError(f'{name} = {brief(text)}: {kind} takes no value')
         return cls(kind)
 
 

@@ -25,7 +25,7 @@ import re
 from typing import Any, Mapping
 
 from .params import check_keys, ParamSpec, SPEC_BY_NAME
-from ..errors import did_you_mean, ParameterError
+from ..errors import brief, did_you_mean, ParameterError
 
 PLANES = ('pitch', 'yaw')
 NORMALIZED_JOINT = 'bending_mode'
@@ -44,7 +44,7 @@ def check_name(name: Any, what: str) -> str:
     and digits in words joined by single underscores, starting with a letter.
     """
     if not isinstance(name, str) or not NAME.fullmatch(name):
-        raise ParameterError(f'{what} {name!r} is not a valid name (ASCII letters and digits, '
+        raise ParameterError(f'{what} {brief(name)} is not a valid name (ASCII letters and digits, '
                              'single underscores between them, starting with a letter)')
     return name
 
@@ -53,7 +53,7 @@ def check_sensor_name(name: Any, what: str = 'sensor name') -> str:
     """Return a valid sensor name: :func:`check_name`, and ``fault_<name>`` is not taken."""
     check_name(name, what)
     if f'fault_{name}' in SPEC_BY_NAME:
-        raise ParameterError(f'{what} {name!r} would make the parameter fault_{name}, which '
+        raise ParameterError(f'{what} {brief(name)} would make the parameter fault_{name}, which '
                              'the parameter table already has')
     return name
 
@@ -238,7 +238,7 @@ def check_section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
 
 def _stations(data: Any, where: str) -> dict[str, float]:
     if not isinstance(data, Mapping) or not data:
-        raise ParameterError(f'{where}: expected a mapping of station: value, got {data!r}')
+        raise ParameterError(f'{where}: expected a mapping of station: value, got {brief(data)}')
     spec = _spec('value', float, None, '', -1e6, 1e6)
     out = {}
     for station, value in data.items():
@@ -260,7 +260,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             raise ParameterError(f'{source}: {key} is required')
     fairing = data['fairing_station']
     if not isinstance(fairing, str) or not fairing:
-        raise ParameterError(f'{source}: fairing_station must be a station name, got {fairing!r}')
+        raise ParameterError(f'{source}: fairing_station must be a station name, got {brief(fairing)}')
     flow = check_section(data['flow'], f'{source}: flow', FLOW_KEYS)
     modes_data = data['modes']
     if not isinstance(modes_data, list) or not modes_data:
@@ -273,7 +273,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         values = check_section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
         check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
-            raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
+            raise ParameterError(f'{source}: sensors[{k}].plane = {brief(values["plane"])} is not one '
                                  f'of {", ".join(PLANES)}')
         values['frame_id'] = values['frame_id'] or values['name']
         sensors.append(Sensor(**values))
@@ -292,9 +292,9 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             values[key] = _stations(item[key], f'{where}.{key}')
         for station in sorted(needed):
             if station not in values['shape']:
-                raise ParameterError(f'{where}.shape has no value at station {station!r}')
+                raise ParameterError(f'{where}.shape has no value at station {brief(station)}')
             if station in names and station not in values['slope']:
-                raise ParameterError(f'{where}.slope has no value at sensor station {station!r}')
+                raise ParameterError(f'{where}.slope has no value at sensor station {brief(station)}')
         modes.append(Mode(**values))
     mode_names = [m.name for m in modes]
     if len(set(mode_names)) != len(mode_names):
@@ -304,7 +304,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
                       source=source, engines=engines_from_data(data.get('engines'), source,
                                                                modes))
     if vehicle.static_deflection_m <= 0.0:
-        raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
+        raise ParameterError(f'{source}: no mode moves the fairing station {brief(fairing)} '
                              '(all shape values there are 0)')
     buffet = data.get('buffet')
     if buffet:
@@ -335,20 +335,20 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
             elif match:
                 node = match[0]
             else:
-                raise ParameterError(f'vehicle path {path!r}: no item {part!r}')
+                raise ParameterError(f'vehicle path {brief(path)}: no item {brief(part)}')
         elif isinstance(node, Mapping) and part in node:
             node = node[part]
         else:
-            raise ParameterError(f'vehicle path {path!r}: no key {".".join(parts[:k + 1])!r}')
+            raise ParameterError(f'vehicle path {brief(path)}: no key {".".join(parts[:k + 1])!r}')
     if not isinstance(node, dict):
-        raise ParameterError(f'vehicle path {path!r} does not name a value')
+        raise ParameterError(f'vehicle path {brief(path)} does not name a value')
     key = parts[-1]
     if key not in node and key not in _defaulted_keys(parts):
         known = sorted(set(node) | _defaulted_keys(parts))
-        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there; '
+        raise ParameterError(f'vehicle path {brief(path)}: unknown key {brief(key)} there; '
                              f'{did_you_mean(key, known)}known: {", ".join(map(str, known))}')
     if isinstance(node.get(key), (Mapping, list)):
-        raise ParameterError(f'vehicle path {path!r} names a section, not a value')
+        raise ParameterError(f'vehicle path {brief(path)} names a section, not a value')
     node[key] = value
     return out
 

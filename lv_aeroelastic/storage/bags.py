@@ -39,7 +39,7 @@ from . import msgdefs
 from .mcap_writer import McapWriter
 from .messages import zero_padding
 from ..core.flight import Flight, merge_topics
-from ..errors import FlightError, LvAeroelasticError, RecordingError
+from ..errors import FlightError, LvAeroelasticError, ParameterError, RecordingError
 
 CHUNK_SIZE = 256 * 1024
 ORIGIN_KEY = 'lv_aeroelastic'
@@ -675,9 +675,10 @@ def _write_metadata_of(folder: Path, mcap_file: Path) -> None:
 
 
 def _qos(channel: Channel) -> list:
+    from .config import parse_yaml   # the one YAML reader (alias bombs refused)
     try:
-        qos = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '[]'))
-    except yaml.YAMLError:
+        qos = parse_yaml(channel.metadata.get('offered_qos_profiles', '[]'), 'QoS profiles')
+    except ParameterError:
         return []
     return qos if isinstance(qos, list) else []
 

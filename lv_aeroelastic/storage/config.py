@@ -5,7 +5,9 @@ Configuration files: ROS 2 params files (the same file for ``--params-file`` and
 
 The values are validated by :mod:`lv_aeroelastic.core.params`; this module only reads.
 :func:`read_yaml` is the one YAML reader of params files, vehicle files and sweep specs: UTF-8
-(a byte-order mark is accepted), and a key given twice in one mapping is refused with its line.
+(a byte-order mark is accepted), a key given twice in one mapping is refused with its line, and
+aliases that would expand the document by more than :data:`MAX_ALIAS_NODES` nodes (a "billion
+laughs" bomb: a few KB that expands to 10^9 values) are refused before anything is built.
 """
 
 from __future__ import annotations
@@ -16,13 +18,20 @@ from typing import Any
 
 import yaml
 
-from ..errors import ParameterError
+from ..errors import brief, ParameterError
 
 MAX_BYTES = 16 << 20   # far above any params file, vehicle file or sweep spec
+# Aliases a document may add, in nodes, to what is written out: ``<<: *base`` merges and
+# a few shared lists add hundreds; a bomb adds billions.
+MAX_ALIAS_NODES = 100_000
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """The safe loader, refusing a key that appears twice in one mapping (issue 13)."""
+    """The safe loader, refusing a key given twice in one mapping and aliases that explode."""
+
+    def construct_document(self, node):
+        _check_expansion(node)
+        return super().construct_document(node)
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -50,6 +59,48 @@ _UniqueKeyLoader.add_implicit_resolver(
     'tag:yaml.org,2002:float',
     re.compile(r'^[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)[eE][-+]?[0-9]+$'),
     list('-+.0123456789'))
+
+
+def _check_expansion(root) -> None:
+    """
+    Refuse a node graph whose aliases would expand it beyond :data:`MAX_ALIAS_NODES` nodes.
+
+    The composer makes an alias the same node object as its anchor, so the graph has as many
+    nodes as the text; its expanded size (what any walk of the built value visits) is counted
+    with one memo per distinct node, in time linear in the text. A node that contains itself
+    (``&a [*a]``) has no finite expansion and is refused too.
+    """
+    expanded: dict[int, int] = {}
+    open_nodes: set[int] = set()
+    distinct = 0
+
+    def size(node) -> int:
+        nonlocal distinct
+        key = id(node)
+        if key in expanded:
+            return expanded[key]
+        if key in open_nodes:
+            raise yaml.constructor.ConstructorError(
+                None, None, 'an alias refers to a node that contains it (a recursive '
+                'structure)', node.start_mark)
+        distinct += 1
+        total = 1
+        if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
+            open_nodes.add(key)
+            children = node.value if isinstance(node, yaml.SequenceNode) else \
+                [n for pair in node.value for n in pair]
+            for child in children:
+                total += size(child)
+                if total - distinct > MAX_ALIAS_NODES:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f'aliases expand the document by more than '
+                        f'{MAX_ALIAS_NODES} values (an alias bomb?)', child.start_mark)
+            open_nodes.discard(key)
+        expanded[key] = total
+        return total
+
+    if root is not None:
+        size(root)
 
 
 def decode_text(data: bytes, path: str | Path, what: str) -> str:
@@ -86,15 +137,23 @@ def read_yaml(path: str | Path, what: str) -> Any:
     if len(data) > MAX_BYTES:
         raise ParameterError(f'{what} {path} is larger than {MAX_BYTES >> 20} MB: not a '
                              'configuration file')
-    text = decode_text(data, path, what)
+    return parse_yaml(decode_text(data, path, what), f'{what} {path}')
+
+
+def parse_yaml(text: str, what: str) -> Any:
+    """
+    Parse YAML text with the rules of :func:`read_yaml` (for YAML held inside another file).
+
+    ``what`` names the text in the ParameterError ("bag metadata FILE", say).
+    """
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
-        raise ParameterError(f'{what} {path} is not valid YAML: {_yaml_reason(err)}') from None
+        raise ParameterError(f'{what} is not valid YAML: {_yaml_reason(err)}') from None
     except (ValueError, TypeError) as err:   # a tagged scalar that does not convert
-        raise ParameterError(f'{what} {path} is not valid YAML: {err}') from None
+        raise ParameterError(f'{what} is not valid YAML: {brief(err)}') from None
     except RecursionError:
-        raise ParameterError(f'{what} {path} is nested too deeply') from None
+        raise ParameterError(f'{what} is nested too deeply') from None
 
 
 def _yaml_reason(err: yaml.YAMLError) -> str:

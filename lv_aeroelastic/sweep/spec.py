@@ -48,7 +48,7 @@ import numpy as np
 
 from ..core.case import check_after_exit, FLIGHT_KEYS, flight_spec
 from ..core.params import check_keys, make_parameters, parse_assignments, SPEC_BY_NAME
-from ..errors import did_you_mean, LvAeroelasticError, ParameterError
+from ..errors import brief, did_you_mean, LvAeroelasticError, ParameterError
 
 DISTRIBUTIONS = {'uniform': 2, 'loguniform': 2, 'normal': 2, 'truncnormal': 4, 'grid': None}
 TOP_KEYS = ('cases', 'seed', 'base', 'flight', 'after_exit_s', 'dispersions', 'levels', 'plot',
@@ -61,20 +61,20 @@ MAX_CASES = 10 ** 9
 
 def _int(name: str, value: Any, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
-        raise ParameterError(f'{name}: expected an integer, got {value!r}')
+        raise ParameterError(f'{name}: expected an integer, got {brief(value)}')
     if not low <= int(value) <= high:
-        raise ParameterError(f'{name} = {value!r} is outside the allowed range [{low}, {high}]')
+        raise ParameterError(f'{name} = {brief(value)} is outside the allowed range [{low}, {high}]')
     return int(value)
 
 
 def _numbers(where: str, args: Any, count: int) -> list[float]:
     if not isinstance(args, (list, tuple)) or len(args) != count:
-        raise ParameterError(f'{where}: expected a list of {count} numbers, got {args!r}')
+        raise ParameterError(f'{where}: expected a list of {count} numbers, got {brief(args)}')
     out = []
     for item in args:
         if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(
                 item):
-            raise ParameterError(f'{where}: expected finite numbers, got {args!r}')
+            raise ParameterError(f'{where}: expected finite numbers, got {brief(args)}')
         out.append(float(item))
     return out
 
@@ -175,19 +175,19 @@ def truncnormal_ppf(u, mean: float, sd: float, low: float, high: float) -> np.nd
 
 def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersion:
     if not isinstance(name, str):
-        raise ParameterError(f'dispersions: key {name!r} must be a name')
+        raise ParameterError(f'dispersions: key {brief(name)} must be a name')
     if not isinstance(body, Mapping) or len(body) != 1:
         raise ParameterError(f'dispersions.{name}: expected one of {{{", ".join(DISTRIBUTIONS)}: '
-                             f'[...]}}, got {body!r}')
+                             f'[...]}}, got {brief(body)}')
     (kind, args), = body.items()
     where = f'dispersions.{name}.{kind}'
     if kind not in DISTRIBUTIONS:
-        raise ParameterError(f'dispersions.{name}: unknown distribution {kind!r}; '
+        raise ParameterError(f'dispersions.{name}: unknown distribution {brief(kind)}; '
                              f'{did_you_mean(kind, DISTRIBUTIONS)}known: '
                              f'{", ".join(DISTRIBUTIONS)}')
     if kind == 'grid':
         if not isinstance(args, (list, tuple)) or not args:
-            raise ParameterError(f'{where}: expected a non-empty list of values, got {args!r}')
+            raise ParameterError(f'{where}: expected a non-empty list of values, got {brief(args)}')
         values = tuple(args)
         _check_grid(where, name, values, vehicle_data)
     else:
@@ -233,7 +233,7 @@ def _check_grid(where: str, name: str, values: tuple, vehicle_data: Mapping | No
     words = {float: 'numbers', bool: 'true or false', str: 'strings', tuple: 'lists of numbers'}
     for value in values:
         if not checks[kind](value):
-            raise ParameterError(f'{where}: {name} takes {words[kind]}, got {value!r} in '
+            raise ParameterError(f'{where}: {name} takes {words[kind]}, got {brief(value)} in '
                                  f'{list(values)}')
 
 
@@ -244,17 +244,17 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
     if name.startswith('flight.'):
         key = name[len('flight.'):]
         if key not in FLIGHT_KEYS:
-            raise ParameterError(f'{name!r}: unknown flight key {key!r}; '
+            raise ParameterError(f'{brief(name)}: unknown flight key {brief(key)}; '
                                  f'{did_you_mean(key, FLIGHT_KEYS)}known: '
                                  f'{", ".join(FLIGHT_KEYS)}')
         return 'flight', key
     if name.split('.', 1)[0] in ('modes', 'flow'):
         if vehicle_data is None:
-            raise ParameterError(f'{name!r} is a vehicle path; it needs base: {{vehicle: FILE}}')
+            raise ParameterError(f'{brief(name)} is a vehicle path; it needs base: {{vehicle: FILE}}')
         _check_vehicle_path(vehicle_data, name)
         return 'vehicle', name
     known = list(SPEC_BY_NAME) + [f'flight.{key}' for key in FLIGHT_KEYS]
-    raise ParameterError(f'{name!r} is not a parameter; {did_you_mean(name, known)}known: '
+    raise ParameterError(f'{brief(name)} is not a parameter; {did_you_mean(name, known)}known: '
                          f'{", ".join(SPEC_BY_NAME)}, a flight.<key> or a vehicle path '
                          '(modes.<i|name>.<key>, flow.<key>)')
 
@@ -293,12 +293,12 @@ def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
     set_dotted, vehicle_from_mapping = _vehicle_api()
     node = _vehicle_node(vehicle_data, path)
     if isinstance(node, (Mapping, list)):
-        raise ParameterError(f'dispersion {path!r}: names a section, not a value')
+        raise ParameterError(f'dispersion {brief(path)}: names a section, not a value')
     probe = node if node is not None else _vehicle_default(path)
     try:
         vehicle_from_mapping(set_dotted(vehicle_data, path, probe), 'vehicle')
     except ParameterError as err:
-        raise ParameterError(f'dispersion {path!r}: {err}') from None
+        raise ParameterError(f'dispersion {brief(path)}: {err}') from None
 
 
 def _vehicle_default(path: str) -> Any:
@@ -346,7 +346,7 @@ class SweepSpec:
         self._load_base(data.get('base') or {}, Path(base_dir))
         flight = data.get('flight') or {}
         if not isinstance(flight, Mapping):
-            raise ParameterError(f'flight: expected a mapping, got {flight!r}')
+            raise ParameterError(f'flight: expected a mapping, got {brief(flight)}')
         if isinstance(flight.get('commands'), str):   # a flight CSV's gimbal columns, inline
             flight = {**flight, 'commands': self._commands(flight['commands'], Path(base_dir))}
         self.flight = flight_spec(flight)
@@ -356,13 +356,13 @@ class SweepSpec:
         self.after_exit_s = check_after_exit(data.get('after_exit_s', 1.0))
         dispersions = data.get('dispersions') or {}
         if not isinstance(dispersions, Mapping):
-            raise ParameterError(f'dispersions: expected a mapping, got {dispersions!r}')
+            raise ParameterError(f'dispersions: expected a mapping, got {brief(dispersions)}')
         self.dispersions = [_dispersion(k, v, self.vehicle_data) for k, v in dispersions.items()]
         self.grids = [d for d in self.dispersions if not d.random]
         self.levels = self._levels(data.get('levels'))
         self.plot = data.get('plot', 'histograms')
         if self.plot not in PLOTS:
-            raise ParameterError(f'plot = {self.plot!r} is not one of {", ".join(PLOTS)}')
+            raise ParameterError(f'plot = {brief(self.plot)} is not one of {", ".join(PLOTS)}')
         self.chunk_size = None if data.get('chunk_size') is None else _int(
             'chunk_size', data['chunk_size'], 1, 10 ** 6)
         pinned = 'buffet_seed' in self.set_values or any(
@@ -392,7 +392,7 @@ class SweepSpec:
         for candidate in (given, base_dir / given, config_dir().parent / given):
             if candidate.is_file():
                 return candidate.resolve()
-        raise ParameterError(f'{key}: cannot find {name!r} (looked in the working directory, '
+        raise ParameterError(f'{key}: cannot find {brief(name)} (looked in the working directory, '
                              f'{base_dir} and {config_dir().parent})')
 
     def _commands(self, name: str, base_dir: Path) -> dict:
@@ -430,12 +430,12 @@ class SweepSpec:
             overrides = parse_assignments([str(x) for x in overrides])
         if not isinstance(overrides, Mapping):
             raise ParameterError(f'base.set: expected a mapping or KEY=VALUE list, '
-                                 f'got {overrides!r}')
+                                 f'got {brief(overrides)}')
         self.set_values = dict(overrides)
         for key, value in overrides.items():
             target, name = _target(str(key), self.vehicle_data)
             if target == 'flight':
-                raise ParameterError(f'base.set: {key!r}: put flight values under flight:')
+                raise ParameterError(f'base.set: {brief(key)}: put flight values under flight:')
             if target == 'vehicle':
                 set_dotted, _ = _vehicle_api()
                 self.vehicle_data = set_dotted(self.vehicle_data, name, value)
@@ -451,14 +451,14 @@ class SweepSpec:
         if levels is None:
             return out
         if not isinstance(levels, Mapping):
-            raise ParameterError(f'levels: expected {{answer: [levels]}}, got {levels!r}')
+            raise ParameterError(f'levels: expected {{answer: [levels]}}, got {brief(levels)}')
         for name, values in levels.items():
             if name not in answers:
-                raise ParameterError(f'levels: {name!r} is not an answer; '
+                raise ParameterError(f'levels: {brief(name)} is not an answer; '
                                      f'{did_you_mean(name, answers)}answers: '
                                      f'{", ".join(answers)}')
             if not isinstance(values, (list, tuple)) or not values:
-                raise ParameterError(f'levels.{name}: expected a list of numbers, got {values!r}')
+                raise ParameterError(f'levels.{name}: expected a list of numbers, got {brief(values)}')
             out[name] = _numbers(f'levels.{name}', list(values), len(values))
         return out
 
