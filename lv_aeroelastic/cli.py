@@ -70,8 +70,9 @@ def cmd_simulate(args) -> int:
         params = make_parameters({'model': args.model}, base=params)
     # a params file written for the node brings its flight and duration_s (the flags win);
     # the node's '' (topics) and none both run in the regime throughout, as without a flight
-    name = args.flight if args.flight is not None else (
-        params.flight if params.flight not in ('', 'none') else None)
+    # --flight none as flight: none in the file (an empty --flight is refused: a typo'd $F)
+    name = args.flight if args.flight is not None else params.flight
+    name = None if name in ('', 'none') else name
     flight = None
     if name:
         from .storage.flights import is_bag, read_flight
@@ -103,6 +104,10 @@ def cmd_simulate(args) -> int:
     # a flight:=none recording replays in the regime throughout, as it ran
     always = flight is None or flight.always_active
     sim = Simulation(params, always_active=always, vehicle=vehicle)
+    if flight is not None and flight.commands:
+        from .core.engines import degree_like_commands
+        for line in degree_like_commands(flight.commands, sim.vehicle.engines, flight.source):
+            print(f'{PROG}: warning: {line}', file=sys.stderr)
     changes = None
     if flight is not None and name != 'default' and is_bag(name):
         from .storage.runfiles import read_changes
@@ -229,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = with_params(sub.add_parser('simulate', help='run the coupled response offline'))
     p.add_argument('--flight', help="CSV, MCAP or bag flight; 'default' for the embedded pass"
-                                    ' (without: coupling active throughout)')
+                                    "; 'none' (or without): coupling active throughout")
     p.add_argument('--duration', type=float, help="seconds (default: the flight's last "
                    'input, a Mach/AoA sample or a gimbal command; without a flight 30)')
     p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from typing import Any, Mapping
 
 import numpy as np
@@ -56,7 +57,7 @@ from . import analytic
 from .flight import constant_acceleration_pass, Flight
 from .flow_state import Regime
 from .simulation import Output, Simulation
-from ..errors import FlightError, LvAeroelasticError, ParameterError
+from ..errors import brief, FlightError, LvAeroelasticError, ParameterError
 
 FLIGHT_RATE_HZ = 50.0
 G0 = analytic.G0
@@ -121,6 +122,22 @@ def flight_spec(values: Mapping[str, Any] | None = None) -> dict[str, Any]:
 _CHECKED: dict[int, dict] = {}    # tables validated here (a sweep's cases share one)
 
 
+def _refuse_non_numbers(name, column) -> None:
+    """
+    Refuse a boolean or a text in a command column, with its row and key.
+
+    ``np.asarray(..., dtype=float)`` would read true as 1 rad and "0.5" as 0.5 rad.
+    """
+    if isinstance(column, np.ndarray) and column.dtype.kind in 'fiu':
+        return
+    if not isinstance(column, (list, tuple)):
+        return   # not a list: the caller's "expected a list of finite numbers"
+    for row, item in enumerate(column):
+        if isinstance(item, bool) or not isinstance(item, numbers.Real):
+            raise FlightError(f'flight.commands.{str(name)[:100]}[{row}] = {brief(item)} is not a '
+                              'number (commands are radians; times seconds)')
+
+
 def check_commands(value: Any) -> dict[str, list[float]]:
     """Validate a flight's ``commands`` table: ``time_s`` (>= 0, increasing), equal columns."""
     if _CHECKED.get(id(value)) is value:
@@ -130,6 +147,7 @@ def check_commands(value: Any) -> dict[str, list[float]]:
                           f'got {str(value)[:80]!r}')
     out = {}
     for name, column in value.items():
+        _refuse_non_numbers(name, column)
         try:
             array = np.asarray(column, dtype=float)
         except (TypeError, ValueError):
@@ -259,10 +277,8 @@ def simulate_case(params, flight: Mapping[str, Any], after_exit_s: float,
     sim = _CaseSimulation(params, vehicle)
     output = None
     if fl.commands:
-        unknown = sorted(set(fl.commands) - set(sim.engine_names))
-        if unknown:
-            raise FlightError(f'flight.commands: gimbal command for unknown engine '
-                              f"{unknown[0]!r}; engines: {', '.join(sim.engine_names) or 'none'}")
+        from .engines import check_command_engines
+        check_command_engines(fl.commands, sim.engine_names, 'flight.commands')
     if rate_hz is None:
         times = fl.time_s.tolist()
         machs, aoas = fl.mach.tolist(), fl.aoa_rad.tolist()

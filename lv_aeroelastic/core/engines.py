@@ -22,7 +22,7 @@ from typing import Any, Sequence
 
 from .params import ParamSpec
 from .vehicle import check_name, check_section
-from ..errors import brief, ParameterError
+from ..errors import brief, FlightError, ParameterError
 
 
 def _spec(name, value_type, default, unit, low=None, high=None):
@@ -149,3 +149,42 @@ def engines_from_data(data: Any, source: str, modes: Sequence) -> tuple[Engine, 
     if len(set(names)) != len(names):
         raise ParameterError(f'{source}: engine names must be unique, got {names}')
     return tuple(engines)
+
+
+def check_command_engines(names, engine_names: Sequence[str], source: str) -> None:
+    """
+    Refuse commands for an engine the vehicle does not have: one line, the first such name.
+
+    The one check of a flight's (or a sweep spec's) gimbal commands against the vehicle, for
+    simulate, the node and sweep alike.
+    """
+    unknown = [name for name in names if name not in engine_names]
+    if unknown:
+        raise FlightError(f'{source}: gimbal command for unknown engine {brief(unknown[0])}; '
+                          f'engines: {", ".join(engine_names) or "none"}')
+
+
+def degree_like_commands(commands, engines: Sequence, source: str) -> list[str]:
+    """
+    Return one warning line per command column that looks like degrees, not radians.
+
+    Commands are radians (REP 103); a column in degrees is clamped silently to the position
+    limit, so a value beyond pi/2 rad, or beyond ten times the engine's position limit (a
+    5 deg limit: 0.87 rad, while 5 written in degrees is 57 times the limit), is told once.
+    ``commands`` maps engine names to arrays (a ``time_s`` key is skipped).
+    """
+    import numpy as np
+    limits = {e.name: e.actuator.position_limit for e in engines}
+    lines = []
+    for name, values in commands.items():
+        if name == 'time_s' or len(values) == 0:
+            continue
+        peak = float(np.max(np.abs(np.asarray(values, dtype=float))))
+        limit = limits.get(name, math.inf)
+        bound = min(math.pi / 2, 10.0 * limit)
+        if peak > bound:
+            lines.append(f'{source}: gimbal command column {name} reaches {peak:g} rad '
+                         f'({math.degrees(peak):.0f} deg), beyond {bound:.3g} rad: commands '
+                         'are radians (is it in degrees?); clamped to the position limit '
+                         f'{limit:.4g} rad')
+    return lines

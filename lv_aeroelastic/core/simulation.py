@@ -31,7 +31,8 @@ from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
     samples_in
-from .vehicle import Vehicle, vehicle_from_parameters
+from .vehicle import ENGINE_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, VEHICLE_COLUMNS, \
+    vehicle_from_parameters
 from ..errors import InputError, ParameterError
 
 RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
@@ -488,11 +489,8 @@ class Simulation:
 
     def _command_events(self, flight: Flight, t_last: float) -> list:
         """Return the flight's gimbal commands as block events, checked against the engines."""
-        from ..errors import FlightError
-        unknown = [name for name in flight.commands if name not in self.engine_names]
-        if unknown:
-            raise FlightError(f'{flight.source}: gimbal command for unknown engine '
-                              f'{unknown[0]!r}; engines: {", ".join(self.engine_names) or "none"}')
+        from .engines import check_command_engines
+        check_command_engines(flight.commands, self.engine_names, flight.source)
         times = flight.command_times + self.t0
         keep = np.flatnonzero(times <= t_last)
         columns = {name: values.tolist() for name, values in flight.commands.items()}
@@ -578,19 +576,19 @@ class Simulation:
         pick = {key: value[rows] for key, value in data.items()}
         extra = {}
         if not v.normalized:
-            extra['fairing_deflection_m'] = pick['fairing_deflection']
+            extra[VEHICLE_COLUMNS[0]] = pick['fairing_deflection']
             for i, mode in enumerate(v.modes):
-                extra[f'q_{mode.name}'] = pick['q'][:, i]
-                extra[f'qdot_{mode.name}'] = pick['qdot'][:, i]
+                for pattern, key in zip(MODE_COLUMNS, ('q', 'qdot')):
+                    extra[pattern.format(mode.name)] = pick[key][:, i]
             for name, model in self.imus.items():
-                rate, accel = model.bending(pick['qdot'], pick['qddot'])
-                extra[f'{name}_rate_rad_s'] = rate
-                extra[f'{name}_accel_m_s2'] = accel
+                for pattern, values in zip(SENSOR_COLUMNS, model.bending(pick['qdot'],
+                                                                          pick['qddot'])):
+                    extra[pattern.format(name)] = values
             for k, engine in enumerate(v.engines):
-                extra[f'gimbal_{engine.name}_rad'] = pick['gimbal'][:, k]
-                extra[f'gimbal_{engine.name}_rate_rad_s'] = pick['gimbal_rate'][:, k]
+                for pattern, key in zip(ENGINE_COLUMNS, ('gimbal', 'gimbal_rate')):
+                    extra[pattern.format(engine.name)] = pick[key][:, k]
         if self.solver.buffet is not None:
-            extra['buffet_force'] = pick['buffet'] / v.force_unit_n
+            extra[VEHICLE_COLUMNS[1]] = pick['buffet'] / v.force_unit_n
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n

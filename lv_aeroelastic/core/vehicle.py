@@ -153,10 +153,49 @@ class Vehicle:
         """Hysteresis h / y_s, normalized."""
         return self.hysteresis_m / self.static_deflection_m
 
+    def __post_init__(self):
+        run_column_sources(self)
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names of the ``bending_mode`` JointState: one per mode."""
         return tuple(m.name for m in self.modes)
+
+
+# The run file's columns named after a vehicle's modes, sensors and engines (CSV, Parquet,
+# and the columns a bag's topics are read back into); core.simulation writes them.
+MODE_COLUMNS = ('q_{}', 'qdot_{}')
+SENSOR_COLUMNS = ('{}_rate_rad_s', '{}_accel_m_s2')
+ENGINE_COLUMNS = ('gimbal_{}_rad', 'gimbal_{}_rate_rad_s')
+VEHICLE_COLUMNS = ('fairing_deflection_m', 'buffet_force')
+
+
+def run_column_sources(vehicle) -> dict[str, str]:
+    """
+    Return every run-file column of ``vehicle`` mapped to what it comes from.
+
+    Two names that make the same column (a sensor ``gimbal_main`` and an engine ``main`` both
+    make ``gimbal_main_rate_rad_s``; a mode ``a_rate_rad_s`` and a sensor ``q_a``) would lose
+    one of them in every run file and mislabel the other in plots: a ParameterError naming
+    both. Topics (``imu/<sensor>``) and joint names (one JointState per kind) only collide
+    within one kind, whose names are unique already.
+    """
+    from .simulation import OUTPUT_COLUMNS
+    sources = {name: 'a column of every run' for name in OUTPUT_COLUMNS + VEHICLE_COLUMNS}
+    groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS),
+              ('sensor', [s.name for s in vehicle.sensors], SENSOR_COLUMNS),
+              ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS)]
+    for kind, names, patterns in groups:
+        for name in names:
+            for pattern in patterns:
+                column = pattern.format(name)
+                source = f'{kind} {name!r}'
+                other = sources.setdefault(column, source)
+                if other != source:
+                    raise ParameterError(
+                        f'{vehicle.source or "vehicle"}: {source} and {other} would both make '
+                        f'the run column {column}; rename one of them')
+    return sources
 
 
 def vehicle_from_parameters(params, buffet=None) -> Vehicle:

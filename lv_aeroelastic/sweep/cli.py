@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+import sys
 
 from ..errors import ParameterError
 
@@ -85,6 +86,8 @@ def cmd_run(args) -> int:
     if args.stall_timeout is not None and not args.scheduler:
         raise ParameterError('--stall-timeout applies to a Dask sweep (--scheduler) only')
     spec = SweepSpec.from_file(args.target[0], cases=args.cases, seed=args.seed)
+    for line in spec.warnings:
+        print(f'{PROG}: warning: {line}', file=sys.stderr)
     summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                         solver=args.solver, progress=not args.no_progress,
                         plot=not args.no_plot,

@@ -353,6 +353,13 @@ class SweepSpec:
         if 'commands' in self.flight and self.vehicle_data is None:
             raise ParameterError('flight.commands: gimbal commands need a vehicle with engines '
                                  '(base.vehicle)')
+        self.warnings: list[str] = []
+        if 'commands' in self.flight:   # what simulate refuses, refused before any case runs
+            from ..core.engines import check_command_engines, degree_like_commands
+            check_command_engines([k for k in self.flight['commands'] if k != 'time_s'],
+                                  [e.name for e in self.vehicle.engines], 'flight.commands')
+            self.warnings = degree_like_commands(self.flight['commands'], self.vehicle.engines,
+                                                 'flight.commands')
         self.after_exit_s = check_after_exit(data.get('after_exit_s', 1.0))
         dispersions = data.get('dispersions') or {}
         if not isinstance(dispersions, Mapping):
@@ -442,6 +449,11 @@ class SweepSpec:
             else:
                 values[name] = value
         self.params = make_parameters(values)
+        self.vehicle = None   # the base vehicle, as set (its engines check the commands)
+        if self.vehicle_data is not None:
+            _, vehicle_from_mapping = _vehicle_api()
+            self.vehicle = vehicle_from_mapping(self.vehicle_data,
+                                                self.origin.get('vehicle', 'vehicle'))
 
     def _levels(self, levels: Any) -> dict[str, list[float]]:
         """Exceedance levels of any answer, a vehicle's per-sensor peak rates included."""
