@@ -19,6 +19,7 @@ import collections
 import contextlib
 import copy
 import dataclasses
+import fcntl
 import io
 import os
 from pathlib import Path
@@ -119,8 +120,38 @@ def write_metadata(folder: Path, mcap_file: Path, topics: list[TopicInfo], start
     return target
 
 
+def hold_writer_lock(stream) -> None:
+    """
+    Take the exclusive lock that says "being written" on an MCAP file's open stream.
+
+    A ``flock`` on the file itself: it lasts as long as the stream is open in any process (a
+    node, ``simulate --out``) and ends with it, SIGKILL included, so a killed writer leaves a
+    bag :func:`repair` finishes, and a live one a bag it refuses. No lock file is left behind.
+    """
+    fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+@contextlib.contextmanager
+def _no_live_writer(mcap_file: Path):
+    """Hold the writer lock of ``mcap_file`` for a repair; refuse a file a writer holds."""
+    with open(mcap_file, 'rb') as stream:
+        try:
+            fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RecordingError(f'{mcap_file} is being written by a live process (it holds '
+                                 'the bag\'s lock); stop it first: repair left the bag '
+                                 'unchanged') from None
+        except OSError:
+            pass   # a file system without flock: there is no lock to respect either
+        yield
+
+
 class BagWriter:
-    """Write one bag folder; not thread-safe (see :class:`Recorder`)."""
+    """
+    Write one bag folder; not thread-safe (see :class:`Recorder`).
+
+    The MCAP file is locked (:func:`hold_writer_lock`) from its creation to its close.
+    """
 
     def __init__(self, folder: str | Path, chunk_size: int = CHUNK_SIZE):
         folder = Path(folder)
@@ -130,6 +161,7 @@ class BagWriter:
             folder.mkdir(parents=True, exist_ok=True)
             self.file = folder / f'{folder.name}_0.mcap'
             self._stream = open(self.file, 'xb')
+            hold_writer_lock(self._stream)
         except OSError as err:
             raise RecordingError(f'cannot create bag {folder}: {err.strerror}') from None
         self.folder = folder
@@ -625,14 +657,26 @@ def repair(path: str | Path) -> Repaired:
     """
     Rewrite an unfinished bag with a summary and regenerate metadata.yaml.
 
-    Only a bag :func:`repair_target` recognises is touched. Everything up to the last
+    Only a bag :func:`repair_target` recognises is touched, and not while a live process
+    writes it (its lock, :func:`hold_writer_lock`). Everything up to the last
     complete chunk is kept; the rewritten file goes to a temporary file beside the original,
     which replaces it only once complete. A write that fails (full disk, a file size limit)
     removes the temporary file, leaves the original as it was and says what it holds. A file
-    already complete is not rewritten.
+    already complete is not rewritten; one with no whole chunk (nothing to keep) neither.
     """
     folder, mcap_file, with_metadata = repair_target(path)
+    with _no_live_writer(mcap_file):
+        return _repair(folder, mcap_file, with_metadata)
+
+
+def _repair(folder: Path, mcap_file: Path, with_metadata: bool) -> Repaired:
+    """:func:`repair` of a recognised bag whose writer is gone."""
     before = extent(mcap_file)
+    if not before.complete and before.messages == 0:
+        size = mcap_file.stat().st_size
+        raise RecordingError(f'{mcap_file} holds no whole chunk ({size} bytes, cut before its '
+                             'first complete block of messages): nothing to recover; repair '
+                             'left it as it is')
     if before.complete:
         if with_metadata and not (folder / 'metadata.yaml').exists():
             _write_metadata_of(folder, mcap_file)
