@@ -289,11 +289,53 @@ def _stations(data: Any, where: str) -> dict[str, float]:
     return out
 
 
+# Far beyond any real vehicle (a launcher model has tens of stations and modes); a file beyond
+# them is refused in one line before the work it would cost (a 10 MB file of 300k stations
+# took 43 s and 1 GB to read).
+MAX_STATIONS = 1000        # per shape or slope table
+MAX_MODES = 100
+MAX_SENSORS = 100
+MAX_ENGINES = 20
+MAX_TABLE_VALUES = 100_000  # shape and slope values of all modes together
+# YAML values a vehicle file within these limits holds at most (a key and a value per table
+# entry, and the rest of the file), the bound its parser stops at
+MAX_VEHICLE_NODES = 2 * MAX_TABLE_VALUES + 50 * (MAX_MODES + MAX_SENSORS + MAX_ENGINES) + 1000
+LIMITS_TEXT = (f'a vehicle has at most {MAX_STATIONS} stations, {MAX_MODES} modes, '
+               f'{MAX_SENSORS} sensors, {MAX_ENGINES} engines and {MAX_TABLE_VALUES} shape '
+               'and slope values in all')
+
+
+def _check_sizes(data: Mapping, source: str) -> None:
+    """Refuse a vehicle mapping beyond the limits above, before anything is built."""
+    for key, limit in (('modes', MAX_MODES), ('sensors', MAX_SENSORS),
+                       ('engines', MAX_ENGINES)):
+        items = data.get(key)
+        if isinstance(items, (list, tuple)) and len(items) > limit:
+            raise ParameterError(f'{source}: {len(items)} {key}; {LIMITS_TEXT}')
+    total = 0
+    for k, mode in enumerate(data.get('modes') or ()):
+        for table in ('shape', 'slope'):
+            values = mode.get(table) if isinstance(mode, Mapping) else None
+            if isinstance(values, Mapping):
+                if len(values) > MAX_STATIONS:
+                    raise ParameterError(f'{source}: modes[{k}].{table} has {len(values)} '
+                                         f'stations; {LIMITS_TEXT}')
+                total += len(values)
+    if total > MAX_TABLE_VALUES:
+        raise ParameterError(f'{source}: {total} shape and slope values; {LIMITS_TEXT}')
+
+
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
-    """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
+    """
+    Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle.
+
+    Sizes are bounded first (:data:`MAX_STATIONS`, :data:`MAX_MODES`, :data:`MAX_SENSORS`,
+    :data:`MAX_ENGINES`, :data:`MAX_TABLE_VALUES`).
+    """
     from .buffet import BuffetSpec
     from .engines import engines_from_data
     check_keys(data, source, TOP_KEYS)
+    _check_sizes(data, source)
     for key in ('fairing_station', 'flow', 'modes'):
         if key not in data:
             raise ParameterError(f'{source}: {key} is required')

@@ -29,6 +29,17 @@ MAX_ALIAS_NODES = 100_000
 class _UniqueKeyLoader(yaml.SafeLoader):
     """The safe loader, refusing a key given twice in one mapping and aliases that explode."""
 
+    max_nodes: int | None = None   # values a document may hold (None: any)
+    limit_hint = ''
+    _nodes = 0
+
+    def compose_node(self, parent, index):
+        self._nodes += 1
+        if self.max_nodes is not None and self._nodes > self.max_nodes:
+            raise _TooLarge(None, None, f'more than {self.max_nodes} values: '
+                            f'{self.limit_hint}', self.peek_event().start_mark)
+        return super().compose_node(parent, index)
+
     def construct_document(self, node):
         _check_expansion(node)
         return super().construct_document(node)
@@ -121,7 +132,8 @@ def decode_text(data: bytes, path: str | Path, what: str) -> str:
                              f'at offset {err.start}); save it as UTF-8') from None
 
 
-def read_yaml(path: str | Path, what: str) -> Any:
+def read_yaml(path: str | Path, what: str, max_nodes: int | None = None,
+              limit_hint: str = '') -> Any:
     """
     Parse a YAML file: the one reader of params files, vehicle files and sweep specs.
 
@@ -137,23 +149,63 @@ def read_yaml(path: str | Path, what: str) -> Any:
     if len(data) > MAX_BYTES:
         raise ParameterError(f'{what} {path} is larger than {MAX_BYTES >> 20} MB: not a '
                              'configuration file')
-    return parse_yaml(decode_text(data, path, what), f'{what} {path}')
+    return parse_yaml(decode_text(data, path, what), f'{what} {path}', max_nodes, limit_hint)
 
 
-def parse_yaml(text: str, what: str) -> Any:
+def parse_yaml(text: str, what: str, max_nodes: int | None = None, limit_hint: str = '') -> Any:
     """
     Parse YAML text with the rules of :func:`read_yaml` (for YAML held inside another file).
 
-    ``what`` names the text in the ParameterError ("bag metadata FILE", say).
+    ``what`` names the text in the ParameterError ("bag metadata FILE", say). With
+    ``max_nodes``, a document of more values (scalars, lists and mappings) is refused as
+    the parser reaches that many, before the rest is read; ``limit_hint`` says why.
     """
+    if max_nodes is not None:
+        _count_nodes(text, what, max_nodes, limit_hint)
+    loader = _UniqueKeyLoader(text)
+    loader.max_nodes, loader.limit_hint = max_nodes, limit_hint
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        return loader.get_single_data()
+    except _TooLarge as err:
+        raise ParameterError(f'{what}: {_yaml_reason(err)}') from None
     except yaml.YAMLError as err:
         raise ParameterError(f'{what} is not valid YAML: {_yaml_reason(err)}') from None
     except (ValueError, TypeError) as err:   # a tagged scalar that does not convert
         raise ParameterError(f'{what} is not valid YAML: {brief(err)}') from None
     except RecursionError:
         raise ParameterError(f'{what} is nested too deeply') from None
+    finally:
+        loader.dispose()
+
+
+class _TooLarge(yaml.composer.ComposerError):
+    """A document beyond its ``max_nodes``."""
+
+
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.AliasEvent, yaml.SequenceStartEvent,
+                yaml.MappingStartEvent)
+
+
+def _count_nodes(text: str, what: str, max_nodes: int, limit_hint: str) -> None:
+    """
+    Refuse a document of more than ``max_nodes`` values quickly, with libyaml's parser.
+
+    The pure-Python loader (whose rules are the reference) needs about ten times as long to
+    reach the bound; this pass only counts, and leaves any YAML error to that loader.
+    """
+    if not getattr(yaml, '__with_libyaml__', False):
+        return   # the loader's own count refuses it, more slowly
+    count = 0
+    try:
+        for event in yaml.parse(text, Loader=yaml.CSafeLoader):
+            if isinstance(event, _NODE_EVENTS):
+                count += 1
+                if count > max_nodes:
+                    mark = event.start_mark
+                    raise ParameterError(f'{what}: line {mark.line + 1}: more than {max_nodes} '
+                                         f'values: {limit_hint}')
+    except yaml.YAMLError:
+        return
 
 
 def _yaml_reason(err: yaml.YAMLError) -> str:
@@ -205,8 +257,14 @@ def _section_hint(document: dict, node_name: str) -> str:
 
 
 def load_vehicle_mapping(path: str | Path) -> dict:
-    """Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`)."""
-    document = read_yaml(path, 'vehicle file')
+    """
+    Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`).
+
+    A file beyond the vehicle limits (:data:`~lv_aeroelastic.core.vehicle.MAX_TABLE_VALUES`
+    shape and slope values, say) is refused while it is parsed, not after.
+    """
+    from ..core.vehicle import MAX_VEHICLE_NODES, LIMITS_TEXT
+    document = read_yaml(path, 'vehicle file', MAX_VEHICLE_NODES, LIMITS_TEXT)
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')

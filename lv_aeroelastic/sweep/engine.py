@@ -29,9 +29,10 @@ from typing import Any
 import warnings
 
 from .cluster import check_address, run_on_cluster, STALL_TIMEOUT_S, SweepStopped
-from .results import read_table, rows_table, schema, summarize, write_spec, write_summary
+from .results import read_table, rows_table, schema, SPEC_FILE, summarize, write_spec, \
+    write_summary
 from .spec import SweepSpec
-from .store import spec_hash, SweepFolder
+from .store import check_inputs_outside, spec_hash, SweepFolder
 from ..core.case import ANSWERS, run_case
 from ..errors import LvAeroelasticError, ParameterError
 
@@ -306,8 +307,12 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
     workers = workers or os.cpu_count() or 1
     store = SweepFolder(out)
     data = spec.resolved()
+    if overwrite:
+        check_inputs_outside(store.path, spec.inputs)
     store.prepare(spec_hash(data), resume=resume, overwrite=overwrite)
-    write_spec(store.path, spec)
+    own = store.path / SPEC_FILE
+    if not (own.exists() and spec.source and Path(spec.source).resolve() == own.resolve()):
+        write_spec(store.path, spec)   # (resuming from the folder's own spec: it is that)
     bounds = chunk_bounds(spec.cases, spec.chunk_size)
     done = dict(bounds) if store.complete else store.done(check=True)
     tasks = [(data, a, b, solver) for a, b in bounds if done.get(a) != b]

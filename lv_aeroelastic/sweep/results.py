@@ -20,10 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from .store import CASES_FILE, read_table  # noqa: F401 (the folder's reader, re-exported)
+from .store import CASES_FILE, COMMANDS_FILE, read_table  # noqa: F401 (re-exported)
 from ..core.case import ANSWERS
 
 SPEC_FILE = 'spec.yaml'
+# a resolved spec's commands table beyond this many rows is stored beside it (Parquet)
+INLINE_ROWS = 10_000
 SUMMARY_FILE = 'summary.json'
 # p99.87: the one-sided 3-sigma-equivalent level (Phi(3) = 0.99865, quoted as 99.87 %)
 PERCENTILES = {'p50': 50.0, 'p90': 90.0, 'p99': 99.0, 'p99.87': 99.87}
@@ -112,12 +114,42 @@ def arrow_array(values: list, kind):
 
 
 def write_spec(folder: str | Path, spec) -> Path:
-    """``spec.yaml``: the resolved spec, enough to rebuild any case (``sweep rerun``)."""
+    """
+    ``spec.yaml``: the resolved spec, enough to rebuild any case (``sweep rerun``).
+
+    A commands table of more than :data:`INLINE_ROWS` rows goes beside it as
+    ``spec_commands.parquet`` (float64 columns: read back bit for bit), referenced from the
+    spec as ``commands: {parquet: spec_commands.parquet}``: inline, 820k rows would make a
+    17 MB YAML file, beyond what the YAML reader takes.
+    """
     import yaml
     from .store import write_atomic
-    text = yaml.safe_dump(spec.resolved(), sort_keys=False, default_flow_style=None)
-    return write_atomic(Path(folder) / SPEC_FILE, lambda p: Path(p).write_text(
+    folder = Path(folder)
+    data = spec.resolved()
+    commands = (data.get('flight') or {}).get('commands')
+    if isinstance(commands, dict) and len(commands.get('time_s', ())) > INLINE_ROWS:
+        write_atomic(folder / COMMANDS_FILE, lambda p: _write_commands(p, commands))
+        data = {**data, 'flight': {**data['flight'], 'commands': {'parquet': COMMANDS_FILE}}}
+    else:
+        (folder / COMMANDS_FILE).unlink(missing_ok=True)   # an earlier spec's, now inline
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    return write_atomic(folder / SPEC_FILE, lambda p: Path(p).write_text(
         '# resolved sweep spec (lv_aeroelastic sweep); rebuilds every case\n' + text))
+
+
+def _write_commands(path, commands: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    table = pa.table({str(name): pa.array(np.asarray(values, dtype=np.float64))
+                      for name, values in commands.items()})
+    pq.write_table(table, str(path))
+
+
+def read_commands(path: Path) -> dict:
+    """Return a ``spec_commands.parquet`` table as the spec's inline lists (exact floats)."""
+    import pyarrow.parquet as pq
+    table = pq.read_table(str(path))
+    return {name: numbers(table, name).tolist() for name in table.column_names}
 
 
 def numbers(table, name: str) -> np.ndarray:

@@ -341,6 +341,7 @@ class SweepSpec:
     def __init__(self, data: Mapping[str, Any], base_dir: str | Path = '.', source: str = ''):
         check_keys(data, source or 'sweep spec', TOP_KEYS)
         self.source = source
+        self.inputs = [source] if source else []   # every file read (the spec, its base)
         self.cases = _int('cases', data.get('cases', 1), 1, MAX_CASES)
         self.seed = _int('seed', data.get('seed', 0), 0, 2 ** 63 - 1)
         self._load_base(data.get('base') or {}, Path(base_dir))
@@ -349,6 +350,10 @@ class SweepSpec:
             raise ParameterError(f'flight: expected a mapping, got {brief(flight)}')
         if isinstance(flight.get('commands'), str):   # a flight CSV's gimbal columns, inline
             flight = {**flight, 'commands': self._commands(flight['commands'], Path(base_dir))}
+        elif isinstance(flight.get('commands'), Mapping) and set(flight['commands']) == {
+                'parquet'}:   # a resolved spec's large table, beside it
+            flight = {**flight, 'commands': self._stored_commands(flight['commands']['parquet'],
+                                                                  Path(base_dir))}
         self.flight = flight_spec(flight)
         if 'commands' in self.flight and self.vehicle_data is None:
             raise ParameterError('flight.commands: gimbal commands need a vehicle with engines '
@@ -398,6 +403,7 @@ class SweepSpec:
         given = Path(name)
         for candidate in (given, base_dir / given, config_dir().parent / given):
             if candidate.is_file():
+                self.inputs.append(str(candidate.resolve()))
                 return candidate.resolve()
         raise ParameterError(f'{key}: cannot find {brief(name)} (looked in the working directory, '
                              f'{base_dir} and {config_dir().parent})')
@@ -412,6 +418,20 @@ class SweepSpec:
         if not columns:
             raise ParameterError(f'flight.commands: {path} has no gimbal_<engine>_rad column')
         return {'time_s': flight.time_s.tolist(), **{k: v.tolist() for k, v in columns.items()}}
+
+    def _stored_commands(self, name: Any, base_dir: Path) -> dict:
+        """Return ``commands: {parquet: FILE}`` inline: the table a sweep stored beside its spec."""
+        from .results import read_commands
+        if not isinstance(name, str) or Path(name).name != name:
+            raise ParameterError(f'flight.commands.parquet: expected a file name beside the '
+                                 f'spec, got {brief(name)}')
+        path = base_dir / name
+        try:
+            table = read_commands(path)
+        except (OSError, ValueError) as err:   # pyarrow's errors derive from these
+            raise ParameterError(f'flight.commands: cannot read {path}: {brief(err)}') from None
+        self.inputs.append(str(path.resolve()))
+        return table
 
     def _load_base(self, base: Any, base_dir: Path) -> None:
         from ..storage.config import load_params_file

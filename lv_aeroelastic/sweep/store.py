@@ -5,8 +5,10 @@ A sweep's folder on disk: finished chunks that survive any stop, resume, overwri
 
 Layout of ``DIR``::
 
-    sweep.json          what marks a sweep folder: the hash of the resolved spec (resume)
+    sweep.json          what marks a sweep folder (its kind, written when the sweep makes the
+                        folder) and the hash of the resolved spec (resume)
     spec.yaml           the resolved spec (results.write_spec)
+    spec_commands.parquet   its commands table, when too large to be inline
     parts/part-SSSSSSSSSSSS-EEEEEEEEEEEE.parquet   one complete Parquet file per finished chunk
     cases.parquet       the parts merged, sorted by case (written at the end, atomically)
     summary.json, sweep.png
@@ -35,8 +37,10 @@ from ..errors import ParameterError
 MARKER_FILE = 'sweep.json'
 PARTS_DIR = 'parts'
 CASES_FILE = 'cases.parquet'
+COMMANDS_FILE = 'spec_commands.parquet'   # a spec's large commands table (results.py)
 # every file a sweep writes in its folder (results.py's names; sweep.png from plot.py)
-SWEEP_FILES = (MARKER_FILE, 'spec.yaml', CASES_FILE, 'summary.json', 'sweep.png')
+SWEEP_FILES = (MARKER_FILE, 'spec.yaml', COMMANDS_FILE, CASES_FILE, 'summary.json',
+               'sweep.png')
 FORMAT = 1
 _PART = re.compile(r'^part-(\d{12})-(\d{12})\.parquet$')
 _TEMP = re.compile(r'^\..+\.tmp$')
@@ -92,10 +96,51 @@ def write_atomic(path: Path, write) -> Path:
     return path
 
 
+MARKER_KIND = 'lv_aeroelastic sweep'   # what the marker says it is
+_SHA256 = re.compile(r'^[0-9a-f]{64}$')
+
+
 def is_sweep_folder(folder: Path) -> bool:
-    """Whether ``folder`` holds a sweep (this format's marker, or an older sweep's files)."""
-    return (folder / MARKER_FILE).is_file() or (
-        (folder / 'spec.yaml').is_file() and (folder / CASES_FILE).is_file())
+    """
+    Whether ``folder`` holds a sweep: its marker, written by the sweep that made the folder.
+
+    Recognised by what the marker holds, not by file names: a user's own ``sweep.json``,
+    ``spec.yaml`` or ``summary.json`` does not make a folder a sweep (``--overwrite`` would
+    remove them). A marker of a sweep of an earlier version (no ``kind``) still counts when it
+    holds this format's keys: the format number and a SHA-256 of the spec.
+    """
+    try:
+        with open(folder / MARKER_FILE, 'rb') as stream:
+            marker = json.loads(stream.read(1 << 16))
+    except (OSError, ValueError):
+        return False
+    if not isinstance(marker, dict):
+        return False
+    if marker.get('kind') == MARKER_KIND:
+        return True
+    return (marker.get('format') == FORMAT and isinstance(marker.get('spec_sha256'), str)
+            and bool(_SHA256.match(marker['spec_sha256']))
+            and isinstance(marker.get('complete'), bool) and 'kind' not in marker)
+
+
+def check_inputs_outside(folder: Path, inputs) -> None:
+    """
+    Refuse inputs that lie among the files ``--overwrite`` would remove from ``folder``.
+
+    ``sweep DIR/spec.yaml --out DIR --overwrite`` would remove (then rewrite) its own spec;
+    the same for a params file, vehicle file or commands CSV kept in ``DIR`` under a name a
+    sweep writes, or in its parts folder. Checked before anything is changed.
+    """
+    targets = [(folder / name).resolve() for name in SWEEP_FILES]
+    parts = (folder / PARTS_DIR).resolve()
+    for given in inputs:
+        if not given:
+            continue
+        path = Path(given).resolve()
+        if path in targets or parts in path.parents:
+            raise ParameterError(f'{given} is an input of this sweep, and --overwrite would '
+                                 f'remove it from {folder}: copy it elsewhere first (nothing '
+                                 'was changed)')
 
 
 class SweepFolder:
@@ -139,7 +184,8 @@ class SweepFolder:
                 if _TEMP.match(temp.name):
                     temp.unlink()  # a part a killed run was writing: its chunk runs again
         if not (path / MARKER_FILE).is_file():
-            self._write_marker({'format': FORMAT, 'spec_sha256': digest, 'complete': False})
+            self._write_marker({'kind': MARKER_KIND, 'format': FORMAT, 'spec_sha256': digest,
+                                'complete': False})
 
     def _write_marker(self, marker: dict) -> None:
         write_atomic(self.path / MARKER_FILE,
