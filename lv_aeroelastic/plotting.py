@@ -122,7 +122,7 @@ def _sensors(output) -> list[str]:
     names = [name[:-len('_rate_rad_s')] for name in output.extra
              if name.endswith('_rate_rad_s')
              and f'{name[:-len("_rate_rad_s")]}_accel_m_s2' in output.extra]
-    return names + [s for s in sorted(output.imu) if s not in names]
+    return names + [s for s in output.imu if s not in names]   # the vehicle's order
 
 
 def _gimbals(output) -> list[str]:

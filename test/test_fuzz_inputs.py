@@ -223,3 +223,75 @@ def test_damaged_bags_at_every_bag_command(tmp_path, capsys, source_bag):
                      ['repair', mcap], ['info', bag]):
             check(capsys, inputs, out, args)
         shutil.rmtree(inputs)
+
+
+def alias_bomb(levels: int, indent: str) -> str:
+    lines = [f'{indent}- &a0 [' + ','.join(['"lol"'] * 9) + ']']
+    lines += [f'{indent}- &a{i} [' + ','.join([f'*a{i - 1}'] * 9) + ']'
+              for i in range(1, levels)]
+    return '\n'.join(lines) + '\n'
+
+
+def hostile_variants(rng: random.Random) -> list[tuple[str, bytes]]:
+    """(kind, bytes): alias bombs, colliding names and bad command tables in every kind."""
+    vehicle = VEHICLE.read_text()
+    hil = (CONFIG / 'vehicles' / 'hil_example.yaml').read_text()
+    out = [('params', ('/**:\n  ros__parameters:\n    frame_id:\n'
+                       + alias_bomb(rng.randint(7, 9), '      ')).encode()),
+           ('vehicle', ('fairing_station: x\nmodes:\n' + alias_bomb(8, '  ')).encode()),
+           ('spec', ('cases: 2\nbase:\n  set:\n    frame_id:\n'
+                     + alias_bomb(8, '      ')).encode()),
+           ('params', b'/**:\n  ros__parameters:\n    flight: &x [*x]\n'),
+           ('vehicle', hil.replace('imu_fwd', 'gimbal_main').encode()),
+           ('vehicle', hil.replace('imu_fwd', 'q_a').replace('bending_2', 'a_rate_rad_s')
+            .encode()),
+           ('vehicle', vehicle.replace('fairing_station: ', 'fairing_station: '
+                                       + 'x' * 100_000 + ' #', 1).encode())]
+    bad_cells = [True, 'x', '0.1', None, [1], {'a': 1}, float('nan'), 1e308]
+    for k in range(6):
+        cells = [0.0, 0.01]
+        cells[rng.randrange(2)] = rng.choice(bad_cells)
+        engine = rng.choice(['main', 'main', 'aux', 'gimbal_main'])
+        table = {'time_s': [0.0, 1.0], engine: cells}
+        if k == 5:
+            table = {'time_s': [0.0, 1.0], 'main': [0.0, rng.choice([3.0, -90.0])]}  # degrees
+        out.append(('spec', yaml.safe_dump({
+            'cases': 2, 'base': {'vehicle': str(CONFIG / 'vehicles' / 'hil_example.yaml')},
+            'flight': {'mach_start': 0.78, 'mach_end': 0.8, 'commands': table}}).encode()))
+    return out
+
+
+def test_hostile_yaml_at_every_command(tmp_path, capsys):
+    """Alias bombs, colliding names, bad command tables: exit 0 or one line, at once."""
+    rng = random.Random(SEED + 3)
+    inputs, out = tmp_path / 'in', tmp_path / 'out'
+    inputs.mkdir()
+    out.mkdir()
+    refusals = 0
+    for k, (kind, content) in enumerate(hostile_variants(rng)):
+        target = inputs / f'{kind}_{k}.yaml'
+        target.write_bytes(content)
+        if kind == 'vehicle':
+            runs = [['simulate', '--vehicle', target, *SHORT, '--csv', out / 'r.csv']]
+        elif kind == 'params':
+            runs = [['simulate', '--params', target, *SHORT, '--out', out / 'bag'],
+                    ['analyze', '--params', target]]
+        else:
+            runs = [['sweep', target, '--out', out / 'sweep', '--cases', '1', '--workers',
+                     '1', '--solver', 'scalar', '--no-progress', '--no-plot']]
+        for args in runs:
+            before = tree_hash(inputs)
+            status = cli.main([str(a) for a in args])
+            _, err = capsys.readouterr()
+            lines = err.strip().splitlines()
+            assert status in (0, 2), (args, status, err[:500])
+            assert all(len(line) < 1200 for line in lines), args
+            if status == 2:
+                refusals += 1
+                assert len(lines) == 1, (args, err[:2000])
+                assert tree_hash(inputs) == before
+            else:   # a run that went ahead says at most one warning per column
+                assert all('warning' in line for line in lines), (args, lines)
+            shutil.rmtree(out, ignore_errors=True)
+            out.mkdir()
+    assert refusals >= 12

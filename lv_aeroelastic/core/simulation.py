@@ -455,6 +455,15 @@ class Simulation:
         a live run applies them in arrival order); the trajectory depends on the inputs only,
         never on the sampling rate or the block size. Memory is bounded by ``block_samples``
         whatever the duration.
+
+        A sample at the time of a gimbal command is the left limit, the state the command
+        finds: q'' (and the accelerations made of it) jumps at a command, since the
+        actuator's delta'' does (MODEL.md section 10), and every sample at that time, the run
+        file's row as the IMUs' readings, is taken before the command. That is the causal
+        choice: in lockstep the command at t answers the readings of t, so they cannot
+        include it; a run file that took the value just after would show accelerations no
+        IMU reads. Flight samples and parameter changes at a row's time apply from that
+        time for the row (a flight holds each sample from its time, its first at t0).
         """
         if times is None:
             check_sampling(duration, rate_hz)
@@ -519,7 +528,9 @@ class Simulation:
         merged = np.concatenate(parts)
         # by time; at one time the readings (tags 1..) before the outputs (tag 0): a reading
         # at an event's time is taken before the event, as live (a sensor reads the state
-        # it has, and in lockstep the frame's command answers that reading)
+        # it has, and in lockstep the frame's command answers that reading). The outputs at
+        # a gimbal command's time are taken before it too, so that a run file's sensor
+        # columns are what the IMUs read (see :meth:`blocks`).
         order = np.lexsort((tags == 0, merged))
         merged, tags = merged[order], tags[order]
         modal = not self.vehicle.normalized or bool(self.imus)
@@ -531,8 +542,9 @@ class Simulation:
             k = cursor[0]
             t_next = events[k][0] if k < len(events) else math.inf
             j = int(np.searchsorted(merged, t_next, side='left'))
-            while j < merged.size and merged[j] == t_next and tags[j] != 0:
-                j += 1  # the readings at the event's time go before it
+            command = k < len(events) and events[k][1] == 2
+            while j < merged.size and merged[j] == t_next and (tags[j] != 0 or command):
+                j += 1  # the readings (and at a command, the outputs) at its time go before it
             if j > i:
                 chunk = merged[i:j]
                 sampled = self.solver.sample(chunk, modal=modal)

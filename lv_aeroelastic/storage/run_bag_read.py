@@ -125,7 +125,7 @@ def read_bag_run(path: str | Path) -> Output:
     its normalized velocity, which the bag does not carry, is ``dz/dt = sum c_i q_i'`` with
     the c_i fitted by least squares to ``z = sum c_i q_i`` (exact: z is that linear
     combination, c_i = phi_i(x_f) / y_s), NaN if the fit is not exact. IMU topics fill
-    ``Output.imu`` (log times).
+    ``Output.imu`` (log times), in the order the bag declares them (the vehicle's).
     """
     from .bags import Decoder, read_bag
     path = Path(path)
@@ -207,7 +207,9 @@ def read_bag_run(path: str | Path) -> Output:
     if buffet is not None:
         extra['buffet_force'] = buffet
     imu = {}
-    for sensor, topic in sorted(imu_topics.items()):
+    # in the vehicle's order: the writer declares the IMU topics in it (channel ids)
+    order = {t: (getattr(contents.channels.get(t), 'id', 0), t) for t in imu_topics.values()}
+    for sensor, topic in sorted(imu_topics.items(), key=lambda item: order[item[1]]):
         t_i, payloads = grouped[topic]
         if payloads:
             w, a = _decode_imu(decode, topic, payloads)
