@@ -74,5 +74,6 @@ def did_you_mean(name, known) -> str:
     return f'did you mean {close[0]!r}? ' if close else ''
 
 
-__all__ = ['brief', 'did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError', 'FlightError',
+__all__ = ['brief', 'did_you_mean', 'LvAeroelasticError', 'ParameterError', 'InputError',
+           'FlightError',
            'RecordingError', 'SolverError']

@@ -23,7 +23,7 @@ from lv_aeroelastic.storage.bags import BagWriter, extent, read_bag
 from lv_aeroelastic.storage.messages import float64
 from ros_helpers import ROOT
 
-WRITER = '''
+WRITER = """
 import sys, time
 from lv_aeroelastic.storage import topics
 from lv_aeroelastic.storage.bags import BagWriter
@@ -41,7 +41,7 @@ while True:   # a node going on: a message now and then, flushed
     if k % 50 == 0:
         w.flush()
     time.sleep(0.002)
-'''
+"""
 
 
 def digest(folder: Path) -> dict:

@@ -9,7 +9,6 @@ left limit at a command's time, where q'' jumps). A bag's IMUs come back, and ar
 in the vehicle's order, not alphabetically.
 """
 
-import numpy as np
 from lv_aeroelastic import cli
 from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.simulation import Simulation
@@ -18,6 +17,7 @@ from lv_aeroelastic.storage.config import load_vehicle
 from lv_aeroelastic.storage.flights import read_flight
 from lv_aeroelastic.storage.run_bag_read import read_bag_run
 from lv_aeroelastic.storage.run_csv import read_csv as read_run_csv
+import numpy as np
 from ros_helpers import CONFIG
 
 HIL = CONFIG / 'vehicles' / 'hil_example.yaml'
@@ -25,7 +25,7 @@ GIMBAL_FLIGHT = CONFIG / 'flights' / 'transonic_1g_gimbal.csv'
 
 
 def reading_along(samples, column: np.ndarray, field: str) -> np.ndarray:
-    """The IMU's reading on the axis its bending signal lies on (pitch plane: one axis)."""
+    """Return the IMU's reading on the axis its bending signal lies on (pitch: one axis)."""
     values = getattr(samples, field)
     axis = int(np.argmax(np.abs(values).sum(axis=0)))
     sign = 1.0 if np.dot(values[:, axis], column) >= 0 else -1.0

@@ -236,7 +236,8 @@ def check_keys(data: Any, where: str, known) -> Mapping:
     The one check of every mapping a user writes: vehicle files, buffet sections, sweep specs.
     """
     if not isinstance(data, Mapping):
-        raise ParameterError(f'{where}: expected a mapping of {", ".join(known)}, got {brief(data)}')
+        raise ParameterError(f'{where}: expected a mapping of {", ".join(known)}, '
+                             f'got {brief(data)}')
     unknown = [k for k in data if k not in known]
     if unknown:
         raise ParameterError(f'{where}: unknown key {brief(unknown[0])}; '
@@ -271,7 +272,8 @@ def make_parameters(overrides: Mapping[str, Any] | None = None,
     for name, value in (overrides or {}).items():
         spec = SPEC_BY_NAME.get(name)
         if spec is None:
-            raise ParameterError(f'unknown parameter {brief(name)}; {did_you_mean(name, SPEC_BY_NAME)}'
+            raise ParameterError(f'unknown parameter {brief(name)}; '
+                                 f'{did_you_mean(name, SPEC_BY_NAME)}'
                                  f'known: {", ".join(SPEC_BY_NAME)}')
         values[name] = spec.check(value)
     check_combination(values)

@@ -593,8 +593,8 @@ class Simulation:
                 for pattern, key in zip(MODE_COLUMNS, ('q', 'qdot')):
                     extra[pattern.format(mode.name)] = pick[key][:, i]
             for name, model in self.imus.items():
-                for pattern, values in zip(SENSOR_COLUMNS, model.bending(pick['qdot'],
-                                                                          pick['qddot'])):
+                signals = model.bending(pick['qdot'], pick['qddot'])
+                for pattern, values in zip(SENSOR_COLUMNS, signals):
                     extra[pattern.format(name)] = values
             for k, engine in enumerate(v.engines):
                 for pattern, key in zip(ENGINE_COLUMNS, ('gimbal', 'gimbal_rate')):

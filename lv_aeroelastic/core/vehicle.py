@@ -44,7 +44,8 @@ def check_name(name: Any, what: str) -> str:
     and digits in words joined by single underscores, starting with a letter.
     """
     if not isinstance(name, str) or not NAME.fullmatch(name):
-        raise ParameterError(f'{what} {brief(name)} is not a valid name (ASCII letters and digits, '
+        raise ParameterError(f'{what} {brief(name)} is not a valid name (ASCII letters and '
+                             'digits, '
                              'single underscores between them, starting with a letter)')
     return name
 
@@ -181,7 +182,7 @@ def run_column_sources(vehicle) -> dict[str, str]:
     within one kind, whose names are unique already.
     """
     from .simulation import OUTPUT_COLUMNS
-    sources = {name: 'a column of every run' for name in OUTPUT_COLUMNS + VEHICLE_COLUMNS}
+    sources = dict.fromkeys(OUTPUT_COLUMNS + VEHICLE_COLUMNS, 'a column of every run')
     groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS),
               ('sensor', [s.name for s in vehicle.sensors], SENSOR_COLUMNS),
               ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS)]
@@ -341,7 +342,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             raise ParameterError(f'{source}: {key} is required')
     fairing = data['fairing_station']
     if not isinstance(fairing, str) or not fairing:
-        raise ParameterError(f'{source}: fairing_station must be a station name, got {brief(fairing)}')
+        raise ParameterError(f'{source}: fairing_station must be a station name, '
+                             f'got {brief(fairing)}')
     flow = check_section(data['flow'], f'{source}: flow', FLOW_KEYS)
     modes_data = data['modes']
     if not isinstance(modes_data, list) or not modes_data:
@@ -354,7 +356,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         values = check_section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
         check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
-            raise ParameterError(f'{source}: sensors[{k}].plane = {brief(values["plane"])} is not one '
+            raise ParameterError(f'{source}: sensors[{k}].plane = {brief(values["plane"])} '
+                                 'is not one '
                                  f'of {", ".join(PLANES)}')
         values['frame_id'] = values['frame_id'] or values['name']
         sensors.append(Sensor(**values))
@@ -375,7 +378,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             if station not in values['shape']:
                 raise ParameterError(f'{where}.shape has no value at station {brief(station)}')
             if station in names and station not in values['slope']:
-                raise ParameterError(f'{where}.slope has no value at sensor station {brief(station)}')
+                raise ParameterError(f'{where}.slope has no value at sensor station '
+                                     f'{brief(station)}')
         modes.append(Mode(**values))
     mode_names = [m.name for m in modes]
     if len(set(mode_names)) != len(mode_names):

@@ -139,7 +139,7 @@ def _no_live_writer(mcap_file: Path):
             fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise RecordingError(f'{mcap_file} is being written by a live process (it holds '
-                                 'the bag\'s lock); stop it first: repair left the bag '
+                                 "the bag's lock); stop it first: repair left the bag "
                                  'unchanged') from None
         except OSError:
             pass   # a file system without flock: there is no lock to respect either

@@ -63,7 +63,8 @@ def _int(name: str, value: Any, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
         raise ParameterError(f'{name}: expected an integer, got {brief(value)}')
     if not low <= int(value) <= high:
-        raise ParameterError(f'{name} = {brief(value)} is outside the allowed range [{low}, {high}]')
+        raise ParameterError(f'{name} = {brief(value)} is outside the allowed range '
+                             f'[{low}, {high}]')
     return int(value)
 
 
@@ -187,7 +188,8 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
                              f'{", ".join(DISTRIBUTIONS)}')
     if kind == 'grid':
         if not isinstance(args, (list, tuple)) or not args:
-            raise ParameterError(f'{where}: expected a non-empty list of values, got {brief(args)}')
+            raise ParameterError(f'{where}: expected a non-empty list of values, '
+                                 f'got {brief(args)}')
         values = tuple(args)
         _check_grid(where, name, values, vehicle_data)
     else:
@@ -250,7 +252,8 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
         return 'flight', key
     if name.split('.', 1)[0] in ('modes', 'flow'):
         if vehicle_data is None:
-            raise ParameterError(f'{brief(name)} is a vehicle path; it needs base: {{vehicle: FILE}}')
+            raise ParameterError(f'{brief(name)} is a vehicle path; it needs '
+                                 'base: {vehicle: FILE}')
         _check_vehicle_path(vehicle_data, name)
         return 'vehicle', name
     known = list(SPEC_BY_NAME) + [f'flight.{key}' for key in FLIGHT_KEYS]
@@ -420,7 +423,7 @@ class SweepSpec:
         return {'time_s': flight.time_s.tolist(), **{k: v.tolist() for k, v in columns.items()}}
 
     def _stored_commands(self, name: Any, base_dir: Path) -> dict:
-        """Return ``commands: {parquet: FILE}`` inline: the table a sweep stored beside its spec."""
+        """Return ``commands: {parquet: FILE}`` inline: the table a sweep stored by its spec."""
         from .results import read_commands
         if not isinstance(name, str) or Path(name).name != name:
             raise ParameterError(f'flight.commands.parquet: expected a file name beside the '
@@ -490,7 +493,8 @@ class SweepSpec:
                                      f'{did_you_mean(name, answers)}answers: '
                                      f'{", ".join(answers)}')
             if not isinstance(values, (list, tuple)) or not values:
-                raise ParameterError(f'levels.{name}: expected a list of numbers, got {brief(values)}')
+                raise ParameterError(f'levels.{name}: expected a list of numbers, '
+                                     f'got {brief(values)}')
             out[name] = _numbers(f'levels.{name}', list(values), len(values))
         return out
 
