@@ -137,3 +137,13 @@ def test_a_bomb_in_a_bag_channel_qos_is_not_expanded():
 def test_files_in_the_repo_still_read():
     for path in sorted(Path(CONFIG).rglob('*.yaml')):
         read_yaml(path, 'file')
+
+
+def test_control_characters_are_one_error_on_every_yaml_path():
+    with pytest.raises(ParameterError, match='not valid YAML'):
+        parse_yaml('a: "\x06"\n', 't')
+    from lv_aeroelastic.storage.bags import _qos
+
+    class Channel:
+        metadata = {'offered_qos_profiles': '- \x06\n'}
+    assert _qos(Channel()) == []

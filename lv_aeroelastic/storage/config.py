@@ -162,9 +162,10 @@ def parse_yaml(text: str, what: str, max_nodes: int | None = None, limit_hint: s
     """
     if max_nodes is not None:
         _count_nodes(text, what, max_nodes, limit_hint)
-    loader = _UniqueKeyLoader(text)
-    loader.max_nodes, loader.limit_hint = max_nodes, limit_hint
+    loader = None
     try:
+        loader = _UniqueKeyLoader(text)   # its reader refuses control characters at once
+        loader.max_nodes, loader.limit_hint = max_nodes, limit_hint
         return loader.get_single_data()
     except _TooLarge as err:
         raise ParameterError(f'{what}: {_yaml_reason(err)}') from None
@@ -175,7 +176,8 @@ def parse_yaml(text: str, what: str, max_nodes: int | None = None, limit_hint: s
     except RecursionError:
         raise ParameterError(f'{what} is nested too deeply') from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 class _TooLarge(yaml.composer.ComposerError):
