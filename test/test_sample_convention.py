@@ -1,12 +1,12 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-One convention for a sample at a gimbal command's time, and the vehicle's order of IMUs.
+One convention for a sample at a command's time, and the vehicle's order of IMUs.
 
 On the noiseless HIL vehicle, every sample of a run file's ``<sensor>_accel_m_s2`` and
 ``<sensor>_rate_rad_s`` columns equals what that IMU reads at the same time (both are the
-left limit at a command's time, where q'' jumps). A bag's IMUs come back, and are plotted,
-in the vehicle's order, not alphabetically.
+left limit at a gimbal command's or a parameter change's time, where q'' jumps). A bag's
+IMUs come back, and are plotted, in the vehicle's order, not alphabetically.
 """
 
 from lv_aeroelastic import cli
@@ -68,6 +68,16 @@ def test_run_file_accelerations_are_what_the_imus_read(tmp_path, capsys):
     from_csv = read_run_csv(csv)
     from_bag = read_bag_run(bag)
     check_columns_equal_readings(from_csv.extra, from_bag.imu, from_csv.time_s)
+
+
+def test_a_parameter_change_at_a_sample_time_keeps_them_equal():
+    """A change of the stiffness (fault_frequency_scale) makes q'' jump as a command does."""
+    vehicle = load_vehicle(HIL)
+    flight = read_flight(GIMBAL_FLIGHT)
+    out = Simulation(make_parameters({}), vehicle=vehicle).run(
+        4.0, 400.0, flight=flight, changes=[(2.0, {'fault_frequency_scale': 1.5}),
+                                            (3.0, {'fault_frequency_scale': 1.0})])
+    assert check_columns_equal_readings(out.extra, out.imu, out.time_s) > 3000
 
 
 def test_a_bag_keeps_the_vehicles_order_of_imus(tmp_path, capsys):

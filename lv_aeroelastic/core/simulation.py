@@ -456,14 +456,16 @@ class Simulation:
         never on the sampling rate or the block size. Memory is bounded by ``block_samples``
         whatever the duration.
 
-        A sample at the time of a gimbal command is the left limit, the state the command
-        finds: q'' (and the accelerations made of it) jumps at a command, since the
-        actuator's delta'' does (MODEL.md section 10), and every sample at that time, the run
-        file's row as the IMUs' readings, is taken before the command. That is the causal
-        choice: in lockstep the command at t answers the readings of t, so they cannot
-        include it; a run file that took the value just after would show accelerations no
-        IMU reads. Flight samples and parameter changes at a row's time apply from that
-        time for the row (a flight holds each sample from its time, its first at t0).
+        A sample at the time of a gimbal command or a parameter change is the left limit,
+        the state the event finds: q'' (and the accelerations made of it) jumps there, at a
+        command since the actuator's delta'' does (MODEL.md section 10), at a change of
+        the stiffness or damping with it, and every sample at that time, the run file's row
+        as the IMUs' readings, is taken before the event. That is the causal choice: in
+        lockstep the command at t answers the readings of t, so they cannot include it, and
+        a live node applies a change after the tick it published; a run file that took the
+        value just after would show accelerations no IMU reads. A flight's Mach and angle
+        of attack samples hold from their times for the run file's rows (zero-order hold,
+        the first at t0); the readings at their times precede them, as live.
         """
         if times is None:
             check_sampling(duration, rate_hz)
@@ -529,8 +531,8 @@ class Simulation:
         # by time; at one time the readings (tags 1..) before the outputs (tag 0): a reading
         # at an event's time is taken before the event, as live (a sensor reads the state
         # it has, and in lockstep the frame's command answers that reading). The outputs at
-        # a gimbal command's time are taken before it too, so that a run file's sensor
-        # columns are what the IMUs read (see :meth:`blocks`).
+        # a gimbal command's or a change's time are taken before it too, so that a run
+        # file's sensor columns are what the IMUs read (see :meth:`blocks`).
         order = np.lexsort((tags == 0, merged))
         merged, tags = merged[order], tags[order]
         modal = not self.vehicle.normalized or bool(self.imus)
@@ -542,7 +544,7 @@ class Simulation:
             k = cursor[0]
             t_next = events[k][0] if k < len(events) else math.inf
             j = int(np.searchsorted(merged, t_next, side='left'))
-            command = k < len(events) and events[k][1] == 2
+            command = k < len(events) and events[k][1] != 0   # a command or a change
             while j < merged.size and merged[j] == t_next and (tags[j] != 0 or command):
                 j += 1  # the readings (and at a command, the outputs) at its time go before it
             if j > i:
