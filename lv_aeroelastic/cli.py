@@ -105,7 +105,8 @@ def cmd_simulate(args) -> int:
     always = flight is None or flight.always_active
     sim = Simulation(params, always_active=always, vehicle=vehicle)
     if flight is not None and flight.commands:
-        from .core.engines import degree_like_commands
+        from .core.engines import check_command_engines, degree_like_commands
+        check_command_engines(flight.commands, sim.engine_names, flight.source)  # first: one line
         for line in degree_like_commands(flight.commands, sim.vehicle.engines, flight.source):
             print(f'{PROG}: warning: {line}', file=sys.stderr)
     changes = None

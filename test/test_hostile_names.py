@@ -92,7 +92,7 @@ def engine_spec(tmp_path, commands: str, cases: int = 2) -> Path:
 
 def test_a_sweep_with_an_unknown_engine_is_refused_as_simulate_refuses_it(tmp_path, capsys):
     flight = tmp_path / 'f.csv'
-    flight.write_text('time_s,mach,aoa_deg,gimbal_aux_rad\n0,0.8,0,0\n1,0.9,0,0.01\n')
+    flight.write_text('time_s,mach,aoa_deg,gimbal_aux_rad\n0,0.8,0,0\n1,0.9,0,5.0\n')
     line = refused(capsys, 'simulate', '--vehicle', HIL, '--flight', flight, '--csv',
                    tmp_path / 'r.csv', needle="unknown engine 'aux'")
     spec = engine_spec(tmp_path, '{time_s: [0, 1], aux: [0.0, 0.01]}')
