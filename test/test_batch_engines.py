@@ -318,16 +318,13 @@ def test_the_commands_change_the_answers_and_survive_the_resolved_spec():
     assert a['peak_after_exit'] > 2.0 * b['peak_after_exit']
 
 
-def test_commands_for_an_unknown_engine_go_the_scalar_way_with_their_reason(tmp_path):
-    """A case the kernel cannot run says why in summary.json, and the scalar path refuses it."""
+def test_commands_for_an_unknown_engine_are_refused_before_any_case_runs():
+    """As simulate refuses them: one line, the same words, before any case runs."""
     data = load_vehicle_mapping(config_dir() / 'vehicles' / 'two_mode_example.yaml')
-    spec = SweepSpec({'cases': 2, 'base': {'vehicle_data': data}, 'after_exit_s': 0.2,
-                      'flight': {'commands': {'time_s': [0.0, 1.0], 'aux': [0.01, 0.0]}}})
-    summary = run_sweep(spec, tmp_path, workers=1, progress=False, plot=False)
-    assert summary['solver'] == {'scalar': 2, 'batch': 0}
-    assert list(summary['scalar_cases']) == [
-        'a gimbal command for an engine the vehicle does not have']
-    assert summary['failed'] == 2
+    with pytest.raises(LvAeroelasticError, match="gimbal command for unknown engine 'aux'; "
+                       'engines: main'):
+        SweepSpec({'cases': 2, 'base': {'vehicle_data': data}, 'after_exit_s': 0.2,
+                   'flight': {'commands': {'time_s': [0.0, 1.0], 'aux': [0.01, 0.0]}}})
 
 
 @pytest.mark.parametrize('flight, message', [
@@ -335,7 +332,8 @@ def test_commands_for_an_unknown_engine_go_the_scalar_way_with_their_reason(tmp_
     ({'commands': 'config/flights/nowhere.csv'}, "cannot find 'config/flights/nowhere.csv'"),
     ({'commands': {'time_s': [0.0, 0.0], 'main': [0.0, 0.1]}}, 'times must be >= 0 and incr'),
     ({'commands': {'time_s': [0.0, 1.0], 'main': [0.0]}}, 'one value per time_s'),
-    ({'commands': {'time_s': [0.0], 'main': ['x']}}, 'commands.main: expected a list of fin'),
+    ({'commands': {'time_s': [0.0], 'main': ['x']}}, "commands.main[0] = 'x' is not a number"),
+    ({'commands': {'time_s': [0.0], 'main': [[1.0]]}}, 'commands.main[0] = [1.0] is not a n'),
     ({'commands': [1, 2]}, 'flight.commands: expected {time_s'),
 ])
 def test_bad_commands_are_refused_in_one_line(flight, message):
