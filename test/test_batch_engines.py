@@ -37,7 +37,6 @@ from lv_aeroelastic.errors import LvAeroelasticError
 from lv_aeroelastic.resources import config_dir
 from lv_aeroelastic.storage.config import load_vehicle_mapping
 from lv_aeroelastic.sweep import batch, batch_engines as be
-from lv_aeroelastic.sweep.engine import run_sweep
 from lv_aeroelastic.sweep.spec import SweepSpec
 import numpy as np
 import pytest
