@@ -3,7 +3,7 @@
 """
 ``lv_aeroelastic``: the offline command line.
 
-Commands: simulate, analyze, plot, info, export, repair, sweep.
+Commands: simulate, analyze, plot, info, export, repair, rerun, sweep, bode.
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -35,7 +35,7 @@ def parameters_from(args):
     from .core.params import make_parameters, parse_assignments
     from .storage.config import load_params_file
     values = load_params_file(args.params) if args.params else {}
-    values.update(parse_assignments(args.set or []))
+    values.update(parse_assignments(getattr(args, 'set', None) or []))
     return make_parameters(values)
 
 
@@ -61,23 +61,42 @@ def vehicle_from(args):
 
 def cmd_simulate(args) -> int:
     from .core.params import make_parameters
+    params = parameters_from(args)
+    if args.model:
+        params = make_parameters({'model': args.model}, base=params)
+    return simulate(args, params)
+
+
+def simulate(args, params, vehicle=None, carried=None) -> int:
+    """
+    Run ``simulate`` with these parameters (``rerun``: a recording's).
+
+    ``args``: simulate's options (flight, vehicle, duration, rate, outputs). ``vehicle``:
+    (vehicle, its file's bytes, its path) instead of the vehicle file; ``carried``: an
+    offline recording's (flight, changes), run as they are instead of ``--flight``.
+    """
+    from .core.params import make_parameters
+    from .storage.config import load_vehicle_file
     from .core.simulation import Simulation
     from .core.vehicle import dominant_parameters
     from .storage.outputs import check_outputs
     from .storage.runfiles import simulate_to_files
-    params = parameters_from(args)
-    if args.model:
-        params = make_parameters({'model': args.model}, base=params)
     # a params file written for the node brings its flight and duration_s (the flags win);
     # the node's '' (topics) and none both run in the regime throughout, as without a flight
     # --flight none as flight: none in the file (an empty --flight is refused: a typo'd $F)
     name = args.flight if args.flight is not None else params.flight
     name = None if name in ('', 'none') else name
-    flight = None
-    if name:
+    flight = changes = None
+    if carried is not None:
+        flight, changes = carried
+        name = flight.source if flight is not None else None
+    elif name:
         from .storage.flights import is_bag, read_flight
         flight = read_flight(None if name == 'default' else name, args.mach_topic,
                              args.aoa_topic)
+        if name != 'default' and is_bag(name):
+            from .storage.runfiles import read_changes
+            changes = read_changes(name)  # a node's recorded faults: replayed at their times
     held = args.duration if args.duration is not None else (params.duration_s or None)
     duration = held if held is not None else flight.duration if flight is not None else 30.0
     if held is None and flight is not None and not flight.duration > 0:
@@ -96,8 +115,10 @@ def cmd_simulate(args) -> int:
         raise ParameterError(f'a run of {duration:g} s at {rate:g} Hz is {duration * rate:.3g} '
                              f'samples; at most {MAX_SAMPLES:.0e} samples and '
                              f'{MAX_DURATION_S:.0e} s (bag time stamps are int64 ns)')
-    vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
-                                     if params.vehicle else None)
+    if vehicle is None:
+        path = args.vehicle or params.vehicle or None
+        vehicle = (*load_vehicle_file(path), path) if path else (None, None, None)
+    vehicle, vehicle_data, vehicle_path = vehicle
     check_outputs({'--csv': args.csv, '--parquet': args.parquet},
                   [args.params, args.vehicle, params.vehicle,
                    None if name == 'default' else name], bag=args.out)
@@ -109,24 +130,32 @@ def cmd_simulate(args) -> int:
         check_command_engines(flight.commands, sim.engine_names, flight.source)  # first: one line
         for line in degree_like_commands(flight.commands, sim.vehicle.engines, flight.source):
             print(f'{PROG}: warning: {line}', file=sys.stderr)
-    changes = None
-    if flight is not None and name != 'default' and is_bag(name):
-        from .storage.runfiles import read_changes
-        changes = read_changes(name)  # a node's recorded faults: replayed at their times
+    recorded = None
+    if args.out:
+        from .storage import provenance
+        recorded = provenance.offline(params, vehicle_data, vehicle_path, flight, name,
+                                      changes, duration, rate)
     update, bar = _progress(duration)
     try:
         result = simulate_to_files(sim, duration, rate, flight, csv=args.csv,
                                    parquet=args.parquet, bag=args.out,
                                    params=dominant_parameters(params, sim.vehicle),
-                                   progress=update, changes=changes)
+                                   progress=update, changes=changes, carried=recorded)
     finally:
         if bar is not None:
             bar.close()
     if params.model == 'linearized' and sim.solver.buffet is not None:
         from .report import compare_models
         result['comparison'] = compare_models(params, vehicle, flight, duration, rate)
-    print(json.dumps(result, indent=2))
+    # with the CSV on standard output the summary goes beside it, to stderr
+    print(json.dumps(result, indent=2), file=_report_stream(args.csv))
     return 0
+
+
+def _report_stream(*outputs):
+    """Return where a command's report goes: stderr when an output is standard output."""
+    from .storage.outputs import is_stdout
+    return sys.stderr if any(map(is_stdout, outputs)) else sys.stdout
 
 
 def cmd_analyze(args) -> int:
@@ -147,7 +176,7 @@ def cmd_analyze(args) -> int:
     result = analysis(dominant_parameters(params, vehicle), times)
     if vehicle is not None and len(vehicle.modes) > 1:
         result['analytic_mode'] = vehicle.modes[vehicle.dominant_mode].name
-        result['analytic_note'] = 'single-mode approximation (dominant mode, MODEL.md sec. 7)'
+        result['analytic_note'] = 'single-mode approximation (dominant mode, docs/model.md sec. 7)'
     print(json.dumps(result, indent=2))
     return 0
 
@@ -160,13 +189,24 @@ def cmd_plot(args) -> int:
     if output.time_s.size == 0:
         raise RecordingError(f'{args.run} holds no samples: nothing to plot')
     target = args.out if args.out is not None else str(Path(args.run).with_suffix('.png'))
-    check_outputs({'--out': target}, [args.run, args.vehicle])
+    check_outputs({'--out': target}, [args.run, args.vehicle, args.params])
     from matplotlib.backend_bases import FigureCanvasBase
     formats = FigureCanvasBase.get_supported_filetypes()
     if Path(target).suffix.lower().lstrip('.') not in formats:
         raise ParameterError(f'--out {target}: the picture needs a file type matplotlib '
                              f'writes ({", ".join("." + f for f in sorted(formats))})')
-    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle_from(args))
+    vehicle = vehicle_from(args)
+    params = None
+    if args.params or vehicle is not None:   # a vehicle run without --params had the defaults
+        from .core.vehicle import dominant_parameters
+        params = dominant_parameters(parameters_from(args), vehicle)
+    inputs = None
+    from .storage.flights import is_bag
+    if is_bag(args.run):
+        from .storage.runfiles import read_inputs
+        inputs = read_inputs(args.run)
+    plot_run(output, target, title=Path(args.run).name, vehicle=vehicle, params=params,
+             inputs=inputs)
     print(target)
     return 0
 
@@ -175,6 +215,7 @@ def cmd_info(args) -> int:
     import numpy as np
 
     from .storage.bags import bag_files, read_bag, read_metadata
+    from .storage.provenance import describe
     from .storage.runfiles import read_run
     contents = read_bag(args.bag)
     counts = {}
@@ -190,6 +231,7 @@ def cmd_info(args) -> int:
         'start_ns': min(times) if times else None,
         'duration_s': (max(times) - min(times)) * 1e-9 if times else 0.0,
         'metadata_yaml': read_metadata(bag_files(args.bag)[0]) is not None,
+        'carries': describe(args.bag),   # what made it: vehicle, parameters, flight
     }
     if any(t.rsplit('/', 1)[-1] == 'displacement' for t in contents.types):
         run = read_run(args.bag)
@@ -208,7 +250,7 @@ def cmd_export(args) -> int:
     output = read_run(args.bag)
     check_outputs({'--csv': args.csv}, [args.bag])
     write_csv(output, args.csv)
-    print(args.csv)
+    print(args.csv, file=_report_stream(args.csv))
     return 0
 
 
@@ -239,10 +281,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=float, help="seconds (default: the flight's last "
                    'input, a Mach/AoA sample or a gimbal command; without a flight 30)')
     p.add_argument('--rate', type=float, help='output rate in Hz (default: rate_hz)')
-    p.add_argument('--csv', help='write the run as CSV')
+    p.add_argument('--csv', help="write the run as CSV ('-': standard output, the summary "
+                                 'then goes to stderr)')
     p.add_argument('--out', help='write the run as a bag folder')
     p.add_argument('--parquet', help='write the run as Parquet (pandas, polars)')
-    p.add_argument('--vehicle', help='vehicle file: several modes, sensors (MODEL.md section 7)')
+    p.add_argument('--vehicle', help='vehicle file: several modes, sensors (docs/model.md sec. 7)')
     p.add_argument('--model', choices=('nonlinear', 'linearized'),
                    help='linearized: Eqs. 39-40 in the regime (with buffet: compared with '
                         'the nonlinear run of the same seed)')
@@ -260,6 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('run')
     p.add_argument('--vehicle', help='the vehicle file of the run: thresholds, forces in N, '
                    "a bag's IMU bending contributions")
+    p.add_argument('--params', help="the run's parameters file: the limit cycle (Eq. 30) "
+                   "and the regime's Mach edges (with --vehicle, default: the defaults)")
     p.add_argument('--out', help='PNG to write (default: beside the run)')
     p.set_defaults(func=cmd_plot)
 
@@ -269,15 +314,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('export', help='a bag as a run CSV')
     p.add_argument('bag')
-    p.add_argument('--csv', required=True)
+    p.add_argument('--csv', required=True, help="CSV to write ('-': standard output)")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser('repair', help='finish a bag that was never closed (crash, SIGKILL)')
     p.add_argument('bag')
     p.set_defaults(func=cmd_repair)
 
-    from .sweep.cli import add_parser as add_sweep_parser  # argparse only: no heavy import
+    from .rerun import add_parser as add_rerun_parser  # argparse only: no heavy import
+    add_rerun_parser(sub)
+    from .sweep.cli import add_parser as add_sweep_parser
     add_sweep_parser(sub)
+    from .bode import add_parser as add_bode_parser
+    add_bode_parser(sub)
     return parser
 
 

@@ -3,10 +3,11 @@
 """
 Careless inputs that ran and gave something else: refused, or warned, on every path.
 
-Names whose run columns collide (a sensor ``gimbal_main`` beside an engine ``main``); a sweep
-whose commands name an engine the vehicle lacks (refused up front, as simulate refuses it);
-booleans and texts in inline command tables; command columns in degrees (a warning); and
-``--flight none`` on the command line, as ``flight: none`` in a params file.
+Names whose run columns collide (a sensor ``gimbal_main`` beside an engine ``main``, a mode
+``a_shear_n`` beside a load station ``q_a``); a sweep whose commands name an engine the vehicle
+lacks (refused up front, as simulate refuses it); booleans and texts in inline command tables;
+command columns in degrees (a warning); and ``--flight none`` on the command line, as
+``flight: none`` in a params file.
 """
 
 from pathlib import Path
@@ -72,6 +73,17 @@ def test_a_mode_and_a_sensor_that_make_one_column(tmp_path, capsys):
     path.write_text(text)
     refused(capsys, 'simulate', '--vehicle', path, '--duration', '0.1',
             needle="mode 'a_rate_rad_s'")
+
+
+def test_a_mode_and_a_load_station_that_make_one_column(tmp_path, capsys):
+    # load station q_a makes q_a_bending_moment_nm, and so does mode a_bending_moment_nm
+    text = (CONFIG / 'vehicles' / 'loads_example.yaml').read_text().replace(
+        'interstage', 'q_a').replace('bending_2', 'a_bending_moment_nm')
+    path = tmp_path / 'v.yaml'
+    path.write_text(text)
+    line = refused(capsys, 'simulate', '--vehicle', path, '--duration', '0.1',
+                   needle='q_a_bending_moment_nm')
+    assert "load station 'q_a'" in line and "mode 'a_bending_moment_nm'" in line, line
 
 
 def test_every_column_a_run_writes_is_in_the_table(tmp_path, capsys):

@@ -203,3 +203,7 @@ def test_a_huge_vehicle_file_is_refused_before_it_is_read(tmp_path):
     with pytest.raises(ParameterError, match=f'more than {vehicle_module.MAX_VEHICLE_NODES} '
                        'values: a vehicle has at most'):
         load_vehicle(path)
+    # the same bound for a vehicle file's bytes carried in a recording (rerun, info)
+    with pytest.raises(ParameterError, match=f'vehicle file carried: line 7: more than '
+                       f'{vehicle_module.MAX_VEHICLE_NODES} values'):
+        load_vehicle('carried', path.read_bytes())

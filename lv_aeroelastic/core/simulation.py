@@ -31,8 +31,8 @@ from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
     samples_in
-from .vehicle import ENGINE_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, VEHICLE_COLUMNS, \
-    vehicle_from_parameters
+from .vehicle import ENGINE_COLUMNS, LOAD_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, \
+    VEHICLE_COLUMNS, vehicle_from_parameters
 from ..errors import InputError, ParameterError
 
 RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
@@ -57,7 +57,8 @@ class Output:
 
     ``extra`` holds, in CSV order, the vehicle columns (``fairing_deflection_m``, ``q_<mode>``,
     ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``), then per engine in file
-    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (MODEL.md section 10), then
+    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (docs/model.md section
+    10), then per load station ``<station>_bending_moment_nm`` and ``<station>_shear_n``, then
     ``buffet_force``; ``effort`` the modal forces (n, N) of the ``bending_mode`` joints (fairing
     force and engines' generalized forces); ``imu`` each sensor's readings with noise at the
     sensor's rate.
@@ -111,6 +112,30 @@ class Output:
                    imu=imu, joint_names=first.joint_names)
 
 
+def load_columns(station: str) -> tuple[str, str]:
+    """Run-file columns of a load station: bending moment (N m), shear (N)."""
+    return tuple(pattern.format(station) for pattern in LOAD_COLUMNS)
+
+
+def station_loads(vehicle: Vehicle, q: np.ndarray) -> dict[str, np.ndarray]:
+    """
+    Bending moment and shear at each load station from modal coordinates q (n, modes).
+
+    The mode-displacement method: ``sum_i c_si q_i`` with the modes' load coefficients,
+    exact wherever q is (the sample grid).
+    """
+    stations = vehicle.load_stations
+    if not stations:
+        return {}
+    moment, shear = vehicle.load_matrices()
+    m, v = q @ moment.T, q @ shear.T
+    out = {}
+    for k, station in enumerate(stations):
+        name_m, name_v = load_columns(station)
+        out[name_m], out[name_v] = m[:, k], v[:, k]
+    return out
+
+
 def buffet_source(params, vehicle: Vehicle):
     """Return (generator, spec, gain) of the run's buffet (vehicle's, else params'), or None."""
     if vehicle.normalized and not params.buffet_psd:
@@ -132,7 +157,7 @@ class Simulation:
 
     Without inputs the coupling is active throughout (the paper's setting); once
     :meth:`apply_inputs` has been called the Mach / angle-of-attack regime decides. Without a
-    ``vehicle`` the parameters' normalized single mode is simulated (MODEL.md section 1).
+    ``vehicle`` the parameters' normalized single mode is simulated (docs/model.md section 1).
     """
 
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
@@ -255,7 +280,7 @@ class Simulation:
 
     def command(self, t: float, angles: Mapping[str, float]) -> None:
         """
-        Hold gimbal commands (rad, by engine name) from time t (zero-order hold, MODEL.md 10).
+        Hold gimbal commands (rad, by engine name) from time t (zero-order hold, docs/model.md 10).
 
         Each angle is clamped to its actuator's position limit; engines not named keep their
         command. A refused command (:meth:`check_command`) changes nothing.
@@ -601,6 +626,7 @@ class Simulation:
             for k, engine in enumerate(v.engines):
                 for pattern, key in zip(ENGINE_COLUMNS, ('gimbal', 'gimbal_rate')):
                     extra[pattern.format(engine.name)] = pick[key][:, k]
+            extra.update(station_loads(v, pick['q']))
         if self.solver.buffet is not None:
             extra[VEHICLE_COLUMNS[1]] = pick['buffet'] / v.force_unit_n
         total = pick['total_force'] if 'total_force' in pick else (

@@ -3,7 +3,7 @@
 """
 A vehicle: lateral bending modes in physical units, the fairing flow, sensor stations.
 
-MODEL.md section 7 extends the paper's single normalized mode (Eq. 1) to modes i = 1..N,
+docs/model.md section 7 extends the paper's single normalized mode (Eq. 1) to modes i = 1..N,
 
     q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = phi_i(x_f) (F0 xi(t) + b(t)) / M_i,
 
@@ -23,6 +23,8 @@ import dataclasses
 import math
 import re
 from typing import Any, Mapping
+
+import numpy as np
 
 from .params import check_keys, ParamSpec, SPEC_BY_NAME
 from ..errors import brief, did_you_mean, ParameterError
@@ -71,6 +73,9 @@ class Mode:
     slope: Mapping[str, float] = dataclasses.field(default_factory=dict)
     initial_displacement: float = 0.0
     initial_velocity: float = 0.0
+    # modal load coefficients at load stations: N m and N per unit q (mode-displacement method)
+    moment: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    shear: Mapping[str, float] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         check_name(self.name, 'mode name')
@@ -104,7 +109,7 @@ class Sensor:
 @dataclasses.dataclass(frozen=True)
 class Vehicle:
     """
-    Modes, flow and sensors of one vehicle (MODEL.md section 7).
+    Modes, flow and sensors of one vehicle (docs/model.md section 7).
 
     ``force_unit_n`` is the force that published forces are divided by: 1 N for a vehicle
     file, F0 for the normalized mode of the paper (its buffet is in units of F0).
@@ -121,7 +126,7 @@ class Vehicle:
     force_unit_n: float = 1.0
     normalized: bool = False
     source: str = ''
-    engines: tuple = ()  # core.engines.Engine, MODEL.md section 10
+    engines: tuple = ()  # core.engines.Engine, docs/model.md section 10
 
     @property
     def fairing_shape(self) -> tuple[float, ...]:
@@ -135,7 +140,7 @@ class Vehicle:
 
     @property
     def static_deflection_m(self) -> float:
-        """y_s: the static fairing deflection under F0 (MODEL.md section 7)."""
+        """y_s: the static fairing deflection under F0 (docs/model.md section 7)."""
         return self.force_n * sum(self.participation())
 
     @property
@@ -162,12 +167,39 @@ class Vehicle:
         """Joint names of the ``bending_mode`` JointState: one per mode."""
         return tuple(m.name for m in self.modes)
 
+    @property
+    def load_stations(self) -> tuple[str, ...]:
+        """Stations with modal load coefficients (in every mode), in the first mode's order."""
+        return tuple(self.modes[0].moment) if self.modes else ()
 
-# The run file's columns named after a vehicle's modes, sensors and engines (CSV, Parquet,
+    @property
+    def bending_plane(self) -> str:
+        """Return the modes' plane: the one every sensor shares (pitch without any, or mixed)."""
+        planes = {s.plane for s in self.sensors}
+        return planes.pop() if len(planes) == 1 else 'pitch'
+
+    def load_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (moment, shear): (stations, modes) coefficients, so loads are ``matrix @ q``.
+
+        The mode-displacement method: the internal bending moment at station s is
+        ``M_s = sum_i m_si q_i`` and the shear ``V_s = sum_i v_si q_i``, with m_si, v_si the
+        modal internal loads per unit modal displacement.
+        """
+        stations = self.load_stations
+        return (np.array([[m.moment[s] for m in self.modes] for s in stations]).reshape(
+                    len(stations), len(self.modes)),
+                np.array([[m.shear[s] for m in self.modes] for s in stations]).reshape(
+                    len(stations), len(self.modes)))
+
+
+# The run file's columns named after a vehicle's modes, sensors, engines and load stations
+# (CSV, Parquet,
 # and the columns a bag's topics are read back into); core.simulation writes them.
 MODE_COLUMNS = ('q_{}', 'qdot_{}')
 SENSOR_COLUMNS = ('{}_rate_rad_s', '{}_accel_m_s2')
 ENGINE_COLUMNS = ('gimbal_{}_rad', 'gimbal_{}_rate_rad_s')
+LOAD_COLUMNS = ('{}_bending_moment_nm', '{}_shear_n')
 VEHICLE_COLUMNS = ('fairing_deflection_m', 'buffet_force')
 
 
@@ -185,7 +217,8 @@ def run_column_sources(vehicle) -> dict[str, str]:
     sources = dict.fromkeys(OUTPUT_COLUMNS + VEHICLE_COLUMNS, 'a column of every run')
     groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS),
               ('sensor', [s.name for s in vehicle.sensors], SENSOR_COLUMNS),
-              ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS)]
+              ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS),
+              ('load station', list(vehicle.load_stations), LOAD_COLUMNS)]
     for kind, names, patterns in groups:
         for name in names:
             for pattern in patterns:
@@ -234,6 +267,8 @@ MODE_KEYS = {
     'generalized_mass_kg': _spec('generalized_mass_kg', float, 1.0, 'kg', 1e-9, 1e12),
     'shape': None,
     'slope': None,
+    'moment': None,
+    'shear': None,
     'initial_displacement': _spec('initial_displacement', float, 0.0, 'm', -1e6, 1e6),
     'initial_velocity': _spec('initial_velocity', float, 0.0, 'm/s', -1e6, 1e6),
 }
@@ -276,10 +311,13 @@ def check_section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
     return out
 
 
-def _stations(data: Any, where: str) -> dict[str, float]:
+LOAD_LIMIT = 1e15   # |N m| or |N| per unit q: beyond any structure, below overflow
+
+
+def _stations(data: Any, where: str, limit: float = 1e6) -> dict[str, float]:
     if not isinstance(data, Mapping) or not data:
         raise ParameterError(f'{where}: expected a mapping of station: value, got {brief(data)}')
-    spec = _spec('value', float, None, '', -1e6, 1e6)
+    spec = _spec('value', float, None, '', -limit, limit)
     out = {}
     for station, value in data.items():
         try:
@@ -380,7 +418,19 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             if station in names and station not in values['slope']:
                 raise ParameterError(f'{where}.slope has no value at sensor station '
                                      f'{brief(station)}')
+        for key in ('moment', 'shear'):
+            if key in item:
+                values[key] = _stations(item[key], f'{where}.{key}', LOAD_LIMIT)
+                for station in values[key]:
+                    check_name(station, f'{where}.{key}: load station')
+                    known = values['shape']
+                    if station not in known:
+                        raise ParameterError(
+                            f'{where}.{key}: unknown station {brief(station)} (not in the '
+                            f"mode's shape); {did_you_mean(station, known)}stations: "
+                            f'{", ".join(known)}')
         modes.append(Mode(**values))
+    _check_load_stations(modes, source)
     mode_names = [m.name for m in modes]
     if len(set(mode_names)) != len(mode_names):
         raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
@@ -398,15 +448,38 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     return vehicle
 
 
+def _check_load_stations(modes: list[Mode], source: str) -> None:
+    """
+    Refuse load coefficients that do not make a load; order every mode's tables alike.
+
+    Each load station needs a moment and a shear coefficient in every mode (0 where a mode
+    carries none), so the sum is over all of them.
+    """
+    stations = list(dict.fromkeys(st for m in modes for table in (m.moment, m.shear)
+                                  for st in table))
+    for station in stations:
+        for k, mode in enumerate(modes):
+            for key in ('moment', 'shear'):
+                if station not in getattr(mode, key):
+                    raise ParameterError(
+                        f'{source}: modes[{k}].{key} has no value at load station '
+                        f'{station!r}: a load station needs moment and shear in every mode '
+                        '(0 where a mode carries none)')
+    for mode in modes:   # one order for every table: the first mode's
+        object.__setattr__(mode, 'moment', {st: mode.moment[st] for st in stations})
+        object.__setattr__(mode, 'shear', {st: mode.shear[st] for st in stations})
+
+
 def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     """
     Return a copy of a vehicle mapping with the dotted ``path`` set to ``value``.
 
     Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``,
-    ``modes.0.shape.fairing``. Every path must name a value that exists: a key of the mapping,
-    or a key the file may leave at its default (a mode's ``initial_velocity``); a station a
-    mode does not have (``modes.0.shape.new_station``), an unknown key or a section is refused,
-    so that a dispersion never disperses nothing.
+    ``modes.0.shape.fairing``, ``engines.main.thrust_n``, ``engines.main.actuator.frequency_hz``,
+    ``sensors.imu_fwd.gyro_noise_density``. Every path must name a value that exists: a key of
+    the mapping, or a key the file may leave at its default (a mode's ``initial_velocity``); a
+    station a mode does not have (``modes.0.shape.new_station``), an unknown key or a section
+    is refused, so that a dispersion never disperses nothing.
     """
     import copy
     out = copy.deepcopy(dict(data))
@@ -438,11 +511,28 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
     return out
 
 
+#: the sections whose values a dotted path (a sweep dispersion, ``set_dotted``) may name
+VALUE_SECTIONS = ('flow', 'modes', 'sensors', 'engines')
+
+
+def section_keys(parts: list[str]) -> Mapping[str, Any]:
+    """
+    Return the key table of the section a dotted path's last part is a key of ({}: none).
+
+    ``flow.<key>``, ``modes|sensors|engines.<i|name>.<key>`` and
+    ``engines.<i|name>.actuator.<key>``; a mode's ``shape``/``slope`` stations have no table.
+    """
+    from .engines import ACTUATOR_KEYS, ENGINE_KEYS
+    if parts[0] == 'engines' and len(parts) == 4 and parts[2] == 'actuator':
+        return ACTUATOR_KEYS
+    return {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS, ('sensors', 3): SENSOR_KEYS,
+            ('engines', 3): ENGINE_KEYS}.get((parts[0], len(parts)), {})
+
+
 def _defaulted_keys(parts: list[str]) -> set[str]:
     """Keys a vehicle file may leave out at the section a path ends in (they have defaults)."""
-    table = {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS,
-             ('sensors', 3): SENSOR_KEYS}.get((parts[0], len(parts)), {})
-    return {k for k, spec in table.items() if spec is not None and spec.default is not None}
+    return {k for k, spec in section_keys(parts).items()
+            if spec is not None and spec.default is not None}
 
 
 def dominant_parameters(params, vehicle: Vehicle | None):
@@ -451,7 +541,7 @@ def dominant_parameters(params, vehicle: Vehicle | None):
 
     Eqs. 23-49 are for one mode.
 
-    The multiple-scales results are single-mode (MODEL.md section 7): a vehicle of several
+    The multiple-scales results are single-mode (docs/model.md section 7): a vehicle of several
     modes is reported through its dominant mode (largest static participation at the
     fairing) with the flow's normalized z_cr = y_cr / y_s and the initial fairing deflection
     over y_s. Without a vehicle (or for the normalized mode) the parameters themselves.

@@ -121,15 +121,33 @@ def decode_text(data: bytes, path: str | Path, what: str) -> str:
     Binary files, UTF-16/32 and other encodings are refused with one line naming the file:
     every configuration file and flight CSV is UTF-8 text.
     """
+    return _decode(data, f'{what} {path}')
+
+
+def _decode(data: bytes, name: str) -> str:
+    """Decode as :func:`decode_text` does; ``name`` ("vehicle file PATH") heads the error."""
     if data.startswith((b'\xff\xfe', b'\xfe\xff')) or b'\x00' in data[:4096]:
         kind = 'UTF-16/32 text' if data.startswith((b'\xff\xfe', b'\xfe\xff')) else \
             'binary or UTF-16/32 text (it holds NUL bytes)'
-        raise ParameterError(f'{what} {path} is {kind}; expected UTF-8 text')
+        raise ParameterError(f'{name} is {kind}; expected UTF-8 text')
     try:
-        return data.decode('utf-8-sig')
+        return bytes(data).decode('utf-8-sig')
     except UnicodeDecodeError as err:
-        raise ParameterError(f'{what} {path} is not UTF-8 text (byte 0x{data[err.start]:02x} '
+        raise ParameterError(f'{name} is not UTF-8 text (byte 0x{data[err.start]:02x} '
                              f'at offset {err.start}); save it as UTF-8') from None
+
+
+def read_bytes(path: str | Path, what: str) -> bytes:
+    """Return a configuration file's bytes; unreadable or too large: a ParameterError."""
+    try:
+        with open(path, 'rb') as stream:
+            data = stream.read(MAX_BYTES + 1)   # /dev/zero or a 2 GB log is not a config
+    except OSError as err:
+        raise ParameterError(f'cannot read {what} {path}: {err.strerror}') from None
+    if len(data) > MAX_BYTES:
+        raise ParameterError(f'{what} {path} is larger than {MAX_BYTES >> 20} MB: not a '
+                             'configuration file')
+    return data
 
 
 def read_yaml(path: str | Path, what: str, max_nodes: int | None = None,
@@ -141,25 +159,21 @@ def read_yaml(path: str | Path, what: str, max_nodes: int | None = None,
     in one mapping (the last would silently win) are each a ParameterError naming the file and,
     for YAML errors, the line.
     """
-    try:
-        with open(path, 'rb') as stream:
-            data = stream.read(MAX_BYTES + 1)   # /dev/zero or a 2 GB log is not a config
-    except OSError as err:
-        raise ParameterError(f'cannot read {what} {path}: {err.strerror}') from None
-    if len(data) > MAX_BYTES:
-        raise ParameterError(f'{what} {path} is larger than {MAX_BYTES >> 20} MB: not a '
-                             'configuration file')
-    return parse_yaml(decode_text(data, path, what), f'{what} {path}', max_nodes, limit_hint)
+    return parse_yaml(read_bytes(path, what), f'{what} {path}', max_nodes, limit_hint)
 
 
-def parse_yaml(text: str, what: str, max_nodes: int | None = None, limit_hint: str = '') -> Any:
+def parse_yaml(data: str | bytes, what: str, max_nodes: int | None = None,
+               limit_hint: str = '') -> Any:
     """
-    Parse YAML text with the rules of :func:`read_yaml` (for YAML held inside another file).
+    Parse YAML text, or a file's bytes, with the rules of :func:`read_yaml`.
 
-    ``what`` names the text in the ParameterError ("bag metadata FILE", say). With
-    ``max_nodes``, a document of more values (scalars, lists and mappings) is refused as
-    the parser reaches that many, before the rest is read; ``limit_hint`` says why.
+    ``data`` is text held inside another file (a bag's QoS profiles) or the bytes of a file
+    (a vehicle file carried in a recording), decoded as :func:`decode_text` does. ``what``
+    names it in the ParameterError ("vehicle file PATH", say). With ``max_nodes``, a document
+    of more values (scalars, lists and mappings) is refused as the parser reaches that many,
+    before the rest is read; ``limit_hint`` says why.
     """
+    text = _decode(data, what) if isinstance(data, (bytes, bytearray)) else data
     if max_nodes is not None:
         _count_nodes(text, what, max_nodes, limit_hint)
     loader = None
@@ -258,15 +272,17 @@ def _section_hint(document: dict, node_name: str) -> str:
             f'"{node_name}: ros__parameters:")')
 
 
-def load_vehicle_mapping(path: str | Path) -> dict:
+def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
     """
-    Read a vehicle YAML file as a mapping (validated by :func:`load_vehicle`).
+    Read a vehicle YAML file (or its bytes ``data``) as a mapping (see :func:`load_vehicle`).
 
     A file beyond the vehicle limits (:data:`~lv_aeroelastic.core.vehicle.MAX_TABLE_VALUES`
-    shape and slope values, say) is refused while it is parsed, not after.
+    shape and slope values, say) is refused while it is parsed, not after, whether read from
+    disk or carried in a recording.
     """
     from ..core.vehicle import MAX_VEHICLE_NODES, LIMITS_TEXT
-    document = read_yaml(path, 'vehicle file', MAX_VEHICLE_NODES, LIMITS_TEXT)
+    document = read_yaml(path, 'vehicle file', MAX_VEHICLE_NODES, LIMITS_TEXT) if data is None \
+        else parse_yaml(data, f'vehicle file {path}', MAX_VEHICLE_NODES, LIMITS_TEXT)
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')
@@ -277,7 +293,13 @@ def load_vehicle_mapping(path: str | Path) -> dict:
     return document
 
 
-def load_vehicle(path: str | Path):
-    """Read and validate a vehicle file (MODEL.md section 7, issue 8's key names)."""
+def load_vehicle(path: str | Path, data: bytes | None = None):
+    """Read and validate a vehicle file, or its bytes ``data`` (docs/model.md section 7)."""
     from ..core.vehicle import vehicle_from_mapping
-    return vehicle_from_mapping(load_vehicle_mapping(path), source=str(path))
+    return vehicle_from_mapping(load_vehicle_mapping(path, data), source=str(path))
+
+
+def load_vehicle_file(path: str | Path) -> tuple:
+    """Return (vehicle, the file's bytes): the file read once, so a recording carries them."""
+    data = read_bytes(path, 'vehicle file')
+    return load_vehicle(path, data), data

@@ -10,11 +10,11 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import (command_layout, float64_array, imu_covariances, imu_layout,
-                          joint_layout)
+                          joint_layout, wrench_layout)
 from .inputs import ANGLE_OF_ATTACK, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
-from ..core.simulation import Output
+from ..core.simulation import load_columns, Output
 from ..errors import RecordingError
 
 #: A block's messages are merged and written in pieces of this many output samples (bounded
@@ -48,8 +48,12 @@ class BagRunWriter(RunWriter):
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
                  origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
-                 engines: dict | None = None, changes: list | None = None):
+                 engines: dict | None = None, changes: list | None = None,
+                 loads: dict | None = None, carried=None):
         self.params = params
+        # load station: bending plane (loads/<station>, docs/model.md 7 mode-displacement loads)
+        self.loads = dict(loads or {})
+        self._load_layouts = {st: wrench_layout(st, plane) for st, plane in self.loads.items()}
         self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
         self.flight = flight
@@ -77,10 +81,12 @@ class BagRunWriter(RunWriter):
         self.last_time = None
         self.closed = False
         outputs = interface.run_outputs(vehicle_file, tuple(self.sensors), buffet,
-                                        bool(self.engines))
+                                        bool(self.engines), tuple(self.loads))
         self._gimbal_layout = joint_layout(self.frame_id, tuple(self.engines)) \
             if self.engines else None
         try:
+            from . import provenance
+            provenance.write(carried, self.writer)   # first: a bag cut short still has it
             self.writer.set_origin(self.origin_ns)
             for spec in FLIGHT_INPUTS:
                 self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
@@ -134,9 +140,13 @@ class BagRunWriter(RunWriter):
                  lambda a, b, x=[p for _, p in due]: x[a:b])]
 
     @classmethod
-    def for_simulation(cls, folder, sim, params=None, flight=None,
-                       origin_ns: int = 0, changes: list | None = None) -> 'BagRunWriter':
-        """Return a writer for ``sim``'s run: its topics, sensors, covariances, start state."""
+    def for_simulation(cls, folder, sim, params=None, flight=None, origin_ns: int = 0,
+                       changes: list | None = None, carried=None) -> 'BagRunWriter':
+        """
+        Return a writer for ``sim``'s run: its topics, sensors, covariances, start state.
+
+        ``carried``: what made the run (:class:`~.provenance.Carried`), stored in the bag.
+        """
         sensors = {name: (model.sensor.frame_id or name,
                           imu_covariances(model.gyro_variance, model.accel_variance))
                    for name, model in sim.imus.items()}
@@ -144,7 +154,9 @@ class BagRunWriter(RunWriter):
                    vehicle_file=not sim.vehicle.normalized, sensors=sensors,
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
                    t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
-                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes)
+                   engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes,
+                   loads=dict.fromkeys(sim.vehicle.load_stations, sim.vehicle.bending_plane),
+                   carried=carried)
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -186,13 +198,18 @@ class BagRunWriter(RunWriter):
             y = block.extra['fairing_deflection_m']
             streams.append(('/' + interface.FAIRING_DEFLECTION, t_ns,
                             lambda a, b: float64_array(y[a:b])))
-        if self._gimbal_layout is not None:   # MODEL.md 10: delta, delta', T delta
+        if self._gimbal_layout is not None:   # docs/model.md 10: delta, delta', T delta
             delta = np.column_stack([block.extra[f'gimbal_{e}_rad'] for e in self.engines])
             gimbal = np.hstack([delta, np.column_stack([
                 block.extra[f'gimbal_{e}_rate_rad_s'] for e in self.engines]),
                 delta * np.array(list(self.engines.values()))])
             streams.append(('/' + interface.GIMBAL_STATE, t_ns,
                             lambda a, b: self._gimbal_layout.payloads(t_ns[a:b], gimbal[a:b])))
+        for station, layout in self._load_layouts.items():
+            pair = np.column_stack([block.extra[c] for c in load_columns(station)])
+            streams.append(('/' + interface.loads_topic(station), t_ns,
+                            lambda a, b, v=pair, lay=layout: lay.payload_array(t_ns[a:b],
+                                                                               v[a:b])))
         if 'buffet_force' in block.extra:
             buffet = block.extra['buffet_force']
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,
