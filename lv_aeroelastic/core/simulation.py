@@ -31,7 +31,8 @@ from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
     samples_in
-from .vehicle import Vehicle, vehicle_from_parameters
+from .vehicle import ENGINE_COLUMNS, LOAD_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, \
+    VEHICLE_COLUMNS, vehicle_from_parameters
 from ..errors import InputError, ParameterError
 
 RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
@@ -113,7 +114,7 @@ class Output:
 
 def load_columns(station: str) -> tuple[str, str]:
     """Run-file columns of a load station: bending moment (N m), shear (N)."""
-    return f'{station}_bending_moment_nm', f'{station}_shear_n'
+    return tuple(pattern.format(station) for pattern in LOAD_COLUMNS)
 
 
 def station_loads(vehicle: Vehicle, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -479,6 +480,17 @@ class Simulation:
         a live run applies them in arrival order); the trajectory depends on the inputs only,
         never on the sampling rate or the block size. Memory is bounded by ``block_samples``
         whatever the duration.
+
+        A sample at the time of a gimbal command or a parameter change is the left limit,
+        the state the event finds: q'' (and the accelerations made of it) jumps there, at a
+        command since the actuator's delta'' does (MODEL.md section 10), at a change of
+        the stiffness or damping with it, and every sample at that time, the run file's row
+        as the IMUs' readings, is taken before the event. That is the causal choice: in
+        lockstep the command at t answers the readings of t, so they cannot include it, and
+        a live node applies a change after the tick it published; a run file that took the
+        value just after would show accelerations no IMU reads. A flight's Mach and angle
+        of attack samples hold from their times for the run file's rows (zero-order hold,
+        the first at t0); the readings at their times precede them, as live.
         """
         if times is None:
             check_sampling(duration, rate_hz)
@@ -513,11 +525,8 @@ class Simulation:
 
     def _command_events(self, flight: Flight, t_last: float) -> list:
         """Return the flight's gimbal commands as block events, checked against the engines."""
-        from ..errors import FlightError
-        unknown = [name for name in flight.commands if name not in self.engine_names]
-        if unknown:
-            raise FlightError(f'{flight.source}: gimbal command for unknown engine '
-                              f'{unknown[0]!r}; engines: {", ".join(self.engine_names) or "none"}')
+        from .engines import check_command_engines
+        check_command_engines(flight.commands, self.engine_names, flight.source)
         times = flight.command_times + self.t0
         keep = np.flatnonzero(times <= t_last)
         columns = {name: values.tolist() for name, values in flight.commands.items()}
@@ -546,7 +555,9 @@ class Simulation:
         merged = np.concatenate(parts)
         # by time; at one time the readings (tags 1..) before the outputs (tag 0): a reading
         # at an event's time is taken before the event, as live (a sensor reads the state
-        # it has, and in lockstep the frame's command answers that reading)
+        # it has, and in lockstep the frame's command answers that reading). The outputs at
+        # a gimbal command's or a change's time are taken before it too, so that a run
+        # file's sensor columns are what the IMUs read (see :meth:`blocks`).
         order = np.lexsort((tags == 0, merged))
         merged, tags = merged[order], tags[order]
         modal = not self.vehicle.normalized or bool(self.imus)
@@ -558,8 +569,9 @@ class Simulation:
             k = cursor[0]
             t_next = events[k][0] if k < len(events) else math.inf
             j = int(np.searchsorted(merged, t_next, side='left'))
-            while j < merged.size and merged[j] == t_next and tags[j] != 0:
-                j += 1  # the readings at the event's time go before it
+            command = k < len(events) and events[k][1] != 0   # a command or a change
+            while j < merged.size and merged[j] == t_next and (tags[j] != 0 or command):
+                j += 1  # the readings (and at a command, the outputs) at its time go before it
             if j > i:
                 chunk = merged[i:j]
                 sampled = self.solver.sample(chunk, modal=modal)
@@ -603,20 +615,20 @@ class Simulation:
         pick = {key: value[rows] for key, value in data.items()}
         extra = {}
         if not v.normalized:
-            extra['fairing_deflection_m'] = pick['fairing_deflection']
+            extra[VEHICLE_COLUMNS[0]] = pick['fairing_deflection']
             for i, mode in enumerate(v.modes):
-                extra[f'q_{mode.name}'] = pick['q'][:, i]
-                extra[f'qdot_{mode.name}'] = pick['qdot'][:, i]
+                for pattern, key in zip(MODE_COLUMNS, ('q', 'qdot')):
+                    extra[pattern.format(mode.name)] = pick[key][:, i]
             for name, model in self.imus.items():
-                rate, accel = model.bending(pick['qdot'], pick['qddot'])
-                extra[f'{name}_rate_rad_s'] = rate
-                extra[f'{name}_accel_m_s2'] = accel
+                signals = model.bending(pick['qdot'], pick['qddot'])
+                for pattern, values in zip(SENSOR_COLUMNS, signals):
+                    extra[pattern.format(name)] = values
             for k, engine in enumerate(v.engines):
-                extra[f'gimbal_{engine.name}_rad'] = pick['gimbal'][:, k]
-                extra[f'gimbal_{engine.name}_rate_rad_s'] = pick['gimbal_rate'][:, k]
+                for pattern, key in zip(ENGINE_COLUMNS, ('gimbal', 'gimbal_rate')):
+                    extra[pattern.format(engine.name)] = pick[key][:, k]
             extra.update(station_loads(v, pick['q']))
         if self.solver.buffet is not None:
-            extra['buffet_force'] = pick['buffet'] / v.force_unit_n
+            extra[VEHICLE_COLUMNS[1]] = pick['buffet'] / v.force_unit_n
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n

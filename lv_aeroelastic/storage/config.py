@@ -5,7 +5,9 @@ Configuration files: ROS 2 params files (the same file for ``--params-file`` and
 
 The values are validated by :mod:`lv_aeroelastic.core.params`; this module only reads.
 :func:`read_yaml` is the one YAML reader of params files, vehicle files and sweep specs: UTF-8
-(a byte-order mark is accepted), and a key given twice in one mapping is refused with its line.
+(a byte-order mark is accepted), a key given twice in one mapping is refused with its line, and
+aliases that would expand the document by more than :data:`MAX_ALIAS_NODES` nodes (a "billion
+laughs" bomb: a few KB that expands to 10^9 values) are refused before anything is built.
 """
 
 from __future__ import annotations
@@ -16,13 +18,31 @@ from typing import Any
 
 import yaml
 
-from ..errors import ParameterError
+from ..errors import brief, ParameterError
 
 MAX_BYTES = 16 << 20   # far above any params file, vehicle file or sweep spec
+# Aliases a document may add, in nodes, to what is written out: ``<<: *base`` merges and
+# a few shared lists add hundreds; a bomb adds billions.
+MAX_ALIAS_NODES = 100_000
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """The safe loader, refusing a key that appears twice in one mapping (issue 13)."""
+    """The safe loader, refusing a key given twice in one mapping and aliases that explode."""
+
+    max_nodes: int | None = None   # values a document may hold (None: any)
+    limit_hint = ''
+    _nodes = 0
+
+    def compose_node(self, parent, index):
+        self._nodes += 1
+        if self.max_nodes is not None and self._nodes > self.max_nodes:
+            raise _TooLarge(None, None, f'more than {self.max_nodes} values: '
+                            f'{self.limit_hint}', self.peek_event().start_mark)
+        return super().compose_node(parent, index)
+
+    def construct_document(self, node):
+        _check_expansion(node)
+        return super().construct_document(node)
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -52,6 +72,48 @@ _UniqueKeyLoader.add_implicit_resolver(
     list('-+.0123456789'))
 
 
+def _check_expansion(root) -> None:
+    """
+    Refuse a node graph whose aliases would expand it beyond :data:`MAX_ALIAS_NODES` nodes.
+
+    The composer makes an alias the same node object as its anchor, so the graph has as many
+    nodes as the text; its expanded size (what any walk of the built value visits) is counted
+    with one memo per distinct node, in time linear in the text. A node that contains itself
+    (``&a [*a]``) has no finite expansion and is refused too.
+    """
+    expanded: dict[int, int] = {}
+    open_nodes: set[int] = set()
+    distinct = 0
+
+    def size(node) -> int:
+        nonlocal distinct
+        key = id(node)
+        if key in expanded:
+            return expanded[key]
+        if key in open_nodes:
+            raise yaml.constructor.ConstructorError(
+                None, None, 'an alias refers to a node that contains it (a recursive '
+                'structure)', node.start_mark)
+        distinct += 1
+        total = 1
+        if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
+            open_nodes.add(key)
+            children = node.value if isinstance(node, yaml.SequenceNode) else \
+                [n for pair in node.value for n in pair]
+            for child in children:
+                total += size(child)
+                if total - distinct > MAX_ALIAS_NODES:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f'aliases expand the document by more than '
+                        f'{MAX_ALIAS_NODES} values (an alias bomb?)', child.start_mark)
+            open_nodes.discard(key)
+        expanded[key] = total
+        return total
+
+    if root is not None:
+        size(root)
+
+
 def decode_text(data: bytes, path: str | Path, what: str) -> str:
     """
     Return the text of a file read as bytes: UTF-8, with or without a byte-order mark.
@@ -59,14 +121,19 @@ def decode_text(data: bytes, path: str | Path, what: str) -> str:
     Binary files, UTF-16/32 and other encodings are refused with one line naming the file:
     every configuration file and flight CSV is UTF-8 text.
     """
+    return _decode(data, f'{what} {path}')
+
+
+def _decode(data: bytes, name: str) -> str:
+    """Decode as :func:`decode_text` does; ``name`` ("vehicle file PATH") heads the error."""
     if data.startswith((b'\xff\xfe', b'\xfe\xff')) or b'\x00' in data[:4096]:
         kind = 'UTF-16/32 text' if data.startswith((b'\xff\xfe', b'\xfe\xff')) else \
             'binary or UTF-16/32 text (it holds NUL bytes)'
-        raise ParameterError(f'{what} {path} is {kind}; expected UTF-8 text')
+        raise ParameterError(f'{name} is {kind}; expected UTF-8 text')
     try:
-        return data.decode('utf-8-sig')
+        return bytes(data).decode('utf-8-sig')
     except UnicodeDecodeError as err:
-        raise ParameterError(f'{what} {path} is not UTF-8 text (byte 0x{data[err.start]:02x} '
+        raise ParameterError(f'{name} is not UTF-8 text (byte 0x{data[err.start]:02x} '
                              f'at offset {err.start}); save it as UTF-8') from None
 
 
@@ -83,7 +150,8 @@ def read_bytes(path: str | Path, what: str) -> bytes:
     return data
 
 
-def read_yaml(path: str | Path, what: str) -> Any:
+def read_yaml(path: str | Path, what: str, max_nodes: int | None = None,
+              limit_hint: str = '') -> Any:
     """
     Parse a YAML file: the one reader of params files, vehicle files and sweep specs.
 
@@ -91,20 +159,69 @@ def read_yaml(path: str | Path, what: str) -> Any:
     in one mapping (the last would silently win) are each a ParameterError naming the file and,
     for YAML errors, the line.
     """
-    return parse_yaml(read_bytes(path, what), path, what)
+    return parse_yaml(read_bytes(path, what), f'{what} {path}', max_nodes, limit_hint)
 
 
-def parse_yaml(data: bytes, path: str | Path, what: str) -> Any:
-    """Parse the bytes of a YAML file named ``path`` (see :func:`read_yaml`)."""
-    text = decode_text(data, path, what)
+def parse_yaml(data: str | bytes, what: str, max_nodes: int | None = None,
+               limit_hint: str = '') -> Any:
+    """
+    Parse YAML text, or a file's bytes, with the rules of :func:`read_yaml`.
+
+    ``data`` is text held inside another file (a bag's QoS profiles) or the bytes of a file
+    (a vehicle file carried in a recording), decoded as :func:`decode_text` does. ``what``
+    names it in the ParameterError ("vehicle file PATH", say). With ``max_nodes``, a document
+    of more values (scalars, lists and mappings) is refused as the parser reaches that many,
+    before the rest is read; ``limit_hint`` says why.
+    """
+    text = _decode(data, what) if isinstance(data, (bytes, bytearray)) else data
+    if max_nodes is not None:
+        _count_nodes(text, what, max_nodes, limit_hint)
+    loader = None
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        loader = _UniqueKeyLoader(text)   # its reader refuses control characters at once
+        loader.max_nodes, loader.limit_hint = max_nodes, limit_hint
+        return loader.get_single_data()
+    except _TooLarge as err:
+        raise ParameterError(f'{what}: {_yaml_reason(err)}') from None
     except yaml.YAMLError as err:
-        raise ParameterError(f'{what} {path} is not valid YAML: {_yaml_reason(err)}') from None
+        raise ParameterError(f'{what} is not valid YAML: {_yaml_reason(err)}') from None
     except (ValueError, TypeError) as err:   # a tagged scalar that does not convert
-        raise ParameterError(f'{what} {path} is not valid YAML: {err}') from None
+        raise ParameterError(f'{what} is not valid YAML: {brief(err)}') from None
     except RecursionError:
-        raise ParameterError(f'{what} {path} is nested too deeply') from None
+        raise ParameterError(f'{what} is nested too deeply') from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+
+
+class _TooLarge(yaml.composer.ComposerError):
+    """A document beyond its ``max_nodes``."""
+
+
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.AliasEvent, yaml.SequenceStartEvent,
+                yaml.MappingStartEvent)
+
+
+def _count_nodes(text: str, what: str, max_nodes: int, limit_hint: str) -> None:
+    """
+    Refuse a document of more than ``max_nodes`` values quickly, with libyaml's parser.
+
+    The pure-Python loader (whose rules are the reference) needs about ten times as long to
+    reach the bound; this pass only counts, and leaves any YAML error to that loader.
+    """
+    if not getattr(yaml, '__with_libyaml__', False):
+        return   # the loader's own count refuses it, more slowly
+    count = 0
+    try:
+        for event in yaml.parse(text, Loader=yaml.CSafeLoader):
+            if isinstance(event, _NODE_EVENTS):
+                count += 1
+                if count > max_nodes:
+                    mark = event.start_mark
+                    raise ParameterError(f'{what}: line {mark.line + 1}: more than {max_nodes} '
+                                         f'values: {limit_hint}')
+    except yaml.YAMLError:
+        return
 
 
 def _yaml_reason(err: yaml.YAMLError) -> str:
@@ -156,9 +273,16 @@ def _section_hint(document: dict, node_name: str) -> str:
 
 
 def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
-    """Read a vehicle YAML file (or its bytes ``data``) as a mapping (see :func:`load_vehicle`)."""
-    document = read_yaml(path, 'vehicle file') if data is None else \
-        parse_yaml(data, path, 'vehicle file')
+    """
+    Read a vehicle YAML file (or its bytes ``data``) as a mapping (see :func:`load_vehicle`).
+
+    A file beyond the vehicle limits (:data:`~lv_aeroelastic.core.vehicle.MAX_TABLE_VALUES`
+    shape and slope values, say) is refused while it is parsed, not after, whether read from
+    disk or carried in a recording.
+    """
+    from ..core.vehicle import MAX_VEHICLE_NODES, LIMITS_TEXT
+    document = read_yaml(path, 'vehicle file', MAX_VEHICLE_NODES, LIMITS_TEXT) if data is None \
+        else parse_yaml(data, f'vehicle file {path}', MAX_VEHICLE_NODES, LIMITS_TEXT)
     if not isinstance(document, dict):
         raise ParameterError(f'vehicle file {path}: expected a mapping with fairing_station, '
                              'flow and modes')
