@@ -198,8 +198,25 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
     assert worst <= TOL
 
 
+def fairing_jerk(seg, h: float = 1e-4) -> float:
+    """
+    d3y_f/dt3 at tau = 0: a finite difference of the segment's modal acceleration phi q''.
+
+    q'' comes from the modal equation at the closed form's q, q' (Segment.acceleration at
+    Segment.state); the central difference at h and h / 2 is Richardson-extrapolated (error
+    O(h^4)).
+    """
+    def acc(tau):
+        return float(seg.phi @ seg.acceleration(tau, *seg.state(tau)))
+
+    def central(step):
+        return (acc(step) - acc(-step)) / (2.0 * step)
+
+    return (4.0 * central(h / 2.0) - central(h)) / 3.0
+
+
 def test_the_third_derivative_terms_are_the_segments():
-    """EngineSegment.third's engine terms at tau = 0."""
+    """The kernel's d3y_f/dt3 at tau = 0 is the slope of the segment's acceleration."""
     rng = np.random.default_rng(7)
     vehicle, system = two_mode_system(rng)
     engine = random_engine(rng)
@@ -221,6 +238,11 @@ def test_the_third_derivative_terms_are_the_segments():
     be.third_terms(count, pz, pf, acc0, f1)
     qdd = seg.gain * seg.a + acc0 - seg.two_zw * v0 - seg.w2 * q0
     third = float(seg.phi @ (f1 - seg.two_zw * qdd - seg.w2 * v0))
+    want = fairing_jerk(seg)
+    # a free actuator (its exponential takes part) and a near-resonant pair
+    assert abs(want) > 1.0 and seg.free and seg.pairs
+    assert third == pytest.approx(want, rel=1e-8)
+    assert seg.third() == pytest.approx(want, rel=1e-8)
     assert third == pytest.approx(seg.third(), rel=1e-12)
 
 

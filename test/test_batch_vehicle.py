@@ -15,7 +15,7 @@ import json
 import math
 
 from lv_aeroelastic.core import buffet as buffet_module
-from lv_aeroelastic.core.buffet import BuffetGenerator, first_pages
+from lv_aeroelastic.core.buffet import BuffetGenerator, first_pages, WHITE_PAGE
 from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.params import make_parameters
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
@@ -96,10 +96,21 @@ def test_first_pages_are_bitwise_the_generators():
         alone = BuffetGenerator(dataclasses.replace(spec, seed=seed))
         assert np.array_equal(page, alone.unit_samples(0, alone.page_size))
         assert np.array_equal(page[:700], together[seed].unit_samples(0, 700))
-    # and the generator's page is the one-dimensional overlap-save it always was
-    g = together[3]
-    full = np.fft.irfft(np.fft.rfft(g._segment(0), g._fft_size) * g._taps_fft, g._fft_size)
-    assert np.array_equal(full[g.taps.size - 1:g.taps.size - 1 + g.page_size], pages[3])
+    # and a page is the documented filter, u_k = sum_j h_j w_{k-j}, summed directly over the
+    # white noise of the documented seeding (white page q: SeedSequence(seed) child zigzag(q))
+    for seed in (0, 3):
+        taps = together[seed].taps
+        history = taps.size - 1
+        first_page = -(-history // WHITE_PAGE)
+        white = np.concatenate([np.random.default_rng(np.random.SeedSequence(
+            seed, spawn_key=(2 * q if q >= 0 else -2 * q - 1,))).standard_normal(WHITE_PAGE)
+            for q in range(-first_page, 1 + (pages[seed].size - 1) // WHITE_PAGE)])
+        start = first_page * WHITE_PAGE - history
+        direct = np.convolve(white[start:first_page * WHITE_PAGE + pages[seed].size], taps,
+                             mode='valid')
+        assert direct.size == pages[seed].size
+        scale = float(np.sqrt(np.dot(taps, taps)))   # the samples' rms
+        assert np.max(np.abs(pages[seed] - direct)) <= 1e-12 * scale
 
 
 def test_one_shaping_filter_per_spectrum_gives_the_same_samples():

@@ -94,7 +94,12 @@ def test_duplicate_engine_names_are_refused():
 
 
 def test_sensors_with_zero_noise_and_bias_are_allowed():
-    """A deterministic bench: every noise and bias term 0, readings equal the bending."""
+    """
+    A deterministic bench: every noise and bias term 0, the gyro reads the bending rate.
+
+    The rate is MODEL.md's omega_s = sum_i phi_i'(x_s) q_i', from the vehicle file's slopes
+    and the run's modal velocities; the other axes read nothing.
+    """
     data = example_mapping()
     for sensor in data['sensors']:
         for key in list(sensor):
@@ -102,8 +107,14 @@ def test_sensors_with_zero_noise_and_bias_are_allowed():
                 sensor[key] = 0.0
     sim = simulation(data)
     out = sim.run(1.0, 400.0)
+    assert sorted(out.imu) == sorted(s['name'] for s in data['sensors'])
     for name, samples in out.imu.items():
-        assert np.array_equal(samples.angular_velocity[:, 1], out.extra[f'{name}_rate_rad_s'])
+        want = sum(mode['slope'][name] * out.extra[f'qdot_{mode["name"]}']
+                   for mode in data['modes'])
+        gyro = samples.angular_velocity
+        assert np.max(np.abs(want)) > 1e-3   # the modes ring: a reading to compare
+        np.testing.assert_allclose(gyro[:, 1], want, rtol=1e-12, atol=1e-18)
+        assert not np.any(gyro[:, [0, 2]])
 
 
 def test_an_engine_at_rest_changes_no_bit():

@@ -30,25 +30,48 @@ from random_cases import random_after_exit, random_flight, random_vehicle
 PARAMS = make_parameters({})
 
 
+def exact_grid_time(t0: float, k: int, rate: float) -> float:
+    """The grid rule's float, t0 + k / rate, each operation rounded once (exact rationals)."""
+    return float(Fraction(t0) + Fraction(float(Fraction(k) / Fraction(rate))))
+
+
 def test_grid_count_agrees_with_exact_comparisons():
-    """grid_count(t) counts exactly the grid times <= t, also one ulp either side of them."""
+    """
+    grid_count(t) counts exactly the grid times <= t, also one ulp either side of them.
+
+    Against rational arithmetic: each grid time is the correctly rounded t0 + k / rate, the
+    comparisons are between exact rationals, and the count is the rational grid's
+    floor((t - t0) rate) + 1 except where t is within a few ulps of a grid time (there the
+    floats' rounding decides, and one side of the count is that float).
+    """
     rng = np.random.default_rng(151)
+    near = 0
     for _ in range(3000):
         rate = float(rng.choice([3.0, 7.0, 100.0, 300.0, 333.0, 400.0, 1000.0, 1e4]))
         t0 = float(rng.choice([0.0, 0.1, 1.7, 123.456]))
         k = int(rng.integers(0, 200000))
         t = grid_time(t0, k, rate)
+        assert t == exact_grid_time(t0, k, rate)
         for probe in (t, math.nextafter(t, -math.inf), math.nextafter(t, math.inf),
                       t0 + float(rng.uniform(0.0, 300.0))):
             n = grid_count(t0, rate, probe)
-            assert n == 0 or grid_time(t0, n - 1, rate) <= probe
-            assert grid_time(t0, n, rate) > probe
+            exact = Fraction(probe)
+            assert n == 0 or Fraction(exact_grid_time(t0, n - 1, rate)) <= exact
+            assert Fraction(exact_grid_time(t0, n, rate)) > exact
             assert grid_index(t0, rate, probe) == max(0, n - 1)
+            rational = math.floor((exact - Fraction(t0)) * Fraction(rate)) + 1
+            if n != rational:
+                edge = Fraction(t0) + Fraction(max(n, rational) - 1) / Fraction(rate)
+                assert abs(n - rational) == 1
+                assert abs(edge - exact) <= 4 * Fraction(math.ulp(max(probe, t0)))
+                near += 1
+    assert near > 0   # the ulp probes do meet the floats' rounding
     times = grid_times(0.3, 5, 4000, 300.0)
-    assert times.tolist() == [grid_time(0.3, k, 300.0) for k in range(5, 4000)]
+    assert times.tolist() == [exact_grid_time(0.3, k, 300.0) for k in range(5, 4000)]
     # the float estimate alone is off here: 8.879999999999999 * 400 rounds up to 3552
     assert grid_count(0.0, 400.0, 7.88 + 1.0) == 3552
-    assert Fraction(grid_time(0.0, 3551, 400.0)) <= Fraction(7.88 + 1.0)
+    assert Fraction(grid_time(0.0, 3551, 400.0)) <= Fraction(7.88 + 1.0) < \
+        Fraction(grid_time(0.0, 3552, 400.0))
 
 
 ISSUE_BUFFET = {'seed': 3, 'rate_hz': 200, 'psd_frequency_hz': [1.0, 10.0, 50.0],
@@ -116,6 +139,7 @@ def test_random_cases_never_fail(block):
 def test_random_offline_and_live_runs_end_where_asked():
     """Offline runs of random durations and rates, and live ticks at ns clock times."""
     rng = np.random.default_rng(1515)
+    readings = 0
     for _ in range(30):
         vehicle = vehicle_from_mapping(random_vehicle(rng))
         duration = round(float(rng.uniform(0.5, 4.0)), 2)
@@ -127,20 +151,48 @@ def test_random_offline_and_live_runs_end_where_asked():
         assert np.all(np.isfinite(out.displacement))
         for name, samples in out.imu.items():
             assert samples.time_s.size == 0 or samples.time_s[-1] <= sim.solver.t
-        # the node: ticks at clock times in ns, inputs at their arrival, readings on the grid
-        live = Simulation(PARAMS, always_active=False, vehicle=vehicle)
-        live.go_live()
-        now_ns, t0_ns = 0, int(rng.integers(0, 10 ** 12))
-        inputs = iter(zip(flight.time_s.tolist(), flight.mach.tolist(), flight.aoa_rad.tolist()))
-        pending = next(inputs)
-        while now_ns < 3 * 10 ** 9:
-            now_ns += int(rng.integers(1, 12_000_000))
-            t = ((t0_ns + now_ns) - t0_ns) * 1e-9
-            while pending is not None and pending[0] <= t:
-                live.apply_inputs(pending[0], pending[1], pending[2])
-                pending = next(inputs, None)
-            live.take_imu(t)
+        readings += live_run(rng, vehicle, flight)
+    assert readings > 1000   # the live runs' sensors were read
+
+def live_run(rng, vehicle, flight) -> int:
+    """
+    Step a live simulation as the node does, for 3 s of a clock in ns since the epoch.
+
+    Return the number of IMU readings checked.
+
+    The node (ros/node.py, ros/node_inputs.py) reads its clock as integer nanoseconds, takes
+    t = 0 at its first tick and converts a clock reading to simulation time once, as
+    ``(now_ns - t0_ns) * 1e-9``; an input applies at its arrival on that clock, never behind
+    the state. Ticks and arrivals come at random nanoseconds: the solver ends each step
+    exactly at the time asked, and the readings are every sensor's grid ``k / rate``.
+    """
+    live = Simulation(PARAMS, always_active=False, vehicle=vehicle)
+    live.go_live()
+    t0_ns = 1_700_000_000 * 10 ** 9 + int(rng.integers(0, 10 ** 15))   # the first tick
+    arrivals = iter(sorted(
+        (t0_ns + int(round(t * 1e9)) + int(rng.integers(0, 3_000_000)), mach, aoa)
+        for t, mach, aoa in zip(flight.time_s.tolist(), flight.mach.tolist(),
+                                flight.aoa_rad.tolist())))
+    pending = next(arrivals)
+    last_ns = now_ns = t0_ns
+    readings = {name: [] for name in live.imus}
+    while now_ns < t0_ns + 3 * 10 ** 9:
+        now_ns += int(rng.integers(1, 12_000_000))
+        while pending is not None and pending[0] <= now_ns:
+            last_ns = max(pending[0], last_ns)
+            t = (last_ns - t0_ns) * 1e-9
+            live.apply_inputs(t, pending[1], pending[2])
             assert live.solver.t == t
+            pending = next(arrivals, None)
+        last_ns = max(now_ns, last_ns)
+        t = (last_ns - t0_ns) * 1e-9
+        for name, samples in live.take_imu(t).items():
+            readings[name].extend(samples.time_s.tolist())
+        assert live.solver.t == t
+    for name, times in readings.items():
+        rate = live.imus[name].rate
+        assert times == [grid_time(0.0, k, rate) for k in range(grid_count(0.0, rate, t))]
+    return sum(map(len, readings.values()))
 
 
 def test_random_vehicle_sweeps_have_no_failing_case():
