@@ -14,6 +14,7 @@ every run.
 
 import copy
 import hashlib
+import json
 import math
 import os
 from pathlib import Path
@@ -21,6 +22,7 @@ import random
 import shutil
 
 from lv_aeroelastic import cli
+import numpy as np
 import pytest
 from ros_helpers import CONFIG
 import yaml
@@ -138,16 +140,73 @@ def tree_hash(folder: Path) -> dict:
             for p in sorted(folder.rglob('*')) if p.is_file()}
 
 
+def option(args: list, name: str):
+    """Return the value after ``name`` in a command line, or None."""
+    return Path(args[args.index(name) + 1]) if name in args else None
+
+
+def check_run_csv(path: Path) -> None:
+    """A run CSV: the header of every run, rows of numbers, times finite and increasing."""
+    rows = path.read_text().splitlines()
+    assert rows[0].startswith('time_s,displacement,velocity,force,'), rows[0]
+    cells = [row.split(',') for row in rows[1:]]
+    assert cells and all(len(c) == len(rows[0].split(',')) for c in cells), path
+    times = [float(c[0]) for c in cells]
+    assert all(math.isfinite(t) for t in times) and times == sorted(set(times)), path
+    for c in cells:
+        [float(v) for v in c]   # every cell a number
+
+
+def check_png(path: Path) -> None:
+    """A plot: a PNG of a figure's size, with something drawn (not one colour)."""
+    from matplotlib import image
+    pixels = image.imread(path)
+    assert pixels.ndim == 3 and min(pixels.shape[:2]) >= 200, pixels.shape
+    assert len(np.unique(pixels.reshape(-1, pixels.shape[2]), axis=0)) > 10, path
+
+
+def check_output(args: list, stdout: str) -> None:
+    """Assert that a command that exited 0 made what it says: its report and its files."""
+    command = args[0]
+    if command in ('plot', 'export'):   # they print the file written
+        written = option(args, '--out' if command == 'plot' else '--csv')
+        assert stdout.strip() == str(written), (args, stdout)
+    else:                               # the others print a JSON report
+        report = json.loads(stdout)
+        assert isinstance(report, dict) and report, (args, stdout)
+        if command == 'simulate':
+            assert report['samples'] >= 1 and report['duration_s'] >= 0.0, report
+        if command == 'sweep':
+            assert report['cases'] == int(option(args, '--cases').name), report
+    if option(args, '--csv') is not None:
+        check_run_csv(option(args, '--csv'))
+    out = option(args, '--out')
+    if command == 'plot':
+        check_png(out)
+    elif command == 'simulate' and out is not None:
+        assert next(out.glob('*.mcap')).stat().st_size > 0 and (out / 'metadata.yaml').is_file()
+    elif command == 'sweep':
+        summary = json.loads((out / 'summary.json').read_text())
+        assert summary['ok'] + summary.get('failed', 0) == summary['cases'], summary
+
+
 def check(capsys, inputs: Path, out: Path, args: list) -> int:
-    """Run one command; assert exit 0, or exit 2 with one line and the inputs unchanged."""
+    """
+    Run one command; assert exit 0, or exit 2 with one line and the inputs unchanged.
+
+    A run that exits 0 must have made sensible output (:func:`check_output`).
+    """
     before = tree_hash(inputs)
-    status = cli.main([str(a) for a in args])
-    _, err = capsys.readouterr()
+    args = [str(a) for a in args]
+    status = cli.main(args)
+    stdout, err = capsys.readouterr()
     lines = err.strip().splitlines()
     assert status in (0, 2), (args, status, err)
     if status == 2:
         assert len(lines) == 1, (args, err)
         assert tree_hash(inputs) == before, args
+    else:
+        check_output(args, stdout)
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir()
     return status
@@ -198,13 +257,30 @@ def test_random_flights_and_run_csvs_at_simulate_and_plot(tmp_path, capsys):
     assert cli.main(['simulate', '--duration', '0.5', '--rate', '100', '--csv', str(run)]) == 0
     capsys.readouterr()
     rows = run.read_text().splitlines()
+    seen = set()
     for k in range(8):   # run CSVs with one cell damaged, or UTF-16, at plot
         cells = [r.split(',') for r in rows]
-        cells[rng.randrange(len(cells))][rng.randrange(7)] = str(rng.choice(RANDOM_VALUES))
+        i, j, value = rng.randrange(len(cells)), rng.randrange(7), str(rng.choice(RANDOM_VALUES))
+        cells[i][j] = value
         text = '\n'.join(','.join(c) for c in cells) + '\n'
         target = inputs / f'run_{k}.csv'
         target.write_bytes(text.encode('utf-16' if k == 0 else 'utf-8'))
-        check(capsys, inputs, out, ['plot', target, '--out', out / 'p.png'])
+        status = check(capsys, inputs, out, ['plot', target, '--out', out / 'p.png'])
+        seen.add(status)
+        read = number(value)
+        if k == 0 or (i > 0 and value and read is None):
+            assert status == 2, (k, i, j, value)   # not a run CSV: refused
+        elif i > 0 and j > 0 and read is not None and math.isfinite(read):
+            assert status == 0, (k, i, j, value)   # a different number: plotted
+    assert seen == {0, 2}
+
+
+def number(text: str):
+    """Return text as a float, or None where it is none."""
+    try:
+        return float(text)
+    except ValueError:
+        return None
 
 
 def test_damaged_bags_at_every_bag_command(tmp_path, capsys, source_bag):
