@@ -161,6 +161,33 @@ def test_plot_command_writes_a_png(vehicle_run, tmp_path, kind):
                              str(out)], capture_output=True, text=True, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:8] == PNG_MAGIC
+    # the picture is the run's figure at 110 dpi, and every panel has a trace drawn across it
+    from lv_aeroelastic.storage.config import load_vehicle
+    from lv_aeroelastic.storage.runfiles import read_run
+    from matplotlib import image
+    pixels = image.imread(out)[:, :, :3]
+    fig, panels = run_figure(read_run(vehicle_run / kind), kind,
+                             vehicle=load_vehicle(VEHICLE))
+    assert pixels.shape[1::-1] == tuple(np.round(fig.get_size_inches() * 110).astype(int))
+    assert len(panels) == 8
+    for name, axis in panels.items():
+        assert drawn_across(pixels, axis) > 0.8, name   # a panel without its lines: 0.02
+
+
+def drawn_across(pixels: np.ndarray, axis) -> float:
+    """
+    Return the fraction of a panel's pixel columns that hold a coloured pixel (a data line).
+
+    Inside the axes' frame; coloured means saturated (the frame, grid, text and the pale
+    regime shading are grey or faint); the legend alone covers a few per cent.
+    """
+    height, width = pixels.shape[:2]
+    box = axis.get_position()
+    x0, x1 = int(box.x0 * width) + 3, int(box.x1 * width) - 3
+    y0, y1 = int((1.0 - box.y1) * height) + 3, int((1.0 - box.y0) * height) - 3
+    inside = pixels[y0:y1, x0:x1]
+    coloured = inside.max(axis=2) - inside.min(axis=2) > 0.3
+    return float(coloured.any(axis=0).mean())
 
 
 def test_spearman():
