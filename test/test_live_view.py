@@ -12,10 +12,12 @@ npm is missing; ``npm ci`` installs the pinned client into test/foxglove_client/
 
 import json
 import math
+import os
 from pathlib import Path
 import shutil
 import socket
 import subprocess
+import sys
 import threading
 import time
 
@@ -23,6 +25,7 @@ from lv_aeroelastic.core import diagnostics
 from lv_aeroelastic.storage import inputs as table, msgdefs
 from lv_aeroelastic.storage import topics as interface
 from lv_aeroelastic.storage.config import load_vehicle
+from lv_aeroelastic.storage.flights import read_flight
 import pytest
 from ros_helpers import CONFIG, Listener, start, stop
 
@@ -32,6 +35,26 @@ VEHICLE_FILE = str(CONFIG / 'vehicles' / 'two_mode_example.yaml')
 VEHICLE = load_vehicle(VEHICLE_FILE)
 SENSORS = [s.name for s in VEHICLE.sensors]
 MACH, AOA = 0.9, 0.01   # in the regime of the default parameters (0.85-0.95, 4 deg)
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ament_prefix():
+    """
+    The ament prefix the node processes find ROS 2 in (``make test`` sets it; pytest may not).
+
+    Unset, it is this interpreter's prefix where that is one (the PyPI wheels' venv); a
+    missing one is a skip that says so.
+    """
+    if os.environ.get('AMENT_PREFIX_PATH'):
+        yield
+        return
+    prefix = Path(sys.prefix)
+    if not (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages').is_dir():
+        pytest.skip('AMENT_PREFIX_PATH is unset and this interpreter is not an ament prefix: '
+                    'the nodes need ROS 2 (run `make test`, or source a ROS 2 setup)')
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('AMENT_PREFIX_PATH', str(prefix))
+        yield
 
 
 @pytest.fixture(scope='module')
@@ -211,8 +234,8 @@ def test_replay_pause_resume_and_sim_time(client_ready):
         wait_listening(node_port, node)
         control = run_client(replay_port, wait_topics=['/mach', '/angle_of_attack'], steps=[
             {'op': 'waitTime', 'count': 3},
+            # answered once the held clock's time has gone out (LiveView._poll)
             {'op': 'call', 'service': '/pause'},
-            {'op': 'sleep', 'ms': 200},
             {'op': 'mark'},
             {'op': 'sleep', 'ms': 500},
             {'op': 'mark'},
@@ -239,40 +262,59 @@ def test_replay_pause_resume_and_sim_time(client_ready):
     assert sets == {'rate': 2.0, 'flight': ''}
     assert any(s['id'] == 'parameter:flight' and 'read-only' in s['message']
                for s in control['statuses'])
-    assert 0.0 < control['messages']['/mach']['last']['data'] < 2.0
+    # the replayed flight's own samples (the embedded 1 g pass), decoded to the bit
+    flight = read_flight(None)
+    mach = control['messages']['/mach']
+    assert {mach['first']['data'], mach['last']['data']} <= set(flight.mach.tolist())
+    aoa = control['messages']['/angle_of_attack']['last']['data']
+    assert aoa in flight.aoa_rad.tolist()
     # the node on sim time broadcasts its clock: the replay's /clock
     assert 'time' in view['serverInfo']['capabilities']
     assert view['times'] >= 3 and view['lastTime'] > 0
     assert 'rate = 2.0' in out
 
 
-def test_a_client_that_stops_reading_never_stops_the_node(client_ready, listener):
+def test_a_client_that_stops_reading_never_stops_the_node(client_ready, listener, tmp_path):
     from std_msgs.msg import Float64
     port = free_port()
     node = start('lv_aeroelastic.ros.node', '-p', f'foxglove_port:={port}')
     listener.listen(Float64, 'displacement', 10)
-    stall_s = 3.0
+    stalled, release = tmp_path / 'stalled', tmp_path / 'release'
+    # while the client reads nothing, the node publishes 3000 outputs over DDS (3 s of its
+    # 1 kHz; more than the socket's buffers hold of the live view's messages)
+    outputs_while_stalled = 3000
     try:
         wait_listening(port, node)
         assert listener.wait_for('displacement')
         result = {}
 
         def client():
-            result['report'] = run_client(port, wait_topics=['/displacement'], steps=[
-                {'op': 'stall', 'ms': int(stall_s * 1000)}, {'op': 'sleep', 'ms': 200}])
+            result['report'] = run_client(port, wait_topics=['/displacement'], timeout_s=150.0,
+                                          steps=[{'op': 'stall', 'signal': str(stalled),
+                                                  'until': str(release),
+                                                  'topic': '/displacement'},
+                                                 {'op': 'waitMore', 'topic': '/displacement',
+                                                  'count': 100}])
         thread = threading.Thread(target=client)
-        begin = time.monotonic()
         thread.start()
+        deadline = time.monotonic() + 60.0   # a guard only: the stall comes in milliseconds
+        while not stalled.exists() and thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert stalled.exists(), result
+        before = len(listener.got('displacement'))
+        heard = listener.wait_for('displacement', before + outputs_while_stalled, timeout=120.0)
+        after = len(listener.got('displacement'))
+        release.write_text('go\n')
         thread.join(timeout=60)
-        end = time.monotonic()
     finally:
+        release.write_text('go\n')
         out = stop(node)
     assert 'report' in result, out
-    assert result['report']['messages']['/displacement']['count'] > 0
-    # while the client was connected, hung included, the node went on publishing over DDS:
-    # no gap near a second (the stall lasts 3 s; the outputs come at 1 kHz)
-    stamps = [begin] + [t for t, _ in listener.got('displacement') if begin < t < end] + [end]
-    assert max(b - a for a, b in zip(stamps, stamps[1:])) < 1.0
+    assert heard, (before, after)   # the hung client held the node up
+    # and the client, reading again, is served: it was neither waited for nor dropped
+    answers = result['report']['answers']
+    assert answers[1] == {'op': 'waitMore', 'topic': '/displacement', 'count': 100}
+    assert result['report']['messages']['/displacement']['count'] >= answers[0]['count'] + 100
 
 
 def test_a_taken_port_is_reported_and_the_node_simulates_on(listener):

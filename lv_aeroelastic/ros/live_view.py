@@ -194,6 +194,7 @@ class LiveView:
 
     def _poll(self) -> None:
         self._flush()
+        answers = []
         while True:
             try:
                 future, function, args = self._requests.get_nowait()
@@ -202,14 +203,17 @@ class LiveView:
             if not future.set_running_or_notify_cancel():
                 continue
             try:
-                future.set_result(function(*args))
+                answers.append((future.set_result, function(*args)))
             except Exception as err:  # noqa: B902 - handed to the waiting client thread
-                future.set_exception(err)
+                answers.append((future.set_exception, err))
         if self._time_ns is not None:
             now_ns = self._time_ns()
             if now_ns and now_ns != self._last_time_ns:
                 self._last_time_ns = now_ns
                 self.server.broadcast_time(now_ns)
+        # answered after the time they led to (a pause's held clock) has gone out
+        for answer, value in answers:
+            answer(value)
 
     def _fail_pending(self) -> None:
         while True:

@@ -11,12 +11,14 @@
 //                {op: "call", service, request} | {op: "wait", topics: [...]} |
 //                {op: "waitTime", count} | {op: "mark"} | {op: "sleep", ms} |
 //                {op: "subscribeParams", names} | {op: "waitParam", name, value} |
-//                {op: "stall", ms}]}
+//                {op: "stall", ms} | {op: "stall", signal, until, topic} |
+//                {op: "waitMore", topic, count}]}
 
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
 import serialization from "@foxglove/rosmsg2-serialization";
 import WebSocket from "ws";
+import fs from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;  // CommonJS packages: their default export
 const { parse } = rosmsg;
@@ -179,11 +181,23 @@ async function run() {
     } else if (step.op === "mark") {
       report.answers.push({ op: "mark", times: report.times, lastTime: report.lastTime });
     } else if (step.op === "stall") {
-      // stop reading the socket, as a client that hangs: the server must not wait for it
+      // stop reading the socket, as a client that hangs: the server must not wait for it.
+      // For step.ms, or (step.until) until that file exists, having written step.signal
       ws._socket.pause();
-      await new Promise((r) => setTimeout(r, step.ms));
+      if (step.until) {
+        fs.writeFileSync(step.signal, "stalled\n");
+        await until(() => fs.existsSync(step.until));
+      } else {
+        await new Promise((r) => setTimeout(r, step.ms));
+      }
+      const count = report.messages[step.topic]?.count ?? 0;
       ws._socket.resume();
-      report.answers.push({ op: "stall", ms: step.ms });
+      report.answers.push({ op: "stall", ms: step.ms, count });
+    } else if (step.op === "waitMore") {
+      // until step.count more messages of step.topic than when the step began
+      const start = report.messages[step.topic]?.count ?? 0;
+      await until(() => (report.messages[step.topic]?.count ?? 0) >= start + step.count);
+      report.answers.push({ op: "waitMore", topic: step.topic, count: step.count });
     }
   }
   clearTimeout(deadline);
