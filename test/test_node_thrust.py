@@ -43,6 +43,12 @@ def effort_ratio(listener, since: float, timeout: float = 20.0):
     return None
 
 
+def ratios(listener) -> list:
+    """Return effort / (thrust_n position) of every gimbal_state received, in order."""
+    return [msg.effort[0] / (THRUST_N * msg.position[0])
+            for _, msg in listener.got('gimbal_state') if abs(msg.position[0]) > 1e-4]
+
+
 def test_thrust_scale_live_change_refused_or_applied():
     from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401 (the node's types load)
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -82,7 +88,15 @@ def test_thrust_scale_live_change_refused_or_applied():
         assert effort_ratio(listener, time.monotonic()) == pytest.approx(0.5, rel=1e-12)
         accepted = assign(1.5)
         assert accepted.successful, accepted.reason
-        assert effort_ratio(listener, time.monotonic() + 0.2) == pytest.approx(1.5, rel=1e-12)
+        # applied at its arrival: from one sample on every gimbal_state has the new thrust
+        deadline = time.monotonic() + 30.0   # a guard: the change is applied before the answer
+        while not ratios(listener) or ratios(listener)[-1] == pytest.approx(0.5, rel=1e-12):
+            assert time.monotonic() < deadline, 'no gimbal_state with thrust_scale 1.5'
+            time.sleep(0.02)
+        seen = ratios(listener)
+        switch = next(i for i, r in enumerate(seen) if r != pytest.approx(0.5, rel=1e-12))
+        assert switch > 0 and seen[switch:] == pytest.approx([1.5] * (len(seen) - switch),
+                                                             rel=1e-12)
         assert listener.wait_for('faults')  # published at the change (the first at t = 0)
         changes = [json.loads(msg.data)['changed'] for _, msg in listener.got('faults')]
         assert {'thrust_scale': 1.5} in changes, changes

@@ -192,14 +192,22 @@ def test_overwrite_removes_only_sweep_files(uninterrupted, tmp_path):
 
 
 def test_scheduler_address_refused_at_once(uninterrupted, tmp_path):
-    for address in ('nonsense::::', 'http://127.0.0.1:8786', 'tcp://host', 'tcp://h:0'):
-        start = time.monotonic()
-        proc = sweep(uninterrupted['spec'], '--out', tmp_path / 'out', '--scheduler', address,
-                     check=False, timeout=60)
-        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-        assert '--scheduler' in proc.stderr and 'Traceback' not in proc.stderr
-        assert time.monotonic() - start < 15.0   # no connection attempt (Dask's is 20 s)
-        assert not (tmp_path / 'out').exists()
+    """A malformed address is refused before any connection is tried (Dask's waits 20 s)."""
+    with socket.socket() as server:   # where a wrong-scheme address points: nobody calls
+        server.bind(('127.0.0.1', 0))
+        server.listen()
+        server.setblocking(False)
+        port = server.getsockname()[1]
+        for address in ('nonsense::::', f'http://127.0.0.1:{port}', 'tcp://host', 'tcp://h:0'):
+            proc = sweep(uninterrupted['spec'], '--out', tmp_path / 'out', '--scheduler',
+                         address, check=False, timeout=60)
+            assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, \
+                proc.stderr
+            assert '--scheduler' in proc.stderr and 'Traceback' not in proc.stderr
+            assert 'connecting to the Dask scheduler' not in proc.stderr
+            assert not (tmp_path / 'out').exists()
+        with pytest.raises(BlockingIOError):
+            server.accept()   # no connection came in
 
 
 def _free_port() -> int:
