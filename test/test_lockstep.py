@@ -133,14 +133,20 @@ def test_lockstep_without_a_flight_is_refused():
     assert len(lines) == 1 and 'needs flight' in lines[0] and 'stamps' in lines[0], proc.stderr
 
 
-def diagnostics_values(listener, key, timeout=20.0):
+def diagnostics_values(listener, key, timeout=20.0, until=None):
+    """Return the last diagnostics values with ``key`` (and for which ``until`` holds)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         for _, array in reversed(listener.got('/diagnostics')):
             for status in array.status:
                 values = {kv.key: kv.value for kv in status.values}
                 if key in values:
-                    return values
+                    if until is None or until(values):
+                        return values
+                    break
+            else:
+                continue
+            break
         time.sleep(0.1)
     return None
 
@@ -156,22 +162,27 @@ def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
     listener = Listener('command_listener')
     try:
         listener.listen(DiagnosticArray, '/diagnostics')
-        pub = listener.node.create_publisher(JointState, 'gimbal_command', 10)
+        listener.listen(JointState, 'gimbal_state')
+        pub = listener.node.create_publisher(JointState, 'gimbal_command', 100)   # all kept
         deadline = time.monotonic() + 60  # a loaded machine starts a node slowly
         while pub.get_subscription_count() == 0:
             assert time.monotonic() < deadline, 'the node never subscribed'
             time.sleep(0.05)
-        time.sleep(0.5)
+        # ticking (t0 set): a command before the first tick would wait for it
+        assert listener.wait_for('gimbal_state', timeout=60), 'the node never ticked'
         bad = [(['vernier'], [0.01]), (['main'], [math.nan]), (['main'], [0.01, 0.02])]
-        for names, positions in bad:
-            pub.publish(JointState(name=names, position=positions))
-        pub.publish(JointState())  # empty: valid, changes nothing (and must not break a tick)
-        for k in range(40):
-            pub.publish(JointState(name=['main'], position=[0.02 * math.sin(k / 3.0)]))
-            time.sleep(0.025)
-        time.sleep(1.2)
-        values = diagnostics_values(listener, 'dropped_commands')
-        assert values is not None
+        commands = [JointState(name=names, position=positions) for names, positions in bad]
+        commands.append(JointState())  # empty: valid, changes nothing (must not break a tick)
+        commands += [JointState(name=['main'], position=[0.02 * math.sin(k / 3.0)])
+                     for k in range(40)]
+        for command in commands:   # spread over the run: each 5 of the node's ticks later
+            ticks = len(listener.got('gimbal_state'))
+            pub.publish(command)
+            assert listener.wait_for('gimbal_state', ticks + 5, timeout=30)
+        # the node's count of them (diagnostics once a second): all 41 valid ones applied
+        values = diagnostics_values(listener, 'commands', timeout=60.0,
+                                    until=lambda v: int(v['commands']) == 41)
+        assert values is not None, diagnostics_values(listener, 'commands')
         assert values['dropped_commands'] == '3'
         applied = int(values['commands'])
         assert 'gimbal_main_saturation' in values and 'command_age_s' in values
@@ -181,8 +192,8 @@ def test_free_running_commands_apply_from_arrival_and_replay(tmp_path):
     live = read_run(bag)
     assert np.abs(live.extra['gimbal_main_rad']).max() > 1e-3
     flight = read_flight(bag)
-    # every applied command is recorded (a reliable stream under load may still lose some)
-    assert flight.commands['main'].size == applied > 30
+    # every applied command is recorded
+    assert flight.commands['main'].size == applied
     sim = Simulation(make_parameters(), vehicle=VEHICLE, always_active=False)
     out = sim.run(times=live.time_s, flight=flight)
     for column in ('fairing_deflection_m', 'gimbal_main_rad'):
