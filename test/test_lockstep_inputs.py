@@ -8,9 +8,13 @@ the node records is a function of the answers and of what the test sends between
 """
 
 import math
+import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
+import threading
+import time
 
 from lv_aeroelastic.storage.bags import Decoder, read_bag
 import numpy as np
@@ -129,12 +133,54 @@ def test_the_example_says_why_a_frame_waits_for_a_reading_that_never_comes(tmp_p
     fsw = start('lv_aeroelastic.ros.flight_software_example', '-p', 'gain:=0.1')
     node = start('lv_aeroelastic.ros.node', '-p', f'vehicle:={vehicle}', '-p', 'flight:=default',
                  '-p', 'lockstep:=true', '-p', 'duration_s:=0.1')
+    node_lines, fsw_lines = Lines(node), Lines(fsw)
     try:
-        # frame 1 (2.5 ms) waits for a reading at 2.5 ms the sensor never takes: no end
-        with pytest.raises(subprocess.TimeoutExpired):
-            node.wait(timeout=8)
+        # frame 1 (2.5 ms) waits for a reading at 2.5 ms the sensor never takes: no end.
+        # Both say so (after lockstep_timeout_s and the example's own wait); the timeouts
+        # are guards only
+        said = node_lines.wait(lambda line: 'frame 1' in line and 'still waiting' in line,
+                               timeout=120.0)
+        hint = fsw_lines.wait(lambda line: 'set imu_rate_hz' in line, timeout=120.0)
+        running = node.poll() is None   # a 0.1 s run that would have ended long ago
     finally:
-        out = stop(node)
-        fsw_out = stop(fsw)
-    assert 'frame 1' in out and 'still waiting' in out, out
-    assert 'set imu_rate_hz' in fsw_out and 'Traceback' not in fsw_out, fsw_out
+        out, fsw_out = node_lines.stop(), fsw_lines.stop()
+    assert said and running, out
+    assert hint and 'Traceback' not in fsw_out, fsw_out
+    assert 'Traceback' not in out, out
+
+
+class Lines:
+    """A started process's output lines, read on a thread as they come."""
+
+    def __init__(self, proc: subprocess.Popen):
+        self.proc = proc
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(proc.stdout,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            self.lines.append(line)
+
+    def wait(self, found, timeout: float) -> bool:
+        """Wait until a line for which ``found`` holds has come; return whether one did."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(found(line) for line in list(self.lines)):
+                return True
+            if not self._thread.is_alive():
+                return any(found(line) for line in self.lines)
+            time.sleep(0.05)
+        return False
+
+    def stop(self) -> str:
+        """Stop the process as ros_helpers.stop does; return all its output."""
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+        try:
+            self.proc.wait(timeout=20.0)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+        self._thread.join(timeout=5.0)
+        return ''.join(self.lines)
