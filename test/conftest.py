@@ -27,8 +27,10 @@ from ros_domain import allocate_domain  # noqa: E402, I100 (tools/bench.py takes
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(ROOT)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 
-# An explicit ROS_DOMAIN_ID (a CI job's own) is kept; otherwise one is allocated.
-if 'ROS_DOMAIN_ID' not in os.environ:
+# An explicit ROS_DOMAIN_ID (a CI job's own) is kept; otherwise one is allocated. A
+# pytest-xdist worker is a session of its own and always takes its own domain: the one it
+# inherits (the controller's, or a CI job's) would be shared by all workers (/clock).
+if 'ROS_DOMAIN_ID' not in os.environ or os.environ.get('PYTEST_XDIST_WORKER'):
     os.environ['ROS_DOMAIN_ID'] = str(allocate_domain())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
@@ -38,6 +40,12 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 # run their nodes in the root namespace (their session's domain is still their own). A module
 # can also say so itself with ``ROS_ROOT_NAMESPACE = True``. To be made relative, then removed.
 ROOT_NAMESPACE_MODULES = ('test_live_view',)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark each test with its layer (test/suite_layers.py): ``pytest -m core`` runs one."""
+    from suite_layers import mark_layers
+    mark_layers(items)
 
 
 @pytest.fixture(autouse=True)

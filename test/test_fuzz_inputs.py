@@ -146,7 +146,7 @@ def option(args: list, name: str):
 
 
 def check_run_csv(path: Path) -> None:
-    """A run CSV: the header of every run, rows of numbers, times finite and increasing."""
+    """Check a run CSV: the header of every run, rows of numbers, increasing finite times."""
     rows = path.read_text().splitlines()
     assert rows[0].startswith('time_s,displacement,velocity,force,'), rows[0]
     cells = [row.split(',') for row in rows[1:]]
@@ -158,7 +158,7 @@ def check_run_csv(path: Path) -> None:
 
 
 def check_png(path: Path) -> None:
-    """A plot: a PNG of a figure's size, with something drawn (not one colour)."""
+    """Check a plot: a PNG of a figure's size, with something drawn (not one colour)."""
     from matplotlib import image
     pixels = image.imread(path)
     assert pixels.ndim == 3 and min(pixels.shape[:2]) >= 200, pixels.shape

@@ -40,7 +40,7 @@ MACH, AOA = 0.9, 0.01   # in the regime of the default parameters (0.85-0.95, 4 
 @pytest.fixture(scope='module', autouse=True)
 def ament_prefix():
     """
-    The ament prefix the node processes find ROS 2 in (``make test`` sets it; pytest may not).
+    Set the ament prefix the nodes find ROS 2 in (``make test`` sets it; pytest may not).
 
     Unset, it is this interpreter's prefix where that is one (the PyPI wheels' venv); a
     missing one is a skip that says so.

@@ -31,7 +31,7 @@ PARAMS = make_parameters({})
 
 
 def exact_grid_time(t0: float, k: int, rate: float) -> float:
-    """The grid rule's float, t0 + k / rate, each operation rounded once (exact rationals)."""
+    """Return the grid rule's float t0 + k / rate, each operation rounded once (rationals)."""
     return float(Fraction(t0) + Fraction(float(Fraction(k) / Fraction(rate))))
 
 
@@ -153,6 +153,7 @@ def test_random_offline_and_live_runs_end_where_asked():
             assert samples.time_s.size == 0 or samples.time_s[-1] <= sim.solver.t
         readings += live_run(rng, vehicle, flight)
     assert readings > 1000   # the live runs' sensors were read
+
 
 def live_run(rng, vehicle, flight) -> int:
     """
