@@ -1,6 +1,6 @@
 # lv_aeroelastic: everything a fresh machine needs, from the package registries.
 #   make demo   the main job: flight_replay -> aeroelastic_node over DDS, recorded, plotted
-#   make test   the whole test suite
+#   make test   the whole test suite (make test-core ... test-ros: one layer's)
 #   make hil    flight software in lockstep: rate loop without and with a bending notch
 #   make bench  benchmarks (reported, not asserted)
 SHELL := /bin/bash
@@ -45,8 +45,19 @@ demo: $(COMMAND)
 hil: $(COMMAND)
 	$(PY) tools/hil.py --out out
 
+# The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
+# one, with its module fixtures); many wait on DDS and on the processes they start, so more
+# workers than cores pay. Each worker holds a DDS domain of its own (test/conftest.py).
+TEST_WORKERS ?= 3
+PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
+
 test: $(COMMAND)
-	$(PY) -m pytest -q -p no:cacheprovider test
+	$(PYTEST) test
+
+# one layer's tests (test/suite_layers.py): make test-core, test-storage, test-sweep,
+# test-cli, test-ros, test-lint
+test-%: $(COMMAND)
+	$(PYTEST) -m $* test
 
 bench: $(COMMAND)
 	$(PY) tools/bench.py
