@@ -63,13 +63,28 @@ def file_layer(path: Path) -> str:
 
 
 def mark_layers(items) -> None:
-    """Add each collected test's layer marker (``lint`` for the linters)."""
+    """
+    Add each collected test's layer marker (``lint`` for the linters); order them by layer.
+
+    The highest layers first (ros, then cli: the tests that start processes and wait on
+    them), each module's tests kept together and in their order: run side by side
+    (pytest-xdist takes the files in this order), the short core tests fill in at the end
+    instead of a long file starting last.
+    """
     import pytest
+    rank = {layer: -LAYERS.index(layer) for layer in LAYERS}
+    rank[LINT] = -len(LAYERS)   # the linters read the whole tree: long, so first
+    order = {}
     for item in items:
         if item.get_closest_marker('linter'):
             layer = LINT
         elif item.get_closest_marker('ros'):
-            continue   # marked so by hand (one test of a module)
+            continue   # marked so by hand (a test of a module of another layer)
         else:
             layer = file_layer(Path(item.fspath))
         item.add_marker(getattr(pytest.mark, layer))
+    for item in items:
+        path = Path(item.fspath)
+        layer = LINT if item.get_closest_marker('linter') else file_layer(path)
+        order.setdefault(path, (rank[layer], len(order)))
+    items.sort(key=lambda item: order[Path(item.fspath)])

@@ -177,15 +177,16 @@ def _strict(text: str):
 
 @contextlib.contextmanager
 def _deadline(seconds: int, what: str):
+    """Fail a run past ``seconds`` of this process's CPU time (not wall time: a loaded machine)."""
     def expire(signum, frame):
-        raise TimeoutError(f'{what} did not finish within {seconds} s')
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.alarm(seconds)
+        raise TimeoutError(f'{what} did not finish within {seconds} s of CPU time')
+    previous = signal.signal(signal.SIGPROF, expire)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
     try:
         yield
     finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, previous)
 
 
 def run(argv: list, values: dict):
