@@ -48,7 +48,7 @@ hil: $(COMMAND)
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
 # one, with its module fixtures); many wait on DDS and on the processes they start, so more
 # workers than cores pay. Each worker holds a DDS domain of its own (test/conftest.py).
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 2
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
 test: $(COMMAND)
