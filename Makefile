@@ -46,8 +46,8 @@ hil: $(COMMAND)
 	$(PY) tools/hil.py --out out
 
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
-# one, with its module fixtures); many wait on DDS and on the processes they start, so more
-# workers than cores pay. Each worker holds a DDS domain of its own (test/conftest.py).
+# one, with its module fixtures). Each worker holds a DDS domain of its own (test/conftest.py).
+# 2 on 2 shared cores (3 and 4 were slower there); an idle or larger machine may take more.
 TEST_WORKERS ?= 2
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
