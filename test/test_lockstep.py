@@ -315,11 +315,13 @@ def test_a_live_change_and_a_reset_apply_at_the_next_frame_and_replay(tmp_path):
     live = read_run(bag)
     assert live.time_s.size == frames + 1
     # replayed at the recorded sample times (the frames' nanoseconds as seconds): the reset
-    # lands on a sample time and, as live, comes before that sample
+    # lands on a sample time and, as live, that sample is its left limit (the state just
+    # before it); the jump shows at the next sample
     sim = Simulation(make_parameters(), vehicle=VEHICLE, always_active=False)
     offline = sim.run(times=live.time_s, flight=read_flight(bag), changes=changes)
-    assert abs(live.extra['fairing_deflection_m'][reset_frame + 1]
-               - live.extra['fairing_deflection_m'][reset_frame]) > 1e-4   # the reset's jump
+    y = live.extra['fairing_deflection_m']
+    step = abs(y[reset_frame + 1] - y[reset_frame])
+    assert abs(y[reset_frame + 2] - y[reset_frame + 1]) > 4e-4 > step   # the reset's jump
     for column in ('fairing_deflection_m', 'gimbal_main_rad'):
         scale = max(float(np.abs(live.extra[column]).max()), 1e-12)
         np.testing.assert_allclose(offline.extra[column], live.extra[column], rtol=0,

@@ -162,14 +162,22 @@ def test_plot_command_writes_a_png(vehicle_run, tmp_path, kind):
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:8] == PNG_MAGIC
     # the picture is the run's figure at 110 dpi, and every panel has a trace drawn across it
+    from lv_aeroelastic.core.params import make_parameters
+    from lv_aeroelastic.core.vehicle import dominant_parameters
     from lv_aeroelastic.storage.config import load_vehicle
-    from lv_aeroelastic.storage.runfiles import read_run
+    from lv_aeroelastic.storage.runfiles import read_inputs, read_run
     from matplotlib import image
     pixels = image.imread(out)[:, :, :3]
-    fig, panels = run_figure(read_run(vehicle_run / kind), kind,
-                             vehicle=load_vehicle(VEHICLE))
+    vehicle = load_vehicle(VEHICLE)
+    inputs = read_inputs(vehicle_run / kind) if kind == 'bag' else None
+    fig, panels = run_figure(read_run(vehicle_run / kind), kind, vehicle=vehicle,
+                             params=dominant_parameters(make_parameters(), vehicle),
+                             inputs=inputs)
     assert pixels.shape[1::-1] == tuple(np.round(fig.get_size_inches() * 110).astype(int))
-    assert len(panels) == 8
+    # the engine is never commanded: no gimbal panel; a bag adds the flight it recorded
+    assert list(panels) == ['fairing_deflection', 'modes', 'imu_fwd_rate', 'imu_fwd_accel',
+                            'imu_aft_rate', 'imu_aft_accel', 'forces'] + (
+                                ['flight'] if inputs else [])
     for name, axis in panels.items():
         assert drawn_across(pixels, axis) > 0.8, name   # a panel without its lines: 0.02
 

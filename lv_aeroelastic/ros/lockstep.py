@@ -17,8 +17,8 @@ history deeper than one frame's samples. Until then the node says what frame 0 w
 once (a log line, ``/diagnostics``). The achieved real-time factor (simulated over wall
 seconds since frame 0) is in ``/diagnostics`` and logged at the end. A live parameter change
 or a ``reset`` made while frame j waits applies at t_{j+1}, after that time's IMU readings and
-before its outputs, as the offline replay of the recording orders them (frame j's outputs are
-out already).
+output sample (a sample at an event's time shows the state just before it), as the offline
+replay of the recording orders them (frame j's outputs are out already).
 
 Which command answers which frame. Frame j is [t_j, t_{j+1}): a command answers the frame its
 stamp falls in. One stamped for a later frame (a flight software with sensor latency sends
@@ -260,15 +260,25 @@ class Lockstep:
             rt.emit(out_ns)
             self._out_k += 1
         rt.advance_to(t_ns)   # the readings due up to t_ns go out first
-        while self.changes:   # live changes made while the last frame waited: from t_ns
-            rt.apply_change(t_ns, self.changes.pop(0))
         if out_ns > t_ns:
+            self._apply_changes(t_ns)
             return False
         self._out_k += 1
         if not rt.outputs_matched():
-            return True
+            return True   # _open publishes the sample, then applies the changes
         rt.publish_outputs(t_ns)
+        self._apply_changes(t_ns)
         return False
+
+    def _apply_changes(self, t_ns: int) -> None:
+        """
+        Apply the live changes made while the last frame waited, from t_ns.
+
+        After t_ns's readings and output sample: a sample at an event's time is its left limit
+        (core.simulation), as the offline replay of the recording takes it.
+        """
+        while self.changes:
+            self.rt.apply_change(t_ns, self.changes.pop(0))
 
     def _open(self, j: int, outputs_due: bool) -> None:
         """Frame j: /clock = t_j, then wait for its answer (recording the outputs meanwhile)."""
@@ -281,6 +291,7 @@ class Lockstep:
         self._since, self._offers = time.monotonic(), 0
         if outputs_due:
             self.rt.publish_outputs(t_ns)
+            self._apply_changes(t_ns)
         duration = self.rt.params.duration_s
         if duration > 0.0 and t_ns * 1e-9 >= duration:
             placed = ', '.join(f'{k} {v}' for k, v in self.counters.items()
