@@ -27,6 +27,7 @@ from .actuator import GimbalState
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
+from .schedule import check_not_scheduled
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
@@ -137,6 +138,7 @@ class Simulation:
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
                  record: bool = True, vehicle: Vehicle | None = None):
         self.params = params
+        check_not_scheduled(vehicle)
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
         self.regime = Regime.from_parameters(params, active=always_active)
         self.solver = ExactSolver(params, active=always_active, t0=t0, record=record,

@@ -95,9 +95,21 @@ class Sensor:
     accel_bias_random_walk: float = 0.0
     accel_turn_on_bias_sigma: float = 0.0
     seed: int = 0
+    # the instrument (docs/model.md 11): saturation and quantization (0: none), transport delay
+    gyro_range_rad_s: float = 0.0
+    gyro_resolution_rad_s: float = 0.0
+    accel_range_m_s2: float = 0.0
+    accel_resolution_m_s2: float = 0.0
+    latency_s: float = 0.0
 
     def __post_init__(self):
         check_sensor_name(self.name)
+        for signal, unit in (('gyro', 'rad_s'), ('accel', 'm_s2')):
+            span = getattr(self, f'{signal}_range_{unit}')
+            step = getattr(self, f'{signal}_resolution_{unit}')
+            if span > 0.0 and step > span:
+                raise ParameterError(f'sensor {self.name}: {signal}_resolution_{unit} = {step:g} '
+                                     f'is larger than {signal}_range_{unit} = {span:g}')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,6 +133,8 @@ class Vehicle:
     normalized: bool = False
     source: str = ''
     engines: tuple = ()  # core.engines.Engine, docs/model.md section 10
+    schedule: Any = None  # core.schedule.Schedule, docs/model.md section 11
+    reference_dynamic_pressure_pa: float = 0.0  # qbar_ref (0: forces not scaled by qbar)
 
     @property
     def fairing_shape(self) -> tuple[float, ...]:
@@ -186,6 +200,9 @@ FLOW_KEYS = {
     'critical_deflection_m': _spec('critical_deflection_m', float, None, 'm', 0.0, 1e3),
     'flow_lag_s': _spec('flow_lag_s', float, None, 's', 1e-5, 1.0),
     'hysteresis_m': _spec('hysteresis_m', float, 0.0, 'm', 0.0, 1e3),
+    # docs/model.md 11: F0 and the buffet RMS scale with qbar / qbar_ref (0: not scaled)
+    'reference_dynamic_pressure_pa': _spec('reference_dynamic_pressure_pa', float, 0.0, 'Pa',
+                                           0.0, 1e7),
 }
 MODE_KEYS = {
     'name': _spec('name', str, None, ''),
@@ -213,8 +230,13 @@ SENSOR_KEYS = {
     'accel_turn_on_bias_sigma': _spec('accel_turn_on_bias_sigma', float, 0.0, 'm/s^2',
                                       0.0, 1000.0),
     'seed': _spec('seed', int, 0, '', 0, 2 ** 63 - 1),
+    'gyro_range_rad_s': _spec('gyro_range_rad_s', float, 0.0, 'rad/s', 0.0, 1e4),
+    'gyro_resolution_rad_s': _spec('gyro_resolution_rad_s', float, 0.0, 'rad/s', 0.0, 1e4),
+    'accel_range_m_s2': _spec('accel_range_m_s2', float, 0.0, 'm/s^2', 0.0, 1e6),
+    'accel_resolution_m_s2': _spec('accel_resolution_m_s2', float, 0.0, 'm/s^2', 0.0, 1e6),
+    'latency_s': _spec('latency_s', float, 0.0, 's', 0.0, 10.0),
 }
-TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines')
+TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines', 'schedule')
 
 
 def check_section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
@@ -276,7 +298,10 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
                                  f'of {", ".join(PLANES)}')
         values['frame_id'] = values['frame_id'] or values['name']
-        sensors.append(Sensor(**values))
+        try:
+            sensors.append(Sensor(**values))
+        except ParameterError as err:
+            raise ParameterError(f'{source}: sensors[{k}]: {err}') from None
     names = [s.name for s in sensors]
     if len(set(names)) != len(names):
         raise ParameterError(f'{source}: sensor names must be unique, got {names}')
@@ -299,10 +324,16 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     mode_names = [m.name for m in modes]
     if len(set(mode_names)) != len(mode_names):
         raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
+    engines = engines_from_data(data.get('engines'), source, modes)
+    schedule = None
+    if data.get('schedule') is not None:
+        from .schedule import schedule_from_mapping
+        schedule = schedule_from_mapping(data['schedule'], modes, engines,
+                                         f'{source}: schedule')
     vehicle = Vehicle(fairing, flow['force_n'], flow['critical_deflection_m'],
                       flow['flow_lag_s'], flow['hysteresis_m'], tuple(modes), tuple(sensors),
-                      source=source, engines=engines_from_data(data.get('engines'), source,
-                                                               modes))
+                      source=source, engines=engines, schedule=schedule,
+                      reference_dynamic_pressure_pa=flow['reference_dynamic_pressure_pa'])
     if vehicle.static_deflection_m <= 0.0:
         raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
                              '(all shape values there are 0)')

@@ -157,6 +157,12 @@ def _section_hint(document: dict, node_name: str) -> str:
 
 def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
     """Read a vehicle YAML file (or its bytes ``data``) as a mapping (see :func:`load_vehicle`)."""
+    from .schedule_file import resolve
+    return resolve(_vehicle_document(path, data), path)
+
+
+def _vehicle_document(path: str | Path, data: bytes | None) -> dict:
+    """The vehicle file's mapping as written (a schedule file not yet read)."""
     document = read_yaml(path, 'vehicle file') if data is None else \
         parse_yaml(data, path, 'vehicle file')
     if not isinstance(document, dict):
@@ -170,9 +176,22 @@ def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
 
 
 def load_vehicle(path: str | Path, data: bytes | None = None):
-    """Read and validate a vehicle file, or its bytes ``data`` (docs/model.md section 7)."""
+    """
+    Read and validate a vehicle file, or its bytes ``data`` (docs/model.md sections 7, 11).
+
+    A refused schedule names the line of its key or row (in the YAML, or in its CSV).
+    """
+    from ..core.schedule import ScheduleError
     from ..core.vehicle import vehicle_from_mapping
-    return vehicle_from_mapping(load_vehicle_mapping(path, data), source=str(path))
+    from .schedule_file import resolve, with_line
+    if data is None:
+        data = read_bytes(path, 'vehicle file')
+    document = _vehicle_document(path, data)
+    try:
+        return vehicle_from_mapping(resolve(document, path), source=str(path))
+    except ScheduleError as err:
+        raise ParameterError(with_line(err, document, decode_text(data, path, 'vehicle file'),
+                                       path)) from None
 
 
 def load_vehicle_file(path: str | Path) -> tuple:

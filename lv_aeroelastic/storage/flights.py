@@ -30,8 +30,13 @@ HEAD_BYTES = 64 * 1024
 FLOW_STATE = 'flow_state'   # the output of storage/topics.py that says whether in the regime
 
 
-def _header(path: Path) -> list[str]:
-    """Return the column names of a flight CSV, after checking that its head is UTF-8."""
+def _header(path: Path) -> tuple[list[str], int]:
+    """
+    Return the column names of a flight CSV and its comment lines before the header.
+
+    Lines starting with ``#`` before the header are comments (where a flight comes from);
+    the head is checked to be UTF-8 first.
+    """
     try:
         with open(path, 'rb') as stream:
             head = stream.read(HEAD_BYTES)
@@ -42,8 +47,10 @@ def _header(path: Path) -> list[str]:
         text = decode_text(head[:cut or len(head)], path, 'flight')
     except LvAeroelasticError as err:
         raise FlightError(str(err)) from None
+    lines = text.splitlines()
+    comments = next((k for k, line in enumerate(lines) if not line.startswith('#')), len(lines))
     try:
-        first = next(csv.reader(io.StringIO(text)), [])
+        first = next(csv.reader(io.StringIO('\n'.join(lines[comments:comments + 1]))), [])
     except csv.Error as err:
         raise FlightError(f'flight {path} is not a CSV file: {err}') from None
     names = [c.strip() for c in first]
@@ -51,10 +58,10 @@ def _header(path: Path) -> list[str]:
     if missing or len(set(names)) != len(names) or not all(names):
         raise FlightError(f'flight {path}: expected a header with {",".join(CSV_HEADER)} '
                           f'(and other columns, each named once), got {",".join(names)!r}'[:300])
-    return names
+    return names, comments
 
 
-def _bad_line(path: Path, width: int) -> str | None:
+def _bad_line(path: Path, width: int, comments: int = 0) -> str | None:
     """
     Say which line of a CSV pyarrow refused, and why: found again by a streaming re-read.
 
@@ -63,7 +70,7 @@ def _bad_line(path: Path, width: int) -> str | None:
     try:
         with open(path, newline='', encoding='utf-8-sig', errors='replace') as stream:
             for number, row in enumerate(csv.reader(stream), start=1):
-                if number == 1 or not row:
+                if number <= 1 + comments or not row:
                     continue
                 if len(row) != width:
                     return f'line {number}: expected {width} values, got {len(row)}'
@@ -114,18 +121,19 @@ def read_csv_table(path: str | Path) -> tuple[Flight, dict[str, np.ndarray]]:
     import pyarrow as pa
     from pyarrow import csv as pacsv
     path = Path(path)
-    names = _header(path)
+    names, comments = _header(path)
     try:
         table = pacsv.read_csv(
             path,
-            read_options=pacsv.ReadOptions(column_names=names, skip_rows=1, use_threads=False),
+            read_options=pacsv.ReadOptions(column_names=names, skip_rows=1 + comments,
+                                           use_threads=False),
             convert_options=pacsv.ConvertOptions(
                 column_types={n: pa.float64() for n in names}, null_values=[],
                 strings_can_be_null=False, quoted_strings_can_be_null=False))
     except OSError as err:
         raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
     except (pa.ArrowInvalid, pa.ArrowException) as err:
-        raise FlightError(f'flight {path}: {_bad_line(path, len(names)) or _one_line(err)}'
+        raise FlightError(f'flight {path}: {_bad_line(path, len(names), comments) or _one_line(err)}'
                           ) from None
     columns = {n: _numpy(table.column(n)) for n in names}
     del table

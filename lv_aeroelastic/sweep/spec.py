@@ -426,7 +426,9 @@ class SweepSpec:
             self.vehicle_data = load_vehicle_mapping(path)
         if self.vehicle_data is not None:
             _, vehicle_from_mapping = _vehicle_api()
-            vehicle_from_mapping(self.vehicle_data, self.origin.get('vehicle', 'vehicle'))
+            from ..core.schedule import check_not_scheduled
+            check_not_scheduled(vehicle_from_mapping(self.vehicle_data,
+                                                     self.origin.get('vehicle', 'vehicle')))
         overrides = base.get('set') or {}
         if isinstance(overrides, list):
             overrides = parse_assignments([str(x) for x in overrides])
