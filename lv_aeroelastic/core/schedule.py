@@ -195,20 +195,16 @@ def _rate(data: Mapping, where: str) -> float:
     return rate
 
 
-def _known(name: Any, known: Sequence[str], what: str, key: tuple, where: str) -> str:
-    if name not in known:
-        _fail(f'{where}.{".".join(key)}: no {what} {name!r}; {did_you_mean(name, known)}'
-              f'{what}s: {", ".join(known) or "none"}', key)
-    return str(name)
-
-
-def _section(data: Any, key: tuple, where: str, known: Sequence[str]) -> Mapping:
+def _section(data: Any, key: tuple, where: str, known: Sequence[str], what: str = '') -> Mapping:
+    """Refuse a non-mapping or a key not in ``known`` (``what``: the thing a key names)."""
     if not isinstance(data, Mapping):
         _fail(f'{where}.{".".join(key)}: expected a mapping, got {data!r}'[:200], key)
     for k in data:
         if k not in known:
-            _fail(f'{where}.{".".join(key + (str(k),))}: unknown key {k!r}; '
-                  f'{did_you_mean(k, known)}known: {", ".join(known)}', key + (str(k),))
+            label = f'no {what} {k!r}; ' if what else f'unknown key {k!r}; '
+            listed = f'{what}s' if what else 'known'
+            _fail(f'{where}.{".".join(key + (str(k),))}: {label}{did_you_mean(k, known)}'
+                  f'{listed}: {", ".join(known) or "none"}', key + (str(k),))
     return data
 
 
@@ -228,14 +224,14 @@ def schedule_from_mapping(data: Any, modes: Sequence, engines: Sequence = (),
     rate = _rate(data, where)
     mode_of = {m.name: m for m in modes}
     columns: dict[str, np.ndarray] = {}
-    modes_data = _section(data.get('modes') or {}, ('modes',), where, tuple(mode_of))
+    modes_data = _section(data.get('modes') or {}, ('modes',), where, tuple(mode_of), 'mode')
     for name, entry in modes_data.items():
         mode = mode_of[name]
         _section(entry, ('modes', name), where, MODE_COLUMNS + STATION_TABLES)
         for key, values in entry.items():
             if key in STATION_TABLES:
                 stations = tuple(getattr(mode, key))
-                _section(values, ('modes', name, key), where, stations)
+                _section(values, ('modes', name, key), where, stations, 'station')
                 for station, column in values.items():
                     path = ('modes', name, key, str(station))
                     columns['.'.join(path)] = _column(column, path, key, where, times.size)
@@ -243,7 +239,8 @@ def schedule_from_mapping(data: Any, modes: Sequence, engines: Sequence = (),
                 path = ('modes', name, key)
                 columns['.'.join(path)] = _column(values, path, key, where, times.size)
     engine_names = tuple(e.name for e in engines)
-    engines_data = _section(data.get('engines') or {}, ('engines',), where, engine_names)
+    engines_data = _section(data.get('engines') or {}, ('engines',), where, engine_names,
+                            'engine')
     for name, entry in engines_data.items():
         _section(entry, ('engines', name), where, ENGINE_COLUMNS)
         for key, values in entry.items():

@@ -129,7 +129,7 @@ def with_line(err: ScheduleError, document: Any, text: str | None, path: Any) ->
     csv_path = table_path(document, path)
     if csv_path is not None:
         line = 1 if err.row is None else err.row + 2
-        column = '.'.join(err.key[2:] if err.key[:1] in (('modes',), ('engines',)) else
+        column = '.'.join(err.key[1:] if err.key[:1] in (('modes',), ('engines',)) else
                           err.key)
         return f'schedule file {csv_path} line {line}: {column}: {text_of}'
     line = _yaml_line(text, err.key, err.row) if text is not None else None
