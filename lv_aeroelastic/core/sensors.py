@@ -9,7 +9,8 @@ instrument has the usual three error terms, from the sensor's own seed: white no
 density N (discrete standard deviation ``N sqrt(rate)``), a bias random walk of density K
 (increments of standard deviation ``K / sqrt(rate)``) and a turn-on bias drawn once. The
 samples are drawn in order, so the same seed gives the same noise offline and live.
-:func:`apply_fault` adds the injected sensor faults of issue 9.
+:meth:`ImuModel.instrument` saturates and quantizes the readings (docs/model.md 11) and
+:func:`apply_fault` adds the injected sensor faults on top.
 """
 
 from __future__ import annotations
@@ -148,6 +149,25 @@ class ImuModel:
                                                   self.accel_bias)
         return rate + gyro_err, accel + accel_err
 
+    @property
+    def has_effects(self) -> bool:
+        """Whether the instrument saturates or quantizes either signal."""
+        s = self.sensor
+        return bool(s.gyro_range_rad_s or s.gyro_resolution_rad_s or s.accel_range_m_s2
+                    or s.accel_resolution_m_s2)
+
+    def instrument(self, w, a):
+        """
+        Return readings as the instrument publishes them: clamped to +-range, then rounded.
+
+        docs/model.md 11: after noise and bias, each signal is clamped to its range, then
+        rounded to the nearest multiple of its resolution (0: none; ties to even). Floats
+        (the live path) and arrays (offline) give the same bits.
+        """
+        s = self.sensor
+        return (_effect(w, s.gyro_range_rad_s, s.gyro_resolution_rad_s),
+                _effect(a, s.accel_range_m_s2, s.accel_resolution_m_s2))
+
     def vectors(self, gyro, accel) -> tuple[np.ndarray, np.ndarray]:
         """(n, 3) angular velocity and linear acceleration of n readings of the two signals."""
         w = np.zeros((len(gyro), 3))
@@ -162,6 +182,17 @@ class ImuModel:
         row[self.gyro_axis] = gyro
         row[3 + self.accel_axis] = accel
         return row
+
+
+def _effect(x, span: float, step: float):
+    """Clamp x to +-span (0: no range), then round it to a multiple of step (0: none)."""
+    if isinstance(x, float):
+        if span > 0.0:
+            x = min(max(x, -span), span)
+        return float(round(x / step)) * step if step > 0.0 else x
+    if span > 0.0:
+        x = np.clip(x, -span, span)
+    return np.round(x / step) * step if step > 0.0 else x
 
 
 # the largest |bias| (rad/s and m/s^2) and noise factor a fault takes: far beyond any sensor

@@ -159,6 +159,10 @@ class Simulation:
         # the live path (node) samples the IMUs on their grid before every input it applies
         self.collect_imu = False
         self._pending_imu: dict[str, list] = {name: [] for name in self.imus}
+        # readings in transit on the live path: sampled, not yet delivered (docs/model.md 11)
+        self._latency = {name: m.sensor.latency_s for name, m in self.imus.items()
+                         if m.sensor.latency_s > 0.0}
+        self._in_transit: dict[str, list] = {name: [] for name in self._latency}
         self._restart_envelope()
 
     # envelope -----------------------------------------------------------------------------
@@ -398,10 +402,34 @@ class Simulation:
         """
         self._to(t, imu=True)
         out = {}
+        for name, pending in self._delivered(t).items():
+            times, w, a = zip(*pending)
+            out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+        return out
+
+    def _delivered(self, t: float) -> dict[str, list]:
+        """
+        Return each IMU's readings delivered by t, in order: (time_k, w, a) triples.
+
+        A reading sampled at s is delivered at the first call with t >= s + latency_s (within
+        a nanosecond, so a latency of whole frames or ticks lands on its frame); those still
+        in transit wait for a later call.
+        """
+        out = {}
         for name, pending in self._pending_imu.items():
-            if pending:
-                times, w, a = zip(*pending)
-                out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+            delay = self._latency.get(name)
+            if delay is not None:
+                transit = self._in_transit[name]
+                transit.extend(pending)
+                pending.clear()
+                n = 0
+                while n < len(transit) and transit[n][0] + delay <= t + 1e-9:
+                    n += 1
+                if n:
+                    out[name] = transit[:n]
+                    del transit[:n]
+            elif pending:
+                out[name] = pending[:]
                 pending.clear()
         return out
 
@@ -413,11 +441,9 @@ class Simulation:
         """
         self._to(t, imu=True)
         out = {}
-        for name, pending in self._pending_imu.items():
-            if pending:
-                row = self.imus[name].row
-                out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
-                pending.clear()
+        for name, pending in self._delivered(t).items():
+            row = self.imus[name].row
+            out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
         return out
 
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
@@ -432,7 +458,10 @@ class Simulation:
         ``rate``, ``accel``: the bending signals of consecutive samples ((n,) arrays) or of
         one (floats, the live path); see :meth:`ImuModel.measure`.
         """
-        w, a = self.imus[name].measure(rate, accel)
+        model = self.imus[name]
+        w, a = model.measure(rate, accel)
+        if model.has_effects:
+            w, a = model.instrument(w, a)
         one = isinstance(w, float)
         n = 1 if one else w.size
         self._imu_next[name] += n

@@ -48,7 +48,8 @@ class BagRunWriter(RunWriter):
     def __init__(self, folder: str | Path, params, *, vehicle_file: bool = False,
                  sensors: dict | None = None, buffet: bool = False, flight=None,
                  origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
-                 engines: dict | None = None, changes: list | None = None, carried=None):
+                 engines: dict | None = None, changes: list | None = None, carried=None,
+                 latency: dict | None = None):
         self.params = params
         self.engines = dict(engines or {})  # name: thrust T (N), for gimbal_state's T delta
         self.frame_id = params.frame_id
@@ -73,6 +74,8 @@ class BagRunWriter(RunWriter):
         self._joint_layout = None
         self._imu_layouts = {name: imu_layout(frame, cov)
                              for name, (frame, cov) in self.sensors.items()}
+        self.latency = dict(latency or {})   # name: latency_s (docs/model.md 11)
+        self._imu_carry: dict = {}
         self.messages = 0
         self.last_time = None
         self.closed = False
@@ -151,7 +154,8 @@ class BagRunWriter(RunWriter):
                    buffet=sim.solver.buffet is not None, flight=flight, origin_ns=origin_ns,
                    t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
                    engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes,
-                   carried=carried)
+                   carried=carried,
+                   latency={name: model.sensor.latency_s for name, model in sim.imus.items()})
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -205,12 +209,13 @@ class BagRunWriter(RunWriter):
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,
                             lambda a, b: float64_array(buffet[a:b])))
         for name, samples in block.imu.items():
-            if name not in self._imu_layouts or samples.time_s.size == 0:
+            if name not in self._imu_layouts:
                 continue
-            i_ns = _ns(self.origin_ns, samples.time_s)
-            wa = np.hstack([samples.angular_velocity, samples.linear_acceleration])
+            i_ns, wa, log_ns = self._imu_delivered(name, samples, int(t_ns[-1]))
+            if i_ns.size == 0:
+                continue
             layout = self._imu_layouts[name]
-            streams.append(('/' + interface.imu_topic(name), i_ns,
+            streams.append(('/' + interface.imu_topic(name), log_ns,
                             lambda a, b, t=i_ns, v=wa, lay=layout:
                             lay.payload_array(t[a:b], v[a:b])))
         # flow_state: the start state once, then each change at its own time
@@ -224,6 +229,26 @@ class BagRunWriter(RunWriter):
             streams.append(('/flow_state', f_times, lambda a, b, x=texts: x[a:b]))
         streams.append(self._diagnostics(block, t_ns, flows))
         return streams
+
+    def _imu_delivered(self, name: str, samples, last_ns: int) -> tuple:
+        """
+        Return (stamps, readings, log times) of a sensor's readings delivered by last_ns.
+
+        A reading sampled at s is stamped s and logged at s + latency_s, as the node
+        publishes it (docs/model.md 11); one still in transit at the block's end waits for
+        the next block, and one in transit when the run ends is not written (nor published).
+        """
+        stamps = _ns(self.origin_ns, samples.time_s)
+        wa = np.hstack([samples.angular_velocity, samples.linear_acceleration])
+        carry = self._imu_carry.pop(name, None)
+        if carry is not None:
+            stamps, wa = np.concatenate([carry[0], stamps]), np.vstack([carry[1], wa])
+        delay = int(round(self.latency.get(name, 0.0) * 1e9))
+        log_ns = stamps + delay
+        keep = int(np.searchsorted(log_ns, last_ns, side='right'))
+        if keep < stamps.size:
+            self._imu_carry[name] = (stamps[keep:], wa[keep:])
+        return stamps[:keep], wa[:keep], log_ns[:keep]
 
     def _command_stream(self, last_ns: int) -> list:
         """Return the flight's gimbal commands up to last_ns: at their times, with their stamps."""
