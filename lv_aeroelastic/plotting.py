@@ -247,15 +247,26 @@ def _gimbals(output) -> list[str]:
     return [m.group(1) for m in map(_GIMBAL.match, output.extra) if m]
 
 
+def _load_stations(output) -> list[str]:
+    suffix = '_bending_moment_nm'
+    return [name[:-len(suffix)] for name in output.extra if name.endswith(suffix)
+            and f'{name[:-len(suffix)]}_shear_n' in output.extra]
+
+
 def _vehicle_figure(output, title: str, vehicle, params, inputs: dict):
     sensors = _sensors(output)
     gimbals = [g for g in _gimbals(output) if _has_signal(output.extra[f'gimbal_{g}_rad'])]
+    stations = [s for s in _load_stations(output)
+                if _has_signal(output.extra[f'{s}_bending_moment_nm'])
+                or _has_signal(output.extra[f'{s}_shear_n'])]
     bending = _bag_bending(output, vehicle, sensors)
     imu = [f'{s}_{kind}' for s in sensors for kind in ('rate', 'accel')
            if _imu_has_signal(output, s, kind, bending.get(s))]
     forces = _has_signal(output.force) or _has_signal(output.extra.get('buffet_force', ()))
     names = (['fairing_deflection', 'modes'] + imu + (['forces'] if forces else [])
-             + (['gimbal'] if gimbals else []) + (['flight'] if inputs else []))
+             + (['gimbal'] if gimbals else [])
+             + (['bending_moment', 'shear'] if stations else [])
+             + (['flight'] if inputs else []))
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(12, 1.9 * len(names) + 2.2),
                              gridspec_kw={'height_ratios': [1.8] + [1] * (len(names) - 1)})
     axes = np.atleast_1d(axes)
@@ -284,6 +295,16 @@ def _vehicle_figure(output, title: str, vehicle, params, inputs: dict):
                   color=f'C{i}', label=engine)
         axis.set_ylabel('gimbal (deg)')
         axis.legend(loc='upper left', fontsize=7)
+    if stations:
+        for panel, column, label in (
+                ('bending_moment', '_bending_moment_nm', 'bending moment (N m)'),
+                ('shear', '_shear_n', 'shear (N)')):
+            axis = panels[panel]
+            for i, station in enumerate(stations):
+                _line(axis, t, output.extra[station + column], lw=0.8, color=f'C{i}',
+                      label=station)
+            axis.set_ylabel(label)
+            axis.legend(loc='upper left', fontsize=7, title='load stations', title_fontsize=7)
     if inputs:
         _flight_panel(panels['flight'], inputs, params)
     axes[-1].set_xlabel('time (s)')
