@@ -44,7 +44,7 @@ engine's delta, delta' and T delta at ``rate_hz``. ``flight`` makes the node pla
 its own clock ('' keeps the topics; ``default``, a CSV or bag path; ``none`` keeps the vehicle
 in the regime). ``lockstep:=true`` (:mod:`lv_aeroelastic.ros.lockstep`) makes the node own
 time: frames of 1 / ``lockstep_rate_hz``, each integrated once the flight software's command
-stamped at its start has arrived. ``duration_s`` ends the run (the bag is closed).
+stamped in it has arrived. ``duration_s`` ends the run (the bag is closed).
 
 With ``managed:=true`` the node is a lifecycle node (:mod:`lv_aeroelastic.ros.managed`); the
 logic is the one :class:`Runtime` either way.
@@ -162,6 +162,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self.flight = None          # the flight the node plays itself (parameter flight)
         self.engines: list[str] = []
         self.lockstep = None
+        self.imu_sent: dict | None = None   # lockstep: the IMU payloads sent in a frame
         self.done = False
 
     # configuration ------------------------------------------------------------------------
@@ -221,6 +222,7 @@ class Runtime(NodeInputs, NodeOutputs):
                                   else ''))
 
     def _reset_state(self) -> None:
+        self.done = False   # a configure after a finished run runs again
         self.t0_ns: int | None = None
         self._latest = [math.nan, 0.0]
         self._pending: dict[int, Float64] = {}
@@ -337,6 +339,8 @@ class Runtime(NodeInputs, NodeOutputs):
         if self.lockstep is None:  # in lockstep the frames advance time, not a timer
             self.timer = self.node.create_timer(1.0 / self.params.rate_hz, self._tick)
         self.active = True
+        if self.lockstep is not None:   # the open frame offered again, a held answer taken
+            self.lockstep.resume()
 
     def deactivate(self) -> None:
         """Stop the timer, inputs and recording; the simulation state is kept."""
