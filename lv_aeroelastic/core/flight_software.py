@@ -10,11 +10,12 @@ notch discretization.
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import Any, Mapping
 
 from .frequency_response import Controller
-from .params import check_keys, ParamSpec
+from .params import check_keys, check_table, ParamSpec
 from ..errors import ParameterError
 
 NODE_NAME = 'flight_software_example'
@@ -39,6 +40,19 @@ FSW_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('imu_rate_hz', float, 400.0, 'Hz', "the sensor's reading rate: the filter is "
               'discretized at it, lockstep frames wait for the reading on its grid',
               1.0, 100000.0, group='node', live=False),
+    # docs/model.md 11: the sensor's transport delay, and a notch scheduled over flight time
+    ParamSpec('imu_latency_s', float, 0.0, 's', "the sensor's latency_s: in lockstep frame t_j "
+              'is answered from the readings delivered by then (stamped <= t_j - latency)',
+              0.0, 10.0, group='node', live=False),
+    ParamSpec('notch_schedule_time_s', tuple, (), 's',
+              'flight times of the notch schedule (increasing; empty: notch_frequency_hz)',
+              -1e6, 1e6, group='node', live=False),
+    ParamSpec('notch_schedule_frequency_hz', tuple, (), 'Hz',
+              'notch centre frequency at those flight times (linear, held at the ends)',
+              0.01, 1000.0, group='node', live=False),
+    ParamSpec('flight_time_offset_s', float, 0.0, 's',
+              'flight time of the first reading (flight time = stamp + this)', -1e6, 1e6,
+              group='node', live=False),
 )
 FSW_SPEC_BY_NAME = {spec.name: spec for spec in FSW_SPECS}
 
@@ -71,7 +85,48 @@ def fsw_values(values: Mapping[str, Any], where: str = NODE_NAME) -> dict[str, A
             out[spec.name] = spec.check(values.get(spec.name, spec.default))
         except ParameterError as err:
             raise ParameterError(f'{where}: {err}') from None
+    try:
+        NotchSchedule.from_values(out)
+    except ParameterError as err:
+        raise ParameterError(f'{where}: {err}') from None
     return out
+
+
+class NotchSchedule:
+    """
+    The notch centre frequency over flight time: linear between rows, held at the ends.
+
+    Flight time tau = t + ``flight_time_offset_s``, t the reading's time from the run's start
+    (docs/model.md 11). Without rows the frequency is ``notch_frequency_hz`` throughout.
+    """
+
+    def __init__(self, times: tuple, frequencies: tuple, offset_s: float = 0.0):
+        self.times, self.frequencies, self.offset_s = tuple(times), tuple(frequencies), offset_s
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> 'NotchSchedule | None':
+        """Return the schedule of checked parameters, None without one; refuse a bad one."""
+        times, freqs = values['notch_schedule_time_s'], values['notch_schedule_frequency_hz']
+        if not times and not freqs:
+            return None
+        check_table('notch_schedule_time_s', times, 'notch_schedule_frequency_hz', freqs)
+        if not values['notch']:
+            raise ParameterError('notch_schedule_time_s: a notch schedule needs notch:=true')
+        for f in freqs:   # every frequency must be below the Nyquist frequency
+            notch_coefficients(f, values['notch_depth'], values['notch_width'],
+                               values['imu_rate_hz'])
+        return cls(times, freqs, values['flight_time_offset_s'])
+
+    def frequency_hz(self, t_s: float) -> float:
+        """The notch frequency at time t_s from the run's start (flight time t_s + offset)."""
+        tau, times, freqs = t_s + self.offset_s, self.times, self.frequencies
+        if tau <= times[0]:
+            return freqs[0]
+        if tau >= times[-1]:
+            return freqs[-1]
+        k = bisect.bisect_right(times, tau) - 1
+        share = (tau - times[k]) / (times[k + 1] - times[k])
+        return freqs[k] + share * (freqs[k + 1] - freqs[k])
 
 
 def controller(values: Mapping[str, Any]) -> Controller:

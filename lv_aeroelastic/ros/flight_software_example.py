@@ -69,7 +69,8 @@ from sensor_msgs.msg import Imu, JointState
 
 from .main import run
 from .parameters import declare
-from ..core.flight_software import FSW_SPECS, NODE_NAME, notch_coefficients
+from ..core.flight_software import FSW_SPECS, fsw_values, NODE_NAME, notch_coefficients, \
+    NotchSchedule
 from ..errors import ParameterError
 from ..storage import inputs, topics
 from ..storage.cdr_layouts import clock_ns, command_layout, imu_angular_velocity
@@ -108,13 +109,18 @@ class FlightSoftwareExample(Node):
             declared = declare(self, FSW_SPECS)
         except rclpy.exceptions.ParameterException as err:
             raise ParameterError(str(err)) from None
-        by_name = {spec.name: spec for spec in FSW_SPECS}
-        p = {name: by_name[name].check(value) for name, value in declared.items()}
+        p = fsw_values(declared)
         self.axis, self.gain = 'xyz'.index(p['axis']), p['gain']
         self.engine = p['engine']
         self.rate_hz = p['imu_rate_hz']
         self.filter = Biquad.notch(p['notch_frequency_hz'], p['notch_depth'],
                                    p['notch_width'], self.rate_hz) if p['notch'] else None
+        # docs/model.md 11: the notch follows flight time; the latency shifts what is due
+        self.schedule = NotchSchedule.from_values(p)
+        self.notch_shape = (p['notch_depth'], p['notch_width'])
+        self.notch_hz = p['notch_frequency_hz']
+        self.origin_ns = None          # the stamp of the first reading: t = 0 of the run
+        self.latency_ns = int(round(p['imu_latency_s'] * 1e9))
         self.command = 0.0
         self.last_reading_ns = -1
         self.lockstep = False
@@ -135,7 +141,8 @@ class FlightSoftwareExample(Node):
         self.create_subscription(Clock, '/clock', self._on_clock, reliable, raw=True)
         self.get_logger().info(
             f'rate loop on imu/{p["imu"]} angular_velocity.{p["axis"]}, gain {self.gain:g} '
-            f'rad/(rad/s), ' + (f'notch at {p["notch_frequency_hz"]:g} Hz' if self.filter
+            f'rad/(rad/s), ' + (('notch scheduled over flight time' if self.schedule else
+                                 f'notch at {p["notch_frequency_hz"]:g} Hz') if self.filter
                                 else 'no filter') + f', commanding {self.engine or "nothing"}')
 
     def _on_reading(self, data: bytes) -> None:
@@ -159,18 +166,31 @@ class FlightSoftwareExample(Node):
         self.last_reading_ns = t_ns
         self.readings += 1
         omega = rates[self.axis]
+        if self.schedule is not None:
+            self._schedule_notch(t_ns)
         self.command = self.gain * (self.filter.step(omega) if self.filter else omega)
         if not self.lockstep:
             self._publish(t_ns)
             return
         self._answer_frames()
-        if self.frame_step_ns and t_ns == self.last_frame_ns + self.frame_step_ns and \
-                t_ns > self.answered_ns:
+        acts_ns = t_ns + self.latency_ns   # the frame this reading is delivered in
+        if self.frame_step_ns and acts_ns == self.last_frame_ns + self.frame_step_ns and \
+                acts_ns > self.answered_ns:
             # this reading lands on the next frame: its answer needs nothing more, so it
-            # goes now instead of after that frame's /clock (the node takes it once the
-            # frame is open: a shorter frame, the same command and stamp, the same bits)
-            self._publish(t_ns)
-            self.answered_ns = t_ns
+            # goes now instead of after that frame's /clock (the node holds it for that
+            # frame: a shorter frame, the same command and stamp, the same bits)
+            self._publish(acts_ns)
+            self.answered_ns = acts_ns
+
+    def _schedule_notch(self, t_ns: int) -> None:
+        """Move the notch to its frequency at this reading's flight time (state kept)."""
+        if self.origin_ns is None:
+            self.origin_ns = t_ns
+        f = self.schedule.frequency_hz((t_ns - self.origin_ns) * 1e-9)
+        if f != self.notch_hz:
+            self.notch_hz = f
+            b0, b1, b2, a1, a2 = notch_coefficients(f, *self.notch_shape, self.rate_hz)
+            self.filter.b, self.filter.a = (b0, b1, b2), (a1, a2)
 
     def _on_clock(self, data: bytes) -> None:
         t_ns = clock_ns(data)
@@ -192,6 +212,7 @@ class FlightSoftwareExample(Node):
         if self.filter is not None:
             self.filter.x1 = self.filter.x2 = self.filter.y1 = self.filter.y2 = 0.0
         self.command = 0.0
+        self.origin_ns = None
         self.last_reading_ns = self.answered_ns = self.last_frame_ns = -1
         self.frames, self.frame_step_ns = [], None
         behind, self._behind = self._behind, None
@@ -199,8 +220,13 @@ class FlightSoftwareExample(Node):
             self._take(*behind)
 
     def _due_ns(self, t_ns: int) -> int:
-        """Stamp of the last IMU grid time <= t_ns (readings at k / imu_rate_hz from 0)."""
-        k = math.floor(t_ns * self.rate_hz / 1e9 + 1e-6)
+        """
+        Stamp of the last reading delivered by frame t_ns: the last IMU grid time <= t_ns - L.
+
+        Readings are at k / imu_rate_hz from 0, each delivered ``imu_latency_s`` = L later; a
+        frame before the first delivery is due nothing (answered with the held command).
+        """
+        k = math.floor((t_ns - self.latency_ns) * self.rate_hz / 1e9 + 1e-6)
         return int(round(k * 1e9 / self.rate_hz))
 
     def _answer_frames(self) -> None:

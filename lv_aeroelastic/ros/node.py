@@ -307,7 +307,8 @@ class Runtime(NodeInputs, NodeOutputs):
             covariances = imu_covariances(model.gyro_variance, model.accel_variance)
             topic = interface.imu_topic(name)
             self._imu_out[name] = (self.pubs[topic], self.names[topic],
-                                   imu_layout(model.sensor.frame_id, covariances).packer())
+                                   imu_layout(model.sensor.frame_id, covariances).packer(),
+                                   int(round(model.sensor.latency_s * 1e9)))
         self._load_out = []   # per load station: publisher, name, packer, moment, shear rows
         if loads:
             moment, shear = self.sim.vehicle.load_matrices()

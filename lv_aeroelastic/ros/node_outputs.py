@@ -134,7 +134,12 @@ class NodeOutputs:
             self._send(pub, name, pack(now_ns, [m, v]), now_ns, matched)
 
     def _publish_imu(self, readings: dict, now_ns: int) -> None:
-        """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
+        """
+        Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh.
+
+        A sensor with a latency delivers its readings later (Simulation.take_imu_rows); each is
+        recorded at its delivery time, stamp + latency_s.
+        """
         timeout_ns = self.params.input_timeout_s * 1e9
         t0_ns = self.t0_ns
         send = self._send
@@ -143,11 +148,12 @@ class NodeOutputs:
             rigid_ns = self._rigid_ns.get(name)
             if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
                 continue  # the rigid overlay is in charge of this sensor
-            pub, record_name, pack = self._imu_out[name]
+            pub, record_name, pack, delay_ns = self._imu_out[name]
             for t, values in samples:  # Simulation.take_imu_rows: (t, [w_xyz, a_xyz]) floats
                 t_ns = t0_ns + int(round(t * 1e9))
                 data = pack(t_ns, values)
-                send(pub, record_name, data, t_ns)
+                # recorded at its delivery s + latency (docs/model.md 11), as offline bags are
+                send(pub, record_name, data, t_ns + delay_ns)
                 if sent is not None:
                     sent.setdefault(name, []).append((pub, data))
 
