@@ -18,7 +18,8 @@ READERS = ['ros/node.py', 'ros/replay.py', 'cli.py', 'storage/run_bag.py',
 
 def test_rows():
     names = [spec.name for spec in inputs.INPUTS]
-    assert names == ['mach', 'angle_of_attack', 'gimbal_command', 'faults', 'rigid_imu']
+    assert names == ['mach', 'angle_of_attack', 'gimbal_command', 'faults', 'rigid_imu',
+                     'altitude', 'dynamic_pressure']
     assert len({spec.topic for spec in inputs.INPUTS}) == len(names)
     assert inputs.GIMBAL_COMMAND.type_name == 'sensor_msgs/msg/JointState'
     # lockstep applies a command from its stamp; Float64 inputs have none, so none in lockstep

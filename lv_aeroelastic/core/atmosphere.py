@@ -58,7 +58,7 @@ def pressure_pa(altitude_m):
 
 
 def dynamic_pressure_pa(mach, altitude_m):
-    """qbar = (gamma / 2) p(h) M^2 (Pa), for floats or arrays."""
+    """Return qbar = (gamma / 2) p(h) M^2 (Pa), for floats or arrays."""
     p = pressure_pa(altitude_m)
     return 0.5 * GAMMA * p * np.asarray(mach, dtype=float) ** 2 if not isinstance(p, float) \
         else 0.5 * GAMMA * p * float(mach) ** 2
@@ -98,7 +98,7 @@ class DynamicPressure:
 
     @property
     def qbar_pa(self) -> float:
-        """The dynamic pressure now (NaN before any altitude or qbar input)."""
+        """Return the dynamic pressure now (NaN before any altitude or qbar input)."""
         if not math.isnan(self.given_pa):
             return self.given_pa
         if math.isnan(self.altitude_m):
@@ -108,7 +108,7 @@ class DynamicPressure:
 
     @property
     def force_scale(self) -> float:
-        """qbar / qbar_ref; 1 without a reference or before any altitude or qbar input."""
+        """Return qbar / qbar_ref: 1 without a reference or before any altitude or qbar input."""
         if self.reference_pa <= 0.0 or not self.known:
             return 1.0
         return self.qbar_pa / self.reference_pa
@@ -127,10 +127,19 @@ def dynamic_pressure_column(mach: np.ndarray, altitude_m: np.ndarray | None,
     """
     Return a flight's qbar per sample: the given column, else from Mach and altitude, else None.
 
-    Offline (a flight CSV): ``dynamic_pressure_pa`` wins over ``altitude_m``.
+    ``dynamic_pressure_pa`` wins over ``altitude_m`` where both are given; NaN marks a sample
+    before any value of its column (a bag whose altitude starts after its Mach), and a
+    sample with neither is NaN (no qbar yet).
     """
-    if given_pa is not None:
-        return np.asarray(given_pa, dtype=float)
+    if given_pa is None and altitude_m is None:
+        return None
+    mach = np.asarray(mach, dtype=float)
+    out = np.full(mach.shape, np.nan)
     if altitude_m is not None:
-        return dynamic_pressure_pa(np.asarray(mach, dtype=float), altitude_m)
-    return None
+        h = np.asarray(altitude_m, dtype=float)
+        known = np.isfinite(h)
+        out[known] = dynamic_pressure_pa(mach[known], h[known])
+    if given_pa is not None:
+        given = np.asarray(given_pa, dtype=float)
+        out = np.where(np.isfinite(given), given, out)
+    return out

@@ -76,6 +76,12 @@ def simulation_status(simulation, extra: dict | None = None):
         # each mode's amplitude sqrt(q^2 + (q'/w)^2), the solver tracks only the fairing's
         for mode, q, qd, w in zip(vehicle.modes, s.q, s.qd, s.system.omega):
             state[f'amplitude_{mode.name}'] = math.hypot(q, qd / w)
+    # docs/model.md 11: flight time, qbar and the force scale (1, and why, before any input)
+    dp = simulation.dynamic_pressure
+    state['flight_time_s'] = simulation.flight_time
+    state['dynamic_pressure_pa'] = dp.qbar_pa
+    state['force_scale'] = dp.force_scale
+    state['dynamic_pressure'] = dp.describe()
     for name, fault in simulation.sensor_faults.items():
         state[f'fault_{name}'] = fault.kind + (f':{fault.value:g}' if fault.kind in (
             'bias', 'noise') else '')

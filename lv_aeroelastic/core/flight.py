@@ -44,6 +44,8 @@ class Flight:
     command_time_s: np.ndarray | None = None
     command_stamp_ns: np.ndarray | None = None
     always_active: bool = False
+    altitude_m: np.ndarray | None = None            # per sample, docs/model.md 11
+    dynamic_pressure_pa: np.ndarray | None = None   # per sample; wins over altitude_m
 
     def __post_init__(self):
         self.time_s = np.asarray(self.time_s, dtype=float)
@@ -64,6 +66,39 @@ class Flight:
                 raise FlightError(f'{self.source}: sample {i + 1} (t={self.time_s[i]:g} s): '
                                   f'{err}') from None
         self._check_commands()
+        self._check_atmosphere()
+
+    def _check_atmosphere(self) -> None:
+        """
+        Refuse an altitude outside the atmosphere or a negative qbar, naming the sample.
+
+        NaN is "no value yet" (a bag's topic that starts later); a CSV never holds one.
+        """
+        from .atmosphere import check_altitude, check_dynamic_pressure
+        for name, check in (('altitude_m', check_altitude),
+                            ('dynamic_pressure_pa', check_dynamic_pressure)):
+            values = getattr(self, name)
+            if values is None:
+                continue
+            values = np.asarray(values, dtype=float)
+            setattr(self, name, values)
+            if values.shape != self.time_s.shape:
+                raise FlightError(f'{self.source}: {name} has {values.size} values for '
+                                  f'{self.time_s.size} samples')
+            for i, value in enumerate(values.tolist()):
+                if math.isnan(value):
+                    continue   # before the column's first value (a bag): no input yet
+                try:
+                    check(value)
+                except InputError as err:
+                    raise FlightError(f'{self.source}: sample {i + 1} (t={self.time_s[i]:g} s): '
+                                      f'{name}: {err}') from None
+
+    @property
+    def dynamic_pressure(self) -> np.ndarray | None:
+        """Return qbar per sample (Pa): the given column, else from Mach and altitude, else None."""
+        from .atmosphere import dynamic_pressure_column
+        return dynamic_pressure_column(self.mach, self.altitude_m, self.dynamic_pressure_pa)
 
     def _check_commands(self) -> None:
         """Refuse command columns of the wrong length, out of order or not finite."""

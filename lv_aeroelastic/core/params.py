@@ -220,6 +220,10 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('thrust_scale', float, 1.0, '',
               "every engine's thrust_n times this factor (throttling), from the next segment",
               0.0, 2.0),
+    # a whole ascent (docs/model.md 11): flight time = t + this, for the vehicle's schedule
+    ParamSpec('flight_time_offset_s', float, 0.0, 's',
+              'flight time at the start of the run (flight time = t + this; 0: lift-off)',
+              -1e6, 1e6, live=False),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in SPECS}

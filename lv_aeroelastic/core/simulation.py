@@ -24,6 +24,7 @@ import numpy as np
 
 from . import analytic
 from .actuator import GimbalState
+from .atmosphere import DynamicPressure
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
@@ -172,6 +173,10 @@ class Simulation:
         self.t0 = t0
         self.mach = math.nan
         self.aoa_rad = 0.0
+        # docs/model.md 11: qbar from altitude (or given) and the force scale it gives; the
+        # solver does not scale F0 or the buffet by it yet: reported, recorded, not applied
+        self.dynamic_pressure = DynamicPressure(self.vehicle.reference_dynamic_pressure_pa)
+        self._qbar_track = None   # offline: (times, qbar) of the flight, held per sample
         self._engine_index = {e.name: k for k, e in enumerate(self.vehicle.engines)}
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
@@ -243,10 +248,24 @@ class Simulation:
         was = self.regime.active
         active = self.regime.update(mach, aoa_rad)
         self.mach, self.aoa_rad = mach, aoa_rad
+        self.dynamic_pressure.set_mach(mach)
         self.solver.set_inputs(active, math.degrees(aoa_rad), mach)
         if active != was:
             self._switch_envelope(t)
         return active != was
+
+    def apply_altitude(self, altitude_m: float) -> None:
+        """Hold a geometric altitude (m); InputError outside the atmosphere, nothing changed."""
+        self.dynamic_pressure.set_altitude(altitude_m)
+
+    def apply_dynamic_pressure(self, qbar_pa: float) -> None:
+        """Hold a dynamic pressure given directly (Pa; wins over altitude); InputError if < 0."""
+        self.dynamic_pressure.set_dynamic_pressure(qbar_pa)
+
+    @property
+    def flight_time(self) -> float:
+        """Flight time now: t + flight_time_offset_s (docs/model.md 11)."""
+        return self.solver.t + self.params.flight_time_offset_s
 
     @property
     def engine_names(self) -> tuple[str, ...]:
@@ -528,6 +547,7 @@ class Simulation:
             keep = flight.time_s + self.t0 <= t_last
             events += [(t, 0, (m, a)) for t, m, a in zip(flight.time_s[keep] + self.t0,
                                                          flight.mach[keep], flight.aoa_rad[keep])]
+            self._track_atmosphere(flight, keep)
         events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
         if flight is not None and flight.commands:
             events += self._command_events(flight, t_last)
@@ -541,6 +561,20 @@ class Simulation:
                     progress(float(chunk[-1] - self.t0))
         finally:
             self.collect_imu = live
+
+    def _track_atmosphere(self, flight: Flight, keep: np.ndarray) -> None:
+        """Take a flight's altitude and qbar columns: the run's qbar column, its last values."""
+        qbar = flight.dynamic_pressure
+        if qbar is None:
+            return
+        self._qbar_track = (flight.time_s + self.t0, qbar)
+        if keep.any():   # the values held at the run's end (diagnostics, summary)
+            k = int(np.flatnonzero(keep)[-1])
+            for column, take in ((flight.altitude_m, self.dynamic_pressure.set_altitude),
+                                 (flight.dynamic_pressure_pa,
+                                  self.dynamic_pressure.set_dynamic_pressure)):
+                if column is not None and math.isfinite(column[k]):
+                    take(float(column[k]))
 
     def _command_events(self, flight: Flight, t_last: float) -> list:
         """Return the flight's gimbal commands as block events, checked against the engines."""
@@ -648,6 +682,10 @@ class Simulation:
             extra.update(station_loads(v, pick['q']))
         if self.solver.buffet is not None:
             extra['buffet_force'] = pick['buffet'] / v.force_unit_n
+        if self._qbar_track is not None:   # held from each flight sample; NaN before the first
+            times, qbar = self._qbar_track
+            k = np.searchsorted(times, out_times, side='right') - 1
+            extra['dynamic_pressure_pa'] = np.where(k >= 0, qbar[np.maximum(k, 0)], np.nan)
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n

@@ -229,7 +229,9 @@ class Runtime(NodeInputs, NodeOutputs):
         self._last_ns = 0
         self._mach_stamp_ns: int | None = None
         self.counters = {'ticks': 0, 'tick_overruns': 0, 'dropped_inputs': 0,
-                         'stale_input_exits': 0, 'rigid_inputs': 0}
+                         'stale_input_exits': 0, 'rigid_inputs': 0,
+                         'dropped_atmosphere_inputs': 0}
+        self._pending_atmosphere: dict = {}   # altitude / qbar before t0: recorded at t0
         self._stale = False
         self._last_tick_wall = None
         self._last_flow = None
@@ -268,6 +270,9 @@ class Runtime(NodeInputs, NodeOutputs):
             subs = [node.create_subscription(
                 Float64, spec.topic, lambda msg, i=i: self._take_input(i, msg), self.input_qos)
                 for i, spec in enumerate(inputs.FLIGHT_INPUTS)]
+            subs += [node.create_subscription(
+                Float64, spec.topic, lambda msg, spec=spec: self._take_atmosphere(spec, msg),
+                self.input_qos) for spec in inputs.ATMOSPHERE_INPUTS]
         # commands are reliable: a lost one would hold the previous angle a frame longer
         self.command_sub = node.create_subscription(
             JointState, inputs.GIMBAL_COMMAND.topic, self._on_command, max(depth, 100),
@@ -283,6 +288,7 @@ class Runtime(NodeInputs, NodeOutputs):
         rigid = [inputs.RIGID_IMU.topic_of(name) for name in sensors]
         self.names = {name: node.resolve_topic_name(name) for name in (
             *(spec.topic for spec in inputs.FLIGHT_INPUTS), inputs.GIMBAL_COMMAND.topic,
+            *(spec.topic for spec in inputs.ATMOSPHERE_INPUTS),
             *rigid, *self.outputs, interface.FAULTS)}
         # the tick's publishing order and CDR packers, resolved once (node_outputs.py)
         floats = ['displacement', 'force', 'envelope', 'amplitude']
@@ -372,6 +378,12 @@ class Runtime(NodeInputs, NodeOutputs):
 
     def close(self) -> None:
         """Finish the recording (summary, metadata.yaml); safe to call twice."""
+        dropped = self.counters.get('dropped_atmosphere_inputs', 0)
+        if dropped:   # counted, never logged one by one: said once at the end
+            print(f'{NODE_NAME}: dropped {dropped} altitude or dynamic_pressure inputs '
+                  '(outside the standard atmosphere, or a negative or non-finite qbar)',
+                  file=sys.stderr)
+            self.counters['dropped_atmosphere_inputs'] = 0
         if self.live is not None:
             self.live.close()
             self.live = None
@@ -517,7 +529,7 @@ class Runtime(NodeInputs, NodeOutputs):
         """Declare every topic recorded or served on ``sink`` (Recorder, LiveView)."""
         # the inputs as the table records them (faults: latched, with the outputs)
         sensor_qos, depth = self.params.sensor_qos, self.input_qos.depth
-        for spec in (*inputs.FLIGHT_INPUTS, inputs.GIMBAL_COMMAND):
+        for spec in (*inputs.FLIGHT_INPUTS, inputs.GIMBAL_COMMAND, *inputs.ATMOSPHERE_INPUTS):
             sink.add_topic(self.names[spec.topic], spec.type_name, spec.qos(sensor_qos, depth))
         for name in self.sim.imus:
             sink.add_topic(self.names[inputs.RIGID_IMU.topic_of(name)],
@@ -618,6 +630,9 @@ class Runtime(NodeInputs, NodeOutputs):
             self._record(self.names[inputs.FLIGHT_INPUTS[index].topic], msg, now_ns)
             if index == 0:
                 self._mach_stamp_ns = now_ns
+        for name, msg in self._pending_atmosphere.items():
+            self._record(self.names[inputs.INPUT_BY_NAME[name].topic], msg, now_ns)
+        self._pending_atmosphere.clear()
         self._publish_faults(0.0, dict(self._startup), now_ns)
 
     def _tick(self) -> None:

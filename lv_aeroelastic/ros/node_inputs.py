@@ -56,6 +56,42 @@ class NodeInputs:
             self._stale = False
         self._record(self.names[spec.topic], msg, now_ns)
 
+    def _take_atmosphere(self, spec, msg: Float64) -> None:
+        """
+        Take an altitude or a dynamic pressure from its topic (docs/model.md 11), held.
+
+        A value outside the atmosphere or a negative qbar is dropped and counted (in
+        ``/diagnostics`` and once at the end), not logged per message: a bad stream at 100 Hz
+        would flood the log.
+        """
+        if not self.active:
+            return
+        take = self.sim.apply_altitude if spec is inputs.ALTITUDE else \
+            self.sim.apply_dynamic_pressure
+        try:
+            take(msg.data)
+        except InputError:
+            self.counters['dropped_atmosphere_inputs'] += 1
+            return
+        if self.t0_ns is None:
+            self._pending_atmosphere[spec.name] = msg
+            return
+        self._record(self.names[spec.topic], msg, self._arrival_ns())
+
+    def _play_atmosphere(self, i: int, t_ns: int) -> None:
+        """Apply and record the own flight's altitude and qbar of sample i, if it has them."""
+        flight = self.flight
+        for spec in inputs.ATMOSPHERE_INPUTS:
+            column = getattr(flight, spec.csv_columns[0])
+            if column is None:
+                continue
+            value = float(column[i])   # checked with the flight
+            if spec is inputs.ALTITUDE:
+                self.sim.apply_altitude(value)
+            else:
+                self.sim.apply_dynamic_pressure(value)
+            self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+
     def _arrival_ns(self) -> int:
         """
         Return the time an input arriving now applies from, with the node's flight played to it.
@@ -90,6 +126,8 @@ class NodeInputs:
                 self._publish_flow(self.t0_ns + t_ns)
             for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
                 self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+            if flight.altitude_m is not None or flight.dynamic_pressure_pa is not None:
+                self._play_atmosphere(i, t_ns)
 
     def _on_command(self, data: bytes) -> None:
         """

@@ -3,6 +3,10 @@
 """
 ``flight_replay``: publish a flight's Mach and angle of attack at its recorded timing.
 
+A flight with altitude or dynamic pressure (a CSV's ``altitude_m``, ``dynamic_pressure_pa``, a
+bag's ``altitude``, ``dynamic_pressure``) has them published with each sample, on the inputs
+table's topics (docs/model.md 11).
+
 The flight is a CSV, an MCAP file or a bag (:mod:`lv_aeroelastic.storage.flights`; default:
 the embedded 1 g transonic pass). Samples go out at their recorded times scaled by ``rate``
 (2.0 = twice as fast), reliable, on the relative topics ``mach`` and ``angle_of_attack``
@@ -29,6 +33,7 @@ Replay control, for stopping a vehicle mid-pass:
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -48,7 +53,7 @@ from .parameters import declare, ros_value
 from ..core.params import ParamSpec, SPEC_BY_NAME as NODE_SPECS
 from ..errors import FlightError, ParameterError, RecordingError
 from ..storage.flights import read_flight
-from ..storage.inputs import ANGLE_OF_ATTACK, MACH
+from ..storage.inputs import ANGLE_OF_ATTACK, ATMOSPHERE_INPUTS, MACH
 from ..storage.topics import FLOAT64, qos_profile
 
 NODE_NAME = 'flight_replay'
@@ -134,6 +139,11 @@ class FlightReplay(Node):
         # finds every sample still in this side's history when it asks for it again
         self.mach_pub = self.create_publisher(Float64, MACH.topic, SAMPLE_DEPTH)
         self.aoa_pub = self.create_publisher(Float64, ANGLE_OF_ATTACK.topic, SAMPLE_DEPTH)
+        # docs/model.md 11: the flight's altitude and qbar columns, when it has them
+        self.atmosphere = [(self.create_publisher(Float64, spec.topic, SAMPLE_DEPTH),
+                            getattr(self.flight, spec.csv_columns[0]))
+                           for spec in ATMOSPHERE_INPUTS
+                           if getattr(self.flight, spec.csv_columns[0]) is not None]
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10) \
             if self.publish_clock else None
         self.create_service(Trigger, 'pause', self._on_pause)
@@ -215,6 +225,9 @@ class FlightReplay(Node):
                 Float64(data=float(self.flight.aoa_rad[i]))
             self.mach_pub.publish(mach)
             self.aoa_pub.publish(aoa)
+            for pub, column in self.atmosphere:
+                if math.isfinite(column[i]):   # NaN: a bag's topic not started yet
+                    pub.publish(Float64(data=float(column[i])))
             if self.live is not None:
                 self._serve(((self.mach_pub, mach), (self.aoa_pub, aoa)), elapsed)
             self.published += 1

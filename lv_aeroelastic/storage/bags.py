@@ -500,7 +500,9 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
     lv_aeroelastic recorded keeps its time origin (the node's start), so a replay through
     ``simulate --flight`` lines up with the recorded outputs.
     """
-    wanted = {mach_topic.lstrip('/'), aoa_topic.lstrip('/')}
+    from . import inputs
+    extra = {spec.bag_topic: spec for spec in inputs.ATMOSPHERE_INPUTS}
+    wanted = {mach_topic.lstrip('/'), aoa_topic.lstrip('/'), *extra}
     try:   # only the candidates' messages are kept: a long recording is mostly outputs
         contents = read_bag(path, lambda t: any(t.lstrip('/') == w or t.endswith('/' + w)
                                                 for w in wanted))
@@ -519,12 +521,29 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
             raise FlightError(f'{path}: {name} is {contents.types[name]}, '
                               'expected std_msgs/msg/Float64')
     decode = Decoder(contents)
-    streams = {mach_name: [], aoa_name: []}
+    held = {name: _match(set(contents.types), name) for name in extra}
+    held = {k: v for k, v in held.items() if v is not None and msgdefs.normalize(
+        contents.types[v]) == 'std_msgs/msg/Float64'}
+    streams = {mach_name: [], aoa_name: [], **{v: [] for v in held.values()}}
     for topic, log_ns, _, data in contents.messages:
         if topic in streams:
             streams[topic].append((log_ns, float(decode(topic, data).data)))
     origin = read_origin(contents.file)
-    return merge_topics(streams[mach_name], streams.get(aoa_name) or [], str(path), origin)
+    flight = merge_topics(streams[mach_name], streams.get(aoa_name) or [], str(path), origin)
+    columns = {extra[k].csv_columns[0]: _held_at(streams[v], flight)
+               for k, v in held.items() if streams[v]}
+    return dataclasses.replace(flight, **columns) if columns else flight
+
+
+def _held_at(stream: list, flight: Flight) -> np.ndarray:
+    """A (log ns, value) stream held at the flight's sample times (NaN before its first)."""
+    import numpy as np
+    times = np.array([t for t, _ in stream], dtype=np.int64)
+    values = np.array([v for _, v in stream], dtype=float)
+    origin = flight.origin_ns or 0
+    at = origin + np.round(flight.time_s * 1e9).astype(np.int64)
+    k = np.searchsorted(times, at, side='right') - 1
+    return np.where(k >= 0, values[np.maximum(k, 0)], np.nan)
 
 
 def read_origin(mcap_file: Path) -> int | None:

@@ -220,9 +220,19 @@ def is_bag(path: str | Path) -> bool:
 
 
 def _with_commands(flight: Flight, extra: dict) -> tuple[Flight, dict]:
-    """Return a CSV flight with its ``gimbal_<engine>_rad`` columns as held commands (MODEL 10)."""
+    """
+    Return a CSV flight with its ``gimbal_<engine>_rad`` columns as held commands (MODEL 10).
+
+    And its ``altitude_m`` and ``dynamic_pressure_pa`` columns (the inputs table's atmosphere
+    rows, docs/model.md 11), checked sample by sample.
+    """
     commands = command_columns(extra)
-    return (dataclasses.replace(flight, commands=commands) if commands else flight), extra
+    changes: dict = {'commands': commands} if commands else {}
+    for spec in inputs.ATMOSPHERE_INPUTS:
+        column = spec.csv_columns[0]
+        if column in extra:
+            changes[column] = extra[column]
+    return (dataclasses.replace(flight, **changes) if changes else flight), extra
 
 
 def command_columns(columns: dict) -> dict:

@@ -25,6 +25,7 @@ import math
 from typing import Callable, Mapping, Sequence
 
 from . import topics
+from ..core.atmosphere import check_altitude, check_dynamic_pressure
 from ..core.flow_state import check_aoa, check_mach
 from ..errors import InputError
 
@@ -133,10 +134,23 @@ RIGID_IMU = InputSpec(
     Recording.SENSOR,
     offline='not replayed: the overlay (rigid + bending) is recorded on imu/<sensor>')
 
-INPUTS: tuple[InputSpec, ...] = (MACH, ANGLE_OF_ATTACK, GIMBAL_COMMAND, FAULTS, RIGID_IMU)
+# docs/model.md 11: qbar = 0.7 p(h) M^2 from the standard atmosphere, or given (it wins)
+ALTITUDE = InputSpec(
+    'altitude', 'altitude', topics.FLOAT64, check_altitude, (Applied.ARRIVAL, None),
+    Recording.SENSOR, csv_columns=('altitude_m',), bag_topic='altitude',
+    offline='geometric altitude (m), held like Mach; qbar from it and the Mach held then')
+DYNAMIC_PRESSURE = InputSpec(
+    'dynamic_pressure', 'dynamic_pressure', topics.FLOAT64, check_dynamic_pressure,
+    (Applied.ARRIVAL, None), Recording.SENSOR, csv_columns=('dynamic_pressure_pa',),
+    bag_topic='dynamic_pressure', offline='qbar (Pa), held; wins over altitude_m')
+
+INPUTS: tuple[InputSpec, ...] = (MACH, ANGLE_OF_ATTACK, GIMBAL_COMMAND, FAULTS, RIGID_IMU,
+                                 ALTITUDE, DYNAMIC_PRESSURE)
 INPUT_BY_NAME: dict[str, InputSpec] = {spec.name: spec for spec in INPUTS}
 # the flight pair: Float64 topics without stamps, from a flight file or flight_replay
 FLIGHT_INPUTS: tuple[InputSpec, ...] = (MACH, ANGLE_OF_ATTACK)
+# the atmosphere pair: optional Float64 topics and flight columns, each held from its time
+ATMOSPHERE_INPUTS: tuple[InputSpec, ...] = (ALTITUDE, DYNAMIC_PRESSURE)
 
 
 def flight_csv_header(engines: Sequence[str] = ()) -> tuple[str, ...]:

@@ -11,7 +11,8 @@ import numpy as np
 from . import topics as interface
 from .cdr_layouts import (command_layout, float64_array, imu_covariances, imu_layout,
                           joint_layout, wrench_layout)
-from .inputs import ANGLE_OF_ATTACK, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
+from .inputs import ANGLE_OF_ATTACK, ATMOSPHERE_INPUTS, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, \
+    MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import load_columns, Output
@@ -90,7 +91,7 @@ class BagRunWriter(RunWriter):
             from . import provenance
             provenance.write(carried, self.writer)   # first: a bag cut short still has it
             self.writer.set_origin(self.origin_ns)
-            for spec in FLIGHT_INPUTS:
+            for spec in (*FLIGHT_INPUTS, *self._atmosphere()):
                 self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
             if self._command_layout is not None:
                 self.writer.add_topic('/' + GIMBAL_COMMAND.topic, GIMBAL_COMMAND.type_name,
@@ -103,6 +104,13 @@ class BagRunWriter(RunWriter):
                                   interface.OUTPUT_QOS)
         except OSError as err:
             raise self._fail(err) from None
+
+    def _atmosphere(self) -> tuple:
+        """The altitude and dynamic-pressure rows of the inputs table the flight has."""
+        if self.flight is None:
+            return ()
+        return tuple(spec for spec in ATMOSPHERE_INPUTS
+                     if getattr(self.flight, spec.csv_columns[0]) is not None)
 
     @staticmethod
     def _qos(name: str) -> dict:
@@ -177,6 +185,11 @@ class BagRunWriter(RunWriter):
                                       ('/' + ANGLE_OF_ATTACK.topic, self.flight.aoa_rad[sl])):
                     streams.append((topic, f_ns[sl], lambda a, b, v=values:
                                     float64_array(v[a:b])))
+                for spec in self._atmosphere():   # docs/model.md 11: as the node records them
+                    column = getattr(self.flight, spec.csv_columns[0])[sl]
+                    given = np.isfinite(column)
+                    streams.append(('/' + spec.topic, f_ns[sl][given], lambda a, b,
+                                    v=column[given]: float64_array(v[a:b])))
                 self._input_done = upto - 1
             if self._command_layout is not None:
                 streams += self._command_stream(int(t_ns[-1]))
