@@ -5,7 +5,7 @@
 import math
 
 from lv_aeroelastic.core import diagnostics
-from lv_aeroelastic.core.atmosphere import DynamicPressure, dynamic_pressure_pa, pressure_pa
+from lv_aeroelastic.core.atmosphere import dynamic_pressure_pa, DynamicPressure, pressure_pa
 from lv_aeroelastic.core.params import make_parameters, SPEC_BY_NAME
 from lv_aeroelastic.core.simulation import Simulation
 from lv_aeroelastic.errors import FlightError, InputError, ParameterError

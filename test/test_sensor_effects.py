@@ -92,10 +92,10 @@ def test_faults_apply_on_top_of_the_instrument():
     assert np.abs(w).max() > RANGE   # the fault is not clamped: it is on top
 
 
-@pytest.mark.parametrize('latency,tick_hz', [(0.0125, 1000.0), (0.0101, 1000.0),
-                                              (0.02, 333.0)])
-def test_free_running_readings_are_delivered_at_the_first_tick_after_the_latency(latency,
-                                                                                    tick_hz):
+@pytest.mark.parametrize('latency,tick_hz', [
+    (0.0125, 1000.0), (0.0101, 1000.0), (0.02, 333.0)])
+def test_free_running_readings_are_delivered_at_the_first_tick_after_the_latency(
+        latency, tick_hz):
     ticks = np.arange(1, int(1.0 * tick_hz) + 1) / tick_hz
     delayed = Simulation(PARAMS, vehicle=vehicle(latency_s=latency))
     prompt = Simulation(PARAMS, vehicle=vehicle())

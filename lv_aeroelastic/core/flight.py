@@ -96,7 +96,7 @@ class Flight:
 
     @property
     def dynamic_pressure(self) -> np.ndarray | None:
-        """Return qbar per sample (Pa): the given column, else from Mach and altitude, else None."""
+        """Return qbar per sample (Pa): given, else from Mach and altitude; None without."""
         from .atmosphere import dynamic_pressure_column
         return dynamic_pressure_column(self.mach, self.altitude_m, self.dynamic_pressure_pa)
 

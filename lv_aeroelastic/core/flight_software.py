@@ -118,7 +118,7 @@ class NotchSchedule:
         return cls(times, freqs, values['flight_time_offset_s'])
 
     def frequency_hz(self, t_s: float) -> float:
-        """The notch frequency at time t_s from the run's start (flight time t_s + offset)."""
+        """Return the notch frequency at t_s from the run's start (flight time t_s + offset)."""
         tau, times, freqs = t_s + self.offset_s, self.times, self.frequencies
         if tau <= times[0]:
             return freqs[0]

@@ -41,7 +41,7 @@ NOT_SIMULATED = 'schedules are parsed but not yet simulated'
 
 
 class ScheduleError(ParameterError):
-    """A refused schedule: ``key`` its dotted path (from ``schedule``), ``row`` its row (0-based)."""
+    """A refused schedule: ``key`` its dotted path below ``schedule``, ``row`` its row (from 0)."""
 
     def __init__(self, text: str, key: tuple = (), row: int | None = None):
         super().__init__(text)
@@ -64,7 +64,7 @@ class Schedule:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """The scheduled values' dotted paths, in the file's order."""
+        """Return the scheduled values' dotted paths, in the file's order."""
         return tuple(self.columns)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:

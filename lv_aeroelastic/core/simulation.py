@@ -58,8 +58,8 @@ class Output:
 
     ``extra`` holds, in CSV order, the vehicle columns (``fairing_deflection_m``, ``q_<mode>``,
     ``qdot_<mode>``, ``<sensor>_rate_rad_s``, ``<sensor>_accel_m_s2``), then per engine in file
-    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (docs/model.md section 10), then
-    per load station ``<station>_bending_moment_nm`` and ``<station>_shear_n``, then
+    order ``gimbal_<engine>_rad`` and ``gimbal_<engine>_rate_rad_s`` (docs/model.md section
+    10), then per load station ``<station>_bending_moment_nm`` and ``<station>_shear_n``, then
     ``buffet_force``; ``effort`` the modal forces (n, N) of the ``bending_mode`` joints (fairing
     force and engines' generalized forces); ``imu`` each sensor's readings with noise at the
     sensor's rate.

@@ -535,8 +535,8 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
     return dataclasses.replace(flight, **columns) if columns else flight
 
 
-def _held_at(stream: list, flight: Flight) -> np.ndarray:
-    """A (log ns, value) stream held at the flight's sample times (NaN before its first)."""
+def _held_at(stream: list, flight: Flight):
+    """Return a (log ns, value) stream held at the flight's sample times (NaN before its first)."""
     import numpy as np
     times = np.array([t for t, _ in stream], dtype=np.int64)
     values = np.array([v for _, v in stream], dtype=float)

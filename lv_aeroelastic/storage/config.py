@@ -162,7 +162,7 @@ def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
 
 
 def _vehicle_document(path: str | Path, data: bytes | None) -> dict:
-    """The vehicle file's mapping as written (a schedule file not yet read)."""
+    """Return the vehicle file's mapping as written (a schedule file not yet read)."""
     document = read_yaml(path, 'vehicle file') if data is None else \
         parse_yaml(data, path, 'vehicle file')
     if not isinstance(document, dict):

@@ -133,8 +133,8 @@ def read_csv_table(path: str | Path) -> tuple[Flight, dict[str, np.ndarray]]:
     except OSError as err:
         raise FlightError(f'cannot read flight {path}: {err.strerror}') from None
     except (pa.ArrowInvalid, pa.ArrowException) as err:
-        raise FlightError(f'flight {path}: {_bad_line(path, len(names), comments) or _one_line(err)}'
-                          ) from None
+        where = _bad_line(path, len(names), comments) or _one_line(err)
+        raise FlightError(f'flight {path}: {where}') from None
     columns = {n: _numpy(table.column(n)) for n in names}
     del table
     t = columns['time_s']

@@ -106,7 +106,7 @@ class BagRunWriter(RunWriter):
             raise self._fail(err) from None
 
     def _atmosphere(self) -> tuple:
-        """The altitude and dynamic-pressure rows of the inputs table the flight has."""
+        """Return the altitude and dynamic-pressure rows of the inputs table the flight has."""
         if self.flight is None:
             return ()
         return tuple(spec for spec in ATMOSPHERE_INPUTS
