@@ -8,6 +8,7 @@ from lv_aeroelastic.core import diagnostics
 from lv_aeroelastic.core.atmosphere import dynamic_pressure_pa, DynamicPressure, pressure_pa
 from lv_aeroelastic.core.params import make_parameters, SPEC_BY_NAME
 from lv_aeroelastic.core.simulation import Simulation
+from lv_aeroelastic.core.vehicle import run_column_sources
 from lv_aeroelastic.errors import FlightError, InputError, ParameterError
 from lv_aeroelastic.resources import config_dir
 from lv_aeroelastic.storage import inputs
@@ -93,6 +94,8 @@ def test_the_ascent_flight_peaks_between_30_and_45_kpa_and_reaches_the_run_files
     column = out.extra['dynamic_pressure_pa']
     np.testing.assert_array_equal(column, np.interp(out.time_s, flight.time_s, qbar))  # rows
     assert sim.dynamic_pressure.known
+    # a named run column: in the column-collision check with the vehicle's own
+    assert 'dynamic_pressure_pa' in run_column_sources(sim.vehicle)
 
 
 def test_a_dynamic_pressure_column_wins_and_a_bad_row_is_refused(tmp_path):

@@ -37,7 +37,6 @@ from lv_aeroelastic.errors import LvAeroelasticError
 from lv_aeroelastic.resources import config_dir
 from lv_aeroelastic.storage.config import load_vehicle_mapping
 from lv_aeroelastic.sweep import batch, batch_engines as be
-from lv_aeroelastic.sweep.engine import run_sweep
 from lv_aeroelastic.sweep.spec import SweepSpec
 import numpy as np
 import pytest
@@ -198,8 +197,25 @@ def test_the_forcing_terms_are_the_engine_segments(resonant):
     assert worst <= TOL
 
 
+def fairing_jerk(seg, h: float = 1e-4) -> float:
+    """
+    d3y_f/dt3 at tau = 0: a finite difference of the segment's modal acceleration phi q''.
+
+    q'' comes from the modal equation at the closed form's q, q' (Segment.acceleration at
+    Segment.state); the central difference at h and h / 2 is Richardson-extrapolated (error
+    O(h^4)).
+    """
+    def acc(tau):
+        return float(seg.phi @ seg.acceleration(tau, *seg.state(tau)))
+
+    def central(step):
+        return (acc(step) - acc(-step)) / (2.0 * step)
+
+    return (4.0 * central(h / 2.0) - central(h)) / 3.0
+
+
 def test_the_third_derivative_terms_are_the_segments():
-    """EngineSegment.third's engine terms at tau = 0."""
+    """The kernel's d3y_f/dt3 at tau = 0 is the slope of the segment's acceleration."""
     rng = np.random.default_rng(7)
     vehicle, system = two_mode_system(rng)
     engine = random_engine(rng)
@@ -221,6 +237,11 @@ def test_the_third_derivative_terms_are_the_segments():
     be.third_terms(count, pz, pf, acc0, f1)
     qdd = seg.gain * seg.a + acc0 - seg.two_zw * v0 - seg.w2 * q0
     third = float(seg.phi @ (f1 - seg.two_zw * qdd - seg.w2 * v0))
+    want = fairing_jerk(seg)
+    # a free actuator (its exponential takes part) and a near-resonant pair
+    assert abs(want) > 1.0 and seg.free and seg.pairs
+    assert third == pytest.approx(want, rel=1e-8)
+    assert seg.third() == pytest.approx(want, rel=1e-8)
     assert third == pytest.approx(seg.third(), rel=1e-12)
 
 
@@ -318,16 +339,13 @@ def test_the_commands_change_the_answers_and_survive_the_resolved_spec():
     assert a['peak_after_exit'] > 2.0 * b['peak_after_exit']
 
 
-def test_commands_for_an_unknown_engine_go_the_scalar_way_with_their_reason(tmp_path):
-    """A case the kernel cannot run says why in summary.json, and the scalar path refuses it."""
+def test_commands_for_an_unknown_engine_are_refused_before_any_case_runs():
+    """As simulate refuses them: one line, the same words, before any case runs."""
     data = load_vehicle_mapping(config_dir() / 'vehicles' / 'two_mode_example.yaml')
-    spec = SweepSpec({'cases': 2, 'base': {'vehicle_data': data}, 'after_exit_s': 0.2,
-                      'flight': {'commands': {'time_s': [0.0, 1.0], 'aux': [0.01, 0.0]}}})
-    summary = run_sweep(spec, tmp_path, workers=1, progress=False, plot=False)
-    assert summary['solver'] == {'scalar': 2, 'batch': 0}
-    assert list(summary['scalar_cases']) == [
-        'a gimbal command for an engine the vehicle does not have']
-    assert summary['failed'] == 2
+    with pytest.raises(LvAeroelasticError, match="gimbal command for unknown engine 'aux'; "
+                       'engines: main'):
+        SweepSpec({'cases': 2, 'base': {'vehicle_data': data}, 'after_exit_s': 0.2,
+                   'flight': {'commands': {'time_s': [0.0, 1.0], 'aux': [0.01, 0.0]}}})
 
 
 @pytest.mark.parametrize('flight, message', [
@@ -335,7 +353,8 @@ def test_commands_for_an_unknown_engine_go_the_scalar_way_with_their_reason(tmp_
     ({'commands': 'config/flights/nowhere.csv'}, "cannot find 'config/flights/nowhere.csv'"),
     ({'commands': {'time_s': [0.0, 0.0], 'main': [0.0, 0.1]}}, 'times must be >= 0 and incr'),
     ({'commands': {'time_s': [0.0, 1.0], 'main': [0.0]}}, 'one value per time_s'),
-    ({'commands': {'time_s': [0.0], 'main': ['x']}}, 'commands.main: expected a list of fin'),
+    ({'commands': {'time_s': [0.0], 'main': ['x']}}, "commands.main[0] = 'x' is not a number"),
+    ({'commands': {'time_s': [0.0], 'main': [[1.0]]}}, 'commands.main[0] = [1.0] is not a n'),
     ({'commands': [1, 2]}, 'flight.commands: expected {time_s'),
 ])
 def test_bad_commands_are_refused_in_one_line(flight, message):

@@ -5,7 +5,8 @@ Altitude and dynamic pressure into a live node (MODEL.md 11), over DDS.
 
 Good values are held (``/diagnostics`` gives qbar and the force scale against the vehicle's
 reference) and recorded on their topics; values outside the atmosphere or a negative qbar are
-dropped and counted, never logged one by one, and said once at the end.
+dropped and counted, never logged one by one (a summary at most once a second, as
+every input's refusals), and said once at the end.
 """
 
 import time
@@ -75,7 +76,8 @@ def test_altitude_and_qbar_inputs_are_held_counted_and_recorded(tmp_path):
         listener.close()
         out = stop(node)
     assert 'dropped 4 altitude or dynamic_pressure inputs' in out
-    assert out.count('altitude 90000') == 0   # counted, not logged per message
+    # counted, not logged per message (a once-a-second summary names at most the last)
+    assert out.count('altitude 90000') <= 1
     flight = read_flight(bag)
     assert flight.altitude_m is not None and 10000.0 in flight.altitude_m.tolist()
     assert 30000.0 in flight.dynamic_pressure_pa.tolist()

@@ -134,6 +134,20 @@ def test_a_schedule_csv_beside_the_vehicle_file(tmp_path):
         load_vehicle(tmp_path / 'v.yaml')
 
 
+def test_carried_bytes_read_their_schedule_csv_beside_the_path_as_given(tmp_path):
+    """A recording carries the vehicle file's bytes, not its CSV: read beside the path given."""
+    data = copy.deepcopy(VEHICLE)
+    data['schedule'] = {'file': 'modes.csv'}
+    carried = yaml.safe_dump(data).encode()
+    (tmp_path / 'modes.csv').write_text('time_s,bending_1.frequency_hz\n0,2.0\n20,4.0\n')
+    path = tmp_path / 'gone.yaml'   # the vehicle file itself need not exist any more
+    np.testing.assert_allclose(load_vehicle(path, carried).schedule.at(10.0), [3.0])
+    (tmp_path / 'modes.csv').unlink()
+    with pytest.raises(ParameterError) as err:
+        load_vehicle(path, carried)
+    assert re.fullmatch(r'cannot read schedule file \S*modes.csv: .*', str(err.value))
+
+
 def test_the_ascent_example_parses_and_is_not_silently_simulated():
     path = config_dir() / 'vehicles' / 'ascent_example.yaml'
     vehicle = load_vehicle(path)

@@ -27,7 +27,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .params import check_keys, ParamSpec, SPEC_BY_NAME
-from ..errors import did_you_mean, ParameterError
+from ..errors import brief, did_you_mean, ParameterError
 
 PLANES = ('pitch', 'yaw')
 NORMALIZED_JOINT = 'bending_mode'
@@ -46,7 +46,8 @@ def check_name(name: Any, what: str) -> str:
     and digits in words joined by single underscores, starting with a letter.
     """
     if not isinstance(name, str) or not NAME.fullmatch(name):
-        raise ParameterError(f'{what} {name!r} is not a valid name (ASCII letters and digits, '
+        raise ParameterError(f'{what} {brief(name)} is not a valid name (ASCII letters and '
+                             'digits, '
                              'single underscores between them, starting with a letter)')
     return name
 
@@ -55,7 +56,7 @@ def check_sensor_name(name: Any, what: str = 'sensor name') -> str:
     """Return a valid sensor name: :func:`check_name`, and ``fault_<name>`` is not taken."""
     check_name(name, what)
     if f'fault_{name}' in SPEC_BY_NAME:
-        raise ParameterError(f'{what} {name!r} would make the parameter fault_{name}, which '
+        raise ParameterError(f'{what} {brief(name)} would make the parameter fault_{name}, which '
                              'the parameter table already has')
     return name
 
@@ -172,6 +173,9 @@ class Vehicle:
         """Hysteresis h / y_s, normalized."""
         return self.hysteresis_m / self.static_deflection_m
 
+    def __post_init__(self):
+        run_column_sources(self)
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names of the ``bending_mode`` JointState: one per mode."""
@@ -201,6 +205,45 @@ class Vehicle:
                     len(stations), len(self.modes)),
                 np.array([[m.shear[s] for m in self.modes] for s in stations]).reshape(
                     len(stations), len(self.modes)))
+
+
+# The run file's columns named after a vehicle's modes, sensors, engines and load stations
+# (CSV, Parquet,
+# and the columns a bag's topics are read back into); core.simulation writes them.
+MODE_COLUMNS = ('q_{}', 'qdot_{}')
+SENSOR_COLUMNS = ('{}_rate_rad_s', '{}_accel_m_s2')
+ENGINE_COLUMNS = ('gimbal_{}_rad', 'gimbal_{}_rate_rad_s')
+LOAD_COLUMNS = ('{}_bending_moment_nm', '{}_shear_n')
+VEHICLE_COLUMNS = ('fairing_deflection_m', 'buffet_force', 'dynamic_pressure_pa')
+
+
+def run_column_sources(vehicle) -> dict[str, str]:
+    """
+    Return every run-file column of ``vehicle`` mapped to what it comes from.
+
+    Two names that make the same column (a sensor ``gimbal_main`` and an engine ``main`` both
+    make ``gimbal_main_rate_rad_s``; a mode ``a_rate_rad_s`` and a sensor ``q_a``) would lose
+    one of them in every run file and mislabel the other in plots: a ParameterError naming
+    both. Topics (``imu/<sensor>``) and joint names (one JointState per kind) only collide
+    within one kind, whose names are unique already.
+    """
+    from .simulation import OUTPUT_COLUMNS
+    sources = dict.fromkeys(OUTPUT_COLUMNS + VEHICLE_COLUMNS, 'a column of every run')
+    groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS),
+              ('sensor', [s.name for s in vehicle.sensors], SENSOR_COLUMNS),
+              ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS),
+              ('load station', list(vehicle.load_stations), LOAD_COLUMNS)]
+    for kind, names, patterns in groups:
+        for name in names:
+            for pattern in patterns:
+                column = pattern.format(name)
+                source = f'{kind} {name!r}'
+                other = sources.setdefault(column, source)
+                if other != source:
+                    raise ParameterError(
+                        f'{vehicle.source or "vehicle"}: {source} and {other} would both make '
+                        f'the run column {column}; rename one of them')
+    return sources
 
 
 def vehicle_from_parameters(params, buffet=None) -> Vehicle:
@@ -295,7 +338,7 @@ LOAD_LIMIT = 1e15   # |N m| or |N| per unit q: beyond any structure, below overf
 
 def _stations(data: Any, where: str, limit: float = 1e6) -> dict[str, float]:
     if not isinstance(data, Mapping) or not data:
-        raise ParameterError(f'{where}: expected a mapping of station: value, got {data!r}')
+        raise ParameterError(f'{where}: expected a mapping of station: value, got {brief(data)}')
     spec = _spec('value', float, None, '', -limit, limit)
     out = {}
     for station, value in data.items():
@@ -307,17 +350,60 @@ def _stations(data: Any, where: str, limit: float = 1e6) -> dict[str, float]:
     return out
 
 
+# Far beyond any real vehicle (a launcher model has tens of stations and modes); a file beyond
+# them is refused in one line before the work it would cost (a 10 MB file of 300k stations
+# took 43 s and 1 GB to read).
+MAX_STATIONS = 1000        # per shape or slope table
+MAX_MODES = 100
+MAX_SENSORS = 100
+MAX_ENGINES = 20
+MAX_TABLE_VALUES = 100_000  # shape and slope values of all modes together
+# YAML values a vehicle file within these limits holds at most (a key and a value per table
+# entry, and the rest of the file), the bound its parser stops at
+MAX_VEHICLE_NODES = 2 * MAX_TABLE_VALUES + 50 * (MAX_MODES + MAX_SENSORS + MAX_ENGINES) + 1000
+LIMITS_TEXT = (f'a vehicle has at most {MAX_STATIONS} stations, {MAX_MODES} modes, '
+               f'{MAX_SENSORS} sensors, {MAX_ENGINES} engines and {MAX_TABLE_VALUES} shape '
+               'and slope values in all')
+
+
+def _check_sizes(data: Mapping, source: str) -> None:
+    """Refuse a vehicle mapping beyond the limits above, before anything is built."""
+    for key, limit in (('modes', MAX_MODES), ('sensors', MAX_SENSORS),
+                       ('engines', MAX_ENGINES)):
+        items = data.get(key)
+        if isinstance(items, (list, tuple)) and len(items) > limit:
+            raise ParameterError(f'{source}: {len(items)} {key}; {LIMITS_TEXT}')
+    total = 0
+    for k, mode in enumerate(data.get('modes') or ()):
+        for table in ('shape', 'slope'):
+            values = mode.get(table) if isinstance(mode, Mapping) else None
+            if isinstance(values, Mapping):
+                if len(values) > MAX_STATIONS:
+                    raise ParameterError(f'{source}: modes[{k}].{table} has {len(values)} '
+                                         f'stations; {LIMITS_TEXT}')
+                total += len(values)
+    if total > MAX_TABLE_VALUES:
+        raise ParameterError(f'{source}: {total} shape and slope values; {LIMITS_TEXT}')
+
+
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
-    """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
+    """
+    Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle.
+
+    Sizes are bounded first (:data:`MAX_STATIONS`, :data:`MAX_MODES`, :data:`MAX_SENSORS`,
+    :data:`MAX_ENGINES`, :data:`MAX_TABLE_VALUES`).
+    """
     from .buffet import BuffetSpec
     from .engines import engines_from_data
     check_keys(data, source, TOP_KEYS)
+    _check_sizes(data, source)
     for key in ('fairing_station', 'flow', 'modes'):
         if key not in data:
             raise ParameterError(f'{source}: {key} is required')
     fairing = data['fairing_station']
     if not isinstance(fairing, str) or not fairing:
-        raise ParameterError(f'{source}: fairing_station must be a station name, got {fairing!r}')
+        raise ParameterError(f'{source}: fairing_station must be a station name, '
+                             f'got {brief(fairing)}')
     flow = check_section(data['flow'], f'{source}: flow', FLOW_KEYS)
     modes_data = data['modes']
     if not isinstance(modes_data, list) or not modes_data:
@@ -330,7 +416,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         values = check_section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
         check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
-            raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
+            raise ParameterError(f'{source}: sensors[{k}].plane = {brief(values["plane"])} '
+                                 'is not one '
                                  f'of {", ".join(PLANES)}')
         values['frame_id'] = values['frame_id'] or values['name']
         try:
@@ -352,9 +439,10 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             values[key] = _stations(item[key], f'{where}.{key}')
         for station in sorted(needed):
             if station not in values['shape']:
-                raise ParameterError(f'{where}.shape has no value at station {station!r}')
+                raise ParameterError(f'{where}.shape has no value at station {brief(station)}')
             if station in names and station not in values['slope']:
-                raise ParameterError(f'{where}.slope has no value at sensor station {station!r}')
+                raise ParameterError(f'{where}.slope has no value at sensor station '
+                                     f'{brief(station)}')
         for key in ('moment', 'shear'):
             if key in item:
                 values[key] = _stations(item[key], f'{where}.{key}', LOAD_LIMIT)
@@ -363,8 +451,8 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
                     known = values['shape']
                     if station not in known:
                         raise ParameterError(
-                            f"{where}.{key}: unknown station {station!r} (not in the mode's "
-                            f'shape); {did_you_mean(station, known)}stations: '
+                            f'{where}.{key}: unknown station {brief(station)} (not in the '
+                            f"mode's shape); {did_you_mean(station, known)}stations: "
                             f'{", ".join(known)}')
         modes.append(Mode(**values))
     _check_load_stations(modes, source)
@@ -382,7 +470,7 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
                       source=source, engines=engines, schedule=schedule,
                       reference_dynamic_pressure_pa=flow['reference_dynamic_pressure_pa'])
     if vehicle.static_deflection_m <= 0.0:
-        raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
+        raise ParameterError(f'{source}: no mode moves the fairing station {brief(fairing)} '
                              '(all shape values there are 0)')
     buffet = data.get('buffet')
     if buffet:
@@ -436,20 +524,20 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
             elif match:
                 node = match[0]
             else:
-                raise ParameterError(f'vehicle path {path!r}: no item {part!r}')
+                raise ParameterError(f'vehicle path {brief(path)}: no item {brief(part)}')
         elif isinstance(node, Mapping) and part in node:
             node = node[part]
         else:
-            raise ParameterError(f'vehicle path {path!r}: no key {".".join(parts[:k + 1])!r}')
+            raise ParameterError(f'vehicle path {brief(path)}: no key {".".join(parts[:k + 1])!r}')
     if not isinstance(node, dict):
-        raise ParameterError(f'vehicle path {path!r} does not name a value')
+        raise ParameterError(f'vehicle path {brief(path)} does not name a value')
     key = parts[-1]
     if key not in node and key not in _defaulted_keys(parts):
         known = sorted(set(node) | _defaulted_keys(parts))
-        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there; '
+        raise ParameterError(f'vehicle path {brief(path)}: unknown key {brief(key)} there; '
                              f'{did_you_mean(key, known)}known: {", ".join(map(str, known))}')
     if isinstance(node.get(key), (Mapping, list)):
-        raise ParameterError(f'vehicle path {path!r} names a section, not a value')
+        raise ParameterError(f'vehicle path {brief(path)} names a section, not a value')
     node[key] = value
     return out
 

@@ -7,16 +7,18 @@
 //
 // node client.mjs '<plan JSON>'  prints one JSON line: what it saw and what it was answered.
 // plan: {url, waitTopics: [topic, ...], timeoutMs,
-//        steps: [{op: "get"} | {op: "set", name, value} |
-//                {op: "call", service, request} | {op: "wait", topics: [...]} |
+//        steps: [{op: "get"} | {op: "set", name, value} | {op: "setMany", name, values, count} |
+//                {op: "call", service, request, extra} | {op: "wait", topics: [...]} |
 //                {op: "waitTime", count} | {op: "mark"} | {op: "sleep", ms} |
 //                {op: "subscribeParams", names} | {op: "waitParam", name, value} |
-//                {op: "stall", ms}]}
+//                {op: "stall", ms} | {op: "stall", signal, until, topic} |
+//                {op: "waitMore", topic, count}]}
 
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
 import serialization from "@foxglove/rosmsg2-serialization";
 import WebSocket from "ws";
+import fs from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;  // CommonJS packages: their default export
 const { parse } = rosmsg;
@@ -125,7 +127,7 @@ client.on("serviceCallFailure", (failure) => {
   if (resolve) resolve({ failure });
 });
 
-async function callService(name, request) {
+async function callService(name, request, extra) {
   const service = services.get(name);
   if (!service) return { service: name, error: "not advertised" };
   // the SDK server puts the schemas under request/response (protocol v1.1)
@@ -134,9 +136,16 @@ async function callService(name, request) {
   const writer = new MessageWriter(parse(reqSchema.schema, { ros2: true }));
   const id = callId++;
   const answer = waitFor(`call:${id}`);
+  let bytes = writer.writeMessage(request ?? {});
+  if (extra) {   // bytes past the message: a payload the request type has no field for
+    const longer = new Uint8Array(bytes.length + extra.length);
+    longer.set(bytes);
+    longer.set(new TextEncoder().encode(extra), bytes.length);
+    bytes = longer;
+  }
   client.sendServiceCallRequest({
     serviceId: service.id, callId: id, encoding: reqSchema.encoding ?? "cdr",
-    data: new DataView(writer.writeMessage(request ?? {}).buffer),
+    data: new DataView(bytes.buffer),
   });
   const { response, failure } = await answer;
   if (failure) return { service: name, failure: failure.message };
@@ -163,8 +172,21 @@ async function run() {
       const values = await answer;
       const now = values.find((p) => p.name === step.name);
       report.answers.push({ op: "set", name: step.name, value: now ? now.value : null });
+    } else if (step.op === "setMany") {
+      // one request of many entries: {op: "setMany", name, values, count}: count entries
+      // of name, cycling through values
+      const entries = Array.from({ length: step.count }, (_, k) => (
+        { name: step.name, value: step.values[k % step.values.length] }));
+      const id = `setMany:${n}`;
+      const answer = waitFor(id);
+      const sent = Date.now();
+      client.setParameters(entries, id);
+      const values = await answer;
+      report.answers.push({ op: "setMany", sent, answered: Date.now(),
+                            values: values.map((p) => ({ name: p.name, value: p.value })) });
     } else if (step.op === "call") {
-      report.answers.push({ op: "call", ...(await callService(step.service, step.request)) });
+      report.answers.push({ op: "call",
+                            ...(await callService(step.service, step.request, step.extra)) });
     } else if (step.op === "wait") {
       await until(() => received(step.topics));
     } else if (step.op === "waitTime") {
@@ -179,11 +201,23 @@ async function run() {
     } else if (step.op === "mark") {
       report.answers.push({ op: "mark", times: report.times, lastTime: report.lastTime });
     } else if (step.op === "stall") {
-      // stop reading the socket, as a client that hangs: the server must not wait for it
+      // stop reading the socket, as a client that hangs: the server must not wait for it.
+      // For step.ms, or (step.until) until that file exists, having written step.signal
       ws._socket.pause();
-      await new Promise((r) => setTimeout(r, step.ms));
+      if (step.until) {
+        fs.writeFileSync(step.signal, "stalled\n");
+        await until(() => fs.existsSync(step.until));
+      } else {
+        await new Promise((r) => setTimeout(r, step.ms));
+      }
+      const count = report.messages[step.topic]?.count ?? 0;
       ws._socket.resume();
-      report.answers.push({ op: "stall", ms: step.ms });
+      report.answers.push({ op: "stall", ms: step.ms, count });
+    } else if (step.op === "waitMore") {
+      // until step.count more messages of step.topic than when the step began
+      const start = report.messages[step.topic]?.count ?? 0;
+      await until(() => (report.messages[step.topic]?.count ?? 0) >= start + step.count);
+      report.answers.push({ op: "waitMore", topic: step.topic, count: step.count });
     }
   }
   clearTimeout(deadline);
