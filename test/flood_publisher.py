@@ -8,7 +8,8 @@ message on its topic at RATE_HZ (in bursts of a millisecond's worth; 0: as fast 
 Python thread can; pre-serialized bytes)
 for SECONDS, then prints ``{"sent": N, "seconds": S}``. It waits (up to 60 s) for the node to
 subscribe first. KIND: ``command_nan``, ``command`` (valid, the angle changing each message),
-``mach_nan``, ``mach``, ``aoa_nan``, ``aoa``, ``rigid_nan``, ``rigid`` (imu/imu_fwd/rigid).
+``mach_nan``, ``mach``, ``aoa_nan``, ``aoa``, ``altitude_nan``, ``altitude``,
+``qbar_nan``, ``qbar`` (dynamic_pressure), ``rigid_nan``, ``rigid`` (imu/imu_fwd/rigid).
 """
 
 import json
@@ -39,7 +40,9 @@ def payloads(kind: str) -> tuple[type, str, list[bytes], object]:
         msg.angular_velocity.y = value
         msg.linear_acceleration.x = 9.81
         return Imu, 'imu/imu_fwd/rigid', [serialize_message(msg)], qos_profile_sensor_data
-    topic, value = ('mach', 0.8) if kind.startswith('mach') else ('angle_of_attack', 0.01)
+    topic, value = {'mach': ('mach', 0.8), 'aoa': ('angle_of_attack', 0.01),
+                    'altitude': ('altitude', 10000.0),
+                    'qbar': ('dynamic_pressure', 20000.0)}[kind.split('_')[0]]
     if kind.endswith('_nan'):
         value = math.nan
     return Float64, topic, [serialize_message(Float64(data=value + 1e-9 * k))

@@ -24,9 +24,11 @@ import numpy as np
 
 from . import analytic
 from .actuator import GimbalState
+from .atmosphere import DynamicPressure
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
+from .schedule import check_not_scheduled
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
@@ -163,6 +165,7 @@ class Simulation:
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
                  record: bool = True, vehicle: Vehicle | None = None):
         self.params = params
+        check_not_scheduled(vehicle)
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
         self.regime = Regime.from_parameters(params, active=always_active)
         self.solver = ExactSolver(params, active=always_active, t0=t0, record=record,
@@ -171,6 +174,10 @@ class Simulation:
         self.t0 = t0
         self.mach = math.nan
         self.aoa_rad = 0.0
+        # docs/model.md 11: qbar from altitude (or given) and the force scale it gives; the
+        # solver does not scale F0 or the buffet by it yet: reported, recorded, not applied
+        self.dynamic_pressure = DynamicPressure(self.vehicle.reference_dynamic_pressure_pa)
+        self._qbar_track = None   # offline: (times, qbar) of the flight, held per sample
         self._engine_index = {e.name: k for k, e in enumerate(self.vehicle.engines)}
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
@@ -183,6 +190,10 @@ class Simulation:
         # the live path (node) samples the IMUs on their grid before every input it applies
         self.collect_imu = False
         self._pending_imu: dict[str, list] = {name: [] for name in self.imus}
+        # readings in transit on the live path: sampled, not yet delivered (docs/model.md 11)
+        self._latency = {name: m.sensor.latency_s for name, m in self.imus.items()
+                         if m.sensor.latency_s > 0.0}
+        self._in_transit: dict[str, list] = {name: [] for name in self._latency}
         self._restart_envelope()
 
     # envelope -----------------------------------------------------------------------------
@@ -238,10 +249,24 @@ class Simulation:
         was = self.regime.active
         active = self.regime.update(mach, aoa_rad)
         self.mach, self.aoa_rad = mach, aoa_rad
+        self.dynamic_pressure.set_mach(mach)
         self.solver.set_inputs(active, math.degrees(aoa_rad), mach)
         if active != was:
             self._switch_envelope(t)
         return active != was
+
+    def apply_altitude(self, altitude_m: float) -> None:
+        """Hold a geometric altitude (m); InputError outside the atmosphere, nothing changed."""
+        self.dynamic_pressure.set_altitude(altitude_m)
+
+    def apply_dynamic_pressure(self, qbar_pa: float) -> None:
+        """Hold a dynamic pressure given directly (Pa; wins over altitude); InputError if < 0."""
+        self.dynamic_pressure.set_dynamic_pressure(qbar_pa)
+
+    @property
+    def flight_time(self) -> float:
+        """Flight time now: t + flight_time_offset_s (docs/model.md 11)."""
+        return self.solver.t + self.params.flight_time_offset_s
 
     @property
     def engine_names(self) -> tuple[str, ...]:
@@ -422,10 +447,34 @@ class Simulation:
         """
         self._to(t, imu=True)
         out = {}
+        for name, pending in self._delivered(t).items():
+            times, w, a = zip(*pending)
+            out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+        return out
+
+    def _delivered(self, t: float) -> dict[str, list]:
+        """
+        Return each IMU's readings delivered by t, in order: (time_k, w, a) triples.
+
+        A reading sampled at s is delivered at the first call with t >= s + latency_s (within
+        a nanosecond, so a latency of whole frames or ticks lands on its frame); those still
+        in transit wait for a later call.
+        """
+        out = {}
         for name, pending in self._pending_imu.items():
-            if pending:
-                times, w, a = zip(*pending)
-                out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+            delay = self._latency.get(name)
+            if delay is not None:
+                transit = self._in_transit[name]
+                transit.extend(pending)
+                pending.clear()
+                n = 0
+                while n < len(transit) and transit[n][0] + delay <= t + 1e-9:
+                    n += 1
+                if n:
+                    out[name] = transit[:n]
+                    del transit[:n]
+            elif pending:
+                out[name] = pending[:]
                 pending.clear()
         return out
 
@@ -437,11 +486,9 @@ class Simulation:
         """
         self._to(t, imu=True)
         out = {}
-        for name, pending in self._pending_imu.items():
-            if pending:
-                row = self.imus[name].row
-                out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
-                pending.clear()
+        for name, pending in self._delivered(t).items():
+            row = self.imus[name].row
+            out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
         return out
 
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
@@ -456,7 +503,10 @@ class Simulation:
         ``rate``, ``accel``: the bending signals of consecutive samples ((n,) arrays) or of
         one (floats, the live path); see :meth:`ImuModel.measure`.
         """
-        w, a = self.imus[name].measure(rate, accel)
+        model = self.imus[name]
+        w, a = model.measure(rate, accel)
+        if model.has_effects:
+            w, a = model.instrument(w, a)
         one = isinstance(w, float)
         n = 1 if one else w.size
         self._imu_next[name] += n
@@ -509,6 +559,7 @@ class Simulation:
             keep = flight.time_s + self.t0 <= t_last
             events += [(t, 0, (m, a)) for t, m, a in zip(flight.time_s[keep] + self.t0,
                                                          flight.mach[keep], flight.aoa_rad[keep])]
+            self._track_atmosphere(flight, keep)
         events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
         if flight is not None and flight.commands:
             events += self._command_events(flight, t_last)
@@ -522,6 +573,20 @@ class Simulation:
                     progress(float(chunk[-1] - self.t0))
         finally:
             self.collect_imu = live
+
+    def _track_atmosphere(self, flight: Flight, keep: np.ndarray) -> None:
+        """Take a flight's altitude and qbar columns: the run's qbar column, its last values."""
+        qbar = flight.dynamic_pressure
+        if qbar is None:
+            return
+        self._qbar_track = (flight.time_s + self.t0, qbar)
+        if keep.any():   # the values held at the run's end (diagnostics, summary)
+            k = int(np.flatnonzero(keep)[-1])
+            for column, take in ((flight.altitude_m, self.dynamic_pressure.set_altitude),
+                                 (flight.dynamic_pressure_pa,
+                                  self.dynamic_pressure.set_dynamic_pressure)):
+                if column is not None and math.isfinite(column[k]):
+                    take(float(column[k]))
 
     def _command_events(self, flight: Flight, t_last: float) -> list:
         """Return the flight's gimbal commands as block events, checked against the engines."""
@@ -629,6 +694,10 @@ class Simulation:
             extra.update(station_loads(v, pick['q']))
         if self.solver.buffet is not None:
             extra[VEHICLE_COLUMNS[1]] = pick['buffet'] / v.force_unit_n
+        if self._qbar_track is not None:   # held from each flight sample; NaN before the first
+            times, qbar = self._qbar_track
+            k = np.searchsorted(times, out_times, side='right') - 1
+            extra[VEHICLE_COLUMNS[2]] = np.where(k >= 0, qbar[np.maximum(k, 0)], np.nan)
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n

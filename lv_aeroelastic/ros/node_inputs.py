@@ -53,6 +53,9 @@ class NodeInputs:
         self._polled_flight = [] if self.params.flight else [
             PolledSubscription(node, Float64, spec.topic, self.input_qos)
             for spec in inputs.FLIGHT_INPUTS]   # else the node plays its own flight
+        self._polled_atmosphere = [] if self.params.flight else [
+            PolledSubscription(node, Float64, spec.topic, self.input_qos)
+            for spec in inputs.ATMOSPHERE_INPUTS]
         self._polled_rigid = {name: PolledSubscription(
             node, Imu, inputs.RIGID_IMU.topic_of(name), self.input_qos) for name in sensors}
         # each overlay samples the solver and publishes: a budget, twice the sensor's rate
@@ -72,7 +75,8 @@ class NodeInputs:
             self._polled_command = self.command_sub = PolledSubscription(
                 node, JointState, inputs.GIMBAL_COMMAND.topic, QoSProfile(depth=depth))
         self._deactivated = False   # what arrives from now to the first activation is taken
-        self._polled = [*self._polled_flight, *self._polled_rigid.values(),
+        self._polled = [*self._polled_flight, *self._polled_atmosphere,
+                        *self._polled_rigid.values(),
                         *([self._polled_command] if self._polled_command else [])]
         return served
 
@@ -102,6 +106,10 @@ class NodeInputs:
                 batch = sub.take()
                 if batch:
                     self._take_flight_batch(index, batch)
+            for spec, sub in zip(inputs.ATMOSPHERE_INPUTS, self._polled_atmosphere):
+                batch = sub.take()
+                if batch:
+                    self._take_atmosphere_batch(spec, batch)
             if self._polled_command is not None:
                 batch = self._polled_command.take()
                 if batch:
@@ -199,6 +207,51 @@ class NodeInputs:
         if self.recorder is not None or self.live is not None:
             self._record(self.names[spec.topic], Float64(data=value), now_ns)
 
+    def _take_atmosphere_batch(self, spec, batch: list) -> None:
+        """
+        Take an altitude or a dynamic pressure from its topic (docs/model.md 11), held.
+
+        As a flight input: each message read and checked, the newest valid one held. A value
+        outside the atmosphere or a negative qbar is a refusal (counted in ``/diagnostics``
+        dropped_atmosphere_inputs, summarised by :class:`~lv_aeroelastic.ros.intake.Refusals`
+        and once at the end), not logged per message: a bad stream at 100 Hz would flood the log.
+        """
+        value = None
+        for data in batch:
+            try:
+                sample = float64_value(data)
+                spec.check(sample)
+            except (InputError, ValueError) as err:
+                self.refusals.refuse('dropped_atmosphere_inputs', 'altitude or dynamic_pressure',
+                                     err)
+                continue
+            if value is not None:
+                self.counters['coalesced_inputs'] += 1
+            value = sample
+        if value is None:
+            return
+        take = self.sim.apply_altitude if spec is inputs.ALTITUDE else \
+            self.sim.apply_dynamic_pressure
+        take(value)   # checked above: the table's check is the atmosphere's own
+        if self.t0_ns is None:
+            self._pending_atmosphere[spec.name] = Float64(data=value)
+            return
+        self._record(self.names[spec.topic], Float64(data=value), self._arrival_ns())
+
+    def _play_atmosphere(self, i: int, t_ns: int) -> None:
+        """Apply and record the own flight's altitude and qbar of sample i, if it has them."""
+        flight = self.flight
+        for spec in inputs.ATMOSPHERE_INPUTS:
+            column = getattr(flight, spec.csv_columns[0])
+            if column is None:
+                continue
+            value = float(column[i])   # checked with the flight
+            if spec is inputs.ALTITUDE:
+                self.sim.apply_altitude(value)
+            else:
+                self.sim.apply_dynamic_pressure(value)
+            self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+
     def _arrival_ns(self) -> int:
         """
         Return the time an input arriving now applies from, with the node's flight played to it.
@@ -249,6 +302,8 @@ class NodeInputs:
             self._publish_flow(self.t0_ns + t_ns)
         for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
             self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
+        if flight.altitude_m is not None or flight.dynamic_pressure_pa is not None:
+            self._play_atmosphere(i, t_ns)
 
     def _play_command(self, k: int, t_ns: int) -> None:
         """Hold the flight's k-th gimbal command from t_ns, recorded as a gimbal_command."""

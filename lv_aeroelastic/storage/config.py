@@ -278,8 +278,15 @@ def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
 
     A file beyond the vehicle limits (:data:`~lv_aeroelastic.core.vehicle.MAX_TABLE_VALUES`
     shape and slope values, say) is refused while it is parsed, not after, whether read from
-    disk or carried in a recording.
+    disk or carried in a recording. A ``schedule: {file: ...}`` is read from beside ``path``
+    as given: a recording carries the vehicle file, not its schedule CSV.
     """
+    from .schedule_file import resolve
+    return resolve(_vehicle_document(path, data), path)
+
+
+def _vehicle_document(path: str | Path, data: bytes | None) -> dict:
+    """Return the vehicle file's mapping as written (a schedule file not yet read)."""
     from ..core.vehicle import MAX_VEHICLE_NODES, LIMITS_TEXT
     document = read_yaml(path, 'vehicle file', MAX_VEHICLE_NODES, LIMITS_TEXT) if data is None \
         else parse_yaml(data, f'vehicle file {path}', MAX_VEHICLE_NODES, LIMITS_TEXT)
@@ -294,9 +301,22 @@ def load_vehicle_mapping(path: str | Path, data: bytes | None = None) -> dict:
 
 
 def load_vehicle(path: str | Path, data: bytes | None = None):
-    """Read and validate a vehicle file, or its bytes ``data`` (docs/model.md section 7)."""
+    """
+    Read and validate a vehicle file, or its bytes ``data`` (docs/model.md sections 7, 11).
+
+    A refused schedule names the line of its key or row (in the YAML, or in its CSV).
+    """
+    from ..core.schedule import ScheduleError
     from ..core.vehicle import vehicle_from_mapping
-    return vehicle_from_mapping(load_vehicle_mapping(path, data), source=str(path))
+    from .schedule_file import resolve, with_line
+    if data is None:
+        data = read_bytes(path, 'vehicle file')
+    document = _vehicle_document(path, data)
+    try:
+        return vehicle_from_mapping(resolve(document, path), source=str(path))
+    except ScheduleError as err:
+        raise ParameterError(with_line(err, document, decode_text(data, path, 'vehicle file'),
+                                       path)) from None
 
 
 def load_vehicle_file(path: str | Path) -> tuple:

@@ -11,7 +11,8 @@ import numpy as np
 from . import topics as interface
 from .cdr_layouts import (command_layout, float64_array, imu_covariances, imu_layout,
                           joint_layout, wrench_layout)
-from .inputs import ANGLE_OF_ATTACK, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, MACH
+from .inputs import ANGLE_OF_ATTACK, ATMOSPHERE_INPUTS, FAULTS, FLIGHT_INPUTS, GIMBAL_COMMAND, \
+    MACH
 from .run_common import _reason, RunWriter
 from ..core import diagnostics
 from ..core.simulation import load_columns, Output
@@ -49,7 +50,7 @@ class BagRunWriter(RunWriter):
                  sensors: dict | None = None, buffet: bool = False, flight=None,
                  origin_ns: int = 0, t0: float = 0.0, initial_flow: tuple | None = None,
                  engines: dict | None = None, changes: list | None = None,
-                 loads: dict | None = None, carried=None):
+                 loads: dict | None = None, carried=None, latency: dict | None = None):
         self.params = params
         # load station: bending plane (loads/<station>, docs/model.md 7 mode-displacement loads)
         self.loads = dict(loads or {})
@@ -77,6 +78,8 @@ class BagRunWriter(RunWriter):
         self._joint_layout = None
         self._imu_layouts = {name: imu_layout(frame, cov)
                              for name, (frame, cov) in self.sensors.items()}
+        self.latency = dict(latency or {})   # name: latency_s (docs/model.md 11)
+        self._imu_carry: dict = {}
         self.messages = 0
         self.last_time = None
         self.closed = False
@@ -88,7 +91,7 @@ class BagRunWriter(RunWriter):
             from . import provenance
             provenance.write(carried, self.writer)   # first: a bag cut short still has it
             self.writer.set_origin(self.origin_ns)
-            for spec in FLIGHT_INPUTS:
+            for spec in (*FLIGHT_INPUTS, *self._atmosphere()):
                 self.writer.add_topic('/' + spec.topic, spec.type_name, spec.qos(True, 5))
             if self._command_layout is not None:
                 self.writer.add_topic('/' + GIMBAL_COMMAND.topic, GIMBAL_COMMAND.type_name,
@@ -101,6 +104,13 @@ class BagRunWriter(RunWriter):
                                   interface.OUTPUT_QOS)
         except OSError as err:
             raise self._fail(err) from None
+
+    def _atmosphere(self) -> tuple:
+        """Return the altitude and dynamic-pressure rows of the inputs table the flight has."""
+        if self.flight is None:
+            return ()
+        return tuple(spec for spec in ATMOSPHERE_INPUTS
+                     if getattr(self.flight, spec.csv_columns[0]) is not None)
 
     @staticmethod
     def _qos(name: str) -> dict:
@@ -156,7 +166,8 @@ class BagRunWriter(RunWriter):
                    t0=sim.t0, initial_flow=(sim.active, sim.solver.flow.describe()),
                    engines={e.name: e.thrust_n for e in sim.vehicle.engines}, changes=changes,
                    loads=dict.fromkeys(sim.vehicle.load_stations, sim.vehicle.bending_plane),
-                   carried=carried)
+                   carried=carried,
+                   latency={name: model.sensor.latency_s for name, model in sim.imus.items()})
 
     # streams of one block: (topic, sorted t_ns, make(lo, hi) -> payloads)
     def _streams(self, block: Output) -> list:
@@ -174,6 +185,11 @@ class BagRunWriter(RunWriter):
                                       ('/' + ANGLE_OF_ATTACK.topic, self.flight.aoa_rad[sl])):
                     streams.append((topic, f_ns[sl], lambda a, b, v=values:
                                     float64_array(v[a:b])))
+                for spec in self._atmosphere():   # docs/model.md 11: as the node records them
+                    column = getattr(self.flight, spec.csv_columns[0])[sl]
+                    given = np.isfinite(column)
+                    streams.append(('/' + spec.topic, f_ns[sl][given], lambda a, b,
+                                    v=column[given]: float64_array(v[a:b])))
                 self._input_done = upto - 1
             if self._command_layout is not None:
                 streams += self._command_stream(int(t_ns[-1]))
@@ -215,12 +231,13 @@ class BagRunWriter(RunWriter):
             streams.append(('/' + interface.BUFFET_FORCE, t_ns,
                             lambda a, b: float64_array(buffet[a:b])))
         for name, samples in block.imu.items():
-            if name not in self._imu_layouts or samples.time_s.size == 0:
+            if name not in self._imu_layouts:
                 continue
-            i_ns = _ns(self.origin_ns, samples.time_s)
-            wa = np.hstack([samples.angular_velocity, samples.linear_acceleration])
+            i_ns, wa, log_ns = self._imu_delivered(name, samples, int(t_ns[-1]))
+            if i_ns.size == 0:
+                continue
             layout = self._imu_layouts[name]
-            streams.append(('/' + interface.imu_topic(name), i_ns,
+            streams.append(('/' + interface.imu_topic(name), log_ns,
                             lambda a, b, t=i_ns, v=wa, lay=layout:
                             lay.payload_array(t[a:b], v[a:b])))
         # flow_state: the start state once, then each change at its own time
@@ -234,6 +251,26 @@ class BagRunWriter(RunWriter):
             streams.append(('/flow_state', f_times, lambda a, b, x=texts: x[a:b]))
         streams.append(self._diagnostics(block, t_ns, flows))
         return streams
+
+    def _imu_delivered(self, name: str, samples, last_ns: int) -> tuple:
+        """
+        Return (stamps, readings, log times) of a sensor's readings delivered by last_ns.
+
+        A reading sampled at s is stamped s and logged at s + latency_s, as the node
+        publishes it (docs/model.md 11); one still in transit at the block's end waits for
+        the next block, and one in transit when the run ends is not written (nor published).
+        """
+        stamps = _ns(self.origin_ns, samples.time_s)
+        wa = np.hstack([samples.angular_velocity, samples.linear_acceleration])
+        carry = self._imu_carry.pop(name, None)
+        if carry is not None:
+            stamps, wa = np.concatenate([carry[0], stamps]), np.vstack([carry[1], wa])
+        delay = int(round(self.latency.get(name, 0.0) * 1e9))
+        log_ns = stamps + delay
+        keep = int(np.searchsorted(log_ns, last_ns, side='right'))
+        if keep < stamps.size:
+            self._imu_carry[name] = (stamps[keep:], wa[keep:])
+        return stamps[:keep], wa[:keep], log_ns[:keep]
 
     def _command_stream(self, last_ns: int) -> list:
         """Return the flight's gimbal commands up to last_ns: at their times, with their stamps."""

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import topics as interface
 from .cdr_layouts import imu_layout, joint_layout, parse_float64, wrench_layout
-from .inputs import FAULTS
+from .inputs import FAULTS, MACH
 from ..core.simulation import ImuSamples, load_columns, Output
 from ..errors import RecordingError
 
@@ -255,7 +255,7 @@ def read_bag_run(path: str | Path) -> Output:
                   joint_names=names)
 
 
-def read_inputs(path: str | Path, names=('mach',)) -> dict:
+def read_inputs(path: str | Path, names=(MACH.name,)) -> dict:
     """
     Return flight inputs a bag recorded: {name: (time_s, values)}, in the order of ``names``.
 
