@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The compiled engine forcing (sweep/batch_engines.py) against the core's scalar segment.
+The compiled engine forcing (core/engine_pairs.py) against the core's scalar segment.
 
 And the vehicle kernel with engines commanded by the flight against the scalar path
 (core.case.run_case) on random vehicles, engines and commands, to 1e-9 relative: the sub-step
@@ -27,6 +27,7 @@ import re
 
 from lv_aeroelastic.core import engine_kernel as ek
 from lv_aeroelastic.core.actuator import ActuatorBank, Piece
+from lv_aeroelastic.core import engine_pairs as be
 from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.engine_forcing import EngineModes, EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine
@@ -36,7 +37,7 @@ from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import LvAeroelasticError
 from lv_aeroelastic.resources import config_dir
 from lv_aeroelastic.storage.config import load_vehicle_mapping
-from lv_aeroelastic.sweep import batch, batch_engines as be
+from lv_aeroelastic.sweep import batch
 from lv_aeroelastic.sweep.engine import run_sweep
 from lv_aeroelastic.sweep.spec import SweepSpec
 import numpy as np

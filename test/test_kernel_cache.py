@@ -3,15 +3,16 @@
 """
 The compiled kernels' numba cache is keyed by every source compiled into them (kernel_cache).
 
-numba keys a cached function by its own file: after an edit of batch_engines.py alone the
-kernel of batch_vehicle_kernel.py, which inlines it, would come from the stale cache. Here
+numba keys a cached function by its own file: after an edit of engine_pairs.py alone the
+kernel of event_kernel.py, which inlines it, would come from the stale cache. Here
 every cached kernel function's locator stamps its entry with the digest of all the kernel
 sources (and the core constants they freeze), and the digest changes with any one of them.
 Nothing is compiled.
 """
 
-from lv_aeroelastic.core import engine_kernel, kernel_cache
-from lv_aeroelastic.sweep import batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel
+from lv_aeroelastic.core import engine_kernel, engine_pairs, event_kernel, kernel_cache, \
+    segment_events
+from lv_aeroelastic.sweep import batch
 from numba import njit
 from numba.core.registry import CPUDispatcher
 
@@ -22,7 +23,7 @@ def _dispatchers(module):
 
 
 def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
-    modules = (batch, batch_engines, batch_vehicle_events, batch_vehicle_kernel, engine_kernel)
+    modules = (batch, engine_pairs, segment_events, event_kernel, engine_kernel)
     found = 0
     for module in modules:
         for dispatcher in _dispatchers(module):
@@ -36,7 +37,8 @@ def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
             found += 1
     assert found >= 40   # the five modules hold about 59 cached functions
     assert {p.name for p in kernel_cache.KERNEL_SOURCES} >= {
-        'batch_engines.py', 'batch_vehicle_kernel.py', 'engine_kernel.py', 'event_search.py'}
+        'engine_pairs.py', 'event_kernel.py', 'engine_kernel.py', 'event_search.py',
+        'segment_events.py'}
 
 
 def test_the_digest_changes_with_any_one_source(tmp_path):

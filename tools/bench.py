@@ -301,7 +301,7 @@ def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int 
 
     :func:`_whole_sweep` of it: two modes, two IMUs, the main engine with its rate- and
     position-limited actuator, 50 Hz gimbal commands in the flight, through the vehicle
-    kernel's engine terms (sweep/batch_engines.py). Target: >= 500 cases/s (``cases_per_s``).
+    kernel's engine terms (core/engine_pairs.py). Target: >= 500 cases/s (``cases_per_s``).
     """
     return _whole_sweep('vehicle_engine_1000.yaml', cases, scalar_cases, repeats)
 

@@ -176,28 +176,22 @@ def _search(piece, amp, const, e, start, horizon, sign):
     """
     big_r = const[e, RLIM]
     n = SUBSTEPS
-    tau = np.empty(n + 1)
-    r = np.empty(n + 1)
-    acc = np.empty(n + 1)
-    for k in range(n + 1):
-        tau[k] = start + (k * (1.0 / n)) * (horizon - start) if k < n else \
-            start + 1.0 * (horizon - start)
-        r[k] = sign * act_derivative(piece, amp, const, e, tau[k], 1)
-        acc[k] = sign * act_derivative(piece, amp, const, e, tau[k], 2)
-    r[0] = min(r[0], big_r * (1.0 - AT_LIMIT))
-    last = n
+    # one pass over the sub-steps, keeping the values at the lower end (nothing allocated):
+    # sub-steps ending below R are checked for a grazing maximum in order, the first ending
+    # at or beyond R brackets the crossing
+    tau_lo = start + (0 * (1.0 / n)) * (horizon - start)
+    acc_lo = sign * act_derivative(piece, amp, const, e, tau_lo, 2)
     for k in range(n):
-        if r[k + 1] >= big_r:
-            last = k
-            break
-    for k in range(last + 1):
-        is_peak = k < last and acc[k] > 0.0 and acc[k + 1] < 0.0
-        if not (is_peak or k == last):
+        tau_hi = start + ((k + 1) * (1.0 / n)) * (horizon - start) if k + 1 < n else \
+            start + 1.0 * (horizon - start)
+        r_hi = sign * act_derivative(piece, amp, const, e, tau_hi, 1)
+        acc_hi = sign * act_derivative(piece, amp, const, e, tau_hi, 2)
+        last = r_hi >= big_r
+        lo, hi = tau_lo, tau_hi
+        tau_lo, acc_peak, acc_lo = tau_hi, acc_lo, acc_hi
+        if not (last or (acc_peak > 0.0 and acc_hi < 0.0)):
             continue
-        if k == n:
-            return math.inf
-        lo, hi = tau[k], tau[k + 1]
-        if k != last:
+        if not last:
             a_lo = act_derivative(piece, amp, const, e, lo, 2)
             t_peak = lo if a_lo == 0.0 else _act_root(1, sign, big_r, lo, hi, a_lo, piece, amp,
                                                       const, e)

@@ -30,9 +30,9 @@ from numba.core import caching
 
 CORE = Path(__file__).resolve().parent
 #: the files whose compiled code or constants end up in the kernels' machine code
-KERNEL_SOURCES = tuple(CORE.parent / 'sweep' / name for name in (
-    'batch.py', 'batch_engines.py', 'batch_vehicle_events.py', 'batch_vehicle_kernel.py')) \
-    + tuple(CORE / name for name in ('engine_kernel.py', 'event_search.py'))
+KERNEL_SOURCES = tuple(CORE / name for name in (
+    'engine_kernel.py', 'engine_pairs.py', 'event_kernel.py', 'event_search.py',
+    'segment_events.py')) + (CORE.parent / 'sweep' / 'batch.py',)
 
 
 def sources_digest(sources=KERNEL_SOURCES) -> str:

@@ -1,18 +1,18 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Vehicle cases at batch speed (issue 15.2): several modes, sensors and buffet in one kernel.
+Vehicle cases at batch speed: several modes, sensors, buffet and engines in the event kernel.
 
-The cases the paper kernel (:mod:`.batch`) does not run because they have a vehicle (modes in
-physical units sharing the fairing flow state, IMUs) or buffet go here: their constants are
+The cases with a vehicle (modes in physical units sharing the fairing flow state, IMUs,
+engines) or buffet go here from :mod:`.batch`: their constants are
 laid out as padded arrays, every case's buffet samples are generated at once by
 :func:`~lv_aeroelastic.core.buffet_pages.first_pages_of_seeds` (the scalar path's
 :class:`~lv_aeroelastic.core.buffet.BuffetGenerator` arithmetic for all the seeds of a
 spectrum at once: the same u_k, bit for bit; a case longer than a page gets its own
 generator), each interval's Mach scale is taken from
 the flight as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` takes it (the Mach received
-before the interval starts), and :mod:`.batch_vehicle_kernel` runs them all. The answers
-are core/case.py's (``_answers``), from the kernel's values at the regime changes and its
+before the interval starts), and :mod:`lv_aeroelastic.core.event_kernel` runs them all. The
+answers are core/case.py's (``_answers``, assembled by :func:`.batch.assemble`), from the kernel's values at the regime changes and its
 peaks: equal to the scalar path's to about 1e-12 (the sub-step values come from a
 recurrence; a compiled exp/cos may differ in the last bit).
 
@@ -28,12 +28,11 @@ from typing import Any
 import numpy as np
 
 from . import batch
-from .batch_engines import engine_arrays
-from .batch_vehicle_kernel import OUT_FIXED, solve_all
 from ..core.buffet import _shaping, BuffetGenerator, BuffetSpec
 from ..core.buffet_pages import first_pages_of_seeds
-from ..core.case import ANSWERS, FLIGHT_RATE_HZ
-from ..core.event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
+from ..core.case import FLIGHT_RATE_HZ
+from ..core.engine_pairs import engine_arrays
+from ..core.event_kernel import march
 from ..core.sensors import station_matrices
 from ..core.timegrid import grid_index
 from ..core.vehicle import vehicle_from_parameters
@@ -121,26 +120,17 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
         regime_cols[:, c] = (count, x.spec['mach_start'], mach_rate, p.mach_min, p.mach_max,
                              p.mach_hysteresis, abs(aoa_deg) <= p.aoa_max_deg,
                              abs(aoa_deg) <= p.aoa_max_deg + p.aoa_hysteresis_deg)
-    count = regime_cols[0].astype(np.int64)
-    step = 1.0 / FLIGHT_RATE_HZ
-    regime = batch._regime_samples(count, regime_cols[1], regime_cols[2], regime_cols[3],
-                                   regime_cols[4], regime_cols[5], regime_cols[6] > 0,
-                                   regime_cols[7] > 0, step)
-    entered, left = regime[:, 0] >= 0, regime[:, 1] >= 0
-    t_in = np.where(entered, regime[:, 0] * step, np.nan)
-    t_split = np.where(left, regime[:, 1] * step, (count - 1) * step)
     after = np.array([float(c['after_exit_s']) for c in cases])
-    times = np.column_stack((t_in, t_split, t_split + after))
-    cut0 = (flow[:, 4] != 0.0) & (t_in != 0.0)
-    b_rate, b_gain, u, u_off, scale = _buffet_samples(prepared, times[:, 2], regime_cols)
+    regime, entered, left, times = batch.regime_times(
+        regime_cols[0], regime_cols[1], regime_cols[2], regime_cols[3], regime_cols[4],
+        regime_cols[5], regime_cols[6] > 0, regime_cols[7] > 0, after)
+    cut0 = (flow[:, 4] != 0.0) & (times[:, 0] != 0.0)
+    buffet = _buffet_samples(prepared, times[:, 2], regime_cols)
     engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width,
                             [c['params'].thrust_scale for c in cases])
-    with batch._KERNEL_LOCK:
-        out = solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
-                        b_rate, b_gain, u, u_off, scale, n_s, s_rate, s_slope,
-                        SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS, MAX_INSTANT_TOGGLES,
-                        batch.MAX_EVENTS, engines)
-    return _answers(cases, prepared, out, times, entered, left, regime[:, 2])
+    out = march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet,
+                (n_s, s_rate, s_slope), engines)
+    return _answers(cases, prepared, out, times, entered, regime[:, 2])
 
 
 def _buffet_samples(prepared, t_end, regime_cols):
@@ -198,8 +188,8 @@ def _buffet_samples(prepared, t_end, regime_cols):
     return b_rate, b_gain, u, np.array(offsets, dtype=np.int64), scale
 
 
-def _answers(cases, prepared, out, times, entered, left, changes) -> list[dict]:
-    """core.case._answers from the kernel's row of each case."""
+def _answers(cases, prepared, out, times, entered, changes) -> list[dict]:
+    """core.case._answers from the kernel's row of each case (batch.assemble's)."""
     n = len(cases)
     dom = [x.vehicle.modes[x.vehicle.dominant_mode] for x in prepared]
     f = np.array([m.frequency_hz for m in dom])
@@ -214,40 +204,8 @@ def _answers(cases, prepared, out, times, entered, left, changes) -> list[dict]:
         y0 = float(shape @ [m.initial_displacement for m in v.modes])
         v0 = float(shape @ [m.initial_velocity for m in v.modes])
         r_start[c] = math.hypot(y0, v0 / dom[c].omega) / y_s[c]
-    z_in, z_split, z_end = (np.abs(out[:, i] / y_s) for i in (0, 3, 6))
-    r_in = np.where(np.isnan(out[:, 1]), r_start, out[:, 1] / y_s)
-    amp_exit = np.where(np.isnan(out[:, 4]), r_start, out[:, 4] / y_s)
-    peak_in = np.maximum(np.maximum(z_in, z_split), out[:, 2] / y_s)
-    peak_after = np.maximum(z_end, out[:, 5] / y_s)
-    t_in, t_split = times[:, 0], times[:, 1]
-    time_in = np.where(entered, t_split - t_in, 0.0)
-    limit = batch.limit_cycle_many(f, zeta, lag, zcr)
-    with batch._KERNEL_LOCK:
-        envelope = batch.envelope_many(np.where(entered, r_in, 0.0), f, zeta, lag, zcr,
-                                       time_in)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        ratio = peak_in / limit
-    answers = []
-    for c in range(n):
-        if changes[c] > 2:
-            answers.append(batch._scalar_answers(cases[c]))   # entered twice: scalar says so
-            continue
-        answer = dict.fromkeys(ANSWERS)
-        answer.update(time_in_regime_s=0.0, limit_cycle=batch._optional(limit[c]),
-                      status='ok')
-        for k, (name, _, _) in enumerate(prepared[c].sensors):
-            answer[f'peak_{name}_rate_rad_s'] = float(out[c, OUT_FIXED + k])
-        if out[c, 8] != 0.0:
-            answer['status'] = (f'batch kernel: more than {batch.MAX_EVENTS} events'
-                                if out[c, 8] == 1.0 else 'batch kernel: buffet samples short')
-        elif entered[c]:
-            answer.update(
-                time_in_regime_s=float(time_in[c]), peak_in_regime=float(peak_in[c]),
-                amplitude_at_exit=float(amp_exit[c]), peak_after_exit=float(peak_after[c]),
-                peak_over_limit_cycle=batch._optional(ratio[c]),
-                envelope_at_exit=float(envelope[c]))
-        answers.append(answer)
-    return answers
+    a = batch.assemble(out, times, entered, y_s, r_start, f, zeta, lag, zcr)
+    return batch.answer_dicts(cases, a, changes, [[s[0] for s in x.sensors] for x in prepared])
 
 
 __all__ = ['reason', 'solve']

@@ -24,9 +24,9 @@ import math
 from numba import njit
 import numpy as np
 
-from ..core.engine_kernel import actuator_constants, FREE, KIND, LAM_IM, LAM_RE, \
+from .engine_kernel import actuator_constants, FREE, KIND, LAM_IM, LAM_RE, \
     polynomial_forcing
-from ..core.kernel_cache import install
+from .kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
@@ -199,7 +199,7 @@ def grid_start(n_p, pz, pg, step):
         pg[p, 3] = 1.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def grid_rotate(n_p, pg):
     """Advance every pair's exp(mu tau), exp(lambda tau) by one sub-step."""
     for p in range(n_p):

@@ -1,10 +1,12 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The compiled vehicle kernel: N modes sharing the fairing flow state, IMU peaks, buffet.
+The compiled event kernel: arrays of cases, N modes sharing the fairing flow state.
 
-One case per ``prange`` iteration, the algorithm of
-:class:`~lv_aeroelastic.core.solver.ExactSolver` for a vehicle (docs/model.md sections 7-8):
+Every batch case marches here: a vehicle with its IMUs, buffet and engines, and the paper's
+mode as a one-mode vehicle in normalized units (phi = M = 1, F0 = w^2: its run equals the
+normalized one). One case per ``prange`` iteration, the algorithm of
+:class:`~lv_aeroelastic.core.solver.ExactSolver` (docs/model.md sections 4-10):
 
 * every mode in the closed form of the solver's Segment over each stretch where the total
   force ``F0 xi + b`` is linear (flow-state ramps, buffet samples held linear), with the
@@ -13,13 +15,13 @@ One case per ``prange`` iteration, the algorithm of
   the highest mode, the next buffet sample, a ramp end): the sign of y_f' and the side of
   each threshold at the sub-step ends, then the solver's safeguarded Newton/bisection on
   the closed form (1e-13 s) for a peak or a crossing; the same tie rules at a segment start;
-* the events of each segment as :mod:`.batch_vehicle_events` finds them;
+* the events of each segment as :mod:`.segment_events` finds them;
 * the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
   index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
   (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
-* engines (docs/model.md sec. 10, :mod:`lv_aeroelastic.core.engine_kernel`'s actuator, the scalar
-  solver's own, and :mod:`.batch_engines`' forcing): at each segment start every actuator's
+* engines (docs/model.md sec. 10, :mod:`.engine_kernel`'s actuator, the scalar
+  solver's own, and :mod:`.engine_pairs`' forcing): at each segment start every actuator's
   piece (GimbalActuator.start) and the forcing's polynomial part and pairs
   (EngineSegment); a free actuator's damped period bounds the horizon, its next event
   (entering or leaving the rate limit) ends the segment like a ramp end; the flight's gimbal
@@ -33,21 +35,52 @@ largest peak after it, y_f at the end, events, status, then each sensor's peak r
 
 import cmath
 import math
+import os
+import threading
 
+import numba
 from numba import njit, prange
 import numpy as np
 
-from .batch import _ramp_move, _ramp_slope
-from .batch_engines import add_modal, pair_velocity, pieces_forcing, third_terms
-from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
-    PEAK, RAMP, WINDOW
-from ..core.engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
+from .engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
     finish_all, FREE, KIND, PLIM, start_all, WINDOW as ACT_WINDOW
-from ..core.kernel_cache import install
+from .engine_pairs import add_modal, pair_velocity, pieces_forcing, third_terms
+from .kernel_cache import install
+from .segment_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, PEAK, \
+    RAMP, WINDOW
+
+from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 OUT_FIXED = 9
+MAX_EVENTS = 10_000_000         # a guard against a case that would never end
+if 'NUMBA_THREADING_LAYER' not in os.environ:
+    # numba would pick GNU OpenMP here, which aborts every fork()ed child of a process that
+    # has used it ("fork() called from a process already using GNU OpenMP"): the local sweep
+    # engine forks its workers, a test process forks after running the kernel. The workqueue
+    # layer survives fork (as fast here); it runs one parallel kernel at a time, hence the lock.
+    numba.config.THREADING_LAYER = 'workqueue'
+KERNEL_LOCK = threading.Lock()
+
+
+@njit(cache=True)
+def _ramp_slope(force, target, inv_lag):
+    """d(xi_side)/dt: +-1/dt while ramping toward the target, else 0 (FairingFlow.slopes)."""
+    if force == target:
+        return 0.0
+    return math.copysign(inv_lag, target - force)
+
+
+@njit(cache=True)
+def _ramp_move(force, target, slope, dtau, ramp_end):
+    """Move one side's force along its ramp by dtau, snap at the target (FairingFlow.advance)."""
+    if slope != 0.0:
+        force += slope * dtau
+        over = (force - target) * math.copysign(1.0, slope)
+        if over >= 0.0 or (ramp_end and abs(force - target) < 1e-9):
+            force = target
+    return force
 
 
 @njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
@@ -164,10 +197,29 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
 
 
 @njit(cache=True)
+def _scratch(n, n_s, n_e):
+    """
+    The working arrays of one case (:func:`_solve_case`'s ``scratch``), zeroed.
+
+    Rows of ``work`` per mode; ``E`` (n + 1) and ``rot`` (3 n + 1) start NaN (nothing kept
+    yet); the sensors' next grid index, next time and peak, the actuators' state and piece,
+    the engine pairs (rows of pz, pf, pg).
+    """
+    big_e, pairs = max(n_e, 1), max(n_e * n, 1)
+    return (np.zeros((29, n)), np.full(n + 1, math.nan), np.full(3 * n + 1, math.nan),
+            np.zeros(n_s, dtype=np.int64), np.zeros((2, n_s)), np.zeros(n_s, dtype=np.bool_),
+            np.zeros((big_e, 5)), np.zeros((big_e, 5)), np.zeros(big_e, dtype=np.complex128),
+            np.zeros(big_e, dtype=np.bool_), np.zeros(big_e),
+            np.zeros((pairs, 7), dtype=np.complex128), np.zeros((pairs, 6)),
+            np.zeros((pairs, 4), dtype=np.complex128))
+
+
+# allocates nothing: no reference counts at each of its calls per event (half the time)
+@njit(cache=True, _nrt=False)
 def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
                 t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
                 xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
-                cmd_v, cmd_has):
+                cmd_v, cmd_has, scratch):
     """
     Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
 
@@ -176,21 +228,16 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     first input cuts at t = 0 (an angle of attack that moves the biased thresholds).
     ``n_e`` engines: actuator constants ``const``, modal coefficients ``ce``, ``ke`` (engine,
     mode), commands ``cmd_v[k, e]`` held from ``cmd_t[k]`` for the engines ``cmd_has``.
+    ``scratch``: :func:`_scratch`'s arrays.
     """
-    sg = np.empty(n)
-    wd = np.empty(n)
-    w2 = np.empty(n)
-    tz = np.empty(n)
-    arrays = np.empty((16, n))
-    p0, p1, y0, c2, yv0, d2 = arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5]
-    ta, tc, tcv, tdv, r1, r2 = arrays[6], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11]
-    ec, es, C = arrays[12], arrays[13], arrays[15]
-    S = np.empty(n)
-    E = np.full(n + 1, math.nan)    # E[n]: the sub-step E, C, S were made for (events)
-    vel = np.empty(n)
-    eh, ch, sh = np.empty(n), np.empty(n), np.empty(n)
-    amp_v = np.empty(n)
-    rot = np.full(3 * n + 1, math.nan)
+    (work, E, rot, s_k, sens, skip, act, piece, amp_e, act_ev, ev_t, pz, pf, pg) = scratch
+    sg, wd, w2, tz = work[0], work[1], work[2], work[3]
+    p0, p1, y0, c2, yv0, d2 = work[4], work[5], work[6], work[7], work[8], work[9]
+    ta, tc, tcv, tdv, r1, r2 = work[10], work[11], work[12], work[13], work[14], work[15]
+    ec, es, C, S, vel, amp_v = work[16], work[17], work[18], work[19], work[20], work[21]
+    eh, ch, sh = work[22], work[23], work[24]
+    ea, eb, acc0, f1 = work[25], work[26], work[27], work[28]
+    s_next, peaks = sens[0], sens[1]
     window_w = 0.0
     last_limit = math.nan
     for i in range(n):
@@ -201,19 +248,6 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         window_w = max(window_w, wd[i])
     window = 2.0 * math.pi / window_w
     inv_lag = 1.0 / lag
-    s_k = np.zeros(n_s, dtype=np.int64)
-    s_next = np.zeros(n_s)
-    peaks = np.zeros(n_s)
-    skip = np.zeros(n_s, dtype=np.bool_)
-    act = np.zeros((max(n_e, 1), 5))
-    piece = np.zeros((max(n_e, 1), 5))
-    amp_e = np.zeros(max(n_e, 1), dtype=np.complex128)
-    act_ev = np.zeros(max(n_e, 1), dtype=np.bool_)
-    ev_t = np.zeros(max(n_e, 1))
-    pz = np.zeros((max(n_e * n, 1), 7), dtype=np.complex128)
-    pf = np.zeros((max(n_e * n, 1), 6))
-    pg = np.zeros((max(n_e * n, 1), 4), dtype=np.complex128)
-    ea, eb, acc0, f1 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ci = 0                      # the next command
     n_cmd = cmd_t.size
     t = 0.0
@@ -489,7 +523,7 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
     (F0, lag, y_cr, h, bias), ``times[c]`` = (t_in, t_split, t_end), buffet samples
     ``u[u_off[c]:u_off[c + 1]]`` and their scales at the same offsets (``b_rate[c]`` 0: none),
     ``n_s[c]`` sensors with rates ``s_rate[c]`` and slopes ``s_slope[c]`` (sensor, mode).
-    ``engines``: :func:`~.batch_engines.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
+    ``engines``: :func:`~.engine_pairs.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
     cmd_t, cmd_v, cmd_has): ``n_e[c]`` engines, commands ``cmd_t[cmd_off[c]:cmd_off[c + 1]]``.
     """
     n_e, const, ce, ke, cmd_off, cmd_t, cmd_v, cmd_has = engines
@@ -505,5 +539,38 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
                     s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
                     out[c], n_e[c], const[c], ce[c, :, :n], ke[c, :, :n],
                     cmd_t[cmd_off[c]:cmd_off[c + 1]], cmd_v[cmd_off[c]:cmd_off[c + 1]],
-                    cmd_has[c])
+                    cmd_has[c], _scratch(n, n_s[c], n_e[c]))
     return out
+
+
+def no_engines(cases: int, width: int) -> tuple:
+    """:func:`~.engine_pairs.engine_arrays`' tuple for ``cases`` cases without engines."""
+    return (np.zeros(cases, dtype=np.int64), np.ones((cases, 1, 7)),
+            np.zeros((cases, 1, width)), np.zeros((cases, 1, width)),
+            np.zeros(cases + 1, dtype=np.int64), np.zeros(0), np.zeros((0, 1)),
+            np.zeros((cases, 1), dtype=np.bool_))
+
+
+def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet=None,
+          sensors=None, engines=None) -> np.ndarray:
+    """
+    Run cases through :func:`solve_all` (one at a time per process): one row per case.
+
+    The arrays are :func:`solve_all`'s, (cases, modes) for the modes; the sources a case
+    does not have may be left out: ``buffet`` (b_rate, b_gain, u, u_off, scale), ``sensors``
+    (n_s, s_rate, s_slope), ``engines`` (:func:`~.engine_pairs.engine_arrays`' tuple). The
+    paper's mode is a one-mode vehicle in normalized units (phi = M = 1, F0 = w^2).
+    """
+    cases, width = omega.shape
+    if buffet is None:
+        buffet = (np.zeros(cases), np.ones(cases), np.zeros(0),
+                  np.zeros(cases + 1, dtype=np.int64), np.zeros(0))
+    if sensors is None:
+        sensors = (np.zeros(cases, dtype=np.int64), np.ones((cases, 1)),
+                   np.zeros((cases, 1, width)))
+    if engines is None:
+        engines = no_engines(cases, width)
+    with KERNEL_LOCK:
+        return solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
+                         *buffet, *sensors, SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS,
+                         MAX_INSTANT_TOGGLES, MAX_EVENTS, engines)

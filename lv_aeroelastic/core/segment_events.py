@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Events of one segment of several modes, compiled: ExactSolver._first_event for the batch.
+Events of one segment of several modes, compiled: ExactSolver._first_event for the kernel.
 
 The segment is the closed form of core.segment.Segment: ``y_f(tau) = Y0 + Y1 tau + sum_i
 exp(-sigma_i tau) (ta_i cos(wd_i tau) + tc_i sin(wd_i tau))`` and its derivatives, with the
@@ -12,8 +12,8 @@ safeguarded Newton/bisection, so a sub-step value that differs from the scalar p
 last bits can move a bracket by one sub-step, not the event.
 
 With engines (docs/model.md section 10) the segment also holds ``n_p`` pairs ``Re[K exp(lambda
-tau)]`` of the free actuators (:mod:`.batch_engines`, rows of ``pz``, ``pf``): y_f and its
-derivatives add their share (:func:`~.batch_engines.fairing_terms`) as
+tau)]`` of the free actuators (:mod:`.engine_pairs`, rows of ``pz``, ``pf``): y_f and its
+derivatives add their share (:func:`~.engine_pairs.fairing_terms`) as
 core.engine_forcing.EngineSegment adds it; with pairs the sub-step walk is always taken.
 
 The helpers called per segment allocate nothing and are compiled without numba's reference
@@ -21,17 +21,42 @@ counting (``_nrt=False``): its atomic increment and decrement of every array arg
 half of the kernel's time (measured with perf); the arithmetic is the same, bit for bit.
 """
 
+import enum
 import math
 
 from numba import njit
 
-from .batch import _sign
-from .batch_engines import fairing_terms, grid_rotate, grid_start, pair_xyz
-from ..core.kernel_cache import install
+from .engine_pairs import fairing_terms, grid_rotate, grid_start, pair_xyz
+from .kernel_cache import install
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
-NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = 0, 1, 2, 3, 4, 5, 6
+
+
+class EventKind(enum.IntEnum):
+    """What ends a segment (ExactSolver's ``'crossing'``, ``'peak'``, ``'ramp'``, ...)."""
+
+    NONE = 0        # no event in the horizon (the search's answer only)
+    CROSSING = 1    # a flow-state threshold
+    PEAK = 2        # y_f' = 0
+    RAMP = 3        # a flow-state force reaches its target
+    WINDOW = 4      # the longest segment (the highest mode's damped period)
+    BUFFET = 5      # the next buffet sample
+    ACTUATOR = 6    # an actuator enters or leaves its rate limit
+
+
+# the kernels compare plain integers (numba freezes these globals as constants)
+NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = (int(k) for k in EventKind)
+
+
+@njit(cache=True)
+def _sign(x):
+    """np.sign for a float: -1, 0, +1 (NaN stays NaN)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x
 
 
 @njit(cache=True, _nrt=False)
@@ -76,7 +101,7 @@ def _ydd(tau, n, sg, wd, r1, r2, n_p, pz, pf):
     return out
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')   # per Newton step: no call of many arrays
 def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     """
     Return (y_f', y_f'') for a peak, else (y_f, y_f'), at offset tau.
@@ -113,7 +138,7 @@ def _pair(tau, peak, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, n_p, pz, pf):
     return f, d
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p,
           pz, pf):
     """event_search._root on y_f - level (derivative y_f') or, for a peak, on y_f' (y_f'')."""
@@ -139,7 +164,7 @@ def _root(peak, lo, hi, f_lo, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, xtol, n_p, pz,
                    pf):
     """ExactSolver._earliest for one bracket: lo itself when y_f(lo) is on the level."""
@@ -150,7 +175,7 @@ def _crossing_root(lo, hi, level, n, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, x
                  xtol, n_p, pz, pf)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')   # per sub-step: no call of many arrays
 def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg):
     """y_f and y_f' at sub-step point k from the recurrence state (e cos, e sin per mode)."""
     tau = horizon if k == nsub else (k * (1.0 / nsub)) * horizon
@@ -176,7 +201,7 @@ def _grid(k, nsub, horizon, n, Y0, Y1, ec, es, ta, tc, tcv, tdv, n_p, pz, pf, pg
     return tau, y, v
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def _rotate(n, ec, es, E, C, S):
     """Advance every mode's (e cos, e sin) by one sub-step."""
     for i in range(n):
@@ -312,7 +337,10 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
             # a peak in this sub-step; a crossing before it comes first
             v_lo = _yd(tau_lo, n, Y1, sg, wd, tcv, tdv, n_p, pz, pf)
             t_peak = tau_lo
-            if v_lo != 0.0:
+            # a peak on a grid point (each free half period of one mode puts it there): the
+            # exact y_f' at tau_lo may have turned where the recurrence's value had not, and
+            # then the peak is at tau_lo, not at the far end of a bracket without a root
+            if v_lo != 0.0 and _sign(v_lo) != sv_hi:
                 t_peak = _root(True, tau_lo, tau_hi, v_lo, 0.0, n, Y0, Y1, sg, wd, ta, tc, tcv,
                                tdv, r1, r2, xtol, n_p, pz, pf)
             cross_a = cross_b = False
