@@ -45,11 +45,10 @@ import numpy as np
 from .engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
     finish_all, FREE, KIND, PLIM, start_all, WINDOW as ACT_WINDOW
 from .engine_pairs import add_modal, pair_velocity, pieces_forcing, third_terms
+from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from .kernel_cache import install
 from .segment_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, PEAK, \
     RAMP, WINDOW
-
-from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
@@ -161,15 +160,14 @@ def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
 
 
 @njit(cache=True, _nrt=False)
-def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark, t_end):
+def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, stop):
     """
-    Time of the next cut that certainly comes: a regime change or the end, or a command.
+    The next cut that certainly comes: ``stop`` (a regime change, the end) or a command.
 
     A command cuts where it changes a held command (ExactSolver.set_commands); commands that
     do not change one leave the held commands as they are, so the first that does is found by
     comparing each with the commands held now.
     """
-    stop = t_end if phase == 1 and not left else mark
     for k in range(ci, n_cmd):
         if cmd_t[k] >= stop:
             break
@@ -354,12 +352,13 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 eh[i] = math.exp(-sg[i] * limit)
                 wt = wd[i] * limit
                 ch[i], sh[i] = math.cos(wt), math.sin(wt)
+        stop = t_end if phase == 1 and not left else mark
+        if ci < n_cmd:
+            stop = _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, stop)
         kind, tau_end, tog_a, tog_b = _first_event(
             limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
-            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg,
-            _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark,
-                      t_end) - t)
+            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg, stop - t)
         if kind == NONE:
             if act_kind:
                 kind = ACTUATOR
@@ -394,8 +393,10 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                         changed = True
                 if not changed:
                     continue
-                _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
-                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+                if n_s:
+                    _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                                   s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p,
+                                   pz, pf)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
                 fa = _ramp_move(fa, ta_, sa, tau_m, False)
@@ -403,8 +404,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 t = t_cmd
                 cut = True
                 break
-            _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+            if n_s:
+                _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -463,8 +465,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 finish_all(n_e, act, piece, amp_e, const, tau_m, act_ev, False)
             continue
         # -- close the segment at its event: ExactSolver._close
-        _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+        if n_s:
+            _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                           s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):

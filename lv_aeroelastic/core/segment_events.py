@@ -210,7 +210,7 @@ def _rotate(n, ec, es, E, C, S):
         es[i] = E[i] * (s * C[i] + c * S[i])
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def _quiet(horizon, n, omega, Y0, Y1, ta, tc, tcv, tdv, r1, r2, active, lev_a, up_a, lev_b,
            up_b, eh, ch, sh):
     """
