@@ -3,7 +3,7 @@
 """
 ``lv_aeroelastic``: the offline command line.
 
-Commands: simulate, analyze, plot, info, export, repair, rerun, sweep.
+Commands: simulate, analyze, plot, info, export, repair, rerun, sweep, bode.
 
 It runs the same core as the node, faster than real time, and reads the same parameter files
 (ROS params-file shape) and bags. Bad input ends with one line naming what is wrong and exit
@@ -319,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_rerun_parser(sub)
     from .sweep.cli import add_parser as add_sweep_parser
     add_sweep_parser(sub)
+    from .bode import add_parser as add_bode_parser
+    add_bode_parser(sub)
     return parser
 
 

@@ -205,6 +205,26 @@ def predicted_growth(vehicle, gain: float, notch_hz: float | None, sensor: str =
     return [float(poles[np.argmin(np.abs(poles - 1j * w[i]))].real) for i in range(n)]
 
 
+def bode_growth(vehicle, gain: float, notch_hz: float | None, sensor: str = 'imu_fwd'
+                ) -> list[float]:
+    """
+    Growth rate of each mode's closed-loop pole as the bench runs it (1/s), as ``bode`` says.
+
+    The frames' loop: the plant discretized exactly under the zero-order hold at FRAME_HZ,
+    joined with the example flight software's discrete filter
+    (:mod:`lv_aeroelastic.core.frequency_response`).
+    """
+    from lv_aeroelastic.core import frequency_response as fr
+    from lv_aeroelastic.core.flight_software import controller, fsw_values
+    values = {'gain': gain, 'imu_rate_hz': FRAME_HZ, 'imu': sensor}
+    if notch_hz is not None:
+        values.update(notch=True, notch_frequency_hz=notch_hz, notch_depth=NOTCH['depth'],
+                      notch_width=NOTCH['width'])
+    law = controller(fsw_values(values))
+    discrete = fr.zero_order_hold(fr.plant(vehicle, sensor), 1.0 / FRAME_HZ)
+    return [p.growth_rate for p in fr.mode_poles(discrete, law, vehicle)]
+
+
 def hil_figure(runs: dict, vehicle):
     """
     Return the figure of the runs side by side, one row per quantity on a shared y axis.
@@ -315,11 +335,12 @@ def main() -> int:
         run = read_run(bag)
         sigma = growth_rate(run.time_s, mode_amplitude(run, vehicle))
         predicted = predicted_growth(vehicle, args.gain, notch)[0]
+        sampled = bode_growth(vehicle, args.gain, notch)[0]
         runs[label] = (run, sigma, predicted)
         verdict = 'GROWS (unstable)' if sigma > 0 else 'decays (stable)'
         print(f'[hil] {label}: first mode {first.name} ({first.frequency_hz:g} Hz) {verdict}: '
               f'{sigma:+.3f} 1/s recorded (ln of its amplitude fitted after {SETTLE_S:g} s), '
-              f'{predicted:+.3f} 1/s linearized', flush=True)
+              f'{predicted:+.3f} 1/s linearized, {sampled:+.3f} 1/s sampled (bode)', flush=True)
         timing = lockstep_timing(text)
         if timing is not None:
             simulated, wall, factor = timing

@@ -30,7 +30,9 @@ normalized one). One case per ``prange`` iteration, the algorithm of
 
 Output row per case: y_f at entry, |y_f| of the latest peak at entry (NaN: none), the largest
 peak |y_f| in the regime, y_f at the split (exit or flight end), the amplitude there, the
-largest peak after it, y_f at the end, events, status, then each sensor's peak rate.
+largest peak after it, y_f at the end, events, status, then each sensor's peak rate, then
+each load channel's peak |sum_i c_i q_i| on the grid ``k / rate_hz`` (stations' bending
+moment and shear, the mode-displacement method).
 """
 
 import cmath
@@ -159,6 +161,29 @@ def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
     add_modal(n_p, pz, pf, tau, q, v)
 
 
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
+def _loads_until(limit, inclusive, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
+                 l_coef, l_at, l_peaks, q, v, n_p, pz, pf):
+    """
+    Take every load sample due before ``limit`` (or at it, ``inclusive``) on this segment.
+
+    The loads' grid is ``k / l_rate`` (``l_at`` = [k, its time]); at each time q from the
+    segment's closed form (Segment.state), each channel ``sum_i c_i q_i`` (the
+    mode-displacement method) and its largest magnitude so far.
+    """
+    if n_l == 0:
+        return
+    while l_at[1] < limit or (inclusive and l_at[1] == limit):
+        _state(l_at[1] - seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
+        for k in range(n_l):
+            value = 0.0
+            for i in range(n):
+                value += l_coef[k, i] * q[i]
+            l_peaks[k] = max(l_peaks[k], abs(value))
+        l_at[0] += 1.0
+        l_at[1] = l_at[0] / l_rate
+
+
 @njit(cache=True, _nrt=False)
 def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, stop):
     """
@@ -195,21 +220,21 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
 
 
 @njit(cache=True)
-def _scratch(n, n_s, n_e):
+def _scratch(n, n_s, n_e, n_l):
     """
     The working arrays of one case (:func:`_solve_case`'s ``scratch``), zeroed.
 
     Rows of ``work`` per mode; ``E`` (n + 1) and ``rot`` (3 n + 1) start NaN (nothing kept
     yet); the sensors' next grid index, next time and peak, the actuators' state and piece,
-    the engine pairs (rows of pz, pf, pg).
+    the engine pairs (rows of pz, pf, pg), the load channels' peaks and next sample (k, time).
     """
     big_e, pairs = max(n_e, 1), max(n_e * n, 1)
-    return (np.zeros((29, n)), np.full(n + 1, math.nan), np.full(3 * n + 1, math.nan),
+    return (np.zeros((31, n)), np.full(n + 1, math.nan), np.full(3 * n + 1, math.nan),
             np.zeros(n_s, dtype=np.int64), np.zeros((2, n_s)), np.zeros(n_s, dtype=np.bool_),
             np.zeros((big_e, 5)), np.zeros((big_e, 5)), np.zeros(big_e, dtype=np.complex128),
             np.zeros(big_e, dtype=np.bool_), np.zeros(big_e),
             np.zeros((pairs, 7), dtype=np.complex128), np.zeros((pairs, 6)),
-            np.zeros((pairs, 4), dtype=np.complex128))
+            np.zeros((pairs, 4), dtype=np.complex128), np.zeros(max(n_l, 1)), np.zeros(2))
 
 
 # allocates nothing: no reference counts at each of its calls per event (half the time)
@@ -217,7 +242,7 @@ def _scratch(n, n_s, n_e):
 def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
                 t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
                 xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
-                cmd_v, cmd_has, scratch):
+                cmd_v, cmd_has, n_l, l_rate, l_coef, scratch):
     """
     Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
 
@@ -226,15 +251,18 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     first input cuts at t = 0 (an angle of attack that moves the biased thresholds).
     ``n_e`` engines: actuator constants ``const``, modal coefficients ``ce``, ``ke`` (engine,
     mode), commands ``cmd_v[k, e]`` held from ``cmd_t[k]`` for the engines ``cmd_has``.
+    ``n_l`` load channels ``l_coef`` (channel, mode) sampled at ``k / l_rate``.
     ``scratch``: :func:`_scratch`'s arrays.
     """
-    (work, E, rot, s_k, sens, skip, act, piece, amp_e, act_ev, ev_t, pz, pf, pg) = scratch
+    (work, E, rot, s_k, sens, skip, act, piece, amp_e, act_ev, ev_t, pz, pf, pg, l_peaks,
+     l_at) = scratch
     sg, wd, w2, tz = work[0], work[1], work[2], work[3]
     p0, p1, y0, c2, yv0, d2 = work[4], work[5], work[6], work[7], work[8], work[9]
     ta, tc, tcv, tdv, r1, r2 = work[10], work[11], work[12], work[13], work[14], work[15]
     ec, es, C, S, vel, amp_v = work[16], work[17], work[18], work[19], work[20], work[21]
     eh, ch, sh = work[22], work[23], work[24]
     ea, eb, acc0, f1 = work[25], work[26], work[27], work[28]
+    l_q, l_v = work[29], work[30]
     s_next, peaks = sens[0], sens[1]
     window_w = 0.0
     last_limit = math.nan
@@ -397,6 +425,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                     _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                                    s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p,
                                    pz, pf)
+                if n_l:
+                    _loads_until(t_cmd, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                                 l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
                 fa = _ramp_move(fa, ta_, sa, tau_m, False)
@@ -407,6 +438,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             if n_s:
                 _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                                s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+            if n_l:
+                _loads_until(mark, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                             l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -468,6 +502,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         if n_s:
             _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                            s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+        if n_l:
+            _loads_until(seg_end, False, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                         l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):
@@ -513,12 +550,14 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     out[8] = status
     for s in range(n_s):
         out[OUT_FIXED + s] = peaks[s]
+    for k in range(n_l):
+        out[OUT_FIXED + s_rate.size + k] = l_peaks[k]
 
 
 @njit(cache=True, parallel=True)
 def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, b_rate, b_gain,
               u, u_off, scale, n_s, s_rate, s_slope, nsub, xtol, simultaneous, max_instant,
-              max_events, engines):
+              max_events, engines, loads):
     """
     Every case, in parallel across cases; one row of results per case.
 
@@ -528,10 +567,14 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
     ``n_s[c]`` sensors with rates ``s_rate[c]`` and slopes ``s_slope[c]`` (sensor, mode).
     ``engines``: :func:`~.engine_pairs.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
     cmd_t, cmd_v, cmd_has): ``n_e[c]`` engines, commands ``cmd_t[cmd_off[c]:cmd_off[c + 1]]``.
+    ``loads``: (n_l, l_rate, l_coef): ``n_l[c]`` load channels (bending moment and shear of
+    each station), coefficients ``l_coef[c]`` (channel, mode), sampled at ``k / l_rate[c]``;
+    their peaks follow the sensors' in the row.
     """
     n_e, const, ce, ke, cmd_off, cmd_t, cmd_v, cmd_has = engines
+    n_l, l_rate, l_coef = loads
     cases = n_modes.size
-    out = np.full((cases, OUT_FIXED + s_rate.shape[1]), np.nan)
+    out = np.full((cases, OUT_FIXED + s_rate.shape[1] + l_coef.shape[1]), np.nan)
     for c in prange(cases):
         n = n_modes[c]
         a, b = u_off[c], u_off[c + 1]
@@ -542,7 +585,8 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
                     s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
                     out[c], n_e[c], const[c], ce[c, :, :n], ke[c, :, :n],
                     cmd_t[cmd_off[c]:cmd_off[c + 1]], cmd_v[cmd_off[c]:cmd_off[c + 1]],
-                    cmd_has[c], _scratch(n, n_s[c], n_e[c]))
+                    cmd_has[c], n_l[c], l_rate[c], l_coef[c, :, :n],
+                    _scratch(n, n_s[c], n_e[c], n_l[c]))
     return out
 
 
@@ -555,13 +599,14 @@ def no_engines(cases: int, width: int) -> tuple:
 
 
 def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet=None,
-          sensors=None, engines=None) -> np.ndarray:
+          sensors=None, engines=None, loads=None) -> np.ndarray:
     """
     Run cases through :func:`solve_all` (one at a time per process): one row per case.
 
     The arrays are :func:`solve_all`'s, (cases, modes) for the modes; the sources a case
     does not have may be left out: ``buffet`` (b_rate, b_gain, u, u_off, scale), ``sensors``
-    (n_s, s_rate, s_slope), ``engines`` (:func:`~.engine_pairs.engine_arrays`' tuple). The
+    (n_s, s_rate, s_slope), ``engines`` (:func:`~.engine_pairs.engine_arrays`' tuple),
+    ``loads`` (n_l, l_rate, l_coef). The
     paper's mode is a one-mode vehicle in normalized units (phi = M = 1, F0 = w^2).
     """
     cases, width = omega.shape
@@ -573,7 +618,9 @@ def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buff
                    np.zeros((cases, 1, width)))
     if engines is None:
         engines = no_engines(cases, width)
+    if loads is None:
+        loads = (np.zeros(cases, dtype=np.int64), np.ones(cases), np.zeros((cases, 1, width)))
     with KERNEL_LOCK:
         return solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                          *buffet, *sensors, SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS,
-                         MAX_INSTANT_TOGGLES, MAX_EVENTS, engines)
+                         MAX_INSTANT_TOGGLES, MAX_EVENTS, engines, loads)

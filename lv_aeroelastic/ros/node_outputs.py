@@ -4,7 +4,8 @@
 The outputs of ``aeroelastic_node``: one sample of every topic of storage/topics.py.
 
 A mixin of :class:`~lv_aeroelastic.ros.node.Runtime`: the Float64 outputs, ``bending_mode``,
-``gimbal_state`` (per engine delta, delta', T delta; docs/model.md section 10), the IMU readings at
+``gimbal_state`` (per engine delta, delta', T delta; docs/model.md section 10), ``loads/<station>``
+(bending moment and shear of the mode-displacement method), the IMU readings at
 their own stamps, ``flow_state`` on change and ``/diagnostics`` with the transport counters,
 command age, saturation and the lockstep's state. Each is recorded as it is published.
 """
@@ -98,6 +99,8 @@ class NodeOutputs:
             send(pub, name, self._packer('bending_mode')(now_ns, joint), now_ns, matched)
         if self.engines:
             self._publish_gimbal(now_ns)
+        if self._load_out:
+            self._publish_loads(now_ns, s.q.tolist())
         self._publish_flow(now_ns)
         if now_ns - self._last_diag_ns >= 1_000_000_000:
             self._last_diag_ns = now_ns
@@ -120,11 +123,22 @@ class NodeOutputs:
         self._send(pub, name, self._packer(interface.GIMBAL_STATE)(now_ns, values), now_ns,
                    matched)
 
+    def _publish_loads(self, now_ns: int, q: list) -> None:
+        """loads/<station>: bending moment sum m_i q_i (N m) and shear sum v_i q_i (N)."""
+        for pub, name, pack, moment, shear in self._load_out:
+            matched = self._is_matched(pub)
+            if not (matched or self._kept(name)):
+                continue   # nobody reads it and nothing records it: not computed
+            m = math.fsum(c * x for c, x in zip(moment, q))
+            v = math.fsum(c * x for c, x in zip(shear, q))
+            self._send(pub, name, pack(now_ns, [m, v]), now_ns, matched)
+
     def _publish_imu(self, readings: dict, now_ns: int) -> None:
         """Each IMU reading at its own stamp, t0 + t; withheld while a rigid input is fresh."""
         timeout_ns = self.params.input_timeout_s * 1e9
         t0_ns = self.t0_ns
         send = self._send
+        sent = self.imu_sent   # lockstep: the frame's readings, kept to offer again
         for name, samples in readings.items():
             rigid_ns = self._rigid_ns.get(name)
             if rigid_ns is not None and now_ns - rigid_ns <= timeout_ns:
@@ -132,7 +146,10 @@ class NodeOutputs:
             pub, record_name, pack = self._imu_out[name]
             for t, values in samples:  # Simulation.take_imu_rows: (t, [w_xyz, a_xyz]) floats
                 t_ns = t0_ns + int(round(t * 1e9))
-                send(pub, record_name, pack(t_ns, values), t_ns)
+                data = pack(t_ns, values)
+                send(pub, record_name, data, t_ns)
+                if sent is not None:
+                    sent.setdefault(name, []).append((pub, data))
 
     def _publish_flow(self, now_ns: int) -> None:
         """Publish ``flow_state`` if the regime or a side changed since the last one."""
@@ -143,9 +160,9 @@ class NodeOutputs:
             self.pubs['flow_state'].publish(msg)
             self._record(self.names['flow_state'], msg, now_ns)
 
-    def publish_diagnostics(self, now_ns: int, warning: str = '') -> None:
+    def publish_diagnostics(self, now_ns: int, warning: str = '', record: bool = True) -> None:
         """Publish /diagnostics now (lockstep: a late answer), ``warning`` raising the level."""
-        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning)
+        self._publish_diagnostics(stamp_of(now_ns), now_ns, 0.0, warning, record)
 
     def _command_status(self, now_ns: int) -> dict:
         """Command age (simulated s) and each engine's state and saturation."""
@@ -159,7 +176,8 @@ class NodeOutputs:
             out[f'gimbal_{state.name}_saturation'] = saturation_text(state)
         return out
 
-    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '') -> None:
+    def _publish_diagnostics(self, stamp, now_ns: int, age: float, warning: str = '',
+                             record: bool = True) -> None:
         # the core's key/values: analytic values (the dominant mode for a vehicle, labelled),
         # each mode's amplitude, the faults; the node adds its transport counters
         extra = dict(self.counters, input_age_s=f'{age:.3f}')
@@ -186,7 +204,8 @@ class NodeOutputs:
         array = DiagnosticArray(status=[status])
         array.header.stamp = stamp
         self.diag_pub.publish(array)
-        self._record(interface.DIAGNOSTICS, array, now_ns)
+        if record:   # not before the simulation clock starts (lockstep's frame 0 waiting)
+            self._record(interface.DIAGNOSTICS, array, now_ns)
 
 
 def saturation_text(state) -> str:

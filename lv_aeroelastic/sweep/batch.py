@@ -33,7 +33,7 @@ from numba import njit, prange
 import numpy as np
 
 from ..core.case import ANSWERS, check_after_exit, FLIGHT_RATE_HZ, flight_spec, G0, run_case
-from ..core.event_kernel import KERNEL_LOCK as _KERNEL_LOCK, march, MAX_EVENTS, OUT_FIXED
+from ..core.event_kernel import KERNEL_LOCK as _KERNEL_LOCK, march, MAX_EVENTS
 from ..core.flow_state import MACH_LIMITS
 from ..core.kernel_cache import install
 from ..errors import LvAeroelasticError
@@ -409,12 +409,13 @@ REGIME_ANSWERS = ('time_in_regime_s', 'peak_in_regime', 'amplitude_at_exit',
                   'peak_after_exit', 'peak_over_limit_cycle', 'envelope_at_exit')
 
 
-def answer_dicts(cases: list[dict], a: dict, changes, sensors=None) -> list[dict]:
+def answer_dicts(cases: list[dict], a: dict, changes, columns=None) -> list[dict]:
     """
     Each case's answer dict from :func:`assemble`'s arrays ``a``, None where undefined.
 
     ``changes``: the regime changes (a case entered twice is the scalar path's to answer);
-    ``sensors[c]``: the names of case c's sensors, whose peak rates follow the fixed row.
+    ``columns[c]``: case c's further answers (each sensor's peak rate, each load channel's
+    peak) as (name, column of the kernel's row).
     """
     out, entered = a['out'], a['entered']
     answers = []
@@ -425,8 +426,8 @@ def answer_dicts(cases: list[dict], a: dict, changes, sensors=None) -> list[dict
         answer = dict.fromkeys(ANSWERS)
         answer.update(time_in_regime_s=0.0, limit_cycle=_optional(a['limit_cycle'][c]),
                       status='ok')
-        for k, name in enumerate(sensors[c] if sensors is not None else ()):
-            answer[f'peak_{name}_rate_rad_s'] = float(out[c, OUT_FIXED + k])
+        for name, column in (columns[c] if columns is not None else ()):
+            answer[name] = float(out[c, column])
         if out[c, 8] != 0.0:
             answer['status'] = STATUS.get(float(out[c, 8]), 'batch kernel: failed')
         elif entered[c]:

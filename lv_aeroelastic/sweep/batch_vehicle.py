@@ -32,8 +32,9 @@ from ..core.buffet import _shaping, BuffetGenerator, BuffetSpec
 from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import FLIGHT_RATE_HZ
 from ..core.engine_pairs import engine_arrays
-from ..core.event_kernel import march
+from ..core.event_kernel import march, OUT_FIXED
 from ..core.sensors import station_matrices
+from ..core.simulation import load_columns
 from ..core.timegrid import grid_index
 from ..core.vehicle import vehicle_from_parameters
 
@@ -64,6 +65,7 @@ class _Prepared:
     spec: dict
     buffet: tuple | None      # (BuffetSpec, the case's seed, gain)
     sensors: list
+    loads: list               # (answer name, coefficients per mode): moment, shear per station
 
 
 def _prepare(case: dict, spec: dict) -> _Prepared:
@@ -82,7 +84,19 @@ def _prepare(case: dict, spec: dict) -> _Prepared:
     if bspec is not None and bspec.enabled:
         buffet = (bspec, seed, gain)
     sensors = [(s.name, s.rate_hz, station_matrices(vehicle, s)[0]) for s in vehicle.sensors]
-    return _Prepared(vehicle, spec, buffet, sensors)
+    return _Prepared(vehicle, spec, buffet, sensors, load_channels(vehicle))
+
+
+def load_channels(vehicle) -> list[tuple[str, np.ndarray]]:
+    """(answer, coefficients) of each station's bending moment, then shear (core.case)."""
+    if vehicle.normalized or not vehicle.load_stations:
+        return []
+    moment, shear = vehicle.load_matrices()
+    out = []
+    for k, station in enumerate(vehicle.load_stations):
+        name_m, name_v = load_columns(station)
+        out += [(f'peak_{name_m}', moment[k]), (f'peak_{name_v}', shear[k])]
+    return out
 
 
 def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
@@ -96,6 +110,10 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     s_rate = np.ones((n, n_sens))
     s_slope = np.zeros((n, n_sens, width))
     n_s = np.zeros(n, dtype=np.int64)
+    n_lch = max([len(x.loads) for x in prepared] + [1])
+    n_l = np.zeros(n, dtype=np.int64)
+    l_rate = np.array([float(c['params'].rate_hz) for c in cases])
+    l_coef = np.zeros((n, n_lch, width))
     flow = np.empty((n, 5))
     regime_cols = np.empty((8, n))
     for c, (case, x) in enumerate(zip(cases, prepared)):
@@ -113,6 +131,9 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
             s_rate[c, k] = rate
             s_slope[c, k, :m] = slope
         n_s[c] = len(x.sensors)
+        for k, (_, coef) in enumerate(x.loads):
+            l_coef[c, k, :m] = coef
+        n_l[c] = len(x.loads)
         count, mach_rate, aoa_deg = batch._flight_samples(x.spec)
         per_z = p.aoa_per_unit_z_deg / v.static_deflection_m
         flow[c] = (v.force_n, v.flow_lag_s, v.critical_deflection_m, v.hysteresis_m,
@@ -129,8 +150,8 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width,
                             [c['params'].thrust_scale for c in cases])
     out = march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet,
-                (n_s, s_rate, s_slope), engines)
-    return _answers(cases, prepared, out, times, entered, regime[:, 2])
+                (n_s, s_rate, s_slope), engines, (n_l, l_rate, l_coef))
+    return _answers(cases, prepared, out, times, entered, regime[:, 2], n_sens)
 
 
 def _buffet_samples(prepared, t_end, regime_cols):
@@ -188,7 +209,7 @@ def _buffet_samples(prepared, t_end, regime_cols):
     return b_rate, b_gain, u, np.array(offsets, dtype=np.int64), scale
 
 
-def _answers(cases, prepared, out, times, entered, changes) -> list[dict]:
+def _answers(cases, prepared, out, times, entered, changes, n_sens) -> list[dict]:
     """core.case._answers from the kernel's row of each case (batch.assemble's)."""
     n = len(cases)
     dom = [x.vehicle.modes[x.vehicle.dominant_mode] for x in prepared]
@@ -205,7 +226,10 @@ def _answers(cases, prepared, out, times, entered, changes) -> list[dict]:
         v0 = float(shape @ [m.initial_velocity for m in v.modes])
         r_start[c] = math.hypot(y0, v0 / dom[c].omega) / y_s[c]
     a = batch.assemble(out, times, entered, y_s, r_start, f, zeta, lag, zcr)
-    return batch.answer_dicts(cases, a, changes, [[s[0] for s in x.sensors] for x in prepared])
+    columns = [[(f'peak_{name}_rate_rad_s', OUT_FIXED + k) for k, (name, _, _) in
+                enumerate(x.sensors)] + [(name, OUT_FIXED + n_sens + k) for k, (name, _) in
+                                         enumerate(x.loads)] for x in prepared]
+    return batch.answer_dicts(cases, a, changes, columns)
 
 
 __all__ = ['reason', 'solve']
