@@ -26,8 +26,8 @@ from pathlib import Path
 import re
 
 from lv_aeroelastic.core import engine_kernel as ek
-from lv_aeroelastic.core.actuator import ActuatorBank, Piece
 from lv_aeroelastic.core import engine_pairs as be
+from lv_aeroelastic.core.actuator import ActuatorBank, Piece
 from lv_aeroelastic.core.case import run_case
 from lv_aeroelastic.core.engine_forcing import EngineModes, EngineSegment
 from lv_aeroelastic.core.engines import ActuatorSpec, Engine

@@ -15,7 +15,8 @@ normalized one). One case per ``prange`` iteration, the algorithm of
   the highest mode, the next buffet sample, a ramp end): the sign of y_f' and the side of
   each threshold at the sub-step ends, then the solver's safeguarded Newton/bisection on
   the closed form (1e-13 s) for a peak or a crossing; the same tie rules at a segment start;
-* the events of each segment as :mod:`.segment_events` finds them;
+* the events of each segment as :mod:`.segment_events` finds them, the readings as
+  :mod:`.segment_readings` takes them;
 * the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
   index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
@@ -35,7 +36,6 @@ each load channel's peak |sum_i c_i q_i| on the grid ``k / rate_hz`` (stations' 
 moment and shear, the mode-displacement method).
 """
 
-import cmath
 import math
 import os
 import threading
@@ -46,11 +46,12 @@ import numpy as np
 
 from .engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
     finish_all, FREE, KIND, PLIM, start_all, WINDOW as ACT_WINDOW
-from .engine_pairs import add_modal, pair_velocity, pieces_forcing, third_terms
+from .engine_pairs import add_modal, pieces_forcing, third_terms
 from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from .kernel_cache import install
-from .segment_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, PEAK, \
-    RAMP, WINDOW
+from .segment_events import _dot, _first_event, _ramp_move, _ramp_slope, _y, ACTUATOR, \
+    BUFFET, CROSSING, NONE, PEAK, RAMP, WINDOW
+from .segment_readings import _loads_until, _sensors_until, _state
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
@@ -65,129 +66,10 @@ if 'NUMBA_THREADING_LAYER' not in os.environ:
 KERNEL_LOCK = threading.Lock()
 
 
-@njit(cache=True)
-def _ramp_slope(force, target, inv_lag):
-    """d(xi_side)/dt: +-1/dt while ramping toward the target, else 0 (FairingFlow.slopes)."""
-    if force == target:
-        return 0.0
-    return math.copysign(inv_lag, target - force)
-
-
-@njit(cache=True)
-def _ramp_move(force, target, slope, dtau, ramp_end):
-    """Move one side's force along its ramp by dtau, snap at the target (FairingFlow.advance)."""
-    if slope != 0.0:
-        force += slope * dtau
-        over = (force - target) * math.copysign(1.0, slope)
-        if over >= 0.0 or (ramp_end and abs(force - target) < 1e-9):
-            force = target
-    return force
-
-
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
-def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf):
-    """
-    Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
-
-    Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
-    A sensor whose rate cannot reach its peak so far on this segment (``|sum s_i p1_i| +
-    sum |s_i| hypot(yv0_i, d2_i)`` bounds it, the decay factors being <= 1) skips the
-    evaluation: the maximum is the same. ``rot`` keeps exp, cos and sin of the last offset
-    (offset, then n of each): the readings fall at the same offsets of most segments. With
-    engine pairs (``n_p``) every reading is taken.
-    """
-    for i in range(n):
-        amp_v[i] = math.sqrt(yv0[i] * yv0[i] + d2[i] * d2[i])
-    for s in range(n_s):
-        bound = 0.0
-        drift = 0.0
-        for i in range(n):
-            drift += s_slope[s, i] * p1[i]
-            bound += abs(s_slope[s, i]) * amp_v[i]
-        skip[s] = n_p == 0 and (abs(drift) + bound) * (1.0 + 1e-9) < peaks[s]
-    while True:
-        t = math.inf
-        for s in range(n_s):
-            t = min(t, s_next[s])
-        if not (t < limit or (inclusive and t == limit)):
-            return
-        need = False
-        for s in range(n_s):
-            if s_next[s] == t and not skip[s]:
-                need = True
-        if need:
-            tau = t - seg_t0
-            if tau != rot[0]:
-                rot[0] = tau
-                for i in range(n):
-                    wt = wd[i] * tau
-                    rot[1 + i] = math.exp(-sg[i] * tau)
-                    rot[1 + n + i], rot[1 + 2 * n + i] = math.cos(wt), math.sin(wt)
-            for i in range(n):
-                e, cos, sin = rot[1 + i], rot[1 + n + i], rot[1 + 2 * n + i]
-                vel[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
-            lam_now = complex(math.nan, 0.0)
-            e_lam = complex(0.0, 0.0)
-            for p in range(n_p):    # the engine pairs (written out: no array handed on)
-                i = int(pf[p, 0])
-                if pz[p, 0] != lam_now:
-                    lam_now = pz[p, 0]
-                    e_lam = cmath.exp(lam_now * tau)
-                e = rot[1 + i]
-                e_mu = complex(e * rot[1 + n + i], e * rot[1 + 2 * n + i])
-                vel[i] += pair_velocity(pz[p, 1], pz[p, 2], pz[p, 4], pz[p, 6], pf[p, 5],
-                                        pf[p, 4], tau, e_mu, e_lam)
-        for s in range(n_s):
-            if s_next[s] == t:
-                if not skip[s]:
-                    rate = 0.0
-                    for i in range(n):
-                        rate += vel[i] * s_slope[s, i]
-                    peaks[s] = max(peaks[s], abs(rate))
-                s_k[s] += 1
-                s_next[s] = s_k[s] / s_rate[s]
-
-
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
-def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
-    """Segment.state (EngineSegment.state): q and q' of every mode at offset tau, into q, v."""
-    for i in range(n):
-        e = math.exp(-sg[i] * tau)
-        wt = wd[i] * tau
-        cos, sin = math.cos(wt), math.sin(wt)
-        q[i] = p0[i] + p1[i] * tau + e * (y0[i] * cos + c2[i] * sin)
-        v[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
-    add_modal(n_p, pz, pf, tau, q, v)
-
-
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
-def _loads_until(limit, inclusive, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
-                 l_coef, l_at, l_peaks, q, v, n_p, pz, pf):
-    """
-    Take every load sample due before ``limit`` (or at it, ``inclusive``) on this segment.
-
-    The loads' grid is ``k / l_rate`` (``l_at`` = [k, its time]); at each time q from the
-    segment's closed form (Segment.state), each channel ``sum_i c_i q_i`` (the
-    mode-displacement method) and its largest magnitude so far.
-    """
-    if n_l == 0:
-        return
-    while l_at[1] < limit or (inclusive and l_at[1] == limit):
-        _state(l_at[1] - seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
-        for k in range(n_l):
-            value = 0.0
-            for i in range(n):
-                value += l_coef[k, i] * q[i]
-            l_peaks[k] = max(l_peaks[k], abs(value))
-        l_at[0] += 1.0
-        l_at[1] = l_at[0] / l_rate
-
-
 @njit(cache=True, _nrt=False)
 def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, stop):
     """
-    The next cut that certainly comes: ``stop`` (a regime change, the end) or a command.
+    Return the next cut that certainly comes: ``stop`` (a regime change, the end) or a command.
 
     A command cuts where it changes a held command (ExactSolver.set_commands); commands that
     do not change one leave the held commands as they are, so the first that does is found by
@@ -222,7 +104,7 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
 @njit(cache=True)
 def _scratch(n, n_s, n_e, n_l):
     """
-    The working arrays of one case (:func:`_solve_case`'s ``scratch``), zeroed.
+    Return the working arrays of one case (:func:`_solve_case`'s ``scratch``), zeroed.
 
     Rows of ``work`` per mode; ``E`` (n + 1) and ``rot`` (3 n + 1) start NaN (nothing kept
     yet); the sensors' next grid index, next time and peak, the actuators' state and piece,

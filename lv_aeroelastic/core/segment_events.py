@@ -32,7 +32,6 @@ from .kernel_cache import install
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 
-
 class EventKind(enum.IntEnum):
     """What ends a segment (ExactSolver's ``'crossing'``, ``'peak'``, ``'ramp'``, ...)."""
 
@@ -368,6 +367,25 @@ def _first_event(horizon, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, 
         tau_lo, y_lo, v_lo, sv_lo = tau_hi, y_hi, v_hi, sv_hi
         hit_a, hit_b = next_a, next_b
     return NONE, horizon, False, False
+
+
+@njit(cache=True)
+def _ramp_slope(force, target, inv_lag):
+    """d(xi_side)/dt: +-1/dt while ramping toward the target, else 0 (FairingFlow.slopes)."""
+    if force == target:
+        return 0.0
+    return math.copysign(inv_lag, target - force)
+
+
+@njit(cache=True)
+def _ramp_move(force, target, slope, dtau, ramp_end):
+    """Move one side's force along its ramp by dtau, snap at the target (FairingFlow.advance)."""
+    if slope != 0.0:
+        force += slope * dtau
+        over = (force - target) * math.copysign(1.0, slope)
+        if over >= 0.0 or (ramp_end and abs(force - target) < 1e-9):
+            force = target
+    return force
 
 
 @njit(cache=True, _nrt=False)

@@ -12,9 +12,10 @@ spectrum at once: the same u_k, bit for bit; a case longer than a page gets its 
 generator), each interval's Mach scale is taken from
 the flight as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` takes it (the Mach received
 before the interval starts), and :mod:`lv_aeroelastic.core.event_kernel` runs them all. The
-answers are core/case.py's (``_answers``, assembled by :func:`.batch.assemble`), from the kernel's values at the regime changes and its
-peaks: equal to the scalar path's to about 1e-12 (the sub-step values come from a
-recurrence; a compiled exp/cos may differ in the last bit).
+answers are core/case.py's (``_answers``, assembled by :func:`.batch.assemble`), from the
+kernel's values at the regime changes and its peaks: equal to the scalar path's to about
+1e-12 (the sub-step values come from a recurrence; a compiled exp/cos may differ in the last
+bit).
 
 :func:`reason` says why a case cannot go this way (then it goes the scalar way).
 """
