@@ -166,6 +166,25 @@ def test_edge_cases_match_the_scalar_path(name, first_call_s):
         assert got['peak_in_regime'] == 0.0 and got['peak_after_exit'] == 0.0
 
 
+def test_a_peak_on_a_sub_step_grid_point_is_found_there(first_call_s):
+    """
+    Find a free ring-down's peaks where they are, though each lies on a sub-step grid point.
+
+    Before the regime each segment starts at a peak and spans one damped period, so the next
+    peak falls exactly on sub-step 16, where y' is zero but for round-off and the sub-step
+    recurrence may say otherwise than the exact closed form. The amplitude at entry (the
+    latest peak's, in envelope_at_exit) is that peak's, as the scalar path has it, not the
+    value one sub-step later.
+    """
+    c = case({'frequency_hz': 2.6834954486245577, 'damping_ratio': 0.01071717599650505,
+              'flow_lag_s': 0.01007322968707364, 'critical_deflection': 0.4784630017266831,
+              'initial_displacement': 0.8490135436352497},
+             {'acceleration_g': 1.1686085141608675})
+    got, ref = batch.solve_batch([c])[0], scalar(c)
+    assert difference(got, ref) <= TOL
+    assert got['envelope_at_exit'] == pytest.approx(ref['envelope_at_exit'], rel=1e-12)
+
+
 def test_exact_rest_with_z_cr_zero_leaves_rest_and_grows():
     """
     CASE.md's degenerate rule: from exact rest the response grows toward the limit cycle.
