@@ -120,12 +120,14 @@ def test_gimbal_command_floods_refused_and_valid_never_starve_the_tick():
     assert log_lines(out, 'dropped') <= time.monotonic() - begin, out[-3000:]
 
 
-@pytest.mark.parametrize('topic', ['mach', 'aoa'])
-def test_floods_of_the_flight_inputs_never_starve_the_tick(topic):
+@pytest.mark.parametrize('topic, counter', [
+    ('mach', 'dropped_inputs'), ('aoa', 'dropped_inputs'),
+    ('altitude', 'dropped_atmosphere_inputs'), ('qbar', 'dropped_atmosphere_inputs')])
+def test_floods_of_the_flight_inputs_never_starve_the_tick(topic, counter):
     rig = Rig()
     try:
         nan = rig.flood(f'{topic}_nan', 2000.0)
-        dropped = check(nan, 'dropped_inputs', 0)
+        dropped = check(nan, counter, 0)
         assert dropped >= 0.5 * nan['sent'] * WINDOW_S, nan
         valid = rig.flood(topic, VALID_HZ)
         assert valid['sent'] > 10_000, valid

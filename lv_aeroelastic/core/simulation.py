@@ -24,14 +24,17 @@ import numpy as np
 
 from . import analytic
 from .actuator import GimbalState
+from .atmosphere import DynamicPressure
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
+from .schedule import check_not_scheduled
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
     samples_in
-from .vehicle import Vehicle, vehicle_from_parameters
+from .vehicle import ENGINE_COLUMNS, LOAD_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, \
+    VEHICLE_COLUMNS, vehicle_from_parameters
 from ..errors import InputError, ParameterError
 
 RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
@@ -113,7 +116,7 @@ class Output:
 
 def load_columns(station: str) -> tuple[str, str]:
     """Run-file columns of a load station: bending moment (N m), shear (N)."""
-    return f'{station}_bending_moment_nm', f'{station}_shear_n'
+    return tuple(pattern.format(station) for pattern in LOAD_COLUMNS)
 
 
 def station_loads(vehicle: Vehicle, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -162,6 +165,7 @@ class Simulation:
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
                  record: bool = True, vehicle: Vehicle | None = None):
         self.params = params
+        check_not_scheduled(vehicle)
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
         self.regime = Regime.from_parameters(params, active=always_active)
         self.solver = ExactSolver(params, active=always_active, t0=t0, record=record,
@@ -170,6 +174,10 @@ class Simulation:
         self.t0 = t0
         self.mach = math.nan
         self.aoa_rad = 0.0
+        # docs/model.md 11: qbar from altitude (or given) and the force scale it gives; the
+        # solver does not scale F0 or the buffet by it yet: reported, recorded, not applied
+        self.dynamic_pressure = DynamicPressure(self.vehicle.reference_dynamic_pressure_pa)
+        self._qbar_track = None   # offline: (times, qbar) of the flight, held per sample
         self._engine_index = {e.name: k for k, e in enumerate(self.vehicle.engines)}
         self.imus = {s.name: ImuModel(self.vehicle, s) for s in self.vehicle.sensors}
         self.sensor_faults = {name: SensorFault() for name in self.imus}
@@ -182,6 +190,10 @@ class Simulation:
         # the live path (node) samples the IMUs on their grid before every input it applies
         self.collect_imu = False
         self._pending_imu: dict[str, list] = {name: [] for name in self.imus}
+        # readings in transit on the live path: sampled, not yet delivered (docs/model.md 11)
+        self._latency = {name: m.sensor.latency_s for name, m in self.imus.items()
+                         if m.sensor.latency_s > 0.0}
+        self._in_transit: dict[str, list] = {name: [] for name in self._latency}
         self._restart_envelope()
 
     # envelope -----------------------------------------------------------------------------
@@ -237,10 +249,24 @@ class Simulation:
         was = self.regime.active
         active = self.regime.update(mach, aoa_rad)
         self.mach, self.aoa_rad = mach, aoa_rad
+        self.dynamic_pressure.set_mach(mach)
         self.solver.set_inputs(active, math.degrees(aoa_rad), mach)
         if active != was:
             self._switch_envelope(t)
         return active != was
+
+    def apply_altitude(self, altitude_m: float) -> None:
+        """Hold a geometric altitude (m); InputError outside the atmosphere, nothing changed."""
+        self.dynamic_pressure.set_altitude(altitude_m)
+
+    def apply_dynamic_pressure(self, qbar_pa: float) -> None:
+        """Hold a dynamic pressure given directly (Pa; wins over altitude); InputError if < 0."""
+        self.dynamic_pressure.set_dynamic_pressure(qbar_pa)
+
+    @property
+    def flight_time(self) -> float:
+        """Flight time now: t + flight_time_offset_s (docs/model.md 11)."""
+        return self.solver.t + self.params.flight_time_offset_s
 
     @property
     def engine_names(self) -> tuple[str, ...]:
@@ -421,10 +447,34 @@ class Simulation:
         """
         self._to(t, imu=True)
         out = {}
+        for name, pending in self._delivered(t).items():
+            times, w, a = zip(*pending)
+            out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+        return out
+
+    def _delivered(self, t: float) -> dict[str, list]:
+        """
+        Return each IMU's readings delivered by t, in order: (time_k, w, a) triples.
+
+        A reading sampled at s is delivered at the first call with t >= s + latency_s (within
+        a nanosecond, so a latency of whole frames or ticks lands on its frame); those still
+        in transit wait for a later call.
+        """
+        out = {}
         for name, pending in self._pending_imu.items():
-            if pending:
-                times, w, a = zip(*pending)
-                out[name] = ImuSamples(np.array(times), *self.imus[name].vectors(w, a))
+            delay = self._latency.get(name)
+            if delay is not None:
+                transit = self._in_transit[name]
+                transit.extend(pending)
+                pending.clear()
+                n = 0
+                while n < len(transit) and transit[n][0] + delay <= t + 1e-9:
+                    n += 1
+                if n:
+                    out[name] = transit[:n]
+                    del transit[:n]
+            elif pending:
+                out[name] = pending[:]
                 pending.clear()
         return out
 
@@ -436,11 +486,9 @@ class Simulation:
         """
         self._to(t, imu=True)
         out = {}
-        for name, pending in self._pending_imu.items():
-            if pending:
-                row = self.imus[name].row
-                out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
-                pending.clear()
+        for name, pending in self._delivered(t).items():
+            row = self.imus[name].row
+            out[name] = [(time_k, row(w, a)) for time_k, w, a in pending]
         return out
 
     def imu_times(self, name: str, t_end: float) -> np.ndarray:
@@ -455,7 +503,10 @@ class Simulation:
         ``rate``, ``accel``: the bending signals of consecutive samples ((n,) arrays) or of
         one (floats, the live path); see :meth:`ImuModel.measure`.
         """
-        w, a = self.imus[name].measure(rate, accel)
+        model = self.imus[name]
+        w, a = model.measure(rate, accel)
+        if model.has_effects:
+            w, a = model.instrument(w, a)
         one = isinstance(w, float)
         n = 1 if one else w.size
         self._imu_next[name] += n
@@ -479,6 +530,17 @@ class Simulation:
         a live run applies them in arrival order); the trajectory depends on the inputs only,
         never on the sampling rate or the block size. Memory is bounded by ``block_samples``
         whatever the duration.
+
+        A sample at the time of a gimbal command or a parameter change is the left limit,
+        the state the event finds: q'' (and the accelerations made of it) jumps there, at a
+        command since the actuator's delta'' does (MODEL.md section 10), at a change of
+        the stiffness or damping with it, and every sample at that time, the run file's row
+        as the IMUs' readings, is taken before the event. That is the causal choice: in
+        lockstep the command at t answers the readings of t, so they cannot include it, and
+        a live node applies a change after the tick it published; a run file that took the
+        value just after would show accelerations no IMU reads. A flight's Mach and angle
+        of attack samples hold from their times for the run file's rows (zero-order hold,
+        the first at t0); the readings at their times precede them, as live.
         """
         if times is None:
             check_sampling(duration, rate_hz)
@@ -497,6 +559,7 @@ class Simulation:
             keep = flight.time_s + self.t0 <= t_last
             events += [(t, 0, (m, a)) for t, m, a in zip(flight.time_s[keep] + self.t0,
                                                          flight.mach[keep], flight.aoa_rad[keep])]
+            self._track_atmosphere(flight, keep)
         events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
         if flight is not None and flight.commands:
             events += self._command_events(flight, t_last)
@@ -511,13 +574,24 @@ class Simulation:
         finally:
             self.collect_imu = live
 
+    def _track_atmosphere(self, flight: Flight, keep: np.ndarray) -> None:
+        """Take a flight's altitude and qbar columns: the run's qbar column, its last values."""
+        qbar = flight.dynamic_pressure
+        if qbar is None:
+            return
+        self._qbar_track = (flight.time_s + self.t0, qbar)
+        if keep.any():   # the values held at the run's end (diagnostics, summary)
+            k = int(np.flatnonzero(keep)[-1])
+            for column, take in ((flight.altitude_m, self.dynamic_pressure.set_altitude),
+                                 (flight.dynamic_pressure_pa,
+                                  self.dynamic_pressure.set_dynamic_pressure)):
+                if column is not None and math.isfinite(column[k]):
+                    take(float(column[k]))
+
     def _command_events(self, flight: Flight, t_last: float) -> list:
         """Return the flight's gimbal commands as block events, checked against the engines."""
-        from ..errors import FlightError
-        unknown = [name for name in flight.commands if name not in self.engine_names]
-        if unknown:
-            raise FlightError(f'{flight.source}: gimbal command for unknown engine '
-                              f'{unknown[0]!r}; engines: {", ".join(self.engine_names) or "none"}')
+        from .engines import check_command_engines
+        check_command_engines(flight.commands, self.engine_names, flight.source)
         times = flight.command_times + self.t0
         keep = np.flatnonzero(times <= t_last)
         columns = {name: values.tolist() for name, values in flight.commands.items()}
@@ -546,7 +620,9 @@ class Simulation:
         merged = np.concatenate(parts)
         # by time; at one time the readings (tags 1..) before the outputs (tag 0): a reading
         # at an event's time is taken before the event, as live (a sensor reads the state
-        # it has, and in lockstep the frame's command answers that reading)
+        # it has, and in lockstep the frame's command answers that reading). The outputs at
+        # a gimbal command's or a change's time are taken before it too, so that a run
+        # file's sensor columns are what the IMUs read (see :meth:`blocks`).
         order = np.lexsort((tags == 0, merged))
         merged, tags = merged[order], tags[order]
         modal = not self.vehicle.normalized or bool(self.imus)
@@ -558,8 +634,9 @@ class Simulation:
             k = cursor[0]
             t_next = events[k][0] if k < len(events) else math.inf
             j = int(np.searchsorted(merged, t_next, side='left'))
-            while j < merged.size and merged[j] == t_next and tags[j] != 0:
-                j += 1  # the readings at the event's time go before it
+            command = k < len(events) and events[k][1] != 0   # a command or a change
+            while j < merged.size and merged[j] == t_next and (tags[j] != 0 or command):
+                j += 1  # the readings (and at a command, the outputs) at its time go before it
             if j > i:
                 chunk = merged[i:j]
                 sampled = self.solver.sample(chunk, modal=modal)
@@ -603,20 +680,24 @@ class Simulation:
         pick = {key: value[rows] for key, value in data.items()}
         extra = {}
         if not v.normalized:
-            extra['fairing_deflection_m'] = pick['fairing_deflection']
+            extra[VEHICLE_COLUMNS[0]] = pick['fairing_deflection']
             for i, mode in enumerate(v.modes):
-                extra[f'q_{mode.name}'] = pick['q'][:, i]
-                extra[f'qdot_{mode.name}'] = pick['qdot'][:, i]
+                for pattern, key in zip(MODE_COLUMNS, ('q', 'qdot')):
+                    extra[pattern.format(mode.name)] = pick[key][:, i]
             for name, model in self.imus.items():
-                rate, accel = model.bending(pick['qdot'], pick['qddot'])
-                extra[f'{name}_rate_rad_s'] = rate
-                extra[f'{name}_accel_m_s2'] = accel
+                signals = model.bending(pick['qdot'], pick['qddot'])
+                for pattern, values in zip(SENSOR_COLUMNS, signals):
+                    extra[pattern.format(name)] = values
             for k, engine in enumerate(v.engines):
-                extra[f'gimbal_{engine.name}_rad'] = pick['gimbal'][:, k]
-                extra[f'gimbal_{engine.name}_rate_rad_s'] = pick['gimbal_rate'][:, k]
+                for pattern, key in zip(ENGINE_COLUMNS, ('gimbal', 'gimbal_rate')):
+                    extra[pattern.format(engine.name)] = pick[key][:, k]
             extra.update(station_loads(v, pick['q']))
         if self.solver.buffet is not None:
-            extra['buffet_force'] = pick['buffet'] / v.force_unit_n
+            extra[VEHICLE_COLUMNS[1]] = pick['buffet'] / v.force_unit_n
+        if self._qbar_track is not None:   # held from each flight sample; NaN before the first
+            times, qbar = self._qbar_track
+            k = np.searchsorted(times, out_times, side='right') - 1
+            extra[VEHICLE_COLUMNS[2]] = np.where(k >= 0, qbar[np.maximum(k, 0)], np.nan)
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
         effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n

@@ -27,7 +27,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .params import check_keys, ParamSpec, SPEC_BY_NAME
-from ..errors import did_you_mean, ParameterError
+from ..errors import brief, did_you_mean, ParameterError
 
 PLANES = ('pitch', 'yaw')
 NORMALIZED_JOINT = 'bending_mode'
@@ -46,7 +46,8 @@ def check_name(name: Any, what: str) -> str:
     and digits in words joined by single underscores, starting with a letter.
     """
     if not isinstance(name, str) or not NAME.fullmatch(name):
-        raise ParameterError(f'{what} {name!r} is not a valid name (ASCII letters and digits, '
+        raise ParameterError(f'{what} {brief(name)} is not a valid name (ASCII letters and '
+                             'digits, '
                              'single underscores between them, starting with a letter)')
     return name
 
@@ -55,7 +56,7 @@ def check_sensor_name(name: Any, what: str = 'sensor name') -> str:
     """Return a valid sensor name: :func:`check_name`, and ``fault_<name>`` is not taken."""
     check_name(name, what)
     if f'fault_{name}' in SPEC_BY_NAME:
-        raise ParameterError(f'{what} {name!r} would make the parameter fault_{name}, which '
+        raise ParameterError(f'{what} {brief(name)} would make the parameter fault_{name}, which '
                              'the parameter table already has')
     return name
 
@@ -100,9 +101,21 @@ class Sensor:
     accel_bias_random_walk: float = 0.0
     accel_turn_on_bias_sigma: float = 0.0
     seed: int = 0
+    # the instrument (docs/model.md 11): saturation and quantization (0: none), transport delay
+    gyro_range_rad_s: float = 0.0
+    gyro_resolution_rad_s: float = 0.0
+    accel_range_m_s2: float = 0.0
+    accel_resolution_m_s2: float = 0.0
+    latency_s: float = 0.0
 
     def __post_init__(self):
         check_sensor_name(self.name)
+        for signal, unit in (('gyro', 'rad_s'), ('accel', 'm_s2')):
+            span = getattr(self, f'{signal}_range_{unit}')
+            step = getattr(self, f'{signal}_resolution_{unit}')
+            if span > 0.0 and step > span:
+                raise ParameterError(f'sensor {self.name}: {signal}_resolution_{unit} = {step:g} '
+                                     f'is larger than {signal}_range_{unit} = {span:g}')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,6 +139,8 @@ class Vehicle:
     normalized: bool = False
     source: str = ''
     engines: tuple = ()  # core.engines.Engine, docs/model.md section 10
+    schedule: Any = None  # core.schedule.Schedule, docs/model.md section 11
+    reference_dynamic_pressure_pa: float = 0.0  # qbar_ref (0: forces not scaled by qbar)
 
     @property
     def fairing_shape(self) -> tuple[float, ...]:
@@ -158,6 +173,9 @@ class Vehicle:
         """Hysteresis h / y_s, normalized."""
         return self.hysteresis_m / self.static_deflection_m
 
+    def __post_init__(self):
+        run_column_sources(self)
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names of the ``bending_mode`` JointState: one per mode."""
@@ -189,6 +207,45 @@ class Vehicle:
                     len(stations), len(self.modes)))
 
 
+# The run file's columns named after a vehicle's modes, sensors, engines and load stations
+# (CSV, Parquet,
+# and the columns a bag's topics are read back into); core.simulation writes them.
+MODE_COLUMNS = ('q_{}', 'qdot_{}')
+SENSOR_COLUMNS = ('{}_rate_rad_s', '{}_accel_m_s2')
+ENGINE_COLUMNS = ('gimbal_{}_rad', 'gimbal_{}_rate_rad_s')
+LOAD_COLUMNS = ('{}_bending_moment_nm', '{}_shear_n')
+VEHICLE_COLUMNS = ('fairing_deflection_m', 'buffet_force', 'dynamic_pressure_pa')
+
+
+def run_column_sources(vehicle) -> dict[str, str]:
+    """
+    Return every run-file column of ``vehicle`` mapped to what it comes from.
+
+    Two names that make the same column (a sensor ``gimbal_main`` and an engine ``main`` both
+    make ``gimbal_main_rate_rad_s``; a mode ``a_rate_rad_s`` and a sensor ``q_a``) would lose
+    one of them in every run file and mislabel the other in plots: a ParameterError naming
+    both. Topics (``imu/<sensor>``) and joint names (one JointState per kind) only collide
+    within one kind, whose names are unique already.
+    """
+    from .simulation import OUTPUT_COLUMNS
+    sources = dict.fromkeys(OUTPUT_COLUMNS + VEHICLE_COLUMNS, 'a column of every run')
+    groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS),
+              ('sensor', [s.name for s in vehicle.sensors], SENSOR_COLUMNS),
+              ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS),
+              ('load station', list(vehicle.load_stations), LOAD_COLUMNS)]
+    for kind, names, patterns in groups:
+        for name in names:
+            for pattern in patterns:
+                column = pattern.format(name)
+                source = f'{kind} {name!r}'
+                other = sources.setdefault(column, source)
+                if other != source:
+                    raise ParameterError(
+                        f'{vehicle.source or "vehicle"}: {source} and {other} would both make '
+                        f'the run column {column}; rename one of them')
+    return sources
+
+
 def vehicle_from_parameters(params, buffet=None) -> Vehicle:
     """
     Return the paper's normalized mode as a one-mode vehicle: phi = 1, M = 1, F0 = w^2.
@@ -216,6 +273,9 @@ FLOW_KEYS = {
     'critical_deflection_m': _spec('critical_deflection_m', float, None, 'm', 0.0, 1e3),
     'flow_lag_s': _spec('flow_lag_s', float, None, 's', 1e-5, 1.0),
     'hysteresis_m': _spec('hysteresis_m', float, 0.0, 'm', 0.0, 1e3),
+    # docs/model.md 11: F0 and the buffet RMS scale with qbar / qbar_ref (0: not scaled)
+    'reference_dynamic_pressure_pa': _spec('reference_dynamic_pressure_pa', float, 0.0, 'Pa',
+                                           0.0, 1e7),
 }
 MODE_KEYS = {
     'name': _spec('name', str, None, ''),
@@ -245,8 +305,13 @@ SENSOR_KEYS = {
     'accel_turn_on_bias_sigma': _spec('accel_turn_on_bias_sigma', float, 0.0, 'm/s^2',
                                       0.0, 1000.0),
     'seed': _spec('seed', int, 0, '', 0, 2 ** 63 - 1),
+    'gyro_range_rad_s': _spec('gyro_range_rad_s', float, 0.0, 'rad/s', 0.0, 1e4),
+    'gyro_resolution_rad_s': _spec('gyro_resolution_rad_s', float, 0.0, 'rad/s', 0.0, 1e4),
+    'accel_range_m_s2': _spec('accel_range_m_s2', float, 0.0, 'm/s^2', 0.0, 1e6),
+    'accel_resolution_m_s2': _spec('accel_resolution_m_s2', float, 0.0, 'm/s^2', 0.0, 1e6),
+    'latency_s': _spec('latency_s', float, 0.0, 's', 0.0, 10.0),
 }
-TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines')
+TOP_KEYS = ('fairing_station', 'flow', 'modes', 'sensors', 'buffet', 'engines', 'schedule')
 
 
 def check_section(data: Any, where: str, keys: Mapping[str, Any]) -> dict:
@@ -273,7 +338,7 @@ LOAD_LIMIT = 1e15   # |N m| or |N| per unit q: beyond any structure, below overf
 
 def _stations(data: Any, where: str, limit: float = 1e6) -> dict[str, float]:
     if not isinstance(data, Mapping) or not data:
-        raise ParameterError(f'{where}: expected a mapping of station: value, got {data!r}')
+        raise ParameterError(f'{where}: expected a mapping of station: value, got {brief(data)}')
     spec = _spec('value', float, None, '', -limit, limit)
     out = {}
     for station, value in data.items():
@@ -285,17 +350,60 @@ def _stations(data: Any, where: str, limit: float = 1e6) -> dict[str, float]:
     return out
 
 
+# Far beyond any real vehicle (a launcher model has tens of stations and modes); a file beyond
+# them is refused in one line before the work it would cost (a 10 MB file of 300k stations
+# took 43 s and 1 GB to read).
+MAX_STATIONS = 1000        # per shape or slope table
+MAX_MODES = 100
+MAX_SENSORS = 100
+MAX_ENGINES = 20
+MAX_TABLE_VALUES = 100_000  # shape and slope values of all modes together
+# YAML values a vehicle file within these limits holds at most (a key and a value per table
+# entry, and the rest of the file), the bound its parser stops at
+MAX_VEHICLE_NODES = 2 * MAX_TABLE_VALUES + 50 * (MAX_MODES + MAX_SENSORS + MAX_ENGINES) + 1000
+LIMITS_TEXT = (f'a vehicle has at most {MAX_STATIONS} stations, {MAX_MODES} modes, '
+               f'{MAX_SENSORS} sensors, {MAX_ENGINES} engines and {MAX_TABLE_VALUES} shape '
+               'and slope values in all')
+
+
+def _check_sizes(data: Mapping, source: str) -> None:
+    """Refuse a vehicle mapping beyond the limits above, before anything is built."""
+    for key, limit in (('modes', MAX_MODES), ('sensors', MAX_SENSORS),
+                       ('engines', MAX_ENGINES)):
+        items = data.get(key)
+        if isinstance(items, (list, tuple)) and len(items) > limit:
+            raise ParameterError(f'{source}: {len(items)} {key}; {LIMITS_TEXT}')
+    total = 0
+    for k, mode in enumerate(data.get('modes') or ()):
+        for table in ('shape', 'slope'):
+            values = mode.get(table) if isinstance(mode, Mapping) else None
+            if isinstance(values, Mapping):
+                if len(values) > MAX_STATIONS:
+                    raise ParameterError(f'{source}: modes[{k}].{table} has {len(values)} '
+                                         f'stations; {LIMITS_TEXT}')
+                total += len(values)
+    if total > MAX_TABLE_VALUES:
+        raise ParameterError(f'{source}: {total} shape and slope values; {LIMITS_TEXT}')
+
+
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
-    """Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle."""
+    """
+    Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle.
+
+    Sizes are bounded first (:data:`MAX_STATIONS`, :data:`MAX_MODES`, :data:`MAX_SENSORS`,
+    :data:`MAX_ENGINES`, :data:`MAX_TABLE_VALUES`).
+    """
     from .buffet import BuffetSpec
     from .engines import engines_from_data
     check_keys(data, source, TOP_KEYS)
+    _check_sizes(data, source)
     for key in ('fairing_station', 'flow', 'modes'):
         if key not in data:
             raise ParameterError(f'{source}: {key} is required')
     fairing = data['fairing_station']
     if not isinstance(fairing, str) or not fairing:
-        raise ParameterError(f'{source}: fairing_station must be a station name, got {fairing!r}')
+        raise ParameterError(f'{source}: fairing_station must be a station name, '
+                             f'got {brief(fairing)}')
     flow = check_section(data['flow'], f'{source}: flow', FLOW_KEYS)
     modes_data = data['modes']
     if not isinstance(modes_data, list) or not modes_data:
@@ -308,10 +416,14 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
         values = check_section(item, f'{source}: sensors[{k}]', SENSOR_KEYS)
         check_sensor_name(values['name'], f'{source}: sensors[{k}].name')
         if values['plane'] not in PLANES:
-            raise ParameterError(f'{source}: sensors[{k}].plane = {values["plane"]!r} is not one '
+            raise ParameterError(f'{source}: sensors[{k}].plane = {brief(values["plane"])} '
+                                 'is not one '
                                  f'of {", ".join(PLANES)}')
         values['frame_id'] = values['frame_id'] or values['name']
-        sensors.append(Sensor(**values))
+        try:
+            sensors.append(Sensor(**values))
+        except ParameterError as err:
+            raise ParameterError(f'{source}: sensors[{k}]: {err}') from None
     names = [s.name for s in sensors]
     if len(set(names)) != len(names):
         raise ParameterError(f'{source}: sensor names must be unique, got {names}')
@@ -327,9 +439,10 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
             values[key] = _stations(item[key], f'{where}.{key}')
         for station in sorted(needed):
             if station not in values['shape']:
-                raise ParameterError(f'{where}.shape has no value at station {station!r}')
+                raise ParameterError(f'{where}.shape has no value at station {brief(station)}')
             if station in names and station not in values['slope']:
-                raise ParameterError(f'{where}.slope has no value at sensor station {station!r}')
+                raise ParameterError(f'{where}.slope has no value at sensor station '
+                                     f'{brief(station)}')
         for key in ('moment', 'shear'):
             if key in item:
                 values[key] = _stations(item[key], f'{where}.{key}', LOAD_LIMIT)
@@ -338,20 +451,26 @@ def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
                     known = values['shape']
                     if station not in known:
                         raise ParameterError(
-                            f"{where}.{key}: unknown station {station!r} (not in the mode's "
-                            f'shape); {did_you_mean(station, known)}stations: '
+                            f'{where}.{key}: unknown station {brief(station)} (not in the '
+                            f"mode's shape); {did_you_mean(station, known)}stations: "
                             f'{", ".join(known)}')
         modes.append(Mode(**values))
     _check_load_stations(modes, source)
     mode_names = [m.name for m in modes]
     if len(set(mode_names)) != len(mode_names):
         raise ParameterError(f'{source}: mode names must be unique, got {mode_names}')
+    engines = engines_from_data(data.get('engines'), source, modes)
+    schedule = None
+    if data.get('schedule') is not None:
+        from .schedule import schedule_from_mapping
+        schedule = schedule_from_mapping(data['schedule'], modes, engines,
+                                         f'{source}: schedule')
     vehicle = Vehicle(fairing, flow['force_n'], flow['critical_deflection_m'],
                       flow['flow_lag_s'], flow['hysteresis_m'], tuple(modes), tuple(sensors),
-                      source=source, engines=engines_from_data(data.get('engines'), source,
-                                                               modes))
+                      source=source, engines=engines, schedule=schedule,
+                      reference_dynamic_pressure_pa=flow['reference_dynamic_pressure_pa'])
     if vehicle.static_deflection_m <= 0.0:
-        raise ParameterError(f'{source}: no mode moves the fairing station {fairing!r} '
+        raise ParameterError(f'{source}: no mode moves the fairing station {brief(fairing)} '
                              '(all shape values there are 0)')
     buffet = data.get('buffet')
     if buffet:
@@ -405,20 +524,20 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
             elif match:
                 node = match[0]
             else:
-                raise ParameterError(f'vehicle path {path!r}: no item {part!r}')
+                raise ParameterError(f'vehicle path {brief(path)}: no item {brief(part)}')
         elif isinstance(node, Mapping) and part in node:
             node = node[part]
         else:
-            raise ParameterError(f'vehicle path {path!r}: no key {".".join(parts[:k + 1])!r}')
+            raise ParameterError(f'vehicle path {brief(path)}: no key {".".join(parts[:k + 1])!r}')
     if not isinstance(node, dict):
-        raise ParameterError(f'vehicle path {path!r} does not name a value')
+        raise ParameterError(f'vehicle path {brief(path)} does not name a value')
     key = parts[-1]
     if key not in node and key not in _defaulted_keys(parts):
         known = sorted(set(node) | _defaulted_keys(parts))
-        raise ParameterError(f'vehicle path {path!r}: unknown key {key!r} there; '
+        raise ParameterError(f'vehicle path {brief(path)}: unknown key {brief(key)} there; '
                              f'{did_you_mean(key, known)}known: {", ".join(map(str, known))}')
     if isinstance(node.get(key), (Mapping, list)):
-        raise ParameterError(f'vehicle path {path!r} names a section, not a value')
+        raise ParameterError(f'vehicle path {brief(path)} names a section, not a value')
     node[key] = value
     return out
 
