@@ -1,10 +1,12 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The compiled vehicle kernel: N modes sharing the fairing flow state, IMU peaks, buffet.
+The compiled event kernel: arrays of cases, N modes sharing the fairing flow state.
 
-One case per ``prange`` iteration, the algorithm of
-:class:`~lv_aeroelastic.core.solver.ExactSolver` for a vehicle (docs/model.md sections 7-8):
+Every batch case marches here: a vehicle with its IMUs, buffet and engines, and the paper's
+mode as a one-mode vehicle in normalized units (phi = M = 1, F0 = w^2: its run equals the
+normalized one). One case per ``prange`` iteration, the algorithm of
+:class:`~lv_aeroelastic.core.solver.ExactSolver` (docs/model.md sections 4-10):
 
 * every mode in the closed form of the solver's Segment over each stretch where the total
   force ``F0 xi + b`` is linear (flow-state ramps, buffet samples held linear), with the
@@ -13,13 +15,14 @@ One case per ``prange`` iteration, the algorithm of
   the highest mode, the next buffet sample, a ramp end): the sign of y_f' and the side of
   each threshold at the sub-step ends, then the solver's safeguarded Newton/bisection on
   the closed form (1e-13 s) for a peak or a crossing; the same tie rules at a segment start;
-* the events of each segment as :mod:`.batch_vehicle_events` finds them;
+* the events of each segment as :mod:`.segment_events` finds them, the readings as
+  :mod:`.segment_readings` takes them;
 * the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
   index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
   each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
   (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
-* engines (docs/model.md sec. 10, :mod:`lv_aeroelastic.core.engine_kernel`'s actuator, the scalar
-  solver's own, and :mod:`.batch_engines`' forcing): at each segment start every actuator's
+* engines (docs/model.md sec. 10, :mod:`.engine_kernel`'s actuator, the scalar
+  solver's own, and :mod:`.engine_pairs`' forcing): at each segment start every actuator's
   piece (GimbalActuator.start) and the forcing's polynomial part and pairs
   (EngineSegment); a free actuator's damped period bounds the horizon, its next event
   (entering or leaving the rate limit) ends the segment like a ramp end; the flight's gimbal
@@ -33,135 +36,45 @@ each load channel's peak |sum_i c_i q_i| on the grid ``k / rate_hz`` (stations' 
 moment and shear, the mode-displacement method).
 """
 
-import cmath
 import math
+import os
+import threading
 
+import numba
 from numba import njit, prange
 import numpy as np
 
-from .batch import _ramp_move, _ramp_slope
-from .batch_engines import add_modal, pair_velocity, pieces_forcing, third_terms
-from .batch_vehicle_events import _dot, _first_event, _y, ACTUATOR, BUFFET, CROSSING, NONE, \
-    PEAK, RAMP, WINDOW
-from ..core.engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
+from .engine_kernel import act_command, act_event_quick, act_event_time, COMMAND, \
     finish_all, FREE, KIND, PLIM, start_all, WINDOW as ACT_WINDOW
-from ..core.kernel_cache import install
+from .engine_pairs import add_modal, pieces_forcing, third_terms
+from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
+from .kernel_cache import install
+from .segment_events import _dot, _first_event, _ramp_move, _ramp_slope, _y, ACTUATOR, \
+    BUFFET, CROSSING, NONE, PEAK, RAMP, WINDOW
+from .segment_readings import _loads_until, _sensors_until, _state
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 OUT_FIXED = 9
-
-
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
-def _sensors_until(limit, inclusive, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                   s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf):
-    """
-    Take every reading due before ``limit`` (or at it, ``inclusive``) on the current segment.
-
-    Sensors on the same grid share one evaluation of the modal velocities (Segment.state).
-    A sensor whose rate cannot reach its peak so far on this segment (``|sum s_i p1_i| +
-    sum |s_i| hypot(yv0_i, d2_i)`` bounds it, the decay factors being <= 1) skips the
-    evaluation: the maximum is the same. ``rot`` keeps exp, cos and sin of the last offset
-    (offset, then n of each): the readings fall at the same offsets of most segments. With
-    engine pairs (``n_p``) every reading is taken.
-    """
-    for i in range(n):
-        amp_v[i] = math.sqrt(yv0[i] * yv0[i] + d2[i] * d2[i])
-    for s in range(n_s):
-        bound = 0.0
-        drift = 0.0
-        for i in range(n):
-            drift += s_slope[s, i] * p1[i]
-            bound += abs(s_slope[s, i]) * amp_v[i]
-        skip[s] = n_p == 0 and (abs(drift) + bound) * (1.0 + 1e-9) < peaks[s]
-    while True:
-        t = math.inf
-        for s in range(n_s):
-            t = min(t, s_next[s])
-        if not (t < limit or (inclusive and t == limit)):
-            return
-        need = False
-        for s in range(n_s):
-            if s_next[s] == t and not skip[s]:
-                need = True
-        if need:
-            tau = t - seg_t0
-            if tau != rot[0]:
-                rot[0] = tau
-                for i in range(n):
-                    wt = wd[i] * tau
-                    rot[1 + i] = math.exp(-sg[i] * tau)
-                    rot[1 + n + i], rot[1 + 2 * n + i] = math.cos(wt), math.sin(wt)
-            for i in range(n):
-                e, cos, sin = rot[1 + i], rot[1 + n + i], rot[1 + 2 * n + i]
-                vel[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
-            lam_now = complex(math.nan, 0.0)
-            e_lam = complex(0.0, 0.0)
-            for p in range(n_p):    # the engine pairs (written out: no array handed on)
-                i = int(pf[p, 0])
-                if pz[p, 0] != lam_now:
-                    lam_now = pz[p, 0]
-                    e_lam = cmath.exp(lam_now * tau)
-                e = rot[1 + i]
-                e_mu = complex(e * rot[1 + n + i], e * rot[1 + 2 * n + i])
-                vel[i] += pair_velocity(pz[p, 1], pz[p, 2], pz[p, 4], pz[p, 6], pf[p, 5],
-                                        pf[p, 4], tau, e_mu, e_lam)
-        for s in range(n_s):
-            if s_next[s] == t:
-                if not skip[s]:
-                    rate = 0.0
-                    for i in range(n):
-                        rate += vel[i] * s_slope[s, i]
-                    peaks[s] = max(peaks[s], abs(rate))
-                s_k[s] += 1
-                s_next[s] = s_k[s] / s_rate[s]
-
-
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
-def _state(tau, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf):
-    """Segment.state (EngineSegment.state): q and q' of every mode at offset tau, into q, v."""
-    for i in range(n):
-        e = math.exp(-sg[i] * tau)
-        wt = wd[i] * tau
-        cos, sin = math.cos(wt), math.sin(wt)
-        q[i] = p0[i] + p1[i] * tau + e * (y0[i] * cos + c2[i] * sin)
-        v[i] = p1[i] + e * (yv0[i] * cos + d2[i] * sin)
-    add_modal(n_p, pz, pf, tau, q, v)
-
-
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counts
-def _loads_until(limit, inclusive, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
-                 l_coef, l_at, l_peaks, q, v, n_p, pz, pf):
-    """
-    Take every load sample due before ``limit`` (or at it, ``inclusive``) on this segment.
-
-    The loads' grid is ``k / l_rate`` (``l_at`` = [k, its time]); at each time q from the
-    segment's closed form (Segment.state), each channel ``sum_i c_i q_i`` (the
-    mode-displacement method) and its largest magnitude so far.
-    """
-    if n_l == 0:
-        return
-    while l_at[1] < limit or (inclusive and l_at[1] == limit):
-        _state(l_at[1] - seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
-        for k in range(n_l):
-            value = 0.0
-            for i in range(n):
-                value += l_coef[k, i] * q[i]
-            l_peaks[k] = max(l_peaks[k], abs(value))
-        l_at[0] += 1.0
-        l_at[1] = l_at[0] / l_rate
+MAX_EVENTS = 10_000_000         # a guard against a case that would never end
+if 'NUMBA_THREADING_LAYER' not in os.environ:
+    # numba would pick GNU OpenMP here, which aborts every fork()ed child of a process that
+    # has used it ("fork() called from a process already using GNU OpenMP"): the local sweep
+    # engine forks its workers, a test process forks after running the kernel. The workqueue
+    # layer survives fork (as fast here); it runs one parallel kernel at a time, hence the lock.
+    numba.config.THREADING_LAYER = 'workqueue'
+KERNEL_LOCK = threading.Lock()
 
 
 @njit(cache=True, _nrt=False)
-def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark, t_end):
+def _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, stop):
     """
-    Time of the next cut that certainly comes: a regime change or the end, or a command.
+    Return the next cut that certainly comes: ``stop`` (a regime change, the end) or a command.
 
     A command cuts where it changes a held command (ExactSolver.set_commands); commands that
     do not change one leave the held commands as they are, so the first that does is found by
     comparing each with the commands held now.
     """
-    stop = t_end if phase == 1 and not left else mark
     for k in range(ci, n_cmd):
         if cmd_t[k] >= stop:
             break
@@ -189,10 +102,29 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
 
 
 @njit(cache=True)
+def _scratch(n, n_s, n_e, n_l):
+    """
+    Return the working arrays of one case (:func:`_solve_case`'s ``scratch``), zeroed.
+
+    Rows of ``work`` per mode; ``E`` (n + 1) and ``rot`` (3 n + 1) start NaN (nothing kept
+    yet); the sensors' next grid index, next time and peak, the actuators' state and piece,
+    the engine pairs (rows of pz, pf, pg), the load channels' peaks and next sample (k, time).
+    """
+    big_e, pairs = max(n_e, 1), max(n_e * n, 1)
+    return (np.zeros((31, n)), np.full(n + 1, math.nan), np.full(3 * n + 1, math.nan),
+            np.zeros(n_s, dtype=np.int64), np.zeros((2, n_s)), np.zeros(n_s, dtype=np.bool_),
+            np.zeros((big_e, 5)), np.zeros((big_e, 5)), np.zeros(big_e, dtype=np.complex128),
+            np.zeros(big_e, dtype=np.bool_), np.zeros(big_e),
+            np.zeros((pairs, 7), dtype=np.complex128), np.zeros((pairs, 6)),
+            np.zeros((pairs, 4), dtype=np.complex128), np.zeros(max(n_l, 1)), np.zeros(2))
+
+
+# allocates nothing: no reference counts at each of its calls per event (half the time)
+@njit(cache=True, _nrt=False)
 def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
                 t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
                 xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
-                cmd_v, cmd_has, n_l, l_rate, l_coef):
+                cmd_v, cmd_has, n_l, l_rate, l_coef, scratch):
     """
     Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
 
@@ -202,21 +134,18 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     ``n_e`` engines: actuator constants ``const``, modal coefficients ``ce``, ``ke`` (engine,
     mode), commands ``cmd_v[k, e]`` held from ``cmd_t[k]`` for the engines ``cmd_has``.
     ``n_l`` load channels ``l_coef`` (channel, mode) sampled at ``k / l_rate``.
+    ``scratch``: :func:`_scratch`'s arrays.
     """
-    sg = np.empty(n)
-    wd = np.empty(n)
-    w2 = np.empty(n)
-    tz = np.empty(n)
-    arrays = np.empty((16, n))
-    p0, p1, y0, c2, yv0, d2 = arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5]
-    ta, tc, tcv, tdv, r1, r2 = arrays[6], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11]
-    ec, es, C = arrays[12], arrays[13], arrays[15]
-    S = np.empty(n)
-    E = np.full(n + 1, math.nan)    # E[n]: the sub-step E, C, S were made for (events)
-    vel = np.empty(n)
-    eh, ch, sh = np.empty(n), np.empty(n), np.empty(n)
-    amp_v = np.empty(n)
-    rot = np.full(3 * n + 1, math.nan)
+    (work, E, rot, s_k, sens, skip, act, piece, amp_e, act_ev, ev_t, pz, pf, pg, l_peaks,
+     l_at) = scratch
+    sg, wd, w2, tz = work[0], work[1], work[2], work[3]
+    p0, p1, y0, c2, yv0, d2 = work[4], work[5], work[6], work[7], work[8], work[9]
+    ta, tc, tcv, tdv, r1, r2 = work[10], work[11], work[12], work[13], work[14], work[15]
+    ec, es, C, S, vel, amp_v = work[16], work[17], work[18], work[19], work[20], work[21]
+    eh, ch, sh = work[22], work[23], work[24]
+    ea, eb, acc0, f1 = work[25], work[26], work[27], work[28]
+    l_q, l_v = work[29], work[30]
+    s_next, peaks = sens[0], sens[1]
     window_w = 0.0
     last_limit = math.nan
     for i in range(n):
@@ -227,22 +156,6 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         window_w = max(window_w, wd[i])
     window = 2.0 * math.pi / window_w
     inv_lag = 1.0 / lag
-    s_k = np.zeros(n_s, dtype=np.int64)
-    s_next = np.zeros(n_s)
-    peaks = np.zeros(n_s)
-    skip = np.zeros(n_s, dtype=np.bool_)
-    l_peaks = np.zeros(max(n_l, 1))
-    l_at = np.zeros(2)          # the next load sample: k, k / l_rate
-    l_q, l_v = np.empty(n), np.empty(n)
-    act = np.zeros((max(n_e, 1), 5))
-    piece = np.zeros((max(n_e, 1), 5))
-    amp_e = np.zeros(max(n_e, 1), dtype=np.complex128)
-    act_ev = np.zeros(max(n_e, 1), dtype=np.bool_)
-    ev_t = np.zeros(max(n_e, 1))
-    pz = np.zeros((max(n_e * n, 1), 7), dtype=np.complex128)
-    pf = np.zeros((max(n_e * n, 1), 6))
-    pg = np.zeros((max(n_e * n, 1), 4), dtype=np.complex128)
-    ea, eb, acc0, f1 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ci = 0                      # the next command
     n_cmd = cmd_t.size
     t = 0.0
@@ -349,12 +262,13 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 eh[i] = math.exp(-sg[i] * limit)
                 wt = wd[i] * limit
                 ch[i], sh[i] = math.cos(wt), math.sin(wt)
+        stop = t_end if phase == 1 and not left else mark
+        if ci < n_cmd:
+            stop = _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, stop)
         kind, tau_end, tog_a, tog_b = _first_event(
             limit, nsub, n, omega, Y0, Y1, sg, wd, ta, tc, tcv, tdv, r1, r2, motion3, at_peak,
             instant, max_instant, active, lev_a, not cha, lev_b, chb, xtol, simultaneous,
-            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg,
-            _next_cut(ci, n_cmd, n_e, cmd_t, cmd_v, cmd_has, act, const, phase, left, mark,
-                      t_end) - t)
+            ec, es, E, C, S, eh, ch, sh, n_p, pz, pf, pg, stop - t)
         if kind == NONE:
             if act_kind:
                 kind = ACTUATOR
@@ -389,10 +303,13 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                         changed = True
                 if not changed:
                     continue
-                _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
-                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
-                _loads_until(t_cmd, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
-                             l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
+                if n_s:
+                    _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                                   s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p,
+                                   pz, pf)
+                if n_l:
+                    _loads_until(t_cmd, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                                 l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
                 fa = _ramp_move(fa, ta_, sa, tau_m, False)
@@ -400,10 +317,12 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 t = t_cmd
                 cut = True
                 break
-            _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                           s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
-            _loads_until(mark, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
-                         l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
+            if n_s:
+                _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                               s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+            if n_l:
+                _loads_until(mark, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                             l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
             ym, vm = _dot(n, phi, q), _dot(n, phi, v)
@@ -462,10 +381,12 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 finish_all(n_e, act, piece, amp_e, const, tau_m, act_ev, False)
             continue
         # -- close the segment at its event: ExactSolver._close
-        _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate, s_slope,
-                       s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
-        _loads_until(seg_end, False, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l, l_rate,
-                     l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
+        if n_s:
+            _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                           s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
+        if n_l:
+            _loads_until(seg_end, False, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                         l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
             for i in range(n):
@@ -526,7 +447,7 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
     (F0, lag, y_cr, h, bias), ``times[c]`` = (t_in, t_split, t_end), buffet samples
     ``u[u_off[c]:u_off[c + 1]]`` and their scales at the same offsets (``b_rate[c]`` 0: none),
     ``n_s[c]`` sensors with rates ``s_rate[c]`` and slopes ``s_slope[c]`` (sensor, mode).
-    ``engines``: :func:`~.batch_engines.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
+    ``engines``: :func:`~.engine_pairs.engine_arrays`' tuple (n_e, const, ce, ke, cmd_off,
     cmd_t, cmd_v, cmd_has): ``n_e[c]`` engines, commands ``cmd_t[cmd_off[c]:cmd_off[c + 1]]``.
     ``loads``: (n_l, l_rate, l_coef): ``n_l[c]`` load channels (bending moment and shear of
     each station), coefficients ``l_coef[c]`` (channel, mode), sampled at ``k / l_rate[c]``;
@@ -546,5 +467,42 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
                     s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
                     out[c], n_e[c], const[c], ce[c, :, :n], ke[c, :, :n],
                     cmd_t[cmd_off[c]:cmd_off[c + 1]], cmd_v[cmd_off[c]:cmd_off[c + 1]],
-                    cmd_has[c], n_l[c], l_rate[c], l_coef[c, :, :n])
+                    cmd_has[c], n_l[c], l_rate[c], l_coef[c, :, :n],
+                    _scratch(n, n_s[c], n_e[c], n_l[c]))
     return out
+
+
+def no_engines(cases: int, width: int) -> tuple:
+    """:func:`~.engine_pairs.engine_arrays`' tuple for ``cases`` cases without engines."""
+    return (np.zeros(cases, dtype=np.int64), np.ones((cases, 1, 7)),
+            np.zeros((cases, 1, width)), np.zeros((cases, 1, width)),
+            np.zeros(cases + 1, dtype=np.int64), np.zeros(0), np.zeros((0, 1)),
+            np.zeros((cases, 1), dtype=np.bool_))
+
+
+def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet=None,
+          sensors=None, engines=None, loads=None) -> np.ndarray:
+    """
+    Run cases through :func:`solve_all` (one at a time per process): one row per case.
+
+    The arrays are :func:`solve_all`'s, (cases, modes) for the modes; the sources a case
+    does not have may be left out: ``buffet`` (b_rate, b_gain, u, u_off, scale), ``sensors``
+    (n_s, s_rate, s_slope), ``engines`` (:func:`~.engine_pairs.engine_arrays`' tuple),
+    ``loads`` (n_l, l_rate, l_coef). The
+    paper's mode is a one-mode vehicle in normalized units (phi = M = 1, F0 = w^2).
+    """
+    cases, width = omega.shape
+    if buffet is None:
+        buffet = (np.zeros(cases), np.ones(cases), np.zeros(0),
+                  np.zeros(cases + 1, dtype=np.int64), np.zeros(0))
+    if sensors is None:
+        sensors = (np.zeros(cases, dtype=np.int64), np.ones((cases, 1)),
+                   np.zeros((cases, 1, width)))
+    if engines is None:
+        engines = no_engines(cases, width)
+    if loads is None:
+        loads = (np.zeros(cases, dtype=np.int64), np.ones(cases), np.zeros((cases, 1, width)))
+    with KERNEL_LOCK:
+        return solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
+                         *buffet, *sensors, SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS,
+                         MAX_INSTANT_TOGGLES, MAX_EVENTS, engines, loads)
