@@ -134,7 +134,7 @@ def listener():
 
 def expected_channels() -> dict:
     """Every topic the vehicle node records, resolved as it names them: its bag's channels."""
-    specs = (*table.FLIGHT_INPUTS, table.GIMBAL_COMMAND)
+    specs = (*table.FLIGHT_INPUTS, table.GIMBAL_COMMAND, *table.ATMOSPHERE_INPUTS)
     names = {spec.topic: spec.type_name for spec in specs}
     names.update({table.RIGID_IMU.topic_of(s): interface.IMU for s in SENSORS})
     names.update(interface.run_outputs(True, SENSORS, False, bool(VEHICLE.engines)))
@@ -151,9 +151,10 @@ def test_client_decodes_every_channel_sets_parameters_and_resets(client_ready, l
     inputs = Inputs(listener)
     try:
         wait_listening(port, node)
-        # what flows without a rigid source or a flight computer (no gimbal_command)
-        outputs = [t for t in expected_channels() if '/rigid' not in t
-                   and t != '/' + table.GIMBAL_COMMAND.topic]
+        # what flows without a rigid source, a flight computer (no gimbal_command) or an
+        # altitude or qbar publisher
+        silent = {'/' + s.topic for s in (table.GIMBAL_COMMAND, *table.ATMOSPHERE_INPUTS)}
+        outputs = [t for t in expected_channels() if '/rigid' not in t and t not in silent]
         report = run_client(port, wait_topics=outputs, steps=[
             {'op': 'get'},
             {'op': 'set', 'name': 'fault_flow_state', 'value': 'off'},

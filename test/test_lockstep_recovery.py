@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT / 'tools'))
 import hil  # noqa: E402, I100  (tools/hil.py: the bench's arguments)
 
 pytestmark = pytest.mark.ros
-DURATION = 4.0   # long enough that a kill at frame 80 lands mid-run at full lockstep speed
+DURATION = 4.0   # long enough that frame 40 of the lifecycle test comes well before the end
 FRAMES = int(DURATION * hil.FRAME_HZ)
 TIMEOUT = '0.3'   # lockstep_timeout_s: a late frame is offered again every 0.3 s
 # what must be the same bits (/diagnostics holds wall-clock numbers)
@@ -98,38 +98,36 @@ def reference(tmp_path_factory) -> list:
 
 def test_a_restarted_flight_software_is_answered_with_the_same_bits(reference, tmp_path):
     """
-    Killed mid-run and started again, the flight software gets its frame again.
+    Hung at frame 80 and killed, the flight software's successor gets that frame again.
 
-    The waiting frame's /clock and readings are offered again at each timeout (the first new
-    flight software never heard them), not recorded twice: the recording is the reference's.
+    The first flight software answers frames 0-79 and then none (test/fsw_falls_silent.py), so
+    the run stops at frame 80 whatever the load. The waiting frame's /clock and readings are
+    offered again at each timeout (the new flight software never heard them), not recorded
+    twice: the recording is the reference's.
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
     bag = tmp_path / 'bag'
     listener = Listener('restart_watch')
-    clock = listener.listen(Clock, '/clock', qos=100)
+    listener.listen(Clock, '/clock', qos=100)
     listener.listen(DiagnosticArray, '/diagnostics')
     node = start(NODE, *node_args(bag))
-    first = None
+    stuck = frame_ns(80)
+    env = dict(os.environ, LV_SILENT_FROM_NS=str(stuck),
+               PYTHONPATH=os.pathsep.join([str(ROOT / 'test'), os.environ['PYTHONPATH']]))
+    first = start('fsw_falls_silent', *hil.fsw_args(hil.GAIN, None), env=env)
     try:
-        # frame 0 waits for the flight software: the run starts only once this listener
-        # hears the node, so a run faster than discovery cannot end unseen
-        deadline = time.monotonic() + 60.0
-        while clock.get_publisher_count() == 0:
-            assert time.monotonic() < deadline and node.poll() is None, 'no /clock publisher'
-            time.sleep(0.05)
-        time.sleep(0.5)
-        first = fsw()
         wait_frame(listener, 80, proc=node)
-        os.killpg(first.pid, signal.SIGKILL)
-        first.wait()
-        stuck = max(clock_ns(listener))
-        time.sleep(1.5)   # several timeouts: each offers the frame again
+        deadline = time.monotonic() + 60.0
+        while clock_ns(listener).count(stuck) < 3:   # several timeouts: each offers it again
+            assert time.monotonic() < deadline, 'the frame was not offered again'
+            time.sleep(0.05)
         assert max(clock_ns(listener)) == stuck, 'a frame went by without its answer'
-        assert clock_ns(listener).count(stuck) >= 3, 'the frame was not offered again'
         offers = [int(v.value) for _, a in listener.got('/diagnostics') for s in a.status
                   for v in s.values if v.key == 'lockstep_offers']
         assert offers and max(offers) >= 2, offers
+        os.killpg(first.pid, signal.SIGKILL)
+        first.wait()
         second = fsw()
         try:
             out = run_to_end(node)
@@ -138,8 +136,7 @@ def test_a_restarted_flight_software_is_answered_with_the_same_bits(reference, t
     finally:
         listener.close()
         stop(node)
-        if first is not None:
-            stop(first)
+        stop(first)
     assert 'offered again' in out, out
     assert 'Traceback' not in fsw_out, fsw_out
     assert messages(bag) == reference

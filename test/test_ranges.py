@@ -101,6 +101,10 @@ def parameter_set(case: str) -> dict:
         values[spec.name] = spec.minimum if rest[1] == 'min' else spec.maximum
     elif kind == 'rest':  # the Hopf case from exact rest (Fig. 10), the rest at random
         values.update(critical_deflection=0.0, initial_displacement=0.0, initial_velocity=0.0)
+    elif kind == 'nyquist':  # power past buffet_rate_hz / 2, whatever the draws above gave
+        rate = values['buffet_rate_hz']
+        values['buffet_psd_frequency_hz'] = [rate / 4, rate * (0.51 + 0.1 * int(rest[0]))]
+        values['buffet_psd'] = [1.0, 1.0]
     return values
 
 
@@ -119,7 +123,8 @@ def set_args(values: dict) -> list:
 
 
 CASES = ([f'edge-{s.name}-{end}' for s in NUMERIC for end in ('min', 'max')]
-         + [f'rest-{k}' for k in range(10)] + [f'random-{k}' for k in range(RANDOM_CASES)])
+         + [f'rest-{k}' for k in range(10)] + [f'nyquist-{k}' for k in range(3)]
+         + [f'random-{k}' for k in range(RANDOM_CASES)])
 
 
 def expected_refusal(values: dict, command: str) -> str | None:

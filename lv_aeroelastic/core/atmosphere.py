@@ -15,8 +15,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
-
 from ..errors import InputError
 
 GAMMA = 1.4
@@ -48,6 +46,7 @@ def check_dynamic_pressure(qbar: float) -> float:
 
 def pressure_pa(altitude_m):
     """US Standard Atmosphere 1976 static pressure (Pa) at geometric altitude(s) (m)."""
+    import numpy as np
     from ambiance import Atmosphere
     h = np.asarray(altitude_m, dtype=float)
     bad = ~((h >= ALTITUDE_MIN_M) & (h <= ALTITUDE_MAX_M))
@@ -60,8 +59,10 @@ def pressure_pa(altitude_m):
 def dynamic_pressure_pa(mach, altitude_m):
     """Return qbar = (gamma / 2) p(h) M^2 (Pa), for floats or arrays."""
     p = pressure_pa(altitude_m)
-    return 0.5 * GAMMA * p * np.asarray(mach, dtype=float) ** 2 if not isinstance(p, float) \
-        else 0.5 * GAMMA * p * float(mach) ** 2
+    if isinstance(p, float):
+        return 0.5 * GAMMA * p * float(mach) ** 2
+    import numpy as np  # only arrays get here; the command line's import stays light
+    return 0.5 * GAMMA * p * np.asarray(mach, dtype=float) ** 2
 
 
 @dataclasses.dataclass
@@ -122,8 +123,7 @@ class DynamicPressure:
         return f'qbar {self.qbar_pa:.6g} Pa, {scale}'
 
 
-def dynamic_pressure_column(mach: np.ndarray, altitude_m: np.ndarray | None,
-                            given_pa: np.ndarray | None) -> np.ndarray | None:
+def dynamic_pressure_column(mach, altitude_m, given_pa):
     """
     Return a flight's qbar per sample: the given column, else from Mach and altitude, else None.
 
@@ -133,6 +133,7 @@ def dynamic_pressure_column(mach: np.ndarray, altitude_m: np.ndarray | None,
     """
     if given_pa is None and altitude_m is None:
         return None
+    import numpy as np
     mach = np.asarray(mach, dtype=float)
     out = np.full(mach.shape, np.nan)
     if altitude_m is not None:
