@@ -38,11 +38,20 @@ def _pick(vehicle, kind: str, given: str | None, wanted: str | None):
     return names.index(name)
 
 
-def load_controller(path: str):
-    """Read the example flight software's params file: (checked values, Controller)."""
-    from .core.flight_software import controller, fsw_values, NODE_NAME
+def load_controller(path: str, flight_time_s: float):
+    """
+    Read the example flight software's params file: (checked values, Controller).
+
+    A notch scheduled over flight time is taken at ``flight_time_s`` (its own
+    flight_time_offset_s is the run's; here the flight time is given directly).
+    """
+    from .core.flight_software import controller, fsw_values, NODE_NAME, NotchSchedule
     from .storage.config import load_params_file
     values = fsw_values(load_params_file(path, NODE_NAME), f'controller {path}')
+    schedule = NotchSchedule.from_values(values)
+    if schedule is not None:
+        values = dict(values, notch_frequency_hz=schedule.frequency_hz(
+            flight_time_s - schedule.offset_s))
     return values, controller(values)
 
 
@@ -187,8 +196,16 @@ def cmd_bode(args) -> int:
         raise ParameterError(f'frequency range {args.from_hz:g} .. {args.to_hz:g} Hz is empty')
     if not 10 <= args.points <= 100000:
         raise ParameterError(f'--points must be within 10 .. 100000, got {args.points}')
+    if args.flight_time is not None and not math.isfinite(args.flight_time):
+        raise ParameterError(f'--flight-time must be a finite time (s), got {args.flight_time}')
+    flight_time = args.flight_time or 0.0
     vehicle = load_vehicle(args.vehicle)
-    values, control = load_controller(args.controller) if args.controller else (None, None)
+    scheduled = vehicle.schedule is not None
+    if scheduled:
+        from .core.schedule import frozen
+        vehicle = frozen(vehicle, flight_time)
+    values, control = load_controller(args.controller, flight_time) if args.controller else \
+        (None, None)
     if values is not None and not values['engine']:
         raise ParameterError(f"controller {args.controller}: engine is '' (it commands no "
                              'engine): no loop to analyse')
@@ -210,6 +227,8 @@ def cmd_bode(args) -> int:
     result = analyse(vehicle, sensor, engine, control, args.from_hz, args.to_hz, args.points,
                      omega, zeta, values and (values['notch_frequency_hz'],
                                               values['notch_width']))
+    if scheduled or args.flight_time is not None or (values and values['notch_schedule_time_s']):
+        print(f"frozen at flight time {flight_time:g} s (the schedules' values there)")
     print(report(result, vehicle, sensor, engine, values))
     if args.csv:
         write_csv(result, Path(args.csv))
@@ -242,6 +261,9 @@ def add_parser(sub) -> None:
     p.add_argument('--model', choices=('structure', 'linearized'), default='structure',
                    help='structure: the flow state left out; linearized: as the damping and '
                         'stiffness of Eqs. 39-40 at --amplitude on the dominant mode')
+    p.add_argument('--flight-time', type=float,
+                   help="flight time (s) of a scheduled vehicle's frozen plant and of the "
+                        "controller's scheduled notch (default 0)")
     p.add_argument('--amplitude', type=float, default=0.0,
                    help='amplitude r of Eqs. 39-40 (0: the limit cycle, Eq. 30)')
     p.set_defaults(func=cmd_bode)

@@ -13,6 +13,7 @@ whose envelope must grow or decay at the predicted rates; bad input refused in o
 import copy
 import math
 from pathlib import Path
+import re
 
 from lv_aeroelastic.core import frequency_response as fr
 from lv_aeroelastic.core.flight_software import controller, fsw_values, notch_coefficients
@@ -250,3 +251,70 @@ def test_each_closed_loop_pole_is_named_for_its_origin():
     assert by_name['actuator'].damping_ratio < 0.1
     for mode, pole in zip(vehicle.modes, fr.mode_poles(d, law, vehicle)):
         assert by_name[mode.name].s == pytest.approx(pole.s, rel=1e-12)   # another eigvals call
+
+
+ASCENT = config_dir() / 'vehicles' / 'ascent_example.yaml'
+
+
+def _interp(tau, times, values):
+    """Linear between rows, held at the ends (written here, not the schedule's own)."""
+    values = [float(v) for v in values]   # PyYAML reads 6.0e5 as a string (YAML 1.1)
+    if tau <= times[0]:
+        return values[0]
+    if tau >= times[-1]:
+        return values[-1]
+    k = max(i for i in range(len(times)) if times[i] <= tau)
+    return values[k] + (tau - times[k]) / (times[k + 1] - times[k]) * (values[k + 1] - values[k])
+
+
+@pytest.mark.parametrize('tau', [0.0, 47.5, 72.0, 139.0, 200.0])
+def test_a_scheduled_vehicle_is_frozen_at_the_flight_time(tmp_path, tau):
+    """The ascent vehicle's plant at flight time T is that of its values at T written out."""
+    mapping = yaml.safe_load(ASCENT.read_text())
+    schedule = mapping.pop('schedule')
+    times = schedule['time_s']
+    for mode in mapping['modes']:
+        for key, column in schedule['modes'].get(mode['name'], {}).items():
+            if isinstance(column, dict):
+                for station, values in column.items():
+                    mode[key][station] = _interp(tau, times, values)
+            else:
+                mode[key] = _interp(tau, times, column)
+    for engine in mapping['engines']:
+        for key, column in schedule['engines'].get(engine['name'], {}).items():
+            engine[key] = _interp(tau, times, column)
+    constant = _write(tmp_path / 'frozen.yaml', mapping)
+    scheduled = run_cli('bode', '--vehicle', str(ASCENT), '--flight-time', str(tau),
+                        '--csv', str(tmp_path / 'a.csv')).stdout
+    run_cli('bode', '--vehicle', str(constant), '--csv', str(tmp_path / 'b.csv'))
+    assert f'frozen at flight time {tau:g} s' in scheduled
+    a = np.loadtxt(tmp_path / 'a.csv', delimiter=',', skiprows=1)
+    b = np.loadtxt(tmp_path / 'b.csv', delimiter=',', skiprows=1)
+    assert a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9)
+    first = mapping['modes'][0]['frequency_hz']
+    peak = re.search(r'bending_1: peak .* at ([0-9.]+) Hz', scheduled)
+    assert peak and abs(float(peak.group(1)) - first) < 0.02 * first
+
+
+def test_a_scheduled_notch_is_taken_at_the_flight_time(tmp_path):
+    """The controller's notch at flight time T is the notch written at its value there."""
+    base = yaml.safe_load(FSW.read_text())['flight_software_example']['ros__parameters']
+    rows = {'notch_schedule_time_s': [0.0, 100.0],
+            'notch_schedule_frequency_hz': [1.6, 2.6], 'flight_time_offset_s': 10.0}
+    sched = _write(tmp_path / 'sched.yaml', {'flight_software_example': {
+        'ros__parameters': {**base, **rows}}})
+    fixed = _write(tmp_path / 'fixed.yaml', {'flight_software_example': {
+        'ros__parameters': {**base, 'notch_frequency_hz': 2.1}}})
+    out = [run_cli('bode', '--vehicle', str(HIL), '--controller', str(path), *extra,
+                   '--csv', str(tmp_path / f'{k}.csv')).stdout
+           for k, (path, extra) in enumerate([(sched, ['--flight-time', '50']), (fixed, [])])]
+    assert 'notch 2.1 Hz' in out[0]
+    a, b = (np.loadtxt(tmp_path / f'{k}.csv', delimiter=',', skiprows=1) for k in range(2))
+    assert np.array_equal(a, b)
+
+
+def test_a_flight_time_that_is_not_finite_is_refused(tmp_path):
+    proc = run_cli('bode', '--vehicle', str(ASCENT), '--flight-time', 'nan', '--csv',
+                   str(tmp_path / 'x.csv'), check=False)
+    assert proc.returncode == 2 and '--flight-time' in proc.stderr
+    assert not (tmp_path / 'x.csv').exists()

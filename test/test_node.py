@@ -54,13 +54,27 @@ def publish_ramp(listener, m0, m1, duration, aoa=0.01, rate=100.0):
     return mach, alpha
 
 
+RAMP = {'initial_displacement': 2.0, 'buffet_rms_scale': [0.0] * 5}
+
+
 def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
-    """No force outside the regime, growth inside, ring-down after; equal to the offline run."""
+    """
+    No force outside the regime, growth inside, ring-down after; equal to the offline run.
+
+    The mode starts at z = 2 without buffet, so its amplitude at the entry (after the
+    wall-clock time the publisher takes to start, free decay at zeta w = 0.126 1/s) lies between
+    z_cr = 0.25 and the limit cycle's 3.99 (Eq. 30) for any start-up under 16 s: it grows in
+    the regime, as Eq. (25) says from the entry on (within 9.2 % at the exit in offline runs
+    of entries 0.3-15 s after the start and 1-3 s in the band: 15 % allowed). With the buffet
+    the growth is a draw of the buffet's phase at the entry, which the wall clock picks; the
+    buffet's live runs are checked against offline elsewhere.
+    """
     bag = tmp_path / 'ramp'
     # Mach fresh for 5 s: a stale-input exit happens at a live tick and is not in the
     # recording, and a loaded machine stalls the test's publishing loop now and then
     node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, '-p',
-                 f'record_path:={bag}', '-p', 'input_timeout_s:=5.0')
+                 f'record_path:={bag}', '-p', 'input_timeout_s:=5.0',
+                 *[a for k, v in RAMP.items() for a in ('-p', f'{k}:={v}')])
     try:
         publish_ramp(listener, 0.80, 1.00, 4.0)  # 0.05 Mach/s: about 2 s in the regime
         time.sleep(1.0)
@@ -84,12 +98,13 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     # out in dt = 10 ms: allow dt plus a few tick periods
     after = run.time_s > run.time_s[exit_] + 0.015
     assert np.all(run.force[after] == 0.0)
-    assert run.amplitude[exit_] > 1.2 * run.amplitude[entry]   # grows in the regime
+    assert run.amplitude[exit_] > run.amplitude[entry]   # grows in the regime, as Eq. (25)
+    assert abs(run.amplitude[exit_] / run.envelope[exit_] - 1.0) < 0.15
     tail = run.time_s > run.time_s[exit_] + 0.3
     assert np.abs(run.displacement[tail]).max() < 3.0 and np.all(np.isfinite(run.displacement))
 
     # the same inputs, at their recorded arrival times, through the offline core
-    params = make_parameters(load_params_file(VEHICLE))
+    params = make_parameters(dict(load_params_file(VEHICLE), **RAMP))
     sim = Simulation(params, always_active=False)
     offline = sim.run(flight=flight, times=run.time_s)
     # identical arithmetic but for the float time base: 1e-6 is far above round-off

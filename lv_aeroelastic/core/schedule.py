@@ -288,6 +288,39 @@ def columns_to_mapping(time_s: Sequence[float], columns: Mapping[str, Sequence[f
     return out
 
 
+def frozen(vehicle: Any, tau: float) -> Any:
+    """
+    Return the vehicle at flight time tau with its schedule's values as constants, unscheduled.
+
+    The frozen-time plant of docs/model.md 11: each scheduled value is :meth:`Schedule.at`
+    tau (linear between rows, held at the ends), every other value the file's constant.
+    """
+    schedule = vehicle.schedule
+    if schedule is None:
+        return vehicle
+    if not math.isfinite(tau):
+        raise ParameterError(f'flight time {tau!r} s is not a finite number')
+    values = dict(zip(schedule.names, (float(v) for v in schedule.at(tau))))
+    modes = []
+    for mode in vehicle.modes:
+        changes: dict = {}
+        for path, value in values.items():
+            section, owner, *rest = path.split('.')
+            if section != 'modes' or owner != mode.name:
+                continue
+            if len(rest) == 1:
+                changes[rest[0]] = value
+            else:
+                table = changes.setdefault(rest[0], dict(getattr(mode, rest[0])))
+                table[rest[1]] = value
+        modes.append(dataclasses.replace(mode, **changes))
+    engines = [dataclasses.replace(engine, thrust_n=values[f'engines.{engine.name}.thrust_n'])
+               if f'engines.{engine.name}.thrust_n' in values else engine
+               for engine in vehicle.engines]
+    return dataclasses.replace(vehicle, modes=tuple(modes), engines=tuple(engines),
+                               schedule=None)
+
+
 def check_not_scheduled(vehicle: Any) -> None:
     """Refuse a vehicle with a schedule where schedules are not simulated (one line)."""
     if getattr(vehicle, 'schedule', None) is not None:
