@@ -207,13 +207,15 @@ def _event(fun, level, direction):
 
 
 def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_rel=1e-12,
-                    method='DOP853'):
+                    method='DOP853', force_scale=None):
     """
     Integrate the N-mode model of MODEL.md section 7 over [0, t_end] with the coupling active.
 
     times: output times in [0, t_end] (default 1 kHz). buffet: optional (rate_hz, values_n), an
     external force at the fairing station with the value values_n[k] at t = k / rate_hz, linear
-    in between; it must cover [0, t_end]. atol is atol_rel times each coordinate's scale (the
+    in between; it must cover [0, t_end]. force_scale: optional (times_s, values), the factor
+    qbar / qbar_ref (docs/model.md 11) held from each time (1 before the first) that multiplies
+    the whole aerodynamic force F0 xi + b. atol is atol_rel times each coordinate's scale (the
     larger of its static deflection under F0 and under max |b|, and its initial amplitude).
 
     Returns a dict of arrays over ``time_s``: 'fairing_deflection_m' (y_f), 'q', 'qdot', 'qddot'
@@ -267,6 +269,8 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
     ignore = set()
     events_log = []
     w2, c = v.w ** 2, 2.0 * v.zeta * v.w
+    s_times, s_values = ([], []) if force_scale is None else (
+        [float(x) for x in force_scale[0]], [float(x) for x in force_scale[1]])
     while t < t_end:
         if forcing is None:
             t_seg, b0, b1, t_b = t_end, 0.0, 0.0, 0.0
@@ -275,12 +279,17 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
             t_b = forcing.knot(k)
             t_seg = min(forcing.knot(k + 1), t_end)
             b0, b1 = forcing.linear(k)
+        held = [j for j, ts in enumerate(s_times) if ts <= t]
+        gain_s = s_values[held[-1]] if held else 1.0
+        later = [ts for ts in s_times if ts > t]
+        if later:
+            t_seg = min(t_seg, later[0])   # the force jumps there: integrate up to it
         ta, tb = (-1.0 if a_changed else 0.0), (1.0 if b_changed else 0.0)
         ra = 0.0 if state[-2] == ta else math.copysign(1.0 / v.lag, ta - state[-2])
         rb = 0.0 if state[-1] == tb else math.copysign(1.0 / v.lag, tb - state[-1])
 
-        def rhs(time, s, ra=ra, rb=rb, b0=b0, b1=b1, t_b=t_b):
-            force = v.force * (s[-2] + s[-1]) + b0 + b1 * (time - t_b)
+        def rhs(time, s, ra=ra, rb=rb, b0=b0, b1=b1, t_b=t_b, gain_s=gain_s):
+            force = gain_s * (v.force * (s[-2] + s[-1]) + b0 + b1 * (time - t_b))
             acc = v.gain * force - c * s[n:2 * n] - w2 * s[:n]
             return np.concatenate([s[n:2 * n], acc, [ra, rb]])
 
@@ -344,14 +353,17 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
     q, qdot = out[:, :n], out[:, n:2 * n]
     xi = out[:, -2] + out[:, -1]
     b = np.zeros(times.size) if forcing is None else forcing(times)
-    total = v.force * xi + b
+    gains = np.ones(times.size)
+    for ts, value in zip(s_times, s_values):
+        gains[times >= ts] = value
+    total = gains * (v.force * xi + b)
     qddot = v.gain[None, :] * total[:, None] - c * qdot - w2 * q
     result = {
         'time_s': times,
         'fairing_deflection_m': q @ phi_f,
         'q': q, 'qdot': qdot, 'qddot': qddot,
         'force': xi, 'xi_a': out[:, -2], 'xi_b': out[:, -1],
-        'external_force_n': b,
+        'external_force_n': b, 'force_scale': gains,
         'events': events_log,
         'static_deflection_m': float(np.sum(phi_f ** 2 * v.force / (v.mass * w2))),
         'mode_names': list(v.names),

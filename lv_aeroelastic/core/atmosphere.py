@@ -79,6 +79,8 @@ class DynamicPressure:
     mach: float = math.nan
     altitude_m: float = math.nan
     given_pa: float = math.nan
+    # p(altitude_m), computed once per altitude: the scale follows every Mach input
+    static_pressure_pa: float = dataclasses.field(default=math.nan, init=False, repr=False)
 
     def set_mach(self, mach: float) -> None:
         """Hold a Mach number (the qbar of an altitude input follows it)."""
@@ -86,7 +88,10 @@ class DynamicPressure:
 
     def set_altitude(self, altitude_m: float) -> None:
         """Hold a checked altitude (InputError outside the atmosphere)."""
-        self.altitude_m = check_altitude(altitude_m)
+        altitude_m = check_altitude(altitude_m)
+        if altitude_m != self.altitude_m:
+            self.static_pressure_pa = pressure_pa(altitude_m)
+        self.altitude_m = altitude_m
 
     def set_dynamic_pressure(self, qbar_pa: float) -> None:
         """Hold a checked dynamic pressure given directly (InputError if negative)."""
@@ -105,7 +110,7 @@ class DynamicPressure:
         if math.isnan(self.altitude_m):
             return math.nan
         mach = 0.0 if math.isnan(self.mach) else self.mach
-        return dynamic_pressure_pa(mach, self.altitude_m)
+        return 0.5 * GAMMA * self.static_pressure_pa * mach ** 2   # as dynamic_pressure_pa
 
     @property
     def force_scale(self) -> float:

@@ -12,6 +12,7 @@ c = 1000 ft/s at 1 g the 0.1 Mach regime lasts about 3 s (Eq. 48).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 import dataclasses
 import math
 
@@ -160,28 +161,35 @@ def constant_acceleration_pass(mach_start: float = 0.78, mach_end: float = 1.04,
 
 
 def merge_topics(mach: list[tuple[int, float]], aoa: list[tuple[int, float]],
-                 source: str, origin_ns: int | None = None) -> Flight:
+                 source: str, origin_ns: int | None = None,
+                 held: Mapping[str, list[tuple[int, float]]] | None = None) -> Flight:
     """
     Zero-order-hold merge of (log time ns, value) streams into one flight.
 
     The flight starts at the first Mach sample; angle of attack is 0 until its first sample.
+    ``held`` maps a Flight column (``altitude_m``, ``dynamic_pressure_pa``) to its stream:
+    each of its samples is a row too (where it changes the run, as live), NaN before its first.
     """
     if not mach:
         raise FlightError(f'{source}: no Mach samples')
-    events = sorted([(t, 0, v) for t, v in mach] + [(t, 1, v) for t, v in aoa])
+    held = {name: stream for name, stream in (held or {}).items() if stream}
+    names = list(held)
+    events = sorted([(t, 0, v) for t, v in mach] + [(t, 1, v) for t, v in aoa]
+                    + [(t, 2 + k, v) for k, name in enumerate(names) for t, v in held[name]])
     first = mach[0][0] if origin_ns is None else origin_ns
-    current = [math.nan, 0.0]
-    times, machs, aoas = [], [], []
+    current = [math.nan, 0.0] + [math.nan] * len(names)
+    times, rows = [], []
     for t, kind, value in events:
         current[kind] = value
         if math.isnan(current[0]):
             continue
         if times and times[-1] == t:
-            machs[-1], aoas[-1] = current
+            rows[-1] = list(current)
         else:
             times.append(t)
-            machs.append(current[0])
-            aoas.append(current[1])
+            rows.append(list(current))
     origin = min(first, times[0])
-    return Flight((np.array(times, dtype=np.int64) - origin) * 1e-9, machs, aoas,
-                  origin_ns=origin, source=source)
+    columns = np.array(rows, dtype=float).reshape(len(rows), 2 + len(names))
+    extra = {name: columns[:, 2 + k] for k, name in enumerate(names)}
+    return Flight((np.array(times, dtype=np.int64) - origin) * 1e-9, columns[:, 0],
+                  columns[:, 1], origin_ns=origin, source=source, **extra)

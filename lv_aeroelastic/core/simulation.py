@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 import dataclasses
+import enum
 import math
 import numbers
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from . import analytic
 from .actuator import GimbalState
-from .atmosphere import DynamicPressure
+from .atmosphere import check_altitude, check_dynamic_pressure, DynamicPressure
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
@@ -36,6 +37,16 @@ from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX
 from .vehicle import ENGINE_COLUMNS, LOAD_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, \
     VEHICLE_COLUMNS, vehicle_from_parameters
 from ..errors import InputError, ParameterError
+
+
+class BlockEvent(enum.IntEnum):
+    """A block event's kind, in the order of events at one time (offline flights, replays)."""
+
+    ALTITUDE = -2          # before the Mach of its row: that sample's qbar is the row's
+    DYNAMIC_PRESSURE = -1
+    INPUTS = 0             # Mach and angle of attack: the samples at its time see it
+    CHANGE = 1             # a parameter change: the samples at its time are before it
+    COMMAND = 2            # a gimbal command: likewise
 
 RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
@@ -174,8 +185,8 @@ class Simulation:
         self.t0 = t0
         self.mach = math.nan
         self.aoa_rad = 0.0
-        # docs/model.md 11: qbar from altitude (or given) and the force scale it gives; the
-        # solver does not scale F0 or the buffet by it yet: reported, recorded, not applied
+        # docs/model.md 11: qbar from altitude (or given) and the force scale it gives the
+        # flow-state force and the buffet, held from each input
         self.dynamic_pressure = DynamicPressure(self.vehicle.reference_dynamic_pressure_pa)
         self._qbar_track = None   # offline: (times, qbar) of the flight, held per sample
         self._engine_index = {e.name: k for k, e in enumerate(self.vehicle.engines)}
@@ -251,17 +262,32 @@ class Simulation:
         self.mach, self.aoa_rad = mach, aoa_rad
         self.dynamic_pressure.set_mach(mach)
         self.solver.set_inputs(active, math.degrees(aoa_rad), mach)
+        self.solver.set_force_scale(self.dynamic_pressure.force_scale)   # qbar follows Mach
         if active != was:
             self._switch_envelope(t)
         return active != was
 
-    def apply_altitude(self, altitude_m: float) -> None:
-        """Hold a geometric altitude (m); InputError outside the atmosphere, nothing changed."""
-        self.dynamic_pressure.set_altitude(altitude_m)
+    def apply_altitude(self, t: float, altitude_m: float) -> None:
+        """
+        Advance to t and hold a geometric altitude (m): qbar and the force scale from it.
 
-    def apply_dynamic_pressure(self, qbar_pa: float) -> None:
-        """Hold a dynamic pressure given directly (Pa; wins over altitude); InputError if < 0."""
+        InputError outside the atmosphere, and nothing changed.
+        """
+        check_altitude(altitude_m)
+        self._to(t)
+        self.dynamic_pressure.set_altitude(altitude_m)
+        self.solver.set_force_scale(self.dynamic_pressure.force_scale)
+
+    def apply_dynamic_pressure(self, t: float, qbar_pa: float) -> None:
+        """
+        Advance to t and hold a dynamic pressure given directly (Pa; wins over altitude).
+
+        InputError if negative or not finite, and nothing changed.
+        """
+        check_dynamic_pressure(qbar_pa)
+        self._to(t)
         self.dynamic_pressure.set_dynamic_pressure(qbar_pa)
+        self.solver.set_force_scale(self.dynamic_pressure.force_scale)
 
     @property
     def flight_time(self) -> float:
@@ -525,9 +551,10 @@ class Simulation:
         """
         Sample the response at ``rate_hz`` for ``duration`` s from t0 (or at ``times``), in blocks.
 
-        Flight samples, the flight's gimbal commands and parameter ``changes`` ((t, overrides)
-        pairs) are applied at their times (at equal times: inputs, changes, then commands, as
-        a live run applies them in arrival order); the trajectory depends on the inputs only,
+        Flight samples (altitude and qbar where they change, then Mach and angle of attack),
+        the flight's gimbal commands and parameter ``changes`` ((t, overrides) pairs) are
+        applied at their times (at equal times in :class:`BlockEvent` order, as a live run
+        applies them in arrival order); the trajectory depends on the inputs only,
         never on the sampling rate or the block size. Memory is bounded by ``block_samples``
         whatever the duration.
 
@@ -557,10 +584,12 @@ class Simulation:
         events = []
         if flight is not None:
             keep = flight.time_s + self.t0 <= t_last
-            events += [(t, 0, (m, a)) for t, m, a in zip(flight.time_s[keep] + self.t0,
-                                                         flight.mach[keep], flight.aoa_rad[keep])]
-            self._track_atmosphere(flight, keep)
-        events += [(t + self.t0, 1, c) for t, c in (changes or []) if t + self.t0 <= t_last]
+            events += [(t, BlockEvent.INPUTS, (m, a)) for t, m, a in zip(
+                flight.time_s[keep] + self.t0, flight.mach[keep], flight.aoa_rad[keep])]
+            events += self._atmosphere_events(flight, keep)
+            self._track_atmosphere(flight)
+        events += [(t + self.t0, BlockEvent.CHANGE, c) for t, c in (changes or [])
+                   if t + self.t0 <= t_last]
         if flight is not None and flight.commands:
             events += self._command_events(flight, t_last)
         events.sort(key=lambda e: (e[0], e[1]))
@@ -574,19 +603,32 @@ class Simulation:
         finally:
             self.collect_imu = live
 
-    def _track_atmosphere(self, flight: Flight, keep: np.ndarray) -> None:
-        """Take a flight's altitude and qbar columns: the run's qbar column, its last values."""
+    def _track_atmosphere(self, flight: Flight) -> None:
+        """Keep a flight's qbar per sample for the run file's column."""
         qbar = flight.dynamic_pressure
-        if qbar is None:
-            return
-        self._qbar_track = (flight.time_s + self.t0, qbar)
-        if keep.any():   # the values held at the run's end (diagnostics, summary)
-            k = int(np.flatnonzero(keep)[-1])
-            for column, take in ((flight.altitude_m, self.dynamic_pressure.set_altitude),
-                                 (flight.dynamic_pressure_pa,
-                                  self.dynamic_pressure.set_dynamic_pressure)):
-                if column is not None and math.isfinite(column[k]):
-                    take(float(column[k]))
+        if qbar is not None:
+            self._qbar_track = (flight.time_s + self.t0, qbar)
+
+    def _atmosphere_events(self, flight: Flight, keep: np.ndarray) -> list:
+        """
+        Return a flight's altitude and qbar samples as block events: each where it changes.
+
+        BlockEvent before the Mach sample of their row (their kinds sort first), so that sample's
+        qbar is the row's, as a live node that heard both before its next tick has it.
+        """
+        out = []
+        times = flight.time_s + self.t0
+        for kind, column in ((BlockEvent.ALTITUDE, flight.altitude_m),
+                             (BlockEvent.DYNAMIC_PRESSURE, flight.dynamic_pressure_pa)):
+            if column is None:
+                continue
+            held = math.nan
+            for k in np.flatnonzero(keep).tolist():
+                value = float(column[k])
+                if math.isfinite(value) and value != held:
+                    out.append((float(times[k]), kind, value))
+                    held = value
+        return out
 
     def _command_events(self, flight: Flight, t_last: float) -> list:
         """Return the flight's gimbal commands as block events, checked against the engines."""
@@ -595,8 +637,8 @@ class Simulation:
         times = flight.command_times + self.t0
         keep = np.flatnonzero(times <= t_last)
         columns = {name: values.tolist() for name, values in flight.commands.items()}
-        return [(float(times[k]), 2, {name: col[k] for name, col in columns.items()})
-                for k in keep.tolist()]
+        return [(float(times[k]), BlockEvent.COMMAND,
+                 {name: col[k] for name, col in columns.items()}) for k in keep.tolist()]
 
     def run(self, duration: float = 0.0, rate_hz: float = 1000.0, flight: Flight | None = None,
             progress=None, times: np.ndarray | None = None, changes: list | None = None
@@ -634,7 +676,7 @@ class Simulation:
             k = cursor[0]
             t_next = events[k][0] if k < len(events) else math.inf
             j = int(np.searchsorted(merged, t_next, side='left'))
-            command = k < len(events) and events[k][1] != 0   # a command or a change
+            command = k < len(events) and events[k][1] > BlockEvent.INPUTS   # command, change
             while j < merged.size and merged[j] == t_next and (tags[j] != 0 or command):
                 j += 1  # the readings (and at a command, the outputs) at its time go before it
             if j > i:
@@ -660,9 +702,13 @@ class Simulation:
                 continue
             _, kind, payload = events[k]
             cursor[0] += 1
-            if kind == 0:
+            if kind == BlockEvent.INPUTS:
                 self.apply_inputs(events[k][0], *payload)
-            elif kind == 1:
+            elif kind == BlockEvent.ALTITUDE:
+                self.apply_altitude(events[k][0], payload)
+            elif kind == BlockEvent.DYNAMIC_PRESSURE:
+                self.apply_dynamic_pressure(events[k][0], payload)
+            elif kind == BlockEvent.CHANGE:
                 self.change(events[k][0], payload)
             else:
                 self.command(events[k][0], payload)

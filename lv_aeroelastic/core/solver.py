@@ -60,6 +60,8 @@ class ExactSolver(EventSearch):
         self.flow = FairingFlow(0.0, 0.0, 1.0)
         self.record = record
         self.live = False  # set by Simulation.go_live: buffet pages computed ahead
+        # qbar / qbar_ref (docs/model.md 11): the flow-state force and the buffet scale with it
+        self.force_scale = 1.0
         self._buffet_source = buffet
         # one actuator per engine (docs/model.md section 10); none: the solver of sections 1-8
         self._bank = ActuatorBank(self.vehicle.engines) if self.vehicle.engines else None
@@ -169,6 +171,20 @@ class ExactSolver(EventSearch):
         if was != self.linear_active:
             self._at_peak = False
 
+    def set_force_scale(self, scale: float) -> None:
+        """
+        Scale the aerodynamic forces by ``scale`` = qbar / qbar_ref from the current time.
+
+        F = scale (F0 xi + b) (docs/model.md 11): the flow-state force and the buffet follow
+        the dynamic pressure, held from each input like Mach; the engines' forcing does not.
+        A change ends the segment (the force jumps, q and q' are continuous).
+        """
+        if not (math.isfinite(scale) and scale >= 0.0):
+            raise ValueError(f'force scale {scale!r} is not a finite non-negative number')
+        if scale != self.force_scale:
+            self._cut()
+            self.force_scale = scale
+
     def set_fault(self, fault: str) -> None:
         """Inject a flow-state fault (see :meth:`FairingFlow.set_fault`) now."""
         if self.linear:
@@ -227,7 +243,7 @@ class ExactSolver(EventSearch):
         """Flow-state force xi now, normalized (side forces are updated at events only)."""
         seg = self._segment
         if seg is None:
-            return self.flow.force
+            return self.flow.force * self.force_scale
         return seg.xi0 + seg.xi1 * (self.t - seg.t0)
 
     @property
@@ -235,7 +251,8 @@ class ExactSolver(EventSearch):
         """Buffet force b now (N)."""
         seg = self._segment
         if seg is None:
-            return self.buffet.value_and_slope(self.t)[0] if self.buffet else 0.0
+            return self.buffet.value_and_slope(self.t)[0] * self.force_scale if self.buffet \
+                else 0.0
         return seg.bu0 + seg.bu1 * (self.t - seg.t0)
 
     def acceleration(self) -> np.ndarray:
@@ -360,18 +377,21 @@ class ExactSolver(EventSearch):
         flow = self.flow
         slope_a, slope_b = flow.slopes()
         horizon = self.window
+        scale = self.force_scale   # x 1.0 is exact: without a qbar input nothing changes
         bu0 = bu1 = 0.0
         if self.buffet is not None:
             bu0, bu1 = self.buffet.value_and_slope(self.t)
+            bu0, bu1 = bu0 * scale, bu1 * scale
             horizon = min(horizon, self.buffet.next_time() - self.t)
         ramp = flow.time_to_ramp_end()
+        xi0, xi1 = flow.force * scale, (slope_a + slope_b) * scale
         engine_events = ()
         if self.actuators:
             seg, horizon, limit, engine_events = self._build_engines(
-                horizon, ramp, flow.force, slope_a + slope_b, bu0, bu1)
+                horizon, ramp, xi0, xi1, bu0, bu1)
         else:
-            seg = Segment(self.system, self.t, self.q, self.qd, flow.force,
-                          slope_a + slope_b, bu0, bu1, self.linear_active)
+            seg = Segment(self.system, self.t, self.q, self.qd, xi0, xi1, bu0, bu1,
+                          self.linear_active)
             limit = min(horizon, ramp)
         seg.amplitude = self.amplitude
         quiet = self._quiet_time(seg, limit) if self.live else 0.0

@@ -232,11 +232,13 @@ class NodeInputs:
             return
         take = self.sim.apply_altitude if spec is inputs.ALTITUDE else \
             self.sim.apply_dynamic_pressure
-        take(value)   # checked above: the table's check is the atmosphere's own
-        if self.t0_ns is None:
+        if self.t0_ns is None:   # before the first tick: at t0, recorded then
+            take(0.0, value)   # checked above: the table's check is the atmosphere's own
             self._pending_atmosphere[spec.name] = Float64(data=value)
             return
-        self._record(self.names[spec.topic], Float64(data=value), self._arrival_ns())
+        now_ns = self._arrival_ns()
+        take((now_ns - self.t0_ns) * 1e-9, value)   # at its arrival, as a replay applies it
+        self._record(self.names[spec.topic], Float64(data=value), now_ns)
 
     def _play_atmosphere(self, i: int, t_ns: int) -> None:
         """Apply and record the own flight's altitude and qbar of sample i, if it has them."""
@@ -246,10 +248,11 @@ class NodeInputs:
             if column is None:
                 continue
             value = float(column[i])   # checked with the flight
-            if spec is inputs.ALTITUDE:
-                self.sim.apply_altitude(value)
-            else:
-                self.sim.apply_dynamic_pressure(value)
+            if math.isnan(value):
+                continue   # before the column's first value
+            take = self.sim.apply_altitude if spec is inputs.ALTITUDE else \
+                self.sim.apply_dynamic_pressure
+            take(t_ns * 1e-9, value)
             self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
 
     def _arrival_ns(self) -> int:
@@ -297,13 +300,13 @@ class NodeInputs:
     def _play_sample(self, i: int, t_ns: int) -> None:
         flight = self.flight
         sample = (float(flight.mach[i]), float(flight.aoa_rad[i]))
+        if flight.altitude_m is not None or flight.dynamic_pressure_pa is not None:
+            self._play_atmosphere(i, t_ns)   # before the row's Mach, as simulate takes a row
         # at the recorded nanosecond, so the replay of the bag applies the same double
         if self.sim.apply_inputs(t_ns * 1e-9, *sample):
             self._publish_flow(self.t0_ns + t_ns)
         for spec, value in zip(inputs.FLIGHT_INPUTS, sample):
             self._record(self.names[spec.topic], Float64(data=value), self.t0_ns + t_ns)
-        if flight.altitude_m is not None or flight.dynamic_pressure_pa is not None:
-            self._play_atmosphere(i, t_ns)
 
     def _play_command(self, k: int, t_ns: int) -> None:
         """Hold the flight's k-th gimbal command from t_ns, recorded as a gimbal_command."""

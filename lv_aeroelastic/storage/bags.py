@@ -561,21 +561,9 @@ def read_flight_from_bag(path: str | Path, mach_topic: str = 'mach',
         if topic in streams:
             streams[topic].append((log_ns, float(decode(topic, data).data)))
     origin = read_origin(contents.file)
-    flight = merge_topics(streams[mach_name], streams.get(aoa_name) or [], str(path), origin)
-    columns = {extra[k].csv_columns[0]: _held_at(streams[v], flight)
-               for k, v in held.items() if streams[v]}
-    return dataclasses.replace(flight, **columns) if columns else flight
-
-
-def _held_at(stream: list, flight: Flight):
-    """Return a (log ns, value) stream held at the flight's sample times (NaN before its first)."""
-    import numpy as np
-    times = np.array([t for t, _ in stream], dtype=np.int64)
-    values = np.array([v for _, v in stream], dtype=float)
-    origin = flight.origin_ns or 0
-    at = origin + np.round(flight.time_s * 1e9).astype(np.int64)
-    k = np.searchsorted(times, at, side='right') - 1
-    return np.where(k >= 0, values[np.maximum(k, 0)], np.nan)
+    # each altitude and qbar sample a row of its own: it acts from its log time, as live
+    return merge_topics(streams[mach_name], streams.get(aoa_name) or [], str(path), origin,
+                        {extra[k].csv_columns[0]: streams[v] for k, v in held.items()})
 
 
 def read_origin(mcap_file: Path) -> int | None:
