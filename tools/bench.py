@@ -636,7 +636,10 @@ def main() -> int:
         if section in sections:
             print(f'[bench] {label} ...', flush=True)
             with bench_page.LoadSampler() as load:
-                report[key] = measure()
+                try:
+                    report[key] = measure()
+                except Exception as err:  # noqa: B902 - reported; the other sections run
+                    report[key] = {'failed': f'{type(err).__name__}: {err}'}
             report['runs'][key] = load.run_info(host)
             report['labels'][key] = label
             print(json.dumps(report[key]), flush=True)
@@ -673,26 +676,35 @@ def write_report(report: dict, merge: bool = False, root: Path = ROOT) -> dict:
 
 
 def bench_ros(args, sections) -> dict:
-    """Run the node and latency sections (DDS between real processes)."""
+    """
+    Run the node and latency sections (DDS between real processes).
+
+    A section that fails is reported as failed, with its error, and the others still run:
+    a benchmark reports what it measured.
+    """
     from ros_helpers import Listener
+    runs = (('node', 'node_1kHz', None, lambda: bench_node(args, listener)),
+            ('vehicle', 'vehicle_node_1kHz', None, lambda: bench_vehicle_node(args, listener)),
+            ('latency', 'latency', 'latency', lambda: latency(listener, args.steps)),
+            ('replay', 'replay_rate_change', 'replay: live rate change',
+             lambda: bench_replay(listener)),
+            ('recording', 'recording_1kHz', None, lambda: bench_recording(args, listener)),
+            ('foxglove', 'foxglove_live_view_1kHz', None,
+             lambda: bench_foxglove(args, listener)))
     report = {}
     listener = Listener('bench_listener')
     try:
-        if 'node' in sections:
-            report['node_1kHz'] = bench_node(args, listener)
-        if 'vehicle' in sections:
-            report['vehicle_node_1kHz'] = bench_vehicle_node(args, listener)
-        if 'latency' in sections:
-            print('[bench] latency ...', flush=True)
-            report['latency'] = latency(listener, args.steps)
-        if 'replay' in sections:
-            print('[bench] replay: live rate change ...', flush=True)
-            report['replay_rate_change'] = bench_replay(listener)
-            print(json.dumps(report['replay_rate_change']), flush=True)
-        if 'recording' in sections:
-            report['recording_1kHz'] = bench_recording(args, listener)
-        if 'foxglove' in sections:
-            report['foxglove_live_view_1kHz'] = bench_foxglove(args, listener)
+        for section, key, label, run in runs:
+            if section not in sections:
+                continue
+            if label:
+                print(f'[bench] {label} ...', flush=True)
+            try:
+                report[key] = run()
+            except Exception as err:  # noqa: B902 - any failure is this section's result
+                report[key] = {'failed': f'{type(err).__name__}: {err}'}
+            if label or 'failed' in report[key]:
+                print(json.dumps(report[key]), flush=True)
     finally:
         listener.close()
     return report
