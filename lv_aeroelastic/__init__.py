@@ -4,7 +4,7 @@
 Launch vehicle bending response coupled with transonic flow-state alternations.
 
 The core (parameters, flow state, exact solver, analytic formulas, flights, recording)
-knows nothing of ROS; :mod:`lv_aeroelastic.node` and :mod:`lv_aeroelastic.replay` are the
+knows nothing of ROS; :mod:`lv_aeroelastic.ros.node` and :mod:`lv_aeroelastic.ros.replay` are the
 thin ROS 2 adapters on top.
 """
 

@@ -11,7 +11,7 @@ status 2, never a traceback.
 
 Each command imports what it uses when it runs (numpy, the solver, mcap, matplotlib), not
 at start-up: a short ``analyze`` or ``simulate --csv`` is a whole process whose time is
-mostly imports (issue 7 item 4), and ``--help`` needs none of them.
+mostly imports, and ``--help`` needs none of them.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Seeded random vehicles, flights and sweep specs for the property tests (issue 15).
+Seeded random vehicles, flights and sweep specs for the property tests.
 
 Values are drawn so that time arithmetic is stressed: sample rates and durations whose
 products are not exact in floating point (300 Hz, 0.7 s, 7.88 + 1.0), sensors and buffet on

@@ -3,7 +3,7 @@
 """
 A reference for the compiled gimbal actuator (core.engine_kernel): the same law in plain Python.
 
-Shares no code with lv_aeroelastic. The actuator of MODEL.md section 10,
+Shares no code with lv_aeroelastic. The actuator of docs/model.md section 10,
 
     delta'' = w_a^2 (delta_c - delta) - 2 zeta_a w_a delta',
 

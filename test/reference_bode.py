@@ -1,10 +1,10 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Independent closed form of the gimbal-to-gyro transfer function (MODEL.md sections 7, 10).
+Independent closed form of the gimbal-to-gyro transfer function (docs/model.md sections 7, 10).
 
 Shares no code with lv_aeroelastic: a plain mapping in the vehicle file's key names goes in.
-Laplace-transforming the modal equation and the actuator law of MODEL.md section 10 by hand,
+Laplace-transforming the modal equation and the actuator law of docs/model.md section 10 by hand,
 
     (s^2 + 2 zeta_i w_i s + w_i^2) Q_i = [phi_i(x_e) T + (phi_i(x_e) m l - phi_i'(x_e) I) s^2]
                                          Delta / M_i

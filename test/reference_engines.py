@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Independent reference for the engines (MODEL.md section 10): modes and gimbal actuators.
+Independent reference for the engines (docs/model.md section 10): modes and gimbal actuators.
 
 Shares no code with lv_aeroelastic: a plain mapping in the vehicle file's key names goes in,
 scipy's ``solve_ivp`` (DOP853, tight tolerances) integrates the state

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-An independent solution of MODEL.md section 7 (several bending modes) with scipy's solve_ivp.
+An independent solution of docs/model.md section 7 (several bending modes) with scipy's solve_ivp.
 
 It shares no code with lv_aeroelastic (which it does not import): the state is
 (q_1..q_N, q'_1..q'_N, xi_A, xi_B), the modal equations
@@ -9,18 +9,19 @@ It shares no code with lv_aeroelastic (which it does not import): the state is
     q_i'' + 2 zeta_i w_i q_i' + w_i^2 q_i = phi_i(x_f) (F0 xi(t) + b(t)) / M_i,   xi = xi_A + xi_B
 
 (Eq. 1 of the paper per mode, in physical units) are integrated with DOP853, and the side forces
-are ODE states moving at 1/dt_lag toward their targets (MODEL.md section 2). Threshold crossings of
-the fairing deflection y_f = sum_i phi_i(x_f) q_i and ramp ends are terminal events after which
-the integration restarts with the new targets; the optional piecewise-linear external force b(t)
-(MODEL.md section 8, buffet) has a kink at every sample time, so the integration also restarts
-there. The coupling is active throughout (no Mach regime, MODEL.md section 3 is not modelled).
+are ODE states moving at 1/dt_lag toward their targets (docs/model.md section 2). Threshold
+crossings of the fairing deflection y_f = sum_i phi_i(x_f) q_i and ramp ends are terminal events
+after which the integration restarts with the new targets; the optional piecewise-linear external
+force b(t) (docs/model.md section 8, buffet) has a kink at every sample time, so the integration
+also restarts there. The coupling is active throughout (no Mach regime, docs/model.md section 3 is
+not modelled).
 
-``vehicle`` is the mapping of the YAML vehicle file of issue 8. Keys that the issue lets be left
+``vehicle`` is the mapping of the YAML vehicle file (docs/vehicle_file.md). Keys it may leave
 out default to: generalized_mass_kg 1, initial_displacement 0, initial_velocity 0, hysteresis_m 0,
 sensors none. Sensor keys other than ``name`` (noise, frame, rate) are accepted and ignored here:
 the reference gives the bending contribution before noise.
 
-Initial condition (MODEL.md section 2, as test/reference_solution.py reads it): side A starts
+Initial condition (docs/model.md section 2, as test/reference_solution.py reads it): side A starts
 changed when y_f(0) >= y_cr, side B when y_f(0) < -y_cr; a changed side starts with its force fully
 developed, except side A exactly on its threshold (y_f(0) == y_cr, e.g. exact rest with y_cr = 0),
 whose force ramps in from 0. A threshold touched at t = 0 by the start itself is not a toggle (so
@@ -36,7 +37,7 @@ from scipy.integrate import solve_ivp
 
 _TWO_PI = 2.0 * math.pi
 
-#: One mode, exactly the paper example in normalized form (MODEL.md section 6): f = 2 Hz,
+#: One mode, exactly the paper example in normalized form (docs/model.md section 6): f = 2 Hz,
 #: zeta = 1 %, dt_lag = 10 ms, M = 1, phi(x_f) = 1 and F0 = w^2, so y_s = 1, z = y_f,
 #: y_cr = z_cr = 0.5 and q(0) = z_ic = 1.
 PAPER_MODE = {
@@ -92,7 +93,7 @@ SECOND_MODE_HEAVY = {
 
 
 class _Vehicle:
-    """The vehicle mapping as arrays (one entry per mode), with issue 8's defaults applied."""
+    """The vehicle mapping as arrays (one entry per mode), with the file's defaults applied."""
 
     def __init__(self, vehicle):
         def number(where, value, low=-math.inf, high=math.inf, low_open=False):
@@ -155,7 +156,7 @@ class _Vehicle:
 
 
 def static_deflection(vehicle):
-    """y_s = sum_i phi_i(x_f)^2 F0 / (M_i w_i^2) (m), MODEL.md section 7's normalization."""
+    """y_s = sum_i phi_i(x_f)^2 F0 / (M_i w_i^2) (m), docs/model.md section 7's normalization."""
     v = _Vehicle(vehicle)
     return float(np.sum(v.phi_f ** 2 * v.force / (v.mass * v.w ** 2)))
 
@@ -209,7 +210,7 @@ def _event(fun, level, direction):
 def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_rel=1e-12,
                     method='DOP853'):
     """
-    Integrate the N-mode model of MODEL.md section 7 over [0, t_end] with the coupling active.
+    Integrate the N-mode model of docs/model.md section 7 over [0, t_end] with the coupling active.
 
     times: output times in [0, t_end] (default 1 kHz). buffet: optional (rate_hz, values_n), an
     external force at the fairing station with the value values_n[k] at t = k / rate_hz, linear
@@ -235,7 +236,7 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
         raise ValueError(f'times: must be ascending within [0, {t_end}]')
     forcing = None if buffet is None else _Buffet(buffet, t_end)
 
-    # tolerance scale of each coordinate (MODEL.md: deflections can be millimetres)
+    # tolerance scale of each coordinate (docs/model.md: deflections can be millimetres)
     b_max = 0.0 if forcing is None else float(np.max(np.abs(forcing.values)))
     static = np.abs(v.gain) * max(v.force, b_max) / v.w ** 2
     scale = np.maximum.reduce([static, np.abs(v.q0), np.abs(v.v0) / v.w])
@@ -256,7 +257,7 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
     xa = -1.0 if a_changed and y0 != v.y_cr else 0.0
     xb = 1.0 if b_changed else 0.0
     if y0 == 0.0 and v.y_cr == 0.0 and not np.any(v.v0):
-        # exact rest at y_cr = 0, the project's documented resolution (README, Hopf case):
+        # exact rest at y_cr = 0, the project's resolution (docs/model.md section 2, Hopf case):
         # side A's force starts fully developed, y_f leaves rest downwards, so at 0+ side A
         # has reverted and side B changed; the forces ramp from (-1, 0) toward (0, +1)
         a_changed, b_changed, xa, xb = False, True, -1.0, 0.0

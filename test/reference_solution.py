@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-An independent solution of MODEL.md sections 1-2 with scipy's event-located solve_ivp.
+An independent solution of docs/model.md sections 1-2 with scipy's event-located solve_ivp.
 
 It shares no code with lv_aeroelastic: the state is (z, z', xi_A, xi_B), the side forces are
 integrated as ODE states moving at 1/dt toward their targets, and threshold crossings and ramp
@@ -36,9 +36,9 @@ def reference_trajectory(f, zeta, dt, z_cr, z0, v0=0.0, h=0.0, t_end=10.0, times
     xa = -1.0 if a_changed and z0 != z_cr else 0.0
     xb = 1.0 if b_changed else 0.0
     if z0 == 0.0 and v0 == 0.0 and z_cr == 0.0:
-        # the project's resolution of exact rest at z_cr = 0 (README): side A's force starts
-        # fully developed, so z leaves rest downwards and at 0+ side A has reverted and B
-        # changed; the forces ramp from (-1, 0) toward (0, +1)
+        # the project's resolution of exact rest at z_cr = 0 (docs/model.md section 2): side
+        # A's force starts fully developed, so z leaves rest downwards and at 0+ side A has
+        # reverted and B changed; the forces ramp from (-1, 0) toward (0, +1)
         a_changed, b_changed, xa, xb = False, True, -1.0, 0.0
     t, y = 0.0, np.array([z0, v0, xa, xb])
     out = np.empty(times.size)

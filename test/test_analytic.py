@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""The multiple-scales results against the paper's numbers (MODEL.md section 6)."""
+"""The multiple-scales results against the paper's numbers (docs/model.md section 6)."""
 
 import math
 

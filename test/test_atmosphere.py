@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Dynamic pressure from the US Standard Atmosphere 1976 (MODEL.md 11), as an input."""
+"""Dynamic pressure from the US Standard Atmosphere 1976 (docs/model.md 11), as an input."""
 
 import math
 

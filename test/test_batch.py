@@ -3,7 +3,7 @@
 """
 The batch kernel (sweep/batch.py) against the scalar reference path (core/case.py run_case).
 
-Every answer of CASE.md is compared with ``|batch - scalar| <= 1e-9 * max(1, |scalar|)``:
+Every answer of docs/sweeps.md is compared with ``|batch - scalar| <= 1e-9 * max(1, |scalar|)``:
 absolute 1e-9 for values up to 1, relative 1e-9 above. The answers are amplitudes in units of
 the static deflection (up to ~50 here: limit cycles 2 f dt / zeta) and times in seconds (a
 few). Both paths run the same event algorithm (same sub-step grid, same tie rules, the same
@@ -42,7 +42,7 @@ def case(params=None, flight=None, after=1.0):
 
 
 def scalar(c):
-    """Answer a case by the reference: core.case.run_case, CASE.md's definition."""
+    """Answer a case by the reference: core.case.run_case, the definition docs/sweeps.md gives."""
     return run_case(c['params'], c['flight'], c['after_exit_s'])
 
 
@@ -61,12 +61,12 @@ def difference(got: dict, ref: dict) -> float:
 
 def issue_cases(n, rng, variety=False):
     """
-    Draw cases over issue 10's dispersions.
+    Draw cases over the dispersions of config/sweeps/paper_20000.yaml.
 
     f 1-3 Hz, zeta 0.5-3 % log-uniform, z_cr 0-0.5, z_ic normal(1, 0.2), acceleration
-    truncated normal(1, 0.2) g in [0.6, 1.6], lag 5-20 ms (the issue's grid spans it).
+    truncated normal(1, 0.2) g in [0.6, 1.6], lag 5-20 ms (the sweep's grid spans it).
 
-    ``variety`` adds what the issue's spec holds fixed: hysteresis, the angle-of-attack bias,
+    ``variety`` adds what that spec holds fixed: hysteresis, the angle-of-attack bias,
     an initial velocity, either sign of z_ic, a flight that starts inside the regime or ends
     before its exit, other angles of attack and times after the exit.
     """
@@ -187,7 +187,7 @@ def test_a_peak_on_a_sub_step_grid_point_is_found_there(first_call_s):
 
 def test_exact_rest_with_z_cr_zero_leaves_rest_and_grows():
     """
-    CASE.md's degenerate rule: from exact rest the response grows toward the limit cycle.
+    The exact-rest rule of docs/model.md section 2: the response grows toward the limit cycle.
 
     Held 12 s in the regime (f = 2 Hz, zeta = 1 %, dt = 10 ms) Eq. 47 gives
     4 (1 - exp(-2 pi f zeta t)) = 3.1; a force locked at -1 (the rule's failure) would leave
@@ -301,7 +301,7 @@ def test_vectorized_envelope_matches_analytic_envelope():
 
 def test_the_issue_10_spec_runs_whole(first_call_s):
     """
-    Issue 10's 20000-case spec (paper mode, no buffet) in one call: every case answered, ok.
+    The 20000-case spec (paper mode, no buffet) in one call: every case answered, ok.
 
     Its speed (cases/s, the million-case projection, the ratio to the scalar path) is
     ``tools/bench.py --sections batch``, not asserted here; the first cases must agree with

@@ -7,7 +7,7 @@ And the vehicle kernel with engines commanded by the flight against the scalar p
 (core.case.run_case) on random vehicles, engines and commands, to 1e-9 relative: the sub-step
 values that bracket the events come from recurrences and may differ from the scalar path's
 in the last bits, every event and answer is taken on the same closed form (in practice the
-answers agree to a few ulps); 1e-9 is the issue's bound and a million times below any
+answers agree to a few ulps); 1e-9 is the bound docs/sweeps.md states and a million times below any
 modelling error (a missed command, a wrong forcing term, an event a sub-step late).
 
 The actuator is one algorithm for both paths (core.engine_kernel). Its pieces, event times
@@ -381,7 +381,7 @@ def test_commands_after_the_flight_do_not_move_the_flight_end():
 
 
 def test_the_thrust_scale_parameter_reaches_the_kernel():
-    """thrust_scale (MODEL.md 10, T_e times it) in a case: the kernel's answers are scalar's."""
+    """thrust_scale (docs/model.md 10, T_e times it) in a case: kernel answers equal scalar's."""
     import dataclasses
     spec = SweepSpec.from_file(ENGINE_SPEC, cases=4)
     base = [c.solver_input() for c in spec.cases_between(0, 4)]

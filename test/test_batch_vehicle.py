@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The vehicle batch kernel (issue 15.2) against the scalar path, and its buffet samples.
+The vehicle batch kernel against the scalar path, and its buffet samples.
 
 The reference is core.case.run_case (the scalar event solver driven by Simulation): the
 kernel must give its answers, sensor peaks included, to 1e-9 (in practice to a few ulps:

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The buffet force generator (MODEL.md section 8): block invariance, statistics, oscillator RMS.
+The buffet force generator (docs/model.md section 8): block invariance, statistics, oscillator RMS.
 
 Statistical tolerances are derived from the estimators' own variance and stated as bounds that
 a correct generator violates for fewer than about 1 seed in 1000 (seeds are fixed, so the tests

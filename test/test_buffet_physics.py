@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Buffet in the exact solver (MODEL.md section 8): linear random response, triggered coupling."""
+"""Buffet in the exact solver (docs/model.md 8): linear random response, triggered coupling."""
 
 import math
 

@@ -113,7 +113,7 @@ def test_fig10_from_rest_through_the_command():
 
 
 def test_analyze_paper_rest_case_and_fraction_list():
-    """The issue's command (paper mode, z_cr = 0, at rest) and one fraction per time."""
+    """``analyze`` of the paper mode at rest with z_cr = 0, and one fraction per time."""
     data = json.loads(run_cli('analyze', *REST, '--times', '0,1,200').stdout)
     assert data['fraction_of_limit_cycle'][0] == 0.0
     assert 0 < data['fraction_of_limit_cycle'][1] < data['fraction_of_limit_cycle'][2]
@@ -159,7 +159,7 @@ def _loaded(*args):
 
 
 def test_commands_import_only_what_they_use(tmp_path):
-    """Issue 7 item 4: imports are whole-process time; each command loads only its own."""
+    """Imports are whole-process time: each command loads only its own."""
     assert 'numpy' not in _loaded('--help')['modules']
     analyze = _loaded('analyze', '--times', '1')
     assert not set(HEAVY) & set(analyze['modules']), analyze['modules']

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Issue 13, data safety: what is refused, with one line, and what is never changed.
+Data safety: what is refused, with one line, and what is never changed.
 
 Repair never rewrites what it did not write; YAML and text refusals; flights; names;
 truncated bags; file size limits; a closed stdout.

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Seeded stress of the exact solver with engines (MODEL.md section 10): no hang, no wrong rate.
+Seeded stress of the exact solver with engines (docs/model.md section 10): no hang, no wrong rate.
 
 Random gimbal command sequences (steps that hit the rate and position limits, both signs,
 at arbitrary times, on the output grid, on the buffet samples, repeated equal commands, and
@@ -71,7 +71,7 @@ def limits(data):
 
 
 def random_commands(rng, duration, position_limit, buffet_rate=200.0):
-    """(t, angle) pairs, increasing t: every kind of time and size the brief asks for."""
+    """(t, angle) pairs, increasing t: every kind of time and size the module docstring lists."""
     out = []
     t = 0.0
     while True:

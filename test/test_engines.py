@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Engines, gimbal actuators and commands (MODEL.md section 10): vehicle file and API."""
+"""Engines, gimbal actuators and commands (docs/model.md section 10): vehicle file and API."""
 
 import copy
 import math
@@ -97,7 +97,7 @@ def test_sensors_with_zero_noise_and_bias_are_allowed():
     """
     A deterministic bench: every noise and bias term 0, the gyro reads the bending rate.
 
-    The rate is MODEL.md's omega_s = sum_i phi_i'(x_s) q_i', from the vehicle file's slopes
+    The rate is docs/model.md's omega_s = sum_i phi_i'(x_s) q_i', from the vehicle file's slopes
     and the run's modal velocities; the other axes read nothing.
     """
     data = example_mapping()

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The exact solution with engines (MODEL.md section 10) against an independent reference.
+The exact solution with engines (docs/model.md section 10) against an independent reference.
 
 reference_engines.py integrates the modes and actuators with scipy's DOP853 (rtol 1e-12)
 and its own rate-limit events; it shares no code with the solver. Its own error is about
@@ -245,7 +245,7 @@ def test_live_stepping_with_commands_at_any_time_equals_the_offline_flight(limit
 
 def test_thrust_and_reaction_terms():
     """
-    The generalized force of MODEL.md section 10, term by term.
+    The generalized force of docs/model.md section 10, term by term.
 
     Just after a step command delta = 0 and delta'' = w_a^2 delta_c: the modal acceleration
     is (phi m l - phi' I) w_a^2 delta_c / M (the swinging engine and its reaction moment).

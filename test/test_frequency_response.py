@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``lv_aeroelastic bode`` and its core (MODEL.md sections 7, 10).
+``lv_aeroelastic bode`` and its core (docs/model.md sections 7, 10).
 
 The plant against a closed form computed by hand (``reference_bode``); the discrete loop
 against the closed loop the solver runs: the example flight software's law stepped in lockstep
@@ -87,7 +87,7 @@ def notch_law(notch: bool):
 
 def offline_lockstep(vehicle, law, duration: float):
     """
-    Run the lockstep loop of MODEL.md 10 without DDS.
+    Run the lockstep loop of docs/model.md 10 without DDS.
 
     At frame t_j: the IMU reading stamped t_j, the example flight software's Biquad and gain,
     the command held from t_j (as the node applies it).

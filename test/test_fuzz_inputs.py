@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Malformed and random files thrown at every command (issue 13).
+Malformed and random files thrown at every command.
 
 Vehicle files, params files, sweep specs, flight CSVs and bags, each binary, UTF-16, cut
 short, with a key twice, replaced by random YAML, or with one value swapped for a random

@@ -11,7 +11,7 @@ from lv_aeroelastic.storage import inputs
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent / 'lv_aeroelastic'
-# the modules that once named Mach and angle of attack themselves (issue 14 item 0)
+# the modules that read Mach and angle of attack: through the table, never by name
 READERS = ['ros/node.py', 'ros/replay.py', 'cli.py', 'storage/run_bag.py',
            'storage/run_bag_read.py']
 

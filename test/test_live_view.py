@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The Foxglove live view (``foxglove_port``, issue 16) seen by a real Foxglove client.
+The Foxglove live view (``foxglove_port``) seen by a real Foxglove client.
 
 The client is test/foxglove_client/client.mjs: @foxglove/ws-protocol's FoxgloveClient over
 ``ws`` (subprotocol ``foxglove.sdk.v1``), decoding with @foxglove/rosmsg and

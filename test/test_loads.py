@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Loads at stations by the mode-displacement method (MODEL.md section 7).
+Loads at stations by the mode-displacement method (docs/model.md section 7).
 
 Each mode's ``moment`` and ``shear`` coefficients (N m and N per unit q) give a station's
 bending moment ``sum_i m_i q_i`` and shear ``sum_i v_i q_i``: run columns (checked against the

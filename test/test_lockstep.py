@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Closing the loop (issue 14, MODEL.md section 10) with real nodes in real processes.
+Closing the loop (docs/model.md section 10) with real nodes in real processes.
 
 aeroelastic_node in lockstep with flight_software_example over DDS: the same flight software
 gives the same recorded bits whatever the load; the recording replays offline (``simulate

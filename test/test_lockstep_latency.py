@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Sensor latency in a live lockstep run (MODEL.md 11), with real nodes over DDS.
+Sensor latency in a live lockstep run (docs/model.md 11), with real nodes over DDS.
 
 The node delivers the reading sampled at s at the first frame t_j >= s + latency; the example
 flight software, told the latency, answers each frame from the readings delivered by then.

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Lockstep outputs go onto DDS only while subscribed, and nothing changes for it (issue 14).
+Lockstep outputs go onto DDS only while subscribed, and nothing changes for it.
 
 aeroelastic_node in lockstep with flight_software_example, real processes over DDS. A
 subscriber the node's graph knows of at frame 0 (the test starts the flight software, without

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Lockstep that recovers, and takes only the answer a frame's stamp gives it (MODEL.md 10).
+Lockstep that recovers, and takes only the answer a frame's stamp gives it (docs/model.md 10).
 
 Real nodes over DDS: aeroelastic_node in lockstep with flight_software_example (the bare rate
 loop: its command is a function of the frame's reading alone, so a restarted one answers as

@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Several bending modes in physical units (MODEL.md section 7): vehicle files and the solver."""
+"""Several bending modes in physical units (docs/model.md sec. 7): vehicle files and the solver."""
 
 import copy
 

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Altitude and dynamic pressure into a live node (MODEL.md 11), over DDS.
+Altitude and dynamic pressure into a live node (docs/model.md 11), over DDS.
 
 Good values are held (``/diagnostics`` gives qbar and the force scale against the vehicle's
 reference) and recorded on their topics; values outside the atmosphere or a negative qbar are

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``thrust_scale``, the engines' thrust as a live parameter (MODEL.md section 10), in a real node.
+``thrust_scale``, the engines' thrust as a live parameter (docs/model.md sec. 10), in a real node.
 
 Out of range it is refused at start-up (exit 2, one line) and as a live change (the reason
 names it, nothing changes); in range it is applied from the next segment: ``gimbal_state``'s

@@ -5,8 +5,8 @@ aeroelastic_node with a vehicle file, IMUs, faults and the lifecycle, as real pr
 
 Every test runs the node over real DDS (isolated domain, test/conftest.py) and checks what it
 published or recorded against the offline core, :class:`Simulation`, run on the inputs the
-node recorded (issue 8: the live node equals the offline replay of its recording; issue 9:
-faults are recorded so a replay reproduces them).
+node recorded (the live node equals the offline replay of its recording; faults are recorded
+so a replay reproduces them).
 """
 
 import json

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The node's outputs as packed CDR (the lockstep frame path, issue 14), without DDS.
+The node's outputs as packed CDR (the lockstep frame path), without DDS.
 
 The packers (FixedLayout.packer), the node's JointState layouts for recorded commands and the
 serialized ``/clock`` give exactly the bytes of rclpy's ``serialize_message`` with its padding

@@ -3,7 +3,7 @@
 """
 Every parameter set inside the declared ranges runs; every one outside is refused by name.
 
-A property-style test over :data:`lv_aeroelastic.core.params.SPECS` (issue 7 item 2, issue 17):
+A property-style test over :data:`lv_aeroelastic.core.params.SPECS`:
 every numeric model parameter at its minimum and at its maximum, the others drawn at random,
 plus fully random sets; each runs ``analyze`` and ``simulate --csv`` (some ``--flight
 default``) through ``lv_aeroelastic.cli.main`` in this process. Which outcome a set must have
@@ -131,7 +131,7 @@ def expected_refusal(values: dict, command: str) -> str | None:
     """
     Return the parameter a documented combination rule makes ``command`` refuse, or None.
 
-    README and core/params.py: mach_min below mach_max. MODEL.md section 8 (simulate builds
+    core/params.py: mach_min below mach_max. docs/model.md section 8 (simulate builds
     the buffet): a PSD table with a positive value needs two adjacent positive values, no
     power above the Nyquist frequency buffet_rate_hz / 2, and a lowest frequency with power
     that a shaping filter of at most MAX_TAPS taps (32 per lowest period) resolves.

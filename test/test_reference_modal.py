@@ -4,9 +4,9 @@
 The several-mode reference (test/reference_modal.py) checked without lv_aeroelastic.
 
 Before it can judge the package's N-mode solver, the reference is held against what it can be
-held against on its own: the one-mode reference of MODEL.md sections 1-2, closed forms of Eq. 1
-without coupling (free and step responses), scipy.signal's exact first-order-hold solution for a
-piecewise-linear force, and internal consistency on a vehicle whose second mode dominates.
+held against on its own: the one-mode reference of docs/model.md sections 1-2, closed forms of
+Eq. 1 without coupling (free and step responses), scipy.signal's exact first-order-hold solution
+for a piecewise-linear force, and internal consistency on a vehicle whose second mode dominates.
 """
 
 import copy
@@ -37,7 +37,7 @@ def uncoupled(vehicle, force=None):
 
 
 def modal_constants(vehicle):
-    """Return (w, zeta, phi_f / M) per mode, read straight from the mapping (issue 8 defaults)."""
+    """Return (w, zeta, phi_f / M) per mode, read straight from the mapping (with defaults)."""
     modes = vehicle['modes']
     station = vehicle['fairing_station']
     w = np.array([2 * math.pi * m['frequency_hz'] for m in modes])
@@ -71,10 +71,10 @@ def test_one_mode_normalized_equals_the_one_mode_reference():
 ])
 def test_one_mode_tie_break_and_hysteresis_equal_the_one_mode_reference(z_cr, z0, v0, h, toggles):
     """
-    z_cr = 0 (MODEL.md section 2's tie-break and degenerate rest), hysteresis, a side-B start.
+    z_cr = 0 (docs/model.md section 2's tie-break and degenerate rest), hysteresis, a side-B start.
 
-    Same tolerance argument as the paper case, over 8 s. Exact rest is resolved as the README
-    documents (and test/reference_solution.py encodes it): side A's force starts fully
+    Same tolerance argument as the paper case, over 8 s. Exact rest is resolved as docs/model.md
+    section 2 documents (and test/reference_solution.py encodes it): side A's force starts fully
     developed, A reverts and B changes at 0+, and the response grows.
     """
     times = np.arange(8001) / 1000.0

@@ -8,7 +8,7 @@ z = 0 with z' = 4 pi /s (amplitude 1, no side changed: the same start whether th
 on from t = 0 or switched on at t = 0), so its trajectory is a function of its inputs alone and,
 in the regime from its first tick, that of test/reference_modal.py (coupling on throughout).
 
-Nothing here is timed against the wall clock (issue 17): what a pause, an offset or a live rate
+Nothing here is timed against the wall clock: what a pause, an offset or a live rate
 change must do is checked on the values of /clock, the replay's own log of B (/clock = B +
 flight time) and the flight times it reports, and on the node's recording. The /clock slope
 against wall time before and after a live rate change is ``tools/bench.py --sections replay``.

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``simulate --flight BAG --out NEW`` records the flight's gimbal commands again (issue 14).
+``simulate --flight BAG --out NEW`` records the flight's gimbal commands again.
 
 A bag of a closed-loop run (a real lockstep node with flight_software_example, and a CSV flight
 with ``gimbal_<engine>_rad`` columns) simulated to a new bag: the new bag holds the same

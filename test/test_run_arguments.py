@@ -3,7 +3,7 @@
 """
 The core from a plain script, used carelessly: bad run arguments and times are refused.
 
-A NaN or infinite time never reaches the solver (an infinite one used to spin for ever taking
+A NaN or infinite time never reaches the solver (an infinite one would spin for ever taking
 IMU readings or building segments), a run's duration and rate are checked as the command line
 checks them, sample times must be finite and in order, a run too big to hold at once
 points to the bounded-memory blocks, and a change with one bad value changes nothing.

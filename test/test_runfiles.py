@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Streamed run files (issue 7 items 3-4): CSV, Parquet and bag written block by block.
+Streamed run files: CSV, Parquet and bag written block by block.
 
 Round trips against the in-memory :meth:`Simulation.run`, readers of other libraries (pandas,
 polars, rosbags), the incremental summary against ``report.summarize``, flat memory, a full
@@ -250,7 +250,7 @@ def test_block_size_does_not_change_the_files(tmp_path):
 
 
 def test_pandas_and_polars_read_the_files(written):
-    """The analyst's libraries read both formats with the issue's column names and values."""
+    """The analyst's libraries read both formats with the documented column names and values."""
     import pandas as pd
     import polars as pl
     case, folder, reference, _ = written

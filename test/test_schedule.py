@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Schedules of the vehicle file (MODEL.md 11): parsing, lines of bad input, interpolation."""
+"""Schedules of the vehicle file (docs/model.md 11): parsing, lines of bad input, interpolation."""
 
 import copy
 import re

@@ -1,6 +1,6 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
-"""An IMU's range, resolution and latency (MODEL.md 11): exact on a noiseless vehicle."""
+"""An IMU's range, resolution and latency (docs/model.md 11): exact on a noiseless vehicle."""
 
 import copy
 

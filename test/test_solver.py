@@ -35,7 +35,7 @@ def test_paper_envelope_against_eq32_and_eq25(paper_run):
     Fig. 8: within 5 % of Eq. 32 for all t; above Eq. 25 by at most 6 %.
 
     Differences are taken relative to the simulated peak, (peak - analytic) / peak, the
-    reading under which MODEL.md's independent figures (2.8 %, 5.7 % near t = 5 s, settling
+    reading under which docs/model.md's independent figures (2.8 %, 5.7 % near t = 5 s, settling
     at 2.5 %) come out; the exact solution reproduces them to 0.1 %.
     """
     t, peaks = paper_run
@@ -77,7 +77,7 @@ def test_hopf_case_z_cr_zero():
     z_cr = 0 has no unstable limit cycle (Eq. 31 gives 0): a vanishing perturbation grows.
 
     Any perturbation, here 1e-4 1/s, grows to the limit cycle, which the fine-step simulation
-    of MODEL.md puts at 4.15.
+    of docs/model.md puts at 4.15.
     """
     t, peaks = run_peaks(params(z_cr=0.0, z0=0.0, v0=1e-4), 120.0)
     assert peaks[t < 1].max() < 2.2
@@ -88,9 +88,10 @@ def test_hopf_case_from_exact_rest_grows_to_the_same_limit_cycle():
     """
     Exact rest at z_cr = 0 (Fig. 10's start) leaves rest and reaches the same limit cycle.
 
-    MODEL.md section 2: rest is unstable (Eq. 46a) and "the response tends to 2 f dt/zeta even
-    for initial response values equal to zero"; z < 0 with side A changed is never allowed.
-    The degenerate start is resolved by the tie-break side starting fully developed (README).
+    docs/model.md section 2: rest is unstable (Eq. 46a) and "the response tends to 2 f dt/zeta
+    even for initial response values equal to zero"; z < 0 with side A changed is never allowed.
+    The degenerate start is resolved by the tie-break side starting fully developed (docs/model.md
+    section 2).
     The converged amplitude must not depend on that choice: it equals the perturbed start's
     to 0.1 % (both are the same attractor; the limit cycle repeats to 1e-3 over 20 s).
     """
@@ -235,7 +236,7 @@ def test_force_between_events_matches_sampling():
 
 def test_angle_of_attack_bias_gives_smaller_one_sided_response():
     """
-    MODEL.md section 3: a bias far beyond z_cr leaves one-sided alternations, smaller ones.
+    docs/model.md section 3: a bias far beyond z_cr leaves one-sided alternations, smaller ones.
 
     With k = 1 deg per unit z, 3 deg of angle of attack moves both thresholds by -3: side A
     stays changed near the static deflection and only it alternates. A bias smaller than the

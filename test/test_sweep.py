@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Dispersion sweeps (issue 10), as a user runs them.
+Dispersion sweeps (docs/sweeps.md), as a user runs them.
 
 Spec, seeds, engines (local processes, a real Dask cluster), Parquet results, summary, rerun
 of one case, Ctrl-C, and the paper's Fig. 10.
@@ -296,7 +296,7 @@ def test_rerun_reproduces_the_row(small, tmp_path):
 @pytest.mark.skipif(batch_module() is None, reason='no batch kernel (lv_aeroelastic.sweep.batch)')
 def test_batch_rows_agree_with_the_scalar_path(small, tmp_path):
     """
-    The batch kernel's rows equal the scalar path's to 1e-9 (issue 10), and rerun says so.
+    The batch kernel's rows equal the scalar path's to 1e-9, and rerun says so.
 
     Same events, same closed form: only the root finding and summation order differ, so the
     answers agree to round-off, far inside 1e-9.
@@ -401,17 +401,17 @@ def test_fig10(tmp_path):
     """
     Fig. 10 from exact rest: f = 3 Hz, zeta = 3 % reaches about 90 % of the limit cycle in 4 s.
 
-    Depends on CASE.md's degenerate exact-rest rule (z_cr = 0, z_ic = 0: the mode must leave
-    rest), which the solver implements. Measured: the exact peak over [0, 4 s] is 0.973 of
-    Eq. (30)'s limit cycle and 0.927 of the converged simulated one (2.099 = 1.05 r_lc, the
-    harmonic approximation's error, cf. 4.15 against 3.97 for the paper's mode), Eq. (47)
-    gives 0.896. Normalized by the simulated limit cycle only the transient's error of the
-    multiple-scales envelope remains; MODEL.md section 6 reports exact peaks up to 5.7 % above
-    it, so the check is |0.927 - 0.896| < 0.05. An independent integration (DOP853 with events,
-    test/reference_solution.py) must give the same peak and the same converged limit cycle
-    (the mean |z| peak over 30-40 s): sampling at 0.1 ms misses a peak by at most
-    (w_e dt / 2)^2 / 2 < 1e-6 relative, and the converged value is taken from it, not from a
-    figure this code once printed.
+    Depends on the degenerate exact-rest rule of docs/model.md section 2 (z_cr = 0, z_ic = 0:
+    the mode must leave rest), which the solver implements. Measured: the exact peak over
+    [0, 4 s] is 0.973 of Eq. (30)'s limit cycle and 0.927 of the converged simulated one
+    (2.099 = 1.05 r_lc, the harmonic approximation's error, cf. 4.15 against 3.97 for the
+    paper's mode), Eq. (47) gives 0.896. Normalized by the simulated limit cycle only the
+    transient's error of the multiple-scales envelope remains; docs/model.md section 6 reports
+    exact peaks up to 5.7 % above it, so the check is |0.927 - 0.896| < 0.05. An independent
+    integration (DOP853 with events, test/reference_solution.py) must give the same peak and the
+    same converged limit cycle (the mean |z| peak over 30-40 s): sampling at 0.1 ms misses a
+    peak by at most (w_e dt / 2)^2 / 2 < 1e-6 relative, and the converged value is taken from
+    it, not from a figure written into the test.
     """
     from reference_solution import reference_trajectory
     spec = SweepSpec.from_file(CONFIG / 'sweeps' / 'fig10.yaml')

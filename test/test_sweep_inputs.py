@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Sweep specs that used to give silently wrong results (issue 13): tail draws, dotted paths.
+Sweep specs that could give silently wrong results: tail draws, dotted paths.
 
 The truncated normal is checked against its exact moments computed here independently: the
 mean and variance by quadrature of the density written from the window's own bound (no

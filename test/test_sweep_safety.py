@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Sweeps that survive SIGTERM and SIGKILL, resume, and never write where they must not (issue 13).
+Sweeps that survive SIGTERM and SIGKILL, resume, and never write where they must not.
 
 Real sweep processes are stopped by real signals; the resumed table is compared with an
 uninterrupted run's (pyarrow ``Table.equals``: same columns, types and values, bit for bit).

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Property tests of time arithmetic (issue 15.1): no case, run or tick fails on a float time.
+Property tests of time arithmetic: no case, run or tick fails on a float time.
 
 Random vehicles (1-4 modes, 0-2 IMUs at their own rates, buffet on and off), random flights
 and dispersions (seeded numpy generators, so a failure names its seed), run as cases, as
@@ -85,7 +85,7 @@ ISSUE_DISPERSIONS = {
 
 
 def issue_spec(cases: int = 200) -> SweepSpec:
-    """Return the issue's sweep: two_mode_example.yaml with buffet, four dispersed values."""
+    """Return the reference sweep: two_mode_example.yaml with buffet, four dispersed values."""
     data = load_vehicle_mapping(config_dir() / 'vehicles' / 'two_mode_example.yaml')
     return SweepSpec({'cases': cases, 'seed': 1,
                       'base': {'vehicle_data': {**data, 'buffet': ISSUE_BUFFET}},
@@ -95,9 +95,9 @@ def issue_spec(cases: int = 200) -> SweepSpec:
 
 def test_the_issue_cases_run():
     """
-    Cases 14 and 120 of the issue's sweep failed; they run.
+    Cases 14 and 120 of the reference sweep run.
 
-    The 400 Hz reading at 8.88 s was taken as due by t_end = 7.88 + 1.0 = 8.879999999999999.
+    The 400 Hz reading at 8.88 s is not due by t_end = 7.88 + 1.0 = 8.879999999999999.
     """
     spec = issue_spec()
     for k in (14, 120):
@@ -197,7 +197,7 @@ def live_run(rng, vehicle, flight) -> int:
 
 
 def test_random_vehicle_sweeps_have_no_failing_case():
-    """Sweep chunks of random vehicle specs with the issue's four dispersions: every case ok."""
+    """Sweep chunks of random vehicle specs with the reference's dispersions: every case ok."""
     rng = np.random.default_rng(1516)
     for _ in range(3):
         data = random_vehicle(rng, buffet=True, sensors=2)

@@ -11,33 +11,33 @@
    messages on a 1 kHz timer, with the default and the events executor, and with recording.
 3. Latency: a Mach step published to the first output that reflects it (``flow_state``),
    against the one-way DDS latency between two bare processes.
-4. Whole process (issue 7 item 4): ``simulate`` of the 120 s paper example at 1 kHz to CSV
+4. Whole process: ``simulate`` of the 120 s paper example at 1 kHz to CSV
    (and to Parquet, where the option exists), wall time of the whole process, best of 3,
    against ``tools/marcher.py`` (a plain-Python exact marcher that writes nothing) run the
    same way in the same run: the ratios ``csv_over_marcher`` and ``parquet_over_marcher``
    (``_cpu``: the same in the processes' own CPU seconds).
-5. Bag against Parquet (issue 15 item 4): ``simulate`` of ten minutes of the two-mode
+5. Bag against Parquet: ``simulate`` of ten minutes of the two-mode
    vehicle at 1 kHz to a bag and to Parquet, whole processes, best of 3 each, in the same
    run: ``bag_over_parquet`` (target <= 2; ``_cpu``: the same in CPU seconds, steadier on
    shared cores) and the bag's messages per second.
-5b. Vehicle sweep (issue 15.2): 1000 cases of a three-mode, two-IMU vehicle with buffet as a
+5b. Vehicle sweep: 1000 cases of a three-mode, two-IMU vehicle with buffet as a
    whole process through the vehicle batch kernel, against the scalar path in the same run.
-5c. Engine sweep (issue 15.2, ``sweep_engines``): 1000 cases of the two-mode, two-IMU vehicle
+5c. Engine sweep (``sweep_engines``): 1000 cases of the two-mode, two-IMU vehicle
    with its engine commanded by the flight (``config/sweeps/vehicle_engine_1000.yaml``: 50 Hz
    gimbal commands hitting both actuator limits) the same way, against the scalar path.
-6. Memory (issue 7 item 3): peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
+6. Memory: peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
-7. Engines (issue 14): the offline solver with the example's engine at rest and with gimbal
+7. Engines: the offline solver with the example's engine at rest and with gimbal
    commands at 200 Hz, against the same vehicle without the engine and against that vehicle
    fed Mach samples at 200 Hz (the same number of input events, none of which cuts a segment).
-8. Closing the loop (issue 14, ``tools/bench_lockstep.py``): lockstep frames per second with
+8. Closing the loop (``tools/bench_lockstep.py``): lockstep frames per second with
    the example flight software against a bare ping-pong of the same two message types, and
    the free-running node's CPU with an engine against without.
-9. Foxglove live view (issue 16): CPU of the default-vehicle node with ``foxglove_port`` off,
+9. Foxglove live view: CPU of the default-vehicle node with ``foxglove_port`` off,
    on with no client, and on with one client subscribed to every channel
    (test/foxglove_client), CPU per tick; target: one client <= 1.3x no client. And the CPU
    one served message costs in one process (serialize + the SDK's log and frame writing).
-10. Figures the tests no longer assert (issue 17): the batch kernel in-process against the
+10. Figures the tests do not assert: the batch kernel in-process against the
    scalar path (``batch``), the buffet generator against numpy's own draws (``buffet``), the
    replay's /clock slope against wall time before and after a live rate change (``replay``),
    the node's ticks per second and writer backlog recording against not recording
@@ -114,7 +114,7 @@ def bench_solver(repeats: int) -> dict:
 
 def bench_modes(repeats: int) -> dict:
     """
-    Issue 8: offline speed with two modes against one (target: at most 1.5 times).
+    Offline speed with two modes against one (target: at most 1.5 times).
 
     Both fly 120 s at 1 kHz with the coupling active: config/vehicles/paper_mode.yaml (one
     mode) and config/vehicles/two_mode_example.yaml (two modes, two IMUs at 400 Hz), best of
@@ -140,7 +140,7 @@ def bench_modes(repeats: int) -> dict:
 
 def bench_engines(repeats: int, duration: float = 30.0) -> dict:
     """
-    Issue 14: offline cost of an engine (docs/model.md section 10), best of ``repeats`` each.
+    Offline cost of an engine (docs/model.md section 10), best of ``repeats`` each.
 
     ``duration`` s at 1 kHz of config/vehicles/two_mode_example.yaml in the regime (Mach 0.9):
     without its engine; with the engine at rest (no command: the same bits as without); with
@@ -190,10 +190,10 @@ def bench_engines(repeats: int, duration: float = 30.0) -> dict:
 
 def bench_sweep() -> dict:
     """
-    Issues 10 and 15.3: the paper-mode spec as a whole process, the bulk path, the scalar path.
+    Time the paper-mode spec as a whole process, the bulk path, the scalar path.
 
     Wall time of ``lv_aeroelastic sweep config/sweeps/paper_20000.yaml`` (all cores, its numba
-    cache warm from a first run) at 20000 and at 200000 cases (issue 15.3's target: 12 s on
+    cache warm from a first run) at 20000 and at 200000 cases (target: 12 s on
     2 cores), the projection of a million cases from the 200000-case rate; in this process,
     on one core, the same 20000 cases' chunks built as arrays (sweep/bulk.py) against the
     per-case build (``SweepSpec.case``, ``make_parameters``, row dicts) with the same kernel:
@@ -288,7 +288,7 @@ def _whole_sweep(spec_file: str, cases: int, scalar_cases: int, repeats: int) ->
 
 def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int = 3) -> dict:
     """
-    Issue 15.2: ``config/sweeps/vehicle_buffet_1000.yaml`` (three modes, two IMUs, buffet).
+    Time the vehicle sweep ``config/sweeps/vehicle_buffet_1000.yaml`` (3 modes, 2 IMUs, buffet).
 
     :func:`_whole_sweep` of it. Target: >= 500 cases/s (``cases_per_s``).
     """
@@ -297,7 +297,7 @@ def bench_sweep_vehicle(cases: int = 1000, scalar_cases: int = 40, repeats: int 
 
 def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int = 3) -> dict:
     """
-    Issue 15.2: the commanded-engine vehicle sweep ``config/sweeps/vehicle_engine_1000.yaml``.
+    Time the commanded-engine vehicle sweep ``config/sweeps/vehicle_engine_1000.yaml``.
 
     :func:`_whole_sweep` of it: two modes, two IMUs, the main engine with its rate- and
     position-limited actuator, 50 Hz gimbal commands in the flight, through the vehicle
@@ -308,12 +308,12 @@ def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int 
 
 def bench_batch() -> dict:
     """
-    Issue 10 in-process (was test_batch.py's speed test): batch kernel against the scalar path.
+    Time the batch kernel in-process against the scalar path.
 
-    The first solve_batch of the process (JIT compile or numba's cache) apart; then the
-    20000 cases of the issue's dispersions in one call, and the scalar event solver
-    (core.case.run_case) on the first 40 of them in the same run: the ratio is the speedup
-    the old test required to be at least 20 (and 1e6 cases within 10 minutes).
+    The first solve_batch of the process (JIT compile or numba's cache) apart; then 20000
+    cases of test_batch.py's dispersions in one call, and the scalar event solver
+    (core.case.run_case) on the first 40 of them in the same run: the ratio is the
+    speedup (target: at least 20, and 1e6 cases within 10 minutes).
     """
     from lv_aeroelastic.sweep import batch
     from test_batch import case, issue_cases, scalar
@@ -338,7 +338,7 @@ def bench_batch() -> dict:
 
 def bench_buffet(repeats: int) -> dict:
     """
-    Buffet generation (was test_buffet.py's speed test), against numpy's own normal draws.
+    Buffet generation against numpy's own normal draws.
 
     An hour at 200 Hz (720000 samples) from a fresh generator against drawing as many
     standard normals with ``default_rng``; 20000 live requests of 2 samples from a cached
@@ -626,7 +626,7 @@ def main() -> int:
          lambda: bench_memory(args.memory_duration)),
         ('engines', 'offline: an engine, at rest and commanded at 200 Hz', 'engines_1kHz',
          lambda: bench_engines(args.repeats)),
-        # issue 14 (tools/bench_lockstep.py): real nodes, each against its own baseline
+        # closing the loop (tools/bench_lockstep.py): real nodes, each against its own baseline
         ('lockstep', 'lockstep frames/s against a bare ping-pong', 'lockstep_frames_per_s',
          lambda: bench_lockstep().lockstep_fps(4000)),
         ('node_engine', 'node CPU with an engine against without', 'node_engine_cpu',
@@ -724,7 +724,7 @@ def bench_node(args, listener) -> dict:
     return runs
 
 
-# --- issue 8 / 9: the vehicle node and buffet (a section of its own) -------------------------
+# --- the vehicle node and buffet (a section of its own) --------------------------------------
 VEHICLE_FILE = ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml'
 BUFFET_FILE = ROOT / 'config' / 'buffet_example.yaml'
 BUFFET_KEYS = ('buffet_seed', 'buffet_rate_hz', 'buffet_psd_frequency_hz', 'buffet_psd',
@@ -827,7 +827,7 @@ def without_buffet(params_file: Path, target: Path) -> Path:
 
 def bench_vehicle_node(args, listener) -> dict:
     """
-    Issues 8 and 9: CPU of the 1 kHz node with a vehicle, and what buffet costs it.
+    CPU of the 1 kHz node with a vehicle, and what buffet costs it.
 
     ``two_mode_example.yaml`` (two modes, two IMUs at 400 Hz) against
     :func:`bare_vehicle_node` publishing the same messages at the same rates (target: at
@@ -876,7 +876,7 @@ def bench_vehicle_node(args, listener) -> dict:
     return result
 
 
-# --- issue 16: the Foxglove live view (a section of its own) ---------------------------------
+# --- the Foxglove live view (a section of its own) -------------------------------------------
 FOXGLOVE_CLIENT = ROOT / 'test' / 'foxglove_client'
 
 
@@ -1029,7 +1029,7 @@ def measure_served(cmd, listener, seconds, port) -> dict:
     return out
 
 
-# --- issue 17: timing that the tests check by rule, measured here --------------------------
+# --- timing that the tests check by rule, measured here -------------------------------------
 
 def bench_replay(listener, rate: float = 4.0, clock_hz: float = 250.0) -> dict:
     """

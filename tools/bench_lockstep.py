@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``make bench`` sections of issue 14 (closing the loop), against baselines of the same run.
+The closing-the-loop sections of ``make bench`` (docs/lockstep.md), against same-run baselines.
 
 ``lockstep``: frames per wall second of aeroelastic_node in lockstep with
 flight_software_example (config/vehicles/hil_example.yaml, 400 Hz frames, the bare rate loop)
@@ -65,7 +65,7 @@ def lockstep_fps(frames: int, repeats: int = 3) -> dict:
     Interleaved ``repeats`` times (node, bare, bare raw, node, ...) and compared best against
     best: on 2 shared cores one run of either can lose half its speed to a neighbour, and a
     ping-pong's speed also depends on how deeply idle cores sleep between messages. ``ratio``
-    is against the bare rclpy ping-pong (message objects, the issue's baseline);
+    is against the bare rclpy ping-pong (message objects: the baseline of ``target``);
     ``ratio_to_raw`` against the same ping-pong exchanging CDR bytes, as the node and the
     example flight software do: the transport alone.
     """

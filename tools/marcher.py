@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Plain-Python exact marcher of Eq. (1): the baseline of ``make bench`` (issue 7 item 4).
+Plain-Python exact marcher of Eq. (1): the baseline of ``make bench``'s whole-process figures.
 
 The paper example (f = 2 Hz, zeta = 1 %, dt = 10 ms, z_cr = 0.5, z_ic = 1) with the two-sided
 lagged flow force of docs/model.md sec. 2, marched as sec. 4 says: closed form between events,

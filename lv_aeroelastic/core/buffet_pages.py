@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The first buffet page of many generators at once (issue 15.2: a sweep's cases, a seed each).
+The first buffet page of many generators at once (a sweep's cases, a seed each).
 
 Re-exported by :mod:`lv_aeroelastic.core.buffet`; see :class:`~.buffet.BuffetGenerator`.
 """
@@ -21,7 +21,7 @@ def first_pages(generators: list) -> list[np.ndarray]:
     Generators that share a shaping filter (:func:`_shaping`: one spectrum) are convolved
     together, :data:`FIRST_PAGES_ROWS` per FFT call; numpy's FFT transforms each row of a
     two-dimensional array as it transforms that row alone, so every page is bitwise the one
-    :meth:`BuffetGenerator.unit_samples` gives (test_buffet_batch.py checks it). Each page
+    :meth:`BuffetGenerator.unit_samples` gives (test_batch_vehicle.py checks it). Each page
     also goes into its generator's cache. Generators that are off give zeros.
     """
     out: list = [None] * len(generators)

@@ -17,10 +17,11 @@ normalized one). One case per ``prange`` iteration, the algorithm of
   the closed form (1e-13 s) for a peak or a crossing; the same tie rules at a segment start;
 * the events of each segment as :mod:`.segment_events` finds them, the readings as
   :mod:`.segment_readings` takes them;
-* the regime entry, exit and end as cuts at their sample times (CASE.md), the buffet interval
-  index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce` steps it, and
-  each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times ``k / rate``
-  (core.timegrid), evaluated on the segment that holds the time, before any cut at it;
+* the regime entry, exit and end as cuts at their sample times (docs/sweeps.md), the buffet
+  interval index and its Mach scale as :class:`~lv_aeroelastic.core.buffet_force.BuffetForce`
+  steps it, and each sensor's bending rate ``sum phi_i'(x_s) q_i'`` at its grid times
+  ``k / rate`` (core.timegrid), evaluated on the segment that holds the time, before any cut
+  at it;
 * engines (docs/model.md sec. 10, :mod:`.engine_kernel`'s actuator, the scalar
   solver's own, and :mod:`.engine_pairs`' forcing): at each segment start every actuator's
   piece (GimbalActuator.start) and the forcing's polynomial part and pairs
@@ -126,7 +127,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
                 cmd_v, cmd_has, n_l, l_rate, l_coef, scratch):
     """
-    Run one case from t = 0 to t_end (CASE.md): free, in the regime from t_in, ring-down.
+    Run one case from t = 0 to t_end (docs/sweeps.md): free, in the regime from t_in, ring-down.
 
     ``q``, ``v``: the initial modal state (overwritten). ``b_rate`` 0: no buffet; else ``u``
     holds the unit samples u_0.. and ``scale`` each interval's Mach scale. ``cut0``: the

@@ -60,7 +60,7 @@ class Regime:
 
     @classmethod
     def from_parameters(cls, params, active: bool = False) -> 'Regime':
-        """Build from a :class:`lv_aeroelastic.params.Parameters`."""
+        """Build from a :class:`lv_aeroelastic.core.params.Parameters`."""
         return cls(params.mach_min, params.mach_max, params.mach_hysteresis,
                    params.aoa_max_deg, params.aoa_hysteresis_deg, active)
 

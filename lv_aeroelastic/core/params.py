@@ -206,7 +206,7 @@ SPECS: tuple[ParamSpec, ...] = (
               'wall seconds a frame waits for its answer before a warning and a re-offer '
               'of its /clock and IMU readings (again at each further timeout)',
               0.001, 3600.0, group='node'),
-    # live view (issue 16): a Foxglove WebSocket server in the node
+    # live view (docs/live_view.md): a Foxglove WebSocket server in the node
     ParamSpec('foxglove_port', int, 0, '',
               'Foxglove WebSocket live view port (0: off)', 0, 65535, group='node',
               live=False),

@@ -366,7 +366,7 @@ class Simulation:
             self.reconfigure(params)
 
     def set_sensor_fault(self, name: str, text: str) -> None:
-        """Inject an IMU fault (issue 9): none, off, stuck, bias:<value>, noise:<factor>."""
+        """Inject an IMU fault: none, off, stuck, bias:<value>, noise:<factor>."""
         self._check_sensor(name)
         self.sensor_faults[name] = SensorFault.parse(text, f'fault_{name}')
 
@@ -533,7 +533,7 @@ class Simulation:
 
         A sample at the time of a gimbal command or a parameter change is the left limit,
         the state the event finds: q'' (and the accelerations made of it) jumps there, at a
-        command since the actuator's delta'' does (MODEL.md section 10), at a change of
+        command since the actuator's delta'' does (docs/model.md section 10), at a change of
         the stiffness or damping with it, and every sample at that time, the run file's row
         as the IMUs' readings, is taken before the event. That is the causal choice: in
         lockstep the command at t answers the readings of t, so they cannot include it, and

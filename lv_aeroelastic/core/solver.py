@@ -46,7 +46,7 @@ class ExactSolver(EventSearch):
 
     :meth:`advance` moves to any later time exactly; :meth:`sample` evaluates many times at
     once. The flow state (sides, ramps, regime flag, angle-of-attack bias, faults) is a
-    :class:`~lv_aeroelastic.flow_state.FairingFlow` that senses y_f; inputs change it through
+    :class:`~lv_aeroelastic.core.flow_state.FairingFlow` that senses y_f; inputs change it through
     :meth:`set_inputs`. ``z = y_f / y_s`` is the paper's normalized displacement, and the
     simulated response amplitude (peak envelope) is ``|z|`` at the latest peak of y_f. With
     ``record`` the peaks and every flow-state change are kept in :attr:`peaks` and

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Time in one place: how sample and event times are made and compared (issue 15.1).
+Time in one place: how sample and event times are made and compared.
 
 The rule. Times are float seconds and are compared **exactly**, never through a tolerance:
 an event or sample at ``t`` is due by ``t_end`` when ``t <= t_end`` as floats. Every grid

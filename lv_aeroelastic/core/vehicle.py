@@ -12,9 +12,9 @@ sharing one fairing flow state (Fig. 2) that senses the fairing deflection
 normalized ``z = y_f / y_s`` of one mode obeys Eq. (1) exactly, which is how the paper's
 parameters become a one-mode vehicle (:func:`vehicle_from_parameters`).
 
-:func:`vehicle_from_mapping` validates the vehicle file's mapping (key names of issue 8):
-every value is checked with its name, value and allowed range, unknown keys and stations
-missing from a mode are refused.
+:func:`vehicle_from_mapping` validates the vehicle file's mapping (the key names of
+docs/vehicle_file.md): every value is checked with its name, value and allowed range, unknown
+keys and stations missing from a mode are refused.
 """
 
 from __future__ import annotations
@@ -388,7 +388,7 @@ def _check_sizes(data: Mapping, source: str) -> None:
 
 def vehicle_from_mapping(data: Any, source: str = 'vehicle') -> Vehicle:
     """
-    Validate a vehicle file's mapping (issue 8's key names) and return the Vehicle.
+    Validate a vehicle file's mapping (docs/vehicle_file.md's key names) and return the Vehicle.
 
     Sizes are bounded first (:data:`MAX_STATIONS`, :data:`MAX_MODES`, :data:`MAX_SENSORS`,
     :data:`MAX_ENGINES`, :data:`MAX_TABLE_VALUES`).

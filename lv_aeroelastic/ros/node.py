@@ -26,7 +26,7 @@ linear_acceleration axis, no noise of the node's own: the rigid source carries t
 errors), and the node's own readings of that sensor are withheld; they resume when the rigid
 input stops. Not in lockstep (inputs.RIGID_IMU): there it is dropped with a warning.
 
-Faults (issue 9) are parameters: ``fault_flow_state``, ``fault_frequency_scale`` and one
+Faults are parameters: ``fault_flow_state``, ``fault_frequency_scale`` and one
 ``fault_<sensor>`` per vehicle sensor (none, off, stuck, bias:<value>, noise:<factor>).
 Every live change of a simulation parameter is applied at its time through
 :meth:`Simulation.change`, logged, shown in ``/diagnostics`` and published (and recorded) on

@@ -115,7 +115,7 @@ def read_csv_table(path: str | Path) -> tuple[Flight, dict[str, np.ndarray]]:
 
     Returns the Flight and the other columns by name (float64 arrays, one value per sample;
     e.g. gimbal commands). pyarrow's CSV reader parses straight into float64 arrays, so
-    memory is a few times the numbers, not the text (issue 13: a 57 MB flight took 1 GB).
+    memory is a few times the numbers, not the text (a 57 MB flight must not take 1 GB).
     Times must be finite, >= 0 (seconds from the start of the run) and increasing.
     """
     import pyarrow as pa

@@ -13,8 +13,9 @@ The node, ``flight_replay``, the flight readers, the run-file bag reader and the
 read this table instead of naming Mach and angle of attack themselves, so a new input is a row.
 
 docs/model.md sections 3 (Mach, angle of attack), 7 (rigid IMUs), 10 (gimbal commands, lockstep)
-and the faults of issue 9. ``faults`` carries every live change the simulation takes: parameter
-changes, faults and the ``reset`` service (``{"reset": true}``, Simulation.change).
+and the faults (docs/node.md, "Faults"). ``faults`` carries every live change the simulation
+takes: parameter changes, faults and the ``reset`` service (``{"reset": true}``,
+Simulation.change).
 """
 
 from __future__ import annotations

@@ -294,7 +294,8 @@ def zero_padding(type_name: str, payload: bytes) -> bytes:
     found the buffer (and may return bytes past the message's end), so two serializations of
     one message may differ in those bytes only.
     Zeroed (as :func:`encode` writes them) the bytes are a function of the values alone: the
-    same run records the same bytes (issue 14, lockstep). Other types are returned as given.
+    same run records the same bytes, in lockstep too (docs/node.md, "Recording"). Other types
+    are returned as given.
     """
     if type_name not in (interface.JOINT_STATE, interface.IMU):
         return payload

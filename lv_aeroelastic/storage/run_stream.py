@@ -7,7 +7,7 @@ A run streamed to its outputs: :func:`simulate_to_files`, and :func:`read_run` o
 writers (:class:`~.run_csv.CsvRunWriter`, :class:`~.run_parquet.ParquetRunWriter`,
 :class:`~.run_bag.BagRunWriter`) and to the incremental
 :class:`~lv_aeroelastic.report.RunSummary`, so memory is bounded by one block whatever the
-duration (issue 7 item 3).
+duration.
 """
 
 from __future__ import annotations
@@ -109,7 +109,7 @@ def _close_all(writers, failed: bool = False) -> list[str]:
     Close every writer; after a failure (``failed``), remove instead each one that holds nothing.
 
     So a run that fails leaves no 0-byte CSV, Parquet file of no rows or bag of no message
-    behind (issue 13); what holds data is closed readable.
+    behind; what holds data is closed readable.
     """
     problems = []
     for w in writers:

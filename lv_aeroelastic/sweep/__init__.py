@@ -6,7 +6,7 @@ Dispersion sweeps: thousands to millions of transonic passes (docs/model.md sect
 * :mod:`.spec`: the YAML spec, its distributions and per-case seeds (:class:`.spec.SweepSpec`).
 * :mod:`.engine`: chunks, the local engine (processes), signals, the scalar / batch switch.
 * :mod:`.cluster`: the Dask engine (address check, bounded connection, stall timeout).
-* :mod:`.bulk`: paper-mode chunks built as arrays for the batch kernel (issue 15.3).
+* :mod:`.bulk`: paper-mode chunks built as arrays for the batch kernel.
 * :mod:`.store`: the folder: a Parquet part per finished chunk, merge, resume, overwrite.
 * :mod:`.results`: the rows' schema, ``spec.yaml``, ``summary.json``.
 * :mod:`.plot`: ``sweep.png``.

@@ -269,7 +269,7 @@ def _optional(x: float) -> float | None:
 
 def solve_batch(cases: list[dict]) -> list[dict]:
     """
-    Answers of CASE.md for every case, in order: the kernel's cases at once, others scalar.
+    Answers of docs/sweeps.md for every case, in order: the kernel's cases at once, others scalar.
 
     A case is ``{'params': Parameters, 'flight': {mach_start, mach_end, acceleration_g,
     speed_of_sound_mps, aoa_deg[, duration_s]}, 'after_exit_s': float}`` (the flight keys of

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-A vehicle sweep's cases built in bulk (issue 15.2): the same ``Case`` objects, without copies.
+A vehicle sweep's cases built in bulk: the same ``Case`` objects, without copies.
 
 ``SweepSpec.case`` builds a vehicle case by deep-copying the vehicle mapping once per
 dispersed path (``set_dotted``) and validating the whole mapping again

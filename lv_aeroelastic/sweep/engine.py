@@ -101,8 +101,8 @@ def solve_cases(cases: list, solver: str = 'auto') -> list[dict]:
                              'is not available')
     if batch is not None:
         inputs = [c.solver_input() for c in cases]
-        # flight.duration_s (a held regime, Fig. 10) is this module's extension of CASE.md's
-        # flight; the kernel is given only the flights CASE.md defines
+        # flight.duration_s (a held regime, Fig. 10) goes the scalar way; the kernel is given
+        # only the flights that pass through the regime (docs/sweeps.md, "The spec")
         for i, x in enumerate(inputs):
             why[i] = ('flight.duration_s (a held regime)' if x['flight'].get('duration_s')
                       is not None else batch.unsupported_reason(x))

@@ -155,7 +155,7 @@ def truncnormal_ppf(u, mean: float, sd: float, low: float, high: float) -> np.nd
     log Phi(a), log u + log Phi(b))`` and ``x = ndtri_exp(log P)``, accurate for any a, b
     (scipy.special's log_ndtr and ndtri_exp; tested from 0 to 400 sd). A window around the
     mean is the ordinary ``ndtri(Phi(a) + u (Phi(b) - Phi(a)))``. The result is clipped to
-    the window against the last rounding.
+    the window against the final rounding.
     """
     from scipy.special import log_ndtr, ndtr, ndtri, ndtri_exp
     u = np.asarray(u, dtype=float)

@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-A sweep's folder on disk: finished chunks that survive any stop, resume, overwrite (issue 13).
+A sweep's folder on disk: finished chunks that survive any stop, resume, overwrite.
 
 Layout of ``DIR``::
 
