@@ -1,4 +1,4 @@
-# Issue 10's example dispersion sweep: the paper's mode (config/paper_example.yaml) flown through
+# The example dispersion sweep: the paper's mode (config/paper_example.yaml) flown through
 # the transonic regime by the embedded 1 g pass (Mach 0.78 -> 1.04, regime 0.85-0.95, Eq. 48:
 # about 3.3 s in it), with the uncertain values drawn per case. Run it with
 #   lv_aeroelastic sweep config/sweeps/paper_20000.yaml --out sweep_out

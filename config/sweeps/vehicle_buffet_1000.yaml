@@ -1,4 +1,4 @@
-# Issue 15's vehicle sweep at batch speed: three bending modes, two IMUs and transonic buffet
+# A vehicle sweep at batch speed: three bending modes, two IMUs and transonic buffet
 # (config/vehicles/three_mode_buffet.yaml) flown through the regime by the embedded 1 g pass,
 # dispersed in the four values of the issue (first-mode frequency and damping, the critical
 # deflection, the acceleration). Each case has its own buffet seed (the sweep derives one per

@@ -1,4 +1,4 @@
-# Issue 15.2's vehicle sweep with an engine whose gimbal commands are given in the flight:
+# A vehicle sweep with an engine whose gimbal commands are given in the flight:
 # two_mode_example.yaml (two bending modes, two IMUs, the main engine at the gimbal station with
 # its 15 Hz actuator limited to 20 deg/s and 5 deg) flown through the regime by the 1 g pass,
 # with the gimbal_main_rad column of config/flights/transonic_1g_gimbal.csv as commands (50 Hz

@@ -1,5 +1,5 @@
 # The two-mode example (two_mode_example.yaml) with a third bending mode and transonic buffet:
-# the vehicle of issue 15's batch target (three modes, two IMUs, buffet). Values of our choosing,
+# the vehicle of make bench's vehicle sweep (three modes, two IMUs, buffet). Values of our choosing,
 # not flight data. The third mode (9.6 Hz, 2 % damping, a heavier generalized mass) moves the
 # fairing less; the buffet force at the fairing station is broadband, 3000 N^2/Hz from 1 to
 # 10 Hz falling to 120 N^2/Hz at 50 Hz (RMS about 200 N at scale 1, a twentieth of F0 = 4 kN),
