@@ -37,7 +37,7 @@ def flight(times, **columns):
 
 def test_the_force_follows_a_given_qbar_as_the_independent_reference():
     """
-    qbar steps at the flight's rows, the modes as test/reference_modal.py integrates them.
+    The dynamic pressure steps at the flight's rows; the modes as reference_modal integrates.
 
     The reference restarts DOP853 at every step of the scale (it shares no code with the
     solver); the tolerances are test_modes' (its error is ~1e-9 of y_s).
@@ -68,7 +68,7 @@ def test_the_force_follows_a_given_qbar_as_the_independent_reference():
 
 
 def test_an_altitude_gives_qbar_from_the_standard_atmosphere_and_mach():
-    """qbar = 0.7 p(h) M^2 at each row (Mach held): the run equals the run given that qbar."""
+    """An altitude gives 0.7 p(h) M^2 at each row: the run equals the run given that qbar."""
     rows = np.arange(0.0, 6.0, 0.25)
     altitude = 6000.0 + 800.0 * rows
     v = vehicle_from_mapping(scaled_vehicle(), 'scaled')

@@ -36,7 +36,7 @@ def latest(listener, key):
 
 
 def scaled_vehicle(tmp_path):
-    """The HIL vehicle with a reference dynamic pressure of 20 kPa, as a file."""
+    """Write the HIL vehicle with a reference dynamic pressure of 20 kPa; return its path."""
     data = load_vehicle_mapping(VEHICLE)
     data['flow']['reference_dynamic_pressure_pa'] = 20000.0
     vehicle = tmp_path / 'v.yaml'

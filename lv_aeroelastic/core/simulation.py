@@ -48,6 +48,7 @@ class BlockEvent(enum.IntEnum):
     CHANGE = 1             # a parameter change: the samples at its time are before it
     COMMAND = 2            # a gimbal command: likewise
 
+
 RESET = 'reset'   # a change that returns the modes to their initial condition (recorded)
 OUTPUT_COLUMNS = ('time_s', 'displacement', 'velocity', 'force', 'envelope', 'amplitude',
                   'regime_active')
