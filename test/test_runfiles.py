@@ -415,20 +415,20 @@ def run_script(duration, outputs, blocks=runfiles.BLOCK_SAMPLES, file_limit=None
 
 def test_peak_memory_does_not_grow_with_duration(tmp_path):
     """
-    10 min and 2 min at 1 kHz to CSV: the longer run's peak RSS is within 8 MB of the shorter.
+    12 min and 4 min at 1 kHz to CSV: the longer run's peak RSS is within 4 MB of the shorter.
 
     Holding the run would add 480 000 samples x 7 columns x 8 B = 27 MB (more with the
     formatting copies). What legitimately grows is small: the solver's recorded flow changes
-    and peaks (about 14 a second at ~150 B, 1 MB over the extra 8 min), and the allocators'
-    high-water marks settle over the first blocks (measured: 148.6 MB at 2 min, 152.2 MB at
-    10 min, 153-155 MB at every block of a 20 min run).
+    and peaks (about 14 a second at ~150 B, 1 MB over the extra 8 min). Both runs are past
+    the first blocks, over which the allocators' high-water marks settle (a 2 min run of two
+    blocks stays 7-8 MB below any longer one); measured: 107.9 MB at 4 min, 108.2 MB at 12.
     """
     rss = {}
-    for duration in (120.0, 600.0):
+    for duration in (240.0, 720.0):
         proc = run_script(duration, {'csv': tmp_path / f'{duration:g}.csv'})
         assert proc.returncode == 0, proc.stderr
         rss[duration] = int(proc.stdout.split()[-1]) / 1024.0   # kB -> MB
-    assert rss[600.0] - rss[120.0] < 8.0, rss
+    assert rss[720.0] - rss[240.0] < 4.0, rss
 
 
 def one_line_error(proc, name):
