@@ -138,11 +138,12 @@ class Listener:
         self.executor.add_node(self.node)
         self.messages: dict[str, list] = {}
         self._lock = threading.Lock()
+        self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self):
-        while self.context.ok():
+        while self._running and self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:  # noqa: B902 - shutdown races
@@ -169,7 +170,10 @@ class Listener:
         return False
 
     def close(self):
+        # the spin thread stops first: an executor shut down, or a node destroyed, while the
+        # thread waits in it crashes the process (rclpy frees what the wait still uses)
+        self._running = False
+        self._thread.join(timeout=10)
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2)
