@@ -675,6 +675,21 @@ def write_report(report: dict, merge: bool = False, root: Path = ROOT) -> dict:
     return report
 
 
+def _own_listener(measure):
+    """
+    Run ``measure(listener)`` with a listener of its own, closed after.
+
+    After the sections before it had shared one listener, flight_replay's parameter service
+    was not found in 30 s although the same section alone finds it at once.
+    """
+    from ros_helpers import Listener
+    own = Listener('bench_replay_listener')
+    try:
+        return measure(own)
+    finally:
+        own.close()
+
+
 def bench_ros(args, sections) -> dict:
     """
     Run the node and latency sections (DDS between real processes).
@@ -687,7 +702,7 @@ def bench_ros(args, sections) -> dict:
             ('vehicle', 'vehicle_node_1kHz', None, lambda: bench_vehicle_node(args, listener)),
             ('latency', 'latency', 'latency', lambda: latency(listener, args.steps)),
             ('replay', 'replay_rate_change', 'replay: live rate change',
-             lambda: bench_replay(listener)),
+             lambda: _own_listener(bench_replay)),
             ('recording', 'recording_1kHz', None, lambda: bench_recording(args, listener)),
             ('foxglove', 'foxglove_live_view_1kHz', None,
              lambda: bench_foxglove(args, listener)))
