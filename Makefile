@@ -9,13 +9,16 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
+EDITABLE := $(VENV)/.editable-stamp
 COMMAND := $(VENV)/bin/lv_aeroelastic
 
 # The venv is the ament prefix of ROS 2 Jazzy (PyPI ros-jazzy-* wheels).
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
-export PYTHONDONTWRITEBYTECODE := 1
+# empty, so Python keeps .pyc files (in __pycache__ beside the sources, gitignored, where numba
+# keeps its kernels too): the suite starts hundreds of processes that import the package
+export PYTHONDONTWRITEBYTECODE :=
 # the source tree is importable as is; `colcon build` installs it the ROS way
 export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
@@ -33,8 +36,11 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 # taken when the `wheel` package is present) would follow setup.cfg's [develop] script_dir,
 # which is colcon's layout (lib/lv_aeroelastic, for `ros2 run`) and must stay as it is.
 # Then every numba kernel is compiled into its disk cache once, so no first run waits for it.
-$(COMMAND): $(STAMP)
+$(EDITABLE): $(STAMP)
 	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --use-pep517 -e .
+	touch $@
+
+$(COMMAND): $(EDITABLE)
 	$(PY) -m lv_aeroelastic.sweep.warm
 	touch $@
 
@@ -55,8 +61,14 @@ hil: $(COMMAND)
 TEST_WORKERS ?= 2
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
-test: $(COMMAND)
-	$(PYTEST) test
+# The suite starts at once and the kernels compile into numba's cache beside it: the tests
+# that need them (the sweeps', the core's batch tests) run minutes later, after the linters
+# and the nodes, whose order test/suite_layers.py sets.
+test: $(EDITABLE)
+	$(PY) -m lv_aeroelastic.sweep.warm > $(VENV)/warm.log 2>&1 & warm=$$!; \
+	$(PYTEST) test; status=$$?; \
+	wait $$warm || { echo 'make test: compiling the kernels failed:'; cat $(VENV)/warm.log; }; \
+	exit $$status
 
 # one layer's tests (test/suite_layers.py): make test-core, test-storage, test-sweep,
 # test-cli, test-ros, test-lint

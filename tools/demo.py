@@ -62,7 +62,7 @@ def build_environment() -> dict:
 
     The venv is the ament prefix of the ROS wheels for the nodes, but holds no colcon
     ``local_setup`` files (colcon warns about every such prefix), and an ament_python build
-    needs no prefix; PYTHONDONTWRITEBYTECODE (the Makefile keeps the tree free of caches) would
+    needs no prefix; PYTHONDONTWRITEBYTECODE (set on many machines) would
     make setuptools skip byte-compiling the install, with a warning per step.
     """
     env = os.environ.copy()
