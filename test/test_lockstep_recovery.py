@@ -118,14 +118,17 @@ def test_a_restarted_flight_software_is_answered_with_the_same_bits(reference, t
     first = start('fsw_falls_silent', *hil.fsw_args(hil.GAIN, None), env=env)
     try:
         wait_frame(listener, 80, proc=node)
+
+        def offers() -> list[int]:
+            return [int(v.value) for _, a in listener.got('/diagnostics') for s in a.status
+                    for v in s.values if v.key == 'lockstep_offers']
         deadline = time.monotonic() + 60.0
-        while clock_ns(listener).count(stuck) < 3:   # several timeouts: each offers it again
-            assert time.monotonic() < deadline, 'the frame was not offered again'
+        # several timeouts: each offers the frame again, /clock and then /diagnostics saying so
+        while clock_ns(listener).count(stuck) < 3 or max(offers(), default=0) < 2:
+            assert time.monotonic() < deadline, ('the frame was not offered again',
+                                                 clock_ns(listener).count(stuck), offers())
             time.sleep(0.05)
         assert max(clock_ns(listener)) == stuck, 'a frame went by without its answer'
-        offers = [int(v.value) for _, a in listener.got('/diagnostics') for s in a.status
-                  for v in s.values if v.key == 'lockstep_offers']
-        assert offers and max(offers) >= 2, offers
         os.killpg(first.pid, signal.SIGKILL)
         first.wait()
         second = fsw()
