@@ -14,6 +14,7 @@ anything is written.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
@@ -111,6 +112,7 @@ def analyse(vehicle, sensor: int, engine: int, control, low_hz: float | None,
         if control.notch is not None and notch is not None:
             names.append(('notch poles', fr.oscillator_pole(*notch)))
         out.update(loop=loop, margins=fr.margins(grid, loop), discrete=discrete,
+                   delay_frames=control.delay_frames,
                    poles=fr.poles(discrete, control, names),
                    unstable=int(np.sum(np.abs(np.linalg.eigvals(
                        fr.closed_loop(discrete, control))) > 1.0)))
@@ -165,8 +167,8 @@ def report(result: dict, vehicle, sensor: int, engine: int, values: dict | None)
     notch = (f'notch {values["notch_frequency_hz"]:g} Hz (depth {values["notch_depth"]:g}, '
              f'width {values["notch_width"]:g})') if values['notch'] else 'no notch'
     lines.append(f'loop: L = -K N(z) G_zoh(z), K = {values["gain"]:g} rad/(rad/s), {notch}, '
-                 f'at {values["imu_rate_hz"]:g} Hz (each frame answers its own reading, held '
-                 'one frame); closed loop 1 + L = 0')
+                 f'at {values["imu_rate_hz"]:g} Hz ({_delay_text(result["delay_frames"])}, '
+                 'held one frame); closed loop 1 + L = 0')
     gain_x, phase_x = result['margins']
     for c in gain_x:
         lines.append(f'  gain crossover {c.frequency_hz:.4g} Hz: phase margin {c.margin:+.1f} deg')
@@ -183,6 +185,12 @@ def report(result: dict, vehicle, sensor: int, engine: int, values: dict | None)
         lines.append(f'  {p.frequency_hz:8.4f} Hz  damping {p.damping_ratio:+.4f}  '
                      f'growth {p.growth_rate:+.4f} 1/s  (from {p.nearest})')
     return '\n'.join(lines)
+
+
+def _delay_text(frames: int) -> str:
+    if frames == 0:
+        return 'each frame answers its own reading'
+    return f"each frame answers the reading of {frames} frames before (the sensor's latency)"
 
 
 def cmd_bode(args) -> int:
@@ -218,6 +226,12 @@ def cmd_bode(args) -> int:
             raise ParameterError(f'controller {args.controller}: axis {values["axis"]} is not '
                                  f'the {plane}-plane gyro axis {axis} of sensor '
                                  f'{vehicle.sensors[sensor].name}')
+    if control is not None:
+        from .core import frequency_response as fr
+        # the sensor's latency: frame j acts on the reading of frame j - m (docs/model.md 11)
+        latency = vehicle.sensors[sensor].latency_s
+        control = dataclasses.replace(control, delay_frames=fr.delay_frames(latency,
+                                                                            control.rate_hz))
     if not (math.isfinite(args.amplitude) and args.amplitude >= 0.0):
         raise ParameterError(f'--amplitude must be >= 0, got {args.amplitude:g}')
     omega, zeta = modal_constants(vehicle, args.amplitude if args.model == 'linearized'

@@ -21,6 +21,19 @@ out default to: generalized_mass_kg 1, initial_displacement 0, initial_velocity 
 sensors none. Sensor keys other than ``name`` (noise, frame, rate) are accepted and ignored here:
 the reference gives the bending contribution before noise.
 
+A vehicle mapping's ``schedule:`` (docs/model.md section 11, docs/vehicle_file.md) makes the
+modal data functions of the flight time tau = t + flight_time_offset_s, interpolated continuously
+(np.interp over the rows, held at the ends; ``update_rate_hz`` is ignored), which the frozen-time
+linear time-varying model
+
+    q_i'' + 2 zeta_i(tau) w_i(tau) q_i' + w_i(tau)^2 q_i = phi_i(x_f, tau) F(t) / M_i(tau)
+
+integrates with q and q' continuous; the thresholds act on y_f = sum_i phi_i(x_f, tau) q_i, the
+sensors read the scheduled shapes and slopes at tau (no d phi / d tau terms), and the integration
+restarts at every row time (the coefficients have a kink there). A key the schedule leaves out
+keeps the mode's constant. The reference has no engines: a schedule of thrust is refused, and so
+is ``schedule: {file: ...}`` (it reads the inline mapping only).
+
 Initial condition (docs/model.md section 2, as test/reference_solution.py reads it): side A starts
 changed when y_f(0) >= y_cr, side B when y_f(0) < -y_cr; a changed side starts with its force fully
 developed, except side A exactly on its threshold (y_f(0) == y_cr, e.g. exact rest with y_cr = 0),
@@ -144,7 +157,8 @@ class _Vehicle:
             for s in self.sensor_names:
                 shape[s].append(number(f'{where}.shape.{s}', need(m_shape, s, f'{where}.shape')))
                 slope[s].append(number(f'{where}.slope.{s}', need(m_slope, s, f'{where}.slope')))
-        self.w = _TWO_PI * np.array(f)
+        self.f_hz = np.array(f)
+        self.w = _TWO_PI * self.f_hz
         self.zeta = np.array(zeta)
         self.mass = np.array(mass)
         self.phi_f = np.array(phi_f)
@@ -153,6 +167,109 @@ class _Vehicle:
         self.slope = {s: np.array(v) for s, v in slope.items()}
         # modal influence of one newton at the fairing: phi_i(x_f) / M_i
         self.gain = self.phi_f / self.mass
+        self.schedule = None
+        if vehicle.get('schedule') is not None:
+            self.schedule = self._schedule(vehicle['schedule'], modes, number)
+
+    def _schedule(self, data, modes, number):
+        """Return the schedule's rows: 'time_s' (R,) and per quantity an (R, N) array."""
+        where = 'schedule'
+        if not isinstance(data, dict):
+            raise ValueError(f'{where} = {data!r}: must be a mapping'[:200])
+        if 'file' in data:
+            raise ValueError(f'{where}.file: the reference reads an inline schedule only (put '
+                             'the CSV columns into the mapping)')
+        unknown = sorted(set(map(str, data)) - {'time_s', 'update_rate_hz', 'modes', 'engines'})
+        if unknown:
+            raise ValueError(f'{where}: unknown key {unknown[0]!r}')
+        if data.get('engines'):
+            raise ValueError(f'{where}.engines: the reference has no engines, so it refuses a '
+                             'schedule of thrust (remove schedule.engines)')
+        if 'time_s' not in data:
+            raise ValueError(f"{where}: missing key 'time_s'")
+
+        def column(key, values, size=None, low=-math.inf, high=math.inf, low_open=False):
+            if isinstance(values, (str, bytes, dict)) or not hasattr(values, '__iter__'):
+                raise ValueError(f'{where}.{key} = {values!r}: must be a list of numbers'[:200])
+            out = np.array([number(f'{where}.{key}[{r}]', x, low, high, low_open)
+                            for r, x in enumerate(values)], dtype=float)
+            if size is not None and out.size != size:
+                raise ValueError(f'{where}.{key}: {out.size} values, time_s has {size}')
+            return out
+
+        rows = column('time_s', data['time_s'])
+        if rows.size == 0:
+            raise ValueError(f'{where}.time_s: at least one row is needed')
+        if np.any(np.diff(rows) <= 0.0):
+            raise ValueError(f'{where}.time_s: must increase strictly')
+        # every quantity starts as the mode's constant on every row; the schedule overwrites
+        table = {
+            'frequency_hz': np.tile(self.f_hz, (rows.size, 1)),
+            'damping_ratio': np.tile(self.zeta, (rows.size, 1)),
+            'generalized_mass_kg': np.tile(self.mass, (rows.size, 1)),
+            'phi_f': np.tile(self.phi_f, (rows.size, 1)),
+        }
+        shape = {s: np.tile(self.shape[s], (rows.size, 1)) for s in self.sensor_names}
+        slope = {s: np.tile(self.slope[s], (rows.size, 1)) for s in self.sensor_names}
+        # (low, high, low open): the constants' ranges above
+        ranges = {'frequency_hz': (0.0, math.inf, True),
+                  'damping_ratio': (0.0, 1.0 - 1e-12, False),
+                  'generalized_mass_kg': (0.0, math.inf, True)}
+        scheduled = data.get('modes') or {}
+        if not isinstance(scheduled, dict):
+            raise ValueError(f'{where}.modes = {scheduled!r}: must be a mapping'[:200])
+        for name, entry in scheduled.items():
+            if str(name) not in self.names:
+                raise ValueError(f'{where}.modes.{name}: no such mode (modes: '
+                                 f'{", ".join(self.names)})')
+            i = self.names.index(str(name))
+            if not isinstance(entry, dict):
+                raise ValueError(f'{where}.modes.{name} = {entry!r}: must be a mapping'[:200])
+            for key, values in entry.items():
+                key = str(key)
+                if key in ranges:
+                    low, high, low_open = ranges[key]
+                    table[key][:, i] = column(f'modes.{name}.{key}', values, rows.size, low,
+                                              high, low_open)
+                elif key in ('shape', 'slope'):
+                    known = modes[i].get(key) or {}
+                    if not isinstance(values, dict):
+                        raise ValueError(f'{where}.modes.{name}.{key} = {values!r}: must be a '
+                                         'mapping of stations'[:200])
+                    for station, station_values in values.items():
+                        station = str(station)
+                        if station not in known:
+                            raise ValueError(f'{where}.modes.{name}.{key}.{station}: the mode has '
+                                             f'no {key} at this station')
+                        col = column(f'modes.{name}.{key}.{station}', station_values,
+                                     rows.size)
+                        if key == 'shape' and station == self.station:
+                            table['phi_f'][:, i] = col
+                        if station in self.sensor_names:
+                            (shape if key == 'shape' else slope)[station][:, i] = col
+                else:
+                    raise ValueError(f'{where}.modes.{name}: unknown key {key!r}')
+        return {'time_s': rows, **table, 'shape': shape, 'slope': slope}
+
+    def at(self, tau):
+        """
+        Return the schedule's values at flight time(s) tau (np.interp, held at the ends).
+
+        A dict of arrays of shape tau.shape + (N,): 'frequency_hz', 'damping_ratio',
+        'generalized_mass_kg', 'phi_f', and 'shape' and 'slope' mapping each sensor to one.
+        """
+        tau = np.asarray(tau, dtype=float)
+        rows = self.schedule['time_s']
+
+        def interp(values):
+            return np.stack([np.interp(tau, rows, values[:, i]) for i in range(values.shape[1])],
+                            axis=-1)
+
+        out = {k: interp(self.schedule[k]) for k in
+               ('frequency_hz', 'damping_ratio', 'generalized_mass_kg', 'phi_f')}
+        out['shape'] = {s: interp(a) for s, a in self.schedule['shape'].items()}
+        out['slope'] = {s: interp(a) for s, a in self.schedule['slope'].items()}
+        return out
 
 
 def static_deflection(vehicle):
@@ -200,15 +317,39 @@ class _Buffet:
 
 
 def _event(fun, level, direction):
-    """Return a terminal solve_ivp event: fun(state) crossing level in direction."""
-    def event(_, s):
-        return fun(s) - level
+    """Return a terminal solve_ivp event: fun(time, state) crossing level in direction."""
+    def event(time, s):
+        return fun(time, s) - level
     event.terminal, event.direction = True, direction
     return event
 
 
+def _piece(rows_t, table, t):
+    """
+    Return (t_k, values at t_k, slopes in t, t_next) of the linear piece of table holding t.
+
+    ``table`` (R, K) holds the schedule's values at the row times ``rows_t`` (in t, R >= 1);
+    before the first row and from the last one the values are held (slope 0). t_next is the
+    next row time after t (the next kink), inf on the last piece.
+    """
+    if t < rows_t[0]:
+        return t, table[0], np.zeros(table.shape[1]), float(rows_t[0])
+    if t >= rows_t[-1]:
+        return t, table[-1], np.zeros(table.shape[1]), math.inf
+    k = int(np.searchsorted(rows_t, t, side='right')) - 1
+    t_k, t_next = float(rows_t[k]), float(rows_t[k + 1])
+    return t_k, table[k], (table[k + 1] - table[k]) / (t_next - t_k), t_next
+
+
+def _dynamics(d, n):
+    """(phi_f / M, 2 zeta w, w^2, phi_f) from the stacked values d = (f, zeta, M, phi_f)."""
+    f, zeta, mass, phi = d[:n], d[n:2 * n], d[2 * n:3 * n], d[3 * n:]
+    w = _TWO_PI * f
+    return phi / mass, 2.0 * zeta * w, w ** 2, phi
+
+
 def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_rel=1e-12,
-                    method='DOP853', force_scale=None):
+                    method='DOP853', force_scale=None, flight_time_offset_s=0.0):
     """
     Integrate the N-mode model of docs/model.md section 7 over [0, t_end] with the coupling active.
 
@@ -216,14 +357,22 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
     external force at the fairing station with the value values_n[k] at t = k / rate_hz, linear
     in between; it must cover [0, t_end]. force_scale: optional (times_s, values), the factor
     qbar / qbar_ref (docs/model.md 11) held from each time (1 before the first) that multiplies
-    the whole aerodynamic force F0 xi + b. atol is atol_rel times each coordinate's scale (the
-    larger of its static deflection under F0 and under max |b|, and its initial amplitude).
+    the whole aerodynamic force F0 xi + b; its times are run times t, like ``times``.
+    flight_time_offset_s: the flight time at t = 0, tau = t + flight_time_offset_s, at which a
+    vehicle's ``schedule:`` is read (ignored without one). atol is atol_rel times each
+    coordinate's scale (the larger of its static deflection under F0 and under max |b|, and its
+    initial amplitude; with a schedule, the largest static deflection at the run's first and last
+    flight times and the rows between, and velocities scaled by the lowest w there).
 
     Returns a dict of arrays over ``time_s``: 'fairing_deflection_m' (y_f), 'q', 'qdot', 'qddot'
     (n x N; q'' from the modal equation, not differenced), 'force' (xi), 'xi_a', 'xi_b',
     'external_force_n' (b), per sensor s 'rotation_<s>', 'rate_<s>' and 'accel_<s>'; and
     'events', a list of (t, kind) with kind in 'a_changes', 'a_reverts', 'b_changes',
     'b_reverts', 'a_ramp_end', 'b_ramp_end'; 'static_deflection_m' (y_s) and 'mode_names'.
+    With a schedule the same keys: y_f = sum_i phi_i(x_f, tau) q_i, q'' from the modal equation
+    with the coefficients at tau, rotation_<s> = sum_i phi_i'(s, tau) q_i, rate_<s> =
+    sum_i phi_i'(s, tau) q_i' and accel_<s> = sum_i phi_i(s, tau) q_i'' (the frozen-time
+    readings, without d phi / d tau terms), and y_s the one at the first flight time.
     """
     v = _Vehicle(vehicle)
     n = v.w.size
@@ -237,23 +386,50 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
             times[0] < 0.0 or times[-1] > t_end)):
         raise ValueError(f'times: must be ascending within [0, {t_end}]')
     forcing = None if buffet is None else _Buffet(buffet, t_end)
+    offset = float(flight_time_offset_s)
+    if not math.isfinite(offset):
+        raise ValueError(f'flight_time_offset_s = {flight_time_offset_s!r}: must be finite')
+    sched = v.schedule
 
     # tolerance scale of each coordinate (docs/model.md: deflections can be millimetres)
     b_max = 0.0 if forcing is None else float(np.max(np.abs(forcing.values)))
-    static = np.abs(v.gain) * max(v.force, b_max) / v.w ** 2
-    scale = np.maximum.reduce([static, np.abs(v.q0), np.abs(v.v0) / v.w])
+    if sched is None:
+        static = np.abs(v.gain) * max(v.force, b_max) / v.w ** 2
+        scale = np.maximum.reduce([static, np.abs(v.q0), np.abs(v.v0) / v.w])
+        w_low, w_high = v.w, v.w.max()
+    else:
+        # the values are linear between rows: their extremes over the run are at its ends or at
+        # a row (the static deflection's nearly so)
+        tau = sched['time_s']
+        tau = np.concatenate([[offset, offset + t_end],
+                              tau[(tau > offset) & (tau < offset + t_end)]])
+        at = v.at(tau)
+        w_at = _TWO_PI * at['frequency_hz']
+        static = np.max(np.abs(at['phi_f'] / at['generalized_mass_kg'])
+                        * max(v.force, b_max) / w_at ** 2, axis=0)
+        scale = np.maximum.reduce([static, np.abs(v.q0), np.abs(v.v0) / w_at[0]])
+        w_low, w_high = np.min(w_at, axis=0), w_at.max()
+        # the stacked (f, zeta, M, phi_f) at the rows, and the row times in run time
+        table = np.concatenate([sched['frequency_hz'], sched['damping_ratio'],
+                                sched['generalized_mass_kg'], sched['phi_f']], axis=1)
+        rows_t = sched['time_s'] - offset
     scale = np.where(scale > 0.0, scale, 1.0)
-    atol = np.concatenate([scale, scale * v.w, [1.0, 1.0]]) * atol_rel
+    atol = np.concatenate([scale, scale * w_low, [1.0, 1.0]]) * atol_rel
     # DOP853 finds events only from sign changes at its step ends: keep >= 32 steps a period
     # of the highest mode so that a grazing double crossing near a peak is not stepped over
-    max_step = 1.0 / (32.0 * v.w.max() / _TWO_PI)
+    max_step = 1.0 / (32.0 * w_high / _TWO_PI)
 
     phi_f = v.phi_f
 
-    def y_f(s):
+    def y_f(_, s):
         return float(phi_f @ s[:n])
 
-    y0 = float(phi_f @ v.q0)
+    if sched is None:
+        y0 = float(phi_f @ v.q0)
+    else:
+        # phi(x_f, tau) at t = 0 as the integration's coefficients have it
+        t_k, d_k, slope_k, _ = _piece(rows_t, table, 0.0)
+        y0 = float(_dynamics(d_k + (0.0 - t_k) * slope_k, n)[3] @ v.q0)
     a_changed = y0 >= v.y_cr
     b_changed = y0 < -v.y_cr
     xa = -1.0 if a_changed and y0 != v.y_cr else 0.0
@@ -289,10 +465,28 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
         ra = 0.0 if state[-2] == ta else math.copysign(1.0 / v.lag, ta - state[-2])
         rb = 0.0 if state[-1] == tb else math.copysign(1.0 / v.lag, tb - state[-1])
 
-        def rhs(time, s, ra=ra, rb=rb, b0=b0, b1=b1, t_b=t_b, gain_s=gain_s):
-            force = gain_s * (v.force * (s[-2] + s[-1]) + b0 + b1 * (time - t_b))
-            acc = v.gain * force - c * s[n:2 * n] - w2 * s[:n]
-            return np.concatenate([s[n:2 * n], acc, [ra, rb]])
+        if sched is None:
+            def rhs(time, s, ra=ra, rb=rb, b0=b0, b1=b1, t_b=t_b, gain_s=gain_s):
+                force = gain_s * (v.force * (s[-2] + s[-1]) + b0 + b1 * (time - t_b))
+                acc = v.gain * force - c * s[n:2 * n] - w2 * s[:n]
+                return np.concatenate([s[n:2 * n], acc, [ra, rb]])
+
+            fairing = y_f
+        else:
+            # the coefficients are linear in t up to the next row (a kink): integrate up to it
+            t_k, d_k, slope_k, t_row = _piece(rows_t, table, t)
+            t_seg = min(t_seg, t_row)
+
+            def rhs(time, s, ra=ra, rb=rb, b0=b0, b1=b1, t_b=t_b, gain_s=gain_s, t_k=t_k,
+                    d_k=d_k, slope_k=slope_k):
+                gain_t, c_t, w2_t, _ = _dynamics(d_k + (time - t_k) * slope_k, n)
+                force = gain_s * (v.force * (s[-2] + s[-1]) + b0 + b1 * (time - t_b))
+                acc = gain_t * force - c_t * s[n:2 * n] - w2_t * s[:n]
+                return np.concatenate([s[n:2 * n], acc, [ra, rb]])
+
+            def fairing(time, s, t_k=t_k, phi_k=d_k[3 * n:], slope_k=slope_k[3 * n:]):
+                # y_f with phi(x_f, tau): the threshold events cross the scheduled deflection
+                return float((phi_k + (time - t_k) * slope_k) @ s[:n])
 
         level_a = v.y_cr - v.h if a_changed else v.y_cr
         level_b = -v.y_cr + v.h if b_changed else -v.y_cr
@@ -301,11 +495,11 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
         events, kinds = [], []
         for name, (level, direction) in thresholds.items():
             if name not in ignore:
-                events.append(_event(y_f, level, direction))
+                events.append(_event(fairing, level, direction))
                 kinds.append(name)
         for name, rate, target, index in (('ra', ra, ta, -2), ('rb', rb, tb, -1)):
             if rate:
-                events.append(_event(lambda s, i=index: s[i], target, 0))
+                events.append(_event(lambda _, s, i=index: s[i], target, 0))
                 kinds.append(name)
         sol = solve_ivp(rhs, (t, t_seg), state, method=method, rtol=rtol, atol=atol,
                         events=events, dense_output=True, max_step=max_step)
@@ -358,19 +552,42 @@ def reference_modal(vehicle, t_end, times=None, buffet=None, rtol=1e-11, atol_re
     for ts, value in zip(s_times, s_values):
         gains[times >= ts] = value
     total = gains * (v.force * xi + b)
-    qddot = v.gain[None, :] * total[:, None] - c * qdot - w2 * q
+    if sched is None:
+        qddot = v.gain[None, :] * total[:, None] - c * qdot - w2 * q
+        result = {
+            'fairing_deflection_m': q @ phi_f,
+            'static_deflection_m': float(np.sum(phi_f ** 2 * v.force / (v.mass * w2))),
+        }
+        for s in v.sensor_names:
+            result[f'rotation_{s}'] = q @ v.slope[s]
+            result[f'rate_{s}'] = qdot @ v.slope[s]
+            result[f'accel_{s}'] = qddot @ v.shape[s]
+    else:
+        # every coefficient at each output's flight time (np.interp over the rows)
+        at = v.at(times + offset)
+        w_t = _TWO_PI * at['frequency_hz']
+        gain_t = at['phi_f'] / at['generalized_mass_kg']
+        qddot = gain_t * total[:, None] - 2.0 * at['damping_ratio'] * w_t * qdot - w_t ** 2 * q
+        first = v.at(offset)
+        result = {
+            'fairing_deflection_m': np.sum(at['phi_f'] * q, axis=1),
+            'static_deflection_m': float(np.sum(
+                first['phi_f'] ** 2 * v.force
+                / (first['generalized_mass_kg'] * (_TWO_PI * first['frequency_hz']) ** 2))),
+        }
+        for s in v.sensor_names:
+            result[f'rotation_{s}'] = np.sum(at['slope'][s] * q, axis=1)
+            result[f'rate_{s}'] = np.sum(at['slope'][s] * qdot, axis=1)
+            result[f'accel_{s}'] = np.sum(at['shape'][s] * qddot, axis=1)
     result = {
         'time_s': times,
-        'fairing_deflection_m': q @ phi_f,
+        'fairing_deflection_m': result.pop('fairing_deflection_m'),
         'q': q, 'qdot': qdot, 'qddot': qddot,
         'force': xi, 'xi_a': out[:, -2], 'xi_b': out[:, -1],
         'external_force_n': b, 'force_scale': gains,
         'events': events_log,
-        'static_deflection_m': float(np.sum(phi_f ** 2 * v.force / (v.mass * w2))),
+        'static_deflection_m': result.pop('static_deflection_m'),
         'mode_names': list(v.names),
+        **result,
     }
-    for s in v.sensor_names:
-        result[f'rotation_{s}'] = q @ v.slope[s]
-        result[f'rate_{s}'] = qdot @ v.slope[s]
-        result[f'accel_{s}'] = qddot @ v.shape[s]
     return result

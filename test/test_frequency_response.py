@@ -11,6 +11,7 @@ whose envelope must grow or decay at the predicted rates; bad input refused in o
 """
 
 import copy
+import dataclasses
 import math
 from pathlib import Path
 import re
@@ -89,22 +90,28 @@ def offline_lockstep(vehicle, law, duration: float):
     """
     Run the lockstep loop of docs/model.md 10 without DDS.
 
-    At frame t_j: the IMU reading stamped t_j, the example flight software's Biquad and gain,
-    the command held from t_j (as the node applies it).
+    At frame t_j: the IMU reading delivered by t_j (stamped t_j, or t_j - L with the sensor's
+    latency L), the example flight software's Biquad and gain, the command held from t_j (as
+    the node applies it); a frame before the first delivery holds the command at 0. Returns
+    the frames' times, the gyro readings delivered at them (0 before the first) and the
+    modal state at each.
     """
     from lv_aeroelastic.ros.flight_software_example import Biquad
     sim = Simulation(make_parameters(), vehicle=vehicle, always_active=False)
     filt = Biquad((law.notch[0], law.notch[1], law.notch[2]), (law.notch[3], law.notch[4])) \
         if law.notch else None
     t, gyro, states = [], [], []
+    command, omega = 0.0, 0.0
     for j in range(int(duration * RATE) + 1):
         tj = j / RATE
-        rows = sim.take_imu_rows(tj)['imu_fwd']
-        omega = rows[-1][1][1]
+        rows = sim.take_imu_rows(tj).get('imu_fwd')
+        if rows:
+            omega = rows[-1][1][1]
+            command = law.gain * (filt.step(omega) if filt else omega)
         t.append(tj)
-        gyro.append(omega)
+        gyro.append(omega if rows else 0.0)
         states.append(np.concatenate((sim.solver.q, sim.solver.qd)))
-        sim.command(tj, {'main': law.gain * (filt.step(omega) if filt else omega)})
+        sim.command(tj, {'main': command})
     return np.array(t), np.array(gyro), np.array(states)
 
 
@@ -116,34 +123,51 @@ def growth_from_peaks(t, signal, settle_s):
     return float(np.polyfit(t[k], np.log(a[k]), 1)[0])
 
 
-@pytest.mark.parametrize('notch', [False, True])
-def test_closed_loop_matches_the_solver_in_lockstep(notch):
-    vehicle = vehicle_from_mapping(hil_mapping())
-    law = notch_law(notch)
+@pytest.mark.parametrize('notch, delay', [(False, 0), (True, 0), (True, 5)])
+def test_closed_loop_matches_the_solver_in_lockstep(notch, delay):
+    """
+    The sampled loop's recursion is the loop the solver runs; its pole, the growth fitted.
+
+    With ``delay`` frames of sensor latency (docs/model.md 11) the controller acts on the
+    reading of frame j - m: the recursion's delay states start at 0, as the frames before the
+    first delivery hold the command at 0.
+    """
+    mapping = hil_mapping()
+    if delay:
+        mapping['sensors'][0]['latency_s'] = delay / RATE
+    vehicle = vehicle_from_mapping(mapping)
+    law = dataclasses.replace(notch_law(notch), delay_frames=fr.delay_frames(
+        vehicle.sensors[0].latency_s, RATE))
+    assert law.delay_frames == delay
     d = fr.zero_order_hold(fr.plant(vehicle, 'imu_fwd'), 1.0 / RATE)
     t, gyro, states = offline_lockstep(vehicle, law, 6.0)
-    # the recursion x[k+1] = A_cl x[k] from the solver's own state at frame 0 (gimbal and
-    # notch at rest) gives every later reading: the model is the loop that runs, to round-off
+    # the recursion x[k+1] = A_cl x[k] from the solver's own state at frame 0 (gimbal, delay
+    # line and notch at rest) gives every later reading: the model is the loop that runs, to
+    # round-off
     n = len(vehicle.modes)
-    size = d.a.shape[0] + (2 if notch else 0)
-    x = np.zeros(size)
-    x[:2 * n] = states[0]
     a_cl = fr.closed_loop(d, law)
+    x = np.zeros(a_cl.shape[0])
+    x[:2 * n] = states[0]
     predicted = []
     for _ in t:
         predicted.append(d.c @ x[:d.a.shape[0]])
         x = a_cl @ x
+    delivered = np.concatenate((np.zeros(delay), predicted[:len(t) - delay]))
     scale = np.abs(gyro).max()
-    np.testing.assert_allclose(predicted, gyro, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(delivered, gyro, rtol=0, atol=1e-9 * scale)
     # and the first mode's growth rate fitted to the gyro envelope. After 2 s the second mode
     # (decaying at >= 3.3 1/s) and the notch and actuator transients (>= 4 1/s) are below
     # e^-6.6 of their start, so the envelope is the first mode's; its peaks are sampled at
     # 400 Hz (a peak found to within T / 2, an amplitude error < (w T / 2)^2 / 2 = 1.0e-4,
     # scattered) over 4 s: a fit error ~1e-4 / 4 s, tolerance 5e-3 1/s with margin
-    sigma = fr.mode_poles(d, law, vehicle)[0].growth_rate
+    poles = fr.mode_poles(d, law, vehicle)
+    sigma = poles[0].growth_rate
     fitted = growth_from_peaks(t, gyro, 2.0)
     assert abs(fitted - sigma) < 5e-3, (fitted, sigma)
     assert (sigma > 0.3) if not notch else (sigma < -0.05)
+    if delay:   # the latency's phase lag moves the poles: the delay is in the model
+        undelayed = fr.mode_poles(d, dataclasses.replace(law, delay_frames=0), vehicle)
+        assert max(abs(p.s - q.s) for p, q in zip(poles, undelayed)) > 0.05
 
 
 def test_fsw_notch_is_the_nodes():

@@ -64,10 +64,12 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     The mode starts at z = 2 without buffet, so its amplitude at the entry (after the
     wall-clock time the publisher takes to start, free decay at zeta w = 0.126 1/s) lies between
     z_cr = 0.25 and the limit cycle's 3.99 (Eq. 30) for any start-up under 16 s: it grows in
-    the regime, as Eq. (25) says from the entry on (within 9.2 % at the exit in offline runs
-    of entries 0.3-15 s after the start and 1-3 s in the band: 15 % allowed). With the buffet
-    the growth is a draw of the buffet's phase at the entry, which the wall clock picks; the
-    buffet's live runs are checked against offline elsewhere.
+    the regime, as Eq. (25) says from the entry on. Eq. (25) averages over the phase at which
+    the flow starts switching, so a single entry scatters about it: in 1000 offline runs of
+    entries 0.3-16 s after the start, 1-3.5 s in the band and publishing stalls, the amplitude
+    at the exit was within 27 % of it (median -1 %): 35 % allowed. With the buffet the growth
+    is a draw of the buffet's phase at the entry, which the wall clock picks; the buffet's
+    live runs are checked against offline elsewhere.
     """
     bag = tmp_path / 'ramp'
     # Mach fresh for 5 s: a stale-input exit happens at a live tick and is not in the
@@ -99,7 +101,7 @@ def test_mach_ramp_through_the_regime_matches_offline(tmp_path, listener):
     after = run.time_s > run.time_s[exit_] + 0.015
     assert np.all(run.force[after] == 0.0)
     assert run.amplitude[exit_] > run.amplitude[entry]   # grows in the regime, as Eq. (25)
-    assert abs(run.amplitude[exit_] / run.envelope[exit_] - 1.0) < 0.15
+    assert abs(run.amplitude[exit_] / run.envelope[exit_] - 1.0) < 0.35
     tail = run.time_s > run.time_s[exit_] + 0.3
     assert np.abs(run.displacement[tail]).max() < 3.0 and np.all(np.isfinite(run.displacement))
 

@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 from lv_aeroelastic.core.params import make_parameters
-from lv_aeroelastic.core.schedule import NOT_SIMULATED, schedule_from_mapping
+from lv_aeroelastic.core.schedule import NOT_IN_SWEEPS, schedule_from_mapping
 from lv_aeroelastic.core.simulation import Simulation
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import ParameterError
@@ -148,17 +148,25 @@ def test_carried_bytes_read_their_schedule_csv_beside_the_path_as_given(tmp_path
     assert re.fullmatch(r'cannot read schedule file \S*modes.csv: .*', str(err.value))
 
 
-def test_the_ascent_example_parses_and_is_not_silently_simulated():
+def test_the_ascent_example_is_simulated_and_refused_by_sweeps(tmp_path):
     path = config_dir() / 'vehicles' / 'ascent_example.yaml'
     vehicle = load_vehicle(path)
     f = vehicle.schedule.at([0.0, 72.0, 140.0])[:, 0]
     np.testing.assert_allclose(f * 2 * np.pi, [16.5, 18.9, 31.8], atol=0.01)  # Greensite's
-    with pytest.raises(ParameterError, match=NOT_SIMULATED):
-        Simulation(make_parameters(), vehicle=vehicle)
-    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'simulate', '--vehicle',
-                           str(path), '--duration', '1'], capture_output=True, text=True)
+    run = Simulation(make_parameters({'flight_time_offset_s': 72.0}), vehicle=vehicle).run(
+        0.5, 100.0)
+    # the frequency in force: the schedule at the midpoint of each 10 ms update interval
+    mid = 72.0 + (np.floor(run.time_s * 100.0 + 1e-9) + 0.5) / 100.0
+    np.testing.assert_allclose(run.extra['frequency_bending_1_hz'],
+                               np.interp(mid, [60.0, 72.0, 80.0], [2.928, 3.008, 3.119]),
+                               rtol=1e-12)
+    spec = tmp_path / 'sweep.yaml'
+    spec.write_text(f'base: {{vehicle: {path}}}\ncases: 2\n')
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', str(spec),
+                           '--out', str(tmp_path / 'out')], capture_output=True, text=True)
     assert proc.returncode == 2, proc.stderr
-    assert NOT_SIMULATED in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert NOT_IN_SWEEPS in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, \
+        proc.stderr
 
 
 def test_schedule_from_mapping_is_pure():

@@ -82,6 +82,9 @@ def simulation_status(simulation, extra: dict | None = None):
     state['dynamic_pressure_pa'] = dp.qbar_pa
     state['force_scale'] = dp.force_scale
     state['dynamic_pressure'] = dp.describe()
+    if vehicle.schedule is not None:   # the frequencies in force (fault scale included)
+        for mode, w in zip(vehicle.modes, s.system.omega):
+            state[f'frequency_{mode.name}_hz'] = w / (2.0 * math.pi)
     for name, fault in simulation.sensor_faults.items():
         state[f'fault_{name}'] = fault.kind + (f':{fault.value:g}' if fault.kind in (
             'bias', 'noise') else '')

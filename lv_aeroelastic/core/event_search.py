@@ -98,6 +98,8 @@ class EventSearch:
                 kind = 'ramp'
             elif self.buffet is not None and limit == self.buffet.next_time() - seg.t0:
                 kind = 'buffet'
+            elif self._clock is not None and limit == self._clock.next_time - seg.t0:
+                kind = 'schedule'
             else:
                 kind = 'window'
             tau_end = limit
@@ -111,11 +113,15 @@ class EventSearch:
     def _set_end(self, seg: Segment, kind: str, tau_end: float, toggles: tuple) -> None:
         if kind == 'buffet':
             seg.t_end = self.buffet.next_time()  # exactly the sample time, no round-off
+        elif kind == 'schedule':
+            seg.t_end = self._clock.next_time
         else:
             seg.t_end = seg.t0 + tau_end
             if self.buffet is not None:
                 # t + tau may round past the sample that bounds the segment (core.timegrid)
                 seg.t_end = min(seg.t_end, self.buffet.next_time())
+        if self._clock is not None:
+            seg.t_end = min(seg.t_end, self._clock.next_time)
         seg.kind, seg.toggles = kind, toggles
 
     def _resolve(self, seg: Segment) -> None:

@@ -54,31 +54,61 @@ class StateSpace:
 @dataclasses.dataclass(frozen=True)
 class Controller:
     """
-    The example flight software's rate loop: delta_c = gain N(z) omega at ``rate_hz``.
+    The example flight software's rate loop: delta_c = gain N(z) z^-m omega at ``rate_hz``.
 
     ``notch`` is the biquad (b0, b1, b2, a1, a2) of
     :func:`~lv_aeroelastic.core.flight_software.notch_coefficients`, or None.
+    ``delay_frames`` m: the frames a reading takes to arrive (a sensor's latency_s, docs/model.md
+    11: the reading sampled at t_k is delivered at the first frame at or after t_k + L, so
+    frame j acts on the reading of frame j - m, m = ceil(L rate)).
     """
 
     gain: float
     rate_hz: float
     notch: tuple[float, float, float, float, float] | None = None
+    delay_frames: int = 0
 
     def response(self, frequency_hz: np.ndarray) -> np.ndarray:
-        """Return gain N(exp(j w T)) at each frequency."""
+        """Return gain N(exp(j w T)) exp(-j w T m) at each frequency."""
         z1 = np.exp(-2j * math.pi * np.asarray(frequency_hz, float) / self.rate_hz)
+        delay = z1 ** self.delay_frames
         if self.notch is None:
-            return np.full(z1.shape, complex(self.gain))
+            return self.gain * delay
         b0, b1, b2, a1, a2 = self.notch
-        return self.gain * (b0 + b1 * z1 + b2 * z1 * z1) / (1.0 + a1 * z1 + a2 * z1 * z1)
+        return self.gain * delay * (b0 + b1 * z1 + b2 * z1 * z1) / (1.0 + a1 * z1 + a2 * z1 * z1)
 
     def state_space(self):
-        """Return (a, b, c, d) of N(z) in transposed direct form II (no states without a notch)."""
+        """
+        Return (a, b, c, d) of N(z) z^-m: the m delay states, then the notch's two.
+
+        The notch in transposed direct form II (no states without one).
+        """
         if self.notch is None:
-            return np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0
-        b0, b1, b2, a1, a2 = self.notch
-        return (np.array([[-a1, 1.0], [-a2, 0.0]]), np.array([b1 - a1 * b0, b2 - a2 * b0]),
-                np.array([1.0, 0.0]), b0)
+            an, bn, cn, dn = np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0
+        else:
+            b0, b1, b2, a1, a2 = self.notch
+            an, bn, cn, dn = (np.array([[-a1, 1.0], [-a2, 0.0]]),
+                              np.array([b1 - a1 * b0, b2 - a2 * b0]), np.array([1.0, 0.0]), b0)
+        m = self.delay_frames
+        if m == 0:
+            return an, bn, cn, dn
+        # w_1[k+1] = y[k], w_i+1[k+1] = w_i[k]: the notch reads w_m = y[k - m]
+        k = an.shape[0]
+        a = np.zeros((m + k, m + k))
+        a[1:m, :m - 1] = np.eye(m - 1)
+        a[m:, m - 1] = bn
+        a[m:, m:] = an
+        b = np.zeros(m + k)
+        b[0] = 1.0
+        c = np.zeros(m + k)
+        c[m - 1] = dn
+        c[m:] = cn
+        return a, b, c, 0.0
+
+
+def delay_frames(latency_s: float, rate_hz: float) -> int:
+    """Frames m a reading of latency L waits for at ``rate_hz``: ceil(L rate), as lockstep."""
+    return max(0, math.ceil(latency_s * rate_hz - 1e-6))
 
 
 def plant(vehicle, sensor: str, engine: int = 0, omega: Sequence[float] | None = None,
@@ -163,7 +193,7 @@ def loop_response(discrete: StateSpace, controller: Controller, frequency_hz: np
 
 def closed_loop(discrete: StateSpace, controller: Controller) -> np.ndarray:
     """
-    Return the closed loop's transition matrix: plant states, then the notch's two.
+    Return the closed loop's transition matrix: plant states, then the controller's.
 
     u[k] = K (c_n s[k] + d_n y[k]), y[k] = c x[k], s[k+1] = a_n s[k] + b_n y[k].
     """
@@ -213,8 +243,9 @@ def poles(discrete: StateSpace, controller: Controller, names: Sequence[tuple[st
         return complex(s.real, abs(s.imag))
 
     z = np.linalg.eigvals(closed_loop(discrete, dataclasses.replace(controller, gain=0.0)))
+    # the delay states' poles sit at z = 0 without the loop (numerically a rounding off it)
     labels = [min(names, key=lambda item: abs(item[1] - upper(complex(np.log(zk)) / dt)))[0]
-              if names and zk != 0.0 else '' for zk in z]
+              if names and abs(zk) > 1e-9 else 'sensor latency' for zk in z]
     for g in np.linspace(0.0, controller.gain, steps + 1)[1:]:
         new = list(np.linalg.eigvals(closed_loop(discrete, dataclasses.replace(controller,
                                                                                gain=float(g)))))

@@ -37,7 +37,7 @@ UPDATE_RATE_RANGE = (0.1, 10000.0)
 RANGES = {'frequency_hz': (0.01, 500.0), 'damping_ratio': (1e-4, 0.99),
           'generalized_mass_kg': (1e-9, 1e12), 'shape': (-1e6, 1e6), 'slope': (-1e6, 1e6),
           'thrust_n': (0.0, 1e9)}
-NOT_SIMULATED = 'schedules are parsed but not yet simulated'
+NOT_IN_SWEEPS = 'sweeps do not run scheduled vehicles yet'
 
 
 class ScheduleError(ParameterError):
@@ -300,7 +300,12 @@ def frozen(vehicle: Any, tau: float) -> Any:
         return vehicle
     if not math.isfinite(tau):
         raise ParameterError(f'flight time {tau!r} s is not a finite number')
-    values = dict(zip(schedule.names, (float(v) for v in schedule.at(tau))))
+    return with_values(vehicle, schedule.at(tau))
+
+
+def with_values(vehicle: Any, values: Sequence[float]) -> Any:
+    """Return the vehicle with the schedule's columns set to ``values`` (in names order)."""
+    values = dict(zip(vehicle.schedule.names, (float(v) for v in values)))
     modes = []
     for mode in vehicle.modes:
         changes: dict = {}
@@ -313,7 +318,7 @@ def frozen(vehicle: Any, tau: float) -> Any:
             else:
                 table = changes.setdefault(rest[0], dict(getattr(mode, rest[0])))
                 table[rest[1]] = value
-        modes.append(dataclasses.replace(mode, **changes))
+        modes.append(dataclasses.replace(mode, **changes) if changes else mode)
     engines = [dataclasses.replace(engine, thrust_n=values[f'engines.{engine.name}.thrust_n'])
                if f'engines.{engine.name}.thrust_n' in values else engine
                for engine in vehicle.engines]
@@ -321,8 +326,79 @@ def frozen(vehicle: Any, tau: float) -> Any:
                                schedule=None)
 
 
+class ScheduleClock:
+    """
+    The schedule as a source of solver events: the update interval at t and its values.
+
+    :meth:`locate` gives the vehicle of the interval holding t (:meth:`Schedule.bounds`,
+    values at the midpoint of the interval in flight time: docs/model.md 11) and sets
+    :attr:`next_time`, the interval's end. Where the values are held (before the first row,
+    after the last) the interval runs to the next row time (or forever): the grid points
+    there change nothing, so they are no events.
+    """
+
+    def __init__(self, vehicle: Any, offset_s: float = 0.0, t0: float = 0.0):
+        self.vehicle = vehicle
+        self.schedule = vehicle.schedule
+        self.offset_s = float(offset_s)
+        self.t0 = float(t0)
+        self._rows = (self.schedule.time_s - self.offset_s).tolist()
+        self.next_time = math.inf
+        self.values = None
+
+    def interval(self, t: float) -> tuple[float, float]:
+        """Return (start, end) of the update interval holding t (:meth:`Schedule.bounds`)."""
+        rows = self._rows
+        if t < rows[0]:
+            return -math.inf, rows[0]
+        if t >= rows[-1]:
+            return rows[-1], math.inf
+        start, end = (float(x[0]) for x in self.schedule.bounds(t, self.offset_s, self.t0))
+        return start, end
+
+    def locate(self, t: float) -> Any:
+        """Return the vehicle in force at t and set :attr:`next_time` (the next update)."""
+        start, end = self.interval(t)
+        if math.isinf(start):
+            tau = self._rows[0]
+        elif math.isinf(end):
+            tau = self._rows[-1]
+        else:
+            tau = 0.5 * (start + end)
+        self.next_time = end
+        self.values = self.schedule.at(tau + self.offset_s)
+        return with_values(self.vehicle, self.values)
+
+    def per_mode(self, values: np.ndarray, key: str, station: str | None = None
+                 ) -> np.ndarray:
+        """
+        Return each mode's ``key`` at the rows of ``values`` (from :meth:`values_at`): (n, N).
+
+        ``key`` a mode column (``frequency_hz``, ...) or, with ``station``, ``shape`` or
+        ``slope``; an unscheduled one is the mode's constant on every row.
+        """
+        names = self.schedule.names
+        columns = []
+        for mode in self.vehicle.modes:
+            path = f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
+            if path in names:
+                columns.append(values[:, names.index(path)])
+            else:
+                constant = getattr(mode, key)[station] if station else getattr(mode, key)
+                columns.append(np.full(values.shape[0], float(constant)))
+        return np.column_stack(columns)
+
+    def values_at(self, times: np.ndarray) -> np.ndarray:
+        """Return the values in force at each of ``times`` (n, C), as :meth:`locate` gives."""
+        times = np.asarray(times, dtype=float)
+        start, end = self.schedule.bounds(times, self.offset_s, self.t0)
+        tau = np.clip(0.5 * (start + end), self._rows[0], self._rows[-1])
+        return self.schedule.at(tau + self.offset_s)
+
+
 def check_not_scheduled(vehicle: Any) -> None:
-    """Refuse a vehicle with a schedule where schedules are not simulated (one line)."""
+    """Refuse a vehicle with a schedule where schedules are not run (sweeps; one line)."""
     if getattr(vehicle, 'schedule', None) is not None:
-        raise ParameterError(f'{vehicle.source or "vehicle"}: {NOT_SIMULATED} (remove the '
-                             'schedule: section to simulate the constant modes)')
+        raise ParameterError(f'{vehicle.source or "vehicle"}: {NOT_IN_SWEEPS} (simulate and '
+                             'the node run it; remove the schedule: section to sweep the '
+                             'constant modes)')

@@ -40,6 +40,8 @@ class ModalSystem:
     vehicle: Vehicle
     frequency_scale: float = 1.0
     linearized: float | None = None
+    # y_s of a scheduled run: the nominal vehicle's, so z and the thresholds keep one scale
+    static_deflection_m: float | None = None
 
     def __post_init__(self):
         v = self.vehicle
@@ -51,7 +53,7 @@ class ModalSystem:
                                                               for m in modes]))
         object.__setattr__(self, 'omega', omega)
         object.__setattr__(self, 'zeta', zeta)
-        object.__setattr__(self, 'y_s', v.static_deflection_m)
+        object.__setattr__(self, 'y_s', self.static_deflection_m or v.static_deflection_m)
         object.__setattr__(self, 'n', len(modes))
         lin_w, lin_z = omega.copy(), zeta.copy()
         if self.linearized is not None:

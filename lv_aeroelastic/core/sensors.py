@@ -87,9 +87,22 @@ class ImuModel:
         """Variance of one accelerometer sample's white noise."""
         return self.sensor.accel_noise_density ** 2 * self.rate
 
-    def bending(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bending rate (rad/s) and acceleration (m/s^2) at the station, before errors."""
+    def bending(self, qdot: np.ndarray, qddot: np.ndarray, stations=None
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Bending rate (rad/s) and acceleration (m/s^2) at the station, before errors.
+
+        ``stations``: (slope, shape) per sample, (n, N) each, where a schedule changes them
+        (docs/model.md 11); else the station's constants.
+        """
+        if stations is not None:
+            slope, shape = stations
+            return np.einsum('ij,ij->i', qdot, slope), np.einsum('ij,ij->i', qddot, shape)
         return qdot @ self.slope, qddot @ self.shape
+
+    def restation(self, vehicle: Vehicle) -> None:
+        """Take the station's slope and shape from ``vehicle`` (a schedule's values now)."""
+        self.slope, self.shape = station_matrices(vehicle, self.sensor)
 
     def bending_now(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[float, float]:
         """

@@ -29,13 +29,13 @@ from .atmosphere import check_altitude, check_dynamic_pressure, DynamicPressure
 from .flight import Flight
 from .flow_state import check_inputs, Regime
 from .params import make_parameters
-from .schedule import check_not_scheduled
+from .schedule import ScheduleClock
 from .sensors import apply_fault, ImuModel, SensorFault
 from .solver import ExactSolver
 from .timegrid import check_sampling, grid_count, grid_time, grid_times, RUN_MAX_SAMPLES, \
     samples_in
-from .vehicle import ENGINE_COLUMNS, LOAD_COLUMNS, MODE_COLUMNS, SENSOR_COLUMNS, Vehicle, \
-    VEHICLE_COLUMNS, vehicle_from_parameters
+from .vehicle import ENGINE_COLUMNS, FREQUENCY_COLUMN, LOAD_COLUMNS, MODE_COLUMNS, \
+    SENSOR_COLUMNS, Vehicle, VEHICLE_COLUMNS, vehicle_from_parameters
 from ..errors import InputError, ParameterError
 
 
@@ -177,8 +177,13 @@ class Simulation:
     def __init__(self, params, always_active: bool = True, t0: float = 0.0,
                  record: bool = True, vehicle: Vehicle | None = None):
         self.params = params
-        check_not_scheduled(vehicle)
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
+        # a scheduled vehicle (docs/model.md 11): the solver applies its updates; the readers
+        # of mode shapes here (IMUs, the generalized forces, the frequency columns) take the
+        # values in force at each sample from a clock of their own
+        self._clock = ScheduleClock(self.vehicle, params.flight_time_offset_s, t0) \
+            if self.vehicle.schedule is not None else None
+        self._epoch = 0
         self.regime = Regime.from_parameters(params, active=always_active)
         self.solver = ExactSolver(params, active=always_active, t0=t0, record=record,
                                   vehicle=self.vehicle,
@@ -454,6 +459,8 @@ class Simulation:
         last = -math.inf
         while (time_k := min(times)) <= t:
             solver.advance(time_k)
+            if solver.schedule_epoch != self._epoch:
+                self._restation()
             qdot, qddot = solver.qd, solver.acceleration()
             for k, (name, model) in enumerate(self.imus.items()):
                 if times[k] == time_k:
@@ -464,6 +471,12 @@ class Simulation:
             last = time_k
         self._imu_due = time_k  # nothing to take before then (a command between readings)
         return last
+
+    def _restation(self) -> None:
+        """Give the IMUs the mode shapes and slopes of the schedule's values in force now."""
+        for model in self.imus.values():
+            model.restation(self.solver.vehicle)
+        self._epoch = self.solver.schedule_epoch
 
     def take_imu(self, t: float) -> dict[str, ImuSamples]:
         """
@@ -690,8 +703,8 @@ class Simulation:
                 # readings under the sensor faults in force now, before the next change
                 for m, (name, model) in enumerate(self.imus.items(), start=1):
                     rows = tags[i:j] == m
-                    readings = self._imu_readings(name, *model.bending(sampled['qdot'][rows],
-                                                                       sampled['qddot'][rows]))
+                    readings = self._imu_readings(name, *self._bending(
+                        model, chunk[rows], sampled['qdot'][rows], sampled['qddot'][rows]))
                     if readings is not None:
                         imu_parts[name].append(ImuSamples(chunk[rows], *model.vectors(*readings)))
                 if self.imus:
@@ -718,6 +731,15 @@ class Simulation:
         return self._assemble(out_times, data, tags, list(self.solver.toggles[n_changes:]),
                               imu_parts)
 
+    def _bending(self, model: ImuModel, times, qdot, qddot):
+        """Return an IMU's bending signals at ``times`` (scheduled: the shapes at each)."""
+        if self._clock is None:
+            return model.bending(qdot, qddot)
+        values = self._clock.values_at(times)
+        name = model.sensor.name
+        return model.bending(qdot, qddot, (self._clock.per_mode(values, 'slope', name),
+                                           self._clock.per_mode(values, 'shape', name)))
+
     def _assemble(self, out_times, data, tags, flow_changes, imu_parts) -> Output:
         v = self.vehicle
         if data is None:
@@ -732,7 +754,7 @@ class Simulation:
                 for pattern, key in zip(MODE_COLUMNS, ('q', 'qdot')):
                     extra[pattern.format(mode.name)] = pick[key][:, i]
             for name, model in self.imus.items():
-                signals = model.bending(pick['qdot'], pick['qddot'])
+                signals = self._bending(model, out_times, pick['qdot'], pick['qddot'])
                 for pattern, values in zip(SENSOR_COLUMNS, signals):
                     extra[pattern.format(name)] = values
             for k, engine in enumerate(v.engines):
@@ -747,7 +769,15 @@ class Simulation:
             extra[VEHICLE_COLUMNS[2]] = np.where(k >= 0, qbar[np.maximum(k, 0)], np.nan)
         total = pick['total_force'] if 'total_force' in pick else (
             v.force_n * pick['force'] + pick['buffet'])
-        effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
+        if self._clock is None:
+            effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
+        else:
+            values = self._clock.values_at(out_times)
+            effort = total[:, None] * self._clock.per_mode(
+                values, 'shape', v.fairing_station) / v.force_unit_n
+            scale = self.params.fault_frequency_scale
+            for mode, column in zip(v.modes, self._clock.per_mode(values, 'frequency_hz').T):
+                extra[FREQUENCY_COLUMN.format(mode.name)] = column * scale
         if 'engine_force' in pick:
             effort = effort + pick['engine_force'] / v.force_unit_n
         imu = {name: ImuSamples(*(np.concatenate([getattr(p, f) for p in parts])

@@ -32,6 +32,7 @@ from .buffet_force import BuffetForce
 from .engine_forcing import EngineModes, EngineSegment
 from .event_search import EventSearch, SUBSTEPS_PER_PERIOD
 from .flow_state import FairingFlow
+from .schedule import ScheduleClock
 from .segment import ModalSystem, Segment
 from .vehicle import Vehicle, vehicle_from_parameters
 from ..errors import ParameterError, SolverError
@@ -57,6 +58,14 @@ class ExactSolver(EventSearch):
                  record: bool = False, vehicle: Vehicle | None = None, buffet=None):
         self.params = params
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
+        # a scheduled vehicle's modal data and thrust change at the schedule's update times,
+        # events like buffet samples (docs/model.md 11); self.vehicle is the one in force
+        self.nominal = self.vehicle
+        self._clock = None
+        if self.vehicle.schedule is not None:
+            self._clock = ScheduleClock(self.vehicle, params.flight_time_offset_s, t0)
+            self.vehicle = self._clock.locate(t0)
+        self.schedule_epoch = 0   # counts the updates applied (their readers refresh on it)
         self.flow = FairingFlow(0.0, 0.0, 1.0)
         self.record = record
         self.live = False  # set by Simulation.go_live: buffet pages computed ahead
@@ -67,7 +76,6 @@ class ExactSolver(EventSearch):
         self._bank = ActuatorBank(self.vehicle.engines) if self.vehicle.engines else None
         self.actuators = self._bank.actuators if self._bank else []
         if self.actuators:
-            self._mass = np.array([m.generalized_mass_kg for m in self.vehicle.modes])
             from . import engine_kernel  # numba, loaded now rather than at the first command
             engine_kernel.warm_up()
         self._configure(params)
@@ -76,7 +84,7 @@ class ExactSolver(EventSearch):
     # set-up -------------------------------------------------------------------------------
     def _configure(self, params) -> None:
         v = self.vehicle
-        linear = None
+        self._linearized = None
         if params.model == 'linearized':
             z_cr = v.critical_deflection
             dom = v.modes[v.dominant_mode]
@@ -85,30 +93,53 @@ class ExactSolver(EventSearch):
             if not r > 0.0 or math.isnan(r):
                 raise ParameterError('linearized model: no limit cycle (z_cr > f dt / zeta); '
                                      'set linearized_amplitude')
-            linear = float(r)
-        self.system = ModalSystem(v, params.fault_frequency_scale, linear)
-        self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
-        # the engines' thrust T_e = thrust_n thrust_scale (live: from the next segment)
-        scale = params.thrust_scale
-        self._engine_coeffs = [e.modal_coefficients(v.modes, scale) for e in v.engines]
-        for actuator, engine in zip(self.actuators, v.engines):
-            actuator.thrust_n = engine.thrust(scale)
-        self.linear = linear is not None
+            self._linearized = float(r)
+        self.linear = self._linearized is not None
+        self._build_system()
         y_s = self.system.y_s
         self.flow.configure(v.critical_deflection_m, v.hysteresis_m, v.flow_lag_s,
                             params.aoa_per_unit_z_deg / y_s)
         self.flow.fault = 'off' if self.linear else params.fault_flow_state
-        dom = v.dominant_mode
+        self.grid = np.linspace(0.0, 1.0, SUBSTEPS_PER_PERIOD + 1)
+        self._grid_horizon, self._grid_tau = math.nan, self.grid
+
+    def _build_system(self) -> None:
+        """Build the modal constants and the engines' coefficients of the vehicle in force."""
+        v = self.vehicle
+        y_s = self.nominal.static_deflection_m if self._clock is not None else None
+        self.system = ModalSystem(v, self.params.fault_frequency_scale, self._linearized, y_s)
+        self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
+        # the engines' thrust T_e = thrust_n thrust_scale (live: from the next segment)
+        scale = self.params.thrust_scale
+        self._engine_coeffs = [e.modal_coefficients(v.modes, scale) for e in v.engines]
+        for actuator, engine in zip(self.actuators, v.engines):
+            actuator.thrust_n = engine.thrust(scale)
+        if self.actuators:
+            self._mass = np.array([m.generalized_mass_kg for m in v.modes])
+        dom = self.nominal.dominant_mode
         self.omega = float(self.system.omega[dom])
         self.zeta = float(self.system.zeta[dom])
         self.window = self.system.window
-        self.grid = np.linspace(0.0, 1.0, SUBSTEPS_PER_PERIOD + 1)
-        self._grid_horizon, self._grid_tau = math.nan, self.grid
+
+    def _reschedule(self) -> None:
+        """Apply the schedule's values from now (q and q' continuous: docs/model.md 11)."""
+        self._cut()
+        self.vehicle = self._clock.locate(self.t)
+        self._build_system()
+        self.schedule_epoch += 1
+        # a new shape at the fairing moves y_f = sum phi_i q_i: a threshold it jumps over
+        # changes its side now (no crossing inside a segment would find it)
+        if self.flow.reconcile(self.y) and self.record:
+            self.toggles.append((self.t, self.flow.active, self.flow.describe()))
 
     def reset(self, t0: float = 0.0, active: bool | None = None,
               aoa_deg: float | None = None) -> None:
         """Return to the initial condition at time ``t0``."""
         self.t = t0
+        if self._clock is not None:
+            self.vehicle = self._clock.locate(t0)
+            self._build_system()
+            self.schedule_epoch += 1
         self.q = np.array([m.initial_displacement for m in self.vehicle.modes], dtype=float)
         self.qd = np.array([m.initial_velocity for m in self.vehicle.modes], dtype=float)
         y, yd = self._fairing(self.q, self.qd)
@@ -146,7 +177,7 @@ class ExactSolver(EventSearch):
             # the normalized mode is made of the parameters (q = z, so the state carries over);
             # without this a live frequency_hz, damping_ratio, flow_lag_s, critical_deflection
             # or hysteresis changed nothing. Its buffet is in units of F0 = w^2.
-            self.vehicle = vehicle_from_parameters(params, self.vehicle.buffet)
+            self.vehicle = self.nominal = vehicle_from_parameters(params, self.vehicle.buffet)
             if self._buffet_source is not None:
                 generator, spec, _ = self._buffet_source
                 self._buffet_source = (generator, spec, self.vehicle.force_unit_n)
@@ -311,7 +342,6 @@ class ExactSolver(EventSearch):
             if modal:
                 out['engine_force'] = np.empty((n, self.system.n))
         y_s = self.system.y_s
-        phi = self.system.phi
         i = 0
         while i < n:
             seg = self._current()
@@ -324,6 +354,7 @@ class ExactSolver(EventSearch):
                 tau = times[i:j] - seg.t0
                 if modal:
                     q, v = seg.modal(tau)
+                    phi = self.system.phi   # the segment's (a schedule update rebuilds it)
                     y, yd = q @ phi, v @ phi
                 else:
                     y, yd = seg.fairing(tau)
@@ -383,6 +414,8 @@ class ExactSolver(EventSearch):
             bu0, bu1 = self.buffet.value_and_slope(self.t)
             bu0, bu1 = bu0 * scale, bu1 * scale
             horizon = min(horizon, self.buffet.next_time() - self.t)
+        if self._clock is not None:
+            horizon = min(horizon, self._clock.next_time - self.t)
         ramp = flow.time_to_ramp_end()
         xi0, xi1 = flow.force * scale, (slope_a + slope_b) * scale
         engine_events = ()
@@ -461,3 +494,5 @@ class ExactSolver(EventSearch):
                 self.peaks.append((self.t, seg.y(tau) / self.system.y_s))
         elif seg.kind == 'buffet':
             self.buffet.step()
+        if self._clock is not None and self.t >= self._clock.next_time:
+            self._reschedule()

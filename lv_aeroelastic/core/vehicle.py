@@ -211,6 +211,8 @@ class Vehicle:
 # (CSV, Parquet,
 # and the columns a bag's topics are read back into); core.simulation writes them.
 MODE_COLUMNS = ('q_{}', 'qdot_{}')
+# a scheduled vehicle's modes: the frequency in force (docs/model.md 11)
+FREQUENCY_COLUMN = 'frequency_{}_hz'
 SENSOR_COLUMNS = ('{}_rate_rad_s', '{}_accel_m_s2')
 ENGINE_COLUMNS = ('gimbal_{}_rad', 'gimbal_{}_rate_rad_s')
 LOAD_COLUMNS = ('{}_bending_moment_nm', '{}_shear_n')
@@ -229,7 +231,7 @@ def run_column_sources(vehicle) -> dict[str, str]:
     """
     from .simulation import OUTPUT_COLUMNS
     sources = dict.fromkeys(OUTPUT_COLUMNS + VEHICLE_COLUMNS, 'a column of every run')
-    groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS),
+    groups = [('mode', [m.name for m in vehicle.modes], MODE_COLUMNS + (FREQUENCY_COLUMN,)),
               ('sensor', [s.name for s in vehicle.sensors], SENSOR_COLUMNS),
               ('engine', [e.name for e in vehicle.engines], ENGINE_COLUMNS),
               ('load station', list(vehicle.load_stations), LOAD_COLUMNS)]
