@@ -2,6 +2,7 @@
 #   make demo   the main job: flight_replay -> aeroelastic_node over DDS, recorded, plotted
 #   make test   the whole test suite (make test-core ... test-ros: one layer's)
 #   make hil    flight software in lockstep: rate loop without and with a bending notch
+#   make ascent the whole first-stage ascent in lockstep: the notch fixed, then scheduled
 #   make bench  benchmarks (reported, not asserted; writes docs/benchmarks.md)
 #   make docs   the generated documentation: docs/parameters.md and docs/vehicle_run.png
 SHELL := /bin/bash
@@ -22,7 +23,7 @@ export PYTHONDONTWRITEBYTECODE :=
 # the source tree is importable as is; `colcon build` installs it the ROS way
 export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: all venv demo hil test bench docs pictures lint clean
+.PHONY: all venv demo hil ascent test bench docs pictures lint clean
 
 all: test
 
@@ -54,6 +55,9 @@ demo: $(COMMAND)
 # the flight software closes the loop: lockstep runs without and with a bending notch
 hil: $(COMMAND)
 	$(PY) tools/hil.py --out out
+
+ascent: $(COMMAND)
+	$(PY) tools/ascent.py --out out
 
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
 # one, with its module fixtures). Each worker holds a DDS domain of its own (test/conftest.py).

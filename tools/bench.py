@@ -69,8 +69,8 @@ VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'sweep_engines', 'process', 'bag',
             'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove',
-            'replay', 'recording', 'lockstep', 'node_engine')
-ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording')
+            'replay', 'recording', 'lockstep', 'node_engine', 'schedule')
+ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording', 'schedule')
 
 
 def bench_lockstep():
@@ -705,7 +705,8 @@ def bench_ros(args, sections) -> dict:
              lambda: _own_listener(bench_replay)),
             ('recording', 'recording_1kHz', None, lambda: bench_recording(args, listener)),
             ('foxglove', 'foxglove_live_view_1kHz', None,
-             lambda: bench_foxglove(args, listener)))
+             lambda: bench_foxglove(args, listener)),
+            ('schedule', 'schedule_node_1kHz', None, lambda: bench_schedule(args, listener)))
     report = {}
     listener = Listener('bench_listener')
     try:
@@ -754,6 +755,7 @@ def bench_node(args, listener) -> dict:
 # --- the vehicle node and buffet (a section of its own) --------------------------------------
 VEHICLE_FILE = ROOT / 'config' / 'vehicles' / 'two_mode_example.yaml'
 BUFFET_FILE = ROOT / 'config' / 'buffet_example.yaml'
+ASCENT_FILE = ROOT / 'config' / 'vehicles' / 'ascent_example.yaml'
 BUFFET_KEYS = ('buffet_seed', 'buffet_rate_hz', 'buffet_psd_frequency_hz', 'buffet_psd',
                'buffet_mach', 'buffet_rms_scale')
 # the buffet of config/buffet_example.yaml, for when that file is missing
@@ -900,6 +902,43 @@ def bench_vehicle_node(args, listener) -> dict:
     result['vehicle_target'] = 1.3
     result['buffet_on_over_off'] = ratio('node_buffet_on', 'node_buffet_off')
     result['buffet_target'] = 1.10
+    return result
+
+
+def bench_schedule(args, listener) -> dict:
+    """
+    CPU of the 1 kHz node flying a scheduled vehicle against the same vehicle unscheduled.
+
+    ``ascent_example.yaml`` (two modes, an engine, an IMU at 400 Hz; its schedule updates at
+    100 Hz) against the same file without its ``schedule:`` section (target: at most 1.10
+    times, docs/model.md 11). Runs alternate, ``args.repeats`` of each, ``args.seconds``
+    each; the ratio is of the medians.
+    """
+    import yaml
+    node = [sys.executable, '-m', 'lv_aeroelastic.ros.node', '--ros-args']
+    env = dict(os.environ, LV_AEROELASTIC_EXECUTOR='events')
+    with tempfile.TemporaryDirectory() as tmp:
+        data = yaml.safe_load(ASCENT_FILE.read_text())
+        data.pop('schedule')
+        plain = Path(tmp) / 'ascent_unscheduled.yaml'
+        plain.write_text(yaml.safe_dump(data))
+        cases = {'scheduled': node + ['-p', f'vehicle:={ASCENT_FILE}'],
+                 'unscheduled': node + ['-p', f'vehicle:={plain}']}
+        runs = {name: [] for name in cases}
+        for repeat in range(args.repeats):
+            for name, cmd in cases.items():
+                print(f'[bench] schedule {name} ({args.seconds:g} s, {repeat + 1}/'
+                      f'{args.repeats}) ...', flush=True)
+                runs[name].append(measure(cmd, listener, args.seconds, env))
+                print(json.dumps(runs[name][-1]), flush=True)
+    result = {name: {'cpu_share_of_one_core': round(float(np.median(
+        [s['cpu_share_of_one_core'] for s in samples])), 3),
+        'cpu_runs': [s['cpu_share_of_one_core'] for s in samples]}
+        for name, samples in runs.items()}
+    result['scheduled_over_unscheduled'] = round(
+        result['scheduled']['cpu_share_of_one_core']
+        / result['unscheduled']['cpu_share_of_one_core'], 3)
+    result['target'] = 1.10
     return result
 
 

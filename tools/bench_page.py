@@ -46,6 +46,7 @@ SECTION_KEYS = {
     'foxglove': ('foxglove_live_view_1kHz', 'node CPU per tick with the Foxglove live view'),
     'lockstep': ('lockstep_frames_per_s', 'lockstep frames/s against a bare ping-pong'),
     'node_engine': ('node_engine_cpu', 'node CPU with an engine against without'),
+    'schedule': ('schedule_node_1kHz', 'node CPU with a scheduled vehicle against unscheduled'),
 }
 # words that mark a figure as a headline: ratios to a baseline, rates, targets
 HEADLINE_WORDS = ('_over_', 'ratio', 'speedup', 'per_s', 'target', 'overhead', 'p99',

@@ -13,7 +13,7 @@ from . import topics as interface
 from .cdr_layouts import imu_layout, joint_layout, parse_float64, wrench_layout
 from .inputs import FAULTS, MACH
 from ..core.simulation import ImuSamples, load_columns, Output
-from ..errors import RecordingError
+from ..errors import ParameterError, RecordingError
 
 
 def _decode_joints(decode, topic, payloads):
@@ -248,11 +248,39 @@ def read_bag_run(path: str | Path) -> Output:
         else:
             w = a = np.empty((0, 3))
         imu[sensor] = ImuSamples((np.array(t_i, dtype=np.int64) - origin) * 1e-9, w, a)
+    extra.update(_schedule_columns(path, (times - origin) * 1e-9))
     columns = [aligned(n) for n in ('force', 'envelope', 'amplitude')]
     return Output((times - origin) * 1e-9, z, velocity,
                   *[c if c is not None else nan for c in columns],
                   regime.astype(float), extra=extra, effort=effort, imu=imu,
                   joint_names=names)
+
+
+def _schedule_columns(path: Path, time_s: np.ndarray) -> dict:
+    """
+    Return a scheduled vehicle's ``frequency_<mode>_hz`` at the bag's sample times.
+
+    The values in force are a function of the run's time alone (docs/model.md 11), so they
+    come from the vehicle and parameters the bag carries, as an offline run's columns do:
+    exact for a lockstep or offline bag, whose times are the run's; a free-running node's
+    times are its ticks' log times, within a tick of its run time. Nothing for a bag that
+    carries no scheduled vehicle.
+    """
+    from . import provenance
+    from ..core.schedule import ScheduleClock
+    from ..core.vehicle import FREQUENCY_COLUMN
+    try:
+        carried = provenance.read(path)
+        vehicle = carried.vehicle()
+    except (RecordingError, ParameterError):
+        return {}
+    if vehicle is None or vehicle.schedule is None:
+        return {}
+    clock = ScheduleClock(vehicle, carried.params.flight_time_offset_s)
+    frequencies = clock.per_mode(clock.values_at(time_s), 'frequency_hz')
+    scale = carried.params.fault_frequency_scale
+    return {FREQUENCY_COLUMN.format(m.name): frequencies[:, i] * scale
+            for i, m in enumerate(vehicle.modes)}
 
 
 def read_inputs(path: str | Path, names=(MACH.name,)) -> dict:
