@@ -24,6 +24,7 @@ sys.path.insert(0, str(ROOT / 'tools'))
 import hil  # noqa: E402, I100  (tools/hil.py: the bench's own functions)
 
 pytestmark = pytest.mark.ros
+LAYER = 'ros'   # its nodes start in tools/hil.py, where test/suite_layers.py does not look
 LATENCY_NS = 12_500_000   # five 400 Hz frames
 DURATION = 1.0
 
