@@ -263,9 +263,11 @@ def _vehicle_figure(output, title: str, vehicle, params, inputs: dict):
     imu = [f'{s}_{kind}' for s in sensors for kind in ('rate', 'accel')
            if _imu_has_signal(output, s, kind, bending.get(s))]
     forces = _has_signal(output.force) or _has_signal(output.extra.get('buffet_force', ()))
+    ascent = bool(_frequencies(output)) or 'dynamic_pressure_pa' in output.extra
     names = (['fairing_deflection', 'modes'] + imu + (['forces'] if forces else [])
              + (['gimbal'] if gimbals else [])
              + (['bending_moment', 'shear'] if stations else [])
+             + (['ascent'] if ascent else [])
              + (['flight'] if inputs else []))
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(12, 1.9 * len(names) + 2.2),
                              gridspec_kw={'height_ratios': [1.8] + [1] * (len(names) - 1)})
@@ -305,11 +307,34 @@ def _vehicle_figure(output, title: str, vehicle, params, inputs: dict):
                       label=station)
             axis.set_ylabel(label)
             axis.legend(loc='upper left', fontsize=7, title='load stations', title_fontsize=7)
+    if ascent:
+        _ascent_panel(panels['ascent'], output)
     if inputs:
         _flight_panel(panels['flight'], inputs, params)
     axes[-1].set_xlabel('time (s)')
     fig.tight_layout()
     return fig, panels
+
+
+def _frequencies(output) -> list[str]:
+    """Return the modes whose frequency in force the run has (a scheduled vehicle's)."""
+    return [m for m in _modes(output) if f'frequency_{m}_hz' in output.extra]
+
+
+def _ascent_panel(axis, output) -> None:
+    """Draw the frequencies in force (docs/model.md 11) and, on its own axis, qbar."""
+    t = output.time_s
+    for i, mode in enumerate(_frequencies(output)):
+        _line(axis, t, output.extra[f'frequency_{mode}_hz'], lw=1.0, color=f'C{i}',
+              label=mode)
+    axis.set_ylabel('frequency (Hz)')
+    if _frequencies(output):
+        axis.legend(loc='upper left', fontsize=7, title='modes in force', title_fontsize=7)
+    qbar = output.extra.get('dynamic_pressure_pa')
+    if qbar is not None:
+        twin = axis.twinx() if _frequencies(output) else axis
+        _line(twin, t, np.asarray(qbar) / 1e3, lw=1.0, color='black', label='qbar')
+        twin.set_ylabel('qbar (kPa)')
 
 
 def _deflection(axis, output, vehicle, params) -> None:

@@ -113,6 +113,25 @@ def test_vehicle_run_panels_are_the_files_columns(tmp_path):
     np.testing.assert_array_equal(xi.get_ydata(), columns['force'])
 
 
+def test_a_scheduled_run_shows_its_frequencies_and_qbar(tmp_path):
+    """A run with frequency_<mode>_hz and dynamic_pressure_pa columns gets their panel."""
+    from lv_aeroelastic.storage.runfiles import read_run
+    names = ('fairing_deflection_m', 'q_bending_1', 'qdot_bending_1', 'q_bending_2',
+             'qdot_bending_2', 'frequency_bending_1_hz', 'frequency_bending_2_hz',
+             'dynamic_pressure_pa')
+    columns = _random_run(2500, names, seed=11)
+    path = tmp_path / 'ascent.csv'
+    _write_csv(path, columns)
+    fig, panels = run_figure(read_run(path), 'ascent')
+    assert 'ascent' in panels
+    lines = _lines(panels['ascent'])
+    for mode in ('bending_1', 'bending_2'):
+        np.testing.assert_array_equal(lines[mode][1], columns[f'frequency_{mode}_hz'])
+    twin = [a for a in fig.axes if a not in panels.values() and a.get_ylabel() == 'qbar (kPa)']
+    (qbar,) = twin[0].get_lines()
+    np.testing.assert_array_equal(qbar.get_ydata(), columns['dynamic_pressure_pa'] / 1e3)
+
+
 @pytest.fixture(scope='module')
 def vehicle_run(tmp_path_factory):
     """Run the two-mode vehicle offline for 6 s, to a CSV and a bag (the same samples)."""
