@@ -216,17 +216,44 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+# Nobody listens at the address, so Dask retries until the connect timeout whatever its
+# length: 2 s (not the default 20) only shortens the wait, and it is long enough to be told
+# from failing at the first refusal.
+CONNECT_TIMEOUT_S = 2.0
+
+
 def test_unreachable_scheduler_says_connecting_then_one_line(uninterrupted, tmp_path):
     address = f'tcp://127.0.0.1:{_free_port()}'   # nobody listens there
     proc = subprocess.Popen([*CLI, str(uninterrupted['spec']), '--out', str(tmp_path / 'out'),
-                             '--scheduler', address, '--no-progress'],
+                             '--scheduler', address, '--no-progress',
+                             '--connect-timeout', str(CONNECT_TIMEOUT_S)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = proc.stderr.readline()
-    assert f'connecting to the Dask scheduler at {address}' in first
+    started = time.monotonic()
+    assert f'connecting to the Dask scheduler at {address} (up to 2 s)' in first, first
     _, rest = proc.communicate(timeout=90)
+    waited = time.monotonic() - started
     assert proc.returncode == 2
     lines = rest.strip().splitlines()
-    assert len(lines) == 1 and 'cannot connect' in lines[0], rest
+    assert len(lines) == 1 and 'cannot connect in 2 s' in lines[0], rest
+    assert waited > CONNECT_TIMEOUT_S / 2   # it retried (the line came before the attempt)
+
+
+def test_dask_timeouts_are_checked(uninterrupted, tmp_path):
+    """A timeout that is not a positive number, or without --scheduler (or rerun): one line."""
+    for args, needle in ((['--connect-timeout', '0'], 'must be a positive number'),
+                         (['--stall-timeout', 'nan'], 'must be a positive number'),
+                         (['--connect-timeout', '5', '--workers', '1'], 'applies to a Dask'),
+                         (['--scheduler', 'tcp://127.0.0.1:1', '--connect-timeout', '-1'],
+                          'must be a positive number')):
+        proc = sweep(uninterrupted['spec'], '--out', tmp_path / 'out', *args, check=False)
+        assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert not (tmp_path / 'out').exists()
+    proc = sweep('rerun', tmp_path, '0', '--out', tmp_path / 'bag', '--connect-timeout', '5',
+                 check=False)
+    assert proc.returncode == 2 and '--connect-timeout does not apply' in proc.stderr, \
+        proc.stderr
 
 
 def _dask(*args) -> subprocess.Popen:
@@ -239,6 +266,14 @@ def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
+
+
+# The stall clock restarts at every finished chunk, so until the workers are killed it must
+# outlast the longest wait for one: the first (the workers import the sweep code and load the
+# kernels) came 1.1 s after "connecting", 1.9 s with four busy processes beside the two
+# workers on two cores; the next ones 0.3 s (0.5 s) apart. 6 s is three times the worst of
+# those; a stall before the workers are killed fails the test (no 2 parts), it cannot pass.
+STALL_TIMEOUT_S = 6.0
 
 
 def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, tmp_path):
@@ -258,7 +293,7 @@ def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, 
         out = tmp_path / 'out'
         proc = subprocess.Popen([*CLI, str(uninterrupted['spec']), '--out', str(out),
                                  '--scheduler', address, '--solver', 'scalar', '--no-progress',
-                                 '--stall-timeout', '20'],
+                                 '--stall-timeout', str(STALL_TIMEOUT_S)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 start_new_session=True)
         _wait_for_parts(proc, out, 2)
@@ -269,8 +304,10 @@ def test_dask_workers_dying_time_out_and_keep_the_finished_cases(uninterrupted, 
             os.killpg(proc.pid, signal.SIGKILL)
             raise AssertionError(f'no stall timeout: {proc.communicate()[1][-3000:]}') from None
         assert proc.returncode == 2, stderr
-        last = stderr.strip().splitlines()[-1]
-        assert 'finished no chunk in 20 s' in last and 'finished cases are kept' in last, stderr
+        lines = stderr.strip().splitlines()
+        assert 'the Dask cluster has no workers; waiting up to 6 s' in stderr, stderr
+        assert '(no workers) finished no chunk in 6 s' in lines[-1], stderr
+        assert 'finished cases are kept' in lines[-1], stderr
         assert 'Traceback' not in stderr
         kept = pq.read_table(out / 'cases.parquet')
         assert kept.num_rows >= 48 and kept.equals(read_table(out))

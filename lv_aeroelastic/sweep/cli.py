@@ -5,6 +5,7 @@
 
     lv_aeroelastic sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS] [--cases N]
                          [--seed S] [--solver auto|scalar|batch] [--resume | --overwrite]
+                         [--stall-timeout S] [--connect-timeout S]
     lv_aeroelastic sweep rerun DIR CASE --out BAG_DIR [--csv OUT.csv] [--no-plot]
 
 The main command line adds the subcommand with :func:`add_parser`; heavy libraries (pyarrow,
@@ -47,6 +48,9 @@ def add_parser(subparsers):
                    help='replace the sweep in --out (removes only the files a sweep writes)')
     p.add_argument('--stall-timeout', type=float, metavar='S',
                    help='Dask: stop when no chunk finished for S seconds (default 600)')
+    p.add_argument('--connect-timeout', type=float, metavar='S',
+                   help='Dask: give up when the scheduler does not answer in S seconds '
+                        '(default 20)')
     p.add_argument('--csv', help='rerun: also write the case as a run CSV')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     p.add_argument('--no-plot', action='store_true',
@@ -62,7 +66,8 @@ def cmd_sweep(args) -> int:
         if len(args.target) != 3:
             raise ParameterError(f'usage: sweep rerun DIR CASE --out BAG_DIR, got '
                                  f'{" ".join(args.target)}')
-        for option in ('workers', 'scheduler', 'cases', 'seed', 'stall_timeout'):
+        for option in ('workers', 'scheduler', 'cases', 'seed', 'stall_timeout',
+                       'connect_timeout'):
             if getattr(args, option) is not None:
                 raise ParameterError(f'--{option.replace("_", "-")} does not apply to sweep '
                                      'rerun')
@@ -80,20 +85,19 @@ def cmd_sweep(args) -> int:
 def cmd_run(args) -> int:
     """Run the sweep of a spec file into ``--out``; print the summary's counts as JSON."""
     import signal
-    from .engine import run_sweep, STALL_TIMEOUT_S
+    from .cluster import CONNECT_TIMEOUT_S, STALL_TIMEOUT_S
+    from .engine import run_sweep
     from .spec import SweepSpec
-    stall = STALL_TIMEOUT_S if args.stall_timeout is None else args.stall_timeout
-    if not (math.isfinite(stall) and stall > 0.0):
-        raise ParameterError(f'--stall-timeout must be a positive number of seconds, got {stall}')
-    if args.stall_timeout is not None and not args.scheduler:
-        raise ParameterError('--stall-timeout applies to a Dask sweep (--scheduler) only')
+    stall = _dask_seconds(args, 'stall-timeout', STALL_TIMEOUT_S)
+    connect = _dask_seconds(args, 'connect-timeout', CONNECT_TIMEOUT_S)
     spec = SweepSpec.from_file(args.target[0], cases=args.cases, seed=args.seed)
     for line in spec.warnings:
         print(f'{PROG}: warning: {line}', file=sys.stderr)
     summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                         solver=args.solver, progress=not args.no_progress,
                         plot=not args.no_plot,
-                        resume=args.resume, overwrite=args.overwrite, stall_timeout_s=stall)
+                        resume=args.resume, overwrite=args.overwrite, stall_timeout_s=stall,
+                        connect_timeout_s=connect)
     from .results import headline
     keys = ('cases', 'done', 'ok', 'failed', 'interrupted', 'stopped_by', 'complete', 'resumed',
             'engine', 'workers', 'solver', 'elapsed_s', 'cases_per_s')
@@ -104,6 +108,17 @@ def cmd_run(args) -> int:
     if summary.get('stopped_by') == 'SIGTERM':
         return 128 + signal.SIGTERM
     return 130 if summary.get('interrupted') else 0
+
+
+def _dask_seconds(args, option: str, default: float) -> float:
+    """Return the seconds of a Dask-only ``--option`` (``default`` if not given), checked."""
+    value = getattr(args, option.replace('-', '_'))
+    seconds = default if value is None else value
+    if not (math.isfinite(seconds) and seconds > 0.0):
+        raise ParameterError(f'--{option} must be a positive number of seconds, got {seconds}')
+    if value is not None and not args.scheduler:
+        raise ParameterError(f'--{option} applies to a Dask sweep (--scheduler) only')
+    return seconds
 
 
 def _row(folder: Path, case: int) -> dict | None:

@@ -4,9 +4,10 @@
 The Dask engine of a sweep: chunks on a ``dask scheduler`` / ``dask worker`` cluster.
 
 The address is checked before anything is contacted (a malformed one is one line at once);
-"connecting to ..." is printed before the bounded connection attempt; a cluster on which no
-chunk finishes for ``stall_timeout_s`` (every worker gone, or hung) stops the sweep with one
-line, the finished chunks kept (the caller merges them; ``--resume`` finishes the rest).
+"connecting to ..." is printed before the connection attempt, which gives up after
+``connect_timeout_s``; a cluster on which no chunk finishes for ``stall_timeout_s`` (every
+worker gone, or hung) stops the sweep with one line, the finished chunks kept (the caller
+merges them; ``--resume`` finishes the rest).
 """
 
 from __future__ import annotations
@@ -49,8 +50,15 @@ def check_address(address: str) -> str:
 
 
 def run_on_cluster(tasks, address: str, task, take,
-                   stall_timeout_s: float = STALL_TIMEOUT_S, say=None) -> None:
-    """Run ``task(*args)`` for every args of ``tasks`` on the cluster; ``take`` each result."""
+                   stall_timeout_s: float = STALL_TIMEOUT_S, say=None,
+                   connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """
+    Run ``task(*args)`` for every args of ``tasks`` on the cluster; ``take`` each result.
+
+    The scheduler at ``address`` must answer within ``connect_timeout_s`` (Dask retries
+    until then); no chunk finishing for ``stall_timeout_s`` raises :class:`SweepStopped`.
+    ``say`` prints a line of progress (default: to stderr).
+    """
     try:
         from dask.distributed import Client
     except ImportError as err:
@@ -62,12 +70,12 @@ def run_on_cluster(tasks, address: str, task, take,
     # retrieved" with a traceback; the sweep has already handled it, so that is noise.
     logging.getLogger('asyncio').setLevel(logging.CRITICAL)
     say(f'sweep: connecting to the Dask scheduler at {address} '
-        f'(up to {CONNECT_TIMEOUT_S:g} s) ...')
+        f'(up to {connect_timeout_s:g} s) ...')
     try:
-        client = Client(address, timeout=f'{CONNECT_TIMEOUT_S}s', set_as_default=False)
+        client = Client(address, timeout=f'{connect_timeout_s}s', set_as_default=False)
     except (OSError, TimeoutError) as err:
         raise ParameterError(f'--scheduler {address}: cannot connect in '
-                             f'{CONNECT_TIMEOUT_S:g} s: {err}') from None
+                             f'{connect_timeout_s:g} s: {err}') from None
     futures = []
     try:
         futures = [client.submit(task, *args, pure=False) for args in tasks]
@@ -95,8 +103,10 @@ def _collect(client, futures, take, stall_timeout_s: float, say) -> None:
             time.sleep(POLL_S)
         taken = 0
         for future in (f for f in done if f in pending):
+            # no longer than the stall clock has left: the stall is reported when it is due
+            left = stall_timeout_s - (time.monotonic() - last)
             try:
-                result = future.result(timeout=RESULT_TIMEOUT_S)
+                result = future.result(timeout=min(RESULT_TIMEOUT_S, max(left, POLL_S)))
             except TimeoutError:
                 # its result went with a worker that died: Dask computes it again, so it
                 # stays pending (result() would otherwise wait for a worker forever)

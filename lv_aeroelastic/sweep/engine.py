@@ -14,7 +14,7 @@ loses only the chunks being computed. SIGINT (Ctrl-C) and SIGTERM (``timeout``, 
 schedulers) stop the run alike: nothing more is started and the finished chunks are merged into
 ``cases.parquet``; ``resume=True`` later runs only the chunks without a part. A Dask run in
 which no chunk finishes for ``stall_timeout_s`` (every worker gone, say) stops the same way
-with one line.
+with one line; a scheduler that does not answer within ``connect_timeout_s`` is one line too.
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ import time
 from typing import Any
 import warnings
 
-from .cluster import check_address, run_on_cluster, STALL_TIMEOUT_S, SweepStopped
+from .cluster import check_address, CONNECT_TIMEOUT_S, run_on_cluster, STALL_TIMEOUT_S, \
+    SweepStopped
 from .results import read_table, rows_table, schema, SPEC_FILE, summarize, write_spec, \
     write_summary
 from .spec import SweepSpec
@@ -316,11 +317,13 @@ def warm_kernels(spec: SweepSpec, solver: str) -> None:
 def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
               scheduler: str | None = None, solver: str = 'auto', progress: bool = True,
               plot: bool = True, resume: bool = False, overwrite: bool = False,
-              stall_timeout_s: float = STALL_TIMEOUT_S) -> dict[str, Any]:
+              stall_timeout_s: float = STALL_TIMEOUT_S,
+              connect_timeout_s: float = CONNECT_TIMEOUT_S) -> dict[str, Any]:
     """
     Run every case of ``spec`` into the folder ``out``; return the summary (summary.json).
 
-    ``workers`` local processes (default: all cores), or the Dask scheduler at ``scheduler``.
+    ``workers`` local processes (default: all cores), or the Dask scheduler at ``scheduler``
+    (which must answer within ``connect_timeout_s``: else a ParameterError).
     ``out`` must be new, empty, or a sweep folder with ``resume`` (the same spec: only the
     chunks without a part run) or ``overwrite``. The summary's ``interrupted`` tells whether
     a signal stopped the run early (``stopped_by``: SIGINT or SIGTERM). A stalled Dask
@@ -359,7 +362,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None,
             if tasks:
                 warm_kernels(spec, solver)
             if scheduler:
-                run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s)
+                run_on_cluster(tasks, scheduler, run_chunk, take, stall_timeout_s,
+                               connect_timeout_s=connect_timeout_s)
             else:
                 _local(tasks, workers, take, store.path, _import_plotting if plot else None)
         except KeyboardInterrupt:
