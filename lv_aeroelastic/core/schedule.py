@@ -20,6 +20,8 @@ the offending key and row, so that the file reader can name the line.
 
 from __future__ import annotations
 
+import bisect
+import copy
 import dataclasses
 import math
 from typing import Any, Mapping, Sequence
@@ -72,6 +74,30 @@ class Schedule:
         values = np.column_stack([self.columns[n] for n in self.names]) if self.columns else \
             np.empty((self.time_s.size, 0))
         return self.time_s, values
+
+    def at_one(self, tau: float) -> np.ndarray:
+        """
+        :meth:`at` of one flight time: the same bits, without a numpy call per column.
+
+        np.interp's own arithmetic, fp_j + slope_j (tau - tau_j) with slope_j = (fp_j+1 -
+        fp_j) / (tau_j+1 - tau_j), on the row pair that holds tau; the ends held.
+        """
+        times = self._times_list
+        if tau >= times[-1]:
+            return self._values[-1].copy()
+        j = bisect.bisect_right(times, tau) - 1
+        if j < 0:
+            return self._values[0].copy()
+        return self._slopes[j] * (tau - times[j]) + self._values[j]
+
+    def __post_init__(self):
+        values = np.column_stack([np.asarray(self.columns[n], dtype=float) for n in self.names]) \
+            if self.columns else np.empty((self.time_s.size, 0))
+        object.__setattr__(self, '_values', values)
+        object.__setattr__(self, '_times_list', np.asarray(self.time_s, dtype=float).tolist())
+        steps = np.diff(np.asarray(self.time_s, dtype=float))[:, None]
+        object.__setattr__(self, '_slopes', (values[1:] - values[:-1]) / steps
+                           if values.shape[0] > 1 else np.empty((0, values.shape[1])))
 
     def at(self, tau) -> np.ndarray:
         """Values at flight time(s) tau, linear between rows and held at the ends: (.., C)."""
@@ -305,25 +331,54 @@ def frozen(vehicle: Any, tau: float) -> Any:
 
 def with_values(vehicle: Any, values: Sequence[float]) -> Any:
     """Return the vehicle with the schedule's columns set to ``values`` (in names order)."""
-    values = dict(zip(vehicle.schedule.names, (float(v) for v in values)))
-    modes = []
-    for mode in vehicle.modes:
-        changes: dict = {}
-        for path, value in values.items():
-            section, owner, *rest = path.split('.')
-            if section != 'modes' or owner != mode.name:
-                continue
-            if len(rest) == 1:
-                changes[rest[0]] = value
-            else:
-                table = changes.setdefault(rest[0], dict(getattr(mode, rest[0])))
-                table[rest[1]] = value
-        modes.append(dataclasses.replace(mode, **changes) if changes else mode)
-    engines = [dataclasses.replace(engine, thrust_n=values[f'engines.{engine.name}.thrust_n'])
-               if f'engines.{engine.name}.thrust_n' in values else engine
-               for engine in vehicle.engines]
-    return dataclasses.replace(vehicle, modes=tuple(modes), engines=tuple(engines),
-                               schedule=None)
+    return _Setter(vehicle)(values)
+
+
+def _set(obj: Any, changes: dict) -> Any:
+    """Return a copy of the frozen dataclass ``obj`` with ``changes``, without re-validating.
+
+    The schedule's values were checked against the ranges of the keys they set when it was
+    read (and a value between two rows lies between two checked ones), so the copy skips
+    ``dataclasses.replace``'s field walk and ``__post_init__``: a schedule update costs
+    microseconds, not the hundreds a replace of every mode and the vehicle takes.
+    """
+    out = copy.copy(obj)
+    for key, value in changes.items():
+        object.__setattr__(out, key, value)
+    return out
+
+
+class _Setter:
+    """The columns of a vehicle's schedule mapped once to the fields they set."""
+
+    def __init__(self, vehicle: Any):
+        self.vehicle = vehicle
+        index = {name: k for k, name in enumerate(vehicle.schedule.names)}
+        self.modes = []    # per mode: [(column, field, station or None)]
+        for mode in vehicle.modes:
+            targets = []
+            for path, k in index.items():
+                section, owner, *rest = path.split('.')
+                if section == 'modes' and owner == mode.name:
+                    targets.append((k, rest[0], rest[1] if len(rest) > 1 else None))
+            self.modes.append(targets)
+        self.engines = [index.get(f'engines.{e.name}.thrust_n') for e in vehicle.engines]
+
+    def __call__(self, values: Sequence[float]) -> Any:
+        values = [float(v) for v in values]
+        modes = []
+        for mode, targets in zip(self.vehicle.modes, self.modes):
+            changes: dict = {}
+            for k, key, station in targets:
+                if station is None:
+                    changes[key] = values[k]
+                else:
+                    table = changes.setdefault(key, dict(getattr(mode, key)))
+                    table[station] = values[k]
+            modes.append(_set(mode, changes) if changes else mode)
+        engines = tuple(engine if k is None else _set(engine, {'thrust_n': values[k]})
+                        for engine, k in zip(self.vehicle.engines, self.engines))
+        return _set(self.vehicle, {'modes': tuple(modes), 'engines': engines, 'schedule': None})
 
 
 class ScheduleClock:
@@ -343,18 +398,27 @@ class ScheduleClock:
         self.offset_s = float(offset_s)
         self.t0 = float(t0)
         self._rows = (self.schedule.time_s - self.offset_s).tolist()
+        self._setter = _Setter(vehicle)
         self.next_time = math.inf
         self.values = None
 
     def interval(self, t: float) -> tuple[float, float]:
-        """Return (start, end) of the update interval holding t (:meth:`Schedule.bounds`)."""
+        """
+        Return (start, end) of the update interval holding t.
+
+        :meth:`Schedule.bounds` in plain floats (the same operations, so the same bits):
+        the grid interval, cut by the last row at or before t and the first after it.
+        """
         rows = self._rows
         if t < rows[0]:
             return -math.inf, rows[0]
         if t >= rows[-1]:
             return rows[-1], math.inf
-        start, end = (float(x[0]) for x in self.schedule.bounds(t, self.offset_s, self.t0))
-        return start, end
+        rate = self.schedule.update_rate_hz
+        k = math.floor((t - self.t0) * rate + 1e-9)
+        start, end = self.t0 + k / rate, self.t0 + (k + 1.0) / rate
+        r = bisect.bisect_right(rows, t)    # rows[r - 1] <= t < rows[r]
+        return max(start, rows[r - 1]), min(end, rows[r])
 
     def locate(self, t: float) -> Any:
         """Return the vehicle in force at t and set :attr:`next_time` (the next update)."""
@@ -366,8 +430,8 @@ class ScheduleClock:
         else:
             tau = 0.5 * (start + end)
         self.next_time = end
-        self.values = self.schedule.at(tau + self.offset_s)
-        return with_values(self.vehicle, self.values)
+        self.values = self.schedule.at_one(tau + self.offset_s)
+        return self._setter(self.values)
 
     def per_mode(self, values: np.ndarray, key: str, station: str | None = None
                  ) -> np.ndarray:

@@ -80,8 +80,12 @@ class ModalSystem:
         object.__setattr__(self, 'window', float(2.0 * math.pi / max(wd.max(), (
             lin_w * np.sqrt(1.0 - lin_z ** 2)).max())))
 
-        for linear in (False, True):
-            object.__setattr__(self, f'_modes_{linear}', self._mode_constants(linear))
+        plain = self._mode_constants(False)
+        object.__setattr__(self, '_modes_False', plain)
+        # without the linearized model the regime's constants are the structure's (the same
+        # arrays, made once: a schedule update builds a system 100 times a second)
+        object.__setattr__(self, '_modes_True', self._mode_constants(True)
+                           if self.linearized is not None else plain)
 
     def constants(self, linear: bool):
         """(omega, zeta) in force: the linearized ones inside the regime when linear."""

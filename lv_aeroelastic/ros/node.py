@@ -297,6 +297,7 @@ class Runtime(NodeInputs, NodeOutputs):
         self._joint_names = list(self.sim.vehicle.joint_names) if self.vehicle is not None \
             else [interface.JOINT_NAME]
         self._fairing_shape = list(self.sim.vehicle.fairing_shape)
+        self._shape_epoch = -1 if self.sim.vehicle.schedule else 0   # -1: take it at once
         self._packers: dict = {}
         imu_topics = {interface.imu_topic(name) for name in self.sim.imus}
         self._output_pubs = [pub for name, pub in self.pubs.items() if name not in imu_topics]

@@ -94,6 +94,9 @@ class NodeOutputs:
                 # modal force phi_i(x_f) F, F = F0 xi + b (the linearized model has no F0 xi)
                 total = ((0.0 if s.linear_active else v.force_n * values[1])
                          + s.buffet_force) / v.force_unit_n
+                if s.schedule_epoch != self._shape_epoch:   # the fairing's shape in force
+                    self._fairing_shape = s.system.phi.tolist()
+                    self._shape_epoch = s.schedule_epoch
                 joint = s.q.tolist() + s.qd.tolist() + [phi * total
                                                         for phi in self._fairing_shape]
             send(pub, name, self._packer('bending_mode')(now_ns, joint), now_ns, matched)
