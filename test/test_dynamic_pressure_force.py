@@ -107,3 +107,20 @@ def test_a_scale_change_keeps_q_and_q_dot_continuous():
     q = out.extra['q_bending_1']
     assert abs(q[2] - q[0]) < 1e-6 * abs(q[0]) + 1e-12
     assert out.force[0] != 0.0 and out.force[2] == pytest.approx(3 * out.force[0])
+
+
+def test_the_run_summary_says_the_scale_or_why_it_is_one(tmp_path):
+    """The summary of a run with qbar_ref gives the scale at the end, or that it stayed 1."""
+    from lv_aeroelastic.storage.run_stream import simulate_to_files
+    v = vehicle_from_mapping(scaled_vehicle(), 'scaled')
+    quiet = simulate_to_files(Simulation(make_parameters(), vehicle=v), 0.5, 100.0,
+                              csv=tmp_path / 'quiet.csv')
+    assert quiet['dynamic_pressure'] == \
+        'no altitude or dynamic pressure input yet: force scale 1'
+    run = simulate_to_files(Simulation(make_parameters(), vehicle=v), 0.5, 100.0,
+                            flight=flight([0.0, 0.2], dynamic_pressure_pa=[5000.0, 30000.0]),
+                            csv=tmp_path / 'scaled.csv')
+    assert run['dynamic_pressure'] == 'qbar 30000 Pa, force scale 1.5'
+    plain = simulate_to_files(Simulation(make_parameters(), vehicle=vehicle_from_mapping(
+        TWO_MODE, 'plain')), 0.5, 100.0, csv=tmp_path / 'plain.csv')
+    assert 'dynamic_pressure' not in plain   # no qbar_ref: the paper's form, nothing scaled

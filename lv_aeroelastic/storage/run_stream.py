@@ -99,6 +99,9 @@ def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, 
     if problems:
         raise RecordingError('; '.join(problems))
     result = summary.result(params)
+    if sim.vehicle.reference_dynamic_pressure_pa > 0.0:
+        # docs/model.md 11: the forces' scale at the end, or that it stayed 1 and why
+        result['dynamic_pressure'] = sim.dynamic_pressure.describe()
     for w in writers:
         result[{'CSV': 'csv', 'Parquet': 'parquet', 'bag': 'bag'}[w.kind]] = str(w.path)
     return result
