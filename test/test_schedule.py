@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 from lv_aeroelastic.core.params import make_parameters
-from lv_aeroelastic.core.schedule import NOT_IN_SWEEPS, schedule_from_mapping
+from lv_aeroelastic.core.schedule import schedule_from_mapping
 from lv_aeroelastic.core.simulation import Simulation
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import ParameterError
@@ -148,7 +148,9 @@ def test_carried_bytes_read_their_schedule_csv_beside_the_path_as_given(tmp_path
     assert re.fullmatch(r'cannot read schedule file \S*modes.csv: .*', str(err.value))
 
 
-def test_the_ascent_example_is_simulated_and_refused_by_sweeps(tmp_path):
+def test_the_ascent_example_is_simulated_and_swept(tmp_path):
+    import pyarrow.parquet as pq
+    from lv_aeroelastic.sweep.batch_vehicle import SCHEDULE_REASON
     path = config_dir() / 'vehicles' / 'ascent_example.yaml'
     vehicle = load_vehicle(path)
     f = vehicle.schedule.at([0.0, 72.0, 140.0])[:, 0]
@@ -160,13 +162,20 @@ def test_the_ascent_example_is_simulated_and_refused_by_sweeps(tmp_path):
     np.testing.assert_allclose(run.extra['frequency_bending_1_hz'],
                                np.interp(mid, [60.0, 72.0, 80.0], [2.928, 3.008, 3.119]),
                                rtol=1e-12)
+    # sweeps run it on the scalar path, saying why (the batch kernel has no schedule source)
     spec = tmp_path / 'sweep.yaml'
-    spec.write_text(f'base: {{vehicle: {path}}}\ncases: 2\n')
-    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', str(spec),
-                           '--out', str(tmp_path / 'out')], capture_output=True, text=True)
-    assert proc.returncode == 2, proc.stderr
-    assert NOT_IN_SWEEPS in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, \
-        proc.stderr
+    spec.write_text(f'base: {{vehicle: {path}, set: {{flight_time_offset_s: 50.0}}}}\n'
+                    'cases: 2\nafter_exit_s: 0.2\n'
+                    'flight: {mach_start: 0.84, mach_end: 0.97, acceleration_g: 3.0}\n')
+    out = tmp_path / 'out'
+    proc = subprocess.run([sys.executable, '-m', 'lv_aeroelastic', 'sweep', str(spec), '--out',
+                           str(out), '--workers', '1', '--no-plot', '--no-progress'],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert 'the batch kernel has no schedule source yet' in proc.stderr
+    rows = pq.read_table(out / 'cases.parquet').to_pylist()
+    assert {(r['status'], r['solver'], r['scalar_reason']) for r in rows} == {
+        ('ok', 'scalar', SCHEDULE_REASON)}
 
 
 def test_schedule_from_mapping_is_pure():

@@ -21,7 +21,6 @@ the offending key and row, so that the file reader can name the line.
 from __future__ import annotations
 
 import bisect
-import copy
 import dataclasses
 import math
 from typing import Any, Mapping, Sequence
@@ -39,7 +38,6 @@ UPDATE_RATE_RANGE = (0.1, 10000.0)
 RANGES = {'frequency_hz': (0.01, 500.0), 'damping_ratio': (1e-4, 0.99),
           'generalized_mass_kg': (1e-9, 1e12), 'shape': (-1e6, 1e6), 'slope': (-1e6, 1e6),
           'thrust_n': (0.0, 1e9)}
-NOT_IN_SWEEPS = 'sweeps do not run scheduled vehicles yet'
 
 
 class ScheduleError(ParameterError):
@@ -335,16 +333,17 @@ def with_values(vehicle: Any, values: Sequence[float]) -> Any:
 
 
 def _set(obj: Any, changes: dict) -> Any:
-    """Return a copy of the frozen dataclass ``obj`` with ``changes``, without re-validating.
+    """
+    Return a copy of the frozen dataclass ``obj`` with ``changes``, without re-validating.
 
     The schedule's values were checked against the ranges of the keys they set when it was
     read (and a value between two rows lies between two checked ones), so the copy skips
     ``dataclasses.replace``'s field walk and ``__post_init__``: a schedule update costs
     microseconds, not the hundreds a replace of every mode and the vehicle takes.
     """
-    out = copy.copy(obj)
-    for key, value in changes.items():
-        object.__setattr__(out, key, value)
+    out = object.__new__(type(obj))
+    out.__dict__.update(obj.__dict__)
+    out.__dict__.update(changes)
     return out
 
 
@@ -458,11 +457,3 @@ class ScheduleClock:
         start, end = self.schedule.bounds(times, self.offset_s, self.t0)
         tau = np.clip(0.5 * (start + end), self._rows[0], self._rows[-1])
         return self.schedule.at(tau + self.offset_s)
-
-
-def check_not_scheduled(vehicle: Any) -> None:
-    """Refuse a vehicle with a schedule where schedules are not run (sweeps; one line)."""
-    if getattr(vehicle, 'schedule', None) is not None:
-        raise ParameterError(f'{vehicle.source or "vehicle"}: {NOT_IN_SWEEPS} (simulate and '
-                             'the node run it; remove the schedule: section to sweep the '
-                             'constant modes)')

@@ -509,10 +509,13 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
 
     Paths: ``modes.0.frequency_hz``, ``modes.bending_1.damping_ratio``, ``flow.flow_lag_s``,
     ``modes.0.shape.fairing``, ``engines.main.thrust_n``, ``engines.main.actuator.frequency_hz``,
-    ``sensors.imu_fwd.gyro_noise_density``. Every path must name a value that exists: a key of
-    the mapping, or a key the file may leave at its default (a mode's ``initial_velocity``); a
-    station a mode does not have (``modes.0.shape.new_station``), an unknown key or a section
-    is refused, so that a dispersion never disperses nothing.
+    ``sensors.imu_fwd.gyro_noise_density``, ``schedule.update_rate_hz``. Every path must name a
+    value that exists: a key of the mapping, or a key the file may leave at its default (a
+    mode's ``initial_velocity``); a station a mode does not have (``modes.0.shape.new_station``),
+    an unknown key or a section is refused, so that a dispersion never disperses nothing. A
+    schedule column (``schedule.modes.bending_1.frequency_hz``: one value per row) is no single
+    value either: refused, pointing to a sweep's ``{scale: ...}`` (sweep/spec.py), and
+    ``schedule.time_s`` to the parameter ``flight_time_offset_s``.
     """
     import copy
     out = copy.deepcopy(dict(data))
@@ -538,6 +541,14 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
         known = sorted(set(node) | _defaulted_keys(parts))
         raise ParameterError(f'vehicle path {brief(path)}: unknown key {brief(key)} there; '
                              f'{did_you_mean(key, known)}known: {", ".join(map(str, known))}')
+    if isinstance(node.get(key), list) and parts[0] == 'schedule':
+        if parts == ['schedule', 'time_s']:
+            raise ParameterError(f"vehicle path {brief(path)}: the rows' flight times are no "
+                                 'value to set (shift the flight time with the parameter '
+                                 'flight_time_offset_s)')
+        raise ParameterError(f'vehicle path {brief(path)} is a schedule column (one value per '
+                             'row), not a value: a sweep scales it as a whole, '
+                             f'{path}: {{scale: <distribution>}}')
     if isinstance(node.get(key), (Mapping, list)):
         raise ParameterError(f'vehicle path {brief(path)} names a section, not a value')
     node[key] = value
@@ -545,21 +556,32 @@ def set_dotted(data: Mapping, path: str, value: Any) -> dict:
 
 
 #: the sections whose values a dotted path (a sweep dispersion, ``set_dotted``) may name
-VALUE_SECTIONS = ('flow', 'modes', 'sensors', 'engines')
+VALUE_SECTIONS = ('flow', 'modes', 'sensors', 'engines', 'schedule')
 
 
 def section_keys(parts: list[str]) -> Mapping[str, Any]:
     """
     Return the key table of the section a dotted path's last part is a key of ({}: none).
 
-    ``flow.<key>``, ``modes|sensors|engines.<i|name>.<key>`` and
-    ``engines.<i|name>.actuator.<key>``; a mode's ``shape``/``slope`` stations have no table.
+    ``flow.<key>``, ``modes|sensors|engines.<i|name>.<key>``,
+    ``engines.<i|name>.actuator.<key>`` and ``schedule.<key>`` (its one value,
+    ``update_rate_hz``); a mode's ``shape``/``slope`` stations and a schedule's columns have no
+    table.
     """
     from .engines import ACTUATOR_KEYS, ENGINE_KEYS
     if parts[0] == 'engines' and len(parts) == 4 and parts[2] == 'actuator':
         return ACTUATOR_KEYS
     return {('flow', 2): FLOW_KEYS, ('modes', 3): MODE_KEYS, ('sensors', 3): SENSOR_KEYS,
-            ('engines', 3): ENGINE_KEYS}.get((parts[0], len(parts)), {})
+            ('engines', 3): ENGINE_KEYS, ('schedule', 2): _schedule_keys()}.get(
+                (parts[0], len(parts)), {})
+
+
+def _schedule_keys() -> dict[str, Any]:
+    """Return the ``schedule:`` keys: ``update_rate_hz`` a value, the rest columns (None)."""
+    from .schedule import DEFAULT_UPDATE_RATE_HZ, UPDATE_RATE_RANGE
+    return {'time_s': None, 'modes': None, 'engines': None,
+            'update_rate_hz': _spec('update_rate_hz', float, DEFAULT_UPDATE_RATE_HZ, 'Hz',
+                                    *UPDATE_RATE_RANGE)}
 
 
 def _defaulted_keys(parts: list[str]) -> set[str]:

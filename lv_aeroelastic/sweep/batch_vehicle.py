@@ -17,7 +17,9 @@ kernel's values at the regime changes and its peaks: equal to the scalar path's 
 1e-12 (the sub-step values come from a recurrence; a compiled exp/cos may differ in the last
 bit).
 
-:func:`reason` says why a case cannot go this way (then it goes the scalar way).
+:func:`reason` says why a case cannot go this way (then it goes the scalar way): among
+others a vehicle with a ``schedule:`` (modal data and thrust over flight time, docs/model.md
+11), whose update events the kernel has no source for yet.
 """
 
 from __future__ import annotations
@@ -40,6 +42,10 @@ from ..core.timegrid import grid_index
 from ..core.vehicle import vehicle_from_parameters
 
 
+#: why a scheduled vehicle's case goes the scalar way (docs/sweeps.md, "The batch kernels")
+SCHEDULE_REASON = 'a schedule (the batch kernel has no schedule source yet)'
+
+
 def reason(case: dict) -> str | None:
     """Why the vehicle kernel does not run ``case`` (None: it does): what only scalar models."""
     p = case.get('params')
@@ -47,6 +53,8 @@ def reason(case: dict) -> str | None:
         return 'no params'
     if case.get('vehicle') is None and p.vehicle != '':
         return 'the vehicle parameter (a file the case does not carry)'
+    if getattr(case.get('vehicle'), 'schedule', None) is not None:
+        return SCHEDULE_REASON
     if p.model != 'nonlinear':
         return f'the {p.model} model'
     if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
@@ -233,4 +241,4 @@ def _answers(cases, prepared, out, times, entered, changes, n_sens) -> list[dict
     return batch.answer_dicts(cases, a, changes, columns)
 
 
-__all__ = ['reason', 'solve']
+__all__ = ['reason', 'SCHEDULE_REASON', 'solve']

@@ -89,6 +89,8 @@ def unit_of(name: str) -> str:
         return SPEC_BY_NAME[name].unit or '-'
     if name.startswith('flight.') and name[len('flight.'):] in FLIGHT_KEYS:
         return FLIGHT_KEYS[name[len('flight.'):]][3] or '-'
+    if name.startswith('schedule.') and name != 'schedule.update_rate_hz':
+        return '-'   # a schedule column's dispersion is its scale factor
     for suffix, unit in sorted(SUFFIX_UNITS, key=lambda x: -len(x[0])):
         if name.endswith(suffix):
             return unit

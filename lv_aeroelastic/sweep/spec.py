@@ -14,12 +14,14 @@ Keys::
     after_exit_s: 1.0            # simulated time after the regime exit
     dispersions:                 # a parameter, flight.<key>, or a vehicle path: flow.<key>,
                                  # modes|sensors|engines.<i|name>.<key>,
-                                 # engines.<i|name>.actuator.<key>, modes.<i|name>.shape.<station>
+                                 # engines.<i|name>.actuator.<key>, modes.<i|name>.shape.<station>,
+                                 # schedule.update_rate_hz
       frequency_hz: {uniform: [1.0, 3.0]}
       damping_ratio: {loguniform: [0.005, 0.03]}
       initial_displacement: {normal: [1.0, 0.2]}              # mean, sd
       flight.acceleration_g: {truncnormal: [1.0, 0.2, 0.6, 1.6]}   # mean, sd, low, high
       flow_lag_s: {grid: [0.005, 0.01, 0.02]}
+      schedule.modes.bending_1.frequency_hz: {scale: {normal: [1.0, 0.03]}}   # a whole column
     levels: {peak_over_limit_cycle: [0.5, 0.9, 1.0]}   # exceedance levels (summary.json)
     plot: fig10                  # optional: the Fig. 10 figure in sweep.png
     chunk_size: 1000             # optional: cases per task
@@ -37,6 +39,17 @@ seed sequence unless the spec pins it (``base.set``) or disperses it.
 A drawn value is validated as a parameter (:func:`~lv_aeroelastic.core.params.make_parameters`)
 or a flight value; a refused value makes that case's status the error, it never stops the
 sweep. A bad spec (unknown key, bad distribution) raises :class:`ParameterError` naming it.
+
+A vehicle's ``schedule:`` (docs/model.md 11) is swept too: a column of it,
+``schedule.modes.<mode>.<frequency_hz|damping_ratio|generalized_mass_kg>``,
+``schedule.modes.<mode>.<shape|slope>.<station>`` or ``schedule.engines.<engine>.thrust_n``,
+is dispersed as a whole by ``{scale: <distribution>}``: the case's factor (its drawn or grid
+value, the column of cases.parquet) multiplies every row's value, and the vehicle built from
+them checks them against the schedule's ranges (a non-positive frequency fails that case).
+``scale`` takes nothing else (a single value takes its distribution directly). The parameter
+``flight_time_offset_s`` moves the case along the schedule (flight time = t + it). A
+``schedule: {file: CSV}`` is read in first: by the vehicle file's reader for ``base.vehicle``,
+beside the spec for ``base.vehicle_data``, so the resolved spec carries it inline.
 """
 
 from __future__ import annotations
@@ -48,6 +61,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .schedule_scale import check_schedule_column, SCALE, scale_column, schedule_columns
 from ..core.case import check_after_exit, FLIGHT_KEYS, flight_spec
 from ..core.params import check_keys, make_parameters, parse_assignments, SPEC_BY_NAME
 from ..core.vehicle import VALUE_SECTIONS
@@ -90,6 +104,8 @@ class Dispersion:
 
     ``target`` is ``param`` (a parameter of core/params SPECS), ``flight`` (a flight key) or
     ``vehicle`` (a dotted path of the vehicle mapping); ``key`` the name within the target.
+    With ``scale`` the value is a factor on the schedule column ``key`` names (every row's
+    value times it; ``kind`` and ``args`` are the factor's distribution).
     """
 
     name: str
@@ -97,6 +113,13 @@ class Dispersion:
     args: tuple
     target: str
     key: str
+    scale: bool = False
+
+    @property
+    def body(self) -> dict:
+        """Return the spec's form of it: ``{kind: [args]}``, or ``{scale: {kind: [args]}}``."""
+        body = {self.kind: list(self.args)}
+        return {SCALE: body} if self.scale else body
 
     @property
     def random(self) -> bool:
@@ -182,19 +205,31 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
         raise ParameterError(f'dispersions: key {brief(name)} must be a name')
     if not isinstance(body, Mapping) or len(body) != 1:
         raise ParameterError(f'dispersions.{name}: expected one of {{{", ".join(DISTRIBUTIONS)}: '
-                             f'[...]}}, got {brief(body)}')
+                             f'[...]}} (or {{scale: {{...}}}} for a schedule column), '
+                             f'got {brief(body)}')
     (kind, args), = body.items()
-    where = f'dispersions.{name}.{kind}'
+    scale = kind == SCALE
+    prefix = f'dispersions.{name}'
+    if scale:   # {scale: {uniform: [...]}}: the factor's distribution inside
+        prefix = f'{prefix}.{SCALE}'
+        if not isinstance(args, Mapping) or len(args) != 1:
+            raise ParameterError(f"{prefix}: expected the factor's distribution, one of "
+                                 f'{{{", ".join(DISTRIBUTIONS)}: [...]}}, got {brief(args)}')
+        (kind, args), = args.items()
+    where = f'{prefix}.{kind}'
     if kind not in DISTRIBUTIONS:
-        raise ParameterError(f'dispersions.{name}: unknown distribution {brief(kind)}; '
-                             f'{did_you_mean(kind, DISTRIBUTIONS)}known: '
-                             f'{", ".join(DISTRIBUTIONS)}')
+        known = tuple(DISTRIBUTIONS) + (() if scale else (SCALE,))
+        raise ParameterError(f'{prefix}: unknown distribution {brief(kind)}; '
+                             f'{did_you_mean(kind, known)}known: {", ".join(known)}')
     if kind == 'grid':
         if not isinstance(args, (list, tuple)) or not args:
             raise ParameterError(f'{where}: expected a non-empty list of values, '
                                  f'got {brief(args)}')
         values = tuple(args)
-        _check_grid(where, name, values, vehicle_data)
+        if scale:
+            _numbers(where, list(values), len(values))   # factors: finite numbers
+        else:
+            _check_grid(where, name, values, vehicle_data)
     else:
         values = tuple(_numbers(where, args, DISTRIBUTIONS[kind]))
         if kind in ('uniform', 'loguniform') and not values[0] <= values[1]:
@@ -205,6 +240,9 @@ def _dispersion(name: Any, body: Any, vehicle_data: Mapping | None) -> Dispersio
             raise ParameterError(f'{where}: sd must not be negative, got {values[1]:g}')
         if kind == 'truncnormal' and not (values[1] > 0.0 and values[2] < values[3]):
             raise ParameterError(f'{where}: needs sd > 0 and low < high, got {list(values)}')
+    if scale:
+        check_schedule_column(name, vehicle_data)
+        return Dispersion(name, kind, values, 'vehicle', name, scale=True)
     target, key = _target(name, vehicle_data)
     if kind != 'grid' and target == 'param' and SPEC_BY_NAME[key].value_type not in (float, int):
         raise ParameterError(f'dispersions.{name}: {kind} draws numbers; {key} takes '
@@ -263,7 +301,8 @@ def _target(name: str, vehicle_data: Mapping | None) -> tuple[str, str]:
     raise ParameterError(f'{brief(name)} is not a parameter; {did_you_mean(name, known)}known: '
                          f'{", ".join(SPEC_BY_NAME)}, a flight.<key> or a vehicle path '
                          '(modes|sensors|engines.<i|name>.<key>, '
-                         'engines.<i|name>.actuator.<key>, flow.<key>)')
+                         'engines.<i|name>.actuator.<key>, flow.<key>, schedule.<column> '
+                         'with {scale: ...})')
 
 
 def _vehicle_api():
@@ -299,6 +338,11 @@ def _check_vehicle_path(vehicle_data: Mapping, path: str) -> None:
     """
     set_dotted, vehicle_from_mapping = _vehicle_api()
     node = _vehicle_node(vehicle_data, path)
+    if isinstance(node, list) and path.startswith('schedule.'):
+        try:   # a schedule column: set_dotted says it is scaled as a whole
+            set_dotted(vehicle_data, path, None)
+        except ParameterError as err:
+            raise ParameterError(f'dispersion {brief(path)}: {err}') from None
     if isinstance(node, (Mapping, list)):
         raise ParameterError(f'dispersion {brief(path)}: names a section, not a value')
     probe = node if node is not None else _vehicle_default(path)
@@ -375,6 +419,7 @@ class SweepSpec:
         if not isinstance(dispersions, Mapping):
             raise ParameterError(f'dispersions: expected a mapping, got {brief(dispersions)}')
         self.dispersions = [_dispersion(k, v, self.vehicle_data) for k, v in dispersions.items()]
+        self.warnings += self._schedule_warnings()
         self.grids = [d for d in self.dispersions if not d.random]
         self.levels = self._levels(data.get('levels'))
         self.plot = data.get('plot', 'histograms')
@@ -448,17 +493,12 @@ class SweepSpec:
             self.origin['params'] = str(path)
             values.update(load_params_file(path))
         values.update(base.get('parameters') or {})
-        self.vehicle_data = base.get('vehicle_data')
-        if base.get('vehicle'):
+        self.vehicle_data = self._inline_schedule(base.get('vehicle_data'), base_dir)
+        if base.get('vehicle'):   # (its schedule: {file: CSV} is read in by the file's reader)
             from ..storage.config import load_vehicle_mapping
             path = self._find(str(base['vehicle']), base_dir)
             self.origin['vehicle'] = str(path)
             self.vehicle_data = load_vehicle_mapping(path)
-        if self.vehicle_data is not None:
-            _, vehicle_from_mapping = _vehicle_api()
-            from ..core.schedule import check_not_scheduled
-            check_not_scheduled(vehicle_from_mapping(self.vehicle_data,
-                                                     self.origin.get('vehicle', 'vehicle')))
         overrides = base.get('set') or {}
         if isinstance(overrides, list):
             overrides = parse_assignments([str(x) for x in overrides])
@@ -481,6 +521,68 @@ class SweepSpec:
             _, vehicle_from_mapping = _vehicle_api()
             self.vehicle = vehicle_from_mapping(self.vehicle_data,
                                                 self.origin.get('vehicle', 'vehicle'))
+
+    def _inline_schedule(self, vehicle_data: Any, base_dir: Path) -> Any:
+        """
+        Return ``base.vehicle_data`` with a ``schedule: {file: CSV}`` read in (beside the spec).
+
+        The inline form is what every case's vehicle, a scale dispersion and the resolved spec
+        take; a relative CSV path is taken beside the spec, as ``base.vehicle``'s beside its file.
+        """
+        from ..storage.schedule_file import resolve, table_path
+        if not isinstance(vehicle_data, Mapping):
+            return vehicle_data
+        anchor = base_dir / 'base.vehicle_data'   # stands for a vehicle file beside the spec
+        path = table_path(dict(vehicle_data), anchor)
+        if path is None:
+            return vehicle_data
+        if not path.is_file():
+            raise ParameterError(f'base.vehicle_data: schedule: cannot find the schedule file '
+                                 f'{brief(str(path))} (a relative file is beside the spec, in '
+                                 f'{base_dir})')
+        self.inputs.append(str(path.resolve()))
+        self.origin['schedule'] = str(path.resolve())
+        return resolve(dict(vehicle_data), anchor)
+
+    def _schedule_warnings(self) -> list[str]:
+        """
+        Lines on a scheduled spec: its cases run the scalar way; a dispersion the schedule voids.
+
+        A dispersed constant that the schedule sets over the whole flight (``modes.bending_1.
+        frequency_hz`` with the column ``schedule.modes.bending_1.frequency_hz``) is not the
+        value in force (the constant sets only the nominal vehicle: y_s, and the dominant
+        mode's limit cycle and envelope answers); a dispersed ``flight_time_offset_s``
+        without a schedule changes nothing.
+        """
+        source = self.origin.get('vehicle', 'base.vehicle_data')
+        columns = schedule_columns(self.vehicle_data)
+        lines = []
+        if self.vehicle is not None and self.vehicle.schedule is not None:
+            lines.append(f'{source}: the vehicle has a schedule: every case runs on the scalar '
+                         'path (the batch kernel has no schedule source yet)')
+        elif any(d.target == 'param' and d.key == 'flight_time_offset_s'
+                 for d in self.dispersions):
+            lines.append('dispersions.flight_time_offset_s: the vehicle has no schedule, so the '
+                         'flight time changes nothing')
+        for d in self.dispersions:
+            column = self._scheduled_as(d) if columns and not d.scale else None
+            if column in columns:
+                lines.append(f'dispersions.{d.name}: the schedule sets this value over the '
+                             f'whole flight ({column}): the drawn constant is not the value in '
+                             'force (it sets only the nominal vehicle: y_s, the limit cycle); '
+                             f'disperse the column with {column}: {{scale: <distribution>}}')
+        return lines
+
+    def _scheduled_as(self, d: Dispersion) -> str | None:
+        """Return the schedule column a vehicle dispersion's constant would be, else None."""
+        parts = d.key.split('.')
+        if d.target != 'vehicle' or parts[0] not in ('modes', 'engines') or len(parts) < 3:
+            return None
+        items = self.vehicle_data.get(parts[0]) or []
+        item = items[int(parts[1])] if parts[1].isdigit() and int(parts[1]) < len(items) \
+            else None
+        name = item.get('name') if isinstance(item, Mapping) else parts[1]
+        return '.'.join(['schedule', parts[0], str(name)] + parts[2:])
 
     def _levels(self, levels: Any) -> dict[str, list[float]]:
         """Exceedance levels of any answer, a vehicle's per-sensor peak rates included."""
@@ -521,7 +623,7 @@ class SweepSpec:
             base['from'] = origin
         data = {'cases': self.cases, 'seed': self.seed, 'base': base, 'flight': self.flight,
                 'after_exit_s': self.after_exit_s,
-                'dispersions': {d.name: {d.kind: list(d.args)} for d in self.dispersions},
+                'dispersions': {d.name: d.body for d in self.dispersions},
                 'levels': self.levels, 'plot': self.plot}
         if self.chunk_size is not None:
             data['chunk_size'] = self.chunk_size
@@ -572,6 +674,8 @@ class SweepSpec:
                 overrides[d.key] = value
             elif d.target == 'flight':
                 flight[d.key] = value
+            elif d.scale:   # every row of the schedule column times the factor
+                vehicle_data = scale_column(vehicle_data, d.key, value)
             else:
                 set_dotted, _ = _vehicle_api()
                 vehicle_data = set_dotted(vehicle_data, d.key, value)
