@@ -61,8 +61,10 @@ ascent: $(COMMAND)
 
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
 # one, with its module fixtures). Each worker holds a DDS domain of its own (test/conftest.py).
-# 2 on 2 shared cores (3 and 4 were slower there); an idle or larger machine may take more.
-TEST_WORKERS ?= 2
+# 3 on 2 cores: the node tests wait on wall time (real-time flights, floods' windows, DDS
+# discovery), so a third process takes the CPU the other two leave (measured on 2 cores:
+# 455 s against 536 s with 2 workers); a larger machine may take more.
+TEST_WORKERS ?= 3
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
 # The suite starts at once and the kernels compile into numba's cache beside it: the tests

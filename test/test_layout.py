@@ -62,7 +62,9 @@ def vehicle_bag(tmp_path_factory):
             mode[key] = with_loads[key]
         mode['shape'].update({s: with_loads['shape'][s] for s in with_loads['moment']})
     vehicle.write_text(yaml.safe_dump(data))
-    run_cli('simulate', '--vehicle', str(vehicle), '--duration', '2', '--rate', '200',
+    # through the ascent's first seconds: its altitude (the layout's flight panel)
+    run_cli('simulate', '--vehicle', str(vehicle), '--flight',
+            str(CONFIG / 'flights' / 'ascent.csv'), '--duration', '2', '--rate', '200',
             '--out', str(folder))
     with open(next(folder.glob('*.mcap')), 'rb') as stream:
         summary = make_reader(stream).get_summary()

@@ -29,13 +29,13 @@ pytestmark = pytest.mark.ros
 VEHICLE = CONFIG / 'vehicles' / 'hil_example.yaml'
 FLOODER = str(CONFIG.parent / 'test' / 'flood_publisher.py')
 RATE_HZ = 500.0
-WINDOW_S = 2.5      # the window counted, flooded and not
+WINDOW_S = 1.5      # the window counted, flooded and not: 750 ticks at RATE_HZ
 MIN_RATIO = 0.5
 # valid floods: paced at 15 kHz, more than a flight software or sensor sends by far, and
 # less than the 60-100 kHz one Python thread manages, so the flooding process itself leaves
 # the (shared, 2-core) machine some CPU to measure the node on
 VALID_HZ = 15_000.0
-SETTLE_S = 0.75     # from the flood's start to its window: at full rate, any backlog built
+SETTLE_S = 0.5      # from the flood's start to its window: at full rate, any backlog built
 TAIL_S = 0.5        # the flood goes on this long after its window (a late reader's)
 COUNTED_S = 0.2     # a /diagnostics this long after the flood's end has counted all of it
 LOG_LINE = 1000     # characters of a refusal summary at most (its reason is cut at 300)

@@ -294,6 +294,9 @@ class Lockstep:
             self._apply_changes(t_ns)
         duration = self.rt.params.duration_s
         if duration > 0.0 and t_ns * 1e-9 >= duration:
+            # a publisher matched since the last watch (a short run outpaces the watch's
+            # timer) is still said before the summary
+            self._check_publishers()
             placed = ', '.join(f'{k} {v}' for k, v in self.counters.items()
                                if k.startswith('commands_') and v)
             wall = self.wall_s()
