@@ -854,6 +854,18 @@ def without_buffet(params_file: Path, target: Path) -> Path:
     return target
 
 
+def alternate(section: str, cases: dict, args, listener, env) -> dict:
+    """Measure each case's command in turn, ``args.repeats`` rounds (the machine is shared)."""
+    runs = {name: [] for name in cases}
+    for repeat in range(args.repeats):
+        for name, cmd in cases.items():
+            print(f'[bench] {section} {name} ({args.seconds:g} s, {repeat + 1}/'
+                  f'{args.repeats}) ...', flush=True)
+            runs[name].append(measure(cmd, listener, args.seconds, env))
+            print(json.dumps(runs[name][-1]), flush=True)
+    return runs
+
+
 def bench_vehicle_node(args, listener) -> dict:
     """
     CPU of the 1 kHz node with a vehicle, and what buffet costs it.
@@ -880,13 +892,7 @@ def bench_vehicle_node(args, listener) -> dict:
         cases = {'bare_vehicle': bare,
                  'node_vehicle': node + ['-p', f'vehicle:={VEHICLE_FILE}'],
                  'node_buffet_off': buffet_off, 'node_buffet_on': buffet_on}
-        runs = {name: [] for name in cases}
-        for repeat in range(args.repeats):
-            for name, cmd in cases.items():
-                print(f'[bench] vehicle {name} ({args.seconds:g} s, {repeat + 1}/'
-                      f'{args.repeats}) ...', flush=True)
-                runs[name].append(measure(cmd, listener, args.seconds, env))
-                print(json.dumps(runs[name][-1]), flush=True)
+        runs = alternate('vehicle', cases, args, listener, env)
     result = {}
     for name, samples in runs.items():
         cpu = [s['cpu_share_of_one_core'] for s in samples]
@@ -924,13 +930,7 @@ def bench_schedule(args, listener) -> dict:
         plain.write_text(yaml.safe_dump(data))
         cases = {'scheduled': node + ['-p', f'vehicle:={ASCENT_FILE}'],
                  'unscheduled': node + ['-p', f'vehicle:={plain}']}
-        runs = {name: [] for name in cases}
-        for repeat in range(args.repeats):
-            for name, cmd in cases.items():
-                print(f'[bench] schedule {name} ({args.seconds:g} s, {repeat + 1}/'
-                      f'{args.repeats}) ...', flush=True)
-                runs[name].append(measure(cmd, listener, args.seconds, env))
-                print(json.dumps(runs[name][-1]), flush=True)
+        runs = alternate('schedule', cases, args, listener, env)
     result = {name: {'cpu_share_of_one_core': round(float(np.median(
         [s['cpu_share_of_one_core'] for s in samples])), 3),
         'cpu_runs': [s['cpu_share_of_one_core'] for s in samples]}
