@@ -67,11 +67,13 @@ ascent: $(COMMAND)
 TEST_WORKERS ?= 3
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
-# The suite starts at once and the kernels compile into numba's cache beside it: the tests
-# that need them (the sweeps', the core's batch tests) run minutes later, after the linters
-# and the nodes, whose order test/suite_layers.py sets.
+# The engines' kernels compile first (9 s cold): every node of an engine vehicle loads them,
+# and the nodes' tests start at once. Then the suite starts and the sweeps' kernels compile
+# into numba's cache beside it: the tests that need them (the sweeps', the core's batch
+# tests) run minutes later, after the linters and the nodes (test/suite_layers.py's order).
 test: $(EDITABLE)
-	$(PY) -m lv_aeroelastic.sweep.warm > $(VENV)/warm.log 2>&1 & warm=$$!; \
+	$(PY) -m lv_aeroelastic.sweep.warm engine
+	$(PY) -m lv_aeroelastic.sweep.warm sweeps > $(VENV)/warm.log 2>&1 & warm=$$!; \
 	$(PYTEST) test; status=$$?; \
 	wait $$warm || { echo 'make test: compiling the kernels failed:'; cat $(VENV)/warm.log; }; \
 	exit $$status

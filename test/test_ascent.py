@@ -27,7 +27,7 @@ import ascent  # noqa: E402, I100  (tools/ascent.py: make ascent's own functions
 
 pytestmark = pytest.mark.ros
 LAYER = 'ros'   # its nodes start in tools/hil.py, where test/suite_layers.py does not look
-DURATION = 9.0
+DURATION = 7.0
 FIT_FROM = 2.0      # s: after the start-up transient of the actuator and the notch
 
 

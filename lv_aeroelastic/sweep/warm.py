@@ -16,17 +16,41 @@ from ..resources import config_dir
 SPECS = ('paper_20000.yaml', 'vehicle_buffet_1000.yaml', 'vehicle_engine_1000.yaml')
 
 
-def main() -> int:
-    """Warm the cache; return 0 (a kernel that cannot compile is the first run's to report)."""
-    from .engine import warm_kernels
-    from .spec import SweepSpec
+def warm_engine() -> None:
+    """Compile the engines' scalar kernels: every node of an engine vehicle loads them."""
     from ..core import engine_kernel
     from ..core.kernel_cache import compile_notice
-    for name in SPECS:
-        warm_kernels(SweepSpec.from_file(config_dir() / 'sweeps' / name), 'auto')
     with compile_notice('engine', 'warm'):
         engine_kernel.warm_up()
-    print("numba's cache holds every kernel", file=sys.stderr)
+
+
+def warm_sweeps() -> None:
+    """Compile the sweeps' batch kernels, through one case of each example sweep."""
+    from .engine import warm_kernels
+    from .spec import SweepSpec
+    for name in SPECS:
+        warm_kernels(SweepSpec.from_file(config_dir() / 'sweeps' / name), 'auto')
+
+
+def main(argv=None) -> int:
+    """
+    Warm the cache (``engine``, ``sweeps`` or, by default, both); return 0.
+
+    A kernel that cannot compile is the first run's to report. The engines' kernels come
+    first: a node with an engine vehicle starts with them (a cold one compiles for 9 s in
+    every such process until the cache holds them).
+    """
+    which = (argv if argv is not None else sys.argv[1:]) or ['engine', 'sweeps']
+    unknown = sorted(set(which) - {'engine', 'sweeps'})
+    if unknown:
+        print(f'warm: unknown {", ".join(unknown)} (engine, sweeps)', file=sys.stderr)
+        return 2
+    if 'engine' in which:
+        warm_engine()
+    if 'sweeps' in which:
+        warm_sweeps()
+    print("numba's cache holds " + ('every kernel' if len(set(which)) == 2 else
+                                    f'the {which[0]} kernels'), file=sys.stderr)
     return 0
 
 
