@@ -27,9 +27,18 @@ export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
 all: test
 
+# The numba kernels compile while pip fetches the rest (the fetching is the network's, the
+# compiling a core's): first the five packages the kernels import, pinned as the file pins them.
+KERNEL_PACKAGES := $(shell grep -E '^(numpy|numba|PyYAML|scipy|pyarrow)==' requirements.txt)
+PIP := $(VENV)/bin/pip install --disable-pip-version-check -q
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements.txt
+	$(PIP) $(KERNEL_PACKAGES)
+	$(PY) -m lv_aeroelastic.sweep.warm > $(VENV)/warm.log 2>&1 & warm=$$!; \
+	$(PIP) -r requirements.txt; status=$$?; \
+	wait $$warm || { echo 'compiling the kernels failed (the first run will):'; \
+	                 cat $(VENV)/warm.log; }; \
+	exit $$status
 	touch $(VENV)/COLCON_IGNORE $@
 
 # The offline tool as a command: an editable install of this checkout (PEP 660), whose console
