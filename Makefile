@@ -29,10 +29,8 @@ all: test
 
 # The numba kernels compile while pip fetches the rest (the fetching is the network's, the
 # compiling a core's): first the five packages the kernels import, pinned as the file pins them.
-# --no-compile: Python writes the .pyc of what is imported when it is (of thousands of modules
-# installed, the suite imports a few hundred).
 KERNEL_PACKAGES := $(shell grep -E '^(numpy|numba|PyYAML|scipy|pyarrow)==' requirements.txt)
-PIP := $(VENV)/bin/pip install --disable-pip-version-check -q --no-compile
+PIP := $(VENV)/bin/pip install --disable-pip-version-check -q
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) $(KERNEL_PACKAGES)
