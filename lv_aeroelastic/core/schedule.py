@@ -69,9 +69,7 @@ class Schedule:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Return (row times (R,), values (R, C)) with C in :attr:`names` order."""
-        values = np.column_stack([self.columns[n] for n in self.names]) if self.columns else \
-            np.empty((self.time_s.size, 0))
-        return self.time_s, values
+        return self.time_s, self._values.copy()
 
     def at_one(self, tau: float) -> np.ndarray:
         """
