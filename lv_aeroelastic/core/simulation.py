@@ -731,11 +731,16 @@ class Simulation:
         return self._assemble(out_times, data, tags, list(self.solver.toggles[n_changes:]),
                               imu_parts)
 
-    def _bending(self, model: ImuModel, times, qdot, qddot):
-        """Return an IMU's bending signals at ``times`` (scheduled: the shapes at each)."""
+    def _bending(self, model: ImuModel, times, qdot, qddot, values=None):
+        """
+        Return an IMU's bending signals at ``times`` (scheduled: the shapes at each).
+
+        ``values``: the schedule's values at ``times`` where the caller has them already.
+        """
         if self._clock is None:
             return model.bending(qdot, qddot)
-        values = self._clock.values_at(times)
+        if values is None:
+            values = self._clock.values_at(times)
         name = model.sensor.name
         return model.bending(qdot, qddot, (self._clock.per_mode(values, 'slope', name),
                                            self._clock.per_mode(values, 'shape', name)))
@@ -748,13 +753,16 @@ class Simulation:
         rows = tags == 0
         pick = {key: value[rows] for key, value in data.items()}
         extra = {}
+        # the schedule's values at the rows: the IMUs' shapes, the modal forces, the frequencies
+        scheduled = self._clock.values_at(out_times) if self._clock is not None else None
         if not v.normalized:
             extra[VEHICLE_COLUMNS[0]] = pick['fairing_deflection']
             for i, mode in enumerate(v.modes):
                 for pattern, key in zip(MODE_COLUMNS, ('q', 'qdot')):
                     extra[pattern.format(mode.name)] = pick[key][:, i]
             for name, model in self.imus.items():
-                signals = self._bending(model, out_times, pick['qdot'], pick['qddot'])
+                signals = self._bending(model, out_times, pick['qdot'], pick['qddot'],
+                                        scheduled)
                 for pattern, values in zip(SENSOR_COLUMNS, signals):
                     extra[pattern.format(name)] = values
             for k, engine in enumerate(v.engines):
@@ -772,11 +780,10 @@ class Simulation:
         if self._clock is None:
             effort = np.outer(total, np.array(v.fairing_shape)) / v.force_unit_n
         else:
-            values = self._clock.values_at(out_times)
             effort = total[:, None] * self._clock.per_mode(
-                values, 'shape', v.fairing_station) / v.force_unit_n
+                scheduled, 'shape', v.fairing_station) / v.force_unit_n
             scale = self.params.fault_frequency_scale
-            for mode, column in zip(v.modes, self._clock.per_mode(values, 'frequency_hz').T):
+            for mode, column in zip(v.modes, self._clock.per_mode(scheduled, 'frequency_hz').T):
                 extra[FREQUENCY_COLUMN.format(mode.name)] = column * scale
         if 'engine_force' in pick:
             effort = effort + pick['engine_force'] / v.force_unit_n
