@@ -70,10 +70,9 @@ ascent: $(COMMAND)
 
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
 # one, with its module fixtures). Each worker holds a DDS domain of its own (test/conftest.py).
-# 3 on 2 cores: the node tests wait on wall time (real-time flights, floods' windows, DDS
-# discovery), so a third process takes the CPU the other two leave (measured on 2 cores:
-# 455 s against 536 s with 2 workers); a larger machine may take more.
-TEST_WORKERS ?= 3
+# 2 on 2 cores. 3 was faster (455 s against 536 s warm) but loads the machine past what the
+# tests that compare a node's rate flooded and not allow: two of five fresh runs failed one.
+TEST_WORKERS ?= 2
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
 # The engines' kernels compile first (9 s cold): every node of an engine vehicle loads them,
