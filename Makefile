@@ -27,27 +27,29 @@ export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 
 all: test
 
-# The numba kernels compile while pip fetches the rest (the fetching is the network's, the
-# compiling a core's): first the five packages the kernels import, pinned as the file pins them.
+# uv installs the pinned requirements from PyPI, as pip would, in a third of pip's time on a
+# fresh machine (it fetches in parallel). The numba kernels compile while the rest is fetched:
+# first the five packages the kernels import, pinned as requirements.txt pins them.
+UV_VERSION := 0.13.8
 KERNEL_PACKAGES := $(shell grep -E '^(numpy|numba|PyYAML|scipy|pyarrow)==' requirements.txt)
-PIP := $(VENV)/bin/pip install --disable-pip-version-check -q
+INSTALL := $(VENV)/bin/uv pip install -q --python $(PY)
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) $(KERNEL_PACKAGES)
+	$(VENV)/bin/pip install --disable-pip-version-check -q uv==$(UV_VERSION)
+	$(INSTALL) --compile-bytecode $(KERNEL_PACKAGES)
 	$(PY) -m lv_aeroelastic.sweep.warm > $(VENV)/warm.log 2>&1 & warm=$$!; \
-	$(PIP) -r requirements.txt; status=$$?; \
+	$(INSTALL) --compile-bytecode -r requirements.txt; status=$$?; \
 	wait $$warm || { echo 'compiling the kernels failed (the first run will):'; \
 	                 cat $(VENV)/warm.log; }; \
 	exit $$status
 	touch $(VENV)/COLCON_IGNORE $@
 
 # The offline tool as a command: an editable install of this checkout (PEP 660), whose console
-# scripts pip writes to $(VENV)/bin. --use-pep517 because pip's legacy path (`setup.py develop`,
-# taken when the `wheel` package is present) would follow setup.cfg's [develop] script_dir,
-# which is colcon's layout (lib/lv_aeroelastic, for `ros2 run`) and must stay as it is.
+# scripts land in $(VENV)/bin (setup.cfg's [develop] script_dir is colcon's layout, for
+# `ros2 run`, and only pip's legacy `setup.py develop` would follow it).
 # Then every numba kernel is compiled into its disk cache once, so no first run waits for it.
 $(EDITABLE): $(STAMP)
-	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --use-pep517 -e .
+	$(INSTALL) --no-deps -e .
 	touch $@
 
 $(COMMAND): $(EDITABLE)

@@ -210,10 +210,23 @@ def test_a_managed_lockstep_node_goes_on_after_every_transition(reference, tmp_p
 
 
 def test_two_flight_softwares_give_the_bits_of_one_and_a_warning(reference, tmp_path):
-    """Each frame takes the first answer stamped in it; the second's are stale, counted."""
+    """
+    Each frame takes the first answer stamped in it; the second's are stale, counted.
+
+    Both flight softwares are in the graph before the node starts (the second one's python
+    may start a second later on a loaded machine, after a 4 s run at 3.5x real time is over).
+    """
     bag = tmp_path / 'bag'
     first, second = fsw(), fsw()
     try:
+        graph = Listener('graph_watch')
+        try:
+            deadline = time.monotonic() + 60
+            while graph.node.count_publishers('gimbal_command') < 2:
+                assert time.monotonic() < deadline, 'the flight softwares never came up'
+                time.sleep(0.05)
+        finally:
+            graph.close()
         out = run_to_end(start(NODE, *node_args(bag)))
     finally:
         stop(first)

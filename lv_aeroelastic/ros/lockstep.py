@@ -86,6 +86,7 @@ class Lockstep:
         self._offers = 0           # timeouts of the current frame (each offered it again)
         self._logged = 0.0         # wall time of the current frame's last timeout line
         self._ready_since: float | None = None
+        self._ready_count = 0
         self._waiting_for: str | None = None   # what frame 0 waits for, as last said
         self._waiting_diag = 0.0
         self._publishers: int | None = None    # matched gimbal_command publishers, as said
@@ -192,8 +193,11 @@ class Lockstep:
                 self.rt.publish_diagnostics(0, warning=f'lockstep: waiting for {missing} '
                                             'before frame 0', record=False)
             return
-        if self._ready_since is None:
-            self._ready_since = now
+        # a publisher matched meanwhile (a second flight software) settles again, so frame 0
+        # does not start with one of two and leave the other's warning to the end
+        count = self.rt.command_sub.get_publisher_count()
+        if self._ready_since is None or count != self._ready_count:
+            self._ready_since, self._ready_count = now, count
         if now - self._ready_since >= SETTLE_S:
             self._begin()
 
