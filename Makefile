@@ -28,8 +28,10 @@ export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 all: test
 
 # uv installs the pinned requirements from PyPI, as pip would, in a third of pip's time on a
-# fresh machine (it fetches in parallel). The numba kernels compile while the rest is fetched:
-# first the five packages the kernels import, pinned as requirements.txt pins them.
+# fresh machine (it fetches in parallel). The engines' numba kernels (9 s cold) compile while
+# the rest is fetched: first the five packages they import, pinned as requirements.txt pins
+# them. The sweeps' (a minute cold) would outlast the fetching; `make test` compiles them
+# beside the suite, `make venv` after the install.
 UV_VERSION := 0.13.8
 KERNEL_PACKAGES := $(shell grep -E '^(numpy|numba|PyYAML|scipy|pyarrow)==' requirements.txt)
 INSTALL := $(VENV)/bin/uv pip install -q --python $(PY)
@@ -37,7 +39,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q uv==$(UV_VERSION)
 	$(INSTALL) --compile-bytecode $(KERNEL_PACKAGES)
-	$(PY) -m lv_aeroelastic.sweep.warm > $(VENV)/warm.log 2>&1 & warm=$$!; \
+	$(PY) -m lv_aeroelastic.sweep.warm engine > $(VENV)/warm.log 2>&1 & warm=$$!; \
 	$(INSTALL) --compile-bytecode -r requirements.txt; status=$$?; \
 	wait $$warm || { echo 'compiling the kernels failed (the first run will):'; \
 	                 cat $(VENV)/warm.log; }; \
@@ -77,8 +79,9 @@ ascent: $(COMMAND)
 TEST_WORKERS ?= 2
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
-# The engines' kernels compile first (9 s cold): every node of an engine vehicle loads them,
-# and the nodes' tests start at once. Then the suite starts and the sweeps' kernels compile
+# The engines' kernels are compiled first (during the install): every node of an engine
+# vehicle loads them, and the nodes' tests start at once. Then the suite starts and the
+# sweeps' kernels compile
 # into numba's cache beside it: the tests that need them (the sweeps', the core's batch
 # tests) run minutes later, after the linters and the nodes (test/suite_layers.py's order).
 test: $(EDITABLE)
