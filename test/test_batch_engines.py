@@ -248,6 +248,15 @@ def test_the_third_derivative_terms_are_the_segments():
 
 def random_engine_case(rng) -> dict:
     """Return a random vehicle with 1-2 engines whose flight commands hit the limits."""
+    data, flight = random_engine_data(rng)
+    params = make_parameters({'buffet_seed': int(rng.integers(0, 2 ** 40)),
+                              'aoa_per_unit_z_deg': float(rng.choice([0.0, 0.0, 0.5]))})
+    return {'params': params, 'flight': flight, 'after_exit_s': random_after_exit(rng),
+            'vehicle': vehicle_from_mapping(data)}
+
+
+def random_engine_data(rng) -> tuple[dict, dict]:
+    """Return (vehicle mapping, flight) of :func:`random_engine_case`."""
     data = random_vehicle(rng, buffet=bool(rng.uniform() < 0.4))
     for mode in data['modes']:
         mode['shape']['gimbal'] = float(rng.uniform(-1.0, 1.0))
@@ -269,10 +278,7 @@ def random_engine_case(rng) -> dict:
     for name in names[:int(rng.integers(1, len(names) + 1))]:
         commands[name] = np.radians(rng.uniform(-7.0, 7.0, times.size)).tolist()
     flight['commands'] = commands
-    params = make_parameters({'buffet_seed': int(rng.integers(0, 2 ** 40)),
-                              'aoa_per_unit_z_deg': float(rng.choice([0.0, 0.0, 0.5]))})
-    return {'params': params, 'flight': flight, 'after_exit_s': random_after_exit(rng),
-            'vehicle': vehicle_from_mapping(data)}
+    return data, flight
 
 
 @pytest.mark.parametrize('block', range(2))

@@ -11,7 +11,7 @@ Nothing is compiled.
 """
 
 from lv_aeroelastic.core import engine_kernel, engine_pairs, event_kernel, kernel_cache, \
-    segment_events, segment_readings
+    schedule_source, segment_events, segment_readings
 from lv_aeroelastic.sweep import batch
 from numba import njit
 from numba.core.registry import CPUDispatcher
@@ -24,7 +24,7 @@ def _dispatchers(module):
 
 def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
     modules = (batch, engine_pairs, segment_events, segment_readings, event_kernel,
-               engine_kernel)
+               engine_kernel, schedule_source)
     found = 0
     for module in modules:
         for dispatcher in _dispatchers(module):
@@ -39,7 +39,7 @@ def test_every_cached_kernel_is_stamped_with_all_the_kernel_sources():
     assert found >= 40   # the six modules hold about 45 cached functions
     assert {p.name for p in kernel_cache.KERNEL_SOURCES} >= {
         'engine_pairs.py', 'event_kernel.py', 'engine_kernel.py', 'event_search.py',
-        'segment_events.py'}
+        'schedule_source.py', 'segment_events.py'}
 
 
 def test_the_digest_changes_with_any_one_source(tmp_path):

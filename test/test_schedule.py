@@ -150,7 +150,6 @@ def test_carried_bytes_read_their_schedule_csv_beside_the_path_as_given(tmp_path
 
 def test_the_ascent_example_is_simulated_and_swept(tmp_path):
     import pyarrow.parquet as pq
-    from lv_aeroelastic.sweep.batch_vehicle import SCHEDULE_REASON
     path = config_dir() / 'vehicles' / 'ascent_example.yaml'
     vehicle = load_vehicle(path)
     f = vehicle.schedule.at([0.0, 72.0, 140.0])[:, 0]
@@ -162,7 +161,7 @@ def test_the_ascent_example_is_simulated_and_swept(tmp_path):
     np.testing.assert_allclose(run.extra['frequency_bending_1_hz'],
                                np.interp(mid, [60.0, 72.0, 80.0], [2.928, 3.008, 3.119]),
                                rtol=1e-12)
-    # sweeps run it on the scalar path, saying why (the batch kernel has no schedule source)
+    # sweeps run it in the batch kernel (its schedule source: test_batch_schedule)
     spec = tmp_path / 'sweep.yaml'
     spec.write_text(f'base: {{vehicle: {path}, set: {{flight_time_offset_s: 50.0}}}}\n'
                     'cases: 2\nafter_exit_s: 0.2\n'
@@ -172,10 +171,9 @@ def test_the_ascent_example_is_simulated_and_swept(tmp_path):
                            str(out), '--workers', '1', '--no-plot', '--no-progress'],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert 'the batch kernel has no schedule source yet' in proc.stderr
     rows = pq.read_table(out / 'cases.parquet').to_pylist()
     assert {(r['status'], r['solver'], r['scalar_reason']) for r in rows} == {
-        ('ok', 'scalar', SCHEDULE_REASON)}
+        ('ok', 'batch', None)}
 
 
 def test_schedule_from_mapping_is_pure():

@@ -3,12 +3,11 @@
 """
 Sweeps of a scheduled vehicle (docs/sweeps.md, "Scheduled vehicles").
 
-The batch kernel has no schedule source yet, so such cases go the scalar way with their reason
-(a kernel that ignored the schedule would march the constant modes: other answers); the scale
-form ``schedule.<column>: {scale: <distribution>}`` multiplies every row of the column by the
-case's factor; ``flight_time_offset_s`` moves the case along the schedule. A 1.3 s pass of
-``ascent_example.yaml`` costs about 0.2 s on the scalar path: a few cases only, no kernel
-compile.
+Such cases run in the batch kernel, whose schedule source gives the scalar path's answers
+(test_batch_schedule checks that on random schedules); here the sweep's side: the scale form
+``schedule.<column>: {scale: <distribution>}`` multiplies every row of the column by the
+case's factor, ``flight_time_offset_s`` moves the case along the schedule, and each row is
+the plain scalar run of its vehicle built from the file.
 """
 
 import dataclasses
@@ -22,7 +21,6 @@ from lv_aeroelastic.errors import ParameterError
 from lv_aeroelastic.resources import config_dir
 from lv_aeroelastic.storage.config import load_vehicle, load_vehicle_mapping
 from lv_aeroelastic.sweep import batch
-from lv_aeroelastic.sweep.batch_vehicle import SCHEDULE_REASON
 from lv_aeroelastic.sweep.bulk_vehicle import vehicle_cases
 from lv_aeroelastic.sweep.engine import solve_cases
 from lv_aeroelastic.sweep.spec import SweepSpec
@@ -59,8 +57,7 @@ def scaled_vehicle(base, factors):
                                                                   columns=columns))
 
 
-def test_a_scheduled_sweep_runs_scalar_with_its_reason_and_each_row_is_its_case(
-        tmp_path, capsys):
+def test_a_scheduled_sweep_runs_in_the_kernel_and_each_row_is_its_case(tmp_path, capsys):
     spec = tmp_path / 'spec.yaml'
     spec.write_text(json.dumps(spec_data({F1: {'scale': {'normal': [1.0, 0.05]}},
                                           'flight_time_offset_s': {'uniform': [40.0, 70.0]}},
@@ -70,15 +67,15 @@ def test_a_scheduled_sweep_runs_scalar_with_its_reason_and_each_row_is_its_case(
     assert cli.main(['sweep', str(spec), '--out', str(out), '--workers', '1',
                      '--no-progress', '--no-plot']) == 0
     err = capsys.readouterr().err
-    assert 'every case runs on the scalar path (the batch kernel has no schedule source yet)' \
-        in err, err
+    assert 'scalar path' not in err, err
     rows = pq.read_table(out / 'cases.parquet').to_pylist()
     assert [r['status'] for r in rows] == ['ok'] * 3
-    assert {(r['solver'], r['scalar_reason']) for r in rows} == {('scalar', SCHEDULE_REASON)}
+    assert {(r['solver'], r['scalar_reason']) for r in rows} == {('batch', None)}
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['scalar_cases'] == {SCHEDULE_REASON: {'cases': 3, 'first': [0, 1, 2]}}
-    assert summary['solver'] == {'scalar': 3, 'batch': 0}
+    assert not summary.get('scalar_cases')
+    assert summary['solver'] == {'scalar': 0, 'batch': 3}
     # each row is the plain scalar run of its vehicle, built here from the file and the row
+    # (to the kernel's 1e-9: docs/sweeps.md)
     base = load_vehicle(ASCENT)
     names = ANSWERS + ('peak_imu_rate_rad_s',)
     for row in rows:
@@ -86,7 +83,9 @@ def test_a_scheduled_sweep_runs_scalar_with_its_reason_and_each_row_is_its_case(
         params = make_parameters({'flight_time_offset_s': row['flight_time_offset_s'],
                                   'buffet_seed': row['buffet_seed']})
         answers = run_case(params, FLIGHT, AFTER, vehicle=vehicle)
-        assert {n: row[n] for n in names} == {n: answers[n] for n in names}
+        for n in names:
+            assert (row[n] is None) == (answers[n] is None), n
+            assert row[n] is None or row[n] == pytest.approx(answers[n], rel=1e-9, abs=0.0), n
     assert len({r['peak_in_regime'] for r in rows}) == 3   # the dispersions reach the answers
     # and sweep rerun reproduces a row exactly
     assert cli.main(['sweep', 'rerun', str(out), '1', '--out', str(tmp_path / 'bag'),
@@ -95,19 +94,19 @@ def test_a_scheduled_sweep_runs_scalar_with_its_reason_and_each_row_is_its_case(
     assert result['matches_row'] is True and result[F1] == rows[1][F1]
 
 
-def test_the_batch_kernel_declines_a_schedule_and_batch_still_answers_it():
+def test_the_batch_kernel_takes_a_schedule_and_scalar_still_answers_alike():
     s = SweepSpec(spec_data({}))
     case = s.case(0)
-    assert batch.unsupported_reason(case.solver_input()) == SCHEDULE_REASON
-    assert not batch.supports(case.solver_input())
-    # the same vehicle without its schedule is a kernel case: the schedule is the reason
+    assert batch.unsupported_reason(case.solver_input()) is None
+    batched, = solve_cases([case], 'batch')
+    scalar, = solve_cases([case], 'scalar')
+    assert (batched['solver'], scalar['solver']) == ('batch', 'scalar')
+    assert batched['status'] == scalar['status'] == 'ok'
+    assert batched['peak_in_regime'] == pytest.approx(scalar['peak_in_regime'], rel=1e-9)
+    # and the schedule is not ignored: without it the kernel answers otherwise
     plain = dataclasses.replace(case, vehicle=dataclasses.replace(case.vehicle, schedule=None))
-    assert batch.unsupported_reason(plain.solver_input()) is None
-    # --solver batch: the kernel every case it supports, the scalar path the rest
-    answer, = solve_cases([case], 'batch')
-    assert answer['solver'] == 'scalar' and answer['scalar_reason'] == SCHEDULE_REASON
-    assert answer['status'] == 'ok'
-    assert answer['peak_in_regime'] == run_case(case.solver_input())['peak_in_regime']
+    assert solve_cases([plain], 'batch')[0]['peak_in_regime'] != pytest.approx(
+        batched['peak_in_regime'], rel=1e-6)
 
 
 def test_scale_multiplies_every_row_and_the_frequency_in_force_follows():
@@ -274,7 +273,7 @@ def test_bulk_built_cases_keep_the_schedule_and_scale_goes_case_by_case():
         assert schedule.names == own.names and schedule.update_rate_hz == own.update_rate_hz
         for name in own.names:
             np.testing.assert_array_equal(schedule.columns[name], own.columns[name])
-        assert batch.unsupported_reason(case.solver_input()) == SCHEDULE_REASON
+        assert batch.unsupported_reason(case.solver_input()) is None
     scaled = SweepSpec(spec_data({F1: {'scale': {'uniform': [0.9, 1.1]}}}))
     assert vehicle_cases(scaled, 0, 3) is None   # SweepSpec.case applies the factor
 

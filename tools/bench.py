@@ -25,6 +25,10 @@
 5c. Engine sweep (``sweep_engines``): 1000 cases of the two-mode, two-IMU vehicle
    with its engine commanded by the flight (``config/sweeps/vehicle_engine_1000.yaml``: 50 Hz
    gimbal commands hitting both actuator limits) the same way, against the scalar path.
+5d. Scheduled sweep (``sweep_schedule``): the batch kernel on cases of
+   ``ascent_example.yaml`` (its schedule updating at 100 Hz) against the same cases without
+   the schedule, interleaved in one process (target: at most 1.25), and against the scalar
+   path on the scheduled cases.
 6. Memory: peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 7. Engines: the offline solver with the example's engine at rest and with gimbal
@@ -67,9 +71,10 @@ os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
     p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 VEHICLE = str(ROOT / 'config' / 'default_vehicle.yaml')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
-SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'sweep_engines', 'process', 'bag',
-            'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle', 'latency', 'foxglove',
-            'replay', 'recording', 'lockstep', 'node_engine', 'schedule')
+SECTIONS = ('solver', 'modes', 'sweep', 'sweep_vehicle', 'sweep_engines', 'sweep_schedule',
+            'process', 'bag', 'memory', 'engines', 'batch', 'buffet', 'node', 'vehicle',
+            'latency', 'foxglove', 'replay', 'recording', 'lockstep', 'node_engine',
+            'schedule')
 ROS_SECTIONS = ('node', 'vehicle', 'latency', 'foxglove', 'replay', 'recording', 'schedule')
 
 
@@ -304,6 +309,54 @@ def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int 
     kernel's engine terms (core/engine_pairs.py). Target: >= 500 cases/s (``cases_per_s``).
     """
     return _whole_sweep('vehicle_engine_1000.yaml', cases, scalar_cases, repeats)
+
+
+def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int = 5) -> dict:
+    """
+    Time the batch kernel on a scheduled vehicle's cases against the same unscheduled.
+
+    ``ascent_example.yaml`` through the transonic pass (0.84 to 0.97 at 3 g), the flight time
+    offset drawn over 40-70 s and the first mode's frequency column scaled by N(1, 0.05),
+    solved by ``batch.solve_batch`` in this process (all cores), and the same cases with the
+    vehicle's ``schedule`` removed; ``repeats`` interleaved pairs after a first call of each
+    (numba's cache): ``scheduled_over_unscheduled`` is the ratio of the best of each
+    (target: <= 1.25). The scalar path (core.case.run_case) on the first scheduled cases in
+    the same run gives the speedup.
+    """
+    import dataclasses
+    from lv_aeroelastic.core.case import run_case
+    from lv_aeroelastic.sweep import batch
+    from lv_aeroelastic.sweep.spec import SweepSpec
+    data = {'cases': cases, 'seed': 11, 'after_exit_s': 0.2,
+            'base': {'vehicle': str(ROOT / 'config' / 'vehicles' / 'ascent_example.yaml')},
+            'flight': {'mach_start': 0.84, 'mach_end': 0.97, 'acceleration_g': 3.0,
+                       'aoa_deg': 0.5},
+            'dispersions': {
+                'schedule.modes.bending_1.frequency_hz': {'scale': {'normal': [1.0, 0.05]}},
+                'flight_time_offset_s': {'uniform': [40.0, 70.0]}}}
+    scheduled = [c.solver_input() for c in SweepSpec(data).cases_between(0, cases)]
+    plain = [dict(c, vehicle=dataclasses.replace(c['vehicle'], schedule=None))
+             for c in scheduled]
+    batch.solve_batch(scheduled[:2])
+    batch.solve_batch(plain[:2])
+    times = {'scheduled': [], 'unscheduled': []}
+    for _ in range(repeats):
+        for name, group in (('scheduled', scheduled), ('unscheduled', plain)):
+            start = time.perf_counter()
+            batch.solve_batch(group)
+            times[name].append(time.perf_counter() - start)
+    start = time.perf_counter()
+    for c in scheduled[:scalar_cases]:
+        run_case(c)
+    scalar_rate = scalar_cases / (time.perf_counter() - start)
+    best = {name: min(values) for name, values in times.items()}
+    rate = cases / best['scheduled']
+    return {'cases': cases, 'scheduled_s': round(best['scheduled'], 3),
+            'unscheduled_s': round(best['unscheduled'], 3),
+            'scheduled_cases_per_s': round(rate),
+            'scheduled_over_unscheduled': round(best['scheduled'] / best['unscheduled'], 3),
+            'target_ratio': 1.25, 'scalar_cases_per_s': round(scalar_rate, 1),
+            'speedup_vs_scalar': round(rate / scalar_rate, 1)}
 
 
 def bench_batch() -> dict:
@@ -615,6 +668,8 @@ def main() -> int:
          'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
         ('sweep_engines', 'sweep: 1000 vehicle cases with gimbal commands in the flight',
          'sweep_vehicle_engine_1000', bench_sweep_engines),
+        ('sweep_schedule', 'batch kernel: scheduled vehicle cases against unscheduled',
+         'sweep_schedule_ascent', bench_sweep_schedule),
         ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
         ('buffet', 'buffet generator', 'buffet_generator_200Hz',
          lambda: bench_buffet(args.repeats)),

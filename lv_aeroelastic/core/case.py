@@ -400,10 +400,7 @@ def _answers(params, sim: _CaseSimulation, t_in, t_out, flight_end, t_end) -> di
         raise LvAeroelasticError('internal: no state at the flight end')
     peaks = np.array(solver.peaks, dtype=float).reshape(-1, 2)
     tp, zp = peaks[:, 0], np.abs(peaks[:, 1])
-    phi = np.array(vehicle.fairing_shape)
-    y0 = float(phi @ [m.initial_displacement for m in vehicle.modes])
-    v0 = float(phi @ [m.initial_velocity for m in vehicle.modes])
-    r_start = math.hypot(y0, v0 / sim.solver.omega) / vehicle.static_deflection_m
+    r_start = solver.start_amplitude   # of the vehicle in force at 0 (a schedule's)
 
     def latest_at_or_before(t):
         k = int(np.searchsorted(tp, t, side='right'))

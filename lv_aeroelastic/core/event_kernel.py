@@ -50,8 +50,9 @@ from .engine_kernel import act_command, act_event_quick, act_event_time, COMMAND
 from .engine_pairs import add_modal, pieces_forcing, third_terms
 from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
 from .kernel_cache import install
+from .schedule_source import locate as schedule_locate
 from .segment_events import _dot, _first_event, _ramp_move, _ramp_slope, _y, ACTUATOR, \
-    BUFFET, CROSSING, NONE, PEAK, RAMP, WINDOW
+    BUFFET, CROSSING, NONE, PEAK, RAMP, SCHEDULE, WINDOW
 from .segment_readings import _loads_until, _sensors_until, _state
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
@@ -103,13 +104,14 @@ def _engines_start(n_e, n, act, piece, amp, const, ce, ke, sg, wd, phi, tz, w2, 
 
 
 @njit(cache=True)
-def _scratch(n, n_s, n_e, n_l):
+def _scratch(n, n_s, n_e, n_l, n_q):
     """
     Return the working arrays of one case (:func:`_solve_case`'s ``scratch``), zeroed.
 
     Rows of ``work`` per mode; ``E`` (n + 1) and ``rot`` (3 n + 1) start NaN (nothing kept
     yet); the sensors' next grid index, next time and peak, the actuators' state and piece,
-    the engine pairs (rows of pz, pf, pg), the load channels' peaks and next sample (k, time).
+    the engine pairs (rows of pz, pf, pg), the load channels' peaks and next sample (k, time),
+    the schedule's values in force (``n_q`` columns).
     """
     big_e, pairs = max(n_e, 1), max(n_e * n, 1)
     return (np.zeros((31, n)), np.full(n + 1, math.nan), np.full(3 * n + 1, math.nan),
@@ -117,7 +119,21 @@ def _scratch(n, n_s, n_e, n_l):
             np.zeros((big_e, 5)), np.zeros((big_e, 5)), np.zeros(big_e, dtype=np.complex128),
             np.zeros(big_e, dtype=np.bool_), np.zeros(big_e),
             np.zeros((pairs, 7), dtype=np.complex128), np.zeros((pairs, 6)),
-            np.zeros((pairs, 4), dtype=np.complex128), np.zeros(max(n_l, 1)), np.zeros(2))
+            np.zeros((pairs, 4), dtype=np.complex128), np.zeros(max(n_l, 1)), np.zeros(2),
+            np.zeros(max(n_q, 1)))
+
+
+@njit(cache=True, _nrt=False)
+def _mode_constants(n, omega, zeta, w2, sg, wd, tz):
+    """Set each mode's w^2, sigma = zeta w, w_d, 2 sigma (ModalSystem's); return the window."""
+    window_w = 0.0
+    for i in range(n):
+        w2[i] = omega[i] * omega[i]
+        sg[i] = zeta[i] * omega[i]
+        wd[i] = omega[i] * math.sqrt(1.0 - zeta[i] * zeta[i])
+        tz[i] = 2.0 * sg[i]
+        window_w = max(window_w, wd[i])
+    return 2.0 * math.pi / window_w
 
 
 # allocates nothing: no reference counts at each of its calls per event (half the time)
@@ -125,7 +141,7 @@ def _scratch(n, n_s, n_e, n_l):
 def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, cut0, t_in,
                 t_split, left, t_end, b_rate, b_gain, u, scale, n_s, s_rate, s_slope, nsub,
                 xtol, simultaneous, max_instant, max_events, out, n_e, const, ce, ke, cmd_t,
-                cmd_v, cmd_has, n_l, l_rate, l_coef, scratch):
+                cmd_v, cmd_has, n_l, l_rate, l_coef, sched, scratch):
     """
     Run one case from t = 0 to t_end (docs/sweeps.md): free, in the regime from t_in, ring-down.
 
@@ -135,10 +151,18 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     ``n_e`` engines: actuator constants ``const``, modal coefficients ``ce``, ``ke`` (engine,
     mode), commands ``cmd_v[k, e]`` held from ``cmd_t[k]`` for the engines ``cmd_has``.
     ``n_l`` load channels ``l_coef`` (channel, mode) sampled at ``k / l_rate``.
+    ``sched``: the case's schedule (:func:`~.schedule_source.schedule_arrays`' rate 0: none),
+    whose updates set omega .. phi, s_slope, ce and ke (overwritten) at their times.
     ``scratch``: :func:`_scratch`'s arrays.
     """
     (work, E, rot, s_k, sens, skip, act, piece, amp_e, act_ev, ev_t, pz, pf, pg, l_peaks,
-     l_at) = scratch
+     l_at, sv) = scratch
+    u_rate, u_offset, u_scale, u_time, u_rows, u_values, u_slopes, u_engine, u_width = sched
+    u_next = math.inf           # the next schedule update
+    if u_rate > 0.0:            # the values in force at 0 (ExactSolver: ScheduleClock.locate)
+        u_next = schedule_locate(0.0, u_rate, u_offset, u_scale, u_time, u_rows, u_values,
+                                 u_slopes, u_engine, u_width, n, n_s, n_e, sv, omega, zeta,
+                                 gain, phi, s_slope, ce, ke)
     sg, wd, w2, tz = work[0], work[1], work[2], work[3]
     p0, p1, y0, c2, yv0, d2 = work[4], work[5], work[6], work[7], work[8], work[9]
     ta, tc, tcv, tdv, r1, r2 = work[10], work[11], work[12], work[13], work[14], work[15]
@@ -147,15 +171,8 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     ea, eb, acc0, f1 = work[25], work[26], work[27], work[28]
     l_q, l_v = work[29], work[30]
     s_next, peaks = sens[0], sens[1]
-    window_w = 0.0
     last_limit = math.nan
-    for i in range(n):
-        w2[i] = omega[i] * omega[i]
-        sg[i] = zeta[i] * omega[i]
-        wd[i] = omega[i] * math.sqrt(1.0 - zeta[i] * zeta[i])
-        tz[i] = 2.0 * sg[i]
-        window_w = max(window_w, wd[i])
-    window = 2.0 * math.pi / window_w
+    window = _mode_constants(n, omega, zeta, w2, sg, wd, tz)
     inv_lag = 1.0 / lag
     ci = 0                      # the next command
     n_cmd = cmd_t.size
@@ -194,6 +211,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             bu0, bu1 = s * (u0 + slope * (t - bk / b_rate)), s * slope
             b_next = (bk + 1) / b_rate
             horizon = min(horizon, b_next - t)
+        horizon = min(horizon, u_next - t)
         on, n_p = False, 0
         if n_e:
             on, n_p = _engines_start(n_e, n, act, piece, amp_e, const, ce, ke, sg, wd, phi, tz,
@@ -277,14 +295,19 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 kind = RAMP
             elif b_rate > 0.0 and limit == b_next - t:
                 kind = BUFFET
+            elif limit == u_next - t:
+                kind = SCHEDULE
             else:
                 kind = WINDOW
             tau_end = limit
         seg_t0 = t
         if kind == BUFFET:
             seg_end = b_next
+        elif kind == SCHEDULE:
+            seg_end = u_next
         else:
             seg_end = min(t + tau_end, b_next)
+        seg_end = min(seg_end, u_next)
         # -- the regime entry, exit and the end inside this segment: Simulation.apply_inputs
         # at the sample, after the events and readings up to it
         cut = False
@@ -422,6 +445,24 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 peak_after = max(peak_after, amp)
         elif kind == BUFFET:
             bk += 1
+        if t >= u_next:
+            # ExactSolver._reschedule: the values of the new interval from now (q, q'
+            # continuous); a threshold the new fairing shape moves y_f across changes its side
+            # now (FairingFlow.reconcile), as no crossing inside a segment would find it
+            u_next = schedule_locate(t, u_rate, u_offset, u_scale, u_time, u_rows, u_values,
+                                     u_slopes, u_engine, u_width, n, n_s, n_e, sv, omega,
+                                     zeta, gain, phi, s_slope, ce, ke)
+            window = _mode_constants(n, omega, zeta, w2, sg, wd, tz)
+            # the factors kept by step length (the segment end's, the sub-steps', the
+            # readings') are of the old sigma and w_d
+            last_limit = E[n] = rot[0] = math.nan
+            if active:
+                ym = _dot(n, phi, q)
+                change_a, change_b = ycr + bias, -ycr + bias
+                cha = ym >= (change_a - hyst if cha else change_a)
+                chb = ym < (change_b + hyst if chb else change_b)
+                ta_ = -1.0 if cha else 0.0
+                tb_ = 1.0 if chb else 0.0
     out[0] = y_in
     out[1] = r_in
     out[2] = peak_in
@@ -440,7 +481,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
 @njit(cache=True, parallel=True)
 def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, b_rate, b_gain,
               u, u_off, scale, n_s, s_rate, s_slope, nsub, xtol, simultaneous, max_instant,
-              max_events, engines, loads):
+              max_events, engines, loads, schedules):
     """
     Every case, in parallel across cases; one row of results per case.
 
@@ -452,24 +493,33 @@ def solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, 
     cmd_t, cmd_v, cmd_has): ``n_e[c]`` engines, commands ``cmd_t[cmd_off[c]:cmd_off[c + 1]]``.
     ``loads``: (n_l, l_rate, l_coef): ``n_l[c]`` load channels (bending moment and shear of
     each station), coefficients ``l_coef[c]`` (channel, mode), sampled at ``k / l_rate[c]``;
-    their peaks follow the sensors' in the row.
+    their peaks follow the sensors' in the row. ``schedules``:
+    :func:`~.schedule_source.schedule_arrays`' tuple (a case's modal constants, sensor slopes
+    and engine coefficients are its own copies, which its schedule's updates overwrite).
     """
     n_e, const, ce, ke, cmd_off, cmd_t, cmd_v, cmd_has = engines
     n_l, l_rate, l_coef = loads
+    sc_rate, sc_offset, sc_scale, sc_off, sc_time, sc_rows, sc_values, sc_slopes, sc_engine = \
+        schedules
+    width = omega.shape[1]
     cases = n_modes.size
     out = np.full((cases, OUT_FIXED + s_rate.shape[1] + l_coef.shape[1]), np.nan)
     for c in prange(cases):
         n = n_modes[c]
         a, b = u_off[c], u_off[c + 1]
-        _solve_case(n, omega[c, :n], zeta[c, :n], gain[c, :n], phi[c, :n], q0[c, :n].copy(),
-                    v0[c, :n].copy(), flow[c, 0], flow[c, 1], flow[c, 2], flow[c, 3],
+        r0, r1 = sc_off[c], sc_off[c + 1]
+        sched = (sc_rate[c], sc_offset[c], sc_scale[c], sc_time[r0:r1], sc_rows[r0:r1],
+                 sc_values[r0:r1], sc_slopes[r0:r1], sc_engine[c], width)
+        _solve_case(n, omega[c, :n].copy(), zeta[c, :n].copy(), gain[c, :n].copy(),
+                    phi[c, :n].copy(), q0[c, :n].copy(), v0[c, :n].copy(), flow[c, 0],
+                    flow[c, 1], flow[c, 2], flow[c, 3],
                     flow[c, 4], cut0[c], times[c, 0], times[c, 1], left[c], times[c, 2],
                     b_rate[c], b_gain[c], u[a:b], scale[a:b], n_s[c], s_rate[c],
-                    s_slope[c, :, :n], nsub, xtol, simultaneous, max_instant, max_events,
-                    out[c], n_e[c], const[c], ce[c, :, :n], ke[c, :, :n],
+                    s_slope[c, :, :n].copy(), nsub, xtol, simultaneous, max_instant, max_events,
+                    out[c], n_e[c], const[c], ce[c, :, :n].copy(), ke[c, :, :n].copy(),
                     cmd_t[cmd_off[c]:cmd_off[c + 1]], cmd_v[cmd_off[c]:cmd_off[c + 1]],
-                    cmd_has[c], n_l[c], l_rate[c], l_coef[c, :, :n],
-                    _scratch(n, n_s[c], n_e[c], n_l[c]))
+                    cmd_has[c], n_l[c], l_rate[c], l_coef[c, :, :n], sched,
+                    _scratch(n, n_s[c], n_e[c], n_l[c], sc_values.shape[1]))
     return out
 
 
@@ -481,16 +531,24 @@ def no_engines(cases: int, width: int) -> tuple:
             np.zeros((cases, 1), dtype=np.bool_))
 
 
+def no_schedules(cases: int) -> tuple:
+    """:func:`~.schedule_source.schedule_arrays`' tuple for ``cases`` cases without one."""
+    return (np.zeros(cases), np.zeros(cases), np.ones(cases),
+            np.zeros(cases + 1, dtype=np.int64), np.zeros(0), np.zeros(0), np.zeros((0, 1)),
+            np.zeros((0, 1)), np.zeros((cases, 1, 2)))
+
+
 def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet=None,
-          sensors=None, engines=None, loads=None) -> np.ndarray:
+          sensors=None, engines=None, loads=None, schedules=None) -> np.ndarray:
     """
     Run cases through :func:`solve_all` (one at a time per process): one row per case.
 
     The arrays are :func:`solve_all`'s, (cases, modes) for the modes; the sources a case
     does not have may be left out: ``buffet`` (b_rate, b_gain, u, u_off, scale), ``sensors``
     (n_s, s_rate, s_slope), ``engines`` (:func:`~.engine_pairs.engine_arrays`' tuple),
-    ``loads`` (n_l, l_rate, l_coef). The
-    paper's mode is a one-mode vehicle in normalized units (phi = M = 1, F0 = w^2).
+    ``loads`` (n_l, l_rate, l_coef), ``schedules``
+    (:func:`~.schedule_source.schedule_arrays`' tuple). The paper's mode is a one-mode
+    vehicle in normalized units (phi = M = 1, F0 = w^2).
     """
     cases, width = omega.shape
     if buffet is None:
@@ -503,7 +561,9 @@ def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buff
         engines = no_engines(cases, width)
     if loads is None:
         loads = (np.zeros(cases, dtype=np.int64), np.ones(cases), np.zeros((cases, 1, width)))
+    if schedules is None:
+        schedules = no_schedules(cases)
     with KERNEL_LOCK:
         return solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                          *buffet, *sensors, SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS,
-                         MAX_INSTANT_TOGGLES, MAX_EVENTS, engines, loads)
+                         MAX_INSTANT_TOGGLES, MAX_EVENTS, engines, loads, schedules)

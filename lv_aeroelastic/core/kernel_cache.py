@@ -32,7 +32,8 @@ CORE = Path(__file__).resolve().parent
 #: the files whose compiled code or constants end up in the kernels' machine code
 KERNEL_SOURCES = tuple(CORE / name for name in (
     'engine_kernel.py', 'engine_pairs.py', 'event_kernel.py', 'event_search.py',
-    'segment_events.py', 'segment_readings.py')) + (CORE.parent / 'sweep' / 'batch.py',)
+    'schedule_source.py', 'segment_events.py', 'segment_readings.py')) + (
+    CORE.parent / 'sweep' / 'batch.py',)
 
 
 def sources_digest(sources=KERNEL_SOURCES) -> str:

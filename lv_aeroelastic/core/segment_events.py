@@ -42,10 +42,11 @@ class EventKind(enum.IntEnum):
     WINDOW = 4      # the longest segment (the highest mode's damped period)
     BUFFET = 5      # the next buffet sample
     ACTUATOR = 6    # an actuator enters or leaves its rate limit
+    SCHEDULE = 7    # the next schedule update (modal data and thrust: docs/model.md 11)
 
 
 # the kernels compare plain integers (numba freezes these globals as constants)
-NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR = (int(k) for k in EventKind)
+NONE, CROSSING, PEAK, RAMP, WINDOW, BUFFET, ACTUATOR, SCHEDULE = (int(k) for k in EventKind)
 
 
 @njit(cache=True)

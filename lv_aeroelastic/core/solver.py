@@ -144,6 +144,7 @@ class ExactSolver(EventSearch):
         self.qd = np.array([m.initial_velocity for m in self.vehicle.modes], dtype=float)
         y, yd = self._fairing(self.q, self.qd)
         self.amplitude = math.hypot(y, yd / self.omega) / self.system.y_s
+        self.start_amplitude = self.amplitude   # r at t0, before any peak (Eq. 25's r_0)
         self.peaks: list[tuple[float, float]] = []
         self.toggles: list[tuple[float, bool, str]] = []
         self.events = 0

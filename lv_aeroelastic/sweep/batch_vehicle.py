@@ -17,9 +17,9 @@ kernel's values at the regime changes and its peaks: equal to the scalar path's 
 1e-12 (the sub-step values come from a recurrence; a compiled exp/cos may differ in the last
 bit).
 
-:func:`reason` says why a case cannot go this way (then it goes the scalar way): among
-others a vehicle with a ``schedule:`` (modal data and thrust over flight time, docs/model.md
-11), whose update events the kernel has no source for yet.
+:func:`reason` says why a case cannot go this way (then it goes the scalar way). A
+vehicle's ``schedule:`` (modal data and thrust over flight time, docs/model.md 11) is one more
+source of the kernel's events (:mod:`lv_aeroelastic.core.schedule_source`).
 """
 
 from __future__ import annotations
@@ -36,14 +36,12 @@ from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import FLIGHT_RATE_HZ
 from ..core.engine_pairs import engine_arrays
 from ..core.event_kernel import march, OUT_FIXED
+from ..core.schedule import ScheduleClock
+from ..core.schedule_source import schedule_arrays
 from ..core.sensors import station_matrices
 from ..core.simulation import load_columns
 from ..core.timegrid import grid_index
 from ..core.vehicle import vehicle_from_parameters
-
-
-#: why a scheduled vehicle's case goes the scalar way (docs/sweeps.md, "The batch kernels")
-SCHEDULE_REASON = 'a schedule (the batch kernel has no schedule source yet)'
 
 
 def reason(case: dict) -> str | None:
@@ -53,8 +51,6 @@ def reason(case: dict) -> str | None:
         return 'no params'
     if case.get('vehicle') is None and p.vehicle != '':
         return 'the vehicle parameter (a file the case does not carry)'
-    if getattr(case.get('vehicle'), 'schedule', None) is not None:
-        return SCHEDULE_REASON
     if p.model != 'nonlinear':
         return f'the {p.model} model'
     if p.fault_flow_state != 'none' or p.fault_frequency_scale != 1.0:
@@ -156,10 +152,12 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
         regime_cols[5], regime_cols[6] > 0, regime_cols[7] > 0, after)
     cut0 = (flow[:, 4] != 0.0) & (times[:, 0] != 0.0)
     buffet = _buffet_samples(prepared, times[:, 2], regime_cols)
-    engines = engine_arrays([x.vehicle for x in prepared], specs, times[:, 2], width,
-                            [c['params'].thrust_scale for c in cases])
+    vehicles, params = [x.vehicle for x in prepared], [c['params'] for c in cases]
+    engines = engine_arrays(vehicles, specs, times[:, 2], width,
+                            [p.thrust_scale for p in params])
+    schedules = schedule_arrays(vehicles, params, width, n_sens, engines[1].shape[1])
     out = march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet,
-                (n_s, s_rate, s_slope), engines, (n_l, l_rate, l_coef))
+                (n_s, s_rate, s_slope), engines, (n_l, l_rate, l_coef), schedules)
     return _answers(cases, prepared, out, times, entered, regime[:, 2], n_sens)
 
 
@@ -228,12 +226,16 @@ def _answers(cases, prepared, out, times, entered, changes, n_sens) -> list[dict
     zcr = np.array([x.vehicle.critical_deflection for x in prepared])
     y_s = np.array([x.vehicle.static_deflection_m for x in prepared])
     r_start = np.empty(n)
-    for c, x in enumerate(prepared):
+    for c, (case, x) in enumerate(zip(cases, prepared)):
         v = x.vehicle
+        if v.schedule is not None:   # the modes in force at 0 (ExactSolver.reset's)
+            v = ScheduleClock(v, case['params'].flight_time_offset_s).locate(0.0)
         shape = np.array(v.fairing_shape)
         y0 = float(shape @ [m.initial_displacement for m in v.modes])
         v0 = float(shape @ [m.initial_velocity for m in v.modes])
-        r_start[c] = math.hypot(y0, v0 / dom[c].omega) / y_s[c]
+        # the nominal vehicle's dominant mode, at its frequency in force
+        omega = v.modes[x.vehicle.dominant_mode].omega
+        r_start[c] = math.hypot(y0, v0 / omega) / y_s[c]
     a = batch.assemble(out, times, entered, y_s, r_start, f, zeta, lag, zcr)
     columns = [[(f'peak_{name}_rate_rad_s', OUT_FIXED + k) for k, (name, _, _) in
                 enumerate(x.sensors)] + [(name, OUT_FIXED + n_sens + k) for k, (name, _) in
@@ -241,4 +243,4 @@ def _answers(cases, prepared, out, times, entered, changes, n_sens) -> list[dict
     return batch.answer_dicts(cases, a, changes, columns)
 
 
-__all__ = ['reason', 'SCHEDULE_REASON', 'solve']
+__all__ = ['reason', 'solve']

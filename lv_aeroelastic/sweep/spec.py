@@ -546,7 +546,7 @@ class SweepSpec:
 
     def _schedule_warnings(self) -> list[str]:
         """
-        Lines on a scheduled spec: its cases run the scalar way; a dispersion the schedule voids.
+        Return the lines on a dispersion that a schedule voids, or that voids without one.
 
         A dispersed constant that the schedule sets over the whole flight (``modes.bending_1.
         frequency_hz`` with the column ``schedule.modes.bending_1.frequency_hz``) is not the
@@ -554,14 +554,11 @@ class SweepSpec:
         mode's limit cycle and envelope answers); a dispersed ``flight_time_offset_s``
         without a schedule changes nothing.
         """
-        source = self.origin.get('vehicle', 'base.vehicle_data')
         columns = schedule_columns(self.vehicle_data)
         lines = []
-        if self.vehicle is not None and self.vehicle.schedule is not None:
-            lines.append(f'{source}: the vehicle has a schedule: every case runs on the scalar '
-                         'path (the batch kernel has no schedule source yet)')
-        elif any(d.target == 'param' and d.key == 'flight_time_offset_s'
-                 for d in self.dispersions):
+        scheduled = self.vehicle is not None and self.vehicle.schedule is not None
+        if not scheduled and any(d.target == 'param' and d.key == 'flight_time_offset_s'
+                                 for d in self.dispersions):
             lines.append('dispersions.flight_time_offset_s: the vehicle has no schedule, so the '
                          'flight time changes nothing')
         for d in self.dispersions:

@@ -1,0 +1,191 @@
+# Copyright 2026 The lv_aeroelastic Authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The schedule as a source of the event kernel's events (docs/model.md 11).
+
+:class:`~lv_aeroelastic.core.schedule.ScheduleClock`'s arithmetic, compiled: the update
+interval holding t (the grid ``k / update_rate_hz`` cut by the row times, held before the
+first row and after the last), its values at the interval's midpoint in flight time
+(:meth:`~lv_aeroelastic.core.schedule.Schedule.at_one`: np.interp's own operations, so the
+same bits), and from them the modal constants the kernel marches with, as the scalar solver's
+ModalSystem and :meth:`~lv_aeroelastic.core.engines.Engine.modal_coefficients` compute them.
+
+:func:`schedule_arrays` lays every case's schedule out as rows of one value table, with the
+columns the kernel reads (each mode's frequency, damping, mass, fairing shape, each sensor's
+slope, each engine's shape, slope and thrust; an unscheduled value is its constant on every
+row); :func:`locate` sets a case's constants from it at t and returns the next update time.
+"""
+
+import math
+
+from numba import njit
+import numpy as np
+
+from .kernel_cache import install
+
+install()  # numba caches these kernels keyed by all their sources (kernel_cache)
+
+
+def _columns(vehicle, width: int, n_sens: int, n_eng: int) -> list:
+    """Return the (mode, key, station) of each value-table column (None: padding)."""
+    modes = vehicle.modes
+    pad = [None] * (width - len(modes))
+
+    def block(key, station=None):
+        return [(m, key, station) for m in modes] + pad
+    out = block('frequency_hz') + block('damping_ratio') + block('generalized_mass_kg') \
+        + block('shape', vehicle.fairing_station)
+    sensors = list(vehicle.sensors)
+    for k in range(n_sens):
+        out += block('slope', sensors[k].name) if k < len(sensors) else [None] * width
+    engines = list(vehicle.engines)
+    for key in ('shape', 'slope'):
+        for k in range(n_eng):
+            out += block(key, engines[k].station) if k < len(engines) else [None] * width
+    return out
+
+
+def _table(vehicle, width: int, n_sens: int, n_eng: int) -> np.ndarray:
+    """One case's value table (R, Q): the schedule's rows in the kernel's columns."""
+    schedule = vehicle.schedule
+    _, values = schedule.arrays()
+    index = {name: k for k, name in enumerate(schedule.names)}
+    rows = values.shape[0]
+    cols = []
+    for item in _columns(vehicle, width, n_sens, n_eng):
+        if item is None:
+            cols.append(np.ones(rows))   # padding: a mass of 1 divides nothing by zero
+            continue
+        mode, key, station = item
+        path = f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
+        if path in index:
+            cols.append(values[:, index[path]])
+        else:
+            constant = getattr(mode, key)[station] if station else getattr(mode, key)
+            cols.append(np.full(rows, float(constant)))
+    engines = list(vehicle.engines)
+    for k in range(n_eng):
+        if k < len(engines):
+            k_col = index.get(f'engines.{engines[k].name}.thrust_n')
+            cols.append(values[:, k_col] if k_col is not None
+                        else np.full(rows, float(engines[k].thrust_n)))
+        else:
+            cols.append(np.zeros(rows))
+    return np.column_stack(cols)
+
+
+def schedule_arrays(vehicles, params, width: int, n_sens: int, n_eng: int) -> tuple:
+    """
+    Return the kernel's schedule arrays of many cases (solve_all's ``schedules``).
+
+    (rate, offset, thrust_scale, row_off, time_s, rows, values, slopes, engine): case c's
+    ``update_rate_hz`` (0: no schedule), ``flight_time_offset_s`` and ``thrust_scale``; its
+    rows ``row_off[c]:row_off[c + 1]`` of the flight times ``time_s``, the same minus the
+    offset (ScheduleClock's run times), the value table and its slopes per row pair
+    (Schedule's ``(v_j+1 - v_j) / (tau_j+1 - tau_j)``, 0 on the last row); ``engine[c, e]``
+    = (l m, I) of engine e (the inertial terms of Engine.modal_coefficients).
+    """
+    n = len(vehicles)
+    q = 4 * width + n_sens * width + 2 * n_eng * width + n_eng
+    rate, offset, scale = np.zeros(n), np.zeros(n), np.ones(n)
+    engine = np.zeros((n, max(n_eng, 1), 2))
+    offsets, times, tables, slopes = [0], [], [], []
+    for c, (vehicle, p) in enumerate(zip(vehicles, params)):
+        for e, eng in enumerate(vehicle.engines):
+            engine[c, e] = eng.mass_moment, eng.inertia_kg_m2
+        schedule = vehicle.schedule
+        if schedule is None:
+            offsets.append(offsets[-1])
+            continue
+        rate[c], offset[c] = schedule.update_rate_hz, float(p.flight_time_offset_s)
+        scale[c] = float(p.thrust_scale)
+        table = _table(vehicle, width, n_sens, n_eng)
+        steps = np.diff(schedule.time_s)[:, None]
+        slope = np.zeros_like(table)
+        slope[:-1] = (table[1:] - table[:-1]) / steps
+        times.append(np.asarray(schedule.time_s, dtype=float))
+        tables.append(table)
+        slopes.append(slope)
+        offsets.append(offsets[-1] + table.shape[0])
+    time_s = np.concatenate(times) if times else np.zeros(0)
+    rows = time_s - np.repeat(offset, np.diff(offsets))
+    values = np.concatenate(tables) if tables else np.zeros((0, q))
+    diffs = np.concatenate(slopes) if slopes else np.zeros((0, q))
+    return (rate, offset, scale, np.array(offsets, dtype=np.int64), time_s, rows, values,
+            diffs, engine)
+
+
+@njit(cache=True, _nrt=False)
+def _after(a, x):
+    """bisect.bisect_right: the number of a's (sorted) entries at or below x."""
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit(cache=True, _nrt=False)
+def _interval(t, rate, rows):
+    """ScheduleClock.interval: (start, end) of the update interval holding t (t0 = 0)."""
+    r_n = rows.size
+    if t < rows[0]:
+        return -math.inf, rows[0]
+    if t >= rows[r_n - 1]:
+        return rows[r_n - 1], math.inf
+    k = math.floor(t * rate + 1e-9)
+    start, end = k / rate, (k + 1.0) / rate
+    r = _after(rows, t)    # rows[r - 1] <= t < rows[r]
+    return max(start, rows[r - 1]), min(end, rows[r])
+
+
+@njit(cache=True, _nrt=False)
+def locate(t, rate, offset, thrust_scale, time_s, rows, values, slopes, engine, width, n,
+           n_s, n_e, sv, omega, zeta, gain, phi, s_slope, ce, ke):
+    """
+    Set the constants in force at t from the value table; return the next update time.
+
+    ScheduleClock.locate (the midpoint of the interval in flight time, the ends held), then
+    ModalSystem's omega = 2 pi f, zeta, g = phi / M, the sensors' slopes and each engine's
+    c = phi(x_e) T / M, k = (phi(x_e) l m - phi'(x_e) I) / M with T = thrust_n thrust_scale.
+    """
+    start, end = _interval(t, rate, rows)
+    if math.isinf(start):
+        tau = rows[0]
+    elif math.isinf(end):
+        tau = rows[rows.size - 1]
+    else:
+        tau = 0.5 * (start + end)
+    x = tau + offset
+    last = time_s.size - 1
+    j = _after(time_s, x) - 1
+    for col in range(sv.size):
+        if x >= time_s[last]:
+            sv[col] = values[last, col]
+        elif j < 0:
+            sv[col] = values[0, col]
+        else:
+            sv[col] = slopes[j, col] * (x - time_s[j]) + values[j, col]
+    for i in range(n):
+        omega[i] = 2.0 * math.pi * sv[i]
+        zeta[i] = sv[width + i]
+        phi[i] = sv[3 * width + i]
+        gain[i] = phi[i] / sv[2 * width + i]
+        for k in range(n_s):
+            s_slope[k, i] = sv[(4 + k) * width + i]
+    n_sens, n_eng = s_slope.shape[0], ce.shape[0]
+    for e in range(n_e):
+        thrust = sv[(4 + n_sens + 2 * n_eng) * width + e] * thrust_scale
+        for i in range(n):
+            shape = sv[(4 + n_sens + e) * width + i]
+            slope = sv[(4 + n_sens + n_eng + e) * width + i]
+            mass = sv[2 * width + i]
+            ce[e, i] = shape * thrust / mass
+            ke[e, i] = (shape * engine[e, 0] - slope * engine[e, 1]) / mass
+    return end
+
+
+__all__ = ['locate', 'schedule_arrays']
