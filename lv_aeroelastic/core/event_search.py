@@ -23,6 +23,9 @@ SUBSTEPS_PER_PERIOD = 32
 ROOT_XTOL = 1e-13
 SIMULTANEOUS = 1e-12
 MAX_INSTANT_TOGGLES = 4
+# a live search waits again (from where the run got) while the wait covers this much of the
+# segment at least; the search itself costs about as much as a hundred such bounds
+QUIET_STEP = 0.01
 
 
 def _triggered(z: np.ndarray, c) -> np.ndarray:
@@ -62,35 +65,45 @@ def _root(f, df, lo: float, hi: float, f_lo: float) -> float:
 class EventSearch:
     """The event search of :class:`~lv_aeroelastic.core.solver.ExactSolver` (a mixin)."""
 
-    def _quiet_time(self, seg: Segment, limit: float) -> float:
+    def _quiet_time(self, seg: Segment, limit: float, tau: float = 0.0) -> float:
         """
-        Return half an offset before which y_f has neither a peak nor a crossing (0: unknown).
+        Return an offset before which y_f has neither a peak nor a crossing (0: unknown).
 
         Every term of y_f is ``exp(-s tau) (a cos + c sin)(w tau)`` (Segment.terms), so on
         [0, limit] ``|y_f'| <= M1`` and ``|y_f''| <= M2`` with each term's amplitude (grown
-        by ``exp(-s limit)`` if s < 0); y_f' keeps its sign while ``|y_f'(0)| > M2 tau`` and
-        y_f stays off a level while ``|y_f(0) - level| > M1 tau``. Half of that leaves the
-        bound's round-off far behind.
+        by ``exp(-s limit)`` if s < 0); from ``tau`` (where the run got, quiet before it),
+        y_f' keeps its sign while ``|y_f'(tau)| > M2 d`` and y_f stays off a level while
+        ``|y_f(tau) - level| > M1 d``. Half of that bound d leaves the bound's round-off far
+        behind; ``limit`` itself when half of d still reaches it (the search would find
+        nothing: the segment ends at limit without one).
         """
         if self._at_peak or getattr(seg, 'pairs', None):
             return 0.0
         m1, m2 = abs(seg.Y1), 0.0
-        y0, yd0 = seg.Y0, seg.Y1   # y_f and y_f' at 0: each term's a and cv
-        for s, w, a, _, cv, dv in seg.terms:
+        y, yd = seg.Y0 + seg.Y1 * tau, seg.Y1   # y_f and y_f' at tau, term by term
+        for s, w, a, c, cv, dv in seg.terms:
             amp = math.hypot(cv, dv) * (math.exp(-s * limit) if s < 0.0 else 1.0)
             m1 += amp
             m2 += amp * math.hypot(s, w)
-            y0 += a
-            yd0 += cv
-        quiet = min(limit, abs(yd0) / m2 if m2 > 0.0 else math.inf)
-        for c in self.flow.crossings():
-            quiet = min(quiet, abs(y0 - c.level) / m1 if m1 > 0.0 else math.inf)
-        return 0.5 * quiet if math.isfinite(quiet) else 0.0
+            if tau == 0.0:
+                y += a
+                yd += cv
+            else:
+                e, wt = math.exp(-s * tau), w * tau
+                cos, sin = math.cos(wt), math.sin(wt)
+                y += e * (a * cos + c * sin)
+                yd += e * (cv * cos + dv * sin)
+        bound = abs(yd) / m2 if m2 > 0.0 else math.inf
+        for crossing in self.flow.crossings():
+            bound = min(bound, abs(y - crossing.level) / m1 if m1 > 0.0 else math.inf)
+        if bound > 0.0 and 0.5 * bound >= limit - tau:
+            return limit
+        return tau + 0.5 * bound if math.isfinite(bound) else 0.0
 
     def _search(self, seg: Segment, limit: float, ramp: float, horizon: float,
-                engine_events: tuple) -> None:
-        """Find the segment's first event in [0, limit] and set its end."""
-        kind, tau_end, toggles = self._first_event(seg, limit)
+                engine_events: tuple, quiet: bool = False) -> None:
+        """Find the segment's first event in [0, limit] and set its end (``quiet``: none)."""
+        kind, tau_end, toggles = (None, limit, ()) if quiet else self._first_event(seg, limit)
         if kind is None:
             if engine_events:
                 kind, toggles = 'actuator', engine_events
@@ -128,7 +141,15 @@ class EventSearch:
         """Do the pending search or peak of ``seg`` (nothing they read has changed since)."""
         pending, seg.pending = seg.pending, None
         if pending[0] == 'search':
-            self._search(seg, *pending[1:])
+            limit, tau = pending[1], seg.t_end - seg.t0
+            quiet = self._quiet_time(seg, limit, tau)
+            if quiet >= limit:   # none in [0, limit]: what the search would find
+                self._search(seg, *pending[1:], quiet=True)
+            elif quiet - tau > QUIET_STEP * limit:   # wait again, from where the run is
+                seg.pending = pending
+                self._set_end(seg, 'pending', quiet, ())
+            else:
+                self._search(seg, *pending[1:])
         else:
             self._set_end(seg, *self._peak(seg, *pending))
 

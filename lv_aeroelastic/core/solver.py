@@ -429,7 +429,10 @@ class ExactSolver(EventSearch):
             limit = min(horizon, ramp)
         seg.amplitude = self.amplitude
         quiet = self._quiet_time(seg, limit) if self.live else 0.0
-        if quiet > 0.0:
+        if quiet >= limit and quiet > 0.0:
+            # none before the limit: the search's own answer, without the search
+            self._search(seg, limit, ramp, horizon, engine_events, quiet=True)
+        elif quiet > 0.0:
             # no peak or crossing can come before quiet: the search waits until the run gets
             # there (the same search, the same bits); a closed loop's next command usually
             # cuts the segment first
