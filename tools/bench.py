@@ -311,7 +311,8 @@ def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int 
     return _whole_sweep('vehicle_engine_1000.yaml', cases, scalar_cases, repeats)
 
 
-def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int = 5) -> dict:
+def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int = 5,
+                         process_cases: int = 2000) -> dict:
     """
     Time the batch kernel on a scheduled vehicle's cases against the same unscheduled.
 
@@ -321,8 +322,11 @@ def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int 
     vehicle's ``schedule`` removed; ``repeats`` interleaved pairs after a first call of each
     (numba's cache): ``scheduled_over_unscheduled`` is the ratio of the best of each
     (target: <= 1.25). The scalar path (core.case.run_case) on the first scheduled cases in
-    the same run gives the speedup.
+    the same run gives the speedup. And the whole ``lv_aeroelastic sweep`` process (all
+    cores, ``--no-plot``) of ``process_cases`` cases of each, three interleaved pairs, best of
+    each: what a user waits for (``process_scheduled_over_unscheduled``).
     """
+    import yaml
     import dataclasses
     from lv_aeroelastic.core.case import run_case
     from lv_aeroelastic.sweep import batch
@@ -351,12 +355,37 @@ def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int 
     scalar_rate = scalar_cases / (time.perf_counter() - start)
     best = {name: min(values) for name, values in times.items()}
     rate = cases / best['scheduled']
+    with tempfile.TemporaryDirectory() as tmp:
+        vehicle = yaml.safe_load(ASCENT_FILE.read_text())
+        vehicle.pop('schedule')
+        plain_file = Path(tmp) / 'ascent_unscheduled.yaml'
+        plain_file.write_text(yaml.safe_dump(vehicle))
+        specs = {}
+        for name, path in (('scheduled', ASCENT_FILE), ('unscheduled', plain_file)):
+            spec = dict(data, cases=process_cases, base={'vehicle': str(path)})
+            if name == 'unscheduled':   # the scheduled column has no meaning here
+                spec['dispersions'] = {'flight_time_offset_s': {'uniform': [40.0, 70.0]}}
+            specs[name] = Path(tmp) / f'{name}.yaml'
+            specs[name].write_text(yaml.safe_dump(spec))
+        walls = {'scheduled': [], 'unscheduled': []}
+        for k in range(3):
+            for name, spec in specs.items():
+                start = time.perf_counter()
+                subprocess.run(cli('sweep', str(spec), '--out', f'{tmp}/{name}{k}', '--no-plot',
+                                   '--no-progress'), check=True, capture_output=True)
+                walls[name].append(time.perf_counter() - start)
+    process = {name: min(values) for name, values in walls.items()}
     return {'cases': cases, 'scheduled_s': round(best['scheduled'], 3),
             'unscheduled_s': round(best['unscheduled'], 3),
             'scheduled_cases_per_s': round(rate),
             'scheduled_over_unscheduled': round(best['scheduled'] / best['unscheduled'], 3),
             'target_ratio': 1.25, 'scalar_cases_per_s': round(scalar_rate, 1),
-            'speedup_vs_scalar': round(rate / scalar_rate, 1)}
+            'speedup_vs_scalar': round(rate / scalar_rate, 1),
+            'process_cases': process_cases,
+            'process_scheduled_s': round(process['scheduled'], 2),
+            'process_unscheduled_s': round(process['unscheduled'], 2),
+            'process_scheduled_over_unscheduled': round(
+                process['scheduled'] / process['unscheduled'], 3)}
 
 
 def bench_batch() -> dict:
