@@ -81,12 +81,14 @@ PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadf
 
 # The engines' kernels are compiled first (during the install): every node of an engine
 # vehicle loads them, and the nodes' tests start at once. Then the suite starts and the
-# sweeps' kernels compile
-# into numba's cache beside it: the tests that need them (the sweeps', the core's batch
-# tests) run minutes later, after the linters and the nodes (test/suite_layers.py's order).
+# sweeps' kernels compile into numba's cache beside it, at the lowest priority (nice 19): the
+# nodes' tests, which come first (test/suite_layers.py's order), wait on DDS and the wall
+# clock more than they compute, and a compile that took their core stalled a node past its
+# input samples; the tests that need the sweeps' kernels (the sweeps', the core's batch
+# tests) run minutes later.
 test: $(EDITABLE)
 	$(PY) -m lv_aeroelastic.sweep.warm engine
-	$(PY) -m lv_aeroelastic.sweep.warm sweeps > $(VENV)/warm.log 2>&1 & warm=$$!; \
+	nice -n 19 $(PY) -m lv_aeroelastic.sweep.warm sweeps > $(VENV)/warm.log 2>&1 & warm=$$!; \
 	$(PYTEST) test; status=$$?; \
 	wait $$warm || { echo 'make test: compiling the kernels failed:'; cat $(VENV)/warm.log; }; \
 	exit $$status
