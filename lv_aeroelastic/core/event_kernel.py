@@ -49,7 +49,7 @@ from .engine_kernel import act_command, act_event_quick, act_event_time, COMMAND
     finish_all, FREE, KIND, PLIM, start_all, WINDOW as ACT_WINDOW
 from .engine_pairs import add_modal, pieces_forcing, third_terms
 from .event_search import MAX_INSTANT_TOGGLES, ROOT_XTOL, SIMULTANEOUS, SUBSTEPS_PER_PERIOD
-from .kernel_cache import install
+from .kernel_cache import first_call_lock, install
 from .schedule_source import locate as schedule_locate
 from .segment_events import _dot, _first_event, _ramp_move, _ramp_slope, _y, ACTUATOR, \
     BUFFET, CROSSING, NONE, PEAK, RAMP, SCHEDULE, WINDOW
@@ -563,7 +563,7 @@ def march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buff
         loads = (np.zeros(cases, dtype=np.int64), np.ones(cases), np.zeros((cases, 1, width)))
     if schedules is None:
         schedules = no_schedules(cases)
-    with KERNEL_LOCK:
+    with KERNEL_LOCK, first_call_lock():
         return solve_all(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left,
                          *buffet, *sensors, SUBSTEPS_PER_PERIOD, ROOT_XTOL, SIMULTANEOUS,
                          MAX_INSTANT_TOGGLES, MAX_EVENTS, engines, loads, schedules)

@@ -20,10 +20,12 @@ a warm cache costs a file lookup and a cold one a line before the wait and one a
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import functools
 import hashlib
 from pathlib import Path
 import sys
+import threading
 import time
 
 from numba.core import caching
@@ -88,6 +90,37 @@ def _marker(kind: str) -> Path | None:
     return None
 
 
+_FIRST_CALL_DONE = threading.Event()
+
+
+@contextlib.contextmanager
+def first_call_lock():
+    """
+    Hold, around a process's first kernel call, the machine-wide lock of the kernels' cache.
+
+    A process that would compile the kernels while another compiles them (a second sweep
+    started after an install, a test beside ``make test``'s warm-up) waits for it instead,
+    then loads its machine code from the cache: one compile's minute of a core, not two. An
+    ``flock`` on a file beside numba's cache, released when its holder ends however it ends;
+    no lock where the cache is not writable.
+    """
+    if _FIRST_CALL_DONE.is_set():
+        yield
+        return
+    marker = _marker('compile')
+    handle = None
+    if marker is not None:
+        with contextlib.suppress(OSError):
+            handle = open(marker.with_suffix('.lock'), 'a')
+            fcntl.flock(handle, fcntl.LOCK_EX)
+    try:
+        yield
+        _FIRST_CALL_DONE.set()
+    finally:
+        if handle is not None:
+            handle.close()   # closing releases the flock
+
+
 @contextlib.contextmanager
 def compile_notice(kind: str, what: str, stream=None, after_s: float = 2.0):
     """
@@ -96,7 +129,6 @@ def compile_notice(kind: str, what: str, stream=None, after_s: float = 2.0):
     Silent when the marker of an earlier compile of the same sources is there, or when the
     call returns within ``after_s`` (numba's cache was warm without a marker: tests, a copy).
     """
-    import threading
     stream = stream or sys.stderr
     marker = _marker(kind)
     if marker is None or marker.exists():
