@@ -28,10 +28,11 @@ export PYTHONPATH := $(CURDIR)$(if $(PYTHONPATH),:$(PYTHONPATH))
 all: test
 
 # uv installs the pinned requirements from PyPI, as pip would, in a third of pip's time on a
-# fresh machine (it fetches in parallel). The engines' numba kernels (9 s cold) compile while
-# the rest is fetched: first the five packages they import, pinned as requirements.txt pins
-# them. The sweeps' (a minute cold) would outlast the fetching; `make test` compiles them
-# beside the suite, `make venv` after the install.
+# fresh machine (it fetches in parallel). The numba kernels compile while the rest is fetched:
+# first the five packages they import, pinned as requirements.txt pins them. The engines'
+# (9 s cold) are waited for; the sweeps' (a minute) go on in the background past the install,
+# and whatever needs them first waits for that compile and loads it (core/kernel_cache.py's
+# lock) rather than compiling them a second time.
 UV_VERSION := 0.13.8
 KERNEL_PACKAGES := $(shell grep -E '^(numpy|numba|PyYAML|scipy|pyarrow)==' requirements.txt)
 INSTALL := $(VENV)/bin/uv pip install -q --python $(PY)
@@ -39,6 +40,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q uv==$(UV_VERSION)
 	$(INSTALL) --compile-bytecode $(KERNEL_PACKAGES)
+	$(PY) -m lv_aeroelastic.sweep.warm sweeps > $(VENV)/warm-sweeps.log 2>&1 &
 	$(PY) -m lv_aeroelastic.sweep.warm engine > $(VENV)/warm.log 2>&1 & warm=$$!; \
 	$(INSTALL) --compile-bytecode -r requirements.txt; status=$$?; \
 	wait $$warm || { echo 'compiling the kernels failed (the first run will):'; \
@@ -80,12 +82,12 @@ TEST_WORKERS ?= 2
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
 # The engines' kernels are compiled first (during the install): every node of an engine
-# vehicle loads them, and the nodes' tests start at once. Then the suite starts and the
-# sweeps' kernels compile into numba's cache beside it, at the lowest priority (nice 19): the
-# nodes' tests, which come first (test/suite_layers.py's order), wait on DDS and the wall
-# clock more than they compute, and a compile that took their core stalled a node past its
-# input samples; the tests that need the sweeps' kernels (the sweeps', the core's batch
-# tests) run minutes later.
+# vehicle loads them, and the nodes' tests start at once. The sweeps' compile, started by the
+# install, may still run when the suite starts; `warm sweeps` here waits for it (or compiles
+# them, on a venv made before), at the lowest priority (nice 19): the nodes' tests, which come
+# first (test/suite_layers.py's order), wait on DDS and the wall clock more than they compute,
+# and a compile that took their core stalled a node past its input samples. The tests that
+# need the sweeps' kernels (the sweeps', the core's batch tests) run minutes later.
 test: $(EDITABLE)
 	$(PY) -m lv_aeroelastic.sweep.warm engine
 	nice -n 19 $(PY) -m lv_aeroelastic.sweep.warm sweeps > $(VENV)/warm.log 2>&1 & warm=$$!; \
