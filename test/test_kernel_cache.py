@@ -86,3 +86,37 @@ def test_a_compile_is_announced_once_and_a_warm_load_never(tmp_path, monkeypatch
     assert run('vehicle', 0.4) == ''         # ... and counts as compiled
     monkeypatch.setattr(kernel_cache, '_digest', lambda: '0' * 64)   # the sources changed
     assert run('paper', 0.4).startswith('sweep: compiling the paper kernels once')
+
+
+def test_a_first_call_waits_for_a_compile_in_progress_and_not_once_marked(tmp_path,
+                                                                          monkeypatch):
+    """first_call_lock: on a cold cache a first call waits for the lock's holder; marked, none."""
+    import fcntl
+    import threading
+    marker = tmp_path / 'lv_aeroelastic-compile-0123.warm'
+    monkeypatch.setattr(kernel_cache, '_marker', lambda kind: marker)
+
+    def first_call_in_a_new_process():
+        monkeypatch.setattr(kernel_cache, '_FIRST_CALL_DONE', threading.Event())
+        entered = threading.Event()
+
+        def call():
+            with kernel_cache.first_call_lock():
+                entered.set()
+        thread = threading.Thread(target=call, daemon=True)
+        thread.start()
+        return entered, thread
+
+    holder = open(marker.with_suffix('.lock'), 'a')   # another process compiling
+    fcntl.flock(holder, fcntl.LOCK_EX)
+    entered, thread = first_call_in_a_new_process()
+    assert not entered.wait(0.5)           # it waits for that compile
+    holder.close()
+    assert entered.wait(10.0)
+    thread.join(10.0)
+    assert marker.exists()                 # and its first call marked the cache
+    holder = open(marker.with_suffix('.lock'), 'a')
+    fcntl.flock(holder, fcntl.LOCK_EX)
+    entered, thread = first_call_in_a_new_process()
+    assert entered.wait(10.0)              # marked: no lock, whoever holds it
+    holder.close()

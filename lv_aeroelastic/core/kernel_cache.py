@@ -96,26 +96,30 @@ _FIRST_CALL_DONE = threading.Event()
 @contextlib.contextmanager
 def first_call_lock():
     """
-    Hold, around a process's first kernel call, the machine-wide lock of the kernels' cache.
+    Hold, around a process's first kernel call on a cold cache, a machine-wide lock.
 
     A process that would compile the kernels while another compiles them (a second sweep
     started after an install, a test beside ``make test``'s warm-up) waits for it instead,
     then loads its machine code from the cache: one compile's minute of a core, not two. An
-    ``flock`` on a file beside numba's cache, released when its holder ends however it ends;
-    no lock where the cache is not writable.
+    ``flock`` on a file beside numba's cache, released when its holder ends however it ends.
+    The first call that ends leaves a marker for these sources, and from then on no process
+    takes the lock (a warm cache's first calls, a sweep's workers among them, run side by
+    side); no lock either where the cache is not writable.
     """
-    if _FIRST_CALL_DONE.is_set():
+    marker = None if _FIRST_CALL_DONE.is_set() else _marker('compile')
+    if marker is None or marker.exists():
         yield
+        _FIRST_CALL_DONE.set()
         return
-    marker = _marker('compile')
     handle = None
-    if marker is not None:
-        with contextlib.suppress(OSError):
-            handle = open(marker.with_suffix('.lock'), 'a')
-            fcntl.flock(handle, fcntl.LOCK_EX)
+    with contextlib.suppress(OSError):
+        handle = open(marker.with_suffix('.lock'), 'a')
+        fcntl.flock(handle, fcntl.LOCK_EX)
     try:
         yield
         _FIRST_CALL_DONE.set()
+        with contextlib.suppress(OSError):
+            marker.touch()
     finally:
         if handle is not None:
             handle.close()   # closing releases the flock
