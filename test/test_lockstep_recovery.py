@@ -213,24 +213,34 @@ def test_two_flight_softwares_give_the_bits_of_one_and_a_warning(reference, tmp_
     """
     Each frame takes the first answer stamped in it; the second's are stale, counted.
 
-    Both flight softwares are in the graph before the node starts (the second one's python
-    may start a second later on a loaded machine, after a 4 s run at 3.5x real time is over).
+    The first flight software falls silent at frame 40 (test/fsw_falls_silent.py), so the
+    run waits there for the second whatever the load and discovery take (started together,
+    the second was once matched only after a 4 s run at 3.5x real time was over); once the
+    second answers, the first answers again: two answer every frame.
     """
+    from rosgraph_msgs.msg import Clock
     bag = tmp_path / 'bag'
-    first, second = fsw(), fsw()
+    again = tmp_path / 'speak_again'
+    listener = Listener('second_watch')
+    listener.listen(Clock, '/clock', qos=100)
+    node = start(NODE, *node_args(bag))
+    env = dict(os.environ, LV_SILENT_FROM_NS=str(frame_ns(40)), LV_SPEAK_AGAIN_FILE=str(again),
+               PYTHONPATH=os.pathsep.join([str(ROOT / 'test'), os.environ['PYTHONPATH']]))
+    first = start('fsw_falls_silent', *hil.fsw_args(hil.GAIN, None), env=env)
+    second = None
     try:
-        graph = Listener('graph_watch')
-        try:
-            deadline = time.monotonic() + 60
-            while graph.node.count_publishers('gimbal_command') < 2:
-                assert time.monotonic() < deadline, 'the flight softwares never came up'
-                time.sleep(0.05)
-        finally:
-            graph.close()
-        out = run_to_end(start(NODE, *node_args(bag)))
+        wait_frame(listener, 40, proc=node)
+        second = fsw()
+        wait_frame(listener, 80, proc=node)    # the second answers
+        again.touch()
+        out = run_to_end(node)
     finally:
-        stop(first)
-        stop(second)
+        listener.close()
+        if node.poll() is None:
+            stop(node)
+        for proc in (first, second):
+            if proc is not None:
+                stop(proc)
     assert '2 publishers on gimbal_command' in out, out
     done = [line for line in out.splitlines() if 'done: lockstep' in line]
     assert len(done) == 1 and 'commands_stale' in done[0], out
