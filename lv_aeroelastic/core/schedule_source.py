@@ -22,56 +22,42 @@ from numba import njit
 import numpy as np
 
 from .kernel_cache import install
+from .schedule import ScheduleClock
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 
-def _columns(vehicle, width: int, n_sens: int, n_eng: int) -> list:
-    """Return the (mode, key, station) of each value-table column (None: padding)."""
-    modes = vehicle.modes
-    pad = [None] * (width - len(modes))
+def _table(vehicle, width: int, n_sens: int, n_eng: int) -> np.ndarray:
+    """
+    One case's value table (R, Q): the schedule's rows in the kernel's columns.
+
+    Blocks of ``width`` columns (one a mode, ScheduleClock.per_mode's, padded with ones: a
+    mass of 1 divides nothing by zero): frequency, damping, mass, the fairing's shape, each
+    sensor's slope, each engine's shape and slope; then each engine's thrust.
+    """
+    clock = ScheduleClock(vehicle)
+    _, values = vehicle.schedule.arrays()
+    rows = values.shape[0]
 
     def block(key, station=None):
-        return [(m, key, station) for m in modes] + pad
-    out = block('frequency_hz') + block('damping_ratio') + block('generalized_mass_kg') \
-        + block('shape', vehicle.fairing_station)
-    sensors = list(vehicle.sensors)
-    for k in range(n_sens):
-        out += block('slope', sensors[k].name) if k < len(sensors) else [None] * width
-    engines = list(vehicle.engines)
+        out = np.ones((rows, width))
+        if key is not None:
+            out[:, :len(vehicle.modes)] = clock.per_mode(values, key, station)
+        return out
+    sensors, engines = list(vehicle.sensors), list(vehicle.engines)
+    blocks = [block('frequency_hz'), block('damping_ratio'), block('generalized_mass_kg'),
+              block('shape', vehicle.fairing_station)]
+    blocks += [block('slope', sensors[k].name) if k < len(sensors) else block(None)
+               for k in range(n_sens)]
     for key in ('shape', 'slope'):
-        for k in range(n_eng):
-            out += block(key, engines[k].station) if k < len(engines) else [None] * width
-    return out
-
-
-def _table(vehicle, width: int, n_sens: int, n_eng: int) -> np.ndarray:
-    """One case's value table (R, Q): the schedule's rows in the kernel's columns."""
-    schedule = vehicle.schedule
-    _, values = schedule.arrays()
-    index = {name: k for k, name in enumerate(schedule.names)}
-    rows = values.shape[0]
-    cols = []
-    for item in _columns(vehicle, width, n_sens, n_eng):
-        if item is None:
-            cols.append(np.ones(rows))   # padding: a mass of 1 divides nothing by zero
-            continue
-        mode, key, station = item
-        path = f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
-        if path in index:
-            cols.append(values[:, index[path]])
-        else:
-            constant = getattr(mode, key)[station] if station else getattr(mode, key)
-            cols.append(np.full(rows, float(constant)))
-    engines = list(vehicle.engines)
-    for k in range(n_eng):
-        if k < len(engines):
-            k_col = index.get(f'engines.{engines[k].name}.thrust_n')
-            cols.append(values[:, k_col] if k_col is not None
-                        else np.full(rows, float(engines[k].thrust_n)))
-        else:
-            cols.append(np.zeros(rows))
-    return np.column_stack(cols)
+        blocks += [block(key, engines[k].station) if k < len(engines) else block(None)
+                   for k in range(n_eng)]
+    index = {name: k for k, name in enumerate(vehicle.schedule.names)}
+    thrust = np.zeros((rows, n_eng))
+    for k, engine in enumerate(engines):
+        column = index.get(f'engines.{engine.name}.thrust_n')
+        thrust[:, k] = values[:, column] if column is not None else float(engine.thrust_n)
+    return np.column_stack(blocks + [thrust])
 
 
 def schedule_arrays(vehicles, params, width: int, n_sens: int, n_eng: int) -> tuple:
