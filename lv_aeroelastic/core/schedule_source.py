@@ -22,42 +22,71 @@ from numba import njit
 import numpy as np
 
 from .kernel_cache import install
-from .schedule import ScheduleClock
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
 
-def _table(vehicle, width: int, n_sens: int, n_eng: int) -> np.ndarray:
+def _layout(vehicle, width: int, n_sens: int, n_eng: int) -> tuple:
     """
-    One case's value table (R, Q): the schedule's rows in the kernel's columns.
+    Where each column of a case's value table comes from: (source, constants).
 
-    Blocks of ``width`` columns (one a mode, ScheduleClock.per_mode's, padded with ones: a
-    mass of 1 divides nothing by zero): frequency, damping, mass, the fairing's shape, each
-    sensor's slope, each engine's shape and slope; then each engine's thrust.
+    The columns are blocks of ``width`` (one a mode, as ScheduleClock.per_mode maps a mode's
+    key to its column, padded with ones: a mass of 1 divides nothing by zero): frequency,
+    damping, mass, the fairing's shape, each sensor's slope, each engine's shape and slope;
+    then each engine's thrust. ``source[j]``: the schedule's column of table column j, or -1
+    for a constant; ``constants``: per constant column (j, mode or engine index, key,
+    station), the value :func:`_constants` reads from the case's vehicle.
     """
-    clock = ScheduleClock(vehicle)
-    _, values = vehicle.schedule.arrays()
-    rows = values.shape[0]
+    index = {name: k for k, name in enumerate(vehicle.schedule.names)}
+    source, constants = [], []
 
     def block(key, station=None):
-        out = np.ones((rows, width))
-        if key is not None:
-            out[:, :len(vehicle.modes)] = clock.per_mode(values, key, station)
-        return out
+        for i in range(width):
+            mode = vehicle.modes[i] if key is not None and i < len(vehicle.modes) else None
+            path = None if mode is None else \
+                f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
+            source.append(index.get(path, -1))
+            if source[-1] < 0:
+                constants.append((len(source) - 1, i if mode is not None else -1, key,
+                                  station))
     sensors, engines = list(vehicle.sensors), list(vehicle.engines)
-    blocks = [block('frequency_hz'), block('damping_ratio'), block('generalized_mass_kg'),
-              block('shape', vehicle.fairing_station)]
-    blocks += [block('slope', sensors[k].name) if k < len(sensors) else block(None)
-               for k in range(n_sens)]
+    for key in ('frequency_hz', 'damping_ratio', 'generalized_mass_kg'):
+        block(key)
+    block('shape', vehicle.fairing_station)
+    for k in range(n_sens):
+        block('slope', sensors[k].name) if k < len(sensors) else block(None)
     for key in ('shape', 'slope'):
-        blocks += [block(key, engines[k].station) if k < len(engines) else block(None)
-                   for k in range(n_eng)]
-    index = {name: k for k, name in enumerate(vehicle.schedule.names)}
-    thrust = np.zeros((rows, n_eng))
-    for k, engine in enumerate(engines):
-        column = index.get(f'engines.{engine.name}.thrust_n')
-        thrust[:, k] = values[:, column] if column is not None else float(engine.thrust_n)
-    return np.column_stack(blocks + [thrust])
+        for k in range(n_eng):
+            block(key, engines[k].station) if k < len(engines) else block(None)
+    for k in range(n_eng):
+        name = engines[k].name if k < len(engines) else None
+        source.append(index.get(f'engines.{name}.thrust_n', -1))
+        if source[-1] < 0:
+            constants.append((len(source) - 1, k if name is not None else -1, 'thrust_n',
+                              None))
+    return np.array(source, dtype=np.int64), constants
+
+
+def _constants(vehicle, constants) -> list[float]:
+    """Return the values of a case's unscheduled columns (:func:`_layout`'s ``constants``)."""
+    out = []
+    for _, i, key, station in constants:
+        if i < 0:
+            out.append(0.0 if key == 'thrust_n' else 1.0)
+        elif key == 'thrust_n':
+            out.append(float(vehicle.engines[i].thrust_n))
+        elif station is None:
+            out.append(float(getattr(vehicle.modes[i], key)))
+        else:
+            out.append(float(getattr(vehicle.modes[i], key)[station]))
+    return out
+
+
+def _structure(vehicle) -> tuple:
+    """Return what :func:`_layout` depends on (the cases of one sweep share it)."""
+    return (vehicle.schedule.names, tuple(m.name for m in vehicle.modes),
+            vehicle.fairing_station, tuple(s.name for s in vehicle.sensors),
+            tuple((e.name, e.station) for e in vehicle.engines))
 
 
 def schedule_arrays(vehicles, params, width: int, n_sens: int, n_eng: int) -> tuple:
@@ -67,15 +96,17 @@ def schedule_arrays(vehicles, params, width: int, n_sens: int, n_eng: int) -> tu
     (rate, offset, thrust_scale, row_off, time_s, rows, values, slopes, engine): case c's
     ``update_rate_hz`` (0: no schedule), ``flight_time_offset_s`` and ``thrust_scale``; its
     rows ``row_off[c]:row_off[c + 1]`` of the flight times ``time_s``, the same minus the
-    offset (ScheduleClock's run times), the value table and its slopes per row pair
-    (Schedule's ``(v_j+1 - v_j) / (tau_j+1 - tau_j)``, 0 on the last row); ``engine[c, e]``
-    = (l m, I) of engine e (the inertial terms of Engine.modal_coefficients).
+    offset (ScheduleClock's run times), the value table (:func:`_layout`'s columns) and its
+    slopes per row pair (Schedule's ``(v_j+1 - v_j) / (tau_j+1 - tau_j)``, 0 on the last
+    row); ``engine[c, e]`` = (l m, I) of engine e (the inertial terms of
+    Engine.modal_coefficients).
     """
     n = len(vehicles)
     q = 4 * width + n_sens * width + 2 * n_eng * width + n_eng
     rate, offset, scale = np.zeros(n), np.zeros(n), np.ones(n)
     engine = np.zeros((n, max(n_eng, 1), 2))
-    offsets, times, tables, slopes = [0], [], [], []
+    offsets, times, tables = [0], [], []
+    layouts = {}
     for c, (vehicle, p) in enumerate(zip(vehicles, params)):
         for e, eng in enumerate(vehicle.engines):
             engine[c, e] = eng.mass_moment, eng.inertia_kg_m2
@@ -85,20 +116,26 @@ def schedule_arrays(vehicles, params, width: int, n_sens: int, n_eng: int) -> tu
             continue
         rate[c], offset[c] = schedule.update_rate_hz, float(p.flight_time_offset_s)
         scale[c] = float(p.thrust_scale)
-        table = _table(vehicle, width, n_sens, n_eng)
-        steps = np.diff(schedule.time_s)[:, None]
-        slope = np.zeros_like(table)
-        slope[:-1] = (table[1:] - table[:-1]) / steps
+        key = _structure(vehicle)
+        if key not in layouts:
+            layouts[key] = _layout(vehicle, width, n_sens, n_eng)
+        source, constants = layouts[key]
+        _, values = schedule.arrays()
+        table = values[:, source] if values.shape[1] else np.empty((values.shape[0], q))
+        if constants:
+            table[:, [j for j, *_ in constants]] = _constants(vehicle, constants)
         times.append(np.asarray(schedule.time_s, dtype=float))
         tables.append(table)
-        slopes.append(slope)
         offsets.append(offsets[-1] + table.shape[0])
+    row_off = np.array(offsets, dtype=np.int64)
     time_s = np.concatenate(times) if times else np.zeros(0)
-    rows = time_s - np.repeat(offset, np.diff(offsets))
+    rows = time_s - np.repeat(offset, np.diff(row_off))
     values = np.concatenate(tables) if tables else np.zeros((0, q))
-    diffs = np.concatenate(slopes) if slopes else np.zeros((0, q))
-    return (rate, offset, scale, np.array(offsets, dtype=np.int64), time_s, rows, values,
-            diffs, engine)
+    slopes = np.zeros_like(values)
+    with np.errstate(divide='ignore', invalid='ignore'):    # the pairs across two cases
+        slopes[:-1] = (values[1:] - values[:-1]) / np.diff(time_s)[:, None]
+        slopes[row_off[1:][np.diff(row_off) > 0] - 1] = 0.0    # each case's last row
+    return (rate, offset, scale, row_off, time_s, rows, values, slopes, engine)
 
 
 @njit(cache=True, _nrt=False)
@@ -174,4 +211,23 @@ def locate(t, rate, offset, thrust_scale, time_s, rows, values, slopes, engine, 
     return end
 
 
-__all__ = ['locate', 'schedule_arrays']
+@njit(cache=True)
+def start_modes(n_modes, omega, zeta, gain, phi, s_slope, ce, ke, schedules):
+    """
+    Set each scheduled case's rows of omega .. ke (solve_all's) to the values in force at 0.
+
+    What ExactSolver.reset starts from (the start amplitude of the answers is taken with
+    them); the cases without a schedule keep their rows.
+    """
+    rate, offset, scale, row_off, time_s, rows, values, slopes, engine = schedules
+    width = omega.shape[1]
+    sv = np.zeros(max(values.shape[1], 1))
+    for c in range(n_modes.size):
+        if rate[c] > 0.0:
+            a, b = row_off[c], row_off[c + 1]
+            locate(0.0, rate[c], offset[c], scale[c], time_s[a:b], rows[a:b], values[a:b],
+                   slopes[a:b], engine[c], width, n_modes[c], s_slope.shape[1], ce.shape[1],
+                   sv, omega[c], zeta[c], gain[c], phi[c], s_slope[c], ce[c], ke[c])
+
+
+__all__ = ['locate', 'schedule_arrays', 'start_modes']

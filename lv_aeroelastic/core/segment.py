@@ -44,48 +44,53 @@ class ModalSystem:
     static_deflection_m: float | None = None
 
     def __post_init__(self):
+        # in plain floats, then arrays once: a schedule update builds a system 100 times a
+        # second (the same operations as numpy's elementwise ones, so the same bits)
         v = self.vehicle
         modes = v.modes
-        omega = np.array([m.omega for m in modes]) * self.frequency_scale
-        zeta = np.array([m.damping_ratio for m in modes])
-        object.__setattr__(self, 'phi', np.array(v.fairing_shape))
-        object.__setattr__(self, 'gain', self.phi / np.array([m.generalized_mass_kg
-                                                              for m in modes]))
-        object.__setattr__(self, 'omega', omega)
-        object.__setattr__(self, 'zeta', zeta)
-        object.__setattr__(self, 'y_s', self.static_deflection_m or v.static_deflection_m)
-        object.__setattr__(self, 'n', len(modes))
-        lin_w, lin_z = omega.copy(), zeta.copy()
+        scale = self.frequency_scale
+        omega = [m.omega * scale for m in modes]
+        zeta = [m.damping_ratio for m in modes]
+        phi = [m.shape[v.fairing_station] for m in modes]
+        gain = [p / m.generalized_mass_kg for p, m in zip(phi, modes)]
+        fields = self.__dict__   # frozen: set once, here
+        fields.update(phi=np.array(phi), gain=np.array(gain), omega=np.array(omega),
+                      zeta=np.array(zeta), n=len(modes),
+                      y_s=self.static_deflection_m or v.static_deflection_m)
+        lin_w, lin_z = omega, zeta
         if self.linearized is not None:
-            d = v.dominant_mode
-            z_cr = v.critical_deflection
-            r = self.linearized
-            n_stiff = float(analytic.aerodynamic_stiffness(r, z_cr))
-            n_damp = float(analytic.aerodynamic_damping(r, modes[d].frequency_hz,
-                                                        v.flow_lag_s, z_cr))
-            # the share of the fairing force's feedback on the dominant mode's own deflection
-            kappa = self.gain[d] * v.force_n * self.phi[d] / self.y_s
-            w2 = omega[d] ** 2 + kappa * n_stiff
-            c = 2.0 * zeta[d] * omega[d] + 2.0 * kappa * n_damp / omega[d]
-            if w2 <= 0.0:
-                raise ParameterError(f'linearized model: negative stiffness at r = {r:g}')
-            lin_w[d] = math.sqrt(w2)
-            lin_z[d] = c / (2.0 * lin_w[d])
-            if not abs(lin_z[d]) < 1.0:
-                raise ParameterError(f'linearized model: damping ratio {lin_z[d]:g} at r = '
-                                     f'{r:g} is not within (-1, 1)')
-        object.__setattr__(self, 'lin_omega', lin_w)
-        object.__setattr__(self, 'lin_zeta', lin_z)
-        wd = omega * np.sqrt(1.0 - zeta ** 2)
-        object.__setattr__(self, 'window', float(2.0 * math.pi / max(wd.max(), (
-            lin_w * np.sqrt(1.0 - lin_z ** 2)).max())))
-
+            lin_w, lin_z = self._linearize(omega, zeta)
+        fields.update(lin_omega=np.array(lin_w), lin_zeta=np.array(lin_z))
+        wd = max(w * math.sqrt(1.0 - z * z) for w, z in zip(omega + lin_w, zeta + lin_z))
+        fields['window'] = 2.0 * math.pi / wd
         plain = self._mode_constants(False)
-        object.__setattr__(self, '_modes_False', plain)
-        # without the linearized model the regime's constants are the structure's (the same
-        # arrays, made once: a schedule update builds a system 100 times a second)
-        object.__setattr__(self, '_modes_True', self._mode_constants(True)
-                           if self.linearized is not None else plain)
+        fields['_modes_False'] = plain
+        # without the linearized model the regime's constants are the structure's
+        fields['_modes_True'] = self._mode_constants(True) if self.linearized is not None \
+            else plain
+
+    def _linearize(self, omega: list, zeta: list) -> tuple[list, list]:
+        """Return omega and zeta with the dominant mode's by Eqs. (39)-(40) at ``linearized``."""
+        v = self.vehicle
+        d = v.dominant_mode
+        z_cr = v.critical_deflection
+        r = self.linearized
+        n_stiff = float(analytic.aerodynamic_stiffness(r, z_cr))
+        n_damp = float(analytic.aerodynamic_damping(r, v.modes[d].frequency_hz, v.flow_lag_s,
+                                                    z_cr))
+        # the share of the fairing force's feedback on the dominant mode's own deflection
+        kappa = float(self.gain[d]) * v.force_n * float(self.phi[d]) / self.y_s
+        w2 = omega[d] ** 2 + kappa * n_stiff
+        c = 2.0 * zeta[d] * omega[d] + 2.0 * kappa * n_damp / omega[d]
+        if w2 <= 0.0:
+            raise ParameterError(f'linearized model: negative stiffness at r = {r:g}')
+        lin_w, lin_z = list(omega), list(zeta)
+        lin_w[d] = math.sqrt(w2)
+        lin_z[d] = c / (2.0 * lin_w[d])
+        if not abs(lin_z[d]) < 1.0:
+            raise ParameterError(f'linearized model: damping ratio {lin_z[d]:g} at r = '
+                                 f'{r:g} is not within (-1, 1)')
+        return lin_w, lin_z
 
     def constants(self, linear: bool):
         """(omega, zeta) in force: the linearized ones inside the regime when linear."""

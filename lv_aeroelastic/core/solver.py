@@ -95,6 +95,9 @@ class ExactSolver(EventSearch):
                                      'set linearized_amplitude')
             self._linearized = float(r)
         self.linear = self._linearized is not None
+        # the nominal vehicle's y_s (a scheduled run keeps one scale) and dominant mode
+        self._nominal_ys = self.nominal.static_deflection_m if self._clock is not None else None
+        self._dominant = self.nominal.dominant_mode
         self._build_system()
         y_s = self.system.y_s
         self.flow.configure(v.critical_deflection_m, v.hysteresis_m, v.flow_lag_s,
@@ -106,8 +109,8 @@ class ExactSolver(EventSearch):
     def _build_system(self) -> None:
         """Build the modal constants and the engines' coefficients of the vehicle in force."""
         v = self.vehicle
-        y_s = self.nominal.static_deflection_m if self._clock is not None else None
-        self.system = ModalSystem(v, self.params.fault_frequency_scale, self._linearized, y_s)
+        self.system = ModalSystem(v, self.params.fault_frequency_scale, self._linearized,
+                                  self._nominal_ys)
         self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
         # the engines' thrust T_e = thrust_n thrust_scale (live: from the next segment)
         scale = self.params.thrust_scale
@@ -116,7 +119,7 @@ class ExactSolver(EventSearch):
             actuator.thrust_n = engine.thrust(scale)
         if self.actuators:
             self._mass = np.array([m.generalized_mass_kg for m in v.modes])
-        dom = self.nominal.dominant_mode
+        dom = self._dominant
         self.omega = float(self.system.omega[dom])
         self.zeta = float(self.system.zeta[dom])
         self.window = self.system.window

@@ -36,8 +36,7 @@ from ..core.buffet_pages import first_pages_of_seeds
 from ..core.case import FLIGHT_RATE_HZ
 from ..core.engine_pairs import engine_arrays
 from ..core.event_kernel import march, OUT_FIXED
-from ..core.schedule import ScheduleClock
-from ..core.schedule_source import schedule_arrays
+from ..core.schedule_source import schedule_arrays, start_modes
 from ..core.sensors import station_matrices
 from ..core.simulation import load_columns
 from ..core.timegrid import grid_index
@@ -156,9 +155,13 @@ def solve(cases: list[dict], specs: list[dict]) -> list[dict]:
     engines = engine_arrays(vehicles, specs, times[:, 2], width,
                             [p.thrust_scale for p in params])
     schedules = schedule_arrays(vehicles, params, width, n_sens, engines[1].shape[1])
+    # the modes in force at 0 (ExactSolver.reset's), for the answers' start amplitude
+    at_start = [a.copy() for a in (omega, zeta, gain, phi, s_slope, engines[2], engines[3])]
+    start_modes(n_modes, *at_start, schedules)
     out = march(n_modes, omega, zeta, gain, phi, q0, v0, flow, cut0, times, left, buffet,
                 (n_s, s_rate, s_slope), engines, (n_l, l_rate, l_coef), schedules)
-    return _answers(cases, prepared, out, times, entered, regime[:, 2], n_sens)
+    return _answers(cases, prepared, out, times, entered, regime[:, 2], n_sens,
+                    at_start[0], at_start[3], q0, v0)
 
 
 def _buffet_samples(prepared, t_end, regime_cols):
@@ -216,8 +219,14 @@ def _buffet_samples(prepared, t_end, regime_cols):
     return b_rate, b_gain, u, np.array(offsets, dtype=np.int64), scale
 
 
-def _answers(cases, prepared, out, times, entered, changes, n_sens) -> list[dict]:
-    """core.case._answers from the kernel's row of each case (batch.assemble's)."""
+def _answers(cases, prepared, out, times, entered, changes, n_sens, omega, phi, q0, v0
+             ) -> list[dict]:
+    """
+    core.case._answers from the kernel's row of each case (batch.assemble's).
+
+    ``omega``, ``phi``: each case's modes in force at 0 (its schedule's), ``q0``, ``v0``
+    their initial state.
+    """
     n = len(cases)
     dom = [x.vehicle.modes[x.vehicle.dominant_mode] for x in prepared]
     f = np.array([m.frequency_hz for m in dom])
@@ -226,16 +235,12 @@ def _answers(cases, prepared, out, times, entered, changes, n_sens) -> list[dict
     zcr = np.array([x.vehicle.critical_deflection for x in prepared])
     y_s = np.array([x.vehicle.static_deflection_m for x in prepared])
     r_start = np.empty(n)
-    for c, (case, x) in enumerate(zip(cases, prepared)):
-        v = x.vehicle
-        if v.schedule is not None:   # the modes in force at 0 (ExactSolver.reset's)
-            v = ScheduleClock(v, case['params'].flight_time_offset_s).locate(0.0)
-        shape = np.array(v.fairing_shape)
-        y0 = float(shape @ [m.initial_displacement for m in v.modes])
-        v0 = float(shape @ [m.initial_velocity for m in v.modes])
+    for c, x in enumerate(prepared):
+        m = len(x.vehicle.modes)
+        y_0 = float(phi[c, :m] @ q0[c, :m])
+        v_0 = float(phi[c, :m] @ v0[c, :m])
         # the nominal vehicle's dominant mode, at its frequency in force
-        omega = v.modes[x.vehicle.dominant_mode].omega
-        r_start[c] = math.hypot(y0, v0 / omega) / y_s[c]
+        r_start[c] = math.hypot(y_0, v_0 / omega[c, x.vehicle.dominant_mode]) / y_s[c]
     a = batch.assemble(out, times, entered, y_s, r_start, f, zeta, lag, zcr)
     columns = [[(f'peak_{name}_rate_rad_s', OUT_FIXED + k) for k, (name, _, _) in
                 enumerate(x.sensors)] + [(name, OUT_FIXED + n_sens + k) for k, (name, _) in
