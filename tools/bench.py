@@ -25,10 +25,10 @@
 5c. Engine sweep (``sweep_engines``): 1000 cases of the two-mode, two-IMU vehicle
    with its engine commanded by the flight (``config/sweeps/vehicle_engine_1000.yaml``: 50 Hz
    gimbal commands hitting both actuator limits) the same way, against the scalar path.
-5d. Scheduled sweep (``sweep_schedule``): the batch kernel on cases of
-   ``ascent_example.yaml`` (its schedule updating at 100 Hz) against the same cases without
-   the schedule, interleaved in one process (target: at most 1.25), and against the scalar
-   path on the scheduled cases.
+5d. Scheduled sweep (``sweep_schedule``): cases of ``ascent_example.yaml`` (its schedule
+   updating at 100 Hz) against the same cases without the schedule: the compiled kernel
+   alone, a worker's whole batch call, and the whole ``sweep`` process (target: at most
+   1.25), each interleaved with its baseline in the same run; and against the scalar path.
 6. Memory: peak RSS and seconds of ``simulate --duration 3600 --rate 1000``
    to CSV and to a bag, the child's own ``ru_maxrss`` (``os.wait4``).
 7. Engines: the offline solver with the example's engine at rest and with gimbal
@@ -314,22 +314,24 @@ def bench_sweep_engines(cases: int = 1000, scalar_cases: int = 10, repeats: int 
 def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int = 5,
                          process_cases: int = 2000) -> dict:
     """
-    Time the batch kernel on a scheduled vehicle's cases against the same unscheduled.
+    Time scheduled vehicle cases against the same unscheduled: the kernel, a worker, a sweep.
 
     ``ascent_example.yaml`` through the transonic pass (0.84 to 0.97 at 3 g), the flight time
     offset drawn over 40-70 s and the first mode's frequency column scaled by N(1, 0.05),
-    solved by ``batch.solve_batch`` in this process (all cores), and the same cases with the
-    vehicle's ``schedule`` removed; ``repeats`` interleaved pairs after a first call of each
-    (numba's cache): ``scheduled_over_unscheduled`` is the ratio of the best of each
-    (target: <= 1.25). The scalar path (core.case.run_case) on the first scheduled cases in
-    the same run gives the speedup. And the whole ``lv_aeroelastic sweep`` process (all
-    cores, ``--no-plot``) of ``process_cases`` cases of each, three interleaved pairs, best of
-    each: what a user waits for (``process_scheduled_over_unscheduled``).
+    solved by ``batch.solve_batch`` in this process (all cores: what a sweep worker does with
+    a chunk), and the same cases with the vehicle's ``schedule`` removed; ``repeats``
+    interleaved pairs after a first call of each (numba's cache), best of each:
+    ``worker_scheduled_over_unscheduled``, and of the time inside the compiled kernel alone
+    (``event_kernel.march``) ``kernel_scheduled_over_unscheduled``. The scalar path
+    (core.case.run_case) on the first scheduled cases in the same run gives the speedup. And
+    the whole ``lv_aeroelastic sweep`` process (all cores, ``--no-plot``) of
+    ``process_cases`` cases of each, three interleaved pairs, best of each: the sweep a user
+    waits for, the measure of the target (``process_scheduled_over_unscheduled`` <= 1.25).
     """
     import yaml
     import dataclasses
     from lv_aeroelastic.core.case import run_case
-    from lv_aeroelastic.sweep import batch
+    from lv_aeroelastic.sweep import batch, batch_vehicle
     from lv_aeroelastic.sweep.spec import SweepSpec
     data = {'cases': cases, 'seed': 11, 'after_exit_s': 0.2,
             'base': {'vehicle': str(ROOT / 'config' / 'vehicles' / 'ascent_example.yaml')},
@@ -343,17 +345,32 @@ def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int 
              for c in scheduled]
     batch.solve_batch(scheduled[:2])
     batch.solve_batch(plain[:2])
+    march, inside = batch_vehicle.march, []
+
+    def timed_march(*args):
+        start = time.perf_counter()
+        out = march(*args)
+        inside.append(time.perf_counter() - start)
+        return out
     times = {'scheduled': [], 'unscheduled': []}
-    for _ in range(repeats):
-        for name, group in (('scheduled', scheduled), ('unscheduled', plain)):
-            start = time.perf_counter()
-            batch.solve_batch(group)
-            times[name].append(time.perf_counter() - start)
+    kernel = {'scheduled': [], 'unscheduled': []}
+    batch_vehicle.march = timed_march
+    try:
+        for _ in range(repeats):
+            for name, group in (('scheduled', scheduled), ('unscheduled', plain)):
+                inside.clear()
+                start = time.perf_counter()
+                batch.solve_batch(group)
+                times[name].append(time.perf_counter() - start)
+                kernel[name].append(sum(inside))
+    finally:
+        batch_vehicle.march = march
     start = time.perf_counter()
     for c in scheduled[:scalar_cases]:
         run_case(c)
     scalar_rate = scalar_cases / (time.perf_counter() - start)
     best = {name: min(values) for name, values in times.items()}
+    best_kernel = {name: min(values) for name, values in kernel.items()}
     rate = cases / best['scheduled']
     with tempfile.TemporaryDirectory() as tmp:
         vehicle = yaml.safe_load(ASCENT_FILE.read_text())
@@ -375,17 +392,23 @@ def bench_sweep_schedule(cases: int = 400, scalar_cases: int = 20, repeats: int 
                                    '--no-progress'), check=True, capture_output=True)
                 walls[name].append(time.perf_counter() - start)
     process = {name: min(values) for name, values in walls.items()}
-    return {'cases': cases, 'scheduled_s': round(best['scheduled'], 3),
-            'unscheduled_s': round(best['unscheduled'], 3),
+    return {'cases': cases, 'worker_scheduled_s': round(best['scheduled'], 4),
+            'worker_unscheduled_s': round(best['unscheduled'], 4),
             'scheduled_cases_per_s': round(rate),
-            'scheduled_over_unscheduled': round(best['scheduled'] / best['unscheduled'], 3),
-            'target_ratio': 1.25, 'scalar_cases_per_s': round(scalar_rate, 1),
+            'worker_scheduled_over_unscheduled': round(best['scheduled'] / best['unscheduled'],
+                                                       3),
+            'kernel_scheduled_s': round(best_kernel['scheduled'], 4),
+            'kernel_unscheduled_s': round(best_kernel['unscheduled'], 4),
+            'kernel_scheduled_over_unscheduled': round(
+                best_kernel['scheduled'] / best_kernel['unscheduled'], 3),
+            'scalar_cases_per_s': round(scalar_rate, 1),
             'speedup_vs_scalar': round(rate / scalar_rate, 1),
             'process_cases': process_cases,
             'process_scheduled_s': round(process['scheduled'], 2),
             'process_unscheduled_s': round(process['unscheduled'], 2),
             'process_scheduled_over_unscheduled': round(
-                process['scheduled'] / process['unscheduled'], 3)}
+                process['scheduled'] / process['unscheduled'], 3),
+            'target_ratio': 1.25}
 
 
 def bench_batch() -> dict:
@@ -697,7 +720,7 @@ def main() -> int:
          'sweep_vehicle_buffet_1000', bench_sweep_vehicle),
         ('sweep_engines', 'sweep: 1000 vehicle cases with gimbal commands in the flight',
          'sweep_vehicle_engine_1000', bench_sweep_engines),
-        ('sweep_schedule', 'batch kernel: scheduled vehicle cases against unscheduled',
+        ('sweep_schedule', 'sweep: scheduled vehicle cases against unscheduled',
          'sweep_schedule_ascent', bench_sweep_schedule),
         ('batch', 'batch kernel in-process: 20000 cases', 'batch_kernel_20000', bench_batch),
         ('buffet', 'buffet generator', 'buffet_generator_200Hz',

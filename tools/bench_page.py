@@ -37,7 +37,7 @@ SECTION_KEYS = {
     'sweep_engines': ('sweep_vehicle_engine_1000',
                       'sweep: 1000 vehicle cases with gimbal commands in the flight'),
     'sweep_schedule': ('sweep_schedule_ascent',
-                       'batch kernel: scheduled vehicle cases against unscheduled'),
+                       'sweep: scheduled vehicle cases against unscheduled'),
     'batch': ('batch_kernel_20000', 'batch kernel in-process: 20000 cases'),
     'buffet': ('buffet_generator_200Hz', 'buffet generator'),
     'node': ('node_1kHz', 'node CPU and ticks at 1 kHz against a bare rclpy node'),
