@@ -279,23 +279,35 @@ def test_sim_time_at_5x_gives_the_real_time_peak(tmp_path):
     params = make_parameters(dict(load_params_file(VEHICLE), frequency_hz=3.0,
                                   damping_ratio=0.03, initial_displacement=5.0,
                                   buffet_psd=[0.0, 0.0, 0.0, 0.0]))
-    peaks = {}
+    # the two runs side by side, each node and replay in a namespace of its own (the 1x
+    # node, on wall time, takes no /clock)
+    runs = {}
     for rate, sim_time in ((1.0, False), (5.0, True)):
         bag = tmp_path / f'run_{rate:g}'
         flag = str(sim_time).lower()
-        node = start('lv_aeroelastic.ros.node', '--params-file', VEHICLE, *mode, '-p',
-                     f'record_path:={bag}', '-p', f'use_sim_time:={flag}', '-p',
-                     'input_timeout_s:=5.0')
-        time.sleep(1.5)
-        replay = start('lv_aeroelastic.ros.replay', '-p', f'flight:={flight_csv}', '-p',
-                       f'rate:={rate}', '-p', f'publish_clock:={flag}')
-        try:
+        ns = ['-r', f'__ns:=x{rate:g}']
+        runs[rate] = [bag, start('lv_aeroelastic.ros.node', *ns, '--params-file', VEHICLE,
+                                 *mode, '-p', f'record_path:={bag}', '-p',
+                                 f'use_sim_time:={flag}', '-p', 'input_timeout_s:=5.0')]
+    time.sleep(1.5)
+    for rate, sim_time in ((1.0, False), (5.0, True)):
+        flag = str(sim_time).lower()
+        runs[rate].append(start('lv_aeroelastic.ros.replay', '-r', f'__ns:=x{rate:g}', '-p',
+                                f'flight:={flight_csv}', '-p', f'rate:={rate}', '-p',
+                                f'publish_clock:={flag}'))
+    logs = {}
+    try:
+        for rate, (_, _, replay) in runs.items():
             replay.wait(timeout=60)
-        finally:
+    finally:
+        for rate, (_, node, replay) in runs.items():
             stop(replay)
-            time.sleep(0.5)
-            out = stop(node)
-        assert 'recording closed' in out, out
+        time.sleep(0.5)
+        for rate, (_, node, replay) in runs.items():
+            logs[rate] = stop(node)
+    peaks = {}
+    for rate, (bag, _, _) in runs.items():
+        assert 'recording closed' in logs[rate], logs[rate]
         run = read_run(bag)
         offline = Simulation(params, always_active=False).run(flight=read_flight(bag),
                                                               times=run.time_s)

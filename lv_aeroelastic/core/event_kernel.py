@@ -174,14 +174,17 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
     last_limit = math.nan
     window = _mode_constants(n, omega, zeta, w2, sg, wd, tz)
     inv_lag = 1.0 / lag
-    ci = 0                      # the next command
+    # typed values, not literals: a literal 0 or False handed to a helper before the loop
+    # unifies it compiles that helper once more for the literal (seconds of a cold compile)
+    yes, no = np.bool_(True), np.bool_(False)
+    ci = np.int64(0)            # the next command
     n_cmd = cmd_t.size
     t = 0.0
     amp = math.nan              # |y| at the latest peak (NaN before the first)
     fa = fb = ta_ = tb_ = 0.0
-    cha = chb = active = False
+    cha = chb = active = no
     at_peak = _dot(n, phi, v) == 0.0
-    instant = 0
+    instant = np.int64(0)
     entered = t_in == t_in
     bk = 0                      # buffet interval
     if cut0:
@@ -212,7 +215,7 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
             b_next = (bk + 1) / b_rate
             horizon = min(horizon, b_next - t)
         horizon = min(horizon, u_next - t)
-        on, n_p = False, 0
+        on, n_p = no, np.int64(0)
         if n_e:
             on, n_p = _engines_start(n_e, n, act, piece, amp_e, const, ce, ke, sg, wd, phi, tz,
                                      w2, ea, eb, pz, pf)
@@ -328,24 +331,24 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 if not changed:
                     continue
                 if n_s:
-                    _sensors_until(t_cmd, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                    _sensors_until(t_cmd, yes, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                                    s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p,
                                    pz, pf)
                 if n_l:
-                    _loads_until(t_cmd, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                    _loads_until(t_cmd, yes, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
                                  l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
                 tau_m = t_cmd - seg_t0
                 _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
-                fa = _ramp_move(fa, ta_, sa, tau_m, False)
-                fb = _ramp_move(fb, tb_, sb, tau_m, False)
+                fa = _ramp_move(fa, ta_, sa, tau_m, no)
+                fb = _ramp_move(fb, tb_, sb, tau_m, no)
                 t = t_cmd
                 cut = True
                 break
             if n_s:
-                _sensors_until(mark, True, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+                _sensors_until(mark, yes, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                                s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
             if n_l:
-                _loads_until(mark, True, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+                _loads_until(mark, yes, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
                              l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
             tau_m = mark - seg_t0
             _state(tau_m, n, p0, p1, y0, c2, yv0, d2, sg, wd, q, v, n_p, pz, pf)
@@ -384,9 +387,9 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
                 amp_split = amp
                 if left:
                     # exit: every target 0, forces ramp out from where they are
-                    fa = _ramp_move(fa, ta_, sa, tau_m, False)
-                    fb = _ramp_move(fb, tb_, sb, tau_m, False)
-                    active = cha = chb = False
+                    fa = _ramp_move(fa, ta_, sa, tau_m, no)
+                    fb = _ramp_move(fb, tb_, sb, tau_m, no)
+                    active = cha = chb = no
                     ta_ = tb_ = 0.0
                     t = t_mark
                     mark = t_end
@@ -402,14 +405,14 @@ def _solve_case(n, omega, zeta, gain, phi, q, v, force_n, lag, ycr, hyst, bias, 
         if cut:
             at_peak = False
             if on:      # ExactSolver._cut: the actuators' state now
-                finish_all(n_e, act, piece, amp_e, const, tau_m, act_ev, False)
+                finish_all(n_e, act, piece, amp_e, const, tau_m, act_ev, no)
             continue
         # -- close the segment at its event: ExactSolver._close
         if n_s:
-            _sensors_until(seg_end, False, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
+            _sensors_until(seg_end, no, seg_t0, n, p1, yv0, d2, sg, wd, n_s, s_rate,
                            s_slope, s_k, s_next, peaks, vel, skip, amp_v, rot, n_p, pz, pf)
         if n_l:
-            _loads_until(seg_end, False, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
+            _loads_until(seg_end, no, seg_t0, n, p0, p1, y0, c2, yv0, d2, sg, wd, n_l,
                          l_rate, l_coef, l_at, l_peaks, l_q, l_v, n_p, pz, pf)
         tau = seg_end - seg_t0
         if tau == limit:
