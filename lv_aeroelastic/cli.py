@@ -145,7 +145,7 @@ def simulate(args, params, vehicle=None, carried=None) -> int:
         if bar is not None:
             bar.close()
     if params.model == 'linearized' and sim.solver.buffet is not None:
-        from .report import compare_models
+        from .core.report import compare_models
         result['comparison'] = compare_models(params, vehicle, flight, duration, rate)
     # with the CSV on standard output the summary goes beside it, to stderr
     print(json.dumps(result, indent=2), file=_report_stream(args.csv))
@@ -170,7 +170,7 @@ def cmd_analyze(args) -> int:
         if any(not math.isfinite(t) or t < 0 for t in times):
             raise ParameterError(f'--times must be finite and >= 0, got {args.times!r}')
     from .core.vehicle import dominant_parameters
-    from .report import analysis
+    from .core.report import analysis
     vehicle = vehicle_from(args) or (vehicle_from(argparse.Namespace(vehicle=params.vehicle))
                                      if params.vehicle else None)
     result = analysis(dominant_parameters(params, vehicle), times)

@@ -145,7 +145,7 @@ def _levels(axis, level: float, label: str, unit_scale: float = 1.0) -> None:
 
 def _annotate_after_exit(axis, output, values, scale: float, unit: str, r_lc: float) -> None:
     """Mark the peak in the regime and the larger one after the exit, with why."""
-    from .report import after_exit_peak
+    from .core.report import after_exit_peak
     active = output.regime_active.astype(bool)
     after = after_exit_peak(output, values)
     if after is None:

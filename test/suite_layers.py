@@ -4,7 +4,7 @@
 Each test's layer, as a pytest marker: ``pytest -m core`` (``make test-core``) runs one layer.
 
 A test module belongs to the highest layer it uses, in the package's order core < storage <
-sweep < cli < ros (cli stands for the top: cli.py, plotting.py, report.py). What it uses is
+sweep < cli < ros (cli stands for the top: cli.py, plotting.py). What it uses is
 read from its imports (anywhere in the file) and from the processes it starts: a
 ``lv_aeroelastic.ros.*`` module name or a ROS 2 import (rclpy, message packages) is ros, the
 command (``-m lv_aeroelastic``, ros_helpers.run_cli) is cli. ``-m core`` thus runs the tests
@@ -19,7 +19,7 @@ from pathlib import Path
 LAYERS = ('core', 'storage', 'sweep', 'cli', 'ros')
 LINT = 'lint'
 _PACKAGE = {'core': 'core', 'storage': 'storage', 'sweep': 'sweep', 'ros': 'ros',
-            'cli': 'cli', 'plotting': 'cli', 'report': 'cli', '__main__': 'cli'}
+            'cli': 'cli', 'plotting': 'cli', '__main__': 'cli'}
 # ROS 2 Python packages a test may import (the message packages among them)
 _ROS = ('rclpy', 'rosbag2_py', 'rosidl_runtime_py', 'builtin_interfaces', 'std_msgs',
         'std_srvs', 'sensor_msgs', 'diagnostic_msgs', 'rosgraph_msgs', 'rcl_interfaces',

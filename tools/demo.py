@@ -201,7 +201,7 @@ def report(args, folder: Path, bag: Path) -> int:
     from lv_aeroelastic.core.params import make_parameters
     from lv_aeroelastic.core.vehicle import dominant_parameters
     from lv_aeroelastic.plotting import plot_run
-    from lv_aeroelastic.report import after_exit, analysis, describe, summarize
+    from lv_aeroelastic.core.report import after_exit, analysis, describe, summarize
     from lv_aeroelastic.storage.config import load_params_file, load_vehicle
     from lv_aeroelastic.storage.runfiles import read_inputs, read_run
     params = make_parameters(load_params_file(args.params))

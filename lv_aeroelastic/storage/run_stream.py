@@ -6,7 +6,7 @@ A run streamed to its outputs: :func:`simulate_to_files`, and :func:`read_run` o
 :func:`simulate_to_files` runs :meth:`Simulation.blocks` once and streams every block to the
 writers (:class:`~.run_csv.CsvRunWriter`, :class:`~.run_parquet.ParquetRunWriter`,
 :class:`~.run_bag.BagRunWriter`) and to the incremental
-:class:`~lv_aeroelastic.report.RunSummary`, so memory is bounded by one block whatever the
+:class:`~lv_aeroelastic.core.report.RunSummary`, so memory is bounded by one block whatever the
 duration.
 """
 
@@ -18,9 +18,9 @@ from pathlib import Path
 
 from . import run_sizes
 from .outputs import is_stdout
+from ..core.report import RunSummary
 from ..core.simulation import BLOCK_SAMPLES, Output
 from ..errors import ParameterError, RecordingError
-from ..report import RunSummary
 
 
 def simulate_to_files(sim, duration: float, rate: float, flight=None, csv=None, parquet=None,

@@ -11,7 +11,7 @@ node or ``simulate --out`` recorded.
 This module only re-exports the public names of the modules that do the work, one per format:
 
 * :mod:`.run_stream`: :func:`simulate_to_files` (one simulation streamed to every writer and
-  to :class:`~lv_aeroelastic.report.RunSummary`) and :func:`read_run` (any format);
+  to :class:`~lv_aeroelastic.core.report.RunSummary`) and :func:`read_run` (any format);
 * :mod:`.run_csv`, :mod:`.run_parquet`, :mod:`.run_bag` (+ :mod:`.run_bag_read`): each
   format's writer, whole-run ``write_*`` and reader;
 * :mod:`.run_common`: the writer base, write-error reasons, file size limits;
@@ -46,7 +46,7 @@ _HOME = {
 }
 _WHERE = {name: module for module, names in _HOME.items() for name in names}
 _WHERE.update(BLOCK_SAMPLES='..core.simulation', OUTPUT_COLUMNS='..core.simulation',
-              RunSummary='..report')
+              RunSummary='..core.report')
 
 __all__ = sorted(_WHERE)
 

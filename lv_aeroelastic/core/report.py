@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .core import analytic
+from . import analytic
 
 
 def _number(x):
@@ -260,8 +260,8 @@ def compare_models(params, vehicle, flight, duration: float, rate_hz: float) -> 
     Both runs see the same buffet force, so the difference of their peak and RMS response
     (whole run, and in the regime) is the linearization's error for this vehicle.
     """
-    from .core.params import make_parameters
-    from .core.simulation import Simulation
+    from .params import make_parameters
+    from .simulation import Simulation
     out = {}
     for model in ('nonlinear', 'linearized'):
         sim = Simulation(make_parameters({'model': model}, base=params),
