@@ -76,9 +76,10 @@ ascent: $(COMMAND)
 
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
 # one, with its module fixtures). Each worker holds a DDS domain of its own (test/conftest.py).
-# 2 on 2 cores. 3 was faster (455 s against 536 s warm) but loads the machine past what the
-# tests that compare a node's rate flooded and not allow: two of five fresh runs failed one.
-TEST_WORKERS ?= 2
+# 3 on 2 cores: much of the suite waits on nodes running in real time, so a third process
+# keeps both cores busy. The tests that compare a node's rate flooded and not count both in
+# alternating parts of one flood, so a neighbour's load weighs on both alike.
+TEST_WORKERS ?= 3
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
 
 # The engines' kernels are compiled first (during the install): every node of an engine

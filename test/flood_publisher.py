@@ -3,13 +3,16 @@
 """
 A flood of one input topic for the node's flood tests (a process of its own).
 
-``python test/flood_publisher.py KIND RATE_HZ SECONDS --ros-args ...``: publishes KIND's
-message on its topic at RATE_HZ (in bursts of a millisecond's worth; 0: as fast as one
-Python thread can; pre-serialized bytes)
-for SECONDS, then prints ``{"sent": N, "seconds": S}``. It waits (up to 60 s) for the node to
-subscribe first. KIND: ``command_nan``, ``command`` (valid, the angle changing each message),
-``mach_nan``, ``mach``, ``aoa_nan``, ``aoa``, ``altitude_nan``, ``altitude``,
-``qbar_nan``, ``qbar`` (dynamic_pressure), ``rigid_nan``, ``rigid`` (imu/imu_fwd/rigid).
+``python test/flood_publisher.py KIND RATE_HZ SECONDS [CYCLES OFF_S] --ros-args ...``:
+publishes KIND's message on its topic at RATE_HZ (in bursts of a millisecond's worth; 0: as
+fast as one Python thread can; pre-serialized bytes) for SECONDS, CYCLES times (1 by
+default), each flood after OFF_S seconds of silence (0 by default), then prints ``{"sent": N,
+"seconds": S, "on": [[start, end], ...]}``: the messages sent, the seconds flooded, and each
+flood's start and end on the machine's monotonic clock (``time.monotonic()``, the test's
+too). It waits (up to 60 s) for the node to subscribe first. KIND: ``command_nan``,
+``command`` (valid, the angle changing each message), ``mach_nan``, ``mach``, ``aoa_nan``,
+``aoa``, ``altitude_nan``, ``altitude``, ``qbar_nan``, ``qbar`` (dynamic_pressure),
+``rigid_nan``, ``rigid`` (imu/imu_fwd/rigid).
 """
 
 import json
@@ -49,19 +52,9 @@ def payloads(kind: str) -> tuple[type, str, list[bytes], object]:
                             for k in range(100)], qos_profile_sensor_data
 
 
-def main() -> int:
-    """Flood, then print what was sent."""
-    kind, rate, seconds = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
-    rclpy.init(args=sys.argv)
-    node = rclpy.create_node('flood_publisher')
-    msg_type, topic, cycle, qos = payloads(kind)
-    pub = node.create_publisher(msg_type, topic, qos)
-    deadline = time.monotonic() + 60
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.3)
-    print(json.dumps({'subscribed': True}), flush=True)
-    sent, n = 0, len(cycle)
+def flood(pub, cycle: list, rate: float, seconds: float, sent: int) -> int:
+    """Publish at ``rate`` for ``seconds``; return the count sent so far."""
+    n = len(cycle)
     start = time.monotonic()
     end = start + seconds
     # paced in bursts of a millisecond's messages (a sleep per message would be slower)
@@ -71,7 +64,7 @@ def main() -> int:
     while True:
         now = time.monotonic()
         if now >= end:
-            break
+            return sent
         if period:
             if now < next_at:
                 time.sleep(min(next_at - now, 0.001))
@@ -80,7 +73,32 @@ def main() -> int:
         for _ in range(burst):
             pub.publish(cycle[sent % n])
             sent += 1
-    print(json.dumps({'sent': sent, 'seconds': time.monotonic() - start}), flush=True)
+
+
+def main() -> int:
+    """Flood, then print what was sent."""
+    args = sys.argv[1:sys.argv.index('--ros-args')] if '--ros-args' in sys.argv else \
+        sys.argv[1:]
+    kind, rate, seconds = args[0], float(args[1]), float(args[2])
+    cycles = int(args[3]) if len(args) > 3 else 1
+    off = float(args[4]) if len(args) > 4 else 0.0
+    rclpy.init(args=sys.argv)
+    node = rclpy.create_node('flood_publisher')
+    msg_type, topic, cycle, qos = payloads(kind)
+    pub = node.create_publisher(msg_type, topic, qos)
+    deadline = time.monotonic() + 60
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    print(json.dumps({'subscribed': True}), flush=True)
+    sent, on = 0, []
+    for _ in range(cycles):
+        time.sleep(off)
+        start = time.monotonic()
+        sent = flood(pub, cycle, rate, seconds, sent)
+        on.append([start, time.monotonic()])
+    print(json.dumps({'sent': sent, 'seconds': sum(b - a for a, b in on), 'on': on}),
+          flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

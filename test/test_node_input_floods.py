@@ -5,9 +5,11 @@ Floods on every input topic of a real node: the tick keeps its rate, /diagnostic
 
 A publisher process (test/flood_publisher.py) floods one input (refused messages at 2 kHz,
 valid ones at 15 kHz) while a listener counts ``displacement``: its rate during the
-flood must be at least half of the rate an unflooded window of the same node gave just
-before (a ratio within the test, never an absolute speed), ``/diagnostics`` must keep
-arriving, and its counters must count the refused (or coalesced) messages.
+flood must be at least half of the rate of the same node unflooded (a ratio within the test,
+never an absolute speed), ``/diagnostics`` must keep arriving, and its counters must count the
+refused (or coalesced) messages. The flood comes in cycles, silent then flooding, and the
+rates are counted over the silent and the flooded parts of every cycle: a load that other
+tests put on the machine for a second weighs on both alike.
 
 One node (a :class:`Rig`, the module's ``rig`` fixture) serves every test, one flood after
 another, instead of a node started, waited for and stopped per test. Its counters are
@@ -29,14 +31,16 @@ pytestmark = pytest.mark.ros
 VEHICLE = CONFIG / 'vehicles' / 'hil_example.yaml'
 FLOODER = str(CONFIG.parent / 'test' / 'flood_publisher.py')
 RATE_HZ = 500.0
-WINDOW_S = 1.5      # the window counted, flooded and not: 750 ticks at RATE_HZ
+CYCLES = 3          # silent, then flooding, each PHASE_S
+PHASE_S = 0.65
+SKIP_S = 0.15       # not counted after each switch: at full rate, any backlog built or drained
+WINDOW_S = CYCLES * (PHASE_S - SKIP_S)   # counted, flooded and not: 750 ticks at RATE_HZ
 MIN_RATIO = 0.5
+DIAGNOSTICS_GAP_S = 2.0   # no /diagnostics (1 Hz) missed through the flood
 # valid floods: paced at 15 kHz, more than a flight software or sensor sends by far, and
 # less than the 60-100 kHz one Python thread manages, so the flooding process itself leaves
 # the (shared, 2-core) machine some CPU to measure the node on
 VALID_HZ = 15_000.0
-SETTLE_S = 0.5      # from the flood's start to its window: at full rate, any backlog built
-TAIL_S = 0.5        # the flood goes on this long after its window (a late reader's)
 COUNTED_S = 0.2     # a /diagnostics this long after the flood's end has counted all of it
 LOG_LINE = 1000     # characters of a refusal summary at most (its reason is cut at 300)
 LOG_REST = 10_000   # characters of the node's log besides those summaries
@@ -72,9 +76,6 @@ class Rig:
     def count(self, topic: str, start: float, end: float) -> int:
         return sum(1 for at, _ in self.listener.got(topic) if start <= at < end)
 
-    def rate(self, start: float, end: float) -> float:
-        return self.count('displacement', start, end) / (end - start)
-
     def last_diagnostics(self) -> dict:
         got = self.listener.got('/diagnostics')
         return diagnostic_values(got[-1][1]) if got else {}
@@ -92,31 +93,35 @@ class Rig:
 
     def flood(self, kind: str, rate_hz: float) -> dict:
         """Flood ``kind``; return the rates without and with it, diagnostics, what was sent."""
-        start_ = time.monotonic()
-        time.sleep(WINDOW_S)
-        control = self.rate(start_, time.monotonic())
         ros_args = ['-r', f'__ns:={self.namespace}'] if self.namespace else []
-        proc = subprocess.Popen([sys.executable, FLOODER, kind, str(rate_hz),
-                                 str(SETTLE_S + WINDOW_S + TAIL_S), '--ros-args', *ros_args],
+        proc = subprocess.Popen([sys.executable, FLOODER, kind, str(rate_hz), str(PHASE_S),
+                                 str(CYCLES), str(PHASE_S), '--ros-args', *ros_args],
                                 stdout=subprocess.PIPE, text=True)
         try:
             assert 'subscribed' in proc.stdout.readline(), 'the flood never started'
-            time.sleep(SETTLE_S)
-            start_ = time.monotonic()
-            time.sleep(WINDOW_S)
-            end = time.monotonic()
             out, _ = proc.communicate(timeout=60)
         finally:
             if proc.poll() is None:
                 proc.kill()
                 proc.communicate()
         sent = json.loads(out.strip().splitlines()[-1])
+        flooded = [(a + SKIP_S, b) for a, b in sent['on']]
+        silent = [(a - PHASE_S + SKIP_S if k == 0 else sent['on'][k - 1][1] + SKIP_S, a)
+                  for k, (a, _) in enumerate(sent['on'])]
+        start_, end = sent['on'][0][0], sent['on'][-1][1]
+        heard = [at for at, _ in self.listener.got('/diagnostics') if start_ <= at <= end]
+        edges = [start_] + heard + [end]
         # the node takes what is left of the flood within milliseconds (every 1 ms); the
         # next /diagnostics (1 Hz) after that has counted everything
         self.wait_diagnostics(time.monotonic() + COUNTED_S)
-        return {'kind': kind, 'control': control, 'flooded': self.rate(start_, end),
-                'diagnostics': self.count('/diagnostics', start_, end),
+        return {'kind': kind, 'control': self.rates(silent), 'flooded': self.rates(flooded),
+                'diagnostics_gap': max(b - a for a, b in zip(edges, edges[1:])),
                 'values': self.last_diagnostics(), 'sent': sent['sent'] / sent['seconds']}
+
+    def rates(self, windows: list) -> float:
+        """Return the rate of ``displacement`` over the windows (start, end) together."""
+        return sum(self.count('displacement', a, b) for a, b in windows) / sum(
+            b - a for a, b in windows)
 
     def close(self) -> str:
         """Stop the node (once; safe to call again); return its log."""
@@ -140,7 +145,7 @@ def check(result: dict, counter: str, before: int) -> int:
     """Assert the tick kept its rate and /diagnostics counted; return the counter now."""
     text = json.dumps({k: v for k, v in result.items() if k != 'values'})
     assert result['flooded'] >= MIN_RATIO * result['control'], text
-    assert result['diagnostics'] >= 1, text
+    assert result['diagnostics_gap'] <= DIAGNOSTICS_GAP_S, text
     now = int(result['values'][counter])
     assert now > before, f'{counter}: {now} after {before}; {text}'
     return now

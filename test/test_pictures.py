@@ -18,10 +18,10 @@ import sys
 
 from lv_aeroelastic.core import analytic
 from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.report import after_exit, FIELDS, summarize
 from lv_aeroelastic.core.simulation import ImuSamples, Output
 from lv_aeroelastic.core.vehicle import dominant_parameters
 from lv_aeroelastic.plotting import run_figure
-from lv_aeroelastic.core.report import after_exit, FIELDS, summarize
 from lv_aeroelastic.storage.config import load_vehicle
 import matplotlib.pyplot as plt
 import numpy as np

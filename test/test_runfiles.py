@@ -18,10 +18,10 @@ import sys
 import textwrap
 
 from lv_aeroelastic.core.params import make_parameters
+from lv_aeroelastic.core.report import summarize
 from lv_aeroelastic.core.simulation import Output, OUTPUT_COLUMNS, Simulation
 from lv_aeroelastic.core.vehicle import vehicle_from_mapping
 from lv_aeroelastic.errors import RecordingError
-from lv_aeroelastic.core.report import summarize
 from lv_aeroelastic.storage import messages, run_sizes, runfiles, topics
 from lv_aeroelastic.storage.bags import Decoder, read_bag, repair
 from lv_aeroelastic.storage.flights import read_flight

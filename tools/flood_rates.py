@@ -5,8 +5,9 @@
 
 The rig of test/test_node_input_floods.py (the HIL example vehicle at 1 kHz, a listener in
 this process, test/flood_publisher.py in a process of its own), one line of JSON per flood:
-the rate in the window before it (``control``) and during it (``flooded``), /diagnostics
-received meanwhile, what was sent per second and the node's input counters after it.
+the rate in its silent parts (``control``) and in its flooded ones (``flooded``), the longest
+gap between /diagnostics meanwhile, what was sent per second and the node's input counters
+after it.
 Run: ``/work/bin/wt python tools/flood_rates.py command_nan@2000 command@20000 ...`` (KIND@HZ,
 0 Hz: as fast as the publisher can).
 """
