@@ -71,20 +71,23 @@ class Schedule:
         """Return (row times (R,), values (R, C)) with C in :attr:`names` order."""
         return self.time_s, self._values.copy()
 
-    def at_one(self, tau: float) -> np.ndarray:
+    def at_one(self, tau: float) -> list[float]:
         """
-        :meth:`at` of one flight time: the same bits, without a numpy call per column.
+        :meth:`at` of one flight time, as floats: the same bits, without a numpy call.
 
         np.interp's own arithmetic, fp_j + slope_j (tau - tau_j) with slope_j = (fp_j+1 -
-        fp_j) / (tau_j+1 - tau_j), on the row pair that holds tau; the ends held.
+        fp_j) / (tau_j+1 - tau_j), on the row pair that holds tau; the ends held. In plain
+        floats: a schedule update takes it 100 times a second.
         """
         times = self._times_list
         if tau >= times[-1]:
-            return self._values[-1].copy()
+            return list(self._value_rows[-1])
         j = bisect.bisect_right(times, tau) - 1
         if j < 0:
-            return self._values[0].copy()
-        return self._slopes[j] * (tau - times[j]) + self._values[j]
+            return list(self._value_rows[0])
+        d = tau - times[j]
+        return [slope * d + value for slope, value in zip(self._slope_rows[j],
+                                                           self._value_rows[j])]
 
     def __post_init__(self):
         values = np.column_stack([np.asarray(self.columns[n], dtype=float) for n in self.names]) \
@@ -94,6 +97,8 @@ class Schedule:
         steps = np.diff(np.asarray(self.time_s, dtype=float))[:, None]
         object.__setattr__(self, '_slopes', (values[1:] - values[:-1]) / steps
                            if values.shape[0] > 1 else np.empty((0, values.shape[1])))
+        object.__setattr__(self, '_value_rows', values.tolist())
+        object.__setattr__(self, '_slope_rows', self._slopes.tolist())
 
     def at(self, tau) -> np.ndarray:
         """Values at flight time(s) tau, linear between rows and held at the ends: (.., C)."""

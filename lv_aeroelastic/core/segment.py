@@ -54,13 +54,16 @@ class ModalSystem:
         phi = [m.shape[v.fairing_station] for m in modes]
         gain = [p / m.generalized_mass_kg for p, m in zip(phi, modes)]
         fields = self.__dict__   # frozen: set once, here
-        fields.update(phi=np.array(phi), gain=np.array(gain), omega=np.array(omega),
-                      zeta=np.array(zeta), n=len(modes),
-                      y_s=self.static_deflection_m or v.static_deflection_m)
+        # one array, its rows the per-mode arrays (one numpy call, not four)
+        fields['phi'], fields['gain'], fields['omega'], fields['zeta'] = np.array(
+            [phi, gain, omega, zeta])
+        fields.update(n=len(modes), y_s=self.static_deflection_m or v.static_deflection_m)
         lin_w, lin_z = omega, zeta
         if self.linearized is not None:
             lin_w, lin_z = self._linearize(omega, zeta)
-        fields.update(lin_omega=np.array(lin_w), lin_zeta=np.array(lin_z))
+            fields['lin_omega'], fields['lin_zeta'] = np.array([lin_w, lin_z])
+        else:   # the structure's own (read, never written)
+            fields['lin_omega'], fields['lin_zeta'] = self.omega, self.zeta
         wd = max(w * math.sqrt(1.0 - z * z) for w, z in zip(omega + lin_w, zeta + lin_z))
         fields['window'] = 2.0 * math.pi / wd
         plain = self._mode_constants(False)
@@ -104,9 +107,8 @@ class ModalSystem:
                                self.phi.tolist()):
             sigma = z * w
             rows.append((w * w, sigma, w * math.sqrt(1.0 - z * z), 2.0 * sigma, g, ph))
-        arrays = [np.array(col) for col in zip(*rows)]
-        for array in arrays:
-            array.flags.writeable = False  # shared by every segment of this configuration
+        arrays = np.array(list(zip(*rows)))   # a row per constant, one numpy call
+        arrays.flags.writeable = False  # shared by every segment of this configuration
         w2, sigma, wd, two_zw, gain, _ = arrays
         return rows, sigma, wd, w2, two_zw, gain
 
