@@ -86,8 +86,8 @@ class Schedule:
         if j < 0:
             return list(self._value_rows[0])
         d = tau - times[j]
-        return [slope * d + value for slope, value in zip(self._slope_rows[j],
-                                                           self._value_rows[j])]
+        pairs = zip(self._slope_rows[j], self._value_rows[j])
+        return [slope * d + value for slope, value in pairs]
 
     def __post_init__(self):
         values = np.column_stack([np.asarray(self.columns[n], dtype=float) for n in self.names]) \
