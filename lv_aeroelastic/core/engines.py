@@ -116,10 +116,16 @@ class Engine:
         The modal acceleration of mode i is then ``c_i delta + k_i delta''`` (docs/model.md 10);
         T_e is ``thrust_n`` times ``thrust_scale`` (the live parameter of that name).
         """
-        thrust = self.thrust(thrust_scale)
-        c = [m.shape[self.station] * thrust / m.generalized_mass_kg for m in modes]
-        k = [(m.shape[self.station] * self.mass_moment - m.slope[self.station]
-              * self.inertia_kg_m2) / m.generalized_mass_kg for m in modes]
+        return self.coefficients([m.shape[self.station] for m in modes],
+                                 [m.slope[self.station] for m in modes],
+                                 [m.generalized_mass_kg for m in modes], self.thrust(thrust_scale))
+
+    def coefficients(self, shape: Sequence[float], slope: Sequence[float],
+                     mass: Sequence[float], thrust: float) -> tuple[list[float], list[float]]:
+        """:meth:`modal_coefficients` of phi_i(x_e), phi_i'(x_e), M_i and T_e given."""
+        c = [sh * thrust / m for sh, m in zip(shape, mass)]
+        k = [(sh * self.mass_moment - sl * self.inertia_kg_m2) / m
+             for sh, sl, m in zip(shape, slope, mass)]
         return c, k
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import math
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -350,6 +350,22 @@ def _set(obj: Any, changes: dict) -> Any:
     return out
 
 
+class InForce(NamedTuple):
+    """
+    What a schedule update sets, in plain floats, without the vehicle built (the solver's).
+
+    Per mode: frequency (Hz), damping ratio, generalized mass and phi(x_f); ``stations``:
+    per sensor and engine station, (phi, phi') of every mode; ``thrust_n`` per engine.
+    """
+
+    frequency_hz: list
+    damping_ratio: list
+    generalized_mass_kg: list
+    fairing: list
+    stations: dict
+    thrust_n: list
+
+
 class _Setter:
     """The columns of a vehicle's schedule mapped once to the fields they set."""
 
@@ -365,6 +381,29 @@ class _Setter:
                     targets.append((k, rest[0], rest[1] if len(rest) > 1 else None))
             self.modes.append(targets)
         self.engines = [index.get(f'engines.{e.name}.thrust_n') for e in vehicle.engines]
+
+        def source(mode, key, station=None):   # (column, the constant): one is used
+            path = f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
+            value = getattr(mode, key)
+            return index.get(path), value[station] if station else value
+        modes = vehicle.modes
+        self._mode_sources = [[source(m, key) for m in modes] for key in MODE_COLUMNS] + [
+            [source(m, 'shape', vehicle.fairing_station) for m in modes]]
+        stations = [s.name for s in vehicle.sensors] + [e.station for e in vehicle.engines]
+        self._station_sources = {
+            station: tuple([source(m, key, station) for m in modes] for key in STATION_TABLES)
+            for station in dict.fromkeys(stations)}
+        self._thrust_sources = [(k, float(e.thrust_n))
+                                for e, k in zip(vehicle.engines, self.engines)]
+
+    def in_force(self, values: Sequence[float]) -> InForce:
+        """Return what ``values`` set (:meth:`__call__`'s vehicle's values, without it)."""
+        def pick(sources):
+            return [values[k] if k is not None else c for k, c in sources]
+        frequency, damping, mass, fairing = (pick(x) for x in self._mode_sources)
+        stations = {name: (pick(shape), pick(slope))
+                    for name, (shape, slope) in self._station_sources.items()}
+        return InForce(frequency, damping, mass, fairing, stations, pick(self._thrust_sources))
 
     def __call__(self, values: Sequence[float]) -> Any:
         values = [float(v) for v in values]
@@ -424,6 +463,11 @@ class ScheduleClock:
 
     def locate(self, t: float) -> Any:
         """Return the vehicle in force at t and set :attr:`next_time` (the next update)."""
+        self.advance(t)
+        return self.vehicle_in_force()
+
+    def advance(self, t: float) -> InForce:
+        """Set the values in force at t and :attr:`next_time`; return what they set."""
         start, end = self.interval(t)
         if math.isinf(start):
             tau = self._rows[0]
@@ -433,6 +477,10 @@ class ScheduleClock:
             tau = 0.5 * (start + end)
         self.next_time = end
         self.values = self.schedule.at_one(tau + self.offset_s)
+        return self._setter.in_force(self.values)
+
+    def vehicle_in_force(self) -> Any:
+        """Return the vehicle of the values in force (:meth:`advance`'s last)."""
         return self._setter(self.values)
 
     def per_mode(self, values: np.ndarray, key: str, station: str | None = None

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -42,22 +43,33 @@ class ModalSystem:
     linearized: float | None = None
     # y_s of a scheduled run: the nominal vehicle's, so z and the thresholds keep one scale
     static_deflection_m: float | None = None
+    # a schedule's values in force (core.schedule.InForce): the modes' constants, which the
+    # vehicle's (then the nominal one: force_n) would give, without building that vehicle
+    in_force: Any = None
 
     def __post_init__(self):
         # in plain floats, then arrays once: a schedule update builds a system 100 times a
         # second (the same operations as numpy's elementwise ones, so the same bits)
         v = self.vehicle
-        modes = v.modes
         scale = self.frequency_scale
-        omega = [m.omega * scale for m in modes]
-        zeta = [m.damping_ratio for m in modes]
-        phi = [m.shape[v.fairing_station] for m in modes]
-        gain = [p / m.generalized_mass_kg for p, m in zip(phi, modes)]
+        if self.in_force is not None:
+            # the linearized model reads the vehicle in force (its dominant mode's frequency)
+            assert self.linearized is None, 'in_force with the linearized model'
+            f = self.in_force
+            omega = [2.0 * math.pi * hz * scale for hz in f.frequency_hz]   # Mode.omega's
+            zeta, phi = list(f.damping_ratio), list(f.fairing)
+            gain = [p / m for p, m in zip(phi, f.generalized_mass_kg)]
+        else:
+            modes = v.modes
+            omega = [m.omega * scale for m in modes]
+            zeta = [m.damping_ratio for m in modes]
+            phi = [m.shape[v.fairing_station] for m in modes]
+            gain = [p / m.generalized_mass_kg for p, m in zip(phi, modes)]
         fields = self.__dict__   # frozen: set once, here
         # one array, its rows the per-mode arrays (one numpy call, not four)
         fields['phi'], fields['gain'], fields['omega'], fields['zeta'] = np.array(
             [phi, gain, omega, zeta])
-        fields.update(n=len(modes), y_s=self.static_deflection_m or v.static_deflection_m)
+        fields.update(n=len(phi), y_s=self.static_deflection_m or v.static_deflection_m)
         lin_w, lin_z = omega, zeta
         if self.linearized is not None:
             lin_w, lin_z = self._linearize(omega, zeta)

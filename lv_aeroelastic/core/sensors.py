@@ -100,9 +100,9 @@ class ImuModel:
             return np.einsum('ij,ij->i', qdot, slope), np.einsum('ij,ij->i', qddot, shape)
         return qdot @ self.slope, qddot @ self.shape
 
-    def restation(self, vehicle: Vehicle) -> None:
-        """Take the station's slope and shape from ``vehicle`` (a schedule's values now)."""
-        self.slope, self.shape = station_matrices(vehicle, self.sensor)
+    def restation(self, slope: np.ndarray, shape: np.ndarray) -> None:
+        """Take the station's phi' and phi of every mode (a schedule's values now)."""
+        self.slope, self.shape = slope, shape
 
     def bending_now(self, qdot: np.ndarray, qddot: np.ndarray) -> tuple[float, float]:
         """

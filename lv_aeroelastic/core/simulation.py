@@ -475,7 +475,7 @@ class Simulation:
     def _restation(self) -> None:
         """Give the IMUs the mode shapes and slopes of the schedule's values in force now."""
         for model in self.imus.values():
-            model.restation(self.solver.vehicle)
+            model.restation(*self.solver.station(model.sensor))
         self._epoch = self.solver.schedule_epoch
 
     def take_imu(self, t: float) -> dict[str, ImuSamples]:

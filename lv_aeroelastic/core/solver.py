@@ -34,6 +34,7 @@ from .event_search import EventSearch, SUBSTEPS_PER_PERIOD
 from .flow_state import FairingFlow
 from .schedule import ScheduleClock
 from .segment import ModalSystem, Segment
+from .sensors import station_matrices
 from .vehicle import Vehicle, vehicle_from_parameters
 from ..errors import ParameterError, SolverError
 
@@ -57,6 +58,7 @@ class ExactSolver(EventSearch):
     def __init__(self, params, active: bool = True, aoa_deg: float = 0.0, t0: float = 0.0,
                  record: bool = False, vehicle: Vehicle | None = None, buffet=None):
         self.params = params
+        self._vehicle = self._in_force = None
         self.vehicle = vehicle if vehicle is not None else vehicle_from_parameters(params)
         # a scheduled vehicle's modal data and thrust change at the schedule's update times,
         # events like buffet samples (docs/model.md 11); self.vehicle is the one in force
@@ -108,26 +110,59 @@ class ExactSolver(EventSearch):
 
     def _build_system(self) -> None:
         """Build the modal constants and the engines' coefficients of the vehicle in force."""
-        v = self.vehicle
+        f = self._in_force
+        v = self.nominal if f is not None else self.vehicle
         self.system = ModalSystem(v, self.params.fault_frequency_scale, self._linearized,
-                                  self._nominal_ys)
+                                  self._nominal_ys, f)
         self._engine_modes = {}  # linear flag -> the engines' EngineModes of this system
         # the engines' thrust T_e = thrust_n thrust_scale (live: from the next segment)
         scale = self.params.thrust_scale
-        self._engine_coeffs = [e.modal_coefficients(v.modes, scale) for e in v.engines]
-        for actuator, engine in zip(self.actuators, v.engines):
-            actuator.thrust_n = engine.thrust(scale)
+        if f is None:
+            thrusts = [e.thrust(scale) for e in v.engines]
+            self._engine_coeffs = [e.modal_coefficients(v.modes, scale) for e in v.engines]
+        else:
+            thrusts = [t * scale for t in f.thrust_n]    # Engine.thrust's
+            self._engine_coeffs = [e.coefficients(*f.stations[e.station],
+                                                  f.generalized_mass_kg, t)
+                                   for e, t in zip(v.engines, thrusts)]
+        for actuator, thrust in zip(self.actuators, thrusts):
+            actuator.thrust_n = thrust
         if self.actuators:
-            self._mass = np.array([m.generalized_mass_kg for m in v.modes])
+            self._mass = np.array(f.generalized_mass_kg if f is not None else
+                                  [m.generalized_mass_kg for m in v.modes])
         dom = self._dominant
         self.omega = float(self.system.omega[dom])
         self.zeta = float(self.system.zeta[dom])
         self.window = self.system.window
 
+    @property
+    def vehicle(self) -> Vehicle:
+        """The vehicle in force (a scheduled one's built when asked, once per update)."""
+        if self._vehicle is None:
+            self._vehicle = self._clock.vehicle_in_force()
+        return self._vehicle
+
+    @vehicle.setter
+    def vehicle(self, vehicle: Vehicle) -> None:
+        self._vehicle = vehicle
+        self._in_force = None
+
+    def station(self, sensor) -> tuple[np.ndarray, np.ndarray]:
+        """Return (phi'(x_s), phi(x_s)) of every mode in force (sensors.station_matrices)."""
+        if self._in_force is None:
+            return station_matrices(self.vehicle, sensor)
+        shape, slope = self._in_force.stations[sensor.name]
+        return np.array(slope), np.array(shape)
+
     def _reschedule(self) -> None:
         """Apply the schedule's values from now (q and q' continuous: docs/model.md 11)."""
         self._cut()
-        self.vehicle = self._clock.locate(self.t)
+        if self._linearized is None:
+            # the values alone: the vehicle in force is built only if something asks for it
+            self._in_force = self._clock.advance(self.t)
+            self._vehicle = None
+        else:   # the linearized model reads the vehicle in force (its dominant mode)
+            self.vehicle = self._clock.locate(self.t)
         self._build_system()
         self.schedule_epoch += 1
         # a new shape at the fairing moves y_f = sum phi_i q_i: a threshold it jumps over
