@@ -9,27 +9,11 @@ script imports it without rclpy, mcap or matplotlib. Files and ROS live in
 :mod:`lv_aeroelastic.storage` and :mod:`lv_aeroelastic.ros`.
 """
 
-import importlib
+from ..lazy import exports
 
-# the public names, each loaded from its module when first asked for (PEP 562): importing
-# one module of the core (a sweep worker's) does not load all of them
-_EXPORTS = {
+# the public names, each loaded from its module when first asked for (PEP 562)
+__all__, __getattr__, __dir__ = exports(__name__, {
     'make_parameters': 'params', 'Simulation': 'simulation', 'Output': 'simulation',
     'ExactSolver': 'solver', 'Flight': 'flight', 'vehicle_from_mapping': 'vehicle',
     'run_case': 'case', 'summarize': 'report', 'analysis': 'report',
-}
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str):
-    """Return a public name of the core, importing its module (PEP 562)."""
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(f'.{_EXPORTS[name]}', __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-
-
-def __dir__() -> list[str]:
-    """List the module's names and its public ones."""
-    return sorted(set(globals()) | set(__all__))
+})

@@ -137,7 +137,7 @@ class ExactSolver(EventSearch):
 
     @property
     def vehicle(self) -> Vehicle:
-        """The vehicle in force (a scheduled one's built when asked, once per update)."""
+        """Return the vehicle in force (a scheduled one built when asked, once per update)."""
         if self._vehicle is None:
             self._vehicle = self._clock.vehicle_in_force()
         return self._vehicle

@@ -25,7 +25,7 @@ back to its last whole block, the bag readable to its last flushed chunk (``repa
 finishes it), the Parquet file closed with a valid footer before it would not fit.
 """
 
-import importlib
+from ..lazy import exports
 
 #: where each public name lives; imported on first use (PEP 562), so that ``simulate --csv``
 #: does not import (and compile) the bag and Parquet modules
@@ -48,19 +48,4 @@ _WHERE = {name: module for module, names in _HOME.items() for name in names}
 _WHERE.update(BLOCK_SAMPLES='..core.simulation', OUTPUT_COLUMNS='..core.simulation',
               RunSummary='..core.report')
 
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str):
-    """Import a public name from its module on first use."""
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-    relative = module if module.startswith('..') else '.' + module
-    value = getattr(importlib.import_module(relative, __package__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_WHERE))
+__all__, __getattr__, __dir__ = exports(__name__, _WHERE, __package__)
