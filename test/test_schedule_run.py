@@ -225,3 +225,30 @@ def test_shapes_converge_at_first_order_to_the_continuous_reference():
     """
     coarse, fine = errors(True, (100.0, 200.0))
     assert coarse / fine > 1.8 and fine < 1e-3, (coarse, fine)
+
+
+def test_the_linearized_model_follows_the_schedule_too():
+    """
+    The linearized model on a scheduled vehicle, from the start and switched to live.
+
+    Schedule updates pass their values to the solver without building the vehicle in force;
+    the linearized model reads that vehicle (its dominant mode), so there it is built. Either
+    way the modal constants in force are those of the vehicle the schedule gives for the
+    interval (ScheduleClock.locate), at every update.
+    """
+    from lv_aeroelastic.core.schedule import ScheduleClock
+    vehicle = load_vehicle(config_dir() / 'vehicles' / 'ascent_example.yaml')
+    linear = {'model': 'linearized', 'linearized_amplitude': 1.0, 'flight_time_offset_s': 50.0}
+    runs = [Simulation(make_parameters(linear), vehicle=vehicle, always_active=True)]
+    switched = Simulation(make_parameters({'flight_time_offset_s': 50.0}), vehicle=vehicle,
+                          always_active=True)
+    switched.advance(0.5)
+    switched.reconfigure(make_parameters(linear))
+    runs.append(switched)
+    clock = ScheduleClock(vehicle, 50.0)
+    for sim in runs:
+        for t in (0.73, 1.2, 2.005):
+            sim.advance(t)
+            expected = [m.omega for m in clock.locate(sim.solver.t).modes]
+            assert sim.solver.linear and sim.solver.system.omega.tolist() == expected
+        assert expected[0] != vehicle.modes[0].omega    # the schedule moved it

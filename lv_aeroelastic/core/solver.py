@@ -110,6 +110,8 @@ class ExactSolver(EventSearch):
 
     def _build_system(self) -> None:
         """Build the modal constants and the engines' coefficients of the vehicle in force."""
+        if self._in_force is not None and self._linearized is not None:
+            self.vehicle = self.vehicle   # built: the linearized model reads its dominant mode
         f = self._in_force
         v = self.nominal if f is not None else self.vehicle
         self.system = ModalSystem(v, self.params.fault_frequency_scale, self._linearized,
@@ -157,12 +159,9 @@ class ExactSolver(EventSearch):
     def _reschedule(self) -> None:
         """Apply the schedule's values from now (q and q' continuous: docs/model.md 11)."""
         self._cut()
-        if self._linearized is None:
-            # the values alone: the vehicle in force is built only if something asks for it
-            self._in_force = self._clock.advance(self.t)
-            self._vehicle = None
-        else:   # the linearized model reads the vehicle in force (its dominant mode)
-            self.vehicle = self._clock.locate(self.t)
+        # the values alone: the vehicle in force is built only if something asks for it
+        self._in_force = self._clock.advance(self.t)
+        self._vehicle = None
         self._build_system()
         self.schedule_epoch += 1
         # a new shape at the fairing moves y_f = sum phi_i q_i: a threshold it jumps over
