@@ -159,6 +159,16 @@ class Schedule:
         return starts, self.at(0.5 * (low + high) + offset_s)
 
 
+def mode_column(mode: str, key: str, station: str | None = None) -> str:
+    """Return the schedule column of a mode's value: ``modes.<mode>.<key>[.<station>]``."""
+    return f'modes.{mode}.{key}' + (f'.{station}' if station else '')
+
+
+def thrust_column(engine: str) -> str:
+    """Return the schedule column of an engine's thrust: ``engines.<engine>.thrust_n``."""
+    return f'engines.{engine}.thrust_n'
+
+
 def _fail(text: str, key: Sequence = (), row: int | None = None):
     raise ScheduleError(text, tuple(str(k) for k in key), row)
 
@@ -380,12 +390,12 @@ class _Setter:
                 if section == 'modes' and owner == mode.name:
                     targets.append((k, rest[0], rest[1] if len(rest) > 1 else None))
             self.modes.append(targets)
-        self.engines = [index.get(f'engines.{e.name}.thrust_n') for e in vehicle.engines]
+        self.engines = [index.get(thrust_column(e.name)) for e in vehicle.engines]
 
         def source(mode, key, station=None):   # (column, the constant): one is used
-            path = f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
             value = getattr(mode, key)
-            return index.get(path), value[station] if station else value
+            return index.get(mode_column(mode.name, key, station)), \
+                value[station] if station else value
         modes = vehicle.modes
         self._mode_sources = [[source(m, key) for m in modes] for key in MODE_COLUMNS] + [
             [source(m, 'shape', vehicle.fairing_station) for m in modes]]
@@ -463,11 +473,16 @@ class ScheduleClock:
 
     def locate(self, t: float) -> Any:
         """Return the vehicle in force at t and set :attr:`next_time` (the next update)."""
-        self.advance(t)
+        self._take(t)
         return self.vehicle_in_force()
 
     def advance(self, t: float) -> InForce:
         """Set the values in force at t and :attr:`next_time`; return what they set."""
+        self._take(t)
+        return self._setter.in_force(self.values)
+
+    def _take(self, t: float) -> None:
+        """Set :attr:`values` to those of the interval holding t, :attr:`next_time` its end."""
         start, end = self.interval(t)
         if math.isinf(start):
             tau = self._rows[0]
@@ -477,7 +492,6 @@ class ScheduleClock:
             tau = 0.5 * (start + end)
         self.next_time = end
         self.values = self.schedule.at_one(tau + self.offset_s)
-        return self._setter.in_force(self.values)
 
     def vehicle_in_force(self) -> Any:
         """Return the vehicle of the values in force (:meth:`advance`'s last)."""
@@ -494,7 +508,7 @@ class ScheduleClock:
         names = self.schedule.names
         columns = []
         for mode in self.vehicle.modes:
-            path = f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
+            path = mode_column(mode.name, key, station)
             if path in names:
                 columns.append(values[:, names.index(path)])
             else:

@@ -22,6 +22,7 @@ from numba import njit
 import numpy as np
 
 from .kernel_cache import install
+from .schedule import mode_column, thrust_column
 
 install()  # numba caches these kernels keyed by all their sources (kernel_cache)
 
@@ -43,8 +44,7 @@ def _layout(vehicle, width: int, n_sens: int, n_eng: int) -> tuple:
     def block(key, station=None):
         for i in range(width):
             mode = vehicle.modes[i] if key is not None and i < len(vehicle.modes) else None
-            path = None if mode is None else \
-                f'modes.{mode.name}.{key}' + (f'.{station}' if station else '')
+            path = None if mode is None else mode_column(mode.name, key, station)
             source.append(index.get(path, -1))
             if source[-1] < 0:
                 constants.append((len(source) - 1, i if mode is not None else -1, key,
@@ -60,7 +60,7 @@ def _layout(vehicle, width: int, n_sens: int, n_eng: int) -> tuple:
             block(key, engines[k].station) if k < len(engines) else block(None)
     for k in range(n_eng):
         name = engines[k].name if k < len(engines) else None
-        source.append(index.get(f'engines.{name}.thrust_n', -1))
+        source.append(index.get(thrust_column(name), -1))
         if source[-1] < 0:
             constants.append((len(source) - 1, k if name is not None else -1, 'thrust_n',
                               None))
