@@ -1,7 +1,7 @@
 # Copyright 2026 The lv_aeroelastic Authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The inputs of lv_aeroelastic, one row each (DESIGN.md "Tables at the edges").
+The inputs of lv_aeroelastic, one row each: the one table of what crosses that edge.
 
 The outputs are :mod:`lv_aeroelastic.storage.topics`; this is the other edge. Each
 :class:`InputSpec` says, for one input: its name and relative topic, its message type, the
