@@ -77,10 +77,12 @@ ascent: $(COMMAND)
 # The test files run side by side in TEST_WORKERS processes (pytest-xdist; a file's tests in
 # one, with its module fixtures). Each worker holds a DDS domain of its own (test/conftest.py).
 # 3 on 2 cores: much of the suite waits on nodes running in real time, so a third process
-# keeps both cores busy. The tests that compare a node's rate flooded and not count both in
-# alternating parts of one flood, so a neighbour's load weighs on both alike.
+# keeps both cores busy. The flood tests (ALONE) measure a node's rate against itself flooded
+# by a publisher that takes a core: they run first, by themselves, since beside three other
+# processes a 15 kHz flood left the node 0.45 of its rate in one fresh run of five.
 TEST_WORKERS ?= 3
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile
+ALONE := test/test_node_input_floods.py
 
 # The engines' kernels are compiled first (during the install): every node of an engine
 # vehicle loads them, and the nodes' tests start at once. The sweeps' compile, started by the
@@ -92,9 +94,10 @@ PYTEST := $(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadf
 test: $(EDITABLE)
 	$(PY) -m lv_aeroelastic.sweep.warm engine
 	nice -n 19 $(PY) -m lv_aeroelastic.sweep.warm sweeps > $(VENV)/warm.log 2>&1 & warm=$$!; \
-	$(PYTEST) test; status=$$?; \
+	$(PY) -m pytest -q -p no:cacheprovider $(ALONE); alone=$$?; \
+	$(PYTEST) --ignore=$(ALONE) test; status=$$?; \
 	wait $$warm || { echo 'make test: compiling the kernels failed:'; cat $(VENV)/warm.log; }; \
-	exit $$status
+	[ $$alone -eq 0 ] && exit $$status || exit $$alone
 
 # one layer's tests (test/suite_layers.py): make test-core, test-storage, test-sweep,
 # test-cli, test-ros, test-lint
